@@ -1,0 +1,4 @@
+//! The `swarm` binary's library: the lockstep simulator, run folders, and plots.
+
+pub mod plots;
+pub mod trace;

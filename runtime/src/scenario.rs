@@ -1,0 +1,510 @@
+//! Scenario files: the configuration every process of a run reads.
+//!
+//! A scenario is data (copper-rs style): the arena, obstacles, robots with their
+//! start, goal and preset speed, the control gains, the HDDM design parameters,
+//! the baseline rule and the scripted operator's answers. [`Scenario::load`]
+//! guarantees that a returned scenario is complete and sane: every number
+//! finite, every distance and gain in range, no robot starting inside an
+//! obstacle, every human task for a robot that exists. Anything else is a
+//! [`ScenarioError`] naming the file and the field (unknown fields included),
+//! so a typo never silently becomes a default.
+
+use std::fmt;
+use std::path::{Path, PathBuf};
+
+use serde::{Deserialize, Serialize};
+
+/// A 2-D point or vector as written in scenario files: `[x, y]` in metres.
+pub type Point = [f64; 2];
+
+/// One complete, validated scenario.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Scenario {
+    /// Short name, used in summaries and service names.
+    pub name: String,
+    /// Free text for people.
+    #[serde(default)]
+    pub description: String,
+    /// Control period in seconds.
+    pub dt: f64,
+    /// Simulated duration in seconds.
+    pub horizon: f64,
+    /// The rectangle robots, waypoints and goals must lie in.
+    pub arena: Arena,
+    /// Task gains and limits shared by every robot.
+    pub control: ControlConfig,
+    /// Inter-robot avoidance; absent means robots ignore each other.
+    #[serde(default)]
+    pub inter_robot: Option<InterRobotConfig>,
+    /// Seeded gust disturbance added to every robot's velocity; absent means calm.
+    #[serde(default)]
+    pub wind: Option<WindConfig>,
+    /// Point obstacles.
+    #[serde(default)]
+    pub obstacles: Vec<Obstacle>,
+    /// The robots, numbered 1.. in file order.
+    pub robots: Vec<RobotConfig>,
+    /// The human drift-diffusion model's design parameters.
+    pub hddm: HddmConfig,
+    /// The rule-based baseline trigger.
+    pub baseline: BaselineConfig,
+    /// The scripted operator.
+    #[serde(default)]
+    pub operator: OperatorConfig,
+}
+
+/// Axis-aligned arena in metres.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Arena {
+    /// Lower-left corner.
+    pub min: Point,
+    /// Upper-right corner.
+    pub max: Point,
+}
+
+impl Arena {
+    /// Whether `p` lies inside the arena (borders included).
+    pub fn contains(&self, p: Point) -> bool {
+        (0..2).all(|i| p[i] >= self.min[i] && p[i] <= self.max[i])
+    }
+}
+
+/// How obstacle-avoidance rows are activated.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "kebab-case")]
+pub enum Activation {
+    /// Every obstacle closer than the safety distance is a row of the task.
+    #[default]
+    Stacked,
+    /// Only obstacles closer than the safety distance that the robot is heading into.
+    SetBased,
+}
+
+/// The robot tasks a priority list may name (the human task is always first).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum TaskKind {
+    /// Obstacle avoidance (eq. 9-11).
+    Obstacles,
+    /// Inter-robot avoidance: other robots as obstacles.
+    Robots,
+    /// Move to target (eq. 6-8).
+    Target,
+}
+
+fn default_priority() -> Vec<TaskKind> {
+    vec![TaskKind::Obstacles, TaskKind::Robots, TaskKind::Target]
+}
+
+/// Gains and limits of the NSBC stack and controller.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ControlConfig {
+    /// Obstacle safety distance D (m).
+    pub safety_distance: f64,
+    /// Move-to-target gain Lambda_m (1/s).
+    pub lambda_move: f64,
+    /// Move-to-target speed limit (m/s).
+    pub v_max: f64,
+    /// Obstacle-avoidance gain Lambda_a (1/s).
+    pub lambda_avoid: f64,
+    /// Default human-task gain Lambda_h (1/s).
+    pub lambda_human: f64,
+    /// Tracking gain kappa of the controller (1/s).
+    pub kappa: f64,
+    /// Obstacle activation rule.
+    #[serde(default)]
+    pub activation: Activation,
+    /// A goal counts as reached within this distance (m).
+    pub goal_tolerance: f64,
+    /// Obstacles farther than this are not sensed (m).
+    pub sensor_range: f64,
+    /// Robot task priority, highest first.
+    #[serde(default = "default_priority")]
+    pub priority: Vec<TaskKind>,
+}
+
+/// Inter-robot avoidance.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct InterRobotConfig {
+    /// Safe distance between robots (m).
+    pub safety_distance: f64,
+    /// Task gain (1/s).
+    pub gain: f64,
+}
+
+/// Gusty wind: mean plus an Ornstein-Uhlenbeck gust per robot, seeded by the run seed.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct WindConfig {
+    /// Mean wind velocity (m/s).
+    pub mean: Point,
+    /// Stationary standard deviation of each gust component (m/s).
+    pub gust_sigma: f64,
+    /// Gust correlation time (s).
+    pub gust_tau: f64,
+}
+
+fn default_obstacle_radius() -> f64 {
+    0.3
+}
+
+/// A point obstacle with a physical radius.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Obstacle {
+    /// Centre (m).
+    pub position: Point,
+    /// Physical radius (m); nothing may start or be sent inside it.
+    #[serde(default = "default_obstacle_radius")]
+    pub radius: f64,
+}
+
+/// One robot.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RobotConfig {
+    /// Start position (m).
+    pub start: Point,
+    /// Goal (m).
+    pub goal: Point,
+    /// Speed of the preset trajectory (m/s); defaults to `control.v_max`.
+    #[serde(default)]
+    pub preset_speed: Option<f64>,
+}
+
+/// The HDDM's threshold design (eq. 14-17) and its decision noise.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct HddmConfig {
+    /// Initial velocity error v~0 (m/s): the DDM drift.
+    pub drift: f64,
+    /// Noise sigma used to design the threshold (m/sqrt(s)).
+    pub sigma: f64,
+    /// Cost weight of decision time.
+    pub c1: f64,
+    /// Cost weight of errors.
+    pub c2: f64,
+    /// Initial position error p~0 (m): the DDM start point.
+    pub p0: f64,
+    /// Noise of the person's reading added to the accumulator (m/sqrt(s)); 0 = none.
+    #[serde(default)]
+    pub sigma_noise: f64,
+}
+
+/// The rule-based baseline: a robot moving slower than a bound for a dwell time.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct BaselineConfig {
+    /// Speed bound (m/s).
+    pub speed_below: f64,
+    /// Dwell time (s).
+    pub dwell: f64,
+}
+
+/// The scripted operator.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
+#[serde(deny_unknown_fields)]
+pub struct OperatorConfig {
+    /// Seconds of sim time between a request and the answer.
+    #[serde(default)]
+    pub reaction_delay: f64,
+    /// Human tasks per robot; a robot without one is supervised (no task).
+    #[serde(default)]
+    pub tasks: Vec<HumanTaskConfig>,
+}
+
+/// A human intervention task (eq. 18-21): drive to a waypoint, not speed-limited.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct HumanTaskConfig {
+    /// Robot id, 1-based.
+    pub robot: u32,
+    /// Where the person sends the robot (m).
+    pub waypoint: Point,
+    /// Task gain Lambda_h; defaults to `control.lambda_human`.
+    #[serde(default)]
+    pub gain: Option<f64>,
+    /// The task ends within this distance of the waypoint (m).
+    pub eps: f64,
+    /// The task is aborted after this many seconds (s); absent means never.
+    #[serde(default)]
+    pub timeout: Option<f64>,
+}
+
+impl Scenario {
+    /// Reads, parses and validates a scenario file.
+    pub fn load(path: &Path) -> Result<Self, ScenarioError> {
+        let text = std::fs::read_to_string(path).map_err(|e| ScenarioError {
+            file: path.to_path_buf(),
+            field: String::new(),
+            message: format!("cannot read the file: {e}"),
+        })?;
+        Self::parse(&text, path)
+    }
+
+    /// Parses and validates scenario text; `origin` names it in errors.
+    pub fn parse(text: &str, origin: &Path) -> Result<Self, ScenarioError> {
+        let err = |field: String, message: String| ScenarioError {
+            file: origin.to_path_buf(),
+            field,
+            message,
+        };
+        let de = toml::Deserializer::parse(text)
+            .map_err(|e| err(line_of(text, e.span()), e.message().to_string()))?;
+        let scenario: Scenario = serde_path_to_error::deserialize(de).map_err(|e| {
+            let path = e.path().to_string();
+            let inner = e.into_inner();
+            let line = line_of(text, inner.span());
+            let field = match (path.as_str(), line.is_empty()) {
+                (".", _) => line,
+                (_, true) => path,
+                (_, false) => format!("{path} ({line})"),
+            };
+            err(field, inner.message().to_string())
+        })?;
+        scenario
+            .validate()
+            .map_err(|(field, message)| err(field, message))?;
+        Ok(scenario)
+    }
+
+    /// Number of robots.
+    pub fn robot_count(&self) -> usize {
+        self.robots.len()
+    }
+
+    /// Robot `id` (1-based), or `None` if there is no such robot.
+    pub fn robot(&self, id: u32) -> Option<&RobotConfig> {
+        (id as usize)
+            .checked_sub(1)
+            .and_then(|i| self.robots.get(i))
+    }
+
+    /// Preset speed of robot config `r`.
+    pub fn preset_speed(&self, r: &RobotConfig) -> f64 {
+        r.preset_speed.unwrap_or(self.control.v_max)
+    }
+
+    /// The scripted human task for robot `id`, if the scenario gives one.
+    pub fn human_task(&self, id: u32) -> Option<&HumanTaskConfig> {
+        self.operator.tasks.iter().find(|t| t.robot == id)
+    }
+
+    /// Number of control steps in the horizon.
+    pub fn steps(&self) -> u64 {
+        (self.horizon / self.dt).round() as u64
+    }
+
+    /// Why `p` may not be a waypoint: outside the arena or inside an obstacle.
+    pub fn waypoint_problem(&self, p: Point) -> Option<String> {
+        if !p.iter().all(|v| v.is_finite()) {
+            return Some(format!("({}, {}) is not a finite position", p[0], p[1]));
+        }
+        if !self.arena.contains(p) {
+            return Some(format!(
+                "({}, {}) is outside the arena [{}, {}] x [{}, {}]",
+                p[0], p[1], self.arena.min[0], self.arena.max[0], self.arena.min[1], self.arena.max[1]
+            ));
+        }
+        self.obstacles.iter().enumerate().find_map(|(i, o)| {
+            let d = distance(p, o.position);
+            (d < o.radius).then(|| {
+                format!(
+                    "({}, {}) is inside obstacles[{i}] at ({}, {}) (distance {d:.3} m < radius {} m)",
+                    p[0], p[1], o.position[0], o.position[1], o.radius
+                )
+            })
+        })
+    }
+
+    fn validate(&self) -> Result<(), (String, String)> {
+        let mut v = Validator::default();
+        v.positive("dt", self.dt);
+        v.positive("horizon", self.horizon);
+        if v.ok() && self.horizon < self.dt {
+            v.fail("horizon", format!("{} s is shorter than one step dt = {} s", self.horizon, self.dt));
+        }
+        if v.ok() && self.steps() > 100_000_000 {
+            v.fail("horizon", format!("{} steps is more than 1e8; raise dt or shorten horizon", self.steps()));
+        }
+        v.point("arena.min", self.arena.min);
+        v.point("arena.max", self.arena.max);
+        if v.ok() && !(0..2).all(|i| self.arena.min[i] < self.arena.max[i]) {
+            v.fail("arena", "min must be below max on both axes".into());
+        }
+        let c = &self.control;
+        v.positive("control.safety_distance", c.safety_distance);
+        v.positive("control.lambda_move", c.lambda_move);
+        v.positive("control.v_max", c.v_max);
+        v.positive("control.lambda_avoid", c.lambda_avoid);
+        v.positive("control.lambda_human", c.lambda_human);
+        v.non_negative("control.kappa", c.kappa);
+        v.positive("control.goal_tolerance", c.goal_tolerance);
+        v.positive("control.sensor_range", c.sensor_range);
+        if !c.priority.contains(&TaskKind::Target) {
+            v.fail("control.priority", "must contain \"target\"".into());
+        }
+        for (i, k) in c.priority.iter().enumerate() {
+            if c.priority[..i].contains(k) {
+                v.fail("control.priority", format!("{k:?} is listed twice"));
+            }
+        }
+        if let Some(ir) = &self.inter_robot {
+            v.positive("inter_robot.safety_distance", ir.safety_distance);
+            v.positive("inter_robot.gain", ir.gain);
+        }
+        if let Some(w) = &self.wind {
+            v.point("wind.mean", w.mean);
+            v.non_negative("wind.gust_sigma", w.gust_sigma);
+            v.positive("wind.gust_tau", w.gust_tau);
+        }
+        for (i, o) in self.obstacles.iter().enumerate() {
+            v.point(&format!("obstacles[{i}].position"), o.position);
+            v.non_negative(&format!("obstacles[{i}].radius"), o.radius);
+            if v.ok() && o.radius >= c.safety_distance {
+                v.fail(
+                    &format!("obstacles[{i}].radius"),
+                    format!("{} m is not below control.safety_distance = {} m", o.radius, c.safety_distance),
+                );
+            }
+        }
+        if self.robots.is_empty() {
+            v.fail("robots", "at least one robot is needed".into());
+        }
+        for (i, r) in self.robots.iter().enumerate() {
+            for (name, p) in [("start", r.start), ("goal", r.goal)] {
+                let field = format!("robots[{i}].{name}");
+                v.point(&field, p);
+                if v.ok() {
+                    if let Some(problem) = self.waypoint_problem(p) {
+                        v.fail(&field, problem);
+                    }
+                }
+            }
+            if let Some(s) = r.preset_speed {
+                let field = format!("robots[{i}].preset_speed");
+                v.positive(&field, s);
+                if v.ok() && s > c.v_max {
+                    v.fail(&field, format!("{s} m/s is above control.v_max = {} m/s", c.v_max));
+                }
+            }
+        }
+        let h = &self.hddm;
+        v.positive("hddm.drift", h.drift);
+        v.positive("hddm.sigma", h.sigma);
+        v.positive("hddm.c1", h.c1);
+        v.positive("hddm.c2", h.c2);
+        v.non_negative("hddm.p0", h.p0);
+        v.non_negative("hddm.sigma_noise", h.sigma_noise);
+        v.positive("baseline.speed_below", self.baseline.speed_below);
+        v.positive("baseline.dwell", self.baseline.dwell);
+        v.non_negative("operator.reaction_delay", self.operator.reaction_delay);
+        for (i, t) in self.operator.tasks.iter().enumerate() {
+            let f = |name: &str| format!("operator.tasks[{i}].{name}");
+            if self.robot(t.robot).is_none() {
+                v.fail(&f("robot"), format!("robot {} does not exist (robots are 1..={})", t.robot, self.robots.len()));
+            }
+            if self.operator.tasks[..i].iter().any(|u| u.robot == t.robot) {
+                v.fail(&f("robot"), format!("robot {} has two tasks", t.robot));
+            }
+            v.point(&f("waypoint"), t.waypoint);
+            if v.ok() {
+                if let Some(problem) = self.waypoint_problem(t.waypoint) {
+                    v.fail(&f("waypoint"), problem);
+                }
+            }
+            if let Some(g) = t.gain {
+                v.positive(&f("gain"), g);
+            }
+            v.positive(&f("eps"), t.eps);
+            if let Some(to) = t.timeout {
+                v.positive(&f("timeout"), to);
+            }
+        }
+        v.finish()
+    }
+}
+
+/// Euclidean distance of two points.
+pub fn distance(a: Point, b: Point) -> f64 {
+    (a[0] - b[0]).hypot(a[1] - b[1])
+}
+
+/// Collects the first validation failure.
+#[derive(Default)]
+struct Validator {
+    first: Option<(String, String)>,
+}
+
+impl Validator {
+    fn ok(&self) -> bool {
+        self.first.is_none()
+    }
+    fn fail(&mut self, field: &str, message: String) {
+        if self.first.is_none() {
+            self.first = Some((field.to_string(), message));
+        }
+    }
+    fn finite(&mut self, field: &str, x: f64) -> bool {
+        if !x.is_finite() {
+            self.fail(field, format!("{x} is not a finite number"));
+        }
+        x.is_finite()
+    }
+    fn positive(&mut self, field: &str, x: f64) {
+        if self.finite(field, x) && x <= 0.0 {
+            self.fail(field, format!("{x} must be greater than 0"));
+        }
+    }
+    fn non_negative(&mut self, field: &str, x: f64) {
+        if self.finite(field, x) && x < 0.0 {
+            self.fail(field, format!("{x} must not be negative"));
+        }
+    }
+    fn point(&mut self, field: &str, p: Point) {
+        for (axis, x) in ["x", "y"].iter().zip(p) {
+            if !x.is_finite() {
+                self.fail(field, format!("{axis} = {x} is not a finite number"));
+            }
+        }
+    }
+    fn finish(self) -> Result<(), (String, String)> {
+        self.first.map_or(Ok(()), Err)
+    }
+}
+
+fn line_of(text: &str, span: Option<std::ops::Range<usize>>) -> String {
+    span.map(|s| {
+        let line = text[..s.start.min(text.len())].matches('\n').count() + 1;
+        format!("line {line}")
+    })
+    .unwrap_or_default()
+}
+
+/// A scenario that cannot be used, with the file and field to fix.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct ScenarioError {
+    /// The scenario file.
+    pub file: PathBuf,
+    /// The offending field, e.g. `robots[1].start`; empty if the file as a whole is bad.
+    pub field: String,
+    /// What is wrong, in one line.
+    pub message: String,
+}
+
+impl fmt::Display for ScenarioError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        let message = self.message.replace('\n', " ");
+        if self.field.is_empty() {
+            write!(f, "{}: {message}", self.file.display())
+        } else {
+            write!(f, "{}: {}: {message}", self.file.display(), self.field)
+        }
+    }
+}
+
+impl std::error::Error for ScenarioError {}
