@@ -1,1 +1,13 @@
-//! placeholder
+//! The robot: the NSBC task stack (obstacle and inter-robot avoidance,
+//! move-to-target, the human intervention task), the tracking controller,
+//! the first-order plant with seeded wind, and the range-limited obstacle
+//! sensor, composed into one [`Robot`] that steps without allocating.
+
+pub mod controller;
+pub mod nsbc;
+pub mod plant;
+pub mod robot;
+pub mod sensor;
+pub mod tasks;
+
+pub use robot::{CommandOutcome, Robot, UnknownRobot};

@@ -22,26 +22,27 @@ pub struct Header {
     pub sent_ns: u64,
 }
 
-/// What the robot is doing about the latest human command it received.
+/// Where the human task of the robot's latest command stands; the status
+/// persists until the next command, so one lost sample loses nothing.
 #[repr(u8)]
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
 pub enum HumanTaskStatus {
-    /// No human task has run, or the last one ended before this sample.
+    /// No human task has been commanded yet.
     #[default]
     Idle = 0,
-    /// A human task produced this sample's velocity.
+    /// The human task produced this sample's velocity.
     Running = 1,
-    /// The human task reached its waypoint at this sample.
+    /// The human task reached its waypoint.
     Done = 2,
-    /// The human task ran out of time at this sample.
+    /// The human task ran out of time before reaching its waypoint.
     Aborted = 3,
-    /// The human task was cancelled at this sample.
+    /// The human task was cancelled by the operator.
     Cancelled = 4,
 }
 
 /// A robot's state, published every control step.
 #[repr(C)]
-#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct RobotState {
     /// Header; `t` is the sim time at which `position` was measured.
     pub header: Header,
@@ -55,6 +56,8 @@ pub struct RobotState {
     pub goal_reached: bool,
     /// Id of the human command `human` refers to; 0 if none.
     pub command_id: u64,
+    /// Sim time the human task of `command_id` started (s); NaN if none.
+    pub human_since: f64,
 }
 
 /// Whether a request is raised or withdrawn.
