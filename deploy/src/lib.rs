@@ -1,4 +1,8 @@
-//! The `swarm` binary's library: the lockstep simulator, run folders, and plots.
+//! The `swarm` binary's library: the lockstep simulator, run folders,
+//! summaries and plots. The binary only parses arguments and calls these.
 
 pub mod plots;
+pub mod run_folder;
+pub mod sim;
+pub mod summary;
 pub mod trace;

@@ -1,0 +1,220 @@
+//! The human drift-diffusion model's evidence: decision information `Z`.
+//!
+//! `Z` is the position error `p~ = ||p_rd(t) - p(t)||` between a robot's
+//! preset trajectory and its actual position (eq. 12-13), integrated on the
+//! samples' sim time so the decision timeline does not depend on delivery
+//! jitter. With decision noise `sigma_noise > 0` the accumulator models a
+//! person's noisy reading as a random walk (a DDM):
+//! `Z_{k+1} = Z_k + (p~_{k+1} - p~_k) + sigma_noise sqrt(t_{k+1} - t_k) N(0,1)`.
+//!
+//! Crossing detection is that of the continuous-time process: between two
+//! samples that both lie below a level, the path is taken to cross with the
+//! Brownian-bridge probability `exp(-2 (b - z0)(b - z1) / (s^2 dt))`, so the
+//! first-passage times match the diffusion's instead of overshooting by
+//! `O(s sqrt(dt))` as plain Euler sampling does. Without noise no random
+//! number is drawn and `Z` is the position error itself.
+
+use nalgebra::Vector2;
+use rand::{RngExt, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use rand_distr::StandardNormal;
+
+/// The preset trajectory `p_rd(t)`: the straight line from start to goal at
+/// the preset speed, parked at the goal once reached.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PresetTrajectory {
+    start: Vector2<f64>,
+    direction: Vector2<f64>,
+    length: f64,
+    speed: f64,
+}
+
+impl PresetTrajectory {
+    /// Preset from `start` to `goal` at `speed` (m/s).
+    pub fn new(start: Vector2<f64>, goal: Vector2<f64>, speed: f64) -> Self {
+        let length = (goal - start).norm();
+        let direction = if length > 0.0 {
+            (goal - start) / length
+        } else {
+            Vector2::zeros()
+        };
+        Self {
+            start,
+            direction,
+            length,
+            speed,
+        }
+    }
+
+    /// Where the robot should be at sim time `t` (m).
+    pub fn position(&self, t: f64) -> Vector2<f64> {
+        self.start + self.direction * (self.speed * t.max(0.0)).min(self.length)
+    }
+
+    /// Sim time at which the preset parks at the goal (s).
+    pub fn arrival(&self) -> f64 {
+        self.length / self.speed
+    }
+}
+
+/// Probability that a Brownian bridge of variance `s^2 dt` from `z0` to `z1`,
+/// both below `level`, touches `level` in between.
+pub fn bridge_crossing_probability(level: f64, z0: f64, z1: f64, s: f64, dt: f64) -> f64 {
+    if z0 >= level || z1 >= level {
+        return 1.0;
+    }
+    if s <= 0.0 || dt <= 0.0 {
+        return 0.0;
+    }
+    (-2.0 * (level - z0) * (level - z1) / (s * s * dt)).exp()
+}
+
+/// Decision-information accumulator of one robot.
+#[derive(Debug, Clone)]
+pub struct DecisionAccumulator {
+    sigma_noise: f64,
+    rng: ChaCha8Rng,
+    last: Option<Sample>,
+}
+
+#[derive(Debug, Clone, Copy)]
+struct Sample {
+    t: f64,
+    error: f64,
+    z: f64,
+}
+
+/// The accumulator after one sample.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Evidence {
+    /// Decision information Z (m).
+    pub z: f64,
+    /// Z at the previous sample; equal to `z` at the first.
+    pub previous: f64,
+    /// Sim time since the previous sample (s); 0 at the first.
+    pub dt: f64,
+}
+
+impl DecisionAccumulator {
+    /// An accumulator with decision noise `sigma_noise`, seeded by `seed`.
+    pub fn new(sigma_noise: f64, seed: u64) -> Self {
+        Self {
+            sigma_noise,
+            rng: ChaCha8Rng::seed_from_u64(seed),
+            last: None,
+        }
+    }
+
+    /// Adds the position error `error` observed at sim time `t`. Samples not
+    /// newer than the last one, and non-finite errors, are ignored (`None`).
+    pub fn update(&mut self, t: f64, error: f64) -> Option<Evidence> {
+        if !(t.is_finite() && error.is_finite()) {
+            return None;
+        }
+        let evidence = match self.last {
+            None => Evidence {
+                z: error,
+                previous: error,
+                dt: 0.0,
+            },
+            Some(last) if t <= last.t => return None,
+            Some(last) => {
+                let dt = t - last.t;
+                let mut z = last.z + (error - last.error);
+                if self.sigma_noise > 0.0 {
+                    let n: f64 = self.rng.sample(StandardNormal);
+                    z += self.sigma_noise * dt.sqrt() * n;
+                }
+                Evidence {
+                    z,
+                    previous: last.z,
+                    dt,
+                }
+            }
+        };
+        self.last = Some(Sample {
+            t,
+            error,
+            z: evidence.z,
+        });
+        Some(evidence)
+    }
+
+    /// Whether the path between the last two samples reached `level` from below.
+    pub fn crossed_up(&mut self, evidence: &Evidence, level: f64) -> bool {
+        self.crossed(evidence.previous, evidence.z, level, evidence.dt)
+    }
+
+    /// Whether the path between the last two samples reached `level` from above.
+    pub fn crossed_down(&mut self, evidence: &Evidence, level: f64) -> bool {
+        self.crossed(-evidence.previous, -evidence.z, -level, evidence.dt)
+    }
+
+    fn crossed(&mut self, z0: f64, z1: f64, level: f64, dt: f64) -> bool {
+        if z1 >= level {
+            return true;
+        }
+        if self.sigma_noise <= 0.0 || dt <= 0.0 {
+            return false;
+        }
+        let p = bridge_crossing_probability(level, z0, z1, self.sigma_noise, dt);
+        // Skip the draw when the bridge cannot plausibly reach the level.
+        p > 1e-12 && self.rng.random::<f64>() < p
+    }
+
+    /// The latest decision information, if any sample arrived.
+    pub fn value(&self) -> Option<f64> {
+        self.last.map(|s| s.z)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn preset_moves_at_speed_and_parks() {
+        let p = PresetTrajectory::new(Vector2::new(8.78, 10.24), Vector2::new(24.0, 10.24), 1.0);
+        assert!((p.position(2.0) - Vector2::new(10.78, 10.24)).norm() < 1e-12);
+        assert!((p.position(100.0) - Vector2::new(24.0, 10.24)).norm() < 1e-12);
+        assert!((p.arrival() - 15.22).abs() < 1e-12);
+    }
+
+    #[test]
+    fn without_noise_z_is_the_error_itself() {
+        let mut acc = DecisionAccumulator::new(0.0, 1);
+        for (k, e) in [0.1, 0.5, 0.3, 2.0].iter().enumerate() {
+            let ev = acc.update(k as f64 * 0.01, *e).unwrap();
+            assert!((ev.z - e).abs() < 1e-15);
+        }
+    }
+
+    #[test]
+    fn stale_and_non_finite_samples_are_ignored() {
+        let mut acc = DecisionAccumulator::new(0.0, 1);
+        acc.update(1.0, 0.5).unwrap();
+        assert!(acc.update(1.0, 0.7).is_none());
+        assert!(acc.update(0.5, 0.7).is_none());
+        assert!(acc.update(2.0, f64::NAN).is_none());
+        assert_eq!(acc.value(), Some(0.5));
+    }
+
+    #[test]
+    fn noise_spread_grows_like_sqrt_t() {
+        let n = 4000;
+        let mut finals = Vec::with_capacity(n);
+        for seed in 0..n as u64 {
+            let mut acc = DecisionAccumulator::new(0.5, seed);
+            let mut z = 0.0;
+            for k in 0..=400 {
+                z = acc.update(k as f64 * 0.01, 1.0).unwrap().z;
+            }
+            finals.push(z);
+        }
+        let mean = finals.iter().sum::<f64>() / n as f64;
+        let var = finals.iter().map(|z| (z - mean).powi(2)).sum::<f64>() / (n - 1) as f64;
+        // Var = sigma^2 t = 0.25 * 4 = 1.
+        assert!((mean - 1.0).abs() < 0.05, "mean {mean}");
+        assert!((var - 1.0).abs() < 0.08, "var {var}");
+    }
+}

@@ -1,0 +1,271 @@
+//! The data-processing station: one [`RobotMonitor`] per robot, fed with the
+//! robots' state samples, raising and withdrawing intervention requests.
+//!
+//! The station is a pure function of the samples it is given (plus its seed
+//! for decision noise): it never reads a clock, so the same samples give the
+//! same decisions in the lockstep simulator and in a multi-process run.
+//! Samples are checked before they touch any state: unknown robots,
+//! non-finite values and stale or duplicate sequence numbers are counted and
+//! dropped; sequence gaps are counted.
+
+use nalgebra::Vector2;
+use serde::Serialize;
+use swarm_runtime::msg::{Header, InterventionRequest, RequestAction, RobotState};
+use swarm_runtime::scenario::Scenario;
+use swarm_runtime::seed::{self, Stream};
+
+use crate::episode::{EpisodeEvent, EpisodeOutcome, EpisodeTracker};
+use crate::hddm::{DecisionAccumulator, PresetTrajectory};
+use crate::threshold::{ThresholdDesign, ThresholdError, ThresholdSolution};
+use crate::trigger::{FiringLog, SlowSpeedRule, TriggerKind};
+
+/// Counters of what the station received.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize)]
+pub struct MessageCounts {
+    /// Samples accepted.
+    pub received: u64,
+    /// Samples never seen: the sum of sequence-number jumps.
+    pub gaps: u64,
+    /// Samples older than or equal to one already accepted.
+    pub stale: u64,
+    /// Samples for a robot the scenario does not have.
+    pub unknown_robot: u64,
+    /// Samples with non-finite time, position or velocity.
+    pub malformed: u64,
+}
+
+/// What the station knows about one robot.
+#[derive(Debug, Clone)]
+pub struct RobotMonitor {
+    id: u32,
+    preset: PresetTrajectory,
+    accumulator: DecisionAccumulator,
+    baseline: SlowSpeedRule,
+    tracker: EpisodeTracker,
+    hddm_log: FiringLog,
+    baseline_log: FiringLog,
+    last_seq: Option<u64>,
+    last_z: f64,
+    max_z: f64,
+    last_t: f64,
+}
+
+impl RobotMonitor {
+    /// Robot id, 1-based.
+    pub fn id(&self) -> u32 {
+        self.id
+    }
+
+    /// The episode tracker.
+    pub fn episodes(&self) -> &EpisodeTracker {
+        &self.tracker
+    }
+
+    /// Latest decision information (m); NaN before the first sample.
+    pub fn decision_info(&self) -> f64 {
+        self.last_z
+    }
+
+    /// Largest decision information seen (m); NaN before the first sample.
+    pub fn max_decision_info(&self) -> f64 {
+        self.max_z
+    }
+
+    /// Sim time of the latest accepted sample; NaN before the first.
+    pub fn last_sample_time(&self) -> f64 {
+        self.last_t
+    }
+
+    /// Times the HDDM rule started firing.
+    pub fn hddm_firings(&self) -> &[f64] {
+        self.hddm_log.times()
+    }
+
+    /// Times the baseline rule started firing.
+    pub fn baseline_firings(&self) -> &[f64] {
+        self.baseline_log.times()
+    }
+}
+
+/// The station.
+#[derive(Debug, Clone)]
+pub struct Station {
+    trigger: TriggerKind,
+    threshold: ThresholdSolution,
+    monitors: Vec<RobotMonitor>,
+    counts: MessageCounts,
+    request_seq: u64,
+    events: Vec<EpisodeEvent>,
+    requests: Vec<InterventionRequest>,
+}
+
+/// What one sample produced.
+#[derive(Debug, Clone, Copy)]
+pub struct Ingested<'a> {
+    /// The robot's decision information after the sample (m).
+    pub decision_info: f64,
+    /// Episode changes.
+    pub events: &'a [EpisodeEvent],
+    /// Requests to publish (raise or withdraw).
+    pub requests: &'a [InterventionRequest],
+}
+
+/// Why a sample was dropped.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, thiserror::Error)]
+pub enum Dropped {
+    /// No such robot.
+    #[error("sample for unknown robot {0}")]
+    UnknownRobot(u32),
+    /// Non-finite values.
+    #[error("sample of robot {0} has non-finite values")]
+    Malformed(u32),
+    /// Not newer than an accepted sample.
+    #[error("stale sample of robot {0}")]
+    Stale(u32),
+}
+
+impl Station {
+    /// A station for `scenario`, raising requests with `trigger`; `run_seed`
+    /// seeds the decision noise.
+    pub fn new(scenario: &Scenario, trigger: TriggerKind, run_seed: u64) -> Result<Self, ThresholdError> {
+        let h = &scenario.hddm;
+        let threshold = ThresholdDesign {
+            drift: h.drift,
+            sigma: h.sigma,
+            c1: h.c1,
+            c2: h.c2,
+            p0: h.p0,
+        }
+        .solve()?;
+        let monitors = scenario
+            .robots
+            .iter()
+            .zip(1u32..)
+            .map(|(r, id)| RobotMonitor {
+                id,
+                preset: PresetTrajectory::new(r.start.into(), r.goal.into(), scenario.preset_speed(r)),
+                accumulator: DecisionAccumulator::new(
+                    h.sigma_noise,
+                    seed::derive(run_seed, Stream::DecisionNoise(id)),
+                ),
+                baseline: SlowSpeedRule::new(scenario.baseline.speed_below, scenario.baseline.dwell),
+                tracker: EpisodeTracker::default(),
+                hddm_log: FiringLog::default(),
+                baseline_log: FiringLog::default(),
+                last_seq: None,
+                last_z: f64::NAN,
+                max_z: f64::NAN,
+                last_t: f64::NAN,
+            })
+            .collect();
+        Ok(Self {
+            trigger,
+            threshold,
+            monitors,
+            counts: MessageCounts::default(),
+            request_seq: 0,
+            events: Vec::with_capacity(4),
+            requests: Vec::with_capacity(4),
+        })
+    }
+
+    /// The HDDM threshold design.
+    pub fn threshold(&self) -> &ThresholdSolution {
+        &self.threshold
+    }
+
+    /// The trigger driving episodes.
+    pub fn trigger(&self) -> TriggerKind {
+        self.trigger
+    }
+
+    /// Message counters.
+    pub fn counts(&self) -> MessageCounts {
+        self.counts
+    }
+
+    /// All monitors, robot 1 first.
+    pub fn monitors(&self) -> &[RobotMonitor] {
+        &self.monitors
+    }
+
+    /// Feeds one state sample.
+    pub fn ingest(&mut self, state: &RobotState) -> Result<Ingested<'_>, Dropped> {
+        self.events.clear();
+        self.requests.clear();
+        let id = state.header.robot;
+        let Some(m) = (id as usize)
+            .checked_sub(1)
+            .and_then(|i| self.monitors.get_mut(i))
+        else {
+            self.counts.unknown_robot += 1;
+            return Err(Dropped::UnknownRobot(id));
+        };
+        let finite = state.header.t.is_finite()
+            && state.position.iter().chain(&state.velocity).all(|v| v.is_finite());
+        if !finite {
+            self.counts.malformed += 1;
+            return Err(Dropped::Malformed(id));
+        }
+        let seq = state.header.seq;
+        if let Some(last) = m.last_seq {
+            if seq <= last || state.header.t <= m.last_t {
+                self.counts.stale += 1;
+                return Err(Dropped::Stale(id));
+            }
+            self.counts.gaps += seq - last - 1;
+        } else {
+            self.counts.gaps += seq;
+        }
+        let t = state.header.t;
+        let p = Vector2::from(state.position);
+        let error = (m.preset.position(t) - p).norm();
+        let evidence = m
+            .accumulator
+            .update(t, error)
+            .expect("finite, newer sample checked above");
+        m.last_seq = Some(seq);
+        m.last_t = t;
+        m.last_z = evidence.z;
+        m.max_z = if m.max_z.is_nan() { evidence.z } else { m.max_z.max(evidence.z) };
+        self.counts.received += 1;
+
+        let hddm = m.accumulator.crossed_up(&evidence, self.threshold.threshold);
+        let speed = Vector2::from(state.velocity).norm();
+        let baseline = m.baseline.update(t, speed, state.goal_reached);
+        m.hddm_log.record(t, hddm);
+        m.baseline_log.record(t, baseline);
+        let firing = match self.trigger {
+            TriggerKind::Hddm => hddm,
+            TriggerKind::Baseline => baseline,
+            TriggerKind::None => false,
+        };
+        m.tracker.update(state, firing, evidence.z, &mut self.events);
+        for ev in &self.events {
+            let (episode, action) = match ev {
+                EpisodeEvent::Opened(e) => (e, RequestAction::Raise),
+                EpisodeEvent::Closed(e) if e.outcome == EpisodeOutcome::Withdrawn => (e, RequestAction::Withdraw),
+                _ => continue,
+            };
+            self.requests.push(InterventionRequest {
+                header: Header {
+                    robot: id,
+                    seq: self.request_seq,
+                    t,
+                    sent_ns: 0,
+                },
+                episode: episode.number,
+                action,
+                decision_info: evidence.z,
+                threshold: self.threshold.threshold,
+                position: state.position,
+            });
+            self.request_seq += 1;
+        }
+        Ok(Ingested {
+            decision_info: evidence.z,
+            events: &self.events,
+            requests: &self.requests,
+        })
+    }
+}
