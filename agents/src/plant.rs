@@ -37,7 +37,7 @@ impl GustWind {
     }
 
     /// The wind velocity for the next step (m/s).
-    pub fn next(&mut self) -> Vector2<f64> {
+    pub fn step(&mut self) -> Vector2<f64> {
         let w = self.mean + self.gust;
         let noise = Vector2::new(normal(&mut self.rng), normal(&mut self.rng));
         self.gust = self.gust * self.decay + noise * self.kick;
@@ -69,7 +69,7 @@ impl Plant {
 
     /// Applies `u` for `dt` seconds; returns the actual velocity `u + w`.
     pub fn step(&mut self, u: Vector2<f64>, dt: f64) -> Vector2<f64> {
-        let v = u + self.wind.as_mut().map_or_else(Vector2::zeros, GustWind::next);
+        let v = u + self.wind.as_mut().map_or_else(Vector2::zeros, GustWind::step);
         self.position += v * dt;
         v
     }
@@ -91,7 +91,7 @@ mod tests {
     fn same_seed_same_wind_other_seed_other_wind() {
         let sample = |seed| {
             let mut w = GustWind::new(&config(), 0.01, seed);
-            (0..100).map(|_| w.next()).collect::<Vec<_>>()
+            (0..100).map(|_| w.step()).collect::<Vec<_>>()
         };
         assert_eq!(sample(1), sample(1));
         assert_ne!(sample(1), sample(2));
@@ -103,7 +103,7 @@ mod tests {
         let n = 200_000;
         let (mut sum, mut sq) = (Vector2::zeros(), Vector2::zeros());
         for _ in 0..n {
-            let v = w.next();
+            let v = w.step();
             sum += v;
             sq += v.component_mul(&v);
         }

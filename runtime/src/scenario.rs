@@ -379,11 +379,7 @@ impl Scenario {
             for (name, p) in [("start", r.start), ("goal", r.goal)] {
                 let field = format!("robots[{i}].{name}");
                 v.point(&field, p);
-                if v.ok() {
-                    if let Some(problem) = self.waypoint_problem(p) {
-                        v.fail(&field, problem);
-                    }
-                }
+                v.check(&field, || self.waypoint_problem(p));
             }
             if let Some(s) = r.preset_speed {
                 let field = format!("robots[{i}].preset_speed");
@@ -412,11 +408,7 @@ impl Scenario {
                 v.fail(&f("robot"), format!("robot {} has two tasks", t.robot));
             }
             v.point(&f("waypoint"), t.waypoint);
-            if v.ok() {
-                if let Some(problem) = self.waypoint_problem(t.waypoint) {
-                    v.fail(&f("waypoint"), problem);
-                }
-            }
+            v.check(&f("waypoint"), || self.waypoint_problem(t.waypoint));
             if let Some(g) = t.gain {
                 v.positive(&f("gain"), g);
             }
@@ -447,6 +439,12 @@ impl Validator {
     fn fail(&mut self, field: &str, message: String) {
         if self.first.is_none() {
             self.first = Some((field.to_string(), message));
+        }
+    }
+    /// Runs `problem` only if nothing failed so far (it may rely on earlier checks).
+    fn check(&mut self, field: &str, problem: impl FnOnce() -> Option<String>) {
+        if let Some(message) = self.ok().then(problem).flatten() {
+            self.fail(field, message);
         }
     }
     fn finite(&mut self, field: &str, x: f64) -> bool {

@@ -1,1 +1,12 @@
-//! placeholder
+//! The data-processing station: per-robot HDDM evidence on the samples' sim
+//! time, the Bayes-risk-optimal threshold, the baseline rule, and
+//! intervention episodes.
+
+pub mod episode;
+pub mod hddm;
+pub mod station;
+pub mod threshold;
+pub mod trigger;
+
+pub use station::{Dropped, Ingested, MessageCounts, RobotMonitor, Station};
+pub use trigger::TriggerKind;

@@ -77,7 +77,8 @@ impl SlowSpeedRule {
 
     /// Whether the rule fires at sample time `t`.
     pub fn update(&mut self, t: f64, speed: f64, at_goal: bool) -> bool {
-        if at_goal || !(speed < self.speed_below) {
+        let slow = speed < self.speed_below;
+        if at_goal || !slow {
             self.slow_since = None;
             return false;
         }
