@@ -7,7 +7,7 @@
 //! (2006), `a = (A/c)^2`, `xt = x0/A`, `zt = z/A`, the error rate `ER(zt)`
 //! (probability of reaching `-z` first) and the mean decision time `DT(zt)`
 //! give the Bayes risk `B = c1 DT + c2 ER`, and the wanted threshold is the
-//! interior local minimum of `B` on `(xt, zt_hi]`.
+//! interior local minimum of `B` on `(xt, oo)`.
 //!
 //! What this module guarantees:
 //! - [`NormalizedDdm`] evaluates `ER`, `DT` and their `zt`-derivatives without
@@ -22,8 +22,17 @@
 //!   sign changes of `dB/dzt` from `-` to `+` on a log-spaced grid in
 //!   `zt - xt`, refines each with Brent's method to near machine precision
 //!   and returns the one with the least `B`; it reports
-//!   [`ThresholdError::NoInteriorOptimum`] when there is none. It performs a
-//!   fixed, small number of evaluations (about 200) and never allocates.
+//!   [`ThresholdError::NoInteriorOptimum`] when there is none. The grid's
+//!   range is not a guess: every interior minimum provably lies in
+//!   `zt - xt in (d_e, d_b)` with closed-form `d_e`, `d_b` (see
+//!   `Kernel::minimum_bounds`), so no minimum beyond the grid can be missed.
+//!   Near a fold (a local maximum and the minimum of `B` about to merge, both
+//!   sign changes inside one grid cell) a grid-local minimum of `dB/dzt` that
+//!   is still `>= 0` is searched (golden section) for a negative dip, so such
+//!   shallow minima are found too. The only blind spot is a minimum closer to
+//!   `d_e` than `1e-9` of the optimum's scale. A solve costs about 24
+//!   evaluations per decade of that range (~230 for the paper's design) plus
+//!   ~10 for Brent, and never allocates.
 //!
 //! Note: the trivial boundary `zt -> xt` (intervene at once) is where `B -> 0`
 //! for `x0 > 0`, so it is the *global* minimum; it is deliberately not
@@ -32,16 +41,15 @@
 use serde::Serialize;
 use thiserror::Error;
 
-/// Number of grid points on which the sign of `dB/dzt` is sampled.
-const GRID_POINTS: usize = 192;
-/// The grid spans `(zt - xt) in [span * 10^-GRID_DECADES, span]`: the
-/// structure of `B` near `xt` (its local maximum) scales with `xt` and `1/a`,
-/// far below the optimum when `x0` is small.
-const GRID_DECADES: i32 = 9;
-/// How many times the search span may be doubled to reach a point where `B`
-/// increases (`dB/dzt -> c1 > 0` as `zt -> oo`, so this always terminates
-/// well before the limit for valid parameters).
-const MAX_SPAN_DOUBLINGS: u32 = 64;
+/// Grid density of the bracketing search, points per decade of `zt - xt`
+/// (neighbouring points differ by 10^(1/24) ~ 1.10).
+const POINTS_PER_DECADE: f64 = 24.0;
+/// The grid reaches down to `10^-LOW_DECADES` times the optimum's scale: the
+/// structure of `B` near `xt` (its local maximum) can sit far below the
+/// optimum when `x0` is small.
+const LOW_DECADES: i32 = 9;
+/// Cap on the grid size for extreme designs (`a` many decades below 1).
+const MAX_GRID_POINTS: usize = 4096;
 
 /// Design parameters in HDDM terms.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -89,14 +97,15 @@ pub enum ThresholdError {
     #[error(
         "no Bayes-risk-optimal threshold: B = c1 DT + c2 ER has no interior local minimum \
          for zt = zeta/drift in ({lower}, {upper}] (dB/dzt never turns from negative to \
-         positive), so the only optimum is the trivial one, zt -> p0/drift = {lower}, i.e. \
-         intervene at once; errors cost too little relative to decision time: raise c2/c1 \
-         or lower sigma"
+         positive) and provably increases beyond, so the only optimum is the trivial one, \
+         zt -> p0/drift = {lower}, i.e. intervene at once; errors cost too little relative \
+         to decision time: raise c2/c1 or lower sigma"
     )]
     NoInteriorOptimum {
         /// Lower end of the searched range, `xt = p0/drift` (excluded).
         lower: f64,
-        /// Upper end of the searched range in `zt` units (included).
+        /// Upper end of the searched range in `zt` units (included); beyond
+        /// it `B` provably increases.
         upper: f64,
     },
 }
@@ -148,7 +157,7 @@ impl ThresholdDesign {
             });
         }
         let cost_ratio = self.c2 / self.c1;
-        if !(cost_ratio.is_normal()) {
+        if !cost_ratio.is_normal() {
             return Err(ThresholdError::InvalidParameter {
                 name: "c2/c1",
                 value: cost_ratio,
@@ -330,63 +339,143 @@ impl Kernel {
         t.ddt + self.cost_ratio * t.der
     }
 
-    /// Initial span of the search in `d = zt - xt`. For `x0 = 0` the optimum
-    /// solves `sinh(2 th) + 2 th = C a` (`th = a zt`), so it lies below
-    /// `asinh(C a) / (2a)`; `x0 > 0` moves it lower. Take four times that.
-    fn initial_span(&self) -> f64 {
+    /// The scale of the optimum for `x0 = 0`, whose optimum solves
+    /// `sinh(2 th) + 2 th = C a` (`th = a zt`) and so lies in
+    /// `(scale/8, scale/4)` with `scale = 2 asinh(C a) / a`.
+    fn optimum_scale(&self) -> f64 {
         let ca = self.cost_ratio * self.a;
-        let span = if ca.is_finite() {
+        let scale = if ca.is_finite() {
             2.0 * ca.asinh() / self.a
         } else {
             // asinh(x) = ln(2x) for huge x, without forming x.
             2.0 * (std::f64::consts::LN_2 + self.cost_ratio.ln() + self.a.ln()) / self.a
         };
-        if span.is_normal() {
-            span
+        if scale.is_normal() {
+            scale
         } else {
-            // C a underflowed (asinh(x) ~ x): the span is 2C.
+            // C a underflowed (asinh(x) ~ x): the scale is 2C.
             2.0 * self.cost_ratio
         }
+    }
+
+    /// `(d_e, d_b)`: every interior minimum of `B` lies in `d in (d_e, d_b)`.
+    ///
+    /// Proof sketch. `DT` is nondecreasing in `zt` (the exit time from a
+    /// wider interval is pathwise longer), so `dB < 0` needs `dER < 0`.
+    /// - Lower end: with `y = e^{-u d}`, `dER < 0` iff
+    ///   `2 y (1 - r) < (1 - r y)^2` iff `r^2 y^2 - 2y + 1 > 0` iff
+    ///   `y < 1/(1 + sqrt(1 - r^2))`, i.e. `d > d_e = ln(1 + sqrt(1 - r^2))/u`;
+    ///   on `(0, d_e]` `B` does not decrease, so a minimum needs `d > d_e`.
+    /// - Upper end: where `dER < 0`, `dDT = 1 - 2 ER - 2 zt dER >= 1 - 2 ER`,
+    ///   and `ER <= r s`, `dER >= -u s r`, so
+    ///   `dB/c1 >= 1 - r s (2 + C u) = 1 - e^{-u (d + 2 xt)} (2 + C u)`, which
+    ///   is positive for `d > d_b = ln(2 + C u)/u - 2 xt`.
+    fn minimum_bounds(&self) -> (f64, f64) {
+        let one_minus_r2 = -(-2.0 * self.u * self.xt).exp_m1();
+        let d_e = one_minus_r2.sqrt().ln_1p() / self.u;
+        let cu = self.cost_ratio * self.u;
+        let log_term = if cu.is_finite() {
+            (2.0 + cu).ln()
+        } else {
+            self.cost_ratio.ln() + self.u.ln()
+        };
+        (d_e, log_term / self.u - 2.0 * self.xt)
     }
 
     /// The interior local minimum of `B` with the least `B`, as
     /// `(d = zt - xt, terms there)`.
     fn interior_minimum(&self) -> Result<(f64, Terms), ThresholdError> {
-        let mut span = self.initial_span();
-        // Make the grid end where B increases, so that a minimum beyond the
-        // first guess is still bracketed.
-        for _ in 0..MAX_SPAN_DOUBLINGS {
-            if !(self.d_risk(span) < 0.0) {
-                break;
-            }
-            span *= 2.0;
+        let (d_e, d_b) = self.minimum_bounds();
+        let none = ThresholdError::NoInteriorOptimum {
+            lower: self.xt,
+            upper: self.xt + d_e.max(d_b),
+        };
+        // Search t = d - d_e on a log grid up to just beyond d_b (a margin
+        // for rounding; dB > 0 there by the bound).
+        let t_hi = (d_b - d_e) * (1.0 + 1e-6);
+        if !(t_hi > 0.0) {
+            return Err(none);
         }
-        let lo = span * 10f64.powi(-GRID_DECADES);
-        let step = (span / lo).powf(1.0 / (GRID_POINTS - 1) as f64);
+        let t_lo = t_hi.min(self.optimum_scale()) * 10f64.powi(-LOW_DECADES);
+        let intervals = (POINTS_PER_DECADE * (t_hi / t_lo).log10()).ceil();
+        let intervals = (intervals as usize).clamp(16, MAX_GRID_POINTS - 1);
+        let step = (t_hi / t_lo).powf(1.0 / intervals as f64);
 
         let mut best: Option<(f64, Terms, f64)> = None;
-        let mut d0 = lo;
+        let mut consider = |lo: f64, hi: f64, f_lo: f64, f_hi: f64| {
+            let d = brent_root(|x| self.d_risk(x), lo, hi, f_lo, f_hi);
+            let terms = self.terms(d);
+            let b = terms.dt + self.cost_ratio * terms.er;
+            if best.is_none_or(|(_, _, bb)| b < bb) {
+                best = Some((d, terms, b));
+            }
+        };
+        let mut t = t_lo;
+        let mut d0 = d_e + t;
         let mut f0 = self.d_risk(d0);
-        for i in 1..GRID_POINTS {
-            let d1 = if i == GRID_POINTS - 1 { span } else { d0 * step };
+        // The grid point before d0, for spotting a grid-local minimum of dB.
+        let mut prev: Option<(f64, f64)> = None;
+        for i in 1..=intervals {
+            t = if i == intervals { t_hi } else { t * step };
+            let d1 = d_e + t;
             let f1 = self.d_risk(d1);
             if f0 < 0.0 && f1 >= 0.0 {
-                let d = brent_root(|x| self.d_risk(x), d0, d1, f0, f1);
-                let t = self.terms(d);
-                let b = t.dt + self.cost_ratio * t.er;
-                if best.is_none_or(|(_, _, bb)| b < bb) {
-                    best = Some((d, t, b));
+                consider(d0, d1, f0, f1);
+            } else if let Some((dm, fm)) = prev
+                && f0 >= 0.0
+                && fm > f0
+                && f1 >= f0
+            {
+                // dB dips between dm and d1 without a negative grid value:
+                // near a fold (a maximum and a minimum of B about to merge)
+                // both sign changes may sit in one cell. Look inside.
+                if let Some((dn, fn_)) = dip_below_zero(|x| self.d_risk(x), dm, d1) {
+                    consider(dn, d1, fn_, f1);
                 }
             }
+            prev = Some((d0, f0));
             d0 = d1;
             f0 = f1;
         }
-        best.map(|(d, t, _)| (d, t))
-            .ok_or(ThresholdError::NoInteriorOptimum {
-                lower: self.xt,
-                upper: self.xt + span,
-            })
+        best.map(|(d, t, _)| (d, t)).ok_or(none)
     }
+}
+
+/// Golden-section search for a point where `f < 0` in `[a, b]`, `f` unimodal
+/// there with `f >= 0` at the grid points; stops at the first negative value
+/// or when the bracket is `1e-10` relative (`f`'s minimum is then known to
+/// ~`1e-20` relative, far below rounding).
+fn dip_below_zero(f: impl Fn(f64) -> f64, a: f64, b: f64) -> Option<(f64, f64)> {
+    const INV_PHI: f64 = 0.618_033_988_749_894_8;
+    let (mut a, mut b) = (a, b);
+    let mut x1 = b - INV_PHI * (b - a);
+    let mut x2 = a + INV_PHI * (b - a);
+    let (mut f1, mut f2) = (f(x1), f(x2));
+    for _ in 0..100 {
+        if f1 < 0.0 {
+            return Some((x1, f1));
+        }
+        if f2 < 0.0 {
+            return Some((x2, f2));
+        }
+        if b - a <= 1e-10 * b.abs() {
+            break;
+        }
+        if f1 < f2 {
+            b = x2;
+            x2 = x1;
+            f2 = f1;
+            x1 = b - INV_PHI * (b - a);
+            f1 = f(x1);
+        } else {
+            a = x1;
+            x1 = x2;
+            f1 = f2;
+            x2 = a + INV_PHI * (b - a);
+            f2 = f(x2);
+        }
+    }
+    None
 }
 
 /// Brent's (1973) root finder (`zeroin`): inverse quadratic interpolation and
@@ -478,7 +567,53 @@ mod tests {
         assert!((r - std::f64::consts::SQRT_2).abs() <= 4.0 * f64::EPSILON);
         // The Dottie number, x = cos x.
         let r = brent_root(|x: f64| x - x.cos(), 0.0, 1.0, -1.0, 1.0 - 1.0f64.cos());
-        assert!((r - 0.739_085_133_215_160_6).abs() <= 4.0 * f64::EPSILON, "{r}");
+        assert!(
+            (r - 0.739_085_133_215_160_6).abs() <= 4.0 * f64::EPSILON,
+            "{r}"
+        );
+    }
+
+    /// Deterministic pseudo-random numbers in [0, 1) (SplitMix64).
+    fn uniform(state: &mut u64) -> f64 {
+        *state = state.wrapping_add(0x9E37_79B9_7F4A_7C15);
+        let mut z = *state;
+        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+        ((z ^ (z >> 31)) >> 11) as f64 / (1u64 << 53) as f64
+    }
+
+    #[test]
+    fn minimum_bounds_hold() {
+        // dER >= 0 on (0, d_e], dER < 0 just beyond, and dB > 0 beyond d_b,
+        // over random designs spanning many decades.
+        let mut state = 42;
+        for _ in 0..2000 {
+            let ddm = NormalizedDdm {
+                a: 10f64.powf(-3.0 + 5.0 * uniform(&mut state)),
+                xt: if uniform(&mut state) < 0.2 {
+                    0.0
+                } else {
+                    10f64.powf(-6.0 + 7.0 * uniform(&mut state))
+                },
+                cost_ratio: 10f64.powf(-1.0 + 5.0 * uniform(&mut state)),
+                c1: 1.0,
+            };
+            let k = Kernel::new(&ddm);
+            let (d_e, d_b) = k.minimum_bounds();
+            for i in 1..=50 {
+                let f = f64::from(i) / 50.0;
+                // (Not at d_e itself, where dER = 0 up to rounding.)
+                if ddm.xt > 0.0 && i < 50 {
+                    assert!(k.terms(d_e * f).der >= 0.0, "{ddm:?} at {}", d_e * f);
+                }
+                let beyond = d_b.max(0.0) * (1.0 + 1e-6) + f * f * 100.0 / k.u;
+                assert!(k.d_risk(beyond) > 0.0, "{ddm:?} at {beyond} (d_b {d_b})");
+            }
+            // (Unless dER underflows to 0 there.)
+            if ddm.xt > 0.0 && k.u * ddm.xt < 300.0 {
+                assert!(k.terms(d_e * 1.02).der < 0.0, "{ddm:?}");
+            }
+        }
     }
 
     #[test]
