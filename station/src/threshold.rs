@@ -316,8 +316,11 @@ impl Kernel {
         // x0 = 0 and zt -> 0, which gives ER(0+) = 1/2.
         let frac = if em_z > 0.0 { em_d / em_z } else { 1.0 };
         let er = self.r * s * frac / one_plus_s;
-        // DT = zt (1 - 2 ER) - xt, grouped so that zt - xt = d is exact.
-        let dt = (d - 2.0 * zt * er).max(0.0);
+        // DT = zt (1 - 2 ER) - xt, grouped so that zt - xt = d is exact (the
+        // naive grouping loses ~1e-5 relative at zt - xt = 2^-20 zt). True
+        // DT >= 0, so a rounding-negative value is clamped (NaN passes).
+        let dt = d - 2.0 * zt * er;
+        let dt = if dt < 0.0 { 0.0 } else { dt };
         let pre = self.u * s / (one_plus_s * one_plus_s);
         // g = 2 s (1-r)/(1-s)^2 and zt g; zt/(1-s) <= zt + 1/u stays finite
         // even where g itself is huge (tiny xt, zt -> xt), so dDT never
@@ -393,7 +396,7 @@ impl Kernel {
         // Search t = d - d_e on a log grid up to just beyond d_b (a margin
         // for rounding; dB > 0 there by the bound).
         let t_hi = (d_b - d_e) * (1.0 + 1e-6);
-        if !(t_hi > 0.0) {
+        if t_hi <= 0.0 || t_hi.is_nan() {
             return Err(none);
         }
         let t_lo = t_hi.min(self.optimum_scale()) * 10f64.powi(-LOW_DECADES);

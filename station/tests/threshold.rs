@@ -525,6 +525,18 @@ fn no_overflow_or_nan_at_extremes() {
             }
         }
     }
+    // NaN in, NaN out (no clamping hides it).
+    let m = ddm(1.0, 0.1, 10.0);
+    for f in [
+        NormalizedDdm::error_rate,
+        NormalizedDdm::decision_time,
+        NormalizedDdm::d_error_rate,
+        NormalizedDdm::d_decision_time,
+        NormalizedDdm::bayes_risk,
+        NormalizedDdm::d_bayes_risk,
+    ] {
+        assert!(f(&m, f64::NAN).is_nan());
+    }
     // Below xt the decision is immediate and correct.
     let m = ddm(1.0, 1.0, 10.0);
     assert_eq!((m.error_rate(0.5), m.decision_time(0.5)), (0.0, 0.0));
