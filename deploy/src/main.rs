@@ -12,7 +12,12 @@ use std::time::{Duration, Instant};
 
 use anyhow::Context;
 use clap::{Args, Parser, Subcommand};
-use swarm_deploy::run_folder::RunFolder;
+use swarm_deploy::roles::RoleError;
+use swarm_deploy::roles::agent::AgentOptions;
+use swarm_deploy::roles::operator::OperatorOptions;
+use swarm_deploy::roles::station::StationOptions;
+use swarm_deploy::run_folder::{Claim, RunFolder, RunFolderError};
+use swarm_deploy::up::{UpError, UpOptions, up};
 use swarm_deploy::sim::{SimConfig, simulate};
 use swarm_deploy::summary::Summary;
 use swarm_runtime::Scenario;
@@ -53,6 +58,197 @@ enum Command {
         and exits with 1.\n\nExample (the paper scenario's 3.00 m): \
         swarm threshold --drift 1 --sigma 1.2 --c1 1 --c2 60 --p0 0.1")]
     Threshold(ThresholdArgs),
+    /// Run a scenario as a multi-process deployment on this host (station, operator, one process per robot).
+    #[command(long_about = "Run a scenario as separate processes on this host: one station, one \
+        operator and one agent per robot, all started from this binary and sharing state \
+        zero-copy through iceoryx2 shared memory. Runs to the scenario's horizon in real time \
+        (--speed 10: ten times faster), stops and reaps every process, and writes the same run \
+        folder as `swarm sim` (mode \"up\") plus process ids, latencies and each process's log \
+        in DIR/logs/. Ctrl-C stops everything and leaves no process and no shared memory behind.\n\n\
+        Example: swarm up deploy/scenarios/paper.toml --out runs/paper-up --speed 10\n\
+        Watch it from another terminal: swarm topic list --domain default")]
+    Up(UpArgs),
+    /// One robot as its own process (normally started by `swarm up`).
+    #[command(long_about = "Run robot N of a scenario as its own process: NSBC control in real \
+        time, state published every step on swarm/<scenario>/robot/N/state, commands read from \
+        .../robot/N/command and acknowledged on .../robot/N/ack. Keeps controlling itself when \
+        the station or the operator is gone. `swarm up` starts one per robot; by hand, give every \
+        process the same --domain and --start-at, and start `swarm station` and \
+        `swarm operator` too.")]
+    Agent(AgentArgs),
+    /// The data-processing station as its own process (normally started by `swarm up`).
+    Station(StationArgs),
+    /// The operator as its own process: scripted policy or a console for a person (normally started by `swarm up`).
+    #[command(long_about = "Answer the station's intervention requests. By default the \
+        scenario's scripted policy answers; with --interactive a person does, at this terminal: \
+        `[ROBOT] intervene X Y`, `[ROBOT] accept` (the scenario's suggested task), \
+        `[ROBOT] supervise`, `[ROBOT] cancel`, `list`, `help`. Commands are re-sent until the \
+        robot acknowledges them.")]
+    Operator(OperatorArgs),
+    /// Inspect a running deployment's topics: list, echo, hz.
+    #[command(subcommand)]
+    Topic(TopicCommand),
+    /// Remove what a crashed deployment left in shared memory.
+    #[command(long_about = "Remove the iceoryx2 resources (dead nodes, their services and \
+        files in /dev/shm and /tmp/iceoryx2) that a crashed deployment of DOMAIN left behind. \
+        Safe while nothing of that domain runs.\n\nExample: swarm clean --domain default")]
+    Clean(CleanArgs),
+}
+
+/// Options every process of a deployment shares.
+#[derive(Args, Clone)]
+struct DeployArgs {
+    /// Scenario file (TOML).
+    scenario: PathBuf,
+    /// Deployment domain: deployments with different domains never see each other.
+    #[arg(long, default_value = "default")]
+    domain: String,
+    /// Common start instant, ns since the Unix epoch (default: 1 s from now).
+    #[arg(long, value_name = "NS")]
+    start_at: Option<u64>,
+    /// Run this many times faster than real time.
+    #[arg(long, default_value_t = 1.0)]
+    speed: f64,
+}
+
+impl DeployArgs {
+    fn load(&self) -> Result<(Arc<Scenario>, u64), Failure> {
+        let scenario = Scenario::load(&self.scenario).map_err(bad_input)?;
+        let valid = |c: char| c.is_ascii_alphanumeric() || c == '_' || c == '-';
+        if self.domain.is_empty() || self.domain.len() > 32 || !self.domain.chars().all(valid) {
+            return Err(bad_input(anyhow::anyhow!(
+                "--domain `{}`: use 1 to 32 letters, digits, `_` or `-`",
+                self.domain
+            )));
+        }
+        if !(self.speed.is_finite() && self.speed > 0.0 && self.speed <= 1000.0) {
+            return Err(bad_input(anyhow::anyhow!("--speed {} must be in (0, 1000]", self.speed)));
+        }
+        let start = self.start_at.unwrap_or_else(|| swarm_runtime::clock::now_ns() + 1_000_000_000);
+        Ok((Arc::new(scenario), start))
+    }
+}
+
+#[derive(Args)]
+struct UpArgs {
+    #[command(flatten)]
+    deploy: DeployArgs,
+    /// Output folder; must not exist unless --force.
+    #[arg(long, value_name = "DIR")]
+    out: PathBuf,
+    /// Replace DIR if it exists (only once the new run is complete).
+    #[arg(long)]
+    force: bool,
+    /// Run seed for wind and decision noise.
+    #[arg(long, default_value_t = 0)]
+    seed: u64,
+    /// Rule that raises intervention requests: hddm, baseline, or none.
+    #[arg(long, default_value = "hddm", value_parser = parse_trigger)]
+    trigger: TriggerKind,
+    /// A person answers requests at this terminal instead of the scripted policy.
+    #[arg(long)]
+    interactive: bool,
+    /// Skip the PNG plots.
+    #[arg(long)]
+    no_plots: bool,
+    /// Test hook: pass `ROBOT:ARG` to that agent (e.g. 2:--drop-first-commands=1).
+    #[arg(long, hide = true, value_name = "ROBOT:ARG")]
+    agent_arg: Vec<String>,
+}
+
+#[derive(Args)]
+struct AgentArgs {
+    #[command(flatten)]
+    deploy: DeployArgs,
+    /// Robot id, 1-based.
+    #[arg(long)]
+    robot: u32,
+    /// Run seed (wind).
+    #[arg(long, default_value_t = 0)]
+    seed: u64,
+    /// Write statistics (JSON) here at exit.
+    #[arg(long, value_name = "FILE")]
+    stats: Option<PathBuf>,
+    /// Test hook: ignore the first N commands.
+    #[arg(long, hide = true, default_value_t = 0)]
+    drop_first_commands: u32,
+}
+
+#[derive(Args)]
+struct StationArgs {
+    #[command(flatten)]
+    deploy: DeployArgs,
+    /// The claimed run folder (DIR.partial) to write into.
+    #[arg(long, value_name = "DIR")]
+    partial: PathBuf,
+    /// Run seed (decision noise).
+    #[arg(long, default_value_t = 0)]
+    seed: u64,
+    /// Rule that raises intervention requests.
+    #[arg(long, default_value = "hddm", value_parser = parse_trigger)]
+    trigger: TriggerKind,
+    /// Report a robot lost after this many wall seconds of silence.
+    #[arg(long, default_value_t = 0.5)]
+    lost_after: f64,
+    /// Skip the PNG plots.
+    #[arg(long)]
+    no_plots: bool,
+}
+
+#[derive(Args)]
+struct OperatorArgs {
+    #[command(flatten)]
+    deploy: DeployArgs,
+    /// Answer at this terminal instead of the scenario's scripted policy.
+    #[arg(long)]
+    interactive: bool,
+    /// Show an unanswered request again after this many seconds.
+    #[arg(long, default_value_t = 10.0)]
+    remind: f64,
+}
+
+#[derive(Subcommand)]
+enum TopicCommand {
+    /// List the topics of a running deployment.
+    List {
+        /// Deployment domain.
+        #[arg(long, default_value = "default")]
+        domain: String,
+    },
+    /// Print every message of a topic as JSON, one per line.
+    #[command(long_about = "Print every message of TOPIC as one JSON line, e.g.\n  \
+        swarm topic echo swarm/paper/robot/2/state --domain default --count 10")]
+    Echo {
+        /// Topic path, as `swarm topic list` prints it.
+        topic: String,
+        /// Deployment domain.
+        #[arg(long, default_value = "default")]
+        domain: String,
+        /// Stop after this many messages.
+        #[arg(long)]
+        count: Option<u64>,
+        /// Stop after this many seconds.
+        #[arg(long, default_value_t = 3600.0)]
+        duration: f64,
+    },
+    /// Print the message rate of a topic every second.
+    Hz {
+        /// Topic path, as `swarm topic list` prints it.
+        topic: String,
+        /// Deployment domain.
+        #[arg(long, default_value = "default")]
+        domain: String,
+        /// Stop after this many seconds.
+        #[arg(long, default_value_t = 3600.0)]
+        duration: f64,
+    },
+}
+
+#[derive(Args)]
+struct CleanArgs {
+    /// Deployment domain to clean.
+    #[arg(long)]
+    domain: String,
 }
 
 #[derive(Args)]
@@ -136,6 +332,12 @@ fn main() -> ExitCode {
     let result = match cli.command {
         Command::Sim(args) => run_sim(args),
         Command::Threshold(args) => run_threshold(args),
+        Command::Up(args) => run_up(args),
+        Command::Agent(args) => run_agent(args),
+        Command::Station(args) => run_station(args),
+        Command::Operator(args) => run_operator(args),
+        Command::Topic(cmd) => run_topic(cmd),
+        Command::Clean(args) => run_clean(args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
@@ -152,14 +354,16 @@ fn run_sim(args: SimArgs) -> Result<(), Failure> {
         seed: args.seed,
         trigger: args.trigger,
     };
-    let mut folder = RunFolder::create(&args.out, args.force).map_err(bad_input)?;
+    let claim = Claim::new(&args.out, args.force).map_err(bad_input)?;
+    let mut folder = RunFolder::open(claim.partial())?;
     let started = Instant::now();
     let mut progress = Progress::new("sim");
     let outcome = simulate(scenario.clone(), config, &mut folder, &mut |f| progress.report(f))
         .with_context(|| format!("run left in {}", folder.partial_dir().display()))?;
     progress.note("writing plots and summary");
-    let summary = Summary::of_sim(&scenario, config, &outcome);
-    let dir = folder.finish(&scenario, &summary, &outcome.episode_spans(), !args.no_plots)?;
+    let summary = Summary::new(&scenario, "sim", config, &outcome);
+    folder.write_outputs(&scenario, &summary, &outcome.episode_spans(), !args.no_plots)?;
+    let dir = claim.commit()?;
     progress.done();
     eprintln!(
         "{}: {} robots, {} steps, trigger {}, threshold {:.4} m, {:.2} s wall",
@@ -177,14 +381,170 @@ fn run_sim(args: SimArgs) -> Result<(), Failure> {
             .map(|e| format!("on {:.2} s, off {}", e.on, fmt_time(e.off)))
             .collect();
         eprintln!(
-            "  robot {}: goal {}, max Z {:.3} m, min obstacle distance {:.3} m, episodes [{}]",
+            "  robot {}: goal {}, max Z {:.3} m, min obstacle distance {}, episodes [{}]",
             r.id,
             fmt_time(r.goal_reached_at),
             r.max_decision_info,
-            r.min_obstacle_distance,
+            r.min_obstacle_distance.map_or_else(|| "-".to_string(), |d| format!("{d:.3} m")),
             episodes.join("; ")
         );
     }
+    Ok(())
+}
+
+fn role_result(r: Result<(), RoleError>) -> Result<(), Failure> {
+    match r {
+        Ok(()) => Ok(()),
+        Err(RoleError::Terminated) => Err(Failure {
+            code: 130,
+            error: anyhow::anyhow!("terminated by signal"),
+        }),
+        Err(e @ RoleError::BadInput(_)) => Err(bad_input(e)),
+        Err(e) => Err(e.into()),
+    }
+}
+
+fn run_up(args: UpArgs) -> Result<(), Failure> {
+    let (scenario, _) = args.deploy.load()?;
+    let mut agent_extra: Vec<(u32, Vec<String>)> = Vec::new();
+    for a in &args.agent_arg {
+        let (robot, arg) = a
+            .split_once(':')
+            .and_then(|(r, arg)| Some((r.parse::<u32>().ok()?, arg.to_string())))
+            .ok_or_else(|| bad_input(anyhow::anyhow!("--agent-arg {a}: expected ROBOT:ARG")))?;
+        agent_extra.push((robot, vec![arg]));
+    }
+    let opts = UpOptions {
+        scenario_path: std::fs::canonicalize(&args.deploy.scenario)?,
+        out: args.out.clone(),
+        force: args.force,
+        speed: args.deploy.speed,
+        domain: args.deploy.domain.clone(),
+        seed: args.seed,
+        trigger: args.trigger,
+        interactive: args.interactive,
+        plots: !args.no_plots,
+        agent_extra,
+    };
+    let started = Instant::now();
+    let dir = up(&scenario, &opts).map_err(|e| match e {
+        UpError::DomainInUse { .. } | UpError::Output(RunFolderError::Exists(_) | RunFolderError::PartialExists(_)) => {
+            bad_input(e)
+        }
+        UpError::Interrupted(_) => Failure {
+            code: 130,
+            error: e.into(),
+        },
+        e => e.into(),
+    })?;
+    let summary: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json"))?)?;
+    eprintln!(
+        "{}: {} processes, {:.1} s wall, states sent {} received {} gaps {}",
+        dir.display(),
+        summary["processes"].as_array().map_or(0, Vec::len),
+        started.elapsed().as_secs_f64(),
+        summary["messages"]["sent"],
+        summary["messages"]["received"],
+        summary["messages"]["gaps"]
+    );
+    for r in summary["robots"].as_array().into_iter().flatten() {
+        let episodes: Vec<String> = r["episodes"]
+            .as_array()
+            .into_iter()
+            .flatten()
+            .map(|e| format!("on {} s, applied {} s, off {} s", e["on"], e["applied_at"], e["off"]))
+            .collect();
+        eprintln!("  robot {}: goal {} s, episodes [{}]", r["id"], r["goal_reached_at"], episodes.join("; "));
+    }
+    let lat = &summary["latency"]["agent_to_station"];
+    eprintln!("  agent -> station latency: p50 {} us, p99 {} us ({} samples)", lat["p50_us"], lat["p99_us"], lat["samples"]);
+    Ok(())
+}
+
+fn run_agent(args: AgentArgs) -> Result<(), Failure> {
+    let (scenario, start_ns) = args.deploy.load()?;
+    if scenario.robot(args.robot).is_none() {
+        return Err(bad_input(anyhow::anyhow!(
+            "--robot {}: {} has robots 1..={}",
+            args.robot,
+            args.deploy.scenario.display(),
+            scenario.robot_count()
+        )));
+    }
+    let opts = AgentOptions {
+        robot: args.robot,
+        domain: args.deploy.domain.clone(),
+        start_ns,
+        speed: args.deploy.speed,
+        seed: args.seed,
+        stats: args.stats,
+        drop_first_commands: args.drop_first_commands,
+    };
+    role_result(swarm_deploy::roles::agent::run_agent(scenario, &opts).map(|_| ()))
+}
+
+fn run_station(args: StationArgs) -> Result<(), Failure> {
+    let (scenario, start_ns) = args.deploy.load()?;
+    if !(args.lost_after.is_finite() && args.lost_after > 0.0) {
+        return Err(bad_input(anyhow::anyhow!("--lost-after must be > 0")));
+    }
+    let opts = StationOptions {
+        domain: args.deploy.domain.clone(),
+        start_ns,
+        speed: args.deploy.speed,
+        seed: args.seed,
+        trigger: args.trigger,
+        partial: args.partial,
+        plots: !args.no_plots,
+        lost_after: Duration::from_secs_f64(args.lost_after),
+    };
+    role_result(swarm_deploy::roles::station::run_station(scenario, &opts))
+}
+
+fn run_operator(args: OperatorArgs) -> Result<(), Failure> {
+    let (scenario, start_ns) = args.deploy.load()?;
+    if !(args.remind.is_finite() && args.remind > 0.0) {
+        return Err(bad_input(anyhow::anyhow!("--remind must be > 0")));
+    }
+    let opts = OperatorOptions {
+        domain: args.deploy.domain.clone(),
+        start_ns,
+        speed: args.deploy.speed,
+        interactive: args.interactive,
+        remind: Duration::from_secs_f64(args.remind),
+        resend: Duration::from_millis(100),
+    };
+    role_result(swarm_deploy::roles::operator::run_operator(scenario, &opts))
+}
+
+fn run_topic(cmd: TopicCommand) -> Result<(), Failure> {
+    use swarm_deploy::tools::{ToolError, topic_echo, topic_hz, topic_list};
+    let secs = |d: f64| {
+        if d.is_finite() && d > 0.0 {
+            Ok(Duration::from_secs_f64(d))
+        } else {
+            Err(bad_input(anyhow::anyhow!("--duration must be > 0")))
+        }
+    };
+    let r = match cmd {
+        TopicCommand::List { domain } => topic_list(&domain),
+        TopicCommand::Echo {
+            topic,
+            domain,
+            count,
+            duration,
+        } => topic_echo(&domain, &topic, count, secs(duration)?),
+        TopicCommand::Hz { topic, domain, duration } => topic_hz(&domain, &topic, secs(duration)?),
+    };
+    r.map_err(|e| match e {
+        ToolError::UnknownTopic(_) | ToolError::EventTopic(_) | ToolError::NotRunning { .. } => bad_input(e),
+        e => e.into(),
+    })
+}
+
+fn run_clean(args: CleanArgs) -> Result<(), Failure> {
+    let report = swarm_runtime::bus::Bus::clean(&args.domain).map_err(bad_input)?;
+    eprintln!("domain {}: {report:?}", args.domain);
     Ok(())
 }
 

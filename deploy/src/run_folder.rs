@@ -2,8 +2,8 @@
 //!
 //! A run streams into `DIR.partial/`: `trajectory.csv` and `events.csv` are
 //! flushed at least once a second, so a crash loses at most the last second.
-//! [`RunFolder::finish`] writes the plots and `summary.json` last and only then
-//! renames `DIR.partial` to `DIR`: a `DIR` always holds a complete run, and a
+//! [`RunFolder::write_outputs`] writes the plots and `summary.json` last, and
+//! only then does [`Claim::commit`] rename `DIR.partial` to `DIR`: a `DIR` always holds a complete run, and a
 //! failed run leaves `DIR.partial/` and no `DIR`. An existing `DIR` (or a
 //! leftover `DIR.partial`) is never touched unless the caller asked to
 //! replace it, and an old `DIR` is replaced only once the new run is complete.
@@ -58,15 +58,13 @@ fn io_err(path: &Path) -> impl FnOnce(io::Error) -> RunFolderError + '_ {
     }
 }
 
-/// A run folder being written.
-pub struct RunFolder {
+/// The claim on an output folder: `DIR.partial/` exists and is ours until
+/// [`Claim::commit`] renames it to `DIR`.
+#[derive(Debug)]
+pub struct Claim {
     dir: PathBuf,
     partial: PathBuf,
     force: bool,
-    trajectory: BufWriter<File>,
-    events: BufWriter<File>,
-    last_flush: Instant,
-    rows: Vec<TraceRow>,
 }
 
 /// The partial folder of `dir`: `DIR.partial`.
@@ -76,9 +74,9 @@ pub fn partial_path(dir: &Path) -> PathBuf {
     dir.with_file_name(name)
 }
 
-impl RunFolder {
-    /// Starts `DIR.partial/` for the run that will become `dir`.
-    pub fn create(dir: &Path, force: bool) -> Result<Self, RunFolderError> {
+impl Claim {
+    /// Creates `DIR.partial/` (and its `logs/`) for the run that will become `dir`.
+    pub fn new(dir: &Path, force: bool) -> Result<Self, RunFolderError> {
         let partial = partial_path(dir);
         if dir.exists() && !force {
             return Err(RunFolderError::Exists(dir.to_path_buf()));
@@ -89,48 +87,29 @@ impl RunFolder {
             }
             fs::remove_dir_all(&partial).map_err(io_err(&partial))?;
         }
-        fs::create_dir_all(&partial).map_err(io_err(&partial))?;
-        let open = |name: &str, header: &str| -> Result<BufWriter<File>, RunFolderError> {
-            let path = partial.join(name);
-            let mut w = BufWriter::new(File::create(&path).map_err(io_err(&path))?);
-            writeln!(w, "{header}").map_err(io_err(&path))?;
-            Ok(w)
-        };
+        let logs = partial.join("logs");
+        fs::create_dir_all(&logs).map_err(io_err(&logs))?;
         Ok(Self {
-            trajectory: open("trajectory.csv", TRAJECTORY_HEADER)?,
-            events: open("events.csv", EVENTS_HEADER)?,
             dir: dir.to_path_buf(),
             partial,
             force,
-            last_flush: Instant::now(),
-            rows: Vec::new(),
         })
     }
 
     /// Where the run is being written.
-    pub fn partial_dir(&self) -> &Path {
+    pub fn partial(&self) -> &Path {
         &self.partial
     }
 
-    /// Writes plots and `summary.json`, then renames the folder to its final
-    /// name. Returns the final path.
-    pub fn finish(
-        mut self,
-        scenario: &Scenario,
-        summary: &impl serde::Serialize,
-        episodes: &[EpisodeSpan],
-        with_plots: bool,
-    ) -> Result<PathBuf, RunFolderError> {
-        self.flush().map_err(io_err(&self.partial))?;
-        if with_plots {
-            plots::write_plots(&self.partial, scenario, &self.rows, episodes)?;
+    /// Renames the complete run to its final name (replacing an old `DIR`
+    /// only if forced) and returns that name.
+    pub fn commit(self) -> Result<PathBuf, RunFolderError> {
+        if !self.partial.join("summary.json").exists() {
+            return Err(RunFolderError::Io {
+                path: self.partial.join("summary.json"),
+                source: io::Error::new(io::ErrorKind::NotFound, "the run wrote no summary"),
+            });
         }
-        let path = self.partial.join("summary.json");
-        let tmp = self.partial.join("summary.json.tmp");
-        let mut text = serde_json::to_string_pretty(summary)?;
-        text.push('\n');
-        fs::write(&tmp, text).map_err(io_err(&tmp))?;
-        fs::rename(&tmp, &path).map_err(io_err(&path))?;
         if self.dir.exists() && self.force {
             let mut old = self.dir.clone().into_os_string();
             old.push(".replaced");
@@ -144,13 +123,73 @@ impl RunFolder {
         }
         Ok(self.dir)
     }
+}
 
-    fn flush(&mut self) -> io::Result<()> {
+/// The streaming writers of a run inside a claimed `DIR.partial/`.
+pub struct RunFolder {
+    partial: PathBuf,
+    trajectory: BufWriter<File>,
+    events: BufWriter<File>,
+    last_flush: Instant,
+    rows: Vec<TraceRow>,
+}
+
+impl RunFolder {
+    /// Opens `trajectory.csv` and `events.csv` in the claimed folder `partial`.
+    pub fn open(partial: &Path) -> Result<Self, RunFolderError> {
+        let open = |name: &str, header: &str| -> Result<BufWriter<File>, RunFolderError> {
+            let path = partial.join(name);
+            let mut w = BufWriter::new(File::create(&path).map_err(io_err(&path))?);
+            writeln!(w, "{header}").map_err(io_err(&path))?;
+            Ok(w)
+        };
+        Ok(Self {
+            trajectory: open("trajectory.csv", TRAJECTORY_HEADER)?,
+            events: open("events.csv", EVENTS_HEADER)?,
+            partial: partial.to_path_buf(),
+            last_flush: Instant::now(),
+            rows: Vec::new(),
+        })
+    }
+
+    /// Where the run is being written.
+    pub fn partial_dir(&self) -> &Path {
+        &self.partial
+    }
+
+    /// Flushes the CSVs and writes the plots and, last, `summary.json`.
+    pub fn write_outputs(
+        mut self,
+        scenario: &Scenario,
+        summary: &impl serde::Serialize,
+        episodes: &[EpisodeSpan],
+        with_plots: bool,
+    ) -> Result<(), RunFolderError> {
+        self.flush().map_err(io_err(&self.partial))?;
+        if with_plots {
+            plots::write_plots(&self.partial, scenario, &self.rows, episodes)?;
+        }
+        write_json(&self.partial.join("summary.json"), summary)
+    }
+
+    /// Writes buffered rows out now.
+    pub fn flush(&mut self) -> io::Result<()> {
         self.trajectory.flush()?;
         self.events.flush()?;
         self.last_flush = Instant::now();
         Ok(())
     }
+}
+
+/// Writes `value` as pretty JSON to `path` atomically (temp file, rename).
+pub fn write_json(path: &Path, value: &impl serde::Serialize) -> Result<(), RunFolderError> {
+    let mut tmp = path.as_os_str().to_os_string();
+    tmp.push(".tmp");
+    let tmp = PathBuf::from(tmp);
+    let mut text = serde_json::to_string_pretty(value)?;
+    text.push('\n');
+    fs::write(&tmp, text).map_err(io_err(&tmp))?;
+    fs::rename(&tmp, path).map_err(io_err(path))
 }
 
 impl Recorder for RunFolder {
@@ -206,11 +245,14 @@ mod tests {
         let tmp = tempfile::tempdir().unwrap();
         let dir = tmp.path().join("run");
         fs::create_dir(&dir).unwrap();
-        assert!(matches!(RunFolder::create(&dir, false), Err(RunFolderError::Exists(_))));
+        assert!(matches!(Claim::new(&dir, false), Err(RunFolderError::Exists(_))));
         fs::create_dir(partial_path(&dir)).unwrap();
         fs::remove_dir(&dir).unwrap();
-        assert!(matches!(RunFolder::create(&dir, false), Err(RunFolderError::PartialExists(_))));
-        assert!(RunFolder::create(&dir, true).is_ok());
+        assert!(matches!(Claim::new(&dir, false), Err(RunFolderError::PartialExists(_))));
+        let claim = Claim::new(&dir, true).unwrap();
+        assert!(claim.partial().join("logs").is_dir());
+        assert!(claim.commit().is_err(), "no summary, no commit");
+        assert!(!dir.exists());
     }
 
     #[test]

@@ -20,12 +20,13 @@ use std::sync::Arc;
 use nalgebra::Vector2;
 use swarm_agents::{CommandOutcome, Robot};
 use swarm_operator::ScriptedPolicy;
-use swarm_runtime::msg::{CommandAction, InterventionCommand, RequestAction, RobotState};
-use swarm_runtime::scenario::{Scenario, distance};
-use swarm_station::episode::{EpisodeEvent, InterventionEpisode};
+use swarm_runtime::msg::{CommandAction, InterventionCommand, InterventionRequest, RobotState};
+use swarm_runtime::scenario::Scenario;
+use swarm_station::episode::InterventionEpisode;
 use swarm_station::threshold::ThresholdError;
 use swarm_station::{MessageCounts, Station, TriggerKind};
 
+use crate::observe::RunObserver;
 use crate::trace::{EpisodeSpan, TraceRow};
 
 /// How to run a simulation.
@@ -145,13 +146,6 @@ pub enum SimError {
     Record(#[from] std::io::Error),
 }
 
-#[derive(Debug, Clone, Copy)]
-struct Distances {
-    obstacle: f64,
-    obstacle_autonomous: f64,
-    robot_autonomous: f64,
-}
-
 /// Runs `scenario` to its horizon; `progress` gets the fraction done.
 pub fn simulate(
     scenario: Arc<Scenario>,
@@ -160,28 +154,19 @@ pub fn simulate(
     progress: &mut dyn FnMut(f64),
 ) -> Result<SimOutcome, SimError> {
     let n = scenario.robot_count();
-    let mut station = Station::new(&scenario, config.trigger, config.seed)?;
+    let mut observer = RunObserver::new(&scenario, Station::new(&scenario, config.trigger, config.seed)?);
     let mut robots: Vec<Robot> = (1..=n as u32)
         .map(|id| Robot::new(scenario.clone(), id, config.seed).expect("ids come from the scenario"))
         .collect();
     let mut policy = ScriptedPolicy::new(&scenario);
-    let obstacles: Vec<[f64; 2]> = scenario.obstacles.iter().map(|o| o.position).collect();
-    let threshold = station.threshold().threshold;
 
     let mut positions: Vec<Vector2<f64>> = Vec::with_capacity(n);
     let mut peers: Vec<Vector2<f64>> = Vec::with_capacity(n);
     let mut states: Vec<RobotState> = Vec::with_capacity(n);
     let mut rows: Vec<TraceRow> = Vec::with_capacity(n);
     let mut events: Vec<EventRow> = Vec::new();
+    let mut requests: Vec<InterventionRequest> = Vec::new();
     let mut commands: Vec<InterventionCommand> = Vec::new();
-    let mut dist = vec![
-        Distances {
-            obstacle: f64::INFINITY,
-            obstacle_autonomous: f64::INFINITY,
-            robot_autonomous: f64::INFINITY,
-        };
-        n
-    ];
     let mut counts = CommandCounts::default();
     let mut sent = 0u64;
 
@@ -192,27 +177,8 @@ pub fn simulate(
         events.clear();
 
         for cmd in commands.drain(..) {
-            let robot = &mut robots[cmd.header.robot as usize - 1];
-            let (kind, detail) = match robot.handle_command(&cmd) {
-                CommandOutcome::Applied => {
-                    counts.applied += 1;
-                    ("command_received", describe_command(&cmd))
-                }
-                CommandOutcome::Duplicate => {
-                    counts.duplicate += 1;
-                    ("command_duplicate", format!("command {}", cmd.command_id))
-                }
-                CommandOutcome::Rejected(why) => {
-                    counts.rejected += 1;
-                    ("command_rejected", format!("command {}: {why}", cmd.command_id))
-                }
-            };
-            events.push(EventRow {
-                t,
-                robot: cmd.header.robot,
-                kind,
-                detail,
-            });
+            let outcome = robots[cmd.header.robot as usize - 1].handle_command(&cmd);
+            events.push(command_event(t, &cmd, &outcome, &mut counts));
         }
 
         positions.clear();
@@ -227,63 +193,17 @@ pub fn simulate(
                     .filter(|&(j, _)| j != i)
                     .map(|(_, p)| *p),
             );
-            let had_goal = robot.goal_reached_at().is_some();
             states.push(robot.step(t, &peers));
             sent += 1;
-            if !had_goal && robot.goal_reached_at().is_some() {
-                events.push(EventRow {
-                    t,
-                    robot: robot.id(),
-                    kind: "goal_reached",
-                    detail: String::new(),
-                });
-            }
         }
 
-        for (i, state) in states.iter().enumerate() {
-            let human = state.human == swarm_runtime::msg::HumanTaskStatus::Running;
-            let d_obst = obstacles
-                .iter()
-                .map(|o| distance(state.position, *o))
-                .fold(f64::INFINITY, f64::min);
-            let d = &mut dist[i];
-            d.obstacle = d.obstacle.min(d_obst);
-            if !human {
-                d.obstacle_autonomous = d.obstacle_autonomous.min(d_obst);
-                let d_robot = positions
-                    .iter()
-                    .enumerate()
-                    .filter(|&(j, _)| j != i)
-                    .map(|(_, p)| (p - Vector2::from(state.position)).norm())
-                    .fold(f64::INFINITY, f64::min);
-                d.robot_autonomous = d.robot_autonomous.min(d_robot);
-            }
-
-            let ingested = station.ingest(state).expect("lockstep samples are valid and in order");
-            rows.push(TraceRow {
-                t,
-                robot: state.header.robot,
-                x: state.position[0],
-                y: state.position[1],
-                vx: state.velocity[0],
-                vy: state.velocity[1],
-                decision_info: ingested.decision_info,
-                threshold,
-                human,
-            });
-            for ev in ingested.events {
-                events.push(episode_event(state.header.robot, t, ev));
-            }
-            for req in ingested.requests {
+        for state in &states {
+            requests.clear();
+            observer
+                .observe(state, &mut rows, &mut events, &mut requests)
+                .expect("lockstep samples are valid and in order");
+            for req in &requests {
                 policy.on_request(req);
-                if req.action == RequestAction::Withdraw {
-                    events.push(EventRow {
-                        t,
-                        robot: req.header.robot,
-                        kind: "request_withdrawn",
-                        detail: format!("episode {}", req.episode),
-                    });
-                }
             }
         }
 
@@ -305,34 +225,35 @@ pub fn simulate(
         }
     }
     progress(1.0);
-
-    let robot_results = station
-        .monitors()
-        .iter()
-        .zip(&robots)
-        .zip(&dist)
-        .map(|((m, r), d)| RobotResult {
-            id: m.id(),
-            episodes: m.episodes().episodes().to_vec(),
-            goal_reached_at: r.goal_reached_at(),
-            min_obstacle_distance: d.obstacle,
-            min_obstacle_distance_autonomous: d.obstacle_autonomous,
-            min_robot_distance_autonomous: d.robot_autonomous,
-            max_decision_info: m.max_decision_info(),
-            hddm_firings: m.hddm_firings().to_vec(),
-            baseline_firings: m.baseline_firings().to_vec(),
-        })
-        .collect();
-    Ok(SimOutcome {
-        threshold: *station.threshold(),
-        robots: robot_results,
-        sent,
-        received: station.counts(),
-        commands: counts,
-    })
+    Ok(observer.outcome(sent, counts))
 }
 
-fn describe_command(cmd: &InterventionCommand) -> String {
+/// The event of a robot's handling of a command; counts it.
+pub fn command_event(t: f64, cmd: &InterventionCommand, outcome: &CommandOutcome, counts: &mut CommandCounts) -> EventRow {
+    let (kind, detail) = match outcome {
+        CommandOutcome::Applied => {
+            counts.applied += 1;
+            ("command_received", describe_command(cmd))
+        }
+        CommandOutcome::Duplicate => {
+            counts.duplicate += 1;
+            ("command_duplicate", format!("command {}", cmd.command_id))
+        }
+        CommandOutcome::Rejected(why) => {
+            counts.rejected += 1;
+            ("command_rejected", format!("command {}: {why}", cmd.command_id))
+        }
+    };
+    EventRow {
+        t,
+        robot: cmd.header.robot,
+        kind,
+        detail,
+    }
+}
+
+/// One line describing a command, for events and logs.
+pub fn describe_command(cmd: &InterventionCommand) -> String {
     match cmd.action {
         CommandAction::Intervene => format!(
             "command {} episode {}: intervene to ({}, {}) gain {} eps {}",
@@ -340,28 +261,5 @@ fn describe_command(cmd: &InterventionCommand) -> String {
         ),
         CommandAction::Supervise => format!("command {} episode {}: supervise", cmd.command_id, cmd.episode),
         CommandAction::Cancel => format!("command {} episode {}: cancel", cmd.command_id, cmd.episode),
-    }
-}
-
-fn episode_event(robot: u32, t: f64, ev: &EpisodeEvent) -> EventRow {
-    let (kind, detail) = match ev {
-        EpisodeEvent::Opened(e) => (
-            "request",
-            format!("episode {}: decision information {:.4} m", e.number, e.decision_info),
-        ),
-        EpisodeEvent::Applied(e) => (
-            "human_task_started",
-            format!("episode {} command {}", e.number, e.command_id.unwrap_or(0)),
-        ),
-        EpisodeEvent::Closed(e) => (
-            "episode_closed",
-            format!("episode {}: {:?}", e.number, e.outcome).to_lowercase(),
-        ),
-    };
-    EventRow {
-        t,
-        robot,
-        kind,
-        detail,
     }
 }

@@ -39,6 +39,51 @@ pub struct Summary {
     pub messages: Messages,
     /// Operator commands.
     pub commands: CommandCounts,
+    /// Latency from the messages' send stamps (multi-process runs only).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub latency: Option<Latency>,
+    /// CPU time of the station process (s; multi-process runs only).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub station_cpu_seconds: Option<f64>,
+}
+
+/// One-way latencies of a multi-process run, from send stamps on one clock.
+#[derive(Debug, Clone, Default, Serialize)]
+pub struct Latency {
+    /// Robot state publish to station receipt.
+    pub agent_to_station: LatencySummary,
+    /// Robot state publish to another robot's receipt.
+    pub agent_to_agent: LatencySummary,
+    /// Operator command publish to robot receipt.
+    pub command: LatencySummary,
+}
+
+/// Percentiles of one latency histogram (µs).
+#[derive(Debug, Clone, Copy, Default, Serialize, PartialEq)]
+pub struct LatencySummary {
+    /// Number of samples.
+    pub samples: u64,
+    /// Median (µs).
+    pub p50_us: u64,
+    /// 99th percentile (µs).
+    pub p99_us: u64,
+    /// Largest (µs).
+    pub max_us: u64,
+}
+
+impl LatencySummary {
+    /// The summary of histogram `h` (recorded in µs).
+    pub fn of(h: &hdrhistogram::Histogram<u64>) -> Self {
+        if h.is_empty() {
+            return Self::default();
+        }
+        Self {
+            samples: h.len(),
+            p50_us: h.value_at_quantile(0.5),
+            p99_us: h.value_at_quantile(0.99),
+            max_us: h.max(),
+        }
+    }
 }
 
 /// One robot's results.
@@ -52,10 +97,10 @@ pub struct RobotSummary {
     pub episodes: Vec<EpisodeSummary>,
     /// When the goal was first within tolerance.
     pub goal_reached_at: Option<f64>,
-    /// Closest approach to an obstacle centre (m).
-    pub min_obstacle_distance: f64,
+    /// Closest approach to an obstacle centre (m); null without obstacles.
+    pub min_obstacle_distance: Option<f64>,
     /// Same, outside human tasks (m).
-    pub min_obstacle_distance_autonomous: f64,
+    pub min_obstacle_distance_autonomous: Option<f64>,
     /// Closest approach to another robot outside human tasks (m); null with one robot.
     pub min_robot_distance_autonomous: Option<f64>,
     /// Largest decision information (m).
@@ -101,14 +146,19 @@ pub struct Messages {
     pub dropped: u64,
 }
 
+/// `None` for the infinite distance of "never near anything".
+fn finite(x: f64) -> Option<f64> {
+    x.is_finite().then_some(x)
+}
+
 impl Summary {
-    /// The summary of a lockstep run.
-    pub fn of_sim(scenario: &Scenario, config: SimConfig, outcome: &SimOutcome) -> Self {
+    /// The summary of a run in `mode` (`sim` or `up`).
+    pub fn new(scenario: &Scenario, mode: &'static str, config: SimConfig, outcome: &SimOutcome) -> Self {
         let r = outcome.received;
         Self {
             schema_version: SCHEMA_VERSION,
             scenario: scenario.name.clone(),
-            mode: "sim",
+            mode,
             seed: config.seed,
             dt: scenario.dt,
             horizon: scenario.horizon,
@@ -132,12 +182,9 @@ impl Summary {
                         })
                         .collect(),
                     goal_reached_at: rr.goal_reached_at,
-                    min_obstacle_distance: rr.min_obstacle_distance,
-                    min_obstacle_distance_autonomous: rr.min_obstacle_distance_autonomous,
-                    min_robot_distance_autonomous: rr
-                        .min_robot_distance_autonomous
-                        .is_finite()
-                        .then_some(rr.min_robot_distance_autonomous),
+                    min_obstacle_distance: finite(rr.min_obstacle_distance),
+                    min_obstacle_distance_autonomous: finite(rr.min_obstacle_distance_autonomous),
+                    min_robot_distance_autonomous: finite(rr.min_robot_distance_autonomous),
                     max_decision_info: rr.max_decision_info,
                     trigger_times: TriggerTimes {
                         hddm: rr.hddm_firings.clone(),
@@ -152,6 +199,8 @@ impl Summary {
                 dropped: r.stale + r.malformed + r.unknown_robot,
             },
             commands: outcome.commands,
+            latency: None,
+            station_cpu_seconds: None,
         }
     }
 }

@@ -5,12 +5,21 @@
 //! field by field across hosts. Every message carries a [`Header`]: robot id
 //! (1-based), sequence number, the sim time of the sample, and the wall-clock
 //! send time used for latency measurements.
+//!
+//! On one host the structs travel through iceoryx2 shared memory as they
+//! are ([`ZeroCopySend`]); each carries a versioned iceoryx2 type name
+//! (`swarm.<Type>.v1`) which iceoryx2 compares, together with size and
+//! alignment, when a process opens a service, so two builds that disagree
+//! about a message fail loudly instead of misreading bytes. Change a
+//! message's layout or meaning => bump its version.
 
+use iceoryx2::prelude::ZeroCopySend;
 use serde::{Deserialize, Serialize};
 
 /// Common header of every message.
 #[repr(C)]
-#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize, ZeroCopySend)]
+#[type_name("swarm.Header.v1")]
 pub struct Header {
     /// Robot the message is about, 1-based.
     pub robot: u32,
@@ -42,7 +51,8 @@ pub enum HumanTaskStatus {
 
 /// A robot's state, published every control step.
 #[repr(C)]
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, ZeroCopySend)]
+#[type_name("swarm.RobotState.v1")]
 pub struct RobotState {
     /// Header; `t` is the sim time at which `position` was measured.
     pub header: Header,
@@ -73,7 +83,8 @@ pub enum RequestAction {
 
 /// The station asks for a human decision about one robot.
 #[repr(C)]
-#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize, ZeroCopySend)]
+#[type_name("swarm.InterventionRequest.v1")]
 pub struct InterventionRequest {
     /// Header; `t` is the sim time of the sample that crossed the threshold.
     pub header: Header,
@@ -104,7 +115,8 @@ pub enum CommandAction {
 
 /// The operator's answer to a request.
 #[repr(C)]
-#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize, ZeroCopySend)]
+#[type_name("swarm.InterventionCommand.v1")]
 pub struct InterventionCommand {
     /// Header; `robot` is the robot the command is for, `t` the sim time it was decided.
     pub header: Header,
@@ -122,4 +134,266 @@ pub struct InterventionCommand {
     pub eps: f64,
     /// Abort the task after this many seconds; 0 or less means never.
     pub timeout: f64,
+}
+
+/// How a robot handled a command.
+#[repr(u8)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+pub enum AckOutcome {
+    /// The command was applied.
+    #[default]
+    Applied = 0,
+    /// The command id was seen before (a re-send); nothing changed.
+    Duplicate = 1,
+    /// The command was refused; `reason` says why.
+    Rejected = 2,
+}
+
+/// Capacity of [`CommandAck::reason`] in bytes.
+pub const ACK_REASON_LEN: usize = 120;
+
+/// A robot's answer to an [`InterventionCommand`], so the sender can stop
+/// re-sending it (and measure the command's one-way latency).
+#[repr(C)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, ZeroCopySend)]
+#[type_name("swarm.CommandAck.v1")]
+pub struct CommandAck {
+    /// Header; `robot` is the acknowledging robot, `t` its sim time when it handled the command.
+    pub header: Header,
+    /// Id of the acknowledged command.
+    pub command_id: u64,
+    /// The command's `header.sent_ns` (wall clock, ns), echoed back.
+    pub command_sent_ns: u64,
+    /// Wall-clock time (ns) the robot received the command.
+    pub received_ns: u64,
+    /// What the robot did with it.
+    pub outcome: AckOutcome,
+    /// Free text (UTF-8, zero padded); read it with [`CommandAck::reason_str`].
+    #[serde(with = "reason_text")]
+    pub reason: [u8; ACK_REASON_LEN],
+}
+
+impl CommandAck {
+    /// The ack of `command`, received at `received_ns`, with `reason`
+    /// copied in, truncated to [`ACK_REASON_LEN`] bytes on a char boundary
+    /// (so the stored text is always valid UTF-8).
+    pub fn new(
+        header: Header,
+        command: &InterventionCommand,
+        outcome: AckOutcome,
+        received_ns: u64,
+        reason: &str,
+    ) -> Self {
+        Self {
+            header,
+            command_id: command.command_id,
+            command_sent_ns: command.header.sent_ns,
+            received_ns,
+            outcome,
+            reason: reason_text::pack(reason),
+        }
+    }
+
+    /// The reason text, up to the first zero byte. Bytes that are not valid
+    /// UTF-8 (a misbehaving peer) end the text instead of panicking.
+    pub fn reason_str(&self) -> &str {
+        reason_text::unpack(&self.reason)
+    }
+
+    /// Replaces the reason, truncated as in [`CommandAck::new`].
+    pub fn set_reason(&mut self, reason: &str) {
+        self.reason = reason_text::pack(reason);
+    }
+}
+
+impl Default for CommandAck {
+    fn default() -> Self {
+        Self {
+            header: Header::default(),
+            command_id: 0,
+            command_sent_ns: 0,
+            received_ns: 0,
+            outcome: AckOutcome::Applied,
+            reason: [0; ACK_REASON_LEN],
+        }
+    }
+}
+
+/// serde for the fixed reason buffer: a string on the wire (serde derives
+/// stop at arrays of 32), the zero-padded array in memory.
+mod reason_text {
+    use super::ACK_REASON_LEN;
+    use serde::{Deserialize, Deserializer, Serializer};
+
+    pub(super) fn pack(text: &str) -> [u8; ACK_REASON_LEN] {
+        let mut end = text.len().min(ACK_REASON_LEN);
+        while !text.is_char_boundary(end) {
+            end -= 1;
+        }
+        let mut out = [0u8; ACK_REASON_LEN];
+        out[..end].copy_from_slice(&text.as_bytes()[..end]);
+        out
+    }
+
+    pub(super) fn unpack(bytes: &[u8; ACK_REASON_LEN]) -> &str {
+        let len = bytes.iter().position(|&b| b == 0).unwrap_or(ACK_REASON_LEN);
+        match std::str::from_utf8(&bytes[..len]) {
+            Ok(text) => text,
+            Err(e) => std::str::from_utf8(&bytes[..e.valid_up_to()]).unwrap_or_default(),
+        }
+    }
+
+    pub(super) fn serialize<S: Serializer>(
+        bytes: &[u8; ACK_REASON_LEN],
+        serializer: S,
+    ) -> Result<S::Ok, S::Error> {
+        serializer.serialize_str(unpack(bytes))
+    }
+
+    pub(super) fn deserialize<'de, D: Deserializer<'de>>(
+        deserializer: D,
+    ) -> Result<[u8; ACK_REASON_LEN], D::Error> {
+        let text = String::deserialize(deserializer)?;
+        Ok(pack(&text))
+    }
+}
+
+/// Most robots [`StationStatus::lost_mask`] can describe.
+pub const STATUS_MAX_ROBOTS: u32 = 256;
+
+/// The station's periodic summary (also its heartbeat).
+#[repr(C)]
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize, ZeroCopySend)]
+#[type_name("swarm.StationStatus.v1")]
+pub struct StationStatus {
+    /// Header; `robot` is 0 (the station), `t` the latest sim time it has seen.
+    pub header: Header,
+    /// Robots the station watches.
+    pub robot_count: u32,
+    /// State samples received so far, all robots.
+    pub received: u64,
+    /// Sequence gaps seen so far (samples missed), all robots.
+    pub gaps: u64,
+    /// Bit `id - 1` set: robot `id` is currently considered lost.
+    pub lost_mask: [u64; 4],
+    /// The run's common start instant (wall clock, ns since the Unix epoch); 0 if none.
+    pub start_ns: u64,
+}
+
+impl StationStatus {
+    /// Whether robot `robot` (1-based) is marked lost; false outside 1..=256.
+    pub fn is_lost(&self, robot: u32) -> bool {
+        match Self::bit(robot) {
+            Some((word, bit)) => self.lost_mask[word] & bit != 0,
+            None => false,
+        }
+    }
+
+    /// Marks robot `robot` (1-based) lost or back; ignored outside 1..=256.
+    pub fn set_lost(&mut self, robot: u32, lost: bool) {
+        if let Some((word, bit)) = Self::bit(robot) {
+            if lost {
+                self.lost_mask[word] |= bit;
+            } else {
+                self.lost_mask[word] &= !bit;
+            }
+        }
+    }
+
+    fn bit(robot: u32) -> Option<(usize, u64)> {
+        if robot == 0 || robot > STATUS_MAX_ROBOTS {
+            return None;
+        }
+        let index = robot - 1;
+        Some(((index / 64) as usize, 1u64 << (index % 64)))
+    }
+}
+
+/// `ZeroCopySend` for the fieldless `#[repr(u8)]` enums. The derive insists
+/// on `#[repr(C)]`, which conflicts with `#[repr(u8)]` on fieldless enums
+/// (rustc E0566), so the impls are written out.
+macro_rules! zero_copy_enum {
+    ($($ty:ty => $name:literal),* $(,)?) => {$(
+        // SAFETY: a fieldless `#[repr(u8)]` enum is one byte with a fixed
+        // layout, holds no pointers, references or handles, and is the same
+        // in every process of one build; the versioned type name makes
+        // iceoryx2 refuse peers whose definition differs.
+        #[allow(unsafe_code)]
+        unsafe impl ZeroCopySend for $ty {
+            unsafe fn type_name() -> &'static str {
+                $name
+            }
+        }
+    )*};
+}
+
+zero_copy_enum! {
+    HumanTaskStatus => "swarm.HumanTaskStatus.v1",
+    RequestAction => "swarm.RequestAction.v1",
+    CommandAction => "swarm.CommandAction.v1",
+    AckOutcome => "swarm.AckOutcome.v1",
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn ack_reason_truncates_on_char_boundary() {
+        // 119 ASCII bytes then a 2-byte char: the char does not fit and is dropped.
+        let text = format!("{}é", "a".repeat(119));
+        let cmd = InterventionCommand {
+            command_id: 7,
+            header: Header {
+                sent_ns: 99,
+                ..Header::default()
+            },
+            ..Default::default()
+        };
+        let ack = CommandAck::new(Header::default(), &cmd, AckOutcome::Rejected, 100, &text);
+        assert_eq!(ack.reason_str(), "a".repeat(119));
+        assert_eq!(
+            (ack.command_id, ack.command_sent_ns, ack.received_ns),
+            (7, 99, 100)
+        );
+        let mut short = CommandAck::default();
+        short.set_reason("busy: née");
+        assert_eq!(short.reason_str(), "busy: née");
+    }
+
+    #[test]
+    fn ack_reason_survives_garbage() {
+        let mut ack = CommandAck::default();
+        ack.set_reason("ok");
+        ack.reason[2] = 0xff;
+        assert_eq!(ack.reason_str(), "ok");
+    }
+
+    #[test]
+    fn ack_serde_round_trip() {
+        let mut ack = CommandAck {
+            command_id: 3,
+            outcome: AckOutcome::Duplicate,
+            ..Default::default()
+        };
+        ack.set_reason("seen");
+        let json = serde_json::to_string(&ack).unwrap();
+        assert!(json.contains("\"seen\""), "{json}");
+        let back: CommandAck = serde_json::from_str(&json).unwrap();
+        assert_eq!(back, ack);
+    }
+
+    #[test]
+    fn status_lost_mask() {
+        let mut status = StationStatus::default();
+        status.set_lost(1, true);
+        status.set_lost(65, true);
+        status.set_lost(256, true);
+        status.set_lost(257, true);
+        assert!(status.is_lost(1) && status.is_lost(65) && status.is_lost(256));
+        assert!(!status.is_lost(2) && !status.is_lost(0) && !status.is_lost(257));
+        assert_eq!(status.lost_mask, [1, 1, 0, 1 << 63]);
+        status.set_lost(65, false);
+        assert!(!status.is_lost(65));
+    }
 }

@@ -162,3 +162,24 @@ fn same_seed_same_run_other_seed_other_wind() {
     assert_eq!(a, run("b", "5"), "same seed must give the same trajectory");
     assert_ne!(a, run("c", "6"), "another seed must change the wind");
 }
+
+#[test]
+fn inter_robot_avoidance_keeps_the_safe_distance_head_on() {
+    // Two robots swap places on nearly the same line with a 3 m safe distance.
+    let tmp = tempfile::tempdir().unwrap();
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/headon.toml");
+    let s = sim(&path, &tmp.path().join("run"), &["--trigger", "none", "--no-plots"]);
+    for id in [1, 2] {
+        let r = robot(&s, id);
+        let d = f(&r["min_robot_distance_autonomous"]);
+        assert!(d >= 0.95 * 3.0, "robot {id} came within {d} m");
+        assert!(!r["goal_reached_at"].is_null(), "robot {id} never got past the other");
+        assert!(r["min_obstacle_distance"].is_null(), "no obstacles: null, not a number");
+    }
+    // Without the task they would pass 0.5 m apart.
+    let text = fs::read_to_string(&path).unwrap().replace("[inter_robot]\nsafety_distance = 3.0\ngain = 2.0\n", "");
+    let free = tmp.path().join("free.toml");
+    fs::write(&free, text).unwrap();
+    let s = sim(&free, &tmp.path().join("free"), &["--trigger", "none", "--no-plots"]);
+    assert!(f(&robot(&s, 1)["min_robot_distance_autonomous"]) < 1.0);
+}
