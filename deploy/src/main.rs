@@ -113,6 +113,10 @@ struct DeployArgs {
 
 impl DeployArgs {
     fn load(&self) -> Result<(Arc<Scenario>, u64), Failure> {
+        // Each peer connection costs descriptors (about 400 per robot at 64 robots).
+        if let Err(e) = swarm_runtime::bus::raise_fd_limit() {
+            tracing::warn!("cannot raise the open-file limit: {e}");
+        }
         let scenario = Scenario::load(&self.scenario).map_err(bad_input)?;
         let valid = |c: char| c.is_ascii_alphanumeric() || c == '_' || c == '-';
         if self.domain.is_empty() || self.domain.len() > 32 || !self.domain.chars().all(valid) {

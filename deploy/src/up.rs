@@ -163,7 +163,7 @@ impl Drop for DomainLock {
 
 /// Wall time all processes get to open their services before the start.
 fn setup_time(robots: usize) -> Duration {
-    Duration::from_millis(1500 + 60 * robots as u64)
+    Duration::from_millis(1500 + 100 * robots as u64)
 }
 
 /// Runs the deployment; returns the final run folder.

@@ -9,6 +9,10 @@ use std::path::Path;
 use serde_json::Value;
 use swarm_tests::{episodes, robot, scenario, sim};
 
+/// The window for the intervention start (s); not 2 pi.
+#[allow(clippy::approx_constant)]
+const ON_WINDOW: std::ops::RangeInclusive<f64> = 6.18..=6.28;
+
 fn f(v: &Value) -> f64 {
     v.as_f64().unwrap_or_else(|| panic!("{v} is not a number"))
 }
@@ -30,7 +34,7 @@ fn paper_scenario_reproduces_the_papers_timeline() {
     let eps = episodes(r2);
     assert_eq!(eps.len(), 1, "robot 2 episodes: {eps:?}");
     let (on, applied, off) = (f(&eps[0]["on"]), f(&eps[0]["applied_at"]), f(&eps[0]["off"]));
-    assert!((6.18..=6.28).contains(&on), "on at {on}");
+    assert!(ON_WINDOW.contains(&on), "on at {on}");
     assert!((9.3..=9.5).contains(&off), "off at {off}");
     assert!(applied >= on && applied <= on + 0.011, "applied_at {applied}");
     let goal = f(&r2["goal_reached_at"]);
@@ -83,7 +87,7 @@ fn without_intervention_robot_2_stays_stuck() {
     assert!(episodes(r2).is_empty());
     // The HDDM still watched: it would have fired at the same instant.
     let hddm = r2["trigger_times"]["hddm"].as_array().unwrap();
-    assert!((6.18..=6.28).contains(&f(&hddm[0])));
+    assert!(ON_WINDOW.contains(&f(&hddm[0])));
     for id in [1, 3] {
         assert!(!robot(&s, id)["goal_reached_at"].is_null());
     }

@@ -382,3 +382,41 @@ fn bad_deployments_are_refused_before_anything_starts() {
     let o = swarm(&["up", paper.to_str().unwrap(), "--out", out.to_str().unwrap(), "--domain", "no/slash"]);
     assert_eq!(o.status.code(), Some(2), "{}", String::from_utf8_lossy(&o.stderr));
 }
+
+/// A generated scenario: `n` robots in lanes 0.4 m apart, no obstacles.
+fn swarm_scenario(n: usize, horizon: f64, inter_robot: bool) -> String {
+    let mut s = format!(
+        "name = \"swarm{n}\"\ndt = 0.01\nhorizon = {horizon}\narena = {{ min = [0.0, 0.0], max = [40.0, 40.0] }}\n\
+         [control]\nsafety_distance = 1.5\nlambda_move = 1.0\nv_max = 1.0\nlambda_avoid = 2.0\nlambda_human = 1.0\n\
+         kappa = 2.0\ngoal_tolerance = 0.05\nsensor_range = 4.0\n"
+    );
+    if inter_robot {
+        s.push_str("[inter_robot]\nsafety_distance = 0.3\ngain = 2.0\n");
+    }
+    for i in 0..n {
+        let y = 0.5 + 0.4 * i as f64;
+        s.push_str(&format!("[[robots]]\nstart = [1.0, {y}]\ngoal = [39.0, {y}]\n"));
+    }
+    s.push_str("[hddm]\ndrift = 1.0\nsigma = 1.2\nc1 = 1.0\nc2 = 60.0\np0 = 0.1\n[baseline]\nspeed_below = 0.05\ndwell = 0.5\n");
+    s
+}
+
+#[test]
+fn sixty_four_agents_every_sample_accounted_for() {
+    let _g = serial();
+    let tmp = tempfile::tempdir().unwrap();
+    let d = domain("s64");
+    let path = tmp.path().join("swarm64.toml");
+    fs::write(&path, swarm_scenario(64, 10.0, false)).unwrap();
+    let s = up_ok(&path, &tmp.path().join("run"), &d, &["--no-plots"]);
+    let m = &s["messages"];
+    let (sent, received, gaps) = (f(&m["sent"]), f(&m["received"]), f(&m["gaps"]));
+    assert_eq!(sent, 64.0 * 1000.0, "every agent published every step");
+    assert_eq!(received + gaps, sent, "received + gaps = sent");
+    assert!(gaps <= 0.001 * sent, "lost {gaps} of {sent}");
+    let cpu = f(&s["station_cpu_seconds"]);
+    assert!(cpu > 0.0, "station CPU time reported: {cpu}");
+    assert_eq!(s["processes"].as_array().unwrap().len(), 66);
+    eprintln!("64 agents: received {received}, gaps {gaps}, station CPU {cpu:.2} s, overruns {}", s["overruns"]);
+    assert_clean(&d);
+}
