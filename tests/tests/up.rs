@@ -420,3 +420,113 @@ fn sixty_four_agents_every_sample_accounted_for() {
     eprintln!("64 agents: received {received}, gaps {gaps}, station CPU {cpu:.2} s, overruns {}", s["overruns"]);
     assert_clean(&d);
 }
+
+#[test]
+fn topic_tools_inspect_a_running_deployment() {
+    let _g = serial();
+    let tmp = tempfile::tempdir().unwrap();
+    let d = domain("tools");
+    let paper = scenario("paper");
+    let out = tmp.path().join("run");
+    let mut up = Up::start(&[paper.to_str().unwrap(), "--out", out.to_str().unwrap(), "--domain", &d, "--speed", "2", "--no-plots"]);
+    up.wait_for("t = ", Duration::from_secs(30));
+
+    let o = swarm(&["topic", "list", "--domain", &d]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let list = String::from_utf8_lossy(&o.stdout).to_string();
+    for t in ["swarm/paper/robot/1/state", "swarm/paper/robot/3/command", "swarm/paper/station/request"] {
+        assert!(list.lines().any(|l| l == t), "`{t}` not listed: {list}");
+    }
+
+    let o = swarm(&["topic", "echo", "swarm/paper/robot/2/state", "--domain", &d, "--count", "5", "--duration", "10"]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let lines: Vec<Value> = String::from_utf8_lossy(&o.stdout)
+        .lines()
+        .map(|l| serde_json::from_str(l).expect("one JSON message per line"))
+        .collect();
+    assert_eq!(lines.len(), 5);
+    assert!(lines.iter().all(|m| m["header"]["robot"] == 2));
+
+    let o = swarm(&["topic", "hz", "swarm/paper/robot/1/state", "--domain", &d, "--duration", "2.5"]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let text = String::from_utf8_lossy(&o.stdout).to_string();
+    let rate: f64 = text
+        .lines()
+        .last()
+        .and_then(|l| l.split(": ").nth(1))
+        .and_then(|r| r.split(' ').next())
+        .and_then(|r| r.parse().ok())
+        .unwrap_or_else(|| panic!("no rate in {text}"));
+    // 100 Hz at speed 2: 200 Hz, with generous bounds for a loaded VM.
+    assert!((100.0..=300.0).contains(&rate), "rate {rate} Hz");
+
+    let o = swarm(&["topic", "echo", "swarm/paper/robot/9/state", "--domain", &d, "--count", "1"]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("is the deployment running?"));
+
+    let (code, stderr) = up.finish(Duration::from_secs(60));
+    assert_eq!(code, Some(0), "{stderr}");
+    let o = swarm(&["clean", "--domain", &d]);
+    assert!(o.status.success());
+    assert_clean(&d);
+}
+
+#[test]
+fn a_person_answers_at_the_console() {
+    let _g = serial();
+    let tmp = tempfile::tempdir().unwrap();
+    let d = domain("console");
+    let paper = scenario("paper");
+    let out = tmp.path().join("run");
+    let mut child = Command::new(swarm_bin())
+        .args(["up", paper.to_str().unwrap(), "--out", out.to_str().unwrap(), "--domain", &d, "--speed", "5", "--no-plots", "--interactive"])
+        .stdin(Stdio::piped())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap();
+    let mut stdin = child.stdin.take().unwrap();
+    let stdout = BufReader::new(child.stdout.take().unwrap());
+    let (tx, rx) = std::sync::mpsc::channel();
+    std::thread::spawn(move || {
+        for l in stdout.lines().map_while(Result::ok) {
+            let _ = tx.send(l);
+        }
+    });
+    let mut seen = Vec::new();
+    let mut expect = |needle: &str| {
+        let until = Instant::now() + Duration::from_secs(40);
+        while Instant::now() < until {
+            if let Ok(l) = rx.recv_timeout(Duration::from_millis(100)) {
+                seen.push(l.clone());
+                if l.contains(needle) {
+                    return l;
+                }
+            }
+        }
+        panic!("console never printed `{needle}`: {seen:#?}");
+    };
+    use std::io::Write as _;
+    let request = expect("REQUEST robot 2");
+    assert!(request.contains("threshold 3.002") && request.contains("position ("), "{request}");
+    writeln!(stdin, "intervene 13 8").unwrap();
+    expect("not a waypoint");
+    writeln!(stdin, "accept").unwrap();
+    expect("robot 2 applied command");
+    drop(stdin);
+    let until = Instant::now() + Duration::from_secs(60);
+    let status = loop {
+        if let Some(s) = child.try_wait().unwrap() {
+            break s;
+        }
+        assert!(Instant::now() < until, "swarm up --interactive did not finish");
+        std::thread::sleep(Duration::from_millis(100));
+    };
+    assert!(status.success());
+    let s = summary(&out);
+    let eps = episodes(robot(&s, 2));
+    assert_eq!(eps.len(), 1);
+    assert_eq!(eps[0]["outcome"], "completed");
+    assert!(!robot(&s, 2)["goal_reached_at"].is_null());
+    assert_clean(&d);
+}
