@@ -116,6 +116,8 @@ pub struct EpisodeSummary {
     pub on: f64,
     /// Human task started (s).
     pub applied_at: Option<f64>,
+    /// Request to human task, `applied_at - on` (s): the command's latency in sim time.
+    pub command_latency: Option<f64>,
     /// Episode closed (s).
     pub off: Option<f64>,
     /// How it ended.
@@ -176,6 +178,7 @@ impl Summary {
                         .map(|e| EpisodeSummary {
                             on: e.on,
                             applied_at: e.applied_at,
+                            command_latency: e.applied_at.map(|a| a - e.on),
                             off: e.off,
                             outcome: e.outcome,
                             decision_info: e.decision_info,

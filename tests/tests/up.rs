@@ -530,3 +530,61 @@ fn a_person_answers_at_the_console() {
     assert!(!robot(&s, 2)["goal_reached_at"].is_null());
     assert_clean(&d);
 }
+
+#[test]
+fn an_agent_alone_keeps_controlling_itself() {
+    // No station, no operator: the robot still runs its whole horizon.
+    let _g = serial();
+    let tmp = tempfile::tempdir().unwrap();
+    let d = domain("alone");
+    let stats = tmp.path().join("agent-1.json");
+    let o = swarm(&[
+        "agent",
+        scenario("paper").to_str().unwrap(),
+        "--robot",
+        "1",
+        "--domain",
+        &d,
+        "--speed",
+        "20",
+        "--stats",
+        stats.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let v: Value = serde_json::from_str(&fs::read_to_string(&stats).unwrap()).unwrap();
+    assert_eq!(v["published"], 3000);
+    assert!(f(&v["goal_reached_at"]) > 17.0, "{v}");
+    let o = swarm(&["clean", "--domain", &d]);
+    assert!(o.status.success());
+    assert_clean(&d);
+}
+
+#[test]
+fn a_stalled_agent_is_reported_lost_then_back() {
+    let _g = serial();
+    let tmp = tempfile::tempdir().unwrap();
+    let d = domain("stall");
+    let out = tmp.path().join("run");
+    let paper = scenario("paper");
+    let mut up = Up::start(&[paper.to_str().unwrap(), "--out", out.to_str().unwrap(), "--domain", &d, "--speed", "5", "--no-plots"]);
+    let pid = pid_in(&up.wait_for("started agent (robot 1", Duration::from_secs(30)));
+    up.wait_for("t = ", Duration::from_secs(30));
+    Command::new("kill").args(["-STOP", &pid.to_string()]).status().unwrap();
+    std::thread::sleep(Duration::from_millis(1500));
+    Command::new("kill").args(["-CONT", &pid.to_string()]).status().unwrap();
+    let (code, stderr) = up.finish(Duration::from_secs(60));
+    assert_eq!(code, Some(0), "{stderr}");
+    let events = fs::read_to_string(out.join("events.csv")).unwrap();
+    let kinds: Vec<&str> = events
+        .lines()
+        .filter(|l| l.split(',').nth(1) == Some("1"))
+        .filter_map(|l| l.split(',').nth(2))
+        .filter(|k| k.starts_with("robot_"))
+        .collect();
+    assert_eq!(kinds, ["robot_lost", "robot_back"], "{events}");
+    let s = summary(&out);
+    // The late agent caught up: it still published every step.
+    assert_eq!(s["agents"][0]["published"], 3000);
+    assert!(f(&s["agents"][0]["overruns"]) >= 1.0);
+    assert_clean(&d);
+}
