@@ -1240,65 +1240,7 @@ mod tests {
     use super::*;
 
     /// The paper's scenario (deploy/scenarios/paper.toml).
-    const PAPER: &str = r#"
-name = "paper"
-dt = 0.01
-horizon = 30.0
-arena = { min = [0.0, 0.0], max = [30.0, 20.0] }
-
-[control]
-safety_distance = 1.5
-lambda_move = 1.0
-v_max = 1.0
-lambda_avoid = 2.0
-lambda_human = 1.0
-kappa = 2.0
-activation = "stacked"
-goal_tolerance = 0.05
-sensor_range = 4.0
-priority = ["obstacles", "robots", "target"]
-
-[[obstacles]]
-position = [13.0, 10.5]
-[[obstacles]]
-position = [13.0, 8.0]
-[[obstacles]]
-position = [17.0, 14.3]
-[[obstacles]]
-position = [19.0, 3.2]
-
-[[robots]]
-start = [8.78, 13.5]
-goal = [24.0, 13.5]
-preset_speed = 1.0
-[[robots]]
-start = [8.78, 10.24]
-goal = [24.0, 10.24]
-preset_speed = 1.0
-[[robots]]
-start = [8.78, 4.0]
-goal = [24.0, 4.0]
-preset_speed = 1.0
-
-[hddm]
-drift = 1.0
-sigma = 1.2
-c1 = 1.0
-c2 = 60.0
-p0 = 0.1
-sigma_noise = 0.0
-
-[baseline]
-speed_below = 0.05
-dwell = 0.5
-
-[operator]
-reaction_delay = 0.0
-[[operator.tasks]]
-robot = 2
-waypoint = [14.0, 9.0]
-eps = 0.075
-"#;
+    const PAPER: &str = include_str!("../scenarios/paper.toml");
 
     fn paper() -> Scenario {
         Scenario::parse(PAPER, Path::new("test.toml")).expect("test scenario parses")
