@@ -9,7 +9,8 @@
 //!   may not contain, so no domain's prefix is a prefix of another's (`a`
 //!   vs. `a_b`), and it never matches iceoryx2's default `iox2_`.
 //! * **Identical service settings everywhere.** Every process opens a topic
-//!   with `open_or_create` and the settings of [`ServiceSettings::for_topic`],
+//!   with `open_or_create` and the settings of [`ServiceSettings::for_topic`]
+//!   (benchmark streams: [`ServiceSettings::for_bench`]),
 //!   which depend only on the topic and [`BusConfig::robots`]; whichever
 //!   process comes first creates the service. iceoryx2 accepts an existing
 //!   service whose limits are at least the requested ones, so a deployment
@@ -18,7 +19,10 @@
 //!   of [`crate::msg`] with versioned iceoryx2 type names; a process of a
 //!   build whose message differs gets [`BusError::IncompatibleType`].
 //! * **Zero copy, no serialization.** [`Publisher::publish`] loans a slot in
-//!   shared memory, writes the struct into it and sends the offset.
+//!   shared memory, writes the struct into it and sends the offset;
+//!   [`Publisher::publish_in_place`] builds the message in the slot itself
+//!   and [`Subscriber::try_recv_with`] reads it there (large messages never
+//!   touch the stack).
 //! * **Bounded start-up.** Opening a service retries transient failures
 //!   (a peer is creating or removing it) for [`DEFAULT_OPEN_TIMEOUT`].
 //! * **Clean shutdown.** The iceoryx2 node catches SIGINT/SIGTERM (from
@@ -58,7 +62,7 @@ use iceoryx2::service::builder::publish_subscribe::{
 };
 
 use crate::msg::{CommandAck, InterventionCommand, InterventionRequest, RobotState, StationStatus};
-use crate::topic::Topic;
+use crate::topic::{BenchTopic, Topic};
 
 type Ipc = ipc::Service;
 
@@ -70,6 +74,10 @@ pub const DEFAULT_OPEN_TIMEOUT: Duration = Duration::from_secs(10);
 /// termination signal is noticed within this time even when the kernel
 /// delivers it to another thread (whose wake-up does not end our sleep).
 const SIGNAL_POLL: Duration = Duration::from_millis(100);
+
+/// [`Listener::wait`] asks the node about signals at least this often
+/// while events keep arriving.
+const SIGNAL_RECHECK: Duration = Duration::from_millis(10);
 
 /// Pause between two attempts to open a service.
 const RETRY_PAUSE: Duration = Duration::from_millis(20);
@@ -195,6 +203,63 @@ impl ServiceSettings {
                 history: 0,
             },
         }
+    }
+}
+
+impl ServiceSettings {
+    /// The settings of a benchmark stream (`swarm bench latency` only):
+    /// one sender, one receiver, at most one sample in flight (buffer 2);
+    /// 4 nodes (each process has one); no history, the benchmark says hello
+    /// until answered.
+    pub fn for_bench(topic: &BenchTopic) -> Self {
+        Self {
+            max_senders: 1,
+            max_receivers: 1,
+            max_nodes: 4,
+            buffer: if topic.is_event() { 0 } else { 2 },
+            history: 0,
+        }
+    }
+}
+
+/// What the bus can open: a deployment [`Topic`] or a [`BenchTopic`].
+/// Gives the service name, the kind and the settings; sealed.
+pub trait BusTopic: sealed::Sealed {
+    /// The service name in the namespace of `swarm`.
+    fn path(&self, swarm: &str) -> String;
+    /// Whether it is an event (notifier/listener).
+    fn is_event(&self) -> bool;
+    /// Its service settings for a swarm of `robots`.
+    fn settings(&self, robots: usize) -> ServiceSettings;
+}
+
+mod sealed {
+    pub trait Sealed {}
+    impl Sealed for crate::topic::Topic {}
+    impl Sealed for crate::topic::BenchTopic {}
+}
+
+impl BusTopic for Topic {
+    fn path(&self, swarm: &str) -> String {
+        Topic::path(self, swarm)
+    }
+    fn is_event(&self) -> bool {
+        Topic::is_event(self)
+    }
+    fn settings(&self, robots: usize) -> ServiceSettings {
+        ServiceSettings::for_topic(self, robots)
+    }
+}
+
+impl BusTopic for BenchTopic {
+    fn path(&self, swarm: &str) -> String {
+        BenchTopic::path(self, swarm)
+    }
+    fn is_event(&self) -> bool {
+        BenchTopic::is_event(self)
+    }
+    fn settings(&self, _robots: usize) -> ServiceSettings {
+        ServiceSettings::for_bench(self)
     }
 }
 
@@ -518,7 +583,7 @@ impl Bus {
     }
 
     /// A publisher of `T` on `topic`.
-    pub fn publisher<T: Message>(&self, topic: &Topic) -> Result<Publisher<T>, BusError> {
+    pub fn publisher<T: Message>(&self, topic: &impl BusTopic) -> Result<Publisher<T>, BusError> {
         let path = self.check_kind(topic, false)?;
         let service = self.open_pubsub::<T>(topic, &path)?;
         let port = self.with_cleanup_retry(&path, "publisher", || {
@@ -537,7 +602,7 @@ impl Bus {
 
     /// A subscriber of `T` on `topic`; it receives the topic's history
     /// once a publisher updates its connections.
-    pub fn subscriber<T: Message>(&self, topic: &Topic) -> Result<Subscriber<T>, BusError> {
+    pub fn subscriber<T: Message>(&self, topic: &impl BusTopic) -> Result<Subscriber<T>, BusError> {
         let path = self.check_kind(topic, false)?;
         let service = self.open_pubsub::<T>(topic, &path)?;
         let port = self.with_cleanup_retry(&path, "subscriber", || {
@@ -555,7 +620,7 @@ impl Bus {
     }
 
     /// A notifier on the event `topic`.
-    pub fn notifier(&self, topic: &Topic) -> Result<Notifier, BusError> {
+    pub fn notifier(&self, topic: &impl BusTopic) -> Result<Notifier, BusError> {
         let path = self.check_kind(topic, true)?;
         let service = self.open_event(topic, &path)?;
         let port = self.with_cleanup_retry(&path, "notifier", || {
@@ -573,7 +638,7 @@ impl Bus {
     }
 
     /// A listener on the event `topic`.
-    pub fn listener(&self, topic: &Topic) -> Result<Listener, BusError> {
+    pub fn listener(&self, topic: &impl BusTopic) -> Result<Listener, BusError> {
         let path = self.check_kind(topic, true)?;
         let service = self.open_event(topic, &path)?;
         let port = self.with_cleanup_retry(&path, "listener", || {
@@ -586,6 +651,7 @@ impl Bus {
             port,
             _service: service,
             node: Rc::clone(&self.node),
+            last_signal_poll: std::cell::Cell::new(Instant::now()),
             path,
             domain: self.config.domain.clone(),
         })
@@ -691,7 +757,7 @@ impl Bus {
         Ok(report)
     }
 
-    fn check_kind(&self, topic: &Topic, event: bool) -> Result<String, BusError> {
+    fn check_kind(&self, topic: &dyn BusTopic, event: bool) -> Result<String, BusError> {
         let path = topic.path(&self.config.swarm);
         if topic.is_event() != event {
             return Err(BusError::InvalidName {
@@ -787,12 +853,12 @@ impl Bus {
 
     fn open_pubsub<T: Message>(
         &self,
-        topic: &Topic,
+        topic: &dyn BusTopic,
         path: &str,
     ) -> Result<iceoryx2::service::port_factory::publish_subscribe::PortFactory<Ipc, T, ()>, BusError>
     {
         let name = self.service_name(path)?;
-        let s = ServiceSettings::for_topic(topic, self.config.robots);
+        let s = topic.settings(self.config.robots);
         let domain = &self.config.domain;
         self.retry(path, || {
             self.node
@@ -812,11 +878,11 @@ impl Bus {
 
     fn open_event(
         &self,
-        topic: &Topic,
+        topic: &dyn BusTopic,
         path: &str,
     ) -> Result<iceoryx2::service::port_factory::event::PortFactory<Ipc>, BusError> {
         let name = self.service_name(path)?;
-        let s = ServiceSettings::for_topic(topic, self.config.robots);
+        let s = topic.settings(self.config.robots);
         let domain = &self.config.domain;
         self.retry(path, || {
             self.node
@@ -1039,6 +1105,36 @@ impl<T: Message> Publisher<T> {
         Ok(())
     }
 
+    /// Like [`Publisher::publish_with`], but never builds a `T` outside
+    /// shared memory: the loaned slot is default-initialised in place
+    /// (iceoryx2's [`PlacementDefault`], field by field) and `fill` then
+    /// edits it there. For large messages (a 1 MiB payload must not pass
+    /// through the stack); the cost is one in-place default write of `T`.
+    pub fn publish_in_place(&self, fill: impl FnOnce(&mut T)) -> Result<(), BusError>
+    where
+        T: PlacementDefault,
+    {
+        let mut sample = self
+            .port
+            .loan_uninit()
+            .map_err(|e| self.err("publish", e))?;
+        let slot = sample.payload_mut().as_mut_ptr();
+        // SAFETY: `slot` points at the freshly loaned, not yet initialised
+        // payload of this sample, which iceoryx2 allocates with the size and
+        // alignment of `T`; that is exactly what `placement_default`
+        // requires. Afterwards every field of the payload is initialised
+        // (the derive initialises each field recursively), so
+        // `assume_init` is sound.
+        #[allow(unsafe_code)]
+        let mut sample = unsafe {
+            T::placement_default(slot);
+            sample.assume_init()
+        };
+        fill(sample.payload_mut());
+        sample.send().map_err(|e| self.err("publish", e))?;
+        Ok(())
+    }
+
     /// Connects subscribers that appeared since the last call and delivers
     /// the history to them. `publish` does this too; a publisher that
     /// publishes rarely (status, requests) should call this every loop
@@ -1097,6 +1193,17 @@ impl<T: Message> Subscriber<T> {
             }
         }
         Ok(count)
+    }
+
+    /// Hands the oldest queued sample, borrowed straight from shared
+    /// memory, to `f` and returns its result; `None` if the queue is empty.
+    /// Zero copy, one sample: the receive path of large messages.
+    pub fn try_recv_with<R>(&self, f: impl FnOnce(&T) -> R) -> Result<Option<R>, BusError> {
+        Ok(self
+            .port
+            .receive()
+            .map_err(|e| self.err(e))?
+            .map(|sample| f(sample.payload())))
     }
 
     /// The oldest queued sample, copied out, if any.
@@ -1165,6 +1272,8 @@ pub struct Listener {
     port: iceoryx2::port::listener::Listener<Ipc>,
     _service: iceoryx2::service::port_factory::event::PortFactory<Ipc>,
     node: Rc<Node<Ipc>>,
+    /// When [`Listener::wait`] last asked the node about signals.
+    last_signal_poll: std::cell::Cell<Instant>,
     path: String,
     domain: String,
 }
@@ -1186,12 +1295,15 @@ impl Listener {
     /// kernel tick (4 ms here); this wait never blocks for a zero or tiny
     /// timeout, and blocks in slices of at most 100 ms to notice signals.
     pub fn wait(&self, timeout: Duration) -> Result<bool, BusError> {
-        let deadline = Instant::now() + timeout;
+        // One clock read per pass: on a fast event loop each costs ~40 ns.
+        let mut now = Instant::now();
+        let deadline = now + timeout;
+        let mut woken_without_event = false;
         loop {
-            if poll_termination(&self.node) {
+            if self.terminated(woken_without_event, now) {
                 return Err(BusError::Terminated);
             }
-            let remaining = deadline.saturating_duration_since(Instant::now());
+            let remaining = deadline.saturating_duration_since(now);
             if remaining < Duration::from_micros(1) {
                 return self.try_wait();
             }
@@ -1201,10 +1313,29 @@ impl Listener {
                 Duration::from_micros(remaining.min(SIGNAL_POLL).as_nanos().div_ceil(1000) as u64);
             match self.port.timed_wait(|_| {}, slice) {
                 Ok(n) if n > 0 => return Ok(true),
-                Ok(_) | Err(ListenerWaitError::InterruptSignal) => {}
+                // A timeout or EINTR (perhaps the signal): ask the node now.
+                Ok(_) | Err(ListenerWaitError::InterruptSignal) => woken_without_event = true,
                 Err(e) => return Err(self.err(e)),
             }
+            now = Instant::now();
         }
+    }
+
+    /// Whether a termination signal arrived. Asking the node costs a
+    /// syscall (iceoryx2 checks its flag around a `nanosleep(0)`), ~0.3 µs
+    /// on every wake-up of a fast event loop; so ask it only after a wait
+    /// ended without an event, or when [`SIGNAL_RECHECK`] has passed since
+    /// the last time (a stream of events must not hide a signal). The
+    /// latched flag is read every time.
+    fn terminated(&self, force: bool, now: Instant) -> bool {
+        if TERMINATED.load(Ordering::Relaxed) {
+            return true;
+        }
+        if !force && now.saturating_duration_since(self.last_signal_poll.get()) < SIGNAL_RECHECK {
+            return false;
+        }
+        self.last_signal_poll.set(now);
+        poll_termination(&self.node)
     }
 
     /// Drains pending notifications without blocking; `true` if any.

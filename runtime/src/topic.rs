@@ -6,6 +6,11 @@
 //! scenarios never share a stream. [`Topic::parse`] is the exact inverse of
 //! [`Topic::path`] (for `swarm topic echo TOPIC`): for every topic `t` with
 //! a robot id >= 1, `Topic::parse(s, &t.path(s)) == Some(t)`.
+//!
+//! [`BenchTopic`] names the streams of `swarm bench latency` apart from
+//! [`Topic`] (a deployment never uses them, and code that matches on every
+//! deployment topic need not know them): `swarm/<swarm>/bench/<bytes>/...`,
+//! with the same inverse law for payload sizes >= 1.
 
 use std::fmt;
 
@@ -125,6 +130,67 @@ impl Topic {
     }
 }
 
+/// A stream of `swarm bench latency`, per message size in bytes (>= 1):
+/// pings from the initiator, pongs from the echoer, and an event per
+/// direction for the event path.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum BenchTopic {
+    /// Pings (initiator to echoer).
+    Ping(u32),
+    /// Pongs (echoer to initiator).
+    Pong(u32),
+    /// Event: a ping was sent.
+    PingWake(u32),
+    /// Event: a pong was sent.
+    PongWake(u32),
+}
+
+impl BenchTopic {
+    /// `swarm/<swarm>/bench/<bytes>/ping`, `.../pong`, `.../ping-wake`,
+    /// `.../pong-wake`.
+    pub fn path(&self, swarm: &str) -> String {
+        match self {
+            BenchTopic::Ping(n) => format!("swarm/{swarm}/bench/{n}/ping"),
+            BenchTopic::Pong(n) => format!("swarm/{swarm}/bench/{n}/pong"),
+            BenchTopic::PingWake(n) => format!("swarm/{swarm}/bench/{n}/ping-wake"),
+            BenchTopic::PongWake(n) => format!("swarm/{swarm}/bench/{n}/pong-wake"),
+        }
+    }
+
+    /// The inverse of [`BenchTopic::path`]; `None` for any other string.
+    pub fn parse(swarm: &str, path: &str) -> Option<BenchTopic> {
+        let rest = path
+            .strip_prefix("swarm/")?
+            .strip_prefix(swarm)?
+            .strip_prefix("/bench/")?;
+        let (n, stream) = rest.split_once('/')?;
+        // Canonical decimal only, so parse stays the inverse of path.
+        if n.is_empty() || n.starts_with('0') || !n.bytes().all(|b| b.is_ascii_digit()) {
+            return None;
+        }
+        let n: u32 = n.parse().ok()?;
+        match stream {
+            "ping" => Some(BenchTopic::Ping(n)),
+            "pong" => Some(BenchTopic::Pong(n)),
+            "ping-wake" => Some(BenchTopic::PingWake(n)),
+            "pong-wake" => Some(BenchTopic::PongWake(n)),
+            _ => None,
+        }
+    }
+
+    /// Whether it is an event (notifier/listener).
+    pub fn is_event(&self) -> bool {
+        matches!(self, BenchTopic::PingWake(_) | BenchTopic::PongWake(_))
+    }
+
+    /// The message size in bytes.
+    pub fn payload(&self) -> u32 {
+        match self {
+            BenchTopic::Ping(n) | BenchTopic::Pong(n) | BenchTopic::PingWake(n) | BenchTopic::PongWake(n) => *n,
+        }
+    }
+}
+
 impl fmt::Display for Topic {
     /// The path relative to the swarm, e.g. `robot/3/state`.
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
@@ -153,6 +219,40 @@ mod tests {
         assert_eq!(Topic::StationWake.path("p"), "swarm/p/station/wake");
         assert_eq!(Topic::OperatorWake.path("p"), "swarm/p/operator/wake");
         assert_eq!(Topic::RobotState(3).to_string(), "robot/3/state");
+    }
+
+    #[test]
+    fn bench_topics_round_trip() {
+        for n in [1, 64, 1024, 65536, 1048576, u32::MAX] {
+            for topic in [
+                BenchTopic::Ping(n),
+                BenchTopic::Pong(n),
+                BenchTopic::PingWake(n),
+                BenchTopic::PongWake(n),
+            ] {
+                assert_eq!(BenchTopic::parse("bench", &topic.path("bench")), Some(topic));
+                assert_eq!(BenchTopic::parse("other", &topic.path("bench")), None);
+                assert_eq!(Topic::parse("bench", &topic.path("bench")), None);
+                assert_eq!(topic.payload(), n);
+            }
+            assert!(!BenchTopic::Ping(n).is_event() && !BenchTopic::Pong(n).is_event());
+            assert!(BenchTopic::PingWake(n).is_event() && BenchTopic::PongWake(n).is_event());
+        }
+        assert_eq!(BenchTopic::Ping(64).path("b"), "swarm/b/bench/64/ping");
+        assert_eq!(BenchTopic::PongWake(1).path("b"), "swarm/b/bench/1/pong-wake");
+        for bad in [
+            "swarm/b/bench/0/ping",
+            "swarm/b/bench/064/ping",
+            "swarm/b/bench/+64/ping",
+            "swarm/b/bench/x/ping",
+            "swarm/b/bench/64/wake",
+            "swarm/b/bench/64/ping/x",
+            "swarm/b/bench/64",
+            "swarm/b/bench/4294967296/ping",
+            "swarm/b/robot/1/state",
+        ] {
+            assert_eq!(BenchTopic::parse("b", bad), None, "{bad}");
+        }
     }
 
     #[test]
