@@ -5,6 +5,7 @@
 
 pub mod bus;
 pub mod clock;
+pub mod deployment;
 pub mod msg;
 pub mod scenario;
 pub mod seed;

@@ -1,0 +1,110 @@
+//! A peer that publishes garbage on a robot's key: the bridge counts and
+//! drops it, keeps forwarding valid messages, and nothing crashes. All
+//! traffic stays on 127.0.0.1; the iceoryx2 side uses its own domain.
+
+use std::path::Path;
+use std::time::{Duration, Instant};
+
+use swarm_bridge::envelope::{Payload, WIRE_VERSION, encode};
+use swarm_bridge::{BridgeOptions, run_bridge};
+use swarm_runtime::Scenario;
+use swarm_runtime::bus::{Bus, BusConfig};
+use swarm_runtime::clock::now_ns;
+use swarm_runtime::deployment::{Deployment, ZenohEndpoints, ZenohMode};
+use swarm_runtime::msg::{Header, RobotState};
+use swarm_runtime::topic::Topic;
+use zenoh::Wait;
+
+fn free_port() -> u16 {
+    std::net::TcpListener::bind("127.0.0.1:0").unwrap().local_addr().unwrap().port()
+}
+
+#[test]
+fn garbage_on_a_robot_key_is_counted_and_dropped() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
+    let scenario = Scenario::load(&root.join("deploy/scenarios/paper.toml")).unwrap();
+    let port = free_port();
+    let tmp = tempfile::tempdir().unwrap();
+    let manifest = tmp.path().join("hosts.toml");
+    std::fs::write(
+        &manifest,
+        format!(
+            "[[hosts]]\nname = \"robots\"\naddress = \"127.0.0.1\"\nrobots = [1, 2, 3]\n\
+             zenoh = {{ mode = \"client\", connect = [\"tcp/127.0.0.1:{port}\"] }}\n\
+             [[hosts]]\nname = \"station\"\naddress = \"127.0.0.1\"\nstation = true\noperator = true\n\
+             zenoh = {{ mode = \"router\", listen = [\"tcp/127.0.0.1:{port}\"] }}\n"
+        ),
+    )
+    .unwrap();
+    let deployment = Deployment::load(&manifest, 3).unwrap();
+    let domain = format!("g{}", std::process::id());
+    let until = now_ns() + 6_000_000_000;
+    let opts = BridgeOptions {
+        host: "station".into(),
+        domain: domain.clone(),
+        lease: Duration::from_secs(1),
+        stats: None,
+        until_ns: Some(until),
+    };
+    let (sc, dep) = (scenario.clone(), deployment.clone());
+    let bridge = std::thread::spawn(move || run_bridge(&sc, &dep, &opts).map_err(|e| e.to_string()));
+
+    // The station host's iceoryx2 side: what the bridge injects.
+    let bus = Bus::open(&BusConfig::new(&domain, "paper", 3), "test-station").unwrap();
+    let states = bus.subscriber::<RobotState>(&Topic::RobotState(1)).unwrap();
+
+    // A misbehaving peer on robot 1's key.
+    let peer = swarm_bridge::remote::open(
+        &ZenohEndpoints {
+            mode: ZenohMode::Client,
+            listen: vec![],
+            connect: vec![format!("tcp/127.0.0.1:{port}")],
+        },
+        Duration::from_secs(1),
+        Duration::from_secs(10),
+        &|| false,
+    )
+    .unwrap();
+    let key = Topic::RobotState(1).path("paper");
+    let mut good = Vec::new();
+    let state = RobotState {
+        header: Header {
+            robot: 1,
+            seq: 0,
+            t: 0.5,
+            sent_ns: 1,
+        },
+        position: [1.0, 2.0],
+        velocity: [0.0, 0.0],
+        human: Default::default(),
+        goal_reached: false,
+        command_id: 0,
+        human_since: f64::NAN,
+    };
+    encode("robots", &Payload::RobotState(state), &mut good);
+    let mut wrong_robot = Vec::new();
+    let mut other = state;
+    other.header.robot = 2;
+    encode("robots", &Payload::RobotState(other), &mut wrong_robot);
+
+    let mut received = 0;
+    let deadline = Instant::now() + Duration::from_secs(5);
+    while Instant::now() < deadline && received == 0 {
+        for garbage in [vec![], vec![WIRE_VERSION + 1, 0, 0], vec![WIRE_VERSION, 0xff, 0xff, 0xff, 0xff], wrong_robot.clone()] {
+            peer.put(key.clone(), garbage).wait().unwrap();
+        }
+        peer.put(key.clone(), good.clone()).wait().unwrap();
+        std::thread::sleep(Duration::from_millis(100));
+        received += states.drain(|s| assert_eq!(s.position, [1.0, 2.0])).unwrap();
+    }
+    assert!(received >= 1, "the valid message never came through");
+    let _ = peer.close().wait();
+    let stats = bridge.join().unwrap().expect("bridge ran to its end");
+    assert!(stats.malformed >= 2, "{stats:?}");
+    assert!(stats.version_mismatch >= 1, "{stats:?}");
+    assert!(stats.wrong_topic >= 1, "{stats:?}");
+    assert!(stats.received.get("state").copied().unwrap_or(0) >= 1, "{stats:?}");
+    drop(states);
+    drop(bus);
+    Bus::clean(&domain).unwrap();
+}

@@ -1,0 +1,241 @@
+//! Deployment manifests: which host runs which robots, the station and the
+//! operator, and how the hosts' bridges reach each other over zenoh.
+//!
+//! [`Deployment::load`] guarantees a usable manifest: host names unique and
+//! valid, every robot on exactly one host, exactly one station host (which
+//! also runs the operator unless another host does), and zenoh endpoints that
+//! obey the network rule (DESIGN §4): explicit `tcp/<ipv4>:<port>` only,
+//! never a wildcard address, and never a default listen.
+
+use std::collections::BTreeSet;
+use std::net::{Ipv4Addr, SocketAddrV4};
+use std::path::{Path, PathBuf};
+
+use serde::{Deserialize, Serialize};
+
+/// The zenoh role of a host's bridge.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum ZenohMode {
+    /// Routes for the clients that connect to it (a known host).
+    Router,
+    /// Talks to the peers it connects to or that connect to it.
+    Peer,
+    /// Connects to a router only.
+    Client,
+}
+
+/// One host's zenoh endpoints.
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ZenohEndpoints {
+    /// Router, peer or client.
+    pub mode: ZenohMode,
+    /// Where this host listens, e.g. `tcp/10.77.0.3:7447`.
+    #[serde(default)]
+    pub listen: Vec<String>,
+    /// Where this host connects to.
+    #[serde(default)]
+    pub connect: Vec<String>,
+}
+
+/// One host of a deployment.
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct HostConfig {
+    /// Name, e.g. `hostA` (letters, digits, `_`, `-`; at most 24).
+    pub name: String,
+    /// The host's address (informational; endpoints carry the real ones).
+    pub address: String,
+    /// Robot ids (1-based) that run here.
+    #[serde(default)]
+    pub robots: Vec<u32>,
+    /// Whether the station runs here.
+    #[serde(default)]
+    pub station: bool,
+    /// Whether the operator runs here.
+    #[serde(default)]
+    pub operator: bool,
+    /// The bridge's zenoh endpoints.
+    pub zenoh: ZenohEndpoints,
+}
+
+/// A validated deployment manifest.
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Deployment {
+    /// Free text.
+    #[serde(default)]
+    pub description: String,
+    /// Hosts.
+    pub hosts: Vec<HostConfig>,
+}
+
+/// A manifest that cannot be used, with the file and field to fix.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[error("{}: {field}: {message}", file.display())]
+pub struct DeploymentError {
+    /// The manifest file.
+    pub file: PathBuf,
+    /// The offending field.
+    pub field: String,
+    /// What is wrong.
+    pub message: String,
+}
+
+impl Deployment {
+    /// Reads and validates a manifest; `robots` is the scenario's robot count.
+    pub fn load(path: &Path, robots: usize) -> Result<Self, DeploymentError> {
+        let err = |field: &str, message: String| DeploymentError {
+            file: path.to_path_buf(),
+            field: field.to_string(),
+            message,
+        };
+        let text = std::fs::read_to_string(path).map_err(|e| err("", format!("cannot read the file: {e}")))?;
+        let d: Deployment = toml::from_str(&text).map_err(|e| err("", e.message().replace('\n', " ")))?;
+        d.validate(robots).map_err(|(f, m)| err(&f, m))?;
+        Ok(d)
+    }
+
+    /// The host called `name`.
+    pub fn host(&self, name: &str) -> Option<&HostConfig> {
+        self.hosts.iter().find(|h| h.name == name)
+    }
+
+    /// The host that runs robot `id`.
+    pub fn host_of_robot(&self, id: u32) -> Option<&HostConfig> {
+        self.hosts.iter().find(|h| h.robots.contains(&id))
+    }
+
+    /// The station's host.
+    pub fn station_host(&self) -> &HostConfig {
+        self.hosts.iter().find(|h| h.station).expect("validated: one station host")
+    }
+
+    /// The operator's host.
+    pub fn operator_host(&self) -> &HostConfig {
+        self.hosts.iter().find(|h| h.operator).expect("validated: one operator host")
+    }
+
+    fn validate(&self, robots: usize) -> Result<(), (String, String)> {
+        if self.hosts.is_empty() {
+            return Err(("hosts".into(), "at least one host is needed".into()));
+        }
+        let mut names = BTreeSet::new();
+        let mut seen = BTreeSet::new();
+        for (i, h) in self.hosts.iter().enumerate() {
+            let f = |name: &str| format!("hosts[{i}].{name}");
+            let valid = |c: char| c.is_ascii_alphanumeric() || c == '_' || c == '-';
+            if h.name.is_empty() || h.name.len() > 24 || !h.name.chars().all(valid) {
+                return Err((f("name"), format!("`{}`: use 1 to 24 letters, digits, `_` or `-`", h.name)));
+            }
+            if !names.insert(h.name.as_str()) {
+                return Err((f("name"), format!("`{}` is used twice", h.name)));
+            }
+            for &r in &h.robots {
+                if r == 0 || r as usize > robots {
+                    return Err((f("robots"), format!("robot {r} does not exist (the scenario has 1..={robots})")));
+                }
+                if !seen.insert(r) {
+                    return Err((f("robots"), format!("robot {r} runs on two hosts")));
+                }
+            }
+            for (kind, list) in [("listen", &h.zenoh.listen), ("connect", &h.zenoh.connect)] {
+                for (j, e) in list.iter().enumerate() {
+                    check_endpoint(e).map_err(|m| (format!("hosts[{i}].zenoh.{kind}[{j}]"), m))?;
+                }
+            }
+            if h.zenoh.listen.is_empty() && h.zenoh.connect.is_empty() && self.hosts.len() > 1 {
+                return Err((f("zenoh"), "gives neither listen nor connect endpoints: this host could reach nobody".into()));
+            }
+            if h.zenoh.mode == ZenohMode::Client && h.zenoh.connect.is_empty() {
+                return Err((f("zenoh.connect"), "a client needs a router to connect to".into()));
+            }
+        }
+        if let Some(missing) = (1..=robots as u32).find(|r| !seen.contains(r)) {
+            return Err(("hosts".into(), format!("robot {missing} runs on no host")));
+        }
+        for (role, count) in [
+            ("station", self.hosts.iter().filter(|h| h.station).count()),
+            ("operator", self.hosts.iter().filter(|h| h.operator).count()),
+        ] {
+            if count != 1 {
+                return Err(("hosts".into(), format!("exactly one host must run the {role} ({count} do)")));
+            }
+        }
+        Ok(())
+    }
+}
+
+/// Checks an endpoint against the network rule: `tcp/<ipv4>:<port>`, no
+/// wildcard, no port 0 (a listener must be findable).
+pub fn check_endpoint(e: &str) -> Result<SocketAddrV4, String> {
+    let addr = e
+        .strip_prefix("tcp/")
+        .ok_or_else(|| format!("`{e}`: only tcp/<ipv4>:<port> endpoints are allowed"))?;
+    let sock: SocketAddrV4 = addr
+        .parse()
+        .map_err(|_| format!("`{e}`: not an IPv4 address and port, e.g. tcp/127.0.0.1:7447"))?;
+    if sock.ip().is_unspecified() || *sock.ip() == Ipv4Addr::BROADCAST || sock.ip().is_multicast() {
+        return Err(format!("`{e}`: wildcard, broadcast and multicast addresses are not allowed: name the interface's address"));
+    }
+    if sock.port() == 0 {
+        return Err(format!("`{e}`: give an explicit port"));
+    }
+    Ok(sock)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn write(text: &str) -> (tempfile::TempDir, PathBuf) {
+        let dir = tempfile::tempdir().unwrap();
+        let p = dir.path().join("hosts.toml");
+        std::fs::write(&p, text).unwrap();
+        (dir, p)
+    }
+
+    const GOOD: &str = r#"
+[[hosts]]
+name = "hostA"
+address = "10.77.0.1"
+robots = [1, 2]
+zenoh = { mode = "client", connect = ["tcp/10.77.0.3:7447"] }
+[[hosts]]
+name = "hostC"
+address = "10.77.0.3"
+robots = [3]
+station = true
+operator = true
+zenoh = { mode = "router", listen = ["tcp/10.77.0.3:7447"] }
+"#;
+
+    #[test]
+    fn a_good_manifest_loads() {
+        let (_d, p) = write(GOOD);
+        let d = Deployment::load(&p, 3).unwrap();
+        assert_eq!(d.host_of_robot(2).unwrap().name, "hostA");
+        assert_eq!(d.station_host().name, "hostC");
+    }
+
+    #[test]
+    fn the_network_rule_is_enforced() {
+        for bad in ["tcp/0.0.0.0:7447", "tcp/[::]:7447", "udp/10.0.0.1:7447", "tcp/10.0.0.1:0", "tcp/224.0.0.1:7447"] {
+            assert!(check_endpoint(bad).is_err(), "{bad} accepted");
+        }
+        let (_d, p) = write(&GOOD.replace("tcp/10.77.0.3:7447\"] }\n[[hosts]]", "tcp/0.0.0.0:7447\"] }\n[[hosts]]"));
+        let e = Deployment::load(&p, 3).unwrap_err();
+        assert_eq!(e.field, "hosts[0].zenoh.connect[0]");
+    }
+
+    #[test]
+    fn robots_must_be_placed_exactly_once() {
+        let (_d, p) = write(&GOOD.replace("robots = [3]", "robots = [2]"));
+        assert!(Deployment::load(&p, 3).unwrap_err().message.contains("two hosts"));
+        let (_d, p) = write(&GOOD.replace("robots = [3]", "robots = []"));
+        assert!(Deployment::load(&p, 3).unwrap_err().message.contains("robot 3 runs on no host"));
+        let (_d, p) = write(GOOD);
+        assert!(Deployment::load(&p, 2).unwrap_err().message.contains("does not exist"));
+    }
+}
