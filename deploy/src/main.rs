@@ -17,7 +17,8 @@ use swarm_deploy::roles::agent::AgentOptions;
 use swarm_deploy::roles::operator::OperatorOptions;
 use swarm_deploy::roles::station::StationOptions;
 use swarm_deploy::run_folder::{Claim, RunFolder, RunFolderError};
-use swarm_deploy::up::{UpError, UpOptions, up};
+use swarm_deploy::up::{MultiHost, UpError, UpOptions, up};
+use swarm_runtime::deployment::Deployment;
 use swarm_deploy::sim::{SimConfig, simulate};
 use swarm_deploy::summary::Summary;
 use swarm_runtime::Scenario;
@@ -85,6 +86,15 @@ enum Command {
         `[ROBOT] supervise`, `[ROBOT] cancel`, `list`, `help`. Commands are re-sent until the \
         robot acknowledges them.")]
     Operator(OperatorArgs),
+    /// The host bridge: carries a multi-host deployment's topics between this host's iceoryx2 and zenoh.
+    #[command(long_about = "Forward the topics of a multi-host deployment between this host's \
+        iceoryx2 bus and zenoh: robot states and acks leave the robot's host, commands leave the \
+        operator's host, requests leave the station's host, each tagged with its origin host and \
+        never sent back to it. zenoh uses only the manifest's explicit tcp endpoints, with \
+        multicast scouting off. Normally started by `swarm up --deployment FILE --host NAME`; run \
+        one per host.\n\nExample: swarm bridge deploy/scenarios/paper.toml --deployment \
+        deploy/hosts/local.toml --host station --domain st")]
+    Bridge(BridgeArgs),
     /// Inspect a running deployment's topics: list, echo, hz.
     #[command(subcommand)]
     Topic(TopicCommand),
@@ -93,6 +103,23 @@ enum Command {
         files in /dev/shm and /tmp/iceoryx2) that a crashed deployment of DOMAIN left behind. \
         Safe while nothing of that domain runs.\n\nExample: swarm clean --domain default")]
     Clean(CleanArgs),
+    /// Benchmarks: on-host latency against raw iceoryx2, and a deployment's latency and CPU cost.
+    #[command(subcommand)]
+    Bench(swarm_deploy::bench::BenchCommand),
+    /// Monte-Carlo study of the triggers on randomized variants of the paper scenario.
+    #[command(long_about = "Run a study: randomized one-robot variants of the paper scenario \
+        (obstacle pair spacing and placement, lateral offset, preset speed, gains, the sigma that \
+        designs the threshold, wind) plus never-stuck controls (one obstacle or none). Ground \
+        truth comes from each trial's no-intervention counterfactual: stuck from the first time \
+        the robot is within 1 cm of where it finally rests short of its goal. Every trigger \
+        (hddm, hddm-0.1, hddm-0.5 with decision noise, baseline) runs with the scripted operator \
+        and is scored on detection rate, false-alarm rate, detection delay and completion; the \
+        HDDM threshold and the baseline dwell are swept for the trade-off plot. Uses --jobs \
+        threads; results depend only on --seed and --trials.\n\nWrites DIR.partial/ and renames \
+        it to DIR: eval.json (= summary.json), sweep.json, trials.csv, delay_histograms.png, \
+        tradeoff.png; prints the table as markdown on stdout.\n\n\
+        Example: swarm eval --family local-minima --trials 1000 --seed 1 --out runs/eval")]
+    Eval(EvalArgs),
 }
 
 /// Options every process of a deployment shares.
@@ -158,6 +185,30 @@ struct UpArgs {
     /// Test hook: pass `ROBOT:ARG` to that agent (e.g. 2:--drop-first-commands=1).
     #[arg(long, hide = true, value_name = "ROBOT:ARG")]
     agent_arg: Vec<String>,
+    /// Across hosts: the deployment manifest (deploy/hosts/*.toml); start only --host's share and its bridge.
+    #[arg(long, value_name = "FILE", requires = "host")]
+    deployment: Option<PathBuf>,
+    /// This host's name in the manifest.
+    #[arg(long, value_name = "NAME", requires = "deployment")]
+    host: Option<String>,
+}
+
+#[derive(Args)]
+struct BridgeArgs {
+    #[command(flatten)]
+    deploy: DeployArgs,
+    /// The deployment manifest.
+    #[arg(long, value_name = "FILE")]
+    deployment: PathBuf,
+    /// This host's name in the manifest.
+    #[arg(long, value_name = "NAME")]
+    host: String,
+    /// zenoh transport lease in ms: a link silent this long is declared dead.
+    #[arg(long, default_value_t = 1000)]
+    lease_ms: u64,
+    /// Write the bridge's counters (JSON) here at exit.
+    #[arg(long, value_name = "FILE")]
+    stats: Option<PathBuf>,
 }
 
 #[derive(Args)]
@@ -341,7 +392,10 @@ fn main() -> ExitCode {
         Command::Station(args) => run_station(args),
         Command::Operator(args) => run_operator(args),
         Command::Topic(cmd) => run_topic(cmd),
+        Command::Bridge(args) => run_bridge(args),
         Command::Clean(args) => run_clean(args),
+        Command::Bench(cmd) => swarm_deploy::bench::run(cmd).map_err(|e| if e.is_bad_input() { bad_input(e) } else { e.into() }),
+        Command::Eval(args) => run_eval(args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
@@ -429,6 +483,15 @@ fn run_up(args: UpArgs) -> Result<(), Failure> {
         interactive: args.interactive,
         plots: !args.no_plots,
         agent_extra,
+        multi_host: match (&args.deployment, &args.host) {
+            (Some(path), Some(host)) => Some(MultiHost {
+                path: std::fs::canonicalize(path)?,
+                deployment: load_deployment(path, host, &scenario)?,
+                host: host.clone(),
+            }),
+            _ => None,
+        },
+        start_ns: args.deploy.start_at,
     };
     let started = Instant::now();
     let dir = up(&scenario, &opts).map_err(|e| match e {
@@ -546,6 +609,36 @@ fn run_topic(cmd: TopicCommand) -> Result<(), Failure> {
     })
 }
 
+fn load_deployment(path: &std::path::Path, host: &str, scenario: &Scenario) -> Result<Deployment, Failure> {
+    let d = Deployment::load(path, scenario.robot_count()).map_err(bad_input)?;
+    if d.host(host).is_none() {
+        let names: Vec<&str> = d.hosts.iter().map(|h| h.name.as_str()).collect();
+        return Err(bad_input(anyhow::anyhow!(
+            "--host {host}: {} has hosts {}",
+            path.display(),
+            names.join(", ")
+        )));
+    }
+    Ok(d)
+}
+
+fn run_bridge(args: BridgeArgs) -> Result<(), Failure> {
+    let (scenario, _) = args.deploy.load()?;
+    let deployment = load_deployment(&args.deployment, &args.host, &scenario)?;
+    let opts = swarm_bridge::BridgeOptions {
+        host: args.host,
+        domain: args.deploy.domain.clone(),
+        lease: Duration::from_millis(args.lease_ms.max(100)),
+        stats: args.stats,
+        until_ns: None,
+    };
+    swarm_bridge::run_bridge(&scenario, &deployment, &opts).map_err(|e| match e {
+        swarm_bridge::BridgeError::Remote(_) | swarm_bridge::BridgeError::UnknownHost(_) => bad_input(e),
+        e => e.into(),
+    })?;
+    Ok(())
+}
+
 fn run_clean(args: CleanArgs) -> Result<(), Failure> {
     let report = swarm_runtime::bus::Bus::clean(&args.domain).map_err(bad_input)?;
     eprintln!("domain {}: {report:?}", args.domain);
@@ -632,4 +725,67 @@ impl Progress {
             eprintln!();
         }
     }
+}
+
+#[derive(Args)]
+struct EvalArgs {
+    /// Variant family: local-minima.
+    #[arg(long, value_parser = |s: &str| s.parse::<swarm_deploy::eval::Family>())]
+    family: swarm_deploy::eval::Family,
+    /// Number of trials, >= 1.
+    #[arg(long, default_value_t = 1000)]
+    trials: u32,
+    /// Study seed: every trial's variant and run seed derive from it.
+    #[arg(long, default_value_t = 0)]
+    seed: u64,
+    /// Output folder; must not exist unless --force.
+    #[arg(long, value_name = "DIR")]
+    out: PathBuf,
+    /// Worker threads, >= 1 (default: every core).
+    #[arg(long)]
+    jobs: Option<usize>,
+    /// Replace DIR if it exists (only once the new study is complete).
+    #[arg(long)]
+    force: bool,
+    /// Skip the PNG plots.
+    #[arg(long)]
+    no_plots: bool,
+}
+
+fn run_eval(args: EvalArgs) -> Result<(), Failure> {
+    use swarm_deploy::eval::{StudyConfig, markdown_table, run_study, write_outputs};
+    let jobs = args
+        .jobs
+        .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, usize::from));
+    if args.trials == 0 {
+        return Err(bad_input(anyhow::anyhow!("--trials must be at least 1")));
+    }
+    if jobs == 0 {
+        return Err(bad_input(anyhow::anyhow!("--jobs must be at least 1")));
+    }
+    let config = StudyConfig {
+        family: args.family,
+        trials: args.trials,
+        seed: args.seed,
+        jobs,
+    };
+    let claim = Claim::new(&args.out, args.force).map_err(bad_input)?;
+    let started = Instant::now();
+    let mut progress = Progress::new("eval");
+    let study = run_study(&config, &mut |f| progress.report(f))?;
+    progress.note("writing plots and tables");
+    write_outputs(claim.partial(), &study, !args.no_plots)?;
+    let dir = claim.commit()?;
+    progress.done();
+    eprintln!(
+        "{}: {} trials on {} threads, {:.1} s wall",
+        dir.display(),
+        config.trials,
+        jobs,
+        started.elapsed().as_secs_f64()
+    );
+    use std::io::Write;
+    let mut out = std::io::stdout().lock();
+    write!(out, "{}", markdown_table(&study.report))?;
+    Ok(())
 }

@@ -29,6 +29,8 @@ use swarm_runtime::bus::Bus;
 use swarm_runtime::clock::{SimClock, now_ns};
 use swarm_station::TriggerKind;
 
+use swarm_runtime::deployment::{Deployment, HostConfig};
+
 use crate::roles::{RoleError, bus_config, read_histogram};
 use crate::run_folder::{Claim, RunFolderError, write_json};
 use crate::summary::LatencySummary;
@@ -56,6 +58,27 @@ pub struct UpOptions {
     pub plots: bool,
     /// Extra arguments for one agent (test hooks), by robot id.
     pub agent_extra: Vec<(u32, Vec<String>)>,
+    /// Across hosts: the manifest, and which of its hosts this is.
+    pub multi_host: Option<MultiHost>,
+    /// Common start instant; default: now plus the setup time.
+    pub start_ns: Option<u64>,
+}
+
+/// This host's share of a multi-host deployment.
+#[derive(Debug, Clone)]
+pub struct MultiHost {
+    /// Manifest file (passed on to the children).
+    pub path: PathBuf,
+    /// The manifest.
+    pub deployment: Deployment,
+    /// This host's name.
+    pub host: String,
+}
+
+impl MultiHost {
+    fn me(&self) -> &HostConfig {
+        self.deployment.host(&self.host).expect("checked when parsing arguments")
+    }
 }
 
 /// Why a deployment failed.
@@ -174,7 +197,14 @@ pub fn up(scenario: &Scenario, opts: &UpOptions) -> Result<PathBuf, UpError> {
     let claim = Claim::new(&opts.out, opts.force)?;
     let logs = claim.partial().join("logs");
     let stats_dir = logs.clone();
-    let start_ns = now_ns() + setup_time(scenario.robot_count()).as_nanos() as u64;
+    let start_ns = opts
+        .start_ns
+        .unwrap_or_else(|| now_ns() + setup_time(scenario.robot_count()).as_nanos() as u64);
+    let all: Vec<u32> = (1..=scenario.robot_count() as u32).collect();
+    let (run_station, run_operator, robots) = match &opts.multi_host {
+        None => (true, true, all),
+        Some(m) => (m.me().station, m.me().operator, m.me().robots.clone()),
+    };
     let clock = SimClock::new(start_ns, scenario.dt, opts.speed);
 
     let exe = std::env::current_exe()?;
@@ -229,13 +259,29 @@ pub fn up(scenario: &Scenario, opts: &UpOptions) -> Result<PathBuf, UpError> {
         station_args.push("--no-plots".into());
     }
     let result = (|| -> Result<(), UpError> {
-        procs.push(spawn("station", None, station_args, false)?);
-        let mut op = common("operator");
-        if opts.interactive {
-            op.push("--interactive".into());
+        if let Some(m) = &opts.multi_host {
+            let mut b = common("bridge");
+            b.extend([
+                "--deployment".into(),
+                m.path.display().to_string(),
+                "--host".into(),
+                m.host.clone(),
+                "--stats".into(),
+                stats_dir.join(format!("bridge-{}.json", m.host)).display().to_string(),
+            ]);
+            procs.push(spawn("bridge", None, b, false)?);
         }
-        procs.push(spawn("operator", None, op, opts.interactive)?);
-        for id in 1..=scenario.robot_count() as u32 {
+        if run_station {
+            procs.push(spawn("station", None, station_args, false)?);
+        }
+        if run_operator {
+            let mut op = common("operator");
+            if opts.interactive {
+                op.push("--interactive".into());
+            }
+            procs.push(spawn("operator", None, op, opts.interactive)?);
+        }
+        for &id in &robots {
             let mut a = common("agent");
             a.extend([
                 "--robot".into(),
@@ -271,6 +317,10 @@ pub fn up(scenario: &Scenario, opts: &UpOptions) -> Result<PathBuf, UpError> {
             return Err(UpError::Interrupted(claim.partial().to_path_buf()));
         }
         let mut station_done = None;
+        let agents_done = procs.iter().filter(|p| p.entry.role == "agent").all(|p| p.entry.exit.is_some());
+        if !run_station && agents_done {
+            break None;
+        }
         for p in procs.iter_mut().filter(|p| p.entry.exit.is_none()) {
             if let Ok(Some(status)) = p.child.try_wait() {
                 p.entry.exit = Some(describe(status));
@@ -289,7 +339,7 @@ pub fn up(scenario: &Scenario, opts: &UpOptions) -> Result<PathBuf, UpError> {
             }
         }
         if let Some(status) = station_done {
-            break status;
+            break Some(status);
         }
         if now_ns() > deadline {
             eprintln!("swarm up: the station did not finish in time; stopping everything");
@@ -314,27 +364,86 @@ pub fn up(scenario: &Scenario, opts: &UpOptions) -> Result<PathBuf, UpError> {
     drop(bus);
     let _ = Bus::clean(&opts.domain);
 
-    if !station_status.success() {
-        return Err(UpError::StationFailed {
-            status: describe(station_status),
-            log: logs.join("station.log").display().to_string(),
-        });
+    match station_status {
+        Some(status) if !status.success() => {
+            return Err(UpError::StationFailed {
+                status: describe(status),
+                log: logs.join("station.log").display().to_string(),
+            });
+        }
+        Some(_) => complete_summary(claim.partial(), scenario, &procs, &stats_dir, &robots)?,
+        None => host_summary(claim.partial(), opts, &procs, &stats_dir, &robots)?,
     }
-    complete_summary(claim.partial(), scenario, &procs, &stats_dir)?;
     Ok(claim.commit()?)
 }
 
 /// Adds what only the launcher knows to the station's summary: the
 /// processes, what the agents published, and the agent-to-agent latency.
-fn complete_summary(partial: &Path, scenario: &Scenario, procs: &[Proc], stats: &Path) -> Result<(), UpError> {
+fn complete_summary(
+    partial: &Path,
+    scenario: &Scenario,
+    procs: &[Proc],
+    stats: &Path,
+    robots: &[u32],
+) -> Result<(), UpError> {
     let path = partial.join("summary.json");
     let mut summary: Value = serde_json::from_str(&fs::read_to_string(&path)?)
         .map_err(|e| std::io::Error::other(format!("{}: {e}", path.display())))?;
+    let (agents, published, overruns, a2a) = agent_stats(stats, robots);
+    if robots.len() == scenario.robot_count() {
+        let messages = &mut summary["messages"];
+        let received = messages["received"].as_u64().unwrap_or(0);
+        messages["sent"] = published.into();
+        // Whatever an agent published and the station never accepted is lost.
+        messages["gaps"] = published.saturating_sub(received).into();
+        summary["latency"]["agent_to_agent"] = serde_json::to_value(LatencySummary::of(&a2a)).expect("serializable");
+    }
+    summary["processes"] = serde_json::to_value(procs.iter().map(|p| &p.entry).collect::<Vec<_>>()).expect("serializable");
+    summary["agents"] = Value::Array(agents);
+    summary["overruns"] = overruns.into();
+    summary["bridges"] = Value::Array(bridge_stats(stats));
+    write_json(&path, &summary)?;
+    Ok(())
+}
+
+/// The summary of a host without the station: its processes, agents and bridge.
+fn host_summary(partial: &Path, opts: &UpOptions, procs: &[Proc], stats: &Path, robots: &[u32]) -> Result<(), UpError> {
+    let (agents, published, overruns, _) = agent_stats(stats, robots);
+    let summary = serde_json::json!({
+        "schema_version": crate::summary::SCHEMA_VERSION,
+        "mode": "up-host",
+        "host": opts.multi_host.as_ref().map(|m| m.host.clone()),
+        "processes": procs.iter().map(|p| &p.entry).collect::<Vec<_>>(),
+        "agents": agents,
+        "published": published,
+        "overruns": overruns,
+        "bridges": bridge_stats(stats),
+    });
+    write_json(&partial.join("summary.json"), &summary)?;
+    Ok(())
+}
+
+fn bridge_stats(stats: &Path) -> Vec<Value> {
+    fs::read_dir(stats)
+        .into_iter()
+        .flatten()
+        .flatten()
+        .filter(|e| {
+            let name = e.file_name().to_string_lossy().to_string();
+            name.starts_with("bridge-") && name.ends_with(".json")
+        })
+        .filter_map(|e| fs::read_to_string(e.path()).ok().and_then(|s| serde_json::from_str(&s).ok()))
+        .collect()
+}
+
+/// The agents' statistics files: entries, total published, overruns, and
+/// their merged agent-to-agent latency.
+fn agent_stats(stats: &Path, robots: &[u32]) -> (Vec<Value>, u64, u64, Histogram<u64>) {
     let mut published = 0u64;
     let mut overruns = 0u64;
     let mut a2a = Histogram::<u64>::new_with_bounds(1, 60_000_000, 3).expect("valid bounds");
     let mut agents = Vec::new();
-    for id in 1..=scenario.robot_count() as u32 {
+    for &id in robots {
         let file = stats.join(format!("agent-{id}.json"));
         match fs::read_to_string(&file).ok().and_then(|s| serde_json::from_str::<Value>(&s).ok()) {
             Some(v) => {
@@ -348,17 +457,7 @@ fn complete_summary(partial: &Path, scenario: &Scenario, procs: &[Proc], stats: 
             let _ = a2a.add(&h);
         }
     }
-    let messages = &mut summary["messages"];
-    let received = messages["received"].as_u64().unwrap_or(0);
-    messages["sent"] = published.into();
-    // Whatever an agent published and the station never accepted is lost.
-    messages["gaps"] = published.saturating_sub(received).into();
-    summary["latency"]["agent_to_agent"] = serde_json::to_value(LatencySummary::of(&a2a)).expect("serializable");
-    summary["processes"] = serde_json::to_value(procs.iter().map(|p| &p.entry).collect::<Vec<_>>()).expect("serializable");
-    summary["agents"] = Value::Array(agents);
-    summary["overruns"] = overruns.into();
-    write_json(&path, &summary)?;
-    Ok(())
+    (agents, published, overruns, a2a)
 }
 
 fn label(e: &ProcessEntry) -> String {

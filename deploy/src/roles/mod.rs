@@ -32,13 +32,23 @@ pub enum RoleError {
     BadInput(String),
     /// The bus failed.
     #[error(transparent)]
-    Bus(#[from] BusError),
+    Bus(BusError),
     /// Writing outputs failed.
     #[error(transparent)]
     Output(#[from] RunFolderError),
     /// Other I/O.
     #[error("{0}")]
     Io(#[from] std::io::Error),
+}
+
+impl From<BusError> for RoleError {
+    fn from(e: BusError) -> Self {
+        // A signal seen inside a bus call is the same request to stop.
+        match e {
+            BusError::Terminated => Self::Terminated,
+            e => Self::Bus(e),
+        }
+    }
 }
 
 /// The bus configuration of `scenario` in `domain`.

@@ -1,0 +1,282 @@
+//! The plots of a study, drawn with `plotters` and the embedded DejaVu Sans
+//! (registered here once; no system font library is needed):
+//!
+//! - `delay_histograms.png`: one panel per trigger, the detection delays
+//!   after the onset over the stuck trials, with the p50 and p90 marked;
+//! - `tradeoff.png`: the speed-accuracy trade-off as the HDDM threshold
+//!   (0.5-2 times the designed zeta) or the baseline's dwell time is swept:
+//!   false-alarm rate (left) and miss rate (right) against the median delay,
+//!   each curve's scenario setting (the study table's row) ringed.
+
+use std::path::Path;
+use std::sync::OnceLock;
+
+use plotters::prelude::*;
+use plotters::style::text_anchor::{HPos, Pos, VPos};
+use plotters::style::{FontStyle, register_font};
+
+use super::{EvalError, Study, SweepCurve, TRIGGERS};
+
+/// File name of the delay histograms.
+pub const DELAY_HISTOGRAMS: &str = "delay_histograms.png";
+/// File name of the trade-off plot.
+pub const TRADEOFF: &str = "tradeoff.png";
+
+const FONT: &str = "DejaVu Sans";
+const COLORS: [RGBColor; 4] = [
+    RGBColor(31, 119, 180),
+    RGBColor(44, 160, 44),
+    RGBColor(148, 103, 189),
+    RGBColor(214, 39, 40),
+];
+
+type DrawResult = Result<(), Box<dyn std::error::Error>>;
+
+fn register_fonts() -> Result<(), String> {
+    static REGISTERED: OnceLock<Result<(), String>> = OnceLock::new();
+    REGISTERED
+        .get_or_init(|| {
+            for (style, bytes) in [
+                (FontStyle::Normal, dejavu::sans::regular()),
+                (FontStyle::Bold, dejavu::sans::bold()),
+            ] {
+                register_font(FONT, style, bytes).map_err(|_| "the embedded DejaVu Sans is not a valid font".to_string())?;
+            }
+            Ok(())
+        })
+        .clone()
+}
+
+fn render(path: &Path, size: (u32, u32), draw: impl FnOnce(&DrawingArea<BitMapBackend<'_>, plotters::coord::Shift>) -> DrawResult) -> Result<(), EvalError> {
+    let fail = |message: String| EvalError::Plot {
+        path: path.to_path_buf(),
+        message,
+    };
+    register_fonts().map_err(fail)?;
+    let root = BitMapBackend::new(path, size).into_drawing_area();
+    (|| -> DrawResult {
+        root.fill(&WHITE)?;
+        draw(&root)?;
+        root.present()?;
+        Ok(())
+    })()
+    .map_err(|e| fail(e.to_string()))
+}
+
+/// Writes both plots into `dir`.
+pub fn write_plots(dir: &Path, study: &Study) -> Result<(), EvalError> {
+    render(&dir.join(DELAY_HISTOGRAMS), (1400, 1000), |root| draw_histograms(root, study))?;
+    render(&dir.join(TRADEOFF), (1600, 800), |root| draw_tradeoff(root, study))
+}
+
+fn draw_histograms(root: &DrawingArea<BitMapBackend<'_>, plotters::coord::Shift>, study: &Study) -> DrawResult {
+    let (title, body) = root.split_vertically(56);
+    title.draw(&Text::new(
+        format!(
+            "Detection delay after the onset ({} stuck of {} trials, family {}, seed {})",
+            study.report.stuck_trials, study.report.trials, study.report.family, study.report.seed
+        ),
+        (20, 14),
+        (FONT, 28).into_font().style(FontStyle::Bold),
+    ))?;
+    let delays: Vec<Vec<f64>> = (0..TRIGGERS.len())
+        .map(|i| study.trials.iter().filter_map(|t| t.triggers[i].verdict.delay).collect())
+        .collect();
+    // A shared axis up to 1.8 times the largest p90: a few very late
+    // detections would squash every histogram; a note counts them instead.
+    let x_max = study
+        .report
+        .triggers
+        .iter()
+        .filter_map(|t| t.delay_p90)
+        .fold(0.0_f64, f64::max)
+        .max(0.6)
+        * 1.8;
+    let bins = 46usize;
+    let width = x_max / bins as f64;
+    let counts: Vec<Vec<u32>> = delays
+        .iter()
+        .map(|d| {
+            let mut c = vec![0u32; bins];
+            for &x in d.iter().filter(|&&x| x < x_max) {
+                c[((x / width) as usize).min(bins - 1)] += 1;
+            }
+            c
+        })
+        .collect();
+    for (i, area) in body.split_evenly((2, 2)).iter().enumerate() {
+        let row = &study.report.triggers[i];
+        let y_max = counts[i].iter().copied().max().unwrap_or(0).max(1) as f64 * 1.25;
+        let mut chart = ChartBuilder::on(area)
+            .caption(
+                format!(
+                    "{}: {} detections ({}), false alarms {:.1}%",
+                    row.trigger,
+                    delays[i].len(),
+                    row.detection_rate.map_or("-".into(), |r| format!("{:.1}% of stuck", 100.0 * r)),
+                    100.0 * row.false_alarm_rate
+                ),
+                (FONT, 22),
+            )
+            .margin(14)
+            .x_label_area_size(52)
+            .y_label_area_size(70)
+            .build_cartesian_2d(0.0..x_max, 0.0..y_max)?;
+        chart
+            .configure_mesh()
+            .x_desc("delay after onset (s)")
+            .y_desc("stuck trials per bin")
+            .y_label_formatter(&|y| format!("{y:.0}"))
+            .label_style((FONT, 16))
+            .axis_desc_style((FONT, 18))
+            .light_line_style(RGBColor(235, 235, 235))
+            .draw()?;
+        let color = COLORS[i];
+        chart.draw_series(counts[i].iter().enumerate().filter(|&(_, &c)| c > 0).map(|(b, &c)| {
+            let x0 = b as f64 * width;
+            Rectangle::new([(x0, 0.0), (x0 + width, c as f64)], color.mix(0.75).filled())
+        }))?;
+        for (q, label, dash, h) in [(row.delay_p50, "p50", false, 0.95), (row.delay_p90, "p90", true, 0.86)] {
+            let Some(q) = q else { continue };
+            let style = BLACK.stroke_width(2);
+            if dash {
+                chart.draw_series(DashedLineSeries::new([(q, 0.0), (q, y_max * h)], 8, 6, style))?;
+            } else {
+                chart.draw_series(LineSeries::new([(q, 0.0), (q, y_max * h)], style))?;
+            }
+            chart.draw_series([Text::new(
+                format!(" {label} {q:.2} s"),
+                (q, y_max * h),
+                (FONT, 16).into_font().color(&BLACK).pos(Pos::new(HPos::Left, VPos::Center)),
+            )])?;
+        }
+        let beyond = delays[i].iter().filter(|&&x| x >= x_max).count();
+        if beyond > 0 {
+            chart.draw_series([Text::new(
+                format!("{beyond} later than {x_max:.1} s (max {:.1} s)", delays[i].iter().copied().fold(0.0, f64::max)),
+                (x_max * 0.98, y_max * 0.5),
+                (FONT, 16).into_font().color(&BLACK).pos(Pos::new(HPos::Right, VPos::Center)),
+            )])?;
+        }
+        if delays[i].is_empty() {
+            chart.draw_series([Text::new("no detections", (x_max * 0.4, y_max * 0.5), (FONT, 20).into_font())])?;
+        }
+    }
+    Ok(())
+}
+
+fn curve_color(curve: &SweepCurve) -> RGBColor {
+    let i = TRIGGERS.iter().position(|t| t.name == curve.trigger).unwrap_or(0);
+    COLORS[i % COLORS.len()]
+}
+
+fn param_label(curve: &SweepCurve, p: f64) -> String {
+    if curve.parameter == "dwell_s" {
+        format!("{p} s")
+    } else {
+        format!("x{p}")
+    }
+}
+
+fn draw_tradeoff(root: &DrawingArea<BitMapBackend<'_>, plotters::coord::Shift>, study: &Study) -> DrawResult {
+    let (title, body) = root.split_vertically(56);
+    title.draw(&Text::new(
+        format!(
+            "Speed-accuracy trade-off: HDDM threshold x0.5-x2 of the designed zeta, baseline dwell {}-{} s ({} trials, seed {})",
+            super::DWELLS[0],
+            super::DWELLS[super::DWELLS.len() - 1],
+            study.report.trials,
+            study.report.seed
+        ),
+        (20, 14),
+        (FONT, 24).into_font().style(FontStyle::Bold),
+    ))?;
+    let panels = body.split_evenly((1, 2));
+    let points = |c: &SweepCurve, miss: bool| -> Vec<(f64, f64, f64)> {
+        c.points
+            .iter()
+            .filter_map(|p| {
+                let y = if miss { 1.0 - p.detection_rate? } else { p.false_alarm_rate };
+                Some((p.delay_p50?, 100.0 * y, p.parameter))
+            })
+            .collect()
+    };
+    let x_max = study
+        .sweeps
+        .iter()
+        .flat_map(|c| c.points.iter().filter_map(|p| p.delay_p50))
+        .chain(study.report.triggers.iter().filter_map(|t| t.delay_p50))
+        .fold(0.0_f64, f64::max)
+        .max(0.5)
+        * 1.12;
+    for (panel, miss) in panels.iter().zip([false, true]) {
+        let y_max = study
+            .sweeps
+            .iter()
+            .flat_map(|c| points(c, miss))
+            .map(|p| p.1)
+            .chain(study.report.triggers.iter().map(|t| {
+                100.0 * if miss { 1.0 - t.detection_rate.unwrap_or(0.0) } else { t.false_alarm_rate }
+            }))
+            .fold(0.0_f64, f64::max)
+            .max(5.0)
+            * 1.12;
+        let mut chart = ChartBuilder::on(panel)
+            .caption(
+                if miss { "Missed stuck trials against delay" } else { "False alarms against delay" },
+                (FONT, 24),
+            )
+            .margin(16)
+            .x_label_area_size(56)
+            .y_label_area_size(76)
+            .build_cartesian_2d(0.0..x_max, 0.0..y_max)?;
+        chart
+            .configure_mesh()
+            .x_desc("median detection delay after onset (s)")
+            .y_desc(if miss { "miss rate (% of stuck trials)" } else { "false-alarm rate (% of trials)" })
+            .y_label_formatter(&|y| format!("{y:.0}"))
+            .label_style((FONT, 16))
+            .axis_desc_style((FONT, 18))
+            .light_line_style(RGBColor(235, 235, 235))
+            .draw()?;
+        for curve in &study.sweeps {
+            let color = curve_color(curve);
+            let pts = points(curve, miss);
+            chart
+                .draw_series(LineSeries::new(pts.iter().map(|p| (p.0, p.1)), color.stroke_width(3)))?
+                .label(format!(
+                    "{} ({})",
+                    curve.trigger,
+                    if curve.parameter == "dwell_s" { "dwell swept" } else { "threshold swept" }
+                ))
+                .legend(move |(x, y)| PathElement::new([(x, y), (x + 30, y)], color.stroke_width(3)));
+            chart.draw_series(pts.iter().map(|p| Circle::new((p.0, p.1), 5, color.filled())))?;
+            // Ring the scenario's own setting and label the ends and it.
+            for (k, p) in pts.iter().enumerate() {
+                let design = (p.2 - curve.design).abs() < 1e-12;
+                if design {
+                    chart.draw_series([Circle::new((p.0, p.1), 10, color.stroke_width(2))])?;
+                }
+                if design || k == 0 || k + 1 == pts.len() {
+                    chart.draw_series([Text::new(
+                        param_label(curve, p.2),
+                        (p.0, p.1),
+                        (FONT, 16).into_font().color(&color).pos(Pos::new(HPos::Left, VPos::Bottom)),
+                    )])?;
+                }
+            }
+        }
+        chart
+            .draw_series(std::iter::empty::<Circle<(f64, f64), i32>>())?
+            .label("ringed: the scenario's own setting (the table's row)")
+            .legend(|(x, y)| Circle::new((x + 15, y), 8, BLACK.stroke_width(2)));
+        chart
+            .configure_series_labels()
+            .position(if miss { SeriesLabelPosition::MiddleRight } else { SeriesLabelPosition::UpperRight })
+            .label_font((FONT, 16))
+            .background_style(WHITE.mix(0.9))
+            .border_style(BLACK)
+            .draw()?;
+    }
+    Ok(())
+}
