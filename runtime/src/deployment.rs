@@ -230,6 +230,30 @@ zenoh = { mode = "router", listen = ["tcp/10.77.0.3:7447"] }
     }
 
     #[test]
+    fn shipped_manifests_only_name_loopback_or_the_demo_namespaces() {
+        // The network rule: traffic only to 127.0.0.0/8 or to the namespaces
+        // deploy/multihost-demo.sh creates (10.213.77.0/24).
+        let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../deploy/hosts");
+        let mut checked = 0;
+        for entry in std::fs::read_dir(&dir).unwrap() {
+            let path = entry.unwrap().path();
+            if path.extension().is_none_or(|e| e != "toml") {
+                continue;
+            }
+            let d = Deployment::load(&path, 3).unwrap_or_else(|e| panic!("{e}"));
+            for h in &d.hosts {
+                for e in h.zenoh.listen.iter().chain(&h.zenoh.connect) {
+                    let ip = *check_endpoint(e).unwrap().ip();
+                    let demo = ip.octets()[..3] == [10, 213, 77];
+                    assert!(ip.is_loopback() || demo, "{}: {e}", path.display());
+                }
+            }
+            checked += 1;
+        }
+        assert!(checked >= 2, "no manifests found in {}", dir.display());
+    }
+
+    #[test]
     fn robots_must_be_placed_exactly_once() {
         let (_d, p) = write(&GOOD.replace("robots = [3]", "robots = [2]"));
         assert!(Deployment::load(&p, 3).unwrap_err().message.contains("two hosts"));
