@@ -61,7 +61,7 @@ fn quick_latency_bench_reports_both_paths_with_consistent_numbers() {
     let json = dir.path().join("bench.json");
     let json_arg = json.to_str().unwrap();
     let (status, stdout, stderr, pid) =
-        swarm_bounded(&["bench", "latency", "--quick", "--payloads", "64", "--json", json_arg]);
+        swarm_bounded(&["bench", "latency", "--quick", "--paths", "local-spin,local-event", "--payloads", "64", "--json", json_arg]);
     assert!(status.success(), "bench failed: {stderr}");
 
     let v: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
@@ -115,6 +115,68 @@ fn quick_latency_bench_reports_both_paths_with_consistent_numbers() {
     let mut left = files_with_prefix(std::path::Path::new("/dev/shm"), &prefix);
     left.extend(files_with_prefix(std::path::Path::new("/tmp/iceoryx2"), &prefix));
     assert!(left.is_empty(), "left behind: {left:?}");
+}
+
+/// iceoryx2 files of the benchmark's domains (`bench<pid>`, and `bench<pid>b`
+/// of the bridged path) that are still there.
+fn leftovers(pid: u32) -> Vec<String> {
+    let mut left = Vec::new();
+    for prefix in [format!("iox2.swarm.bench{pid}."), format!("iox2.swarm.bench{pid}b.")] {
+        left.extend(files_with_prefix(std::path::Path::new("/dev/shm"), &prefix));
+        left.extend(files_with_prefix(std::path::Path::new("/tmp/iceoryx2"), &prefix));
+    }
+    left
+}
+
+/// The zenoh path (and the bridged one, which needs it) at 64 B, quick:
+/// everything on 127.0.0.1 (the bench listens on a kernel-chosen loopback
+/// port, the peer connects; no scouting). Takes a few seconds.
+#[test]
+fn quick_zenoh_and_bridged_paths_report_consistent_rows_and_clean_up() {
+    let started = Instant::now();
+    let dir = tempfile::tempdir().unwrap();
+    let json = dir.path().join("bench.json");
+    let (status, stdout, stderr, pid) = swarm_bounded(&[
+        "bench",
+        "latency",
+        "--quick",
+        "--paths",
+        "zenoh,bridged",
+        "--payloads",
+        "64",
+        "--json",
+        json.to_str().unwrap(),
+    ]);
+    assert!(status.success(), "bench failed: {stderr}");
+    let v: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
+    let rows = v["results"].as_array().unwrap();
+    let paths: Vec<&str> = rows.iter().map(|r| r["path"].as_str().unwrap()).collect();
+    assert_eq!(paths, ["zenoh", "bridged"]);
+    for r in rows {
+        let f = |k: &str| r[k].as_f64().unwrap_or_else(|| panic!("{k} of {r}"));
+        assert_eq!(r["mode"], "pingpong");
+        assert_eq!(r["payload"], 64);
+        assert!(r["samples"].as_u64().unwrap() >= 5000, "{r}");
+        let (p50, p90, p99, p999, max) = (f("p50_us"), f("p90_us"), f("p99_us"), f("p999_us"), f("max_us"));
+        assert!(p50 > 0.0 && p50 <= p90 && p90 <= p99 && p99 <= p999 && p999 <= max, "{r}");
+        assert!(f("raw_p50_us") > 0.0 && f("raw_p50_us") <= f("raw_p99_us"), "{r}");
+        // The ratio comes from the two reported cells.
+        assert!((f("ratio_p50") - p50 / f("raw_p50_us")).abs() <= 1e-3, "{r}");
+        assert!((f("ratio_p99") - p99 / f("raw_p99_us")).abs() <= 1e-3, "{r}");
+        let line = format!("| {} | pingpong | 64 B | {} | {p50:.2} |", r["path"].as_str().unwrap(), r["samples"]);
+        assert!(stdout.contains(&line), "table lacks {line}: {stdout}");
+    }
+    assert!(rows[0].get("raw_legs").is_none(), "{}", rows[0]);
+    // bridged: raw = 2 x iceoryx2 event leg + zenoh leg, from the same run.
+    let legs = &rows[1]["raw_legs"];
+    let g = |k: &str| legs[k].as_f64().unwrap_or_else(|| panic!("{k} of {legs}"));
+    let sum50 = 2.0 * g("iceoryx2_event_p50_us") + g("zenoh_p50_us");
+    assert!((rows[1]["raw_p50_us"].as_f64().unwrap() - sum50).abs() <= 0.011, "{}", rows[1]);
+    let sum99 = 2.0 * g("iceoryx2_event_p99_us") + g("zenoh_p99_us");
+    assert!((rows[1]["raw_p99_us"].as_f64().unwrap() - sum99).abs() <= 0.011, "{}", rows[1]);
+    let left = leftovers(pid);
+    assert!(left.is_empty(), "left behind: {left:?}");
+    assert!(started.elapsed() < Duration::from_secs(120), "took {:?}", started.elapsed());
 }
 
 #[test]

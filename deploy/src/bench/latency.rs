@@ -18,8 +18,10 @@
 //!   benchmark (`PR_SET_PDEATHSIG`); the initiator kills it by pid on any
 //!   failure.
 //! * **One place per path.** [`open_links`] maps a [`Path`] to one function
-//!   that opens its two links ([`Link`]); a new transport adds a variant
-//!   and a function.
+//!   that opens its links ([`Link`]): runtime first, then its raw
+//!   baselines; a new transport adds a variant and a function. `bridged`
+//!   has two raw links (iceoryx2 event and zenoh), measured in the same
+//!   interleaved rounds, and its raw figure is their sum over the legs.
 
 use std::io::Write;
 use std::process::{Child, Command, Stdio};
@@ -31,7 +33,9 @@ use swarm_runtime::bus::{Bus, BusConfig, Listener, Notifier, Publisher, Subscrib
 use swarm_runtime::clock::now_ns;
 use swarm_runtime::topic::BenchTopic;
 
+use super::bridged::BridgeProcess;
 use super::raw::{self, RawLink};
+use super::zenoh_link::{RawZenohLink, ZenohLink, free_port};
 use super::{
     BenchError, BenchHeader, BenchPayload, FLAG_HELLO, FLAG_PING, FLAG_STOP, FLAG_SWITCH, LatencyArgs,
     Machine, Path, PAYLOAD_SIZES, PeerArgs, human_size, pin_to, with_payload,
@@ -66,11 +70,25 @@ pub enum Side {
     Echoer,
 }
 
-/// The two variants of a path: `[runtime, raw]`.
-pub type Links = [Box<dyn Link>; 2];
+/// The variants of a path: `[runtime, raw]`, or for `bridged`
+/// `[bridged, raw iceoryx2 event, raw zenoh]`.
+pub type Links = Vec<Box<dyn Link>>;
 
-/// Names of the variants, by index.
-const VARIANT: [&str; 2] = ["runtime", "raw"];
+/// Name of variant `v` of `path` (in errors).
+fn variant(path: Path, v: usize) -> &'static str {
+    match (path, v) {
+        (Path::Bridged, 0) => "bridged",
+        (Path::Bridged, 1) => "raw iceoryx2 event",
+        (Path::Bridged, _) => "raw zenoh",
+        (_, 0) => "runtime",
+        _ => "raw",
+    }
+}
+
+/// The iceoryx2 domain B of the `bridged` path (the peer's side).
+pub fn domain_b(domain: &str) -> String {
+    format!("{domain}b")
+}
 
 /// The bus and the raw node of one process.
 pub struct Endpoints {
@@ -81,30 +99,48 @@ pub struct Endpoints {
 impl Endpoints {
     /// Opens both in `domain`.
     pub fn open(domain: &str, name: &str) -> Result<Self, BenchError> {
+        Self::open_split(domain, domain, name)
+    }
+
+    /// The bus in `bus_domain`, the raw node in `raw_domain` (the peer of
+    /// `bridged` meets the initiator through the bridges on the bus, and
+    /// directly for the raw iceoryx2 leg).
+    pub fn open_split(bus_domain: &str, raw_domain: &str, name: &str) -> Result<Self, BenchError> {
         Ok(Self {
-            bus: Bus::open(&BusConfig::new(domain, "bench", 1), name)?,
-            raw: raw::node(domain)?,
+            bus: Bus::open(&BusConfig::new(bus_domain, "bench", 1), name)?,
+            raw: raw::node(raw_domain)?,
         })
     }
 }
 
-/// Opens the runtime and raw links of `path` for a message of `payload` bytes.
-pub fn open_links(path: Path, payload: u32, side: Side, ends: &Endpoints) -> Result<Links, BenchError> {
+/// Opens the runtime and raw links of `path` for a message of `payload`
+/// bytes; `ports` are the zenoh ports on 127.0.0.1 the path needs
+/// (`zenoh`: runtime, raw; `bridged`: raw), listened on by the initiator.
+pub fn open_links(path: Path, payload: u32, side: Side, ends: &Endpoints, ports: &[u16]) -> Result<Links, BenchError> {
+    let want = match path {
+        Path::LocalSpin | Path::LocalEvent => 0,
+        Path::Zenoh => 2,
+        Path::Bridged => 1,
+    };
+    if ports.len() != want {
+        return Err(BenchError::BadInput(format!("path {} needs {want} zenoh ports, got {}", path.name(), ports.len())));
+    }
     match path {
         Path::LocalSpin => with_payload!(payload, local(ends, side, false)),
         Path::LocalEvent => with_payload!(payload, local(ends, side, true)),
+        Path::Zenoh => with_payload!(payload, zenoh(side, ports)),
+        Path::Bridged => with_payload!(payload, bridged(ends, side, ports[0])),
     }
 }
 
-/// `local-spin` (`event == false`) and `local-event`: the runtime bus on
-/// this host, and raw iceoryx2 with the same settings.
-fn local<P: BenchPayload>(ends: &Endpoints, side: Side, event: bool) -> Result<Links, BenchError> {
+/// The runtime bus end of `side` (with events when `event`).
+fn runtime_link<P: BenchPayload>(ends: &Endpoints, side: Side, event: bool) -> Result<RuntimeLink<P>, BenchError> {
     let n = P::SIZE;
     let (tx, rx, tx_wake, rx_wake) = match side {
         Side::Initiator => (BenchTopic::Ping(n), BenchTopic::Pong(n), BenchTopic::PingWake(n), BenchTopic::PongWake(n)),
         Side::Echoer => (BenchTopic::Pong(n), BenchTopic::Ping(n), BenchTopic::PongWake(n), BenchTopic::PingWake(n)),
     };
-    let runtime = RuntimeLink::<P> {
+    Ok(RuntimeLink::<P> {
         tx: ends.bus.publisher(&tx)?,
         rx: ends.bus.subscriber(&rx)?,
         wake: if event {
@@ -112,9 +148,34 @@ fn local<P: BenchPayload>(ends: &Endpoints, side: Side, event: bool) -> Result<L
         } else {
             None
         },
-    };
+    })
+}
+
+/// `local-spin` (`event == false`) and `local-event`: the runtime bus on
+/// this host, and raw iceoryx2 with the same settings.
+fn local<P: BenchPayload>(ends: &Endpoints, side: Side, event: bool) -> Result<Links, BenchError> {
+    let runtime = runtime_link::<P>(ends, side, event)?;
     let raw = RawLink::<P>::open(&ends.raw, side, event)?;
-    Ok([Box::new(runtime), Box::new(raw)])
+    Ok(vec![Box::new(runtime), Box::new(raw)])
+}
+
+/// `zenoh`: the project's session and envelope, and raw zenoh.
+fn zenoh<P: BenchPayload>(side: Side, ports: &[u16]) -> Result<Links, BenchError> {
+    Ok(vec![
+        Box::new(ZenohLink::<P>::open(side, ports[0])?),
+        Box::new(RawZenohLink::<P>::open(side, ports[1])?),
+    ])
+}
+
+/// `bridged`: the runtime's event link on this side's domain (the bench
+/// bridges carry it across), and the raw legs: iceoryx2 event between the
+/// two processes directly, and raw zenoh.
+fn bridged<P: BenchPayload>(ends: &Endpoints, side: Side, raw_zenoh_port: u16) -> Result<Links, BenchError> {
+    Ok(vec![
+        Box::new(runtime_link::<P>(ends, side, true)?),
+        Box::new(RawLink::<P>::open(&ends.raw, side, true)?),
+        Box::new(RawZenohLink::<P>::open(side, raw_zenoh_port)?),
+    ])
 }
 
 /// The runtime's end: [`Publisher::publish_in_place`], then
@@ -208,6 +269,23 @@ pub struct Row {
     pub ratio_p50: Option<f64>,
     /// `p99_us / raw_p99_us`, 3 decimals.
     pub ratio_p99: Option<f64>,
+    /// `bridged` only: the raw legs whose sum is `raw_p50_us` / `raw_p99_us`.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub raw_legs: Option<RawLegs>,
+}
+
+/// The raw legs of a `bridged` row, measured in the same run:
+/// `raw_p50_us = 2 * iceoryx2_event_p50_us + zenoh_p50_us` (p99 likewise).
+#[derive(Debug, Clone, Serialize)]
+pub struct RawLegs {
+    /// Raw iceoryx2 event one-way p50 (µs).
+    pub iceoryx2_event_p50_us: f64,
+    /// Raw iceoryx2 event one-way p99 (µs).
+    pub iceoryx2_event_p99_us: f64,
+    /// Raw zenoh one-way p50 (µs).
+    pub zenoh_p50_us: f64,
+    /// Raw zenoh one-way p99 (µs).
+    pub zenoh_p99_us: f64,
 }
 
 /// The JSON document of `--json`.
@@ -246,6 +324,33 @@ impl Row {
             // From the two measured (reported) cells, as the table shows them.
             ratio_p50: ratio(p50, raw_p50),
             ratio_p99: ratio(p99, raw_p99),
+            raw_legs: None,
+        }
+    }
+
+    /// The row of a path measured against several raw legs: `hist[0]` is
+    /// the path, `hist[1..]` the raw legs; `bridged` counts the iceoryx2
+    /// leg twice (one on each host) and the zenoh leg once.
+    pub fn from_variants(path: Path, mode: Mode, payload: u32, hist: &[Histogram<u64>]) -> Self {
+        match (path, hist) {
+            (Path::Bridged, [b, ice, zen]) => {
+                let mut row = Row::new(path, mode, payload, b, ice);
+                let legs = RawLegs {
+                    iceoryx2_event_p50_us: us(ice, 0.5),
+                    iceoryx2_event_p99_us: us(ice, 0.99),
+                    zenoh_p50_us: us(zen, 0.5),
+                    zenoh_p99_us: us(zen, 0.99),
+                };
+                let r2 = |x: f64| (x * 100.0).round() / 100.0;
+                row.raw_p50_us = r2(2.0 * legs.iceoryx2_event_p50_us + legs.zenoh_p50_us);
+                row.raw_p99_us = r2(2.0 * legs.iceoryx2_event_p99_us + legs.zenoh_p99_us);
+                row.ratio_p50 = ratio(row.p50_us, row.raw_p50_us);
+                row.ratio_p99 = ratio(row.p99_us, row.raw_p99_us);
+                row.raw_legs = Some(legs);
+                row
+            }
+            (_, [rt, raw, ..]) => Row::new(path, mode, payload, rt, raw),
+            _ => unreachable!("every path has a runtime and a raw variant"),
         }
     }
 }
@@ -323,8 +428,10 @@ pub fn run(args: &LatencyArgs) -> Result<(), BenchError> {
     let domain = format!("bench{}", std::process::id());
     let results = measure_all(args, mode, samples, pin.map(|p| p[1]), &domain);
     // Every port and node of ours is gone by now, the peers are reaped.
-    if let Err(e) = Bus::clean(&domain) {
-        tracing::warn!(%domain, error = %e, "could not clean the benchmark's domain");
+    for d in [domain.clone(), domain_b(&domain)] {
+        if let Err(e) = Bus::clean(&d) {
+            tracing::warn!(domain = %d, error = %e, "could not clean the benchmark's domain");
+        }
     }
     let report = Report {
         machine,
@@ -379,37 +486,59 @@ fn run_cell(
     peer_cpu: Option<usize>,
     domain: &str,
 ) -> Result<Row, BenchError> {
+    // Ports the kernel just handed out on 127.0.0.1; we listen, the peer connects.
+    let ports: Vec<u16> = match path {
+        Path::LocalSpin | Path::LocalEvent => vec![],
+        Path::Zenoh => vec![free_port()?, free_port()?],
+        Path::Bridged => vec![free_port()?],
+    };
     // Our ports first: the peer then opens existing services.
-    let links = open_links(path, payload, Side::Initiator, ends)?;
+    let links = open_links(path, payload, Side::Initiator, ends, &ports)?;
     let idle = match mode {
         Mode::PingPong => SETUP_TIMEOUT,
         Mode::Paced(ms) => SETUP_TIMEOUT.max(Duration::from_millis(ms.saturating_mul(3))),
     };
-    let mut peer = PeerProcess::spawn(domain, path, payload, peer_cpu, idle)?;
+    // `bridged`: bridge A on our domain listens, bridge B on the peer's connects.
+    let mut bridges = Vec::new();
+    let peer_domains = if path == Path::Bridged {
+        let bridge_port = free_port()?;
+        bridges.push(BridgeProcess::spawn(domain, payload, Side::Initiator, bridge_port)?);
+        bridges.push(BridgeProcess::spawn(&domain_b(domain), payload, Side::Echoer, bridge_port)?);
+        (domain_b(domain), Some(domain.to_string()))
+    } else {
+        (domain.to_string(), None)
+    };
+    let mut peer = PeerProcess::spawn(&peer_domains.0, peer_domains.1.as_deref(), path, payload, peer_cpu, idle, &ports)?;
     let hist = Driver {
         links: &links,
+        path,
         peer: &mut peer,
         seq: 0,
         next_tick: Instant::now(),
     }
     .exchange(mode, samples)?;
     peer.finish()?;
-    Ok(Row::new(path, mode, payload, &hist[0], &hist[1]))
+    for b in &mut bridges {
+        b.stop()?;
+    }
+    Ok(Row::from_variants(path, mode, payload, &hist))
 }
 
 /// The initiator's side of one cell.
 struct Driver<'a> {
     links: &'a Links,
+    path: Path,
     peer: &'a mut PeerProcess,
     seq: u64,
     next_tick: Instant,
 }
 
 impl Driver<'_> {
-    /// The whole schedule of a cell; histograms of one-way ns `[runtime, raw]`.
-    fn exchange(&mut self, mode: Mode, samples: u64) -> Result<[Histogram<u64>; 2], BenchError> {
-        // The echoer starts on variant 0 and flips on every SWITCH.
-        for v in 0..2 {
+    /// The whole schedule of a cell; histograms of one-way ns, one per variant.
+    fn exchange(&mut self, mode: Mode, samples: u64) -> Result<Vec<Histogram<u64>>, BenchError> {
+        let n = self.links.len();
+        // The echoer starts on variant 0 and moves to the next on every SWITCH.
+        for v in 0..n {
             self.hello(v)?;
             self.control(v, FLAG_SWITCH)?;
         }
@@ -417,7 +546,7 @@ impl Driver<'_> {
             Mode::PingPong => (WARMUP, 20),
             Mode::Paced(_) => (10, 1),
         };
-        for v in 0..2 {
+        for v in 0..n {
             for _ in 0..warmup {
                 self.sample(v, mode)?;
             }
@@ -425,9 +554,11 @@ impl Driver<'_> {
         }
         let per_round = samples.div_ceil(ROUNDS as u64 / 2);
         let new = || Histogram::<u64>::new_with_bounds(1, 600_000_000_000, 3).expect("valid bounds");
-        let mut hist = [new(), new()];
-        for round in 0..ROUNDS {
-            let v = round % 2;
+        let mut hist: Vec<_> = (0..n).map(|_| new()).collect();
+        // ROUNDS / 2 rounds per variant, as with two variants.
+        let rounds = ROUNDS / 2 * n;
+        for round in 0..rounds {
+            let v = round % n;
             for _ in 0..rewarm {
                 self.sample(v, mode)?;
             }
@@ -435,7 +566,7 @@ impl Driver<'_> {
                 let ns = self.sample(v, mode)?;
                 hist[v].saturating_record(ns.max(1));
             }
-            self.control(v, if round + 1 == ROUNDS { FLAG_STOP } else { FLAG_SWITCH })?;
+            self.control(v, if round + 1 == rounds { FLAG_STOP } else { FLAG_SWITCH })?;
         }
         Ok(hist)
     }
@@ -476,7 +607,7 @@ impl Driver<'_> {
             BenchError::Protocol(format!(
                 "message {} on the {} path was not answered within {:?} ({})",
                 self.seq,
-                VARIANT[v],
+                variant(self.path, v),
                 RECV_TIMEOUT,
                 self.peer.status()
             ))
@@ -501,7 +632,7 @@ impl Driver<'_> {
             if start.elapsed() > SETUP_TIMEOUT {
                 return Err(BenchError::Protocol(format!(
                     "the peer did not answer on the {} path within {SETUP_TIMEOUT:?} ({})",
-                    VARIANT[v],
+                    variant(self.path, v),
                     self.peer.status()
                 )));
             }
@@ -536,7 +667,15 @@ struct PeerProcess {
 }
 
 impl PeerProcess {
-    fn spawn(domain: &str, path: Path, payload: u32, cpu: Option<usize>, idle: Duration) -> Result<Self, BenchError> {
+    fn spawn(
+        domain: &str,
+        raw_domain: Option<&str>,
+        path: Path,
+        payload: u32,
+        cpu: Option<usize>,
+        idle: Duration,
+        ports: &[u16],
+    ) -> Result<Self, BenchError> {
         let exe = std::env::current_exe()?;
         let mut cmd = Command::new(exe);
         cmd.args(["bench", "peer", "--domain", domain, "--path", path.name()])
@@ -549,6 +688,14 @@ impl PeerProcess {
             .stderr(Stdio::inherit());
         if let Some(cpu) = cpu {
             cmd.arg("--cpu").arg(cpu.to_string());
+        }
+        if let Some(d) = raw_domain {
+            cmd.arg("--raw-domain").arg(d);
+        }
+        super::bridged::quiet_zenoh(&mut cmd);
+        if !ports.is_empty() {
+            let list: Vec<String> = ports.iter().map(u16::to_string).collect();
+            cmd.arg("--zenoh-ports").arg(list.join(","));
         }
         Ok(Self {
             child: cmd.spawn()?,
@@ -605,22 +752,23 @@ pub fn peer(args: &PeerArgs) -> Result<(), BenchError> {
     if let Some(cpu) = args.cpu {
         pin_to(cpu)?;
     }
-    let ends = Endpoints::open(&args.domain, "bench-peer")?;
-    let links = open_links(args.path, args.payload, Side::Echoer, &ends)?;
+    let raw_domain = args.raw_domain.as_deref().unwrap_or(&args.domain);
+    let ends = Endpoints::open_split(&args.domain, raw_domain, "bench-peer")?;
+    let links = open_links(args.path, args.payload, Side::Echoer, &ends, &args.zenoh_ports)?;
     let idle = Duration::from_millis(args.idle_timeout_ms);
     let mut v = 0;
     loop {
         let Some(h) = links[v].recv(Instant::now() + idle)? else {
             return Err(BenchError::Protocol(format!(
                 "bench peer: no message within {idle:?} on the {} path; the benchmark is gone or stuck",
-                VARIANT[v]
+                variant(args.path, v)
             )));
         };
         // Only paced pings carry a send stamp; ping-pong skips the clock.
         let recv_ns = if h.sent_ns != 0 { now_ns() } else { 0 };
         links[v].send(BenchHeader { recv_ns, ..h })?;
         match h.flags {
-            FLAG_SWITCH => v ^= 1,
+            FLAG_SWITCH => v = (v + 1) % links.len(),
             FLAG_STOP => return Ok(()),
             FLAG_PING | FLAG_HELLO => {}
             other => return Err(BenchError::Protocol(format!("bench peer: unknown flags {other}"))),

@@ -19,9 +19,11 @@
 //! * **Extensible.** A transport path is one [`Path`] variant plus one
 //!   function that opens its runtime and raw links ([`latency`]).
 
+pub mod bridged;
 pub mod deployment;
 pub mod latency;
 pub mod raw;
+pub mod zenoh_link;
 
 use std::path::PathBuf;
 
@@ -42,6 +44,9 @@ pub enum BenchCommand {
     /// The second process of `swarm bench latency` (started by it).
     #[command(hide = true)]
     Peer(PeerArgs),
+    /// A bench bridge of the `bridged` path (started by `swarm bench latency`).
+    #[command(hide = true)]
+    Bridge(bridged::BridgeArgs),
 }
 
 const LATENCY_HELP: &str = "Measure one-way message latency between two processes \
@@ -51,7 +56,13 @@ settings (the raw baseline).\n\n\
 Paths:\n  \
 local-spin   the receiver busy-polls its subscriber (the floor; burns a core)\n  \
 local-event  the receiver sleeps on an iceoryx2 event, the sender notifies it \
-(what a deployment uses)\n\n\
+(what a deployment uses)\n  \
+zenoh        two processes over zenoh on 127.0.0.1 (peer mode, express, explicit \
+endpoints, no scouting): the project's session config and envelope framing against \
+a minimal program straight against zenoh with the same config\n  \
+bridged      iceoryx2 (domain A) -> bench bridge A -> zenoh -> bench bridge B -> \
+iceoryx2 (domain B) and back; its raw baseline is the sum of the raw legs measured in \
+the same run: 2 x raw iceoryx2 event + raw zenoh\n\n\
 Modes:\n  \
 ping-pong (default)  back to back; one-way = round trip / 2; 1,000 warm-up round \
 trips, then at least 100,000 samples per cell (--quick: 5,000), split into 10 rounds \
@@ -90,7 +101,7 @@ pub struct LatencyArgs {
     #[arg(long, value_delimiter = ',', default_value = "64,1024,65536,1048576")]
     pub payloads: Vec<u32>,
     /// Paths to measure.
-    #[arg(long, value_delimiter = ',', default_value = "local-spin,local-event")]
+    #[arg(long, value_delimiter = ',', default_value = "local-spin,local-event,zenoh,bridged")]
     pub paths: Vec<Path>,
     /// Paced mode: one message every MS milliseconds instead of ping-pong.
     #[arg(long, value_name = "MS")]
@@ -138,6 +149,12 @@ pub struct PeerArgs {
     /// Give up after this long without a message (ms).
     #[arg(long, default_value_t = 20_000)]
     pub idle_timeout_ms: u64,
+    /// Domain of the raw iceoryx2 link, if not `--domain` (`bridged`).
+    #[arg(long)]
+    pub raw_domain: Option<String>,
+    /// zenoh ports on 127.0.0.1 to connect to, runtime first (`zenoh`: runtime,raw; `bridged`: raw).
+    #[arg(long, value_delimiter = ',')]
+    pub zenoh_ports: Vec<u16>,
 }
 
 /// A transport path under test: one variant plus one function in
@@ -150,6 +167,12 @@ pub enum Path {
     /// Runtime bus; the receiver sleeps on the runtime's `Listener`, the
     /// sender notifies.
     LocalEvent,
+    /// zenoh between two processes on 127.0.0.1: the project's session
+    /// config and envelope framing against raw zenoh.
+    Zenoh,
+    /// iceoryx2 -> bench bridge -> zenoh -> bench bridge -> iceoryx2, against
+    /// the sum of its raw legs.
+    Bridged,
 }
 
 impl Path {
@@ -158,6 +181,8 @@ impl Path {
         match self {
             Path::LocalSpin => "local-spin",
             Path::LocalEvent => "local-event",
+            Path::Zenoh => "zenoh",
+            Path::Bridged => "bridged",
         }
     }
 }
@@ -174,6 +199,9 @@ pub enum BenchError {
     /// The raw iceoryx2 baseline failed.
     #[error("raw iceoryx2 baseline: {0}")]
     Raw(String),
+    /// zenoh failed (either variant).
+    #[error("zenoh: {0}")]
+    Zenoh(String),
     /// A message did not arrive in time, or the peer misbehaved.
     #[error("{0}")]
     Protocol(String),
@@ -201,6 +229,7 @@ pub fn run(cmd: BenchCommand) -> Result<(), BenchError> {
         BenchCommand::Latency(args) => latency::run(&args),
         BenchCommand::Deployment(args) => deployment::run(&args),
         BenchCommand::Peer(args) => latency::peer(&args),
+        BenchCommand::Bridge(args) => bridged::bridge(&args),
     }
 }
 
@@ -236,6 +265,10 @@ pub trait BenchPayload: Message + PlacementDefault {
     fn header(&self) -> &BenchHeader;
     /// The header, to write.
     fn header_mut(&mut self) -> &mut BenchHeader;
+    /// The bytes after the header.
+    fn data(&self) -> &[u8];
+    /// The bytes after the header, to write.
+    fn data_mut(&mut self) -> &mut [u8];
 }
 
 macro_rules! bench_payloads {
@@ -263,6 +296,12 @@ macro_rules! bench_payloads {
             fn header_mut(&mut self) -> &mut BenchHeader {
                 &mut self.header
             }
+            fn data(&self) -> &[u8] {
+                &self.data
+            }
+            fn data_mut(&mut self) -> &mut [u8] {
+                &mut self.data
+            }
         }
 
         const _: () = assert!(std::mem::size_of::<$name>() == $size);
@@ -274,6 +313,31 @@ bench_payloads! {
     Bench1K = 1024, "swarm.Bench1K.v1";
     Bench64K = 65536, "swarm.Bench64K.v1";
     Bench1M = 1048576, "swarm.Bench1M.v1";
+}
+
+/// Size of [`BenchHeader`] on the wire.
+pub const HEADER_BYTES: usize = 32;
+
+impl BenchHeader {
+    /// The header as it travels over zenoh: four little-endian `u64`s.
+    pub fn to_bytes(&self) -> [u8; HEADER_BYTES] {
+        let mut b = [0u8; HEADER_BYTES];
+        for (i, v) in [self.seq, self.sent_ns, self.recv_ns, self.flags].into_iter().enumerate() {
+            b[i * 8..i * 8 + 8].copy_from_slice(&v.to_le_bytes());
+        }
+        b
+    }
+
+    /// The inverse of [`BenchHeader::to_bytes`], from the start of `bytes`.
+    pub fn from_bytes(bytes: &[u8]) -> Option<Self> {
+        let word = |i: usize| Some(u64::from_le_bytes(bytes.get(i * 8..i * 8 + 8)?.try_into().ok()?));
+        Some(Self {
+            seq: word(0)?,
+            sent_ns: word(1)?,
+            recv_ns: word(2)?,
+            flags: word(3)?,
+        })
+    }
 }
 
 /// The payload sizes `--payloads` accepts.
@@ -365,5 +429,8 @@ mod tests {
         assert_eq!(human_size(1048576), "1 MiB");
         assert_eq!(human_size(65536), "64 KiB");
         assert_eq!(human_size(64), "64 B");
+        let h = BenchHeader { seq: 1, sent_ns: 2, recv_ns: 3, flags: u64::MAX };
+        assert_eq!(BenchHeader::from_bytes(&h.to_bytes()), Some(h));
+        assert_eq!(BenchHeader::from_bytes(&[0; 31]), None);
     }
 }
