@@ -45,6 +45,9 @@ pub struct Summary {
     /// CPU time of the station process (s; multi-process runs only).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub station_cpu_seconds: Option<f64>,
+    /// Peak resident set size of the station process (KiB; multi-process runs only).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub station_peak_rss_kb: Option<u64>,
 }
 
 /// One-way latencies of a multi-process run, from send stamps on one clock.
@@ -204,6 +207,7 @@ impl Summary {
             commands: outcome.commands,
             latency: None,
             station_cpu_seconds: None,
+            station_peak_rss_kb: None,
         }
     }
 }

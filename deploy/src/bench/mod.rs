@@ -23,6 +23,7 @@ pub mod bridged;
 pub mod deployment;
 pub mod latency;
 pub mod raw;
+pub mod scale;
 pub mod zenoh_link;
 
 use std::path::PathBuf;
@@ -41,6 +42,15 @@ pub enum BenchCommand {
     /// Latency and CPU cost of a real 3-robot deployment (`swarm up` of the paper scenario).
     #[command(long_about = DEPLOYMENT_HELP)]
     Deployment(DeploymentArgs),
+    /// Scale: N agent processes at 100 Hz with a station (ingest, latency, deadlines, CPU, RSS).
+    #[command(long_about = "Run `swarm up` of a generated scenario (N robots in lanes, no \
+        obstacles, 100 Hz, real time) for each N of --sizes and report from each run folder: \
+        the station's ingest rate, the sample-to-decision latency it measured from the send \
+        stamps, missed control deadlines, whether every sample is accounted for (received + \
+        gaps = sent), CPU (% of one core) and peak RSS per role. Robots tick at staggered \
+        phases. Takes about --seconds plus setup per size.\n\nExample: swarm bench scale \
+        --sizes 1,8,32,64 --json scale.json")]
+    Scale(ScaleArgs),
     /// The second process of `swarm bench latency` (started by it).
     #[command(hide = true)]
     Peer(PeerArgs),
@@ -127,6 +137,23 @@ pub struct DeploymentArgs {
     #[arg(long, value_name = "FILE")]
     pub scenario: Option<PathBuf>,
     /// Keep the run folder here instead of a temporary one.
+    #[arg(long, value_name = "DIR")]
+    pub keep: Option<PathBuf>,
+}
+
+/// Options of `swarm bench scale`.
+#[derive(Debug, Clone, Args)]
+pub struct ScaleArgs {
+    /// Swarm sizes to run, e.g. 1,8,32,64.
+    #[arg(long, value_delimiter = ',', default_value = "1,8,32,64")]
+    pub sizes: Vec<usize>,
+    /// Sim (= wall) seconds per size.
+    #[arg(long, default_value_t = 10.0)]
+    pub seconds: f64,
+    /// Also write the results as JSON to FILE.
+    #[arg(long, value_name = "FILE")]
+    pub json: Option<PathBuf>,
+    /// Keep the run folders under DIR instead of temporary ones.
     #[arg(long, value_name = "DIR")]
     pub keep: Option<PathBuf>,
 }
@@ -228,6 +255,7 @@ pub fn run(cmd: BenchCommand) -> Result<(), BenchError> {
     match cmd {
         BenchCommand::Latency(args) => latency::run(&args),
         BenchCommand::Deployment(args) => deployment::run(&args),
+        BenchCommand::Scale(args) => scale::run(&args),
         BenchCommand::Peer(args) => latency::peer(&args),
         BenchCommand::Bridge(args) => bridged::bridge(&args),
     }

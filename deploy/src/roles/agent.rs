@@ -67,6 +67,8 @@ pub struct AgentStats {
     pub peer_samples: u64,
     /// CPU time of the process (s).
     pub cpu_seconds: f64,
+    /// Peak resident set size (KiB).
+    pub peak_rss_kb: u64,
     /// When the goal was reached (sim s).
     pub goal_reached_at: Option<f64>,
 }
@@ -97,8 +99,11 @@ pub fn run_agent(scenario: Arc<Scenario>, opts: &AgentOptions) -> Result<AgentSt
     let mut latency = Histogram::<u64>::new_with_bounds(1, 60_000_000, 3).expect("valid bounds");
     let mut commands: Vec<InterventionCommand> = Vec::with_capacity(4);
 
-    let clock = SimClock::new(opts.start_ns, scenario.dt, opts.speed);
-    let period_ns = clock.period().as_nanos() as u64;
+    // Robots tick at staggered phases of the period, so the station takes
+    // their samples one after another instead of all at once.
+    let period_ns = SimClock::new(0, scenario.dt, opts.speed).period().as_nanos() as u64;
+    let phase_ns = period_ns * u64::from(id - 1) / u64::from(n);
+    let clock = SimClock::new(opts.start_ns + phase_ns, scenario.dt, opts.speed);
     let mut stats = AgentStats {
         robot: id,
         ..AgentStats::default()
@@ -180,6 +185,7 @@ pub fn run_agent(scenario: Arc<Scenario>, opts: &AgentOptions) -> Result<AgentSt
     }
     stats.goal_reached_at = robot.goal_reached_at();
     stats.cpu_seconds = super::cpu_seconds();
+    stats.peak_rss_kb = super::peak_rss_kb();
     if let Some(path) = &opts.stats {
         super::write_stats(path, &stats)?;
         write_histogram(&path.with_extension("hgrm"), &latency)?;

@@ -68,6 +68,18 @@ pub fn cpu_seconds() -> f64 {
         .map_or(f64::NAN, |ns| ns as f64 * 1e-9)
 }
 
+/// Peak resident set size of this process (KiB), from `/proc/self/status`; 0 if unknown.
+pub fn peak_rss_kb() -> u64 {
+    std::fs::read_to_string("/proc/self/status")
+        .ok()
+        .and_then(|s| {
+            s.lines()
+                .find(|l| l.starts_with("VmHWM:"))
+                .and_then(|l| l.split_whitespace().nth(1).and_then(|v| v.parse().ok()))
+        })
+        .unwrap_or(0)
+}
+
 /// Writes `value` as JSON to `path`.
 pub fn write_stats(path: &Path, value: &impl serde::Serialize) -> Result<(), RoleError> {
     Ok(crate::run_folder::write_json(path, value)?)

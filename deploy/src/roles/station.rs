@@ -239,6 +239,7 @@ pub fn run_station(scenario: Arc<Scenario>, opts: &StationOptions) -> Result<(),
         command: LatencySummary::of(&command),
     });
     summary.station_cpu_seconds = Some(super::cpu_seconds());
+    summary.station_peak_rss_kb = Some(super::peak_rss_kb());
     folder.write_outputs(&scenario, &summary, &outcome.episode_spans(), opts.plots)?;
     tracing::info!(received = c.received, gaps = c.gaps + tail, "station done");
     Ok(())
