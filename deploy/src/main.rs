@@ -182,6 +182,9 @@ struct UpArgs {
     /// Skip the PNG plots.
     #[arg(long)]
     no_plots: bool,
+    /// Agents tick at staggered phases of the period: lower station latency, more wake-ups.
+    #[arg(long)]
+    stagger: bool,
     /// Test hook: pass `ROBOT:ARG` to that agent (e.g. 2:--drop-first-commands=1).
     #[arg(long, hide = true, value_name = "ROBOT:ARG")]
     agent_arg: Vec<String>,
@@ -227,6 +230,9 @@ struct AgentArgs {
     /// Test hook: ignore the first N commands.
     #[arg(long, hide = true, default_value_t = 0)]
     drop_first_commands: u32,
+    /// Tick at phase (robot - 1) / robots of the period (lower station latency, more wake-ups).
+    #[arg(long)]
+    stagger: bool,
 }
 
 #[derive(Args)]
@@ -492,6 +498,7 @@ fn run_up(args: UpArgs) -> Result<(), Failure> {
             _ => None,
         },
         start_ns: args.deploy.start_at,
+        stagger: args.stagger,
     };
     let started = Instant::now();
     let dir = up(&scenario, &opts).map_err(|e| match e {
@@ -546,6 +553,7 @@ fn run_agent(args: AgentArgs) -> Result<(), Failure> {
         seed: args.seed,
         stats: args.stats,
         drop_first_commands: args.drop_first_commands,
+        stagger: args.stagger,
     };
     role_result(swarm_deploy::roles::agent::run_agent(scenario, &opts).map(|_| ()))
 }

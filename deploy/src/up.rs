@@ -62,6 +62,8 @@ pub struct UpOptions {
     pub multi_host: Option<MultiHost>,
     /// Common start instant; default: now plus the setup time.
     pub start_ns: Option<u64>,
+    /// Agents tick at staggered phases of the period.
+    pub stagger: bool,
 }
 
 /// This host's share of a multi-host deployment.
@@ -291,6 +293,9 @@ pub fn up(scenario: &Scenario, opts: &UpOptions) -> Result<PathBuf, UpError> {
                 "--stats".into(),
                 stats_dir.join(format!("agent-{id}.json")).display().to_string(),
             ]);
+            if opts.stagger {
+                a.push("--stagger".into());
+            }
             for (_, extra) in opts.agent_extra.iter().filter(|(r, _)| *r == id) {
                 a.extend(extra.iter().cloned());
             }

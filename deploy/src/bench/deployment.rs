@@ -134,6 +134,7 @@ fn deploy(args: &DeploymentArgs, text: &str, tmp: &std::path::Path, pid: u32) ->
         agent_extra: Vec::new(),
         multi_host: None,
         start_ns: None,
+        stagger: false,
     };
     let started = Instant::now();
     let dir = up(&scenario, &opts)?;

@@ -48,7 +48,7 @@ pub enum BenchCommand {
         the station's ingest rate, the sample-to-decision latency it measured from the send \
         stamps, missed control deadlines, whether every sample is accounted for (received + \
         gaps = sent), CPU (% of one core) and peak RSS per role. Robots tick at staggered \
-        phases. Takes about --seconds plus setup per size.\n\nExample: swarm bench scale \
+        phases with --stagger. Takes about --seconds plus setup per size.\n\nExample: swarm bench scale \
         --sizes 1,8,32,64 --json scale.json")]
     Scale(ScaleArgs),
     /// The second process of `swarm bench latency` (started by it).
@@ -156,6 +156,9 @@ pub struct ScaleArgs {
     /// Keep the run folders under DIR instead of temporary ones.
     #[arg(long, value_name = "DIR")]
     pub keep: Option<PathBuf>,
+    /// Robots tick at staggered phases of the period (lower latency, more station wake-ups).
+    #[arg(long)]
+    pub stagger: bool,
 }
 
 /// Options of the hidden `swarm bench peer` (the echoing process).

@@ -7,8 +7,9 @@
 //! the sample-to-decision latency the station measured from the send stamps
 //! (its drain-and-ingest time minus the agent's publish time), missed control
 //! deadlines (the agents' overruns), whether every sample is accounted for
-//! (received + gaps = sent), and CPU (% of one core over the run's wall time)
-//! and peak RSS per role. Robots tick at staggered phases of the period.
+//! (received + gaps = sent), and CPU (% of one core over the horizon, the
+//! time robots run) and peak RSS per role. With `--stagger` robots tick at
+//! staggered phases of the period.
 //! The temporary scenario and run folders are removed unless `--keep DIR`.
 
 use std::io::Write;
@@ -77,6 +78,8 @@ pub struct ScaleRow {
 pub struct Report {
     /// Where it ran.
     pub machine: Machine,
+    /// Whether robots ticked at staggered phases.
+    pub stagger: bool,
     /// One row per size.
     pub results: Vec<ScaleRow>,
 }
@@ -108,6 +111,7 @@ pub fn run(args: &ScaleArgs) -> Result<(), BenchError> {
     let _ = std::fs::remove_dir_all(&tmp);
     let report = Report {
         machine: Machine::probe(None),
+        stagger: args.stagger,
         results,
     };
     if let Some(path) = &args.json {
@@ -141,13 +145,16 @@ fn one(n: usize, args: &ScaleArgs, tmp: &Path, pid: u32) -> Result<ScaleRow, Ben
         agent_extra: Vec::new(),
         multi_host: None,
         start_ns: None,
+        stagger: args.stagger,
     };
     let started = Instant::now();
     let dir = up(&scenario, &opts)?;
     let wall_s = started.elapsed().as_secs_f64();
     let summary: Value = serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json"))?)?;
     let agents = summary["agents"].as_array().cloned().unwrap_or_default();
-    let pct = |cpu: f64| round2(cpu / wall_s * 100.0);
+    // Over the horizon: the processes' steady-state share while robots run
+    // (setup and shut-down add little CPU but much wall time).
+    let pct = |cpu: f64| round2(cpu / scenario.horizon * 100.0);
     let agent_cpu: Vec<f64> = agents.iter().filter_map(|a| a["cpu_seconds"].as_f64()).collect();
     let m = &summary["messages"];
     let (sent, received, gaps) = (
@@ -176,10 +183,12 @@ fn one(n: usize, args: &ScaleArgs, tmp: &Path, pid: u32) -> Result<ScaleRow, Ben
 /// The markdown table of `report`.
 pub fn table(report: &Report) -> String {
     let mut s = format!(
-        "Scale: agents at 100 Hz, real time ({} CPUs, {})\n\n\
+        "Scale: agents at 100 Hz, real time, {} ({} CPUs, {}); CPU % of one core over the horizon\n\n\
          | robots | ingest /s | decision p50 µs | p99 µs | missed deadlines | sent | received | gaps | accounted | station CPU % | agent CPU % mean / max | station RSS MiB | agent RSS MiB max |\n\
          |---:|---:|---:|---:|---:|---:|---:|---:|---|---:|---:|---:|---:|\n",
-        report.machine.cpus, report.machine.cpu_model
+        if report.stagger { "staggered tick phases" } else { "ticks aligned" },
+        report.machine.cpus,
+        report.machine.cpu_model
     );
     for r in &report.results {
         s.push_str(&format!(

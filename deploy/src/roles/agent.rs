@@ -42,6 +42,8 @@ pub struct AgentOptions {
     pub stats: Option<PathBuf>,
     /// Test hook: ignore the first N commands received (to prove re-sending).
     pub drop_first_commands: u32,
+    /// Tick at phase (robot - 1) / robots of the period instead of all together.
+    pub stagger: bool,
 }
 
 /// What an agent reports at exit.
@@ -99,10 +101,10 @@ pub fn run_agent(scenario: Arc<Scenario>, opts: &AgentOptions) -> Result<AgentSt
     let mut latency = Histogram::<u64>::new_with_bounds(1, 60_000_000, 3).expect("valid bounds");
     let mut commands: Vec<InterventionCommand> = Vec::with_capacity(4);
 
-    // Robots tick at staggered phases of the period, so the station takes
-    // their samples one after another instead of all at once.
+    // Staggered robots hand the station their samples one after another:
+    // lower latency per sample, but a wake-up per sample instead of per tick.
     let period_ns = SimClock::new(0, scenario.dt, opts.speed).period().as_nanos() as u64;
-    let phase_ns = period_ns * u64::from(id - 1) / u64::from(n);
+    let phase_ns = if opts.stagger { period_ns * u64::from(id - 1) / u64::from(n) } else { 0 };
     let clock = SimClock::new(opts.start_ns + phase_ns, scenario.dt, opts.speed);
     let mut stats = AgentStats {
         robot: id,
