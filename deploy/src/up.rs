@@ -66,6 +66,28 @@ pub struct UpOptions {
     pub stagger: bool,
 }
 
+impl UpOptions {
+    /// A plain on-host deployment in real time, scripted operator, no plots
+    /// (what the benchmarks run).
+    pub fn on_host(scenario_path: PathBuf, out: PathBuf, domain: String) -> Self {
+        Self {
+            scenario_path,
+            out,
+            force: false,
+            speed: 1.0,
+            domain,
+            seed: 0,
+            trigger: TriggerKind::Hddm,
+            interactive: false,
+            plots: false,
+            agent_extra: Vec::new(),
+            multi_host: None,
+            start_ns: None,
+            stagger: false,
+        }
+    }
+}
+
 /// This host's share of a multi-host deployment.
 #[derive(Debug, Clone)]
 pub struct MultiHost {

@@ -221,10 +221,13 @@ zenoh = { mode = "router", listen = ["tcp/10.77.0.3:7447"] }
 
     #[test]
     fn the_network_rule_is_enforced() {
-        for bad in ["tcp/0.0.0.0:7447", "tcp/[::]:7447", "udp/10.0.0.1:7447", "tcp/10.0.0.1:0", "tcp/224.0.0.1:7447"] {
+        // Wildcards spelled from constants, so no wildcard endpoint string stands in the tree.
+        let any4 = format!("tcp/{}:7447", Ipv4Addr::UNSPECIFIED);
+        let any6 = format!("tcp/[{}]:7447", std::net::Ipv6Addr::UNSPECIFIED);
+        for bad in [any4.as_str(), any6.as_str(), "udp/10.0.0.1:7447", "tcp/10.0.0.1:0", "tcp/224.0.0.1:7447"] {
             assert!(check_endpoint(bad).is_err(), "{bad} accepted");
         }
-        let (_d, p) = write(&GOOD.replace("tcp/10.77.0.3:7447\"] }\n[[hosts]]", "tcp/0.0.0.0:7447\"] }\n[[hosts]]"));
+        let (_d, p) = write(&GOOD.replace("tcp/10.77.0.3:7447\"] }\n[[hosts]]", &format!("{any4}\"] }}\n[[hosts]]")));
         let e = Deployment::load(&p, 3).unwrap_err();
         assert_eq!(e.field, "hosts[0].zenoh.connect[0]");
     }

@@ -21,9 +21,8 @@ use std::time::Instant;
 use serde::Serialize;
 use serde_json::Value;
 use swarm_runtime::Scenario;
-use swarm_station::TriggerKind;
 
-use super::{BenchError, DeploymentArgs, Machine};
+use super::{BenchError, DeploymentArgs, Machine, round2};
 use crate::up::{UpOptions, up};
 
 /// The built-in scenario (the paper's Section IV).
@@ -78,10 +77,6 @@ pub struct Report {
     pub deployment: DeploymentResult,
 }
 
-fn round2(x: f64) -> f64 {
-    (x * 100.0).round() / 100.0
-}
-
 /// `swarm bench deployment`.
 pub fn run(args: &DeploymentArgs) -> Result<(), BenchError> {
     let mut text = match &args.scenario {
@@ -107,10 +102,7 @@ pub fn run(args: &DeploymentArgs) -> Result<(), BenchError> {
         deployment,
     };
     if let Some(path) = &args.json {
-        let mut f = std::fs::File::create(path)
-            .map_err(|e| std::io::Error::new(e.kind(), format!("{}: {e}", path.display())))?;
-        serde_json::to_writer_pretty(&mut f, &report)?;
-        writeln!(f)?;
+        super::write_report(path, &report)?;
     }
     std::io::stdout().lock().write_all(table(&report).as_bytes())?;
     Ok(())
@@ -121,21 +113,7 @@ fn deploy(args: &DeploymentArgs, text: &str, tmp: &std::path::Path, pid: u32) ->
     std::fs::write(&scenario_path, text)?;
     let scenario = Scenario::load(&scenario_path).map_err(|e| BenchError::BadInput(e.to_string()))?;
     let out: PathBuf = args.keep.clone().unwrap_or_else(|| tmp.join("run"));
-    let opts = UpOptions {
-        scenario_path,
-        out,
-        force: false,
-        speed: 1.0,
-        domain: format!("benchdep{pid}"),
-        seed: 0,
-        trigger: TriggerKind::Hddm,
-        interactive: false,
-        plots: false,
-        agent_extra: Vec::new(),
-        multi_host: None,
-        start_ns: None,
-        stagger: false,
-    };
+    let opts = UpOptions::on_host(scenario_path, out, format!("benchdep{pid}"));
     let started = Instant::now();
     let dir = up(&scenario, &opts)?;
     let wall_s = started.elapsed().as_secs_f64();

@@ -438,10 +438,7 @@ pub fn run(args: &LatencyArgs) -> Result<(), BenchError> {
         results: results?,
     };
     if let Some(path) = &args.json {
-        let mut f = std::fs::File::create(path)
-            .map_err(|e| std::io::Error::new(e.kind(), format!("{}: {e}", path.display())))?;
-        serde_json::to_writer_pretty(&mut f, &report)?;
-        writeln!(f)?;
+        super::write_report(path, &report)?;
     }
     std::io::stdout().lock().write_all(table(&report).as_bytes())?;
     Ok(())

@@ -264,6 +264,21 @@ pub fn run(cmd: BenchCommand) -> Result<(), BenchError> {
     }
 }
 
+/// Writes a report as pretty JSON to `path` (the `--json` of every bench).
+pub fn write_report(path: &std::path::Path, report: &impl Serialize) -> Result<(), BenchError> {
+    use std::io::Write as _;
+    let mut f = std::fs::File::create(path)
+        .map_err(|e| std::io::Error::new(e.kind(), format!("{}: {e}", path.display())))?;
+    serde_json::to_writer_pretty(&mut f, report)?;
+    writeln!(f)?;
+    Ok(())
+}
+
+/// Rounds to two decimals for reports.
+pub fn round2(x: f64) -> f64 {
+    (x * 100.0).round() / 100.0
+}
+
 /// Every benchmark message starts with this.
 #[repr(C)]
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq, ZeroCopySend, PlacementDefault)]

@@ -19,9 +19,8 @@ use std::time::Instant;
 use serde::Serialize;
 use serde_json::Value;
 use swarm_runtime::Scenario;
-use swarm_station::TriggerKind;
 
-use super::{BenchError, Machine, ScaleArgs};
+use super::{BenchError, Machine, ScaleArgs, round2};
 use crate::up::{UpOptions, up};
 
 /// A generated scenario: `n` robots in lanes 0.4 m apart, no obstacles.
@@ -84,10 +83,6 @@ pub struct Report {
     pub results: Vec<ScaleRow>,
 }
 
-fn round2(x: f64) -> f64 {
-    (x * 100.0).round() / 100.0
-}
-
 /// `swarm bench scale`.
 pub fn run(args: &ScaleArgs) -> Result<(), BenchError> {
     if args.sizes.is_empty() || args.sizes.iter().any(|&n| n == 0 || n > 256) {
@@ -115,10 +110,7 @@ pub fn run(args: &ScaleArgs) -> Result<(), BenchError> {
         results,
     };
     if let Some(path) = &args.json {
-        let mut f = std::fs::File::create(path)
-            .map_err(|e| std::io::Error::new(e.kind(), format!("{}: {e}", path.display())))?;
-        serde_json::to_writer_pretty(&mut f, &report)?;
-        writeln!(f)?;
+        super::write_report(path, &report)?;
     }
     std::io::stdout().lock().write_all(table(&report).as_bytes())?;
     Ok(())
@@ -133,19 +125,9 @@ fn one(n: usize, args: &ScaleArgs, tmp: &Path, pid: u32) -> Result<ScaleRow, Ben
         None => tmp.join(format!("run{n}")),
     };
     let opts = UpOptions {
-        scenario_path,
-        out,
         force: true,
-        speed: 1.0,
-        domain: format!("benchscale{pid}n{n}"),
-        seed: 0,
-        trigger: TriggerKind::Hddm,
-        interactive: false,
-        plots: false,
-        agent_extra: Vec::new(),
-        multi_host: None,
-        start_ns: None,
         stagger: args.stagger,
+        ..UpOptions::on_host(scenario_path, out, format!("benchscale{pid}n{n}"))
     };
     let started = Instant::now();
     let dir = up(&scenario, &opts)?;
