@@ -26,6 +26,7 @@ use swarm_runtime::deployment::{Deployment, HostConfig};
 use swarm_runtime::msg::{CommandAck, InterventionCommand, InterventionRequest, RobotState, StationStatus};
 use swarm_runtime::topic::Topic;
 use zenoh::Wait;
+use zenoh::bytes::ZBytes;
 use zenoh::liveliness::LivelinessToken;
 use zenoh::sample::{Sample, SampleKind};
 
@@ -140,6 +141,20 @@ carried!(InterventionCommand, Command, "command");
 carried!(CommandAck, CommandAck, "ack");
 carried!(InterventionRequest, Request, "request");
 carried!(StationStatus, Status, "status");
+
+/// Calls the generic `$f::<T>($args)` with `T` the message type of `$topic`.
+macro_rules! by_message_type {
+    ($topic:expr, $f:ident($($arg:expr),*)) => {
+        match $topic {
+            Topic::RobotState(_) => $f::<RobotState>($($arg),*),
+            Topic::Command(_) => $f::<InterventionCommand>($($arg),*),
+            Topic::CommandAck(_) => $f::<CommandAck>($($arg),*),
+            Topic::Request => $f::<InterventionRequest>($($arg),*),
+            Topic::Status => $f::<StationStatus>($($arg),*),
+            Topic::StationWake | Topic::OperatorWake => unreachable!("event topics are not bridged"),
+        }
+    };
+}
 
 trait Pump {
     fn pump(&mut self, ctx: &mut Ctx) -> Result<usize, BridgeError>;
@@ -311,7 +326,7 @@ pub fn run_bridge(scenario: &Scenario, deployment: &Deployment, opts: &BridgeOpt
             session
                 .declare_subscriber(topic.path(swarm))
                 .callback(move |s: Sample| {
-                    let _ = tx.send((i, s.payload().to_bytes().into_owned()));
+                    let _ = tx.send((i, s.payload().clone()));
                 })
                 .wait()
                 .map_err(|e| RemoteError::Zenoh(e.to_string()))?,
@@ -421,27 +436,20 @@ fn outbound(
             robot_token,
         }))
     }
-    match topic {
-        Topic::RobotState(_) => make::<RobotState>(bus, topic, key, publisher, robot_token),
-        Topic::Command(_) => make::<InterventionCommand>(bus, topic, key, publisher, robot_token),
-        Topic::CommandAck(_) => make::<CommandAck>(bus, topic, key, publisher, robot_token),
-        Topic::Request => make::<InterventionRequest>(bus, topic, key, publisher, robot_token),
-        Topic::Status => make::<StationStatus>(bus, topic, key, publisher, robot_token),
-        Topic::StationWake | Topic::OperatorWake => unreachable!("event topics are not bridged"),
-    }
+    by_message_type!(topic, make(bus, topic, key, publisher, robot_token))
 }
 
 /// The inbound side: its own thread and iceoryx2 node (ports are not
 /// `Send`), fed by zenoh callbacks through a channel.
 struct InboundThread {
-    tx: mpsc::Sender<(usize, Vec<u8>)>,
+    tx: mpsc::Sender<(usize, ZBytes)>,
     stop: Arc<AtomicBool>,
     handle: std::thread::JoinHandle<Result<BridgeStats, String>>,
 }
 
 impl InboundThread {
     fn start(scenario: &Scenario, domain: &str, me: &HostConfig, topics: &[Topic]) -> Result<Self, BridgeError> {
-        let (tx, rx) = mpsc::channel::<(usize, Vec<u8>)>();
+        let (tx, rx) = mpsc::channel::<(usize, ZBytes)>();
         let (ready_tx, ready_rx) = mpsc::channel::<Result<(), String>>();
         let stop = Arc::new(AtomicBool::new(false));
         let (config, me, topics, flag) = (bus_config(scenario, domain), me.clone(), topics.to_vec(), stop.clone());
@@ -477,7 +485,7 @@ impl InboundThread {
                     let Ok(first) = rx.recv_timeout(Duration::from_millis(50)) else { continue };
                     // Forward everything that is there, then wake each consumer once.
                     for (i, bytes) in std::iter::once(first).chain(rx.try_iter()) {
-                        woken[i] |= injects[i].inject(&bytes, &mut ctx).map_err(|e| e.to_string())?;
+                        woken[i] |= injects[i].inject(&bytes.to_bytes(), &mut ctx).map_err(|e| e.to_string())?;
                     }
                     for (i, w) in woken.iter_mut().enumerate().filter(|(_, w)| **w) {
                         injects[i].wake().map_err(|e| e.to_string())?;
@@ -493,7 +501,7 @@ impl InboundThread {
         }
     }
 
-    fn sender(&self) -> mpsc::Sender<(usize, Vec<u8>)> {
+    fn sender(&self) -> mpsc::Sender<(usize, ZBytes)> {
         self.tx.clone()
     }
 
@@ -521,12 +529,5 @@ fn inbound(bus: &Bus, me: &HostConfig, topic: &Topic, key: String) -> Result<Box
         Topic::Request => Some(bus.notifier(&Topic::OperatorWake)?),
         _ => None,
     };
-    match topic {
-        Topic::RobotState(_) => make::<RobotState>(bus, topic, key, wake),
-        Topic::Command(_) => make::<InterventionCommand>(bus, topic, key, wake),
-        Topic::CommandAck(_) => make::<CommandAck>(bus, topic, key, wake),
-        Topic::Request => make::<InterventionRequest>(bus, topic, key, wake),
-        Topic::Status => make::<StationStatus>(bus, topic, key, wake),
-        Topic::StationWake | Topic::OperatorWake => unreachable!("event topics are not bridged"),
-    }
+    by_message_type!(topic, make(bus, topic, key, wake))
 }
