@@ -14,24 +14,21 @@
 use std::collections::BTreeMap;
 use std::path::PathBuf;
 use std::sync::Arc;
-use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
-use std::sync::mpsc;
+use std::sync::atomic::{AtomicU64, Ordering};
 use std::time::{Duration, Instant};
 
 use serde::Serialize;
 use swarm_runtime::Scenario;
-use swarm_runtime::bus::{Bus, BusConfig, BusError, Message, Notifier, Publisher, Subscriber};
+use swarm_runtime::bus::{BusConfig, BusError, IpcThreadSafe, Notifier, Publisher, Subscriber, ThreadSafeBus};
 use swarm_runtime::clock::now_ns;
 use swarm_runtime::deployment::{Deployment, HostConfig};
+use swarm_runtime::envelope::Wire;
 use swarm_runtime::msg::{CommandAck, InterventionCommand, InterventionRequest, RobotState, StationStatus};
+use swarm_runtime::remote::{RemoteBus, RemoteCallback, RemoteError, RemotePublisher};
 use swarm_runtime::topic::Topic;
 use zenoh::Wait;
-use zenoh::bytes::ZBytes;
 use zenoh::liveliness::LivelinessToken;
 use zenoh::sample::{Sample, SampleKind};
-
-use crate::envelope::{DecodeError, Payload, decode, encode};
-use crate::remote::{self, RemoteError};
 
 /// How to run one host's bridge.
 #[derive(Debug, Clone)]
@@ -57,6 +54,8 @@ pub struct BridgeStats {
     pub sent: BTreeMap<&'static str, u64>,
     /// Messages taken from zenoh into iceoryx2, by topic kind.
     pub received: BTreeMap<&'static str, u64>,
+    /// Messages from zenoh that could not be published into iceoryx2.
+    pub inject_failed: u64,
     /// Messages that came back to their origin host (dropped).
     pub own_origin: u64,
     /// Payloads that did not decode (dropped).
@@ -86,61 +85,7 @@ pub enum BridgeError {
     /// Writing stats.
     #[error("{0}")]
     Io(#[from] std::io::Error),
-    /// The inbound thread failed.
-    #[error("inbound: {0}")]
-    Inbound(String),
 }
-
-struct Ctx {
-    host: String,
-    buf: Vec<u8>,
-    stats: BridgeStats,
-    last_warning: Option<Instant>,
-}
-
-impl Ctx {
-    fn dropped(&mut self, key: &str, e: &DecodeError) {
-        match e {
-            DecodeError::Version(_) => self.stats.version_mismatch += 1,
-            DecodeError::WrongTopic { .. } => self.stats.wrong_topic += 1,
-            DecodeError::Empty | DecodeError::Malformed(_) => self.stats.malformed += 1,
-        }
-        // One warning a second at most: a flood of garbage must not flood the log.
-        if self.last_warning.is_none_or(|t| t.elapsed() >= Duration::from_secs(1)) {
-            self.last_warning = Some(Instant::now());
-            tracing::warn!(key, "dropped a payload off the network: {e}");
-        }
-    }
-}
-
-/// A message type the bridge carries.
-trait Carried: Message {
-    const NAME: &'static str;
-    fn wrap(self) -> Payload;
-    fn unwrap(p: Payload) -> Option<Self>;
-}
-
-macro_rules! carried {
-    ($t:ty, $variant:ident, $name:literal) => {
-        impl Carried for $t {
-            const NAME: &'static str = $name;
-            fn wrap(self) -> Payload {
-                Payload::$variant(self)
-            }
-            fn unwrap(p: Payload) -> Option<Self> {
-                match p {
-                    Payload::$variant(m) => Some(m),
-                    _ => None,
-                }
-            }
-        }
-    };
-}
-carried!(RobotState, RobotState, "state");
-carried!(InterventionCommand, Command, "command");
-carried!(CommandAck, CommandAck, "ack");
-carried!(InterventionRequest, Request, "request");
-carried!(StationStatus, Status, "status");
 
 /// Calls the generic `$f::<T>($args)` with `T` the message type of `$topic`.
 macro_rules! by_message_type {
@@ -156,15 +101,14 @@ macro_rules! by_message_type {
     };
 }
 
+/// iceoryx2 -> zenoh for one topic this host owns.
 trait Pump {
-    fn pump(&mut self, ctx: &mut Ctx) -> Result<usize, BridgeError>;
+    fn pump(&mut self, sent: &mut BTreeMap<&'static str, u64>) -> Result<usize, BridgeError>;
 }
 
-/// iceoryx2 -> zenoh for one topic this host owns.
-struct Outbound<T: Carried> {
-    sub: Subscriber<T>,
-    key: String,
-    publisher: zenoh::pubsub::Publisher<'static>,
+struct Outbound<T: Wire> {
+    sub: Subscriber<T, IpcThreadSafe>,
+    publisher: RemotePublisher<T>,
     robot_token: Option<RobotToken>,
 }
 
@@ -175,19 +119,18 @@ struct RobotToken {
     last_ns: u64,
 }
 
-impl<T: Carried> Pump for Outbound<T> {
-    fn pump(&mut self, ctx: &mut Ctx) -> Result<usize, BridgeError> {
+impl<T: Wire> Pump for Outbound<T> {
+    fn pump(&mut self, sent: &mut BTreeMap<&'static str, u64>) -> Result<usize, BridgeError> {
         let mut failed = None;
         let n = self.sub.drain(|m| {
-            encode(&ctx.host, &m.wrap(), &mut ctx.buf);
-            if let Err(e) = self.publisher.put(ctx.buf.as_slice()).wait() {
-                failed = Some(e.to_string());
+            if let Err(e) = self.publisher.publish(m) {
+                failed = Some(e);
             }
         })?;
         if let Some(e) = failed {
-            tracing::warn!(key = %self.key, "zenoh put failed: {e}");
+            tracing::warn!("{e}");
         }
-        *ctx.stats.sent.entry(T::NAME).or_default() += n as u64;
+        *sent.entry(T::NAME).or_default() += n as u64;
         if let Some(rt) = &mut self.robot_token {
             let now = now_ns();
             if n > 0 {
@@ -206,44 +149,13 @@ impl<T: Carried> Pump for Outbound<T> {
     }
 }
 
-/// zenoh -> iceoryx2 for one topic this host consumes. Lives on the inbound
-/// thread, fed by the zenoh subscriber's callback through a channel, so an
-/// arrival is forwarded at once (an iceoryx2 timed wait here would round to
-/// the kernel's 4 ms tick).
-trait Inject {
-    fn inject(&mut self, bytes: &[u8], ctx: &mut Ctx) -> Result<bool, BridgeError>;
-    fn wake(&self) -> Result<(), BridgeError>;
-}
-
-struct Inbound<T: Carried> {
-    topic: Topic,
-    key: String,
-    publisher: Publisher<T>,
-    wake: Option<Notifier>,
-}
-
-impl<T: Carried> Inject for Inbound<T> {
-    fn inject(&mut self, bytes: &[u8], ctx: &mut Ctx) -> Result<bool, BridgeError> {
-        match decode(bytes, &self.topic) {
-            Ok(env) if env.origin == ctx.host => ctx.stats.own_origin += 1,
-            Ok(env) => {
-                if let Some(m) = T::unwrap(env.payload) {
-                    self.publisher.publish(&m)?;
-                    *ctx.stats.received.entry(T::NAME).or_default() += 1;
-                    return Ok(true);
-                }
-            }
-            Err(e) => ctx.dropped(&self.key, &e),
-        }
-        Ok(false)
-    }
-
-    fn wake(&self) -> Result<(), BridgeError> {
-        if let Some(w) = &self.wake {
-            w.notify()?;
-        }
-        Ok(())
-    }
+/// zenoh -> iceoryx2 for one topic this host consumes: published from
+/// zenoh's receive thread as the message arrives (thread-safe ports), so no
+/// thread has to be woken to forward it.
+struct Inbound {
+    kind: &'static str,
+    received: Arc<AtomicU64>,
+    _callback: RemoteCallback,
 }
 
 /// Which host owns (publishes) `topic`.
@@ -279,58 +191,37 @@ pub fn run_bridge(scenario: &Scenario, deployment: &Deployment, opts: &BridgeOpt
         .host(&opts.host)
         .ok_or_else(|| BridgeError::UnknownHost(opts.host.clone()))?
         .clone();
-    let bus = Bus::open(&bus_config(scenario, &opts.domain), &format!("bridge-{}", me.name))?;
-    let session = remote::open(&me.zenoh, opts.lease, Duration::from_secs(60), &|| bus.terminated())?;
+    let bus = ThreadSafeBus::open_thread_safe(&bus_config(scenario, &opts.domain), &format!("bridge-{}", me.name))?;
     let swarm = scenario.name.as_str();
+    let remote = RemoteBus::open(&me.zenoh, &me.name, swarm, opts.lease, Duration::from_secs(60), &|| bus.terminated())?;
     let n = scenario.robot_count() as u32;
     let mut topics: Vec<Topic> = (1..=n)
         .flat_map(|j| [Topic::RobotState(j), Topic::Command(j), Topic::CommandAck(j)])
         .collect();
     topics.extend([Topic::Request, Topic::Status]);
 
+    let inject_failed = Arc::new(AtomicU64::new(0));
     let mut pumps: Vec<Box<dyn Pump>> = Vec::new();
-    let mut inbound_topics: Vec<Topic> = Vec::new();
+    let mut inbound: Vec<Inbound> = Vec::new();
     for topic in &topics {
-        let key = topic.path(swarm);
         let owned = owner(deployment, topic).is_some_and(|h| h.name == me.name);
         if owned {
             // Only what someone elsewhere consumes leaves the host.
-            if !deployment.hosts.iter().any(|h| h.name != me.name && consumes(scenario, h, topic)) {
-                continue;
+            if deployment.hosts.iter().any(|h| h.name != me.name && consumes(scenario, h, topic)) {
+                let robot_token = match topic {
+                    Topic::RobotState(j) => Some(RobotToken {
+                        session: remote.session().clone(),
+                        key: format!("swarm/{swarm}/alive/robot/{j}"),
+                        token: None,
+                        last_ns: 0,
+                    }),
+                    _ => None,
+                };
+                pumps.push(outbound(&bus, &remote, topic, robot_token)?);
             }
-            // Express: send at once instead of batching (latency over throughput).
-            let publisher = session
-                .declare_publisher(key.clone())
-                .express(true)
-                .wait()
-                .map_err(|e| RemoteError::Zenoh(e.to_string()))?;
-            let robot_token = match topic {
-                Topic::RobotState(j) => Some(RobotToken {
-                    session: session.clone(),
-                    key: format!("swarm/{swarm}/alive/robot/{j}"),
-                    token: None,
-                    last_ns: 0,
-                }),
-                _ => None,
-            };
-            pumps.push(outbound(&bus, topic, key, publisher, robot_token)?);
         } else if consumes(scenario, &me, topic) {
-            inbound_topics.push(*topic);
+            inbound.push(inbound_topic(&bus, &remote, &me, topic, &inject_failed)?);
         }
-    }
-    let inbound = InboundThread::start(scenario, &opts.domain, &me, &inbound_topics)?;
-    let mut subscribers = Vec::with_capacity(inbound_topics.len());
-    for (i, topic) in inbound_topics.iter().enumerate() {
-        let tx = inbound.sender();
-        subscribers.push(
-            session
-                .declare_subscriber(topic.path(swarm))
-                .callback(move |s: Sample| {
-                    let _ = tx.send((i, s.payload().clone()));
-                })
-                .wait()
-                .map_err(|e| RemoteError::Zenoh(e.to_string()))?,
-        );
     }
 
     let alive = Arc::new(AtomicU64::new(0));
@@ -338,7 +229,8 @@ pub fn run_bridge(scenario: &Scenario, deployment: &Deployment, opts: &BridgeOpt
     let _liveliness = if me.station {
         let (a, g) = (alive.clone(), gone.clone());
         Some(
-            session
+            remote
+                .session()
                 .liveliness()
                 .declare_subscriber(format!("swarm/{swarm}/alive/**"))
                 .callback(move |s: Sample| {
@@ -360,7 +252,8 @@ pub fn run_bridge(scenario: &Scenario, deployment: &Deployment, opts: &BridgeOpt
     } else {
         None
     };
-    let _host_token = session
+    let _host_token = remote
+        .session()
         .liveliness()
         .declare_token(format!("swarm/{swarm}/alive/host/{}", me.name))
         .wait()
@@ -368,16 +261,11 @@ pub fn run_bridge(scenario: &Scenario, deployment: &Deployment, opts: &BridgeOpt
     // Robot states wake the outbound loop at once; commands, acks and
     // requests are picked up at the next tick (~4 ms).
     let wake = bus.listener(&Topic::StationWake)?;
-    tracing::info!(host = %me.name, pumps = pumps.len(), "bridge ready");
+    tracing::info!(host = %me.name, outbound = pumps.len(), inbound = inbound.len(), "bridge ready");
 
-    let mut ctx = Ctx {
+    let mut stats = BridgeStats {
         host: me.name.clone(),
-        buf: Vec::with_capacity(512),
-        stats: BridgeStats {
-            host: me.name.clone(),
-            ..BridgeStats::default()
-        },
-        last_warning: None,
+        ..BridgeStats::default()
     };
     let mut last_report = Instant::now();
     loop {
@@ -389,145 +277,85 @@ pub fn run_bridge(scenario: &Scenario, deployment: &Deployment, opts: &BridgeOpt
             break;
         }
         for p in &mut pumps {
-            p.pump(&mut ctx)?;
+            p.pump(&mut stats.sent)?;
         }
         if last_report.elapsed() >= Duration::from_secs(5) {
             last_report = Instant::now();
-            tracing::info!(sent = ?ctx.stats.sent, received = ?ctx.stats.received, malformed = ctx.stats.malformed, "bridge counters");
+            tracing::info!(sent = ?stats.sent, drops = ?remote.drops(), "bridge counters");
         }
     }
-    drop(subscribers);
-    let inbound_stats = inbound.stop()?;
-    ctx.stats.received = inbound_stats.received;
-    ctx.stats.own_origin = inbound_stats.own_origin;
-    ctx.stats.malformed = inbound_stats.malformed;
-    ctx.stats.version_mismatch = inbound_stats.version_mismatch;
-    ctx.stats.wrong_topic = inbound_stats.wrong_topic;
-    ctx.stats.liveliness_alive = alive.load(Ordering::Relaxed);
-    ctx.stats.liveliness_dropped = gone.load(Ordering::Relaxed);
+    for i in inbound {
+        *stats.received.entry(i.kind).or_default() += i.received.load(Ordering::Relaxed);
+    }
+    let drops = remote.drops();
+    stats.inject_failed = inject_failed.load(Ordering::Relaxed);
+    stats.own_origin = drops.own_origin;
+    stats.malformed = drops.malformed;
+    stats.version_mismatch = drops.version_mismatch;
+    stats.wrong_topic = drops.wrong_topic;
+    stats.liveliness_alive = alive.load(Ordering::Relaxed);
+    stats.liveliness_dropped = gone.load(Ordering::Relaxed);
     if let Some(path) = &opts.stats {
-        let mut text = serde_json::to_string_pretty(&ctx.stats).map_err(std::io::Error::other)?;
+        let mut text = serde_json::to_string_pretty(&stats).map_err(std::io::Error::other)?;
         text.push('\n');
         std::fs::write(path, text)?;
     }
-    tracing::info!(stats = ?ctx.stats, "bridge done");
-    let _ = session.close().wait();
-    Ok(ctx.stats)
+    tracing::info!(stats = ?stats, "bridge done");
+    let _ = remote.close();
+    Ok(stats)
 }
 
-fn outbound(
-    bus: &Bus,
-    topic: &Topic,
-    key: String,
-    publisher: zenoh::pubsub::Publisher<'static>,
-    robot_token: Option<RobotToken>,
-) -> Result<Box<dyn Pump>, BridgeError> {
-    fn make<T: Carried>(
-        bus: &Bus,
-        topic: &Topic,
-        key: String,
-        publisher: zenoh::pubsub::Publisher<'static>,
-        robot_token: Option<RobotToken>,
-    ) -> Result<Box<dyn Pump>, BridgeError> {
+fn outbound(bus: &ThreadSafeBus, remote: &RemoteBus, topic: &Topic, robot_token: Option<RobotToken>) -> Result<Box<dyn Pump>, BridgeError> {
+    fn make<T: Wire>(bus: &ThreadSafeBus, remote: &RemoteBus, topic: &Topic, robot_token: Option<RobotToken>) -> Result<Box<dyn Pump>, BridgeError> {
         Ok(Box::new(Outbound::<T> {
             sub: bus.subscriber::<T>(topic)?,
-            key,
-            publisher,
+            publisher: remote.publisher::<T>(topic)?,
             robot_token,
         }))
     }
-    by_message_type!(topic, make(bus, topic, key, publisher, robot_token))
+    by_message_type!(topic, make(bus, remote, topic, robot_token))
 }
 
-/// The inbound side: its own thread and iceoryx2 node (ports are not
-/// `Send`), fed by zenoh callbacks through a channel.
-struct InboundThread {
-    tx: mpsc::Sender<(usize, ZBytes)>,
-    stop: Arc<AtomicBool>,
-    handle: std::thread::JoinHandle<Result<BridgeStats, String>>,
-}
-
-impl InboundThread {
-    fn start(scenario: &Scenario, domain: &str, me: &HostConfig, topics: &[Topic]) -> Result<Self, BridgeError> {
-        let (tx, rx) = mpsc::channel::<(usize, ZBytes)>();
-        let (ready_tx, ready_rx) = mpsc::channel::<Result<(), String>>();
-        let stop = Arc::new(AtomicBool::new(false));
-        let (config, me, topics, flag) = (bus_config(scenario, domain), me.clone(), topics.to_vec(), stop.clone());
-        let handle = std::thread::Builder::new()
-            .name("bridge-inbound".into())
-            .spawn(move || {
-                let setup = || -> Result<(Bus, Vec<Box<dyn Inject>>), BridgeError> {
-                    let bus = Bus::open(&config, &format!("bridge-{}-in", me.name))?;
-                    let mut injects = Vec::with_capacity(topics.len());
-                    for t in &topics {
-                        injects.push(inbound(&bus, &me, t, t.path(&config.swarm))?);
-                    }
-                    Ok((bus, injects))
-                };
-                let (_bus, mut injects) = match setup() {
-                    Ok(v) => {
-                        let _ = ready_tx.send(Ok(()));
-                        v
-                    }
-                    Err(e) => {
-                        let _ = ready_tx.send(Err(e.to_string()));
-                        return Err(e.to_string());
-                    }
-                };
-                let mut ctx = Ctx {
-                    host: me.name.clone(),
-                    buf: Vec::new(),
-                    stats: BridgeStats::default(),
-                    last_warning: None,
-                };
-                let mut woken = vec![false; injects.len()];
-                while !flag.load(Ordering::Relaxed) {
-                    let Ok(first) = rx.recv_timeout(Duration::from_millis(50)) else { continue };
-                    // Forward everything that is there, then wake each consumer once.
-                    for (i, bytes) in std::iter::once(first).chain(rx.try_iter()) {
-                        woken[i] |= injects[i].inject(&bytes.to_bytes(), &mut ctx).map_err(|e| e.to_string())?;
-                    }
-                    for (i, w) in woken.iter_mut().enumerate().filter(|(_, w)| **w) {
-                        injects[i].wake().map_err(|e| e.to_string())?;
-                        *w = false;
+fn inbound_topic(
+    bus: &ThreadSafeBus,
+    remote: &RemoteBus,
+    me: &HostConfig,
+    topic: &Topic,
+    failed: &Arc<AtomicU64>,
+) -> Result<Inbound, BridgeError> {
+    fn make<T: Wire>(
+        bus: &ThreadSafeBus,
+        remote: &RemoteBus,
+        topic: &Topic,
+        wake: Option<Notifier<IpcThreadSafe>>,
+        failed: Arc<AtomicU64>,
+    ) -> Result<Inbound, BridgeError> {
+        let publisher: Publisher<T, IpcThreadSafe> = bus.publisher::<T>(topic)?;
+        let received = Arc::new(AtomicU64::new(0));
+        let count = received.clone();
+        let callback = remote.on_message::<T>(topic, move |m| {
+            match publisher.publish(&m).and_then(|()| wake.as_ref().map_or(Ok(()), Notifier::notify)) {
+                Ok(()) => {
+                    count.fetch_add(1, Ordering::Relaxed);
+                }
+                // Counted; only the first is logged (a full or vanished bus is not transient).
+                Err(e) => {
+                    if failed.fetch_add(1, Ordering::Relaxed) == 0 {
+                        tracing::warn!("could not forward a message into iceoryx2: {e}");
                     }
                 }
-                Ok(ctx.stats)
-            })?;
-        match ready_rx.recv() {
-            Ok(Ok(())) => Ok(Self { tx, stop, handle }),
-            Ok(Err(e)) => Err(BridgeError::Inbound(e)),
-            Err(_) => Err(BridgeError::Inbound("the inbound thread died while starting".into())),
-        }
-    }
-
-    fn sender(&self) -> mpsc::Sender<(usize, ZBytes)> {
-        self.tx.clone()
-    }
-
-    fn stop(self) -> Result<BridgeStats, BridgeError> {
-        self.stop.store(true, Ordering::Relaxed);
-        drop(self.tx);
-        self.handle
-            .join()
-            .map_err(|_| BridgeError::Inbound("the inbound thread panicked".into()))?
-            .map_err(BridgeError::Inbound)
-    }
-}
-
-fn inbound(bus: &Bus, me: &HostConfig, topic: &Topic, key: String) -> Result<Box<dyn Inject>, BridgeError> {
-    fn make<T: Carried>(bus: &Bus, topic: &Topic, key: String, wake: Option<Notifier>) -> Result<Box<dyn Inject>, BridgeError> {
-        Ok(Box::new(Inbound::<T> {
-            topic: *topic,
-            key,
-            publisher: bus.publisher::<T>(topic)?,
-            wake,
-        }))
+            }
+        })?;
+        Ok(Inbound {
+            kind: T::NAME,
+            received,
+            _callback: callback,
+        })
     }
     let wake = match topic {
         Topic::RobotState(_) if me.station => Some(bus.notifier(&Topic::StationWake)?),
         Topic::Request => Some(bus.notifier(&Topic::OperatorWake)?),
         _ => None,
     };
-    by_message_type!(topic, make(bus, topic, key, wake))
+    by_message_type!(topic, make(bus, remote, topic, wake, failed.clone()))
 }

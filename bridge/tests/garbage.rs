@@ -5,7 +5,7 @@
 use std::path::Path;
 use std::time::{Duration, Instant};
 
-use swarm_bridge::envelope::{Payload, WIRE_VERSION, encode};
+use swarm_runtime::envelope::{Payload, WIRE_VERSION, encode};
 use swarm_bridge::{BridgeOptions, run_bridge};
 use swarm_runtime::Scenario;
 use swarm_runtime::bus::{Bus, BusConfig};
@@ -54,7 +54,7 @@ fn garbage_on_a_robot_key_is_counted_and_dropped() {
     let states = bus.subscriber::<RobotState>(&Topic::RobotState(1)).unwrap();
 
     // A misbehaving peer on robot 1's key.
-    let peer = swarm_bridge::remote::open(
+    let peer = swarm_runtime::remote::open(
         &ZenohEndpoints {
             mode: ZenohMode::Client,
             listen: vec![],

@@ -35,6 +35,10 @@
 //! Threads: iceoryx2 `ipc` ports are not `Send`, and neither are [`Bus`],
 //! [`Publisher`], [`Subscriber`], [`Notifier`] and [`Listener`]: create the
 //! bus and its ports on the thread that uses them (one bus per process).
+//! [`ThreadSafeBus`] (iceoryx2 `ipc_threadsafe`) has the same API and meets
+//! the same services; its ports are `Send + Sync`, at the cost of one
+//! uncontended lock per call (the host bridge publishes from zenoh's
+//! threads with it).
 //!
 //! Latency notes (DESIGN §4): connections are made lazily, on the first
 //! `publish`/`drain` after a peer appeared, so the first samples after start
@@ -44,7 +48,7 @@
 //! never promises a sample: drain after every wait.
 
 use std::fmt;
-use std::rc::Rc;
+use std::sync::Arc;
 use std::sync::Once;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
@@ -64,7 +68,14 @@ use iceoryx2::service::builder::publish_subscribe::{
 use crate::msg::{CommandAck, InterventionCommand, InterventionRequest, RobotState, StationStatus};
 use crate::topic::{BenchTopic, Topic};
 
-type Ipc = ipc::Service;
+/// The iceoryx2 service type of [`Bus`]: single-threaded ports.
+pub type Ipc = ipc::Service;
+/// The iceoryx2 service type of [`ThreadSafeBus`]: ports behind a mutex, `Send`
+/// and `Sync`. Both kinds meet on the same services and shared memory.
+pub type IpcThreadSafe = ipc_threadsafe::Service;
+/// A bus whose ports may move to, and be shared with, other threads (e.g.
+/// published into from a zenoh callback); costs one uncontended lock per call.
+pub type ThreadSafeBus = Bus<IpcThreadSafe>;
 
 /// How long [`Bus::publisher`] and friends retry transient failures while
 /// peers start (setting up 64 robots took ~7 s on a 2-core VM).
@@ -441,7 +452,7 @@ fn quiet_iceoryx2_logs() {
 }
 
 /// Checks for (and latches) a termination signal via the node.
-fn poll_termination(node: &Node<Ipc>) -> bool {
+fn poll_termination<S: Service>(node: &Node<S>) -> bool {
     if TERMINATED.load(Ordering::Relaxed) {
         return true;
     }
@@ -513,13 +524,13 @@ enum Attempt {
 /// One iceoryx2 node: the entry point of a process to the bus.
 ///
 /// Not `Send`: keep the bus and its ports on one thread (see module docs).
-pub struct Bus {
-    node: Rc<Node<Ipc>>,
+pub struct Bus<S: Service = Ipc> {
+    node: Arc<Node<S>>,
     config: BusConfig,
     open_timeout: Duration,
 }
 
-impl fmt::Debug for Bus {
+impl<S: Service> fmt::Debug for Bus<S> {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         f.debug_struct("Bus")
             .field("config", &self.config)
@@ -536,161 +547,7 @@ impl Bus {
     /// iceoryx2's SIGINT/SIGTERM handlers: from here on, Ctrl-C no longer
     /// kills the process; poll [`Bus::wait`] or [`Bus::terminated`].
     pub fn open(config: &BusConfig, node_name: &str) -> Result<Bus, BusError> {
-        quiet_iceoryx2_logs();
-        let iox_config = domain_config(&config.domain)?;
-        let name = NodeName::new(node_name).map_err(|e| BusError::InvalidName {
-            what: "node name",
-            name: node_name.to_owned(),
-            reason: format!("{e:?} (use at most 128 characters)"),
-        })?;
-        let node = NodeBuilder::new()
-            .name(&name)
-            .config(&iox_config)
-            .signal_handling_mode(SignalHandlingMode::HandleTerminationRequests)
-            .create::<Ipc>()
-            .map_err(|e| BusError::NodeCreation {
-                domain: config.domain.clone(),
-                detail: format!("{e:?}"),
-            })?;
-        // The builder already cleans on creation (config default); this
-        // second pass costs one directory listing and gives us the count.
-        let cleanup = node.try_cleanup_dead_nodes();
-        if cleanup.cleanups > 0 || cleanup.failed_cleanups > 0 {
-            tracing::info!(
-                domain = %config.domain,
-                removed = cleanup.cleanups,
-                failed = cleanup.failed_cleanups,
-                "removed resources of dead bus nodes"
-            );
-        }
-        poll_termination(&node);
-        Ok(Bus {
-            node: Rc::new(node),
-            config: config.clone(),
-            open_timeout: DEFAULT_OPEN_TIMEOUT,
-        })
-    }
-
-    /// The config the bus was opened with.
-    pub fn config(&self) -> &BusConfig {
-        &self.config
-    }
-
-    /// Changes how long opening a port retries transient failures
-    /// (default [`DEFAULT_OPEN_TIMEOUT`]).
-    pub fn set_open_timeout(&mut self, timeout: Duration) {
-        self.open_timeout = timeout;
-    }
-
-    /// A publisher of `T` on `topic`.
-    pub fn publisher<T: Message>(&self, topic: &impl BusTopic) -> Result<Publisher<T>, BusError> {
-        let path = self.check_kind(topic, false)?;
-        let service = self.open_pubsub::<T>(topic, &path)?;
-        let port = self.with_cleanup_retry(&path, "publisher", || {
-            service.publisher_builder().create().map_err(|e| match e {
-                PublisherCreateError::ExceedsMaxSupportedPublishers => None,
-                e => Some(format!("{e:?}")),
-            })
-        })?;
-        Ok(Publisher {
-            port,
-            _service: service,
-            path,
-            domain: self.config.domain.clone(),
-        })
-    }
-
-    /// A subscriber of `T` on `topic`; it receives the topic's history
-    /// once a publisher updates its connections.
-    pub fn subscriber<T: Message>(&self, topic: &impl BusTopic) -> Result<Subscriber<T>, BusError> {
-        let path = self.check_kind(topic, false)?;
-        let service = self.open_pubsub::<T>(topic, &path)?;
-        let port = self.with_cleanup_retry(&path, "subscriber", || {
-            service.subscriber_builder().create().map_err(|e| match e {
-                SubscriberCreateError::ExceedsMaxSupportedSubscribers => None,
-                e => Some(format!("{e:?}")),
-            })
-        })?;
-        Ok(Subscriber {
-            port,
-            _service: service,
-            path,
-            domain: self.config.domain.clone(),
-        })
-    }
-
-    /// A notifier on the event `topic`.
-    pub fn notifier(&self, topic: &impl BusTopic) -> Result<Notifier, BusError> {
-        let path = self.check_kind(topic, true)?;
-        let service = self.open_event(topic, &path)?;
-        let port = self.with_cleanup_retry(&path, "notifier", || {
-            service.notifier_builder().create().map_err(|e| match e {
-                iceoryx2::port::notifier::NotifierCreateError::ExceedsMaxSupportedNotifiers => None,
-                e => Some(format!("{e:?}")),
-            })
-        })?;
-        Ok(Notifier {
-            port,
-            _service: service,
-            path,
-            domain: self.config.domain.clone(),
-        })
-    }
-
-    /// A listener on the event `topic`.
-    pub fn listener(&self, topic: &impl BusTopic) -> Result<Listener, BusError> {
-        let path = self.check_kind(topic, true)?;
-        let service = self.open_event(topic, &path)?;
-        let port = self.with_cleanup_retry(&path, "listener", || {
-            service.listener_builder().create().map_err(|e| match e {
-                iceoryx2::port::listener::ListenerCreateError::ExceedsMaxSupportedListeners => None,
-                e => Some(format!("{e:?}")),
-            })
-        })?;
-        Ok(Listener {
-            port,
-            _service: service,
-            node: Rc::clone(&self.node),
-            last_signal_poll: std::cell::Cell::new(Instant::now()),
-            path,
-            domain: self.config.domain.clone(),
-        })
-    }
-
-    /// Sleeps for `timeout` (the idle wait of a process without listener);
-    /// `Err` once SIGINT or SIGTERM arrived, also if it arrived earlier,
-    /// within ~100 ms of the signal.
-    pub fn wait(&self, timeout: Duration) -> Result<(), Terminated> {
-        let deadline = Instant::now() + timeout;
-        loop {
-            if TERMINATED.load(Ordering::Relaxed) {
-                return Err(Terminated);
-            }
-            let remaining = deadline.saturating_duration_since(Instant::now());
-            if remaining.is_zero() {
-                return Ok(());
-            }
-            // In slices: the kernel may deliver the signal to another thread
-            // (libtest, tokio), and then this thread's sleep is not
-            // interrupted; iceoryx2 checks its flag only around the sleep.
-            match self.node.wait(remaining.min(SIGNAL_POLL)) {
-                Ok(()) => {}
-                Err(NodeWaitFailure::TerminationRequest) => {
-                    TERMINATED.store(true, Ordering::Relaxed);
-                    return Err(Terminated);
-                }
-                // EINTR, by SIGINT (iceoryx2 leaves its flag set then) or by
-                // a harmless signal: the top of the loop tells which.
-                Err(NodeWaitFailure::Interrupt) => {
-                    poll_termination(&self.node);
-                }
-            }
-        }
-    }
-
-    /// Whether SIGINT or SIGTERM arrived (non-blocking; latched).
-    pub fn terminated(&self) -> bool {
-        poll_termination(&self.node)
+        Self::open_as(config, node_name)
     }
 
     /// Names of all services of `config.domain`, sorted (for
@@ -755,6 +612,173 @@ impl Bus {
                 + remove_prefixed(&root, &prefix);
         }
         Ok(report)
+    }
+}
+
+impl ThreadSafeBus {
+    /// Like [`Bus::open`], for ports that other threads may use.
+    pub fn open_thread_safe(config: &BusConfig, node_name: &str) -> Result<ThreadSafeBus, BusError> {
+        Self::open_as(config, node_name)
+    }
+}
+
+impl<S: Service> Bus<S> {
+    fn open_as(config: &BusConfig, node_name: &str) -> Result<Self, BusError> {
+        quiet_iceoryx2_logs();
+        let iox_config = domain_config(&config.domain)?;
+        let name = NodeName::new(node_name).map_err(|e| BusError::InvalidName {
+            what: "node name",
+            name: node_name.to_owned(),
+            reason: format!("{e:?} (use at most 128 characters)"),
+        })?;
+        let node = NodeBuilder::new()
+            .name(&name)
+            .config(&iox_config)
+            .signal_handling_mode(SignalHandlingMode::HandleTerminationRequests)
+            .create::<S>()
+            .map_err(|e| BusError::NodeCreation {
+                domain: config.domain.clone(),
+                detail: format!("{e:?}"),
+            })?;
+        // The builder already cleans on creation (config default); this
+        // second pass costs one directory listing and gives us the count.
+        let cleanup = node.try_cleanup_dead_nodes();
+        if cleanup.cleanups > 0 || cleanup.failed_cleanups > 0 {
+            tracing::info!(
+                domain = %config.domain,
+                removed = cleanup.cleanups,
+                failed = cleanup.failed_cleanups,
+                "removed resources of dead bus nodes"
+            );
+        }
+        poll_termination(&node);
+        Ok(Bus {
+            node: Arc::new(node),
+            config: config.clone(),
+            open_timeout: DEFAULT_OPEN_TIMEOUT,
+        })
+    }
+
+    /// The config the bus was opened with.
+    pub fn config(&self) -> &BusConfig {
+        &self.config
+    }
+
+    /// Changes how long opening a port retries transient failures
+    /// (default [`DEFAULT_OPEN_TIMEOUT`]).
+    pub fn set_open_timeout(&mut self, timeout: Duration) {
+        self.open_timeout = timeout;
+    }
+
+    /// A publisher of `T` on `topic`.
+    pub fn publisher<T: Message>(&self, topic: &impl BusTopic) -> Result<Publisher<T, S>, BusError> {
+        let path = self.check_kind(topic, false)?;
+        let service = self.open_pubsub::<T>(topic, &path)?;
+        let port = self.with_cleanup_retry(&path, "publisher", || {
+            service.publisher_builder().create().map_err(|e| match e {
+                PublisherCreateError::ExceedsMaxSupportedPublishers => None,
+                e => Some(format!("{e:?}")),
+            })
+        })?;
+        Ok(Publisher {
+            port,
+            _service: service,
+            path,
+            domain: self.config.domain.clone(),
+        })
+    }
+
+    /// A subscriber of `T` on `topic`; it receives the topic's history
+    /// once a publisher updates its connections.
+    pub fn subscriber<T: Message>(&self, topic: &impl BusTopic) -> Result<Subscriber<T, S>, BusError> {
+        let path = self.check_kind(topic, false)?;
+        let service = self.open_pubsub::<T>(topic, &path)?;
+        let port = self.with_cleanup_retry(&path, "subscriber", || {
+            service.subscriber_builder().create().map_err(|e| match e {
+                SubscriberCreateError::ExceedsMaxSupportedSubscribers => None,
+                e => Some(format!("{e:?}")),
+            })
+        })?;
+        Ok(Subscriber {
+            port,
+            _service: service,
+            path,
+            domain: self.config.domain.clone(),
+        })
+    }
+
+    /// A notifier on the event `topic`.
+    pub fn notifier(&self, topic: &impl BusTopic) -> Result<Notifier<S>, BusError> {
+        let path = self.check_kind(topic, true)?;
+        let service = self.open_event(topic, &path)?;
+        let port = self.with_cleanup_retry(&path, "notifier", || {
+            service.notifier_builder().create().map_err(|e| match e {
+                iceoryx2::port::notifier::NotifierCreateError::ExceedsMaxSupportedNotifiers => None,
+                e => Some(format!("{e:?}")),
+            })
+        })?;
+        Ok(Notifier {
+            port,
+            _service: service,
+            path,
+            domain: self.config.domain.clone(),
+        })
+    }
+
+    /// A listener on the event `topic`.
+    pub fn listener(&self, topic: &impl BusTopic) -> Result<Listener<S>, BusError> {
+        let path = self.check_kind(topic, true)?;
+        let service = self.open_event(topic, &path)?;
+        let port = self.with_cleanup_retry(&path, "listener", || {
+            service.listener_builder().create().map_err(|e| match e {
+                iceoryx2::port::listener::ListenerCreateError::ExceedsMaxSupportedListeners => None,
+                e => Some(format!("{e:?}")),
+            })
+        })?;
+        Ok(Listener {
+            port,
+            _service: service,
+            node: Arc::clone(&self.node),
+            last_signal_poll: std::cell::Cell::new(Instant::now()),
+            path,
+            domain: self.config.domain.clone(),
+        })
+    }
+
+    /// Sleeps for `timeout` (the idle wait of a process without listener);
+    /// `Err` once SIGINT or SIGTERM arrived, also if it arrived earlier,
+    /// within ~100 ms of the signal.
+    pub fn wait(&self, timeout: Duration) -> Result<(), Terminated> {
+        let deadline = Instant::now() + timeout;
+        loop {
+            if TERMINATED.load(Ordering::Relaxed) {
+                return Err(Terminated);
+            }
+            let remaining = deadline.saturating_duration_since(Instant::now());
+            if remaining.is_zero() {
+                return Ok(());
+            }
+            // In slices: the kernel may deliver the signal to another thread
+            // (libtest, tokio), and then this thread's sleep is not
+            // interrupted; iceoryx2 checks its flag only around the sleep.
+            match self.node.wait(remaining.min(SIGNAL_POLL)) {
+                Ok(()) => {}
+                Err(NodeWaitFailure::TerminationRequest) => {
+                    TERMINATED.store(true, Ordering::Relaxed);
+                    return Err(Terminated);
+                }
+                // EINTR, by SIGINT (iceoryx2 leaves its flag set then) or by
+                // a harmless signal: the top of the loop tells which.
+                Err(NodeWaitFailure::Interrupt) => {
+                    poll_termination(&self.node);
+                }
+            }
+        }
+    }
+
+    /// Whether SIGINT or SIGTERM arrived (non-blocking; latched).
+    pub fn terminated(&self) -> bool {
+        poll_termination(&self.node)
     }
 
     fn check_kind(&self, topic: &dyn BusTopic, event: bool) -> Result<String, BusError> {
@@ -855,7 +879,7 @@ impl Bus {
         &self,
         topic: &dyn BusTopic,
         path: &str,
-    ) -> Result<iceoryx2::service::port_factory::publish_subscribe::PortFactory<Ipc, T, ()>, BusError>
+    ) -> Result<iceoryx2::service::port_factory::publish_subscribe::PortFactory<S, T, ()>, BusError>
     {
         let name = self.service_name(path)?;
         let s = topic.settings(self.config.robots);
@@ -880,7 +904,7 @@ impl Bus {
         &self,
         topic: &dyn BusTopic,
         path: &str,
-    ) -> Result<iceoryx2::service::port_factory::event::PortFactory<Ipc>, BusError> {
+    ) -> Result<iceoryx2::service::port_factory::event::PortFactory<S>, BusError> {
         let name = self.service_name(path)?;
         let s = topic.settings(self.config.robots);
         let domain = &self.config.domain;
@@ -1055,14 +1079,14 @@ fn remove_prefixed(dir: &std::path::Path, prefix: &str) -> usize {
 }
 
 /// Publishes `T` on one topic. Not `Send`.
-pub struct Publisher<T: Message> {
-    port: iceoryx2::port::publisher::Publisher<Ipc, T, ()>,
-    _service: iceoryx2::service::port_factory::publish_subscribe::PortFactory<Ipc, T, ()>,
+pub struct Publisher<T: Message, S: Service = Ipc> {
+    port: iceoryx2::port::publisher::Publisher<S, T, ()>,
+    _service: iceoryx2::service::port_factory::publish_subscribe::PortFactory<S, T, ()>,
     path: String,
     domain: String,
 }
 
-impl<T: Message> fmt::Debug for Publisher<T> {
+impl<T: Message, S: Service> fmt::Debug for Publisher<T, S> {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         f.debug_struct("Publisher")
             .field("topic", &self.path)
@@ -1071,7 +1095,7 @@ impl<T: Message> fmt::Debug for Publisher<T> {
     }
 }
 
-impl<T: Message> Publisher<T> {
+impl<T: Message, S: Service> Publisher<T, S> {
     /// Copies `msg` into a loaned shared-memory slot and sends it to every
     /// connected subscriber (a full subscriber queue drops its oldest
     /// sample). Also connects subscribers that appeared since the last call
@@ -1161,14 +1185,14 @@ impl<T: Message> Publisher<T> {
 }
 
 /// Receives `T` from one topic. Not `Send`.
-pub struct Subscriber<T: Message> {
-    port: iceoryx2::port::subscriber::Subscriber<Ipc, T, ()>,
-    _service: iceoryx2::service::port_factory::publish_subscribe::PortFactory<Ipc, T, ()>,
+pub struct Subscriber<T: Message, S: Service = Ipc> {
+    port: iceoryx2::port::subscriber::Subscriber<S, T, ()>,
+    _service: iceoryx2::service::port_factory::publish_subscribe::PortFactory<S, T, ()>,
     path: String,
     domain: String,
 }
 
-impl<T: Message> fmt::Debug for Subscriber<T> {
+impl<T: Message, S: Service> fmt::Debug for Subscriber<T, S> {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         f.debug_struct("Subscriber")
             .field("topic", &self.path)
@@ -1177,7 +1201,7 @@ impl<T: Message> fmt::Debug for Subscriber<T> {
     }
 }
 
-impl<T: Message> Subscriber<T> {
+impl<T: Message, S: Service> Subscriber<T, S> {
     /// Hands every queued sample, oldest first, to `f` (borrowed straight
     /// from shared memory) and returns how many there were. Stops after
     /// 4096 samples so a fast publisher cannot trap the caller.
@@ -1231,14 +1255,14 @@ impl<T: Message> Subscriber<T> {
 }
 
 /// Wakes the listeners of one event topic. Not `Send`.
-pub struct Notifier {
-    port: iceoryx2::port::notifier::Notifier<Ipc>,
-    _service: iceoryx2::service::port_factory::event::PortFactory<Ipc>,
+pub struct Notifier<S: Service = Ipc> {
+    port: iceoryx2::port::notifier::Notifier<S>,
+    _service: iceoryx2::service::port_factory::event::PortFactory<S>,
     path: String,
     domain: String,
 }
 
-impl fmt::Debug for Notifier {
+impl<S: Service> fmt::Debug for Notifier<S> {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         f.debug_struct("Notifier")
             .field("topic", &self.path)
@@ -1246,7 +1270,7 @@ impl fmt::Debug for Notifier {
     }
 }
 
-impl Notifier {
+impl<S: Service> Notifier<S> {
     /// Wakes every listener of the topic (a listener that is not waiting
     /// finds the event at its next wait).
     pub fn notify(&self) -> Result<(), BusError> {
@@ -1268,17 +1292,17 @@ impl Notifier {
 }
 
 /// Sleeps until one event topic is notified. Not `Send`.
-pub struct Listener {
-    port: iceoryx2::port::listener::Listener<Ipc>,
-    _service: iceoryx2::service::port_factory::event::PortFactory<Ipc>,
-    node: Rc<Node<Ipc>>,
+pub struct Listener<S: Service = Ipc> {
+    port: iceoryx2::port::listener::Listener<S>,
+    _service: iceoryx2::service::port_factory::event::PortFactory<S>,
+    node: Arc<Node<S>>,
     /// When [`Listener::wait`] last asked the node about signals.
     last_signal_poll: std::cell::Cell<Instant>,
     path: String,
     domain: String,
 }
 
-impl fmt::Debug for Listener {
+impl<S: Service> fmt::Debug for Listener<S> {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         f.debug_struct("Listener")
             .field("topic", &self.path)
@@ -1286,7 +1310,7 @@ impl fmt::Debug for Listener {
     }
 }
 
-impl Listener {
+impl<S: Service> Listener<S> {
     /// Blocks until a notification arrives (`Ok(true)`) or `timeout`
     /// passes (`Ok(false)`), then drains every pending notification.
     /// Returns [`BusError::Terminated`] within ~100 ms of SIGINT/SIGTERM.

@@ -1,12 +1,17 @@
 //! The middleware every swarm-hddm process links: the scenario configuration,
 //! the wire types exchanged between robots, station and operator, and the
 //! seeding rules that make runs reproducible, the topic names, and the
-//! on-host bus (iceoryx2) that carries the wire types between processes.
+//! on-host bus (iceoryx2) that carries the wire types between processes,
+//! the envelope they cross hosts in, and (feature `zenoh`) the network
+//! transport with the bus's typed API.
 
 pub mod bus;
 pub mod clock;
 pub mod deployment;
+pub mod envelope;
 pub mod msg;
+#[cfg(feature = "zenoh")]
+pub mod remote;
 pub mod scenario;
 pub mod seed;
 pub mod topic;

@@ -14,7 +14,7 @@ use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::mpsc;
 use std::time::{Duration, Instant};
 
-use swarm_runtime::bus::{Bus, BusConfig, BusError, file_prefix, raise_fd_limit};
+use swarm_runtime::bus::{Bus, BusConfig, BusError, ThreadSafeBus, file_prefix, raise_fd_limit};
 use swarm_runtime::msg::{
     AckOutcome, CommandAck, Header, HumanTaskStatus, InterventionCommand, RobotState, StationStatus,
 };
@@ -157,6 +157,40 @@ fn publish_subscribe_round_trips_all_fields() {
         ids,
         [(1, "busy".into()), (2, "busy".into()), (3, "busy".into())]
     );
+}
+
+#[test]
+fn thread_safe_ports_move_to_other_threads_and_meet_plain_ports() {
+    let domain = Domain::new();
+    let plain = Bus::open(&domain.config(2), "plain").unwrap();
+    let sub = plain.subscriber::<RobotState>(&Topic::RobotState(1)).unwrap();
+    let listener = plain.listener(&Topic::StationWake).unwrap();
+    let shared = ThreadSafeBus::open_thread_safe(&domain.config(2), "shared").unwrap();
+    let publisher = std::sync::Arc::new(shared.publisher::<RobotState>(&Topic::RobotState(1)).unwrap());
+    let notifier = shared.notifier(&Topic::StationWake).unwrap();
+    // Two threads publish through one shared port, as zenoh callbacks do.
+    std::thread::scope(|s| {
+        for half in 0..2u64 {
+            let publisher = publisher.clone();
+            s.spawn(move || {
+                for seq in (1..=5).map(|k| half * 5 + k) {
+                    publisher.publish(&state(1, seq)).unwrap();
+                }
+            });
+        }
+    });
+    std::thread::spawn(move || notifier.notify().unwrap()).join().unwrap();
+    assert!(listener.wait(Duration::from_secs(5)).unwrap(), "no wake-up from the other thread");
+    let mut seqs = Vec::new();
+    poll(Duration::from_secs(5), || {
+        sub.drain(|m| seqs.push(m.header.seq)).unwrap();
+        (seqs.len() >= 10).then_some(())
+    })
+    .expect("samples from the thread-safe publisher");
+    seqs.sort_unstable();
+    assert_eq!(seqs, (1..=10).collect::<Vec<_>>());
+    drop(publisher);
+    drop(shared);
 }
 
 #[test]

@@ -3,15 +3,15 @@
 //! latency`.
 //!
 //! It is not `swarm bridge` (which carries only deployment topics, typed by
-//! the postcard [`swarm_bridge::envelope::Payload`] enum), but the same
+//! the postcard [`swarm_runtime::envelope::Payload`] enum), but the same
 //! design, so the measured path has the same hops: the outbound loop sleeps
 //! on an iceoryx2 event, drains the subscriber on every wake-up and puts
 //! each message on zenoh with an express publisher; zenoh's subscriber
-//! callback copies the bytes into a channel; an inbound thread with its own
-//! iceoryx2 node decodes, publishes and notifies. The wire format is the
+//! callback decodes, publishes into iceoryx2 through thread-safe ports and
+//! notifies, on zenoh's receive thread. The wire format is the
 //! project's envelope (version byte, origin host, then the payload bytes as
 //! they are, [`super::zenoh_link::frame_head`]); a message from its own
-//! origin is dropped. The session comes from `swarm_bridge::remote::open`
+//! origin is dropped. The session comes from `swarm_runtime::remote::open`
 //! (explicit 127.0.0.1 endpoints, no scouting).
 //!
 //! Bounded: it exits on SIGTERM (iceoryx2's signal handling, seen by the
@@ -19,13 +19,11 @@
 //! `--idle-timeout-ms` without traffic.
 
 use std::process::{Child, Command, Stdio};
-use std::sync::Arc;
-use std::sync::atomic::{AtomicBool, Ordering};
-use std::sync::mpsc;
+use std::sync::{Arc, Mutex, mpsc};
 use std::time::{Duration, Instant};
 
 use clap::{Args, ValueEnum};
-use swarm_runtime::bus::{Bus, BusConfig, BusError};
+use swarm_runtime::bus::{BusConfig, BusError, ThreadSafeBus};
 use swarm_runtime::topic::BenchTopic;
 use zenoh::Wait;
 use zenoh::sample::Sample;
@@ -77,7 +75,7 @@ fn run<P: BenchPayload>(args: &BridgeArgs) -> Result<(), BenchError> {
         BridgeSide::B => (Side::Echoer, "bridge-b", BenchTopic::Pong(n), BenchTopic::PongWake(n), BenchTopic::Ping(n), BenchTopic::PingWake(n)),
     };
     let config = BusConfig::new(args.domain.clone(), "bench", 1);
-    let bus = Bus::open(&config, "bench-bridge")?;
+    let bus = ThreadSafeBus::open_thread_safe(&config, "bench-bridge")?;
     let session = runtime_session(side, args.port)?;
     let publisher = session
         .declare_publisher(out.path("bench"))
@@ -85,63 +83,33 @@ fn run<P: BenchPayload>(args: &BridgeArgs) -> Result<(), BenchError> {
         .wait()
         .map_err(|e| BenchError::Zenoh(format!("declare publisher: {e}")))?;
 
-    // Inbound: its own thread and iceoryx2 node (ports are not `Send`).
-    let (tx, rx) = mpsc::channel::<Vec<u8>>();
-    let (ready_tx, ready_rx) = mpsc::channel::<Result<(), String>>();
-    let stop = Arc::new(AtomicBool::new(false));
-    let flag = stop.clone();
-    let inbound = std::thread::Builder::new()
-        .name("bench-bridge-inbound".into())
-        .spawn(move || -> Result<(), String> {
-            let setup = || -> Result<_, BusError> {
-                let bus = Bus::open(&config, "bench-bridge-in")?;
-                let publisher = bus.publisher::<P>(&inb)?;
-                let notifier = bus.notifier(&inb_wake)?;
-                Ok((bus, publisher, notifier))
-            };
-            let (_bus, publisher, notifier) = match setup() {
-                Ok(v) => {
-                    let _ = ready_tx.send(Ok(()));
-                    v
-                }
-                Err(e) => {
-                    let _ = ready_tx.send(Err(e.to_string()));
-                    return Err(e.to_string());
-                }
-            };
-            while !flag.load(Ordering::Relaxed) {
-                let Ok(first) = rx.recv_timeout(Duration::from_millis(50)) else { continue };
-                let mut woken = false;
-                // Forward everything that is there, then wake the consumer once.
-                for bytes in std::iter::once(first).chain(rx.try_iter()) {
-                    let (from, payload) = unframe(&bytes).map_err(|e| e.to_string())?;
-                    if from == origin || payload.len() != n as usize {
-                        continue;
-                    }
-                    let header = BenchHeader::from_bytes(payload).ok_or("short header")?;
-                    publisher
-                        .publish_in_place(|m| {
-                            *m.header_mut() = header;
-                            m.data_mut().copy_from_slice(&payload[HEADER_BYTES..]);
-                        })
-                        .map_err(|e| e.to_string())?;
-                    woken = true;
-                }
-                if woken {
-                    notifier.notify().map_err(|e| e.to_string())?;
-                }
-            }
-            Ok(())
-        })?;
-    match ready_rx.recv() {
-        Ok(Ok(())) => {}
-        Ok(Err(e)) => return Err(BenchError::Protocol(format!("bench bridge inbound: {e}"))),
-        Err(_) => return Err(BenchError::Protocol("bench bridge inbound died while starting".into())),
-    }
+    // Inbound: straight from zenoh's receive thread into iceoryx2. A failure
+    // there ends the run (the outbound loop sees the flag).
+    let inbound_publisher = bus.publisher::<P>(&inb)?;
+    let notifier = bus.notifier(&inb_wake)?;
+    let failure = Arc::new(Mutex::new(None::<String>));
+    let failed = failure.clone();
     let subscriber = session
         .declare_subscriber(inb.path("bench"))
         .callback(move |s: Sample| {
-            let _ = tx.send(s.payload().to_bytes().into_owned());
+            let bytes = s.payload().to_bytes();
+            let forwarded = (|| -> Result<(), String> {
+                let (from, payload) = unframe(&bytes).map_err(|e| e.to_string())?;
+                if from == origin || payload.len() != n as usize {
+                    return Ok(());
+                }
+                let header = BenchHeader::from_bytes(payload).ok_or("short header")?;
+                inbound_publisher
+                    .publish_in_place(|m| {
+                        *m.header_mut() = header;
+                        m.data_mut().copy_from_slice(&payload[HEADER_BYTES..]);
+                    })
+                    .map_err(|e| e.to_string())?;
+                notifier.notify().map_err(|e| e.to_string())
+            })();
+            if let Err(e) = forwarded {
+                failed.lock().unwrap_or_else(|p| p.into_inner()).get_or_insert(e);
+            }
         })
         .wait()
         .map_err(|e| BenchError::Zenoh(format!("declare subscriber: {e}")))?;
@@ -180,6 +148,9 @@ fn run<P: BenchPayload>(args: &BridgeArgs) -> Result<(), BenchError> {
         if let Some(e) = failed {
             break Err(BenchError::Zenoh(format!("put: {e}")));
         }
+        if let Some(e) = failure.lock().unwrap_or_else(|p| p.into_inner()).take() {
+            break Err(BenchError::Protocol(format!("bench bridge inbound: {e}")));
+        }
         if got > 0 {
             last = Instant::now();
         } else if last.elapsed() > idle {
@@ -187,13 +158,8 @@ fn run<P: BenchPayload>(args: &BridgeArgs) -> Result<(), BenchError> {
         }
     };
     drop(subscriber);
-    stop.store(true, Ordering::Relaxed);
-    let joined = inbound
-        .join()
-        .map_err(|_| BenchError::Protocol("bench bridge inbound panicked".into()))?;
     let _ = session.close().wait();
-    result?;
-    joined.map_err(|e| BenchError::Protocol(format!("bench bridge inbound: {e}")))
+    result
 }
 
 /// Keeps zenoh's start-up warnings (gossip off, first connect refused) out

@@ -5,7 +5,7 @@
 //! one shares no project code:
 //!
 //! * **runtime** ([`ZenohLink`]): what `swarm bridge` does on the wire —
-//!   a session from [`swarm_bridge::remote::open`] (the network rule:
+//!   a session from [`swarm_runtime::remote::open`] (the network rule:
 //!   explicit endpoints, multicast scouting and gossip off), an express
 //!   publisher, the project's envelope framing (version byte
 //!   [`WIRE_VERSION`], postcard origin host, then the payload bytes as they
@@ -30,7 +30,7 @@ use std::cell::RefCell;
 use std::sync::mpsc;
 use std::time::{Duration, Instant};
 
-use swarm_bridge::envelope::WIRE_VERSION;
+use swarm_runtime::envelope::WIRE_VERSION;
 use swarm_runtime::deployment::{ZenohEndpoints, ZenohMode, check_endpoint};
 use zenoh::Wait;
 use zenoh::sample::Sample;
@@ -77,9 +77,9 @@ pub fn endpoints(side: Side, port: u16) -> ZenohEndpoints {
     }
 }
 
-/// The project's session for one side (`swarm_bridge::remote::open`).
+/// The project's session for one side (`swarm_runtime::remote::open`).
 pub fn runtime_session(side: Side, port: u16) -> Result<zenoh::Session, BenchError> {
-    swarm_bridge::remote::open(&endpoints(side, port), LEASE, OPEN_PATIENCE, &|| false)
+    swarm_runtime::remote::open(&endpoints(side, port), LEASE, OPEN_PATIENCE, &|| false)
         .map_err(|e| zerr("open session", e))
 }
 
@@ -208,7 +208,7 @@ impl<P: BenchPayload> Link for ZenohLink<P> {
 }
 
 /// The raw zenoh config of one side: the same settings as
-/// `swarm_bridge::remote::session_config`, written out straight (peer
+/// `swarm_runtime::remote::session_config`, written out straight (peer
 /// mode, one explicit 127.0.0.1 endpoint, multicast scouting and gossip off).
 pub fn raw_config(side: Side, port: u16) -> Result<zenoh::Config, BenchError> {
     let e = endpoint(port);

@@ -8,8 +8,10 @@
 //! the key names, so a sample published on the wrong key is dropped.
 
 use serde::{Deserialize, Serialize};
-use swarm_runtime::msg::{CommandAck, InterventionCommand, InterventionRequest, RobotState, StationStatus};
-use swarm_runtime::topic::{Topic, TopicKind};
+
+use crate::bus::Message;
+use crate::msg::{CommandAck, InterventionCommand, InterventionRequest, RobotState, StationStatus};
+use crate::topic::{Topic, TopicKind};
 
 /// Version of the envelope format; bump on any change of the encoding.
 pub const WIRE_VERSION: u8 = 1;
@@ -54,6 +56,38 @@ impl Payload {
         }
     }
 }
+
+/// A message type that crosses hosts: which [`Payload`] variant carries it.
+pub trait Wire: Message {
+    /// Short name for counters and logs (`state`, `command`, ...).
+    const NAME: &'static str;
+    /// Wraps the message for the wire.
+    fn wrap(self) -> Payload;
+    /// The message, if `p` carries this type.
+    fn unwrap(p: Payload) -> Option<Self>;
+}
+
+macro_rules! wire {
+    ($t:ty, $variant:ident, $name:literal) => {
+        impl Wire for $t {
+            const NAME: &'static str = $name;
+            fn wrap(self) -> Payload {
+                Payload::$variant(self)
+            }
+            fn unwrap(p: Payload) -> Option<Self> {
+                match p {
+                    Payload::$variant(m) => Some(m),
+                    _ => None,
+                }
+            }
+        }
+    };
+}
+wire!(RobotState, RobotState, "state");
+wire!(InterventionCommand, Command, "command");
+wire!(CommandAck, CommandAck, "ack");
+wire!(InterventionRequest, Request, "request");
+wire!(StationStatus, Status, "status");
 
 /// A message with the host it entered the network from.
 #[derive(Debug, Clone, PartialEq)]
@@ -123,7 +157,7 @@ pub fn decode(bytes: &[u8], topic: &Topic) -> Result<Envelope, DecodeError> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use swarm_runtime::msg::Header;
+    use crate::msg::Header;
 
     fn state(robot: u32) -> Payload {
         Payload::RobotState(RobotState {
@@ -135,7 +169,7 @@ mod tests {
             },
             position: [1.0, 2.0],
             velocity: [0.5, -0.5],
-            human: swarm_runtime::msg::HumanTaskStatus::Running,
+            human: crate::msg::HumanTaskStatus::Running,
             goal_reached: false,
             command_id: 3,
             human_since: 1.0,
