@@ -1,16 +1,25 @@
 #!/usr/bin/env bash
-# Runs the paper scenario across three simulated hosts on this machine.
+# Runs the paper scenario across three simulated hosts on this machine, or
+# benchmarks the cross-host latency on them.
 #
 #   deploy/multihost-demo.sh --out DIR [--speed X] [--scenario FILE] [--cut-b AT:FOR]
+#   deploy/multihost-demo.sh --bench --out DIR [--quick] [--scenario FILE]
 #
 # hostA (robots 1, 2), hostB (robot 3) and hostC (station, operator, zenoh
 # router) are network namespaces joined by veth pairs to a Linux bridge on
 # 10.213.77.0/24 (deploy/hosts/demo.toml). A network namespace alone shares
 # /dev/shm and /tmp/iceoryx2, so each host also gets its own mount namespace
 # with private tmpfs there: the hosts can meet only through zenoh.
-# The station's run folder is written to DIR, each host's logs and summary
-# to DIR/hosts/<host>. --cut-b AT:FOR takes hostB's link down AT seconds
+# Demo: every host runs its share (`swarm up --host`). The station's run
+# folder is written to DIR, each host's logs and summary to
+# DIR/hosts/<host>. --cut-b AT:FOR takes hostB's link down AT seconds
 # (wall) after the start for FOR seconds.
+# --bench: hostA and hostC each get one idle anchor process instead, and
+# `swarm bench hosts --enter hostA=PID --enter hostC=PID --out DIR` (run
+# here, in the root namespace) starts the bridges and every sender and
+# receiver inside the hosts with nsenter: robot-on-hostA to station-on-hostC
+# latency through both bridges beside raw iceoryx2 on hostA + raw zenoh
+# A to C + raw iceoryx2 on hostC, in DIR/bench.json (--quick: 3 short rounds).
 # Every namespace, link and process this script makes is removed on exit,
 # also on failure or Ctrl-C. Needs root and iproute2. Uses $SWARM (default:
 # target/release/swarm, else target/debug/swarm).
@@ -18,18 +27,25 @@ set -euo pipefail
 
 here="$(cd "$(dirname "$0")" && pwd)"
 root="$(dirname "$here")"
-out="" speed=1 scenario="$root/deploy/scenarios/paper.toml" cut=""
+out="" speed=1 scenario="$root/deploy/scenarios/paper.toml" cut="" bench="" quick=""
 while [ $# -gt 0 ]; do
   case "$1" in
     --out) out="$2"; shift 2 ;;
     --speed) speed="$2"; shift 2 ;;
     --scenario) scenario="$2"; shift 2 ;;
     --cut-b) cut="$2"; shift 2 ;;
-    -h|--help) sed -n '2,18p' "$0" | sed 's/^# \{0,1\}//'; exit 0 ;;
+    --bench) bench=1; shift ;;
+    --quick) quick=1; shift ;;
+    -h|--help) sed -n '2,25p' "$0" | sed 's/^# \{0,1\}//'; exit 0 ;;
     *) echo "multihost-demo: unknown argument $1 (see --help)" >&2; exit 2 ;;
   esac
 done
 [ -n "$out" ] || { echo "multihost-demo: --out DIR is required" >&2; exit 2; }
+if [ -n "$bench" ]; then
+  [ -z "$cut" ] && [ "$speed" = 1 ] || { echo "multihost-demo: --speed and --cut-b are for the demo, not --bench" >&2; exit 2; }
+else
+  [ -z "$quick" ] || { echo "multihost-demo: --quick needs --bench" >&2; exit 2; }
+fi
 [ "$(id -u)" = 0 ] || { echo "multihost-demo: needs root (network namespaces)" >&2; exit 2; }
 command -v ip >/dev/null || { echo "multihost-demo: needs iproute2 (apt-get install -y iproute2)" >&2; exit 2; }
 swarm="${SWARM:-}"
@@ -86,14 +102,45 @@ for h in "${hosts[@]}"; do
   ip netns exec "$ns" ip link set "${v}p" up
 done
 
+# Runs CMD... in host $1: its network namespace, and a mount namespace of
+# its own with private tmpfs on the iceoryx2 and swarm-hddm paths. Call it
+# only in the background (`in_host h CMD... &`): every step execs, the
+# background subshell too, so $! is CMD's pid.
+in_host() {
+  local h="$1"; shift
+  exec ip netns exec "$tag$h" unshare --mount --propagation private bash -c '
+    set -e
+    for d in /dev/shm /tmp/iceoryx2 /tmp/swarm-hddm; do mkdir -p "$d"; mount -t tmpfs tmpfs "$d"; done
+    exec "$@"' _ "$@"
+}
+
+if [ -n "$bench" ]; then
+  enter=()
+  for h in hostA hostC; do
+    in_host "$h" sleep infinity &
+    pids[$h]=$!
+    enter+=(--enter "$h=${pids[$h]}")
+  done
+  # An anchor is ready once its mounts are made and it became `sleep`.
+  for h in hostA hostC; do
+    for _ in $(seq 100); do
+      [ "$(cat "/proc/${pids[$h]}/comm" 2>/dev/null)" = sleep ] && break
+      kill -0 "${pids[$h]}" 2>/dev/null || { echo "multihost-demo: the anchor of $h died" >&2; exit 1; }
+      sleep 0.05
+    done
+    [ "$(cat "/proc/${pids[$h]}/comm" 2>/dev/null)" = sleep ] || { echo "multihost-demo: the anchor of $h did not start" >&2; exit 1; }
+  done
+  status=0
+  "$swarm" bench hosts "${enter[@]}" --out "$out" --scenario "$scenario" --deployment "$manifest" ${quick:+--quick} || status=$?
+  [ $status = 0 ] && echo "multihost-demo: bench in $out" >&2
+  exit $status
+fi
+
 start=$(( $(date +%s%N) + 6000000000 ))
 mkdir -p "$out.hosts"
 for h in "${hosts[@]}"; do
   if [ "$h" = hostC ]; then dir="$out"; else dir="$out.hosts/$h"; fi
-  ip netns exec "$tag$h" unshare --mount --propagation private bash -c '
-    set -e
-    for d in /dev/shm /tmp/iceoryx2 /tmp/swarm-hddm; do mkdir -p "$d"; mount -t tmpfs tmpfs "$d"; done
-    exec "$@"' _ "$swarm" up "$scenario" --deployment "$manifest" --host "$h" \
+  in_host "$h" "$swarm" up "$scenario" --deployment "$manifest" --host "$h" \
       --start-at "$start" --speed "$speed" --domain demo --out "$dir" \
       >"$out.hosts/$h.launcher.log" 2>&1 &
   pids[$h]=$!

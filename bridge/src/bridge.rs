@@ -104,6 +104,8 @@ macro_rules! by_message_type {
 /// iceoryx2 -> zenoh for one topic this host owns.
 trait Pump {
     fn pump(&mut self, sent: &mut BTreeMap<&'static str, u64>) -> Result<usize, BridgeError>;
+    /// Whether this pump carries a robot's states (woken by the agents' events).
+    fn sends_states(&self) -> bool;
 }
 
 struct Outbound<T: Wire> {
@@ -146,6 +148,10 @@ impl<T: Wire> Pump for Outbound<T> {
             }
         }
         Ok(n)
+    }
+
+    fn sends_states(&self) -> bool {
+        self.robot_token.is_some()
     }
 }
 
@@ -258,9 +264,14 @@ pub fn run_bridge(scenario: &Scenario, deployment: &Deployment, opts: &BridgeOpt
         .declare_token(format!("swarm/{swarm}/alive/host/{}", me.name))
         .wait()
         .map_err(|e| RemoteError::Zenoh(e.to_string()))?;
-    // Robot states wake the outbound loop at once; commands, acks and
-    // requests are picked up at the next tick (~4 ms).
-    let wake = bus.listener(&Topic::StationWake)?;
+    // Robot states wake the outbound loop at once (agents notify the
+    // station's wake event after each state); commands, acks and requests
+    // are picked up at the next tick (~4 ms). A host without robot states to
+    // send does not listen: on the station's host that event is the
+    // station's, and waking this loop too would make it race the station
+    // for a core on every injected state.
+    let sends_states = pumps.iter().any(|p| p.sends_states());
+    let wake = if sends_states { Some(bus.listener(&Topic::StationWake)?) } else { None };
     tracing::info!(host = %me.name, outbound = pumps.len(), inbound = inbound.len(), "bridge ready");
 
     let mut stats = BridgeStats {
@@ -269,15 +280,26 @@ pub fn run_bridge(scenario: &Scenario, deployment: &Deployment, opts: &BridgeOpt
     };
     let mut last_report = Instant::now();
     loop {
-        match wake.wait(Duration::from_millis(1)) {
+        let waited = match &wake {
+            Some(w) => w.wait(Duration::from_millis(1)).map(drop),
+            // The same ~4 ms cadence as a listener's 1 ms timed wait (the kernel tick).
+            None => bus.wait(Duration::from_millis(4)).map_err(BusError::from),
+        };
+        match waited {
             Err(BusError::Terminated) => break,
             r => r?,
-        };
+        }
         if bus.terminated() || opts.until_ns.is_some_and(|u| now_ns() >= u) {
             break;
         }
+        let mut moved = 0;
         for p in &mut pumps {
-            p.pump(&mut stats.sent)?;
+            moved += p.pump(&mut stats.sent)?;
+        }
+        if moved > 0 {
+            // Let zenoh's send task, just woken, run before this loop's
+            // own bookkeeping (see the inbound callback).
+            std::thread::yield_now();
         }
         if last_report.elapsed() >= Duration::from_secs(5) {
             last_report = Instant::now();
@@ -337,6 +359,12 @@ fn inbound_topic(
             match publisher.publish(&m).and_then(|()| wake.as_ref().map_or(Ok(()), Notifier::notify)) {
                 Ok(()) => {
                     count.fetch_add(1, Ordering::Relaxed);
+                    // The consumer was woken through a socket, which the
+                    // kernel treats as a hand-over: it queues the consumer
+                    // on this core, expecting this thread to sleep. zenoh's
+                    // thread goes on for a while, so let the consumer run
+                    // now (measured: the last hop 38 -> 18 µs p50 on 2 cores).
+                    std::thread::yield_now();
                 }
                 // Counted; only the first is logged (a full or vanished bus is not transient).
                 Err(e) => {

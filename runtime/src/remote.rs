@@ -60,6 +60,9 @@ fn json_list(endpoints: &[String]) -> Result<String, RemoteError> {
     serde_json::to_string(endpoints).map_err(|e| RemoteError::Zenoh(e.to_string()))
 }
 
+/// zenoh send-queue batches at data priority (zenoh's maximum; default 2).
+pub const QUEUE_BATCHES: usize = 16;
+
 /// The zenoh configuration of one host's bridge. `lease` is the transport
 /// lease: a link silent for that long is declared dead.
 pub fn session_config(endpoints: &ZenohEndpoints, lease: Duration) -> Result<zenoh::Config, RemoteError> {
@@ -82,6 +85,9 @@ pub fn session_config(endpoints: &ZenohEndpoints, lease: Duration) -> Result<zen
         ("connect/retry", "{ period_init_ms: 100, period_max_ms: 500, period_increase_factor: 1.5 }".into()),
         ("transport/link/tx/lease", lease_ms.to_string()),
         ("transport/link/tx/keep_alive", "4".into()),
+        // Room for a few ms of stalled sending (a descheduled send task on a
+        // busy host) before zenoh drops: the default 2 batches lost states.
+        ("transport/link/tx/queue/size/data", QUEUE_BATCHES.to_string()),
     ];
     let mut config = zenoh::Config::default();
     for (key, value) in settings {
@@ -391,6 +397,7 @@ mod tests {
         assert!(!text.contains("0.0.0.0") && !text.contains("[::]"), "{text}");
         assert_eq!(c.get_json("scouting/multicast/enabled").unwrap(), "false");
         assert_eq!(c.get_json("listen/endpoints").unwrap(), r#"["tcp/127.0.0.1:17447"]"#);
+        assert_eq!(c.get_json("transport/link/tx/queue/size/data").unwrap(), QUEUE_BATCHES.to_string());
         // The unspecified (wildcard) address, spelled so no listen string appears in the tree.
         let bad = ZenohEndpoints {
             listen: vec![format!("tcp/{}:7447", std::net::Ipv4Addr::UNSPECIFIED)],

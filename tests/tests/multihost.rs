@@ -127,3 +127,38 @@ fn cutting_host_b_loses_robot_3_and_restoring_it_brings_it_back() {
     let r3 = robot(&s, 3);
     assert!(!r3["goal_reached_at"].is_null(), "robot 3 kept control of itself during the cut");
 }
+
+#[test]
+fn the_cross_host_bench_reports_every_leg_and_the_ratio_to_the_sum_of_the_raw_legs() {
+    let _g = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
+    let tmp = tempfile::tempdir().unwrap();
+    let out = tmp.path().join("bench");
+    demo(&out, &["--bench", "--quick"]);
+    let text = fs::read_to_string(out.join("bench.json")).expect("bench.json");
+    let b: Value = serde_json::from_str(&text).expect("bench.json parses");
+    let recorded = f(&b["rounds"]) * (f(&b["samples_per_round"]) - f(&b["warmup"]));
+    assert!(recorded > 0.0, "{b}");
+    for leg in ["bridged", "iox-a", "zenoh", "iox-c"] {
+        let l = &b["legs"][leg];
+        assert!(f(&l["samples"]) >= recorded, "{leg}: {} samples, expected {recorded}", l["samples"]);
+        let (p50, p99, max) = (f(&l["p50_us"]), f(&l["p99_us"]), f(&l["max_us"]));
+        assert!(0.0 < p50 && p50 <= p99 && p99 <= max, "{leg}: p50 {p50}, p99 {p99}, max {max}");
+    }
+    let sum = &b["sum"];
+    assert!(f(&sum["samples"]) >= recorded);
+    // The sum is of the raw legs' percentiles, and the ratios come from the reported figures.
+    for q in ["p50", "p99"] {
+        let key = format!("{q}_us");
+        let parts: f64 = ["iox-a", "zenoh", "iox-c"].iter().map(|l| f(&b["legs"][l][&key])).sum();
+        assert!((f(&sum[&key]) - parts).abs() < 0.01, "sum {q} {} vs {parts}", sum[&key]);
+        let ratio = f(&b["legs"]["bridged"][&key]) / f(&sum[&key]);
+        let reported = f(&b[format!("ratio_{q}")]);
+        assert!((reported - ratio).abs() <= 0.0005 + 1e-9, "ratio_{q} {reported} vs {ratio}");
+    }
+    // The bridged messages went through both bridges.
+    let host_a = bridge(&b, "hostA");
+    let host_c = bridge(&b, "hostC");
+    assert!(f(&host_a["sent"]["state"]) >= recorded, "hostA's bridge: {host_a}");
+    assert!(f(&host_c["received"]["state"]) >= recorded, "hostC's bridge: {host_c}");
+    assert!(b["machine"]["cpus"].as_u64().unwrap_or(0) >= 1 && b["command"].as_str().unwrap_or("").contains("bench hosts"));
+}

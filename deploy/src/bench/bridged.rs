@@ -105,7 +105,10 @@ fn run<P: BenchPayload>(args: &BridgeArgs) -> Result<(), BenchError> {
                         m.data_mut().copy_from_slice(&payload[HEADER_BYTES..]);
                     })
                     .map_err(|e| e.to_string())?;
-                notifier.notify().map_err(|e| e.to_string())
+                notifier.notify().map_err(|e| e.to_string())?;
+                // As `swarm bridge` does: let the woken consumer run now.
+                std::thread::yield_now();
+                Ok(())
             })();
             if let Err(e) = forwarded {
                 failed.lock().unwrap_or_else(|p| p.into_inner()).get_or_insert(e);
@@ -152,6 +155,8 @@ fn run<P: BenchPayload>(args: &BridgeArgs) -> Result<(), BenchError> {
             break Err(BenchError::Protocol(format!("bench bridge inbound: {e}")));
         }
         if got > 0 {
+            // As `swarm bridge` does: let zenoh's just-woken send task run.
+            std::thread::yield_now();
             last = Instant::now();
         } else if last.elapsed() > idle {
             break Err(BenchError::Protocol(format!("bench bridge: no message within {idle:?}")));

@@ -297,11 +297,13 @@ pub struct Report {
     pub results: Vec<Row>,
 }
 
-fn us(h: &Histogram<u64>, q: f64) -> f64 {
+/// Quantile `q` of `h` (ns) in µs, two decimals.
+pub(crate) fn us(h: &Histogram<u64>, q: f64) -> f64 {
     (h.value_at_quantile(q) as f64 / 10.0).round() / 100.0
 }
 
-fn ratio(a: f64, b: f64) -> Option<f64> {
+/// `a / b` to three decimals; `None` if `b` is not positive.
+pub(crate) fn ratio(a: f64, b: f64) -> Option<f64> {
     (b > 0.0).then(|| (a / b * 1000.0).round() / 1000.0)
 }
 

@@ -21,6 +21,7 @@
 
 pub mod bridged;
 pub mod deployment;
+pub mod hosts;
 pub mod latency;
 pub mod raw;
 pub mod scale;
@@ -57,7 +58,47 @@ pub enum BenchCommand {
     /// A bench bridge of the `bridged` path (started by `swarm bench latency`).
     #[command(hide = true)]
     Bridge(bridged::BridgeArgs),
+    /// Cross-host latency through both `swarm bridge`s against the sum of its raw legs (needs deploy/multihost-demo.sh --bench).
+    #[command(long_about = HOSTS_HELP)]
+    Hosts(hosts::HostsArgs),
+    /// One sender or receiver of `swarm bench hosts` (started by it).
+    #[command(hide = true)]
+    Leg(hosts::LegArgs),
 }
+
+const HOSTS_HELP: &str = "Measure the one-way latency of a robot state from robot 1's \
+host to the station's host through both real `swarm bridge` processes, beside the same \
+legs measured raw in the same run, on the simulated hosts of deploy/multihost-demo.sh \
+(network namespaces with private /dev/shm, /tmp/iceoryx2 and /tmp/swarm-hddm, joined \
+by a Linux bridge). It does not make the namespaces itself: run it through the script, \
+as root:\n\n  \
+sudo deploy/multihost-demo.sh --bench --out DIR [--quick]\n\n\
+which starts one anchor process per host and calls `swarm bench hosts --enter \
+hostA=PID --enter hostC=PID --out DIR`; every process of the benchmark is started \
+inside a host with `nsenter --target PID --net --mount`. Without --enter, or not as \
+root, it exits with 2.\n\n\
+Legs (every one paced, one message every --period-us, one-way = receive time - send \
+stamp on CLOCK_REALTIME, which all namespaces of one machine share):\n  \
+bridged  robot 1's RobotState on hostA (runtime bus + station wake event) -> hostA's \
+bridge -> zenoh -> hostC's bridge -> a receiver on hostC sleeping on the station wake \
+event, as the station does\n  \
+iox-a    raw iceoryx2 (event-notified) between two processes on hostA, a message of \
+the size of a RobotState\n  \
+zenoh    raw zenoh hostA -> hostC (router on hostC's address, port --raw-zenoh-port; \
+the bridges' session settings; express; callback subscriber), a payload of the size \
+of an encoded RobotState envelope\n  \
+iox-c    raw iceoryx2 on hostC, as iox-a\n\n\
+Schedule: the bridges start once and stay up; measuring starts when a first bridged \
+message arrived; then --rounds rounds (default 10, --quick 3), each running every leg \
+in turn with --samples messages (default 1,000, --quick 200) of which the first \
+--warmup (50) are not recorded.\n\n\
+Output: a markdown table on stdout and DIR/bench.json: per leg samples, lost, \
+p50/p90/p99/p99.9/max µs; the sum row: iox-a + zenoh + iox-c, p50 by p50 and p99 by \
+p99 (a sum of percentiles, the comparison the issue asks for, not a percentile of \
+sums); ratio_p50 = bridged p50 / sum p50 and ratio_p99 likewise (target: at most \
+1.2); the machine, the command, and each bridge's counters. DIR/legs/ has every \
+round's samples, DIR/logs/ every process's stderr.\n\n\
+Example: sudo deploy/multihost-demo.sh --bench --out /tmp/hostbench";
 
 const LATENCY_HELP: &str = "Measure one-way message latency between two processes \
 on this host, through the runtime's iceoryx2 bus and, interleaved with it in the same \
@@ -261,6 +302,8 @@ pub fn run(cmd: BenchCommand) -> Result<(), BenchError> {
         BenchCommand::Scale(args) => scale::run(&args),
         BenchCommand::Peer(args) => latency::peer(&args),
         BenchCommand::Bridge(args) => bridged::bridge(&args),
+        BenchCommand::Hosts(args) => hosts::run(&args),
+        BenchCommand::Leg(args) => hosts::leg(&args),
     }
 }
 
@@ -359,6 +402,7 @@ bench_payloads! {
     Bench1K = 1024, "swarm.Bench1K.v1";
     Bench64K = 65536, "swarm.Bench64K.v1";
     Bench1M = 1048576, "swarm.Bench1M.v1";
+    BenchState = 88, "swarm.BenchState.v1";
 }
 
 /// Size of [`BenchHeader`] on the wire.

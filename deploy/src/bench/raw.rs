@@ -69,15 +69,32 @@ pub struct RawLink<P: BenchPayload> {
 
 impl<P: BenchPayload> RawLink<P> {
     /// Opens the raw services of payload `P` on `node`: pub-sub only
-    /// (`event == false`, the receiver spins) or with an event per direction.
+    /// (`event == false`, the receiver spins) or with an event per direction,
+    /// with the bench settings of the runtime path ([`ServiceSettings::for_bench`]).
     pub fn open(node: &Node<Ipc>, side: Side, event: bool) -> Result<Self, BenchError> {
+        let n = P::SIZE;
+        let settings = (
+            ServiceSettings::for_bench(&BenchTopic::Ping(n)),
+            ServiceSettings::for_bench(&BenchTopic::PingWake(n)),
+        );
+        Self::open_with(node, side, event, settings)
+    }
+
+    /// As [`RawLink::open`], with the given service settings of the
+    /// (pub-sub, event) services.
+    pub fn open_with(
+        node: &Node<Ipc>,
+        side: Side,
+        event: bool,
+        (pubsub_settings, event_settings): (ServiceSettings, ServiceSettings),
+    ) -> Result<Self, BenchError> {
         let n = P::SIZE;
         let (tx_name, rx_name, tx_wake, rx_wake) = match side {
             Side::Initiator => ("ping", "pong", "ping-wake", "pong-wake"),
             Side::Echoer => ("pong", "ping", "pong-wake", "ping-wake"),
         };
         let pubsub = |stream: &str| {
-            let s = ServiceSettings::for_bench(&BenchTopic::Ping(n));
+            let s = pubsub_settings;
             let name = ServiceName::new(&format!("raw/bench/{n}/{stream}")).map_err(|e| raw_err("service name", e))?;
             retry("open publish-subscribe service", || {
                 node.service_builder(&name)
@@ -93,7 +110,7 @@ impl<P: BenchPayload> RawLink<P> {
             })
         };
         let events = |stream: &str| {
-            let s = ServiceSettings::for_bench(&BenchTopic::PingWake(n));
+            let s = event_settings;
             let name = ServiceName::new(&format!("raw/bench/{n}/{stream}")).map_err(|e| raw_err("service name", e))?;
             retry("open event service", || {
                 node.service_builder(&name)

@@ -32,6 +32,7 @@ use std::time::{Duration, Instant};
 
 use swarm_runtime::envelope::WIRE_VERSION;
 use swarm_runtime::deployment::{ZenohEndpoints, ZenohMode, check_endpoint};
+use swarm_runtime::remote::QUEUE_BATCHES;
 use zenoh::Wait;
 use zenoh::sample::Sample;
 
@@ -43,7 +44,7 @@ pub const LEASE: Duration = Duration::from_secs(10);
 /// How long the echoer retries opening its session.
 const OPEN_PATIENCE: Duration = Duration::from_secs(20);
 
-fn zerr(what: &str, e: impl std::fmt::Display) -> BenchError {
+pub(crate) fn zerr(what: &str, e: impl std::fmt::Display) -> BenchError {
     BenchError::Zenoh(format!("{what}: {e}"))
 }
 
@@ -121,7 +122,7 @@ pub fn unframe(bytes: &[u8]) -> Result<(&str, &[u8]), BenchError> {
 
 /// Writes the message of `header` (the whole `size` bytes) into `buf` after
 /// what is there: the header, then zeroed filler.
-fn fill(buf: &mut Vec<u8>, header: &BenchHeader, size: u32) {
+pub fn fill(buf: &mut Vec<u8>, header: &BenchHeader, size: u32) {
     let start = buf.len();
     buf.extend_from_slice(&header.to_bytes());
     buf.resize(start + size as usize, 0);
@@ -207,33 +208,72 @@ impl<P: BenchPayload> Link for ZenohLink<P> {
     }
 }
 
-/// The raw zenoh config of one side: the same settings as
-/// `swarm_runtime::remote::session_config`, written out straight (peer
-/// mode, one explicit 127.0.0.1 endpoint, multicast scouting and gossip off).
+/// The raw zenoh config of one side of `swarm bench latency`: peer mode,
+/// one explicit 127.0.0.1 endpoint ([`raw_session_config`]).
 pub fn raw_config(side: Side, port: u16) -> Result<zenoh::Config, BenchError> {
-    let e = endpoint(port);
-    check_endpoint(&e).map_err(|m| zerr("endpoint", m))?;
+    let e = vec![endpoint(port)];
     let (listen, connect) = match side {
-        Side::Initiator => (format!("[\"{e}\"]"), "[]".to_string()),
-        Side::Echoer => ("[]".to_string(), format!("[\"{e}\"]")),
+        Side::Initiator => (e, vec![]),
+        Side::Echoer => (vec![], e),
+    };
+    raw_session_config(
+        &ZenohEndpoints {
+            mode: ZenohMode::Peer,
+            listen,
+            connect,
+        },
+        LEASE,
+    )
+}
+
+/// A raw zenoh config: the same settings as
+/// `swarm_runtime::remote::session_config`, written out straight (the
+/// endpoints' mode, only their explicit endpoints, each checked against
+/// the network rule, multicast scouting and gossip off, transport lease
+/// `lease`).
+pub fn raw_session_config(endpoints: &ZenohEndpoints, lease: Duration) -> Result<zenoh::Config, BenchError> {
+    let list = |es: &[String]| -> Result<String, BenchError> {
+        for e in es {
+            check_endpoint(e).map_err(|m| zerr("endpoint", m))?;
+        }
+        serde_json::to_string(es).map_err(|e| zerr("endpoints", e))
+    };
+    let mode = match endpoints.mode {
+        ZenohMode::Router => "router",
+        ZenohMode::Peer => "peer",
+        ZenohMode::Client => "client",
     };
     let settings = [
-        ("mode", "\"peer\"".to_string()),
-        ("listen/endpoints", listen),
-        ("connect/endpoints", connect),
+        ("mode", format!("\"{mode}\"")),
+        ("listen/endpoints", list(&endpoints.listen)?),
+        ("connect/endpoints", list(&endpoints.connect)?),
         ("scouting/multicast/enabled", "false".into()),
         ("scouting/gossip/enabled", "false".into()),
         ("connect/exit_on_failure", "false".into()),
         ("connect/timeout_ms", "0".into()),
         ("connect/retry", "{ period_init_ms: 100, period_max_ms: 500, period_increase_factor: 1.5 }".into()),
-        ("transport/link/tx/lease", LEASE.as_millis().to_string()),
+        ("transport/link/tx/lease", lease.as_millis().max(100).to_string()),
         ("transport/link/tx/keep_alive", "4".into()),
+        ("transport/link/tx/queue/size/data", QUEUE_BATCHES.to_string()),
     ];
     let mut config = zenoh::Config::default();
     for (key, value) in settings {
         config.insert_json5(key, &value).map_err(|e| zerr(key, e))?;
     }
     Ok(config)
+}
+
+/// Opens a raw session, retrying for a while (the other side's listener
+/// may not be up yet).
+pub fn open_raw_session(config: zenoh::Config) -> Result<zenoh::Session, BenchError> {
+    let until = Instant::now() + OPEN_PATIENCE;
+    loop {
+        match zenoh::open(config.clone()).wait() {
+            Ok(s) => return Ok(s),
+            Err(_) if Instant::now() < until => std::thread::sleep(Duration::from_millis(100)),
+            Err(e) => return Err(zerr("open raw session", e)),
+        }
+    }
 }
 
 /// The raw variant: zenoh alone.
@@ -248,15 +288,7 @@ pub struct RawZenohLink<P: BenchPayload> {
 impl<P: BenchPayload> RawZenohLink<P> {
     /// Opens the raw variant of `side`; the initiator listens on `port`.
     pub fn open(side: Side, port: u16) -> Result<Self, BenchError> {
-        let config = raw_config(side, port)?;
-        let until = Instant::now() + OPEN_PATIENCE;
-        let session = loop {
-            match zenoh::open(config.clone()).wait() {
-                Ok(s) => break s,
-                Err(_) if Instant::now() < until => std::thread::sleep(Duration::from_millis(100)),
-                Err(e) => return Err(zerr("open raw session", e)),
-            }
-        };
+        let session = open_raw_session(raw_config(side, port)?)?;
         let (tx_key, rx_key) = keys("raw/bench", P::SIZE, side);
         let publisher = session
             .declare_publisher(tx_key)
