@@ -103,7 +103,7 @@ enum Command {
         files in /dev/shm and /tmp/iceoryx2) that a crashed deployment of DOMAIN left behind. \
         Safe while nothing of that domain runs.\n\nExample: swarm clean --domain default")]
     Clean(CleanArgs),
-    /// Benchmarks: on-host latency against raw iceoryx2, and a deployment's latency and CPU cost.
+    /// Benchmarks against raw iceoryx2 / zenoh baselines: latency on host, over zenoh and across simulated hosts; scale; a deployment's cost.
     #[command(subcommand)]
     Bench(swarm_deploy::bench::BenchCommand),
     /// Monte-Carlo study of the triggers on randomized variants of the paper scenario.
