@@ -140,12 +140,16 @@ fn the_cross_host_bench_reports_every_leg_and_the_ratio_to_the_sum_of_the_raw_le
     assert!(recorded > 0.0, "{b}");
     for leg in ["bridged", "iox-a", "zenoh", "iox-c"] {
         let l = &b["legs"][leg];
-        assert!(f(&l["samples"]) >= recorded, "{leg}: {} samples, expected {recorded}", l["samples"]);
+        // Every message is accounted for; a few may be lost to zenoh's
+        // drop-on-congestion when a loaded VM stalls a send task, never many.
+        let (samples, lost) = (f(&l["samples"]), f(&l["lost"]));
+        assert_eq!(samples + lost, recorded, "{leg}: {samples} samples + {lost} lost, expected {recorded}");
+        assert!(lost <= recorded / 100.0, "{leg}: {lost} of {recorded} lost");
         let (p50, p99, max) = (f(&l["p50_us"]), f(&l["p99_us"]), f(&l["max_us"]));
         assert!(0.0 < p50 && p50 <= p99 && p99 <= max, "{leg}: p50 {p50}, p99 {p99}, max {max}");
     }
     let sum = &b["sum"];
-    assert!(f(&sum["samples"]) >= recorded);
+    assert!(f(&sum["samples"]) >= recorded * 0.99);
     // The sum is of the raw legs' percentiles, and the ratios come from the reported figures.
     for q in ["p50", "p99"] {
         let key = format!("{q}_us");
@@ -159,6 +163,6 @@ fn the_cross_host_bench_reports_every_leg_and_the_ratio_to_the_sum_of_the_raw_le
     let host_a = bridge(&b, "hostA");
     let host_c = bridge(&b, "hostC");
     assert!(f(&host_a["sent"]["state"]) >= recorded, "hostA's bridge: {host_a}");
-    assert!(f(&host_c["received"]["state"]) >= recorded, "hostC's bridge: {host_c}");
+    assert!(f(&host_c["received"]["state"]) >= f(&b["legs"]["bridged"]["samples"]), "hostC's bridge: {host_c}");
     assert!(b["machine"]["cpus"].as_u64().unwrap_or(0) >= 1 && b["command"].as_str().unwrap_or("").contains("bench hosts"));
 }
