@@ -89,11 +89,12 @@ wire!(CommandAck, CommandAck, "ack");
 wire!(InterventionRequest, Request, "request");
 wire!(StationStatus, Status, "status");
 
-/// A message with the host it entered the network from.
+/// A message with the host it entered the network from; the origin
+/// borrows from the received bytes, so decoding allocates nothing.
 #[derive(Debug, Clone, PartialEq)]
-pub struct Envelope {
+pub struct Envelope<'a> {
     /// Name of the host whose bridge put it on the network.
-    pub origin: String,
+    pub origin: &'a str,
     /// The message.
     pub payload: Payload,
 }
@@ -126,19 +127,19 @@ pub enum DecodeError {
 pub fn encode(origin: &str, payload: &Payload, buf: &mut Vec<u8>) {
     buf.clear();
     buf.push(WIRE_VERSION);
-    let origin = &origin[..origin.len().min(MAX_ORIGIN)];
+    let origin = &origin[..origin.floor_char_boundary(MAX_ORIGIN)];
     // Serialising plain fixed-size values into a Vec cannot fail.
     let body = postcard::to_extend(&(origin, payload), std::mem::take(buf)).expect("postcard into a Vec");
     *buf = body;
 }
 
 /// Decodes bytes received on `topic`.
-pub fn decode(bytes: &[u8], topic: &Topic) -> Result<Envelope, DecodeError> {
+pub fn decode<'a>(bytes: &'a [u8], topic: &Topic) -> Result<Envelope<'a>, DecodeError> {
     let (&version, body) = bytes.split_first().ok_or(DecodeError::Empty)?;
     if version != WIRE_VERSION {
         return Err(DecodeError::Version(version));
     }
-    let (origin, payload): (String, Payload) =
+    let (origin, payload): (&str, Payload) =
         postcard::from_bytes(body).map_err(|e| DecodeError::Malformed(e.to_string()))?;
     if origin.len() > MAX_ORIGIN {
         return Err(DecodeError::Malformed(format!("origin name of {} bytes", origin.len())));

@@ -28,7 +28,7 @@
 
 use std::cell::RefCell;
 use std::marker::PhantomData;
-use std::sync::Arc;
+use std::sync::{Arc, Mutex};
 use std::sync::atomic::{AtomicU64, Ordering};
 use std::time::Instant;
 use std::time::Duration;
@@ -141,19 +141,11 @@ struct DropCounters {
     malformed: AtomicU64,
     version_mismatch: AtomicU64,
     wrong_topic: AtomicU64,
-    /// ns since `epoch` of the last warning + 1 (0: none yet).
-    last_warning: AtomicU64,
-    epoch: Option<Instant>,
+    /// When the last warning was logged (locked only for a dropped payload).
+    last_warning: Mutex<Option<Instant>>,
 }
 
 impl DropCounters {
-    fn new() -> Self {
-        Self {
-            epoch: Some(Instant::now()),
-            ..Self::default()
-        }
-    }
-
     fn dropped(&self, key: &str, e: &DecodeError) {
         let counter = match e {
             DecodeError::Version(_) => &self.version_mismatch,
@@ -162,14 +154,9 @@ impl DropCounters {
         };
         counter.fetch_add(1, Ordering::Relaxed);
         // One warning a second at most: a flood of garbage must not flood the log.
-        let now = self.epoch.map_or(0, |t| t.elapsed().as_nanos() as u64) + 1;
-        let last = self.last_warning.load(Ordering::Relaxed);
-        if (last == 0 || now.saturating_sub(last) >= 1_000_000_000)
-            && self
-                .last_warning
-                .compare_exchange(last, now, Ordering::Relaxed, Ordering::Relaxed)
-                .is_ok()
-        {
+        let mut last = self.last_warning.lock().unwrap_or_else(|p| p.into_inner());
+        if last.is_none_or(|t| t.elapsed() >= Duration::from_secs(1)) {
+            *last = Some(Instant::now());
             tracing::warn!(key, "dropped a payload off the network: {e}");
         }
     }
@@ -196,7 +183,7 @@ struct Receiver {
 impl Receiver {
     fn accept<T: Wire>(&self, bytes: &[u8]) -> Option<T> {
         match decode(bytes, &self.topic) {
-            Ok(env) if *env.origin == *self.origin => {
+            Ok(env) if env.origin == &*self.origin => {
                 self.drops.own_origin.fetch_add(1, Ordering::Relaxed);
                 None
             }
@@ -235,7 +222,7 @@ impl RemoteBus {
             session: open(endpoints, lease, patience, stop)?,
             origin: origin.into(),
             swarm: swarm.to_owned(),
-            drops: Arc::new(DropCounters::new()),
+            drops: Arc::default(),
         })
     }
 

@@ -60,7 +60,7 @@ use zenoh::Wait;
 use zenoh::sample::Sample;
 
 use super::bridged::quiet_zenoh;
-use super::latency::{Link, Side, ratio, us};
+use super::latency::{Link, Side, histogram, max_us, ratio, us};
 use super::raw::{self, RawLink};
 use super::zenoh_link::{fill, open_raw_session, raw_session_config, zerr};
 use super::{BenchError, BenchHeader, BenchState, FLAG_PING, Machine, round2, write_report};
@@ -212,10 +212,6 @@ pub struct Stats {
     pub max_us: f64,
 }
 
-fn histogram() -> Histogram<u64> {
-    Histogram::<u64>::new_with_bounds(1, 600_000_000_000, 3).expect("valid bounds")
-}
-
 impl Stats {
     fn of(h: &Histogram<u64>) -> Self {
         Self {
@@ -224,7 +220,7 @@ impl Stats {
             p90_us: us(h, 0.9),
             p99_us: us(h, 0.99),
             p999_us: us(h, 0.999),
-            max_us: (h.max() as f64 / 10.0).round() / 100.0,
+            max_us: max_us(h),
         }
     }
 }

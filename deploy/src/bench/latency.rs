@@ -297,9 +297,24 @@ pub struct Report {
     pub results: Vec<Row>,
 }
 
+/// A histogram of one-way latencies in ns (1 ns to 600 s, 3 digits).
+pub(crate) fn histogram() -> Histogram<u64> {
+    Histogram::<u64>::new_with_bounds(1, 600_000_000_000, 3).expect("valid bounds")
+}
+
+/// `ns` in µs, two decimals.
+fn ns_to_us(ns: u64) -> f64 {
+    (ns as f64 / 10.0).round() / 100.0
+}
+
 /// Quantile `q` of `h` (ns) in µs, two decimals.
 pub(crate) fn us(h: &Histogram<u64>, q: f64) -> f64 {
-    (h.value_at_quantile(q) as f64 / 10.0).round() / 100.0
+    ns_to_us(h.value_at_quantile(q))
+}
+
+/// The largest value of `h` (ns) in µs, two decimals.
+pub(crate) fn max_us(h: &Histogram<u64>) -> f64 {
+    ns_to_us(h.max())
 }
 
 /// `a / b` to three decimals; `None` if `b` is not positive.
@@ -320,7 +335,7 @@ impl Row {
             p90_us: us(runtime, 0.9),
             p99_us: p99,
             p999_us: us(runtime, 0.999),
-            max_us: (runtime.max() as f64 / 10.0).round() / 100.0,
+            max_us: max_us(runtime),
             raw_p50_us: raw_p50,
             raw_p99_us: raw_p99,
             // From the two measured (reported) cells, as the table shows them.
@@ -552,8 +567,7 @@ impl Driver<'_> {
             self.control(v, FLAG_SWITCH)?;
         }
         let per_round = samples.div_ceil(ROUNDS as u64 / 2);
-        let new = || Histogram::<u64>::new_with_bounds(1, 600_000_000_000, 3).expect("valid bounds");
-        let mut hist: Vec<_> = (0..n).map(|_| new()).collect();
+        let mut hist: Vec<_> = (0..n).map(|_| histogram()).collect();
         // ROUNDS / 2 rounds per variant, as with two variants.
         let rounds = ROUNDS / 2 * n;
         for round in 0..rounds {
