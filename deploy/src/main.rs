@@ -4,6 +4,8 @@
 //! Exit codes: 0 success; 1 the command ran and failed (e.g. no interior
 //! optimum, a write error); 2 bad input (arguments, scenario file).
 
+mod tools;
+
 use std::io::IsTerminal;
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -12,15 +14,15 @@ use std::time::{Duration, Instant};
 
 use anyhow::Context;
 use clap::{Args, Parser, Subcommand};
-use swarm_deploy::roles::RoleError;
-use swarm_deploy::roles::agent::AgentOptions;
-use swarm_deploy::roles::operator::OperatorOptions;
-use swarm_deploy::roles::station::StationOptions;
-use swarm_deploy::run_folder::{Claim, RunFolder, RunFolderError};
-use swarm_deploy::up::{MultiHost, UpError, UpOptions, up};
+use swarm_launcher::roles::RoleError;
+use swarm_launcher::roles::agent::AgentOptions;
+use swarm_launcher::roles::operator::OperatorOptions;
+use swarm_launcher::roles::station::StationOptions;
+use swarm_sim::run_folder::{Claim, RunFolder, RunFolderError};
+use swarm_launcher::up::{MultiHost, UpError, UpOptions, up};
 use swarm_runtime::deployment::Deployment;
-use swarm_deploy::sim::{SimConfig, simulate};
-use swarm_deploy::summary::Summary;
+use swarm_sim::lockstep::{SimConfig, simulate};
+use swarm_sim::summary::Summary;
 use swarm_runtime::Scenario;
 use swarm_station::TriggerKind;
 use swarm_station::threshold::{ThresholdDesign, ThresholdError};
@@ -105,7 +107,7 @@ enum Command {
     Clean(CleanArgs),
     /// Benchmarks against raw iceoryx2 / zenoh baselines: latency on host, over zenoh and across simulated hosts; scale; a deployment's cost.
     #[command(subcommand)]
-    Bench(swarm_deploy::bench::BenchCommand),
+    Bench(swarm_bench::BenchCommand),
     /// Monte-Carlo study of the triggers on randomized variants of the paper scenario.
     #[command(long_about = "Run a study: randomized one-robot variants of the paper scenario \
         (obstacle pair spacing and placement, lateral offset, preset speed, gains, the sigma that \
@@ -400,7 +402,7 @@ fn main() -> ExitCode {
         Command::Topic(cmd) => run_topic(cmd),
         Command::Bridge(args) => run_bridge(args),
         Command::Clean(args) => run_clean(args),
-        Command::Bench(cmd) => swarm_deploy::bench::run(cmd).map_err(|e| if e.is_bad_input() { bad_input(e) } else { e.into() }),
+        Command::Bench(cmd) => swarm_bench::run(cmd).map_err(|e| if e.is_bad_input() { bad_input(e) } else { e.into() }),
         Command::Eval(args) => run_eval(args),
     };
     match result {
@@ -555,7 +557,7 @@ fn run_agent(args: AgentArgs) -> Result<(), Failure> {
         drop_first_commands: args.drop_first_commands,
         stagger: args.stagger,
     };
-    role_result(swarm_deploy::roles::agent::run_agent(scenario, &opts).map(|_| ()))
+    role_result(swarm_launcher::roles::agent::run_agent(scenario, &opts).map(|_| ()))
 }
 
 fn run_station(args: StationArgs) -> Result<(), Failure> {
@@ -573,7 +575,7 @@ fn run_station(args: StationArgs) -> Result<(), Failure> {
         plots: !args.no_plots,
         lost_after: Duration::from_secs_f64(args.lost_after),
     };
-    role_result(swarm_deploy::roles::station::run_station(scenario, &opts))
+    role_result(swarm_launcher::roles::station::run_station(scenario, &opts))
 }
 
 fn run_operator(args: OperatorArgs) -> Result<(), Failure> {
@@ -589,11 +591,11 @@ fn run_operator(args: OperatorArgs) -> Result<(), Failure> {
         remind: Duration::from_secs_f64(args.remind),
         resend: Duration::from_millis(100),
     };
-    role_result(swarm_deploy::roles::operator::run_operator(scenario, &opts))
+    role_result(swarm_launcher::roles::operator::run_operator(scenario, &opts))
 }
 
 fn run_topic(cmd: TopicCommand) -> Result<(), Failure> {
-    use swarm_deploy::tools::{ToolError, topic_echo, topic_hz, topic_list};
+    use crate::tools::{ToolError, topic_echo, topic_hz, topic_list};
     let secs = |d: f64| {
         if d.is_finite() && d > 0.0 {
             Ok(Duration::from_secs_f64(d))
@@ -738,8 +740,8 @@ impl Progress {
 #[derive(Args)]
 struct EvalArgs {
     /// Variant family: local-minima.
-    #[arg(long, value_parser = |s: &str| s.parse::<swarm_deploy::eval::Family>())]
-    family: swarm_deploy::eval::Family,
+    #[arg(long, value_parser = |s: &str| s.parse::<swarm_eval::Family>())]
+    family: swarm_eval::Family,
     /// Number of trials, >= 1.
     #[arg(long, default_value_t = 1000)]
     trials: u32,
@@ -761,7 +763,7 @@ struct EvalArgs {
 }
 
 fn run_eval(args: EvalArgs) -> Result<(), Failure> {
-    use swarm_deploy::eval::{StudyConfig, markdown_table, run_study, write_outputs};
+    use swarm_eval::{StudyConfig, markdown_table, run_study, write_outputs};
     let jobs = args
         .jobs
         .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, usize::from));

@@ -1,0 +1,186 @@
+//! `swarm bench deployment`: what a real deployment costs.
+//!
+//! Runs `swarm up` of the paper scenario (3 robots at 100 Hz, station,
+//! operator; speed 1, 30 s, or 10 s with `--quick`) in a private domain and
+//! reports, from the finished run folder only (nothing is re-measured here):
+//! the agent-to-station one-way latency the station measured from the send
+//! stamps (`summary.latency.agent_to_station`, the runtime's event path) and
+//! each process's CPU time (`logs/agent-N.json` `cpu_seconds`, summary
+//! `station_cpu_seconds`) as % of one core over the run's wall time, plus
+//! the total. The operator does not report its CPU time yet and is left
+//! out (it sleeps on an event and wakes only for requests).
+//!
+//! Guarantees: the run is bounded by `swarm up`'s own guarantees (every
+//! child reaped, the domain cleaned); the temporary scenario and run folder
+//! are removed unless `--keep DIR` is given.
+
+use std::io::Write;
+use std::path::PathBuf;
+use std::time::Instant;
+
+use serde::Serialize;
+use serde_json::Value;
+use swarm_runtime::Scenario;
+
+use crate::{BenchError, DeploymentArgs, Machine, round2};
+use swarm_launcher::up::{UpOptions, up};
+
+/// The built-in scenario (the paper's Section IV).
+const PAPER: &str = include_str!("../../deploy/scenarios/paper.toml");
+/// The budget for a 3-robot deployment at 100 Hz (% of one core).
+pub const TARGET_PERCENT: f64 = 5.0;
+
+/// CPU use of one process.
+#[derive(Debug, Clone, Serialize)]
+pub struct ProcessCpu {
+    /// `station` or `agent`.
+    pub role: &'static str,
+    /// Robot id of an agent.
+    pub robot: Option<u32>,
+    /// CPU time (s).
+    pub cpu_seconds: f64,
+    /// `cpu_seconds` over the run's wall time (% of one core).
+    pub cpu_percent: f64,
+}
+
+/// What `swarm bench deployment` reports.
+#[derive(Debug, Clone, Serialize)]
+pub struct DeploymentResult {
+    /// Scenario name.
+    pub scenario: String,
+    /// Robots.
+    pub robots: usize,
+    /// Control rate (Hz).
+    pub rate_hz: f64,
+    /// Scenario horizon (s; the run lasts this long plus start-up and shut-down).
+    pub horizon_s: f64,
+    /// Wall time of the whole `swarm up` (s): the denominator of the percentages.
+    pub wall_s: f64,
+    /// `summary.latency.agent_to_station` as the station wrote it (µs).
+    pub agent_to_station: Value,
+    /// Per process.
+    pub processes: Vec<ProcessCpu>,
+    /// Sum over `processes` (% of one core).
+    pub total_cpu_percent: f64,
+    /// The budget (% of one core).
+    pub target_percent: f64,
+    /// `total_cpu_percent < target_percent`.
+    pub meets_target: bool,
+}
+
+/// The JSON document of `--json`.
+#[derive(Debug, Clone, Serialize)]
+pub struct Report {
+    /// Where it ran.
+    pub machine: Machine,
+    /// The result.
+    pub deployment: DeploymentResult,
+}
+
+/// `swarm bench deployment`.
+pub fn run(args: &DeploymentArgs) -> Result<(), BenchError> {
+    let mut text = match &args.scenario {
+        Some(p) => std::fs::read_to_string(p)
+            .map_err(|e| BenchError::BadInput(format!("--scenario {}: {e}", p.display())))?,
+        None => PAPER.to_string(),
+    };
+    if args.quick {
+        text = text
+            .lines()
+            .map(|l| if l.trim_start().starts_with("horizon") { "horizon = 10.0" } else { l })
+            .collect::<Vec<_>>()
+            .join("\n");
+    }
+    let pid = std::process::id();
+    let tmp = std::env::temp_dir().join(format!("swarm-bench-deployment-{pid}"));
+    std::fs::create_dir_all(&tmp)?;
+    let result = deploy(args, &text, &tmp, pid);
+    let _ = std::fs::remove_dir_all(&tmp);
+    let deployment = result?;
+    let report = Report {
+        machine: Machine::probe(None),
+        deployment,
+    };
+    if let Some(path) = &args.json {
+        crate::write_report(path, &report)?;
+    }
+    std::io::stdout().lock().write_all(table(&report).as_bytes())?;
+    Ok(())
+}
+
+fn deploy(args: &DeploymentArgs, text: &str, tmp: &std::path::Path, pid: u32) -> Result<DeploymentResult, BenchError> {
+    let scenario_path = tmp.join("scenario.toml");
+    std::fs::write(&scenario_path, text)?;
+    let scenario = Scenario::load(&scenario_path).map_err(|e| BenchError::BadInput(e.to_string()))?;
+    let out: PathBuf = args.keep.clone().unwrap_or_else(|| tmp.join("run"));
+    let opts = UpOptions::on_host(scenario_path, out, format!("benchdep{pid}"));
+    let started = Instant::now();
+    let dir = up(&scenario, &opts)?;
+    let wall_s = started.elapsed().as_secs_f64();
+    let summary: Value = serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json"))?)?;
+    let pct = |cpu: f64| round2(cpu / wall_s * 100.0);
+    let mut processes = Vec::new();
+    let station = summary["station_cpu_seconds"]
+        .as_f64()
+        .ok_or_else(|| BenchError::Protocol("summary.json has no station_cpu_seconds".into()))?;
+    processes.push(ProcessCpu {
+        role: "station",
+        robot: None,
+        cpu_seconds: station,
+        cpu_percent: pct(station),
+    });
+    for id in 1..=scenario.robot_count() as u32 {
+        let file = dir.join("logs").join(format!("agent-{id}.json"));
+        let stats: Value = serde_json::from_str(&std::fs::read_to_string(&file)?)?;
+        let cpu = stats["cpu_seconds"]
+            .as_f64()
+            .ok_or_else(|| BenchError::Protocol(format!("{} has no cpu_seconds", file.display())))?;
+        processes.push(ProcessCpu {
+            role: "agent",
+            robot: Some(id),
+            cpu_seconds: cpu,
+            cpu_percent: pct(cpu),
+        });
+    }
+    let total = round2(processes.iter().map(|p| p.cpu_seconds).sum::<f64>() / wall_s * 100.0);
+    Ok(DeploymentResult {
+        scenario: scenario.name.clone(),
+        robots: scenario.robot_count(),
+        rate_hz: round2(1.0 / scenario.dt),
+        horizon_s: scenario.horizon,
+        wall_s: round2(wall_s),
+        agent_to_station: summary["latency"]["agent_to_station"].clone(),
+        processes,
+        total_cpu_percent: total,
+        target_percent: TARGET_PERCENT,
+        meets_target: total < TARGET_PERCENT,
+    })
+}
+
+/// The markdown tables of `report`.
+pub fn table(report: &Report) -> String {
+    let d = &report.deployment;
+    let lat = &d.agent_to_station;
+    let mut s = format!(
+        "Deployment `{}`: {} robots at {} Hz, horizon {} s, wall {:.2} s ({} CPUs, {})\n\n",
+        d.scenario, d.robots, d.rate_hz, d.horizon_s, d.wall_s, report.machine.cpus, report.machine.cpu_model
+    );
+    s.push_str("| latency | samples | p50 µs | p99 µs | max µs |\n|---|---:|---:|---:|---:|\n");
+    s.push_str(&format!(
+        "| agent -> station (event path) | {} | {} | {} | {} |\n\n",
+        lat["samples"], lat["p50_us"], lat["p99_us"], lat["max_us"]
+    ));
+    s.push_str("| process | CPU s | % of one core |\n|---|---:|---:|\n");
+    for p in &d.processes {
+        let name = p.robot.map_or_else(|| p.role.to_string(), |r| format!("{} {r}", p.role));
+        s.push_str(&format!("| {name} | {:.3} | {:.2} |\n", p.cpu_seconds, p.cpu_percent));
+    }
+    s.push_str(&format!(
+        "| **total** (operator not measured) | {:.3} | **{:.2}** (target < {:.1}: {}) |\n",
+        d.processes.iter().map(|p| p.cpu_seconds).sum::<f64>(),
+        d.total_cpu_percent,
+        d.target_percent,
+        if d.meets_target { "met" } else { "missed" }
+    ));
+    s
+}

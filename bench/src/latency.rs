@@ -1,0 +1,812 @@
+//! `swarm bench latency`: one-way latency between two processes on this
+//! host, runtime bus against raw iceoryx2, as a ratio.
+//!
+//! What it guarantees:
+//!
+//! * **Same run, interleaved.** Both processes open the runtime link and
+//!   the raw link of a cell at once; the initiator measures them in
+//!   [`ROUNDS`] rounds alternating runtime, raw, runtime, ... (the echoer
+//!   switches on a `SWITCH` message), so VM drift hits both equally.
+//! * **Counts as promised.** Every cell has at least the requested samples
+//!   for each variant, after a warm-up ([`WARMUP`] round trips per variant
+//!   in ping-pong) and a short re-warm-up at the start of every round.
+//! * **One-way times.** Ping-pong: round trip / 2, from one monotonic clock.
+//!   Paced: the echoer's receive time minus the initiator's send stamp,
+//!   both from the wall clock of this host.
+//! * **Bounded.** A lost message is an error after [`RECV_TIMEOUT`]; the
+//!   echoer exits after `--idle-timeout-ms` without a message and with the
+//!   benchmark (`PR_SET_PDEATHSIG`); the initiator kills it by pid on any
+//!   failure.
+//! * **One place per path.** [`open_links`] maps a [`Path`] to one function
+//!   that opens its links ([`Link`]): runtime first, then its raw
+//!   baselines; a new transport adds a variant and a function. `bridged`
+//!   has two raw links (iceoryx2 event and zenoh), measured in the same
+//!   interleaved rounds, and its raw figure is their sum over the legs.
+
+use std::io::Write;
+use std::process::{Child, Command, Stdio};
+use std::time::{Duration, Instant};
+
+use hdrhistogram::Histogram;
+use serde::Serialize;
+use swarm_runtime::bus::{Bus, BusConfig, Listener, Notifier, Publisher, Subscriber};
+use swarm_runtime::clock::now_ns;
+use swarm_runtime::topic::BenchTopic;
+
+use crate::bridged::BridgeProcess;
+use crate::raw::{self, RawLink};
+use crate::zenoh_link::{RawZenohLink, ZenohLink, free_port};
+use crate::{
+    BenchError, BenchHeader, BenchPayload, FLAG_HELLO, FLAG_PING, FLAG_STOP, FLAG_SWITCH, LatencyArgs,
+    Machine, Path, PAYLOAD_SIZES, PeerArgs, human_size, pin_to, with_payload,
+};
+
+/// Measured rounds per cell, alternating runtime and raw (even).
+pub const ROUNDS: usize = 40;
+/// Unrecorded round trips per variant before the first round (ping-pong).
+pub const WARMUP: usize = 1000;
+/// How long one message may take before the cell fails.
+pub const RECV_TIMEOUT: Duration = Duration::from_secs(2);
+/// How long the peer may take to start and connect.
+const SETUP_TIMEOUT: Duration = Duration::from_secs(20);
+/// Pause between two connection probes.
+const HELLO_EVERY: Duration = Duration::from_millis(50);
+
+/// One end of a path: sends on its outgoing topic and waits on its
+/// incoming one (by spinning or sleeping, as the path says).
+pub trait Link {
+    /// Sends one message carrying `header`, built in place.
+    fn send(&self, header: BenchHeader) -> Result<(), BenchError>;
+    /// The header of the next message, or `None` once `deadline` passed.
+    fn recv(&self, deadline: Instant) -> Result<Option<BenchHeader>, BenchError>;
+}
+
+/// Which end a process is.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Side {
+    /// Sends pings, measures.
+    Initiator,
+    /// Echoes every ping as a pong.
+    Echoer,
+}
+
+/// The variants of a path: `[runtime, raw]`, or for `bridged`
+/// `[bridged, raw iceoryx2 event, raw zenoh]`.
+pub type Links = Vec<Box<dyn Link>>;
+
+/// Name of variant `v` of `path` (in errors).
+fn variant(path: Path, v: usize) -> &'static str {
+    match (path, v) {
+        (Path::Bridged, 0) => "bridged",
+        (Path::Bridged, 1) => "raw iceoryx2 event",
+        (Path::Bridged, _) => "raw zenoh",
+        (_, 0) => "runtime",
+        _ => "raw",
+    }
+}
+
+/// The iceoryx2 domain B of the `bridged` path (the peer's side).
+pub fn domain_b(domain: &str) -> String {
+    format!("{domain}b")
+}
+
+/// The bus and the raw node of one process.
+pub struct Endpoints {
+    bus: Bus,
+    raw: iceoryx2::node::Node<iceoryx2::service::ipc::Service>,
+}
+
+impl Endpoints {
+    /// Opens both in `domain`.
+    pub fn open(domain: &str, name: &str) -> Result<Self, BenchError> {
+        Self::open_split(domain, domain, name)
+    }
+
+    /// The bus in `bus_domain`, the raw node in `raw_domain` (the peer of
+    /// `bridged` meets the initiator through the bridges on the bus, and
+    /// directly for the raw iceoryx2 leg).
+    pub fn open_split(bus_domain: &str, raw_domain: &str, name: &str) -> Result<Self, BenchError> {
+        Ok(Self {
+            bus: Bus::open(&BusConfig::new(bus_domain, "bench", 1), name)?,
+            raw: raw::node(raw_domain)?,
+        })
+    }
+}
+
+/// Opens the runtime and raw links of `path` for a message of `payload`
+/// bytes; `ports` are the zenoh ports on 127.0.0.1 the path needs
+/// (`zenoh`: runtime, raw; `bridged`: raw), listened on by the initiator.
+pub fn open_links(path: Path, payload: u32, side: Side, ends: &Endpoints, ports: &[u16]) -> Result<Links, BenchError> {
+    let want = match path {
+        Path::LocalSpin | Path::LocalEvent => 0,
+        Path::Zenoh => 2,
+        Path::Bridged => 1,
+    };
+    if ports.len() != want {
+        return Err(BenchError::BadInput(format!("path {} needs {want} zenoh ports, got {}", path.name(), ports.len())));
+    }
+    match path {
+        Path::LocalSpin => with_payload!(payload, local(ends, side, false)),
+        Path::LocalEvent => with_payload!(payload, local(ends, side, true)),
+        Path::Zenoh => with_payload!(payload, zenoh(side, ports)),
+        Path::Bridged => with_payload!(payload, bridged(ends, side, ports[0])),
+    }
+}
+
+/// The runtime bus end of `side` (with events when `event`).
+fn runtime_link<P: BenchPayload>(ends: &Endpoints, side: Side, event: bool) -> Result<RuntimeLink<P>, BenchError> {
+    let n = P::SIZE;
+    let (tx, rx, tx_wake, rx_wake) = match side {
+        Side::Initiator => (BenchTopic::Ping(n), BenchTopic::Pong(n), BenchTopic::PingWake(n), BenchTopic::PongWake(n)),
+        Side::Echoer => (BenchTopic::Pong(n), BenchTopic::Ping(n), BenchTopic::PongWake(n), BenchTopic::PingWake(n)),
+    };
+    Ok(RuntimeLink::<P> {
+        tx: ends.bus.publisher(&tx)?,
+        rx: ends.bus.subscriber(&rx)?,
+        wake: if event {
+            Some((ends.bus.notifier(&tx_wake)?, ends.bus.listener(&rx_wake)?))
+        } else {
+            None
+        },
+    })
+}
+
+/// `local-spin` (`event == false`) and `local-event`: the runtime bus on
+/// this host, and raw iceoryx2 with the same settings.
+fn local<P: BenchPayload>(ends: &Endpoints, side: Side, event: bool) -> Result<Links, BenchError> {
+    let runtime = runtime_link::<P>(ends, side, event)?;
+    let raw = RawLink::<P>::open(&ends.raw, side, event)?;
+    Ok(vec![Box::new(runtime), Box::new(raw)])
+}
+
+/// `zenoh`: the project's session and envelope, and raw zenoh.
+fn zenoh<P: BenchPayload>(side: Side, ports: &[u16]) -> Result<Links, BenchError> {
+    Ok(vec![
+        Box::new(ZenohLink::<P>::open(side, ports[0])?),
+        Box::new(RawZenohLink::<P>::open(side, ports[1])?),
+    ])
+}
+
+/// `bridged`: the runtime's event link on this side's domain (the bench
+/// bridges carry it across), and the raw legs: iceoryx2 event between the
+/// two processes directly, and raw zenoh.
+fn bridged<P: BenchPayload>(ends: &Endpoints, side: Side, raw_zenoh_port: u16) -> Result<Links, BenchError> {
+    Ok(vec![
+        Box::new(runtime_link::<P>(ends, side, true)?),
+        Box::new(RawLink::<P>::open(&ends.raw, side, true)?),
+        Box::new(RawZenohLink::<P>::open(side, raw_zenoh_port)?),
+    ])
+}
+
+/// The runtime's end: [`Publisher::publish_in_place`], then
+/// [`Subscriber::try_recv_with`] in a spin loop or after [`Listener::wait`].
+struct RuntimeLink<P: BenchPayload> {
+    tx: Publisher<P>,
+    rx: Subscriber<P>,
+    wake: Option<(Notifier, Listener)>,
+}
+
+impl<P: BenchPayload> Link for RuntimeLink<P> {
+    fn send(&self, header: BenchHeader) -> Result<(), BenchError> {
+        self.tx.publish_in_place(|m| *m.header_mut() = header)?;
+        if let Some((notifier, _)) = &self.wake {
+            notifier.notify()?;
+        }
+        Ok(())
+    }
+
+    fn recv(&self, deadline: Instant) -> Result<Option<BenchHeader>, BenchError> {
+        let mut spins = 0u32;
+        loop {
+            if let Some(h) = self.rx.try_recv_with(|m| *m.header())? {
+                return Ok(Some(h));
+            }
+            match &self.wake {
+                None => {
+                    // Reading the clock on every spin would double its cost.
+                    spins = spins.wrapping_add(1);
+                    if spins.is_multiple_of(1024) && Instant::now() >= deadline {
+                        return Ok(None);
+                    }
+                }
+                Some((_, listener)) => {
+                    let now = Instant::now();
+                    if now >= deadline {
+                        return Ok(None);
+                    }
+                    // A wake-up does not promise a sample: the loop drains.
+                    listener.wait(deadline - now)?;
+                }
+            }
+        }
+    }
+}
+
+/// How messages are timed.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Mode {
+    /// Back to back; one-way = round trip / 2.
+    PingPong,
+    /// One message every this many ms to an idle receiver.
+    Paced(u64),
+}
+
+impl Mode {
+    fn name(self) -> &'static str {
+        match self {
+            Mode::PingPong => "pingpong",
+            Mode::Paced(_) => "paced",
+        }
+    }
+}
+
+/// One row of the results (both variants of one cell).
+#[derive(Debug, Clone, Serialize)]
+pub struct Row {
+    /// Path name.
+    pub path: &'static str,
+    /// `pingpong` or `paced`.
+    pub mode: &'static str,
+    /// Message size (bytes).
+    pub payload: u32,
+    /// Samples of the runtime variant (the raw one has as many).
+    pub samples: u64,
+    /// Runtime one-way p50 (µs).
+    pub p50_us: f64,
+    /// Runtime p90 (µs).
+    pub p90_us: f64,
+    /// Runtime p99 (µs).
+    pub p99_us: f64,
+    /// Runtime p99.9 (µs).
+    pub p999_us: f64,
+    /// Runtime max (µs).
+    pub max_us: f64,
+    /// Raw p50 (µs).
+    pub raw_p50_us: f64,
+    /// Raw p99 (µs).
+    pub raw_p99_us: f64,
+    /// `p50_us / raw_p50_us`, 3 decimals.
+    pub ratio_p50: Option<f64>,
+    /// `p99_us / raw_p99_us`, 3 decimals.
+    pub ratio_p99: Option<f64>,
+    /// `bridged` only: the raw legs whose sum is `raw_p50_us` / `raw_p99_us`.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub raw_legs: Option<RawLegs>,
+}
+
+/// The raw legs of a `bridged` row, measured in the same run:
+/// `raw_p50_us = 2 * iceoryx2_event_p50_us + zenoh_p50_us` (p99 likewise).
+#[derive(Debug, Clone, Serialize)]
+pub struct RawLegs {
+    /// Raw iceoryx2 event one-way p50 (µs).
+    pub iceoryx2_event_p50_us: f64,
+    /// Raw iceoryx2 event one-way p99 (µs).
+    pub iceoryx2_event_p99_us: f64,
+    /// Raw zenoh one-way p50 (µs).
+    pub zenoh_p50_us: f64,
+    /// Raw zenoh one-way p99 (µs).
+    pub zenoh_p99_us: f64,
+}
+
+/// The JSON document of `--json`.
+#[derive(Debug, Clone, Serialize)]
+pub struct Report {
+    /// Where it ran.
+    pub machine: Machine,
+    /// One row per cell.
+    pub results: Vec<Row>,
+}
+
+/// A histogram of one-way latencies in ns (1 ns to 600 s, 3 digits).
+pub(crate) fn histogram() -> Histogram<u64> {
+    Histogram::<u64>::new_with_bounds(1, 600_000_000_000, 3).expect("valid bounds")
+}
+
+/// `ns` in µs, two decimals.
+fn ns_to_us(ns: u64) -> f64 {
+    (ns as f64 / 10.0).round() / 100.0
+}
+
+/// Quantile `q` of `h` (ns) in µs, two decimals.
+pub(crate) fn us(h: &Histogram<u64>, q: f64) -> f64 {
+    ns_to_us(h.value_at_quantile(q))
+}
+
+/// The largest value of `h` (ns) in µs, two decimals.
+pub(crate) fn max_us(h: &Histogram<u64>) -> f64 {
+    ns_to_us(h.max())
+}
+
+/// `a / b` to three decimals; `None` if `b` is not positive.
+pub(crate) fn ratio(a: f64, b: f64) -> Option<f64> {
+    (b > 0.0).then(|| (a / b * 1000.0).round() / 1000.0)
+}
+
+impl Row {
+    /// The row of `runtime` and `raw` histograms (one-way ns).
+    pub fn new(path: Path, mode: Mode, payload: u32, runtime: &Histogram<u64>, raw: &Histogram<u64>) -> Self {
+        let (p50, p99, raw_p50, raw_p99) = (us(runtime, 0.5), us(runtime, 0.99), us(raw, 0.5), us(raw, 0.99));
+        Self {
+            path: path.name(),
+            mode: mode.name(),
+            payload,
+            samples: runtime.len(),
+            p50_us: p50,
+            p90_us: us(runtime, 0.9),
+            p99_us: p99,
+            p999_us: us(runtime, 0.999),
+            max_us: max_us(runtime),
+            raw_p50_us: raw_p50,
+            raw_p99_us: raw_p99,
+            // From the two measured (reported) cells, as the table shows them.
+            ratio_p50: ratio(p50, raw_p50),
+            ratio_p99: ratio(p99, raw_p99),
+            raw_legs: None,
+        }
+    }
+
+    /// The row of a path measured against several raw legs: `hist[0]` is
+    /// the path, `hist[1..]` the raw legs; `bridged` counts the iceoryx2
+    /// leg twice (one on each host) and the zenoh leg once.
+    pub fn from_variants(path: Path, mode: Mode, payload: u32, hist: &[Histogram<u64>]) -> Self {
+        match (path, hist) {
+            (Path::Bridged, [b, ice, zen]) => {
+                let mut row = Row::new(path, mode, payload, b, ice);
+                let legs = RawLegs {
+                    iceoryx2_event_p50_us: us(ice, 0.5),
+                    iceoryx2_event_p99_us: us(ice, 0.99),
+                    zenoh_p50_us: us(zen, 0.5),
+                    zenoh_p99_us: us(zen, 0.99),
+                };
+                let r2 = |x: f64| (x * 100.0).round() / 100.0;
+                row.raw_p50_us = r2(2.0 * legs.iceoryx2_event_p50_us + legs.zenoh_p50_us);
+                row.raw_p99_us = r2(2.0 * legs.iceoryx2_event_p99_us + legs.zenoh_p99_us);
+                row.ratio_p50 = ratio(row.p50_us, row.raw_p50_us);
+                row.ratio_p99 = ratio(row.p99_us, row.raw_p99_us);
+                row.raw_legs = Some(legs);
+                row
+            }
+            (_, [rt, raw, ..]) => Row::new(path, mode, payload, rt, raw),
+            _ => unreachable!("every path has a runtime and a raw variant"),
+        }
+    }
+}
+
+/// The markdown table of `report`.
+pub fn table(report: &Report) -> String {
+    let m = &report.machine;
+    let mut s = format!(
+        "Machine: {} CPUs, {}, kernel {}, pinned: {}\n\n",
+        m.cpus, m.cpu_model, m.kernel, m.pinned
+    );
+    s.push_str(
+        "| path | mode | payload | samples | p50 µs | p90 µs | p99 µs | p99.9 µs | max µs | raw p50 µs | raw p99 µs | ratio p50 | ratio p99 |\n",
+    );
+    s.push_str("|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|\n");
+    let r3 = |r: Option<f64>| r.map_or_else(|| "-".to_string(), |r| format!("{r:.3}"));
+    for r in &report.results {
+        s.push_str(&format!(
+            "| {} | {} | {} | {} | {:.2} | {:.2} | {:.2} | {:.2} | {:.2} | {:.2} | {:.2} | {} | {} |\n",
+            r.path,
+            r.mode,
+            human_size(r.payload),
+            r.samples,
+            r.p50_us,
+            r.p90_us,
+            r.p99_us,
+            r.p999_us,
+            r.max_us,
+            r.raw_p50_us,
+            r.raw_p99_us,
+            r3(r.ratio_p50),
+            r3(r.ratio_p99)
+        ));
+    }
+    s
+}
+
+/// `swarm bench latency`.
+pub fn run(args: &LatencyArgs) -> Result<(), BenchError> {
+    for &p in &args.payloads {
+        if !PAYLOAD_SIZES.contains(&p) {
+            return Err(BenchError::BadInput(format!(
+                "--payloads {p}: supported sizes are 64, 1024, 65536, 1048576"
+            )));
+        }
+    }
+    if args.payloads.is_empty() || args.paths.is_empty() {
+        return Err(BenchError::BadInput("--payloads and --paths need at least one value".into()));
+    }
+    let mode = match args.paced {
+        None => Mode::PingPong,
+        Some(0) => return Err(BenchError::BadInput("--paced MS must be at least 1".into())),
+        Some(ms) => Mode::Paced(ms),
+    };
+    let samples = args.samples.unwrap_or(match (mode, args.quick) {
+        (Mode::PingPong, false) => 100_000,
+        (Mode::PingPong, true) => 5_000,
+        (Mode::Paced(_), false) => 1_000,
+        (Mode::Paced(_), true) => 200,
+    });
+    if samples == 0 {
+        return Err(BenchError::BadInput("--samples must be at least 1".into()));
+    }
+    let pin = if args.pin {
+        let cpus = std::thread::available_parallelism().map_or(1, |n| n.get());
+        // With one CPU both share it.
+        Some([0, usize::from(cpus > 1)])
+    } else {
+        None
+    };
+    let machine = Machine::probe(pin);
+    if let Some([me, _]) = pin {
+        pin_to(me)?;
+    }
+    let domain = format!("bench{}", std::process::id());
+    let results = measure_all(args, mode, samples, pin.map(|p| p[1]), &domain);
+    // Every port and node of ours is gone by now, the peers are reaped.
+    for d in [domain.clone(), domain_b(&domain)] {
+        if let Err(e) = Bus::clean(&d) {
+            tracing::warn!(domain = %d, error = %e, "could not clean the benchmark's domain");
+        }
+    }
+    let report = Report {
+        machine,
+        results: results?,
+    };
+    if let Some(path) = &args.json {
+        crate::write_report(path, &report)?;
+    }
+    std::io::stdout().lock().write_all(table(&report).as_bytes())?;
+    Ok(())
+}
+
+fn measure_all(
+    args: &LatencyArgs,
+    mode: Mode,
+    samples: u64,
+    peer_cpu: Option<usize>,
+    domain: &str,
+) -> Result<Vec<Row>, BenchError> {
+    let ends = Endpoints::open(domain, "bench-initiator")?;
+    let mut rows = Vec::new();
+    for &path in &args.paths {
+        for &payload in &args.payloads {
+            let started = Instant::now();
+            let row = run_cell(&ends, path, payload, mode, samples, peer_cpu, domain)?;
+            let _ = writeln!(
+                std::io::stderr(),
+                "bench: {} {} {}: p50 {:.2} µs, raw {:.2} µs, ratio {} ({:.1} s)",
+                row.path,
+                row.mode,
+                human_size(payload),
+                row.p50_us,
+                row.raw_p50_us,
+                row.ratio_p50.map_or_else(|| "-".into(), |r| format!("{r:.3}")),
+                started.elapsed().as_secs_f64()
+            );
+            rows.push(row);
+        }
+    }
+    Ok(rows)
+}
+
+fn run_cell(
+    ends: &Endpoints,
+    path: Path,
+    payload: u32,
+    mode: Mode,
+    samples: u64,
+    peer_cpu: Option<usize>,
+    domain: &str,
+) -> Result<Row, BenchError> {
+    // Ports the kernel just handed out on 127.0.0.1; we listen, the peer connects.
+    let ports: Vec<u16> = match path {
+        Path::LocalSpin | Path::LocalEvent => vec![],
+        Path::Zenoh => vec![free_port()?, free_port()?],
+        Path::Bridged => vec![free_port()?],
+    };
+    // Our ports first: the peer then opens existing services.
+    let links = open_links(path, payload, Side::Initiator, ends, &ports)?;
+    let idle = match mode {
+        Mode::PingPong => SETUP_TIMEOUT,
+        Mode::Paced(ms) => SETUP_TIMEOUT.max(Duration::from_millis(ms.saturating_mul(3))),
+    };
+    // `bridged`: bridge A on our domain listens, bridge B on the peer's connects.
+    let mut bridges = Vec::new();
+    let peer_domains = if path == Path::Bridged {
+        let bridge_port = free_port()?;
+        bridges.push(BridgeProcess::spawn(domain, payload, Side::Initiator, bridge_port)?);
+        bridges.push(BridgeProcess::spawn(&domain_b(domain), payload, Side::Echoer, bridge_port)?);
+        (domain_b(domain), Some(domain.to_string()))
+    } else {
+        (domain.to_string(), None)
+    };
+    let mut peer = PeerProcess::spawn(&peer_domains.0, peer_domains.1.as_deref(), path, payload, peer_cpu, idle, &ports)?;
+    let hist = Driver {
+        links: &links,
+        path,
+        peer: &mut peer,
+        seq: 0,
+        next_tick: Instant::now(),
+    }
+    .exchange(mode, samples)?;
+    peer.finish()?;
+    for b in &mut bridges {
+        b.stop()?;
+    }
+    Ok(Row::from_variants(path, mode, payload, &hist))
+}
+
+/// The initiator's side of one cell.
+struct Driver<'a> {
+    links: &'a Links,
+    path: Path,
+    peer: &'a mut PeerProcess,
+    seq: u64,
+    next_tick: Instant,
+}
+
+impl Driver<'_> {
+    /// The whole schedule of a cell; histograms of one-way ns, one per variant.
+    fn exchange(&mut self, mode: Mode, samples: u64) -> Result<Vec<Histogram<u64>>, BenchError> {
+        let n = self.links.len();
+        // The echoer starts on variant 0 and moves to the next on every SWITCH.
+        for v in 0..n {
+            self.hello(v)?;
+            self.control(v, FLAG_SWITCH)?;
+        }
+        let (warmup, rewarm) = match mode {
+            Mode::PingPong => (WARMUP, 20),
+            Mode::Paced(_) => (10, 1),
+        };
+        for v in 0..n {
+            for _ in 0..warmup {
+                self.sample(v, mode)?;
+            }
+            self.control(v, FLAG_SWITCH)?;
+        }
+        let per_round = samples.div_ceil(ROUNDS as u64 / 2);
+        let mut hist: Vec<_> = (0..n).map(|_| histogram()).collect();
+        // ROUNDS / 2 rounds per variant, as with two variants.
+        let rounds = ROUNDS / 2 * n;
+        for round in 0..rounds {
+            let v = round % n;
+            for _ in 0..rewarm {
+                self.sample(v, mode)?;
+            }
+            for _ in 0..per_round {
+                let ns = self.sample(v, mode)?;
+                hist[v].saturating_record(ns.max(1));
+            }
+            self.control(v, if round + 1 == rounds { FLAG_STOP } else { FLAG_SWITCH })?;
+        }
+        Ok(hist)
+    }
+
+    /// One message and its answer on variant `v`: (round trip, the answer);
+    /// `None` if no answer came within `timeout`.
+    fn round_trip(
+        &mut self,
+        v: usize,
+        flags: u64,
+        stamp: bool,
+        timeout: Duration,
+    ) -> Result<Option<(Duration, BenchHeader)>, BenchError> {
+        self.seq += 1;
+        let seq = self.seq;
+        let link = &self.links[v];
+        let start = Instant::now();
+        let sent_ns = if stamp { now_ns() } else { 0 };
+        link.send(BenchHeader {
+            seq,
+            sent_ns,
+            recv_ns: 0,
+            flags,
+        })?;
+        let deadline = start + timeout;
+        loop {
+            match link.recv(deadline)? {
+                Some(h) if h.seq == seq => return Ok(Some((start.elapsed(), h))),
+                // A late answer to an earlier probe.
+                Some(_) => {}
+                None => return Ok(None),
+            }
+        }
+    }
+
+    fn required(&mut self, v: usize, flags: u64, stamp: bool) -> Result<(Duration, BenchHeader), BenchError> {
+        self.round_trip(v, flags, stamp, RECV_TIMEOUT)?.ok_or_else(|| {
+            BenchError::Protocol(format!(
+                "message {} on the {} path was not answered within {:?} ({})",
+                self.seq,
+                variant(self.path, v),
+                RECV_TIMEOUT,
+                self.peer.status()
+            ))
+        })
+    }
+
+    fn control(&mut self, v: usize, flags: u64) -> Result<(), BenchError> {
+        self.required(v, flags, false).map(|_| ())
+    }
+
+    /// Probes until the peer answers on variant `v` (iceoryx2 connects
+    /// lazily: the first messages may go nowhere).
+    fn hello(&mut self, v: usize) -> Result<(), BenchError> {
+        let start = Instant::now();
+        loop {
+            if self.round_trip(v, FLAG_HELLO, false, HELLO_EVERY)?.is_some() {
+                return Ok(());
+            }
+            if let Some(status) = self.peer.exited() {
+                return Err(BenchError::Protocol(format!("the peer process exited with {status} before answering")));
+            }
+            if start.elapsed() > SETUP_TIMEOUT {
+                return Err(BenchError::Protocol(format!(
+                    "the peer did not answer on the {} path within {SETUP_TIMEOUT:?} ({})",
+                    variant(self.path, v),
+                    self.peer.status()
+                )));
+            }
+        }
+    }
+
+    /// One measured message: its one-way latency (ns).
+    fn sample(&mut self, v: usize, mode: Mode) -> Result<u64, BenchError> {
+        match mode {
+            Mode::PingPong => {
+                let (rtt, _) = self.required(v, FLAG_PING, false)?;
+                Ok(rtt.as_nanos() as u64 / 2)
+            }
+            Mode::Paced(ms) => {
+                let now = Instant::now();
+                if self.next_tick > now {
+                    std::thread::sleep(self.next_tick - now);
+                }
+                // Never catch up in a burst after a stall: the receiver must be idle.
+                self.next_tick = self.next_tick.max(now) + Duration::from_millis(ms);
+                let (_, h) = self.required(v, FLAG_PING, true)?;
+                Ok(h.recv_ns.saturating_sub(h.sent_ns))
+            }
+        }
+    }
+}
+
+/// The echoing process of one cell; killed by pid if still running on drop.
+struct PeerProcess {
+    child: Child,
+    reaped: Option<std::process::ExitStatus>,
+}
+
+impl PeerProcess {
+    fn spawn(
+        domain: &str,
+        raw_domain: Option<&str>,
+        path: Path,
+        payload: u32,
+        cpu: Option<usize>,
+        idle: Duration,
+        ports: &[u16],
+    ) -> Result<Self, BenchError> {
+        let exe = std::env::current_exe()?;
+        let mut cmd = Command::new(exe);
+        cmd.args(["bench", "peer", "--domain", domain, "--path", path.name()])
+            .arg("--payload")
+            .arg(payload.to_string())
+            .arg("--idle-timeout-ms")
+            .arg(idle.as_millis().to_string())
+            .stdin(Stdio::null())
+            .stdout(Stdio::null())
+            .stderr(Stdio::inherit());
+        if let Some(cpu) = cpu {
+            cmd.arg("--cpu").arg(cpu.to_string());
+        }
+        if let Some(d) = raw_domain {
+            cmd.arg("--raw-domain").arg(d);
+        }
+        crate::bridged::quiet_zenoh(&mut cmd);
+        if !ports.is_empty() {
+            let list: Vec<String> = ports.iter().map(u16::to_string).collect();
+            cmd.arg("--zenoh-ports").arg(list.join(","));
+        }
+        Ok(Self {
+            child: cmd.spawn()?,
+            reaped: None,
+        })
+    }
+
+    fn exited(&mut self) -> Option<std::process::ExitStatus> {
+        if self.reaped.is_none() {
+            self.reaped = self.child.try_wait().ok().flatten();
+        }
+        self.reaped
+    }
+
+    fn status(&mut self) -> String {
+        match self.exited() {
+            Some(s) => format!("the peer process exited with {s}"),
+            None => format!("the peer process, pid {}, is still running", self.child.id()),
+        }
+    }
+
+    /// Waits (bounded) for the peer to exit after STOP; it must succeed.
+    fn finish(&mut self) -> Result<(), BenchError> {
+        let start = Instant::now();
+        while start.elapsed() < Duration::from_secs(5) {
+            if let Some(status) = self.exited() {
+                return if status.success() {
+                    Ok(())
+                } else {
+                    Err(BenchError::Protocol(format!("the peer process exited with {status}")))
+                };
+            }
+            std::thread::sleep(Duration::from_millis(5));
+        }
+        Err(BenchError::Protocol("the peer process did not exit within 5 s of STOP".into()))
+    }
+}
+
+impl Drop for PeerProcess {
+    fn drop(&mut self) {
+        if self.exited().is_none() {
+            // SIGKILL by pid (Child::kill), then reap.
+            let _ = self.child.kill();
+            let _ = self.child.wait();
+        }
+    }
+}
+
+/// `swarm bench peer`: echoes every ping until STOP.
+pub fn peer(args: &PeerArgs) -> Result<(), BenchError> {
+    // Die with the benchmark, whatever happens to it.
+    nix::sys::prctl::set_pdeathsig(nix::sys::signal::Signal::SIGKILL)
+        .map_err(|e| BenchError::Protocol(format!("prctl(PR_SET_PDEATHSIG): {e}")))?;
+    if let Some(cpu) = args.cpu {
+        pin_to(cpu)?;
+    }
+    let raw_domain = args.raw_domain.as_deref().unwrap_or(&args.domain);
+    let ends = Endpoints::open_split(&args.domain, raw_domain, "bench-peer")?;
+    let links = open_links(args.path, args.payload, Side::Echoer, &ends, &args.zenoh_ports)?;
+    let idle = Duration::from_millis(args.idle_timeout_ms);
+    let mut v = 0;
+    loop {
+        let Some(h) = links[v].recv(Instant::now() + idle)? else {
+            return Err(BenchError::Protocol(format!(
+                "bench peer: no message within {idle:?} on the {} path; the benchmark is gone or stuck",
+                variant(args.path, v)
+            )));
+        };
+        // Only paced pings carry a send stamp; ping-pong skips the clock.
+        let recv_ns = if h.sent_ns != 0 { now_ns() } else { 0 };
+        links[v].send(BenchHeader { recv_ns, ..h })?;
+        match h.flags {
+            FLAG_SWITCH => v = (v + 1) % links.len(),
+            FLAG_STOP => return Ok(()),
+            FLAG_PING | FLAG_HELLO => {}
+            other => return Err(BenchError::Protocol(format!("bench peer: unknown flags {other}"))),
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn row_ratios_come_from_the_reported_cells() {
+        let mut a = Histogram::<u64>::new_with_bounds(1, 1_000_000_000, 3).unwrap();
+        let mut b = a.clone();
+        for v in 1000..2000 {
+            a.record(v).unwrap();
+            b.record(v * 2).unwrap();
+        }
+        let row = Row::new(Path::LocalSpin, Mode::PingPong, 64, &b, &a);
+        assert_eq!(row.samples, 1000);
+        assert!(row.p50_us <= row.p90_us && row.p90_us <= row.p99_us && row.p99_us <= row.p999_us);
+        assert!(row.p999_us <= row.max_us);
+        assert_eq!(row.ratio_p50, ratio(row.p50_us, row.raw_p50_us));
+        assert!((row.ratio_p50.unwrap() - 2.0).abs() < 0.01);
+        assert_eq!(ratio(1.0, 0.0), None);
+    }
+}

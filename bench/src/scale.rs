@@ -1,0 +1,209 @@
+//! `swarm bench scale`: how the on-host deployment scales with the number of
+//! robots.
+//!
+//! For each swarm size N it runs `swarm up` of a generated scenario (N robots
+//! in lanes 0.4 m apart, no obstacles, 100 Hz, real time) in a private domain
+//! and reports, from the finished run folder only: the station's ingest rate,
+//! the sample-to-decision latency the station measured from the send stamps
+//! (its drain-and-ingest time minus the agent's publish time), missed control
+//! deadlines (the agents' overruns), whether every sample is accounted for
+//! (received + gaps = sent), and CPU (% of one core over the horizon, the
+//! time robots run) and peak RSS per role. With `--stagger` robots tick at
+//! staggered phases of the period.
+//! The temporary scenario and run folders are removed unless `--keep DIR`.
+
+use std::io::Write;
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+use serde::Serialize;
+use serde_json::Value;
+use swarm_runtime::Scenario;
+
+use crate::{BenchError, Machine, ScaleArgs, round2};
+use swarm_launcher::up::{UpOptions, up};
+
+/// A generated scenario: `n` robots in lanes 0.4 m apart, no obstacles.
+pub fn lanes_scenario(n: usize, horizon: f64) -> String {
+    let mut s = format!(
+        "name = \"scale{n}\"\ndt = 0.01\nhorizon = {horizon}\narena = {{ min = [0.0, 0.0], max = [40.0, {}] }}\n\
+         [control]\nsafety_distance = 1.5\nlambda_move = 1.0\nv_max = 1.0\nlambda_avoid = 2.0\nlambda_human = 1.0\n\
+         kappa = 2.0\ngoal_tolerance = 0.05\nsensor_range = 4.0\n",
+        1.0 + 0.4 * n as f64
+    );
+    for i in 0..n {
+        let y = 0.5 + 0.4 * i as f64;
+        s.push_str(&format!("[[robots]]\nstart = [1.0, {y}]\ngoal = [39.0, {y}]\n"));
+    }
+    s.push_str("[hddm]\ndrift = 1.0\nsigma = 1.2\nc1 = 1.0\nc2 = 60.0\np0 = 0.1\n[baseline]\nspeed_below = 0.05\ndwell = 0.5\n");
+    s
+}
+
+/// One swarm size.
+#[derive(Debug, Clone, Serialize)]
+pub struct ScaleRow {
+    /// Robots.
+    pub robots: usize,
+    /// Samples the station accepted per second of sim time.
+    pub ingest_per_s: f64,
+    /// Sample-to-decision latency (µs), as the station measured it.
+    pub decision_latency: Value,
+    /// Sum of the agents' missed deadlines.
+    pub missed_deadlines: u64,
+    /// States published.
+    pub sent: u64,
+    /// States the station accepted.
+    pub received: u64,
+    /// States never seen.
+    pub gaps: u64,
+    /// `received + gaps == sent`.
+    pub accounted: bool,
+    /// Station CPU (% of one core).
+    pub station_cpu_percent: f64,
+    /// Mean agent CPU (% of one core).
+    pub agent_cpu_percent_mean: f64,
+    /// Largest agent CPU (% of one core).
+    pub agent_cpu_percent_max: f64,
+    /// Station peak RSS (KiB).
+    pub station_peak_rss_kb: u64,
+    /// Largest agent peak RSS (KiB).
+    pub agent_peak_rss_kb_max: u64,
+    /// Wall time of the run (s).
+    pub wall_s: f64,
+}
+
+/// The JSON document of `--json`.
+#[derive(Debug, Clone, Serialize)]
+pub struct Report {
+    /// Where it ran.
+    pub machine: Machine,
+    /// Whether robots ticked at staggered phases.
+    pub stagger: bool,
+    /// One row per size.
+    pub results: Vec<ScaleRow>,
+}
+
+/// `swarm bench scale`.
+pub fn run(args: &ScaleArgs) -> Result<(), BenchError> {
+    if args.sizes.is_empty() || args.sizes.iter().any(|&n| n == 0 || n > 256) {
+        return Err(BenchError::BadInput("--sizes: give robot counts between 1 and 256".into()));
+    }
+    if !(args.seconds.is_finite() && args.seconds >= 1.0) {
+        return Err(BenchError::BadInput("--seconds must be at least 1".into()));
+    }
+    let pid = std::process::id();
+    let tmp = std::env::temp_dir().join(format!("swarm-bench-scale-{pid}"));
+    std::fs::create_dir_all(&tmp)?;
+    let mut results = Vec::new();
+    for &n in &args.sizes {
+        eprintln!("swarm bench scale: {n} robots for {} s ...", args.seconds);
+        let row = one(n, args, &tmp, pid);
+        if row.is_err() {
+            let _ = std::fs::remove_dir_all(&tmp);
+        }
+        results.push(row?);
+    }
+    let _ = std::fs::remove_dir_all(&tmp);
+    let report = Report {
+        machine: Machine::probe(None),
+        stagger: args.stagger,
+        results,
+    };
+    if let Some(path) = &args.json {
+        crate::write_report(path, &report)?;
+    }
+    std::io::stdout().lock().write_all(table(&report).as_bytes())?;
+    Ok(())
+}
+
+fn one(n: usize, args: &ScaleArgs, tmp: &Path, pid: u32) -> Result<ScaleRow, BenchError> {
+    let scenario_path = tmp.join(format!("scale{n}.toml"));
+    std::fs::write(&scenario_path, lanes_scenario(n, args.seconds))?;
+    let scenario = Scenario::load(&scenario_path).map_err(|e| BenchError::BadInput(e.to_string()))?;
+    let out: PathBuf = match &args.keep {
+        Some(dir) => dir.join(format!("scale{n}")),
+        None => tmp.join(format!("run{n}")),
+    };
+    let opts = UpOptions {
+        force: true,
+        stagger: args.stagger,
+        ..UpOptions::on_host(scenario_path, out, format!("benchscale{pid}n{n}"))
+    };
+    let started = Instant::now();
+    let dir = up(&scenario, &opts)?;
+    let wall_s = started.elapsed().as_secs_f64();
+    let summary: Value = serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json"))?)?;
+    let agents = summary["agents"].as_array().cloned().unwrap_or_default();
+    // Over the horizon: the processes' steady-state share while robots run
+    // (setup and shut-down add little CPU but much wall time).
+    let pct = |cpu: f64| round2(cpu / scenario.horizon * 100.0);
+    let agent_cpu: Vec<f64> = agents.iter().filter_map(|a| a["cpu_seconds"].as_f64()).collect();
+    let m = &summary["messages"];
+    let (sent, received, gaps) = (
+        m["sent"].as_u64().unwrap_or(0),
+        m["received"].as_u64().unwrap_or(0),
+        m["gaps"].as_u64().unwrap_or(0),
+    );
+    Ok(ScaleRow {
+        robots: n,
+        ingest_per_s: round2(received as f64 / scenario.horizon),
+        decision_latency: summary["latency"]["agent_to_station"].clone(),
+        missed_deadlines: summary["overruns"].as_u64().unwrap_or(0),
+        sent,
+        received,
+        gaps,
+        accounted: received + gaps == sent && sent == (n as u64) * scenario.steps(),
+        station_cpu_percent: pct(summary["station_cpu_seconds"].as_f64().unwrap_or(f64::NAN)),
+        agent_cpu_percent_mean: pct(agent_cpu.iter().sum::<f64>() / agent_cpu.len().max(1) as f64),
+        agent_cpu_percent_max: pct(agent_cpu.iter().copied().fold(0.0, f64::max)),
+        station_peak_rss_kb: summary["station_peak_rss_kb"].as_u64().unwrap_or(0),
+        agent_peak_rss_kb_max: agents.iter().filter_map(|a| a["peak_rss_kb"].as_u64()).max().unwrap_or(0),
+        wall_s: round2(wall_s),
+    })
+}
+
+/// The markdown table of `report`.
+pub fn table(report: &Report) -> String {
+    let mut s = format!(
+        "Scale: agents at 100 Hz, real time, {} ({} CPUs, {}); CPU % of one core over the horizon\n\n\
+         | robots | ingest /s | decision p50 µs | p99 µs | missed deadlines | sent | received | gaps | accounted | station CPU % | agent CPU % mean / max | station RSS MiB | agent RSS MiB max |\n\
+         |---:|---:|---:|---:|---:|---:|---:|---:|---|---:|---:|---:|---:|\n",
+        if report.stagger { "staggered tick phases" } else { "ticks aligned" },
+        report.machine.cpus,
+        report.machine.cpu_model
+    );
+    for r in &report.results {
+        s.push_str(&format!(
+            "| {} | {:.0} | {} | {} | {} | {} | {} | {} | {} | {:.2} | {:.2} / {:.2} | {:.1} | {:.1} |\n",
+            r.robots,
+            r.ingest_per_s,
+            r.decision_latency["p50_us"],
+            r.decision_latency["p99_us"],
+            r.missed_deadlines,
+            r.sent,
+            r.received,
+            r.gaps,
+            if r.accounted { "yes" } else { "NO" },
+            r.station_cpu_percent,
+            r.agent_cpu_percent_mean,
+            r.agent_cpu_percent_max,
+            r.station_peak_rss_kb as f64 / 1024.0,
+            r.agent_peak_rss_kb_max as f64 / 1024.0,
+        ));
+    }
+    s
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn generated_scenarios_are_valid_for_every_size() {
+        for n in [1, 8, 64, 256] {
+            let s = Scenario::parse(&lanes_scenario(n, 10.0), Path::new("scale.toml")).unwrap();
+            assert_eq!(s.robot_count(), n);
+            assert_eq!(s.steps(), 1000);
+        }
+    }
+}

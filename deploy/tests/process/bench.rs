@@ -1,0 +1,203 @@
+//! `swarm bench latency` end to end: two real processes, both on-host
+//! paths, the documented JSON schema, and cleanup. Bounded: the run is
+//! killed after `LIMIT` (generous: a loaded 2-core VM, test profile).
+
+use std::process::{Command, Stdio};
+use std::time::{Duration, Instant};
+
+const LIMIT: Duration = Duration::from_secs(180);
+
+/// Runs `swarm ARGS`, killing it after `LIMIT`; (status, stdout, stderr, pid).
+fn swarm_bounded(args: &[&str]) -> (std::process::ExitStatus, String, String, u32) {
+    let mut child = Command::new(env!("CARGO_BIN_EXE_swarm"))
+        .args(args)
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("swarm runs");
+    let pid = child.id();
+    let start = Instant::now();
+    loop {
+        if child.try_wait().expect("wait").is_some() {
+            break;
+        }
+        if start.elapsed() > LIMIT {
+            let _ = child.kill();
+            let out = child.wait_with_output().expect("reap");
+            panic!(
+                "swarm {args:?} took longer than {LIMIT:?}; stderr: {}",
+                String::from_utf8_lossy(&out.stderr)
+            );
+        }
+        std::thread::sleep(Duration::from_millis(50));
+    }
+    let out = child.wait_with_output().expect("output");
+    (
+        out.status,
+        String::from_utf8_lossy(&out.stdout).into_owned(),
+        String::from_utf8_lossy(&out.stderr).into_owned(),
+        pid,
+    )
+}
+
+/// Files of `dir` (recursively) whose name starts with `prefix`.
+fn files_with_prefix(dir: &std::path::Path, prefix: &str) -> Vec<String> {
+    let mut found = Vec::new();
+    for e in std::fs::read_dir(dir).into_iter().flatten().flatten() {
+        let name = e.file_name().to_string_lossy().into_owned();
+        if name.starts_with(prefix) {
+            found.push(e.path().display().to_string());
+        }
+        if e.file_type().is_ok_and(|t| t.is_dir()) {
+            found.extend(files_with_prefix(&e.path(), prefix));
+        }
+    }
+    found
+}
+
+#[test]
+fn quick_latency_bench_reports_both_paths_with_consistent_numbers() {
+    let _g = crate::common::serial();
+    let dir = tempfile::tempdir().unwrap();
+    let json = dir.path().join("bench.json");
+    let json_arg = json.to_str().unwrap();
+    let (status, stdout, stderr, pid) =
+        swarm_bounded(&["bench", "latency", "--quick", "--paths", "local-spin,local-event", "--payloads", "64", "--json", json_arg]);
+    assert!(status.success(), "bench failed: {stderr}");
+
+    let v: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
+    let top: Vec<&String> = v.as_object().unwrap().keys().collect();
+    assert_eq!(top, ["machine", "results"], "top-level keys");
+    let m = &v["machine"];
+    assert!(m["cpus"].as_u64().unwrap() >= 1);
+    assert!(m["kernel"].is_string() && m["cpu_model"].is_string());
+    assert_eq!(m["pinned"], false);
+
+    let rows = v["results"].as_array().unwrap();
+    let paths: Vec<&str> = rows.iter().map(|r| r["path"].as_str().unwrap()).collect();
+    assert_eq!(paths, ["local-spin", "local-event"]);
+    let keys = [
+        "path",
+        "mode",
+        "payload",
+        "samples",
+        "p50_us",
+        "p90_us",
+        "p99_us",
+        "p999_us",
+        "max_us",
+        "raw_p50_us",
+        "raw_p99_us",
+        "ratio_p50",
+        "ratio_p99",
+    ];
+    for r in rows {
+        let mut got: Vec<&str> = r.as_object().unwrap().keys().map(String::as_str).collect();
+        let mut want = keys.to_vec();
+        got.sort_unstable();
+        want.sort_unstable();
+        assert_eq!(got, want, "row keys of {r}");
+        assert_eq!(r["mode"], "pingpong");
+        assert_eq!(r["payload"], 64);
+        assert!(r["samples"].as_u64().unwrap() >= 5000, "{r}");
+        let f = |k: &str| r[k].as_f64().unwrap_or_else(|| panic!("{k} of {r}"));
+        let (p50, p90, p99, p999, max) = (f("p50_us"), f("p90_us"), f("p99_us"), f("p999_us"), f("max_us"));
+        assert!(p50 > 0.0 && p50 <= p90 && p90 <= p99 && p99 <= p999 && p999 <= max, "{r}");
+        assert!(f("raw_p50_us") > 0.0 && f("raw_p50_us") <= f("raw_p99_us"), "{r}");
+        assert!((f("ratio_p50") - p50 / f("raw_p50_us")).abs() <= 1e-3, "{r}");
+        assert!((f("ratio_p99") - p99 / f("raw_p99_us")).abs() <= 1e-3, "{r}");
+        // The table on stdout shows the same row.
+        let line = format!("| {} | pingpong | 64 B | {} | {p50:.2} |", r["path"].as_str().unwrap(), r["samples"]);
+        assert!(stdout.contains(&line), "table lacks {line}: {stdout}");
+    }
+
+    // The benchmark's private domain (bench<pid>) is gone.
+    let prefix = format!("iox2.swarm.bench{pid}.");
+    let mut left = files_with_prefix(std::path::Path::new("/dev/shm"), &prefix);
+    left.extend(files_with_prefix(std::path::Path::new("/tmp/iceoryx2"), &prefix));
+    assert!(left.is_empty(), "left behind: {left:?}");
+}
+
+/// iceoryx2 files of the benchmark's domains (`bench<pid>`, and `bench<pid>b`
+/// of the bridged path) that are still there.
+fn leftovers(pid: u32) -> Vec<String> {
+    let mut left = Vec::new();
+    for prefix in [format!("iox2.swarm.bench{pid}."), format!("iox2.swarm.bench{pid}b.")] {
+        left.extend(files_with_prefix(std::path::Path::new("/dev/shm"), &prefix));
+        left.extend(files_with_prefix(std::path::Path::new("/tmp/iceoryx2"), &prefix));
+    }
+    left
+}
+
+/// The zenoh path (and the bridged one, which needs it) at 64 B, quick:
+/// everything on 127.0.0.1 (the bench listens on a kernel-chosen loopback
+/// port, the peer connects; no scouting). Takes a few seconds.
+#[test]
+fn quick_zenoh_and_bridged_paths_report_consistent_rows_and_clean_up() {
+    let _g = crate::common::serial();
+    let started = Instant::now();
+    let dir = tempfile::tempdir().unwrap();
+    let json = dir.path().join("bench.json");
+    let (status, stdout, stderr, pid) = swarm_bounded(&[
+        "bench",
+        "latency",
+        "--quick",
+        "--paths",
+        "zenoh,bridged",
+        "--payloads",
+        "64",
+        "--json",
+        json.to_str().unwrap(),
+    ]);
+    assert!(status.success(), "bench failed: {stderr}");
+    let v: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
+    let rows = v["results"].as_array().unwrap();
+    let paths: Vec<&str> = rows.iter().map(|r| r["path"].as_str().unwrap()).collect();
+    assert_eq!(paths, ["zenoh", "bridged"]);
+    for r in rows {
+        let f = |k: &str| r[k].as_f64().unwrap_or_else(|| panic!("{k} of {r}"));
+        assert_eq!(r["mode"], "pingpong");
+        assert_eq!(r["payload"], 64);
+        assert!(r["samples"].as_u64().unwrap() >= 5000, "{r}");
+        let (p50, p90, p99, p999, max) = (f("p50_us"), f("p90_us"), f("p99_us"), f("p999_us"), f("max_us"));
+        assert!(p50 > 0.0 && p50 <= p90 && p90 <= p99 && p99 <= p999 && p999 <= max, "{r}");
+        assert!(f("raw_p50_us") > 0.0 && f("raw_p50_us") <= f("raw_p99_us"), "{r}");
+        // The ratio comes from the two reported cells.
+        assert!((f("ratio_p50") - p50 / f("raw_p50_us")).abs() <= 1e-3, "{r}");
+        assert!((f("ratio_p99") - p99 / f("raw_p99_us")).abs() <= 1e-3, "{r}");
+        let line = format!("| {} | pingpong | 64 B | {} | {p50:.2} |", r["path"].as_str().unwrap(), r["samples"]);
+        assert!(stdout.contains(&line), "table lacks {line}: {stdout}");
+    }
+    assert!(rows[0].get("raw_legs").is_none(), "{}", rows[0]);
+    // bridged: raw = 2 x iceoryx2 event leg + zenoh leg, from the same run.
+    let legs = &rows[1]["raw_legs"];
+    let g = |k: &str| legs[k].as_f64().unwrap_or_else(|| panic!("{k} of {legs}"));
+    let sum50 = 2.0 * g("iceoryx2_event_p50_us") + g("zenoh_p50_us");
+    assert!((rows[1]["raw_p50_us"].as_f64().unwrap() - sum50).abs() <= 0.011, "{}", rows[1]);
+    let sum99 = 2.0 * g("iceoryx2_event_p99_us") + g("zenoh_p99_us");
+    assert!((rows[1]["raw_p99_us"].as_f64().unwrap() - sum99).abs() <= 0.011, "{}", rows[1]);
+    let left = leftovers(pid);
+    assert!(left.is_empty(), "left behind: {left:?}");
+    assert!(started.elapsed() < Duration::from_secs(120), "took {:?}", started.elapsed());
+}
+
+#[test]
+fn latency_bench_rejects_unsupported_payloads_with_exit_2() {
+    let (status, _, stderr, _) = swarm_bounded(&["bench", "latency", "--payloads", "100"]);
+    assert_eq!(status.code(), Some(2), "{stderr}");
+    assert!(stderr.contains("1048576"), "{stderr}");
+}
+
+#[test]
+fn bench_help_explains_measure_ratio_and_example() {
+    let (status, stdout, _, _) = swarm_bounded(&["bench", "latency", "--help"]);
+    assert!(status.success());
+    for word in ["round trip / 2", "ratio", "raw", "--paced", "swarm bench latency --json"] {
+        assert!(stdout.contains(word), "latency --help lacks {word}");
+    }
+    let (_, top, _, _) = swarm_bounded(&["--help"]);
+    assert!(top.contains("bench"));
+    assert!(!top.contains("peer"), "the peer role must be hidden");
+    let (_, bench, _, _) = swarm_bounded(&["bench", "--help"]);
+    assert!(!bench.contains("peer"), "the peer role must be hidden: {bench}");
+}

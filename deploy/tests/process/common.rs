@@ -1,0 +1,75 @@
+//! Helpers of the process tests: run the `swarm` binary cargo built for
+//! this test run, bounded in time, and read its run folders.
+
+use std::path::{Path, PathBuf};
+use std::process::Output;
+use std::sync::{Mutex, MutexGuard, PoisonError};
+use std::time::Duration;
+
+/// Serialises the tests that start whole deployments or benchmarks: on a
+/// 2-core machine two of them at once would miss their real-time deadlines.
+pub fn serial() -> MutexGuard<'static, ()> {
+    static ONE_AT_A_TIME: Mutex<()> = Mutex::new(());
+    ONE_AT_A_TIME.lock().unwrap_or_else(PoisonError::into_inner)
+}
+
+/// Longest any single `swarm` invocation of a test may take.
+pub const TIMEOUT: Duration = Duration::from_secs(120);
+
+/// The `swarm` binary cargo built for this test run.
+pub fn swarm_bin() -> PathBuf {
+    PathBuf::from(env!("CARGO_BIN_EXE_swarm"))
+}
+
+/// Repository root (for scenario files).
+pub fn repo_root() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).parent().expect("workspace root").to_path_buf()
+}
+
+/// A shipped scenario, e.g. `scenario("paper")`.
+pub fn scenario(name: &str) -> PathBuf {
+    repo_root().join("deploy/scenarios").join(format!("{name}.toml"))
+}
+
+/// Runs `swarm` with `args`, bounded by [`TIMEOUT`].
+pub fn swarm(args: &[&str]) -> Output {
+    let mut cmd = assert_cmd::Command::new(swarm_bin());
+    cmd.args(args).timeout(TIMEOUT);
+    cmd.output().expect("swarm runs")
+}
+
+/// Runs `swarm sim SCENARIO --out DIR EXTRA...`, asserts success, and
+/// returns the parsed `summary.json`.
+pub fn sim(scenario: &Path, out: &Path, extra: &[&str]) -> serde_json::Value {
+    let mut args = vec!["sim", scenario.to_str().unwrap(), "--out", out.to_str().unwrap()];
+    args.extend_from_slice(extra);
+    let o = swarm(&args);
+    assert!(
+        o.status.success(),
+        "swarm {args:?} failed: {}\n{}",
+        o.status,
+        String::from_utf8_lossy(&o.stderr)
+    );
+    summary(out)
+}
+
+/// The parsed `summary.json` of a run folder.
+pub fn summary(dir: &Path) -> serde_json::Value {
+    let text = std::fs::read_to_string(dir.join("summary.json")).expect("summary.json");
+    serde_json::from_str(&text).expect("summary.json parses")
+}
+
+/// Robot `id`'s entry (1-based) of a summary.
+pub fn robot(summary: &serde_json::Value, id: u64) -> &serde_json::Value {
+    summary["robots"]
+        .as_array()
+        .expect("robots array")
+        .iter()
+        .find(|r| r["id"] == id)
+        .unwrap_or_else(|| panic!("robot {id} in summary"))
+}
+
+/// Episodes of a robot entry.
+pub fn episodes(robot: &serde_json::Value) -> &Vec<serde_json::Value> {
+    robot["episodes"].as_array().expect("episodes array")
+}

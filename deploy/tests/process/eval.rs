@@ -1,0 +1,152 @@
+//! `swarm eval` (issue 6): timing equal to `swarm sim`'s on the paper
+//! scenario, no HDDM episode on never-stuck controls, results that depend on
+//! the seed but not on `--jobs`, the output folder, and exit code 2 for bad
+//! input. Studies here are small (20 trials, about a second in debug builds).
+
+use std::path::Path;
+use std::process::{Command, Output};
+
+use swarm_eval::{self as eval, Family, variant};
+
+fn swarm(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_swarm"))
+        .args(args)
+        .output()
+        .expect("swarm runs")
+}
+
+fn json(path: &Path) -> serde_json::Value {
+    serde_json::from_str(&std::fs::read_to_string(path).unwrap_or_else(|e| panic!("{}: {e}", path.display())))
+        .expect("valid JSON")
+}
+
+fn study(dir: &Path, seed: &str, jobs: &str) -> (serde_json::Value, String) {
+    let o = swarm(&[
+        "eval", "--family", "local-minima", "--trials", "20", "--seed", seed, "--jobs", jobs, "--out",
+        dir.to_str().unwrap(), "--no-plots",
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    (json(&dir.join("eval.json")), String::from_utf8(o.stdout).unwrap())
+}
+
+/// Without decision noise, eval's trial of the paper's robot 2 has the
+/// episode and goal times `swarm sim` writes for robot 2.
+#[test]
+fn paper_timing_equals_swarm_sim() {
+    let tmp = tempfile::tempdir().unwrap();
+    let out = tmp.path().join("sim");
+    let scenario = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios/paper.toml");
+    let o = swarm(&["sim", scenario.to_str().unwrap(), "--out", out.to_str().unwrap(), "--no-plots"]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let summary = json(&out.join("summary.json"));
+    let r2 = summary["robots"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|r| r["id"] == 2)
+        .expect("robot 2 in summary.json");
+    let sim_on: Vec<f64> = r2["episodes"].as_array().unwrap().iter().map(|e| e["on"].as_f64().unwrap()).collect();
+
+    let paper = variant::paper();
+    let trial = eval::run_trial(&variant::paper_subject(&paper), 0).unwrap();
+    let hddm = &trial.triggers[0];
+    assert_eq!(eval::TRIGGERS[0].name, "hddm");
+    assert_eq!(eval::TRIGGERS[0].sigma_noise, 0.0);
+    assert_eq!(hddm.episodes.len(), sim_on.len());
+    for (a, b) in hddm.episodes.iter().zip(&sim_on) {
+        assert!((a - b).abs() < 1e-9, "eval {a} vs sim {b}");
+    }
+    let goal = r2["goal_reached_at"].as_f64().expect("robot 2 reaches its goal");
+    assert!((hddm.goal_reached_at.unwrap() - goal).abs() < 1e-9);
+    assert!((sim_on[0] - 6.23).abs() < 1e-9, "the README's 6.23 s");
+    // Ground truth: stuck without intervention, the HDDM detects after the onset.
+    assert!(trial.truth.stuck() && trial.truth.goal_reached_at.is_none());
+    assert!(!hddm.verdict.false_alarm && hddm.verdict.delay.is_some());
+}
+
+/// Controls (one obstacle passed with clearance, or none) are never stuck,
+/// and the noiseless HDDM raises nothing on them.
+#[test]
+fn controls_are_never_stuck_and_never_flagged_by_the_noiseless_hddm() {
+    let paper = variant::paper();
+    let mut controls = 0;
+    for i in 0..120 {
+        let v = variant::variant(&paper, Family::LocalMinima, 11, i);
+        if !v.kind.is_control() {
+            continue;
+        }
+        controls += 1;
+        let t = eval::run_trial(&v, i).unwrap();
+        assert!(!t.truth.stuck(), "control trial {i} is stuck: {:?}", t.truth);
+        let hddm = &t.triggers[0];
+        assert!(hddm.episodes.is_empty(), "hddm fired on control trial {i}: {:?}", hddm.episodes);
+        assert_eq!(hddm.verdict.delay, None);
+        assert!(!hddm.verdict.false_alarm);
+    }
+    assert!(controls >= 15, "only {controls} controls drawn");
+}
+
+#[test]
+fn results_depend_on_the_seed_and_not_on_jobs() {
+    let tmp = tempfile::tempdir().unwrap();
+    let (a, table_a) = study(&tmp.path().join("a"), "1", "1");
+    let (b, table_b) = study(&tmp.path().join("b"), "1", "2");
+    let (c, _) = study(&tmp.path().join("c"), "2", "2");
+    assert_eq!(a, b, "--jobs changed the results");
+    assert_eq!(table_a, table_b);
+    assert_ne!(a["triggers"], c["triggers"], "a different seed gave the same results");
+
+    // The schema of eval.json and the table on stdout.
+    assert_eq!(a["family"], "local-minima");
+    assert_eq!(a["trials"], 20);
+    assert_eq!(a["seed"], 1);
+    let names: Vec<&str> = a["triggers"].as_array().unwrap().iter().map(|t| t["trigger"].as_str().unwrap()).collect();
+    assert_eq!(names, ["hddm", "hddm-0.1", "hddm-0.5", "baseline"]);
+    for t in a["triggers"].as_array().unwrap() {
+        for key in ["detection_rate", "false_alarm_rate", "delay_p50", "delay_p90", "completion_rate", "completion_time_p50"] {
+            assert!(t.get(key).is_some(), "{key} missing in {t}");
+        }
+        let fa = t["false_alarm_rate"].as_f64().unwrap();
+        assert!((0.0..=1.0).contains(&fa));
+        assert!(table_a.contains(&format!("| {} |", t["trigger"].as_str().unwrap())), "{table_a}");
+    }
+    let dir = tmp.path().join("a");
+    assert_eq!(json(&dir.join("summary.json")), a);
+    assert!(dir.join("sweep.json").exists() && dir.join("trials.csv").exists());
+    assert!(!tmp.path().join("a.partial").exists());
+    let csv = std::fs::read_to_string(dir.join("trials.csv")).unwrap();
+    assert_eq!(csv.lines().count(), 21);
+}
+
+#[test]
+fn plots_are_written() {
+    let tmp = tempfile::tempdir().unwrap();
+    let dir = tmp.path().join("p");
+    let o = swarm(&["eval", "--family", "local-minima", "--trials", "8", "--seed", "3", "--out", dir.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    for f in ["delay_histograms.png", "tradeoff.png"] {
+        let bytes = std::fs::read(dir.join(f)).unwrap();
+        assert!(bytes.starts_with(b"\x89PNG"), "{f}");
+    }
+}
+
+#[test]
+fn bad_input_exits_2_and_writes_nothing() {
+    let tmp = tempfile::tempdir().unwrap();
+    let out = tmp.path().join("x");
+    let out = out.to_str().unwrap();
+    for (args, needle) in [
+        (vec!["--family", "local-minima", "--trials", "0"], "--trials"),
+        (vec!["--family", "local-minima", "--jobs", "0"], "--jobs"),
+        (vec!["--family", "narrow-gaps"], "local-minima"),
+    ] {
+        let mut all = vec!["eval"];
+        all.extend(&args);
+        all.extend(["--out", out]);
+        let o = swarm(&all);
+        assert_eq!(o.status.code(), Some(2), "{args:?}: {}", String::from_utf8_lossy(&o.stderr));
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert!(err.contains(needle), "{args:?}: {err}");
+        assert!(!Path::new(out).exists() && !tmp.path().join("x.partial").exists());
+    }
+}

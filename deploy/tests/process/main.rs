@@ -1,0 +1,12 @@
+//! Process tests: each drives the `swarm` binary that cargo built for this
+//! run (`CARGO_BIN_EXE_swarm`). One test binary with a module per area, so
+//! the binary's dependencies are linked once.
+
+mod bad_input;
+mod bench;
+mod cli;
+mod common;
+mod eval;
+mod multihost;
+mod scenarios;
+mod up;

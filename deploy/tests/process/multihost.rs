@@ -1,0 +1,166 @@
+//! The paper scenario across three simulated hosts (network namespaces with
+//! private /dev/shm and /tmp/iceoryx2, joined by a Linux bridge), through
+//! `deploy/multihost-demo.sh`. Needs root and iproute2, as CI has. The
+//! script removes every namespace, link and process it made; the tests check
+//! that too. Traffic stays inside the namespaces the script made.
+
+use std::fs;
+use std::path::Path;
+use std::process::Command;
+
+use serde_json::Value;
+use crate::common::{serial, episodes, repo_root, robot, scenario, sim, summary, swarm_bin};
+
+
+fn f(v: &Value) -> f64 {
+    v.as_f64().unwrap_or_else(|| panic!("{v} is not a number"))
+}
+
+fn demo(out: &Path, extra: &[&str]) -> String {
+    assert!(
+        Command::new("id").arg("-u").output().map(|o| o.stdout.starts_with(b"0")).unwrap_or(false),
+        "the multi-host tests need root (network namespaces); CI runs as root"
+    );
+    let o = Command::new("timeout")
+        .arg("180")
+        .arg(repo_root().join("deploy/multihost-demo.sh"))
+        .arg("--out")
+        .arg(out)
+        .args(extra)
+        .env("SWARM", swarm_bin())
+        .output()
+        .expect("the demo script runs");
+    let stderr = String::from_utf8_lossy(&o.stderr).to_string();
+    assert!(o.status.success(), "demo failed: {}\n{stderr}", o.status);
+    // Nothing of the demo is left: no namespace, no link.
+    let netns = Command::new("ip").args(["netns", "list"]).output().unwrap();
+    let links = Command::new("ip").args(["-o", "link"]).output().unwrap();
+    let tag = "sw";
+    for text in [String::from_utf8_lossy(&netns.stdout), String::from_utf8_lossy(&links.stdout)] {
+        assert!(
+            !text.lines().any(|l| l.contains(&format!("{tag}hostA")) || l.contains(&format!("br{tag}"))),
+            "the demo left namespaces or links behind:\n{text}"
+        );
+    }
+    stderr
+}
+
+fn bridge<'a>(s: &'a Value, host: &str) -> &'a Value {
+    s["bridges"]
+        .as_array()
+        .and_then(|b| b.iter().find(|b| b["host"] == host))
+        .unwrap_or_else(|| panic!("no bridge stats of {host} in {s}"))
+}
+
+#[test]
+fn three_hosts_reproduce_the_lockstep_timeline_through_zenoh_only() {
+    let _g = serial();
+    let tmp = tempfile::tempdir().unwrap();
+    let reference = sim(&scenario("paper"), &tmp.path().join("sim"), &["--no-plots"]);
+    let out = tmp.path().join("run");
+    demo(&out, &["--speed", "5"]);
+    let s = summary(&out);
+    assert_eq!(s["mode"], "up");
+
+    let ep_sim = &episodes(robot(&reference, 2))[0];
+    let eps = episodes(robot(&s, 2));
+    assert_eq!(eps.len(), 1, "robot 2 episodes: {eps:?}");
+    assert!((f(&eps[0]["on"]) - f(&ep_sim["on"])).abs() <= 0.05 + 1e-9, "on {} vs {}", eps[0]["on"], ep_sim["on"]);
+    let dur = f(&eps[0]["off"]) - f(&eps[0]["applied_at"]);
+    let dur_sim = f(&ep_sim["off"]) - f(&ep_sim["applied_at"]);
+    assert!((dur - dur_sim).abs() <= 0.05 + 1e-9, "human task {dur} vs {dur_sim}");
+    for id in [1, 3] {
+        assert!(episodes(robot(&s, id)).is_empty());
+    }
+
+    // Only through zenoh: hostC runs no agent, its own iceoryx2 is private,
+    // and every robot sample the station accepted was injected by hostC's bridge.
+    let roles: Vec<&str> = s["processes"].as_array().unwrap().iter().map(|p| p["role"].as_str().unwrap()).collect();
+    assert!(!roles.contains(&"agent"), "hostC ran an agent: {roles:?}");
+    let received = f(&s["messages"]["received"]);
+    assert!(received >= 0.99 * 9000.0, "station received {received}");
+    let c_in = f(&bridge(&s, "hostC")["received"]["state"]);
+    assert!(c_in >= received, "station got {received} states, hostC's bridge injected only {c_in}");
+    let host_a = summary(&out.join("hosts/hostA"));
+    let a_out = f(&bridge(&host_a, "hostA")["sent"]["state"]);
+    assert!((5990.0..=6000.0).contains(&a_out), "hostA's bridge sent {a_out} states of robots 1, 2");
+    let host_b = summary(&out.join("hosts/hostB"));
+    assert!(f(&bridge(&host_b, "hostB")["sent"]["state"]) >= 2990.0);
+    for h in [&host_a, &host_b] {
+        assert_eq!(h["mode"], "up-host");
+        assert!(h["processes"].as_array().unwrap().iter().all(|p| p["role"] != "station"));
+    }
+    // The command crossed from hostC to hostA and was acknowledged back.
+    assert!(f(&bridge(&s, "hostC")["sent"]["command"]) >= 1.0);
+    assert!(f(&bridge(&host_a, "hostA")["received"]["command"]) >= 1.0);
+}
+
+#[test]
+fn cutting_host_b_loses_robot_3_and_restoring_it_brings_it_back() {
+    let _g = serial();
+    let tmp = tempfile::tempdir().unwrap();
+    let out = tmp.path().join("run");
+    // Speed 2: the cut at 3 s wall (sim 6 s) lasts 3 s wall (6 s of samples).
+    let stderr = demo(&out, &["--speed", "2", "--cut-b", "3:3"]);
+    assert!(stderr.contains("hostB link down") && stderr.contains("hostB link up"), "{stderr}");
+    let events = fs::read_to_string(out.join("events.csv")).unwrap();
+    let kinds: Vec<(f64, &str)> = events
+        .lines()
+        .filter(|l| l.split(',').nth(1) == Some("3"))
+        .filter_map(|l| {
+            let mut p = l.split(',');
+            let t = p.next()?.parse().ok()?;
+            let kind = p.nth(1)?;
+            kind.starts_with("robot_").then_some((t, kind))
+        })
+        .collect();
+    assert!(kinds.len() >= 2, "robot 3 lost/back events: {kinds:?}\n{events}");
+    assert_eq!(kinds[0].1, "robot_lost");
+    assert_eq!(kinds.last().unwrap().1, "robot_back");
+    // Lost within 2 s of wall time of the cut (sim time at speed 2: 4 s after 6 s).
+    assert!((6.0..=10.0).contains(&kinds[0].0), "lost at sim {}", kinds[0].0);
+    let s = summary(&out);
+    let gaps = f(&s["messages"]["gaps"]);
+    assert!(gaps > 0.0, "the cut lost samples and the station counted them");
+    let r3 = robot(&s, 3);
+    assert!(!r3["goal_reached_at"].is_null(), "robot 3 kept control of itself during the cut");
+}
+
+#[test]
+fn the_cross_host_bench_reports_every_leg_and_the_ratio_to_the_sum_of_the_raw_legs() {
+    let _g = serial();
+    let tmp = tempfile::tempdir().unwrap();
+    let out = tmp.path().join("bench");
+    demo(&out, &["--bench", "--quick"]);
+    let text = fs::read_to_string(out.join("bench.json")).expect("bench.json");
+    let b: Value = serde_json::from_str(&text).expect("bench.json parses");
+    let recorded = f(&b["rounds"]) * (f(&b["samples_per_round"]) - f(&b["warmup"]));
+    assert!(recorded > 0.0, "{b}");
+    for leg in ["bridged", "iox-a", "zenoh", "iox-c"] {
+        let l = &b["legs"][leg];
+        // Every message is accounted for; a few may be lost to zenoh's
+        // drop-on-congestion when a loaded VM stalls a send task, never many.
+        let (samples, lost) = (f(&l["samples"]), f(&l["lost"]));
+        assert_eq!(samples + lost, recorded, "{leg}: {samples} samples + {lost} lost, expected {recorded}");
+        assert!(lost <= recorded / 100.0, "{leg}: {lost} of {recorded} lost");
+        let (p50, p99, max) = (f(&l["p50_us"]), f(&l["p99_us"]), f(&l["max_us"]));
+        assert!(0.0 < p50 && p50 <= p99 && p99 <= max, "{leg}: p50 {p50}, p99 {p99}, max {max}");
+    }
+    let sum = &b["sum"];
+    assert!(f(&sum["samples"]) >= recorded * 0.99);
+    // The sum is of the raw legs' percentiles, and the ratios come from the reported figures.
+    for q in ["p50", "p99"] {
+        let key = format!("{q}_us");
+        let parts: f64 = ["iox-a", "zenoh", "iox-c"].iter().map(|l| f(&b["legs"][l][&key])).sum();
+        assert!((f(&sum[&key]) - parts).abs() < 0.01, "sum {q} {} vs {parts}", sum[&key]);
+        let ratio = f(&b["legs"]["bridged"][&key]) / f(&sum[&key]);
+        let reported = f(&b[format!("ratio_{q}")]);
+        assert!((reported - ratio).abs() <= 0.0005 + 1e-9, "ratio_{q} {reported} vs {ratio}");
+    }
+    // The bridged messages went through both bridges.
+    let host_a = bridge(&b, "hostA");
+    let host_c = bridge(&b, "hostC");
+    assert!(f(&host_a["sent"]["state"]) >= recorded, "hostA's bridge: {host_a}");
+    assert!(f(&host_c["received"]["state"]) >= f(&b["legs"]["bridged"]["samples"]), "hostC's bridge: {host_c}");
+    assert!(b["machine"]["cpus"].as_u64().unwrap_or(0) >= 1 && b["command"].as_str().unwrap_or("").contains("bench hosts"));
+}

@@ -1,0 +1,189 @@
+//! The shipped scenarios end to end through `swarm sim`: the paper's
+//! timeline (DESIGN §7), the counterfactual without intervention, the
+//! baseline beside the HDDM, the UAV experiment, the run-folder contract,
+//! and determinism.
+
+use std::fs;
+use std::path::Path;
+
+use serde_json::Value;
+use crate::common::{episodes, robot, scenario, sim};
+
+/// The window for the intervention start (s); not 2 pi.
+#[allow(clippy::approx_constant)]
+const ON_WINDOW: std::ops::RangeInclusive<f64> = 6.18..=6.28;
+
+fn f(v: &Value) -> f64 {
+    v.as_f64().unwrap_or_else(|| panic!("{v} is not a number"))
+}
+
+#[test]
+fn paper_scenario_reproduces_the_papers_timeline() {
+    let tmp = tempfile::tempdir().unwrap();
+    let out = tmp.path().join("paper");
+    let s = sim(&scenario("paper"), &out, &[]);
+
+    assert_eq!(s["schema_version"], 1);
+    assert_eq!(s["scenario"], "paper");
+    assert_eq!(s["mode"], "sim");
+    assert_eq!(s["trigger"], "hddm");
+    assert_eq!(f(&s["dt"]), 0.01);
+
+    let r2 = robot(&s, 2);
+    assert!((f(&r2["threshold"]) - 3.0023).abs() < 1e-3, "threshold {}", r2["threshold"]);
+    let eps = episodes(r2);
+    assert_eq!(eps.len(), 1, "robot 2 episodes: {eps:?}");
+    let (on, applied, off) = (f(&eps[0]["on"]), f(&eps[0]["applied_at"]), f(&eps[0]["off"]));
+    assert!(ON_WINDOW.contains(&on), "on at {on}");
+    assert!((9.3..=9.5).contains(&off), "off at {off}");
+    assert!(applied >= on && applied <= on + 0.011, "applied_at {applied}");
+    let goal = f(&r2["goal_reached_at"]);
+    assert!(goal > off, "robot 2 reaches its goal after the intervention ({goal})");
+    assert!((27.5..=29.5).contains(&goal), "goal at {goal} (reference 28.6 s)");
+    // Fig. 9: the human task passes inside D of the new obstacle.
+    let dmin = f(&r2["min_obstacle_distance"]);
+    assert!((1.05..1.2).contains(&dmin), "robot 2 closest approach {dmin} (reference 1.13 m)");
+
+    for id in [1, 3] {
+        let r = robot(&s, id);
+        assert!(episodes(r).is_empty(), "robot {id} must not trigger");
+        assert!(f(&r["max_decision_info"]) < 1.0, "robot {id} max Z {}", r["max_decision_info"]);
+        let d = f(&r["min_obstacle_distance"]);
+        assert!((1.45..1.5).contains(&d), "robot {id} closest approach {d}");
+        assert!(!r["goal_reached_at"].is_null());
+    }
+
+    let m = &s["messages"];
+    assert_eq!(m["sent"], 9000);
+    assert_eq!(m["received"], 9000);
+    assert_eq!(m["gaps"], 0);
+
+    // The folder contract: renamed from DIR.partial, CSVs and plots present.
+    assert!(!tmp.path().join("paper.partial").exists());
+    let traj = fs::read_to_string(out.join("trajectory.csv")).unwrap();
+    let mut lines = traj.lines();
+    assert!(lines.next().unwrap().starts_with("t,robot,x,y,vx,vy,decision_info,threshold,human"));
+    assert_eq!(lines.clone().count(), 9000, "one row per robot per step");
+    let robots_seen: std::collections::BTreeSet<&str> =
+        lines.map(|l| l.split(',').nth(1).unwrap()).collect();
+    assert_eq!(robots_seen.into_iter().collect::<Vec<_>>(), ["1", "2", "3"], "1-based ids");
+    let events = fs::read_to_string(out.join("events.csv")).unwrap();
+    assert!(events.starts_with("t,robot,kind,detail\n"));
+    assert!(events.contains(",2,request,"));
+    for png in ["trajectories", "obstacle_distances", "decision_info", "intervention"] {
+        let bytes = fs::read(out.join(format!("{png}.png"))).unwrap();
+        assert!(bytes.starts_with(b"\x89PNG"), "{png}.png is a PNG");
+        assert!(bytes.len() > 10_000, "{png}.png looks empty ({} bytes)", bytes.len());
+    }
+}
+
+#[test]
+fn without_intervention_robot_2_stays_stuck() {
+    let tmp = tempfile::tempdir().unwrap();
+    let s = sim(&scenario("paper"), &tmp.path().join("none"), &["--trigger", "none", "--no-plots"]);
+    assert_eq!(s["trigger"], "none");
+    let r2 = robot(&s, 2);
+    assert!(r2["goal_reached_at"].is_null(), "robot 2 reached its goal without help");
+    assert!(episodes(r2).is_empty());
+    // The HDDM still watched: it would have fired at the same instant.
+    let hddm = r2["trigger_times"]["hddm"].as_array().unwrap();
+    assert!(ON_WINDOW.contains(&f(&hddm[0])));
+    for id in [1, 3] {
+        assert!(!robot(&s, id)["goal_reached_at"].is_null());
+    }
+}
+
+#[test]
+fn baseline_timing_is_reported_beside_the_hddm() {
+    let tmp = tempfile::tempdir().unwrap();
+    let hddm = sim(&scenario("paper"), &tmp.path().join("hddm"), &["--no-plots"]);
+    let base = sim(&scenario("paper"), &tmp.path().join("base"), &["--trigger", "baseline", "--no-plots"]);
+    assert_eq!(base["trigger"], "baseline");
+    let first_on = |s: &Value| f(&episodes(robot(s, 2))[0]["on"]);
+    let (t_hddm, t_base) = (first_on(&hddm), first_on(&base));
+    // The rule fires once the robot has been slow for the dwell time: a
+    // different instant from the HDDM's, and reported by both runs.
+    assert!((t_hddm - t_base).abs() > 0.02, "hddm {t_hddm} vs baseline {t_base}");
+    let shadow = f(&robot(&hddm, 2)["trigger_times"]["baseline"][0]);
+    assert_eq!(shadow, t_base, "the HDDM run reports when the baseline would have fired");
+    for id in [1, 3] {
+        assert!(episodes(robot(&base, id)).is_empty());
+    }
+}
+
+#[test]
+fn set_based_activation_reaches_the_goal_sooner() {
+    let tmp = tempfile::tempdir().unwrap();
+    let text = fs::read_to_string(scenario("paper"))
+        .unwrap()
+        .replace("activation = \"stacked\"", "activation = \"set-based\"");
+    let path = tmp.path().join("set-based.toml");
+    fs::write(&path, text).unwrap();
+    let s = sim(&path, &tmp.path().join("run"), &["--no-plots"]);
+    let r2 = robot(&s, 2);
+    assert_eq!(episodes(r2).len(), 1);
+    let goal = f(&r2["goal_reached_at"]);
+    assert!((20.5..=22.5).contains(&goal), "goal at {goal} (reference 21.6 s)");
+    let zmax = f(&r2["max_decision_info"]);
+    assert!((4.0..=5.0).contains(&zmax), "max Z {zmax} (reference 4.4 m)");
+}
+
+#[test]
+fn uav_2_is_helped_out_and_uavs_keep_their_distance() {
+    let tmp = tempfile::tempdir().unwrap();
+    for seed in ["0", "1", "2"] {
+        let s = sim(&scenario("uav"), &tmp.path().join(format!("uav{seed}")), &["--seed", seed, "--no-plots"]);
+        let r2 = robot(&s, 2);
+        let eps = episodes(r2);
+        assert_eq!(eps.len(), 1, "seed {seed}: {eps:?}");
+        assert_eq!(eps[0]["outcome"], "completed");
+        assert!(f(&r2["threshold"]) > 2.95 && f(&r2["threshold"]) < 3.05);
+        for id in 1..=3 {
+            let r = robot(&s, id);
+            assert!(!r["goal_reached_at"].is_null(), "seed {seed}: UAV {id} never reached its goal");
+            let d = f(&r["min_robot_distance_autonomous"]);
+            assert!(d >= 0.95 * 3.0, "seed {seed}: UAV {id} came within {d} m of another");
+            if id != 2 {
+                assert!(eps_of(&s, id).is_empty(), "seed {seed}: UAV {id} triggered");
+            }
+        }
+    }
+}
+
+fn eps_of(s: &Value, id: u64) -> Vec<Value> {
+    episodes(robot(s, id)).clone()
+}
+
+#[test]
+fn same_seed_same_run_other_seed_other_wind() {
+    let tmp = tempfile::tempdir().unwrap();
+    let run = |name: &str, seed: &str| {
+        let out = tmp.path().join(name);
+        sim(&scenario("uav"), &out, &["--seed", seed, "--no-plots"]);
+        fs::read(Path::new(&out).join("trajectory.csv")).unwrap()
+    };
+    let a = run("a", "5");
+    assert_eq!(a, run("b", "5"), "same seed must give the same trajectory");
+    assert_ne!(a, run("c", "6"), "another seed must change the wind");
+}
+
+#[test]
+fn inter_robot_avoidance_keeps_the_safe_distance_head_on() {
+    // Two robots swap places on nearly the same line with a 3 m safe distance.
+    let tmp = tempfile::tempdir().unwrap();
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/process/headon.toml");
+    let s = sim(&path, &tmp.path().join("run"), &["--trigger", "none", "--no-plots"]);
+    for id in [1, 2] {
+        let r = robot(&s, id);
+        let d = f(&r["min_robot_distance_autonomous"]);
+        assert!(d >= 0.95 * 3.0, "robot {id} came within {d} m");
+        assert!(!r["goal_reached_at"].is_null(), "robot {id} never got past the other");
+        assert!(r["min_obstacle_distance"].is_null(), "no obstacles: null, not a number");
+    }
+    // Without the task they would pass 0.5 m apart.
+    let text = fs::read_to_string(&path).unwrap().replace("[inter_robot]\nsafety_distance = 3.0\ngain = 2.0\n", "");
+    let free = tmp.path().join("free.toml");
+    fs::write(&free, text).unwrap();
+    let s = sim(&free, &tmp.path().join("free"), &["--trigger", "none", "--no-plots"]);
+    assert!(f(&robot(&s, 1)["min_robot_distance_autonomous"]) < 1.0);
+}

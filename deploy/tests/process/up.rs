@@ -1,0 +1,584 @@
+//! `swarm up`: the multi-process deployment over iceoryx2, with real
+//! processes. Each test uses its own domain and they run one at a time (a
+//! lock in this binary), every run is bounded in time, and each test checks
+//! that its domain left nothing in shared memory.
+
+use std::collections::BTreeSet;
+use std::fs;
+use std::io::{BufRead, BufReader};
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, Stdio};
+use std::time::{Duration, Instant};
+
+use serde_json::Value;
+use crate::common::{serial, episodes, robot, scenario, sim, summary, swarm, swarm_bin};
+
+
+fn domain(tag: &str) -> String {
+    format!("t{}{tag}", std::process::id())
+}
+
+fn f(v: &Value) -> f64 {
+    v.as_f64().unwrap_or_else(|| panic!("{v} is not a number"))
+}
+
+/// Files iceoryx2 left for `domain` in /dev/shm or /tmp/iceoryx2.
+fn leftovers(domain: &str) -> Vec<PathBuf> {
+    let mut found = Vec::new();
+    for dir in ["/dev/shm", "/tmp/iceoryx2"] {
+        let Ok(walk) = fs::read_dir(dir) else { continue };
+        let mut stack: Vec<PathBuf> = walk.flatten().map(|e| e.path()).collect();
+        while let Some(p) = stack.pop() {
+            if p.is_dir() {
+                stack.extend(fs::read_dir(&p).into_iter().flatten().flatten().map(|e| e.path()));
+            } else if p.to_string_lossy().contains(domain) {
+                found.push(p);
+            }
+        }
+    }
+    found
+}
+
+fn assert_clean(domain: &str) {
+    let left = leftovers(domain);
+    assert!(left.is_empty(), "domain {domain} left iceoryx2 files: {left:?}");
+}
+
+/// `swarm up` in the background, its stderr collected line by line.
+struct Up {
+    child: Child,
+    lines: std::sync::mpsc::Receiver<String>,
+    seen: Vec<String>,
+}
+
+impl Up {
+    fn start(args: &[&str]) -> Self {
+        let mut child = Command::new(swarm_bin())
+            .arg("up")
+            .args(args)
+            .stdin(Stdio::null())
+            .stdout(Stdio::null())
+            .stderr(Stdio::piped())
+            .spawn()
+            .expect("swarm up starts");
+        let stderr = child.stderr.take().unwrap();
+        let (tx, rx) = std::sync::mpsc::channel();
+        std::thread::spawn(move || {
+            for line in BufReader::new(stderr).lines().map_while(Result::ok) {
+                let _ = tx.send(line);
+            }
+        });
+        Self {
+            child,
+            lines: rx,
+            seen: Vec::new(),
+        }
+    }
+
+    /// Waits for a stderr line containing `needle`.
+    fn wait_for(&mut self, needle: &str, timeout: Duration) -> String {
+        let until = Instant::now() + timeout;
+        if let Some(l) = self.seen.iter().find(|l| l.contains(needle)) {
+            return l.clone();
+        }
+        while Instant::now() < until {
+            if let Ok(l) = self.lines.recv_timeout(Duration::from_millis(100)) {
+                self.seen.push(l.clone());
+                if l.contains(needle) {
+                    return l;
+                }
+            }
+        }
+        panic!("no `{needle}` on swarm up's stderr within {timeout:?}; saw: {:#?}", self.seen);
+    }
+
+    /// Waits for the launcher to exit; returns its code and all stderr.
+    fn finish(mut self, timeout: Duration) -> (Option<i32>, String) {
+        let until = Instant::now() + timeout;
+        loop {
+            if let Some(status) = self.child.try_wait().unwrap() {
+                while let Ok(l) = self.lines.recv_timeout(Duration::from_millis(200)) {
+                    self.seen.push(l);
+                }
+                return (status.code(), self.seen.join("\n"));
+            }
+            if Instant::now() > until {
+                let _ = self.child.kill();
+                let _ = self.child.wait();
+                panic!("swarm up did not finish within {timeout:?}: {:#?}", self.seen);
+            }
+            while let Ok(l) = self.lines.try_recv() {
+                self.seen.push(l);
+            }
+            std::thread::sleep(Duration::from_millis(50));
+        }
+    }
+}
+
+fn pid_alive(pid: u32) -> bool {
+    fs::read_to_string(format!("/proc/{pid}/stat"))
+        .map(|s| !s.contains(") Z "))
+        .unwrap_or(false)
+}
+
+fn pid_in(line: &str) -> u32 {
+    line.split("pid ")
+        .nth(1)
+        .and_then(|s| s.split(|c: char| !c.is_ascii_digit()).next())
+        .and_then(|s| s.parse().ok())
+        .unwrap_or_else(|| panic!("no pid in `{line}`"))
+}
+
+fn up_ok(scenario: &Path, out: &Path, domain: &str, extra: &[&str]) -> Value {
+    let mut args = vec![
+        "up",
+        scenario.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+        "--domain",
+        domain,
+    ];
+    args.extend_from_slice(extra);
+    let o = swarm(&args);
+    assert!(
+        o.status.success(),
+        "swarm {args:?} failed: {}\n{}",
+        o.status,
+        String::from_utf8_lossy(&o.stderr)
+    );
+    summary(out)
+}
+
+#[test]
+fn paper_scenario_as_processes_matches_the_lockstep_run() {
+    let _g = serial();
+    let tmp = tempfile::tempdir().unwrap();
+    let d = domain("paper");
+    let reference = sim(&scenario("paper"), &tmp.path().join("sim"), &["--no-plots"]);
+    let s = up_ok(&scenario("paper"), &tmp.path().join("up"), &d, &["--speed", "10"]);
+    assert_eq!(s["mode"], "up");
+
+    let ep_sim = &episodes(robot(&reference, 2))[0];
+    let eps = episodes(robot(&s, 2));
+    assert_eq!(eps.len(), 1, "robot 2 episodes: {eps:?}");
+    let on = f(&eps[0]["on"]);
+    assert!((on - f(&ep_sim["on"])).abs() <= 0.03 + 1e-9, "on {on} vs sim {}", ep_sim["on"]);
+    let dur = f(&eps[0]["off"]) - f(&eps[0]["applied_at"]);
+    let dur_sim = f(&ep_sim["off"]) - f(&ep_sim["applied_at"]);
+    assert!((dur - dur_sim).abs() <= 0.05 + 1e-9, "human task {dur} s vs sim {dur_sim} s");
+    for id in [1, 3] {
+        assert!(episodes(robot(&s, id)).is_empty(), "robot {id} triggered");
+    }
+    assert!(!robot(&s, 2)["goal_reached_at"].is_null());
+
+    let pids: BTreeSet<u64> = s["processes"].as_array().unwrap().iter().map(|p| p["pid"].as_u64().unwrap()).collect();
+    assert!(pids.len() >= 5, "distinct processes: {pids:?}");
+    for p in s["processes"].as_array().unwrap() {
+        assert_eq!(p["unexpected"], false, "{p}");
+        assert!(!pid_alive(p["pid"].as_u64().unwrap() as u32), "{p} still runs");
+    }
+    let m = &s["messages"];
+    assert_eq!(m["sent"], 9000);
+    assert_eq!(f(&m["received"]) + f(&m["gaps"]), 9000.0);
+    assert!(f(&s["latency"]["agent_to_station"]["samples"]) > 8000.0);
+    assert!(f(&s["latency"]["command"]["samples"]) >= 1.0);
+    let logs = tmp.path().join("up/logs");
+    for name in ["station.log", "operator.log", "agent-1.log", "agent-2.log", "agent-3.log"] {
+        assert!(logs.join(name).exists(), "{name} missing");
+    }
+    assert!(tmp.path().join("up/decision_info.png").exists());
+    assert_clean(&d);
+}
+
+#[test]
+fn a_killed_agent_is_reported_lost_and_nothing_is_left_behind() {
+    let _g = serial();
+    let tmp = tempfile::tempdir().unwrap();
+    let d = domain("kill");
+    let out = tmp.path().join("run");
+    let paper = scenario("paper");
+    let mut up = Up::start(&[
+        paper.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+        "--domain",
+        &d,
+        "--speed",
+        "5",
+        "--no-plots",
+    ]);
+    let line = up.wait_for("started agent (robot 3", Duration::from_secs(30));
+    let pid = pid_in(&line);
+    up.wait_for("t = ", Duration::from_secs(30));
+    std::thread::sleep(Duration::from_millis(500));
+    let killed_at = Instant::now();
+    Command::new("kill").args(["-9", &pid.to_string()]).status().unwrap();
+    let (code, stderr) = up.finish(Duration::from_secs(60));
+    assert_eq!(code, Some(0), "{stderr}");
+    assert!(
+        stderr.contains(&format!("agent (robot 3, pid {pid}) died unexpectedly: signal 9")),
+        "swarm up did not report the dead agent: {stderr}"
+    );
+    let _ = killed_at;
+    let events = fs::read_to_string(out.join("events.csv")).unwrap();
+    let lost: Vec<&str> = events.lines().filter(|l| l.contains(",3,robot_lost,")).collect();
+    assert_eq!(lost.len(), 1, "robot 3 lost events: {lost:?}");
+    // Reported within 1 s of wall time: at speed 5 that is 5 s of sim time after its last sample.
+    let t_lost: f64 = lost[0].split(',').next().unwrap().parse().unwrap();
+    let traj = fs::read_to_string(out.join("trajectory.csv")).unwrap();
+    let last_t = traj
+        .lines()
+        .skip(1)
+        .filter(|l| l.split(',').nth(1) == Some("3"))
+        .map(|l| l.split(',').next().unwrap().parse::<f64>().unwrap())
+        .fold(0.0, f64::max);
+    assert!(t_lost - last_t <= 5.0, "lost at {t_lost}, last sample {last_t}");
+    assert!(t_lost > last_t, "lost before its last sample?");
+    let s = summary(&out);
+    let entry = s["processes"].as_array().unwrap().iter().find(|p| p["robot"] == 3).unwrap().clone();
+    assert_eq!(entry["unexpected"], true);
+    assert!(!pid_alive(pid));
+    for p in s["processes"].as_array().unwrap() {
+        assert!(!pid_alive(p["pid"].as_u64().unwrap() as u32));
+    }
+    assert_clean(&d);
+}
+
+#[test]
+fn a_lost_command_is_resent_and_applied_once() {
+    let _g = serial();
+    let tmp = tempfile::tempdir().unwrap();
+    let d = domain("resend");
+    let out = tmp.path().join("run");
+    let s = up_ok(
+        &scenario("paper"),
+        &out,
+        &d,
+        &["--speed", "10", "--no-plots", "--agent-arg", "2:--drop-first-commands=1"],
+    );
+    let agent2 = s["agents"].as_array().unwrap().iter().find(|a| a["robot"] == 2).unwrap();
+    assert_eq!(agent2["commands_dropped"], 1);
+    assert_eq!(agent2["commands_applied"], 1, "applied once: {agent2}");
+    let eps = episodes(robot(&s, 2));
+    assert_eq!(eps.len(), 1);
+    assert_eq!(eps[0]["outcome"], "completed");
+    let events = fs::read_to_string(out.join("events.csv")).unwrap();
+    assert_eq!(events.lines().filter(|l| l.contains(",2,command_applied,")).count(), 1, "{events}");
+    let log = fs::read_to_string(out.join("logs/operator.log")).unwrap();
+    assert!(log.contains("re-sent"), "the operator never re-sent: {log}");
+    assert_clean(&d);
+}
+
+#[test]
+fn a_human_task_that_times_out_fails_and_is_raised_again() {
+    let _g = serial();
+    let tmp = tempfile::tempdir().unwrap();
+    let d = domain("timeout");
+    let text = fs::read_to_string(scenario("paper")).unwrap().replace(
+        "waypoint = [14.0, 9.0]\neps = 0.075",
+        "waypoint = [29.0, 19.0]\ngain = 0.05\neps = 0.075\ntimeout = 2.0",
+    );
+    let path = tmp.path().join("timeout.toml");
+    fs::write(&path, text).unwrap();
+    let s = up_ok(&path, &tmp.path().join("run"), &d, &["--speed", "10", "--no-plots"]);
+    let eps = episodes(robot(&s, 2));
+    assert!(eps.len() >= 2, "episodes: {eps:?}");
+    assert_eq!(eps[0]["outcome"], "failed");
+    let (off0, on1) = (f(&eps[0]["off"]), f(&eps[1]["on"]));
+    assert!((off0 - f(&eps[0]["applied_at"]) - 2.0).abs() < 0.05, "timeout after 2 s: {:?}", eps[0]);
+    assert!(on1 >= off0 && on1 - off0 < 0.05, "raised again at once: {on1} after {off0}");
+    assert_clean(&d);
+}
+
+#[test]
+fn two_domains_run_side_by_side_and_one_domain_only_once() {
+    let _g = serial();
+    let tmp = tempfile::tempdir().unwrap();
+    let (a, b) = (domain("a"), domain("b"));
+    let paper = scenario("paper");
+    let (out_a, out_b) = (tmp.path().join("a"), tmp.path().join("b"));
+    let args = |out: &Path, d: &str| {
+        vec![
+            paper.to_str().unwrap().to_string(),
+            "--out".into(),
+            out.to_str().unwrap().to_string(),
+            "--domain".into(),
+            d.to_string(),
+            "--speed".into(),
+            "10".into(),
+            "--no-plots".into(),
+        ]
+    };
+    let first: Vec<String> = args(&out_a, &a);
+    let mut up_a = Up::start(&first.iter().map(String::as_str).collect::<Vec<_>>());
+    up_a.wait_for("started agent (robot 3", Duration::from_secs(30));
+    // The same domain again is refused, and does not disturb the first.
+    let clash = swarm(&["up", paper.to_str().unwrap(), "--out", tmp.path().join("c").to_str().unwrap(), "--domain", &a]);
+    assert_eq!(clash.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&clash.stderr).contains("in use"), "{}", String::from_utf8_lossy(&clash.stderr));
+    let second: Vec<String> = args(&out_b, &b);
+    let up_b = Up::start(&second.iter().map(String::as_str).collect::<Vec<_>>());
+    let (code_a, err_a) = up_a.finish(Duration::from_secs(90));
+    let (code_b, err_b) = up_b.finish(Duration::from_secs(90));
+    assert_eq!(code_a, Some(0), "{err_a}");
+    assert_eq!(code_b, Some(0), "{err_b}");
+    for out in [&out_a, &out_b] {
+        let s = summary(out);
+        // Each station saw exactly its own three robots' samples.
+        assert_eq!(s["messages"]["sent"], 9000);
+        assert!(f(&s["messages"]["received"]) <= 9000.0);
+        assert_eq!(episodes(robot(&s, 2)).len(), 1);
+    }
+    assert_clean(&a);
+    assert_clean(&b);
+}
+
+#[test]
+fn ctrl_c_stops_everything_and_leaves_only_the_partial_run() {
+    let _g = serial();
+    let tmp = tempfile::tempdir().unwrap();
+    let d = domain("int");
+    let out = tmp.path().join("run");
+    let paper = scenario("paper");
+    let mut up = Up::start(&[paper.to_str().unwrap(), "--out", out.to_str().unwrap(), "--domain", &d, "--no-plots"]);
+    let mut pids = Vec::new();
+    for role in ["started station", "started operator", "started agent (robot 1", "started agent (robot 2", "started agent (robot 3"] {
+        pids.push(pid_in(&up.wait_for(role, Duration::from_secs(30))));
+    }
+    up.wait_for("t = ", Duration::from_secs(30));
+    Command::new("kill").args(["-INT", &up.child.id().to_string()]).status().unwrap();
+    let (code, stderr) = up.finish(Duration::from_secs(30));
+    assert_eq!(code, Some(130), "{stderr}");
+    for pid in pids {
+        assert!(!pid_alive(pid), "process {pid} survived Ctrl-C");
+    }
+    assert!(!out.exists(), "an interrupted run must not look complete");
+    assert!(tmp.path().join("run.partial/trajectory.csv").exists());
+    assert_clean(&d);
+}
+
+#[test]
+fn bad_deployments_are_refused_before_anything_starts() {
+    let _g = serial();
+    let tmp = tempfile::tempdir().unwrap();
+    let paper = scenario("paper");
+    let o = swarm(&["agent", paper.to_str().unwrap(), "--robot", "9", "--domain", &domain("bad")]);
+    assert_eq!(o.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(err.contains("--robot 9") && err.contains("1..=3"), "{err}");
+    let broken = tmp.path().join("broken.toml");
+    fs::write(&broken, fs::read_to_string(&paper).unwrap().replace("dt = 0.01", "dt = -0.01")).unwrap();
+    let out = tmp.path().join("run");
+    let o = swarm(&["up", broken.to_str().unwrap(), "--out", out.to_str().unwrap(), "--domain", &domain("bad")]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("broken.toml: dt"));
+    assert!(!out.exists() && !tmp.path().join("run.partial").exists());
+    let o = swarm(&["up", paper.to_str().unwrap(), "--out", out.to_str().unwrap(), "--domain", "no/slash"]);
+    assert_eq!(o.status.code(), Some(2), "{}", String::from_utf8_lossy(&o.stderr));
+}
+
+/// A generated scenario: `n` robots in lanes 0.4 m apart, no obstacles.
+fn swarm_scenario(n: usize, horizon: f64, inter_robot: bool) -> String {
+    let mut s = format!(
+        "name = \"swarm{n}\"\ndt = 0.01\nhorizon = {horizon}\narena = {{ min = [0.0, 0.0], max = [40.0, 40.0] }}\n\
+         [control]\nsafety_distance = 1.5\nlambda_move = 1.0\nv_max = 1.0\nlambda_avoid = 2.0\nlambda_human = 1.0\n\
+         kappa = 2.0\ngoal_tolerance = 0.05\nsensor_range = 4.0\n"
+    );
+    if inter_robot {
+        s.push_str("[inter_robot]\nsafety_distance = 0.3\ngain = 2.0\n");
+    }
+    for i in 0..n {
+        let y = 0.5 + 0.4 * i as f64;
+        s.push_str(&format!("[[robots]]\nstart = [1.0, {y}]\ngoal = [39.0, {y}]\n"));
+    }
+    s.push_str("[hddm]\ndrift = 1.0\nsigma = 1.2\nc1 = 1.0\nc2 = 60.0\np0 = 0.1\n[baseline]\nspeed_below = 0.05\ndwell = 0.5\n");
+    s
+}
+
+#[test]
+fn sixty_four_agents_every_sample_accounted_for() {
+    let _g = serial();
+    let tmp = tempfile::tempdir().unwrap();
+    let d = domain("s64");
+    let path = tmp.path().join("swarm64.toml");
+    fs::write(&path, swarm_scenario(64, 10.0, false)).unwrap();
+    let s = up_ok(&path, &tmp.path().join("run"), &d, &["--no-plots"]);
+    let m = &s["messages"];
+    let (sent, received, gaps) = (f(&m["sent"]), f(&m["received"]), f(&m["gaps"]));
+    assert_eq!(sent, 64.0 * 1000.0, "every agent published every step");
+    assert_eq!(received + gaps, sent, "received + gaps = sent");
+    assert!(gaps <= 0.001 * sent, "lost {gaps} of {sent}");
+    let cpu = f(&s["station_cpu_seconds"]);
+    assert!(cpu > 0.0, "station CPU time reported: {cpu}");
+    assert_eq!(s["processes"].as_array().unwrap().len(), 66);
+    eprintln!("64 agents: received {received}, gaps {gaps}, station CPU {cpu:.2} s, overruns {}", s["overruns"]);
+    assert_clean(&d);
+}
+
+#[test]
+fn topic_tools_inspect_a_running_deployment() {
+    let _g = serial();
+    let tmp = tempfile::tempdir().unwrap();
+    let d = domain("tools");
+    let paper = scenario("paper");
+    let out = tmp.path().join("run");
+    let mut up = Up::start(&[paper.to_str().unwrap(), "--out", out.to_str().unwrap(), "--domain", &d, "--speed", "2", "--no-plots"]);
+    up.wait_for("t = ", Duration::from_secs(30));
+
+    let o = swarm(&["topic", "list", "--domain", &d]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let list = String::from_utf8_lossy(&o.stdout).to_string();
+    for t in ["swarm/paper/robot/1/state", "swarm/paper/robot/3/command", "swarm/paper/station/request"] {
+        assert!(list.lines().any(|l| l == t), "`{t}` not listed: {list}");
+    }
+
+    let o = swarm(&["topic", "echo", "swarm/paper/robot/2/state", "--domain", &d, "--count", "5", "--duration", "10"]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let lines: Vec<Value> = String::from_utf8_lossy(&o.stdout)
+        .lines()
+        .map(|l| serde_json::from_str(l).expect("one JSON message per line"))
+        .collect();
+    assert_eq!(lines.len(), 5);
+    assert!(lines.iter().all(|m| m["header"]["robot"] == 2));
+
+    let o = swarm(&["topic", "hz", "swarm/paper/robot/1/state", "--domain", &d, "--duration", "2.5"]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let text = String::from_utf8_lossy(&o.stdout).to_string();
+    let rate: f64 = text
+        .lines()
+        .last()
+        .and_then(|l| l.split(": ").nth(1))
+        .and_then(|r| r.split(' ').next())
+        .and_then(|r| r.parse().ok())
+        .unwrap_or_else(|| panic!("no rate in {text}"));
+    // 100 Hz at speed 2: 200 Hz, with generous bounds for a loaded VM.
+    assert!((100.0..=300.0).contains(&rate), "rate {rate} Hz");
+
+    let o = swarm(&["topic", "echo", "swarm/paper/robot/9/state", "--domain", &d, "--count", "1"]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("is the deployment running?"));
+
+    let (code, stderr) = up.finish(Duration::from_secs(60));
+    assert_eq!(code, Some(0), "{stderr}");
+    let o = swarm(&["clean", "--domain", &d]);
+    assert!(o.status.success());
+    assert_clean(&d);
+}
+
+#[test]
+fn a_person_answers_at_the_console() {
+    let _g = serial();
+    let tmp = tempfile::tempdir().unwrap();
+    let d = domain("console");
+    let paper = scenario("paper");
+    let out = tmp.path().join("run");
+    let mut child = Command::new(swarm_bin())
+        .args(["up", paper.to_str().unwrap(), "--out", out.to_str().unwrap(), "--domain", &d, "--speed", "5", "--no-plots", "--interactive"])
+        .stdin(Stdio::piped())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap();
+    let mut stdin = child.stdin.take().unwrap();
+    let stdout = BufReader::new(child.stdout.take().unwrap());
+    let (tx, rx) = std::sync::mpsc::channel();
+    std::thread::spawn(move || {
+        for l in stdout.lines().map_while(Result::ok) {
+            let _ = tx.send(l);
+        }
+    });
+    let mut seen = Vec::new();
+    let mut expect = |needle: &str| {
+        let until = Instant::now() + Duration::from_secs(40);
+        while Instant::now() < until {
+            if let Ok(l) = rx.recv_timeout(Duration::from_millis(100)) {
+                seen.push(l.clone());
+                if l.contains(needle) {
+                    return l;
+                }
+            }
+        }
+        panic!("console never printed `{needle}`: {seen:#?}");
+    };
+    use std::io::Write as _;
+    let request = expect("REQUEST robot 2");
+    assert!(request.contains("threshold 3.002") && request.contains("position ("), "{request}");
+    writeln!(stdin, "intervene 13 8").unwrap();
+    expect("not a waypoint");
+    writeln!(stdin, "accept").unwrap();
+    expect("robot 2 applied command");
+    drop(stdin);
+    let until = Instant::now() + Duration::from_secs(60);
+    let status = loop {
+        if let Some(s) = child.try_wait().unwrap() {
+            break s;
+        }
+        assert!(Instant::now() < until, "swarm up --interactive did not finish");
+        std::thread::sleep(Duration::from_millis(100));
+    };
+    assert!(status.success());
+    let s = summary(&out);
+    let eps = episodes(robot(&s, 2));
+    assert_eq!(eps.len(), 1);
+    assert_eq!(eps[0]["outcome"], "completed");
+    assert!(!robot(&s, 2)["goal_reached_at"].is_null());
+    assert_clean(&d);
+}
+
+#[test]
+fn an_agent_alone_keeps_controlling_itself() {
+    // No station, no operator: the robot still runs its whole horizon.
+    let _g = serial();
+    let tmp = tempfile::tempdir().unwrap();
+    let d = domain("alone");
+    let stats = tmp.path().join("agent-1.json");
+    let o = swarm(&[
+        "agent",
+        scenario("paper").to_str().unwrap(),
+        "--robot",
+        "1",
+        "--domain",
+        &d,
+        "--speed",
+        "20",
+        "--stats",
+        stats.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let v: Value = serde_json::from_str(&fs::read_to_string(&stats).unwrap()).unwrap();
+    assert_eq!(v["published"], 3000);
+    assert!(f(&v["goal_reached_at"]) > 17.0, "{v}");
+    let o = swarm(&["clean", "--domain", &d]);
+    assert!(o.status.success());
+    assert_clean(&d);
+}
+
+#[test]
+fn a_stalled_agent_is_reported_lost_then_back() {
+    let _g = serial();
+    let tmp = tempfile::tempdir().unwrap();
+    let d = domain("stall");
+    let out = tmp.path().join("run");
+    let paper = scenario("paper");
+    let mut up = Up::start(&[paper.to_str().unwrap(), "--out", out.to_str().unwrap(), "--domain", &d, "--speed", "5", "--no-plots"]);
+    let pid = pid_in(&up.wait_for("started agent (robot 1", Duration::from_secs(30)));
+    up.wait_for("t = ", Duration::from_secs(30));
+    Command::new("kill").args(["-STOP", &pid.to_string()]).status().unwrap();
+    std::thread::sleep(Duration::from_millis(1500));
+    Command::new("kill").args(["-CONT", &pid.to_string()]).status().unwrap();
+    let (code, stderr) = up.finish(Duration::from_secs(60));
+    assert_eq!(code, Some(0), "{stderr}");
+    let events = fs::read_to_string(out.join("events.csv")).unwrap();
+    let kinds: Vec<&str> = events
+        .lines()
+        .filter(|l| l.split(',').nth(1) == Some("1"))
+        .filter_map(|l| l.split(',').nth(2))
+        .filter(|k| k.starts_with("robot_"))
+        .collect();
+    assert_eq!(kinds, ["robot_lost", "robot_back"], "{events}");
+    let s = summary(&out);
+    // The late agent caught up: it still published every step.
+    assert_eq!(s["agents"][0]["published"], 3000);
+    assert!(f(&s["agents"][0]["overruns"]) >= 1.0);
+    assert_clean(&d);
+}

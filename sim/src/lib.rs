@@ -1,0 +1,9 @@
+//! The lockstep simulator and what every run leaves behind: the per-step
+//! record, run folders, `summary.json` and the plots.
+
+pub mod lockstep;
+pub mod observe;
+pub mod plots;
+pub mod run_folder;
+pub mod summary;
+pub mod trace;

@@ -1,0 +1,180 @@
+//! What the station side of a run records from the robots' state samples:
+//! the trace rows, the episode events, and per-robot statistics (closest
+//! approaches, goal time). One [`RunObserver`] serves the lockstep simulator
+//! and the `swarm station` process, so both write the same outputs from the
+//! same samples.
+
+use nalgebra::Vector2;
+use swarm_runtime::msg::{HumanTaskStatus, InterventionRequest, RequestAction, RobotState};
+use swarm_runtime::scenario::{Scenario, distance};
+use swarm_station::episode::EpisodeEvent;
+use swarm_station::{Dropped, Station};
+
+use crate::lockstep::{CommandCounts, EventRow, RobotResult, SimOutcome};
+use crate::trace::TraceRow;
+
+#[derive(Debug, Clone, Copy)]
+struct RobotTrack {
+    min_obstacle: f64,
+    min_obstacle_autonomous: f64,
+    min_robot_autonomous: f64,
+    goal_reached_at: Option<f64>,
+    position: Option<[f64; 2]>,
+}
+
+/// The station plus the bookkeeping of a run's outputs.
+#[derive(Debug)]
+pub struct RunObserver {
+    station: Station,
+    obstacles: Vec<[f64; 2]>,
+    robots: Vec<RobotTrack>,
+}
+
+impl RunObserver {
+    /// Observes `scenario` through `station`.
+    pub fn new(scenario: &Scenario, station: Station) -> Self {
+        Self {
+            station,
+            obstacles: scenario.obstacles.iter().map(|o| o.position).collect(),
+            robots: vec![
+                RobotTrack {
+                    min_obstacle: f64::INFINITY,
+                    min_obstacle_autonomous: f64::INFINITY,
+                    min_robot_autonomous: f64::INFINITY,
+                    goal_reached_at: None,
+                    position: None,
+                };
+                scenario.robot_count()
+            ],
+        }
+    }
+
+    /// The station.
+    pub fn station(&self) -> &Station {
+        &self.station
+    }
+
+    /// Feeds one state sample: appends its trace row and events, and the
+    /// requests to forward to the operator. A dropped sample changes nothing
+    /// but the station's counters.
+    pub fn observe(
+        &mut self,
+        state: &RobotState,
+        rows: &mut Vec<TraceRow>,
+        events: &mut Vec<EventRow>,
+        requests: &mut Vec<InterventionRequest>,
+    ) -> Result<(), Dropped> {
+        let threshold = self.station.threshold().threshold;
+        let ingested = self.station.ingest(state)?;
+        let (id, t) = (state.header.robot, state.header.t);
+        let i = id as usize - 1;
+        let human = state.human == HumanTaskStatus::Running;
+        rows.push(TraceRow {
+            t,
+            robot: id,
+            x: state.position[0],
+            y: state.position[1],
+            vx: state.velocity[0],
+            vy: state.velocity[1],
+            decision_info: ingested.decision_info,
+            threshold,
+            human,
+        });
+        for ev in ingested.events {
+            events.push(episode_event(id, t, ev));
+        }
+        for req in ingested.requests {
+            requests.push(*req);
+            if req.action == RequestAction::Withdraw {
+                events.push(EventRow {
+                    t,
+                    robot: id,
+                    kind: "request_withdrawn",
+                    detail: format!("episode {}", req.episode),
+                });
+            }
+        }
+
+        let d_obstacle = self
+            .obstacles
+            .iter()
+            .map(|o| distance(state.position, *o))
+            .fold(f64::INFINITY, f64::min);
+        let d_robot = self
+            .robots
+            .iter()
+            .enumerate()
+            .filter(|&(j, _)| j != i)
+            .filter_map(|(_, r)| r.position)
+            .map(|p| (Vector2::from(p) - Vector2::from(state.position)).norm())
+            .fold(f64::INFINITY, f64::min);
+        let track = &mut self.robots[i];
+        track.position = Some(state.position);
+        track.min_obstacle = track.min_obstacle.min(d_obstacle);
+        if !human {
+            track.min_obstacle_autonomous = track.min_obstacle_autonomous.min(d_obstacle);
+            track.min_robot_autonomous = track.min_robot_autonomous.min(d_robot);
+        }
+        if state.goal_reached && track.goal_reached_at.is_none() {
+            track.goal_reached_at = Some(t);
+            events.push(EventRow {
+                t,
+                robot: id,
+                kind: "goal_reached",
+                detail: String::new(),
+            });
+        }
+        Ok(())
+    }
+
+    /// The run's results so far; `sent` states were published by robots.
+    pub fn outcome(&self, sent: u64, commands: CommandCounts) -> SimOutcome {
+        let robots = self
+            .station
+            .monitors()
+            .iter()
+            .zip(&self.robots)
+            .map(|(m, r)| RobotResult {
+                id: m.id(),
+                episodes: m.episodes().episodes().to_vec(),
+                goal_reached_at: r.goal_reached_at,
+                min_obstacle_distance: r.min_obstacle,
+                min_obstacle_distance_autonomous: r.min_obstacle_autonomous,
+                min_robot_distance_autonomous: r.min_robot_autonomous,
+                max_decision_info: m.max_decision_info(),
+                hddm_firings: m.hddm_firings().to_vec(),
+                baseline_firings: m.baseline_firings().to_vec(),
+            })
+            .collect();
+        SimOutcome {
+            threshold: *self.station.threshold(),
+            robots,
+            sent,
+            received: self.station.counts(),
+            commands,
+        }
+    }
+}
+
+fn episode_event(robot: u32, t: f64, ev: &EpisodeEvent) -> EventRow {
+    let (kind, detail) = match ev {
+        EpisodeEvent::Opened(e) => (
+            "request",
+            format!("episode {}: decision information {:.4} m", e.number, e.decision_info),
+        ),
+        EpisodeEvent::Applied(e) => (
+            "human_task_started",
+            format!("episode {} command {}", e.number, e.command_id.unwrap_or(0)),
+        ),
+        EpisodeEvent::Closed(e) => (
+            "episode_closed",
+            format!("episode {}: {:?}", e.number, e.outcome).to_lowercase(),
+        ),
+    };
+    EventRow {
+        t,
+        robot,
+        kind,
+        detail,
+    }
+}

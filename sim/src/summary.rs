@@ -1,0 +1,213 @@
+//! `summary.json`: the machine-readable result of a run (schema version 1).
+//!
+//! Times are sim seconds, distances metres, robot ids 1-based. A field that
+//! has no value (a goal never reached, an episode still open) is `null`,
+//! never a sentinel number.
+
+use serde::Serialize;
+use swarm_runtime::Scenario;
+use swarm_station::episode::EpisodeOutcome;
+use swarm_station::threshold::ThresholdSolution;
+
+use crate::lockstep::{CommandCounts, SimConfig, SimOutcome};
+
+/// Schema version of `summary.json`.
+pub const SCHEMA_VERSION: u32 = 1;
+
+/// The whole summary.
+#[derive(Debug, Clone, Serialize)]
+pub struct Summary {
+    /// Schema version.
+    pub schema_version: u32,
+    /// Scenario name.
+    pub scenario: String,
+    /// `sim` (lockstep) or `up` (multi-process).
+    pub mode: &'static str,
+    /// Run seed.
+    pub seed: u64,
+    /// Control period (s).
+    pub dt: f64,
+    /// Horizon (s).
+    pub horizon: f64,
+    /// Trigger that drove the episodes.
+    pub trigger: &'static str,
+    /// The HDDM threshold design.
+    pub hddm: ThresholdSolution,
+    /// Per robot.
+    pub robots: Vec<RobotSummary>,
+    /// Robot state messages.
+    pub messages: Messages,
+    /// Operator commands.
+    pub commands: CommandCounts,
+    /// Latency from the messages' send stamps (multi-process runs only).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub latency: Option<Latency>,
+    /// CPU time of the station process (s; multi-process runs only).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub station_cpu_seconds: Option<f64>,
+    /// Peak resident set size of the station process (KiB; multi-process runs only).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub station_peak_rss_kb: Option<u64>,
+}
+
+/// One-way latencies of a multi-process run, from send stamps on one clock.
+#[derive(Debug, Clone, Default, Serialize)]
+pub struct Latency {
+    /// Robot state publish to station receipt.
+    pub agent_to_station: LatencySummary,
+    /// Robot state publish to another robot's receipt.
+    pub agent_to_agent: LatencySummary,
+    /// Operator command publish to robot receipt.
+    pub command: LatencySummary,
+}
+
+/// Percentiles of one latency histogram (µs).
+#[derive(Debug, Clone, Copy, Default, Serialize, PartialEq)]
+pub struct LatencySummary {
+    /// Number of samples.
+    pub samples: u64,
+    /// Median (µs).
+    pub p50_us: u64,
+    /// 99th percentile (µs).
+    pub p99_us: u64,
+    /// Largest (µs).
+    pub max_us: u64,
+}
+
+impl LatencySummary {
+    /// The summary of histogram `h` (recorded in µs).
+    pub fn of(h: &hdrhistogram::Histogram<u64>) -> Self {
+        if h.is_empty() {
+            return Self::default();
+        }
+        Self {
+            samples: h.len(),
+            p50_us: h.value_at_quantile(0.5),
+            p99_us: h.value_at_quantile(0.99),
+            max_us: h.max(),
+        }
+    }
+}
+
+/// One robot's results.
+#[derive(Debug, Clone, Serialize)]
+pub struct RobotSummary {
+    /// Robot id, 1-based.
+    pub id: u32,
+    /// The HDDM threshold (m), whatever the trigger.
+    pub threshold: f64,
+    /// Intervention episodes.
+    pub episodes: Vec<EpisodeSummary>,
+    /// When the goal was first within tolerance.
+    pub goal_reached_at: Option<f64>,
+    /// Closest approach to an obstacle centre (m); null without obstacles.
+    pub min_obstacle_distance: Option<f64>,
+    /// Same, outside human tasks (m).
+    pub min_obstacle_distance_autonomous: Option<f64>,
+    /// Closest approach to another robot outside human tasks (m); null with one robot.
+    pub min_robot_distance_autonomous: Option<f64>,
+    /// Largest decision information (m).
+    pub max_decision_info: f64,
+    /// When each rule started firing, whichever drove the episodes.
+    pub trigger_times: TriggerTimes,
+}
+
+/// One episode.
+#[derive(Debug, Clone, Serialize)]
+pub struct EpisodeSummary {
+    /// Request raised (s).
+    pub on: f64,
+    /// Human task started (s).
+    pub applied_at: Option<f64>,
+    /// Request to human task, `applied_at - on` (s): the command's latency in sim time.
+    pub command_latency: Option<f64>,
+    /// Episode closed (s).
+    pub off: Option<f64>,
+    /// How it ended.
+    pub outcome: EpisodeOutcome,
+    /// Decision information at the crossing (m).
+    pub decision_info: f64,
+}
+
+/// Firing times of each rule.
+#[derive(Debug, Clone, Serialize)]
+pub struct TriggerTimes {
+    /// HDDM threshold crossings.
+    pub hddm: Vec<f64>,
+    /// Baseline firings.
+    pub baseline: Vec<f64>,
+}
+
+/// Message counters of robot states.
+#[derive(Debug, Clone, Copy, Serialize)]
+pub struct Messages {
+    /// Published by robots.
+    pub sent: u64,
+    /// Accepted by the station.
+    pub received: u64,
+    /// Never seen by the station (sequence gaps).
+    pub gaps: u64,
+    /// Dropped as stale, malformed or for an unknown robot.
+    pub dropped: u64,
+}
+
+/// `None` for the infinite distance of "never near anything".
+fn finite(x: f64) -> Option<f64> {
+    x.is_finite().then_some(x)
+}
+
+impl Summary {
+    /// The summary of a run in `mode` (`sim` or `up`).
+    pub fn new(scenario: &Scenario, mode: &'static str, config: SimConfig, outcome: &SimOutcome) -> Self {
+        let r = outcome.received;
+        Self {
+            schema_version: SCHEMA_VERSION,
+            scenario: scenario.name.clone(),
+            mode,
+            seed: config.seed,
+            dt: scenario.dt,
+            horizon: scenario.horizon,
+            trigger: config.trigger.name(),
+            hddm: outcome.threshold,
+            robots: outcome
+                .robots
+                .iter()
+                .map(|rr| RobotSummary {
+                    id: rr.id,
+                    threshold: outcome.threshold.threshold,
+                    episodes: rr
+                        .episodes
+                        .iter()
+                        .map(|e| EpisodeSummary {
+                            on: e.on,
+                            applied_at: e.applied_at,
+                            command_latency: e.applied_at.map(|a| a - e.on),
+                            off: e.off,
+                            outcome: e.outcome,
+                            decision_info: e.decision_info,
+                        })
+                        .collect(),
+                    goal_reached_at: rr.goal_reached_at,
+                    min_obstacle_distance: finite(rr.min_obstacle_distance),
+                    min_obstacle_distance_autonomous: finite(rr.min_obstacle_distance_autonomous),
+                    min_robot_distance_autonomous: finite(rr.min_robot_distance_autonomous),
+                    max_decision_info: rr.max_decision_info,
+                    trigger_times: TriggerTimes {
+                        hddm: rr.hddm_firings.clone(),
+                        baseline: rr.baseline_firings.clone(),
+                    },
+                })
+                .collect(),
+            messages: Messages {
+                sent: outcome.sent,
+                received: r.received,
+                gaps: r.gaps,
+                dropped: r.stale + r.malformed + r.unknown_robot,
+            },
+            commands: outcome.commands,
+            latency: None,
+            station_cpu_seconds: None,
+            station_peak_rss_kb: None,
+        }
+    }
+}
