@@ -16,10 +16,7 @@ pub struct TrackingController {
 impl TrackingController {
     /// A controller with gain `kappa` whose reference starts at `start`.
     pub fn new(kappa: f64, start: Vector2<f64>) -> Self {
-        Self {
-            kappa,
-            desired_position: start,
-        }
+        Self { kappa, desired_position: start }
     }
 
     /// The command for desired velocity `v_d` at measured position `p`;

@@ -26,27 +26,18 @@ pub struct TaskOutput {
 impl TaskOutput {
     /// A task that is not active: no velocity, everything passes through.
     pub fn inactive() -> Self {
-        Self {
-            velocity: Vector2::zeros(),
-            null_space: Matrix2::identity(),
-        }
+        Self { velocity: Vector2::zeros(), null_space: Matrix2::identity() }
     }
 
     /// A task with full-rank `J` (`N = 0`): nothing below it passes.
     pub fn full_rank(velocity: Vector2<f64>) -> Self {
-        Self {
-            velocity,
-            null_space: Matrix2::zeros(),
-        }
+        Self { velocity, null_space: Matrix2::zeros() }
     }
 }
 
 /// Fuses task outputs ordered highest priority first (eq. 5).
 pub fn fuse(tasks: &[TaskOutput]) -> Vector2<f64> {
-    tasks
-        .iter()
-        .rev()
-        .fold(Vector2::zeros(), |below, task| task.velocity + task.null_space * below)
+    tasks.iter().rev().fold(Vector2::zeros(), |below, task| task.velocity + task.null_space * below)
 }
 
 /// Rows of a distance task: unit directions `r_i` away from each point and
@@ -60,11 +51,7 @@ pub struct DistanceRows {
 
 impl Default for DistanceRows {
     fn default() -> Self {
-        Self {
-            jtj: Matrix2::zeros(),
-            jte: Vector2::zeros(),
-            rows: 0,
-        }
+        Self { jtj: Matrix2::zeros(), jte: Vector2::zeros(), rows: 0 }
     }
 }
 
@@ -91,10 +78,7 @@ impl DistanceRows {
     /// The task output: `v = J+ e`, `N = I - J+ J`.
     pub fn output(&self) -> TaskOutput {
         let (pinv, null_space) = pinv_sym2(&self.jtj);
-        TaskOutput {
-            velocity: pinv * self.jte,
-            null_space,
-        }
+        TaskOutput { velocity: pinv * self.jte, null_space }
     }
 }
 
@@ -122,11 +106,7 @@ fn pinv_sym2(m: &Matrix2<f64>) -> (Matrix2<f64>, Matrix2<f64>) {
     };
     let p1 = e1 * e1.transpose();
     let p2 = Matrix2::identity() - p1;
-    if l2 <= tol {
-        (p1 / l1, p2)
-    } else {
-        (p1 / l1 + p2 / l2, Matrix2::zeros())
-    }
+    if l2 <= tol { (p1 / l1, p2) } else { (p1 / l1 + p2 / l2, Matrix2::zeros()) }
 }
 
 #[cfg(test)]

@@ -80,11 +80,7 @@ mod tests {
     use super::*;
 
     fn config() -> WindConfig {
-        WindConfig {
-            mean: [0.2, -0.1],
-            gust_sigma: 0.3,
-            gust_tau: 0.5,
-        }
+        WindConfig { mean: [0.2, -0.1], gust_sigma: 0.3, gust_tau: 0.5 }
     }
 
     #[test]

@@ -75,10 +75,8 @@ const MAX_TASKS: usize = 4;
 impl Robot {
     /// Robot `id` (1-based) of `scenario`; `run_seed` seeds its wind.
     pub fn new(scenario: Arc<Scenario>, id: u32, run_seed: u64) -> Result<Self, UnknownRobot> {
-        let config = *scenario.robot(id).ok_or(UnknownRobot {
-            id,
-            count: scenario.robot_count(),
-        })?;
+        let config =
+            *scenario.robot(id).ok_or(UnknownRobot { id, count: scenario.robot_count() })?;
         let c = &scenario.control;
         let start = Vector2::from(config.start);
         let wind = scenario
@@ -105,14 +103,8 @@ impl Robot {
                 gain: ir.gain,
                 activation: c.activation,
             }),
-            obstacles: scenario
-                .obstacles
-                .iter()
-                .map(|o| Vector2::from(o.position))
-                .collect(),
-            sensor: ObstacleSensor {
-                range: c.sensor_range,
-            },
+            obstacles: scenario.obstacles.iter().map(|o| Vector2::from(o.position)).collect(),
+            sensor: ObstacleSensor { range: c.sensor_range },
             human: None,
             last_command: 0,
             status: HumanTaskStatus::Idle,
@@ -163,10 +155,16 @@ impl Robot {
                     return CommandOutcome::Rejected(format!("waypoint {problem}"));
                 }
                 if !(cmd.gain.is_finite() && cmd.gain > 0.0) {
-                    return CommandOutcome::Rejected(format!("gain {} must be finite and > 0", cmd.gain));
+                    return CommandOutcome::Rejected(format!(
+                        "gain {} must be finite and > 0",
+                        cmd.gain
+                    ));
                 }
                 if !(cmd.eps.is_finite() && cmd.eps > 0.0) {
-                    return CommandOutcome::Rejected(format!("eps {} must be finite and > 0", cmd.eps));
+                    return CommandOutcome::Rejected(format!(
+                        "eps {} must be finite and > 0",
+                        cmd.eps
+                    ));
                 }
                 if cmd.timeout.is_nan() {
                     return CommandOutcome::Rejected("timeout is not a number".into());
@@ -226,9 +224,9 @@ impl Robot {
                     self.sensor.sense(p, &self.obstacles),
                     heading,
                 ),
-                TaskKind::Robots => self
-                    .robot_avoidance
-                    .map_or_else(TaskOutput::inactive, |a| a.output(p, peers.iter().copied(), heading)),
+                TaskKind::Robots => self.robot_avoidance.map_or_else(TaskOutput::inactive, |a| {
+                    a.output(p, peers.iter().copied(), heading)
+                }),
                 TaskKind::Target => self.target.output(p),
             };
             n += 1;
@@ -238,12 +236,7 @@ impl Robot {
         let velocity = self.plant.step(u, self.dt);
 
         let state = RobotState {
-            header: Header {
-                robot: self.id,
-                seq: self.seq,
-                t,
-                sent_ns: 0,
-            },
+            header: Header { robot: self.id, seq: self.seq, t, sent_ns: 0 },
             position: p.into(),
             velocity: velocity.into(),
             human: self.status,
@@ -298,10 +291,7 @@ dwell = 0.5
 
     fn intervene(id: u64, waypoint: [f64; 2]) -> InterventionCommand {
         InterventionCommand {
-            header: Header {
-                robot: 1,
-                ..Header::default()
-            },
+            header: Header { robot: 1, ..Header::default() },
             command_id: id,
             episode: 1,
             action: CommandAction::Intervene,

@@ -27,11 +27,7 @@ impl MoveToTarget {
     pub fn velocity(&self, p: Vector2<f64>) -> Vector2<f64> {
         let v = (self.goal - p) * self.gain;
         let speed = v.norm();
-        if speed > self.v_max {
-            v * (self.v_max / speed)
-        } else {
-            v
-        }
+        if speed > self.v_max { v * (self.v_max / speed) } else { v }
     }
 
     /// Task output: full-rank `J = I`, so `N = 0`.
@@ -113,20 +109,12 @@ mod tests {
     use crate::nsbc::fuse;
 
     fn avoid() -> DistanceAvoidance {
-        DistanceAvoidance {
-            safety_distance: 1.5,
-            gain: 2.0,
-            activation: Activation::Stacked,
-        }
+        DistanceAvoidance { safety_distance: 1.5, gain: 2.0, activation: Activation::Stacked }
     }
 
     #[test]
     fn move_to_target_saturates() {
-        let t = MoveToTarget {
-            goal: Vector2::new(10.0, 0.0),
-            gain: 1.0,
-            v_max: 1.0,
-        };
+        let t = MoveToTarget { goal: Vector2::new(10.0, 0.0), gain: 1.0, v_max: 1.0 };
         assert!((t.velocity(Vector2::zeros()).norm() - 1.0).abs() < 1e-12);
         assert!((t.velocity(Vector2::new(9.5, 0.0)) - Vector2::new(0.5, 0.0)).norm() < 1e-12);
     }
@@ -139,11 +127,7 @@ mod tests {
         let obstacles = [Vector2::new(13.0, 10.5), Vector2::new(13.0, 8.0)];
         // Slightly inside D so both rows are active.
         let p_in = p + Vector2::new(0.01, 0.0);
-        let target = MoveToTarget {
-            goal: Vector2::new(24.0, 10.24),
-            gain: 1.0,
-            v_max: 1.0,
-        };
+        let target = MoveToTarget { goal: Vector2::new(24.0, 10.24), gain: 1.0, v_max: 1.0 };
         let a = avoid().output(p_in, obstacles, target.velocity(p_in));
         assert_eq!(a.null_space, nalgebra::Matrix2::zeros());
         let with_target = fuse(&[a, target.output(p_in)]);
@@ -153,16 +137,14 @@ mod tests {
 
     #[test]
     fn far_obstacles_are_inactive() {
-        let out = avoid().output(Vector2::zeros(), [Vector2::new(5.0, 0.0)], Vector2::new(1.0, 0.0));
+        let out =
+            avoid().output(Vector2::zeros(), [Vector2::new(5.0, 0.0)], Vector2::new(1.0, 0.0));
         assert_eq!(out, TaskOutput::inactive());
     }
 
     #[test]
     fn set_based_ignores_obstacles_behind() {
-        let set = DistanceAvoidance {
-            activation: Activation::SetBased,
-            ..avoid()
-        };
+        let set = DistanceAvoidance { activation: Activation::SetBased, ..avoid() };
         let p = Vector2::zeros();
         let behind = [Vector2::new(-1.0, 0.0)];
         let ahead = [Vector2::new(1.0, 0.0)];
@@ -174,11 +156,7 @@ mod tests {
 
     #[test]
     fn human_task_ends_within_eps() {
-        let h = HumanIntervention {
-            waypoint: Vector2::new(14.0, 9.0),
-            gain: 1.0,
-            eps: 0.075,
-        };
+        let h = HumanIntervention { waypoint: Vector2::new(14.0, 9.0), gain: 1.0, eps: 0.075 };
         assert!(!h.finished(Vector2::new(13.9, 9.0)));
         assert!(h.finished(Vector2::new(13.95, 9.0)));
         // Not speed-limited: 5 m away gives 5 m/s.

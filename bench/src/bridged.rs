@@ -71,8 +71,22 @@ pub fn bridge(args: &BridgeArgs) -> Result<(), BenchError> {
 fn run<P: BenchPayload>(args: &BridgeArgs) -> Result<(), BenchError> {
     let n = P::SIZE;
     let (side, origin, out, out_wake, inb, inb_wake) = match args.side {
-        BridgeSide::A => (Side::Initiator, "bridge-a", BenchTopic::Ping(n), BenchTopic::PingWake(n), BenchTopic::Pong(n), BenchTopic::PongWake(n)),
-        BridgeSide::B => (Side::Echoer, "bridge-b", BenchTopic::Pong(n), BenchTopic::PongWake(n), BenchTopic::Ping(n), BenchTopic::PingWake(n)),
+        BridgeSide::A => (
+            Side::Initiator,
+            "bridge-a",
+            BenchTopic::Ping(n),
+            BenchTopic::PingWake(n),
+            BenchTopic::Pong(n),
+            BenchTopic::PongWake(n),
+        ),
+        BridgeSide::B => (
+            Side::Echoer,
+            "bridge-b",
+            BenchTopic::Pong(n),
+            BenchTopic::PongWake(n),
+            BenchTopic::Ping(n),
+            BenchTopic::PingWake(n),
+        ),
     };
     let config = BusConfig::new(args.domain.clone(), "bench", 1);
     let bus = ThreadSafeBus::open_thread_safe(&config, "bench-bridge")?;
@@ -215,7 +229,9 @@ impl BridgeProcess {
             Ok(Some(l)) if l == "ready" => Ok(me),
             _ => {
                 let status = me.child.try_wait()?;
-                Err(BenchError::Protocol(format!("a bench bridge did not get ready within 20 s (exit: {status:?})")))
+                Err(BenchError::Protocol(format!(
+                    "a bench bridge did not get ready within 20 s (exit: {status:?})"
+                )))
             }
         }
     }

@@ -97,10 +97,7 @@ pub fn run(args: &DeploymentArgs) -> Result<(), BenchError> {
     let result = deploy(args, &text, &tmp, pid);
     let _ = std::fs::remove_dir_all(&tmp);
     let deployment = result?;
-    let report = Report {
-        machine: Machine::probe(None),
-        deployment,
-    };
+    let report = Report { machine: Machine::probe(None), deployment };
     if let Some(path) = &args.json {
         crate::write_report(path, &report)?;
     }
@@ -108,10 +105,16 @@ pub fn run(args: &DeploymentArgs) -> Result<(), BenchError> {
     Ok(())
 }
 
-fn deploy(args: &DeploymentArgs, text: &str, tmp: &std::path::Path, pid: u32) -> Result<DeploymentResult, BenchError> {
+fn deploy(
+    args: &DeploymentArgs,
+    text: &str,
+    tmp: &std::path::Path,
+    pid: u32,
+) -> Result<DeploymentResult, BenchError> {
     let scenario_path = tmp.join("scenario.toml");
     std::fs::write(&scenario_path, text)?;
-    let scenario = Scenario::load(&scenario_path).map_err(|e| BenchError::BadInput(e.to_string()))?;
+    let scenario =
+        Scenario::load(&scenario_path).map_err(|e| BenchError::BadInput(e.to_string()))?;
     let out: PathBuf = args.keep.clone().unwrap_or_else(|| tmp.join("run"));
     let opts = UpOptions::on_host(scenario_path, out, format!("benchdep{pid}"));
     let started = Instant::now();
@@ -132,9 +135,9 @@ fn deploy(args: &DeploymentArgs, text: &str, tmp: &std::path::Path, pid: u32) ->
     for id in 1..=scenario.robot_count() as u32 {
         let file = dir.join("logs").join(format!("agent-{id}.json"));
         let stats: Value = serde_json::from_str(&std::fs::read_to_string(&file)?)?;
-        let cpu = stats["cpu_seconds"]
-            .as_f64()
-            .ok_or_else(|| BenchError::Protocol(format!("{} has no cpu_seconds", file.display())))?;
+        let cpu = stats["cpu_seconds"].as_f64().ok_or_else(|| {
+            BenchError::Protocol(format!("{} has no cpu_seconds", file.display()))
+        })?;
         processes.push(ProcessCpu {
             role: "agent",
             robot: Some(id),
@@ -163,7 +166,13 @@ pub fn table(report: &Report) -> String {
     let lat = &d.agent_to_station;
     let mut s = format!(
         "Deployment `{}`: {} robots at {} Hz, horizon {} s, wall {:.2} s ({} CPUs, {})\n\n",
-        d.scenario, d.robots, d.rate_hz, d.horizon_s, d.wall_s, report.machine.cpus, report.machine.cpu_model
+        d.scenario,
+        d.robots,
+        d.rate_hz,
+        d.horizon_s,
+        d.wall_s,
+        report.machine.cpus,
+        report.machine.cpu_model
     );
     s.push_str("| latency | samples | p50 µs | p99 µs | max µs |\n|---|---:|---:|---:|---:|\n");
     s.push_str(&format!(

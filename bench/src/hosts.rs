@@ -281,7 +281,8 @@ impl Recorder {
         if seq >= self.warmup {
             self.latencies.push(recv_ns.saturating_sub(sent_ns));
         }
-        self.done |= seq + 1 >= self.samples || self.latencies.len() as u64 >= self.samples - self.warmup;
+        self.done |=
+            seq + 1 >= self.samples || self.latencies.len() as u64 >= self.samples - self.warmup;
         self.done
     }
 
@@ -325,10 +326,7 @@ fn say_ready() -> Result<(), BenchError> {
 
 /// Whether SIGINT/SIGTERM reached a process that holds only a raw node.
 fn raw_terminated(node: &iceoryx2::node::Node<iceoryx2::service::ipc::Service>) -> bool {
-    matches!(
-        node.wait(Duration::ZERO),
-        Err(iceoryx2::node::NodeWaitFailure::TerminationRequest)
-    )
+    matches!(node.wait(Duration::ZERO), Err(iceoryx2::node::NodeWaitFailure::TerminationRequest))
 }
 
 /// The raw legs' service settings: those of the deployment's robot-state
@@ -345,12 +343,7 @@ fn deployment_settings(args: &LegArgs) -> Result<(ServiceSettings, ServiceSettin
 /// Robot 1's state as the `bridged` sender publishes it.
 fn robot_state(seq: u64, sent_ns: u64) -> RobotState {
     RobotState {
-        header: Header {
-            robot: 1,
-            seq,
-            t: seq as f64 * 0.01,
-            sent_ns,
-        },
+        header: Header { robot: 1, seq, t: seq as f64 * 0.01, sent_ns },
         position: [1.0, 2.0],
         velocity: [0.5, 0.0],
         human: HumanTaskStatus::Idle,
@@ -390,9 +383,7 @@ pub fn leg(args: &LegArgs) -> Result<(), BenchError> {
 }
 
 fn out_file(args: &LegArgs) -> Result<&std::path::Path, BenchError> {
-    args.out
-        .as_deref()
-        .ok_or_else(|| BenchError::BadInput("a receiver needs --out FILE".into()))
+    args.out.as_deref().ok_or_else(|| BenchError::BadInput("a receiver needs --out FILE".into()))
 }
 
 fn zenoh_endpoint(args: &LegArgs) -> Result<String, BenchError> {
@@ -402,16 +393,18 @@ fn zenoh_endpoint(args: &LegArgs) -> Result<String, BenchError> {
 }
 
 fn leg_scenario(args: &LegArgs) -> Result<Scenario, BenchError> {
-    let path = args
-        .scenario
-        .as_deref()
-        .ok_or_else(|| BenchError::BadInput(format!("the {} leg needs --scenario FILE", args.leg.name())))?;
+    let path = args.scenario.as_deref().ok_or_else(|| {
+        BenchError::BadInput(format!("the {} leg needs --scenario FILE", args.leg.name()))
+    })?;
     Scenario::load(path).map_err(|e| BenchError::BadInput(e.to_string()))
 }
 
 /// Sends `args.samples` messages, one every `args.period_us`, never in a
 /// burst after a stall; `send(seq)` says whether to stop early (a signal).
-fn paced(args: &LegArgs, mut send: impl FnMut(u64) -> Result<bool, BenchError>) -> Result<(), BenchError> {
+fn paced(
+    args: &LegArgs,
+    mut send: impl FnMut(u64) -> Result<bool, BenchError>,
+) -> Result<(), BenchError> {
     let period = Duration::from_micros(args.period_us);
     let mut next = Instant::now();
     for seq in 0..args.samples {
@@ -452,7 +445,9 @@ fn bridged_receiver(args: &LegArgs) -> Result<(), BenchError> {
     say_ready()?;
     while !rec.done {
         match wake.wait(POLL) {
-            Err(BusError::Terminated) => return Err(BenchError::Protocol("bench leg bridged: terminated".into())),
+            Err(BusError::Terminated) => {
+                return Err(BenchError::Protocol("bench leg bridged: terminated".into()));
+            }
             r => r?,
         };
         states.drain(|m| {
@@ -466,14 +461,10 @@ fn bridged_receiver(args: &LegArgs) -> Result<(), BenchError> {
 
 fn iox_sender(args: &LegArgs) -> Result<(), BenchError> {
     let node = raw::node(&args.domain)?;
-    let link = RawLink::<BenchState>::open_with(&node, Side::Initiator, true, deployment_settings(args)?)?;
+    let link =
+        RawLink::<BenchState>::open_with(&node, Side::Initiator, true, deployment_settings(args)?)?;
     paced(args, |seq| {
-        link.send(BenchHeader {
-            seq,
-            sent_ns: now_ns(),
-            recv_ns: 0,
-            flags: FLAG_PING,
-        })?;
+        link.send(BenchHeader { seq, sent_ns: now_ns(), recv_ns: 0, flags: FLAG_PING })?;
         Ok(raw_terminated(&node))
     })
 }
@@ -481,7 +472,8 @@ fn iox_sender(args: &LegArgs) -> Result<(), BenchError> {
 fn iox_receiver(args: &LegArgs) -> Result<(), BenchError> {
     let out = out_file(args)?;
     let node = raw::node(&args.domain)?;
-    let link = RawLink::<BenchState>::open_with(&node, Side::Echoer, true, deployment_settings(args)?)?;
+    let link =
+        RawLink::<BenchState>::open_with(&node, Side::Echoer, true, deployment_settings(args)?)?;
     let idle = Duration::from_millis(args.idle_timeout_ms);
     let mut rec = Recorder::new(args);
     say_ready()?;
@@ -517,12 +509,7 @@ fn zenoh_sender(args: &LegArgs) -> Result<(), BenchError> {
         .map_err(|e| zerr("declare publisher", e))?;
     // Start once the receiver's subscriber is known here: nothing recordable goes nowhere.
     let start = Instant::now();
-    while !publisher
-        .matching_status()
-        .wait()
-        .map_err(|e| zerr("matching status", e))?
-        .matching()
-    {
+    while !publisher.matching_status().wait().map_err(|e| zerr("matching status", e))?.matching() {
         if start.elapsed() > Duration::from_millis(args.idle_timeout_ms) {
             return Err(BenchError::Zenoh(format!(
                 "the receiver's subscriber on {} was not seen within {} ms",
@@ -534,12 +521,7 @@ fn zenoh_sender(args: &LegArgs) -> Result<(), BenchError> {
     let mut buf = Vec::with_capacity(args.bytes as usize);
     let result = paced(args, |seq| {
         buf.clear();
-        let header = BenchHeader {
-            seq,
-            sent_ns: now_ns(),
-            recv_ns: 0,
-            flags: FLAG_PING,
-        };
+        let header = BenchHeader { seq, sent_ns: now_ns(), recv_ns: 0, flags: FLAG_PING };
         fill(&mut buf, &header, args.bytes);
         publisher.put(buf.as_slice()).wait().map_err(|e| zerr("put", e))?;
         Ok(false)
@@ -585,15 +567,16 @@ fn zenoh_receiver(args: &LegArgs) -> Result<(), BenchError> {
                     break Err(e);
                 }
             }
-            Err(mpsc::RecvTimeoutError::Disconnected) => break Err(BenchError::Zenoh("the subscriber is gone".into())),
+            Err(mpsc::RecvTimeoutError::Disconnected) => {
+                break Err(BenchError::Zenoh("the subscriber is gone".into()));
+            }
         }
     };
     let _ = subscriber.undeclare().wait();
     let _ = session.close().wait();
     waited?;
-    let mut r = rec
-        .lock()
-        .map_err(|_| BenchError::Protocol("the zenoh callback panicked".into()))?;
+    let mut r =
+        rec.lock().map_err(|_| BenchError::Protocol("the zenoh callback panicked".into()))?;
     r.write(args.leg, out)
 }
 
@@ -652,11 +635,7 @@ impl Proc {
         let start = Instant::now();
         while start.elapsed() < timeout {
             if let Some(status) = self.exited() {
-                return if status.success() {
-                    Ok(())
-                } else {
-                    Err(self.failed("failed"))
-                };
+                return if status.success() { Ok(()) } else { Err(self.failed("failed")) };
             }
             std::thread::sleep(Duration::from_millis(5));
         }
@@ -787,15 +766,10 @@ impl Run {
             .stdout(Stdio::piped())
             .stderr(stderr);
         quiet_zenoh(&mut cmd);
-        let child = cmd
-            .spawn()
-            .map_err(|e| BenchError::Protocol(format!("cannot start setpriv/nsenter ({e}): install util-linux")))?;
-        Ok(Proc {
-            name: format!("{name} in {host}"),
-            child,
-            log,
-            reaped: None,
-        })
+        let child = cmd.spawn().map_err(|e| {
+            BenchError::Protocol(format!("cannot start setpriv/nsenter ({e}): install util-linux"))
+        })?;
+        Ok(Proc { name: format!("{name} in {host}"), child, log, reaped: None })
     }
 
     fn bridge(&self, host: &str) -> Result<Proc, BenchError> {
@@ -836,14 +810,18 @@ impl Run {
 
     /// Runs one round of `leg`: receiver, then sender, both to the end.
     /// `settle`: stop at the first arrival (bounded by [`SETUP_TIMEOUT`]).
-    fn round(&self, leg: Leg, tag: &str, samples: u64, warmup: u64, settle: bool) -> Result<LegFile, BenchError> {
+    fn round(
+        &self,
+        leg: Leg,
+        tag: &str,
+        samples: u64,
+        warmup: u64,
+        settle: bool,
+    ) -> Result<LegFile, BenchError> {
         let file = self.out.join("legs").join(format!("{}-{tag}.json", leg.name()));
         let period = Duration::from_micros(self.period_us);
         let (idle, tx_samples) = if settle {
-            (
-                SETUP_TIMEOUT,
-                (SETUP_TIMEOUT.as_micros() as u64 / self.period_us).max(2),
-            )
+            (SETUP_TIMEOUT, (SETUP_TIMEOUT.as_micros() as u64 / self.period_us).max(2))
         } else {
             (Duration::from_secs(5).max(period * 100), samples)
         };
@@ -860,7 +838,9 @@ impl Run {
             idle.as_millis().to_string(),
         ];
         match leg {
-            Leg::Bridged => common.extend(["--scenario".into(), self.scenario.display().to_string()]),
+            Leg::Bridged => {
+                common.extend(["--scenario".into(), self.scenario.display().to_string()])
+            }
             Leg::IoxA | Leg::IoxC => common.extend([
                 "--scenario".into(),
                 self.scenario.display().to_string(),
@@ -900,8 +880,9 @@ impl Run {
         } else {
             tx.finish(Duration::from_secs(10))?;
         }
-        let text = std::fs::read_to_string(&file)
-            .map_err(|e| BenchError::Protocol(format!("{}: {e}; see {}", file.display(), rx.log.display())))?;
+        let text = std::fs::read_to_string(&file).map_err(|e| {
+            BenchError::Protocol(format!("{}: {e}; see {}", file.display(), rx.log.display()))
+        })?;
         Ok(serde_json::from_str(&text)?)
     }
 }
@@ -962,7 +943,8 @@ pub fn run(args: &HostsArgs) -> Result<(), BenchError> {
     let scenario_path = canonical(&args.scenario, "--scenario")?;
     let deployment_path = canonical(&args.deployment, "--deployment")?;
     let scenario = Scenario::load(&scenario_path).map_err(|e| bad(e.to_string()))?;
-    let deployment = Deployment::load(&deployment_path, scenario.robot_count()).map_err(|e| bad(e.to_string()))?;
+    let deployment = Deployment::load(&deployment_path, scenario.robot_count())
+        .map_err(|e| bad(e.to_string()))?;
     let robot_host = deployment
         .host_of_robot(1)
         .ok_or_else(|| bad(format!("{}: no host runs robot 1", deployment_path.display())))?;
@@ -994,8 +976,9 @@ pub fn run(args: &HostsArgs) -> Result<(), BenchError> {
         &mut envelope,
     );
     for d in ["legs", "logs"] {
-        std::fs::create_dir_all(args.out.join(d))
-            .map_err(|e| std::io::Error::new(e.kind(), format!("{}: {e}", args.out.join(d).display())))?;
+        std::fs::create_dir_all(args.out.join(d)).map_err(|e| {
+            std::io::Error::new(e.kind(), format!("{}: {e}", args.out.join(d).display()))
+        })?;
     }
     let out = canonical(&args.out, "--out")?;
     let run = Run {
@@ -1025,7 +1008,8 @@ pub fn run(args: &HostsArgs) -> Result<(), BenchError> {
         started.elapsed().as_secs_f64()
     );
 
-    let mut merged: BTreeMap<Leg, (Histogram<u64>, u64)> = LEGS.iter().map(|&l| (l, (histogram(), 0))).collect();
+    let mut merged: BTreeMap<Leg, (Histogram<u64>, u64)> =
+        LEGS.iter().map(|&l| (l, (histogram(), 0))).collect();
     for r in 0..rounds {
         for leg in LEGS {
             let f = run.round(leg, &format!("r{r}"), samples, args.warmup, false)?;
@@ -1047,8 +1031,9 @@ pub fn run(args: &HostsArgs) -> Result<(), BenchError> {
     for (host, mut b) in bridges {
         b.stop(Duration::from_secs(10))?;
         let path = out.join(format!("bridge-{host}.json"));
-        let text = std::fs::read_to_string(&path)
-            .map_err(|e| BenchError::Protocol(format!("{}: {e}; see {}", path.display(), b.log.display())))?;
+        let text = std::fs::read_to_string(&path).map_err(|e| {
+            BenchError::Protocol(format!("{}: {e}; see {}", path.display(), b.log.display()))
+        })?;
         stats.push(serde_json::from_str(&text)?);
     }
 
@@ -1175,10 +1160,7 @@ mod tests {
     fn the_recorder_skips_warm_up_and_stale_messages_and_ends_on_the_last() {
         let mut r = Recorder::new(&args(5, 2));
         let t = r.since_ns;
-        assert!(
-            !r.record(0, t.saturating_sub(1), t + 10),
-            "stale: before the receiver started"
-        );
+        assert!(!r.record(0, t.saturating_sub(1), t + 10), "stale: before the receiver started");
         assert!(!r.record(0, t, t + 10));
         assert!(!r.record(2, t + 1, t + 11));
         // Message 3 is lost; 4 is the last.

@@ -37,8 +37,8 @@ use crate::bridged::BridgeProcess;
 use crate::raw::{self, RawLink};
 use crate::zenoh_link::{RawZenohLink, ZenohLink, free_port};
 use crate::{
-    BenchError, BenchHeader, BenchPayload, FLAG_HELLO, FLAG_PING, FLAG_STOP, FLAG_SWITCH, LatencyArgs,
-    Machine, Path, PAYLOAD_SIZES, PeerArgs, human_size, pin_to, with_payload,
+    BenchError, BenchHeader, BenchPayload, FLAG_HELLO, FLAG_PING, FLAG_STOP, FLAG_SWITCH,
+    LatencyArgs, Machine, PAYLOAD_SIZES, Path, PeerArgs, human_size, pin_to, with_payload,
 };
 
 /// Measured rounds per cell, alternating runtime and raw (even).
@@ -116,14 +116,24 @@ impl Endpoints {
 /// Opens the runtime and raw links of `path` for a message of `payload`
 /// bytes; `ports` are the zenoh ports on 127.0.0.1 the path needs
 /// (`zenoh`: runtime, raw; `bridged`: raw), listened on by the initiator.
-pub fn open_links(path: Path, payload: u32, side: Side, ends: &Endpoints, ports: &[u16]) -> Result<Links, BenchError> {
+pub fn open_links(
+    path: Path,
+    payload: u32,
+    side: Side,
+    ends: &Endpoints,
+    ports: &[u16],
+) -> Result<Links, BenchError> {
     let want = match path {
         Path::LocalSpin | Path::LocalEvent => 0,
         Path::Zenoh => 2,
         Path::Bridged => 1,
     };
     if ports.len() != want {
-        return Err(BenchError::BadInput(format!("path {} needs {want} zenoh ports, got {}", path.name(), ports.len())));
+        return Err(BenchError::BadInput(format!(
+            "path {} needs {want} zenoh ports, got {}",
+            path.name(),
+            ports.len()
+        )));
     }
     match path {
         Path::LocalSpin => with_payload!(payload, local(ends, side, false)),
@@ -134,11 +144,25 @@ pub fn open_links(path: Path, payload: u32, side: Side, ends: &Endpoints, ports:
 }
 
 /// The runtime bus end of `side` (with events when `event`).
-fn runtime_link<P: BenchPayload>(ends: &Endpoints, side: Side, event: bool) -> Result<RuntimeLink<P>, BenchError> {
+fn runtime_link<P: BenchPayload>(
+    ends: &Endpoints,
+    side: Side,
+    event: bool,
+) -> Result<RuntimeLink<P>, BenchError> {
     let n = P::SIZE;
     let (tx, rx, tx_wake, rx_wake) = match side {
-        Side::Initiator => (BenchTopic::Ping(n), BenchTopic::Pong(n), BenchTopic::PingWake(n), BenchTopic::PongWake(n)),
-        Side::Echoer => (BenchTopic::Pong(n), BenchTopic::Ping(n), BenchTopic::PongWake(n), BenchTopic::PingWake(n)),
+        Side::Initiator => (
+            BenchTopic::Ping(n),
+            BenchTopic::Pong(n),
+            BenchTopic::PingWake(n),
+            BenchTopic::PongWake(n),
+        ),
+        Side::Echoer => (
+            BenchTopic::Pong(n),
+            BenchTopic::Ping(n),
+            BenchTopic::PongWake(n),
+            BenchTopic::PingWake(n),
+        ),
     };
     Ok(RuntimeLink::<P> {
         tx: ends.bus.publisher(&tx)?,
@@ -170,7 +194,11 @@ fn zenoh<P: BenchPayload>(side: Side, ports: &[u16]) -> Result<Links, BenchError
 /// `bridged`: the runtime's event link on this side's domain (the bench
 /// bridges carry it across), and the raw legs: iceoryx2 event between the
 /// two processes directly, and raw zenoh.
-fn bridged<P: BenchPayload>(ends: &Endpoints, side: Side, raw_zenoh_port: u16) -> Result<Links, BenchError> {
+fn bridged<P: BenchPayload>(
+    ends: &Endpoints,
+    side: Side,
+    raw_zenoh_port: u16,
+) -> Result<Links, BenchError> {
     Ok(vec![
         Box::new(runtime_link::<P>(ends, side, true)?),
         Box::new(RawLink::<P>::open(&ends.raw, side, true)?),
@@ -324,8 +352,15 @@ pub(crate) fn ratio(a: f64, b: f64) -> Option<f64> {
 
 impl Row {
     /// The row of `runtime` and `raw` histograms (one-way ns).
-    pub fn new(path: Path, mode: Mode, payload: u32, runtime: &Histogram<u64>, raw: &Histogram<u64>) -> Self {
-        let (p50, p99, raw_p50, raw_p99) = (us(runtime, 0.5), us(runtime, 0.99), us(raw, 0.5), us(raw, 0.99));
+    pub fn new(
+        path: Path,
+        mode: Mode,
+        payload: u32,
+        runtime: &Histogram<u64>,
+        raw: &Histogram<u64>,
+    ) -> Self {
+        let (p50, p99, raw_p50, raw_p99) =
+            (us(runtime, 0.5), us(runtime, 0.99), us(raw, 0.5), us(raw, 0.99));
         Self {
             path: path.name(),
             mode: mode.name(),
@@ -450,10 +485,7 @@ pub fn run(args: &LatencyArgs) -> Result<(), BenchError> {
             tracing::warn!(domain = %d, error = %e, "could not clean the benchmark's domain");
         }
     }
-    let report = Report {
-        machine,
-        results: results?,
-    };
+    let report = Report { machine, results: results? };
     if let Some(path) = &args.json {
         crate::write_report(path, &report)?;
     }
@@ -522,15 +554,17 @@ fn run_cell(
     } else {
         (domain.to_string(), None)
     };
-    let mut peer = PeerProcess::spawn(&peer_domains.0, peer_domains.1.as_deref(), path, payload, peer_cpu, idle, &ports)?;
-    let hist = Driver {
-        links: &links,
+    let mut peer = PeerProcess::spawn(
+        &peer_domains.0,
+        peer_domains.1.as_deref(),
         path,
-        peer: &mut peer,
-        seq: 0,
-        next_tick: Instant::now(),
-    }
-    .exchange(mode, samples)?;
+        payload,
+        peer_cpu,
+        idle,
+        &ports,
+    )?;
+    let hist = Driver { links: &links, path, peer: &mut peer, seq: 0, next_tick: Instant::now() }
+        .exchange(mode, samples)?;
     peer.finish()?;
     for b in &mut bridges {
         b.stop()?;
@@ -598,12 +632,7 @@ impl Driver<'_> {
         let link = &self.links[v];
         let start = Instant::now();
         let sent_ns = if stamp { now_ns() } else { 0 };
-        link.send(BenchHeader {
-            seq,
-            sent_ns,
-            recv_ns: 0,
-            flags,
-        })?;
+        link.send(BenchHeader { seq, sent_ns, recv_ns: 0, flags })?;
         let deadline = start + timeout;
         loop {
             match link.recv(deadline)? {
@@ -615,7 +644,12 @@ impl Driver<'_> {
         }
     }
 
-    fn required(&mut self, v: usize, flags: u64, stamp: bool) -> Result<(Duration, BenchHeader), BenchError> {
+    fn required(
+        &mut self,
+        v: usize,
+        flags: u64,
+        stamp: bool,
+    ) -> Result<(Duration, BenchHeader), BenchError> {
         self.round_trip(v, flags, stamp, RECV_TIMEOUT)?.ok_or_else(|| {
             BenchError::Protocol(format!(
                 "message {} on the {} path was not answered within {:?} ({})",
@@ -640,7 +674,9 @@ impl Driver<'_> {
                 return Ok(());
             }
             if let Some(status) = self.peer.exited() {
-                return Err(BenchError::Protocol(format!("the peer process exited with {status} before answering")));
+                return Err(BenchError::Protocol(format!(
+                    "the peer process exited with {status} before answering"
+                )));
             }
             if start.elapsed() > SETUP_TIMEOUT {
                 return Err(BenchError::Protocol(format!(
@@ -710,10 +746,7 @@ impl PeerProcess {
             let list: Vec<String> = ports.iter().map(u16::to_string).collect();
             cmd.arg("--zenoh-ports").arg(list.join(","));
         }
-        Ok(Self {
-            child: cmd.spawn()?,
-            reaped: None,
-        })
+        Ok(Self { child: cmd.spawn()?, reaped: None })
     }
 
     fn exited(&mut self) -> Option<std::process::ExitStatus> {
@@ -784,7 +817,9 @@ pub fn peer(args: &PeerArgs) -> Result<(), BenchError> {
             FLAG_SWITCH => v = (v + 1) % links.len(),
             FLAG_STOP => return Ok(()),
             FLAG_PING | FLAG_HELLO => {}
-            other => return Err(BenchError::Protocol(format!("bench peer: unknown flags {other}"))),
+            other => {
+                return Err(BenchError::Protocol(format!("bench peer: unknown flags {other}")));
+            }
         }
     }
 }

@@ -420,13 +420,9 @@ impl BenchHeader {
 
     /// The inverse of [`BenchHeader::to_bytes`], from the start of `bytes`.
     pub fn from_bytes(bytes: &[u8]) -> Option<Self> {
-        let word = |i: usize| Some(u64::from_le_bytes(bytes.get(i * 8..i * 8 + 8)?.try_into().ok()?));
-        Some(Self {
-            seq: word(0)?,
-            sent_ns: word(1)?,
-            recv_ns: word(2)?,
-            flags: word(3)?,
-        })
+        let word =
+            |i: usize| Some(u64::from_le_bytes(bytes.get(i * 8..i * 8 + 8)?.try_into().ok()?));
+        Some(Self { seq: word(0)?, sent_ns: word(1)?, recv_ns: word(2)?, flags: word(3)? })
     }
 }
 
@@ -492,8 +488,7 @@ impl Machine {
 pub fn pin_to(cpu: usize) -> Result<(), BenchError> {
     use nix::sched::{CpuSet, sched_setaffinity};
     let mut set = CpuSet::new();
-    set.set(cpu)
-        .map_err(|e| BenchError::BadInput(format!("cannot pin to CPU {cpu}: {e}")))?;
+    set.set(cpu).map_err(|e| BenchError::BadInput(format!("cannot pin to CPU {cpu}: {e}")))?;
     sched_setaffinity(nix::unistd::Pid::from_raw(0), &set)
         .map_err(|e| BenchError::BadInput(format!("cannot pin to CPU {cpu}: {e}")))
 }

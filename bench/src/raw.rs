@@ -38,7 +38,8 @@ fn raw_err(what: &str, e: impl std::fmt::Debug) -> BenchError {
 /// The iceoryx2 node of the raw baseline in `domain`.
 pub fn node(domain: &str) -> Result<Node<Ipc>, BenchError> {
     let mut config = Config::default();
-    config.global.prefix = FileName::new(file_prefix(domain)?.as_bytes()).map_err(|e| raw_err("prefix", e))?;
+    config.global.prefix =
+        FileName::new(file_prefix(domain)?.as_bytes()).map_err(|e| raw_err("prefix", e))?;
     // As the runtime's domain config does (bus.rs).
     config.defaults.publish_subscribe.subscriber_expired_connection_buffer = 4;
     NodeBuilder::new()
@@ -49,7 +50,10 @@ pub fn node(domain: &str) -> Result<Node<Ipc>, BenchError> {
 }
 
 /// Retries `open` (the peer may be creating the service right now).
-fn retry<R, E: std::fmt::Debug>(what: &str, mut open: impl FnMut() -> Result<R, E>) -> Result<R, BenchError> {
+fn retry<R, E: std::fmt::Debug>(
+    what: &str,
+    mut open: impl FnMut() -> Result<R, E>,
+) -> Result<R, BenchError> {
     let start = Instant::now();
     loop {
         match open() {
@@ -95,7 +99,8 @@ impl<P: BenchPayload> RawLink<P> {
         };
         let pubsub = |stream: &str| {
             let s = pubsub_settings;
-            let name = ServiceName::new(&format!("raw/bench/{n}/{stream}")).map_err(|e| raw_err("service name", e))?;
+            let name = ServiceName::new(&format!("raw/bench/{n}/{stream}"))
+                .map_err(|e| raw_err("service name", e))?;
             retry("open publish-subscribe service", || {
                 node.service_builder(&name)
                     .publish_subscribe::<P>()
@@ -111,7 +116,8 @@ impl<P: BenchPayload> RawLink<P> {
         };
         let events = |stream: &str| {
             let s = event_settings;
-            let name = ServiceName::new(&format!("raw/bench/{n}/{stream}")).map_err(|e| raw_err("service name", e))?;
+            let name = ServiceName::new(&format!("raw/bench/{n}/{stream}"))
+                .map_err(|e| raw_err("service name", e))?;
             retry("open event service", || {
                 node.service_builder(&name)
                     .event()
@@ -189,7 +195,8 @@ impl<P: BenchPayload> Link for RawLink<P> {
                     // A timeout under 1 µs would block forever (DESIGN §4).
                     let timeout = (deadline - now).max(Duration::from_micros(1));
                     match listener.timed_wait(|_| {}, timeout) {
-                        Ok(_) | Err(iceoryx2::port::listener::ListenerWaitError::InterruptSignal) => {}
+                        Ok(_)
+                        | Err(iceoryx2::port::listener::ListenerWaitError::InterruptSignal) => {}
                         Err(e) => return Err(raw_err("wait", e)),
                     }
                 }

@@ -104,11 +104,7 @@ pub fn run(args: &ScaleArgs) -> Result<(), BenchError> {
         results.push(row?);
     }
     let _ = std::fs::remove_dir_all(&tmp);
-    let report = Report {
-        machine: Machine::probe(None),
-        stagger: args.stagger,
-        results,
-    };
+    let report = Report { machine: Machine::probe(None), stagger: args.stagger, results };
     if let Some(path) = &args.json {
         crate::write_report(path, &report)?;
     }
@@ -119,7 +115,8 @@ pub fn run(args: &ScaleArgs) -> Result<(), BenchError> {
 fn one(n: usize, args: &ScaleArgs, tmp: &Path, pid: u32) -> Result<ScaleRow, BenchError> {
     let scenario_path = tmp.join(format!("scale{n}.toml"));
     std::fs::write(&scenario_path, lanes_scenario(n, args.seconds))?;
-    let scenario = Scenario::load(&scenario_path).map_err(|e| BenchError::BadInput(e.to_string()))?;
+    let scenario =
+        Scenario::load(&scenario_path).map_err(|e| BenchError::BadInput(e.to_string()))?;
     let out: PathBuf = match &args.keep {
         Some(dir) => dir.join(format!("scale{n}")),
         None => tmp.join(format!("run{n}")),
@@ -157,7 +154,11 @@ fn one(n: usize, args: &ScaleArgs, tmp: &Path, pid: u32) -> Result<ScaleRow, Ben
         agent_cpu_percent_mean: pct(agent_cpu.iter().sum::<f64>() / agent_cpu.len().max(1) as f64),
         agent_cpu_percent_max: pct(agent_cpu.iter().copied().fold(0.0, f64::max)),
         station_peak_rss_kb: summary["station_peak_rss_kb"].as_u64().unwrap_or(0),
-        agent_peak_rss_kb_max: agents.iter().filter_map(|a| a["peak_rss_kb"].as_u64()).max().unwrap_or(0),
+        agent_peak_rss_kb_max: agents
+            .iter()
+            .filter_map(|a| a["peak_rss_kb"].as_u64())
+            .max()
+            .unwrap_or(0),
         wall_s: round2(wall_s),
     })
 }

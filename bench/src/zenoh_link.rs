@@ -30,8 +30,8 @@ use std::cell::RefCell;
 use std::sync::mpsc;
 use std::time::{Duration, Instant};
 
-use swarm_runtime::envelope::WIRE_VERSION;
 use swarm_runtime::deployment::{ZenohEndpoints, ZenohMode, check_endpoint};
+use swarm_runtime::envelope::WIRE_VERSION;
 use swarm_runtime::remote::QUEUE_BATCHES;
 use zenoh::Wait;
 use zenoh::sample::Sample;
@@ -65,16 +65,8 @@ pub fn endpoint(port: u16) -> String {
 pub fn endpoints(side: Side, port: u16) -> ZenohEndpoints {
     let e = vec![endpoint(port)];
     match side {
-        Side::Initiator => ZenohEndpoints {
-            mode: ZenohMode::Peer,
-            listen: e,
-            connect: vec![],
-        },
-        Side::Echoer => ZenohEndpoints {
-            mode: ZenohMode::Peer,
-            listen: vec![],
-            connect: e,
-        },
+        Side::Initiator => ZenohEndpoints { mode: ZenohMode::Peer, listen: e, connect: vec![] },
+        Side::Echoer => ZenohEndpoints { mode: ZenohMode::Peer, listen: vec![], connect: e },
     }
 }
 
@@ -111,13 +103,15 @@ pub fn frame_head(origin: &str, buf: &mut Vec<u8>) {
 /// Splits an envelope into (origin, payload bytes); an error for another
 /// version or a malformed head.
 pub fn unframe(bytes: &[u8]) -> Result<(&str, &[u8]), BenchError> {
-    let (&version, body) = bytes
-        .split_first()
-        .ok_or_else(|| BenchError::Protocol("empty envelope".into()))?;
+    let (&version, body) =
+        bytes.split_first().ok_or_else(|| BenchError::Protocol("empty envelope".into()))?;
     if version != WIRE_VERSION {
-        return Err(BenchError::Protocol(format!("wire version {version}, expected {WIRE_VERSION}")));
+        return Err(BenchError::Protocol(format!(
+            "wire version {version}, expected {WIRE_VERSION}"
+        )));
     }
-    postcard::take_from_bytes::<&str>(body).map_err(|e| BenchError::Protocol(format!("malformed envelope: {e}")))
+    postcard::take_from_bytes::<&str>(body)
+        .map_err(|e| BenchError::Protocol(format!("malformed envelope: {e}")))
 }
 
 /// Writes the message of `header` (the whole `size` bytes) into `buf` after
@@ -199,7 +193,11 @@ impl<P: BenchPayload> Link for ZenohLink<P> {
                 continue;
             }
             if payload.len() != P::SIZE as usize {
-                return Err(BenchError::Protocol(format!("{} bytes, expected {}", payload.len(), P::SIZE)));
+                return Err(BenchError::Protocol(format!(
+                    "{} bytes, expected {}",
+                    payload.len(),
+                    P::SIZE
+                )));
             }
             return BenchHeader::from_bytes(payload)
                 .map(Some)
@@ -216,14 +214,7 @@ pub fn raw_config(side: Side, port: u16) -> Result<zenoh::Config, BenchError> {
         Side::Initiator => (e, vec![]),
         Side::Echoer => (vec![], e),
     };
-    raw_session_config(
-        &ZenohEndpoints {
-            mode: ZenohMode::Peer,
-            listen,
-            connect,
-        },
-        LEASE,
-    )
+    raw_session_config(&ZenohEndpoints { mode: ZenohMode::Peer, listen, connect }, LEASE)
 }
 
 /// A raw zenoh config: the same settings as
@@ -231,7 +222,10 @@ pub fn raw_config(side: Side, port: u16) -> Result<zenoh::Config, BenchError> {
 /// endpoints' mode, only their explicit endpoints, each checked against
 /// the network rule, multicast scouting and gossip off, transport lease
 /// `lease`).
-pub fn raw_session_config(endpoints: &ZenohEndpoints, lease: Duration) -> Result<zenoh::Config, BenchError> {
+pub fn raw_session_config(
+    endpoints: &ZenohEndpoints,
+    lease: Duration,
+) -> Result<zenoh::Config, BenchError> {
     let list = |es: &[String]| -> Result<String, BenchError> {
         for e in es {
             check_endpoint(e).map_err(|m| zerr("endpoint", m))?;
@@ -251,7 +245,10 @@ pub fn raw_session_config(endpoints: &ZenohEndpoints, lease: Duration) -> Result
         ("scouting/gossip/enabled", "false".into()),
         ("connect/exit_on_failure", "false".into()),
         ("connect/timeout_ms", "0".into()),
-        ("connect/retry", "{ period_init_ms: 100, period_max_ms: 500, period_increase_factor: 1.5 }".into()),
+        (
+            "connect/retry",
+            "{ period_init_ms: 100, period_max_ms: 500, period_increase_factor: 1.5 }".into(),
+        ),
         ("transport/link/tx/lease", lease.as_millis().max(100).to_string()),
         ("transport/link/tx/keep_alive", "4".into()),
         ("transport/link/tx/queue/size/data", QUEUE_BATCHES.to_string()),
@@ -295,10 +292,8 @@ impl<P: BenchPayload> RawZenohLink<P> {
             .express(true)
             .wait()
             .map_err(|e| zerr("declare publisher", e))?;
-        let subscriber = session
-            .declare_subscriber(rx_key)
-            .wait()
-            .map_err(|e| zerr("declare subscriber", e))?;
+        let subscriber =
+            session.declare_subscriber(rx_key).wait().map_err(|e| zerr("declare subscriber", e))?;
         Ok(Self {
             publisher,
             subscriber,

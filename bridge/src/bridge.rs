@@ -19,11 +19,15 @@ use std::time::{Duration, Instant};
 
 use serde::Serialize;
 use swarm_runtime::Scenario;
-use swarm_runtime::bus::{BusConfig, BusError, IpcThreadSafe, Notifier, Publisher, Subscriber, ThreadSafeBus};
+use swarm_runtime::bus::{
+    BusConfig, BusError, IpcThreadSafe, Notifier, Publisher, Subscriber, ThreadSafeBus,
+};
 use swarm_runtime::clock::now_ns;
 use swarm_runtime::deployment::{Deployment, HostConfig};
 use swarm_runtime::envelope::Wire;
-use swarm_runtime::msg::{CommandAck, InterventionCommand, InterventionRequest, RobotState, StationStatus};
+use swarm_runtime::msg::{
+    CommandAck, InterventionCommand, InterventionRequest, RobotState, StationStatus,
+};
 use swarm_runtime::remote::{RemoteBus, RemoteCallback, RemoteError, RemotePublisher};
 use swarm_runtime::topic::Topic;
 use zenoh::Wait;
@@ -177,7 +181,9 @@ fn owner<'a>(d: &'a Deployment, topic: &Topic) -> Option<&'a HostConfig> {
 /// Whether `host` consumes `topic`.
 fn consumes(scenario: &Scenario, host: &HostConfig, topic: &Topic) -> bool {
     match topic {
-        Topic::RobotState(_) => host.station || (scenario.inter_robot.is_some() && !host.robots.is_empty()),
+        Topic::RobotState(_) => {
+            host.station || (scenario.inter_robot.is_some() && !host.robots.is_empty())
+        }
         Topic::Command(j) => host.robots.contains(j),
         Topic::CommandAck(_) => host.station || host.operator,
         Topic::Request => host.operator,
@@ -192,14 +198,24 @@ pub fn bus_config(scenario: &Scenario, domain: &str) -> BusConfig {
 }
 
 /// Runs the bridge of `opts.host` until it is told to stop.
-pub fn run_bridge(scenario: &Scenario, deployment: &Deployment, opts: &BridgeOptions) -> Result<BridgeStats, BridgeError> {
+pub fn run_bridge(
+    scenario: &Scenario,
+    deployment: &Deployment,
+    opts: &BridgeOptions,
+) -> Result<BridgeStats, BridgeError> {
     let me = deployment
         .host(&opts.host)
         .ok_or_else(|| BridgeError::UnknownHost(opts.host.clone()))?
         .clone();
-    let bus = ThreadSafeBus::open_thread_safe(&bus_config(scenario, &opts.domain), &format!("bridge-{}", me.name))?;
+    let bus = ThreadSafeBus::open_thread_safe(
+        &bus_config(scenario, &opts.domain),
+        &format!("bridge-{}", me.name),
+    )?;
     let swarm = scenario.name.as_str();
-    let remote = RemoteBus::open(&me.zenoh, &me.name, swarm, opts.lease, Duration::from_secs(60), &|| bus.terminated())?;
+    let remote =
+        RemoteBus::open(&me.zenoh, &me.name, swarm, opts.lease, Duration::from_secs(60), &|| {
+            bus.terminated()
+        })?;
     let n = scenario.robot_count() as u32;
     let mut topics: Vec<Topic> = (1..=n)
         .flat_map(|j| [Topic::RobotState(j), Topic::Command(j), Topic::CommandAck(j)])
@@ -274,10 +290,7 @@ pub fn run_bridge(scenario: &Scenario, deployment: &Deployment, opts: &BridgeOpt
     let wake = if sends_states { Some(bus.listener(&Topic::StationWake)?) } else { None };
     tracing::info!(host = %me.name, outbound = pumps.len(), inbound = inbound.len(), "bridge ready");
 
-    let mut stats = BridgeStats {
-        host: me.name.clone(),
-        ..BridgeStats::default()
-    };
+    let mut stats = BridgeStats { host: me.name.clone(), ..BridgeStats::default() };
     let mut last_report = Instant::now();
     loop {
         let waited = match &wake {
@@ -327,8 +340,18 @@ pub fn run_bridge(scenario: &Scenario, deployment: &Deployment, opts: &BridgeOpt
     Ok(stats)
 }
 
-fn outbound(bus: &ThreadSafeBus, remote: &RemoteBus, topic: &Topic, robot_token: Option<RobotToken>) -> Result<Box<dyn Pump>, BridgeError> {
-    fn make<T: Wire>(bus: &ThreadSafeBus, remote: &RemoteBus, topic: &Topic, robot_token: Option<RobotToken>) -> Result<Box<dyn Pump>, BridgeError> {
+fn outbound(
+    bus: &ThreadSafeBus,
+    remote: &RemoteBus,
+    topic: &Topic,
+    robot_token: Option<RobotToken>,
+) -> Result<Box<dyn Pump>, BridgeError> {
+    fn make<T: Wire>(
+        bus: &ThreadSafeBus,
+        remote: &RemoteBus,
+        topic: &Topic,
+        robot_token: Option<RobotToken>,
+    ) -> Result<Box<dyn Pump>, BridgeError> {
         Ok(Box::new(Outbound::<T> {
             sub: bus.subscriber::<T>(topic)?,
             publisher: remote.publisher::<T>(topic)?,
@@ -356,7 +379,10 @@ fn inbound_topic(
         let received = Arc::new(AtomicU64::new(0));
         let count = received.clone();
         let callback = remote.on_message::<T>(topic, move |m| {
-            match publisher.publish(&m).and_then(|()| wake.as_ref().map_or(Ok(()), Notifier::notify)) {
+            match publisher
+                .publish(&m)
+                .and_then(|()| wake.as_ref().map_or(Ok(()), Notifier::notify))
+            {
                 Ok(()) => {
                     count.fetch_add(1, Ordering::Relaxed);
                     // The consumer was woken through a socket, which the
@@ -374,11 +400,7 @@ fn inbound_topic(
                 }
             }
         })?;
-        Ok(Inbound {
-            kind: T::NAME,
-            received,
-            _callback: callback,
-        })
+        Ok(Inbound { kind: T::NAME, received, _callback: callback })
     }
     let wake = match topic {
         Topic::RobotState(_) if me.station => Some(bus.notifier(&Topic::StationWake)?),

@@ -5,12 +5,12 @@
 use std::path::Path;
 use std::time::{Duration, Instant};
 
-use swarm_runtime::envelope::{Payload, WIRE_VERSION, encode};
 use swarm_bridge::{BridgeOptions, run_bridge};
 use swarm_runtime::Scenario;
 use swarm_runtime::bus::{Bus, BusConfig};
 use swarm_runtime::clock::now_ns;
 use swarm_runtime::deployment::{Deployment, ZenohEndpoints, ZenohMode};
+use swarm_runtime::envelope::{Payload, WIRE_VERSION, encode};
 use swarm_runtime::msg::{Header, RobotState};
 use swarm_runtime::topic::Topic;
 use zenoh::Wait;
@@ -47,7 +47,8 @@ fn garbage_on_a_robot_key_is_counted_and_dropped() {
         until_ns: Some(until),
     };
     let (sc, dep) = (scenario.clone(), deployment.clone());
-    let bridge = std::thread::spawn(move || run_bridge(&sc, &dep, &opts).map_err(|e| e.to_string()));
+    let bridge =
+        std::thread::spawn(move || run_bridge(&sc, &dep, &opts).map_err(|e| e.to_string()));
 
     // The station host's iceoryx2 side: what the bridge injects.
     let bus = Bus::open(&BusConfig::new(&domain, "paper", 3), "test-station").unwrap();
@@ -68,12 +69,7 @@ fn garbage_on_a_robot_key_is_counted_and_dropped() {
     let key = Topic::RobotState(1).path("paper");
     let mut good = Vec::new();
     let state = RobotState {
-        header: Header {
-            robot: 1,
-            seq: 0,
-            t: 0.5,
-            sent_ns: 1,
-        },
+        header: Header { robot: 1, seq: 0, t: 0.5, sent_ns: 1 },
         position: [1.0, 2.0],
         velocity: [0.0, 0.0],
         human: Default::default(),
@@ -90,7 +86,12 @@ fn garbage_on_a_robot_key_is_counted_and_dropped() {
     let mut received = 0;
     let deadline = Instant::now() + Duration::from_secs(5);
     while Instant::now() < deadline && received == 0 {
-        for garbage in [vec![], vec![WIRE_VERSION + 1, 0, 0], vec![WIRE_VERSION, 0xff, 0xff, 0xff, 0xff], wrong_robot.clone()] {
+        for garbage in [
+            vec![],
+            vec![WIRE_VERSION + 1, 0, 0],
+            vec![WIRE_VERSION, 0xff, 0xff, 0xff, 0xff],
+            wrong_robot.clone(),
+        ] {
             peer.put(key.clone(), garbage).wait().unwrap();
         }
         peer.put(key.clone(), good.clone()).wait().unwrap();

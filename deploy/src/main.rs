@@ -18,12 +18,12 @@ use swarm_launcher::roles::RoleError;
 use swarm_launcher::roles::agent::AgentOptions;
 use swarm_launcher::roles::operator::OperatorOptions;
 use swarm_launcher::roles::station::StationOptions;
-use swarm_sim::run_folder::{Claim, RunFolder, RunFolderError};
 use swarm_launcher::up::{MultiHost, UpError, UpOptions, up};
+use swarm_runtime::Scenario;
 use swarm_runtime::deployment::Deployment;
 use swarm_sim::lockstep::{SimConfig, simulate};
+use swarm_sim::run_folder::{Claim, RunFolder, RunFolderError};
 use swarm_sim::summary::Summary;
-use swarm_runtime::Scenario;
 use swarm_station::TriggerKind;
 use swarm_station::threshold::{ThresholdDesign, ThresholdError};
 
@@ -369,18 +369,12 @@ struct Failure {
 
 impl<E: Into<anyhow::Error>> From<E> for Failure {
     fn from(e: E) -> Self {
-        Self {
-            code: 1,
-            error: e.into(),
-        }
+        Self { code: 1, error: e.into() }
     }
 }
 
 fn bad_input(error: impl Into<anyhow::Error>) -> Failure {
-    Failure {
-        code: 2,
-        error: error.into(),
-    }
+    Failure { code: 2, error: error.into() }
 }
 
 fn main() -> ExitCode {
@@ -402,7 +396,8 @@ fn main() -> ExitCode {
         Command::Topic(cmd) => run_topic(cmd),
         Command::Bridge(args) => run_bridge(args),
         Command::Clean(args) => run_clean(args),
-        Command::Bench(cmd) => swarm_bench::run(cmd).map_err(|e| if e.is_bad_input() { bad_input(e) } else { e.into() }),
+        Command::Bench(cmd) => swarm_bench::run(cmd)
+            .map_err(|e| if e.is_bad_input() { bad_input(e) } else { e.into() }),
         Command::Eval(args) => run_eval(args),
     };
     match result {
@@ -416,10 +411,7 @@ fn main() -> ExitCode {
 
 fn run_sim(args: SimArgs) -> Result<(), Failure> {
     let scenario = Arc::new(Scenario::load(&args.scenario).map_err(bad_input)?);
-    let config = SimConfig {
-        seed: args.seed,
-        trigger: args.trigger,
-    };
+    let config = SimConfig { seed: args.seed, trigger: args.trigger };
     let claim = Claim::new(&args.out, args.force).map_err(bad_input)?;
     let mut folder = RunFolder::open(claim.partial())?;
     let started = Instant::now();
@@ -461,10 +453,9 @@ fn run_sim(args: SimArgs) -> Result<(), Failure> {
 fn role_result(r: Result<(), RoleError>) -> Result<(), Failure> {
     match r {
         Ok(()) => Ok(()),
-        Err(RoleError::Terminated) => Err(Failure {
-            code: 130,
-            error: anyhow::anyhow!("terminated by signal"),
-        }),
+        Err(RoleError::Terminated) => {
+            Err(Failure { code: 130, error: anyhow::anyhow!("terminated by signal") })
+        }
         Err(e @ RoleError::BadInput(_)) => Err(bad_input(e)),
         Err(e) => Err(e.into()),
     }
@@ -504,16 +495,15 @@ fn run_up(args: UpArgs) -> Result<(), Failure> {
     };
     let started = Instant::now();
     let dir = up(&scenario, &opts).map_err(|e| match e {
-        UpError::DomainInUse { .. } | UpError::Output(RunFolderError::Exists(_) | RunFolderError::PartialExists(_)) => {
+        UpError::DomainInUse { .. }
+        | UpError::Output(RunFolderError::Exists(_) | RunFolderError::PartialExists(_)) => {
             bad_input(e)
         }
-        UpError::Interrupted(_) => Failure {
-            code: 130,
-            error: e.into(),
-        },
+        UpError::Interrupted(_) => Failure { code: 130, error: e.into() },
         e => e.into(),
     })?;
-    let summary: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json"))?)?;
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json"))?)?;
     eprintln!(
         "{}: {} processes, {:.1} s wall, states sent {} received {} gaps {}",
         dir.display(),
@@ -530,10 +520,18 @@ fn run_up(args: UpArgs) -> Result<(), Failure> {
             .flatten()
             .map(|e| format!("on {} s, applied {} s, off {} s", e["on"], e["applied_at"], e["off"]))
             .collect();
-        eprintln!("  robot {}: goal {} s, episodes [{}]", r["id"], r["goal_reached_at"], episodes.join("; "));
+        eprintln!(
+            "  robot {}: goal {} s, episodes [{}]",
+            r["id"],
+            r["goal_reached_at"],
+            episodes.join("; ")
+        );
     }
     let lat = &summary["latency"]["agent_to_station"];
-    eprintln!("  agent -> station latency: p50 {} us, p99 {} us ({} samples)", lat["p50_us"], lat["p99_us"], lat["samples"]);
+    eprintln!(
+        "  agent -> station latency: p50 {} us, p99 {} us ({} samples)",
+        lat["p50_us"], lat["p99_us"], lat["samples"]
+    );
     Ok(())
 }
 
@@ -605,21 +603,24 @@ fn run_topic(cmd: TopicCommand) -> Result<(), Failure> {
     };
     let r = match cmd {
         TopicCommand::List { domain } => topic_list(&domain),
-        TopicCommand::Echo {
-            topic,
-            domain,
-            count,
-            duration,
-        } => topic_echo(&domain, &topic, count, secs(duration)?),
+        TopicCommand::Echo { topic, domain, count, duration } => {
+            topic_echo(&domain, &topic, count, secs(duration)?)
+        }
         TopicCommand::Hz { topic, domain, duration } => topic_hz(&domain, &topic, secs(duration)?),
     };
     r.map_err(|e| match e {
-        ToolError::UnknownTopic(_) | ToolError::EventTopic(_) | ToolError::NotRunning { .. } => bad_input(e),
+        ToolError::UnknownTopic(_) | ToolError::EventTopic(_) | ToolError::NotRunning { .. } => {
+            bad_input(e)
+        }
         e => e.into(),
     })
 }
 
-fn load_deployment(path: &std::path::Path, host: &str, scenario: &Scenario) -> Result<Deployment, Failure> {
+fn load_deployment(
+    path: &std::path::Path,
+    host: &str,
+    scenario: &Scenario,
+) -> Result<Deployment, Failure> {
     let d = Deployment::load(path, scenario.robot_count()).map_err(bad_input)?;
     if d.host(host).is_none() {
         let names: Vec<&str> = d.hosts.iter().map(|h| h.name.as_str()).collect();
@@ -643,7 +644,9 @@ fn run_bridge(args: BridgeArgs) -> Result<(), Failure> {
         until_ns: None,
     };
     swarm_bridge::run_bridge(&scenario, &deployment, &opts).map_err(|e| match e {
-        swarm_bridge::BridgeError::Remote(_) | swarm_bridge::BridgeError::UnknownHost(_) => bad_input(e),
+        swarm_bridge::BridgeError::Remote(_) | swarm_bridge::BridgeError::UnknownHost(_) => {
+            bad_input(e)
+        }
         e => e.into(),
     })?;
     Ok(())
@@ -695,23 +698,25 @@ struct Progress {
 
 impl Progress {
     fn new(label: &'static str) -> Self {
-        Self {
-            label,
-            started: Instant::now(),
-            last: None,
-            tty: std::io::stderr().is_terminal(),
-        }
+        Self { label, started: Instant::now(), last: None, tty: std::io::stderr().is_terminal() }
     }
 
     fn report(&mut self, fraction: f64) {
         let now = Instant::now();
         if now - self.started < Duration::from_secs(1)
-            || self.last.is_some_and(|l| now - l < Duration::from_millis(if self.tty { 200 } else { 2000 }))
+            || self
+                .last
+                .is_some_and(|l| now - l < Duration::from_millis(if self.tty { 200 } else { 2000 }))
         {
             return;
         }
         self.last = Some(now);
-        let line = format!("{}: {:5.1}% ({:.1} s)", self.label, fraction * 100.0, (now - self.started).as_secs_f64());
+        let line = format!(
+            "{}: {:5.1}% ({:.1} s)",
+            self.label,
+            fraction * 100.0,
+            (now - self.started).as_secs_f64()
+        );
         if self.tty {
             eprint!("\r{line}");
         } else {
@@ -764,21 +769,15 @@ struct EvalArgs {
 
 fn run_eval(args: EvalArgs) -> Result<(), Failure> {
     use swarm_eval::{StudyConfig, markdown_table, run_study, write_outputs};
-    let jobs = args
-        .jobs
-        .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, usize::from));
+    let jobs =
+        args.jobs.unwrap_or_else(|| std::thread::available_parallelism().map_or(1, usize::from));
     if args.trials == 0 {
         return Err(bad_input(anyhow::anyhow!("--trials must be at least 1")));
     }
     if jobs == 0 {
         return Err(bad_input(anyhow::anyhow!("--jobs must be at least 1")));
     }
-    let config = StudyConfig {
-        family: args.family,
-        trials: args.trials,
-        seed: args.seed,
-        jobs,
-    };
+    let config = StudyConfig { family: args.family, trials: args.trials, seed: args.seed, jobs };
     let claim = Claim::new(&args.out, args.force).map_err(bad_input)?;
     let started = Instant::now();
     let mut progress = Progress::new("eval");

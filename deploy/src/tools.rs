@@ -6,17 +6,23 @@ use std::io::Write;
 use std::time::{Duration, Instant};
 
 use swarm_runtime::bus::{Bus, BusConfig, BusError, Message};
-use swarm_runtime::msg::{CommandAck, InterventionCommand, InterventionRequest, RobotState, StationStatus};
+use swarm_runtime::msg::{
+    CommandAck, InterventionCommand, InterventionRequest, RobotState, StationStatus,
+};
 use swarm_runtime::topic::{Topic, TopicKind};
 
 /// Why a tool failed.
 #[derive(Debug, thiserror::Error)]
 pub enum ToolError {
     /// The topic path does not name a topic.
-    #[error("`{0}` is not a topic: use a path that `swarm topic list` prints, e.g. swarm/paper/robot/1/state")]
+    #[error(
+        "`{0}` is not a topic: use a path that `swarm topic list` prints, e.g. swarm/paper/robot/1/state"
+    )]
     UnknownTopic(String),
     /// Nothing in the domain offers the topic.
-    #[error("no `{topic}` in domain `{domain}`: is the deployment running? `swarm topic list --domain {domain}` shows what is there")]
+    #[error(
+        "no `{topic}` in domain `{domain}`: is the deployment running? `swarm topic list --domain {domain}` shows what is there"
+    )]
     NotRunning {
         /// The topic path.
         topic: String,
@@ -38,23 +44,17 @@ pub enum ToolError {
 }
 
 fn config(domain: &str, swarm: &str) -> BusConfig {
-    BusConfig {
-        domain: domain.to_string(),
-        swarm: swarm.to_string(),
-        robots: 1,
-    }
+    BusConfig { domain: domain.to_string(), swarm: swarm.to_string(), robots: 1 }
 }
 
 /// The topic of `path`, which must exist in `domain`: a tool never creates a
 /// service (it would size it for one robot and lock the deployment out).
 fn parse(domain: &str, path: &str) -> Result<(String, Topic), ToolError> {
     let swarm = path.split('/').nth(1).unwrap_or_default().to_string();
-    let topic = Topic::parse(&swarm, path).ok_or_else(|| ToolError::UnknownTopic(path.to_string()))?;
+    let topic =
+        Topic::parse(&swarm, path).ok_or_else(|| ToolError::UnknownTopic(path.to_string()))?;
     if !Bus::list_topics(&config(domain, &swarm))?.iter().any(|t| t == path) {
-        return Err(ToolError::NotRunning {
-            topic: path.to_string(),
-            domain: domain.to_string(),
-        });
+        return Err(ToolError::NotRunning { topic: path.to_string(), domain: domain.to_string() });
     }
     Ok((swarm, topic))
 }
@@ -69,7 +69,12 @@ pub fn topic_list(domain: &str) -> Result<(), ToolError> {
 }
 
 /// Prints up to `count` messages of `path` as JSON lines, for at most `duration`.
-pub fn topic_echo(domain: &str, path: &str, count: Option<u64>, duration: Duration) -> Result<(), ToolError> {
+pub fn topic_echo(
+    domain: &str,
+    path: &str,
+    count: Option<u64>,
+    duration: Duration,
+) -> Result<(), ToolError> {
     let (swarm, topic) = parse(domain, path)?;
     let bus = Bus::open(&config(domain, &swarm), "topic-echo")?;
     match topic.kind() {
@@ -78,7 +83,9 @@ pub fn topic_echo(domain: &str, path: &str, count: Option<u64>, duration: Durati
         TopicKind::CommandAck => echo::<CommandAck>(&bus, &topic, count, duration),
         TopicKind::Request => echo::<InterventionRequest>(&bus, &topic, count, duration),
         TopicKind::Status => echo::<StationStatus>(&bus, &topic, count, duration),
-        TopicKind::StationWake | TopicKind::OperatorWake => Err(ToolError::EventTopic(path.to_string())),
+        TopicKind::StationWake | TopicKind::OperatorWake => {
+            Err(ToolError::EventTopic(path.to_string()))
+        }
     }
 }
 
@@ -102,9 +109,10 @@ fn echo<T: Message + serde::Serialize>(
                 return;
             }
             seen += 1;
-            if let Err(e) = serde_json::to_writer(&mut out, m).map_err(ToolError::from).and_then(|()| {
-                writeln!(out).map_err(ToolError::from)
-            }) {
+            if let Err(e) = serde_json::to_writer(&mut out, m)
+                .map_err(ToolError::from)
+                .and_then(|()| writeln!(out).map_err(ToolError::from))
+            {
                 failed = Some(e);
             }
         })?;
@@ -142,7 +150,12 @@ pub fn topic_hz(domain: &str, path: &str, duration: Duration) -> Result<(), Tool
         n += count()?;
         let elapsed = window.elapsed();
         if elapsed >= Duration::from_secs(1) {
-            writeln!(out, "{path}: {:.1} Hz ({n} messages in {:.2} s)", n as f64 / elapsed.as_secs_f64(), elapsed.as_secs_f64())?;
+            writeln!(
+                out,
+                "{path}: {:.1} Hz ({n} messages in {:.2} s)",
+                n as f64 / elapsed.as_secs_f64(),
+                elapsed.as_secs_f64()
+            )?;
             out.flush()?;
             n = 0;
             window = Instant::now();

@@ -73,26 +73,10 @@ pub struct TriggerSpec {
 
 /// The triggers every study reports, in table order.
 pub const TRIGGERS: [TriggerSpec; 4] = [
-    TriggerSpec {
-        name: "hddm",
-        kind: TriggerKind::Hddm,
-        sigma_noise: 0.0,
-    },
-    TriggerSpec {
-        name: "hddm-0.1",
-        kind: TriggerKind::Hddm,
-        sigma_noise: 0.1,
-    },
-    TriggerSpec {
-        name: "hddm-0.5",
-        kind: TriggerKind::Hddm,
-        sigma_noise: 0.5,
-    },
-    TriggerSpec {
-        name: "baseline",
-        kind: TriggerKind::Baseline,
-        sigma_noise: 0.0,
-    },
+    TriggerSpec { name: "hddm", kind: TriggerKind::Hddm, sigma_noise: 0.0 },
+    TriggerSpec { name: "hddm-0.1", kind: TriggerKind::Hddm, sigma_noise: 0.1 },
+    TriggerSpec { name: "hddm-0.5", kind: TriggerKind::Hddm, sigma_noise: 0.5 },
+    TriggerSpec { name: "baseline", kind: TriggerKind::Baseline, sigma_noise: 0.0 },
 ];
 
 /// Why a study could not run or be written.
@@ -160,16 +144,11 @@ impl GroundTruth {
         let rest = track.last().map_or([f64::NAN; 2], |&(_, p)| p);
         let onset = match goal_reached_at {
             Some(_) => None,
-            None => track
-                .iter()
-                .find(|&&(_, p)| distance(p, rest) <= ONSET_RADIUS)
-                .map(|&(t, _)| t),
+            None => {
+                track.iter().find(|&&(_, p)| distance(p, rest) <= ONSET_RADIUS).map(|&(t, _)| t)
+            }
         };
-        Self {
-            goal_reached_at,
-            rest,
-            onset,
-        }
+        Self { goal_reached_at, rest, onset }
     }
 }
 
@@ -184,17 +163,13 @@ pub struct TrackRecorder {
 impl TrackRecorder {
     /// Keeps robot `robot`'s positions.
     pub fn new(robot: u32) -> Self {
-        Self {
-            robot,
-            track: Vec::with_capacity(4096),
-        }
+        Self { robot, track: Vec::with_capacity(4096) }
     }
 }
 
 impl Recorder for TrackRecorder {
     fn tick(&mut self, rows: &[TraceRow], _: &[EventRow]) -> std::io::Result<()> {
-        self.track
-            .extend(rows.iter().filter(|r| r.robot == self.robot).map(|r| (r.t, [r.x, r.y])));
+        self.track.extend(rows.iter().filter(|r| r.robot == self.robot).map(|r| (r.t, [r.x, r.y])));
         Ok(())
     }
 }
@@ -210,10 +185,7 @@ pub struct Verdict {
 
 /// Judges alarm times (episode `on`s or firing times) against the truth.
 pub fn judge(truth: &GroundTruth, alarms: impl IntoIterator<Item = f64>) -> Verdict {
-    let mut verdict = Verdict {
-        false_alarm: false,
-        delay: None,
-    };
+    let mut verdict = Verdict { false_alarm: false, delay: None };
     for t in alarms {
         match truth.onset {
             Some(onset) if t >= onset => {
@@ -274,7 +246,8 @@ fn subject(outcome: &SimOutcome) -> &swarm_sim::lockstep::RobotResult {
 /// other design parameters as in `design` (bisection in `ln c2`; zeta grows
 /// with `c2`).
 pub fn c2_for_threshold(design: ThresholdDesign, target: f64) -> Result<f64, ThresholdError> {
-    let zeta = |ln_c2: f64| ThresholdDesign { c2: ln_c2.exp(), ..design }.solve().map(|s| s.threshold);
+    let zeta =
+        |ln_c2: f64| ThresholdDesign { c2: ln_c2.exp(), ..design }.solve().map(|s| s.threshold);
     let (mut lo, mut hi) = (design.c2.ln() - 12.0, design.c2.ln() + 12.0);
     // The top must reach the target; the bottom may have no optimum at all.
     let top = zeta(hi)?;
@@ -320,13 +293,7 @@ pub fn run_trial(v: &Variant, index: u32) -> Result<TrialResult, EvalError> {
     }
 
     let h = v.scenario.hddm;
-    let design = ThresholdDesign {
-        drift: h.drift,
-        sigma: h.sigma,
-        c1: h.c1,
-        c2: h.c2,
-        p0: h.p0,
-    };
+    let design = ThresholdDesign { drift: h.drift, sigma: h.sigma, c1: h.c1, c2: h.c2, p0: h.p0 };
     // The error cost of every threshold factor (the design's own at 1).
     let mut c2s = Vec::with_capacity(THRESHOLD_FACTORS.len());
     for &factor in &THRESHOLD_FACTORS {
@@ -508,7 +475,8 @@ pub fn summarize(config: &StudyConfig, trials: Vec<TrialResult>) -> Study {
         .enumerate()
         .map(|(i, spec)| {
             let r = rates(&trials, |t| t.triggers[i].verdict);
-            let mut goals: Vec<f64> = trials.iter().filter_map(|t| t.triggers[i].goal_reached_at).collect();
+            let mut goals: Vec<f64> =
+                trials.iter().filter_map(|t| t.triggers[i].goal_reached_at).collect();
             TriggerSummary {
                 trigger: spec.name.to_string(),
                 detection_rate: r.detection_rate,
@@ -593,7 +561,10 @@ pub fn run_study(config: &StudyConfig, progress: &mut dyn FnMut(f64)) -> Result<
                         Ok(r) => results.lock().expect("no worker panics holding it")[i] = Some(r),
                         Err(e) => {
                             failed.store(true, Ordering::Relaxed);
-                            first_error.lock().expect("no worker panics holding it").get_or_insert(e);
+                            first_error
+                                .lock()
+                                .expect("no worker panics holding it")
+                                .get_or_insert(e);
                         }
                     }
                     done.fetch_add(1, Ordering::Relaxed);
@@ -659,17 +630,12 @@ pub fn markdown_table(report: &EvalReport) -> String {
 }
 
 fn io_err(path: &Path) -> impl FnOnce(std::io::Error) -> EvalError + '_ {
-    move |source| EvalError::Io {
-        path: path.to_path_buf(),
-        source,
-    }
+    move |source| EvalError::Io { path: path.to_path_buf(), source }
 }
 
 fn write_json(path: &Path, value: &impl Serialize) -> Result<(), EvalError> {
-    let mut text = serde_json::to_string_pretty(value).map_err(|e| EvalError::Io {
-        path: path.to_path_buf(),
-        source: e.into(),
-    })?;
+    let mut text = serde_json::to_string_pretty(value)
+        .map_err(|e| EvalError::Io { path: path.to_path_buf(), source: e.into() })?;
     text.push('\n');
     std::fs::write(path, text).map_err(io_err(path))
 }
@@ -748,18 +714,10 @@ mod tests {
 
     #[test]
     fn judge_follows_the_definitions() {
-        let never = GroundTruth {
-            goal_reached_at: Some(20.0),
-            rest: [24.0, 10.0],
-            onset: None,
-        };
+        let never = GroundTruth { goal_reached_at: Some(20.0), rest: [24.0, 10.0], onset: None };
         assert_eq!(judge(&never, []), Verdict { false_alarm: false, delay: None });
         assert!(judge(&never, [5.0]).false_alarm);
-        let stuck = GroundTruth {
-            goal_reached_at: None,
-            rest: [12.0, 9.0],
-            onset: Some(6.0),
-        };
+        let stuck = GroundTruth { goal_reached_at: None, rest: [12.0, 9.0], onset: Some(6.0) };
         assert_eq!(judge(&stuck, [6.5, 9.0]), Verdict { false_alarm: false, delay: Some(0.5) });
         assert_eq!(judge(&stuck, [6.0]).delay, Some(0.0));
         assert_eq!(judge(&stuck, [5.0, 7.0]), Verdict { false_alarm: true, delay: Some(1.0) });
@@ -767,7 +725,8 @@ mod tests {
 
     #[test]
     fn onset_is_the_first_time_within_a_centimetre_of_the_rest() {
-        let track: Vec<(f64, [f64; 2])> = (0..100).map(|k| (k as f64 * 0.1, [(k.min(50)) as f64 * 0.003, 0.0])).collect();
+        let track: Vec<(f64, [f64; 2])> =
+            (0..100).map(|k| (k as f64 * 0.1, [(k.min(50)) as f64 * 0.003, 0.0])).collect();
         let truth = GroundTruth::from_track(&track, None);
         assert!((truth.rest[0] - 0.15).abs() < 1e-12);
         // 0.15 - 0.003 k <= 0.01  <=>  k >= 46.7.
@@ -784,13 +743,7 @@ mod tests {
 
     #[test]
     fn c2_search_hits_the_scaled_threshold() {
-        let design = ThresholdDesign {
-            drift: 1.0,
-            sigma: 1.2,
-            c1: 1.0,
-            c2: 60.0,
-            p0: 0.1,
-        };
+        let design = ThresholdDesign { drift: 1.0, sigma: 1.2, c1: 1.0, c2: 60.0, p0: 0.1 };
         let zeta = design.solve().unwrap().threshold;
         for f in [0.5, 2.0] {
             let c2 = c2_for_threshold(design, f * zeta).unwrap();
@@ -806,10 +759,7 @@ mod tests {
         let trial = run_trial(&variant::paper_subject(&paper), 0).unwrap();
         let full = simulate(
             Arc::new(paper.clone()),
-            SimConfig {
-                seed: 0,
-                trigger: TriggerKind::Hddm,
-            },
+            SimConfig { seed: 0, trigger: TriggerKind::Hddm },
             &mut Discard,
             &mut |_| {},
         )

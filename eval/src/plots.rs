@@ -23,12 +23,8 @@ pub const DELAY_HISTOGRAMS: &str = "delay_histograms.png";
 pub const TRADEOFF: &str = "tradeoff.png";
 
 const FONT: &str = "DejaVu Sans";
-const COLORS: [RGBColor; 4] = [
-    RGBColor(31, 119, 180),
-    RGBColor(44, 160, 44),
-    RGBColor(148, 103, 189),
-    RGBColor(214, 39, 40),
-];
+const COLORS: [RGBColor; 4] =
+    [RGBColor(31, 119, 180), RGBColor(44, 160, 44), RGBColor(148, 103, 189), RGBColor(214, 39, 40)];
 
 type DrawResult = Result<(), Box<dyn std::error::Error>>;
 
@@ -40,18 +36,20 @@ fn register_fonts() -> Result<(), String> {
                 (FontStyle::Normal, dejavu::sans::regular()),
                 (FontStyle::Bold, dejavu::sans::bold()),
             ] {
-                register_font(FONT, style, bytes).map_err(|_| "the embedded DejaVu Sans is not a valid font".to_string())?;
+                register_font(FONT, style, bytes)
+                    .map_err(|_| "the embedded DejaVu Sans is not a valid font".to_string())?;
             }
             Ok(())
         })
         .clone()
 }
 
-fn render(path: &Path, size: (u32, u32), draw: impl FnOnce(&DrawingArea<BitMapBackend<'_>, plotters::coord::Shift>) -> DrawResult) -> Result<(), EvalError> {
-    let fail = |message: String| EvalError::Plot {
-        path: path.to_path_buf(),
-        message,
-    };
+fn render(
+    path: &Path,
+    size: (u32, u32),
+    draw: impl FnOnce(&DrawingArea<BitMapBackend<'_>, plotters::coord::Shift>) -> DrawResult,
+) -> Result<(), EvalError> {
+    let fail = |message: String| EvalError::Plot { path: path.to_path_buf(), message };
     register_fonts().map_err(fail)?;
     let root = BitMapBackend::new(path, size).into_drawing_area();
     (|| -> DrawResult {
@@ -69,7 +67,10 @@ pub fn write_plots(dir: &Path, study: &Study) -> Result<(), EvalError> {
     render(&dir.join(TRADEOFF), (1600, 800), |root| draw_tradeoff(root, study))
 }
 
-fn draw_histograms(root: &DrawingArea<BitMapBackend<'_>, plotters::coord::Shift>, study: &Study) -> DrawResult {
+fn draw_histograms(
+    root: &DrawingArea<BitMapBackend<'_>, plotters::coord::Shift>,
+    study: &Study,
+) -> DrawResult {
     let (title, body) = root.split_vertically(56);
     title.draw(&Text::new(
         format!(
@@ -84,14 +85,9 @@ fn draw_histograms(root: &DrawingArea<BitMapBackend<'_>, plotters::coord::Shift>
         .collect();
     // A shared axis up to 1.8 times the largest p90: a few very late
     // detections would squash every histogram; a note counts them instead.
-    let x_max = study
-        .report
-        .triggers
-        .iter()
-        .filter_map(|t| t.delay_p90)
-        .fold(0.0_f64, f64::max)
-        .max(0.6)
-        * 1.8;
+    let x_max =
+        study.report.triggers.iter().filter_map(|t| t.delay_p90).fold(0.0_f64, f64::max).max(0.6)
+            * 1.8;
     let bins = 46usize;
     let width = x_max / bins as f64;
     let counts: Vec<Vec<u32>> = delays
@@ -113,7 +109,8 @@ fn draw_histograms(root: &DrawingArea<BitMapBackend<'_>, plotters::coord::Shift>
                     "{}: {} detections ({}), false alarms {:.1}%",
                     row.trigger,
                     delays[i].len(),
-                    row.detection_rate.map_or("-".into(), |r| format!("{:.1}% of stuck", 100.0 * r)),
+                    row.detection_rate
+                        .map_or("-".into(), |r| format!("{:.1}% of stuck", 100.0 * r)),
                     100.0 * row.false_alarm_rate
                 ),
                 (FONT, 22),
@@ -132,15 +129,24 @@ fn draw_histograms(root: &DrawingArea<BitMapBackend<'_>, plotters::coord::Shift>
             .light_line_style(RGBColor(235, 235, 235))
             .draw()?;
         let color = COLORS[i];
-        chart.draw_series(counts[i].iter().enumerate().filter(|&(_, &c)| c > 0).map(|(b, &c)| {
-            let x0 = b as f64 * width;
-            Rectangle::new([(x0, 0.0), (x0 + width, c as f64)], color.mix(0.75).filled())
-        }))?;
-        for (q, label, dash, h) in [(row.delay_p50, "p50", false, 0.95), (row.delay_p90, "p90", true, 0.86)] {
+        chart.draw_series(counts[i].iter().enumerate().filter(|&(_, &c)| c > 0).map(
+            |(b, &c)| {
+                let x0 = b as f64 * width;
+                Rectangle::new([(x0, 0.0), (x0 + width, c as f64)], color.mix(0.75).filled())
+            },
+        ))?;
+        for (q, label, dash, h) in
+            [(row.delay_p50, "p50", false, 0.95), (row.delay_p90, "p90", true, 0.86)]
+        {
             let Some(q) = q else { continue };
             let style = BLACK.stroke_width(2);
             if dash {
-                chart.draw_series(DashedLineSeries::new([(q, 0.0), (q, y_max * h)], 8, 6, style))?;
+                chart.draw_series(DashedLineSeries::new(
+                    [(q, 0.0), (q, y_max * h)],
+                    8,
+                    6,
+                    style,
+                ))?;
             } else {
                 chart.draw_series(LineSeries::new([(q, 0.0), (q, y_max * h)], style))?;
             }
@@ -153,13 +159,20 @@ fn draw_histograms(root: &DrawingArea<BitMapBackend<'_>, plotters::coord::Shift>
         let beyond = delays[i].iter().filter(|&&x| x >= x_max).count();
         if beyond > 0 {
             chart.draw_series([Text::new(
-                format!("{beyond} later than {x_max:.1} s (max {:.1} s)", delays[i].iter().copied().fold(0.0, f64::max)),
+                format!(
+                    "{beyond} later than {x_max:.1} s (max {:.1} s)",
+                    delays[i].iter().copied().fold(0.0, f64::max)
+                ),
                 (x_max * 0.98, y_max * 0.5),
                 (FONT, 16).into_font().color(&BLACK).pos(Pos::new(HPos::Right, VPos::Center)),
             )])?;
         }
         if delays[i].is_empty() {
-            chart.draw_series([Text::new("no detections", (x_max * 0.4, y_max * 0.5), (FONT, 20).into_font())])?;
+            chart.draw_series([Text::new(
+                "no detections",
+                (x_max * 0.4, y_max * 0.5),
+                (FONT, 20).into_font(),
+            )])?;
         }
     }
     Ok(())
@@ -171,14 +184,13 @@ fn curve_color(curve: &SweepCurve) -> RGBColor {
 }
 
 fn param_label(curve: &SweepCurve, p: f64) -> String {
-    if curve.parameter == "dwell_s" {
-        format!("{p} s")
-    } else {
-        format!("x{p}")
-    }
+    if curve.parameter == "dwell_s" { format!("{p} s") } else { format!("x{p}") }
 }
 
-fn draw_tradeoff(root: &DrawingArea<BitMapBackend<'_>, plotters::coord::Shift>, study: &Study) -> DrawResult {
+fn draw_tradeoff(
+    root: &DrawingArea<BitMapBackend<'_>, plotters::coord::Shift>,
+    study: &Study,
+) -> DrawResult {
     let (title, body) = root.split_vertically(56);
     title.draw(&Text::new(
         format!(
@@ -216,14 +228,19 @@ fn draw_tradeoff(root: &DrawingArea<BitMapBackend<'_>, plotters::coord::Shift>, 
             .flat_map(|c| points(c, miss))
             .map(|p| p.1)
             .chain(study.report.triggers.iter().map(|t| {
-                100.0 * if miss { 1.0 - t.detection_rate.unwrap_or(0.0) } else { t.false_alarm_rate }
+                100.0
+                    * if miss { 1.0 - t.detection_rate.unwrap_or(0.0) } else { t.false_alarm_rate }
             }))
             .fold(0.0_f64, f64::max)
             .max(5.0)
             * 1.12;
         let mut chart = ChartBuilder::on(panel)
             .caption(
-                if miss { "Missed stuck trials against delay" } else { "False alarms against delay" },
+                if miss {
+                    "Missed stuck trials against delay"
+                } else {
+                    "False alarms against delay"
+                },
                 (FONT, 24),
             )
             .margin(16)
@@ -233,7 +250,11 @@ fn draw_tradeoff(root: &DrawingArea<BitMapBackend<'_>, plotters::coord::Shift>, 
         chart
             .configure_mesh()
             .x_desc("median detection delay after onset (s)")
-            .y_desc(if miss { "miss rate (% of stuck trials)" } else { "false-alarm rate (% of trials)" })
+            .y_desc(if miss {
+                "miss rate (% of stuck trials)"
+            } else {
+                "false-alarm rate (% of trials)"
+            })
             .y_label_formatter(&|y| format!("{y:.0}"))
             .label_style((FONT, 16))
             .axis_desc_style((FONT, 18))
@@ -243,13 +264,18 @@ fn draw_tradeoff(root: &DrawingArea<BitMapBackend<'_>, plotters::coord::Shift>, 
             let color = curve_color(curve);
             let pts = points(curve, miss);
             chart
-                .draw_series(LineSeries::new(pts.iter().map(|p| (p.0, p.1)), color.stroke_width(3)))?
+                .draw_series(LineSeries::new(
+                    pts.iter().map(|p| (p.0, p.1)),
+                    color.stroke_width(3),
+                ))?
                 .label(format!(
                     "{} ({})",
                     curve.trigger,
                     if curve.parameter == "dwell_s" { "dwell swept" } else { "threshold swept" }
                 ))
-                .legend(move |(x, y)| PathElement::new([(x, y), (x + 30, y)], color.stroke_width(3)));
+                .legend(move |(x, y)| {
+                    PathElement::new([(x, y), (x + 30, y)], color.stroke_width(3))
+                });
             chart.draw_series(pts.iter().map(|p| Circle::new((p.0, p.1), 5, color.filled())))?;
             // Ring the scenario's own setting and label the ends and it.
             for (k, p) in pts.iter().enumerate() {
@@ -261,7 +287,10 @@ fn draw_tradeoff(root: &DrawingArea<BitMapBackend<'_>, plotters::coord::Shift>, 
                     chart.draw_series([Text::new(
                         param_label(curve, p.2),
                         (p.0, p.1),
-                        (FONT, 16).into_font().color(&color).pos(Pos::new(HPos::Left, VPos::Bottom)),
+                        (FONT, 16)
+                            .into_font()
+                            .color(&color)
+                            .pos(Pos::new(HPos::Left, VPos::Bottom)),
                     )])?;
                 }
             }
@@ -272,7 +301,11 @@ fn draw_tradeoff(root: &DrawingArea<BitMapBackend<'_>, plotters::coord::Shift>, 
             .legend(|(x, y)| Circle::new((x + 15, y), 8, BLACK.stroke_width(2)));
         chart
             .configure_series_labels()
-            .position(if miss { SeriesLabelPosition::MiddleRight } else { SeriesLabelPosition::UpperRight })
+            .position(if miss {
+                SeriesLabelPosition::MiddleRight
+            } else {
+                SeriesLabelPosition::UpperRight
+            })
             .label_font((FONT, 16))
             .background_style(WHITE.mix(0.9))
             .border_style(BLACK)

@@ -176,12 +176,7 @@ pub fn paper_subject(paper: &Scenario) -> Variant {
         design_sigma: paper.hddm.sigma,
         wind: 0.0,
     };
-    Variant {
-        kind: VariantKind::Paper,
-        scenario: s,
-        params,
-        seed: 0,
-    }
+    Variant { kind: VariantKind::Paper, scenario: s, params, seed: 0 }
 }
 
 /// SplitMix64 step.
@@ -228,7 +223,8 @@ fn local_minima(paper: &Scenario, rng: &mut ChaCha8Rng) -> Option<Variant> {
     let pair = [along(center, spacing / 2.0), along(center, -spacing / 2.0)];
     let mut offset = rng.random_range(-2.0..2.0);
     let keep = usize::from(rng.random_bool(0.5));
-    let clearance = rng.random_range(SINGLE_CLEARANCE..2.0) * if rng.random_bool(0.5) { 1.0 } else { -1.0 };
+    let clearance =
+        rng.random_range(SINGLE_CLEARANCE..2.0) * if rng.random_bool(0.5) { 1.0 } else { -1.0 };
     let preset_speed = rng.random_range(0.9..1.0_f64).min(paper.control.v_max);
     let lambda_move = rng.random_range(0.8..1.2);
     let lambda_avoid = rng.random_range(1.5..2.5);
@@ -267,14 +263,9 @@ fn local_minima(paper: &Scenario, rng: &mut ChaCha8Rng) -> Option<Variant> {
     });
     let task = paper.human_task(PAPER_ROBOT).expect("the paper has robot 2's task");
     let waypoint = [center[0] + 1.0 - 0.25 * axis[0], center[1] - 0.25 * axis[1]];
-    s.operator.tasks = vec![HumanTaskConfig {
-        robot: SUBJECT,
-        waypoint,
-        ..*task
-    }];
-    let usable = [robot.start, robot.goal, waypoint]
-        .iter()
-        .all(|&p| s.waypoint_problem(p).is_none());
+    s.operator.tasks = vec![HumanTaskConfig { robot: SUBJECT, waypoint, ..*task }];
+    let usable =
+        [robot.start, robot.goal, waypoint].iter().all(|&p| s.waypoint_problem(p).is_none());
     usable.then_some(Variant {
         kind,
         scenario: s,
@@ -292,10 +283,7 @@ fn local_minima(paper: &Scenario, rng: &mut ChaCha8Rng) -> Option<Variant> {
 }
 
 fn obstacle(paper: &Scenario, position: Point) -> Obstacle {
-    Obstacle {
-        position,
-        radius: paper.obstacles[0].radius,
-    }
+    Obstacle { position, radius: paper.obstacles[0].radius }
 }
 
 #[cfg(test)]
@@ -329,7 +317,9 @@ mod tests {
                 VariantKind::Pair => assert_eq!(s.obstacles.len(), 2),
                 VariantKind::Single => {
                     assert_eq!(s.obstacles.len(), 1);
-                    assert!((r.start[1] - s.obstacles[0].position[1]).abs() >= SINGLE_CLEARANCE - 1e-12);
+                    assert!(
+                        (r.start[1] - s.obstacles[0].position[1]).abs() >= SINGLE_CLEARANCE - 1e-12
+                    );
                 }
                 VariantKind::Empty => assert!(s.obstacles.is_empty()),
                 VariantKind::Paper => unreachable!(),

@@ -109,7 +109,9 @@ impl MultiHost {
 #[derive(Debug, thiserror::Error)]
 pub enum UpError {
     /// Another deployment holds the domain.
-    #[error("domain `{domain}` is in use by another swarm up (pid {pid}, lock {lock}): pass another --domain or stop it")]
+    #[error(
+        "domain `{domain}` is in use by another swarm up (pid {pid}, lock {lock}): pass another --domain or stop it"
+    )]
     DomainInUse {
         /// The domain.
         domain: String,
@@ -180,7 +182,8 @@ impl DomainLock {
                     return Ok(Self { path });
                 }
                 Err(e) if e.kind() == std::io::ErrorKind::AlreadyExists => {
-                    let pid: Option<u32> = fs::read_to_string(&path).ok().and_then(|s| s.trim().parse().ok());
+                    let pid: Option<u32> =
+                        fs::read_to_string(&path).ok().and_then(|s| s.trim().parse().ok());
                     match pid {
                         Some(pid) if Path::new(&format!("/proc/{pid}")).exists() => {
                             return Err(UpError::DomainInUse {
@@ -245,7 +248,11 @@ pub fn up(scenario: &Scenario, opts: &UpOptions) -> Result<PathBuf, UpError> {
         ]
     };
     let mut procs: Vec<Proc> = Vec::new();
-    let spawn = |role: &'static str, robot: Option<u32>, args: Vec<String>, console: bool| -> Result<Proc, UpError> {
+    let spawn = |role: &'static str,
+                 robot: Option<u32>,
+                 args: Vec<String>,
+                 console: bool|
+     -> Result<Proc, UpError> {
         let name = robot.map_or_else(|| role.to_string(), |r| format!("{role}-{r}"));
         let log = logs.join(format!("{name}.log"));
         let out = File::create(&log)?;
@@ -259,13 +266,7 @@ pub fn up(scenario: &Scenario, opts: &UpOptions) -> Result<PathBuf, UpError> {
             cmd.stdin(Stdio::null()).stdout(out);
         }
         let child = cmd.spawn()?;
-        let entry = ProcessEntry {
-            role,
-            robot,
-            pid: child.id(),
-            exit: None,
-            unexpected: false,
-        };
+        let entry = ProcessEntry { role, robot, pid: child.id(), exit: None, unexpected: false };
         eprintln!("swarm up: started {} (log: {})", label(&entry), log.display());
         Ok(Proc { entry, child, log })
     };
@@ -331,7 +332,8 @@ pub fn up(scenario: &Scenario, opts: &UpOptions) -> Result<PathBuf, UpError> {
         return Err(e);
     }
 
-    let bus = Bus::open(&bus_config(scenario, &opts.domain), "launcher").map_err(RoleError::from)?;
+    let bus =
+        Bus::open(&bus_config(scenario, &opts.domain), "launcher").map_err(RoleError::from)?;
     let deadline = clock.wall_ns(scenario.horizon) + 60_000_000_000;
     let mut last_progress = Instant::now();
     let station_status = loop {
@@ -344,14 +346,16 @@ pub fn up(scenario: &Scenario, opts: &UpOptions) -> Result<PathBuf, UpError> {
             return Err(UpError::Interrupted(claim.partial().to_path_buf()));
         }
         let mut station_done = None;
-        let agents_done = procs.iter().filter(|p| p.entry.role == "agent").all(|p| p.entry.exit.is_some());
+        let agents_done =
+            procs.iter().filter(|p| p.entry.role == "agent").all(|p| p.entry.exit.is_some());
         if !run_station && agents_done {
             break None;
         }
         for p in procs.iter_mut().filter(|p| p.entry.exit.is_none()) {
             if let Ok(Some(status)) = p.child.try_wait() {
                 p.entry.exit = Some(describe(status));
-                let expected = status.success() && (p.entry.role != "agent" || now_ns() >= clock.wall_ns(scenario.horizon));
+                let expected = status.success()
+                    && (p.entry.role != "agent" || now_ns() >= clock.wall_ns(scenario.horizon));
                 if p.entry.role == "station" {
                     station_done = Some(status);
                 } else if !expected {
@@ -381,7 +385,11 @@ pub fn up(scenario: &Scenario, opts: &UpOptions) -> Result<PathBuf, UpError> {
             last_progress = Instant::now();
             let t = clock.sim_time(now_ns());
             if t > 0.0 {
-                eprintln!("swarm up: t = {:.1} s of {} s", t.min(scenario.horizon), scenario.horizon);
+                eprintln!(
+                    "swarm up: t = {:.1} s of {} s",
+                    t.min(scenario.horizon),
+                    scenario.horizon
+                );
             }
         }
     };
@@ -423,9 +431,11 @@ fn complete_summary(
         messages["sent"] = published.into();
         // Whatever an agent published and the station never accepted is lost.
         messages["gaps"] = published.saturating_sub(received).into();
-        summary["latency"]["agent_to_agent"] = serde_json::to_value(LatencySummary::of(&a2a)).expect("serializable");
+        summary["latency"]["agent_to_agent"] =
+            serde_json::to_value(LatencySummary::of(&a2a)).expect("serializable");
     }
-    summary["processes"] = serde_json::to_value(procs.iter().map(|p| &p.entry).collect::<Vec<_>>()).expect("serializable");
+    summary["processes"] = serde_json::to_value(procs.iter().map(|p| &p.entry).collect::<Vec<_>>())
+        .expect("serializable");
     summary["agents"] = Value::Array(agents);
     summary["overruns"] = overruns.into();
     summary["bridges"] = Value::Array(bridge_stats(stats));
@@ -434,7 +444,13 @@ fn complete_summary(
 }
 
 /// The summary of a host without the station: its processes, agents and bridge.
-fn host_summary(partial: &Path, opts: &UpOptions, procs: &[Proc], stats: &Path, robots: &[u32]) -> Result<(), UpError> {
+fn host_summary(
+    partial: &Path,
+    opts: &UpOptions,
+    procs: &[Proc],
+    stats: &Path,
+    robots: &[u32],
+) -> Result<(), UpError> {
     let (agents, published, overruns, _) = agent_stats(stats, robots);
     let summary = serde_json::json!({
         "schema_version": swarm_sim::summary::SCHEMA_VERSION,
@@ -459,7 +475,9 @@ fn bridge_stats(stats: &Path) -> Vec<Value> {
             let name = e.file_name().to_string_lossy().to_string();
             name.starts_with("bridge-") && name.ends_with(".json")
         })
-        .filter_map(|e| fs::read_to_string(e.path()).ok().and_then(|s| serde_json::from_str(&s).ok()))
+        .filter_map(|e| {
+            fs::read_to_string(e.path()).ok().and_then(|s| serde_json::from_str(&s).ok())
+        })
         .collect()
 }
 

@@ -7,7 +7,9 @@
 //! before the delay has passed is dropped unanswered. Time is the requests'
 //! sim time, so answers are reproducible.
 
-use swarm_runtime::msg::{CommandAction, Header, InterventionCommand, InterventionRequest, RequestAction};
+use swarm_runtime::msg::{
+    CommandAction, Header, InterventionCommand, InterventionRequest, RequestAction,
+};
 use swarm_runtime::scenario::Scenario;
 
 /// The scripted operator.
@@ -26,10 +28,7 @@ impl ScriptedPolicy {
         let scenario_tasks = (1..=scenario.robot_count() as u32)
             .map(|id| {
                 scenario.human_task(id).map(|t| InterventionCommand {
-                    header: Header {
-                        robot: id,
-                        ..Header::default()
-                    },
+                    header: Header { robot: id, ..Header::default() },
                     command_id: 0,
                     episode: 0,
                     action: CommandAction::Intervene,
@@ -77,21 +76,12 @@ impl ScriptedPolicy {
 
     fn answer(&mut self, request: &InterventionRequest, t: f64) -> InterventionCommand {
         let robot = request.header.robot;
-        let template = self
-            .scenario_tasks
-            .get(robot as usize - 1)
-            .copied()
-            .flatten();
+        let template = self.scenario_tasks.get(robot as usize - 1).copied().flatten();
         let mut cmd = template.unwrap_or(InterventionCommand {
             action: CommandAction::Supervise,
             ..InterventionCommand::default()
         });
-        cmd.header = Header {
-            robot,
-            seq: self.seq,
-            t,
-            sent_ns: 0,
-        };
+        cmd.header = Header { robot, seq: self.seq, t, sent_ns: 0 };
         cmd.command_id = self.next_id;
         cmd.episode = request.episode;
         self.seq += 1;
@@ -116,12 +106,7 @@ mod tests {
 
     fn raise(robot: u32, t: f64) -> InterventionRequest {
         InterventionRequest {
-            header: Header {
-                robot,
-                seq: 0,
-                t,
-                sent_ns: 0,
-            },
+            header: Header { robot, seq: 0, t, sent_ns: 0 },
             episode: 1,
             ..InterventionRequest::default()
         }

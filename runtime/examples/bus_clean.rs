@@ -5,9 +5,7 @@
 use std::io::Write;
 
 fn main() {
-    let domain = std::env::args()
-        .nth(1)
-        .unwrap_or_else(|| "default".to_owned());
+    let domain = std::env::args().nth(1).unwrap_or_else(|| "default".to_owned());
     let report = swarm_runtime::bus::Bus::clean(&domain);
     let mut out = std::io::stdout();
     let _ = writeln!(out, "{domain}: {report:?}");

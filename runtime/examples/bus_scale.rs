@@ -50,10 +50,7 @@ fn run(
         let setup = start.elapsed();
         for (i, p) in pubs.iter().enumerate() {
             p.publish(&RobotState {
-                header: Header {
-                    robot: i as u32 + 1,
-                    ..Header::default()
-                },
+                header: Header { robot: i as u32 + 1, ..Header::default() },
                 position: [0.0; 2],
                 velocity: [0.0; 2],
                 human: HumanTaskStatus::Idle,
@@ -67,9 +64,7 @@ fn run(
         for s in &subs {
             received += s.drain(|_| {})?;
         }
-        let fds = std::fs::read_dir("/proc/self/fd")
-            .map(|d| d.count())
-            .unwrap_or(0);
+        let fds = std::fs::read_dir("/proc/self/fd").map(|d| d.count()).unwrap_or(0);
         let maps = std::fs::read_to_string("/proc/self/maps").map_or(0, |m| m.lines().count());
         let mut out = std::io::stdout();
         writeln!(

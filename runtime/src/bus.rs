@@ -142,11 +142,7 @@ pub struct BusConfig {
 impl BusConfig {
     /// A config from its three parts.
     pub fn new(domain: impl Into<String>, swarm: impl Into<String>, robots: usize) -> Self {
-        Self {
-            domain: domain.into(),
-            swarm: swarm.into(),
-            robots,
-        }
+        Self { domain: domain.into(), swarm: swarm.into(), robots }
     }
 }
 
@@ -185,34 +181,18 @@ impl ServiceSettings {
         let max_receivers = robots + 8;
         let max_nodes = robots + 16;
         match topic {
-            Topic::RobotState(_) => Self {
-                max_senders: 2,
-                max_receivers,
-                max_nodes,
-                buffer: 16,
-                history: 1,
-            },
-            Topic::Status => Self {
-                max_senders: 3,
-                max_receivers,
-                max_nodes,
-                buffer: 16,
-                history: 1,
-            },
-            Topic::Command(_) | Topic::CommandAck(_) | Topic::Request => Self {
-                max_senders: 3,
-                max_receivers,
-                max_nodes,
-                buffer: 16,
-                history: 8,
-            },
-            Topic::StationWake | Topic::OperatorWake => Self {
-                max_senders: robots + 8,
-                max_receivers: 8,
-                max_nodes,
-                buffer: 0,
-                history: 0,
-            },
+            Topic::RobotState(_) => {
+                Self { max_senders: 2, max_receivers, max_nodes, buffer: 16, history: 1 }
+            }
+            Topic::Status => {
+                Self { max_senders: 3, max_receivers, max_nodes, buffer: 16, history: 1 }
+            }
+            Topic::Command(_) | Topic::CommandAck(_) | Topic::Request => {
+                Self { max_senders: 3, max_receivers, max_nodes, buffer: 16, history: 8 }
+            }
+            Topic::StationWake | Topic::OperatorWake => {
+                Self { max_senders: robots + 8, max_receivers: 8, max_nodes, buffer: 0, history: 0 }
+            }
         }
     }
 }
@@ -414,13 +394,9 @@ impl From<Terminated> for BusError {
 /// (`iox2.swarm.<domain>.`, in `/dev/shm` and under `/tmp/iceoryx2`).
 pub fn file_prefix(domain: &str) -> Result<String, BusError> {
     let valid = (1..=32).contains(&domain.len())
-        && domain
-            .bytes()
-            .all(|b| b.is_ascii_alphanumeric() || b == b'_' || b == b'-');
+        && domain.bytes().all(|b| b.is_ascii_alphanumeric() || b == b'_' || b == b'-');
     if !valid {
-        return Err(BusError::InvalidDomain {
-            domain: domain.to_owned(),
-        });
+        return Err(BusError::InvalidDomain { domain: domain.to_owned() });
     }
     Ok(format!("iox2.swarm.{domain}."))
 }
@@ -430,17 +406,12 @@ pub fn file_prefix(domain: &str) -> Result<String, BusError> {
 fn domain_config(domain: &str) -> Result<Config, BusError> {
     let prefix = file_prefix(domain)?;
     let mut config = Config::default();
-    config.global.prefix =
-        FileName::new(prefix.as_bytes()).map_err(|_| BusError::InvalidDomain {
-            domain: domain.to_owned(),
-        })?;
+    config.global.prefix = FileName::new(prefix.as_bytes())
+        .map_err(|_| BusError::InvalidDomain { domain: domain.to_owned() })?;
     // Default 128 costs ~470 KB of heap per subscriber (2 GB at 64 robots);
     // it only needs to hold samples of publishers that just left. Must be
     // >= subscriber_max_borrowed_samples (2) or iceoryx2 warns.
-    config
-        .defaults
-        .publish_subscribe
-        .subscriber_expired_connection_buffer = 4;
+    config.defaults.publish_subscribe.subscriber_expired_connection_buffer = 4;
     Ok(config)
 }
 
@@ -617,7 +588,10 @@ impl Bus {
 
 impl ThreadSafeBus {
     /// Like [`Bus::open`], for ports that other threads may use.
-    pub fn open_thread_safe(config: &BusConfig, node_name: &str) -> Result<ThreadSafeBus, BusError> {
+    pub fn open_thread_safe(
+        config: &BusConfig,
+        node_name: &str,
+    ) -> Result<ThreadSafeBus, BusError> {
         Self::open_as(config, node_name)
     }
 }
@@ -652,11 +626,7 @@ impl<S: Service> Bus<S> {
             );
         }
         poll_termination(&node);
-        Ok(Bus {
-            node: Arc::new(node),
-            config: config.clone(),
-            open_timeout: DEFAULT_OPEN_TIMEOUT,
-        })
+        Ok(Bus { node: Arc::new(node), config: config.clone(), open_timeout: DEFAULT_OPEN_TIMEOUT })
     }
 
     /// The config the bus was opened with.
@@ -671,7 +641,10 @@ impl<S: Service> Bus<S> {
     }
 
     /// A publisher of `T` on `topic`.
-    pub fn publisher<T: Message>(&self, topic: &impl BusTopic) -> Result<Publisher<T, S>, BusError> {
+    pub fn publisher<T: Message>(
+        &self,
+        topic: &impl BusTopic,
+    ) -> Result<Publisher<T, S>, BusError> {
         let path = self.check_kind(topic, false)?;
         let service = self.open_pubsub::<T>(topic, &path)?;
         let port = self.with_cleanup_retry(&path, "publisher", || {
@@ -680,17 +653,15 @@ impl<S: Service> Bus<S> {
                 e => Some(format!("{e:?}")),
             })
         })?;
-        Ok(Publisher {
-            port,
-            _service: service,
-            path,
-            domain: self.config.domain.clone(),
-        })
+        Ok(Publisher { port, _service: service, path, domain: self.config.domain.clone() })
     }
 
     /// A subscriber of `T` on `topic`; it receives the topic's history
     /// once a publisher updates its connections.
-    pub fn subscriber<T: Message>(&self, topic: &impl BusTopic) -> Result<Subscriber<T, S>, BusError> {
+    pub fn subscriber<T: Message>(
+        &self,
+        topic: &impl BusTopic,
+    ) -> Result<Subscriber<T, S>, BusError> {
         let path = self.check_kind(topic, false)?;
         let service = self.open_pubsub::<T>(topic, &path)?;
         let port = self.with_cleanup_retry(&path, "subscriber", || {
@@ -699,12 +670,7 @@ impl<S: Service> Bus<S> {
                 e => Some(format!("{e:?}")),
             })
         })?;
-        Ok(Subscriber {
-            port,
-            _service: service,
-            path,
-            domain: self.config.domain.clone(),
-        })
+        Ok(Subscriber { port, _service: service, path, domain: self.config.domain.clone() })
     }
 
     /// A notifier on the event `topic`.
@@ -717,12 +683,7 @@ impl<S: Service> Bus<S> {
                 e => Some(format!("{e:?}")),
             })
         })?;
-        Ok(Notifier {
-            port,
-            _service: service,
-            path,
-            domain: self.config.domain.clone(),
-        })
+        Ok(Notifier { port, _service: service, path, domain: self.config.domain.clone() })
     }
 
     /// A listener on the event `topic`.
@@ -947,11 +908,7 @@ fn classify_pubsub(
         E::PublishSubscribeOpenError(O::Interrupt)
         | E::PublishSubscribeCreateError(C::Interrupt) => Attempt::Fail(BusError::Terminated),
         E::PublishSubscribeOpenError(O::IncompatibleTypes) => {
-            Attempt::Fail(BusError::IncompatibleType {
-                topic: topic(),
-                domain: domain(),
-                kind,
-            })
+            Attempt::Fail(BusError::IncompatibleType { topic: topic(), domain: domain(), kind })
         }
         E::PublishSubscribeOpenError(O::ExceedsMaxNumberOfNodes) => {
             Attempt::Fail(BusError::LimitReached {
@@ -962,10 +919,7 @@ fn classify_pubsub(
         }
         E::PublishSubscribeOpenError(O::InsufficientPermissions)
         | E::PublishSubscribeCreateError(C::InsufficientPermissions) => {
-            Attempt::Fail(BusError::Permission {
-                topic: topic(),
-                domain: domain(),
-            })
+            Attempt::Fail(BusError::Permission { topic: topic(), domain: domain() })
         }
         E::PublishSubscribeOpenError(
             O::IncompatibleMessagingPattern
@@ -1019,10 +973,9 @@ fn classify_event(e: EventOpenOrCreateError, path: &str, domain: &str) -> Attemp
             what: "process",
         }),
         E::EventOpenError(O::InsufficientPermissions)
-        | E::EventCreateError(C::InsufficientPermissions) => Attempt::Fail(BusError::Permission {
-            topic: topic(),
-            domain: domain(),
-        }),
+        | E::EventCreateError(C::InsufficientPermissions) => {
+            Attempt::Fail(BusError::Permission { topic: topic(), domain: domain() })
+        }
         E::EventOpenError(
             O::IncompatibleMessagingPattern
             | O::IncompatibleAttributes
@@ -1102,14 +1055,8 @@ impl<T: Message, S: Service> Publisher<T, S> {
     /// and hands them the history. After an error the publisher stays
     /// usable.
     pub fn publish(&self, msg: &T) -> Result<(), BusError> {
-        let sample = self
-            .port
-            .loan_uninit()
-            .map_err(|e| self.err("publish", e))?;
-        sample
-            .write_payload(*msg)
-            .send()
-            .map_err(|e| self.err("publish", e))?;
+        let sample = self.port.loan_uninit().map_err(|e| self.err("publish", e))?;
+        sample.write_payload(*msg).send().map_err(|e| self.err("publish", e))?;
         Ok(())
     }
 
@@ -1119,10 +1066,7 @@ impl<T: Message, S: Service> Publisher<T, S> {
     where
         T: Default,
     {
-        let sample = self
-            .port
-            .loan_uninit()
-            .map_err(|e| self.err("publish", e))?;
+        let sample = self.port.loan_uninit().map_err(|e| self.err("publish", e))?;
         let mut sample = sample.write_payload(T::default());
         fill(sample.payload_mut());
         sample.send().map_err(|e| self.err("publish", e))?;
@@ -1138,10 +1082,7 @@ impl<T: Message, S: Service> Publisher<T, S> {
     where
         T: PlacementDefault,
     {
-        let mut sample = self
-            .port
-            .loan_uninit()
-            .map_err(|e| self.err("publish", e))?;
+        let mut sample = self.port.loan_uninit().map_err(|e| self.err("publish", e))?;
         let slot = sample.payload_mut().as_mut_ptr();
         // SAFETY: `slot` points at the freshly loaned, not yet initialised
         // payload of this sample, which iceoryx2 allocates with the size and
@@ -1164,9 +1105,7 @@ impl<T: Message, S: Service> Publisher<T, S> {
     /// publishes rarely (status, requests) should call this every loop
     /// tick so late joiners get the latest value promptly.
     pub fn update_connections(&self) -> Result<(), BusError> {
-        self.port
-            .update_connections()
-            .map_err(|e| self.err("update connections", e))
+        self.port.update_connections().map_err(|e| self.err("update connections", e))
     }
 
     /// The topic's service name.
@@ -1223,20 +1162,12 @@ impl<T: Message, S: Service> Subscriber<T, S> {
     /// memory, to `f` and returns its result; `None` if the queue is empty.
     /// Zero copy, one sample: the receive path of large messages.
     pub fn try_recv_with<R>(&self, f: impl FnOnce(&T) -> R) -> Result<Option<R>, BusError> {
-        Ok(self
-            .port
-            .receive()
-            .map_err(|e| self.err(e))?
-            .map(|sample| f(sample.payload())))
+        Ok(self.port.receive().map_err(|e| self.err(e))?.map(|sample| f(sample.payload())))
     }
 
     /// The oldest queued sample, copied out, if any.
     pub fn try_recv(&self) -> Result<Option<T>, BusError> {
-        Ok(self
-            .port
-            .receive()
-            .map_err(|e| self.err(e))?
-            .map(|sample| *sample.payload()))
+        Ok(self.port.receive().map_err(|e| self.err(e))?.map(|sample| *sample.payload()))
     }
 
     /// The topic's service name.
@@ -1264,9 +1195,7 @@ pub struct Notifier<S: Service = Ipc> {
 
 impl<S: Service> fmt::Debug for Notifier<S> {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        f.debug_struct("Notifier")
-            .field("topic", &self.path)
-            .finish_non_exhaustive()
+        f.debug_struct("Notifier").field("topic", &self.path).finish_non_exhaustive()
     }
 }
 
@@ -1274,15 +1203,12 @@ impl<S: Service> Notifier<S> {
     /// Wakes every listener of the topic (a listener that is not waiting
     /// finds the event at its next wait).
     pub fn notify(&self) -> Result<(), BusError> {
-        self.port
-            .notify()
-            .map(|_| ())
-            .map_err(|e| BusError::Transport {
-                op: "notify",
-                topic: self.path.clone(),
-                domain: self.domain.clone(),
-                detail: format!("{e:?}"),
-            })
+        self.port.notify().map(|_| ()).map_err(|e| BusError::Transport {
+            op: "notify",
+            topic: self.path.clone(),
+            domain: self.domain.clone(),
+            detail: format!("{e:?}"),
+        })
     }
 
     /// The topic's service name.
@@ -1304,9 +1230,7 @@ pub struct Listener<S: Service = Ipc> {
 
 impl<S: Service> fmt::Debug for Listener<S> {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        f.debug_struct("Listener")
-            .field("topic", &self.path)
-            .finish_non_exhaustive()
+        f.debug_struct("Listener").field("topic", &self.path).finish_non_exhaustive()
     }
 }
 

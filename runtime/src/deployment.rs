@@ -91,8 +91,10 @@ impl Deployment {
             field: field.to_string(),
             message,
         };
-        let text = std::fs::read_to_string(path).map_err(|e| err("", format!("cannot read the file: {e}")))?;
-        let d: Deployment = toml::from_str(&text).map_err(|e| err("", e.message().replace('\n', " ")))?;
+        let text = std::fs::read_to_string(path)
+            .map_err(|e| err("", format!("cannot read the file: {e}")))?;
+        let d: Deployment =
+            toml::from_str(&text).map_err(|e| err("", e.message().replace('\n', " ")))?;
         d.validate(robots).map_err(|(f, m)| err(&f, m))?;
         Ok(d)
     }
@@ -127,14 +129,20 @@ impl Deployment {
             let f = |name: &str| format!("hosts[{i}].{name}");
             let valid = |c: char| c.is_ascii_alphanumeric() || c == '_' || c == '-';
             if h.name.is_empty() || h.name.len() > 24 || !h.name.chars().all(valid) {
-                return Err((f("name"), format!("`{}`: use 1 to 24 letters, digits, `_` or `-`", h.name)));
+                return Err((
+                    f("name"),
+                    format!("`{}`: use 1 to 24 letters, digits, `_` or `-`", h.name),
+                ));
             }
             if !names.insert(h.name.as_str()) {
                 return Err((f("name"), format!("`{}` is used twice", h.name)));
             }
             for &r in &h.robots {
                 if r == 0 || r as usize > robots {
-                    return Err((f("robots"), format!("robot {r} does not exist (the scenario has 1..={robots})")));
+                    return Err((
+                        f("robots"),
+                        format!("robot {r} does not exist (the scenario has 1..={robots})"),
+                    ));
                 }
                 if !seen.insert(r) {
                     return Err((f("robots"), format!("robot {r} runs on two hosts")));
@@ -146,7 +154,11 @@ impl Deployment {
                 }
             }
             if h.zenoh.listen.is_empty() && h.zenoh.connect.is_empty() && self.hosts.len() > 1 {
-                return Err((f("zenoh"), "gives neither listen nor connect endpoints: this host could reach nobody".into()));
+                return Err((
+                    f("zenoh"),
+                    "gives neither listen nor connect endpoints: this host could reach nobody"
+                        .into(),
+                ));
             }
             if h.zenoh.mode == ZenohMode::Client && h.zenoh.connect.is_empty() {
                 return Err((f("zenoh.connect"), "a client needs a router to connect to".into()));
@@ -160,7 +172,10 @@ impl Deployment {
             ("operator", self.hosts.iter().filter(|h| h.operator).count()),
         ] {
             if count != 1 {
-                return Err(("hosts".into(), format!("exactly one host must run the {role} ({count} do)")));
+                return Err((
+                    "hosts".into(),
+                    format!("exactly one host must run the {role} ({count} do)"),
+                ));
             }
         }
         Ok(())
@@ -177,7 +192,9 @@ pub fn check_endpoint(e: &str) -> Result<SocketAddrV4, String> {
         .parse()
         .map_err(|_| format!("`{e}`: not an IPv4 address and port, e.g. tcp/127.0.0.1:7447"))?;
     if sock.ip().is_unspecified() || *sock.ip() == Ipv4Addr::BROADCAST || sock.ip().is_multicast() {
-        return Err(format!("`{e}`: wildcard, broadcast and multicast addresses are not allowed: name the interface's address"));
+        return Err(format!(
+            "`{e}`: wildcard, broadcast and multicast addresses are not allowed: name the interface's address"
+        ));
     }
     if sock.port() == 0 {
         return Err(format!("`{e}`: give an explicit port"));
@@ -224,10 +241,19 @@ zenoh = { mode = "router", listen = ["tcp/10.77.0.3:7447"] }
         // Wildcards spelled from constants, so no wildcard endpoint string stands in the tree.
         let any4 = format!("tcp/{}:7447", Ipv4Addr::UNSPECIFIED);
         let any6 = format!("tcp/[{}]:7447", std::net::Ipv6Addr::UNSPECIFIED);
-        for bad in [any4.as_str(), any6.as_str(), "udp/10.0.0.1:7447", "tcp/10.0.0.1:0", "tcp/224.0.0.1:7447"] {
+        for bad in [
+            any4.as_str(),
+            any6.as_str(),
+            "udp/10.0.0.1:7447",
+            "tcp/10.0.0.1:0",
+            "tcp/224.0.0.1:7447",
+        ] {
             assert!(check_endpoint(bad).is_err(), "{bad} accepted");
         }
-        let (_d, p) = write(&GOOD.replace("tcp/10.77.0.3:7447\"] }\n[[hosts]]", &format!("{any4}\"] }}\n[[hosts]]")));
+        let (_d, p) = write(
+            &GOOD
+                .replace("tcp/10.77.0.3:7447\"] }\n[[hosts]]", &format!("{any4}\"] }}\n[[hosts]]")),
+        );
         let e = Deployment::load(&p, 3).unwrap_err();
         assert_eq!(e.field, "hosts[0].zenoh.connect[0]");
     }

@@ -129,7 +129,8 @@ pub fn encode(origin: &str, payload: &Payload, buf: &mut Vec<u8>) {
     buf.push(WIRE_VERSION);
     let origin = &origin[..origin.floor_char_boundary(MAX_ORIGIN)];
     // Serialising plain fixed-size values into a Vec cannot fail.
-    let body = postcard::to_extend(&(origin, payload), std::mem::take(buf)).expect("postcard into a Vec");
+    let body =
+        postcard::to_extend(&(origin, payload), std::mem::take(buf)).expect("postcard into a Vec");
     *buf = body;
 }
 
@@ -162,12 +163,7 @@ mod tests {
 
     fn state(robot: u32) -> Payload {
         Payload::RobotState(RobotState {
-            header: Header {
-                robot,
-                seq: 7,
-                t: 1.25,
-                sent_ns: 42,
-            },
+            header: Header { robot, seq: 7, t: 1.25, sent_ns: 42 },
             position: [1.0, 2.0],
             velocity: [0.5, -0.5],
             human: crate::msg::HumanTaskStatus::Running,
@@ -192,7 +188,10 @@ mod tests {
         let t = Topic::RobotState(1);
         assert_eq!(decode(&[], &t), Err(DecodeError::Empty));
         assert_eq!(decode(&[9, 1, 2], &t), Err(DecodeError::Version(9)));
-        assert!(matches!(decode(&[WIRE_VERSION, 0xff, 0xff, 0xff], &t), Err(DecodeError::Malformed(_))));
+        assert!(matches!(
+            decode(&[WIRE_VERSION, 0xff, 0xff, 0xff], &t),
+            Err(DecodeError::Malformed(_))
+        ));
         // Every prefix and some bit flips of a valid message.
         let mut buf = Vec::new();
         encode("hostA", &state(1), &mut buf);

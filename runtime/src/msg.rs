@@ -344,18 +344,12 @@ mod tests {
         let text = format!("{}é", "a".repeat(119));
         let cmd = InterventionCommand {
             command_id: 7,
-            header: Header {
-                sent_ns: 99,
-                ..Header::default()
-            },
+            header: Header { sent_ns: 99, ..Header::default() },
             ..Default::default()
         };
         let ack = CommandAck::new(Header::default(), &cmd, AckOutcome::Rejected, 100, &text);
         assert_eq!(ack.reason_str(), "a".repeat(119));
-        assert_eq!(
-            (ack.command_id, ack.command_sent_ns, ack.received_ns),
-            (7, 99, 100)
-        );
+        assert_eq!((ack.command_id, ack.command_sent_ns, ack.received_ns), (7, 99, 100));
         let mut short = CommandAck::default();
         short.set_reason("busy: née");
         assert_eq!(short.reason_str(), "busy: née");
@@ -371,11 +365,8 @@ mod tests {
 
     #[test]
     fn ack_serde_round_trip() {
-        let mut ack = CommandAck {
-            command_id: 3,
-            outcome: AckOutcome::Duplicate,
-            ..Default::default()
-        };
+        let mut ack =
+            CommandAck { command_id: 3, outcome: AckOutcome::Duplicate, ..Default::default() };
         ack.set_reason("seen");
         let json = serde_json::to_string(&ack).unwrap();
         assert!(json.contains("\"seen\""), "{json}");

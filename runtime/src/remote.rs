@@ -28,10 +28,10 @@
 
 use std::cell::RefCell;
 use std::marker::PhantomData;
-use std::sync::{Arc, Mutex};
 use std::sync::atomic::{AtomicU64, Ordering};
-use std::time::Instant;
+use std::sync::{Arc, Mutex};
 use std::time::Duration;
+use std::time::Instant;
 
 use serde::Serialize;
 use zenoh::Wait;
@@ -65,7 +65,10 @@ pub const QUEUE_BATCHES: usize = 16;
 
 /// The zenoh configuration of one host's bridge. `lease` is the transport
 /// lease: a link silent for that long is declared dead.
-pub fn session_config(endpoints: &ZenohEndpoints, lease: Duration) -> Result<zenoh::Config, RemoteError> {
+pub fn session_config(
+    endpoints: &ZenohEndpoints,
+    lease: Duration,
+) -> Result<zenoh::Config, RemoteError> {
     let mode = match endpoints.mode {
         ZenohMode::Router => "router",
         ZenohMode::Peer => "peer",
@@ -82,7 +85,10 @@ pub fn session_config(endpoints: &ZenohEndpoints, lease: Duration) -> Result<zen
         // Keep retrying a lost or not-yet-reachable peer instead of exiting.
         ("connect/exit_on_failure", "false".into()),
         ("connect/timeout_ms", "0".into()),
-        ("connect/retry", "{ period_init_ms: 100, period_max_ms: 500, period_increase_factor: 1.5 }".into()),
+        (
+            "connect/retry",
+            "{ period_init_ms: 100, period_max_ms: 500, period_increase_factor: 1.5 }".into(),
+        ),
         ("transport/link/tx/lease", lease_ms.to_string()),
         ("transport/link/tx/keep_alive", "4".into()),
         // Room for a few ms of stalled sending (a descheduled send task on a
@@ -262,16 +268,11 @@ impl RemoteBus {
     /// A subscriber of `T` on `topic`; samples queue until [`RemoteSubscriber::drain`].
     pub fn subscriber<T: Wire>(&self, topic: &Topic) -> Result<RemoteSubscriber<T>, RemoteError> {
         let receiver = self.receiver(topic);
-        let subscriber = self
-            .session
-            .declare_subscriber(receiver.key.clone())
-            .wait()
-            .map_err(|e| RemoteError::Zenoh(format!("declare subscriber {}: {e}", receiver.key)))?;
-        Ok(RemoteSubscriber {
-            subscriber,
-            receiver,
-            _message: PhantomData,
-        })
+        let subscriber =
+            self.session.declare_subscriber(receiver.key.clone()).wait().map_err(|e| {
+                RemoteError::Zenoh(format!("declare subscriber {}: {e}", receiver.key))
+            })?;
+        Ok(RemoteSubscriber { subscriber, receiver, _message: PhantomData })
     }
 
     /// Calls `f` with every valid `T` from another host that arrives on
@@ -352,7 +353,9 @@ impl<T: Wire> RemoteSubscriber<T> {
     /// returns how many; invalid ones are counted in [`RemoteBus::drops`].
     pub fn drain(&self, mut f: impl FnMut(&T)) -> Result<usize, RemoteError> {
         let mut n = 0;
-        while let Some(s) = self.subscriber.try_recv().map_err(|e| RemoteError::Zenoh(e.to_string()))? {
+        while let Some(s) =
+            self.subscriber.try_recv().map_err(|e| RemoteError::Zenoh(e.to_string()))?
+        {
             if let Some(m) = self.receiver.accept::<T>(&s.payload().to_bytes()) {
                 f(&m);
                 n += 1;
@@ -384,13 +387,19 @@ mod tests {
         assert!(!text.contains("0.0.0.0") && !text.contains("[::]"), "{text}");
         assert_eq!(c.get_json("scouting/multicast/enabled").unwrap(), "false");
         assert_eq!(c.get_json("listen/endpoints").unwrap(), r#"["tcp/127.0.0.1:17447"]"#);
-        assert_eq!(c.get_json("transport/link/tx/queue/size/data").unwrap(), QUEUE_BATCHES.to_string());
+        assert_eq!(
+            c.get_json("transport/link/tx/queue/size/data").unwrap(),
+            QUEUE_BATCHES.to_string()
+        );
         // The unspecified (wildcard) address, spelled so no listen string appears in the tree.
         let bad = ZenohEndpoints {
             listen: vec![format!("tcp/{}:7447", std::net::Ipv4Addr::UNSPECIFIED)],
             ..ok
         };
-        assert!(matches!(session_config(&bad, Duration::from_secs(1)), Err(RemoteError::Endpoint(_))));
+        assert!(matches!(
+            session_config(&bad, Duration::from_secs(1)),
+            Err(RemoteError::Endpoint(_))
+        ));
     }
 
     fn free_port() -> u16 {
@@ -451,7 +460,9 @@ mod tests {
             }
             assert!(start.elapsed() < Duration::from_secs(20), "no message crossed");
         };
-        for bad in [&[][..], &[200, 1, 2][..], &[crate::envelope::WIRE_VERSION, 0xff][..], own.as_slice()] {
+        for bad in
+            [&[][..], &[200, 1, 2][..], &[crate::envelope::WIRE_VERSION, 0xff][..], own.as_slice()]
+        {
             raw.put(bad).wait().unwrap();
         }
         let mut wrong = Vec::new();
@@ -468,7 +479,11 @@ mod tests {
         assert!(drained.iter().all(|s| *s != 99), "own-origin message delivered");
         let d = c.drops();
         // Each bad payload was seen by both subscriptions.
-        assert_eq!(d, DropCounts { own_origin: 2, malformed: 4, version_mismatch: 2, wrong_topic: 2 }, "{d:?}");
+        assert_eq!(
+            d,
+            DropCounts { own_origin: 2, malformed: 4, version_mismatch: 2, wrong_topic: 2 },
+            "{d:?}"
+        );
         a.close().unwrap();
         c.close().unwrap();
     }

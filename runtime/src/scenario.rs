@@ -266,9 +266,7 @@ impl Scenario {
             };
             err(field, inner.message().to_string())
         })?;
-        scenario
-            .validate()
-            .map_err(|(field, message)| err(field, message))?;
+        scenario.validate().map_err(|(field, message)| err(field, message))?;
         Ok(scenario)
     }
 
@@ -279,9 +277,7 @@ impl Scenario {
 
     /// Robot `id` (1-based), or `None` if there is no such robot.
     pub fn robot(&self, id: u32) -> Option<&RobotConfig> {
-        (id as usize)
-            .checked_sub(1)
-            .and_then(|i| self.robots.get(i))
+        (id as usize).checked_sub(1).and_then(|i| self.robots.get(i))
     }
 
     /// Preset speed of robot config `r`.
@@ -307,7 +303,12 @@ impl Scenario {
         if !self.arena.contains(p) {
             return Some(format!(
                 "({}, {}) is outside the arena [{}, {}] x [{}, {}]",
-                p[0], p[1], self.arena.min[0], self.arena.max[0], self.arena.min[1], self.arena.max[1]
+                p[0],
+                p[1],
+                self.arena.min[0],
+                self.arena.max[0],
+                self.arena.min[1],
+                self.arena.max[1]
             ));
         }
         self.obstacles.iter().enumerate().find_map(|(i, o)| {
@@ -326,10 +327,16 @@ impl Scenario {
         v.positive("dt", self.dt);
         v.positive("horizon", self.horizon);
         if v.ok() && self.horizon < self.dt {
-            v.fail("horizon", format!("{} s is shorter than one step dt = {} s", self.horizon, self.dt));
+            v.fail(
+                "horizon",
+                format!("{} s is shorter than one step dt = {} s", self.horizon, self.dt),
+            );
         }
         if v.ok() && self.steps() > 100_000_000 {
-            v.fail("horizon", format!("{} steps is more than 1e8; raise dt or shorten horizon", self.steps()));
+            v.fail(
+                "horizon",
+                format!("{} steps is more than 1e8; raise dt or shorten horizon", self.steps()),
+            );
         }
         v.point("arena.min", self.arena.min);
         v.point("arena.max", self.arena.max);
@@ -368,7 +375,10 @@ impl Scenario {
             if v.ok() && o.radius >= c.safety_distance {
                 v.fail(
                     &format!("obstacles[{i}].radius"),
-                    format!("{} m is not below control.safety_distance = {} m", o.radius, c.safety_distance),
+                    format!(
+                        "{} m is not below control.safety_distance = {} m",
+                        o.radius, c.safety_distance
+                    ),
                 );
             }
         }
@@ -402,7 +412,14 @@ impl Scenario {
         for (i, t) in self.operator.tasks.iter().enumerate() {
             let f = |name: &str| format!("operator.tasks[{i}].{name}");
             if self.robot(t.robot).is_none() {
-                v.fail(&f("robot"), format!("robot {} does not exist (robots are 1..={})", t.robot, self.robots.len()));
+                v.fail(
+                    &f("robot"),
+                    format!(
+                        "robot {} does not exist (robots are 1..={})",
+                        t.robot,
+                        self.robots.len()
+                    ),
+                );
             }
             if self.operator.tasks[..i].iter().any(|u| u.robot == t.robot) {
                 v.fail(&f("robot"), format!("robot {} has two tasks", t.robot));

@@ -75,10 +75,7 @@ impl Topic {
     /// other string (another swarm, robot id 0 or not a number, unknown
     /// stream).
     pub fn parse(swarm: &str, path: &str) -> Option<Topic> {
-        let rest = path
-            .strip_prefix("swarm/")?
-            .strip_prefix(swarm)?
-            .strip_prefix('/')?;
+        let rest = path.strip_prefix("swarm/")?.strip_prefix(swarm)?.strip_prefix('/')?;
         let parts: Vec<&str> = rest.split('/').collect();
         match parts.as_slice() {
             ["robot", id, stream] => {
@@ -159,10 +156,7 @@ impl BenchTopic {
 
     /// The inverse of [`BenchTopic::path`]; `None` for any other string.
     pub fn parse(swarm: &str, path: &str) -> Option<BenchTopic> {
-        let rest = path
-            .strip_prefix("swarm/")?
-            .strip_prefix(swarm)?
-            .strip_prefix("/bench/")?;
+        let rest = path.strip_prefix("swarm/")?.strip_prefix(swarm)?.strip_prefix("/bench/")?;
         let (n, stream) = rest.split_once('/')?;
         // Canonical decimal only, so parse stays the inverse of path.
         if n.is_empty() || n.starts_with('0') || !n.bytes().all(|b| b.is_ascii_digit()) {
@@ -186,7 +180,10 @@ impl BenchTopic {
     /// The message size in bytes.
     pub fn payload(&self) -> u32 {
         match self {
-            BenchTopic::Ping(n) | BenchTopic::Pong(n) | BenchTopic::PingWake(n) | BenchTopic::PongWake(n) => *n,
+            BenchTopic::Ping(n)
+            | BenchTopic::Pong(n)
+            | BenchTopic::PingWake(n)
+            | BenchTopic::PongWake(n) => *n,
         }
     }
 }
@@ -205,14 +202,8 @@ mod tests {
 
     #[test]
     fn paths_are_as_documented() {
-        assert_eq!(
-            Topic::RobotState(3).path("paper"),
-            "swarm/paper/robot/3/state"
-        );
-        assert_eq!(
-            Topic::Command(1).path("paper"),
-            "swarm/paper/robot/1/command"
-        );
+        assert_eq!(Topic::RobotState(3).path("paper"), "swarm/paper/robot/3/state");
+        assert_eq!(Topic::Command(1).path("paper"), "swarm/paper/robot/1/command");
         assert_eq!(Topic::CommandAck(2).path("p"), "swarm/p/robot/2/ack");
         assert_eq!(Topic::Request.path("p"), "swarm/p/station/request");
         assert_eq!(Topic::Status.path("p"), "swarm/p/station/status");

@@ -34,11 +34,7 @@ impl Domain {
     }
 
     fn fresh_name() -> String {
-        format!(
-            "t{}_{}",
-            std::process::id(),
-            NEXT.fetch_add(1, Ordering::Relaxed)
-        )
+        format!("t{}_{}", std::process::id(), NEXT.fetch_add(1, Ordering::Relaxed))
     }
 
     /// A domain of the longest allowed length (32): the listener's unix
@@ -147,16 +143,11 @@ fn publish_subscribe_round_trips_all_fields() {
     }
     let mut ids = Vec::new();
     poll(Duration::from_secs(5), || {
-        ack_sub
-            .drain(|a| ids.push((a.command_id, a.reason_str().to_owned())))
-            .unwrap();
+        ack_sub.drain(|a| ids.push((a.command_id, a.reason_str().to_owned()))).unwrap();
         (ids.len() >= 3).then_some(())
     })
     .expect("acks");
-    assert_eq!(
-        ids,
-        [(1, "busy".into()), (2, "busy".into()), (3, "busy".into())]
-    );
+    assert_eq!(ids, [(1, "busy".into()), (2, "busy".into()), (3, "busy".into())]);
 }
 
 #[test]
@@ -166,7 +157,8 @@ fn thread_safe_ports_move_to_other_threads_and_meet_plain_ports() {
     let sub = plain.subscriber::<RobotState>(&Topic::RobotState(1)).unwrap();
     let listener = plain.listener(&Topic::StationWake).unwrap();
     let shared = ThreadSafeBus::open_thread_safe(&domain.config(2), "shared").unwrap();
-    let publisher = std::sync::Arc::new(shared.publisher::<RobotState>(&Topic::RobotState(1)).unwrap());
+    let publisher =
+        std::sync::Arc::new(shared.publisher::<RobotState>(&Topic::RobotState(1)).unwrap());
     let notifier = shared.notifier(&Topic::StationWake).unwrap();
     // Two threads publish through one shared port, as zenoh callbacks do.
     std::thread::scope(|s| {
@@ -209,19 +201,11 @@ fn late_subscriber_gets_history() {
     assert_eq!(sub.try_recv().unwrap(), None);
 
     // Commands keep a longer history: nothing sent before the robot connected is lost.
-    let cmd = bus
-        .publisher::<InterventionCommand>(&Topic::Command(1))
-        .unwrap();
+    let cmd = bus.publisher::<InterventionCommand>(&Topic::Command(1)).unwrap();
     for id in 1..=5 {
-        cmd.publish(&InterventionCommand {
-            command_id: id,
-            ..Default::default()
-        })
-        .unwrap();
+        cmd.publish(&InterventionCommand { command_id: id, ..Default::default() }).unwrap();
     }
-    let cmd_sub = bus
-        .subscriber::<InterventionCommand>(&Topic::Command(1))
-        .unwrap();
+    let cmd_sub = bus.subscriber::<InterventionCommand>(&Topic::Command(1)).unwrap();
     cmd.update_connections().unwrap();
     let mut ids = Vec::new();
     poll(Duration::from_secs(5), || {
@@ -244,10 +228,7 @@ fn domains_do_not_see_each_other() {
         pub_a.publish(&state(1, seq)).unwrap();
         std::thread::sleep(Duration::from_millis(5));
     }
-    assert!(
-        sub_a.try_recv().unwrap().is_some(),
-        "same domain must receive"
-    );
+    assert!(sub_a.try_recv().unwrap().is_some(), "same domain must receive");
     assert_eq!(sub_b.try_recv().unwrap(), None, "other domain must not");
 
     let path = Topic::RobotState(1).path(SWARM);
@@ -260,22 +241,13 @@ fn domains_do_not_see_each_other() {
 #[test]
 fn topic_path_parse_round_trip() {
     for id in [1, 7, 64, 256, u32::MAX] {
-        for topic in [
-            Topic::RobotState(id),
-            Topic::Command(id),
-            Topic::CommandAck(id),
-        ] {
+        for topic in [Topic::RobotState(id), Topic::Command(id), Topic::CommandAck(id)] {
             assert_eq!(Topic::parse("paper", &topic.path("paper")), Some(topic));
             assert_eq!(Topic::parse("other", &topic.path("paper")), None);
             assert!(!topic.is_event());
         }
     }
-    for topic in [
-        Topic::Request,
-        Topic::Status,
-        Topic::StationWake,
-        Topic::OperatorWake,
-    ] {
+    for topic in [Topic::Request, Topic::Status, Topic::StationWake, Topic::OperatorWake] {
         assert_eq!(Topic::parse("paper", &topic.path("paper")), Some(topic));
         assert_eq!(Topic::parse("uav-2", &topic.path("uav-2")), Some(topic));
     }
@@ -291,38 +263,21 @@ fn listener_wakes_on_notify_and_times_out_otherwise() {
 
     let start = Instant::now();
     assert!(!listener.wait(Duration::from_millis(50)).unwrap());
-    assert!(
-        start.elapsed() >= Duration::from_millis(40),
-        "{:?}",
-        start.elapsed()
-    );
+    assert!(start.elapsed() >= Duration::from_millis(40), "{:?}", start.elapsed());
     // Zero and sub-microsecond timeouts must not block (iceoryx2 would block forever).
     let start = Instant::now();
     assert!(!listener.wait(Duration::ZERO).unwrap());
     assert!(!listener.wait(Duration::from_nanos(500)).unwrap());
     assert!(!listener.wait(Duration::from_micros(3)).unwrap());
-    assert!(
-        start.elapsed() < Duration::from_secs(2),
-        "{:?}",
-        start.elapsed()
-    );
+    assert!(start.elapsed() < Duration::from_secs(2), "{:?}", start.elapsed());
 
     notifier.notify().unwrap();
     notifier.notify().unwrap();
-    assert!(
-        listener.wait(Duration::from_secs(5)).unwrap(),
-        "notify must wake"
-    );
+    assert!(listener.wait(Duration::from_secs(5)).unwrap(), "notify must wake");
     // Both notifications were drained by the wake-up.
     assert!(!listener.try_wait().unwrap());
     notifier.notify().unwrap();
-    assert!(
-        poll(Duration::from_secs(5), || listener
-            .try_wait()
-            .unwrap()
-            .then_some(()))
-        .is_some()
-    );
+    assert!(poll(Duration::from_secs(5), || listener.try_wait().unwrap().then_some(())).is_some());
 
     // Wrong kind of topic is refused with a clear message.
     let err = bus.listener(&Topic::Status).unwrap_err();
@@ -334,23 +289,17 @@ fn mismatched_types_and_settings_fail_loudly() {
     let domain = Domain::new();
     let bus = Bus::open(&domain.config(2), "types").unwrap();
     let _p = bus.publisher::<RobotState>(&Topic::RobotState(1)).unwrap();
-    let err = bus
-        .subscriber::<StationStatus>(&Topic::RobotState(1))
-        .unwrap_err();
+    let err = bus.subscriber::<StationStatus>(&Topic::RobotState(1)).unwrap_err();
     assert!(matches!(err, BusError::IncompatibleType { .. }), "{err}");
     assert!(err.to_string().contains("swarm clean --domain"), "{err}");
 
     // A process that believes the swarm is larger cannot use the smaller service...
     let big = Bus::open(&domain.config(20), "big").unwrap();
-    let err = big
-        .subscriber::<RobotState>(&Topic::RobotState(1))
-        .unwrap_err();
+    let err = big.subscriber::<RobotState>(&Topic::RobotState(1)).unwrap_err();
     assert!(matches!(err, BusError::IncompatibleService { .. }), "{err}");
     // ...one that asks for less can.
     let small = Bus::open(&domain.config(1), "small").unwrap();
-    small
-        .subscriber::<RobotState>(&Topic::RobotState(1))
-        .unwrap();
+    small.subscriber::<RobotState>(&Topic::RobotState(1)).unwrap();
 
     assert!(matches!(
         Bus::open(&BusConfig::new("bad.domain", SWARM, 1), "x"),
@@ -370,10 +319,7 @@ fn clean_removes_every_file_of_the_domain() {
         p.publish(&state(1, 0)).unwrap();
         poll(Duration::from_secs(5), || s.try_recv().unwrap()).expect("sample");
         let files = files_of(&domain.0);
-        assert!(
-            !files.is_empty(),
-            "the prefix scan must find the live files"
-        );
+        assert!(!files.is_empty(), "the prefix scan must find the live files");
         eprintln!("files of a live domain: {files:#?}");
     }
     // A clean shutdown removes everything but iceoryx2's persistent
@@ -381,9 +327,7 @@ fn clean_removes_every_file_of_the_domain() {
     let after_drop = files_of(&domain.0);
     eprintln!("files after a clean shutdown: {after_drop:#?}");
     assert!(
-        after_drop
-            .iter()
-            .all(|f| f.to_string_lossy().ends_with(".global_mgmt")),
+        after_drop.iter().all(|f| f.to_string_lossy().ends_with(".global_mgmt")),
         "{after_drop:?}"
     );
     let report = Bus::clean(&domain.0).unwrap();
@@ -533,9 +477,7 @@ fn child_process_publishes_100_samples() {
         std::thread::sleep(Duration::from_millis(1));
     }
     assert_eq!(seqs, (0..100).collect::<Vec<u64>>());
-    let status = child
-        .wait(Duration::from_secs(20))
-        .expect("child did not exit");
+    let status = child.wait(Duration::from_secs(20)).expect("child did not exit");
     assert!(status.success(), "child failed: {status}");
 }
 
@@ -562,9 +504,7 @@ fn terminate_child(role: &str, signal: nix::sys::signal::Signal) {
     let pid = nix::unistd::Pid::from_raw(child.pid() as i32);
     nix::sys::signal::kill(pid, signal).unwrap();
     wait_for_line(&lines, "terminated", Duration::from_secs(10));
-    let status = child
-        .wait(Duration::from_secs(10))
-        .expect("child did not exit");
+    let status = child.wait(Duration::from_secs(10)).expect("child did not exit");
     assert!(status.success(), "child failed: {status}");
 }
 

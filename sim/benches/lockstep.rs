@@ -5,17 +5,14 @@ use std::path::Path;
 use std::sync::Arc;
 
 use criterion::{Criterion, criterion_group, criterion_main};
-use swarm_sim::lockstep::{Discard, SimConfig, simulate};
 use swarm_runtime::Scenario;
+use swarm_sim::lockstep::{Discard, SimConfig, simulate};
 use swarm_station::TriggerKind;
 
 fn paper_scenario(c: &mut Criterion) {
     let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../deploy/scenarios/paper.toml");
     let scenario = Arc::new(Scenario::load(&path).unwrap());
-    let config = SimConfig {
-        seed: 0,
-        trigger: TriggerKind::Hddm,
-    };
+    let config = SimConfig { seed: 0, trigger: TriggerKind::Hddm };
     c.bench_function("paper_scenario_30s", |b| {
         b.iter(|| simulate(scenario.clone(), config, &mut Discard, &mut |_| {}).unwrap())
     });

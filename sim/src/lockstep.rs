@@ -154,9 +154,12 @@ pub fn simulate(
     progress: &mut dyn FnMut(f64),
 ) -> Result<SimOutcome, SimError> {
     let n = scenario.robot_count();
-    let mut observer = RunObserver::new(&scenario, Station::new(&scenario, config.trigger, config.seed)?);
+    let mut observer =
+        RunObserver::new(&scenario, Station::new(&scenario, config.trigger, config.seed)?);
     let mut robots: Vec<Robot> = (1..=n as u32)
-        .map(|id| Robot::new(scenario.clone(), id, config.seed).expect("ids come from the scenario"))
+        .map(|id| {
+            Robot::new(scenario.clone(), id, config.seed).expect("ids come from the scenario")
+        })
         .collect();
     let mut policy = ScriptedPolicy::new(&scenario);
 
@@ -186,13 +189,7 @@ pub fn simulate(
         states.clear();
         for (i, robot) in robots.iter_mut().enumerate() {
             peers.clear();
-            peers.extend(
-                positions
-                    .iter()
-                    .enumerate()
-                    .filter(|&(j, _)| j != i)
-                    .map(|(_, p)| *p),
-            );
+            peers.extend(positions.iter().enumerate().filter(|&(j, _)| j != i).map(|(_, p)| *p));
             states.push(robot.step(t, &peers));
             sent += 1;
         }
@@ -229,7 +226,12 @@ pub fn simulate(
 }
 
 /// The event of a robot's handling of a command; counts it.
-pub fn command_event(t: f64, cmd: &InterventionCommand, outcome: &CommandOutcome, counts: &mut CommandCounts) -> EventRow {
+pub fn command_event(
+    t: f64,
+    cmd: &InterventionCommand,
+    outcome: &CommandOutcome,
+    counts: &mut CommandCounts,
+) -> EventRow {
     let (kind, detail) = match outcome {
         CommandOutcome::Applied => {
             counts.applied += 1;
@@ -244,12 +246,7 @@ pub fn command_event(t: f64, cmd: &InterventionCommand, outcome: &CommandOutcome
             ("command_rejected", format!("command {}: {why}", cmd.command_id))
         }
     };
-    EventRow {
-        t,
-        robot: cmd.header.robot,
-        kind,
-        detail,
-    }
+    EventRow { t, robot: cmd.header.robot, kind, detail }
 }
 
 /// One line describing a command, for events and logs.
@@ -259,7 +256,11 @@ pub fn describe_command(cmd: &InterventionCommand) -> String {
             "command {} episode {}: intervene to ({}, {}) gain {} eps {}",
             cmd.command_id, cmd.episode, cmd.waypoint[0], cmd.waypoint[1], cmd.gain, cmd.eps
         ),
-        CommandAction::Supervise => format!("command {} episode {}: supervise", cmd.command_id, cmd.episode),
-        CommandAction::Cancel => format!("command {} episode {}: cancel", cmd.command_id, cmd.episode),
+        CommandAction::Supervise => {
+            format!("command {} episode {}: supervise", cmd.command_id, cmd.episode)
+        }
+        CommandAction::Cancel => {
+            format!("command {} episode {}: cancel", cmd.command_id, cmd.episode)
+        }
     }
 }

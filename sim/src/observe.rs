@@ -117,12 +117,7 @@ impl RunObserver {
         }
         if state.goal_reached && track.goal_reached_at.is_none() {
             track.goal_reached_at = Some(t);
-            events.push(EventRow {
-                t,
-                robot: id,
-                kind: "goal_reached",
-                detail: String::new(),
-            });
+            events.push(EventRow { t, robot: id, kind: "goal_reached", detail: String::new() });
         }
         Ok(())
     }
@@ -166,15 +161,9 @@ fn episode_event(robot: u32, t: f64, ev: &EpisodeEvent) -> EventRow {
             "human_task_started",
             format!("episode {} command {}", e.number, e.command_id.unwrap_or(0)),
         ),
-        EpisodeEvent::Closed(e) => (
-            "episode_closed",
-            format!("episode {}: {:?}", e.number, e.outcome).to_lowercase(),
-        ),
+        EpisodeEvent::Closed(e) => {
+            ("episode_closed", format!("episode {}: {:?}", e.number, e.outcome).to_lowercase())
+        }
     };
-    EventRow {
-        t,
-        robot,
-        kind,
-        detail,
-    }
+    EventRow { t, robot, kind, detail }
 }

@@ -128,10 +128,8 @@ pub fn write_plots(
         path: dir.to_path_buf(),
         message: format!("cannot create the folder: {e}"),
     })?;
-    register_fonts().map_err(|message| PlotError::Write {
-        path: dir.join(TRAJECTORIES),
-        message,
-    })?;
+    register_fonts()
+        .map_err(|message| PlotError::Write { path: dir.join(TRAJECTORIES), message })?;
     let run = Run::new(scenario, rows, episodes);
     let plots: [(&str, Plotter); 4] = [
         (TRAJECTORIES, draw_trajectories),
@@ -142,10 +140,8 @@ pub fn write_plots(
     let mut written = Vec::with_capacity(plots.len());
     for (name, draw) in plots {
         let path = dir.join(name);
-        render(&path, |root| draw(root, &run)).map_err(|message| PlotError::Write {
-            path: path.clone(),
-            message,
-        })?;
+        render(&path, |root| draw(root, &run))
+            .map_err(|message| PlotError::Write { path: path.clone(), message })?;
         written.push(path);
     }
     Ok(written)
@@ -171,10 +167,7 @@ fn register_fonts() -> Result<(), String> {
             ];
             for (family, style, bytes) in fonts {
                 register_font(family, style, bytes).map_err(|_| {
-                    format!(
-                        "the embedded {family} font ({}) is not a valid font",
-                        style.as_str()
-                    )
+                    format!("the embedded {family} font ({}) is not a valid font", style.as_str())
                 })?;
             }
             Ok(())
@@ -215,11 +208,7 @@ fn usable(v: f64) -> bool {
 fn fmt_num(x: f64) -> String {
     let s = format!("{x:.2}");
     let s = s.trim_end_matches('0').trim_end_matches('.');
-    if s == "-0" {
-        "0".to_string()
-    } else {
-        s.to_string()
-    }
+    if s == "-0" { "0".to_string() } else { s.to_string() }
 }
 
 /// A non-degenerate, finite range covering `lo..hi`.
@@ -264,21 +253,9 @@ impl<'a> Run<'a> {
         let (lo, hi) = by_robot
             .values()
             .filter_map(|r| Some((r.first()?.t, r.last()?.t)))
-            .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), (a, b)| {
-                (lo.min(a), hi.max(b))
-            });
-        let t_range = if lo <= hi {
-            sane_range(lo, hi)
-        } else {
-            sane_range(0.0, scenario.horizon)
-        };
-        Run {
-            scenario,
-            by_robot,
-            robots,
-            episodes,
-            t_range,
-        }
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), (a, b)| (lo.min(a), hi.max(b)));
+        let t_range = if lo <= hi { sane_range(lo, hi) } else { sane_range(0.0, scenario.horizon) };
+        Run { scenario, by_robot, robots, episodes, t_range }
     }
 
     fn has_rows(&self) -> bool {
@@ -391,9 +368,9 @@ fn draw_line(
     let points = decimate(chart, points);
     match dash {
         None => chart.draw_series(std::iter::once(PathElement::new(points, style)))?,
-        Some((on, off)) => chart.draw_series(std::iter::once(DashedPathElement::new(
-            points, on, off, style,
-        )))?,
+        Some((on, off)) => {
+            chart.draw_series(std::iter::once(DashedPathElement::new(points, on, off, style)))?
+        }
     };
     Ok(())
 }
@@ -428,22 +405,15 @@ struct Entry {
 
 impl Entry {
     fn new(label: impl Into<String>, swatch: Swatch) -> Self {
-        Entry {
-            label: label.into(),
-            swatch,
-        }
+        Entry { label: label.into(), swatch }
     }
 }
 
 /// Width in px of a legend panel for these labels (0 for none).
 fn legend_width(root: &Root<'_>, labels: impl Iterator<Item = String>) -> u32 {
     let style = font(LEGEND_SIZE);
-    let widest = labels
-        .map(|l| root.estimate_text_size(&l, &style).map_or(100, |(w, _)| w))
-        .max();
-    widest.map_or(0, |w| {
-        (w + (SWATCH + 3 * LEGEND_PAD) as u32 + MARGIN_RIGHT).clamp(180, 440)
-    })
+    let widest = labels.map(|l| root.estimate_text_size(&l, &style).map_or(100, |(w, _)| w)).max();
+    widest.map_or(0, |w| (w + (SWATCH + 3 * LEGEND_PAD) as u32 + MARGIN_RIGHT).clamp(180, 440))
 }
 
 /// How many legend lines fit in a panel of height `h`.
@@ -464,10 +434,7 @@ fn fit_legend(
         let keep = room.saturating_sub(1);
         let left_out = items.len() - keep;
         items.truncate(keep);
-        items.push(Entry::new(
-            format!("... and {left_out} more {what}"),
-            Swatch::None,
-        ));
+        items.push(Entry::new(format!("... and {left_out} more {what}"), Swatch::None));
     }
     items.extend(extras);
     items.truncate(capacity.max(1));
@@ -484,10 +451,7 @@ fn draw_legend(area: &Root<'_>, entries: &[Entry]) -> DrawResult {
     let top = MARGIN_TOP as i32;
     let bottom = top + 2 * LEGEND_PAD + LEGEND_LINE * entries.len() as i32;
     area.draw(&Rectangle::new([(0, top), (right, bottom)], WHITE.filled()))?;
-    area.draw(&Rectangle::new(
-        [(0, top), (right, bottom)],
-        BOLD_GRID.stroke_width(1),
-    ))?;
+    area.draw(&Rectangle::new([(0, top), (right, bottom)], BOLD_GRID.stroke_width(1)))?;
     let style = font(LEGEND_SIZE).pos(Pos::new(HPos::Left, VPos::Center));
     for (i, entry) in entries.iter().enumerate() {
         let yc = top + LEGEND_PAD + LEGEND_LINE * i as i32 + LEGEND_LINE / 2;
@@ -495,10 +459,9 @@ fn draw_legend(area: &Root<'_>, entries: &[Entry]) -> DrawResult {
         let x1 = x0 + SWATCH;
         let xm = (x0 + x1) / 2;
         match entry.swatch {
-            Swatch::Line(c, width, None) => area.draw(&PathElement::new(
-                vec![(x0, yc), (x1, yc)],
-                c.stroke_width(width),
-            ))?,
+            Swatch::Line(c, width, None) => {
+                area.draw(&PathElement::new(vec![(x0, yc), (x1, yc)], c.stroke_width(width)))?
+            }
             Swatch::Line(c, width, Some((on, off))) => {
                 area.draw(&DashedPathElement::new(
                     vec![(x0, yc), (x1, yc)],
@@ -509,10 +472,7 @@ fn draw_legend(area: &Root<'_>, entries: &[Entry]) -> DrawResult {
             }
             Swatch::Band(band, line) => {
                 area.draw(&Rectangle::new([(x0, yc - 6), (x1, yc + 6)], band.filled()))?;
-                area.draw(&PathElement::new(
-                    vec![(x0, yc), (x1, yc)],
-                    line.stroke_width(2),
-                ))?;
+                area.draw(&PathElement::new(vec![(x0, yc), (x1, yc)], line.stroke_width(2)))?;
             }
             Swatch::Shade(c) => {
                 area.draw(&Rectangle::new([(x0, yc - 9), (x1, yc + 9)], c.filled()))?;
@@ -534,11 +494,7 @@ fn draw_legend(area: &Root<'_>, entries: &[Entry]) -> DrawResult {
             }
             Swatch::None => {}
         }
-        area.draw(&Text::new(
-            entry.label.clone(),
-            (x1 + LEGEND_PAD, yc),
-            style.clone(),
-        ))?;
+        area.draw(&Text::new(entry.label.clone(), (x1 + LEGEND_PAD, yc), style.clone()))?;
     }
     Ok(())
 }
@@ -549,9 +505,7 @@ fn layout<'a>(
     title: &str,
     legend_w: u32,
 ) -> Result<(Root<'a>, Root<'a>), Box<dyn std::error::Error>> {
-    let body = root
-        .margin(TITLE_TOP, 0, 0, 0)
-        .titled(title, bold(TITLE_SIZE))?;
+    let body = root.margin(TITLE_TOP, 0, 0, 0).titled(title, bold(TITLE_SIZE))?;
     let (w, _) = body.dim_in_pixel();
     Ok(body.split_horizontally(w.saturating_sub(legend_w).max(200)))
 }
@@ -603,11 +557,7 @@ fn chart_text(
     style: TextStyle<'_>,
 ) -> DrawResult {
     let (x, y) = chart.backend_coord(&at);
-    root.draw(&Text::new(
-        text.to_string(),
-        (x + offset.0, y + offset.1),
-        style,
-    ))?;
+    root.draw(&Text::new(text.to_string(), (x + offset.0, y + offset.1), style))?;
     Ok(())
 }
 
@@ -615,9 +565,7 @@ fn chart_text(
 fn note_centre(root: &Root<'_>, chart: &Chart<'_, '_>, text: &str) -> DrawResult {
     let (xr, yr) = (chart.x_range(), chart.y_range());
     let centre = (0.5 * (xr.start + xr.end), 0.5 * (yr.start + yr.end));
-    let style = font(22.0)
-        .color(&NOTE_COLOR)
-        .pos(Pos::new(HPos::Center, VPos::Center));
+    let style = font(22.0).color(&NOTE_COLOR).pos(Pos::new(HPos::Center, VPos::Center));
     chart_text(root, chart, centre, (0, 0), text, style)
 }
 
@@ -637,12 +585,7 @@ fn draw_trajectories(root: &Root<'_>, run: &Run<'_>) -> DrawResult {
     let robot_entries: Vec<Entry> = run
         .robots
         .iter()
-        .map(|&r| {
-            Entry::new(
-                format!("robot {r}"),
-                Swatch::Line(robot_color(r).to_rgba(), 3, None),
-            )
-        })
+        .map(|&r| Entry::new(format!("robot {r}"), Swatch::Line(robot_color(r).to_rgba(), 3, None)))
         .collect();
     let mut extras = vec![
         Entry::new("start", Swatch::Ring(OBSTACLE_COLOR)),
@@ -656,32 +599,19 @@ fn draw_trajectories(root: &Root<'_>, run: &Run<'_>) -> DrawResult {
         extras.push(Entry::new("human-task waypoint", Swatch::Triangle(WHITE)));
     }
     if !sc.obstacles.is_empty() {
-        extras.push(Entry::new(
-            "obstacle (to scale)",
-            Swatch::Dot(OBSTACLE_COLOR),
-        ));
+        extras.push(Entry::new("obstacle (to scale)", Swatch::Dot(OBSTACLE_COLOR)));
         extras.push(Entry::new(
             format!("safety distance D = {} m", fmt_num(d)),
             Swatch::Line(GUIDE_COLOR.to_rgba(), 1, Some((7, 5))),
         ));
     }
-    let legend_w = legend_width(
-        root,
-        robot_entries.iter().chain(&extras).map(|e| e.label.clone()),
-    );
-    let title = format!(
-        "Robot trajectories \u{2014} scenario \u{201c}{}\u{201d}",
-        sc.name
-    );
+    let legend_w = legend_width(root, robot_entries.iter().chain(&extras).map(|e| e.label.clone()));
+    let title = format!("Robot trajectories \u{2014} scenario \u{201c}{}\u{201d}", sc.name);
     let (chart_area, legend_area) = layout(root, &title, legend_w)?;
 
     // Bounds: everything drawn, with a margin, then widened to equal aspect.
-    let (mut x0, mut x1, mut y0, mut y1) = (
-        f64::INFINITY,
-        f64::NEG_INFINITY,
-        f64::INFINITY,
-        f64::NEG_INFINITY,
-    );
+    let (mut x0, mut x1, mut y0, mut y1) =
+        (f64::INFINITY, f64::NEG_INFINITY, f64::INFINITY, f64::NEG_INFINITY);
     let mut cover = |x: f64, y: f64, r: f64| {
         if usable(x) && usable(y) {
             x0 = x0.min(x - r);
@@ -710,14 +640,8 @@ fn draw_trajectories(root: &Root<'_>, run: &Run<'_>) -> DrawResult {
     let pad = 0.5f64.max(0.04 * (x1 - x0).max(y1 - y0));
     let (x0, x1, y0, y1) = (x0 - pad, x1 + pad, y0 - pad, y1 + pad);
     let (cw, ch) = chart_area.dim_in_pixel();
-    let pw = f64::from(
-        cw.saturating_sub(MARGIN_LEFT + MARGIN_RIGHT + Y_LABEL_AREA)
-            .max(50),
-    );
-    let ph = f64::from(
-        ch.saturating_sub(MARGIN_TOP + MARGIN_BOTTOM + X_LABEL_AREA)
-            .max(50),
-    );
+    let pw = f64::from(cw.saturating_sub(MARGIN_LEFT + MARGIN_RIGHT + Y_LABEL_AREA).max(50));
+    let ph = f64::from(ch.saturating_sub(MARGIN_TOP + MARGIN_BOTTOM + X_LABEL_AREA).max(50));
     let scale = ((x1 - x0) / pw).max((y1 - y0) / ph); // metres per pixel
     let (xc, yc) = (0.5 * (x0 + x1), 0.5 * (y0 + y1));
     let (x0, x1) = (xc - 0.5 * pw * scale, xc + 0.5 * pw * scale);
@@ -742,9 +666,7 @@ fn draw_trajectories(root: &Root<'_>, run: &Run<'_>) -> DrawResult {
             OBSTACLE_COLOR.filled(),
         )))?;
         let label = format!("({}, {})", fmt_num(o.position[0]), fmt_num(o.position[1]));
-        let style = font(NOTE_SIZE)
-            .color(&NOTE_COLOR)
-            .pos(Pos::new(HPos::Left, VPos::Bottom));
+        let style = font(NOTE_SIZE).color(&NOTE_COLOR).pos(Pos::new(HPos::Left, VPos::Bottom));
         chart_text(
             root,
             &chart,
@@ -759,10 +681,7 @@ fn draw_trajectories(root: &Root<'_>, run: &Run<'_>) -> DrawResult {
     for (&robot, rows) in &run.by_robot {
         let band = robot_color(robot).mix(0.3).stroke_width(12);
         let mut part: Vec<(f64, f64)> = Vec::new();
-        for row in rows.iter().chain(std::iter::once(&TraceRow {
-            human: false,
-            ..rows[0]
-        })) {
+        for row in rows.iter().chain(std::iter::once(&TraceRow { human: false, ..rows[0] })) {
             if row.human && usable(row.x) && usable(row.y) {
                 part.push((row.x, row.y));
             } else if !part.is_empty() {
@@ -807,12 +726,8 @@ fn draw_trajectories(root: &Root<'_>, run: &Run<'_>) -> DrawResult {
         note_centre(root, &chart, "no trace rows")?;
     }
 
-    let entries = fit_legend(
-        robot_entries,
-        extras,
-        legend_capacity(legend_area.dim_in_pixel().1),
-        "robots",
-    );
+    let entries =
+        fit_legend(robot_entries, extras, legend_capacity(legend_area.dim_in_pixel().1), "robots");
     draw_legend(&legend_area, &entries)
 }
 
@@ -827,9 +742,7 @@ fn draw_obstacle_distances(root: &Root<'_>, run: &Run<'_>) -> DrawResult {
         let mut nth = 0;
         for (k, o) in sc.obstacles.iter().enumerate() {
             let series = run.series(robot, |r| (r.x - o.position[0]).hypot(r.y - o.position[1]));
-            let near = series
-                .iter()
-                .any(|&(_, dist)| usable(dist) && dist < 2.0 * d);
+            let near = series.iter().any(|&(_, dist)| usable(dist) && dist < 2.0 * d);
             if near {
                 pairs.push((robot, k, nth, series));
                 nth += 1;
@@ -848,9 +761,8 @@ fn draw_obstacle_distances(root: &Root<'_>, run: &Run<'_>) -> DrawResult {
         .iter()
         .map(|(robot, k, nth, series)| {
             let p = sc.obstacles[*k].position;
-            let min = closest(series).map_or(String::new(), |(_, dist)| {
-                format!(", min {} m", fmt_num(dist))
-            });
+            let min = closest(series)
+                .map_or(String::new(), |(_, dist)| format!(", min {} m", fmt_num(dist)));
             Entry::new(
                 format!(
                     "robot {robot} \u{2013} obstacle ({}, {}){min}",
@@ -862,44 +774,21 @@ fn draw_obstacle_distances(root: &Root<'_>, run: &Run<'_>) -> DrawResult {
         })
         .collect();
     let d_label = format!("safety distance D = {} m", fmt_num(d));
-    let mut extras = vec![Entry::new(
-        d_label.clone(),
-        Swatch::Line(BLACK.to_rgba(), 2, Some((10, 6))),
-    )];
+    let mut extras =
+        vec![Entry::new(d_label.clone(), Swatch::Line(BLACK.to_rgba(), 2, Some((10, 6))))];
     let inside = |series: &[(f64, f64)]| closest(series).filter(|p| p.1 < 0.99 * d);
-    if pairs
-        .iter()
-        .any(|(_, _, _, series)| inside(series).is_some())
-    {
-        extras.push(Entry::new(
-            "closest approach inside D",
-            Swatch::Dot(OBSTACLE_COLOR),
-        ));
+    if pairs.iter().any(|(_, _, _, series)| inside(series).is_some()) {
+        extras.push(Entry::new("closest approach inside D", Swatch::Dot(OBSTACLE_COLOR)));
     }
-    let legend_w = legend_width(
-        root,
-        pair_entries.iter().chain(&extras).map(|e| e.label.clone()),
-    );
-    let title = format!(
-        "Distance to nearby obstacles \u{2014} scenario \u{201c}{}\u{201d}",
-        sc.name
-    );
+    let legend_w = legend_width(root, pair_entries.iter().chain(&extras).map(|e| e.label.clone()));
+    let title =
+        format!("Distance to nearby obstacles \u{2014} scenario \u{201c}{}\u{201d}", sc.name);
     let (chart_area, legend_area) = layout(root, &title, legend_w)?;
     let (t0, t1) = run.t_range;
     let mut chart = chart_builder(&chart_area, Y_LABEL_AREA).build_cartesian_2d(t0..t1, lo..hi)?;
-    draw_mesh(
-        &mut chart,
-        "time t [s]",
-        "distance to obstacle centre [m]",
-        10,
-    )?;
+    draw_mesh(&mut chart, "time t [s]", "distance to obstacle centre [m]", 10)?;
 
-    draw_line(
-        &mut chart,
-        &[(t0, d), (t1, d)],
-        BLACK.stroke_width(2),
-        Some((10, 6)),
-    )?;
+    draw_line(&mut chart, &[(t0, d), (t1, d)], BLACK.stroke_width(2), Some((10, 6)))?;
     let style = font(NOTE_SIZE).pos(Pos::new(HPos::Right, VPos::Bottom));
     chart_text(root, &chart, (t1, d), (-8, -5), &d_label, style)?;
 
@@ -929,18 +818,11 @@ fn draw_obstacle_distances(root: &Root<'_>, run: &Run<'_>) -> DrawResult {
         note_centre(
             root,
             &chart,
-            &format!(
-                "no robot came within 2 D = {} m of an obstacle",
-                fmt_num(2.0 * d)
-            ),
+            &format!("no robot came within 2 D = {} m of an obstacle", fmt_num(2.0 * d)),
         )?;
     }
-    let entries = fit_legend(
-        pair_entries,
-        extras,
-        legend_capacity(legend_area.dim_in_pixel().1),
-        "pairs",
-    );
+    let entries =
+        fit_legend(pair_entries, extras, legend_capacity(legend_area.dim_in_pixel().1), "pairs");
     draw_legend(&legend_area, &entries)
 }
 
@@ -959,66 +841,39 @@ fn draw_decision_info(root: &Root<'_>, run: &Run<'_>) -> DrawResult {
     }
     let has_threshold = th.0 <= th.1;
     let constant_threshold = has_threshold && th.1 - th.0 <= 1e-9 * th.1.abs().max(1.0);
-    let mut hi = [z.1, th.1, 0.0]
-        .into_iter()
-        .filter(|v| v.is_finite())
-        .fold(0.0f64, f64::max);
+    let mut hi = [z.1, th.1, 0.0].into_iter().filter(|v| v.is_finite()).fold(0.0f64, f64::max);
     if has_threshold && th.1 > 0.0 && z.1 > 10.0 * th.1 {
         hi = 10.0 * th.1; // a runaway Z must not flatten the interesting part
     }
     let hi = if hi > 0.0 { hi * 1.08 } else { 1.0 };
-    let lo = if z.0 < 0.0 {
-        (z.0 - 0.04 * (hi - z.0)).max(-hi)
-    } else {
-        0.0
-    };
+    let lo = if z.0 < 0.0 { (z.0 - 0.04 * (hi - z.0)).max(-hi) } else { 0.0 };
     let (lo, hi) = sane_range(lo, hi);
 
     let robot_entries: Vec<Entry> = run
         .by_robot
         .keys()
-        .map(|&r| {
-            Entry::new(
-                format!("robot {r}"),
-                Swatch::Line(robot_color(r).to_rgba(), 2, None),
-            )
-        })
+        .map(|&r| Entry::new(format!("robot {r}"), Swatch::Line(robot_color(r).to_rgba(), 2, None)))
         .collect();
     let th_label = if constant_threshold {
         format!("threshold \u{03b6} = {} m", fmt_num(th.1))
     } else {
         "threshold \u{03b6} (per robot)".to_string()
     };
-    let th_color = if constant_threshold {
-        BLACK
-    } else {
-        GUIDE_COLOR
-    };
+    let th_color = if constant_threshold { BLACK } else { GUIDE_COLOR };
     let mut extras = Vec::new();
     if has_threshold {
-        extras.push(Entry::new(
-            th_label.clone(),
-            Swatch::Line(th_color.to_rgba(), 2, Some((10, 6))),
-        ));
+        extras
+            .push(Entry::new(th_label.clone(), Swatch::Line(th_color.to_rgba(), 2, Some((10, 6)))));
     }
     if !run.episodes.is_empty() {
-        extras.push(Entry::new(
-            "intervention request (on)",
-            Swatch::Vertical(GUIDE_COLOR),
-        ));
+        extras.push(Entry::new("intervention request (on)", Swatch::Vertical(GUIDE_COLOR)));
         extras.push(Entry::new(
             "human task: applied \u{2192} off",
             Swatch::Shade(GUIDE_COLOR.mix(0.2)),
         ));
     }
-    let legend_w = legend_width(
-        root,
-        robot_entries.iter().chain(&extras).map(|e| e.label.clone()),
-    );
-    let title = format!(
-        "HDDM decision information \u{2014} scenario \u{201c}{}\u{201d}",
-        sc.name
-    );
+    let legend_w = legend_width(root, robot_entries.iter().chain(&extras).map(|e| e.label.clone()));
+    let title = format!("HDDM decision information \u{2014} scenario \u{201c}{}\u{201d}", sc.name);
     let (chart_area, legend_area) = layout(root, &title, legend_w)?;
     let (t0, t1) = run.t_range;
     let mut chart = chart_builder(&chart_area, Y_LABEL_AREA).build_cartesian_2d(t0..t1, lo..hi)?;
@@ -1036,47 +891,25 @@ fn draw_decision_info(root: &Root<'_>, run: &Run<'_>) -> DrawResult {
         }
     }
     let label_episodes = run.episodes.len() <= 12;
-    for (i, ep) in run
-        .episodes
-        .iter()
-        .filter(|e| usable(e.on) && (t0..=t1).contains(&e.on))
-        .enumerate()
+    for (i, ep) in
+        run.episodes.iter().filter(|e| usable(e.on) && (t0..=t1).contains(&e.on)).enumerate()
     {
         let color = robot_color(ep.robot);
-        draw_line(
-            &mut chart,
-            &[(ep.on, lo), (ep.on, hi)],
-            color.stroke_width(2),
-            Some((6, 4)),
-        )?;
+        draw_line(&mut chart, &[(ep.on, lo), (ep.on, hi)], color.stroke_width(2), Some((6, 4)))?;
         if label_episodes {
-            let style = font(NOTE_SIZE)
-                .color(&color)
-                .pos(Pos::new(HPos::Left, VPos::Top));
+            let style = font(NOTE_SIZE).color(&color).pos(Pos::new(HPos::Left, VPos::Top));
             let off = ep
                 .off
                 .filter(|t| usable(*t))
                 .map_or(String::new(), |t| format!(", off {} s", fmt_num(t)));
             let text = format!("robot {}: on {} s{off}", ep.robot, fmt_num(ep.on));
-            chart_text(
-                root,
-                &chart,
-                (ep.on, hi),
-                (6, 6 + 22 * (i as i32 % 4)),
-                &text,
-                style,
-            )?;
+            chart_text(root, &chart, (ep.on, hi), (6, 6 + 22 * (i as i32 % 4)), &text, style)?;
         }
     }
 
     // Threshold.
     if constant_threshold {
-        draw_line(
-            &mut chart,
-            &[(t0, th.1), (t1, th.1)],
-            BLACK.stroke_width(2),
-            Some((10, 6)),
-        )?;
+        draw_line(&mut chart, &[(t0, th.1), (t1, th.1)], BLACK.stroke_width(2), Some((10, 6)))?;
         let style = font(NOTE_SIZE).pos(Pos::new(HPos::Left, VPos::Bottom));
         chart_text(root, &chart, (t0, th.1), (8, -5), &th_label, style)?;
     } else if has_threshold {
@@ -1101,12 +934,8 @@ fn draw_decision_info(root: &Root<'_>, run: &Run<'_>) -> DrawResult {
     if !run.has_rows() {
         note_centre(root, &chart, "no trace rows")?;
     }
-    let entries = fit_legend(
-        robot_entries,
-        extras,
-        legend_capacity(legend_area.dim_in_pixel().1),
-        "robots",
-    );
+    let entries =
+        fit_legend(robot_entries, extras, legend_capacity(legend_area.dim_in_pixel().1), "robots");
     draw_legend(&legend_area, &entries)
 }
 
@@ -1117,17 +946,11 @@ fn draw_intervention(root: &Root<'_>, run: &Run<'_>) -> DrawResult {
     let n = run.robots.len().max(1);
     let top = (n - 1) as f64 * PITCH;
     let (lo, hi) = (-0.3, top + 1.3);
-    let title = format!(
-        "Human intervention \u{2014} scenario \u{201c}{}\u{201d}",
-        sc.name
-    );
-    let body = root
-        .margin(TITLE_TOP, 0, 0, 0)
-        .titled(&title, bold(TITLE_SIZE))?;
+    let title = format!("Human intervention \u{2014} scenario \u{201c}{}\u{201d}", sc.name);
+    let body = root.margin(TITLE_TOP, 0, 0, 0).titled(&title, bold(TITLE_SIZE))?;
     let label_w = {
         let widest = run.robots.last().map_or(1, |r| *r);
-        body.estimate_text_size(&format!("robot {widest}"), &font(TICK_SIZE))
-            .map_or(80, |(w, _)| w)
+        body.estimate_text_size(&format!("robot {widest}"), &font(TICK_SIZE)).map_or(80, |(w, _)| w)
     };
     let y_area = label_w + 62;
     let mut chart =
@@ -1150,9 +973,7 @@ fn draw_intervention(root: &Root<'_>, run: &Run<'_>) -> DrawResult {
     let guides = row_px >= 14;
     let levels = row_px >= 40;
     let name_style = font(TICK_SIZE).pos(Pos::new(HPos::Right, VPos::Center));
-    let level_style = font(NOTE_SIZE)
-        .color(&NOTE_COLOR)
-        .pos(Pos::new(HPos::Right, VPos::Center));
+    let level_style = font(NOTE_SIZE).color(&NOTE_COLOR).pos(Pos::new(HPos::Right, VPos::Center));
     let width = if n > 16 { 1 } else { 3 };
     for (i, &robot) in run.robots.iter().enumerate() {
         let base = (n - 1 - i) as f64 * PITCH;
@@ -1169,14 +990,7 @@ fn draw_intervention(root: &Root<'_>, run: &Run<'_>) -> DrawResult {
         }
         if levels {
             chart_text(root, &chart, (t0, base), (-8, 0), "0", level_style.clone())?;
-            chart_text(
-                root,
-                &chart,
-                (t0, base + 1.0),
-                (-8, 0),
-                "1",
-                level_style.clone(),
-            )?;
+            chart_text(root, &chart, (t0, base + 1.0), (-8, 0), "1", level_style.clone())?;
         }
         if i % label_every == 0 {
             let shift = if levels { -26 } else { -8 };
@@ -1301,12 +1115,8 @@ mod tests {
                 ];
                 let z = swarm_runtime::scenario::distance(p, preset);
                 if task.is_some() && episode.is_none() && z > 3.0 {
-                    episode = Some(EpisodeSpan {
-                        robot: id,
-                        on: t,
-                        applied_at: Some(t),
-                        off: None,
-                    });
+                    episode =
+                        Some(EpisodeSpan { robot: id, on: t, applied_at: Some(t), off: None });
                 }
                 let mut human = false;
                 if let (Some(task), Some(ep)) = (task, episode.as_mut()) {
@@ -1337,28 +1147,18 @@ mod tests {
             per_robot.push(rows);
             episodes.extend(episode);
         }
-        let rows = (0..steps)
-            .flat_map(|k| per_robot.iter().map(move |r| r[k]))
-            .collect();
+        let rows = (0..steps).flat_map(|k| per_robot.iter().map(move |r| r[k])).collect();
         (rows, episodes)
     }
 
     fn assert_pngs(paths: &[PathBuf], min_bytes: u64) {
         assert_eq!(paths.len(), 4);
-        for (path, name) in paths.iter().zip([
-            TRAJECTORIES,
-            OBSTACLE_DISTANCES,
-            DECISION_INFO,
-            INTERVENTION,
-        ]) {
+        for (path, name) in
+            paths.iter().zip([TRAJECTORIES, OBSTACLE_DISTANCES, DECISION_INFO, INTERVENTION])
+        {
             assert_eq!(path.file_name().and_then(|n| n.to_str()), Some(name));
             let bytes = std::fs::read(path).expect("plot written");
-            assert_eq!(
-                &bytes[..8],
-                b"\x89PNG\r\n\x1a\n",
-                "{} is not a PNG",
-                path.display()
-            );
+            assert_eq!(&bytes[..8], b"\x89PNG\r\n\x1a\n", "{} is not a PNG", path.display());
             assert!(
                 bytes.len() as u64 > min_bytes,
                 "{} is only {} bytes",
@@ -1438,12 +1238,7 @@ mod tests {
             applied_at: Some(f64::INFINITY),
             off: None,
         });
-        episodes.push(EpisodeSpan {
-            robot: 3,
-            on: 1e6,
-            applied_at: None,
-            off: Some(-5.0),
-        });
+        episodes.push(EpisodeSpan { robot: 3, on: 1e6, applied_at: None, off: Some(-5.0) });
         let dir = tempfile::tempdir().unwrap();
         let paths = write_plots(dir.path(), &sc, &rows, &episodes).unwrap();
         assert_pngs(&paths, 5_000);
@@ -1472,11 +1267,8 @@ mod tests {
             "[[robots]]\nstart = [8.78, 10.24]\ngoal = [24.0, 10.24]\npreset_speed = 1.0\n[[robots]]\nstart = [8.78, 4.0]\ngoal = [24.0, 4.0]\npreset_speed = 1.0\n",
             "",
         );
-        let sc = Scenario::parse(
-            &one.replace("robot = 2\n", "robot = 1\n"),
-            Path::new("one.toml"),
-        )
-        .unwrap();
+        let sc = Scenario::parse(&one.replace("robot = 2\n", "robot = 1\n"), Path::new("one.toml"))
+            .unwrap();
         assert_eq!(sc.robots.len(), 1);
         sc
     }
@@ -1488,9 +1280,7 @@ mod tests {
         let mut many = head.to_string();
         for i in 0..64 {
             let y = 0.5 + 0.29 * f64::from(i);
-            many.push_str(&format!(
-                "[[robots]]\nstart = [1.0, {y}]\ngoal = [29.0, {y}]\n"
-            ));
+            many.push_str(&format!("[[robots]]\nstart = [1.0, {y}]\ngoal = [29.0, {y}]\n"));
         }
         many.push_str(tail);
         let sc = Scenario::parse(&many, Path::new("many.toml")).unwrap();
@@ -1503,10 +1293,7 @@ mod tests {
         let dir = tempfile::tempdir().unwrap();
         for sc in [one_robot(), sixty_four_robots()] {
             let (rows, episodes) = synthetic_run(&sc);
-            assert_pngs(
-                &write_plots(dir.path(), &sc, &rows, &episodes).unwrap(),
-                10_000,
-            );
+            assert_pngs(&write_plots(dir.path(), &sc, &rows, &episodes).unwrap(), 10_000);
         }
     }
 
@@ -1524,14 +1311,7 @@ mod tests {
 
     #[test]
     fn clip_y_cuts_at_the_bounds() {
-        let pts = [
-            (0.0, 0.0),
-            (1.0, 2.0),
-            (2.0, 0.0),
-            (3.0, f64::NAN),
-            (4.0, 0.5),
-            (5.0, 0.5),
-        ];
+        let pts = [(0.0, 0.0), (1.0, 2.0), (2.0, 0.0), (3.0, f64::NAN), (4.0, 0.5), (5.0, 0.5)];
         let parts = clip_y(&pts, -1.0, 1.0);
         assert_eq!(
             parts,
@@ -1542,10 +1322,7 @@ mod tests {
             ]
         );
         assert!(clip_y(&[(0.0, 5.0), (1.0, 6.0)], 0.0, 1.0).is_empty());
-        assert_eq!(
-            clip_y(&[(0.0, 0.5), (1.0, 0.5)], 0.0, 1.0),
-            vec![vec![(0.0, 0.5), (1.0, 0.5)]]
-        );
+        assert_eq!(clip_y(&[(0.0, 0.5), (1.0, 0.5)], 0.0, 1.0), vec![vec![(0.0, 0.5), (1.0, 0.5)]]);
     }
 
     #[test]
@@ -1564,19 +1341,13 @@ mod tests {
     #[ignore = "writes files outside a temp dir; run by hand to look at the plots"]
     fn demo_plots() {
         let root = std::env::temp_dir().join("swarm-plots-demo");
-        for (name, sc) in [
-            ("paper", paper()),
-            ("one", one_robot()),
-            ("many", sixty_four_robots()),
-        ] {
+        for (name, sc) in [("paper", paper()), ("one", one_robot()), ("many", sixty_four_robots())]
+        {
             let (rows, episodes) = synthetic_run(&sc);
             let start = std::time::Instant::now();
             write_plots(&root.join(name), &sc, &rows, &episodes).unwrap();
             let elapsed = start.elapsed();
-            assert!(
-                elapsed.as_secs_f64() < 5.0,
-                "plotting {name} took {elapsed:?}"
-            );
+            assert!(elapsed.as_secs_f64() < 5.0, "plotting {name} took {elapsed:?}");
         }
         write_plots(&root.join("empty"), &paper(), &[], &[]).unwrap();
     }

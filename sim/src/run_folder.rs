@@ -15,8 +15,8 @@ use std::time::{Duration, Instant};
 
 use swarm_runtime::Scenario;
 
-use crate::plots::{self, PlotError};
 use crate::lockstep::{EventRow, Recorder};
+use crate::plots::{self, PlotError};
 use crate::trace::{EpisodeSpan, TraceRow};
 
 /// Header of `trajectory.csv`.
@@ -52,10 +52,7 @@ pub enum RunFolderError {
 }
 
 fn io_err(path: &Path) -> impl FnOnce(io::Error) -> RunFolderError + '_ {
-    move |source| RunFolderError::Io {
-        path: path.to_path_buf(),
-        source,
-    }
+    move |source| RunFolderError::Io { path: path.to_path_buf(), source }
 }
 
 /// The claim on an output folder: `DIR.partial/` exists and is ours until
@@ -89,11 +86,7 @@ impl Claim {
         }
         let logs = partial.join("logs");
         fs::create_dir_all(&logs).map_err(io_err(&logs))?;
-        Ok(Self {
-            dir: dir.to_path_buf(),
-            partial,
-            force,
-        })
+        Ok(Self { dir: dir.to_path_buf(), partial, force })
     }
 
     /// Where the run is being written.

@@ -158,7 +158,12 @@ fn finite(x: f64) -> Option<f64> {
 
 impl Summary {
     /// The summary of a run in `mode` (`sim` or `up`).
-    pub fn new(scenario: &Scenario, mode: &'static str, config: SimConfig, outcome: &SimOutcome) -> Self {
+    pub fn new(
+        scenario: &Scenario,
+        mode: &'static str,
+        config: SimConfig,
+        outcome: &SimOutcome,
+    ) -> Self {
         let r = outcome.received;
         Self {
             schema_version: SCHEMA_VERSION,

@@ -34,12 +34,7 @@ fn station(c: &mut Criterion) {
     let scenario = Scenario::load(&path).unwrap();
     let mut st = Station::new(&scenario, TriggerKind::Hddm, 0).unwrap();
     let mut state = RobotState {
-        header: Header {
-            robot: 1,
-            seq: 0,
-            t: 0.0,
-            sent_ns: 0,
-        },
+        header: Header { robot: 1, seq: 0, t: 0.0, sent_ns: 0 },
         position: [8.78, 13.5],
         velocity: [1.0, 0.0],
         human: HumanTaskStatus::Idle,

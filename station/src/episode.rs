@@ -79,7 +79,13 @@ impl EpisodeTracker {
 
     /// Feeds one sample: `firing` is the trigger's verdict at `state`.
     /// Appends at most two events (a close and a re-open) to `events`.
-    pub fn update(&mut self, state: &RobotState, firing: bool, z: f64, events: &mut Vec<EpisodeEvent>) {
+    pub fn update(
+        &mut self,
+        state: &RobotState,
+        firing: bool,
+        z: f64,
+        events: &mut Vec<EpisodeEvent>,
+    ) {
         let t = state.header.t;
         if self.open {
             let ep = self.episodes.last_mut().expect("an open episode exists");
@@ -147,12 +153,7 @@ mod tests {
 
     fn state(t: f64, human: HumanTaskStatus, cmd: u64, since: f64) -> RobotState {
         RobotState {
-            header: Header {
-                robot: 2,
-                seq: 0,
-                t,
-                sent_ns: 0,
-            },
+            header: Header { robot: 2, seq: 0, t, sent_ns: 0 },
             position: [0.0, 0.0],
             velocity: [0.0, 0.0],
             human,
@@ -174,7 +175,9 @@ mod tests {
         tr.update(&state(2.01, Running, 5, 2.01), true, 3.1, &mut ev);
         assert!(matches!(ev[1], EpisodeEvent::Applied(e) if e.applied_at == Some(2.01)));
         tr.update(&state(5.0, Done, 5, 2.01), true, 4.0, &mut ev);
-        assert!(matches!(ev[2], EpisodeEvent::Closed(e) if e.off == Some(5.0) && e.outcome == EpisodeOutcome::Completed));
+        assert!(
+            matches!(ev[2], EpisodeEvent::Closed(e) if e.off == Some(5.0) && e.outcome == EpisodeOutcome::Completed)
+        );
         // Still above the threshold after the task: no second episode.
         for k in 0..100 {
             tr.update(&state(5.0 + k as f64, Done, 5, 2.01), true, 5.0, &mut ev);

@@ -33,17 +33,8 @@ impl PresetTrajectory {
     /// Preset from `start` to `goal` at `speed` (m/s).
     pub fn new(start: Vector2<f64>, goal: Vector2<f64>, speed: f64) -> Self {
         let length = (goal - start).norm();
-        let direction = if length > 0.0 {
-            (goal - start) / length
-        } else {
-            Vector2::zeros()
-        };
-        Self {
-            start,
-            direction,
-            length,
-            speed,
-        }
+        let direction = if length > 0.0 { (goal - start) / length } else { Vector2::zeros() };
+        Self { start, direction, length, speed }
     }
 
     /// Where the robot should be at sim time `t` (m).
@@ -98,11 +89,7 @@ pub struct Evidence {
 impl DecisionAccumulator {
     /// An accumulator with decision noise `sigma_noise`, seeded by `seed`.
     pub fn new(sigma_noise: f64, seed: u64) -> Self {
-        Self {
-            sigma_noise,
-            rng: ChaCha8Rng::seed_from_u64(seed),
-            last: None,
-        }
+        Self { sigma_noise, rng: ChaCha8Rng::seed_from_u64(seed), last: None }
     }
 
     /// Adds the position error `error` observed at sim time `t`. Samples not
@@ -112,11 +99,7 @@ impl DecisionAccumulator {
             return None;
         }
         let evidence = match self.last {
-            None => Evidence {
-                z: error,
-                previous: error,
-                dt: 0.0,
-            },
+            None => Evidence { z: error, previous: error, dt: 0.0 },
             Some(last) if t <= last.t => return None,
             Some(last) => {
                 let dt = t - last.t;
@@ -125,18 +108,10 @@ impl DecisionAccumulator {
                     let n: f64 = self.rng.sample(StandardNormal);
                     z += self.sigma_noise * dt.sqrt() * n;
                 }
-                Evidence {
-                    z,
-                    previous: last.z,
-                    dt,
-                }
+                Evidence { z, previous: last.z, dt }
             }
         };
-        self.last = Some(Sample {
-            t,
-            error,
-            z: evidence.z,
-        });
+        self.last = Some(Sample { t, error, z: evidence.z });
         Some(evidence)
     }
 

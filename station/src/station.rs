@@ -127,28 +127,34 @@ pub enum Dropped {
 impl Station {
     /// A station for `scenario`, raising requests with `trigger`; `run_seed`
     /// seeds the decision noise.
-    pub fn new(scenario: &Scenario, trigger: TriggerKind, run_seed: u64) -> Result<Self, ThresholdError> {
+    pub fn new(
+        scenario: &Scenario,
+        trigger: TriggerKind,
+        run_seed: u64,
+    ) -> Result<Self, ThresholdError> {
         let h = &scenario.hddm;
-        let threshold = ThresholdDesign {
-            drift: h.drift,
-            sigma: h.sigma,
-            c1: h.c1,
-            c2: h.c2,
-            p0: h.p0,
-        }
-        .solve()?;
+        let threshold =
+            ThresholdDesign { drift: h.drift, sigma: h.sigma, c1: h.c1, c2: h.c2, p0: h.p0 }
+                .solve()?;
         let monitors = scenario
             .robots
             .iter()
             .zip(1u32..)
             .map(|(r, id)| RobotMonitor {
                 id,
-                preset: PresetTrajectory::new(r.start.into(), r.goal.into(), scenario.preset_speed(r)),
+                preset: PresetTrajectory::new(
+                    r.start.into(),
+                    r.goal.into(),
+                    scenario.preset_speed(r),
+                ),
                 accumulator: DecisionAccumulator::new(
                     h.sigma_noise,
                     seed::derive(run_seed, Stream::DecisionNoise(id)),
                 ),
-                baseline: SlowSpeedRule::new(scenario.baseline.speed_below, scenario.baseline.dwell),
+                baseline: SlowSpeedRule::new(
+                    scenario.baseline.speed_below,
+                    scenario.baseline.dwell,
+                ),
                 tracker: EpisodeTracker::default(),
                 hddm_log: FiringLog::default(),
                 baseline_log: FiringLog::default(),
@@ -194,10 +200,7 @@ impl Station {
         self.events.clear();
         self.requests.clear();
         let id = state.header.robot;
-        let Some(m) = (id as usize)
-            .checked_sub(1)
-            .and_then(|i| self.monitors.get_mut(i))
-        else {
+        let Some(m) = (id as usize).checked_sub(1).and_then(|i| self.monitors.get_mut(i)) else {
             self.counts.unknown_robot += 1;
             return Err(Dropped::UnknownRobot(id));
         };
@@ -220,10 +223,7 @@ impl Station {
         let t = state.header.t;
         let p = Vector2::from(state.position);
         let error = (m.preset.position(t) - p).norm();
-        let evidence = m
-            .accumulator
-            .update(t, error)
-            .expect("finite, newer sample checked above");
+        let evidence = m.accumulator.update(t, error).expect("finite, newer sample checked above");
         m.last_seq = Some(seq);
         m.last_t = t;
         m.last_z = evidence.z;
@@ -244,16 +244,13 @@ impl Station {
         for ev in &self.events {
             let (episode, action) = match ev {
                 EpisodeEvent::Opened(e) => (e, RequestAction::Raise),
-                EpisodeEvent::Closed(e) if e.outcome == EpisodeOutcome::Withdrawn => (e, RequestAction::Withdraw),
+                EpisodeEvent::Closed(e) if e.outcome == EpisodeOutcome::Withdrawn => {
+                    (e, RequestAction::Withdraw)
+                }
                 _ => continue,
             };
             self.requests.push(InterventionRequest {
-                header: Header {
-                    robot: id,
-                    seq: self.request_seq,
-                    t,
-                    sent_ns: 0,
-                },
+                header: Header { robot: id, seq: self.request_seq, t, sent_ns: 0 },
                 episode: episode.number,
                 action,
                 decision_info: evidence.z,
@@ -262,10 +259,6 @@ impl Station {
             });
             self.request_seq += 1;
         }
-        Ok(Ingested {
-            decision_info: evidence.z,
-            events: &self.events,
-            requests: &self.requests,
-        })
+        Ok(Ingested { decision_info: evidence.z, events: &self.events, requests: &self.requests })
     }
 }

@@ -164,12 +164,7 @@ impl ThresholdDesign {
                 rule: "must be a positive normal number (c2/c1 out of range)",
             });
         }
-        Ok(NormalizedDdm {
-            a,
-            xt,
-            cost_ratio,
-            c1: self.c1,
-        })
+        Ok(NormalizedDdm { a, xt, cost_ratio, c1: self.c1 })
     }
 }
 
@@ -177,11 +172,7 @@ fn positive(name: &'static str, value: f64) -> Result<(), ThresholdError> {
     if value.is_finite() && value > 0.0 {
         Ok(())
     } else {
-        Err(ThresholdError::InvalidParameter {
-            name,
-            value,
-            rule: "must be finite and > 0",
-        })
+        Err(ThresholdError::InvalidParameter { name, value, rule: "must be finite and > 0" })
     }
 }
 
@@ -377,11 +368,8 @@ impl Kernel {
         let one_minus_r2 = -(-2.0 * self.u * self.xt).exp_m1();
         let d_e = one_minus_r2.sqrt().ln_1p() / self.u;
         let cu = self.cost_ratio * self.u;
-        let log_term = if cu.is_finite() {
-            (2.0 + cu).ln()
-        } else {
-            self.cost_ratio.ln() + self.u.ln()
-        };
+        let log_term =
+            if cu.is_finite() { (2.0 + cu).ln() } else { self.cost_ratio.ln() + self.u.ln() };
         (d_e, log_term / self.u - 2.0 * self.xt)
     }
 
@@ -389,10 +377,8 @@ impl Kernel {
     /// `(d = zt - xt, terms there)`.
     fn interior_minimum(&self) -> Result<(f64, Terms), ThresholdError> {
         let (d_e, d_b) = self.minimum_bounds();
-        let none = ThresholdError::NoInteriorOptimum {
-            lower: self.xt,
-            upper: self.xt + d_e.max(d_b),
-        };
+        let none =
+            ThresholdError::NoInteriorOptimum { lower: self.xt, upper: self.xt + d_e.max(d_b) };
         // Search t = d - d_e on a log grid up to just beyond d_b (a margin
         // for rounding; dB > 0 there by the bound).
         let t_hi = (d_b - d_e) * (1.0 + 1e-6);
@@ -550,11 +536,7 @@ fn brent_root(f: impl Fn(f64) -> f64, a: f64, b: f64, fa: f64, fb: f64) -> f64 {
         }
         a = b;
         fa = fb;
-        b += if step.abs() > tol {
-            step
-        } else {
-            tol.copysign(half)
-        };
+        b += if step.abs() > tol { step } else { tol.copysign(half) };
         fb = f(b);
     }
     b
@@ -570,10 +552,7 @@ mod tests {
         assert!((r - std::f64::consts::SQRT_2).abs() <= 4.0 * f64::EPSILON);
         // The Dottie number, x = cos x.
         let r = brent_root(|x: f64| x - x.cos(), 0.0, 1.0, -1.0, 1.0 - 1.0f64.cos());
-        assert!(
-            (r - 0.739_085_133_215_160_6).abs() <= 4.0 * f64::EPSILON,
-            "{r}"
-        );
+        assert!((r - 0.739_085_133_215_160_6).abs() <= 4.0 * f64::EPSILON, "{r}");
     }
 
     /// Deterministic pseudo-random numbers in [0, 1) (SplitMix64).
@@ -621,12 +600,7 @@ mod tests {
 
     #[test]
     fn kernel_limits() {
-        let ddm = NormalizedDdm {
-            a: 1.0,
-            xt: 0.0,
-            cost_ratio: 10.0,
-            c1: 1.0,
-        };
+        let ddm = NormalizedDdm { a: 1.0, xt: 0.0, cost_ratio: 10.0, c1: 1.0 };
         let t = Kernel::new(&ddm).terms(0.0);
         assert_eq!(t.er, 0.5);
         assert_eq!(t.dt, 0.0);

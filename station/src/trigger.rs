@@ -68,11 +68,7 @@ pub struct SlowSpeedRule {
 impl SlowSpeedRule {
     /// A rule with bound `speed_below` (m/s) and `dwell` (s).
     pub fn new(speed_below: f64, dwell: f64) -> Self {
-        Self {
-            speed_below,
-            dwell,
-            slow_since: None,
-        }
+        Self { speed_below, dwell, slow_since: None }
     }
 
     /// Whether the rule fires at sample time `t`.

@@ -36,9 +36,8 @@ fn phi(x: f64) -> f64 {
 fn passage_time_is_inverse_gaussian() {
     let (mu, s, d) = (2.0, 1.0, 1.0);
     let n = 20_000;
-    let times: Vec<f64> = (0..n)
-        .map(|seed| passage(seed, mu, s, d, 8.0).expect("P(miss by 8 s) ~ e^-16"))
-        .collect();
+    let times: Vec<f64> =
+        (0..n).map(|seed| passage(seed, mu, s, d, 8.0).expect("P(miss by 8 s) ~ e^-16")).collect();
     let mean = times.iter().sum::<f64>() / n as f64;
     let var = times.iter().map(|t| (t - mean).powi(2)).sum::<f64>() / (n - 1) as f64;
     let (mean_exact, var_exact) = (d / mu, d * s * s / mu.powi(3));

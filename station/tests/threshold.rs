@@ -15,31 +15,16 @@ fn rows(csv: &str) -> Vec<Vec<f64>> {
     csv.lines()
         .filter(|l| !l.starts_with('#') && !l.trim().is_empty())
         .skip(1)
-        .map(|l| {
-            l.split(',')
-                .map(|v| v.trim().parse::<f64>().unwrap())
-                .collect()
-        })
+        .map(|l| l.split(',').map(|v| v.trim().parse::<f64>().unwrap()).collect())
         .collect()
 }
 
 fn ddm(a: f64, xt: f64, cost_ratio: f64) -> NormalizedDdm {
-    NormalizedDdm {
-        a,
-        xt,
-        cost_ratio,
-        c1: 1.0,
-    }
+    NormalizedDdm { a, xt, cost_ratio, c1: 1.0 }
 }
 
 fn design(drift: f64, sigma: f64, c1: f64, c2: f64, p0: f64) -> ThresholdDesign {
-    ThresholdDesign {
-        drift,
-        sigma,
-        c1,
-        c2,
-        p0,
-    }
+    ThresholdDesign { drift, sigma, c1, c2, p0 }
 }
 
 /// `|got - want| <= 1e-12` and `<= 1e-9 |want|` (both).
@@ -58,15 +43,8 @@ fn error_rate_and_decision_time_match_the_two_barrier_oracle() {
     // The fixture must cover what this test claims to cover.
     assert!(rows.len() > 500, "fixture has only {} rows", rows.len());
     let tiny = rows.iter().filter(|r| r[4] > 0.0 && r[4] < 1e-30).count();
-    let min_er = rows
-        .iter()
-        .map(|r| r[4])
-        .filter(|&e| e > 0.0)
-        .fold(1.0, f64::min);
-    assert!(
-        tiny >= 50 && min_er < 1e-200,
-        "{tiny} rows below 1e-30, min {min_er:e}"
-    );
+    let min_er = rows.iter().map(|r| r[4]).filter(|&e| e > 0.0).fold(1.0, f64::min);
+    assert!(tiny >= 50 && min_er < 1e-200, "{tiny} rows below 1e-30, min {min_er:e}");
     assert!(rows.iter().any(|r| r[2] == 0.0) && rows.iter().any(|r| r[2] == r[3]));
 
     for row in &rows {
@@ -94,10 +72,7 @@ fn derivatives_match_the_two_barrier_oracle() {
         let (d_er, d_dt) = (d_er * drift, d_dt * drift);
         let got = m.d_error_rate(zt);
         let rel = (got - d_er).abs() / d_er.abs();
-        assert!(
-            got == d_er || rel <= 1e-12,
-            "dER {got:e} vs {d_er:e} (rel {rel:e}) at {row:?}"
-        );
+        assert!(got == d_er || rel <= 1e-12, "dER {got:e} vs {d_er:e} (rel {rel:e}) at {row:?}");
         // dDT loses ~ eps / (a (zt + xt)) relative when the drift is
         // negligible over the interval (module doc); 4x margin.
         let got = m.d_decision_time(zt);
@@ -137,12 +112,7 @@ fn derivatives_match_finite_differences() {
                     let noise_er = 15.0 * eps * m.error_rate(zt) * (1.0 + 2.0 * a * (zt + xt)) / h;
                     let noise_dt = 30.0 * eps * (m.decision_time(zt) + (zt - xt)) / h;
                     let cases: [(&str, Eval, Eval, f64); 3] = [
-                        (
-                            "dER",
-                            NormalizedDdm::error_rate,
-                            NormalizedDdm::d_error_rate,
-                            noise_er,
-                        ),
+                        ("dER", NormalizedDdm::error_rate, NormalizedDdm::d_error_rate, noise_er),
                         (
                             "dDT",
                             NormalizedDdm::decision_time,
@@ -172,10 +142,7 @@ fn derivatives_match_finite_differences() {
                         // The check is not vacuous: tol stays well below |an|
                         // wherever the derivative is not near a zero.
                         if an.abs() > floor {
-                            assert!(
-                                tol <= 1e-4 * an.abs(),
-                                "{what}: loose tol {tol:e} vs {an:e}"
-                            );
+                            assert!(tol <= 1e-4 * an.abs(), "{what}: loose tol {tol:e} vs {an:e}");
                         }
                         checked += 1;
                     }
@@ -229,17 +196,9 @@ fn optima_match_the_mpmath_fixture() {
         // The optimum is a root of dB, whose accuracy is limited by the
         // rounding of dB itself: ~1e-14 relative here.
         let rel = (s.threshold - zeta).abs() / zeta;
-        assert!(
-            rel <= 1e-12,
-            "zeta {} vs {zeta} (rel {rel:e}) for {row:?}",
-            s.threshold
-        );
+        assert!(rel <= 1e-12, "zeta {} vs {zeta} (rel {rel:e}) for {row:?}", s.threshold);
         let rel = (s.bayes_risk - risk).abs() / risk;
-        assert!(
-            rel <= 1e-13,
-            "B {} vs {risk} (rel {rel:e}) for {row:?}",
-            s.bayes_risk
-        );
+        assert!(rel <= 1e-13, "B {} vs {risk} (rel {rel:e}) for {row:?}", s.bayes_risk);
         let m = design(drift, sigma, c1, c2, p0).normalized().unwrap();
         let zt = s.threshold / drift;
         assert!((s.error_rate - m.error_rate(zt)).abs() <= 1e-13 * s.error_rate);
@@ -250,28 +209,17 @@ fn optima_match_the_mpmath_fixture() {
 
 #[test]
 fn optimum_is_a_strict_local_minimum_with_a_sign_change() {
-    for &(sigma, cost, p0) in &[
-        (1.0, 10.0, 0.0),
-        (1.2, 50.0, 0.0),
-        (1.2, 60.0, 0.1),
-        (0.5, 50.0, 0.1),
-        (2.0, 1e3, 1.0),
-    ] {
+    for &(sigma, cost, p0) in
+        &[(1.0, 10.0, 0.0), (1.2, 50.0, 0.0), (1.2, 60.0, 0.1), (0.5, 50.0, 0.1), (2.0, 1e3, 1.0)]
+    {
         let d = design(1.0, sigma, 1.0, cost, p0);
         let m = d.normalized().unwrap();
         let zt = d.solve().unwrap().threshold;
         let b = m.bayes_risk(zt);
         let h = 1e-4 * (zt - m.xt);
-        assert!(
-            m.bayes_risk(zt - h) > b && m.bayes_risk(zt + h) > b,
-            "not a minimum at {zt}"
-        );
+        assert!(m.bayes_risk(zt - h) > b && m.bayes_risk(zt + h) > b, "not a minimum at {zt}");
         assert!(m.d_bayes_risk(zt - h) < 0.0 && m.d_bayes_risk(zt + h) > 0.0);
-        assert!(
-            m.d_bayes_risk(zt).abs() <= 1e-12 * (1.0 + cost),
-            "dB = {}",
-            m.d_bayes_risk(zt)
-        );
+        assert!(m.d_bayes_risk(zt).abs() <= 1e-12 * (1.0 + cost), "dB = {}", m.d_bayes_risk(zt));
         // With x0 > 0 the boundary is lower still: the optimum is interior.
         if p0 > 0.0 {
             assert!(m.bayes_risk(m.xt + 1e-9) < b);
@@ -303,11 +251,7 @@ fn brute_force_minima(m: &NormalizedDdm, hi: f64) -> Vec<(f64, f64)> {
                 if mid <= lo || mid >= up {
                     break;
                 }
-                if m.d_bayes_risk(mid) < 0.0 {
-                    lo = mid
-                } else {
-                    up = mid
-                }
+                if m.d_bayes_risk(mid) < 0.0 { lo = mid } else { up = mid }
             }
             out.push((up, m.bayes_risk(up)));
         }
@@ -369,19 +313,9 @@ fn solver_finds_minima_next_to_the_fold() {
             let d = design(1.0, sigma, 1.0, hi * (1.0 + delta), p0);
             let m = d.normalized().unwrap();
             let scan = brute_force_minima(&m, 20.0 * (d.c2 * m.a).asinh() / (2.0 * m.a));
-            let zt = scan
-                .iter()
-                .copied()
-                .min_by(|x, y| x.1.total_cmp(&y.1))
-                .unwrap()
-                .0;
-            let got = d
-                .solve()
-                .unwrap_or_else(|e| panic!("{e} for {d:?} (scan: {zt})"));
-            assert!(
-                (got.threshold - zt).abs() <= 1e-9 * zt,
-                "{got:?} vs {zt} for {d:?}"
-            );
+            let zt = scan.iter().copied().min_by(|x, y| x.1.total_cmp(&y.1)).unwrap().0;
+            let got = d.solve().unwrap_or_else(|e| panic!("{e} for {d:?} (scan: {zt})"));
+            assert!((got.threshold - zt).abs() <= 1e-9 * zt, "{got:?} vs {zt} for {d:?}");
             let d = design(1.0, sigma, 1.0, lo * (1.0 - delta), p0);
             assert!(
                 matches!(d.solve(), Err(ThresholdError::NoInteriorOptimum { .. })),
@@ -409,10 +343,7 @@ fn no_interior_optimum_is_reported() {
         assert!(m.d_bayes_risk(zt) > 0.0, "dB <= 0 at {zt}");
     }
     let msg = err.to_string();
-    assert!(
-        msg.contains("no interior local minimum") && msg.contains("raise c2/c1"),
-        "{msg}"
-    );
+    assert!(msg.contains("no interior local minimum") && msg.contains("raise c2/c1"), "{msg}");
     assert!(msg.contains(&format!("({lower}, {upper}]")), "{msg}");
 }
 
@@ -422,23 +353,11 @@ fn invalid_parameters_are_named() {
     assert!(good.solve().is_ok());
     type Field = fn(&mut ThresholdDesign) -> &mut f64;
     let cases: [(&str, Field, &[f64]); 5] = [
-        (
-            "drift",
-            |d| &mut d.drift,
-            &[0.0, -1.0, f64::NAN, f64::INFINITY],
-        ),
-        (
-            "sigma",
-            |d| &mut d.sigma,
-            &[0.0, -1.0, f64::NAN, f64::INFINITY],
-        ),
+        ("drift", |d| &mut d.drift, &[0.0, -1.0, f64::NAN, f64::INFINITY]),
+        ("sigma", |d| &mut d.sigma, &[0.0, -1.0, f64::NAN, f64::INFINITY]),
         ("c1", |d| &mut d.c1, &[0.0, -1.0, f64::NAN, f64::INFINITY]),
         ("c2", |d| &mut d.c2, &[0.0, -1.0, f64::NAN, f64::INFINITY]),
-        (
-            "p0",
-            |d| &mut d.p0,
-            &[-1e-300, -1.0, f64::NAN, f64::INFINITY],
-        ),
+        ("p0", |d| &mut d.p0, &[-1e-300, -1.0, f64::NAN, f64::INFINITY]),
     ];
     for (name, field, bad) in cases {
         for &v in bad {
@@ -459,26 +378,13 @@ fn invalid_parameters_are_named() {
     }
     // p0 = 0 is valid; ratios that overflow are caught too.
     assert!(design(1.0, 1.0, 1.0, 10.0, 0.0).solve().is_ok());
-    let err = design(1e200, 1e-200, 1.0, 1.0, 0.0)
-        .normalized()
-        .unwrap_err();
+    let err = design(1e200, 1e-200, 1.0, 1.0, 0.0).normalized().unwrap_err();
     assert!(
-        matches!(
-            err,
-            ThresholdError::InvalidParameter {
-                name: "(drift/sigma)^2",
-                ..
-            }
-        ),
+        matches!(err, ThresholdError::InvalidParameter { name: "(drift/sigma)^2", .. }),
         "{err}"
     );
-    let err = design(1.0, 1.0, 1e-200, 1e200, 0.0)
-        .normalized()
-        .unwrap_err();
-    assert!(
-        matches!(err, ThresholdError::InvalidParameter { name: "c2/c1", .. }),
-        "{err}"
-    );
+    let err = design(1.0, 1.0, 1e-200, 1e200, 0.0).normalized().unwrap_err();
+    assert!(matches!(err, ThresholdError::InvalidParameter { name: "c2/c1", .. }), "{err}");
 }
 
 #[test]
@@ -504,13 +410,7 @@ fn no_overflow_or_nan_at_extremes() {
             let m = ddm(a, xt, 10.0);
             assert_eq!(m.error_rate(xt), 0.0);
             assert_eq!(m.decision_time(xt), 0.0);
-            for zt in [
-                xt,
-                xt * (1.0 + 4.0 * f64::EPSILON),
-                xt + 1e-300,
-                xt * 1.5,
-                1e300,
-            ] {
+            for zt in [xt, xt * (1.0 + 4.0 * f64::EPSILON), xt + 1e-300, xt * 1.5, 1e300] {
                 for v in [
                     m.error_rate(zt),
                     m.decision_time(zt),
@@ -550,9 +450,6 @@ fn no_overflow_or_nan_at_extremes() {
     ] {
         let s = d.solve().unwrap();
         assert!(s.threshold.is_finite() && s.threshold > 0.0, "{d:?}: {s:?}");
-        assert!(
-            s.error_rate.is_finite() && s.decision_time.is_finite(),
-            "{d:?}: {s:?}"
-        );
+        assert!(s.error_rate.is_finite() && s.decision_time.is_finite(), "{d:?}: {s:?}");
     }
 }

@@ -23,7 +23,10 @@ fn rejects(name: &str, edit: impl Fn(String) -> String, field: &str) {
     assert_eq!(lines.len(), 1, "{name}: one line expected, got {lines:?}");
     assert!(lines[0].contains(&format!("{name}.toml")), "{name}: file not named: {}", lines[0]);
     assert!(lines[0].contains(field), "{name}: field `{field}` not named: {}", lines[0]);
-    assert!(!out.exists() && !tmp.path().join("run.partial").exists(), "{name}: a run folder was left");
+    assert!(
+        !out.exists() && !tmp.path().join("run.partial").exists(),
+        "{name}: a run folder was left"
+    );
 }
 
 #[test]
@@ -33,37 +36,65 @@ fn unknown_field() {
 
 #[test]
 fn missing_field() {
-    rejects("missing", |t| t.replace("v_max = 1.0             # m/s, move-to-target saturation\n", ""), "v_max");
+    rejects(
+        "missing",
+        |t| t.replace("v_max = 1.0             # m/s, move-to-target saturation\n", ""),
+        "v_max",
+    );
 }
 
 #[test]
 fn negative_distance() {
-    rejects("negdist", |t| t.replace("safety_distance = 1.5", "safety_distance = -1.5"), "control.safety_distance");
+    rejects(
+        "negdist",
+        |t| t.replace("safety_distance = 1.5", "safety_distance = -1.5"),
+        "control.safety_distance",
+    );
 }
 
 #[test]
 fn negative_gain() {
-    rejects("neggain", |t| t.replace("lambda_avoid = 2.0", "lambda_avoid = -2.0"), "control.lambda_avoid");
+    rejects(
+        "neggain",
+        |t| t.replace("lambda_avoid = 2.0", "lambda_avoid = -2.0"),
+        "control.lambda_avoid",
+    );
 }
 
 #[test]
 fn nan_coordinate() {
-    rejects("nan", |t| t.replace("start = [8.78, 10.24]", "start = [nan, 10.24]"), "robots[1].start");
+    rejects(
+        "nan",
+        |t| t.replace("start = [8.78, 10.24]", "start = [nan, 10.24]"),
+        "robots[1].start",
+    );
 }
 
 #[test]
 fn infinite_coordinate() {
-    rejects("inf", |t| t.replace("position = [13.0, 8.0]", "position = [13.0, inf]"), "obstacles[1].position");
+    rejects(
+        "inf",
+        |t| t.replace("position = [13.0, 8.0]", "position = [13.0, inf]"),
+        "obstacles[1].position",
+    );
 }
 
 #[test]
 fn robot_starting_inside_an_obstacle() {
-    rejects("inside", |t| t.replace("start = [8.78, 4.0]", "start = [19.1, 3.2]"), "robots[2].start");
+    rejects(
+        "inside",
+        |t| t.replace("start = [8.78, 4.0]", "start = [19.1, 3.2]"),
+        "robots[2].start",
+    );
 }
 
 #[test]
 fn human_task_for_a_robot_that_does_not_exist() {
-    rejects("norobot", |t| t.replace("robot = 2\nwaypoint", "robot = 9\nwaypoint"), "operator.tasks[0].robot");
+    rejects(
+        "norobot",
+        |t| t.replace("robot = 2\nwaypoint", "robot = 9\nwaypoint"),
+        "operator.tasks[0].robot",
+    );
 }
 
 #[test]
@@ -84,7 +115,14 @@ fn missing_scenario_file_and_bad_arguments() {
     assert_eq!(o.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&o.stderr).contains("/nonexistent/paper.toml"));
     let paper = scenario("paper");
-    let o = swarm(&["sim", paper.to_str().unwrap(), "--out", out.to_str().unwrap(), "--trigger", "rule"]);
+    let o = swarm(&[
+        "sim",
+        paper.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+        "--trigger",
+        "rule",
+    ]);
     assert_eq!(o.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&o.stderr).contains("hddm, baseline or none"));
     assert!(!out.exists());
@@ -101,7 +139,14 @@ fn existing_output_is_kept_unless_forced() {
     assert_eq!(o.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&o.stderr).contains("--force"));
     assert_eq!(fs::read_to_string(out.join("keep.txt")).unwrap(), "earlier result");
-    let o = swarm(&["sim", paper.to_str().unwrap(), "--out", out.to_str().unwrap(), "--no-plots", "--force"]);
+    let o = swarm(&[
+        "sim",
+        paper.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+        "--no-plots",
+        "--force",
+    ]);
     assert!(o.status.success());
     assert!(out.join("summary.json").exists() && !out.join("keep.txt").exists());
 }

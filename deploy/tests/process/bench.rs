@@ -61,11 +61,21 @@ fn quick_latency_bench_reports_both_paths_with_consistent_numbers() {
     let dir = tempfile::tempdir().unwrap();
     let json = dir.path().join("bench.json");
     let json_arg = json.to_str().unwrap();
-    let (status, stdout, stderr, pid) =
-        swarm_bounded(&["bench", "latency", "--quick", "--paths", "local-spin,local-event", "--payloads", "64", "--json", json_arg]);
+    let (status, stdout, stderr, pid) = swarm_bounded(&[
+        "bench",
+        "latency",
+        "--quick",
+        "--paths",
+        "local-spin,local-event",
+        "--payloads",
+        "64",
+        "--json",
+        json_arg,
+    ]);
     assert!(status.success(), "bench failed: {stderr}");
 
-    let v: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
+    let v: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
     let top: Vec<&String> = v.as_object().unwrap().keys().collect();
     assert_eq!(top, ["machine", "results"], "top-level keys");
     let m = &v["machine"];
@@ -101,13 +111,18 @@ fn quick_latency_bench_reports_both_paths_with_consistent_numbers() {
         assert_eq!(r["payload"], 64);
         assert!(r["samples"].as_u64().unwrap() >= 5000, "{r}");
         let f = |k: &str| r[k].as_f64().unwrap_or_else(|| panic!("{k} of {r}"));
-        let (p50, p90, p99, p999, max) = (f("p50_us"), f("p90_us"), f("p99_us"), f("p999_us"), f("max_us"));
+        let (p50, p90, p99, p999, max) =
+            (f("p50_us"), f("p90_us"), f("p99_us"), f("p999_us"), f("max_us"));
         assert!(p50 > 0.0 && p50 <= p90 && p90 <= p99 && p99 <= p999 && p999 <= max, "{r}");
         assert!(f("raw_p50_us") > 0.0 && f("raw_p50_us") <= f("raw_p99_us"), "{r}");
         assert!((f("ratio_p50") - p50 / f("raw_p50_us")).abs() <= 1e-3, "{r}");
         assert!((f("ratio_p99") - p99 / f("raw_p99_us")).abs() <= 1e-3, "{r}");
         // The table on stdout shows the same row.
-        let line = format!("| {} | pingpong | 64 B | {} | {p50:.2} |", r["path"].as_str().unwrap(), r["samples"]);
+        let line = format!(
+            "| {} | pingpong | 64 B | {} | {p50:.2} |",
+            r["path"].as_str().unwrap(),
+            r["samples"]
+        );
         assert!(stdout.contains(&line), "table lacks {line}: {stdout}");
     }
 
@@ -150,7 +165,8 @@ fn quick_zenoh_and_bridged_paths_report_consistent_rows_and_clean_up() {
         json.to_str().unwrap(),
     ]);
     assert!(status.success(), "bench failed: {stderr}");
-    let v: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
+    let v: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
     let rows = v["results"].as_array().unwrap();
     let paths: Vec<&str> = rows.iter().map(|r| r["path"].as_str().unwrap()).collect();
     assert_eq!(paths, ["zenoh", "bridged"]);
@@ -159,13 +175,18 @@ fn quick_zenoh_and_bridged_paths_report_consistent_rows_and_clean_up() {
         assert_eq!(r["mode"], "pingpong");
         assert_eq!(r["payload"], 64);
         assert!(r["samples"].as_u64().unwrap() >= 5000, "{r}");
-        let (p50, p90, p99, p999, max) = (f("p50_us"), f("p90_us"), f("p99_us"), f("p999_us"), f("max_us"));
+        let (p50, p90, p99, p999, max) =
+            (f("p50_us"), f("p90_us"), f("p99_us"), f("p999_us"), f("max_us"));
         assert!(p50 > 0.0 && p50 <= p90 && p90 <= p99 && p99 <= p999 && p999 <= max, "{r}");
         assert!(f("raw_p50_us") > 0.0 && f("raw_p50_us") <= f("raw_p99_us"), "{r}");
         // The ratio comes from the two reported cells.
         assert!((f("ratio_p50") - p50 / f("raw_p50_us")).abs() <= 1e-3, "{r}");
         assert!((f("ratio_p99") - p99 / f("raw_p99_us")).abs() <= 1e-3, "{r}");
-        let line = format!("| {} | pingpong | 64 B | {} | {p50:.2} |", r["path"].as_str().unwrap(), r["samples"]);
+        let line = format!(
+            "| {} | pingpong | 64 B | {} | {p50:.2} |",
+            r["path"].as_str().unwrap(),
+            r["samples"]
+        );
         assert!(stdout.contains(&line), "table lacks {line}: {stdout}");
     }
     assert!(rows[0].get("raw_legs").is_none(), "{}", rows[0]);

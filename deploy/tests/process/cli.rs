@@ -1,14 +1,9 @@
 //! The `swarm` command line: `--help`, `swarm threshold` and its exit codes.
 
-
-
 use std::process::Command;
 
 fn swarm(args: &[&str]) -> std::process::Output {
-    Command::new(env!("CARGO_BIN_EXE_swarm"))
-        .args(args)
-        .output()
-        .expect("swarm runs")
+    Command::new(env!("CARGO_BIN_EXE_swarm")).args(args).output().expect("swarm runs")
 }
 
 #[test]
@@ -28,7 +23,20 @@ fn help_names_every_command_and_an_example() {
 
 #[test]
 fn threshold_json_gives_the_papers_design() {
-    let o = swarm(&["threshold", "--drift", "1", "--sigma", "1.2", "--c1", "1", "--c2", "60", "--p0", "0.1", "--json"]);
+    let o = swarm(&[
+        "threshold",
+        "--drift",
+        "1",
+        "--sigma",
+        "1.2",
+        "--c1",
+        "1",
+        "--c2",
+        "60",
+        "--p0",
+        "0.1",
+        "--json",
+    ]);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let v: serde_json::Value = serde_json::from_slice(&o.stdout).expect("JSON on stdout");
     let keys: Vec<&String> = v.as_object().unwrap().keys().collect();
@@ -43,14 +51,40 @@ fn threshold_json_gives_the_papers_design() {
 
 #[test]
 fn threshold_known_value_for_zero_start() {
-    let o = swarm(&["threshold", "--drift", "1", "--sigma", "1", "--c1", "1", "--c2", "10", "--p0", "0", "--json"]);
+    let o = swarm(&[
+        "threshold",
+        "--drift",
+        "1",
+        "--sigma",
+        "1",
+        "--c1",
+        "1",
+        "--c2",
+        "10",
+        "--p0",
+        "0",
+        "--json",
+    ]);
     let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
     assert!((v["threshold"].as_f64().unwrap() - 1.3437).abs() < 5e-5);
 }
 
 #[test]
 fn no_interior_optimum_exits_1_with_a_clear_message() {
-    let o = swarm(&["threshold", "--drift", "1", "--sigma", "1", "--c1", "1", "--c2", "0.5", "--p0", "1", "--json"]);
+    let o = swarm(&[
+        "threshold",
+        "--drift",
+        "1",
+        "--sigma",
+        "1",
+        "--c1",
+        "1",
+        "--c2",
+        "0.5",
+        "--p0",
+        "1",
+        "--json",
+    ]);
     assert_eq!(o.status.code(), Some(1));
     assert!(o.stdout.is_empty(), "nothing on stdout when there is no optimum");
     let err = String::from_utf8_lossy(&o.stderr);

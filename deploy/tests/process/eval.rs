@@ -9,21 +9,30 @@ use std::process::{Command, Output};
 use swarm_eval::{self as eval, Family, variant};
 
 fn swarm(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_swarm"))
-        .args(args)
-        .output()
-        .expect("swarm runs")
+    Command::new(env!("CARGO_BIN_EXE_swarm")).args(args).output().expect("swarm runs")
 }
 
 fn json(path: &Path) -> serde_json::Value {
-    serde_json::from_str(&std::fs::read_to_string(path).unwrap_or_else(|e| panic!("{}: {e}", path.display())))
-        .expect("valid JSON")
+    serde_json::from_str(
+        &std::fs::read_to_string(path).unwrap_or_else(|e| panic!("{}: {e}", path.display())),
+    )
+    .expect("valid JSON")
 }
 
 fn study(dir: &Path, seed: &str, jobs: &str) -> (serde_json::Value, String) {
     let o = swarm(&[
-        "eval", "--family", "local-minima", "--trials", "20", "--seed", seed, "--jobs", jobs, "--out",
-        dir.to_str().unwrap(), "--no-plots",
+        "eval",
+        "--family",
+        "local-minima",
+        "--trials",
+        "20",
+        "--seed",
+        seed,
+        "--jobs",
+        jobs,
+        "--out",
+        dir.to_str().unwrap(),
+        "--no-plots",
     ]);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     (json(&dir.join("eval.json")), String::from_utf8(o.stdout).unwrap())
@@ -36,7 +45,8 @@ fn paper_timing_equals_swarm_sim() {
     let tmp = tempfile::tempdir().unwrap();
     let out = tmp.path().join("sim");
     let scenario = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios/paper.toml");
-    let o = swarm(&["sim", scenario.to_str().unwrap(), "--out", out.to_str().unwrap(), "--no-plots"]);
+    let o =
+        swarm(&["sim", scenario.to_str().unwrap(), "--out", out.to_str().unwrap(), "--no-plots"]);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let summary = json(&out.join("summary.json"));
     let r2 = summary["robots"]
@@ -45,7 +55,8 @@ fn paper_timing_equals_swarm_sim() {
         .iter()
         .find(|r| r["id"] == 2)
         .expect("robot 2 in summary.json");
-    let sim_on: Vec<f64> = r2["episodes"].as_array().unwrap().iter().map(|e| e["on"].as_f64().unwrap()).collect();
+    let sim_on: Vec<f64> =
+        r2["episodes"].as_array().unwrap().iter().map(|e| e["on"].as_f64().unwrap()).collect();
 
     let paper = variant::paper();
     let trial = eval::run_trial(&variant::paper_subject(&paper), 0).unwrap();
@@ -100,10 +111,18 @@ fn results_depend_on_the_seed_and_not_on_jobs() {
     assert_eq!(a["family"], "local-minima");
     assert_eq!(a["trials"], 20);
     assert_eq!(a["seed"], 1);
-    let names: Vec<&str> = a["triggers"].as_array().unwrap().iter().map(|t| t["trigger"].as_str().unwrap()).collect();
+    let names: Vec<&str> =
+        a["triggers"].as_array().unwrap().iter().map(|t| t["trigger"].as_str().unwrap()).collect();
     assert_eq!(names, ["hddm", "hddm-0.1", "hddm-0.5", "baseline"]);
     for t in a["triggers"].as_array().unwrap() {
-        for key in ["detection_rate", "false_alarm_rate", "delay_p50", "delay_p90", "completion_rate", "completion_time_p50"] {
+        for key in [
+            "detection_rate",
+            "false_alarm_rate",
+            "delay_p50",
+            "delay_p90",
+            "completion_rate",
+            "completion_time_p50",
+        ] {
             assert!(t.get(key).is_some(), "{key} missing in {t}");
         }
         let fa = t["false_alarm_rate"].as_f64().unwrap();
@@ -122,7 +141,17 @@ fn results_depend_on_the_seed_and_not_on_jobs() {
 fn plots_are_written() {
     let tmp = tempfile::tempdir().unwrap();
     let dir = tmp.path().join("p");
-    let o = swarm(&["eval", "--family", "local-minima", "--trials", "8", "--seed", "3", "--out", dir.to_str().unwrap()]);
+    let o = swarm(&[
+        "eval",
+        "--family",
+        "local-minima",
+        "--trials",
+        "8",
+        "--seed",
+        "3",
+        "--out",
+        dir.to_str().unwrap(),
+    ]);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     for f in ["delay_histograms.png", "tradeoff.png"] {
         let bytes = std::fs::read(dir.join(f)).unwrap();

@@ -8,9 +8,8 @@ use std::fs;
 use std::path::Path;
 use std::process::Command;
 
+use crate::common::{episodes, repo_root, robot, scenario, serial, sim, summary, swarm_bin};
 use serde_json::Value;
-use crate::common::{serial, episodes, repo_root, robot, scenario, sim, summary, swarm_bin};
-
 
 fn f(v: &Value) -> f64 {
     v.as_f64().unwrap_or_else(|| panic!("{v} is not a number"))
@@ -38,7 +37,9 @@ fn demo(out: &Path, extra: &[&str]) -> String {
     let tag = "sw";
     for text in [String::from_utf8_lossy(&netns.stdout), String::from_utf8_lossy(&links.stdout)] {
         assert!(
-            !text.lines().any(|l| l.contains(&format!("{tag}hostA")) || l.contains(&format!("br{tag}"))),
+            !text
+                .lines()
+                .any(|l| l.contains(&format!("{tag}hostA")) || l.contains(&format!("br{tag}"))),
             "the demo left namespaces or links behind:\n{text}"
         );
     }
@@ -65,7 +66,12 @@ fn three_hosts_reproduce_the_lockstep_timeline_through_zenoh_only() {
     let ep_sim = &episodes(robot(&reference, 2))[0];
     let eps = episodes(robot(&s, 2));
     assert_eq!(eps.len(), 1, "robot 2 episodes: {eps:?}");
-    assert!((f(&eps[0]["on"]) - f(&ep_sim["on"])).abs() <= 0.05 + 1e-9, "on {} vs {}", eps[0]["on"], ep_sim["on"]);
+    assert!(
+        (f(&eps[0]["on"]) - f(&ep_sim["on"])).abs() <= 0.05 + 1e-9,
+        "on {} vs {}",
+        eps[0]["on"],
+        ep_sim["on"]
+    );
     let dur = f(&eps[0]["off"]) - f(&eps[0]["applied_at"]);
     let dur_sim = f(&ep_sim["off"]) - f(&ep_sim["applied_at"]);
     assert!((dur - dur_sim).abs() <= 0.05 + 1e-9, "human task {dur} vs {dur_sim}");
@@ -75,7 +81,8 @@ fn three_hosts_reproduce_the_lockstep_timeline_through_zenoh_only() {
 
     // Only through zenoh: hostC runs no agent, its own iceoryx2 is private,
     // and every robot sample the station accepted was injected by hostC's bridge.
-    let roles: Vec<&str> = s["processes"].as_array().unwrap().iter().map(|p| p["role"].as_str().unwrap()).collect();
+    let roles: Vec<&str> =
+        s["processes"].as_array().unwrap().iter().map(|p| p["role"].as_str().unwrap()).collect();
     assert!(!roles.contains(&"agent"), "hostC ran an agent: {roles:?}");
     let received = f(&s["messages"]["received"]);
     assert!(received >= 0.99 * 9000.0, "station received {received}");
@@ -83,7 +90,10 @@ fn three_hosts_reproduce_the_lockstep_timeline_through_zenoh_only() {
     assert!(c_in >= received, "station got {received} states, hostC's bridge injected only {c_in}");
     let host_a = summary(&out.join("hosts/hostA"));
     let a_out = f(&bridge(&host_a, "hostA")["sent"]["state"]);
-    assert!((5990.0..=6000.0).contains(&a_out), "hostA's bridge sent {a_out} states of robots 1, 2");
+    assert!(
+        (5990.0..=6000.0).contains(&a_out),
+        "hostA's bridge sent {a_out} states of robots 1, 2"
+    );
     let host_b = summary(&out.join("hosts/hostB"));
     assert!(f(&bridge(&host_b, "hostB")["sent"]["state"]) >= 2990.0);
     for h in [&host_a, &host_b] {
@@ -141,7 +151,11 @@ fn the_cross_host_bench_reports_every_leg_and_the_ratio_to_the_sum_of_the_raw_le
         // Every message is accounted for; a few may be lost to zenoh's
         // drop-on-congestion when a loaded VM stalls a send task, never many.
         let (samples, lost) = (f(&l["samples"]), f(&l["lost"]));
-        assert_eq!(samples + lost, recorded, "{leg}: {samples} samples + {lost} lost, expected {recorded}");
+        assert_eq!(
+            samples + lost,
+            recorded,
+            "{leg}: {samples} samples + {lost} lost, expected {recorded}"
+        );
         assert!(lost <= recorded / 100.0, "{leg}: {lost} of {recorded} lost");
         let (p50, p99, max) = (f(&l["p50_us"]), f(&l["p99_us"]), f(&l["max_us"]));
         assert!(0.0 < p50 && p50 <= p99 && p99 <= max, "{leg}: p50 {p50}, p99 {p99}, max {max}");
@@ -161,6 +175,12 @@ fn the_cross_host_bench_reports_every_leg_and_the_ratio_to_the_sum_of_the_raw_le
     let host_a = bridge(&b, "hostA");
     let host_c = bridge(&b, "hostC");
     assert!(f(&host_a["sent"]["state"]) >= recorded, "hostA's bridge: {host_a}");
-    assert!(f(&host_c["received"]["state"]) >= f(&b["legs"]["bridged"]["samples"]), "hostC's bridge: {host_c}");
-    assert!(b["machine"]["cpus"].as_u64().unwrap_or(0) >= 1 && b["command"].as_str().unwrap_or("").contains("bench hosts"));
+    assert!(
+        f(&host_c["received"]["state"]) >= f(&b["legs"]["bridged"]["samples"]),
+        "hostC's bridge: {host_c}"
+    );
+    assert!(
+        b["machine"]["cpus"].as_u64().unwrap_or(0) >= 1
+            && b["command"].as_str().unwrap_or("").contains("bench hosts")
+    );
 }

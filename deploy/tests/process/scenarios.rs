@@ -6,8 +6,8 @@
 use std::fs;
 use std::path::Path;
 
-use serde_json::Value;
 use crate::common::{episodes, robot, scenario, sim};
+use serde_json::Value;
 
 /// The window for the intervention start (s); not 2 pi.
 #[allow(clippy::approx_constant)]
@@ -97,7 +97,8 @@ fn without_intervention_robot_2_stays_stuck() {
 fn baseline_timing_is_reported_beside_the_hddm() {
     let tmp = tempfile::tempdir().unwrap();
     let hddm = sim(&scenario("paper"), &tmp.path().join("hddm"), &["--no-plots"]);
-    let base = sim(&scenario("paper"), &tmp.path().join("base"), &["--trigger", "baseline", "--no-plots"]);
+    let base =
+        sim(&scenario("paper"), &tmp.path().join("base"), &["--trigger", "baseline", "--no-plots"]);
     assert_eq!(base["trigger"], "baseline");
     let first_on = |s: &Value| f(&episodes(robot(s, 2))[0]["on"]);
     let (t_hddm, t_base) = (first_on(&hddm), first_on(&base));
@@ -132,7 +133,11 @@ fn set_based_activation_reaches_the_goal_sooner() {
 fn uav_2_is_helped_out_and_uavs_keep_their_distance() {
     let tmp = tempfile::tempdir().unwrap();
     for seed in ["0", "1", "2"] {
-        let s = sim(&scenario("uav"), &tmp.path().join(format!("uav{seed}")), &["--seed", seed, "--no-plots"]);
+        let s = sim(
+            &scenario("uav"),
+            &tmp.path().join(format!("uav{seed}")),
+            &["--seed", seed, "--no-plots"],
+        );
         let r2 = robot(&s, 2);
         let eps = episodes(r2);
         assert_eq!(eps.len(), 1, "seed {seed}: {eps:?}");
@@ -140,7 +145,10 @@ fn uav_2_is_helped_out_and_uavs_keep_their_distance() {
         assert!(f(&r2["threshold"]) > 2.95 && f(&r2["threshold"]) < 3.05);
         for id in 1..=3 {
             let r = robot(&s, id);
-            assert!(!r["goal_reached_at"].is_null(), "seed {seed}: UAV {id} never reached its goal");
+            assert!(
+                !r["goal_reached_at"].is_null(),
+                "seed {seed}: UAV {id} never reached its goal"
+            );
             let d = f(&r["min_robot_distance_autonomous"]);
             assert!(d >= 0.95 * 3.0, "seed {seed}: UAV {id} came within {d} m of another");
             if id != 2 {
@@ -181,7 +189,9 @@ fn inter_robot_avoidance_keeps_the_safe_distance_head_on() {
         assert!(r["min_obstacle_distance"].is_null(), "no obstacles: null, not a number");
     }
     // Without the task they would pass 0.5 m apart.
-    let text = fs::read_to_string(&path).unwrap().replace("[inter_robot]\nsafety_distance = 3.0\ngain = 2.0\n", "");
+    let text = fs::read_to_string(&path)
+        .unwrap()
+        .replace("[inter_robot]\nsafety_distance = 3.0\ngain = 2.0\n", "");
     let free = tmp.path().join("free.toml");
     fs::write(&free, text).unwrap();
     let s = sim(&free, &tmp.path().join("free"), &["--trigger", "none", "--no-plots"]);

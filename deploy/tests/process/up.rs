@@ -10,9 +10,8 @@ use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
 
+use crate::common::{episodes, robot, scenario, serial, sim, summary, swarm, swarm_bin};
 use serde_json::Value;
-use crate::common::{serial, episodes, robot, scenario, sim, summary, swarm, swarm_bin};
-
 
 fn domain(tag: &str) -> String {
     format!("t{}{tag}", std::process::id())
@@ -68,11 +67,7 @@ impl Up {
                 let _ = tx.send(line);
             }
         });
-        Self {
-            child,
-            lines: rx,
-            seen: Vec::new(),
-        }
+        Self { child, lines: rx, seen: Vec::new() }
     }
 
     /// Waits for a stderr line containing `needle`.
@@ -116,9 +111,7 @@ impl Up {
 }
 
 fn pid_alive(pid: u32) -> bool {
-    fs::read_to_string(format!("/proc/{pid}/stat"))
-        .map(|s| !s.contains(") Z "))
-        .unwrap_or(false)
+    fs::read_to_string(format!("/proc/{pid}/stat")).map(|s| !s.contains(") Z ")).unwrap_or(false)
 }
 
 fn pid_in(line: &str) -> u32 {
@@ -130,14 +123,8 @@ fn pid_in(line: &str) -> u32 {
 }
 
 fn up_ok(scenario: &Path, out: &Path, domain: &str, extra: &[&str]) -> Value {
-    let mut args = vec![
-        "up",
-        scenario.to_str().unwrap(),
-        "--out",
-        out.to_str().unwrap(),
-        "--domain",
-        domain,
-    ];
+    let mut args =
+        vec!["up", scenario.to_str().unwrap(), "--out", out.to_str().unwrap(), "--domain", domain];
     args.extend_from_slice(extra);
     let o = swarm(&args);
     assert!(
@@ -171,7 +158,8 @@ fn paper_scenario_as_processes_matches_the_lockstep_run() {
     }
     assert!(!robot(&s, 2)["goal_reached_at"].is_null());
 
-    let pids: BTreeSet<u64> = s["processes"].as_array().unwrap().iter().map(|p| p["pid"].as_u64().unwrap()).collect();
+    let pids: BTreeSet<u64> =
+        s["processes"].as_array().unwrap().iter().map(|p| p["pid"].as_u64().unwrap()).collect();
     assert!(pids.len() >= 5, "distinct processes: {pids:?}");
     for p in s["processes"].as_array().unwrap() {
         assert_eq!(p["unexpected"], false, "{p}");
@@ -235,7 +223,8 @@ fn a_killed_agent_is_reported_lost_and_nothing_is_left_behind() {
     assert!(t_lost - last_t <= 5.0, "lost at {t_lost}, last sample {last_t}");
     assert!(t_lost > last_t, "lost before its last sample?");
     let s = summary(&out);
-    let entry = s["processes"].as_array().unwrap().iter().find(|p| p["robot"] == 3).unwrap().clone();
+    let entry =
+        s["processes"].as_array().unwrap().iter().find(|p| p["robot"] == 3).unwrap().clone();
     assert_eq!(entry["unexpected"], true);
     assert!(!pid_alive(pid));
     for p in s["processes"].as_array().unwrap() {
@@ -285,7 +274,11 @@ fn a_human_task_that_times_out_fails_and_is_raised_again() {
     assert!(eps.len() >= 2, "episodes: {eps:?}");
     assert_eq!(eps[0]["outcome"], "failed");
     let (off0, on1) = (f(&eps[0]["off"]), f(&eps[1]["on"]));
-    assert!((off0 - f(&eps[0]["applied_at"]) - 2.0).abs() < 0.05, "timeout after 2 s: {:?}", eps[0]);
+    assert!(
+        (off0 - f(&eps[0]["applied_at"]) - 2.0).abs() < 0.05,
+        "timeout after 2 s: {:?}",
+        eps[0]
+    );
     assert!(on1 >= off0 && on1 - off0 < 0.05, "raised again at once: {on1} after {off0}");
     assert_clean(&d);
 }
@@ -313,9 +306,20 @@ fn two_domains_run_side_by_side_and_one_domain_only_once() {
     let mut up_a = Up::start(&first.iter().map(String::as_str).collect::<Vec<_>>());
     up_a.wait_for("started agent (robot 3", Duration::from_secs(30));
     // The same domain again is refused, and does not disturb the first.
-    let clash = swarm(&["up", paper.to_str().unwrap(), "--out", tmp.path().join("c").to_str().unwrap(), "--domain", &a]);
+    let clash = swarm(&[
+        "up",
+        paper.to_str().unwrap(),
+        "--out",
+        tmp.path().join("c").to_str().unwrap(),
+        "--domain",
+        &a,
+    ]);
     assert_eq!(clash.status.code(), Some(2));
-    assert!(String::from_utf8_lossy(&clash.stderr).contains("in use"), "{}", String::from_utf8_lossy(&clash.stderr));
+    assert!(
+        String::from_utf8_lossy(&clash.stderr).contains("in use"),
+        "{}",
+        String::from_utf8_lossy(&clash.stderr)
+    );
     let second: Vec<String> = args(&out_b, &b);
     let up_b = Up::start(&second.iter().map(String::as_str).collect::<Vec<_>>());
     let (code_a, err_a) = up_a.finish(Duration::from_secs(90));
@@ -340,9 +344,22 @@ fn ctrl_c_stops_everything_and_leaves_only_the_partial_run() {
     let d = domain("int");
     let out = tmp.path().join("run");
     let paper = scenario("paper");
-    let mut up = Up::start(&[paper.to_str().unwrap(), "--out", out.to_str().unwrap(), "--domain", &d, "--no-plots"]);
+    let mut up = Up::start(&[
+        paper.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+        "--domain",
+        &d,
+        "--no-plots",
+    ]);
     let mut pids = Vec::new();
-    for role in ["started station", "started operator", "started agent (robot 1", "started agent (robot 2", "started agent (robot 3"] {
+    for role in [
+        "started station",
+        "started operator",
+        "started agent (robot 1",
+        "started agent (robot 2",
+        "started agent (robot 3",
+    ] {
         pids.push(pid_in(&up.wait_for(role, Duration::from_secs(30))));
     }
     up.wait_for("t = ", Duration::from_secs(30));
@@ -367,13 +384,28 @@ fn bad_deployments_are_refused_before_anything_starts() {
     let err = String::from_utf8_lossy(&o.stderr);
     assert!(err.contains("--robot 9") && err.contains("1..=3"), "{err}");
     let broken = tmp.path().join("broken.toml");
-    fs::write(&broken, fs::read_to_string(&paper).unwrap().replace("dt = 0.01", "dt = -0.01")).unwrap();
+    fs::write(&broken, fs::read_to_string(&paper).unwrap().replace("dt = 0.01", "dt = -0.01"))
+        .unwrap();
     let out = tmp.path().join("run");
-    let o = swarm(&["up", broken.to_str().unwrap(), "--out", out.to_str().unwrap(), "--domain", &domain("bad")]);
+    let o = swarm(&[
+        "up",
+        broken.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+        "--domain",
+        &domain("bad"),
+    ]);
     assert_eq!(o.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&o.stderr).contains("broken.toml: dt"));
     assert!(!out.exists() && !tmp.path().join("run.partial").exists());
-    let o = swarm(&["up", paper.to_str().unwrap(), "--out", out.to_str().unwrap(), "--domain", "no/slash"]);
+    let o = swarm(&[
+        "up",
+        paper.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+        "--domain",
+        "no/slash",
+    ]);
     assert_eq!(o.status.code(), Some(2), "{}", String::from_utf8_lossy(&o.stderr));
 }
 
@@ -411,7 +443,10 @@ fn sixty_four_agents_every_sample_accounted_for() {
     let cpu = f(&s["station_cpu_seconds"]);
     assert!(cpu > 0.0, "station CPU time reported: {cpu}");
     assert_eq!(s["processes"].as_array().unwrap().len(), 66);
-    eprintln!("64 agents: received {received}, gaps {gaps}, station CPU {cpu:.2} s, overruns {}", s["overruns"]);
+    eprintln!(
+        "64 agents: received {received}, gaps {gaps}, station CPU {cpu:.2} s, overruns {}",
+        s["overruns"]
+    );
     assert_clean(&d);
 }
 
@@ -422,17 +457,38 @@ fn topic_tools_inspect_a_running_deployment() {
     let d = domain("tools");
     let paper = scenario("paper");
     let out = tmp.path().join("run");
-    let mut up = Up::start(&[paper.to_str().unwrap(), "--out", out.to_str().unwrap(), "--domain", &d, "--speed", "2", "--no-plots"]);
+    let mut up = Up::start(&[
+        paper.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+        "--domain",
+        &d,
+        "--speed",
+        "2",
+        "--no-plots",
+    ]);
     up.wait_for("t = ", Duration::from_secs(30));
 
     let o = swarm(&["topic", "list", "--domain", &d]);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let list = String::from_utf8_lossy(&o.stdout).to_string();
-    for t in ["swarm/paper/robot/1/state", "swarm/paper/robot/3/command", "swarm/paper/station/request"] {
+    for t in
+        ["swarm/paper/robot/1/state", "swarm/paper/robot/3/command", "swarm/paper/station/request"]
+    {
         assert!(list.lines().any(|l| l == t), "`{t}` not listed: {list}");
     }
 
-    let o = swarm(&["topic", "echo", "swarm/paper/robot/2/state", "--domain", &d, "--count", "5", "--duration", "10"]);
+    let o = swarm(&[
+        "topic",
+        "echo",
+        "swarm/paper/robot/2/state",
+        "--domain",
+        &d,
+        "--count",
+        "5",
+        "--duration",
+        "10",
+    ]);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let lines: Vec<Value> = String::from_utf8_lossy(&o.stdout)
         .lines()
@@ -441,7 +497,8 @@ fn topic_tools_inspect_a_running_deployment() {
     assert_eq!(lines.len(), 5);
     assert!(lines.iter().all(|m| m["header"]["robot"] == 2));
 
-    let o = swarm(&["topic", "hz", "swarm/paper/robot/1/state", "--domain", &d, "--duration", "2.5"]);
+    let o =
+        swarm(&["topic", "hz", "swarm/paper/robot/1/state", "--domain", &d, "--duration", "2.5"]);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let text = String::from_utf8_lossy(&o.stdout).to_string();
     let rate: f64 = text
@@ -473,7 +530,18 @@ fn a_person_answers_at_the_console() {
     let paper = scenario("paper");
     let out = tmp.path().join("run");
     let mut child = Command::new(swarm_bin())
-        .args(["up", paper.to_str().unwrap(), "--out", out.to_str().unwrap(), "--domain", &d, "--speed", "5", "--no-plots", "--interactive"])
+        .args([
+            "up",
+            paper.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+            "--domain",
+            &d,
+            "--speed",
+            "5",
+            "--no-plots",
+            "--interactive",
+        ])
         .stdin(Stdio::piped())
         .stdout(Stdio::piped())
         .stderr(Stdio::null())
@@ -560,7 +628,16 @@ fn a_stalled_agent_is_reported_lost_then_back() {
     let d = domain("stall");
     let out = tmp.path().join("run");
     let paper = scenario("paper");
-    let mut up = Up::start(&[paper.to_str().unwrap(), "--out", out.to_str().unwrap(), "--domain", &d, "--speed", "5", "--no-plots"]);
+    let mut up = Up::start(&[
+        paper.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+        "--domain",
+        &d,
+        "--speed",
+        "5",
+        "--no-plots",
+    ]);
     let pid = pid_in(&up.wait_for("started agent (robot 1", Duration::from_secs(30)));
     up.wait_for("t = ", Duration::from_secs(30));
     Command::new("kill").args(["-STOP", &pid.to_string()]).status().unwrap();

@@ -16,11 +16,11 @@ use hdrhistogram::Histogram;
 use nalgebra::Vector2;
 use serde::Serialize;
 use swarm_agents::{CommandOutcome, Robot};
+use swarm_runtime::Scenario;
 use swarm_runtime::bus::Bus;
 use swarm_runtime::clock::{SimClock, now_ns};
 use swarm_runtime::msg::{AckOutcome, CommandAck, Header, InterventionCommand, RobotState};
 use swarm_runtime::topic::Topic;
-use swarm_runtime::Scenario;
 
 use super::{RoleError, bus_config, write_histogram};
 use swarm_sim::lockstep::describe_command;
@@ -78,7 +78,8 @@ pub struct AgentStats {
 /// Runs one agent to the scenario's horizon. Returns its statistics.
 pub fn run_agent(scenario: Arc<Scenario>, opts: &AgentOptions) -> Result<AgentStats, RoleError> {
     let id = opts.robot;
-    let mut robot = Robot::new(scenario.clone(), id, opts.seed).map_err(|e| RoleError::BadInput(e.to_string()))?;
+    let mut robot = Robot::new(scenario.clone(), id, opts.seed)
+        .map_err(|e| RoleError::BadInput(e.to_string()))?;
     let n = scenario.robot_count() as u32;
     let bus = Bus::open(&bus_config(&scenario, &opts.domain), &format!("agent-{id}"))?;
     let state_pub = bus.publisher::<RobotState>(&Topic::RobotState(id))?;
@@ -106,10 +107,7 @@ pub fn run_agent(scenario: Arc<Scenario>, opts: &AgentOptions) -> Result<AgentSt
     let period_ns = SimClock::new(0, scenario.dt, opts.speed).period().as_nanos() as u64;
     let phase_ns = if opts.stagger { period_ns * u64::from(id - 1) / u64::from(n) } else { 0 };
     let clock = SimClock::new(opts.start_ns + phase_ns, scenario.dt, opts.speed);
-    let mut stats = AgentStats {
-        robot: id,
-        ..AgentStats::default()
-    };
+    let mut stats = AgentStats { robot: id, ..AgentStats::default() };
     tracing::info!(robot = id, start_ns = opts.start_ns, speed = opts.speed, "agent ready");
 
     for k in 0..scenario.steps() {
@@ -153,12 +151,7 @@ pub fn run_agent(scenario: Arc<Scenario>, opts: &AgentOptions) -> Result<AgentSt
                 }
             };
             let ack = CommandAck::new(
-                Header {
-                    robot: id,
-                    seq: 0,
-                    t,
-                    sent_ns: now_ns(),
-                },
+                Header { robot: id, seq: 0, t, sent_ns: now_ns() },
                 cmd,
                 kind,
                 received_ns,
@@ -171,7 +164,8 @@ pub fn run_agent(scenario: Arc<Scenario>, opts: &AgentOptions) -> Result<AgentSt
             sub.drain(|s| {
                 peer_positions[i] = Some(Vector2::from(s.position));
                 if s.header.sent_ns > 0 {
-                    let _ = latency.record((now_ns().saturating_sub(s.header.sent_ns) / 1000).max(1));
+                    let _ =
+                        latency.record((now_ns().saturating_sub(s.header.sent_ns) / 1000).max(1));
                 }
                 stats.peer_samples += 1;
             })?;
@@ -192,6 +186,11 @@ pub fn run_agent(scenario: Arc<Scenario>, opts: &AgentOptions) -> Result<AgentSt
         super::write_stats(path, &stats)?;
         write_histogram(&path.with_extension("hgrm"), &latency)?;
     }
-    tracing::info!(robot = id, published = stats.published, overruns = stats.overruns, "agent done");
+    tracing::info!(
+        robot = id,
+        published = stats.published,
+        overruns = stats.overruns,
+        "agent done"
+    );
     Ok(stats)
 }

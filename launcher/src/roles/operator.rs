@@ -16,13 +16,14 @@ use std::sync::mpsc::{self, Receiver, TryRecvError};
 use std::time::Duration;
 
 use swarm_operator::ScriptedPolicy;
+use swarm_runtime::Scenario;
 use swarm_runtime::bus::{Bus, Publisher};
 use swarm_runtime::clock::{SimClock, now_ns};
 use swarm_runtime::msg::{
-    AckOutcome, CommandAck, CommandAction, Header, InterventionCommand, InterventionRequest, RequestAction,
+    AckOutcome, CommandAck, CommandAction, Header, InterventionCommand, InterventionRequest,
+    RequestAction,
 };
 use swarm_runtime::topic::Topic;
-use swarm_runtime::Scenario;
 
 use super::{RoleError, bus_config};
 use swarm_sim::lockstep::describe_command;
@@ -61,9 +62,8 @@ pub fn run_operator(scenario: Arc<Scenario>, opts: &OperatorOptions) -> Result<(
     let bus = Bus::open(&bus_config(&scenario, &opts.domain), "operator")?;
     let requests = bus.subscriber::<InterventionRequest>(&Topic::Request)?;
     let wake = bus.listener(&Topic::OperatorWake)?;
-    let command_pubs: Vec<Publisher<InterventionCommand>> = (1..=n)
-        .map(|id| bus.publisher(&Topic::Command(id)))
-        .collect::<Result<_, _>>()?;
+    let command_pubs: Vec<Publisher<InterventionCommand>> =
+        (1..=n).map(|id| bus.publisher(&Topic::Command(id))).collect::<Result<_, _>>()?;
     let ack_subs = (1..=n)
         .map(|id| bus.subscriber::<CommandAck>(&Topic::CommandAck(id)))
         .collect::<Result<Vec<_>, _>>()?;
@@ -93,15 +93,18 @@ pub fn run_operator(scenario: Arc<Scenario>, opts: &OperatorOptions) -> Result<(
             match r.action {
                 RequestAction::Raise => {
                     open.retain(|o| o.request.header.robot != r.header.robot);
-                    open.push(OpenRequest {
-                        request: *r,
-                        shown_ns: 0,
-                    });
+                    open.push(OpenRequest { request: *r, shown_ns: 0 });
                 }
                 RequestAction::Withdraw => {
-                    open.retain(|o| !(o.request.header.robot == r.header.robot && o.request.episode == r.episode));
+                    open.retain(|o| {
+                        !(o.request.header.robot == r.header.robot
+                            && o.request.episode == r.episode)
+                    });
                     if let Some(c) = console.as_mut() {
-                        c.say(&format!("robot {} recovered by itself: request {} withdrawn", r.header.robot, r.episode));
+                        c.say(&format!(
+                            "robot {} recovered by itself: request {} withdrawn",
+                            r.header.robot, r.episode
+                        ));
                     }
                 }
             }
@@ -111,7 +114,9 @@ pub fn run_operator(scenario: Arc<Scenario>, opts: &OperatorOptions) -> Result<(
         match console.as_mut() {
             None => policy.poll(t, &mut answers),
             Some(c) => {
-                for o in open.iter_mut().filter(|o| o.shown_ns == 0 || now - o.shown_ns >= opts.remind.as_nanos() as u64) {
+                for o in open.iter_mut().filter(|o| {
+                    o.shown_ns == 0 || now - o.shown_ns >= opts.remind.as_nanos() as u64
+                }) {
                     c.show_request(&o.request, o.shown_ns != 0);
                     o.shown_ns = now;
                 }
@@ -122,11 +127,7 @@ pub fn run_operator(scenario: Arc<Scenario>, opts: &OperatorOptions) -> Result<(
             cmd.command_id = next_id;
             next_id += 1;
             open.retain(|o| o.request.header.robot != cmd.header.robot);
-            pending.push(Pending {
-                command: cmd,
-                last_sent_ns: 0,
-                sends: 0,
-            });
+            pending.push(Pending { command: cmd, last_sent_ns: 0, sends: 0 });
         }
 
         for sub in &ack_subs {
@@ -135,10 +136,18 @@ pub fn run_operator(scenario: Arc<Scenario>, opts: &OperatorOptions) -> Result<(
                     let p = pending.swap_remove(i);
                     let msg = match a.outcome {
                         AckOutcome::Applied | AckOutcome::Duplicate => {
-                            format!("robot {} applied command {} after {} send(s)", a.header.robot, a.command_id, p.sends)
+                            format!(
+                                "robot {} applied command {} after {} send(s)",
+                                a.header.robot, a.command_id, p.sends
+                            )
                         }
                         AckOutcome::Rejected => {
-                            format!("robot {} REJECTED command {}: {}", a.header.robot, a.command_id, a.reason_str())
+                            format!(
+                                "robot {} REJECTED command {}: {}",
+                                a.header.robot,
+                                a.command_id,
+                                a.reason_str()
+                            )
                         }
                     };
                     tracing::info!("{msg}");
@@ -152,7 +161,9 @@ pub fn run_operator(scenario: Arc<Scenario>, opts: &OperatorOptions) -> Result<(
         for p in pending.iter_mut() {
             if p.sends == 0 || now - p.last_sent_ns >= opts.resend.as_nanos() as u64 {
                 let robot = p.command.header.robot;
-                let Some(publisher) = (robot as usize).checked_sub(1).and_then(|i| command_pubs.get(i)) else {
+                let Some(publisher) =
+                    (robot as usize).checked_sub(1).and_then(|i| command_pubs.get(i))
+                else {
                     tracing::warn!(robot, "command for unknown robot dropped");
                     continue;
                 };
@@ -164,7 +175,12 @@ pub fn run_operator(scenario: Arc<Scenario>, opts: &OperatorOptions) -> Result<(
                 if p.sends == 0 {
                     tracing::info!(t, "sent {}", describe_command(&p.command));
                 } else {
-                    tracing::info!(t, command = p.command.command_id, sends = p.sends + 1, "re-sent: no acknowledgement yet");
+                    tracing::info!(
+                        t,
+                        command = p.command.command_id,
+                        sends = p.sends + 1,
+                        "re-sent: no acknowledgement yet"
+                    );
                 }
                 p.last_sent_ns = now;
                 p.sends += 1;
@@ -199,10 +215,7 @@ impl Console {
                 }
             }
         });
-        let c = Self {
-            lines: rx,
-            closed: false,
-        };
+        let c = Self { lines: rx, closed: false };
         c.say("operator console: type `help` for commands");
         c
     }
@@ -316,10 +329,7 @@ pub fn parse_console_line(
         return Err(format!("robot {robot} does not exist (1..={})", scenario.robot_count()));
     }
     let mut cmd = InterventionCommand {
-        header: Header {
-            robot,
-            ..Header::default()
-        },
+        header: Header { robot, ..Header::default() },
         episode: request.map_or(0, |r| r.episode),
         gain: scenario.control.lambda_human,
         eps: scenario.human_task(robot).map_or(0.075, |t| t.eps),
@@ -340,7 +350,9 @@ pub fn parse_console_line(
         }
         ["accept"] => {
             let Some(task) = scenario.human_task(robot) else {
-                return Err(format!("the scenario suggests no task for robot {robot}: use intervene X Y"));
+                return Err(format!(
+                    "the scenario suggests no task for robot {robot}: use intervene X Y"
+                ));
             };
             cmd.action = CommandAction::Intervene;
             cmd.waypoint = task.waypoint;
@@ -377,15 +389,15 @@ mod tests {
     use std::path::Path;
 
     fn paper() -> Scenario {
-        Scenario::load(&Path::new(env!("CARGO_MANIFEST_DIR")).join("../deploy/scenarios/paper.toml")).unwrap()
+        Scenario::load(
+            &Path::new(env!("CARGO_MANIFEST_DIR")).join("../deploy/scenarios/paper.toml"),
+        )
+        .unwrap()
     }
 
     fn request(robot: u32) -> InterventionRequest {
         InterventionRequest {
-            header: Header {
-                robot,
-                ..Header::default()
-            },
+            header: Header { robot, ..Header::default() },
             episode: 1,
             ..InterventionRequest::default()
         }
@@ -402,7 +414,10 @@ mod tests {
     fn console_commands_answer_the_oldest_request_or_the_named_robot() {
         let open = [request(2), request(3)];
         let c = command("intervene 14 9", &open).unwrap();
-        assert_eq!((c.header.robot, c.action, c.waypoint), (2, CommandAction::Intervene, [14.0, 9.0]));
+        assert_eq!(
+            (c.header.robot, c.action, c.waypoint),
+            (2, CommandAction::Intervene, [14.0, 9.0])
+        );
         let c = command("3 supervise", &open).unwrap();
         assert_eq!((c.header.robot, c.action), (3, CommandAction::Supervise));
         let c = command("accept", &open).unwrap();

@@ -14,19 +14,19 @@ use std::sync::Arc;
 use std::time::Duration;
 
 use hdrhistogram::Histogram;
+use swarm_runtime::Scenario;
 use swarm_runtime::bus::Bus;
 use swarm_runtime::clock::{SimClock, now_ns};
 use swarm_runtime::msg::{
     AckOutcome, CommandAck, Header, InterventionRequest, RequestAction, RobotState, StationStatus,
 };
 use swarm_runtime::topic::Topic;
-use swarm_runtime::Scenario;
 use swarm_station::{Station, TriggerKind};
 
 use super::{RoleError, bus_config};
+use swarm_sim::lockstep::{CommandCounts, EventRow, Recorder, SimConfig};
 use swarm_sim::observe::RunObserver;
 use swarm_sim::run_folder::RunFolder;
-use swarm_sim::lockstep::{CommandCounts, EventRow, Recorder, SimConfig};
 use swarm_sim::summary::{Latency, LatencySummary, Summary};
 use swarm_sim::trace::TraceRow;
 
@@ -73,26 +73,18 @@ pub fn run_station(scenario: Arc<Scenario>, opts: &StationOptions) -> Result<(),
     let wake_operator = bus.notifier(&Topic::OperatorWake)?;
     let status_pub = bus.publisher::<StationStatus>(&Topic::Status)?;
 
-    let config = SimConfig {
-        seed: opts.seed,
-        trigger: opts.trigger,
-    };
-    let station = Station::new(&scenario, opts.trigger, opts.seed)
-        .map_err(|e| RoleError::BadInput(format!("the scenario's [hddm] parameters give no threshold: {e}")))?;
+    let config = SimConfig { seed: opts.seed, trigger: opts.trigger };
+    let station = Station::new(&scenario, opts.trigger, opts.seed).map_err(|e| {
+        RoleError::BadInput(format!("the scenario's [hddm] parameters give no threshold: {e}"))
+    })?;
     let mut observer = RunObserver::new(&scenario, station);
     let mut folder = RunFolder::open(&opts.partial)?;
     let clock = SimClock::new(opts.start_ns, scenario.dt, opts.speed);
     let last_t = (scenario.steps() - 1) as f64 * scenario.dt;
     let end_ns = clock.wall_ns(scenario.horizon) + 2_000_000_000;
 
-    let mut live = vec![
-        Liveness {
-            last_wall_ns: opts.start_ns,
-            last_t: f64::NAN,
-            lost: false,
-        };
-        n as usize
-    ];
+    let mut live =
+        vec![Liveness { last_wall_ns: opts.start_ns, last_t: f64::NAN, lost: false }; n as usize];
     let mut to_station = Histogram::<u64>::new_with_bounds(1, 60_000_000, 3).expect("valid bounds");
     let mut command = Histogram::<u64>::new_with_bounds(1, 60_000_000, 3).expect("valid bounds");
     let mut counts = CommandCounts::default();
@@ -102,7 +94,11 @@ pub fn run_station(scenario: Arc<Scenario>, opts: &StationOptions) -> Result<(),
     let mut samples: Vec<(u64, RobotState)> = Vec::with_capacity(16);
     let mut status_seq = 0u64;
     let mut next_status_ns = 0u64;
-    tracing::info!(robots = n, threshold = observer.station().threshold().threshold, "station ready");
+    tracing::info!(
+        robots = n,
+        threshold = observer.station().threshold().threshold,
+        "station ready"
+    );
 
     loop {
         wake.wait(Duration::from_millis(20))?;
@@ -119,7 +115,8 @@ pub fn run_station(scenario: Arc<Scenario>, opts: &StationOptions) -> Result<(),
             sub.drain(|s| samples.push((now_ns(), *s)))?;
             for (arrived, s) in &samples {
                 if s.header.sent_ns > 0 {
-                    let _ = to_station.record((arrived.saturating_sub(s.header.sent_ns) / 1000).max(1));
+                    let _ =
+                        to_station.record((arrived.saturating_sub(s.header.sent_ns) / 1000).max(1));
                 }
                 match observer.observe(s, &mut rows, &mut events, &mut requests) {
                     Ok(()) => {
@@ -147,7 +144,12 @@ pub fn run_station(scenario: Arc<Scenario>, opts: &StationOptions) -> Result<(),
             request_pub.publish(&r)?;
             wake_operator.notify()?;
             if r.action == RequestAction::Raise {
-                tracing::info!(robot = r.header.robot, t = r.header.t, z = r.decision_info, "request raised");
+                tracing::info!(
+                    robot = r.header.robot,
+                    t = r.header.t,
+                    z = r.decision_info,
+                    "request raised"
+                );
             }
         }
         for sub in &ack_subs {
@@ -165,13 +167,19 @@ pub fn run_station(scenario: Arc<Scenario>, opts: &StationOptions) -> Result<(),
                     t: a.header.t,
                     robot: a.header.robot,
                     kind,
-                    detail: format!("command {} {}", a.command_id, a.reason_str()).trim_end().to_string(),
+                    detail: format!("command {} {}", a.command_id, a.reason_str())
+                        .trim_end()
+                        .to_string(),
                 });
             })?;
         }
         for (i, l) in live.iter_mut().enumerate() {
             let finished = l.last_t >= last_t - 1e-9;
-            if !l.lost && !finished && now > opts.start_ns && now.saturating_sub(l.last_wall_ns) > opts.lost_after.as_nanos() as u64 {
+            if !l.lost
+                && !finished
+                && now > opts.start_ns
+                && now.saturating_sub(l.last_wall_ns) > opts.lost_after.as_nanos() as u64
+            {
                 l.lost = true;
                 let t = clock.sim_time(now);
                 tracing::warn!(robot = i + 1, t, "robot lost: silent for {:?}", opts.lost_after);
