@@ -18,18 +18,16 @@ use std::sync::atomic::{AtomicU64, Ordering};
 use std::time::{Duration, Instant};
 
 use serde::Serialize;
-use swarm_runtime::Scenario;
 use swarm_runtime::bus::{
-    BusConfig, BusError, IpcThreadSafe, Notifier, Publisher, Subscriber, ThreadSafeBus,
+    BusConfig, BusError, IpcThreadSafe, Listener, Notifier, Publisher, Subscriber, ThreadSafeBus,
 };
 use swarm_runtime::clock::now_ns;
 use swarm_runtime::deployment::{Deployment, HostConfig};
 use swarm_runtime::envelope::Wire;
-use swarm_runtime::msg::{
-    CommandAck, InterventionCommand, InterventionRequest, RobotState, StationStatus,
-};
+use swarm_runtime::json::write_json;
 use swarm_runtime::remote::{RemoteBus, RemoteCallback, RemoteError, RemotePublisher};
 use swarm_runtime::topic::Topic;
+use swarm_runtime::{Scenario, by_message_type};
 use zenoh::Wait;
 use zenoh::liveliness::LivelinessToken;
 use zenoh::sample::{Sample, SampleKind};
@@ -89,20 +87,6 @@ pub enum BridgeError {
     /// Writing stats.
     #[error("{0}")]
     Io(#[from] std::io::Error),
-}
-
-/// Calls the generic `$f::<T>($args)` with `T` the message type of `$topic`.
-macro_rules! by_message_type {
-    ($topic:expr, $f:ident($($arg:expr),*)) => {
-        match $topic {
-            Topic::RobotState(_) => $f::<RobotState>($($arg),*),
-            Topic::Command(_) => $f::<InterventionCommand>($($arg),*),
-            Topic::CommandAck(_) => $f::<CommandAck>($($arg),*),
-            Topic::Request => $f::<InterventionRequest>($($arg),*),
-            Topic::Status => $f::<StationStatus>($($arg),*),
-            Topic::StationWake | Topic::OperatorWake => unreachable!("event topics are not bridged"),
-        }
-    };
 }
 
 /// iceoryx2 -> zenoh for one topic this host owns.
@@ -192,11 +176,6 @@ fn consumes(scenario: &Scenario, host: &HostConfig, topic: &Topic) -> bool {
     }
 }
 
-/// The iceoryx2 bus of a host of this deployment.
-pub fn bus_config(scenario: &Scenario, domain: &str) -> BusConfig {
-    BusConfig::new(domain, scenario.name.clone(), scenario.robot_count())
-}
-
 /// Runs the bridge of `opts.host` until it is told to stop.
 pub fn run_bridge(
     scenario: &Scenario,
@@ -208,7 +187,7 @@ pub fn run_bridge(
         .ok_or_else(|| BridgeError::UnknownHost(opts.host.clone()))?
         .clone();
     let bus = ThreadSafeBus::open_thread_safe(
-        &bus_config(scenario, &opts.domain),
+        &BusConfig::for_scenario(scenario, &opts.domain),
         &format!("bridge-{}", me.name),
     )?;
     let swarm = scenario.name.as_str();
@@ -216,128 +195,204 @@ pub fn run_bridge(
         RemoteBus::open(&me.zenoh, &me.name, swarm, opts.lease, Duration::from_secs(60), &|| {
             bus.terminated()
         })?;
-    let n = scenario.robot_count() as u32;
-    let mut topics: Vec<Topic> = (1..=n)
-        .flat_map(|j| [Topic::RobotState(j), Topic::Command(j), Topic::CommandAck(j)])
-        .collect();
-    topics.extend([Topic::Request, Topic::Status]);
-
-    let inject_failed = Arc::new(AtomicU64::new(0));
-    let mut pumps: Vec<Box<dyn Pump>> = Vec::new();
-    let mut inbound: Vec<Inbound> = Vec::new();
-    for topic in &topics {
-        let owned = owner(deployment, topic).is_some_and(|h| h.name == me.name);
-        if owned {
-            // Only what someone elsewhere consumes leaves the host.
-            if deployment.hosts.iter().any(|h| h.name != me.name && consumes(scenario, h, topic)) {
-                let robot_token = match topic {
-                    Topic::RobotState(j) => Some(RobotToken {
-                        session: remote.session().clone(),
-                        key: format!("swarm/{swarm}/alive/robot/{j}"),
-                        token: None,
-                        last_ns: 0,
-                    }),
-                    _ => None,
-                };
-                pumps.push(outbound(&bus, &remote, topic, robot_token)?);
-            }
-        } else if consumes(scenario, &me, topic) {
-            inbound.push(inbound_topic(&bus, &remote, &me, topic, &inject_failed)?);
-        }
-    }
-
-    let alive = Arc::new(AtomicU64::new(0));
-    let gone = Arc::new(AtomicU64::new(0));
-    let _liveliness = if me.station {
-        let (a, g) = (alive.clone(), gone.clone());
-        Some(
-            remote
-                .session()
-                .liveliness()
-                .declare_subscriber(format!("swarm/{swarm}/alive/**"))
-                .callback(move |s: Sample| {
-                    let key = s.key_expr().as_str().to_string();
-                    match s.kind() {
-                        SampleKind::Put => {
-                            a.fetch_add(1, Ordering::Relaxed);
-                            tracing::info!(%key, "liveliness: alive");
-                        }
-                        SampleKind::Delete => {
-                            g.fetch_add(1, Ordering::Relaxed);
-                            tracing::warn!(%key, "liveliness: gone");
-                        }
-                    }
-                })
-                .wait()
-                .map_err(|e| RemoteError::Zenoh(e.to_string()))?,
-        )
-    } else {
-        None
-    };
-    let _host_token = remote
-        .session()
-        .liveliness()
-        .declare_token(format!("swarm/{swarm}/alive/host/{}", me.name))
-        .wait()
-        .map_err(|e| RemoteError::Zenoh(e.to_string()))?;
+    let mut links = Links::open(scenario, deployment, &me, &bus, &remote)?;
+    let liveliness = Liveliness::declare(&remote, &me, swarm)?;
     // Robot states wake the outbound loop at once (agents notify the
     // station's wake event after each state); commands, acks and requests
     // are picked up at the next tick (~4 ms). A host without robot states to
     // send does not listen: on the station's host that event is the
     // station's, and waking this loop too would make it race the station
     // for a core on every injected state.
-    let sends_states = pumps.iter().any(|p| p.sends_states());
+    let sends_states = links.pumps.iter().any(|p| p.sends_states());
     let wake = if sends_states { Some(bus.listener(&Topic::StationWake)?) } else { None };
-    tracing::info!(host = %me.name, outbound = pumps.len(), inbound = inbound.len(), "bridge ready");
+    tracing::info!(
+        host = %me.name,
+        outbound = links.pumps.len(),
+        inbound = links.inbound.len(),
+        "bridge ready"
+    );
 
     let mut stats = BridgeStats { host: me.name.clone(), ..BridgeStats::default() };
-    let mut last_report = Instant::now();
-    loop {
-        let waited = match &wake {
-            Some(w) => w.wait(Duration::from_millis(1)).map(drop),
-            // The same ~4 ms cadence as a listener's 1 ms timed wait (the kernel tick).
-            None => bus.wait(Duration::from_millis(4)).map_err(BusError::from),
-        };
-        match waited {
-            Err(BusError::Terminated) => break,
-            r => r?,
-        }
-        if bus.terminated() || opts.until_ns.is_some_and(|u| now_ns() >= u) {
-            break;
-        }
-        let mut moved = 0;
-        for p in &mut pumps {
-            moved += p.pump(&mut stats.sent)?;
-        }
-        if moved > 0 {
-            // Let zenoh's send task, just woken, run before this loop's
-            // own bookkeeping (see the inbound callback).
-            std::thread::yield_now();
-        }
-        if last_report.elapsed() >= Duration::from_secs(5) {
-            last_report = Instant::now();
-            tracing::info!(sent = ?stats.sent, drops = ?remote.drops(), "bridge counters");
-        }
-    }
-    for i in inbound {
-        *stats.received.entry(i.kind).or_default() += i.received.load(Ordering::Relaxed);
-    }
+    let mut forwarder = Forwarder { bus: &bus, wake, until_ns: opts.until_ns };
+    forwarder.run(&mut links.pumps, &remote, &mut stats.sent)?;
+    links.count(&mut stats);
+    liveliness.count(&mut stats);
     let drops = remote.drops();
-    stats.inject_failed = inject_failed.load(Ordering::Relaxed);
     stats.own_origin = drops.own_origin;
     stats.malformed = drops.malformed;
     stats.version_mismatch = drops.version_mismatch;
     stats.wrong_topic = drops.wrong_topic;
-    stats.liveliness_alive = alive.load(Ordering::Relaxed);
-    stats.liveliness_dropped = gone.load(Ordering::Relaxed);
     if let Some(path) = &opts.stats {
-        let mut text = serde_json::to_string_pretty(&stats).map_err(std::io::Error::other)?;
-        text.push('\n');
-        std::fs::write(path, text)?;
+        write_json(path, &stats)?;
     }
     tracing::info!(stats = ?stats, "bridge done");
     let _ = remote.close();
     Ok(stats)
+}
+
+/// The topics of a swarm of `robots` that a bridge may carry: every
+/// message topic (events stay on their host).
+fn bridged_topics(robots: u32) -> Vec<Topic> {
+    let mut topics: Vec<Topic> = (1..=robots)
+        .flat_map(|j| [Topic::RobotState(j), Topic::Command(j), Topic::CommandAck(j)])
+        .collect();
+    topics.extend([Topic::Request, Topic::Status]);
+    topics
+}
+
+/// This host's links: a pump per topic it owns and another host consumes,
+/// an inbound callback per topic it consumes from elsewhere.
+struct Links {
+    pumps: Vec<Box<dyn Pump>>,
+    inbound: Vec<Inbound>,
+    /// Messages from zenoh that could not be published into iceoryx2.
+    inject_failed: Arc<AtomicU64>,
+}
+
+impl Links {
+    fn open(
+        scenario: &Scenario,
+        deployment: &Deployment,
+        me: &HostConfig,
+        bus: &ThreadSafeBus,
+        remote: &RemoteBus,
+    ) -> Result<Self, BridgeError> {
+        let mut links =
+            Links { pumps: Vec::new(), inbound: Vec::new(), inject_failed: Arc::default() };
+        for topic in &bridged_topics(scenario.robot_count() as u32) {
+            let owned = owner(deployment, topic).is_some_and(|h| h.name == me.name);
+            if owned {
+                // Only what someone elsewhere consumes leaves the host.
+                let elsewhere = |h: &HostConfig| h.name != me.name && consumes(scenario, h, topic);
+                if deployment.hosts.iter().any(elsewhere) {
+                    let robot_token = match topic {
+                        Topic::RobotState(j) => Some(RobotToken {
+                            session: remote.session().clone(),
+                            key: format!("swarm/{}/alive/robot/{j}", scenario.name),
+                            token: None,
+                            last_ns: 0,
+                        }),
+                        _ => None,
+                    };
+                    links.pumps.push(outbound(bus, remote, topic, robot_token)?);
+                }
+            } else if consumes(scenario, me, topic) {
+                links.inbound.push(inbound_topic(bus, remote, me, topic, &links.inject_failed)?);
+            }
+        }
+        Ok(links)
+    }
+
+    /// Adds what the inbound links received and failed to inject to `stats`.
+    fn count(self, stats: &mut BridgeStats) {
+        for i in self.inbound {
+            *stats.received.entry(i.kind).or_default() += i.received.load(Ordering::Relaxed);
+        }
+        stats.inject_failed = self.inject_failed.load(Ordering::Relaxed);
+    }
+}
+
+/// The bridge's zenoh liveliness: a token for the host, and on the
+/// station's host a subscriber that counts (and logs) other hosts' robots
+/// appearing and vanishing.
+struct Liveliness {
+    alive: Arc<AtomicU64>,
+    gone: Arc<AtomicU64>,
+    _subscriber: Option<zenoh::pubsub::Subscriber<()>>,
+    _host_token: LivelinessToken,
+}
+
+impl Liveliness {
+    fn declare(remote: &RemoteBus, me: &HostConfig, swarm: &str) -> Result<Self, BridgeError> {
+        let zenoh_err = |e: zenoh::Error| RemoteError::Zenoh(e.to_string());
+        let alive = Arc::new(AtomicU64::new(0));
+        let gone = Arc::new(AtomicU64::new(0));
+        let subscriber = if me.station {
+            let (a, g) = (alive.clone(), gone.clone());
+            let on_change = move |s: Sample| {
+                let key = s.key_expr().as_str().to_string();
+                match s.kind() {
+                    SampleKind::Put => {
+                        a.fetch_add(1, Ordering::Relaxed);
+                        tracing::info!(%key, "liveliness: alive");
+                    }
+                    SampleKind::Delete => {
+                        g.fetch_add(1, Ordering::Relaxed);
+                        tracing::warn!(%key, "liveliness: gone");
+                    }
+                }
+            };
+            let liveliness = remote.session().liveliness();
+            let declared = liveliness.declare_subscriber(format!("swarm/{swarm}/alive/**"));
+            Some(declared.callback(on_change).wait().map_err(zenoh_err)?)
+        } else {
+            None
+        };
+        let host_token = remote
+            .session()
+            .liveliness()
+            .declare_token(format!("swarm/{swarm}/alive/host/{}", me.name))
+            .wait()
+            .map_err(zenoh_err)?;
+        Ok(Self { alive, gone, _subscriber: subscriber, _host_token: host_token })
+    }
+
+    /// Adds the liveliness changes seen to `stats`.
+    fn count(&self, stats: &mut BridgeStats) {
+        stats.liveliness_alive = self.alive.load(Ordering::Relaxed);
+        stats.liveliness_dropped = self.gone.load(Ordering::Relaxed);
+    }
+}
+
+/// The iceoryx2 -> zenoh loop: wait for work, forward it, report; until a
+/// signal or the deadline says stop.
+struct Forwarder<'a> {
+    bus: &'a ThreadSafeBus,
+    /// The agents' wake event, if this host sends robot states.
+    wake: Option<Listener<IpcThreadSafe>>,
+    until_ns: Option<u64>,
+}
+
+impl Forwarder<'_> {
+    fn run(
+        &mut self,
+        pumps: &mut [Box<dyn Pump>],
+        remote: &RemoteBus,
+        sent: &mut BTreeMap<&'static str, u64>,
+    ) -> Result<(), BridgeError> {
+        let mut last_report = Instant::now();
+        while self.wait_for_work()? {
+            let mut moved = 0;
+            for p in pumps.iter_mut() {
+                moved += p.pump(sent)?;
+            }
+            if moved > 0 {
+                // Let zenoh's send task, just woken, run before this loop's
+                // own bookkeeping (see the inbound callback).
+                std::thread::yield_now();
+            }
+            if last_report.elapsed() >= Duration::from_secs(5) {
+                last_report = Instant::now();
+                tracing::info!(sent = ?sent, drops = ?remote.drops(), "bridge counters");
+            }
+        }
+        Ok(())
+    }
+
+    /// Sleeps until robot states arrive or the next tick; `false` once the
+    /// bridge is to stop (a termination signal, or the deadline passed).
+    fn wait_for_work(&self) -> Result<bool, BridgeError> {
+        let waited = match &self.wake {
+            Some(w) => w.wait(Duration::from_millis(1)).map(drop),
+            // The same ~4 ms cadence as a listener's 1 ms timed wait (the kernel tick).
+            None => self.bus.wait(Duration::from_millis(4)).map_err(BusError::from),
+        };
+        match waited {
+            Err(BusError::Terminated) => return Ok(false),
+            r => r?,
+        }
+        Ok(!(self.bus.terminated() || self.until_ns.is_some_and(|u| now_ns() >= u)))
+    }
 }
 
 fn outbound(
@@ -358,7 +413,8 @@ fn outbound(
             robot_token,
         }))
     }
-    by_message_type!(topic, make(bus, remote, topic, robot_token))
+    by_message_type!(topic.kind(), T => make::<T>(bus, remote, topic, robot_token),
+        events => unreachable!("event topics are not bridged"))
 }
 
 fn inbound_topic(
@@ -407,5 +463,6 @@ fn inbound_topic(
         Topic::Request => Some(bus.notifier(&Topic::OperatorWake)?),
         _ => None,
     };
-    by_message_type!(topic, make(bus, remote, topic, wake, failed.clone()))
+    by_message_type!(topic.kind(), T => make::<T>(bus, remote, topic, wake, failed.clone()),
+        events => unreachable!("event topics are not bridged"))
 }

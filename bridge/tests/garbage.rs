@@ -1,6 +1,7 @@
 //! A peer that publishes garbage on a robot's key: the bridge counts and
 //! drops it, keeps forwarding valid messages, and nothing crashes. All
 //! traffic stays on 127.0.0.1; the iceoryx2 side uses its own domain.
+#![allow(clippy::too_many_lines, reason = "a test reads best as one scripted scene")]
 
 use std::path::Path;
 use std::time::{Duration, Instant};

@@ -3,8 +3,10 @@
 //!
 //! Every process of a deployment gets the same start instant, so
 //! `SimClock::deadline_ns(k)` agrees across processes and the robots' sim
-//! clocks line up (DESIGN §5). Sim time itself never depends on the wall
-//! clock: samples carry `k dt`; the wall clock only paces steps.
+//! clocks line up (step `k` is due at the same wall time in every process,
+//! so their samples of one sim time are taken together). Sim time itself
+//! never depends on the wall clock: samples carry `k dt`; the wall clock
+//! only paces steps.
 
 use std::time::{Duration, SystemTime, UNIX_EPOCH};
 

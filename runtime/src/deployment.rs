@@ -4,8 +4,9 @@
 //! [`Deployment::load`] guarantees a usable manifest: host names unique and
 //! valid, every robot on exactly one host, exactly one station host (which
 //! also runs the operator unless another host does), and zenoh endpoints that
-//! obey the network rule (DESIGN §4): explicit `tcp/<ipv4>:<port>` only,
-//! never a wildcard address, and never a default listen.
+//! obey the network rule (a deployment talks only over the links its
+//! manifest names): explicit `tcp/<ipv4>:<port>` only, never a wildcard
+//! address, and never a default listen.
 
 use std::collections::BTreeSet;
 use std::net::{Ipv4Addr, SocketAddrV4};

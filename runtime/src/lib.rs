@@ -3,13 +3,18 @@
 //! seeding rules that make runs reproducible, the topic names, and the
 //! on-host bus (iceoryx2) that carries the wire types between processes,
 //! the envelope they cross hosts in, and (feature `zenoh`) the network
-//! transport with the bus's typed API.
+//! transport with the bus's typed API; plus the pieces every process shares:
+//! the latency histogram, the JSON writer and the re-send-until-acknowledged
+//! outbox.
 
 pub mod bus;
 pub mod clock;
 pub mod deployment;
 pub mod envelope;
+pub mod json;
+pub mod latency;
 pub mod msg;
+pub mod outbox;
 #[cfg(feature = "zenoh")]
 pub mod remote;
 pub mod scenario;

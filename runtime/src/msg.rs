@@ -136,6 +136,23 @@ pub struct InterventionCommand {
     pub timeout: f64,
 }
 
+impl std::fmt::Display for InterventionCommand {
+    /// One line for logs and the console, e.g. `command 3 episode 1:
+    /// intervene to (14, 9) gain 1.2 eps 0.075`.
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let (id, episode) = (self.command_id, self.episode);
+        match self.action {
+            CommandAction::Intervene => write!(
+                f,
+                "command {id} episode {episode}: intervene to ({}, {}) gain {} eps {}",
+                self.waypoint[0], self.waypoint[1], self.gain, self.eps
+            ),
+            CommandAction::Supervise => write!(f, "command {id} episode {episode}: supervise"),
+            CommandAction::Cancel => write!(f, "command {id} episode {episode}: cancel"),
+        }
+    }
+}
+
 /// How a robot handled a command.
 #[repr(u8)]
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
@@ -372,6 +389,26 @@ mod tests {
         assert!(json.contains("\"seen\""), "{json}");
         let back: CommandAck = serde_json::from_str(&json).unwrap();
         assert_eq!(back, ack);
+    }
+
+    #[test]
+    fn a_command_displays_as_one_log_line() {
+        let mut cmd = InterventionCommand {
+            command_id: 3,
+            episode: 1,
+            waypoint: [14.0, 9.5],
+            gain: 1.2,
+            eps: 0.075,
+            ..InterventionCommand::default()
+        };
+        assert_eq!(
+            cmd.to_string(),
+            "command 3 episode 1: intervene to (14, 9.5) gain 1.2 eps 0.075"
+        );
+        cmd.action = CommandAction::Supervise;
+        assert_eq!(cmd.to_string(), "command 3 episode 1: supervise");
+        cmd.action = CommandAction::Cancel;
+        assert_eq!(cmd.to_string(), "command 3 episode 1: cancel");
     }
 
     #[test]

@@ -1,5 +1,6 @@
-//! The network transport: zenoh sessions under the network rule (DESIGN
-//! §4), and typed publishers and subscribers with the bus's API.
+//! The network transport: zenoh sessions under the network rule (explicit
+//! endpoints only, no discovery; see below), and typed publishers and
+//! subscribers with the bus's API.
 //!
 //! What this module guarantees:
 //!

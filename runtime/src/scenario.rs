@@ -322,8 +322,21 @@ impl Scenario {
         })
     }
 
+    /// The first field that breaks a rule, with what is wrong, checked in
+    /// the order the fields appear in a scenario file.
     fn validate(&self) -> Result<(), (String, String)> {
         let mut v = Validator::default();
+        self.validate_time(&mut v);
+        self.validate_arena(&mut v);
+        self.validate_control(&mut v);
+        self.validate_world(&mut v);
+        self.validate_robots(&mut v);
+        self.validate_station(&mut v);
+        self.validate_operator(&mut v);
+        v.finish()
+    }
+
+    fn validate_time(&self, v: &mut Validator) {
         v.positive("dt", self.dt);
         v.positive("horizon", self.horizon);
         if v.ok() && self.horizon < self.dt {
@@ -338,11 +351,17 @@ impl Scenario {
                 format!("{} steps is more than 1e8; raise dt or shorten horizon", self.steps()),
             );
         }
+    }
+
+    fn validate_arena(&self, v: &mut Validator) {
         v.point("arena.min", self.arena.min);
         v.point("arena.max", self.arena.max);
         if v.ok() && !(0..2).all(|i| self.arena.min[i] < self.arena.max[i]) {
             v.fail("arena", "min must be below max on both axes".into());
         }
+    }
+
+    fn validate_control(&self, v: &mut Validator) {
         let c = &self.control;
         v.positive("control.safety_distance", c.safety_distance);
         v.positive("control.lambda_move", c.lambda_move);
@@ -360,6 +379,10 @@ impl Scenario {
                 v.fail("control.priority", format!("{k:?} is listed twice"));
             }
         }
+    }
+
+    /// Inter-robot avoidance, wind and obstacles.
+    fn validate_world(&self, v: &mut Validator) {
         if let Some(ir) = &self.inter_robot {
             v.positive("inter_robot.safety_distance", ir.safety_distance);
             v.positive("inter_robot.gain", ir.gain);
@@ -369,22 +392,24 @@ impl Scenario {
             v.non_negative("wind.gust_sigma", w.gust_sigma);
             v.positive("wind.gust_tau", w.gust_tau);
         }
+        let safety = self.control.safety_distance;
         for (i, o) in self.obstacles.iter().enumerate() {
             v.point(&format!("obstacles[{i}].position"), o.position);
             v.non_negative(&format!("obstacles[{i}].radius"), o.radius);
-            if v.ok() && o.radius >= c.safety_distance {
+            if v.ok() && o.radius >= safety {
                 v.fail(
                     &format!("obstacles[{i}].radius"),
-                    format!(
-                        "{} m is not below control.safety_distance = {} m",
-                        o.radius, c.safety_distance
-                    ),
+                    format!("{} m is not below control.safety_distance = {safety} m", o.radius),
                 );
             }
         }
+    }
+
+    fn validate_robots(&self, v: &mut Validator) {
         if self.robots.is_empty() {
             v.fail("robots", "at least one robot is needed".into());
         }
+        let v_max = self.control.v_max;
         for (i, r) in self.robots.iter().enumerate() {
             for (name, p) in [("start", r.start), ("goal", r.goal)] {
                 let field = format!("robots[{i}].{name}");
@@ -394,20 +419,28 @@ impl Scenario {
             if let Some(s) = r.preset_speed {
                 let field = format!("robots[{i}].preset_speed");
                 v.positive(&field, s);
-                if v.ok() && s > c.v_max {
-                    v.fail(&field, format!("{s} m/s is above control.v_max = {} m/s", c.v_max));
+                if v.ok() && s > v_max {
+                    v.fail(&field, format!("{s} m/s is above control.v_max = {v_max} m/s"));
                 }
             }
         }
+    }
+
+    /// The HDDM and the baseline trigger.
+    fn validate_station(&self, v: &mut Validator) {
         let h = &self.hddm;
-        v.positive("hddm.drift", h.drift);
-        v.positive("hddm.sigma", h.sigma);
-        v.positive("hddm.c1", h.c1);
-        v.positive("hddm.c2", h.c2);
+        for (field, value) in
+            [("hddm.drift", h.drift), ("hddm.sigma", h.sigma), ("hddm.c1", h.c1), ("hddm.c2", h.c2)]
+        {
+            v.positive(field, value);
+        }
         v.non_negative("hddm.p0", h.p0);
         v.non_negative("hddm.sigma_noise", h.sigma_noise);
         v.positive("baseline.speed_below", self.baseline.speed_below);
         v.positive("baseline.dwell", self.baseline.dwell);
+    }
+
+    fn validate_operator(&self, v: &mut Validator) {
         v.non_negative("operator.reaction_delay", self.operator.reaction_delay);
         for (i, t) in self.operator.tasks.iter().enumerate() {
             let f = |name: &str| format!("operator.tasks[{i}].{name}");
@@ -434,7 +467,6 @@ impl Scenario {
                 v.positive(&f("timeout"), to);
             }
         }
-        v.finish()
     }
 }
 

@@ -53,6 +53,43 @@ pub enum TopicKind {
     OperatorWake,
 }
 
+/// Runs `$body` with the type name `$T` bound to the message type of the
+/// [`TopicKind`] `$kind`, or `$events` for an event topic (which carries no
+/// messages): the one place that maps a stream to its wire type.
+///
+/// ```
+/// use swarm_runtime::bus::Message;
+/// use swarm_runtime::topic::Topic;
+///
+/// fn kind_of<T: Message>() -> &'static str {
+///     T::KIND
+/// }
+/// let kind = swarm_runtime::by_message_type!(Topic::Command(2).kind(), T => Some(kind_of::<T>()), events => None);
+/// assert_eq!(kind, Some("InterventionCommand"));
+/// ```
+#[macro_export]
+macro_rules! by_message_type {
+    ($kind:expr, $T:ident => $body:expr, events => $events:expr $(,)?) => {
+        $crate::by_message_type!(@match $kind, $T, $body, $events;
+            RobotState => RobotState,
+            Command => InterventionCommand,
+            CommandAck => CommandAck,
+            Request => InterventionRequest,
+            Status => StationStatus)
+    };
+    (@match $kind:expr, $T:ident, $body:expr, $events:expr; $($stream:ident => $msg:ident),*) => {
+        match $kind {
+            $($crate::topic::TopicKind::$stream => {
+                type $T = $crate::msg::$msg;
+                $body
+            })*
+            $crate::topic::TopicKind::StationWake | $crate::topic::TopicKind::OperatorWake => {
+                $events
+            }
+        }
+    };
+}
+
 impl Topic {
     /// The stream's path in the namespace of `swarm`:
     /// `swarm/<swarm>/robot/<id>/state`, `.../robot/<id>/command`,
@@ -146,11 +183,16 @@ impl BenchTopic {
     /// `swarm/<swarm>/bench/<bytes>/ping`, `.../pong`, `.../ping-wake`,
     /// `.../pong-wake`.
     pub fn path(&self, swarm: &str) -> String {
+        format!("swarm/{swarm}/bench/{}/{}", self.payload(), self.stream())
+    }
+
+    /// The last part of the path, which says the direction and kind.
+    fn stream(&self) -> &'static str {
         match self {
-            BenchTopic::Ping(n) => format!("swarm/{swarm}/bench/{n}/ping"),
-            BenchTopic::Pong(n) => format!("swarm/{swarm}/bench/{n}/pong"),
-            BenchTopic::PingWake(n) => format!("swarm/{swarm}/bench/{n}/ping-wake"),
-            BenchTopic::PongWake(n) => format!("swarm/{swarm}/bench/{n}/pong-wake"),
+            BenchTopic::Ping(_) => "ping",
+            BenchTopic::Pong(_) => "pong",
+            BenchTopic::PingWake(_) => "ping-wake",
+            BenchTopic::PongWake(_) => "pong-wake",
         }
     }
 

@@ -1,0 +1,163 @@
+//! What a bus is opened with: the domain, the swarm and its size
+//! ([`BusConfig`]), the iceoryx2 service types, and the settings and limits
+//! of every topic's service ([`ServiceSettings`]), which are the same in
+//! every process.
+
+use iceoryx2::prelude::*;
+
+use crate::Scenario;
+use crate::topic::{BenchTopic, Topic};
+
+/// The iceoryx2 service type of [`Bus`](super::Bus): single-threaded ports.
+pub type Ipc = ipc::Service;
+/// The iceoryx2 service type of [`ThreadSafeBus`](super::ThreadSafeBus): ports behind a mutex, `Send`
+/// and `Sync`. Both kinds meet on the same services and shared memory.
+pub type IpcThreadSafe = ipc_threadsafe::Service;
+
+/// Where a bus lives and how large the swarm is.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct BusConfig {
+    /// Deployment isolation: 1-32 characters from `A-Z a-z 0-9 _ -`.
+    /// Processes see each other only within one domain.
+    pub domain: String,
+    /// Topic namespace, the scenario name (see [`Topic::path`]).
+    pub swarm: String,
+    /// Robots in the swarm; sizes every service. Give every process of a
+    /// deployment the same value.
+    pub robots: usize,
+}
+
+impl BusConfig {
+    /// A config from its three parts.
+    pub fn new(domain: impl Into<String>, swarm: impl Into<String>, robots: usize) -> Self {
+        Self { domain: domain.into(), swarm: swarm.into(), robots }
+    }
+
+    /// The bus of `scenario`'s deployment in `domain`: its topics live under
+    /// the scenario's name and its services are sized for its robots, so
+    /// every process of the deployment opens them with the same settings.
+    pub fn for_scenario(scenario: &Scenario, domain: &str) -> Self {
+        Self::new(domain, scenario.name.clone(), scenario.robot_count())
+    }
+}
+
+/// The iceoryx2 settings of one topic's service (see the module docs for
+/// why they are the same in every process).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct ServiceSettings {
+    /// Publishers (pub-sub) or notifiers (event) the service admits.
+    pub max_senders: usize,
+    /// Subscribers (pub-sub) or listeners (event) the service admits.
+    pub max_receivers: usize,
+    /// Processes (nodes) that may open the service at once.
+    pub max_nodes: usize,
+    /// Subscriber queue length (pub-sub only).
+    pub buffer: usize,
+    /// Samples a late subscriber receives on connecting (pub-sub only).
+    pub history: usize,
+}
+
+impl ServiceSettings {
+    /// The settings of `topic` for a swarm of `robots`.
+    ///
+    /// * receivers `robots + 8`: every robot reads every other robot's
+    ///   state, plus the station, the host bridge and tools like
+    ///   `swarm topic echo` (iceoryx2's default of 8 breaks at 8 robots);
+    /// * nodes `robots + 16`: iceoryx2's default of 20 fails from ~20 robots;
+    /// * buffer 16: rides out the 40-90 ms stalls of a loaded VM at 100 Hz;
+    /// * history 1 for state and status (a late joiner wants the latest
+    ///   value only), 8 for commands, acks and requests (nothing sent while
+    ///   a peer is still connecting is lost);
+    /// * senders: state 2 (the robot, or the host bridge for a remote
+    ///   robot), everything else 3 (operator and a re-sending console or
+    ///   launcher, plus the host bridge); event notifiers `robots + 8`
+    ///   (every robot may wake the station), listeners 8.
+    pub fn for_topic(topic: &Topic, robots: usize) -> Self {
+        let max_receivers = robots + 8;
+        let max_nodes = robots + 16;
+        match topic {
+            Topic::RobotState(_) => {
+                Self { max_senders: 2, max_receivers, max_nodes, buffer: 16, history: 1 }
+            }
+            Topic::Status => {
+                Self { max_senders: 3, max_receivers, max_nodes, buffer: 16, history: 1 }
+            }
+            Topic::Command(_) | Topic::CommandAck(_) | Topic::Request => {
+                Self { max_senders: 3, max_receivers, max_nodes, buffer: 16, history: 8 }
+            }
+            Topic::StationWake | Topic::OperatorWake => {
+                Self { max_senders: robots + 8, max_receivers: 8, max_nodes, buffer: 0, history: 0 }
+            }
+        }
+    }
+}
+
+impl ServiceSettings {
+    /// The settings of a benchmark stream (`swarm bench latency` only):
+    /// one sender, one receiver, at most one sample in flight (buffer 2);
+    /// 4 nodes (each process has one); no history, the benchmark says hello
+    /// until answered.
+    pub fn for_bench(topic: &BenchTopic) -> Self {
+        Self {
+            max_senders: 1,
+            max_receivers: 1,
+            max_nodes: 4,
+            buffer: if topic.is_event() { 0 } else { 2 },
+            history: 0,
+        }
+    }
+}
+
+/// What the bus can open: a deployment [`Topic`] or a [`BenchTopic`];
+/// sealed.
+pub trait BusTopic: sealed::Sealed {
+    /// Its service in the namespace of `swarm`, for a swarm of `robots`.
+    fn service(&self, swarm: &str, robots: usize) -> TopicService;
+}
+
+/// What the bus needs to know to open a topic's service.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct TopicService {
+    /// The service name.
+    pub path: String,
+    /// Whether it is an event (notifier/listener) rather than messages.
+    pub is_event: bool,
+    /// Its settings.
+    pub settings: ServiceSettings,
+}
+
+mod sealed {
+    pub trait Sealed {}
+    impl Sealed for crate::topic::Topic {}
+    impl Sealed for crate::topic::BenchTopic {}
+}
+
+impl BusTopic for Topic {
+    fn service(&self, swarm: &str, robots: usize) -> TopicService {
+        let settings = ServiceSettings::for_topic(self, robots);
+        TopicService { path: self.path(swarm), is_event: self.is_event(), settings }
+    }
+}
+
+impl BusTopic for BenchTopic {
+    fn service(&self, swarm: &str, _robots: usize) -> TopicService {
+        let settings = ServiceSettings::for_bench(self);
+        TopicService { path: self.path(swarm), is_event: self.is_event(), settings }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn settings_scale_with_the_swarm() {
+        let s = ServiceSettings::for_topic(&Topic::RobotState(1), 64);
+        assert_eq!((s.max_receivers, s.max_nodes, s.history), (72, 80, 1));
+        assert!(s.buffer >= 8);
+        let c = ServiceSettings::for_topic(&Topic::Command(1), 64);
+        assert!(c.history >= 8 && c.max_senders >= 2);
+        let e = ServiceSettings::for_topic(&Topic::StationWake, 64);
+        assert!(e.max_senders >= 72);
+    }
+}

@@ -1,0 +1,145 @@
+//! Event ports: a [`Notifier`] wakes the [`Listener`]s of an event topic;
+//! a wake-up carries no data.
+
+use std::fmt;
+use std::sync::Arc;
+use std::sync::atomic::Ordering;
+use std::time::{Duration, Instant};
+
+use iceoryx2::port::listener::ListenerWaitError;
+use iceoryx2::prelude::*;
+
+use super::config::Ipc;
+use super::error::{BusError, PortId};
+use super::signal::{SIGNAL_POLL, TERMINATED, poll_termination};
+
+/// [`Listener::wait`] asks the node about signals at least this often
+/// while events keep arriving.
+const SIGNAL_RECHECK: Duration = Duration::from_millis(10);
+
+/// Wakes the listeners of one event topic. Not `Send`.
+pub struct Notifier<S: Service = Ipc> {
+    port: iceoryx2::port::notifier::Notifier<S>,
+    _service: iceoryx2::service::port_factory::event::PortFactory<S>,
+    id: PortId,
+}
+
+impl<S: Service> fmt::Debug for Notifier<S> {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.debug_struct("Notifier").field("topic", &self.id.path).finish_non_exhaustive()
+    }
+}
+
+impl<S: Service> Notifier<S> {
+    pub(super) fn new(
+        port: iceoryx2::port::notifier::Notifier<S>,
+        service: iceoryx2::service::port_factory::event::PortFactory<S>,
+        id: PortId,
+    ) -> Self {
+        Self { port, _service: service, id }
+    }
+
+    /// Wakes every listener of the topic (a listener that is not waiting
+    /// finds the event at its next wait).
+    pub fn notify(&self) -> Result<(), BusError> {
+        self.port.notify().map(|_| ()).map_err(|e| self.id.error("notify", e))
+    }
+
+    /// The topic's service name.
+    pub fn topic(&self) -> &str {
+        &self.id.path
+    }
+}
+
+/// Sleeps until one event topic is notified. Not `Send`.
+pub struct Listener<S: Service = Ipc> {
+    port: iceoryx2::port::listener::Listener<S>,
+    _service: iceoryx2::service::port_factory::event::PortFactory<S>,
+    node: Arc<Node<S>>,
+    /// When [`Listener::wait`] last asked the node about signals.
+    last_signal_poll: std::cell::Cell<Instant>,
+    id: PortId,
+}
+
+impl<S: Service> fmt::Debug for Listener<S> {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.debug_struct("Listener").field("topic", &self.id.path).finish_non_exhaustive()
+    }
+}
+
+impl<S: Service> Listener<S> {
+    pub(super) fn new(
+        port: iceoryx2::port::listener::Listener<S>,
+        service: iceoryx2::service::port_factory::event::PortFactory<S>,
+        node: Arc<Node<S>>,
+        id: PortId,
+    ) -> Self {
+        let last_signal_poll = std::cell::Cell::new(Instant::now());
+        Self { port, _service: service, node, last_signal_poll, id }
+    }
+
+    /// Blocks until a notification arrives (`Ok(true)`) or `timeout`
+    /// passes (`Ok(false)`), then drains every pending notification.
+    /// Returns [`BusError::Terminated`] within ~100 ms of SIGINT/SIGTERM.
+    ///
+    /// iceoryx2 blocks forever for a timeout under 1 µs and rounds to the
+    /// kernel tick (4 ms here); this wait never blocks for a zero or tiny
+    /// timeout, and blocks in slices of at most 100 ms to notice signals.
+    pub fn wait(&self, timeout: Duration) -> Result<bool, BusError> {
+        // One clock read per pass: on a fast event loop each costs ~40 ns.
+        let mut now = Instant::now();
+        let deadline = now + timeout;
+        let mut woken_without_event = false;
+        loop {
+            if self.terminated(woken_without_event, now) {
+                return Err(BusError::Terminated);
+            }
+            let remaining = deadline.saturating_duration_since(now);
+            if remaining < Duration::from_micros(1) {
+                return self.try_wait();
+            }
+            // Whole microseconds, rounded up: the socket timeout has µs
+            // resolution and 0 would mean "forever".
+            let slice =
+                Duration::from_micros(remaining.min(SIGNAL_POLL).as_nanos().div_ceil(1000) as u64);
+            match self.port.timed_wait(|_| {}, slice) {
+                Ok(n) if n > 0 => return Ok(true),
+                // A timeout or EINTR (perhaps the signal): ask the node now.
+                Ok(_) | Err(ListenerWaitError::InterruptSignal) => woken_without_event = true,
+                Err(e) => return Err(self.id.error("wait for event", e)),
+            }
+            now = Instant::now();
+        }
+    }
+
+    /// Whether a termination signal arrived. Asking the node costs a
+    /// syscall (iceoryx2 checks its flag around a `nanosleep(0)`), ~0.3 µs
+    /// on every wake-up of a fast event loop; so ask it only after a wait
+    /// ended without an event, or when [`SIGNAL_RECHECK`] has passed since
+    /// the last time (a stream of events must not hide a signal). The
+    /// latched flag is read every time.
+    fn terminated(&self, force: bool, now: Instant) -> bool {
+        if TERMINATED.load(Ordering::Relaxed) {
+            return true;
+        }
+        if !force && now.saturating_duration_since(self.last_signal_poll.get()) < SIGNAL_RECHECK {
+            return false;
+        }
+        self.last_signal_poll.set(now);
+        poll_termination(&self.node)
+    }
+
+    /// Drains pending notifications without blocking; `true` if any.
+    pub fn try_wait(&self) -> Result<bool, BusError> {
+        match self.port.try_wait(|_| {}) {
+            Ok(n) => Ok(n > 0),
+            Err(ListenerWaitError::InterruptSignal) => Ok(false),
+            Err(e) => Err(self.id.error("wait for event", e)),
+        }
+    }
+
+    /// The topic's service name.
+    pub fn topic(&self) -> &str {
+        &self.id.path
+    }
+}

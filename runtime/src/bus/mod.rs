@@ -1,0 +1,402 @@
+//! The on-host bus: typed iceoryx2 publish-subscribe and event services.
+//!
+//! What this module guarantees:
+//!
+//! * **Isolation by domain.** A [`Bus`] of domain `D` uses its own iceoryx2
+//!   [`Config`] whose file prefix is [`file_prefix`]`(D)` =
+//!   `iox2.swarm.D.`; processes of different domains never see each other's
+//!   nodes, services or files. The prefix ends in `.`, a character a domain
+//!   may not contain, so no domain's prefix is a prefix of another's (`a`
+//!   vs. `a_b`), and it never matches iceoryx2's default `iox2_`.
+//! * **Identical service settings everywhere.** Every process opens a topic
+//!   with `open_or_create` and the settings of [`ServiceSettings::for_topic`]
+//!   (benchmark streams: [`ServiceSettings::for_bench`]),
+//!   which depend only on the topic and [`BusConfig::robots`]; whichever
+//!   process comes first creates the service. iceoryx2 accepts an existing
+//!   service whose limits are at least the requested ones, so a deployment
+//!   must give every process the same robot count.
+//! * **Type safety across processes.** Payloads are the `#[repr(C)]` structs
+//!   of [`crate::msg`] with versioned iceoryx2 type names; a process of a
+//!   build whose message differs gets [`BusError::IncompatibleType`].
+//! * **Zero copy, no serialization.** [`Publisher::publish`] loans a slot in
+//!   shared memory, writes the struct into it and sends the offset;
+//!   [`Publisher::publish_in_place`] builds the message in the slot itself
+//!   and [`Subscriber::try_recv_with`] reads it there (large messages never
+//!   touch the stack).
+//! * **Bounded start-up.** Opening a service retries transient failures
+//!   (a peer is creating or removing it) for [`DEFAULT_OPEN_TIMEOUT`].
+//! * **Clean shutdown.** The iceoryx2 node catches SIGINT/SIGTERM (from
+//!   [`Bus::open`] on); [`Bus::wait`], [`Bus::terminated`] and
+//!   [`Listener::wait`] report it, and the flag is latched for the whole
+//!   process (iceoryx2 clears its own flag when it is read).
+//! * **Crash recovery.** [`Bus::open`] removes what dead processes of the
+//!   domain left behind; [`Bus::clean`] does it without opening a node.
+//!
+//! Threads: iceoryx2 `ipc` ports are not `Send`, and neither are [`Bus`],
+//! [`Publisher`], [`Subscriber`], [`Notifier`] and [`Listener`]: create the
+//! bus and its ports on the thread that uses them (one bus per process).
+//! [`ThreadSafeBus`] (iceoryx2 `ipc_threadsafe`) has the same API and meets
+//! the same services; its ports are `Send + Sync`, at the cost of one
+//! uncontended lock per call (the host bridge publishes from zenoh's
+//! threads with it).
+//!
+//! Latency notes: connections are made lazily, on the first
+//! `publish`/`drain` after a peer appeared, so the first samples after start
+//! can miss a subscriber that is still connecting; history (see
+//! [`ServiceSettings`]) covers late joiners, but only once the publisher
+//! publishes again or calls [`Publisher::update_connections`]. A wake-up
+//! never promises a sample: drain after every wait.
+
+mod clean;
+mod config;
+mod domain;
+mod error;
+mod event;
+mod fd;
+mod port;
+mod signal;
+
+use std::fmt;
+use std::sync::Arc;
+use std::sync::atomic::Ordering;
+use std::time::{Duration, Instant};
+
+use iceoryx2::node::NodeWaitFailure;
+use iceoryx2::prelude::*;
+
+pub use clean::CleanReport;
+pub use config::{BusConfig, BusTopic, Ipc, IpcThreadSafe, ServiceSettings, TopicService};
+pub use domain::file_prefix;
+pub use error::{BusError, Terminated};
+pub use event::{Listener, Notifier};
+pub use fd::raise_fd_limit;
+pub use port::{Message, Publisher, Subscriber};
+
+use domain::{domain_config, quiet_iceoryx2_logs};
+use error::{Attempt, PortCreateError, PortId, classify_event, classify_pubsub};
+use fd::fd_hint;
+use signal::{SIGNAL_POLL, TERMINATED, poll_termination};
+
+/// A bus whose ports may move to, and be shared with, other threads (e.g.
+/// published into from a zenoh callback); costs one uncontended lock per call.
+pub type ThreadSafeBus = Bus<IpcThreadSafe>;
+
+/// How long [`Bus::publisher`] and friends retry transient failures while
+/// peers start (setting up 64 robots took ~7 s on a 2-core VM).
+pub const DEFAULT_OPEN_TIMEOUT: Duration = Duration::from_secs(10);
+
+/// Pause between two attempts to open a service.
+const RETRY_PAUSE: Duration = Duration::from_millis(20);
+
+/// One iceoryx2 node: the entry point of a process to the bus.
+///
+/// Not `Send`: keep the bus and its ports on one thread (see module docs).
+pub struct Bus<S: Service = Ipc> {
+    node: Arc<Node<S>>,
+    config: BusConfig,
+    open_timeout: Duration,
+}
+
+impl<S: Service> fmt::Debug for Bus<S> {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.debug_struct("Bus")
+            .field("config", &self.config)
+            .field("node", &self.node.name().as_str())
+            .finish_non_exhaustive()
+    }
+}
+
+impl Bus {
+    /// Opens the bus of `config.domain` as node `node_name` (shown by
+    /// iceoryx2's tools; e.g. `robot-3`, `station`).
+    ///
+    /// Removes what dead processes of the domain left behind, and installs
+    /// iceoryx2's SIGINT/SIGTERM handlers: from here on, Ctrl-C no longer
+    /// kills the process; poll [`Bus::wait`] or [`Bus::terminated`].
+    pub fn open(config: &BusConfig, node_name: &str) -> Result<Bus, BusError> {
+        Self::open_as(config, node_name)
+    }
+
+    /// Names of all services of `config.domain`, sorted (for
+    /// `swarm topic list`). Needs no bus of its own.
+    pub fn list_topics(config: &BusConfig) -> Result<Vec<String>, BusError> {
+        domain::list_topics(config)
+    }
+
+    /// Removes what crashed processes of `domain` left behind: the
+    /// resources of dead nodes (and with them services nobody uses any
+    /// more), and, when no node of the domain is alive, every remaining
+    /// file with the domain's prefix in `/dev/shm` and `/tmp/iceoryx2`.
+    /// Live processes are never disturbed.
+    pub fn clean(domain: &str) -> Result<CleanReport, BusError> {
+        clean::clean(domain)
+    }
+}
+
+impl ThreadSafeBus {
+    /// Like [`Bus::open`], for ports that other threads may use.
+    pub fn open_thread_safe(
+        config: &BusConfig,
+        node_name: &str,
+    ) -> Result<ThreadSafeBus, BusError> {
+        Self::open_as(config, node_name)
+    }
+}
+
+impl<S: Service> Bus<S> {
+    fn open_as(config: &BusConfig, node_name: &str) -> Result<Self, BusError> {
+        quiet_iceoryx2_logs();
+        let iox_config = domain_config(&config.domain)?;
+        let name = NodeName::new(node_name).map_err(|e| BusError::InvalidName {
+            what: "node name",
+            name: node_name.to_owned(),
+            reason: format!("{e:?} (use at most 128 characters)"),
+        })?;
+        let node = NodeBuilder::new()
+            .name(&name)
+            .config(&iox_config)
+            .signal_handling_mode(SignalHandlingMode::HandleTerminationRequests)
+            .create::<S>()
+            .map_err(|e| BusError::NodeCreation {
+                domain: config.domain.clone(),
+                detail: format!("{e:?}"),
+            })?;
+        // The builder already cleans on creation (config default); this
+        // second pass costs one directory listing and gives us the count.
+        let cleanup = node.try_cleanup_dead_nodes();
+        if cleanup.cleanups > 0 || cleanup.failed_cleanups > 0 {
+            tracing::info!(
+                domain = %config.domain,
+                removed = cleanup.cleanups,
+                failed = cleanup.failed_cleanups,
+                "removed resources of dead bus nodes"
+            );
+        }
+        poll_termination(&node);
+        Ok(Bus { node: Arc::new(node), config: config.clone(), open_timeout: DEFAULT_OPEN_TIMEOUT })
+    }
+
+    /// The config the bus was opened with.
+    pub fn config(&self) -> &BusConfig {
+        &self.config
+    }
+
+    /// Changes how long opening a port retries transient failures
+    /// (default [`DEFAULT_OPEN_TIMEOUT`]).
+    pub fn set_open_timeout(&mut self, timeout: Duration) {
+        self.open_timeout = timeout;
+    }
+
+    /// A publisher of `T` on `topic`.
+    pub fn publisher<T: Message>(
+        &self,
+        topic: &impl BusTopic,
+    ) -> Result<Publisher<T, S>, BusError> {
+        let (service, id) = self.open_pubsub::<T>(topic)?;
+        let port = self.create_port(&id, || service.publisher_builder().create())?;
+        Ok(Publisher::new(port, service, id))
+    }
+
+    /// A subscriber of `T` on `topic`; it receives the topic's history
+    /// once a publisher updates its connections.
+    pub fn subscriber<T: Message>(
+        &self,
+        topic: &impl BusTopic,
+    ) -> Result<Subscriber<T, S>, BusError> {
+        let (service, id) = self.open_pubsub::<T>(topic)?;
+        let port = self.create_port(&id, || service.subscriber_builder().create())?;
+        Ok(Subscriber::new(port, service, id))
+    }
+
+    /// A notifier on the event `topic`.
+    pub fn notifier(&self, topic: &impl BusTopic) -> Result<Notifier<S>, BusError> {
+        let (service, id) = self.open_event(topic)?;
+        let port = self.create_port(&id, || service.notifier_builder().create())?;
+        Ok(Notifier::new(port, service, id))
+    }
+
+    /// A listener on the event `topic`.
+    pub fn listener(&self, topic: &impl BusTopic) -> Result<Listener<S>, BusError> {
+        let (service, id) = self.open_event(topic)?;
+        let port = self.create_port(&id, || service.listener_builder().create())?;
+        Ok(Listener::new(port, service, Arc::clone(&self.node), id))
+    }
+
+    /// Sleeps for `timeout` (the idle wait of a process without listener);
+    /// `Err` once SIGINT or SIGTERM arrived, also if it arrived earlier,
+    /// within ~100 ms of the signal.
+    pub fn wait(&self, timeout: Duration) -> Result<(), Terminated> {
+        let deadline = Instant::now() + timeout;
+        loop {
+            if TERMINATED.load(Ordering::Relaxed) {
+                return Err(Terminated);
+            }
+            let remaining = deadline.saturating_duration_since(Instant::now());
+            if remaining.is_zero() {
+                return Ok(());
+            }
+            // In slices: the kernel may deliver the signal to another thread
+            // (libtest, tokio), and then this thread's sleep is not
+            // interrupted; iceoryx2 checks its flag only around the sleep.
+            match self.node.wait(remaining.min(SIGNAL_POLL)) {
+                Ok(()) => {}
+                Err(NodeWaitFailure::TerminationRequest) => {
+                    TERMINATED.store(true, Ordering::Relaxed);
+                    return Err(Terminated);
+                }
+                // EINTR, by SIGINT (iceoryx2 leaves its flag set then) or by
+                // a harmless signal: the top of the loop tells which.
+                Err(NodeWaitFailure::Interrupt) => {
+                    poll_termination(&self.node);
+                }
+            }
+        }
+    }
+
+    /// Whether SIGINT or SIGTERM arrived (non-blocking; latched).
+    pub fn terminated(&self) -> bool {
+        poll_termination(&self.node)
+    }
+
+    /// The id and settings of `topic`'s port, if `topic` is an event
+    /// exactly when `event`.
+    fn check_kind(
+        &self,
+        topic: &dyn BusTopic,
+        event: bool,
+    ) -> Result<(PortId, ServiceSettings), BusError> {
+        let TopicService { path, is_event, settings } =
+            topic.service(&self.config.swarm, self.config.robots);
+        if is_event != event {
+            return Err(BusError::InvalidName {
+                what: "topic",
+                name: path,
+                reason: if event {
+                    "it is a message topic; use publisher/subscriber".into()
+                } else {
+                    "it is an event; use notifier/listener".into()
+                },
+            });
+        }
+        Ok((PortId { path, domain: self.config.domain.clone() }, settings))
+    }
+
+    fn service_name(&self, path: &str) -> Result<ServiceName, BusError> {
+        ServiceName::new(path).map_err(|e| BusError::InvalidName {
+            what: "topic",
+            name: path.to_owned(),
+            reason: format!("{e:?} (check the swarm name)"),
+        })
+    }
+
+    /// Retries `attempt` until it succeeds, fails for good, the open
+    /// timeout passes or a termination signal arrives.
+    fn retry<R>(
+        &self,
+        path: &str,
+        mut attempt: impl FnMut() -> Result<R, Attempt>,
+    ) -> Result<R, BusError> {
+        let start = Instant::now();
+        loop {
+            match attempt() {
+                Ok(r) => return Ok(r),
+                Err(Attempt::Fail(e)) => return Err(e),
+                Err(Attempt::Retry(last)) => {
+                    if start.elapsed() >= self.open_timeout {
+                        return Err(BusError::OpenTimeout {
+                            topic: path.to_owned(),
+                            domain: self.config.domain.clone(),
+                            waited: start.elapsed(),
+                            last,
+                        });
+                    }
+                    tracing::debug!(topic = path, error = %last, "service not ready, retrying");
+                    self.wait(RETRY_PAUSE)?;
+                }
+            }
+        }
+    }
+
+    /// Creates a port; when the service is full, removes dead nodes (a
+    /// crashed process may hold the slot) and tries once more.
+    fn create_port<P, E: PortCreateError>(
+        &self,
+        id: &PortId,
+        mut create: impl FnMut() -> Result<P, E>,
+    ) -> Result<P, BusError> {
+        let mut cleaned = false;
+        loop {
+            match create() {
+                Ok(port) => return Ok(port),
+                Err(e) if e.is_full() && !cleaned => {
+                    cleaned = true;
+                    self.node.try_cleanup_dead_nodes();
+                }
+                Err(e) if e.is_full() => {
+                    return Err(BusError::LimitReached {
+                        topic: id.path.clone(),
+                        domain: id.domain.clone(),
+                        what: E::PORT,
+                    });
+                }
+                Err(e) => {
+                    return Err(BusError::Transport {
+                        op: E::CREATE,
+                        topic: id.path.clone(),
+                        domain: id.domain.clone(),
+                        detail: format!("{e:?}") + &fd_hint(),
+                    });
+                }
+            }
+        }
+    }
+
+    /// Opens (or creates) the service of the message `topic`.
+    fn open_pubsub<T: Message>(
+        &self,
+        topic: &dyn BusTopic,
+    ) -> Result<
+        (iceoryx2::service::port_factory::publish_subscribe::PortFactory<S, T, ()>, PortId),
+        BusError,
+    > {
+        let (id, s) = self.check_kind(topic, false)?;
+        let (path, name) = (id.path.as_str(), self.service_name(&id.path)?);
+        let domain = &self.config.domain;
+        self.retry(path, || {
+            self.node
+                .service_builder(&name)
+                .publish_subscribe::<T>()
+                .max_publishers(s.max_senders)
+                .max_subscribers(s.max_receivers)
+                .max_nodes(s.max_nodes)
+                .subscriber_max_buffer_size(s.buffer)
+                .history_size(s.history)
+                .subscriber_max_borrowed_samples(2)
+                .enable_safe_overflow(true)
+                .open_or_create()
+                .map_err(|e| classify_pubsub(e, path, domain, T::KIND))
+        })
+        .map(|service| (service, id))
+    }
+
+    /// Opens (or creates) the service of the event `topic`.
+    fn open_event(
+        &self,
+        topic: &dyn BusTopic,
+    ) -> Result<(iceoryx2::service::port_factory::event::PortFactory<S>, PortId), BusError> {
+        let (id, s) = self.check_kind(topic, true)?;
+        let (path, name) = (id.path.as_str(), self.service_name(&id.path)?);
+        let domain = &self.config.domain;
+        self.retry(path, || {
+            self.node
+                .service_builder(&name)
+                .event()
+                .max_notifiers(s.max_senders)
+                .max_listeners(s.max_receivers)
+                .max_nodes(s.max_nodes)
+                .open_or_create()
+                .map_err(|e| classify_event(e, path, domain))
+        })
+        .map(|service| (service, id))
+    }
+}
