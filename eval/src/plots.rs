@@ -9,77 +9,56 @@
 //!   each curve's scenario setting (the study table's row) ringed.
 
 use std::path::Path;
-use std::sync::OnceLock;
 
 use plotters::prelude::*;
 use plotters::style::text_anchor::{HPos, Pos, VPos};
-use plotters::style::{FontStyle, register_font};
+use swarm_sim::plots::kit::{DrawResult, PALETTE, Root, font, render};
 
-use super::{EvalError, Study, SweepCurve, TRIGGERS};
+use crate::study::{DWELLS, EvalError, Study, SweepCurve, TRIGGERS};
 
 /// File name of the delay histograms.
 pub const DELAY_HISTOGRAMS: &str = "delay_histograms.png";
 /// File name of the trade-off plot.
 pub const TRADEOFF: &str = "tradeoff.png";
 
-const FONT: &str = "DejaVu Sans";
-const COLORS: [RGBColor; 4] =
-    [RGBColor(31, 119, 180), RGBColor(44, 160, 44), RGBColor(148, 103, 189), RGBColor(214, 39, 40)];
+/// One colour per trigger of [`TRIGGERS`], from the run plots' palette.
+const COLORS: [RGBColor; 4] = [PALETTE[0], PALETTE[2], PALETTE[4], PALETTE[3]];
 
-type DrawResult = Result<(), Box<dyn std::error::Error>>;
-
-fn register_fonts() -> Result<(), String> {
-    static REGISTERED: OnceLock<Result<(), String>> = OnceLock::new();
-    REGISTERED
-        .get_or_init(|| {
-            for (style, bytes) in [
-                (FontStyle::Normal, dejavu::sans::regular()),
-                (FontStyle::Bold, dejavu::sans::bold()),
-            ] {
-                register_font(FONT, style, bytes)
-                    .map_err(|_| "the embedded DejaVu Sans is not a valid font".to_string())?;
-            }
-            Ok(())
-        })
-        .clone()
-}
-
-fn render(
+/// Draws one plot of `size` px into `path`.
+fn plot(
     path: &Path,
     size: (u32, u32),
-    draw: impl FnOnce(&DrawingArea<BitMapBackend<'_>, plotters::coord::Shift>) -> DrawResult,
+    draw: impl FnOnce(&Root<'_>) -> DrawResult,
 ) -> Result<(), EvalError> {
-    let fail = |message: String| EvalError::Plot { path: path.to_path_buf(), message };
-    register_fonts().map_err(fail)?;
-    let root = BitMapBackend::new(path, size).into_drawing_area();
-    (|| -> DrawResult {
-        root.fill(&WHITE)?;
-        draw(&root)?;
-        root.present()?;
-        Ok(())
-    })()
-    .map_err(|e| fail(e.to_string()))
+    render(path, size, draw)
+        .map_err(|message| EvalError::Plot { path: path.to_path_buf(), message })
+}
+
+/// Draws `text` as the title above the rest of `root`, which it returns.
+fn titled<'a>(
+    root: &Root<'a>,
+    text: String,
+    size: f64,
+) -> Result<Root<'a>, Box<dyn std::error::Error>> {
+    let (title, body) = root.split_vertically(56);
+    title.draw(&Text::new(text, (20, 14), font(size)))?;
+    Ok(body)
 }
 
 /// Writes both plots into `dir`.
 pub fn write_plots(dir: &Path, study: &Study) -> Result<(), EvalError> {
-    render(&dir.join(DELAY_HISTOGRAMS), (1400, 1000), |root| draw_histograms(root, study))?;
-    render(&dir.join(TRADEOFF), (1600, 800), |root| draw_tradeoff(root, study))
+    plot(&dir.join(DELAY_HISTOGRAMS), (1400, 1000), |root| draw_histograms(root, study))?;
+    plot(&dir.join(TRADEOFF), (1600, 800), |root| draw_tradeoff(root, study))
 }
 
-fn draw_histograms(
-    root: &DrawingArea<BitMapBackend<'_>, plotters::coord::Shift>,
-    study: &Study,
-) -> DrawResult {
-    let (title, body) = root.split_vertically(56);
-    title.draw(&Text::new(
-        format!(
-            "Detection delay after the onset ({} stuck of {} trials, family {}, seed {})",
-            study.report.stuck_trials, study.report.trials, study.report.family, study.report.seed
-        ),
-        (20, 14),
-        (FONT, 28).into_font().style(FontStyle::Bold),
-    ))?;
+#[allow(clippy::too_many_lines, reason = "one figure drawn top to bottom")]
+fn draw_histograms(root: &Root<'_>, study: &Study) -> DrawResult {
+    let r = &study.report;
+    let title = format!(
+        "Detection delay after the onset ({} stuck of {} trials, family {}, seed {})",
+        r.stuck_trials, r.trials, r.family, r.seed
+    );
+    let body = titled(root, title, 28.0)?;
     let delays: Vec<Vec<f64>> = (0..TRIGGERS.len())
         .map(|i| study.trials.iter().filter_map(|t| t.triggers[i].verdict.delay).collect())
         .collect();
@@ -113,7 +92,7 @@ fn draw_histograms(
                         .map_or("-".into(), |r| format!("{:.1}% of stuck", 100.0 * r)),
                     100.0 * row.false_alarm_rate
                 ),
-                (FONT, 22),
+                font(22.0),
             )
             .margin(14)
             .x_label_area_size(52)
@@ -124,8 +103,8 @@ fn draw_histograms(
             .x_desc("delay after onset (s)")
             .y_desc("stuck trials per bin")
             .y_label_formatter(&|y| format!("{y:.0}"))
-            .label_style((FONT, 16))
-            .axis_desc_style((FONT, 18))
+            .label_style(font(16.0))
+            .axis_desc_style(font(18.0))
             .light_line_style(RGBColor(235, 235, 235))
             .draw()?;
         let color = COLORS[i];
@@ -153,7 +132,7 @@ fn draw_histograms(
             chart.draw_series([Text::new(
                 format!(" {label} {q:.2} s"),
                 (q, y_max * h),
-                (FONT, 16).into_font().color(&BLACK).pos(Pos::new(HPos::Left, VPos::Center)),
+                font(16.0).color(&BLACK).pos(Pos::new(HPos::Left, VPos::Center)),
             )])?;
         }
         let beyond = delays[i].iter().filter(|&&x| x >= x_max).count();
@@ -164,14 +143,14 @@ fn draw_histograms(
                     delays[i].iter().copied().fold(0.0, f64::max)
                 ),
                 (x_max * 0.98, y_max * 0.5),
-                (FONT, 16).into_font().color(&BLACK).pos(Pos::new(HPos::Right, VPos::Center)),
+                font(16.0).color(&BLACK).pos(Pos::new(HPos::Right, VPos::Center)),
             )])?;
         }
         if delays[i].is_empty() {
             chart.draw_series([Text::new(
                 "no detections",
                 (x_max * 0.4, y_max * 0.5),
-                (FONT, 20).into_font(),
+                font(20.0),
             )])?;
         }
     }
@@ -187,22 +166,16 @@ fn param_label(curve: &SweepCurve, p: f64) -> String {
     if curve.parameter == "dwell_s" { format!("{p} s") } else { format!("x{p}") }
 }
 
-fn draw_tradeoff(
-    root: &DrawingArea<BitMapBackend<'_>, plotters::coord::Shift>,
-    study: &Study,
-) -> DrawResult {
-    let (title, body) = root.split_vertically(56);
-    title.draw(&Text::new(
-        format!(
-            "Speed-accuracy trade-off: HDDM threshold x0.5-x2 of the designed zeta, baseline dwell {}-{} s ({} trials, seed {})",
-            super::DWELLS[0],
-            super::DWELLS[super::DWELLS.len() - 1],
-            study.report.trials,
-            study.report.seed
-        ),
-        (20, 14),
-        (FONT, 24).into_font().style(FontStyle::Bold),
-    ))?;
+#[allow(clippy::too_many_lines, reason = "one figure drawn top to bottom")]
+fn draw_tradeoff(root: &Root<'_>, study: &Study) -> DrawResult {
+    let title = format!(
+        "Speed-accuracy trade-off: HDDM threshold x0.5-x2 of the designed zeta, baseline dwell {}-{} s ({} trials, seed {})",
+        DWELLS[0],
+        DWELLS[DWELLS.len() - 1],
+        study.report.trials,
+        study.report.seed
+    );
+    let body = titled(root, title, 24.0)?;
     let panels = body.split_evenly((1, 2));
     let points = |c: &SweepCurve, miss: bool| -> Vec<(f64, f64, f64)> {
         c.points
@@ -241,7 +214,7 @@ fn draw_tradeoff(
                 } else {
                     "False alarms against delay"
                 },
-                (FONT, 24),
+                font(24.0),
             )
             .margin(16)
             .x_label_area_size(56)
@@ -256,8 +229,8 @@ fn draw_tradeoff(
                 "false-alarm rate (% of trials)"
             })
             .y_label_formatter(&|y| format!("{y:.0}"))
-            .label_style((FONT, 16))
-            .axis_desc_style((FONT, 18))
+            .label_style(font(16.0))
+            .axis_desc_style(font(18.0))
             .light_line_style(RGBColor(235, 235, 235))
             .draw()?;
         for curve in &study.sweeps {
@@ -287,10 +260,7 @@ fn draw_tradeoff(
                     chart.draw_series([Text::new(
                         param_label(curve, p.2),
                         (p.0, p.1),
-                        (FONT, 16)
-                            .into_font()
-                            .color(&color)
-                            .pos(Pos::new(HPos::Left, VPos::Bottom)),
+                        font(16.0).color(&color).pos(Pos::new(HPos::Left, VPos::Bottom)),
                     )])?;
                 }
             }
@@ -306,7 +276,7 @@ fn draw_tradeoff(
             } else {
                 SeriesLabelPosition::UpperRight
             })
-            .label_font((FONT, 16))
+            .label_font(font(16.0))
             .background_style(WHITE.mix(0.9))
             .border_style(BLACK)
             .draw()?;

@@ -1,5 +1,6 @@
 //! The trials of a study: randomized one-robot variants of the paper
-//! scenario (DESIGN §7), built in memory.
+//! scenario (its local minimum between two obstacles,
+//! with never-stuck controls), built in memory.
 //!
 //! Every variant keeps one robot, the subject (robot 1 of the variant), built
 //! from the paper's robot 2 and its obstacle pair. The paper has no
@@ -30,7 +31,6 @@
 //! checked with [`Scenario::waypoint_problem`]; controls keep the waypoint of
 //! the pair they were drawn from.
 
-use std::fmt;
 use std::path::Path;
 use std::str::FromStr;
 
@@ -73,12 +73,6 @@ impl Family {
         match self {
             Self::LocalMinima => "local-minima",
         }
-    }
-}
-
-impl fmt::Display for Family {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        f.write_str(self.name())
     }
 }
 

@@ -1,12 +1,14 @@
 //! The whole 30 s paper scenario in lockstep (3 robots, 3,000 steps, station
-//! and operator), without plots or files. Target (issue 2): < 50 ms.
+//! and operator), without plots or files. Target: < 50 ms, so
+//! a Monte-Carlo study of thousands of runs takes minutes.
 
 use std::path::Path;
 use std::sync::Arc;
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use swarm_runtime::Scenario;
-use swarm_sim::lockstep::{Discard, SimConfig, simulate};
+use swarm_sim::lockstep::{SimConfig, simulate};
+use swarm_sim::record::Discard;
 use swarm_station::TriggerKind;
 
 fn paper_scenario(c: &mut Criterion) {

@@ -4,6 +4,6 @@
 pub mod lockstep;
 pub mod observe;
 pub mod plots;
+pub mod record;
 pub mod run_folder;
 pub mod summary;
-pub mod trace;

@@ -18,16 +18,17 @@
 use std::sync::Arc;
 
 use nalgebra::Vector2;
-use swarm_agents::{CommandOutcome, Robot};
+use swarm_agents::Robot;
 use swarm_operator::ScriptedPolicy;
-use swarm_runtime::msg::{CommandAction, InterventionCommand, InterventionRequest, RobotState};
+use swarm_runtime::msg::{InterventionCommand, InterventionRequest, RobotState};
 use swarm_runtime::scenario::Scenario;
-use swarm_station::episode::InterventionEpisode;
 use swarm_station::threshold::ThresholdError;
-use swarm_station::{MessageCounts, Station, TriggerKind};
+use swarm_station::{Station, TriggerKind};
 
 use crate::observe::RunObserver;
-use crate::trace::{EpisodeSpan, TraceRow};
+use crate::record::{
+    CommandCounts, EventKind, EventRow, Recorder, RunOutcome, TraceRow, command_event,
+};
 
 /// How to run a simulation.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -36,103 +37,6 @@ pub struct SimConfig {
     pub seed: u64,
     /// Rule that raises requests.
     pub trigger: TriggerKind,
-}
-
-/// A line of `events.csv`.
-#[derive(Debug, Clone, PartialEq)]
-pub struct EventRow {
-    /// Sim time (s).
-    pub t: f64,
-    /// Robot id, 1-based.
-    pub robot: u32,
-    /// Event kind, e.g. `request`, `applied`, `episode_closed`.
-    pub kind: &'static str,
-    /// Details for people.
-    pub detail: String,
-}
-
-/// Receives a run tick by tick.
-pub trait Recorder {
-    /// The rows and events of one tick.
-    fn tick(&mut self, rows: &[TraceRow], events: &[EventRow]) -> std::io::Result<()>;
-}
-
-/// A recorder that keeps nothing (benchmarks, studies).
-#[derive(Debug, Default)]
-pub struct Discard;
-
-impl Recorder for Discard {
-    fn tick(&mut self, _: &[TraceRow], _: &[EventRow]) -> std::io::Result<()> {
-        Ok(())
-    }
-}
-
-/// Per-robot results of a run.
-#[derive(Debug, Clone, PartialEq)]
-pub struct RobotResult {
-    /// Robot id, 1-based.
-    pub id: u32,
-    /// Episodes, oldest first.
-    pub episodes: Vec<InterventionEpisode>,
-    /// When the goal was first within tolerance.
-    pub goal_reached_at: Option<f64>,
-    /// Closest approach to any obstacle centre (m).
-    pub min_obstacle_distance: f64,
-    /// Closest approach to any obstacle centre outside human tasks (m).
-    pub min_obstacle_distance_autonomous: f64,
-    /// Closest approach to another robot outside human tasks (m).
-    pub min_robot_distance_autonomous: f64,
-    /// Largest decision information (m).
-    pub max_decision_info: f64,
-    /// When the HDDM rule started firing.
-    pub hddm_firings: Vec<f64>,
-    /// When the baseline rule started firing.
-    pub baseline_firings: Vec<f64>,
-}
-
-/// Command counters.
-#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, serde::Serialize)]
-pub struct CommandCounts {
-    /// Commands the operator sent.
-    pub sent: u64,
-    /// Commands a robot applied.
-    pub applied: u64,
-    /// Re-sends a robot recognised and ignored.
-    pub duplicate: u64,
-    /// Commands a robot refused.
-    pub rejected: u64,
-}
-
-/// Everything a run produced besides the per-tick record.
-#[derive(Debug, Clone)]
-pub struct SimOutcome {
-    /// The HDDM threshold used (m), whatever the trigger.
-    pub threshold: swarm_station::threshold::ThresholdSolution,
-    /// Per-robot results, robot 1 first.
-    pub robots: Vec<RobotResult>,
-    /// States published by robots.
-    pub sent: u64,
-    /// What the station received.
-    pub received: MessageCounts,
-    /// Commands.
-    pub commands: CommandCounts,
-}
-
-impl SimOutcome {
-    /// All episodes as spans, for plots.
-    pub fn episode_spans(&self) -> Vec<EpisodeSpan> {
-        self.robots
-            .iter()
-            .flat_map(|r| {
-                r.episodes.iter().map(|e| EpisodeSpan {
-                    robot: r.id,
-                    on: e.on,
-                    applied_at: e.applied_at,
-                    off: e.off,
-                })
-            })
-            .collect()
-    }
 }
 
 /// Why a simulation could not run.
@@ -152,7 +56,7 @@ pub fn simulate(
     config: SimConfig,
     recorder: &mut dyn Recorder,
     progress: &mut dyn FnMut(f64),
-) -> Result<SimOutcome, SimError> {
+) -> Result<RunOutcome, SimError> {
     let n = scenario.robot_count();
     let mut observer =
         RunObserver::new(&scenario, Station::new(&scenario, config.trigger, config.seed)?);
@@ -211,8 +115,8 @@ pub fn simulate(
             events.push(EventRow {
                 t,
                 robot: cmd.header.robot,
-                kind: "command_sent",
-                detail: describe_command(cmd),
+                kind: EventKind::CommandSent,
+                detail: cmd.to_string(),
             });
         }
 
@@ -223,44 +127,4 @@ pub fn simulate(
     }
     progress(1.0);
     Ok(observer.outcome(sent, counts))
-}
-
-/// The event of a robot's handling of a command; counts it.
-pub fn command_event(
-    t: f64,
-    cmd: &InterventionCommand,
-    outcome: &CommandOutcome,
-    counts: &mut CommandCounts,
-) -> EventRow {
-    let (kind, detail) = match outcome {
-        CommandOutcome::Applied => {
-            counts.applied += 1;
-            ("command_received", describe_command(cmd))
-        }
-        CommandOutcome::Duplicate => {
-            counts.duplicate += 1;
-            ("command_duplicate", format!("command {}", cmd.command_id))
-        }
-        CommandOutcome::Rejected(why) => {
-            counts.rejected += 1;
-            ("command_rejected", format!("command {}: {why}", cmd.command_id))
-        }
-    };
-    EventRow { t, robot: cmd.header.robot, kind, detail }
-}
-
-/// One line describing a command, for events and logs.
-pub fn describe_command(cmd: &InterventionCommand) -> String {
-    match cmd.action {
-        CommandAction::Intervene => format!(
-            "command {} episode {}: intervene to ({}, {}) gain {} eps {}",
-            cmd.command_id, cmd.episode, cmd.waypoint[0], cmd.waypoint[1], cmd.gain, cmd.eps
-        ),
-        CommandAction::Supervise => {
-            format!("command {} episode {}: supervise", cmd.command_id, cmd.episode)
-        }
-        CommandAction::Cancel => {
-            format!("command {} episode {}: cancel", cmd.command_id, cmd.episode)
-        }
-    }
 }

@@ -10,14 +10,14 @@ use swarm_runtime::scenario::{Scenario, distance};
 use swarm_station::episode::EpisodeEvent;
 use swarm_station::{Dropped, Station};
 
-use crate::lockstep::{CommandCounts, EventRow, RobotResult, SimOutcome};
-use crate::trace::TraceRow;
+use crate::record::{
+    ClosestApproaches, CommandCounts, EventKind, EventRow, RobotResult, RunOutcome, TraceRow,
+    TriggerTimes,
+};
 
 #[derive(Debug, Clone, Copy)]
 struct RobotTrack {
-    min_obstacle: f64,
-    min_obstacle_autonomous: f64,
-    min_robot_autonomous: f64,
+    closest: ClosestApproaches,
     goal_reached_at: Option<f64>,
     position: Option<[f64; 2]>,
 }
@@ -38,9 +38,7 @@ impl RunObserver {
             obstacles: scenario.obstacles.iter().map(|o| o.position).collect(),
             robots: vec![
                 RobotTrack {
-                    min_obstacle: f64::INFINITY,
-                    min_obstacle_autonomous: f64::INFINITY,
-                    min_robot_autonomous: f64::INFINITY,
+                    closest: ClosestApproaches::NONE,
                     goal_reached_at: None,
                     position: None,
                 };
@@ -89,7 +87,7 @@ impl RunObserver {
                 events.push(EventRow {
                     t,
                     robot: id,
-                    kind: "request_withdrawn",
+                    kind: EventKind::RequestWithdrawn,
                     detail: format!("episode {}", req.episode),
                 });
             }
@@ -110,20 +108,21 @@ impl RunObserver {
             .fold(f64::INFINITY, f64::min);
         let track = &mut self.robots[i];
         track.position = Some(state.position);
-        track.min_obstacle = track.min_obstacle.min(d_obstacle);
-        if !human {
-            track.min_obstacle_autonomous = track.min_obstacle_autonomous.min(d_obstacle);
-            track.min_robot_autonomous = track.min_robot_autonomous.min(d_robot);
-        }
+        track.closest.update(d_obstacle, d_robot, !human);
         if state.goal_reached && track.goal_reached_at.is_none() {
             track.goal_reached_at = Some(t);
-            events.push(EventRow { t, robot: id, kind: "goal_reached", detail: String::new() });
+            events.push(EventRow {
+                t,
+                robot: id,
+                kind: EventKind::GoalReached,
+                detail: String::new(),
+            });
         }
         Ok(())
     }
 
     /// The run's results so far; `sent` states were published by robots.
-    pub fn outcome(&self, sent: u64, commands: CommandCounts) -> SimOutcome {
+    pub fn outcome(&self, sent: u64, commands: CommandCounts) -> RunOutcome {
         let robots = self
             .station
             .monitors()
@@ -133,15 +132,15 @@ impl RunObserver {
                 id: m.id(),
                 episodes: m.episodes().episodes().to_vec(),
                 goal_reached_at: r.goal_reached_at,
-                min_obstacle_distance: r.min_obstacle,
-                min_obstacle_distance_autonomous: r.min_obstacle_autonomous,
-                min_robot_distance_autonomous: r.min_robot_autonomous,
+                closest: r.closest,
                 max_decision_info: m.max_decision_info(),
-                hddm_firings: m.hddm_firings().to_vec(),
-                baseline_firings: m.baseline_firings().to_vec(),
+                trigger_times: TriggerTimes {
+                    hddm: m.hddm_firings().to_vec(),
+                    baseline: m.baseline_firings().to_vec(),
+                },
             })
             .collect();
-        SimOutcome {
+        RunOutcome {
             threshold: *self.station.threshold(),
             robots,
             sent,
@@ -154,16 +153,17 @@ impl RunObserver {
 fn episode_event(robot: u32, t: f64, ev: &EpisodeEvent) -> EventRow {
     let (kind, detail) = match ev {
         EpisodeEvent::Opened(e) => (
-            "request",
+            EventKind::Request,
             format!("episode {}: decision information {:.4} m", e.number, e.decision_info),
         ),
         EpisodeEvent::Applied(e) => (
-            "human_task_started",
+            EventKind::HumanTaskStarted,
             format!("episode {} command {}", e.number, e.command_id.unwrap_or(0)),
         ),
-        EpisodeEvent::Closed(e) => {
-            ("episode_closed", format!("episode {}: {:?}", e.number, e.outcome).to_lowercase())
-        }
+        EpisodeEvent::Closed(e) => (
+            EventKind::EpisodeClosed,
+            format!("episode {}: {:?}", e.number, e.outcome).to_lowercase(),
+        ),
     };
     EventRow { t, robot, kind, detail }
 }

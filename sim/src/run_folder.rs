@@ -1,4 +1,5 @@
-//! The folder a run leaves behind (DESIGN §8).
+//! The folder a run leaves behind, the same for `swarm sim` and `swarm up`:
+//! `trajectory.csv`, `events.csv`, the plots, `summary.json` and `logs/`.
 //!
 //! A run streams into `DIR.partial/`: `trajectory.csv` and `events.csv` are
 //! flushed at least once a second, so a crash loses at most the last second.
@@ -14,10 +15,10 @@ use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
 
 use swarm_runtime::Scenario;
+use swarm_runtime::json::write_json;
 
-use crate::lockstep::{EventRow, Recorder};
 use crate::plots::{self, PlotError};
-use crate::trace::{EpisodeSpan, TraceRow};
+use crate::record::{EpisodeSpan, EventRow, Recorder, TraceRow};
 
 /// Header of `trajectory.csv`.
 pub const TRAJECTORY_HEADER: &str = "t,robot,x,y,vx,vy,decision_info,threshold,human";
@@ -46,9 +47,9 @@ pub enum RunFolderError {
     /// A plot failed.
     #[error(transparent)]
     Plot(#[from] PlotError),
-    /// The summary could not be encoded.
-    #[error("encoding summary.json: {0}")]
-    Json(#[from] serde_json::Error),
+    /// `summary.json` could not be written (the error names the file).
+    #[error(transparent)]
+    Summary(io::Error),
 }
 
 fn io_err(path: &Path) -> impl FnOnce(io::Error) -> RunFolderError + '_ {
@@ -162,7 +163,7 @@ impl RunFolder {
         if with_plots {
             plots::write_plots(&self.partial, scenario, &self.rows, episodes)?;
         }
-        write_json(&self.partial.join("summary.json"), summary)
+        write_json(&self.partial.join("summary.json"), summary).map_err(RunFolderError::Summary)
     }
 
     /// Writes buffered rows out now.
@@ -172,17 +173,6 @@ impl RunFolder {
         self.last_flush = Instant::now();
         Ok(())
     }
-}
-
-/// Writes `value` as pretty JSON to `path` atomically (temp file, rename).
-pub fn write_json(path: &Path, value: &impl serde::Serialize) -> Result<(), RunFolderError> {
-    let mut tmp = path.as_os_str().to_os_string();
-    tmp.push(".tmp");
-    let tmp = PathBuf::from(tmp);
-    let mut text = serde_json::to_string_pretty(value)?;
-    text.push('\n');
-    fs::write(&tmp, text).map_err(io_err(&tmp))?;
-    fs::rename(&tmp, path).map_err(io_err(path))
 }
 
 impl Recorder for RunFolder {
@@ -203,7 +193,14 @@ impl Recorder for RunFolder {
             )?;
         }
         for e in events {
-            writeln!(self.events, "{},{},{},{}", e.t, e.robot, e.kind, csv_field(&e.detail))?;
+            writeln!(
+                self.events,
+                "{},{},{},{}",
+                e.t,
+                e.robot,
+                e.kind.as_str(),
+                csv_field(&e.detail)
+            )?;
         }
         self.rows.extend_from_slice(rows);
         if self.last_flush.elapsed() >= FLUSH_EVERY {

@@ -6,10 +6,12 @@
 
 use serde::Serialize;
 use swarm_runtime::Scenario;
+use swarm_runtime::latency::LatencySummary;
 use swarm_station::episode::EpisodeOutcome;
 use swarm_station::threshold::ThresholdSolution;
 
-use crate::lockstep::{CommandCounts, SimConfig, SimOutcome};
+use crate::lockstep::SimConfig;
+use crate::record::{CommandCounts, RunOutcome, TriggerTimes};
 
 /// Schema version of `summary.json`.
 pub const SCHEMA_VERSION: u32 = 1;
@@ -61,34 +63,6 @@ pub struct Latency {
     pub command: LatencySummary,
 }
 
-/// Percentiles of one latency histogram (µs).
-#[derive(Debug, Clone, Copy, Default, Serialize, PartialEq)]
-pub struct LatencySummary {
-    /// Number of samples.
-    pub samples: u64,
-    /// Median (µs).
-    pub p50_us: u64,
-    /// 99th percentile (µs).
-    pub p99_us: u64,
-    /// Largest (µs).
-    pub max_us: u64,
-}
-
-impl LatencySummary {
-    /// The summary of histogram `h` (recorded in µs).
-    pub fn of(h: &hdrhistogram::Histogram<u64>) -> Self {
-        if h.is_empty() {
-            return Self::default();
-        }
-        Self {
-            samples: h.len(),
-            p50_us: h.value_at_quantile(0.5),
-            p99_us: h.value_at_quantile(0.99),
-            max_us: h.max(),
-        }
-    }
-}
-
 /// One robot's results.
 #[derive(Debug, Clone, Serialize)]
 pub struct RobotSummary {
@@ -129,15 +103,6 @@ pub struct EpisodeSummary {
     pub decision_info: f64,
 }
 
-/// Firing times of each rule.
-#[derive(Debug, Clone, Serialize)]
-pub struct TriggerTimes {
-    /// HDDM threshold crossings.
-    pub hddm: Vec<f64>,
-    /// Baseline firings.
-    pub baseline: Vec<f64>,
-}
-
 /// Message counters of robot states.
 #[derive(Debug, Clone, Copy, Serialize)]
 pub struct Messages {
@@ -162,7 +127,7 @@ impl Summary {
         scenario: &Scenario,
         mode: &'static str,
         config: SimConfig,
-        outcome: &SimOutcome,
+        outcome: &RunOutcome,
     ) -> Self {
         let r = outcome.received;
         Self {
@@ -193,14 +158,11 @@ impl Summary {
                         })
                         .collect(),
                     goal_reached_at: rr.goal_reached_at,
-                    min_obstacle_distance: finite(rr.min_obstacle_distance),
-                    min_obstacle_distance_autonomous: finite(rr.min_obstacle_distance_autonomous),
-                    min_robot_distance_autonomous: finite(rr.min_robot_distance_autonomous),
+                    min_obstacle_distance: finite(rr.closest.obstacle),
+                    min_obstacle_distance_autonomous: finite(rr.closest.obstacle_autonomous),
+                    min_robot_distance_autonomous: finite(rr.closest.robot_autonomous),
                     max_decision_info: rr.max_decision_info,
-                    trigger_times: TriggerTimes {
-                        hddm: rr.hddm_firings.clone(),
-                        baseline: rr.baseline_firings.clone(),
-                    },
+                    trigger_times: rr.trigger_times.clone(),
                 })
                 .collect(),
             messages: Messages {

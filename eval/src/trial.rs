@@ -1,0 +1,186 @@
+//! One trial of the study: the no-intervention counterfactual that gives the
+//! ground truth, every trigger of [`TRIGGERS`] with the scripted operator,
+//! and the sweeps. Every run is [`simulate`] itself, the oracle; a trial
+//! depends only on its variant.
+
+use std::sync::Arc;
+
+use swarm_runtime::scenario::Scenario;
+use swarm_sim::lockstep::{SimConfig, simulate};
+use swarm_sim::record::{Discard, EventRow, Recorder, RobotResult, RunOutcome, TraceRow};
+use swarm_station::TriggerKind;
+use swarm_station::threshold::{ThresholdDesign, ThresholdError};
+
+use crate::score::judge;
+use crate::study::{
+    DWELLS, EvalError, GroundTruth, THRESHOLD_FACTORS, TRIGGERS, TrialResult, TriggerTrial,
+};
+use crate::variant::{SUBJECT, Variant};
+
+/// A recorder keeping one robot's positions.
+#[derive(Debug, Default)]
+pub struct TrackRecorder {
+    robot: u32,
+    /// `(t, position)` per step, oldest first.
+    pub track: Vec<(f64, [f64; 2])>,
+}
+
+impl TrackRecorder {
+    /// Keeps robot `robot`'s positions.
+    pub fn new(robot: u32) -> Self {
+        Self { robot, track: Vec::with_capacity(4096) }
+    }
+}
+
+impl Recorder for TrackRecorder {
+    fn tick(&mut self, rows: &[TraceRow], _: &[EventRow]) -> std::io::Result<()> {
+        self.track.extend(rows.iter().filter(|r| r.robot == self.robot).map(|r| (r.t, [r.x, r.y])));
+        Ok(())
+    }
+}
+fn with_noise(scenario: &Scenario, sigma_noise: f64) -> Arc<Scenario> {
+    let mut s = scenario.clone();
+    s.hddm.sigma_noise = sigma_noise;
+    Arc::new(s)
+}
+fn subject(outcome: &RunOutcome) -> &RobotResult {
+    &outcome.robots[SUBJECT as usize - 1]
+}
+/// The error cost `c2` whose Bayes-risk-optimal threshold is `target` (m),
+/// other design parameters as in `design` (bisection in `ln c2`; zeta grows
+/// with `c2`).
+pub fn c2_for_threshold(design: ThresholdDesign, target: f64) -> Result<f64, ThresholdError> {
+    let zeta =
+        |ln_c2: f64| ThresholdDesign { c2: ln_c2.exp(), ..design }.solve().map(|s| s.threshold);
+    let (mut lo, mut hi) = (design.c2.ln() - 12.0, design.c2.ln() + 12.0);
+    // The top must reach the target; the bottom may have no optimum at all.
+    let top = zeta(hi)?;
+    if top < target {
+        return Err(ThresholdError::InvalidParameter {
+            name: "c2",
+            value: hi.exp(),
+            rule: "even this error cost designs a lower threshold",
+        });
+    }
+    for _ in 0..24 {
+        let mid = 0.5 * (lo + hi);
+        match zeta(mid) {
+            Ok(z) if z >= target => hi = mid,
+            _ => lo = mid,
+        }
+    }
+    Ok(hi.exp())
+}
+/// Runs one trial: the counterfactual, every trigger, the sweeps.
+pub fn run_trial(v: &Variant, index: u32) -> Result<TrialResult, EvalError> {
+    let sim = |scenario: Arc<Scenario>, trigger: TriggerKind, rec: &mut dyn Recorder| {
+        simulate(scenario, SimConfig { seed: v.seed, trigger }, rec, &mut |_| {})
+            .map_err(|source| EvalError::Sim { trial: index, source })
+    };
+    let quiet = with_noise(&v.scenario, 0.0);
+    let mut rec = TrackRecorder::new(SUBJECT);
+    let cf = sim(quiet.clone(), TriggerKind::None, &mut rec)?;
+    let truth = GroundTruth::from_track(&rec.track, subject(&cf).goal_reached_at);
+    let threshold = cf.threshold.threshold;
+
+    let mut triggers = Vec::with_capacity(TRIGGERS.len());
+    for spec in &TRIGGERS {
+        let out = sim(with_noise(&v.scenario, spec.sigma_noise), spec.kind, &mut Discard)?;
+        let r = subject(&out);
+        let episodes: Vec<f64> = r.episodes.iter().map(|e| e.on).collect();
+        triggers.push(TriggerTrial {
+            verdict: judge(&truth, episodes.iter().copied()),
+            episodes,
+            goal_reached_at: r.goal_reached_at,
+        });
+    }
+
+    let h = v.scenario.hddm;
+    let design = ThresholdDesign { drift: h.drift, sigma: h.sigma, c1: h.c1, c2: h.c2, p0: h.p0 };
+    // The error cost of every threshold factor (the design's own at 1).
+    let mut c2s = Vec::with_capacity(THRESHOLD_FACTORS.len());
+    for &factor in &THRESHOLD_FACTORS {
+        c2s.push(if factor == 1.0 {
+            h.c2
+        } else {
+            let target = factor * threshold;
+            c2_for_threshold(design, target).map_err(|source| EvalError::Sweep {
+                trial: index,
+                target,
+                source,
+            })?
+        });
+    }
+    let mut sweep = Vec::with_capacity(TRIGGERS.len());
+    for (spec, at_design) in TRIGGERS.iter().zip(&triggers) {
+        let mut verdicts = Vec::with_capacity(THRESHOLD_FACTORS.len());
+        for j in 0..THRESHOLD_FACTORS.len() {
+            let mut s = v.scenario.clone();
+            s.hddm.sigma_noise = spec.sigma_noise;
+            let design_point = if spec.kind == TriggerKind::Baseline {
+                s.baseline.dwell = DWELLS[j];
+                DWELLS[j] == v.scenario.baseline.dwell
+            } else {
+                s.hddm.c2 = c2s[j];
+                THRESHOLD_FACTORS[j] == 1.0
+            };
+            if design_point {
+                verdicts.push(at_design.verdict);
+                continue;
+            }
+            let out = sim(Arc::new(s), spec.kind, &mut Discard)?;
+            verdicts.push(judge(&truth, subject(&out).episodes.iter().map(|e| e.on)));
+        }
+        sweep.push(verdicts);
+    }
+
+    Ok(TrialResult {
+        index,
+        kind: v.kind,
+        params: v.params,
+        seed: v.seed,
+        threshold,
+        truth,
+        triggers,
+        sweep,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::variant;
+
+    #[test]
+    fn c2_search_hits_the_scaled_threshold() {
+        let design = ThresholdDesign { drift: 1.0, sigma: 1.2, c1: 1.0, c2: 60.0, p0: 0.1 };
+        let zeta = design.solve().unwrap().threshold;
+        for f in [0.5, 2.0] {
+            let c2 = c2_for_threshold(design, f * zeta).unwrap();
+            let z = ThresholdDesign { c2, ..design }.solve().unwrap().threshold;
+            assert!((z / (f * zeta) - 1.0).abs() < 1e-3, "{f}: {z}");
+        }
+    }
+
+    /// Eval's timing on the paper's robot 2 equals the full three-robot `simulate`'s.
+    #[test]
+    fn paper_subject_times_equal_the_full_simulation() {
+        let paper = variant::paper();
+        let trial = run_trial(&variant::paper_subject(&paper), 0).unwrap();
+        let full = simulate(
+            Arc::new(paper.clone()),
+            SimConfig { seed: 0, trigger: TriggerKind::Hddm },
+            &mut Discard,
+            &mut |_| {},
+        )
+        .unwrap();
+        let r2 = &full.robots[1];
+        let hddm = &trial.triggers[0];
+        assert_eq!(hddm.episodes, r2.episodes.iter().map(|e| e.on).collect::<Vec<_>>());
+        assert_eq!(hddm.goal_reached_at, r2.goal_reached_at);
+        assert!((hddm.episodes[0] - 6.23).abs() < 1e-9);
+        assert!(trial.truth.stuck(), "{:?}", trial.truth);
+        let delay = hddm.verdict.delay.unwrap();
+        assert!(!hddm.verdict.false_alarm && (0.0..1.0).contains(&delay), "{delay}");
+    }
+}
