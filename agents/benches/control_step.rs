@@ -1,6 +1,6 @@
 //! One NSBC control step of a robot among the paper's four obstacles:
 //! sensing, the stacked avoidance task, move-to-target, fusion, controller
-//! and plant. Target (issue 2): < 200 ns.
+//! and plant. Target: under 200 ns per step.
 
 use std::hint::black_box;
 use std::path::Path;

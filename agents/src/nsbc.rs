@@ -118,16 +118,23 @@ mod tests {
         Vector2::new(r.cos(), r.sin())
     }
 
+    /// The output of distance rows given as (direction in degrees, error).
+    fn output_of(rows: &[(f64, f64)]) -> TaskOutput {
+        let mut distance = DistanceRows::default();
+        for &(deg, e) in rows {
+            distance.push(unit(deg), e);
+        }
+        distance.output()
+    }
+
     fn assert_mat_close(a: &Matrix2<f64>, b: &Matrix2<f64>, tol: f64) {
         assert!((a - b).abs().max() < tol, "{a} != {b}");
     }
 
     #[test]
     fn single_row_gives_projector_orthogonal_to_r() {
-        let mut rows = DistanceRows::default();
         let r = unit(30.0);
-        rows.push(r, 0.4);
-        let out = rows.output();
+        let out = output_of(&[(30.0, 0.4)]);
         assert!((out.velocity - r * 0.4).norm() < 1e-12);
         assert_mat_close(&out.null_space, &(Matrix2::identity() - r * r.transpose()), 1e-12);
     }
@@ -135,10 +142,8 @@ mod tests {
     #[test]
     fn null_space_is_idempotent_and_annihilates_j() {
         for deg in [0.0, 17.0, 45.0, 90.0, 133.0, 250.0] {
-            let mut rows = DistanceRows::default();
             let r = unit(deg);
-            rows.push(r, 1.0);
-            let n = rows.output().null_space;
+            let n = output_of(&[(deg, 1.0)]).null_space;
             assert_mat_close(&(n * n), &n, 1e-12);
             assert!((r.transpose() * n).norm() < 1e-12, "J N != 0 at {deg} deg");
         }
@@ -146,10 +151,7 @@ mod tests {
 
     #[test]
     fn two_independent_rows_are_full_rank() {
-        let mut rows = DistanceRows::default();
-        rows.push(unit(100.0), 0.2);
-        rows.push(unit(-80.0 + 30.0), -0.1);
-        let out = rows.output();
+        let out = output_of(&[(100.0, 0.2), (-80.0 + 30.0, -0.1)]);
         assert_mat_close(&out.null_space, &Matrix2::zeros(), 1e-12);
         // v solves J v = e exactly.
         assert!((unit(100.0).dot(&out.velocity) - 0.2).abs() < 1e-12);
@@ -158,12 +160,7 @@ mod tests {
 
     #[test]
     fn three_rows_give_least_squares_velocity() {
-        let mut rows = DistanceRows::default();
-        let rs = [unit(0.0), unit(120.0), unit(240.0)];
-        for r in rs {
-            rows.push(r, 1.0);
-        }
-        let out = rows.output();
+        let out = output_of(&[(0.0, 1.0), (120.0, 1.0), (240.0, 1.0)]);
         // Symmetric pushes cancel: least-squares velocity is zero, rank 2.
         assert!(out.velocity.norm() < 1e-12);
         assert_mat_close(&out.null_space, &Matrix2::zeros(), 1e-12);
@@ -171,10 +168,7 @@ mod tests {
 
     #[test]
     fn collinear_rows_keep_the_tangent_free() {
-        let mut rows = DistanceRows::default();
-        rows.push(unit(0.0), 0.3);
-        rows.push(unit(180.0), 0.1);
-        let out = rows.output();
+        let out = output_of(&[(0.0, 0.3), (180.0, 0.1)]);
         let n = out.null_space;
         assert_mat_close(&(n * n), &n, 1e-12);
         assert!((n * unit(90.0) - unit(90.0)).norm() < 1e-12);
@@ -183,10 +177,8 @@ mod tests {
 
     #[test]
     fn higher_priority_velocity_is_unchanged_by_lower_tasks() {
-        let mut rows = DistanceRows::default();
         let r = unit(60.0);
-        rows.push(r, 0.5);
-        let top = rows.output();
+        let top = output_of(&[(60.0, 0.5)]);
         let v_top = r.dot(&fuse(&[top]));
         for lower in [Vector2::new(3.0, -1.0), Vector2::new(-2.0, 7.0), Vector2::zeros()] {
             let middle = TaskOutput {

@@ -4,8 +4,9 @@
 //! [`EpisodeTracker`] guarantees one episode per stuck event: an episode opens
 //! at the first sample whose trigger fires while armed, and the tracker
 //! re-arms only after the trigger has stopped firing outside a human task
-//! (DESIGN §6: the error stays above the threshold long after a successful
-//! intervention). An aborted human task closes its episode as failed and
+//! (the decision information stays above the threshold long after a
+//! successful intervention, so re-arming on it alone would open a second
+//! episode for the same stuck event). An aborted human task closes its episode as failed and
 //! raises a new request at once if the trigger still fires. An unanswered
 //! request whose trigger stops firing is withdrawn.
 
@@ -190,23 +191,34 @@ mod tests {
         assert_eq!(tr.episodes()[1].number, 2);
     }
 
-    #[test]
-    fn unanswered_request_is_withdrawn_when_the_robot_recovers() {
+    /// A tracker fed `samples`: (t, task status, command id, human since,
+    /// trigger fires, decision information).
+    fn tracked(
+        samples: &[(f64, HumanTaskStatus, u64, f64, bool, f64)],
+    ) -> (EpisodeTracker, Vec<EpisodeEvent>) {
         let mut tr = EpisodeTracker::default();
         let mut ev = Vec::new();
-        tr.update(&state(1.0, Idle, 0, f64::NAN), true, 3.1, &mut ev);
-        tr.update(&state(1.5, Idle, 0, f64::NAN), false, 2.0, &mut ev);
+        for &(t, human, cmd, since, fires, z) in samples {
+            tr.update(&state(t, human, cmd, since), fires, z, &mut ev);
+        }
+        (tr, ev)
+    }
+
+    #[test]
+    fn unanswered_request_is_withdrawn_when_the_robot_recovers() {
+        let (tr, ev) =
+            tracked(&[(1.0, Idle, 0, f64::NAN, true, 3.1), (1.5, Idle, 0, f64::NAN, false, 2.0)]);
         assert!(matches!(ev[1], EpisodeEvent::Closed(e) if e.outcome == EpisodeOutcome::Withdrawn));
         assert!(tr.open_episode().is_none());
     }
 
     #[test]
     fn failed_task_is_raised_again_at_once() {
-        let mut tr = EpisodeTracker::default();
-        let mut ev = Vec::new();
-        tr.update(&state(1.0, Idle, 0, f64::NAN), true, 3.1, &mut ev);
-        tr.update(&state(1.01, Running, 9, 1.01), true, 3.1, &mut ev);
-        tr.update(&state(4.0, Aborted, 9, 1.01), true, 3.3, &mut ev);
+        let (tr, _) = tracked(&[
+            (1.0, Idle, 0, f64::NAN, true, 3.1),
+            (1.01, Running, 9, 1.01, true, 3.1),
+            (4.0, Aborted, 9, 1.01, true, 3.3),
+        ]);
         assert_eq!(tr.episodes().len(), 2);
         assert_eq!(tr.episodes()[0].outcome, EpisodeOutcome::Failed);
         assert_eq!(tr.episodes()[1].on, 4.0);
@@ -214,11 +226,9 @@ mod tests {
 
     #[test]
     fn an_older_command_does_not_apply_a_new_episode() {
-        let mut tr = EpisodeTracker::default();
-        let mut ev = Vec::new();
-        tr.update(&state(3.0, Idle, 0, f64::NAN), true, 3.1, &mut ev);
         // A task that started before the request does not answer it.
-        tr.update(&state(3.01, Running, 4, 1.0), true, 3.1, &mut ev);
+        let (tr, _) =
+            tracked(&[(3.0, Idle, 0, f64::NAN, true, 3.1), (3.01, Running, 4, 1.0, true, 3.1)]);
         assert_eq!(tr.open_episode().unwrap().applied_at, None);
     }
 }

@@ -1,9 +1,10 @@
 //! The data-processing station: per-robot HDDM evidence on the samples' sim
-//! time, the Bayes-risk-optimal threshold, the baseline rule, and
-//! intervention episodes.
+//! time, the Bayes-risk-optimal threshold, the baseline rule, intervention
+//! episodes, and which robots have gone silent.
 
 pub mod episode;
 pub mod hddm;
+pub mod liveness;
 pub mod station;
 pub mod threshold;
 pub mod trigger;

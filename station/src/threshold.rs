@@ -1,5 +1,6 @@
-//! The Bayes-risk-optimal decision threshold of the HDDM (paper eq. 14-17 in
-//! the corrected form of DESIGN.md section 6).
+//! The Bayes-risk-optimal decision threshold of the HDDM (the paper's eq.
+//! 14-17, corrected: evaluated in the normalized two-barrier form of Bogacz
+//! et al. (2006) described below, with the start `x0 = p~0` kept).
 //!
 //! The station's accumulator is the drift-diffusion model `dx = A dt + c dW`
 //! with barriers `-z` and `+z` and start `x0`; in HDDM terms `A = v~0`,
@@ -132,48 +133,41 @@ impl ThresholdDesign {
         positive("sigma", self.sigma)?;
         positive("c1", self.c1)?;
         positive("c2", self.c2)?;
-        if !(self.p0.is_finite() && self.p0 >= 0.0) {
-            return Err(ThresholdError::InvalidParameter {
-                name: "p0",
-                value: self.p0,
-                rule: "must be finite and >= 0",
-            });
-        }
+        let p0 = self.p0;
+        require(p0.is_finite() && p0 >= 0.0, "p0", p0, "must be finite and >= 0")?;
         // The inputs may each be fine while their ratios over- or underflow.
         let a = (self.drift / self.sigma).powi(2);
-        if !(a.is_normal() && (4.0 * a).is_finite()) {
-            return Err(ThresholdError::InvalidParameter {
-                name: "(drift/sigma)^2",
-                value: a,
-                rule: "must be a positive normal number with 4a finite (drift/sigma out of range)",
-            });
-        }
+        require(
+            a.is_normal() && (4.0 * a).is_finite(),
+            "(drift/sigma)^2",
+            a,
+            "must be a positive normal number with 4a finite (drift/sigma out of range)",
+        )?;
         let xt = self.p0 / self.drift;
-        if !xt.is_finite() {
-            return Err(ThresholdError::InvalidParameter {
-                name: "p0/drift",
-                value: xt,
-                rule: "must be finite",
-            });
-        }
+        require(xt.is_finite(), "p0/drift", xt, "must be finite")?;
         let cost_ratio = self.c2 / self.c1;
-        if !cost_ratio.is_normal() {
-            return Err(ThresholdError::InvalidParameter {
-                name: "c2/c1",
-                value: cost_ratio,
-                rule: "must be a positive normal number (c2/c1 out of range)",
-            });
-        }
+        require(
+            cost_ratio.is_normal(),
+            "c2/c1",
+            cost_ratio,
+            "must be a positive normal number (c2/c1 out of range)",
+        )?;
         Ok(NormalizedDdm { a, xt, cost_ratio, c1: self.c1 })
     }
 }
 
 fn positive(name: &'static str, value: f64) -> Result<(), ThresholdError> {
-    if value.is_finite() && value > 0.0 {
-        Ok(())
-    } else {
-        Err(ThresholdError::InvalidParameter { name, value, rule: "must be finite and > 0" })
-    }
+    require(value.is_finite() && value > 0.0, name, value, "must be finite and > 0")
+}
+
+/// `Ok` when `ok`, else the error that parameter `name` of `value` breaks `rule`.
+fn require(
+    ok: bool,
+    name: &'static str,
+    value: f64,
+    rule: &'static str,
+) -> Result<(), ThresholdError> {
+    if ok { Ok(()) } else { Err(ThresholdError::InvalidParameter { name, value, rule }) }
 }
 
 /// The DDM in Bogacz et al. (2006) normalized form: `a = (A/c)^2`,

@@ -1,7 +1,8 @@
 //! Triggers: the rules that decide a robot needs a person.
 //!
 //! - [`TriggerKind::Hddm`]: the decision information reaches the Bayes-risk
-//!   threshold (free response, DESIGN §6);
+//!   threshold (free response: the request is raised at the first sample at
+//!   or above it, with no fixed decision time);
 //! - [`TriggerKind::Baseline`]: the rule-based trigger the paper compares
 //!   against (its ref. [20]), [`SlowSpeedRule`]: the robot has moved slower than
 //!   a bound for a dwell time without being at its goal;

@@ -1,5 +1,6 @@
 //! The decision accumulator alone, against the first-passage laws of a
-//! drifted Brownian motion (DESIGN §6 test oracles), by seeded Monte Carlo.
+//! drifted Brownian motion (closed-form oracles independent of the code), by
+//! seeded Monte Carlo.
 //!
 //! A constant-rate position error `p~(t) = mu t` fed to an accumulator with
 //! decision noise `s` makes `Z` a diffusion `dZ = mu dt + s dW` from 0; the

@@ -1,8 +1,9 @@
 //! Tests of the Bayes-risk threshold (`swarm_station::threshold`) against
 //! independent oracles: the two-barrier first-passage formulas evaluated with
 //! mpmath (fixtures written by `scripts/ddm_fixture.py`), finite differences,
-//! the `x0 = 0` optimality condition `sinh(2 th) + 2 th = C a`, DESIGN.md's
-//! known values, and a dense brute-force scan of `dB/dzt`.
+//! the `x0 = 0` optimality condition `sinh(2 th) + 2 th = C a`, known optima
+//! of the paper's designs computed independently, and a dense brute-force
+//! scan of `dB/dzt`.
 
 use swarm_station::threshold::{NormalizedDdm, ThresholdDesign, ThresholdError, ThresholdSolution};
 

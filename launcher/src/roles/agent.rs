@@ -2,40 +2,39 @@
 //!
 //! The agent steps its [`Robot`] in real time at `dt / speed` on the common
 //! start instant. It never waits for the station or the operator (the
-//! paper's Assumption 1): each tick drains its command subscriber and its
-//! peers' state subscribers once, steps, publishes its state in place in
-//! shared memory and wakes the station. A late agent runs the missed steps
-//! back to back and counts them as overruns, so its trajectory stays that of
-//! the lockstep simulation. Every command is acknowledged (applied,
-//! duplicate or rejected with the reason).
+//! paper's Assumption 1). Each tick runs the same steps in the same order:
+//! wait for the step's deadline, apply the commands received (draining the
+//! command subscriber once), read the peers' states (draining each peer's
+//! subscriber once), then step, publish the state in place in shared memory
+//! and wake the station. A late agent runs the missed steps back to back and
+//! counts them as overruns, so its trajectory stays that of the lockstep
+//! simulation. Every command is acknowledged (applied, duplicate or rejected
+//! with the reason).
 
 use std::path::PathBuf;
 use std::sync::Arc;
+use std::time::Duration;
 
-use hdrhistogram::Histogram;
 use nalgebra::Vector2;
 use serde::Serialize;
 use swarm_agents::{CommandOutcome, Robot};
 use swarm_runtime::Scenario;
-use swarm_runtime::bus::Bus;
+use swarm_runtime::bus::{Bus, BusConfig, Notifier, Publisher, Subscriber};
 use swarm_runtime::clock::{SimClock, now_ns};
+use swarm_runtime::json::write_json;
+use swarm_runtime::latency::LatencyHistogram;
 use swarm_runtime::msg::{AckOutcome, CommandAck, Header, InterventionCommand, RobotState};
 use swarm_runtime::topic::Topic;
 
-use super::{RoleError, bus_config, write_histogram};
-use swarm_sim::lockstep::describe_command;
+use super::{RoleError, RunContext};
 
 /// How to run one agent.
 #[derive(Debug, Clone)]
 pub struct AgentOptions {
     /// Robot id, 1-based.
     pub robot: u32,
-    /// Deployment domain.
-    pub domain: String,
-    /// Common start instant (ns since the epoch).
-    pub start_ns: u64,
-    /// Real-time speed-up.
-    pub speed: f64,
+    /// Bus domain and common clock.
+    pub run: RunContext,
     /// Run seed (wind).
     pub seed: u64,
     /// Where to write the agent's statistics at exit (JSON; a `.hgrm` latency histogram beside it).
@@ -77,120 +76,218 @@ pub struct AgentStats {
 
 /// Runs one agent to the scenario's horizon. Returns its statistics.
 pub fn run_agent(scenario: Arc<Scenario>, opts: &AgentOptions) -> Result<AgentStats, RoleError> {
-    let id = opts.robot;
-    let mut robot = Robot::new(scenario.clone(), id, opts.seed)
-        .map_err(|e| RoleError::BadInput(e.to_string()))?;
-    let n = scenario.robot_count() as u32;
-    let bus = Bus::open(&bus_config(&scenario, &opts.domain), &format!("agent-{id}"))?;
-    let state_pub = bus.publisher::<RobotState>(&Topic::RobotState(id))?;
-    let command_sub = bus.subscriber::<InterventionCommand>(&Topic::Command(id))?;
-    let ack_pub = bus.publisher::<CommandAck>(&Topic::CommandAck(id))?;
-    let wake_station = bus.notifier(&Topic::StationWake)?;
-    // Peers' states matter only for inter-robot avoidance; without it a robot
-    // need not hold n-1 connections.
-    let peer_ids: Vec<u32> = if scenario.inter_robot.is_some() {
-        (1..=n).filter(|&j| j != id).collect()
-    } else {
-        Vec::new()
-    };
-    let peer_subs = peer_ids
-        .iter()
-        .map(|&j| bus.subscriber::<RobotState>(&Topic::RobotState(j)))
-        .collect::<Result<Vec<_>, _>>()?;
-    let mut peer_positions: Vec<Option<Vector2<f64>>> = vec![None; peer_ids.len()];
-    let mut peers: Vec<Vector2<f64>> = Vec::with_capacity(peer_ids.len());
-    let mut latency = Histogram::<u64>::new_with_bounds(1, 60_000_000, 3).expect("valid bounds");
-    let mut commands: Vec<InterventionCommand> = Vec::with_capacity(4);
+    let mut agent = AgentLoop::open(scenario, opts)?;
+    for k in 0..agent.scenario.steps() {
+        agent.step(k)?;
+    }
+    agent.finish()
+}
 
-    // Staggered robots hand the station their samples one after another:
-    // lower latency per sample, but a wake-up per sample instead of per tick.
-    let period_ns = SimClock::new(0, scenario.dt, opts.speed).period().as_nanos() as u64;
-    let phase_ns = if opts.stagger { period_ns * u64::from(id - 1) / u64::from(n) } else { 0 };
-    let clock = SimClock::new(opts.start_ns + phase_ns, scenario.dt, opts.speed);
-    let mut stats = AgentStats { robot: id, ..AgentStats::default() };
-    tracing::info!(robot = id, start_ns = opts.start_ns, speed = opts.speed, "agent ready");
+/// The agent's bus ports.
+struct Ports {
+    bus: Bus,
+    state: Publisher<RobotState>,
+    commands: Subscriber<InterventionCommand>,
+    acks: Publisher<CommandAck>,
+    wake_station: Notifier,
+    /// The peers' state subscribers, lowest id first.
+    peers: Vec<Subscriber<RobotState>>,
+}
 
-    for k in 0..scenario.steps() {
-        let deadline = clock.deadline_ns(k);
+impl Ports {
+    fn open(scenario: &Scenario, domain: &str, id: u32) -> Result<Self, RoleError> {
+        let n = scenario.robot_count() as u32;
+        let bus = Bus::open(&BusConfig::for_scenario(scenario, domain), &format!("agent-{id}"))?;
+        // Peers' states matter only for inter-robot avoidance; without it a
+        // robot need not hold n-1 connections.
+        let peer_ids: Vec<u32> = if scenario.inter_robot.is_some() {
+            (1..=n).filter(|&j| j != id).collect()
+        } else {
+            Vec::new()
+        };
+        Ok(Self {
+            state: bus.publisher(&Topic::RobotState(id))?,
+            commands: bus.subscriber(&Topic::Command(id))?,
+            acks: bus.publisher(&Topic::CommandAck(id))?,
+            wake_station: bus.notifier(&Topic::StationWake)?,
+            peers: peer_ids
+                .iter()
+                .map(|&j| bus.subscriber(&Topic::RobotState(j)))
+                .collect::<Result<_, _>>()?,
+            bus,
+        })
+    }
+}
+
+/// One agent between ticks.
+struct AgentLoop<'a> {
+    scenario: Arc<Scenario>,
+    opts: &'a AgentOptions,
+    robot: Robot,
+    ports: Ports,
+    clock: SimClock,
+    period_ns: u64,
+    /// The peers' latest positions, in the order of `ports.peers`.
+    peer_positions: Vec<Option<Vector2<f64>>>,
+    /// The peers' known positions handed to the robot; reused.
+    peers: Vec<Vector2<f64>>,
+    /// Agent-to-agent latency.
+    latency: LatencyHistogram,
+    /// This tick's commands; reused.
+    commands: Vec<InterventionCommand>,
+    stats: AgentStats,
+}
+
+impl<'a> AgentLoop<'a> {
+    fn open(scenario: Arc<Scenario>, opts: &'a AgentOptions) -> Result<Self, RoleError> {
+        let id = opts.robot;
+        let robot = Robot::new(scenario.clone(), id, opts.seed)
+            .map_err(|e| RoleError::BadInput(e.to_string()))?;
+        let ports = Ports::open(&scenario, &opts.run.domain, id)?;
+        // Staggered robots hand the station their samples one after another:
+        // lower latency per sample, but a wake-up per sample instead of per tick.
+        let n = scenario.robot_count() as u64;
+        let period_ns = opts.run.clock(scenario.dt, 0).period().as_nanos() as u64;
+        let phase_ns = if opts.stagger { period_ns * u64::from(id - 1) / n } else { 0 };
+        let clock = opts.run.clock(scenario.dt, phase_ns);
+        let peers = ports.peers.len();
+        tracing::info!(
+            robot = id,
+            start_ns = opts.run.start_ns,
+            speed = opts.run.speed,
+            "agent ready"
+        );
+        Ok(Self {
+            robot,
+            ports,
+            clock,
+            period_ns,
+            peer_positions: vec![None; peers],
+            peers: Vec::with_capacity(peers),
+            latency: LatencyHistogram::new(),
+            commands: Vec::with_capacity(4),
+            stats: AgentStats { robot: id, ..AgentStats::default() },
+            scenario,
+            opts,
+        })
+    }
+
+    /// Runs step `k`: wait for its deadline, apply commands, read peers,
+    /// step and publish.
+    fn step(&mut self, k: u64) -> Result<(), RoleError> {
+        self.wait_for_deadline(k)?;
+        let t = k as f64 * self.scenario.dt;
+        self.apply_commands(t)?;
+        self.read_peers()?;
+        self.publish_step(t)
+    }
+
+    /// Sleeps until step `k`'s deadline; counts a step started more than a
+    /// period late as an overrun (it runs at once).
+    fn wait_for_deadline(&mut self, k: u64) -> Result<(), RoleError> {
+        let deadline = self.clock.deadline_ns(k);
         let now = now_ns();
         if now < deadline {
-            if bus.wait(std::time::Duration::from_nanos(deadline - now)).is_err() {
-                tracing::info!(robot = id, step = k, "termination requested");
+            if self.ports.bus.wait(Duration::from_nanos(deadline - now)).is_err() {
+                tracing::info!(robot = self.opts.robot, step = k, "termination requested");
                 return Err(RoleError::Terminated);
             }
-        } else if now - deadline > period_ns {
-            stats.overruns += 1;
-            stats.max_late_ms = stats.max_late_ms.max((now - deadline) as f64 * 1e-6);
+        } else if now - deadline > self.period_ns {
+            self.stats.overruns += 1;
+            self.stats.max_late_ms = self.stats.max_late_ms.max((now - deadline) as f64 * 1e-6);
         }
-        let t = k as f64 * scenario.dt;
+        Ok(())
+    }
 
+    /// Hands the robot every command received and acknowledges each.
+    fn apply_commands(&mut self, t: f64) -> Result<(), RoleError> {
+        let commands = &mut self.commands;
         commands.clear();
-        command_sub.drain(|c| commands.push(*c))?;
-        for cmd in &commands {
-            if stats.commands_dropped < u64::from(opts.drop_first_commands) {
-                stats.commands_dropped += 1;
-                tracing::warn!(robot = id, command = cmd.command_id, "test hook: command dropped");
+        self.ports.commands.drain(|c| commands.push(*c))?;
+        for i in 0..self.commands.len() {
+            let cmd = self.commands[i];
+            if self.stats.commands_dropped < u64::from(self.opts.drop_first_commands) {
+                self.stats.commands_dropped += 1;
+                let (robot, command) = (self.opts.robot, cmd.command_id);
+                tracing::warn!(robot, command, "test hook: command dropped");
                 continue;
             }
-            let received_ns = now_ns();
-            let outcome = robot.handle_command(cmd);
-            let (kind, reason) = match &outcome {
-                CommandOutcome::Applied => {
-                    stats.commands_applied += 1;
-                    tracing::info!(robot = id, t, "applied {}", describe_command(cmd));
-                    (AckOutcome::Applied, String::new())
-                }
-                CommandOutcome::Duplicate => {
-                    stats.commands_duplicate += 1;
-                    (AckOutcome::Duplicate, String::new())
-                }
-                CommandOutcome::Rejected(why) => {
-                    stats.commands_rejected += 1;
-                    tracing::warn!(robot = id, t, command = cmd.command_id, "rejected: {why}");
-                    (AckOutcome::Rejected, why.clone())
-                }
-            };
-            let ack = CommandAck::new(
-                Header { robot: id, seq: 0, t, sent_ns: now_ns() },
-                cmd,
-                kind,
-                received_ns,
-                &reason,
-            );
-            ack_pub.publish(&ack)?;
+            self.apply_command(&cmd, t)?;
         }
+        Ok(())
+    }
 
-        for (i, sub) in peer_subs.iter().enumerate() {
+    /// Hands the robot `cmd` at sim time `t` and acknowledges it.
+    fn apply_command(&mut self, cmd: &InterventionCommand, t: f64) -> Result<(), RoleError> {
+        let id = self.opts.robot;
+        let received_ns = now_ns();
+        let (kind, reason) = match self.robot.handle_command(cmd) {
+            CommandOutcome::Applied => {
+                self.stats.commands_applied += 1;
+                tracing::info!(robot = id, t, "applied {cmd}");
+                (AckOutcome::Applied, String::new())
+            }
+            CommandOutcome::Duplicate => {
+                self.stats.commands_duplicate += 1;
+                (AckOutcome::Duplicate, String::new())
+            }
+            CommandOutcome::Rejected(why) => {
+                self.stats.commands_rejected += 1;
+                tracing::warn!(robot = id, t, command = cmd.command_id, "rejected: {why}");
+                (AckOutcome::Rejected, why)
+            }
+        };
+        let header = Header { robot: id, seq: 0, t, sent_ns: now_ns() };
+        let ack = CommandAck::new(header, cmd, kind, received_ns, &reason);
+        self.ports.acks.publish(&ack)?;
+        Ok(())
+    }
+
+    /// Takes the peers' latest positions.
+    fn read_peers(&mut self) -> Result<(), RoleError> {
+        let (positions, latency, stats) =
+            (&mut self.peer_positions, &mut self.latency, &mut self.stats);
+        for (position, sub) in positions.iter_mut().zip(&self.ports.peers) {
             sub.drain(|s| {
-                peer_positions[i] = Some(Vector2::from(s.position));
+                *position = Some(Vector2::from(s.position));
                 if s.header.sent_ns > 0 {
-                    let _ =
-                        latency.record((now_ns().saturating_sub(s.header.sent_ns) / 1000).max(1));
+                    latency.record_stamps(s.header.sent_ns, now_ns());
                 }
                 stats.peer_samples += 1;
             })?;
         }
-        peers.clear();
-        peers.extend(peer_positions.iter().flatten().copied());
+        self.peers.clear();
+        self.peers.extend(self.peer_positions.iter().flatten().copied());
+        Ok(())
+    }
 
-        let mut state = robot.step(t, &peers);
+    /// Steps the robot at sim time `t`, publishes its state and wakes the
+    /// station.
+    fn publish_step(&mut self, t: f64) -> Result<(), RoleError> {
+        let mut state = self.robot.step(t, &self.peers);
         state.header.sent_ns = now_ns();
-        state_pub.publish(&state)?;
-        wake_station.notify()?;
-        stats.published += 1;
+        self.ports.state.publish(&state)?;
+        self.ports.wake_station.notify()?;
+        self.stats.published += 1;
+        Ok(())
     }
-    stats.goal_reached_at = robot.goal_reached_at();
-    stats.cpu_seconds = super::cpu_seconds();
-    stats.peak_rss_kb = super::peak_rss_kb();
-    if let Some(path) = &opts.stats {
-        super::write_stats(path, &stats)?;
-        write_histogram(&path.with_extension("hgrm"), &latency)?;
+
+    /// The agent's statistics at the horizon, written to `opts.stats` if set.
+    fn finish(mut self) -> Result<AgentStats, RoleError> {
+        let stats = &mut self.stats;
+        stats.goal_reached_at = self.robot.goal_reached_at();
+        stats.cpu_seconds = super::cpu_seconds();
+        stats.peak_rss_kb = super::peak_rss_kb();
+        if let Some(path) = &self.opts.stats {
+            write_json(path, stats)?;
+            self.latency.write(&path.with_extension("hgrm"))?;
+        }
+        tracing::info!(
+            robot = stats.robot,
+            published = stats.published,
+            overruns = stats.overruns,
+            "agent done"
+        );
+        Ok(self.stats)
     }
-    tracing::info!(
-        robot = id,
-        published = stats.published,
-        overruns = stats.overruns,
-        "agent done"
-    );
-    Ok(stats)
 }

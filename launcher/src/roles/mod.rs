@@ -3,23 +3,51 @@
 //! same library pieces the lockstep simulator uses (robot, station, policy),
 //! so a multi-process run can be checked against `swarm sim`.
 //!
-//! The loops live here rather than in their crates because the station role
-//! writes the run folder with the simulator's writer and plots.
+//! Each loop is a small state machine: a wake-up (or a tick) runs named steps
+//! in a fixed order, each a method of the role's loop struct. What can be
+//! decided without a bus lives in the logic crates and is unit-tested there:
+//! liveness in `swarm_station::liveness`, the console language and command
+//! ids in `swarm_operator`, re-sending until acknowledged in
+//! `swarm_runtime::outbox`. The loops live here rather than in their crates
+//! because the station role writes the run folder with the simulator's
+//! writer and plots.
 
 pub mod agent;
 pub mod operator;
 pub mod station;
 
-use std::fs::File;
-use std::io::{BufReader, BufWriter};
-use std::path::Path;
-
-use hdrhistogram::Histogram;
-use hdrhistogram::serialization::{Deserializer, Serializer, V2Serializer};
-use swarm_runtime::Scenario;
-use swarm_runtime::bus::{BusConfig, BusError};
+use swarm_runtime::bus::BusError;
+use swarm_runtime::clock::SimClock;
 
 use swarm_sim::run_folder::RunFolderError;
+
+/// What every process of a run shares: the bus domain and the common clock
+/// (start instant and real-time speed-up).
+#[derive(Debug, Clone)]
+pub struct RunContext {
+    /// Deployment domain.
+    pub domain: String,
+    /// Common start instant (ns since the epoch).
+    pub start_ns: u64,
+    /// Real-time speed-up.
+    pub speed: f64,
+}
+
+impl RunContext {
+    /// The run's clock for control period `dt`, started `offset_ns` after the
+    /// common start.
+    pub fn clock(&self, dt: f64, offset_ns: u64) -> SimClock {
+        SimClock::new(self.start_ns + offset_ns, dt, self.speed)
+    }
+}
+
+/// One port per robot of a swarm of `robots`, robot 1 first.
+fn per_robot<T>(
+    robots: usize,
+    port: impl Fn(u32) -> Result<T, BusError>,
+) -> Result<Vec<T>, BusError> {
+    (1..=robots as u32).map(port).collect()
+}
 
 /// Why a role stopped.
 #[derive(Debug, thiserror::Error)]
@@ -51,15 +79,6 @@ impl From<BusError> for RoleError {
     }
 }
 
-/// The bus configuration of `scenario` in `domain`.
-pub fn bus_config(scenario: &Scenario, domain: &str) -> BusConfig {
-    BusConfig {
-        domain: domain.to_string(),
-        swarm: scenario.name.clone(),
-        robots: scenario.robot_count(),
-    }
-}
-
 /// CPU time this process has used (s), from `/proc/self/schedstat`.
 pub fn cpu_seconds() -> f64 {
     std::fs::read_to_string("/proc/self/schedstat")
@@ -78,26 +97,4 @@ pub fn peak_rss_kb() -> u64 {
                 .and_then(|l| l.split_whitespace().nth(1).and_then(|v| v.parse().ok()))
         })
         .unwrap_or(0)
-}
-
-/// Writes `value` as JSON to `path`.
-pub fn write_stats(path: &Path, value: &impl serde::Serialize) -> Result<(), RoleError> {
-    Ok(swarm_sim::run_folder::write_json(path, value)?)
-}
-
-/// Writes a latency histogram (µs) in HdrHistogram's V2 format.
-pub fn write_histogram(path: &Path, h: &Histogram<u64>) -> Result<(), RoleError> {
-    let mut w = BufWriter::new(File::create(path)?);
-    V2Serializer::new()
-        .serialize(h, &mut w)
-        .map_err(|e| std::io::Error::other(format!("{}: {e:?}", path.display())))?;
-    Ok(())
-}
-
-/// Reads a histogram written by [`write_histogram`].
-pub fn read_histogram(path: &Path) -> Result<Histogram<u64>, RoleError> {
-    let mut r = BufReader::new(File::open(path)?);
-    Deserializer::new()
-        .deserialize(&mut r)
-        .map_err(|e| RoleError::Io(std::io::Error::other(format!("{}: {e:?}", path.display()))))
 }

@@ -1,42 +1,44 @@
 //! `swarm operator`: answers the station's requests, as a scripted policy or
 //! through a console for a person.
 //!
-//! It sleeps on the operator wake event. Every command it sends is re-sent
-//! with the same id until the robot acknowledges it (early samples can be
-//! lost while iceoryx2 connects; the robot applies an id once). The console
-//! (`--interactive`) lists open requests and reads commands from stdin:
-//! `[ROBOT] intervene X Y`, `[ROBOT] supervise`, `[ROBOT] cancel`,
-//! `[ROBOT] accept` (the scenario's suggested task), `list`, `help`; without a
-//! robot number a command answers the oldest open request. An unanswered
-//! request is shown again every `remind` seconds.
+//! It sleeps on the operator wake event. Each wake-up runs the same steps in
+//! the same order: take the station's requests, collect the answers (from
+//! the scripted policy, or from the console's lines), settle the robots'
+//! acknowledgements, and send what is due. Every command waits in an
+//! [`Outbox`] and is re-sent with the same id until the robot acknowledges
+//! it (early samples can be lost while iceoryx2 connects; the robot applies
+//! an id once). The console (`--interactive`, language in
+//! [`swarm_operator::console`]) lists open requests and reads commands from
+//! stdin; an unanswered request is shown again every `remind` seconds.
 
 use std::io::{BufRead, Write};
 use std::sync::Arc;
 use std::sync::mpsc::{self, Receiver, TryRecvError};
 use std::time::Duration;
 
-use swarm_operator::ScriptedPolicy;
+use swarm_operator::console::{self, ConsoleAction, OpenRequests, parse_console_line};
+use swarm_operator::{CommandIds, ScriptedPolicy};
 use swarm_runtime::Scenario;
-use swarm_runtime::bus::{Bus, Publisher};
+use swarm_runtime::bus::{Bus, BusConfig, Listener, Publisher, Subscriber};
 use swarm_runtime::clock::{SimClock, now_ns};
 use swarm_runtime::msg::{
-    AckOutcome, CommandAck, CommandAction, Header, InterventionCommand, InterventionRequest,
-    RequestAction,
+    AckOutcome, CommandAck, InterventionCommand, InterventionRequest, RequestAction,
 };
+use swarm_runtime::outbox::Outbox;
 use swarm_runtime::topic::Topic;
 
-use super::{RoleError, bus_config};
-use swarm_sim::lockstep::describe_command;
+use super::{RoleError, RunContext, per_robot};
+
+/// How long the operator sleeps on its wake event at most.
+const WAKE_TIMEOUT: Duration = Duration::from_millis(10);
+/// How long past the horizon the operator keeps answering (wall ns).
+const GRACE_NS: u64 = 1_000_000_000;
 
 /// How to run the operator.
 #[derive(Debug, Clone)]
 pub struct OperatorOptions {
-    /// Deployment domain.
-    pub domain: String,
-    /// Common start instant (ns since the epoch).
-    pub start_ns: u64,
-    /// Real-time speed-up.
-    pub speed: f64,
+    /// Bus domain and common clock.
+    pub run: RunContext,
     /// Read a person's answers from stdin instead of the scripted policy.
     pub interactive: bool,
     /// Re-show an unanswered request after this many wall seconds.
@@ -45,152 +47,198 @@ pub struct OperatorOptions {
     pub resend: Duration,
 }
 
-struct Pending {
-    command: InterventionCommand,
-    last_sent_ns: u64,
-    sends: u32,
-}
-
-struct OpenRequest {
-    request: InterventionRequest,
-    shown_ns: u64,
-}
-
 /// Runs the operator until the horizon (plus a grace period) has passed.
 pub fn run_operator(scenario: Arc<Scenario>, opts: &OperatorOptions) -> Result<(), RoleError> {
-    let n = scenario.robot_count() as u32;
-    let bus = Bus::open(&bus_config(&scenario, &opts.domain), "operator")?;
-    let requests = bus.subscriber::<InterventionRequest>(&Topic::Request)?;
-    let wake = bus.listener(&Topic::OperatorWake)?;
-    let command_pubs: Vec<Publisher<InterventionCommand>> =
-        (1..=n).map(|id| bus.publisher(&Topic::Command(id))).collect::<Result<_, _>>()?;
-    let ack_subs = (1..=n)
-        .map(|id| bus.subscriber::<CommandAck>(&Topic::CommandAck(id)))
-        .collect::<Result<Vec<_>, _>>()?;
-    let clock = SimClock::new(opts.start_ns, scenario.dt, opts.speed);
-    let end_ns = clock.wall_ns(scenario.horizon) + 1_000_000_000;
+    let mut operator = OperatorLoop::open(scenario, opts)?;
+    while now_ns() < operator.end_ns {
+        operator.tick()?;
+    }
+    if !operator.outbox.is_empty() {
+        tracing::warn!(unacknowledged = operator.outbox.len(), "commands never acknowledged");
+    }
+    Ok(())
+}
 
-    let mut policy = ScriptedPolicy::new(&scenario);
-    let mut console = opts.interactive.then(Console::start);
-    let mut open: Vec<OpenRequest> = Vec::new();
-    let mut pending: Vec<Pending> = Vec::new();
-    let mut answers: Vec<InterventionCommand> = Vec::new();
-    let mut next_id = 1u64;
-    let mut seq = 0u64;
-    tracing::info!(interactive = opts.interactive, "operator ready");
+/// The operator's bus ports.
+struct Ports {
+    bus: Bus,
+    requests: Subscriber<InterventionRequest>,
+    wake: Listener,
+    /// Robot `j`'s command publisher at `j - 1`.
+    commands: Vec<Publisher<InterventionCommand>>,
+    acks: Vec<Subscriber<CommandAck>>,
+}
 
-    while now_ns() < end_ns {
-        wake.wait(Duration::from_millis(10))?;
-        if bus.terminated() {
+impl Ports {
+    fn open(scenario: &Scenario, domain: &str) -> Result<Self, RoleError> {
+        let n = scenario.robot_count();
+        let bus = Bus::open(&BusConfig::for_scenario(scenario, domain), "operator")?;
+        Ok(Self {
+            requests: bus.subscriber(&Topic::Request)?,
+            wake: bus.listener(&Topic::OperatorWake)?,
+            commands: per_robot(n, |id| bus.publisher(&Topic::Command(id)))?,
+            acks: per_robot(n, |id| bus.subscriber(&Topic::CommandAck(id)))?,
+            bus,
+        })
+    }
+}
+
+/// Where the answers come from.
+enum Answerer {
+    /// The scenario's scripted person.
+    Scripted(ScriptedPolicy),
+    /// A person at the console.
+    Person(Console),
+}
+
+/// The operator between wake-ups.
+struct OperatorLoop<'a> {
+    scenario: Arc<Scenario>,
+    opts: &'a OperatorOptions,
+    ports: Ports,
+    clock: SimClock,
+    /// Wall instant after which the operator stops.
+    end_ns: u64,
+    answerer: Answerer,
+    open: OpenRequests,
+    outbox: Outbox<u64, InterventionCommand>,
+    /// This wake-up's answers; reused.
+    answers: Vec<InterventionCommand>,
+    /// Sequence number of the next command sent (re-sends included).
+    seq: u64,
+}
+
+impl<'a> OperatorLoop<'a> {
+    fn open(scenario: Arc<Scenario>, opts: &'a OperatorOptions) -> Result<Self, RoleError> {
+        let ports = Ports::open(&scenario, &opts.run.domain)?;
+        let clock = opts.run.clock(scenario.dt, 0);
+        let answerer = if opts.interactive {
+            Answerer::Person(Console::start())
+        } else {
+            Answerer::Scripted(ScriptedPolicy::new(&scenario))
+        };
+        tracing::info!(interactive = opts.interactive, "operator ready");
+        Ok(Self {
+            end_ns: clock.wall_ns(scenario.horizon) + GRACE_NS,
+            answerer,
+            open: OpenRequests::default(),
+            outbox: Outbox::new(opts.resend),
+            answers: Vec::new(),
+            seq: 0,
+            scenario,
+            opts,
+            ports,
+            clock,
+        })
+    }
+
+    /// Sleeps until woken, then runs one wake-up's steps in order.
+    fn tick(&mut self) -> Result<(), RoleError> {
+        self.ports.wake.wait(WAKE_TIMEOUT)?;
+        if self.ports.bus.terminated() {
             return Err(RoleError::Terminated);
         }
         let now = now_ns();
-        let t = clock.sim_time(now).max(0.0);
-        requests.drain(|r| {
-            if console.is_none() {
-                policy.on_request(r);
-            }
-            match r.action {
-                RequestAction::Raise => {
-                    open.retain(|o| o.request.header.robot != r.header.robot);
-                    open.push(OpenRequest { request: *r, shown_ns: 0 });
-                }
-                RequestAction::Withdraw => {
-                    open.retain(|o| {
-                        !(o.request.header.robot == r.header.robot
-                            && o.request.episode == r.episode)
-                    });
-                    if let Some(c) = console.as_mut() {
-                        c.say(&format!(
-                            "robot {} recovered by itself: request {} withdrawn",
-                            r.header.robot, r.episode
-                        ));
-                    }
-                }
+        let t = self.clock.sim_time(now).max(0.0);
+        self.take_requests()?;
+        self.collect_answers(now, t);
+        self.settle_acks()?;
+        self.send_due(now, t)
+    }
+
+    /// Hands the station's new requests to the policy or the console.
+    fn take_requests(&mut self) -> Result<(), RoleError> {
+        let (answerer, open) = (&mut self.answerer, &mut self.open);
+        self.ports.requests.drain(|r| {
+            open.on_request(r);
+            match answerer {
+                Answerer::Scripted(policy) => policy.on_request(r),
+                Answerer::Person(c) if r.action == RequestAction::Withdraw => c.say(&format!(
+                    "robot {} recovered by itself: request {} withdrawn",
+                    r.header.robot, r.episode
+                )),
+                Answerer::Person(_) => {}
             }
         })?;
+        Ok(())
+    }
 
-        answers.clear();
-        match console.as_mut() {
-            None => policy.poll(t, &mut answers),
-            Some(c) => {
-                for o in open.iter_mut().filter(|o| {
-                    o.shown_ns == 0 || now - o.shown_ns >= opts.remind.as_nanos() as u64
-                }) {
-                    c.show_request(&o.request, o.shown_ns != 0);
-                    o.shown_ns = now;
-                }
-                c.read_answers(&scenario, &open, &mut answers)?;
+    /// Puts the answers due at wall `now` (sim time `t`) into the outbox.
+    fn collect_answers(&mut self, now: u64, t: f64) {
+        self.answers.clear();
+        match &mut self.answerer {
+            Answerer::Scripted(policy) => policy.poll(t, &mut self.answers),
+            Answerer::Person(c) => {
+                self.open.remind(now, self.opts.remind, |r, again| {
+                    c.say(&console::describe_request(r, again));
+                });
+                c.read_answers(&self.scenario, &self.open, &mut self.answers);
             }
         }
-        for mut cmd in answers.drain(..) {
-            cmd.command_id = next_id;
-            next_id += 1;
-            open.retain(|o| o.request.header.robot != cmd.header.robot);
-            pending.push(Pending { command: cmd, last_sent_ns: 0, sends: 0 });
+        for cmd in self.answers.drain(..) {
+            self.open.answered(cmd.header.robot);
+            self.outbox.push(cmd.command_id, cmd);
         }
+    }
 
-        for sub in &ack_subs {
+    /// Takes the acknowledged commands out of the outbox.
+    fn settle_acks(&mut self) -> Result<(), RoleError> {
+        let (outbox, answerer) = (&mut self.outbox, &self.answerer);
+        for sub in &self.ports.acks {
             sub.drain(|a| {
-                if let Some(i) = pending.iter().position(|p| p.command.command_id == a.command_id) {
-                    let p = pending.swap_remove(i);
-                    let msg = match a.outcome {
-                        AckOutcome::Applied | AckOutcome::Duplicate => {
-                            format!(
-                                "robot {} applied command {} after {} send(s)",
-                                a.header.robot, a.command_id, p.sends
-                            )
-                        }
-                        AckOutcome::Rejected => {
-                            format!(
-                                "robot {} REJECTED command {}: {}",
-                                a.header.robot,
-                                a.command_id,
-                                a.reason_str()
-                            )
-                        }
-                    };
-                    tracing::info!("{msg}");
-                    if let Some(c) = console.as_mut() {
-                        c.say(&msg);
-                    }
+                let Some(delivered) = outbox.acknowledge(&a.command_id) else {
+                    return;
+                };
+                let msg = match a.outcome {
+                    AckOutcome::Applied | AckOutcome::Duplicate => format!(
+                        "robot {} applied command {} after {} send(s)",
+                        a.header.robot, a.command_id, delivered.sends
+                    ),
+                    AckOutcome::Rejected => format!(
+                        "robot {} REJECTED command {}: {}",
+                        a.header.robot,
+                        a.command_id,
+                        a.reason_str()
+                    ),
+                };
+                tracing::info!("{msg}");
+                if let Answerer::Person(c) = answerer {
+                    c.say(&msg);
                 }
             })?;
         }
+        Ok(())
+    }
 
-        for p in pending.iter_mut() {
-            if p.sends == 0 || now - p.last_sent_ns >= opts.resend.as_nanos() as u64 {
-                let robot = p.command.header.robot;
-                let Some(publisher) =
-                    (robot as usize).checked_sub(1).and_then(|i| command_pubs.get(i))
-                else {
-                    tracing::warn!(robot, "command for unknown robot dropped");
-                    continue;
-                };
-                p.command.header.seq = seq;
-                p.command.header.t = t;
-                p.command.header.sent_ns = now_ns();
-                seq += 1;
-                publisher.publish(&p.command)?;
-                if p.sends == 0 {
-                    tracing::info!(t, "sent {}", describe_command(&p.command));
-                } else {
-                    tracing::info!(
-                        t,
-                        command = p.command.command_id,
-                        sends = p.sends + 1,
-                        "re-sent: no acknowledgement yet"
-                    );
-                }
-                p.last_sent_ns = now;
-                p.sends += 1;
+    /// Sends every command that was never sent or is due again at wall
+    /// `now`, stamped with sim time `t`.
+    fn send_due(&mut self, now: u64, t: f64) -> Result<(), RoleError> {
+        let (commands, seq) = (&self.ports.commands, &mut self.seq);
+        self.outbox.send_due(now, |cmd, send| {
+            let robot = cmd.header.robot;
+            let Some(publisher) = (robot as usize).checked_sub(1).and_then(|i| commands.get(i))
+            else {
+                tracing::warn!(robot, "command for unknown robot dropped");
+                return Ok(false);
+            };
+            cmd.header.seq = *seq;
+            cmd.header.t = t;
+            cmd.header.sent_ns = now_ns();
+            *seq += 1;
+            publisher.publish(cmd)?;
+            if send == 1 {
+                tracing::info!(t, "sent {cmd}");
+            } else {
+                tracing::info!(
+                    t,
+                    command = cmd.command_id,
+                    sends = send,
+                    "re-sent: no acknowledgement yet"
+                );
             }
-        }
+            Ok::<_, RoleError>(true)
+        })
     }
-    if !pending.is_empty() {
-        tracing::warn!(unacknowledged = pending.len(), "commands never acknowledged");
-    }
-    Ok(())
 }
 
 /// The terminal console: lines from stdin on a reader thread, so the
@@ -198,6 +246,7 @@ pub fn run_operator(scenario: Arc<Scenario>, opts: &OperatorOptions) -> Result<(
 struct Console {
     lines: Receiver<String>,
     closed: bool,
+    ids: CommandIds,
 }
 
 impl Console {
@@ -205,17 +254,13 @@ impl Console {
         let (tx, rx) = mpsc::channel();
         std::thread::spawn(move || {
             for line in std::io::stdin().lock().lines() {
-                match line {
-                    Ok(l) => {
-                        if tx.send(l).is_err() {
-                            break;
-                        }
-                    }
-                    Err(_) => break,
+                let Ok(l) = line else { break };
+                if tx.send(l).is_err() {
+                    break;
                 }
             }
         });
-        let c = Self { lines: rx, closed: false };
+        let c = Self { lines: rx, closed: false, ids: CommandIds::default() };
         c.say("operator console: type `help` for commands");
         c
     }
@@ -226,215 +271,39 @@ impl Console {
         let _ = out.flush();
     }
 
-    fn show_request(&self, r: &InterventionRequest, again: bool) {
-        self.say(&format!(
-            "{}REQUEST robot {} episode {} at t = {:.2} s: decision information {:.3} m >= threshold {:.3} m, position ({:.2}, {:.2})",
-            if again { "STILL OPEN: " } else { "" },
-            r.header.robot,
-            r.episode,
-            r.header.t,
-            r.decision_info,
-            r.threshold,
-            r.position[0],
-            r.position[1]
-        ));
-    }
-
+    /// Answers the lines typed since the last call; commands go to `out`.
     fn read_answers(
         &mut self,
         scenario: &Scenario,
-        open: &[OpenRequest],
+        open: &OpenRequests,
         out: &mut Vec<InterventionCommand>,
-    ) -> Result<(), RoleError> {
+    ) {
         loop {
             let line = match self.lines.try_recv() {
                 Ok(l) => l,
-                Err(TryRecvError::Empty) => return Ok(()),
+                Err(TryRecvError::Empty) => return,
                 Err(TryRecvError::Disconnected) => {
                     if !self.closed {
                         self.closed = true;
                         tracing::info!("console input closed");
                     }
-                    return Ok(());
+                    return;
                 }
             };
-            match parse_console_line(&line, scenario, open) {
+            match parse_console_line(&line, scenario, open, &mut self.ids) {
                 Ok(ConsoleAction::Command(cmd)) => out.push(cmd),
                 Ok(ConsoleAction::List) => {
                     if open.is_empty() {
                         self.say("no open requests");
                     }
-                    for o in open {
-                        self.show_request(&o.request, true);
+                    for r in open.iter() {
+                        self.say(&console::describe_request(r, true));
                     }
                 }
-                Ok(ConsoleAction::Help) => self.say(CONSOLE_HELP),
+                Ok(ConsoleAction::Help) => self.say(console::HELP),
                 Ok(ConsoleAction::Nothing) => {}
                 Err(e) => self.say(&format!("? {e}")),
             }
         }
-    }
-}
-
-const CONSOLE_HELP: &str = "commands (ROBOT optional: defaults to the oldest open request):\n  \
-    [ROBOT] intervene X Y   send the robot to (X, Y) as a human task\n  \
-    [ROBOT] accept          run the scenario's suggested human task\n  \
-    [ROBOT] supervise       leave the robot to its own tasks\n  \
-    [ROBOT] cancel          end a running human task\n  \
-    list                    show open requests\n  \
-    help                    this text";
-
-/// What a console line asks for.
-#[derive(Debug, Clone, PartialEq)]
-pub enum ConsoleAction {
-    /// Send this command (its id is assigned by the caller).
-    Command(InterventionCommand),
-    /// Show open requests.
-    List,
-    /// Show help.
-    Help,
-    /// An empty line.
-    Nothing,
-}
-
-/// Parses one console line against the open requests.
-pub fn parse_console_line(
-    line: &str,
-    scenario: &Scenario,
-    open: &[impl AsRequest],
-) -> Result<ConsoleAction, String> {
-    let mut words: Vec<&str> = line.split_whitespace().collect();
-    let Some(first) = words.first() else {
-        return Ok(ConsoleAction::Nothing);
-    };
-    match *first {
-        "list" => return Ok(ConsoleAction::List),
-        "help" | "?" => return Ok(ConsoleAction::Help),
-        _ => {}
-    }
-    let robot: Option<u32> = first.parse().ok();
-    if robot.is_some() {
-        words.remove(0);
-    }
-    let request = match robot {
-        Some(id) => open.iter().map(AsRequest::request).find(|r| r.header.robot == id),
-        None => open.iter().map(AsRequest::request).next(),
-    };
-    let robot = match (robot, request) {
-        (Some(id), _) => id,
-        (None, Some(r)) => r.header.robot,
-        (None, None) => return Err("no open request: name the robot, e.g. `2 cancel`".into()),
-    };
-    if scenario.robot(robot).is_none() {
-        return Err(format!("robot {robot} does not exist (1..={})", scenario.robot_count()));
-    }
-    let mut cmd = InterventionCommand {
-        header: Header { robot, ..Header::default() },
-        episode: request.map_or(0, |r| r.episode),
-        gain: scenario.control.lambda_human,
-        eps: scenario.human_task(robot).map_or(0.075, |t| t.eps),
-        timeout: scenario.human_task(robot).and_then(|t| t.timeout).unwrap_or(0.0),
-        ..InterventionCommand::default()
-    };
-    match words.as_slice() {
-        ["intervene", x, y] => {
-            let (x, y) = (x.parse::<f64>(), y.parse::<f64>());
-            let (Ok(x), Ok(y)) = (x, y) else {
-                return Err("usage: [ROBOT] intervene X Y (metres)".into());
-            };
-            if let Some(problem) = scenario.waypoint_problem([x, y]) {
-                return Err(format!("not a waypoint: {problem}"));
-            }
-            cmd.action = CommandAction::Intervene;
-            cmd.waypoint = [x, y];
-        }
-        ["accept"] => {
-            let Some(task) = scenario.human_task(robot) else {
-                return Err(format!(
-                    "the scenario suggests no task for robot {robot}: use intervene X Y"
-                ));
-            };
-            cmd.action = CommandAction::Intervene;
-            cmd.waypoint = task.waypoint;
-            cmd.gain = task.gain.unwrap_or(scenario.control.lambda_human);
-        }
-        ["supervise"] => cmd.action = CommandAction::Supervise,
-        ["cancel"] => cmd.action = CommandAction::Cancel,
-        _ => return Err(format!("unknown command `{line}`: type `help`")),
-    }
-    Ok(ConsoleAction::Command(cmd))
-}
-
-/// Anything that holds an intervention request.
-pub trait AsRequest {
-    /// The request.
-    fn request(&self) -> &InterventionRequest;
-}
-
-impl AsRequest for OpenRequest {
-    fn request(&self) -> &InterventionRequest {
-        &self.request
-    }
-}
-
-impl AsRequest for InterventionRequest {
-    fn request(&self) -> &InterventionRequest {
-        self
-    }
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-    use std::path::Path;
-
-    fn paper() -> Scenario {
-        Scenario::load(
-            &Path::new(env!("CARGO_MANIFEST_DIR")).join("../deploy/scenarios/paper.toml"),
-        )
-        .unwrap()
-    }
-
-    fn request(robot: u32) -> InterventionRequest {
-        InterventionRequest {
-            header: Header { robot, ..Header::default() },
-            episode: 1,
-            ..InterventionRequest::default()
-        }
-    }
-
-    fn command(line: &str, open: &[InterventionRequest]) -> Result<InterventionCommand, String> {
-        match parse_console_line(line, &paper(), open)? {
-            ConsoleAction::Command(c) => Ok(c),
-            other => Err(format!("{other:?}")),
-        }
-    }
-
-    #[test]
-    fn console_commands_answer_the_oldest_request_or_the_named_robot() {
-        let open = [request(2), request(3)];
-        let c = command("intervene 14 9", &open).unwrap();
-        assert_eq!(
-            (c.header.robot, c.action, c.waypoint),
-            (2, CommandAction::Intervene, [14.0, 9.0])
-        );
-        let c = command("3 supervise", &open).unwrap();
-        assert_eq!((c.header.robot, c.action), (3, CommandAction::Supervise));
-        let c = command("accept", &open).unwrap();
-        assert_eq!((c.waypoint, c.eps), ([14.0, 9.0], 0.075));
-        assert_eq!(command("1 cancel", &[]).unwrap().action, CommandAction::Cancel);
-    }
-
-    #[test]
-    fn console_rejects_bad_lines() {
-        let open = [request(2)];
-        assert!(command("intervene 13 8", &open).unwrap_err().contains("inside obstacles"));
-        assert!(command("intervene nan 8", &open).is_err());
-        assert!(command("intervene 100 8", &open).unwrap_err().contains("outside the arena"));
-        assert!(command("9 supervise", &open).unwrap_err().contains("does not exist"));
-        assert!(command("cancel", &[]).unwrap_err().contains("no open request"));
-        assert!(command("1 accept", &open).unwrap_err().contains("suggests no task"));
-        assert!(command("fly away", &open).unwrap_err().contains("help"));
-        assert_eq!(parse_console_line("  ", &paper(), &open).unwrap(), ConsoleAction::Nothing);
     }
 }

@@ -1,44 +1,51 @@
 //! `swarm station`: the data-processing station as its own process.
 //!
-//! It sleeps on the station wake event (agents notify after each publish),
-//! drains every robot's state subscriber, feeds the samples to the same
-//! [`RunObserver`] the lockstep simulator uses (so decisions depend only on
-//! the samples' sim time), publishes requests (waking the operator) and a
-//! status stream, and writes the run folder's CSVs, plots and summary.
-//! A robot silent for longer than its deadline is reported lost, and back
-//! when its samples return. The run ends when every robot's last sample has
-//! arrived, or at the horizon plus a grace period.
+//! It sleeps on the station wake event (agents notify after each publish).
+//! Each wake-up runs the same steps in the same order: drain every robot's
+//! state subscriber into the same [`RunObserver`] the lockstep simulator uses
+//! (so decisions depend only on the samples' sim time), forward the requests
+//! this raised (waking the operator), drain the robots' acknowledgements,
+//! check liveness (a robot silent for longer than its deadline is reported
+//! lost, and back when its samples return), write the tick to the run folder,
+//! publish the status stream at most every 100 ms, and decide whether the run
+//! is over: when every robot's last sample has arrived, or at the horizon
+//! plus a grace period. Then it writes the run folder's CSVs, plots and
+//! summary.
 
 use std::path::PathBuf;
 use std::sync::Arc;
 use std::time::Duration;
 
-use hdrhistogram::Histogram;
 use swarm_runtime::Scenario;
-use swarm_runtime::bus::Bus;
+use swarm_runtime::bus::{Bus, BusConfig, Listener, Notifier, Publisher, Subscriber};
 use swarm_runtime::clock::{SimClock, now_ns};
+use swarm_runtime::latency::{LatencyHistogram, LatencySummary};
 use swarm_runtime::msg::{
-    AckOutcome, CommandAck, Header, InterventionRequest, RequestAction, RobotState, StationStatus,
+    CommandAck, Header, InterventionRequest, RequestAction, RobotState, StationStatus,
 };
 use swarm_runtime::topic::Topic;
+use swarm_station::liveness::Liveness;
 use swarm_station::{Station, TriggerKind};
 
-use super::{RoleError, bus_config};
-use swarm_sim::lockstep::{CommandCounts, EventRow, Recorder, SimConfig};
+use super::{RoleError, RunContext, per_robot};
+use swarm_sim::lockstep::SimConfig;
 use swarm_sim::observe::RunObserver;
+use swarm_sim::record::{CommandCounts, EventKind, EventRow, Recorder, TraceRow, ack_event};
 use swarm_sim::run_folder::RunFolder;
-use swarm_sim::summary::{Latency, LatencySummary, Summary};
-use swarm_sim::trace::TraceRow;
+use swarm_sim::summary::{Latency, Summary};
+
+/// How long the station sleeps on its wake event at most.
+const WAKE_TIMEOUT: Duration = Duration::from_millis(20);
+/// How often the status stream is published (wall ns).
+const STATUS_PERIOD_NS: u64 = 100_000_000;
+/// How long past the horizon the station waits for late samples (wall ns).
+const GRACE_NS: u64 = 2_000_000_000;
 
 /// How to run the station.
 #[derive(Debug, Clone)]
 pub struct StationOptions {
-    /// Deployment domain.
-    pub domain: String,
-    /// Common start instant (ns since the epoch).
-    pub start_ns: u64,
-    /// Real-time speed-up.
-    pub speed: f64,
+    /// Bus domain and common clock.
+    pub run: RunContext,
     /// Run seed (decision noise).
     pub seed: u64,
     /// Rule that raises requests.
@@ -51,98 +58,179 @@ pub struct StationOptions {
     pub lost_after: Duration,
 }
 
-#[derive(Debug, Clone, Copy)]
-struct Liveness {
-    last_wall_ns: u64,
-    last_t: f64,
-    lost: bool,
-}
-
 /// Runs the station until the run ends; writes the outputs into `opts.partial`.
 pub fn run_station(scenario: Arc<Scenario>, opts: &StationOptions) -> Result<(), RoleError> {
-    let n = scenario.robot_count() as u32;
-    let bus = Bus::open(&bus_config(&scenario, &opts.domain), "station")?;
-    let state_subs = (1..=n)
-        .map(|id| bus.subscriber::<RobotState>(&Topic::RobotState(id)))
-        .collect::<Result<Vec<_>, _>>()?;
-    let ack_subs = (1..=n)
-        .map(|id| bus.subscriber::<CommandAck>(&Topic::CommandAck(id)))
-        .collect::<Result<Vec<_>, _>>()?;
-    let wake = bus.listener(&Topic::StationWake)?;
-    let request_pub = bus.publisher::<InterventionRequest>(&Topic::Request)?;
-    let wake_operator = bus.notifier(&Topic::OperatorWake)?;
-    let status_pub = bus.publisher::<StationStatus>(&Topic::Status)?;
+    let mut station = StationLoop::open(scenario, opts)?;
+    while station.tick()? == Next::Wait {}
+    station.finish()
+}
 
-    let config = SimConfig { seed: opts.seed, trigger: opts.trigger };
-    let station = Station::new(&scenario, opts.trigger, opts.seed).map_err(|e| {
-        RoleError::BadInput(format!("the scenario's [hddm] parameters give no threshold: {e}"))
-    })?;
-    let mut observer = RunObserver::new(&scenario, station);
-    let mut folder = RunFolder::open(&opts.partial)?;
-    let clock = SimClock::new(opts.start_ns, scenario.dt, opts.speed);
-    let last_t = (scenario.steps() - 1) as f64 * scenario.dt;
-    let end_ns = clock.wall_ns(scenario.horizon) + 2_000_000_000;
+/// The station's bus ports.
+struct Ports {
+    bus: Bus,
+    states: Vec<Subscriber<RobotState>>,
+    acks: Vec<Subscriber<CommandAck>>,
+    wake: Listener,
+    requests: Publisher<InterventionRequest>,
+    wake_operator: Notifier,
+    status: Publisher<StationStatus>,
+}
 
-    let mut live =
-        vec![Liveness { last_wall_ns: opts.start_ns, last_t: f64::NAN, lost: false }; n as usize];
-    let mut to_station = Histogram::<u64>::new_with_bounds(1, 60_000_000, 3).expect("valid bounds");
-    let mut command = Histogram::<u64>::new_with_bounds(1, 60_000_000, 3).expect("valid bounds");
-    let mut counts = CommandCounts::default();
-    let mut rows: Vec<TraceRow> = Vec::with_capacity(4 * n as usize);
-    let mut events: Vec<EventRow> = Vec::new();
-    let mut requests: Vec<InterventionRequest> = Vec::new();
-    let mut samples: Vec<(u64, RobotState)> = Vec::with_capacity(16);
-    let mut status_seq = 0u64;
-    let mut next_status_ns = 0u64;
-    tracing::info!(
-        robots = n,
-        threshold = observer.station().threshold().threshold,
-        "station ready"
-    );
+impl Ports {
+    fn open(scenario: &Scenario, domain: &str) -> Result<Self, RoleError> {
+        let n = scenario.robot_count();
+        let bus = Bus::open(&BusConfig::for_scenario(scenario, domain), "station")?;
+        Ok(Self {
+            states: per_robot(n, |id| bus.subscriber(&Topic::RobotState(id)))?,
+            acks: per_robot(n, |id| bus.subscriber(&Topic::CommandAck(id)))?,
+            wake: bus.listener(&Topic::StationWake)?,
+            requests: bus.publisher(&Topic::Request)?,
+            wake_operator: bus.notifier(&Topic::OperatorWake)?,
+            status: bus.publisher(&Topic::Status)?,
+            bus,
+        })
+    }
+}
 
-    loop {
-        wake.wait(Duration::from_millis(20))?;
-        if bus.terminated() {
-            folder.flush()?;
+/// What the loop does after a wake-up.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Next {
+    /// Sleep until the next wake-up.
+    Wait,
+    /// The run is over: write the outputs.
+    Finish,
+}
+
+/// What one wake-up produced; the buffers are reused across wake-ups.
+#[derive(Default)]
+struct Tick {
+    rows: Vec<TraceRow>,
+    events: Vec<EventRow>,
+    requests: Vec<InterventionRequest>,
+}
+
+impl Tick {
+    fn clear(&mut self) {
+        self.rows.clear();
+        self.events.clear();
+        self.requests.clear();
+    }
+}
+
+/// The station between wake-ups.
+struct StationLoop<'a> {
+    scenario: Arc<Scenario>,
+    opts: &'a StationOptions,
+    ports: Ports,
+    observer: RunObserver,
+    folder: RunFolder,
+    clock: SimClock,
+    liveness: Liveness,
+    /// Wall instant after which the run ends whatever arrived.
+    end_ns: u64,
+    /// Agent-to-station latency.
+    to_station: LatencyHistogram,
+    /// Operator-to-robot command latency.
+    command: LatencyHistogram,
+    counts: CommandCounts,
+    /// Samples of one robot with their arrival instants (wall ns).
+    samples: Vec<(u64, RobotState)>,
+    tick: Tick,
+    status_seq: u64,
+    next_status_ns: u64,
+}
+
+impl<'a> StationLoop<'a> {
+    fn open(scenario: Arc<Scenario>, opts: &'a StationOptions) -> Result<Self, RoleError> {
+        let ports = Ports::open(&scenario, &opts.run.domain)?;
+        let station = Station::new(&scenario, opts.trigger, opts.seed).map_err(|e| {
+            RoleError::BadInput(format!("the scenario's [hddm] parameters give no threshold: {e}"))
+        })?;
+        let observer = RunObserver::new(&scenario, station);
+        let folder = RunFolder::open(&opts.partial)?;
+        let clock = opts.run.clock(scenario.dt, 0);
+        let last_t = (scenario.steps() - 1) as f64 * scenario.dt;
+        let n = scenario.robot_count();
+        tracing::info!(
+            robots = n,
+            threshold = observer.station().threshold().threshold,
+            "station ready"
+        );
+        Ok(Self {
+            liveness: Liveness::new(n, opts.run.start_ns, opts.lost_after, last_t),
+            end_ns: clock.wall_ns(scenario.horizon) + GRACE_NS,
+            to_station: LatencyHistogram::new(),
+            command: LatencyHistogram::new(),
+            counts: CommandCounts::default(),
+            samples: Vec::with_capacity(16),
+            tick: Tick { rows: Vec::with_capacity(4 * n), ..Tick::default() },
+            status_seq: 0,
+            next_status_ns: 0,
+            scenario,
+            opts,
+            ports,
+            observer,
+            folder,
+            clock,
+        })
+    }
+
+    /// Sleeps until woken, then runs one wake-up's steps in order.
+    fn tick(&mut self) -> Result<Next, RoleError> {
+        self.ports.wake.wait(WAKE_TIMEOUT)?;
+        if self.ports.bus.terminated() {
+            self.folder.flush()?;
             return Err(RoleError::Terminated);
         }
-        rows.clear();
-        events.clear();
-        requests.clear();
+        self.tick.clear();
         let now = now_ns();
-        for (i, sub) in state_subs.iter().enumerate() {
+        self.drain_states()?;
+        self.forward_requests()?;
+        self.drain_acks()?;
+        self.check_liveness(now);
+        self.folder.tick(&self.tick.rows, &self.tick.events)?;
+        self.publish_status(now)?;
+        Ok(self.next(now))
+    }
+
+    /// Feeds every robot's new samples to the observer, in robot order.
+    fn drain_states(&mut self) -> Result<(), RoleError> {
+        for (robot, sub) in (1u32..).zip(&self.ports.states) {
+            let samples = &mut self.samples;
             samples.clear();
             sub.drain(|s| samples.push((now_ns(), *s)))?;
-            for (arrived, s) in &samples {
+            for (arrived, s) in &self.samples {
                 if s.header.sent_ns > 0 {
-                    let _ =
-                        to_station.record((arrived.saturating_sub(s.header.sent_ns) / 1000).max(1));
+                    self.to_station.record_stamps(s.header.sent_ns, *arrived);
                 }
-                match observer.observe(s, &mut rows, &mut events, &mut requests) {
+                let t = &mut self.tick;
+                match self.observer.observe(s, &mut t.rows, &mut t.events, &mut t.requests) {
                     Ok(()) => {
-                        let l = &mut live[i];
-                        if l.lost {
-                            l.lost = false;
-                            tracing::warn!(robot = i + 1, t = s.header.t, "robot back");
-                            events.push(EventRow {
+                        if self.liveness.heard(robot, s.header.t, *arrived) {
+                            tracing::warn!(robot, t = s.header.t, "robot back");
+                            t.events.push(EventRow {
                                 t: s.header.t,
-                                robot: i as u32 + 1,
-                                kind: "robot_back",
+                                robot,
+                                kind: EventKind::RobotBack,
                                 detail: String::new(),
                             });
                         }
-                        l.last_wall_ns = *arrived;
-                        l.last_t = s.header.t;
                     }
                     Err(dropped) => tracing::debug!("dropped: {dropped}"),
                 }
             }
         }
-        for req in &requests {
+        Ok(())
+    }
+
+    /// Publishes the requests the samples raised or withdrew, waking the
+    /// operator for each.
+    fn forward_requests(&mut self) -> Result<(), RoleError> {
+        for req in &self.tick.requests {
             let mut r = *req;
             r.header.sent_ns = now_ns();
-            request_pub.publish(&r)?;
-            wake_operator.notify()?;
+            self.ports.requests.publish(&r)?;
+            self.ports.wake_operator.notify()?;
             if r.action == RequestAction::Raise {
                 tracing::info!(
                     robot = r.header.robot,
@@ -152,103 +240,101 @@ pub fn run_station(scenario: Arc<Scenario>, opts: &StationOptions) -> Result<(),
                 );
             }
         }
-        for sub in &ack_subs {
-            sub.drain(|a| {
-                if a.received_ns > a.command_sent_ns && a.command_sent_ns > 0 {
-                    let _ = command.record(((a.received_ns - a.command_sent_ns) / 1000).max(1));
-                }
-                let (kind, counter) = match a.outcome {
-                    AckOutcome::Applied => ("command_applied", &mut counts.applied),
-                    AckOutcome::Duplicate => ("command_duplicate", &mut counts.duplicate),
-                    AckOutcome::Rejected => ("command_rejected", &mut counts.rejected),
-                };
-                *counter += 1;
-                events.push(EventRow {
-                    t: a.header.t,
-                    robot: a.header.robot,
-                    kind,
-                    detail: format!("command {} {}", a.command_id, a.reason_str())
-                        .trim_end()
-                        .to_string(),
-                });
-            })?;
-        }
-        for (i, l) in live.iter_mut().enumerate() {
-            let finished = l.last_t >= last_t - 1e-9;
-            if !l.lost
-                && !finished
-                && now > opts.start_ns
-                && now.saturating_sub(l.last_wall_ns) > opts.lost_after.as_nanos() as u64
-            {
-                l.lost = true;
-                let t = clock.sim_time(now);
-                tracing::warn!(robot = i + 1, t, "robot lost: silent for {:?}", opts.lost_after);
-                events.push(EventRow {
-                    t,
-                    robot: i as u32 + 1,
-                    kind: "robot_lost",
-                    detail: format!("no sample for {:.3} s", (now - l.last_wall_ns) as f64 * 1e-9),
-                });
-            }
-        }
-        folder.tick(&rows, &events)?;
-
-        if now >= next_status_ns {
-            next_status_ns = now + 100_000_000;
-            let c = observer.station().counts();
-            let mut status = StationStatus {
-                header: Header {
-                    robot: 0,
-                    seq: status_seq,
-                    t: clock.sim_time(now),
-                    sent_ns: now_ns(),
-                },
-                robot_count: n,
-                received: c.received,
-                gaps: c.gaps,
-                start_ns: opts.start_ns,
-                ..StationStatus::default()
-            };
-            for (id, l) in (1u32..).zip(&live) {
-                status.set_lost(id, l.lost);
-            }
-            status_pub.publish(&status)?;
-            request_pub.update_connections()?;
-            status_seq += 1;
-        }
-
-        let all_done = live.iter().all(|l| l.last_t >= last_t - 1e-9);
-        if all_done || now >= end_ns {
-            if !all_done {
-                tracing::warn!("horizon passed before every robot's last sample arrived");
-            }
-            break;
-        }
+        Ok(())
     }
 
-    let c = observer.station().counts();
-    // Samples never seen at the end of a stream are gaps too.
-    let tail: u64 = live
-        .iter()
-        .map(|l| {
-            if l.last_t.is_nan() {
-                scenario.steps()
-            } else {
-                ((last_t - l.last_t) / scenario.dt).round().max(0.0) as u64
-            }
-        })
-        .sum();
-    let outcome = observer.outcome(c.received + c.gaps + tail, counts);
-    let mut summary = Summary::new(&scenario, "up", config, &outcome);
-    summary.messages.gaps += tail;
-    summary.latency = Some(Latency {
-        agent_to_station: LatencySummary::of(&to_station),
-        agent_to_agent: LatencySummary::default(),
-        command: LatencySummary::of(&command),
-    });
-    summary.station_cpu_seconds = Some(super::cpu_seconds());
-    summary.station_peak_rss_kb = Some(super::peak_rss_kb());
-    folder.write_outputs(&scenario, &summary, &outcome.episode_spans(), opts.plots)?;
-    tracing::info!(received = c.received, gaps = c.gaps + tail, "station done");
-    Ok(())
+    /// Counts and records every robot's acknowledgements of commands.
+    fn drain_acks(&mut self) -> Result<(), RoleError> {
+        let (command, counts, events) =
+            (&mut self.command, &mut self.counts, &mut self.tick.events);
+        for sub in &self.ports.acks {
+            sub.drain(|a| {
+                if a.received_ns > a.command_sent_ns && a.command_sent_ns > 0 {
+                    command.record_stamps(a.command_sent_ns, a.received_ns);
+                }
+                events.push(ack_event(a, counts));
+            })?;
+        }
+        Ok(())
+    }
+
+    /// Reports the robots silent for too long at `now` lost.
+    fn check_liveness(&mut self, now: u64) {
+        let (clock, lost_after, events) =
+            (&self.clock, self.opts.lost_after, &mut self.tick.events);
+        self.liveness.check(now, |lost| {
+            let t = clock.sim_time(now);
+            tracing::warn!(robot = lost.robot, t, "robot lost: silent for {lost_after:?}");
+            events.push(EventRow {
+                t,
+                robot: lost.robot,
+                kind: EventKind::RobotLost,
+                detail: format!("no sample for {:.3} s", lost.silent_ns as f64 * 1e-9),
+            });
+        });
+    }
+
+    /// Publishes the status stream when its period has passed at `now`.
+    fn publish_status(&mut self, now: u64) -> Result<(), RoleError> {
+        if now < self.next_status_ns {
+            return Ok(());
+        }
+        self.next_status_ns = now + STATUS_PERIOD_NS;
+        let c = self.observer.station().counts();
+        let mut status = StationStatus {
+            header: Header {
+                robot: 0,
+                seq: self.status_seq,
+                t: self.clock.sim_time(now),
+                sent_ns: now_ns(),
+            },
+            robot_count: self.scenario.robot_count() as u32,
+            received: c.received,
+            gaps: c.gaps,
+            start_ns: self.opts.run.start_ns,
+            ..StationStatus::default()
+        };
+        for (id, lost) in self.liveness.lost_flags() {
+            status.set_lost(id, lost);
+        }
+        self.ports.status.publish(&status)?;
+        self.ports.requests.update_connections()?;
+        self.status_seq += 1;
+        Ok(())
+    }
+
+    /// Whether the run is over at `now`.
+    fn next(&self, now: u64) -> Next {
+        let all_done = self.liveness.all_finished();
+        if !all_done && now < self.end_ns {
+            return Next::Wait;
+        }
+        if !all_done {
+            tracing::warn!("horizon passed before every robot's last sample arrived");
+        }
+        Next::Finish
+    }
+
+    /// Writes the run folder's outputs and summary.
+    fn finish(self) -> Result<(), RoleError> {
+        let scenario = &self.scenario;
+        let c = self.observer.station().counts();
+        // Samples never seen at the end of a stream are gaps too.
+        let tail = self.liveness.missing_tail(scenario.dt, scenario.steps());
+        let outcome = self.observer.outcome(c.received + c.gaps + tail, self.counts);
+        let config = SimConfig { seed: self.opts.seed, trigger: self.opts.trigger };
+        let mut summary = Summary::new(scenario, "up", config, &outcome);
+        summary.messages.gaps += tail;
+        summary.latency = Some(Latency {
+            agent_to_station: LatencySummary::of(&self.to_station),
+            agent_to_agent: LatencySummary::default(),
+            command: LatencySummary::of(&self.command),
+        });
+        summary.station_cpu_seconds = Some(super::cpu_seconds());
+        summary.station_peak_rss_kb = Some(super::peak_rss_kb());
+        let spans = outcome.episode_spans();
+        self.folder.write_outputs(scenario, &summary, &spans, self.opts.plots)?;
+        tracing::info!(received = c.received, gaps = c.gaps + tail, "station done");
+        Ok(())
+    }
 }
