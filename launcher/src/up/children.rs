@@ -1,0 +1,223 @@
+//! The child processes of one host's share: how each role is started (its
+//! arguments, its log file), the record of each process for the summary,
+//! and stopping them all. Every child is a [`Supervised`], so none outlives
+//! the launcher.
+
+use std::fs::File;
+use std::path::PathBuf;
+use std::process::{Command, ExitStatus, Stdio};
+use std::time::Duration;
+
+use serde::Serialize;
+
+use super::error::UpError;
+use super::options::MultiHost;
+use super::plan::Plan;
+use crate::supervisor::{self, Supervised, describe};
+
+/// How long children get to end after SIGINT, and to end by themselves at
+/// the horizon, before the next step.
+pub(super) const GRACE: Duration = Duration::from_secs(3);
+
+/// One process of the deployment.
+#[derive(Debug, Clone, Serialize)]
+pub struct ProcessEntry {
+    /// `station`, `operator`, `agent` or `bridge`.
+    pub role: &'static str,
+    /// Robot id for agents.
+    pub robot: Option<u32>,
+    /// OS process id.
+    pub pid: u32,
+    /// How it ended, e.g. `exit 0` or `signal 9`.
+    pub exit: Option<String>,
+    /// Whether it ended before its job was done.
+    pub unexpected: bool,
+}
+
+/// A started child with its record and log.
+pub(super) struct Proc {
+    /// What the summary says about it.
+    pub entry: ProcessEntry,
+    /// The process.
+    pub child: Supervised,
+    /// Its log file (stderr, and stdout unless it is the console).
+    pub log: PathBuf,
+}
+
+impl Proc {
+    /// How it ended, the first time this sees it ended (then recorded).
+    pub fn poll(&mut self) -> Option<ExitStatus> {
+        if self.entry.exit.is_some() {
+            return None;
+        }
+        let status = self.child.try_wait().ok().flatten()?;
+        self.entry.exit = Some(describe(status));
+        Some(status)
+    }
+
+    /// E.g. `agent (robot 2, pid 42)`, as the launcher's messages name it.
+    pub fn label(&self) -> String {
+        match self.entry.robot {
+            Some(r) => format!("{} (robot {r}, pid {})", self.entry.role, self.entry.pid),
+            None => format!("{} (pid {})", self.entry.role, self.entry.pid),
+        }
+    }
+}
+
+/// Starts this host's children: the bridge, the station, the operator, the
+/// agents, in that order. If one cannot start, those already started are
+/// stopped.
+pub(super) fn spawn_all(plan: &Plan) -> Result<Vec<Proc>, UpError> {
+    let launcher = Launcher { plan, exe: std::env::current_exe()? };
+    let mut procs = Vec::new();
+    if let Err(e) = launcher.spawn_into(&mut procs) {
+        stop_all(&mut procs);
+        return Err(e);
+    }
+    Ok(procs)
+}
+
+/// Waits up to [`GRACE`] for every child to end by itself.
+pub(super) fn wait_all(procs: &mut [Proc]) {
+    supervisor::wait_all(procs.iter_mut().map(|p| &mut p.child), GRACE);
+    record_exits(procs);
+}
+
+/// SIGINT to every live child, SIGKILL after [`GRACE`]; reaps all.
+pub(super) fn stop_all(procs: &mut [Proc]) {
+    supervisor::stop_all(procs.iter_mut().map(|p| &mut p.child), GRACE);
+    record_exits(procs);
+}
+
+fn record_exits(procs: &mut [Proc]) {
+    for p in procs {
+        p.poll();
+    }
+}
+
+/// Builds and starts the children of a plan from this same binary.
+struct Launcher<'a> {
+    plan: &'a Plan<'a>,
+    exe: PathBuf,
+}
+
+impl Launcher<'_> {
+    fn spawn_into(&self, procs: &mut Vec<Proc>) -> Result<(), UpError> {
+        let (plan, opts) = (self.plan, self.plan.opts);
+        if let Some(m) = &opts.multi_host {
+            procs.push(self.spawn("bridge", None, self.bridge_args(m), false)?);
+        }
+        if plan.station {
+            procs.push(self.spawn("station", None, self.station_args(), false)?);
+        }
+        if plan.operator {
+            let mut args = self.common("operator");
+            if opts.interactive {
+                args.push("--interactive".into());
+            }
+            procs.push(self.spawn("operator", None, args, opts.interactive)?);
+        }
+        for &id in &plan.robots {
+            procs.push(self.spawn("agent", Some(id), self.agent_args(id), false)?);
+        }
+        Ok(())
+    }
+
+    /// What every role is told: scenario, domain, start instant, speed.
+    fn common(&self, role: &str) -> Vec<String> {
+        let opts = self.plan.opts;
+        vec![
+            role.to_string(),
+            opts.scenario_path.display().to_string(),
+            "--domain".into(),
+            opts.domain.clone(),
+            "--start-at".into(),
+            self.plan.start_ns.to_string(),
+            "--speed".into(),
+            opts.speed.to_string(),
+        ]
+    }
+
+    fn stats_file(&self, name: &str) -> String {
+        self.plan.logs.join(name).display().to_string()
+    }
+
+    fn bridge_args(&self, m: &MultiHost) -> Vec<String> {
+        let mut args = self.common("bridge");
+        args.extend([
+            "--deployment".into(),
+            m.path.display().to_string(),
+            "--host".into(),
+            m.host.clone(),
+            "--stats".into(),
+            self.stats_file(&format!("bridge-{}.json", m.host)),
+        ]);
+        args
+    }
+
+    fn station_args(&self) -> Vec<String> {
+        let opts = self.plan.opts;
+        let mut args = self.common("station");
+        args.extend([
+            "--partial".into(),
+            self.plan.partial.display().to_string(),
+            "--seed".into(),
+            opts.seed.to_string(),
+            "--trigger".into(),
+            opts.trigger.name().into(),
+        ]);
+        if !opts.plots {
+            args.push("--no-plots".into());
+        }
+        args
+    }
+
+    fn agent_args(&self, id: u32) -> Vec<String> {
+        let opts = self.plan.opts;
+        let mut args = self.common("agent");
+        args.extend([
+            "--robot".into(),
+            id.to_string(),
+            "--seed".into(),
+            opts.seed.to_string(),
+            "--stats".into(),
+            self.stats_file(&format!("agent-{id}.json")),
+        ]);
+        if opts.stagger {
+            args.push("--stagger".into());
+        }
+        for (_, extra) in opts.agent_extra.iter().filter(|(r, _)| *r == id) {
+            args.extend(extra.iter().cloned());
+        }
+        args
+    }
+
+    /// Starts `swarm ARGS` logging to `logs/NAME.log`; the console (the
+    /// interactive operator) keeps this terminal's stdin and stdout.
+    fn spawn(
+        &self,
+        role: &'static str,
+        robot: Option<u32>,
+        args: Vec<String>,
+        console: bool,
+    ) -> Result<Proc, UpError> {
+        let name = robot.map_or_else(|| role.to_string(), |r| format!("{role}-{r}"));
+        let log = self.plan.logs.join(format!("{name}.log"));
+        let out = File::create(&log)?;
+        let mut cmd = Command::new(&self.exe);
+        cmd.args(&args)
+            .env("RUST_LOG", std::env::var("RUST_LOG").unwrap_or_else(|_| "info".into()))
+            .stderr(out.try_clone()?);
+        if console {
+            cmd.stdin(Stdio::inherit()).stdout(Stdio::inherit());
+        } else {
+            cmd.stdin(Stdio::null()).stdout(out);
+        }
+        let label = robot.map_or_else(|| role.to_string(), |r| format!("{role} (robot {r})"));
+        let child = Supervised::spawn(label, cmd)?;
+        let entry = ProcessEntry { role, robot, pid: child.pid(), exit: None, unexpected: false };
+        let proc = Proc { entry, child, log };
+        eprintln!("swarm up: started {} (log: {})", proc.label(), proc.log.display());
+        Ok(proc)
+    }
+}

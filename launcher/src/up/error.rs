@@ -1,0 +1,55 @@
+//! Why `swarm up` failed. The binary maps these to exit codes: a domain in
+//! use or an output folder in the way is the user's input, an interrupt is
+//! 130, everything else a failure.
+
+use std::path::PathBuf;
+
+use swarm_runtime::bus::BusError;
+use swarm_sim::run_folder::RunFolderError;
+
+use crate::supervisor::SuperviseError;
+
+/// Why a deployment failed.
+#[derive(Debug, thiserror::Error)]
+pub enum UpError {
+    /// Another deployment holds the domain: its lock file names a live
+    /// process.
+    #[error(
+        "domain `{domain}` is in use by another swarm up (pid {pid}, lock {lock}): pass another --domain or stop it"
+    )]
+    DomainInUse {
+        /// The domain.
+        domain: String,
+        /// Holder's pid.
+        pid: u32,
+        /// Lock file.
+        lock: String,
+    },
+    /// The output folder could not be claimed (it, or a partial run, is in
+    /// the way) or committed.
+    #[error(transparent)]
+    Output(#[from] RunFolderError),
+    /// A child could not be started, waited for or stopped; the error names
+    /// it.
+    #[error(transparent)]
+    Child(#[from] SuperviseError),
+    /// Interrupted by the user.
+    #[error("interrupted: every process stopped, the partial run is in {0}")]
+    Interrupted(PathBuf),
+    /// The station did not produce a run.
+    #[error("the station failed ({status}); see {log}")]
+    StationFailed {
+        /// Its exit status, or `timeout`.
+        status: String,
+        /// Its log.
+        log: String,
+    },
+    /// Cleaning the domain's shared memory, or opening the launcher's own
+    /// node (which watches for Ctrl-C), failed.
+    #[error(transparent)]
+    Bus(#[from] BusError),
+    /// Reading or writing a log, statistics or summary file; the error
+    /// names the file where it can.
+    #[error("{0}")]
+    Io(#[from] std::io::Error),
+}

@@ -1,0 +1,98 @@
+//! `swarm up`: a whole deployment on this host, every robot, the station and
+//! the operator as separate processes started from this one binary.
+//!
+//! The launcher guarantees, whatever happens:
+//! - one deployment per domain: a lock file refuses a second `swarm up` on a
+//!   domain in use, instead of corrupting its services;
+//! - one common start instant for every process (`--start-at`), far enough
+//!   ahead for all of them to open their services;
+//! - every child is reaped: at the end, on Ctrl-C, or on failure it gets
+//!   SIGINT, then SIGKILL after a grace period; what the domain left in
+//!   shared memory is removed; a child dies with the launcher;
+//! - a child that dies unexpectedly is reported by role, robot and status;
+//! - each process logs to `DIR.partial/logs/`; the folder becomes `DIR` only
+//!   when the station wrote a complete run.
+//!
+//! A run is a fixed sequence of steps: take the domain lock, claim the run
+//! folder, spawn the children, wait for the horizon, stop the children,
+//! collect their statistics into the summary, commit the folder.
+
+mod children;
+mod error;
+mod lock;
+mod options;
+mod plan;
+mod summary;
+mod watch;
+
+use std::path::PathBuf;
+
+use swarm_runtime::Scenario;
+use swarm_runtime::bus::{Bus, BusConfig};
+use swarm_sim::run_folder::Claim;
+
+pub use error::UpError;
+pub use options::{MultiHost, UpOptions};
+
+use children::Proc;
+use lock::DomainLock;
+use plan::Plan;
+use watch::Ending;
+
+/// Runs the deployment; returns the final run folder.
+pub fn up(scenario: &Scenario, opts: &UpOptions) -> Result<PathBuf, UpError> {
+    let _lock = DomainLock::acquire(&opts.domain)?;
+    let cleaned = Bus::clean(&opts.domain)?;
+    tracing::info!(?cleaned, "cleaned leftovers of domain {}", opts.domain);
+    let claim = Claim::new(&opts.out, opts.force)?;
+    let plan = Plan::new(scenario, opts, claim.partial());
+    let mut procs = children::spawn_all(&plan).inspect_err(|_| clean(&plan))?;
+    let ending = watch_then_stop(&plan, &mut procs);
+    clean(&plan);
+    conclude(&plan, ending?, &procs)?;
+    Ok(claim.commit()?)
+}
+
+/// Waits for the horizon, then stops every child (giving them a moment to
+/// end by themselves if the run reached its end). The launcher's node stays
+/// open until all are stopped, so a second Ctrl-C meanwhile is still seen
+/// as a request, not a kill.
+fn watch_then_stop(plan: &Plan, procs: &mut [Proc]) -> Result<Ending, UpError> {
+    let bus =
+        match Bus::open(&BusConfig::for_scenario(plan.scenario, &plan.opts.domain), "launcher") {
+            Ok(bus) => bus,
+            Err(e) => {
+                children::stop_all(procs);
+                return Err(e.into());
+            }
+        };
+    let ending = watch::wait_for_horizon(plan, &bus, procs);
+    if ending.finished() {
+        children::wait_all(procs);
+    }
+    children::stop_all(procs);
+    Ok(ending)
+}
+
+/// What the ending means for the run: the summary completed (or this
+/// host's written), or the error that says why there is no run.
+fn conclude(plan: &Plan, ending: Ending, procs: &[Proc]) -> Result<(), UpError> {
+    match ending {
+        Ending::Station(status) if status.success() => summary::complete(plan, procs),
+        Ending::Station(status) => Err(UpError::StationFailed {
+            status: crate::supervisor::describe(status),
+            log: plan.station_log(),
+        }),
+        Ending::AgentsDone => summary::of_host(plan, procs),
+        Ending::Interrupted => Err(UpError::Interrupted(plan.partial.clone())),
+        Ending::TimedOut => {
+            Err(UpError::StationFailed { status: "timeout".into(), log: plan.station_log() })
+        }
+    }
+}
+
+/// Removes what the domain left in shared memory (nothing of a live
+/// process is touched).
+fn clean(plan: &Plan) {
+    let _ = Bus::clean(&plan.opts.domain);
+}

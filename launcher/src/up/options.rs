@@ -1,0 +1,78 @@
+//! What `swarm up` is asked to run: the options of one deployment and, across
+//! hosts, this host's share of the manifest.
+
+use std::path::PathBuf;
+
+use swarm_runtime::deployment::{Deployment, HostConfig};
+use swarm_station::TriggerKind;
+
+/// How to run a deployment.
+#[derive(Debug, Clone)]
+pub struct UpOptions {
+    /// Scenario file (passed on to every child).
+    pub scenario_path: PathBuf,
+    /// Output folder.
+    pub out: PathBuf,
+    /// Replace an existing output folder.
+    pub force: bool,
+    /// Real-time speed-up.
+    pub speed: f64,
+    /// Deployment domain.
+    pub domain: String,
+    /// Run seed.
+    pub seed: u64,
+    /// Trigger.
+    pub trigger: TriggerKind,
+    /// A person answers at this terminal.
+    pub interactive: bool,
+    /// Write plots.
+    pub plots: bool,
+    /// Extra arguments for one agent (test hooks), by robot id.
+    pub agent_extra: Vec<(u32, Vec<String>)>,
+    /// Across hosts: the manifest, and which of its hosts this is.
+    pub multi_host: Option<MultiHost>,
+    /// Common start instant; default: now plus the setup time.
+    pub start_ns: Option<u64>,
+    /// Agents tick at staggered phases of the period.
+    pub stagger: bool,
+}
+
+impl UpOptions {
+    /// A plain on-host deployment in real time, scripted operator, no plots
+    /// (what the benchmarks run).
+    pub fn on_host(scenario_path: PathBuf, out: PathBuf, domain: String) -> Self {
+        Self {
+            scenario_path,
+            out,
+            force: false,
+            speed: 1.0,
+            domain,
+            seed: 0,
+            trigger: TriggerKind::Hddm,
+            interactive: false,
+            plots: false,
+            agent_extra: Vec::new(),
+            multi_host: None,
+            start_ns: None,
+            stagger: false,
+        }
+    }
+}
+
+/// This host's share of a multi-host deployment.
+#[derive(Debug, Clone)]
+pub struct MultiHost {
+    /// Manifest file (passed on to the children).
+    pub path: PathBuf,
+    /// The manifest.
+    pub deployment: Deployment,
+    /// This host's name.
+    pub host: String,
+}
+
+impl MultiHost {
+    /// This host's entry of the manifest.
+    pub(super) fn me(&self) -> &HostConfig {
+        self.deployment.host(&self.host).expect("checked when parsing arguments")
+    }
+}

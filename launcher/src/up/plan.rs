@@ -1,0 +1,74 @@
+//! This host's share of a deployment, fixed before anything starts: which
+//! roles and robots run here, the common start instant, and where the run
+//! folder, the logs and the statistics files are.
+
+use std::path::{Path, PathBuf};
+use std::time::Duration;
+
+use swarm_runtime::Scenario;
+use swarm_runtime::clock::{SimClock, now_ns};
+
+use super::options::UpOptions;
+
+/// What every step of `swarm up` needs to know about the run.
+pub(super) struct Plan<'a> {
+    /// The scenario.
+    pub scenario: &'a Scenario,
+    /// The options.
+    pub opts: &'a UpOptions,
+    /// The claimed `DIR.partial/` folder.
+    pub partial: PathBuf,
+    /// `DIR.partial/logs/`: one log per process, and the agents' and
+    /// bridges' statistics files.
+    pub logs: PathBuf,
+    /// The start instant every process is given (`--start-at`).
+    pub start_ns: u64,
+    /// Simulated time of the run from the start instant.
+    pub clock: SimClock,
+    /// Whether the station runs on this host.
+    pub station: bool,
+    /// Whether the operator runs on this host.
+    pub operator: bool,
+    /// The robots whose agents run on this host.
+    pub robots: Vec<u32>,
+}
+
+impl<'a> Plan<'a> {
+    /// The plan of `opts` writing into the claimed folder `partial`.
+    pub fn new(scenario: &'a Scenario, opts: &'a UpOptions, partial: &Path) -> Self {
+        let start_ns = opts
+            .start_ns
+            .unwrap_or_else(|| now_ns() + setup_time(scenario.robot_count()).as_nanos() as u64);
+        let all: Vec<u32> = (1..=scenario.robot_count() as u32).collect();
+        let (station, operator, robots) = match &opts.multi_host {
+            None => (true, true, all),
+            Some(m) => (m.me().station, m.me().operator, m.me().robots.clone()),
+        };
+        Self {
+            scenario,
+            opts,
+            partial: partial.to_path_buf(),
+            logs: partial.join("logs"),
+            start_ns,
+            clock: SimClock::new(start_ns, scenario.dt, opts.speed),
+            station,
+            operator,
+            robots,
+        }
+    }
+
+    /// Wall-clock instant of the horizon.
+    pub fn horizon_ns(&self) -> u64 {
+        self.clock.wall_ns(self.scenario.horizon)
+    }
+
+    /// The station's log file.
+    pub fn station_log(&self) -> String {
+        self.logs.join("station.log").display().to_string()
+    }
+}
+
+/// Wall time all processes get to open their services before the start.
+fn setup_time(robots: usize) -> Duration {
+    Duration::from_millis(1500 + 100 * robots as u64)
+}

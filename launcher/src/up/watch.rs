@@ -1,0 +1,121 @@
+//! Waiting for the horizon: the launcher watches its children until the
+//! station finishes (or, on a host without the station, every agent has),
+//! the user interrupts, or the deadline passes. A child that dies before its
+//! job is done is reported by role, robot and status as soon as it is seen.
+
+use std::process::ExitStatus;
+use std::time::{Duration, Instant};
+
+use swarm_runtime::bus::Bus;
+use swarm_runtime::clock::now_ns;
+
+use super::children::Proc;
+use super::plan::Plan;
+use crate::supervisor::describe;
+
+/// How long after the horizon the station may take to write its run.
+const FINISH_TIME_NS: u64 = 60_000_000_000;
+
+/// How the watch ended.
+pub(super) enum Ending {
+    /// The station exited, with this status.
+    Station(ExitStatus),
+    /// No station on this host and every agent here has exited.
+    AgentsDone,
+    /// SIGINT or SIGTERM reached the launcher.
+    Interrupted,
+    /// The station did not finish by the deadline.
+    TimedOut,
+}
+
+impl Ending {
+    /// Whether the run reached its end (the others end by themselves then).
+    pub fn finished(&self) -> bool {
+        matches!(self, Self::Station(_) | Self::AgentsDone)
+    }
+}
+
+/// Watches `procs` until the run ends; `bus` is the launcher's own node,
+/// which sees the user's Ctrl-C.
+pub(super) fn wait_for_horizon(plan: &Plan, bus: &Bus, procs: &mut [Proc]) -> Ending {
+    let mut watch = Watch {
+        plan,
+        deadline_ns: plan.horizon_ns() + FINISH_TIME_NS,
+        last_progress: Instant::now(),
+    };
+    loop {
+        let _ = bus.wait(Duration::from_millis(50));
+        if bus.terminated() {
+            eprintln!("swarm up: interrupted, stopping {} processes", procs.len());
+            return Ending::Interrupted;
+        }
+        if let Some(ending) = watch.step(procs) {
+            return ending;
+        }
+    }
+}
+
+struct Watch<'a> {
+    plan: &'a Plan<'a>,
+    deadline_ns: u64,
+    last_progress: Instant,
+}
+
+impl Watch<'_> {
+    /// One look at the children; the ending once there is one.
+    fn step(&mut self, procs: &mut [Proc]) -> Option<Ending> {
+        let agents_done =
+            procs.iter().filter(|p| p.entry.role == "agent").all(|p| p.entry.exit.is_some());
+        if !self.plan.station && agents_done {
+            return Some(Ending::AgentsDone);
+        }
+        if let Some(status) = self.reap(procs) {
+            return Some(Ending::Station(status));
+        }
+        if now_ns() > self.deadline_ns {
+            eprintln!("swarm up: the station did not finish in time; stopping everything");
+            return Some(Ending::TimedOut);
+        }
+        self.report_progress();
+        None
+    }
+
+    /// Records every child that ended since the last look, reports those
+    /// that ended before their job was done; the station's status if it
+    /// ended.
+    fn reap(&self, procs: &mut [Proc]) -> Option<ExitStatus> {
+        let mut station = None;
+        for p in procs.iter_mut() {
+            let Some(status) = p.poll() else { continue };
+            // An agent that ends before the horizon died early; the others may
+            // end whenever they succeed.
+            let expected =
+                status.success() && (p.entry.role != "agent" || now_ns() >= self.plan.horizon_ns());
+            if p.entry.role == "station" {
+                station = Some(status);
+            } else if !expected {
+                p.entry.unexpected = true;
+                eprintln!(
+                    "swarm up: {} died unexpectedly: {} (log: {})",
+                    p.label(),
+                    describe(status),
+                    p.log.display()
+                );
+            }
+        }
+        station
+    }
+
+    /// Every 2 s of a scripted run: how far the simulated time is.
+    fn report_progress(&mut self) {
+        if self.plan.opts.interactive || self.last_progress.elapsed() < Duration::from_secs(2) {
+            return;
+        }
+        self.last_progress = Instant::now();
+        let t = self.plan.clock.sim_time(now_ns());
+        let horizon = self.plan.scenario.horizon;
+        if t > 0.0 {
+            eprintln!("swarm up: t = {:.1} s of {} s", t.min(horizon), horizon);
+        }
+    }
+}
