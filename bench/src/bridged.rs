@@ -18,122 +18,86 @@
 //! listener), when its parent dies (`PR_SET_PDEATHSIG`), or after
 //! `--idle-timeout-ms` without traffic.
 
-use std::process::{Child, Command, Stdio};
-use std::sync::{Arc, Mutex, mpsc};
+use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
-use clap::{Args, ValueEnum};
-use swarm_runtime::bus::{BusConfig, BusError, ThreadSafeBus};
+use nix::sys::signal::Signal;
+use swarm_launcher::supervisor::{Stream, Supervised};
+use swarm_runtime::bus::{
+    BusConfig, BusError, IpcThreadSafe, Listener, Notifier, Publisher, Subscriber, ThreadSafeBus,
+};
 use swarm_runtime::topic::BenchTopic;
 use zenoh::Wait;
 use zenoh::sample::Sample;
 
-use crate::latency::Side;
-use crate::zenoh_link::{frame_head, runtime_session, unframe};
-use crate::{BenchError, BenchHeader, BenchPayload, HEADER_BYTES, with_payload};
-
-/// Which host a bench bridge serves.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
-pub enum BridgeSide {
-    /// The initiator's host: forwards pings out, pongs in; listens.
-    A,
-    /// The echoer's host: forwards pongs out, pings in; connects.
-    B,
-}
+use crate::child;
+use crate::choice::Choice;
+use crate::error::BenchError;
+use crate::link::Side;
+use crate::payload::{BenchHeader, BenchPayload, HEADER_BYTES, with_payload};
+use crate::zenoh_link::{express_publisher, frame_head, runtime_session, unframe};
 
 /// Options of the hidden `swarm bench bridge`.
-#[derive(Debug, Clone, Args)]
-pub struct BridgeArgs {
+#[derive(Debug, Clone)]
+pub struct BridgeOptions {
     /// iceoryx2 domain of this host.
-    #[arg(long)]
     pub domain: String,
     /// Message size in bytes.
-    #[arg(long)]
     pub payload: u32,
-    /// Which host.
-    #[arg(long)]
-    pub side: BridgeSide,
+    /// Which host: that of the initiator (`a`, listens) or of the echoer
+    /// (`b`, connects).
+    pub side: Side,
     /// zenoh port on 127.0.0.1 (A listens, B connects).
-    #[arg(long)]
     pub port: u16,
     /// Give up after this long without a message (ms).
-    #[arg(long, default_value_t = 60_000)]
     pub idle_timeout_ms: u64,
 }
 
 /// `swarm bench bridge`.
-pub fn bridge(args: &BridgeArgs) -> Result<(), BenchError> {
-    nix::sys::prctl::set_pdeathsig(nix::sys::signal::Signal::SIGKILL)
-        .map_err(|e| BenchError::Protocol(format!("prctl(PR_SET_PDEATHSIG): {e}")))?;
+pub fn bridge(args: &BridgeOptions) -> Result<(), BenchError> {
+    child::die_with_parent()?;
     with_payload!(args.payload, run(args))
 }
 
-fn run<P: BenchPayload>(args: &BridgeArgs) -> Result<(), BenchError> {
+/// A failure on zenoh's receive thread, for the outbound loop to report.
+type Failure = Arc<Mutex<Option<String>>>;
+
+fn run<P: BenchPayload>(args: &BridgeOptions) -> Result<(), BenchError> {
     let n = P::SIZE;
-    let (side, origin, out, out_wake, inb, inb_wake) = match args.side {
-        BridgeSide::A => (
-            Side::Initiator,
-            "bridge-a",
-            BenchTopic::Ping(n),
-            BenchTopic::PingWake(n),
-            BenchTopic::Pong(n),
-            BenchTopic::PongWake(n),
-        ),
-        BridgeSide::B => (
-            Side::Echoer,
-            "bridge-b",
-            BenchTopic::Pong(n),
-            BenchTopic::PongWake(n),
-            BenchTopic::Ping(n),
-            BenchTopic::PingWake(n),
-        ),
-    };
+    let side = args.side;
+    let origin = side.of("bridge-a", "bridge-b");
+    let (out, inb) = side.route(BenchTopic::Ping(n), BenchTopic::Pong(n));
+    let (out_wake, inb_wake) = side.route(BenchTopic::PingWake(n), BenchTopic::PongWake(n));
     let config = BusConfig::new(args.domain.clone(), "bench", 1);
     let bus = ThreadSafeBus::open_thread_safe(&config, "bench-bridge")?;
     let session = runtime_session(side, args.port)?;
-    let publisher = session
-        .declare_publisher(out.path("bench"))
-        .express(true)
-        .wait()
-        .map_err(|e| BenchError::Zenoh(format!("declare publisher: {e}")))?;
+    let publisher = express_publisher(&session, out.path("bench"))?;
 
     // Inbound: straight from zenoh's receive thread into iceoryx2. A failure
     // there ends the run (the outbound loop sees the flag).
     let inbound_publisher = bus.publisher::<P>(&inb)?;
     let notifier = bus.notifier(&inb_wake)?;
-    let failure = Arc::new(Mutex::new(None::<String>));
+    let failure = Failure::default();
     let failed = failure.clone();
     let subscriber = session
         .declare_subscriber(inb.path("bench"))
         .callback(move |s: Sample| {
             let bytes = s.payload().to_bytes();
-            let forwarded = (|| -> Result<(), String> {
-                let (from, payload) = unframe(&bytes).map_err(|e| e.to_string())?;
-                if from == origin || payload.len() != n as usize {
-                    return Ok(());
-                }
-                let header = BenchHeader::from_bytes(payload).ok_or("short header")?;
-                inbound_publisher
-                    .publish_in_place(|m| {
-                        *m.header_mut() = header;
-                        m.data_mut().copy_from_slice(&payload[HEADER_BYTES..]);
-                    })
-                    .map_err(|e| e.to_string())?;
-                notifier.notify().map_err(|e| e.to_string())?;
-                // As `swarm bridge` does: let the woken consumer run now.
-                std::thread::yield_now();
-                Ok(())
-            })();
-            if let Err(e) = forwarded {
+            if let Err(e) = inbound(&bytes, origin, &inbound_publisher, &notifier) {
                 failed.lock().unwrap_or_else(|p| p.into_inner()).get_or_insert(e);
             }
         })
         .wait()
         .map_err(|e| BenchError::Zenoh(format!("declare subscriber: {e}")))?;
 
-    // Outbound: sleep on the sender's event, drain, put.
-    let sub = bus.subscriber::<P>(&out)?;
-    let wake = bus.listener(&out_wake)?;
+    let outbound = Outbound {
+        sub: bus.subscriber::<P>(&out)?,
+        wake: bus.listener(&out_wake)?,
+        publisher,
+        origin,
+        failure,
+        idle: Duration::from_millis(args.idle_timeout_ms),
+    };
     // Tell the spawner we listen: bridge B is started only then, because a
     // peer whose first connect is refused was not seen to retry here.
     {
@@ -142,126 +106,120 @@ fn run<P: BenchPayload>(args: &BridgeArgs) -> Result<(), BenchError> {
         writeln!(out, "ready")?;
         out.flush()?;
     }
-    let idle = Duration::from_millis(args.idle_timeout_ms);
-    let mut last = Instant::now();
-    let mut buf = Vec::with_capacity(n as usize + 64);
-    let result = loop {
-        match wake.wait(Duration::from_millis(100)) {
-            Err(BusError::Terminated) => break Ok(()),
-            Err(e) => break Err(e.into()),
-            Ok(_) => {}
-        }
-        let mut failed = None;
-        // A wake-up does not promise a sample, nor only one: drain.
-        let got = sub.drain(|m| {
-            buf.clear();
-            frame_head(origin, &mut buf);
-            buf.extend_from_slice(&m.header().to_bytes());
-            buf.extend_from_slice(m.data());
-            if let Err(e) = publisher.put(buf.as_slice()).wait() {
-                failed = Some(e.to_string());
-            }
-        })?;
-        if let Some(e) = failed {
-            break Err(BenchError::Zenoh(format!("put: {e}")));
-        }
-        if let Some(e) = failure.lock().unwrap_or_else(|p| p.into_inner()).take() {
-            break Err(BenchError::Protocol(format!("bench bridge inbound: {e}")));
-        }
-        if got > 0 {
-            // As `swarm bridge` does: let zenoh's just-woken send task run.
-            std::thread::yield_now();
-            last = Instant::now();
-        } else if last.elapsed() > idle {
-            break Err(BenchError::Protocol(format!("bench bridge: no message within {idle:?}")));
-        }
-    };
+    let result = outbound.run();
     drop(subscriber);
     let _ = session.close().wait();
     result
 }
 
-/// Keeps zenoh's start-up warnings (gossip off, first connect refused) out
-/// of a child's stderr unless the user chose a log filter.
-pub fn quiet_zenoh(cmd: &mut Command) {
-    if std::env::var_os("RUST_LOG").is_none() {
-        cmd.env("RUST_LOG", "warn,zenoh=error");
+/// One message from zenoh into iceoryx2: unframe, drop our own and foreign
+/// sizes, publish in place, notify.
+fn inbound<P: BenchPayload>(
+    bytes: &[u8],
+    origin: &str,
+    publisher: &Publisher<P, IpcThreadSafe>,
+    notifier: &Notifier<IpcThreadSafe>,
+) -> Result<(), String> {
+    let (from, payload) = unframe(bytes).map_err(|e| e.to_string())?;
+    if from == origin || payload.len() != P::SIZE as usize {
+        return Ok(());
+    }
+    let header = BenchHeader::from_bytes(payload).ok_or("short header")?;
+    publisher
+        .publish_in_place(|m| {
+            *m.header_mut() = header;
+            m.data_mut().copy_from_slice(&payload[HEADER_BYTES..]);
+        })
+        .map_err(|e| e.to_string())?;
+    notifier.notify().map_err(|e| e.to_string())?;
+    // As `swarm bridge` does: let the woken consumer run now.
+    std::thread::yield_now();
+    Ok(())
+}
+
+/// The outbound half: sleeps on the sender's event, drains, puts.
+struct Outbound<P: BenchPayload> {
+    sub: Subscriber<P, IpcThreadSafe>,
+    wake: Listener<IpcThreadSafe>,
+    publisher: zenoh::pubsub::Publisher<'static>,
+    origin: &'static str,
+    failure: Failure,
+    idle: Duration,
+}
+
+impl<P: BenchPayload> Outbound<P> {
+    /// Until SIGTERM (`Ok`), a failure on either half, or `idle` without traffic.
+    fn run(&self) -> Result<(), BenchError> {
+        let mut last = Instant::now();
+        let mut buf = Vec::with_capacity(P::SIZE as usize + 64);
+        loop {
+            match self.wake.wait(Duration::from_millis(100)) {
+                Err(BusError::Terminated) => return Ok(()),
+                Err(e) => return Err(e.into()),
+                Ok(_) => {}
+            }
+            let mut failed = None;
+            // A wake-up does not promise a sample, nor only one: drain.
+            let got = self.sub.drain(|m| {
+                buf.clear();
+                frame_head(self.origin, &mut buf);
+                buf.extend_from_slice(&m.header().to_bytes());
+                buf.extend_from_slice(m.data());
+                if let Err(e) = self.publisher.put(buf.as_slice()).wait() {
+                    failed = Some(e.to_string());
+                }
+            })?;
+            if let Some(e) = failed {
+                return Err(BenchError::Zenoh(format!("put: {e}")));
+            }
+            if let Some(e) = self.failure.lock().unwrap_or_else(|p| p.into_inner()).take() {
+                return Err(BenchError::Protocol(format!("bench bridge inbound: {e}")));
+            }
+            if got > 0 {
+                // As `swarm bridge` does: let zenoh's just-woken send task run.
+                std::thread::yield_now();
+                last = Instant::now();
+            } else if last.elapsed() > self.idle {
+                return Err(BenchError::Protocol(format!(
+                    "bench bridge: no message within {:?}",
+                    self.idle
+                )));
+            }
+        }
     }
 }
 
-/// A running bench bridge; stopped by SIGTERM (by pid), killed on drop.
-pub struct BridgeProcess {
-    child: Child,
-    done: bool,
-}
+/// A running bench bridge, supervised: stopped by SIGTERM, killed on drop.
+pub struct BenchBridge(Supervised);
 
-impl BridgeProcess {
+impl BenchBridge {
     /// Starts the bridge of `domain` for `side` (the initiator's listens on
     /// `port`, the echoer's connects to it) and waits (bounded) until it
     /// says it is ready.
     pub fn spawn(domain: &str, payload: u32, side: Side, port: u16) -> Result<Self, BenchError> {
-        let side = match side {
-            Side::Initiator => "a",
-            Side::Echoer => "b",
-        };
-        let mut cmd = Command::new(std::env::current_exe()?);
-        cmd.args(["bench", "bridge", "--domain", domain, "--side", side])
-            .arg("--payload")
-            .arg(payload.to_string())
-            .arg("--port")
-            .arg(port.to_string())
-            .stdin(Stdio::null())
-            .stdout(Stdio::piped())
-            .stderr(Stdio::inherit());
-        quiet_zenoh(&mut cmd);
-        let mut child = cmd.spawn()?;
-        let stdout = child.stdout.take().expect("piped");
-        let mut me = Self { child, done: false };
-        let (tx, rx) = mpsc::channel();
-        // A reader thread, so the wait is bounded; it ends at the child's EOF.
-        std::thread::spawn(move || {
-            use std::io::BufRead;
-            let mut lines = std::io::BufReader::new(stdout).lines();
-            let _ = tx.send(lines.next().and_then(Result::ok));
-            for _ in lines {}
-        });
-        match rx.recv_timeout(Duration::from_secs(20)) {
-            Ok(Some(l)) if l == "ready" => Ok(me),
-            _ => {
-                let status = me.child.try_wait()?;
-                Err(BenchError::Protocol(format!(
-                    "a bench bridge did not get ready within 20 s (exit: {status:?})"
-                )))
-            }
-        }
+        let mut args = vec!["bench".to_string(), "bridge".into()];
+        args.extend(child::flags([
+            ("--domain", domain.to_string()),
+            ("--side", side.name().into()),
+            ("--payload", payload.to_string()),
+            ("--port", port.to_string()),
+        ]));
+        let mut cmd = child::swarm(&args)?;
+        cmd.stdout(std::process::Stdio::piped());
+        let mut bridge = Supervised::spawn(format!("bench bridge {}", side.name()), cmd)?
+            .with_stop_signal(Signal::SIGTERM);
+        bridge.wait_for_line(Stream::Stdout, Duration::from_secs(20), |l| l == "ready")?;
+        Ok(Self(bridge))
     }
 
     /// SIGTERM, then waits (bounded) for a clean exit, so its iceoryx2
     /// nodes are removed by the bridge itself.
     pub fn stop(&mut self) -> Result<(), BenchError> {
-        let pid = nix::unistd::Pid::from_raw(self.child.id() as i32);
-        let _ = nix::sys::signal::kill(pid, nix::sys::signal::Signal::SIGTERM);
-        let start = Instant::now();
-        while start.elapsed() < Duration::from_secs(5) {
-            if let Some(status) = self.child.try_wait()? {
-                self.done = true;
-                return if status.success() {
-                    Ok(())
-                } else {
-                    Err(BenchError::Protocol(format!("a bench bridge exited with {status}")))
-                };
-            }
-            std::thread::sleep(Duration::from_millis(5));
-        }
-        Err(BenchError::Protocol("a bench bridge did not exit within 5 s of SIGTERM".into()))
-    }
-}
-
-impl Drop for BridgeProcess {
-    fn drop(&mut self) {
-        if !self.done && self.child.try_wait().ok().flatten().is_none() {
-            let _ = self.child.kill();
-            let _ = self.child.wait();
+        let status = self.0.stop(Duration::from_secs(5))?;
+        if status.success() {
+            Ok(())
+        } else {
+            Err(BenchError::Protocol(format!("a bench bridge exited with {status}")))
         }
     }
 }

@@ -14,7 +14,6 @@
 //! child reaped, the domain cleaned); the temporary scenario and run folder
 //! are removed unless `--keep DIR` is given.
 
-use std::io::Write;
 use std::path::PathBuf;
 use std::time::Instant;
 
@@ -22,12 +21,28 @@ use serde::Serialize;
 use serde_json::Value;
 use swarm_runtime::Scenario;
 
-use crate::{BenchError, DeploymentArgs, Machine, round2};
 use swarm_launcher::up::{UpOptions, up};
+
+use crate::error::BenchError;
+use crate::machine::Machine;
+use crate::stats::round2;
+
+/// Options of `swarm bench deployment`.
+#[derive(Debug, Clone)]
+pub struct DeploymentOptions {
+    /// A 10 s variant of the scenario instead of its 30 s.
+    pub quick: bool,
+    /// Also write the results as JSON to this file.
+    pub json: Option<PathBuf>,
+    /// Scenario to deploy (default: the built-in paper scenario).
+    pub scenario: Option<PathBuf>,
+    /// Keep the run folder here instead of a temporary one.
+    pub keep: Option<PathBuf>,
+}
 
 /// The built-in scenario (the paper's Section IV).
 const PAPER: &str = include_str!("../../deploy/scenarios/paper.toml");
-/// The budget for a 3-robot deployment at 100 Hz (% of one core).
+/// The CPU budget of a 3-robot deployment at 100 Hz (% of one core).
 pub const TARGET_PERCENT: f64 = 5.0;
 
 /// CPU use of one process.
@@ -78,7 +93,7 @@ pub struct Report {
 }
 
 /// `swarm bench deployment`.
-pub fn run(args: &DeploymentArgs) -> Result<(), BenchError> {
+pub fn run(args: &DeploymentOptions) -> Result<(), BenchError> {
     let mut text = match &args.scenario {
         Some(p) => std::fs::read_to_string(p)
             .map_err(|e| BenchError::BadInput(format!("--scenario {}: {e}", p.display())))?,
@@ -98,15 +113,11 @@ pub fn run(args: &DeploymentArgs) -> Result<(), BenchError> {
     let _ = std::fs::remove_dir_all(&tmp);
     let deployment = result?;
     let report = Report { machine: Machine::probe(None), deployment };
-    if let Some(path) = &args.json {
-        crate::write_report(path, &report)?;
-    }
-    std::io::stdout().lock().write_all(table(&report).as_bytes())?;
-    Ok(())
+    crate::report::publish(&report, args.json.as_deref(), &table(&report))
 }
 
 fn deploy(
-    args: &DeploymentArgs,
+    args: &DeploymentOptions,
     text: &str,
     tmp: &std::path::Path,
     pid: u32,

@@ -1,7 +1,7 @@
 //! `swarm bench hosts`: the cross-host latency of a robot on one simulated
 //! host to the station on another, through both real `swarm bridge`
-//! processes, beside the sum of the same legs measured raw in the same run
-//! (issue 4). `swarm bench leg` is its hidden per-process sender/receiver.
+//! processes, beside the sum of the same legs measured raw in the same run.
+//! `swarm bench leg` is its hidden per-process sender/receiver.
 //!
 //! What it guarantees:
 //!
@@ -31,8 +31,8 @@
 //!   The bridges stay up for the whole run; measuring starts once a first
 //!   bridged message arrived.
 //! * **Bounded and clean.** Every wait has a timeout and a clear error;
-//!   every child is killed by pid on failure and dies with this process
-//!   (`PR_SET_PDEATHSIG`, set before `nsenter` and again by the leg
+//!   every child is supervised (killed on failure) and dies with this
+//!   process (`PR_SET_PDEATHSIG`, set before `nsenter` and again by the leg
 //!   itself); legs remove their iceoryx2 resources (`Bus::clean`, which
 //!   never disturbs a live process); the bridges are stopped by SIGTERM.
 //! * **Network rule.** Only the manifest's explicit endpoints and one more
@@ -41,34 +41,40 @@
 use std::collections::BTreeMap;
 use std::io::Write;
 use std::path::PathBuf;
-use std::process::{Child, Command, ExitStatus, Stdio};
+use std::process::{Command, Stdio};
 use std::sync::{Arc, Mutex, mpsc};
 use std::time::{Duration, Instant};
 
-use clap::{Args, ValueEnum};
-use hdrhistogram::Histogram;
 use serde::{Deserialize, Serialize};
-use swarm_bridge::bridge::bus_config;
+use swarm_launcher::supervisor::{Stream, Supervised};
 use swarm_runtime::Scenario;
-use swarm_runtime::bus::{Bus, BusError, ServiceSettings};
+use swarm_runtime::bus::{Bus, BusConfig, BusError, ServiceSettings};
 use swarm_runtime::clock::now_ns;
 use swarm_runtime::deployment::{Deployment, ZenohEndpoints, ZenohMode, check_endpoint};
 use swarm_runtime::envelope::{Payload, encode};
+use swarm_runtime::json::write_json;
+use swarm_runtime::latency::LatencyHistogram;
 use swarm_runtime::msg::{Header, HumanTaskStatus, RobotState};
 use swarm_runtime::topic::Topic;
 use zenoh::Wait;
 use zenoh::sample::Sample;
 
-use crate::bridged::quiet_zenoh;
-use crate::latency::{Link, Side, histogram, max_us, ratio, us};
+use crate::child::{self, quiet_zenoh};
+use crate::choice::Choice;
+use crate::error::BenchError;
+use crate::link::{Link, Side};
+use crate::machine::Machine;
+use crate::payload::{BenchHeader, BenchState, FLAG_PING};
 use crate::raw::{self, RawLink};
-use crate::zenoh_link::{fill, open_raw_session, raw_session_config, zerr};
-use crate::{BenchError, BenchHeader, BenchState, FLAG_PING, Machine, round2, write_report};
+use crate::report::publish;
+use crate::stats::{Stats, ratio, ratio_cell, round2};
+use crate::zenoh_link::{express_publisher, fill, open_raw_session, raw_session_config, zerr};
 
 const _: () = assert!(std::mem::size_of::<RobotState>() == std::mem::size_of::<BenchState>());
 
-/// The iceoryx2 domain of the bridges and the `bridged` leg on every host.
-const DOMAIN: &str = "hostbench";
+/// The iceoryx2 domain of the bridges and the `bridged` leg on every host
+/// (the default `--domain` of `swarm bench leg`).
+pub const DOMAIN: &str = "hostbench";
 /// The iceoryx2 domain of the raw `iox-*` legs.
 const RAW_DOMAIN: &str = "hostbench-iox";
 /// zenoh key of the raw zenoh leg.
@@ -87,22 +93,23 @@ const LEGS: [Leg; 4] = [Leg::Bridged, Leg::IoxA, Leg::Zenoh, Leg::IoxC];
 const RAW_LEGS: [Leg; 3] = [Leg::IoxA, Leg::Zenoh, Leg::IoxC];
 
 /// One measured leg.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, ValueEnum, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum Leg {
-    /// Robot on the robot's host to station on the station's host, through both bridges.
+    /// Through both bridges.
     Bridged,
-    /// Raw iceoryx2 event between two processes on the robot's host.
+    /// Raw iceoryx2 on the robot's host.
     IoxA,
-    /// Raw zenoh from the robot's host to the station's.
+    /// Raw zenoh across.
     Zenoh,
-    /// Raw iceoryx2 event between two processes on the station's host.
+    /// Raw iceoryx2 on the station's host.
     IoxC,
 }
 
-impl Leg {
-    /// The name in tables, JSON and file names.
-    pub fn name(self) -> &'static str {
+impl Choice for Leg {
+    const ALL: &'static [Self] = &LEGS;
+
+    fn name(self) -> &'static str {
         match self {
             Leg::Bridged => "bridged",
             Leg::IoxA => "iox-a",
@@ -110,119 +117,97 @@ impl Leg {
             Leg::IoxC => "iox-c",
         }
     }
+
+    fn about(self) -> &'static str {
+        match self {
+            Leg::Bridged => {
+                "Robot on the robot's host to station on the station's host, through both bridges"
+            }
+            Leg::IoxA => "Raw iceoryx2 event between two processes on the robot's host",
+            Leg::Zenoh => "Raw zenoh from the robot's host to the station's",
+            Leg::IoxC => "Raw iceoryx2 event between two processes on the station's host",
+        }
+    }
 }
 
 /// Which process of a leg.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Role {
-    /// Sends one stamped message every period.
+    /// The sending end.
     Sender,
-    /// Records one-way latencies and writes them to `--out`.
+    /// The recording end.
     Receiver,
 }
 
+impl Choice for Role {
+    const ALL: &'static [Self] = &[Role::Sender, Role::Receiver];
+
+    fn name(self) -> &'static str {
+        match self {
+            Role::Sender => "sender",
+            Role::Receiver => "receiver",
+        }
+    }
+
+    fn about(self) -> &'static str {
+        match self {
+            Role::Sender => "Sends one stamped message every period",
+            Role::Receiver => "Records one-way latencies and writes them to `--out`",
+        }
+    }
+}
+
 /// Options of `swarm bench hosts`.
-#[derive(Debug, Clone, Args)]
-pub struct HostsArgs {
-    /// A simulated host and the pid of a process inside it whose network and
-    /// mount namespaces are the host's, e.g. hostA=1234 (repeat per host).
-    #[arg(long, value_name = "HOST=PID")]
+#[derive(Debug, Clone)]
+pub struct HostsOptions {
+    /// Each simulated host with the pid of a process inside it whose network
+    /// and mount namespaces are the host's, as `HOST=PID`.
     pub enter: Vec<String>,
     /// Folder for bench.json, the legs' samples, the bridges' stats and logs.
-    #[arg(long, value_name = "DIR")]
     pub out: PathBuf,
     /// 3 rounds of 200 messages per leg instead of 10 of 1,000.
-    #[arg(long)]
     pub quick: bool,
-    /// Rounds, each running every leg once (default 10; --quick 3).
-    #[arg(long, value_name = "N")]
+    /// Rounds, each running every leg once (default 10; quick 3).
     pub rounds: Option<u32>,
-    /// Messages per leg and round, warm-up included (default 1,000; --quick 200).
-    #[arg(long, value_name = "N")]
+    /// Messages per leg and round, warm-up included (default 1,000; quick 200).
     pub samples: Option<u64>,
     /// Messages at the start of every leg and round that are not recorded.
-    #[arg(long, value_name = "N", default_value_t = 50)]
     pub warmup: u64,
     /// One message every this many µs.
-    #[arg(long, value_name = "US", default_value_t = 1000)]
     pub period_us: u64,
     /// Scenario the bridges carry.
-    #[arg(long, value_name = "FILE", default_value = "deploy/scenarios/paper.toml")]
     pub scenario: PathBuf,
     /// Deployment manifest: robot 1's host sends, the station's host receives.
-    #[arg(long, value_name = "FILE", default_value = "deploy/hosts/demo.toml")]
     pub deployment: PathBuf,
     /// Port of the raw zenoh leg on the station host's address (not a bridge's port).
-    #[arg(long, value_name = "PORT", default_value_t = 7448)]
     pub raw_zenoh_port: u16,
 }
 
 /// Options of the hidden `swarm bench leg`.
-#[derive(Debug, Clone, Args)]
-pub struct LegArgs {
+#[derive(Debug, Clone)]
+pub struct LegOptions {
     /// Which leg.
-    #[arg(long)]
     pub leg: Leg,
     /// Which end.
-    #[arg(long)]
     pub role: Role,
     /// Messages of this round, warm-up included (seq 0..N).
-    #[arg(long)]
     pub samples: u64,
     /// Messages with seq below this are not recorded.
-    #[arg(long, default_value_t = 0)]
     pub warmup: u64,
     /// Sender: one message every this many µs.
-    #[arg(long, default_value_t = 1000)]
     pub period_us: u64,
     /// iceoryx2 domain (`bridged`, `iox-*`).
-    #[arg(long, default_value = DOMAIN)]
     pub domain: String,
     /// Scenario (`bridged`: its bus config; `iox-*`: its service settings).
-    #[arg(long)]
     pub scenario: Option<PathBuf>,
     /// `zenoh`: the endpoint the receiver (router) listens on and the sender (client) connects to.
-    #[arg(long)]
     pub zenoh: Option<String>,
     /// `zenoh`: bytes per message.
-    #[arg(long, default_value_t = 88)]
     pub bytes: u32,
     /// Receiver: write the result (JSON) here.
-    #[arg(long)]
     pub out: Option<PathBuf>,
     /// Give up after this long without a message (ms).
-    #[arg(long, default_value_t = 10_000)]
     pub idle_timeout_ms: u64,
-}
-
-/// Summary figures of one histogram (one-way, µs).
-#[derive(Debug, Clone, Serialize, Deserialize)]
-pub struct Stats {
-    /// Recorded messages.
-    pub samples: u64,
-    /// Median.
-    pub p50_us: f64,
-    /// 90th percentile.
-    pub p90_us: f64,
-    /// 99th percentile.
-    pub p99_us: f64,
-    /// 99.9th percentile.
-    pub p999_us: f64,
-    /// Largest.
-    pub max_us: f64,
-}
-
-impl Stats {
-    fn of(h: &Histogram<u64>) -> Self {
-        Self {
-            samples: h.len(),
-            p50_us: us(h, 0.5),
-            p90_us: us(h, 0.9),
-            p99_us: us(h, 0.99),
-            p999_us: us(h, 0.999),
-            max_us: max_us(h),
-        }
-    }
 }
 
 /// What a receiver writes for one round.
@@ -256,7 +241,7 @@ struct Recorder {
 }
 
 impl Recorder {
-    fn new(args: &LegArgs) -> Self {
+    fn new(args: &LegOptions) -> Self {
         Self {
             since_ns: now_ns(),
             warmup: args.warmup,
@@ -300,9 +285,9 @@ impl Recorder {
     }
 
     fn write(&mut self, leg: Leg, out: &std::path::Path) -> Result<(), BenchError> {
-        let mut h = histogram();
+        let mut h = LatencyHistogram::new();
         for &ns in &self.latencies {
-            h.saturating_record(ns.max(1));
+            h.record_ns(ns);
         }
         let file = LegFile {
             leg,
@@ -312,7 +297,7 @@ impl Recorder {
             stale: self.stale,
             latencies_ns: std::mem::take(&mut self.latencies),
         };
-        write_report(out, &file)
+        Ok(write_json(out, &file)?)
     }
 }
 
@@ -332,7 +317,9 @@ fn raw_terminated(node: &iceoryx2::node::Node<iceoryx2::service::ipc::Service>) 
 /// The raw legs' service settings: those of the deployment's robot-state
 /// and station-wake services (the hops they stand for: buffer 16, history
 /// 1), for the scenario's robots.
-fn deployment_settings(args: &LegArgs) -> Result<(ServiceSettings, ServiceSettings), BenchError> {
+fn deployment_settings(
+    args: &LegOptions,
+) -> Result<(ServiceSettings, ServiceSettings), BenchError> {
     let robots = leg_scenario(args)?.robot_count();
     Ok((
         ServiceSettings::for_topic(&Topic::RobotState(1), robots),
@@ -354,9 +341,8 @@ fn robot_state(seq: u64, sent_ns: u64) -> RobotState {
 }
 
 /// `swarm bench leg`.
-pub fn leg(args: &LegArgs) -> Result<(), BenchError> {
-    nix::sys::prctl::set_pdeathsig(nix::sys::signal::Signal::SIGKILL)
-        .map_err(|e| BenchError::Protocol(format!("prctl(PR_SET_PDEATHSIG): {e}")))?;
+pub fn leg(args: &LegOptions) -> Result<(), BenchError> {
+    child::die_with_parent()?;
     if args.warmup >= args.samples {
         return Err(BenchError::BadInput(format!(
             "--samples {} must be larger than --warmup {}",
@@ -382,17 +368,17 @@ pub fn leg(args: &LegArgs) -> Result<(), BenchError> {
     result
 }
 
-fn out_file(args: &LegArgs) -> Result<&std::path::Path, BenchError> {
+fn out_file(args: &LegOptions) -> Result<&std::path::Path, BenchError> {
     args.out.as_deref().ok_or_else(|| BenchError::BadInput("a receiver needs --out FILE".into()))
 }
 
-fn zenoh_endpoint(args: &LegArgs) -> Result<String, BenchError> {
+fn zenoh_endpoint(args: &LegOptions) -> Result<String, BenchError> {
     args.zenoh
         .clone()
         .ok_or_else(|| BenchError::BadInput("the zenoh leg needs --zenoh tcp/<ipv4>:<port>".into()))
 }
 
-fn leg_scenario(args: &LegArgs) -> Result<Scenario, BenchError> {
+fn leg_scenario(args: &LegOptions) -> Result<Scenario, BenchError> {
     let path = args.scenario.as_deref().ok_or_else(|| {
         BenchError::BadInput(format!("the {} leg needs --scenario FILE", args.leg.name()))
     })?;
@@ -402,7 +388,7 @@ fn leg_scenario(args: &LegArgs) -> Result<Scenario, BenchError> {
 /// Sends `args.samples` messages, one every `args.period_us`, never in a
 /// burst after a stall; `send(seq)` says whether to stop early (a signal).
 fn paced(
-    args: &LegArgs,
+    args: &LegOptions,
     mut send: impl FnMut(u64) -> Result<bool, BenchError>,
 ) -> Result<(), BenchError> {
     let period = Duration::from_micros(args.period_us);
@@ -420,9 +406,9 @@ fn paced(
     Ok(())
 }
 
-fn bridged_sender(args: &LegArgs) -> Result<(), BenchError> {
+fn bridged_sender(args: &LegOptions) -> Result<(), BenchError> {
     let scenario = leg_scenario(args)?;
-    let bus = Bus::open(&bus_config(&scenario, &args.domain), "bench-leg-tx")?;
+    let bus = Bus::open(&BusConfig::for_scenario(&scenario, &args.domain), "bench-leg-tx")?;
     let publisher = bus.publisher::<RobotState>(&Topic::RobotState(1))?;
     // What wakes the host bridge's outbound loop, as an agent does.
     let wake = bus.notifier(&Topic::StationWake)?;
@@ -433,10 +419,10 @@ fn bridged_sender(args: &LegArgs) -> Result<(), BenchError> {
     })
 }
 
-fn bridged_receiver(args: &LegArgs) -> Result<(), BenchError> {
+fn bridged_receiver(args: &LegOptions) -> Result<(), BenchError> {
     let scenario = leg_scenario(args)?;
     let out = out_file(args)?;
-    let bus = Bus::open(&bus_config(&scenario, &args.domain), "bench-leg-rx")?;
+    let bus = Bus::open(&BusConfig::for_scenario(&scenario, &args.domain), "bench-leg-rx")?;
     let states = bus.subscriber::<RobotState>(&Topic::RobotState(1))?;
     // The host bridge notifies it after injecting a robot state, as for the station.
     let wake = bus.listener(&Topic::StationWake)?;
@@ -459,7 +445,7 @@ fn bridged_receiver(args: &LegArgs) -> Result<(), BenchError> {
     rec.write(args.leg, out)
 }
 
-fn iox_sender(args: &LegArgs) -> Result<(), BenchError> {
+fn iox_sender(args: &LegOptions) -> Result<(), BenchError> {
     let node = raw::node(&args.domain)?;
     let link =
         RawLink::<BenchState>::open_with(&node, Side::Initiator, true, deployment_settings(args)?)?;
@@ -469,7 +455,7 @@ fn iox_sender(args: &LegArgs) -> Result<(), BenchError> {
     })
 }
 
-fn iox_receiver(args: &LegArgs) -> Result<(), BenchError> {
+fn iox_receiver(args: &LegOptions) -> Result<(), BenchError> {
     let out = out_file(args)?;
     let node = raw::node(&args.domain)?;
     let link =
@@ -495,18 +481,14 @@ fn iox_receiver(args: &LegArgs) -> Result<(), BenchError> {
     rec.write(args.leg, out)
 }
 
-fn zenoh_sender(args: &LegArgs) -> Result<(), BenchError> {
+fn zenoh_sender(args: &LegOptions) -> Result<(), BenchError> {
     let endpoints = ZenohEndpoints {
         mode: ZenohMode::Client,
         listen: vec![],
         connect: vec![zenoh_endpoint(args)?],
     };
     let session = open_raw_session(raw_session_config(&endpoints, LEASE)?)?;
-    let publisher = session
-        .declare_publisher(RAW_KEY)
-        .express(true)
-        .wait()
-        .map_err(|e| zerr("declare publisher", e))?;
+    let publisher = express_publisher(&session, RAW_KEY.to_string())?;
     // Start once the receiver's subscriber is known here: nothing recordable goes nowhere.
     let start = Instant::now();
     while !publisher.matching_status().wait().map_err(|e| zerr("matching status", e))?.matching() {
@@ -530,7 +512,7 @@ fn zenoh_sender(args: &LegArgs) -> Result<(), BenchError> {
     result
 }
 
-fn zenoh_receiver(args: &LegArgs) -> Result<(), BenchError> {
+fn zenoh_receiver(args: &LegOptions) -> Result<(), BenchError> {
     let out = out_file(args)?;
     let endpoints = ZenohEndpoints {
         mode: ZenohMode::Router,
@@ -588,76 +570,40 @@ deploy/multihost-demo.sh makes (network namespaces with private /dev/shm, as roo
 `sudo deploy/multihost-demo.sh --bench --out DIR [--quick]`, which starts it with \
 --enter HOST=PID for every host";
 
-/// A child process of the benchmark inside one simulated host; killed by
-/// pid on drop if still running.
+/// A child process of the benchmark inside one simulated host, supervised
+/// (killed and reaped on drop if still running); its errors name its log.
 struct Proc {
-    name: String,
-    child: Child,
+    child: Supervised,
     log: PathBuf,
-    reaped: Option<ExitStatus>,
 }
 
 impl Proc {
-    fn exited(&mut self) -> Option<ExitStatus> {
-        if self.reaped.is_none() {
-            self.reaped = self.child.try_wait().ok().flatten();
-        }
-        self.reaped
-    }
-
-    fn failed(&mut self, what: &str) -> BenchError {
-        let status = match self.exited() {
-            Some(s) => format!("it exited with {s}"),
-            None => format!("pid {} still running", self.child.id()),
-        };
-        BenchError::Protocol(format!("{} {what} ({status}); see {}", self.name, self.log.display()))
+    /// `e`, pointing at the child's log.
+    fn failed(&self, e: impl std::fmt::Display) -> BenchError {
+        BenchError::Protocol(format!("{e}; see {}", self.log.display()))
     }
 
     /// Waits (bounded) for the line `ready` on its stdout.
     fn ready(&mut self, timeout: Duration) -> Result<(), BenchError> {
-        let stdout = self.child.stdout.take().ok_or_else(|| self.failed("has no stdout"))?;
-        let (tx, rx) = mpsc::channel();
-        // A reader thread keeps the wait bounded; it ends at the child's EOF.
-        std::thread::spawn(move || {
-            use std::io::BufRead;
-            let mut lines = std::io::BufReader::new(stdout).lines();
-            let _ = tx.send(lines.next().and_then(Result::ok));
-            for _ in lines {}
-        });
-        match rx.recv_timeout(timeout) {
-            Ok(Some(l)) if l == "ready" => Ok(()),
-            _ => Err(self.failed(&format!("did not get ready within {timeout:?}"))),
+        match self.child.wait_for_line(Stream::Stdout, timeout, |l| l == "ready") {
+            Ok(_) => Ok(()),
+            Err(e) => Err(self.failed(e)),
         }
     }
 
     /// Waits (bounded) for a successful exit.
     fn finish(&mut self, timeout: Duration) -> Result<(), BenchError> {
-        let start = Instant::now();
-        while start.elapsed() < timeout {
-            if let Some(status) = self.exited() {
-                return if status.success() { Ok(()) } else { Err(self.failed("failed")) };
-            }
-            std::thread::sleep(Duration::from_millis(5));
+        match self.child.finish(timeout) {
+            Ok(_) => Ok(()),
+            Err(e) => Err(self.failed(e)),
         }
-        Err(self.failed(&format!("did not finish within {timeout:?}")))
     }
 
-    /// SIGTERM by pid, then a bounded wait for a successful exit.
+    /// SIGTERM, then a bounded wait for a successful exit.
     fn stop(&mut self, timeout: Duration) -> Result<(), BenchError> {
-        if self.exited().is_none() {
-            let pid = nix::unistd::Pid::from_raw(self.child.id() as i32);
-            let _ = nix::sys::signal::kill(pid, nix::sys::signal::Signal::SIGTERM);
-        }
-        self.finish(timeout)
-    }
-}
-
-impl Drop for Proc {
-    fn drop(&mut self) {
-        if self.exited().is_none() {
-            // SIGKILL by pid (Child::kill), then reap.
-            let _ = self.child.kill();
-            let _ = self.child.wait();
+        match self.child.interrupt() {
+            Ok(()) => self.finish(timeout),
+            Err(e) => Err(self.failed(e)),
         }
     }
 }
@@ -722,7 +668,7 @@ pub struct HostsReport {
     pub ratio_p50: Option<f64>,
     /// bridged p99 / sum p99.
     pub ratio_p99: Option<f64>,
-    /// The issue's target for the ratios.
+    /// The target for the ratios (at most this much over the raw legs' sum).
     pub target_ratio: f64,
     /// Each bridge's counters (`swarm bridge --stats`).
     pub bridges: Vec<serde_json::Value>,
@@ -766,10 +712,12 @@ impl Run {
             .stdout(Stdio::piped())
             .stderr(stderr);
         quiet_zenoh(&mut cmd);
-        let child = cmd.spawn().map_err(|e| {
-            BenchError::Protocol(format!("cannot start setpriv/nsenter ({e}): install util-linux"))
-        })?;
-        Ok(Proc { name: format!("{name} in {host}"), child, log, reaped: None })
+        let child = Supervised::spawn(format!("{name} in {host}"), cmd)
+            .map_err(|e| {
+                BenchError::Protocol(format!("{e}: install util-linux (setpriv, nsenter)"))
+            })?
+            .with_stop_signal(nix::sys::signal::Signal::SIGTERM);
+        Ok(Proc { child, log })
     }
 
     fn bridge(&self, host: &str) -> Result<Proc, BenchError> {
@@ -808,6 +756,28 @@ impl Run {
         }
     }
 
+    /// The arguments both ends of `leg` share: `bench leg --leg ...` and the
+    /// leg's own (its scenario, domain or zenoh endpoint).
+    fn leg_args(&self, leg: Leg, warmup: u64, idle: Duration) -> Vec<String> {
+        let mut args = vec!["bench".to_string(), "leg".into()];
+        args.extend(child::flags([
+            ("--leg", leg.name().into()),
+            ("--period-us", self.period_us.to_string()),
+            ("--warmup", warmup.to_string()),
+            ("--idle-timeout-ms", idle.as_millis().to_string()),
+        ]));
+        let scenario = ("--scenario", self.scenario.display().to_string());
+        args.extend(child::flags(match leg {
+            Leg::Bridged => vec![scenario],
+            Leg::IoxA | Leg::IoxC => vec![scenario, ("--domain", RAW_DOMAIN.into())],
+            Leg::Zenoh => vec![
+                ("--zenoh", self.raw_endpoint.clone()),
+                ("--bytes", self.envelope_bytes.to_string()),
+            ],
+        }));
+        args
+    }
+
     /// Runs one round of `leg`: receiver, then sender, both to the end.
     /// `settle`: stop at the first arrival (bounded by [`SETUP_TIMEOUT`]).
     fn round(
@@ -825,53 +795,21 @@ impl Run {
         } else {
             (Duration::from_secs(5).max(period * 100), samples)
         };
-        let mut common = vec![
-            "bench".to_string(),
-            "leg".into(),
-            "--leg".into(),
-            leg.name().into(),
-            "--period-us".into(),
-            self.period_us.to_string(),
-            "--warmup".into(),
-            warmup.to_string(),
-            "--idle-timeout-ms".into(),
-            idle.as_millis().to_string(),
-        ];
-        match leg {
-            Leg::Bridged => {
-                common.extend(["--scenario".into(), self.scenario.display().to_string()])
-            }
-            Leg::IoxA | Leg::IoxC => common.extend([
-                "--scenario".into(),
-                self.scenario.display().to_string(),
-                "--domain".into(),
-                RAW_DOMAIN.into(),
-            ]),
-            Leg::Zenoh => common.extend([
-                "--zenoh".into(),
-                self.raw_endpoint.clone(),
-                "--bytes".into(),
-                self.envelope_bytes.to_string(),
-            ]),
-        }
+        let common = self.leg_args(leg, warmup, idle);
         let (from, to) = self.hosts_of(leg);
         let mut rx_args = common.clone();
-        rx_args.extend([
-            "--role".into(),
-            "receiver".into(),
-            "--samples".into(),
-            samples.to_string(),
-        ]);
-        rx_args.extend(["--out".into(), file.display().to_string()]);
+        rx_args.extend(child::flags([
+            ("--role", "receiver".into()),
+            ("--samples", samples.to_string()),
+            ("--out", file.display().to_string()),
+        ]));
         let mut rx = self.spawn(to, &format!("{}-receiver", leg.name()), &rx_args)?;
         rx.ready(SETUP_TIMEOUT)?;
         let mut tx_args = common;
-        tx_args.extend([
-            "--role".into(),
-            "sender".into(),
-            "--samples".into(),
-            tx_samples.to_string(),
-        ]);
+        tx_args.extend(child::flags([
+            ("--role", "sender".into()),
+            ("--samples", tx_samples.to_string()),
+        ]));
         let mut tx = self.spawn(from, &format!("{}-sender", leg.name()), &tx_args)?;
         let sending = period * u32::try_from(tx_samples).unwrap_or(u32::MAX);
         rx.finish(sending + idle + SETUP_TIMEOUT)?;
@@ -880,9 +818,8 @@ impl Run {
         } else {
             tx.finish(Duration::from_secs(10))?;
         }
-        let text = std::fs::read_to_string(&file).map_err(|e| {
-            BenchError::Protocol(format!("{}: {e}; see {}", file.display(), rx.log.display()))
-        })?;
+        let text = std::fs::read_to_string(&file)
+            .map_err(|e| rx.failed(format_args!("{}: {e}", file.display())))?;
         Ok(serde_json::from_str(&text)?)
     }
 }
@@ -921,11 +858,21 @@ fn canonical(path: &std::path::Path, what: &str) -> Result<PathBuf, BenchError> 
 }
 
 /// `swarm bench hosts`.
-pub fn run(args: &HostsArgs) -> Result<(), BenchError> {
+pub fn run(args: &HostsOptions) -> Result<(), BenchError> {
     if args.enter.is_empty() || !is_root() {
         return Err(bad(NEEDS_NAMESPACES));
     }
     let pids = parse_enter(&args.enter)?;
+    let (rounds, samples) = counts(args)?;
+    let run = Run::plan(args, pids, samples)?;
+    let machine = Machine::probe(None);
+    let (merged, bridges) = run.measure(rounds, samples, args.warmup)?;
+    let report = run.report(machine, &merged, bridges, rounds, samples, args.warmup);
+    publish(&report, Some(&run.out.join("bench.json")), &table(&report))
+}
+
+/// (rounds, messages per leg and round) of `args`, checked.
+fn counts(args: &HostsOptions) -> Result<(u32, u64), BenchError> {
     let rounds = args.rounds.unwrap_or(if args.quick { 3 } else { 10 });
     let samples = args.samples.unwrap_or(if args.quick { 200 } else { 1000 });
     if rounds == 0 {
@@ -940,148 +887,171 @@ pub fn run(args: &HostsArgs) -> Result<(), BenchError> {
     if !(1..=1_000_000).contains(&args.period_us) {
         return Err(bad(format!("--period-us {}: use 1 to 1000000", args.period_us)));
     }
-    let scenario_path = canonical(&args.scenario, "--scenario")?;
-    let deployment_path = canonical(&args.deployment, "--deployment")?;
-    let scenario = Scenario::load(&scenario_path).map_err(|e| bad(e.to_string()))?;
-    let deployment = Deployment::load(&deployment_path, scenario.robot_count())
-        .map_err(|e| bad(e.to_string()))?;
-    let robot_host = deployment
-        .host_of_robot(1)
-        .ok_or_else(|| bad(format!("{}: no host runs robot 1", deployment_path.display())))?;
-    let station_host = deployment.station_host();
-    if robot_host.name == station_host.name {
-        return Err(bad(format!(
-            "{}: robot 1 and the station are both on {}; nothing would cross hosts",
-            deployment_path.display(),
-            robot_host.name
-        )));
-    }
-    for h in [robot_host, station_host] {
-        if !pids.contains_key(&h.name) {
-            return Err(bad(format!("--enter {}=PID is missing; {NEEDS_NAMESPACES}", h.name)));
+    Ok((rounds, samples))
+}
+
+/// Every leg's merged latencies (ns) and lost messages.
+type Merged = BTreeMap<Leg, (LatencyHistogram, u64)>;
+
+impl Run {
+    /// Checks the scenario, the manifest and the raw zenoh endpoint against
+    /// each other, makes the output folders, and says what every spawn needs.
+    fn plan(
+        args: &HostsOptions,
+        pids: BTreeMap<String, i32>,
+        samples: u64,
+    ) -> Result<Self, BenchError> {
+        let scenario_path = canonical(&args.scenario, "--scenario")?;
+        let deployment_path = canonical(&args.deployment, "--deployment")?;
+        let scenario = Scenario::load(&scenario_path).map_err(|e| bad(e.to_string()))?;
+        let deployment = Deployment::load(&deployment_path, scenario.robot_count())
+            .map_err(|e| bad(e.to_string()))?;
+        let robot_host = deployment
+            .host_of_robot(1)
+            .ok_or_else(|| bad(format!("{}: no host runs robot 1", deployment_path.display())))?;
+        let station_host = deployment.station_host();
+        if robot_host.name == station_host.name {
+            return Err(bad(format!(
+                "{}: robot 1 and the station are both on {}; nothing would cross hosts",
+                deployment_path.display(),
+                robot_host.name
+            )));
         }
-    }
-    let raw_endpoint = format!("tcp/{}:{}", station_host.address, args.raw_zenoh_port);
-    check_endpoint(&raw_endpoint).map_err(|e| bad(format!("--raw-zenoh-port: {e}")))?;
-    if deployment.hosts.iter().any(|h| h.zenoh.listen.contains(&raw_endpoint)) {
-        return Err(bad(format!(
-            "--raw-zenoh-port {}: a bridge listens there; pick another",
-            args.raw_zenoh_port
-        )));
-    }
-    let mut envelope = Vec::new();
-    encode(
-        &robot_host.name,
-        &Payload::RobotState(robot_state(samples / 2, now_ns())),
-        &mut envelope,
-    );
-    for d in ["legs", "logs"] {
-        std::fs::create_dir_all(args.out.join(d)).map_err(|e| {
-            std::io::Error::new(e.kind(), format!("{}: {e}", args.out.join(d).display()))
-        })?;
-    }
-    let out = canonical(&args.out, "--out")?;
-    let run = Run {
-        exe: std::env::current_exe()?,
-        out: out.clone(),
-        pids,
-        scenario: scenario_path.clone(),
-        deployment: deployment_path.clone(),
-        robot_host: robot_host.name.clone(),
-        station_host: station_host.name.clone(),
-        raw_endpoint,
-        envelope_bytes: envelope.len(),
-        period_us: args.period_us,
-    };
-    let machine = Machine::probe(None);
-    let started = Instant::now();
-
-    // The router's bridge first, then the client's.
-    let mut bridges = Vec::new();
-    for host in [&run.station_host, &run.robot_host] {
-        bridges.push((host.clone(), run.bridge(host)?));
-    }
-    run.round(Leg::Bridged, "settle", 1, 0, true)?;
-    let _ = writeln!(
-        std::io::stderr(),
-        "bench hosts: bridges up, first message through ({:.1} s)",
-        started.elapsed().as_secs_f64()
-    );
-
-    let mut merged: BTreeMap<Leg, (Histogram<u64>, u64)> =
-        LEGS.iter().map(|&l| (l, (histogram(), 0))).collect();
-    for r in 0..rounds {
-        for leg in LEGS {
-            let f = run.round(leg, &format!("r{r}"), samples, args.warmup, false)?;
-            let (h, lost) = merged.get_mut(&leg).expect("every leg");
-            for &ns in &f.latencies_ns {
-                h.saturating_record(ns.max(1));
+        for h in [robot_host, station_host] {
+            if !pids.contains_key(&h.name) {
+                return Err(bad(format!("--enter {}=PID is missing; {NEEDS_NAMESPACES}", h.name)));
             }
-            *lost += f.lost;
         }
+        let raw_endpoint = format!("tcp/{}:{}", station_host.address, args.raw_zenoh_port);
+        check_endpoint(&raw_endpoint).map_err(|e| bad(format!("--raw-zenoh-port: {e}")))?;
+        if deployment.hosts.iter().any(|h| h.zenoh.listen.contains(&raw_endpoint)) {
+            return Err(bad(format!(
+                "--raw-zenoh-port {}: a bridge listens there; pick another",
+                args.raw_zenoh_port
+            )));
+        }
+        let mut envelope = Vec::new();
+        let state = Payload::RobotState(robot_state(samples / 2, now_ns()));
+        encode(&robot_host.name, &state, &mut envelope);
+        for d in ["legs", "logs"] {
+            std::fs::create_dir_all(args.out.join(d)).map_err(|e| {
+                std::io::Error::new(e.kind(), format!("{}: {e}", args.out.join(d).display()))
+            })?;
+        }
+        Ok(Run {
+            exe: std::env::current_exe()?,
+            out: canonical(&args.out, "--out")?,
+            pids,
+            scenario: scenario_path,
+            deployment: deployment_path,
+            robot_host: robot_host.name.clone(),
+            station_host: station_host.name.clone(),
+            raw_endpoint,
+            envelope_bytes: envelope.len(),
+            period_us: args.period_us,
+        })
+    }
+
+    /// Starts both bridges, waits for a first bridged message, runs every
+    /// round of every leg, stops the bridges: the merged legs and each
+    /// bridge's counters.
+    fn measure(
+        &self,
+        rounds: u32,
+        samples: u64,
+        warmup: u64,
+    ) -> Result<(Merged, Vec<serde_json::Value>), BenchError> {
+        let started = Instant::now();
+        // The router's bridge first, then the client's.
+        let mut bridges = Vec::new();
+        for host in [&self.station_host, &self.robot_host] {
+            bridges.push((host.clone(), self.bridge(host)?));
+        }
+        self.round(Leg::Bridged, "settle", 1, 0, true)?;
         let _ = writeln!(
             std::io::stderr(),
-            "bench hosts: round {}/{rounds} ({:.1} s)",
-            r + 1,
+            "bench hosts: bridges up, first message through ({:.1} s)",
             started.elapsed().as_secs_f64()
         );
+        let mut merged: Merged = LEGS.iter().map(|&l| (l, (LatencyHistogram::new(), 0))).collect();
+        for r in 0..rounds {
+            for leg in LEGS {
+                let f = self.round(leg, &format!("r{r}"), samples, warmup, false)?;
+                let (h, lost) = merged.get_mut(&leg).expect("every leg");
+                for &ns in &f.latencies_ns {
+                    h.record_ns(ns);
+                }
+                *lost += f.lost;
+            }
+            let _ = writeln!(
+                std::io::stderr(),
+                "bench hosts: round {}/{rounds} ({:.1} s)",
+                r + 1,
+                started.elapsed().as_secs_f64()
+            );
+        }
+        let mut stats = Vec::new();
+        for (host, mut b) in bridges {
+            b.stop(Duration::from_secs(10))?;
+            let path = self.out.join(format!("bridge-{host}.json"));
+            let text = std::fs::read_to_string(&path)
+                .map_err(|e| b.failed(format_args!("{}: {e}", path.display())))?;
+            stats.push(serde_json::from_str(&text)?);
+        }
+        Ok((merged, stats))
     }
 
-    let mut stats = Vec::new();
-    for (host, mut b) in bridges {
-        b.stop(Duration::from_secs(10))?;
-        let path = out.join(format!("bridge-{host}.json"));
-        let text = std::fs::read_to_string(&path).map_err(|e| {
-            BenchError::Protocol(format!("{}: {e}; see {}", path.display(), b.log.display()))
-        })?;
-        stats.push(serde_json::from_str(&text)?);
-    }
-
-    let legs: BTreeMap<&'static str, LegRow> = merged
-        .iter()
-        .map(|(&leg, (h, lost))| {
-            let (from, to) = run.hosts_of(leg);
-            (
-                leg.name(),
-                LegRow {
+    /// `bench.json` of a finished run.
+    fn report(
+        &self,
+        machine: Machine,
+        merged: &Merged,
+        bridges: Vec<serde_json::Value>,
+        rounds: u32,
+        samples: u64,
+        warmup: u64,
+    ) -> HostsReport {
+        let legs: BTreeMap<&'static str, LegRow> = merged
+            .iter()
+            .map(|(&leg, (h, lost))| {
+                let (from, to) = self.hosts_of(leg);
+                let row = LegRow {
                     from: from.into(),
                     to: to.into(),
-                    what: run.what(leg),
+                    what: self.what(leg),
                     stats: Stats::of(h),
                     lost: *lost,
-                },
-            )
-        })
-        .collect();
-    let raw: Vec<&LegRow> = RAW_LEGS.iter().map(|l| &legs[l.name()]).collect();
-    let sum = SumRow {
-        of: RAW_LEGS.iter().map(|l| l.name()).collect(),
-        p50_us: round2(raw.iter().map(|r| r.stats.p50_us).sum()),
-        p99_us: round2(raw.iter().map(|r| r.stats.p99_us).sum()),
-        samples: raw.iter().map(|r| r.stats.samples).min().unwrap_or(0),
-    };
-    let bridged = &legs[Leg::Bridged.name()].stats;
-    let report = HostsReport {
-        machine,
-        command: std::env::args().collect::<Vec<_>>().join(" "),
-        scenario: scenario_path.display().to_string(),
-        deployment: deployment_path.display().to_string(),
-        rounds,
-        samples_per_round: samples,
-        warmup: args.warmup,
-        period_us: args.period_us,
-        state_bytes: std::mem::size_of::<RobotState>(),
-        envelope_bytes: run.envelope_bytes,
-        ratio_p50: ratio(bridged.p50_us, sum.p50_us),
-        ratio_p99: ratio(bridged.p99_us, sum.p99_us),
-        legs,
-        sum,
-        target_ratio: 1.2,
-        bridges: stats,
-    };
-    write_report(&out.join("bench.json"), &report)?;
-    std::io::stdout().lock().write_all(table(&report).as_bytes())?;
-    Ok(())
+                };
+                (leg.name(), row)
+            })
+            .collect();
+        let raw: Vec<&LegRow> = RAW_LEGS.iter().map(|l| &legs[l.name()]).collect();
+        let sum = SumRow {
+            of: RAW_LEGS.iter().map(|l| l.name()).collect(),
+            p50_us: round2(raw.iter().map(|r| r.stats.p50_us).sum()),
+            p99_us: round2(raw.iter().map(|r| r.stats.p99_us).sum()),
+            samples: raw.iter().map(|r| r.stats.samples).min().unwrap_or(0),
+        };
+        let bridged = &legs[Leg::Bridged.name()].stats;
+        HostsReport {
+            machine,
+            command: std::env::args().collect::<Vec<_>>().join(" "),
+            scenario: self.scenario.display().to_string(),
+            deployment: self.deployment.display().to_string(),
+            rounds,
+            samples_per_round: samples,
+            warmup,
+            period_us: self.period_us,
+            state_bytes: std::mem::size_of::<RobotState>(),
+            envelope_bytes: self.envelope_bytes,
+            ratio_p50: ratio(bridged.p50_us, sum.p50_us),
+            ratio_p99: ratio(bridged.p99_us, sum.p99_us),
+            legs,
+            sum,
+            target_ratio: 1.2,
+            bridges,
+        }
+    }
 }
 
 /// The markdown table of `report`.
@@ -1126,11 +1096,10 @@ pub fn table(r: &HostsReport) -> String {
         r.sum.p50_us,
         r.sum.p99_us
     ));
-    let r3 = |x: Option<f64>| x.map_or_else(|| "-".to_string(), |x| format!("{x:.3}"));
     s.push_str(&format!(
         "bridged / sum: p50 {}, p99 {} (target: at most {:.1})\n",
-        r3(r.ratio_p50),
-        r3(r.ratio_p99),
+        ratio_cell(r.ratio_p50),
+        ratio_cell(r.ratio_p99),
         r.target_ratio
     ));
     s
@@ -1140,8 +1109,8 @@ pub fn table(r: &HostsReport) -> String {
 mod tests {
     use super::*;
 
-    fn args(samples: u64, warmup: u64) -> LegArgs {
-        LegArgs {
+    fn args(samples: u64, warmup: u64) -> LegOptions {
+        LegOptions {
             leg: Leg::IoxA,
             role: Role::Receiver,
             samples,
@@ -1179,6 +1148,6 @@ mod tests {
         assert_eq!(std::mem::size_of::<BenchState>(), std::mem::size_of::<RobotState>());
         let mut buf = Vec::new();
         encode("hostA", &Payload::RobotState(robot_state(500, now_ns())), &mut buf);
-        assert!(buf.len() > crate::HEADER_BYTES, "{}", buf.len());
+        assert!(buf.len() > crate::payload::HEADER_BYTES, "{}", buf.len());
     }
 }

@@ -15,8 +15,8 @@
 //!   both from the wall clock of this host.
 //! * **Bounded.** A lost message is an error after [`RECV_TIMEOUT`]; the
 //!   echoer exits after `--idle-timeout-ms` without a message and with the
-//!   benchmark (`PR_SET_PDEATHSIG`); the initiator kills it by pid on any
-//!   failure.
+//!   benchmark (the supervisor's parent-death signal); the supervisor kills
+//!   it on any failure.
 //! * **One place per path.** [`open_links`] maps a [`Path`] to one function
 //!   that opens its links ([`Link`]): runtime first, then its raw
 //!   baselines; a new transport adds a variant and a function. `bridged`
@@ -24,22 +24,112 @@
 //!   interleaved rounds, and its raw figure is their sum over the legs.
 
 use std::io::Write;
-use std::process::{Child, Command, Stdio};
+use std::path::PathBuf;
 use std::time::{Duration, Instant};
 
-use hdrhistogram::Histogram;
 use serde::Serialize;
+use swarm_launcher::supervisor::Supervised;
 use swarm_runtime::bus::{Bus, BusConfig, Listener, Notifier, Publisher, Subscriber};
 use swarm_runtime::clock::now_ns;
+use swarm_runtime::latency::LatencyHistogram;
 use swarm_runtime::topic::BenchTopic;
 
-use crate::bridged::BridgeProcess;
-use crate::raw::{self, RawLink};
-use crate::zenoh_link::{RawZenohLink, ZenohLink, free_port};
-use crate::{
-    BenchError, BenchHeader, BenchPayload, FLAG_HELLO, FLAG_PING, FLAG_STOP, FLAG_SWITCH,
-    LatencyArgs, Machine, PAYLOAD_SIZES, Path, PeerArgs, human_size, pin_to, with_payload,
+use crate::bridged::BenchBridge;
+use crate::child;
+use crate::choice::Choice;
+use crate::error::BenchError;
+use crate::link::{Link, Side, poll_until};
+use crate::machine::{Machine, pin_to};
+use crate::payload::{
+    BenchHeader, BenchPayload, FLAG_HELLO, FLAG_PING, FLAG_STOP, FLAG_SWITCH, PAYLOAD_SIZES,
+    human_size, with_payload,
 };
+use crate::raw::{self, RawLink};
+use crate::stats::{Stats, ratio, ratio_cell, round2};
+use crate::zenoh_link::{RawZenohLink, ZenohLink, free_port};
+
+/// A transport path under test: one variant plus one function in
+/// [`open_links`] that opens its runtime and raw links.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Path {
+    /// Runtime bus; the receiver busy-polls.
+    LocalSpin,
+    /// Runtime bus; the receiver sleeps on the runtime's listener.
+    LocalEvent,
+    /// zenoh between two processes on 127.0.0.1.
+    Zenoh,
+    /// iceoryx2 -> bench bridge -> zenoh -> bench bridge -> iceoryx2.
+    Bridged,
+}
+
+impl Choice for Path {
+    const ALL: &'static [Self] = &[Path::LocalSpin, Path::LocalEvent, Path::Zenoh, Path::Bridged];
+
+    fn name(self) -> &'static str {
+        match self {
+            Path::LocalSpin => "local-spin",
+            Path::LocalEvent => "local-event",
+            Path::Zenoh => "zenoh",
+            Path::Bridged => "bridged",
+        }
+    }
+
+    fn about(self) -> &'static str {
+        match self {
+            Path::LocalSpin => "Runtime bus; the receiver busy-polls `try_recv`",
+            Path::LocalEvent => {
+                "Runtime bus; the receiver sleeps on the runtime's `Listener`, the sender notifies"
+            }
+            Path::Zenoh => {
+                "zenoh between two processes on 127.0.0.1: the project's session config and \
+                 envelope framing against raw zenoh"
+            }
+            Path::Bridged => {
+                "iceoryx2 -> bench bridge -> zenoh -> bench bridge -> iceoryx2, against the sum \
+                 of its raw legs"
+            }
+        }
+    }
+}
+
+/// Options of `swarm bench latency`.
+#[derive(Debug, Clone)]
+pub struct LatencyOptions {
+    /// Fewer samples (5,000 per cell ping-pong, 200 paced): a smoke run.
+    pub quick: bool,
+    /// Also write the results as JSON to this file.
+    pub json: Option<PathBuf>,
+    /// Message sizes in bytes (whole message, header included).
+    pub payloads: Vec<u32>,
+    /// Paths to measure.
+    pub paths: Vec<Path>,
+    /// Paced mode: one message every this many ms instead of ping-pong.
+    pub paced: Option<u64>,
+    /// Samples per cell (default: 100,000 ping-pong, 1,000 paced; quick 5,000 / 200).
+    pub samples: Option<u64>,
+    /// Pin this process to CPU 0 and the peer to CPU 1.
+    pub pin: bool,
+}
+
+/// Options of the hidden `swarm bench peer` (the echoing process).
+#[derive(Debug, Clone)]
+pub struct PeerOptions {
+    /// Bus domain of the benchmark.
+    pub domain: String,
+    /// Path under test.
+    pub path: Path,
+    /// Message size in bytes.
+    pub payload: u32,
+    /// Pin to this CPU.
+    pub cpu: Option<usize>,
+    /// Give up after this long without a message (ms).
+    pub idle_timeout_ms: u64,
+    /// Domain of the raw iceoryx2 link, if not `domain` (`bridged`).
+    pub raw_domain: Option<String>,
+    /// zenoh ports on 127.0.0.1 to connect to, runtime first (`zenoh`: runtime,raw; `bridged`: raw).
+    pub zenoh_ports: Vec<u16>,
+}
 
 /// Measured rounds per cell, alternating runtime and raw (even).
 pub const ROUNDS: usize = 40;
@@ -51,24 +141,6 @@ pub const RECV_TIMEOUT: Duration = Duration::from_secs(2);
 const SETUP_TIMEOUT: Duration = Duration::from_secs(20);
 /// Pause between two connection probes.
 const HELLO_EVERY: Duration = Duration::from_millis(50);
-
-/// One end of a path: sends on its outgoing topic and waits on its
-/// incoming one (by spinning or sleeping, as the path says).
-pub trait Link {
-    /// Sends one message carrying `header`, built in place.
-    fn send(&self, header: BenchHeader) -> Result<(), BenchError>;
-    /// The header of the next message, or `None` once `deadline` passed.
-    fn recv(&self, deadline: Instant) -> Result<Option<BenchHeader>, BenchError>;
-}
-
-/// Which end a process is.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Side {
-    /// Sends pings, measures.
-    Initiator,
-    /// Echoes every ping as a pong.
-    Echoer,
-}
 
 /// The variants of a path: `[runtime, raw]`, or for `bridged`
 /// `[bridged, raw iceoryx2 event, raw zenoh]`.
@@ -150,20 +222,8 @@ fn runtime_link<P: BenchPayload>(
     event: bool,
 ) -> Result<RuntimeLink<P>, BenchError> {
     let n = P::SIZE;
-    let (tx, rx, tx_wake, rx_wake) = match side {
-        Side::Initiator => (
-            BenchTopic::Ping(n),
-            BenchTopic::Pong(n),
-            BenchTopic::PingWake(n),
-            BenchTopic::PongWake(n),
-        ),
-        Side::Echoer => (
-            BenchTopic::Pong(n),
-            BenchTopic::Ping(n),
-            BenchTopic::PongWake(n),
-            BenchTopic::PingWake(n),
-        ),
-    };
+    let (tx, rx) = side.route(BenchTopic::Ping(n), BenchTopic::Pong(n));
+    let (tx_wake, rx_wake) = side.route(BenchTopic::PingWake(n), BenchTopic::PongWake(n));
     Ok(RuntimeLink::<P> {
         tx: ends.bus.publisher(&tx)?,
         rx: ends.bus.subscriber(&rx)?,
@@ -224,29 +284,14 @@ impl<P: BenchPayload> Link for RuntimeLink<P> {
     }
 
     fn recv(&self, deadline: Instant) -> Result<Option<BenchHeader>, BenchError> {
-        let mut spins = 0u32;
-        loop {
-            if let Some(h) = self.rx.try_recv_with(|m| *m.header())? {
-                return Ok(Some(h));
+        let receive = || Ok(self.rx.try_recv_with(|m| *m.header())?);
+        let wait = self.wake.as_ref().map(|(_, listener)| {
+            move |left: Duration| -> Result<(), BenchError> {
+                listener.wait(left)?;
+                Ok(())
             }
-            match &self.wake {
-                None => {
-                    // Reading the clock on every spin would double its cost.
-                    spins = spins.wrapping_add(1);
-                    if spins.is_multiple_of(1024) && Instant::now() >= deadline {
-                        return Ok(None);
-                    }
-                }
-                Some((_, listener)) => {
-                    let now = Instant::now();
-                    if now >= deadline {
-                        return Ok(None);
-                    }
-                    // A wake-up does not promise a sample: the loop drains.
-                    listener.wait(deadline - now)?;
-                }
-            }
-        }
+        });
+        poll_until(deadline, receive, wait)
     }
 }
 
@@ -277,18 +322,9 @@ pub struct Row {
     pub mode: &'static str,
     /// Message size (bytes).
     pub payload: u32,
-    /// Samples of the runtime variant (the raw one has as many).
-    pub samples: u64,
-    /// Runtime one-way p50 (µs).
-    pub p50_us: f64,
-    /// Runtime p90 (µs).
-    pub p90_us: f64,
-    /// Runtime p99 (µs).
-    pub p99_us: f64,
-    /// Runtime p99.9 (µs).
-    pub p999_us: f64,
-    /// Runtime max (µs).
-    pub max_us: f64,
+    /// The runtime variant's figures (the raw one has as many samples).
+    #[serde(flatten)]
+    pub runtime: Stats,
     /// Raw p50 (µs).
     pub raw_p50_us: f64,
     /// Raw p99 (µs).
@@ -325,57 +361,27 @@ pub struct Report {
     pub results: Vec<Row>,
 }
 
-/// A histogram of one-way latencies in ns (1 ns to 600 s, 3 digits).
-pub(crate) fn histogram() -> Histogram<u64> {
-    Histogram::<u64>::new_with_bounds(1, 600_000_000_000, 3).expect("valid bounds")
-}
-
-/// `ns` in µs, two decimals.
-fn ns_to_us(ns: u64) -> f64 {
-    (ns as f64 / 10.0).round() / 100.0
-}
-
-/// Quantile `q` of `h` (ns) in µs, two decimals.
-pub(crate) fn us(h: &Histogram<u64>, q: f64) -> f64 {
-    ns_to_us(h.value_at_quantile(q))
-}
-
-/// The largest value of `h` (ns) in µs, two decimals.
-pub(crate) fn max_us(h: &Histogram<u64>) -> f64 {
-    ns_to_us(h.max())
-}
-
-/// `a / b` to three decimals; `None` if `b` is not positive.
-pub(crate) fn ratio(a: f64, b: f64) -> Option<f64> {
-    (b > 0.0).then(|| (a / b * 1000.0).round() / 1000.0)
-}
-
 impl Row {
     /// The row of `runtime` and `raw` histograms (one-way ns).
     pub fn new(
         path: Path,
         mode: Mode,
         payload: u32,
-        runtime: &Histogram<u64>,
-        raw: &Histogram<u64>,
+        runtime: &LatencyHistogram,
+        raw: &LatencyHistogram,
     ) -> Self {
-        let (p50, p99, raw_p50, raw_p99) =
-            (us(runtime, 0.5), us(runtime, 0.99), us(raw, 0.5), us(raw, 0.99));
+        let runtime = Stats::of(runtime);
+        let (raw_p50, raw_p99) = (raw.quantile_us(0.5), raw.quantile_us(0.99));
         Self {
             path: path.name(),
             mode: mode.name(),
             payload,
-            samples: runtime.len(),
-            p50_us: p50,
-            p90_us: us(runtime, 0.9),
-            p99_us: p99,
-            p999_us: us(runtime, 0.999),
-            max_us: max_us(runtime),
+            // From the two measured (reported) cells, as the table shows them.
+            ratio_p50: ratio(runtime.p50_us, raw_p50),
+            ratio_p99: ratio(runtime.p99_us, raw_p99),
+            runtime,
             raw_p50_us: raw_p50,
             raw_p99_us: raw_p99,
-            // From the two measured (reported) cells, as the table shows them.
-            ratio_p50: ratio(p50, raw_p50),
-            ratio_p99: ratio(p99, raw_p99),
             raw_legs: None,
         }
     }
@@ -383,21 +389,20 @@ impl Row {
     /// The row of a path measured against several raw legs: `hist[0]` is
     /// the path, `hist[1..]` the raw legs; `bridged` counts the iceoryx2
     /// leg twice (one on each host) and the zenoh leg once.
-    pub fn from_variants(path: Path, mode: Mode, payload: u32, hist: &[Histogram<u64>]) -> Self {
+    pub fn from_variants(path: Path, mode: Mode, payload: u32, hist: &[LatencyHistogram]) -> Self {
         match (path, hist) {
             (Path::Bridged, [b, ice, zen]) => {
                 let mut row = Row::new(path, mode, payload, b, ice);
                 let legs = RawLegs {
-                    iceoryx2_event_p50_us: us(ice, 0.5),
-                    iceoryx2_event_p99_us: us(ice, 0.99),
-                    zenoh_p50_us: us(zen, 0.5),
-                    zenoh_p99_us: us(zen, 0.99),
+                    iceoryx2_event_p50_us: ice.quantile_us(0.5),
+                    iceoryx2_event_p99_us: ice.quantile_us(0.99),
+                    zenoh_p50_us: zen.quantile_us(0.5),
+                    zenoh_p99_us: zen.quantile_us(0.99),
                 };
-                let r2 = |x: f64| (x * 100.0).round() / 100.0;
-                row.raw_p50_us = r2(2.0 * legs.iceoryx2_event_p50_us + legs.zenoh_p50_us);
-                row.raw_p99_us = r2(2.0 * legs.iceoryx2_event_p99_us + legs.zenoh_p99_us);
-                row.ratio_p50 = ratio(row.p50_us, row.raw_p50_us);
-                row.ratio_p99 = ratio(row.p99_us, row.raw_p99_us);
+                row.raw_p50_us = round2(2.0 * legs.iceoryx2_event_p50_us + legs.zenoh_p50_us);
+                row.raw_p99_us = round2(2.0 * legs.iceoryx2_event_p99_us + legs.zenoh_p99_us);
+                row.ratio_p50 = ratio(row.runtime.p50_us, row.raw_p50_us);
+                row.ratio_p99 = ratio(row.runtime.p99_us, row.raw_p99_us);
                 row.raw_legs = Some(legs);
                 row
             }
@@ -418,46 +423,44 @@ pub fn table(report: &Report) -> String {
         "| path | mode | payload | samples | p50 µs | p90 µs | p99 µs | p99.9 µs | max µs | raw p50 µs | raw p99 µs | ratio p50 | ratio p99 |\n",
     );
     s.push_str("|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|\n");
-    let r3 = |r: Option<f64>| r.map_or_else(|| "-".to_string(), |r| format!("{r:.3}"));
     for r in &report.results {
+        let st = &r.runtime;
         s.push_str(&format!(
             "| {} | {} | {} | {} | {:.2} | {:.2} | {:.2} | {:.2} | {:.2} | {:.2} | {:.2} | {} | {} |\n",
             r.path,
             r.mode,
             human_size(r.payload),
-            r.samples,
-            r.p50_us,
-            r.p90_us,
-            r.p99_us,
-            r.p999_us,
-            r.max_us,
+            st.samples,
+            st.p50_us,
+            st.p90_us,
+            st.p99_us,
+            st.p999_us,
+            st.max_us,
             r.raw_p50_us,
             r.raw_p99_us,
-            r3(r.ratio_p50),
-            r3(r.ratio_p99)
+            ratio_cell(r.ratio_p50),
+            ratio_cell(r.ratio_p99)
         ));
     }
     s
 }
 
-/// `swarm bench latency`.
-pub fn run(args: &LatencyArgs) -> Result<(), BenchError> {
-    for &p in &args.payloads {
-        if !PAYLOAD_SIZES.contains(&p) {
-            return Err(BenchError::BadInput(format!(
-                "--payloads {p}: supported sizes are 64, 1024, 65536, 1048576"
-            )));
-        }
+/// The mode and the samples per cell `opts` ask for, checked.
+fn schedule(opts: &LatencyOptions) -> Result<(Mode, u64), BenchError> {
+    if let Some(p) = opts.payloads.iter().find(|p| !PAYLOAD_SIZES.contains(p)) {
+        return Err(BenchError::BadInput(format!(
+            "--payloads {p}: supported sizes are 64, 1024, 65536, 1048576"
+        )));
     }
-    if args.payloads.is_empty() || args.paths.is_empty() {
+    if opts.payloads.is_empty() || opts.paths.is_empty() {
         return Err(BenchError::BadInput("--payloads and --paths need at least one value".into()));
     }
-    let mode = match args.paced {
+    let mode = match opts.paced {
         None => Mode::PingPong,
         Some(0) => return Err(BenchError::BadInput("--paced MS must be at least 1".into())),
         Some(ms) => Mode::Paced(ms),
     };
-    let samples = args.samples.unwrap_or(match (mode, args.quick) {
+    let samples = opts.samples.unwrap_or(match (mode, opts.quick) {
         (Mode::PingPong, false) => 100_000,
         (Mode::PingPong, true) => 5_000,
         (Mode::Paced(_), false) => 1_000,
@@ -466,7 +469,13 @@ pub fn run(args: &LatencyArgs) -> Result<(), BenchError> {
     if samples == 0 {
         return Err(BenchError::BadInput("--samples must be at least 1".into()));
     }
-    let pin = if args.pin {
+    Ok((mode, samples))
+}
+
+/// `swarm bench latency`.
+pub fn run(opts: &LatencyOptions) -> Result<(), BenchError> {
+    let (mode, samples) = schedule(opts)?;
+    let pin = if opts.pin {
         let cpus = std::thread::available_parallelism().map_or(1, |n| n.get());
         // With one CPU both share it.
         Some([0, usize::from(cpus > 1)])
@@ -478,7 +487,11 @@ pub fn run(args: &LatencyArgs) -> Result<(), BenchError> {
         pin_to(me)?;
     }
     let domain = format!("bench{}", std::process::id());
-    let results = measure_all(args, mode, samples, pin.map(|p| p[1]), &domain);
+    let results = Endpoints::open(&domain, "bench-initiator").and_then(|ends| {
+        let bench =
+            Bench { ends: &ends, mode, samples, peer_cpu: pin.map(|p| p[1]), domain: &domain };
+        bench.measure_all(opts)
+    });
     // Every port and node of ours is gone by now, the peers are reaped.
     for d in [domain.clone(), domain_b(&domain)] {
         if let Err(e) = Bus::clean(&d) {
@@ -486,104 +499,127 @@ pub fn run(args: &LatencyArgs) -> Result<(), BenchError> {
         }
     }
     let report = Report { machine, results: results? };
-    if let Some(path) = &args.json {
-        crate::write_report(path, &report)?;
-    }
-    std::io::stdout().lock().write_all(table(&report).as_bytes())?;
-    Ok(())
+    crate::report::publish(&report, opts.json.as_deref(), &table(&report))
 }
 
-fn measure_all(
-    args: &LatencyArgs,
+/// What every cell of one invocation shares.
+struct Bench<'a> {
+    ends: &'a Endpoints,
     mode: Mode,
     samples: u64,
     peer_cpu: Option<usize>,
-    domain: &str,
-) -> Result<Vec<Row>, BenchError> {
-    let ends = Endpoints::open(domain, "bench-initiator")?;
-    let mut rows = Vec::new();
-    for &path in &args.paths {
-        for &payload in &args.payloads {
-            let started = Instant::now();
-            let row = run_cell(&ends, path, payload, mode, samples, peer_cpu, domain)?;
-            let _ = writeln!(
-                std::io::stderr(),
-                "bench: {} {} {}: p50 {:.2} µs, raw {:.2} µs, ratio {} ({:.1} s)",
-                row.path,
-                row.mode,
-                human_size(payload),
-                row.p50_us,
-                row.raw_p50_us,
-                row.ratio_p50.map_or_else(|| "-".into(), |r| format!("{r:.3}")),
-                started.elapsed().as_secs_f64()
-            );
-            rows.push(row);
+    domain: &'a str,
+}
+
+impl Bench<'_> {
+    fn measure_all(&self, opts: &LatencyOptions) -> Result<Vec<Row>, BenchError> {
+        let mut rows = Vec::new();
+        for &path in &opts.paths {
+            for &payload in &opts.payloads {
+                let started = Instant::now();
+                let row = self.cell(path, payload)?;
+                let _ = writeln!(
+                    std::io::stderr(),
+                    "bench: {} {} {}: p50 {:.2} µs, raw {:.2} µs, ratio {} ({:.1} s)",
+                    row.path,
+                    row.mode,
+                    human_size(payload),
+                    row.runtime.p50_us,
+                    row.raw_p50_us,
+                    ratio_cell(row.ratio_p50),
+                    started.elapsed().as_secs_f64()
+                );
+                rows.push(row);
+            }
         }
+        Ok(rows)
     }
-    Ok(rows)
+
+    fn cell(&self, path: Path, payload: u32) -> Result<Row, BenchError> {
+        // Ports the kernel just handed out on 127.0.0.1; we listen, the peer connects.
+        let ports: Vec<u16> = match path {
+            Path::LocalSpin | Path::LocalEvent => vec![],
+            Path::Zenoh => vec![free_port()?, free_port()?],
+            Path::Bridged => vec![free_port()?],
+        };
+        // Our ports first: the peer then opens existing services.
+        let links = open_links(path, payload, Side::Initiator, self.ends, &ports)?;
+        // `bridged`: bridge A on our domain listens, bridge B on the peer's connects.
+        let mut bridges = Vec::new();
+        let (peer_domain, raw_domain) = if path == Path::Bridged {
+            let bridge_port = free_port()?;
+            let b = domain_b(self.domain);
+            bridges.push(BenchBridge::spawn(self.domain, payload, Side::Initiator, bridge_port)?);
+            bridges.push(BenchBridge::spawn(&b, payload, Side::Echoer, bridge_port)?);
+            (b, Some(self.domain))
+        } else {
+            (self.domain.to_string(), None)
+        };
+        let mut peer = self.spawn_peer(&peer_domain, raw_domain, path, payload, &ports)?;
+        let hist =
+            Driver { links: &links, path, peer: &mut peer, seq: 0, next_tick: Instant::now() }
+                .exchange(self.mode, self.samples)?;
+        peer.finish(Duration::from_secs(5))?;
+        for b in &mut bridges {
+            b.stop()?;
+        }
+        Ok(Row::from_variants(path, self.mode, payload, &hist))
+    }
+
+    /// Starts `swarm bench peer` of one cell.
+    fn spawn_peer(
+        &self,
+        domain: &str,
+        raw_domain: Option<&str>,
+        path: Path,
+        payload: u32,
+        ports: &[u16],
+    ) -> Result<Supervised, BenchError> {
+        let idle = match self.mode {
+            Mode::PingPong => SETUP_TIMEOUT,
+            Mode::Paced(ms) => SETUP_TIMEOUT.max(Duration::from_millis(ms.saturating_mul(3))),
+        };
+        let mut args = vec!["bench".to_string(), "peer".into()];
+        args.extend(child::flags([
+            ("--domain", domain.to_string()),
+            ("--path", path.name().into()),
+            ("--payload", payload.to_string()),
+            ("--idle-timeout-ms", idle.as_millis().to_string()),
+        ]));
+        if let Some(cpu) = self.peer_cpu {
+            args.extend(child::flags([("--cpu", cpu.to_string())]));
+        }
+        if let Some(d) = raw_domain {
+            args.extend(child::flags([("--raw-domain", d.to_string())]));
+        }
+        if !ports.is_empty() {
+            let list: Vec<String> = ports.iter().map(u16::to_string).collect();
+            args.extend(child::flags([("--zenoh-ports", list.join(","))]));
+        }
+        Ok(Supervised::spawn("the peer process", child::swarm(&args)?)?)
+    }
 }
 
-fn run_cell(
-    ends: &Endpoints,
-    path: Path,
-    payload: u32,
-    mode: Mode,
-    samples: u64,
-    peer_cpu: Option<usize>,
-    domain: &str,
-) -> Result<Row, BenchError> {
-    // Ports the kernel just handed out on 127.0.0.1; we listen, the peer connects.
-    let ports: Vec<u16> = match path {
-        Path::LocalSpin | Path::LocalEvent => vec![],
-        Path::Zenoh => vec![free_port()?, free_port()?],
-        Path::Bridged => vec![free_port()?],
-    };
-    // Our ports first: the peer then opens existing services.
-    let links = open_links(path, payload, Side::Initiator, ends, &ports)?;
-    let idle = match mode {
-        Mode::PingPong => SETUP_TIMEOUT,
-        Mode::Paced(ms) => SETUP_TIMEOUT.max(Duration::from_millis(ms.saturating_mul(3))),
-    };
-    // `bridged`: bridge A on our domain listens, bridge B on the peer's connects.
-    let mut bridges = Vec::new();
-    let peer_domains = if path == Path::Bridged {
-        let bridge_port = free_port()?;
-        bridges.push(BridgeProcess::spawn(domain, payload, Side::Initiator, bridge_port)?);
-        bridges.push(BridgeProcess::spawn(&domain_b(domain), payload, Side::Echoer, bridge_port)?);
-        (domain_b(domain), Some(domain.to_string()))
-    } else {
-        (domain.to_string(), None)
-    };
-    let mut peer = PeerProcess::spawn(
-        &peer_domains.0,
-        peer_domains.1.as_deref(),
-        path,
-        payload,
-        peer_cpu,
-        idle,
-        &ports,
-    )?;
-    let hist = Driver { links: &links, path, peer: &mut peer, seq: 0, next_tick: Instant::now() }
-        .exchange(mode, samples)?;
-    peer.finish()?;
-    for b in &mut bridges {
-        b.stop()?;
+/// How the peer is doing, for an error message.
+fn peer_state(peer: &mut Supervised) -> String {
+    match peer.try_wait() {
+        Ok(Some(s)) => format!("the peer process exited with {s}"),
+        _ => format!("the peer process, pid {}, is still running", peer.pid()),
     }
-    Ok(Row::from_variants(path, mode, payload, &hist))
 }
 
 /// The initiator's side of one cell.
 struct Driver<'a> {
     links: &'a Links,
     path: Path,
-    peer: &'a mut PeerProcess,
+    peer: &'a mut Supervised,
     seq: u64,
     next_tick: Instant,
 }
 
 impl Driver<'_> {
     /// The whole schedule of a cell; histograms of one-way ns, one per variant.
-    fn exchange(&mut self, mode: Mode, samples: u64) -> Result<Vec<Histogram<u64>>, BenchError> {
+    fn exchange(&mut self, mode: Mode, samples: u64) -> Result<Vec<LatencyHistogram>, BenchError> {
         let n = self.links.len();
         // The echoer starts on variant 0 and moves to the next on every SWITCH.
         for v in 0..n {
@@ -601,7 +637,7 @@ impl Driver<'_> {
             self.control(v, FLAG_SWITCH)?;
         }
         let per_round = samples.div_ceil(ROUNDS as u64 / 2);
-        let mut hist: Vec<_> = (0..n).map(|_| histogram()).collect();
+        let mut hist: Vec<_> = (0..n).map(|_| LatencyHistogram::new()).collect();
         // ROUNDS / 2 rounds per variant, as with two variants.
         let rounds = ROUNDS / 2 * n;
         for round in 0..rounds {
@@ -611,7 +647,7 @@ impl Driver<'_> {
             }
             for _ in 0..per_round {
                 let ns = self.sample(v, mode)?;
-                hist[v].saturating_record(ns.max(1));
+                hist[v].record_ns(ns);
             }
             self.control(v, if round + 1 == rounds { FLAG_STOP } else { FLAG_SWITCH })?;
         }
@@ -656,7 +692,7 @@ impl Driver<'_> {
                 self.seq,
                 variant(self.path, v),
                 RECV_TIMEOUT,
-                self.peer.status()
+                peer_state(self.peer)
             ))
         })
     }
@@ -673,7 +709,7 @@ impl Driver<'_> {
             if self.round_trip(v, FLAG_HELLO, false, HELLO_EVERY)?.is_some() {
                 return Ok(());
             }
-            if let Some(status) = self.peer.exited() {
+            if let Some(status) = self.peer.try_wait()? {
                 return Err(BenchError::Protocol(format!(
                     "the peer process exited with {status} before answering"
                 )));
@@ -682,7 +718,7 @@ impl Driver<'_> {
                 return Err(BenchError::Protocol(format!(
                     "the peer did not answer on the {} path within {SETUP_TIMEOUT:?} ({})",
                     variant(self.path, v),
-                    self.peer.status()
+                    peer_state(self.peer)
                 )));
             }
         }
@@ -709,92 +745,10 @@ impl Driver<'_> {
     }
 }
 
-/// The echoing process of one cell; killed by pid if still running on drop.
-struct PeerProcess {
-    child: Child,
-    reaped: Option<std::process::ExitStatus>,
-}
-
-impl PeerProcess {
-    fn spawn(
-        domain: &str,
-        raw_domain: Option<&str>,
-        path: Path,
-        payload: u32,
-        cpu: Option<usize>,
-        idle: Duration,
-        ports: &[u16],
-    ) -> Result<Self, BenchError> {
-        let exe = std::env::current_exe()?;
-        let mut cmd = Command::new(exe);
-        cmd.args(["bench", "peer", "--domain", domain, "--path", path.name()])
-            .arg("--payload")
-            .arg(payload.to_string())
-            .arg("--idle-timeout-ms")
-            .arg(idle.as_millis().to_string())
-            .stdin(Stdio::null())
-            .stdout(Stdio::null())
-            .stderr(Stdio::inherit());
-        if let Some(cpu) = cpu {
-            cmd.arg("--cpu").arg(cpu.to_string());
-        }
-        if let Some(d) = raw_domain {
-            cmd.arg("--raw-domain").arg(d);
-        }
-        crate::bridged::quiet_zenoh(&mut cmd);
-        if !ports.is_empty() {
-            let list: Vec<String> = ports.iter().map(u16::to_string).collect();
-            cmd.arg("--zenoh-ports").arg(list.join(","));
-        }
-        Ok(Self { child: cmd.spawn()?, reaped: None })
-    }
-
-    fn exited(&mut self) -> Option<std::process::ExitStatus> {
-        if self.reaped.is_none() {
-            self.reaped = self.child.try_wait().ok().flatten();
-        }
-        self.reaped
-    }
-
-    fn status(&mut self) -> String {
-        match self.exited() {
-            Some(s) => format!("the peer process exited with {s}"),
-            None => format!("the peer process, pid {}, is still running", self.child.id()),
-        }
-    }
-
-    /// Waits (bounded) for the peer to exit after STOP; it must succeed.
-    fn finish(&mut self) -> Result<(), BenchError> {
-        let start = Instant::now();
-        while start.elapsed() < Duration::from_secs(5) {
-            if let Some(status) = self.exited() {
-                return if status.success() {
-                    Ok(())
-                } else {
-                    Err(BenchError::Protocol(format!("the peer process exited with {status}")))
-                };
-            }
-            std::thread::sleep(Duration::from_millis(5));
-        }
-        Err(BenchError::Protocol("the peer process did not exit within 5 s of STOP".into()))
-    }
-}
-
-impl Drop for PeerProcess {
-    fn drop(&mut self) {
-        if self.exited().is_none() {
-            // SIGKILL by pid (Child::kill), then reap.
-            let _ = self.child.kill();
-            let _ = self.child.wait();
-        }
-    }
-}
-
 /// `swarm bench peer`: echoes every ping until STOP.
-pub fn peer(args: &PeerArgs) -> Result<(), BenchError> {
+pub fn peer(args: &PeerOptions) -> Result<(), BenchError> {
     // Die with the benchmark, whatever happens to it.
-    nix::sys::prctl::set_pdeathsig(nix::sys::signal::Signal::SIGKILL)
-        .map_err(|e| BenchError::Protocol(format!("prctl(PR_SET_PDEATHSIG): {e}")))?;
+    child::die_with_parent()?;
     if let Some(cpu) = args.cpu {
         pin_to(cpu)?;
     }
@@ -830,17 +784,18 @@ mod tests {
 
     #[test]
     fn row_ratios_come_from_the_reported_cells() {
-        let mut a = Histogram::<u64>::new_with_bounds(1, 1_000_000_000, 3).unwrap();
+        let mut a = LatencyHistogram::new();
         let mut b = a.clone();
         for v in 1000..2000 {
-            a.record(v).unwrap();
-            b.record(v * 2).unwrap();
+            a.record_ns(v);
+            b.record_ns(v * 2);
         }
         let row = Row::new(Path::LocalSpin, Mode::PingPong, 64, &b, &a);
-        assert_eq!(row.samples, 1000);
-        assert!(row.p50_us <= row.p90_us && row.p90_us <= row.p99_us && row.p99_us <= row.p999_us);
-        assert!(row.p999_us <= row.max_us);
-        assert_eq!(row.ratio_p50, ratio(row.p50_us, row.raw_p50_us));
+        let st = &row.runtime;
+        assert_eq!(st.samples, 1000);
+        assert!(st.p50_us <= st.p90_us && st.p90_us <= st.p99_us && st.p99_us <= st.p999_us);
+        assert!(st.p999_us <= st.max_us);
+        assert_eq!(row.ratio_p50, ratio(st.p50_us, row.raw_p50_us));
         assert!((row.ratio_p50.unwrap() - 2.0).abs() < 0.01);
         assert_eq!(ratio(1.0, 0.0), None);
     }

@@ -23,8 +23,9 @@ use iceoryx2::prelude::*;
 use swarm_runtime::bus::{ServiceSettings, file_prefix};
 use swarm_runtime::topic::BenchTopic;
 
-use crate::latency::{Link, Side};
-use crate::{BenchError, BenchHeader, BenchPayload};
+use crate::error::BenchError;
+use crate::link::{Link, Side, poll_until};
+use crate::payload::{BenchHeader, BenchPayload};
 
 type Ipc = ipc::Service;
 
@@ -35,12 +36,17 @@ fn raw_err(what: &str, e: impl std::fmt::Debug) -> BenchError {
     BenchError::Raw(format!("{what}: {e:?}"))
 }
 
+/// [`raw_err`] for `map_err`.
+fn made<E: std::fmt::Debug>(what: &'static str) -> impl FnOnce(E) -> BenchError {
+    move |e| raw_err(what, e)
+}
+
 /// The iceoryx2 node of the raw baseline in `domain`.
 pub fn node(domain: &str) -> Result<Node<Ipc>, BenchError> {
     let mut config = Config::default();
     config.global.prefix =
         FileName::new(file_prefix(domain)?.as_bytes()).map_err(|e| raw_err("prefix", e))?;
-    // As the runtime's domain config does (bus.rs).
+    // As the runtime's domain config does.
     config.defaults.publish_subscribe.subscriber_expired_connection_buffer = 4;
     NodeBuilder::new()
         .name(&NodeName::new("bench-raw").map_err(|e| raw_err("node name", e))?)
@@ -93,14 +99,14 @@ impl<P: BenchPayload> RawLink<P> {
         (pubsub_settings, event_settings): (ServiceSettings, ServiceSettings),
     ) -> Result<Self, BenchError> {
         let n = P::SIZE;
-        let (tx_name, rx_name, tx_wake, rx_wake) = match side {
-            Side::Initiator => ("ping", "pong", "ping-wake", "pong-wake"),
-            Side::Echoer => ("pong", "ping", "pong-wake", "ping-wake"),
+        let (tx_name, rx_name) = side.route("ping", "pong");
+        let (tx_wake, rx_wake) = side.route("ping-wake", "pong-wake");
+        let service_name = |stream: &str| {
+            ServiceName::new(&format!("raw/bench/{n}/{stream}")).map_err(made("service name"))
         };
         let pubsub = |stream: &str| {
             let s = pubsub_settings;
-            let name = ServiceName::new(&format!("raw/bench/{n}/{stream}"))
-                .map_err(|e| raw_err("service name", e))?;
+            let name = service_name(stream)?;
             retry("open publish-subscribe service", || {
                 node.service_builder(&name)
                     .publish_subscribe::<P>()
@@ -116,8 +122,7 @@ impl<P: BenchPayload> RawLink<P> {
         };
         let events = |stream: &str| {
             let s = event_settings;
-            let name = ServiceName::new(&format!("raw/bench/{n}/{stream}"))
-                .map_err(|e| raw_err("service name", e))?;
+            let name = service_name(stream)?;
             retry("open event service", || {
                 node.service_builder(&name)
                     .event()
@@ -127,24 +132,14 @@ impl<P: BenchPayload> RawLink<P> {
                     .open_or_create()
             })
         };
-        let tx = pubsub(tx_name)?
-            .publisher_builder()
-            .create()
-            .map_err(|e| raw_err("create publisher", e))?;
-        let rx = pubsub(rx_name)?
-            .subscriber_builder()
-            .create()
-            .map_err(|e| raw_err("create subscriber", e))?;
+        let tx = pubsub(tx_name)?.publisher_builder().create().map_err(made("create publisher"))?;
+        let rx =
+            pubsub(rx_name)?.subscriber_builder().create().map_err(made("create subscriber"))?;
         let wake = if event {
-            let notifier = events(tx_wake)?
-                .notifier_builder()
-                .create()
-                .map_err(|e| raw_err("create notifier", e))?;
-            let listener = events(rx_wake)?
-                .listener_builder()
-                .create()
-                .map_err(|e| raw_err("create listener", e))?;
-            Some((notifier, listener))
+            Some((
+                events(tx_wake)?.notifier_builder().create().map_err(made("create notifier"))?,
+                events(rx_wake)?.listener_builder().create().map_err(made("create listener"))?,
+            ))
         } else {
             None
         };
@@ -174,33 +169,21 @@ impl<P: BenchPayload> Link for RawLink<P> {
     }
 
     fn recv(&self, deadline: Instant) -> Result<Option<BenchHeader>, BenchError> {
-        let mut spins = 0u32;
-        loop {
-            if let Some(sample) = self.rx.receive().map_err(|e| raw_err("receive", e))? {
-                return Ok(Some(*sample.payload().header()));
-            }
-            match &self.wake {
-                None => {
-                    // Reading the clock on every spin would double its cost.
-                    spins = spins.wrapping_add(1);
-                    if spins.is_multiple_of(1024) && Instant::now() >= deadline {
-                        return Ok(None);
+        let receive = || match self.rx.receive() {
+            Ok(sample) => Ok(sample.map(|s| *s.payload().header())),
+            Err(e) => Err(raw_err("receive", e)),
+        };
+        let wait = self.wake.as_ref().map(|(_, listener)| {
+            move |left: Duration| {
+                // iceoryx2 blocks forever on a timeout under 1 µs.
+                match listener.timed_wait(|_| {}, left.max(Duration::from_micros(1))) {
+                    Ok(_) | Err(iceoryx2::port::listener::ListenerWaitError::InterruptSignal) => {
+                        Ok(())
                     }
-                }
-                Some((_, listener)) => {
-                    let now = Instant::now();
-                    if now >= deadline {
-                        return Ok(None);
-                    }
-                    // A timeout under 1 µs would block forever (DESIGN §4).
-                    let timeout = (deadline - now).max(Duration::from_micros(1));
-                    match listener.timed_wait(|_| {}, timeout) {
-                        Ok(_)
-                        | Err(iceoryx2::port::listener::ListenerWaitError::InterruptSignal) => {}
-                        Err(e) => return Err(raw_err("wait", e)),
-                    }
+                    Err(e) => Err(raw_err("wait", e)),
                 }
             }
-        }
+        });
+        poll_until(deadline, receive, wait)
     }
 }

@@ -12,7 +12,6 @@
 //! staggered phases of the period.
 //! The temporary scenario and run folders are removed unless `--keep DIR`.
 
-use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
@@ -20,8 +19,26 @@ use serde::Serialize;
 use serde_json::Value;
 use swarm_runtime::Scenario;
 
-use crate::{BenchError, Machine, ScaleArgs, round2};
 use swarm_launcher::up::{UpOptions, up};
+
+use crate::error::BenchError;
+use crate::machine::Machine;
+use crate::stats::round2;
+
+/// Options of `swarm bench scale`.
+#[derive(Debug, Clone)]
+pub struct ScaleOptions {
+    /// Swarm sizes to run.
+    pub sizes: Vec<usize>,
+    /// Sim (= wall) seconds per size.
+    pub seconds: f64,
+    /// Also write the results as JSON to this file.
+    pub json: Option<PathBuf>,
+    /// Keep the run folders under this folder instead of temporary ones.
+    pub keep: Option<PathBuf>,
+    /// Robots tick at staggered phases of the period (lower latency, more station wake-ups).
+    pub stagger: bool,
+}
 
 /// A generated scenario: `n` robots in lanes 0.4 m apart, no obstacles.
 pub fn lanes_scenario(n: usize, horizon: f64) -> String {
@@ -84,7 +101,7 @@ pub struct Report {
 }
 
 /// `swarm bench scale`.
-pub fn run(args: &ScaleArgs) -> Result<(), BenchError> {
+pub fn run(args: &ScaleOptions) -> Result<(), BenchError> {
     if args.sizes.is_empty() || args.sizes.iter().any(|&n| n == 0 || n > 256) {
         return Err(BenchError::BadInput("--sizes: give robot counts between 1 and 256".into()));
     }
@@ -105,14 +122,10 @@ pub fn run(args: &ScaleArgs) -> Result<(), BenchError> {
     }
     let _ = std::fs::remove_dir_all(&tmp);
     let report = Report { machine: Machine::probe(None), stagger: args.stagger, results };
-    if let Some(path) = &args.json {
-        crate::write_report(path, &report)?;
-    }
-    std::io::stdout().lock().write_all(table(&report).as_bytes())?;
-    Ok(())
+    crate::report::publish(&report, args.json.as_deref(), &table(&report))
 }
 
-fn one(n: usize, args: &ScaleArgs, tmp: &Path, pid: u32) -> Result<ScaleRow, BenchError> {
+fn one(n: usize, args: &ScaleOptions, tmp: &Path, pid: u32) -> Result<ScaleRow, BenchError> {
     let scenario_path = tmp.join(format!("scale{n}.toml"));
     std::fs::write(&scenario_path, lanes_scenario(n, args.seconds))?;
     let scenario =

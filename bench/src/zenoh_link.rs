@@ -36,8 +36,9 @@ use swarm_runtime::remote::QUEUE_BATCHES;
 use zenoh::Wait;
 use zenoh::sample::Sample;
 
-use crate::latency::{Link, Side};
-use crate::{BenchError, BenchHeader, BenchPayload, HEADER_BYTES};
+use crate::error::BenchError;
+use crate::link::{Link, Side};
+use crate::payload::{BenchHeader, BenchPayload, HEADER_BYTES};
 
 /// zenoh transport lease of both variants.
 pub const LEASE: Duration = Duration::from_secs(10);
@@ -63,11 +64,8 @@ pub fn endpoint(port: u16) -> String {
 
 /// The endpoints of one side: the initiator listens, the echoer connects.
 pub fn endpoints(side: Side, port: u16) -> ZenohEndpoints {
-    let e = vec![endpoint(port)];
-    match side {
-        Side::Initiator => ZenohEndpoints { mode: ZenohMode::Peer, listen: e, connect: vec![] },
-        Side::Echoer => ZenohEndpoints { mode: ZenohMode::Peer, listen: vec![], connect: e },
-    }
+    let (listen, connect) = side.route(vec![endpoint(port)], vec![]);
+    ZenohEndpoints { mode: ZenohMode::Peer, listen, connect }
 }
 
 /// The project's session for one side (`swarm_runtime::remote::open`).
@@ -78,19 +76,21 @@ pub fn runtime_session(side: Side, port: u16) -> Result<zenoh::Session, BenchErr
 
 /// (tx key, rx key) of `side` under `prefix`.
 fn keys(prefix: &str, size: u32, side: Side) -> (String, String) {
-    let (ping, pong) = (format!("{prefix}/{size}/ping"), format!("{prefix}/{size}/pong"));
-    match side {
-        Side::Initiator => (ping, pong),
-        Side::Echoer => (pong, ping),
-    }
+    side.route(format!("{prefix}/{size}/ping"), format!("{prefix}/{size}/pong"))
 }
 
 /// Host names in the envelope's origin field.
 fn origin(side: Side) -> &'static str {
-    match side {
-        Side::Initiator => "bench-a",
-        Side::Echoer => "bench-b",
-    }
+    side.of("bench-a", "bench-b")
+}
+
+/// An express publisher on `key` (sends at once instead of batching, as
+/// the bridge does).
+pub fn express_publisher(
+    session: &zenoh::Session,
+    key: String,
+) -> Result<zenoh::pubsub::Publisher<'static>, BenchError> {
+    session.declare_publisher(key).express(true).wait().map_err(|e| zerr("declare publisher", e))
 }
 
 /// Appends the envelope head: version byte, then postcard of the origin.
@@ -122,12 +122,41 @@ pub fn fill(buf: &mut Vec<u8>, header: &BenchHeader, size: u32) {
     buf.resize(start + size as usize, 0);
 }
 
+/// The sending half of both variants: an express publisher and the reused
+/// buffer every message is built in before zenoh gets a copy.
+struct Sender {
+    publisher: zenoh::pubsub::Publisher<'static>,
+    buf: RefCell<Vec<u8>>,
+}
+
+impl Sender {
+    fn open(session: &zenoh::Session, key: String, capacity: usize) -> Result<Self, BenchError> {
+        let publisher = express_publisher(session, key)?;
+        Ok(Self { publisher, buf: RefCell::new(Vec::with_capacity(capacity)) })
+    }
+
+    /// Builds `head` (the envelope head, or nothing), then the `size`-byte
+    /// message of `header`, and puts it.
+    #[inline]
+    fn put(
+        &self,
+        head: impl FnOnce(&mut Vec<u8>),
+        header: &BenchHeader,
+        size: u32,
+    ) -> Result<(), BenchError> {
+        let mut buf = self.buf.borrow_mut();
+        buf.clear();
+        head(&mut buf);
+        fill(&mut buf, header, size);
+        self.publisher.put(buf.as_slice()).wait().map_err(|e| zerr("put", e))
+    }
+}
+
 /// The runtime variant: the bridge's session, framing and receive path.
 pub struct ZenohLink<P: BenchPayload> {
-    publisher: zenoh::pubsub::Publisher<'static>,
+    tx: Sender,
     _subscriber: zenoh::pubsub::Subscriber<()>,
     rx: mpsc::Receiver<Vec<u8>>,
-    buf: RefCell<Vec<u8>>,
     origin: &'static str,
     _session: zenoh::Session,
     _p: std::marker::PhantomData<P>,
@@ -138,12 +167,7 @@ impl<P: BenchPayload> ZenohLink<P> {
     pub fn open(side: Side, port: u16) -> Result<Self, BenchError> {
         let session = runtime_session(side, port)?;
         let (tx_key, rx_key) = keys("swarm/bench/bench", P::SIZE, side);
-        // Express: send at once instead of batching, as the bridge does.
-        let publisher = session
-            .declare_publisher(tx_key)
-            .express(true)
-            .wait()
-            .map_err(|e| zerr("declare publisher", e))?;
+        let sender = Sender::open(&session, tx_key, P::SIZE as usize + 64)?;
         let (tx, rx) = mpsc::channel();
         // As the bridge: copy the bytes out of the callback into a channel.
         let subscriber = session
@@ -154,10 +178,9 @@ impl<P: BenchPayload> ZenohLink<P> {
             .wait()
             .map_err(|e| zerr("declare subscriber", e))?;
         Ok(Self {
-            publisher,
+            tx: sender,
             _subscriber: subscriber,
             rx,
-            buf: RefCell::new(Vec::with_capacity(P::SIZE as usize + 64)),
             origin: origin(side),
             _session: session,
             _p: std::marker::PhantomData,
@@ -167,11 +190,7 @@ impl<P: BenchPayload> ZenohLink<P> {
 
 impl<P: BenchPayload> Link for ZenohLink<P> {
     fn send(&self, header: BenchHeader) -> Result<(), BenchError> {
-        let mut buf = self.buf.borrow_mut();
-        buf.clear();
-        frame_head(self.origin, &mut buf);
-        fill(&mut buf, &header, P::SIZE);
-        self.publisher.put(buf.as_slice()).wait().map_err(|e| zerr("put", e))
+        self.tx.put(|buf| frame_head(self.origin, buf), &header, P::SIZE)
     }
 
     fn recv(&self, deadline: Instant) -> Result<Option<BenchHeader>, BenchError> {
@@ -209,19 +228,15 @@ impl<P: BenchPayload> Link for ZenohLink<P> {
 /// The raw zenoh config of one side of `swarm bench latency`: peer mode,
 /// one explicit 127.0.0.1 endpoint ([`raw_session_config`]).
 pub fn raw_config(side: Side, port: u16) -> Result<zenoh::Config, BenchError> {
-    let e = vec![endpoint(port)];
-    let (listen, connect) = match side {
-        Side::Initiator => (e, vec![]),
-        Side::Echoer => (vec![], e),
-    };
-    raw_session_config(&ZenohEndpoints { mode: ZenohMode::Peer, listen, connect }, LEASE)
+    raw_session_config(&endpoints(side, port), LEASE)
 }
 
-/// A raw zenoh config: the same settings as
-/// `swarm_runtime::remote::session_config`, written out straight (the
-/// endpoints' mode, only their explicit endpoints, each checked against
-/// the network rule, multicast scouting and gossip off, transport lease
-/// `lease`).
+/// A raw zenoh config with the settings of
+/// `swarm_runtime::remote::session_config`, written out straight as one
+/// JSON5 document (a test checks that the two agree): the endpoints' mode,
+/// only their explicit endpoints, each checked against the network rule,
+/// multicast scouting and gossip off, connect retried, transport lease
+/// `lease`, the bridge's send queue.
 pub fn raw_session_config(
     endpoints: &ZenohEndpoints,
     lease: Duration,
@@ -237,27 +252,27 @@ pub fn raw_session_config(
         ZenohMode::Peer => "peer",
         ZenohMode::Client => "client",
     };
-    let settings = [
-        ("mode", format!("\"{mode}\"")),
-        ("listen/endpoints", list(&endpoints.listen)?),
-        ("connect/endpoints", list(&endpoints.connect)?),
-        ("scouting/multicast/enabled", "false".into()),
-        ("scouting/gossip/enabled", "false".into()),
-        ("connect/exit_on_failure", "false".into()),
-        ("connect/timeout_ms", "0".into()),
-        (
-            "connect/retry",
-            "{ period_init_ms: 100, period_max_ms: 500, period_increase_factor: 1.5 }".into(),
-        ),
-        ("transport/link/tx/lease", lease.as_millis().max(100).to_string()),
-        ("transport/link/tx/keep_alive", "4".into()),
-        ("transport/link/tx/queue/size/data", QUEUE_BATCHES.to_string()),
-    ];
-    let mut config = zenoh::Config::default();
-    for (key, value) in settings {
-        config.insert_json5(key, &value).map_err(|e| zerr(key, e))?;
-    }
-    Ok(config)
+    let (listen, connect) = (list(&endpoints.listen)?, list(&endpoints.connect)?);
+    let lease_ms = lease.as_millis().max(100);
+    let text = format!(
+        r#"{{
+            mode: "{mode}",
+            listen: {{ endpoints: {listen} }},
+            connect: {{
+                endpoints: {connect},
+                exit_on_failure: false,
+                timeout_ms: 0,
+                retry: {{ period_init_ms: 100, period_max_ms: 500, period_increase_factor: 1.5 }},
+            }},
+            scouting: {{ multicast: {{ enabled: false }}, gossip: {{ enabled: false }} }},
+            transport: {{ link: {{ tx: {{
+                lease: {lease_ms},
+                keep_alive: 4,
+                queue: {{ size: {{ data: {QUEUE_BATCHES} }} }},
+            }} }} }},
+        }}"#
+    );
+    zenoh::Config::from_json5(&text).map_err(|e| zerr("raw config", e))
 }
 
 /// Opens a raw session, retrying for a while (the other side's listener
@@ -275,9 +290,8 @@ pub fn open_raw_session(config: zenoh::Config) -> Result<zenoh::Session, BenchEr
 
 /// The raw variant: zenoh alone.
 pub struct RawZenohLink<P: BenchPayload> {
-    publisher: zenoh::pubsub::Publisher<'static>,
+    tx: Sender,
     subscriber: zenoh::pubsub::Subscriber<zenoh::handlers::FifoChannelHandler<Sample>>,
-    buf: RefCell<Vec<u8>>,
     _session: zenoh::Session,
     _p: std::marker::PhantomData<P>,
 }
@@ -287,29 +301,16 @@ impl<P: BenchPayload> RawZenohLink<P> {
     pub fn open(side: Side, port: u16) -> Result<Self, BenchError> {
         let session = open_raw_session(raw_config(side, port)?)?;
         let (tx_key, rx_key) = keys("raw/bench", P::SIZE, side);
-        let publisher = session
-            .declare_publisher(tx_key)
-            .express(true)
-            .wait()
-            .map_err(|e| zerr("declare publisher", e))?;
+        let tx = Sender::open(&session, tx_key, P::SIZE as usize)?;
         let subscriber =
             session.declare_subscriber(rx_key).wait().map_err(|e| zerr("declare subscriber", e))?;
-        Ok(Self {
-            publisher,
-            subscriber,
-            buf: RefCell::new(Vec::with_capacity(P::SIZE as usize)),
-            _session: session,
-            _p: std::marker::PhantomData,
-        })
+        Ok(Self { tx, subscriber, _session: session, _p: std::marker::PhantomData })
     }
 }
 
 impl<P: BenchPayload> Link for RawZenohLink<P> {
     fn send(&self, header: BenchHeader) -> Result<(), BenchError> {
-        let mut buf = self.buf.borrow_mut();
-        buf.clear();
-        fill(&mut buf, &header, P::SIZE);
-        self.publisher.put(buf.as_slice()).wait().map_err(|e| zerr("put", e))
+        self.tx.put(|_| {}, &header, P::SIZE)
     }
 
     fn recv(&self, deadline: Instant) -> Result<Option<BenchHeader>, BenchError> {
@@ -343,6 +344,31 @@ mod tests {
         buf[0] = WIRE_VERSION.wrapping_add(1);
         assert!(unframe(&buf).is_err());
         assert!(unframe(&[]).is_err());
+    }
+
+    #[test]
+    fn the_raw_config_has_the_runtime_settings() {
+        for mode in [ZenohMode::Router, ZenohMode::Peer, ZenohMode::Client] {
+            let e = ZenohEndpoints {
+                mode,
+                listen: vec![endpoint(17001)],
+                connect: vec![endpoint(17002)],
+            };
+            let raw = raw_session_config(&e, LEASE).unwrap();
+            let runtime = swarm_runtime::remote::session_config(&e, LEASE).unwrap();
+            for key in [
+                "mode",
+                "listen/endpoints",
+                "connect/endpoints",
+                "connect/exit_on_failure",
+                "connect/timeout_ms",
+                "connect/retry",
+                "scouting",
+                "transport",
+            ] {
+                assert_eq!(raw.get_json(key).unwrap(), runtime.get_json(key).unwrap(), "{key}");
+            }
+        }
     }
 
     #[test]

@@ -1,0 +1,360 @@
+//! `swarm bench`: the benchmarks' command line. Each subcommand's clap
+//! arguments become the plain options of its [`swarm_bench`] module, whose
+//! `run` does the work; the hidden per-process subcommands (`peer`,
+//! `bridge`, `leg`) are the children the benchmarks start, with the flags
+//! they pass.
+
+use std::path::PathBuf;
+
+use clap::builder::{PossibleValue, PossibleValuesParser, TypedValueParser};
+use clap::{Args, Subcommand};
+use swarm_bench::bridged::{self, BridgeOptions};
+use swarm_bench::choice::Choice;
+use swarm_bench::deployment::{self, DeploymentOptions};
+use swarm_bench::hosts::{self, HostsOptions, Leg, LegOptions, Role};
+use swarm_bench::latency::{self, LatencyOptions, Path, PeerOptions};
+use swarm_bench::link::Side;
+use swarm_bench::scale::{self, ScaleOptions};
+
+use crate::failure::Failure;
+
+/// The `swarm bench` subcommands.
+#[derive(Debug, Subcommand)]
+pub enum BenchCommand {
+    /// On-host message latency: the runtime's bus against raw iceoryx2, as a ratio.
+    #[command(long_about = LATENCY_HELP)]
+    Latency(LatencyArgs),
+    /// Latency and CPU cost of a real 3-robot deployment (`swarm up` of the paper scenario).
+    #[command(long_about = DEPLOYMENT_HELP)]
+    Deployment(DeploymentArgs),
+    /// Scale: N agent processes at 100 Hz with a station (ingest, latency, deadlines, CPU, RSS).
+    #[command(long_about = "Run `swarm up` of a generated scenario (N robots in lanes, no \
+        obstacles, 100 Hz, real time) for each N of --sizes and report from each run folder: \
+        the station's ingest rate, the sample-to-decision latency it measured from the send \
+        stamps, missed control deadlines, whether every sample is accounted for (received + \
+        gaps = sent), CPU (% of one core) and peak RSS per role. Robots tick at staggered \
+        phases with --stagger. Takes about --seconds plus setup per size.\n\nExample: swarm bench scale \
+        --sizes 1,8,32,64 --json scale.json")]
+    Scale(ScaleArgs),
+    /// The second process of `swarm bench latency` (started by it).
+    #[command(hide = true)]
+    Peer(PeerArgs),
+    /// A bench bridge of the `bridged` path (started by `swarm bench latency`).
+    #[command(hide = true)]
+    Bridge(BridgeArgs),
+    /// Cross-host latency through both `swarm bridge`s against the sum of its raw legs (needs deploy/multihost-demo.sh --bench).
+    #[command(long_about = HOSTS_HELP)]
+    Hosts(HostsArgs),
+    /// One sender or receiver of `swarm bench hosts` (started by it).
+    #[command(hide = true)]
+    Leg(LegArgs),
+}
+
+/// Runs one benchmark (or one of its child processes).
+pub fn run(cmd: BenchCommand) -> Result<(), Failure> {
+    match cmd {
+        BenchCommand::Latency(a) => latency::run(&a.options())?,
+        BenchCommand::Deployment(a) => deployment::run(&a.options())?,
+        BenchCommand::Scale(a) => scale::run(&a.options())?,
+        BenchCommand::Peer(a) => latency::peer(&a.options())?,
+        BenchCommand::Bridge(a) => bridged::bridge(&a.options())?,
+        BenchCommand::Hosts(a) => hosts::run(&a.options())?,
+        BenchCommand::Leg(a) => hosts::leg(&a.options())?,
+    }
+    Ok(())
+}
+
+/// `impl ARGS { fn options(self) -> OPTIONS }`, moving every named field
+/// across (the two structs have the same fields: one with clap's
+/// attributes, one plain in the library).
+macro_rules! into_options {
+    ($args:ident => $options:ident { $($field:ident),* $(,)? }) => {
+        impl $args {
+            fn options(self) -> $options {
+                $options { $($field: self.$field),* }
+            }
+        }
+    };
+}
+
+into_options!(LatencyArgs => LatencyOptions { quick, json, payloads, paths, paced, samples, pin });
+into_options!(DeploymentArgs => DeploymentOptions { quick, json, scenario, keep });
+into_options!(ScaleArgs => ScaleOptions { sizes, seconds, json, keep, stagger });
+into_options!(PeerArgs => PeerOptions {
+    domain, path, payload, cpu, idle_timeout_ms, raw_domain, zenoh_ports
+});
+into_options!(BridgeArgs => BridgeOptions { domain, payload, side, port, idle_timeout_ms });
+into_options!(HostsArgs => HostsOptions {
+    enter, out, quick, rounds, samples, warmup, period_us, scenario, deployment, raw_zenoh_port
+});
+into_options!(LegArgs => LegOptions {
+    leg, role, samples, warmup, period_us, domain, scenario, zenoh, bytes, out, idle_timeout_ms
+});
+
+/// The parser of a [`Choice`]: its names as the possible values, each with
+/// its help.
+fn choice<T: Choice>() -> impl TypedValueParser<Value = T> {
+    PossibleValuesParser::new(T::ALL.iter().map(|v| PossibleValue::new(v.name()).help(v.about())))
+        .map(|name| *T::ALL.iter().find(|v| v.name() == name).expect("one of the possible values"))
+}
+
+const HOSTS_HELP: &str = "Measure the one-way latency of a robot state from robot 1's \
+host to the station's host through both real `swarm bridge` processes, beside the same \
+legs measured raw in the same run, on the simulated hosts of deploy/multihost-demo.sh \
+(network namespaces with private /dev/shm, /tmp/iceoryx2 and /tmp/swarm-hddm, joined \
+by a Linux bridge). It does not make the namespaces itself: run it through the script, \
+as root:\n\n  \
+sudo deploy/multihost-demo.sh --bench --out DIR [--quick]\n\n\
+which starts one anchor process per host and calls `swarm bench hosts --enter \
+hostA=PID --enter hostC=PID --out DIR`; every process of the benchmark is started \
+inside a host with `nsenter --target PID --net --mount`. Without --enter, or not as \
+root, it exits with 2.\n\n\
+Legs (every one paced, one message every --period-us, one-way = receive time - send \
+stamp on CLOCK_REALTIME, which all namespaces of one machine share):\n  \
+bridged  robot 1's RobotState on hostA (runtime bus + station wake event) -> hostA's \
+bridge -> zenoh -> hostC's bridge -> a receiver on hostC sleeping on the station wake \
+event, as the station does\n  \
+iox-a    raw iceoryx2 (event-notified) between two processes on hostA, a message of \
+the size of a RobotState\n  \
+zenoh    raw zenoh hostA -> hostC (router on hostC's address, port --raw-zenoh-port; \
+the bridges' session settings; express; callback subscriber), a payload of the size \
+of an encoded RobotState envelope\n  \
+iox-c    raw iceoryx2 on hostC, as iox-a\n\n\
+Schedule: the bridges start once and stay up; measuring starts when a first bridged \
+message arrived; then --rounds rounds (default 10, --quick 3), each running every leg \
+in turn with --samples messages (default 1,000, --quick 200) of which the first \
+--warmup (50) are not recorded.\n\n\
+Output: a markdown table on stdout and DIR/bench.json: per leg samples, lost, \
+p50/p90/p99/p99.9/max µs; the sum row: iox-a + zenoh + iox-c, p50 by p50 and p99 by \
+p99 (a sum of percentiles, not a percentile of sums); ratio_p50 = bridged p50 / sum p50 \
+and ratio_p99 likewise (target: at most \
+1.2); the machine, the command, and each bridge's counters. DIR/legs/ has every \
+round's samples, DIR/logs/ every process's stderr.\n\n\
+Example: sudo deploy/multihost-demo.sh --bench --out /tmp/hostbench";
+
+const LATENCY_HELP: &str = "Measure one-way message latency between two processes \
+on this host, through the runtime's iceoryx2 bus and, interleaved with it in the same \
+run, through a minimal program written straight against iceoryx2 with the same service \
+settings (the raw baseline).\n\n\
+Paths:\n  \
+local-spin   the receiver busy-polls its subscriber (the floor; burns a core)\n  \
+local-event  the receiver sleeps on an iceoryx2 event, the sender notifies it \
+(what a deployment uses)\n  \
+zenoh        two processes over zenoh on 127.0.0.1 (peer mode, express, explicit \
+endpoints, no scouting): the project's session config and envelope framing against \
+a minimal program straight against zenoh with the same config\n  \
+bridged      iceoryx2 (domain A) -> bench bridge A -> zenoh -> bench bridge B -> \
+iceoryx2 (domain B) and back; its raw baseline is the sum of the raw legs measured in \
+the same run: 2 x raw iceoryx2 event + raw zenoh\n\n\
+Modes:\n  \
+ping-pong (default)  back to back; one-way = round trip / 2; 1,000 warm-up round \
+trips, then at least 100,000 samples per cell (--quick: 5,000), split into 10 rounds \
+alternating runtime and raw\n  \
+--paced MS           one message every MS ms to an idle receiver; one-way = receive \
+time - send stamp on the same clock; 1,000 samples per cell (--quick: 200)\n\n\
+Output: a markdown table on stdout (and JSON with --json): p50/p90/p99/p99.9/max in \
+µs for the runtime path, p50/p99 of the raw baseline, and ratio = runtime / raw. \
+A ratio of 1.00 means the runtime adds nothing over raw iceoryx2; 1.10 means 10% more \
+latency. Absolute numbers depend on the machine (a microVM pays ~40 µs to wake a \
+halted core); compare ratios. Every message is default-initialised in place in \
+shared memory, on both paths, so large payloads include one in-place write.\n\n\
+Examples:\n  \
+swarm bench latency --json bench.json\n  \
+swarm bench latency --quick --payloads 64,1024 --pin\n  \
+swarm bench latency --paced 5 --quick";
+
+const DEPLOYMENT_HELP: &str = "Run the paper scenario (3 robots at 100 Hz, station, \
+operator) as a real multi-process deployment at speed 1 (`swarm up`, 30 s; --quick: a \
+10 s variant) and report from its run folder: the agent-to-station one-way latency \
+(the runtime's event path, measured by the station from the send stamps) and the CPU \
+time of each process as % of one core over the run's wall time, with the total \
+(target: below 5% of one core).\n\n\
+Example: swarm bench deployment --quick --json deployment.json";
+
+/// Options of `swarm bench latency`.
+#[derive(Debug, Clone, Args)]
+pub struct LatencyArgs {
+    /// Fewer samples (5,000 per cell ping-pong, 200 paced): a smoke run.
+    #[arg(long)]
+    quick: bool,
+    /// Also write the results as JSON to FILE.
+    #[arg(long, value_name = "FILE")]
+    json: Option<PathBuf>,
+    /// Message sizes in bytes (whole message, header included).
+    #[arg(long, value_delimiter = ',', default_value = "64,1024,65536,1048576")]
+    payloads: Vec<u32>,
+    /// Paths to measure.
+    #[arg(
+        long,
+        value_delimiter = ',',
+        default_value = "local-spin,local-event,zenoh,bridged",
+        value_parser = choice::<Path>()
+    )]
+    paths: Vec<Path>,
+    /// Paced mode: one message every MS milliseconds instead of ping-pong.
+    #[arg(long, value_name = "MS")]
+    paced: Option<u64>,
+    /// Samples per cell (default: 100,000 ping-pong, 1,000 paced; --quick 5,000 / 200).
+    #[arg(long, value_name = "N")]
+    samples: Option<u64>,
+    /// Pin this process to CPU 0 and the peer to CPU 1 (sched_setaffinity).
+    #[arg(long)]
+    pin: bool,
+}
+
+/// Options of `swarm bench deployment`.
+#[derive(Debug, Clone, Args)]
+pub struct DeploymentArgs {
+    /// A 10 s variant of the scenario instead of its 30 s.
+    #[arg(long)]
+    quick: bool,
+    /// Also write the results as JSON to FILE.
+    #[arg(long, value_name = "FILE")]
+    json: Option<PathBuf>,
+    /// Scenario to deploy (default: the built-in paper scenario).
+    #[arg(long, value_name = "FILE")]
+    scenario: Option<PathBuf>,
+    /// Keep the run folder here instead of a temporary one.
+    #[arg(long, value_name = "DIR")]
+    keep: Option<PathBuf>,
+}
+
+/// Options of `swarm bench scale`.
+#[derive(Debug, Clone, Args)]
+pub struct ScaleArgs {
+    /// Swarm sizes to run, e.g. 1,8,32,64.
+    #[arg(long, value_delimiter = ',', default_value = "1,8,32,64")]
+    sizes: Vec<usize>,
+    /// Sim (= wall) seconds per size.
+    #[arg(long, default_value_t = 10.0)]
+    seconds: f64,
+    /// Also write the results as JSON to FILE.
+    #[arg(long, value_name = "FILE")]
+    json: Option<PathBuf>,
+    /// Keep the run folders under DIR instead of temporary ones.
+    #[arg(long, value_name = "DIR")]
+    keep: Option<PathBuf>,
+    /// Robots tick at staggered phases of the period (lower latency, more station wake-ups).
+    #[arg(long)]
+    stagger: bool,
+}
+
+/// Options of the hidden `swarm bench peer` (the echoing process).
+#[derive(Debug, Clone, Args)]
+pub struct PeerArgs {
+    /// Bus domain of the benchmark.
+    #[arg(long)]
+    domain: String,
+    /// Path under test.
+    #[arg(long, value_parser = choice::<Path>())]
+    path: Path,
+    /// Message size in bytes.
+    #[arg(long)]
+    payload: u32,
+    /// Pin to this CPU.
+    #[arg(long)]
+    cpu: Option<usize>,
+    /// Give up after this long without a message (ms).
+    #[arg(long, default_value_t = 20_000)]
+    idle_timeout_ms: u64,
+    /// Domain of the raw iceoryx2 link, if not `--domain` (`bridged`).
+    #[arg(long)]
+    raw_domain: Option<String>,
+    /// zenoh ports on 127.0.0.1 to connect to, runtime first (`zenoh`: runtime,raw; `bridged`: raw).
+    #[arg(long, value_delimiter = ',')]
+    zenoh_ports: Vec<u16>,
+}
+
+/// Options of the hidden `swarm bench bridge`.
+#[derive(Debug, Clone, Args)]
+pub struct BridgeArgs {
+    /// iceoryx2 domain of this host.
+    #[arg(long)]
+    domain: String,
+    /// Message size in bytes.
+    #[arg(long)]
+    payload: u32,
+    /// Which host.
+    #[arg(long, value_parser = choice::<Side>())]
+    side: Side,
+    /// zenoh port on 127.0.0.1 (A listens, B connects).
+    #[arg(long)]
+    port: u16,
+    /// Give up after this long without a message (ms).
+    #[arg(long, default_value_t = 60_000)]
+    idle_timeout_ms: u64,
+}
+
+/// Options of `swarm bench hosts`.
+#[derive(Debug, Clone, Args)]
+pub struct HostsArgs {
+    /// A simulated host and the pid of a process inside it whose network and
+    /// mount namespaces are the host's, e.g. hostA=1234 (repeat per host).
+    #[arg(long, value_name = "HOST=PID")]
+    enter: Vec<String>,
+    /// Folder for bench.json, the legs' samples, the bridges' stats and logs.
+    #[arg(long, value_name = "DIR")]
+    out: PathBuf,
+    /// 3 rounds of 200 messages per leg instead of 10 of 1,000.
+    #[arg(long)]
+    quick: bool,
+    /// Rounds, each running every leg once (default 10; --quick 3).
+    #[arg(long, value_name = "N")]
+    rounds: Option<u32>,
+    /// Messages per leg and round, warm-up included (default 1,000; --quick 200).
+    #[arg(long, value_name = "N")]
+    samples: Option<u64>,
+    /// Messages at the start of every leg and round that are not recorded.
+    #[arg(long, value_name = "N", default_value_t = 50)]
+    warmup: u64,
+    /// One message every this many µs.
+    #[arg(long, value_name = "US", default_value_t = 1000)]
+    period_us: u64,
+    /// Scenario the bridges carry.
+    #[arg(long, value_name = "FILE", default_value = "deploy/scenarios/paper.toml")]
+    scenario: PathBuf,
+    /// Deployment manifest: robot 1's host sends, the station's host receives.
+    #[arg(long, value_name = "FILE", default_value = "deploy/hosts/demo.toml")]
+    deployment: PathBuf,
+    /// Port of the raw zenoh leg on the station host's address (not a bridge's port).
+    #[arg(long, value_name = "PORT", default_value_t = 7448)]
+    raw_zenoh_port: u16,
+}
+
+/// Options of the hidden `swarm bench leg`.
+#[derive(Debug, Clone, Args)]
+pub struct LegArgs {
+    /// Which leg.
+    #[arg(long, value_parser = choice::<Leg>())]
+    leg: Leg,
+    /// Which end.
+    #[arg(long, value_parser = choice::<Role>())]
+    role: Role,
+    /// Messages of this round, warm-up included (seq 0..N).
+    #[arg(long)]
+    samples: u64,
+    /// Messages with seq below this are not recorded.
+    #[arg(long, default_value_t = 0)]
+    warmup: u64,
+    /// Sender: one message every this many µs.
+    #[arg(long, default_value_t = 1000)]
+    period_us: u64,
+    /// iceoryx2 domain (`bridged`, `iox-*`).
+    #[arg(long, default_value = hosts::DOMAIN)]
+    domain: String,
+    /// Scenario (`bridged`: its bus config; `iox-*`: its service settings).
+    #[arg(long)]
+    scenario: Option<PathBuf>,
+    /// `zenoh`: the endpoint the receiver (router) listens on and the sender (client) connects to.
+    #[arg(long)]
+    zenoh: Option<String>,
+    /// `zenoh`: bytes per message.
+    #[arg(long, default_value_t = 88)]
+    bytes: u32,
+    /// Receiver: write the result (JSON) here.
+    #[arg(long)]
+    out: Option<PathBuf>,
+    /// Give up after this long without a message (ms).
+    #[arg(long, default_value_t = 10_000)]
+    idle_timeout_ms: u64,
+}
