@@ -2,8 +2,9 @@
 //! field, no panic, and no run folder (neither DIR nor DIR.partial).
 
 use std::fs;
+use std::path::Path;
 
-use crate::common::{scenario, swarm};
+use crate::common::{scenario, swarm_on};
 
 /// Applies `edit` to the paper scenario, runs `swarm sim` on it, and checks
 /// the failure names `field`.
@@ -15,7 +16,7 @@ fn rejects(name: &str, edit: impl Fn(String) -> String, field: &str) {
     let path = tmp.path().join(format!("{name}.toml"));
     fs::write(&path, edited).unwrap();
     let out = tmp.path().join("run");
-    let o = swarm(&["sim", path.to_str().unwrap(), "--out", out.to_str().unwrap()]);
+    let o = swarm_on("sim", &path, &out, &[]);
     let stderr = String::from_utf8_lossy(&o.stderr);
     assert_eq!(o.status.code(), Some(2), "{name}: exit {:?}, stderr: {stderr}", o.status);
     assert!(!stderr.contains("panicked"), "{name}: {stderr}");
@@ -111,18 +112,11 @@ fn not_toml_at_all() {
 fn missing_scenario_file_and_bad_arguments() {
     let tmp = tempfile::tempdir().unwrap();
     let out = tmp.path().join("run");
-    let o = swarm(&["sim", "/nonexistent/paper.toml", "--out", out.to_str().unwrap()]);
+    let o = swarm_on("sim", Path::new("/nonexistent/paper.toml"), &out, &[]);
     assert_eq!(o.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&o.stderr).contains("/nonexistent/paper.toml"));
     let paper = scenario("paper");
-    let o = swarm(&[
-        "sim",
-        paper.to_str().unwrap(),
-        "--out",
-        out.to_str().unwrap(),
-        "--trigger",
-        "rule",
-    ]);
+    let o = swarm_on("sim", &paper, &out, &["--trigger", "rule"]);
     assert_eq!(o.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&o.stderr).contains("hddm, baseline or none"));
     assert!(!out.exists());
@@ -135,18 +129,11 @@ fn existing_output_is_kept_unless_forced() {
     fs::create_dir(&out).unwrap();
     fs::write(out.join("keep.txt"), "earlier result").unwrap();
     let paper = scenario("paper");
-    let o = swarm(&["sim", paper.to_str().unwrap(), "--out", out.to_str().unwrap(), "--no-plots"]);
+    let o = swarm_on("sim", &paper, &out, &["--no-plots"]);
     assert_eq!(o.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&o.stderr).contains("--force"));
     assert_eq!(fs::read_to_string(out.join("keep.txt")).unwrap(), "earlier result");
-    let o = swarm(&[
-        "sim",
-        paper.to_str().unwrap(),
-        "--out",
-        out.to_str().unwrap(),
-        "--no-plots",
-        "--force",
-    ]);
+    let o = swarm_on("sim", &paper, &out, &["--no-plots", "--force"]);
     assert!(o.status.success());
     assert!(out.join("summary.json").exists() && !out.join("keep.txt").exists());
 }

@@ -2,42 +2,61 @@
 //! paths, the documented JSON schema, and cleanup. Bounded: the run is
 //! killed after `LIMIT` (generous: a loaded 2-core VM, test profile).
 
-use std::process::{Command, Stdio};
+use std::process::{Command, ExitStatus};
 use std::time::{Duration, Instant};
+
+use swarm_launcher::supervisor::{NextLine, Stream, Supervised, piped};
 
 const LIMIT: Duration = Duration::from_secs(180);
 
-/// Runs `swarm ARGS`, killing it after `LIMIT`; (status, stdout, stderr, pid).
-fn swarm_bounded(args: &[&str]) -> (std::process::ExitStatus, String, String, u32) {
-    let mut child = Command::new(env!("CARGO_BIN_EXE_swarm"))
-        .args(args)
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .expect("swarm runs");
-    let pid = child.id();
-    let start = Instant::now();
-    loop {
-        if child.try_wait().expect("wait").is_some() {
-            break;
-        }
-        if start.elapsed() > LIMIT {
-            let _ = child.kill();
-            let out = child.wait_with_output().expect("reap");
-            panic!(
-                "swarm {args:?} took longer than {LIMIT:?}; stderr: {}",
-                String::from_utf8_lossy(&out.stderr)
-            );
-        }
-        std::thread::sleep(Duration::from_millis(50));
+/// Runs `swarm ARGS` under the supervisor, killing it after `LIMIT`;
+/// (status, stdout, stderr, pid).
+fn swarm_bounded(args: &[&str]) -> (ExitStatus, String, String, u32) {
+    let mut cmd = Command::new(env!("CARGO_BIN_EXE_swarm"));
+    cmd.args(args);
+    let mut child = Supervised::spawn("swarm bench", piped(cmd)).expect("swarm runs");
+    let pid = child.pid();
+    let Some(status) = child.wait_timeout(LIMIT).expect("wait") else {
+        let _ = child.kill();
+        panic!(
+            "swarm {args:?} took longer than {LIMIT:?}; stderr: {}",
+            all_lines(&mut child, Stream::Stderr)
+        );
+    };
+    let stdout = all_lines(&mut child, Stream::Stdout);
+    (status, stdout, all_lines(&mut child, Stream::Stderr), pid)
+}
+
+/// Everything an ended child printed on `stream`, one line per line.
+fn all_lines(child: &mut Supervised, stream: Stream) -> String {
+    let mut text = String::new();
+    while let NextLine::Line(l) = child.next_line(stream, Duration::from_secs(1)) {
+        text.push_str(&l);
+        text.push('\n');
     }
-    let out = child.wait_with_output().expect("output");
-    (
-        out.status,
-        String::from_utf8_lossy(&out.stdout).into_owned(),
-        String::from_utf8_lossy(&out.stderr).into_owned(),
-        pid,
-    )
+    text
+}
+
+/// The checks every latency row passes, whatever its path: ordered
+/// percentiles, a positive raw baseline, ratios computed from the reported
+/// cells, and the same row in the table on stdout.
+fn check_row(r: &serde_json::Value, stdout: &str) {
+    let f = |k: &str| r[k].as_f64().unwrap_or_else(|| panic!("{k} of {r}"));
+    assert_eq!(r["mode"], "pingpong");
+    assert_eq!(r["payload"], 64);
+    assert!(r["samples"].as_u64().unwrap() >= 5000, "{r}");
+    let (p50, p90, p99, p999, max) =
+        (f("p50_us"), f("p90_us"), f("p99_us"), f("p999_us"), f("max_us"));
+    assert!(p50 > 0.0 && p50 <= p90 && p90 <= p99 && p99 <= p999 && p999 <= max, "{r}");
+    assert!(f("raw_p50_us") > 0.0 && f("raw_p50_us") <= f("raw_p99_us"), "{r}");
+    assert!((f("ratio_p50") - p50 / f("raw_p50_us")).abs() <= 1e-3, "{r}");
+    assert!((f("ratio_p99") - p99 / f("raw_p99_us")).abs() <= 1e-3, "{r}");
+    let line = format!(
+        "| {} | pingpong | 64 B | {} | {p50:.2} |",
+        r["path"].as_str().unwrap(),
+        r["samples"]
+    );
+    assert!(stdout.contains(&line), "table lacks {line}: {stdout}");
 }
 
 /// Files of `dir` (recursively) whose name starts with `prefix`.
@@ -107,23 +126,7 @@ fn quick_latency_bench_reports_both_paths_with_consistent_numbers() {
         got.sort_unstable();
         want.sort_unstable();
         assert_eq!(got, want, "row keys of {r}");
-        assert_eq!(r["mode"], "pingpong");
-        assert_eq!(r["payload"], 64);
-        assert!(r["samples"].as_u64().unwrap() >= 5000, "{r}");
-        let f = |k: &str| r[k].as_f64().unwrap_or_else(|| panic!("{k} of {r}"));
-        let (p50, p90, p99, p999, max) =
-            (f("p50_us"), f("p90_us"), f("p99_us"), f("p999_us"), f("max_us"));
-        assert!(p50 > 0.0 && p50 <= p90 && p90 <= p99 && p99 <= p999 && p999 <= max, "{r}");
-        assert!(f("raw_p50_us") > 0.0 && f("raw_p50_us") <= f("raw_p99_us"), "{r}");
-        assert!((f("ratio_p50") - p50 / f("raw_p50_us")).abs() <= 1e-3, "{r}");
-        assert!((f("ratio_p99") - p99 / f("raw_p99_us")).abs() <= 1e-3, "{r}");
-        // The table on stdout shows the same row.
-        let line = format!(
-            "| {} | pingpong | 64 B | {} | {p50:.2} |",
-            r["path"].as_str().unwrap(),
-            r["samples"]
-        );
-        assert!(stdout.contains(&line), "table lacks {line}: {stdout}");
+        check_row(r, &stdout);
     }
 
     // The benchmark's private domain (bench<pid>) is gone.
@@ -171,23 +174,7 @@ fn quick_zenoh_and_bridged_paths_report_consistent_rows_and_clean_up() {
     let paths: Vec<&str> = rows.iter().map(|r| r["path"].as_str().unwrap()).collect();
     assert_eq!(paths, ["zenoh", "bridged"]);
     for r in rows {
-        let f = |k: &str| r[k].as_f64().unwrap_or_else(|| panic!("{k} of {r}"));
-        assert_eq!(r["mode"], "pingpong");
-        assert_eq!(r["payload"], 64);
-        assert!(r["samples"].as_u64().unwrap() >= 5000, "{r}");
-        let (p50, p90, p99, p999, max) =
-            (f("p50_us"), f("p90_us"), f("p99_us"), f("p999_us"), f("max_us"));
-        assert!(p50 > 0.0 && p50 <= p90 && p90 <= p99 && p99 <= p999 && p999 <= max, "{r}");
-        assert!(f("raw_p50_us") > 0.0 && f("raw_p50_us") <= f("raw_p99_us"), "{r}");
-        // The ratio comes from the two reported cells.
-        assert!((f("ratio_p50") - p50 / f("raw_p50_us")).abs() <= 1e-3, "{r}");
-        assert!((f("ratio_p99") - p99 / f("raw_p99_us")).abs() <= 1e-3, "{r}");
-        let line = format!(
-            "| {} | pingpong | 64 B | {} | {p50:.2} |",
-            r["path"].as_str().unwrap(),
-            r["samples"]
-        );
-        assert!(stdout.contains(&line), "table lacks {line}: {stdout}");
+        check_row(r, &stdout);
     }
     assert!(rows[0].get("raw_legs").is_none(), "{}", rows[0]);
     // bridged: raw = 2 x iceoryx2 event leg + zenoh leg, from the same run.

@@ -1,9 +1,25 @@
 //! The `swarm` command line: `--help`, `swarm threshold` and its exit codes.
 
-use std::process::Command;
+use std::process::Output;
 
-fn swarm(args: &[&str]) -> std::process::Output {
-    Command::new(env!("CARGO_BIN_EXE_swarm")).args(args).output().expect("swarm runs")
+use crate::common::swarm;
+
+/// `swarm threshold --drift D --sigma S --c1 C1 --c2 C2 --p0 P0 --json`.
+fn threshold_json([drift, sigma, c1, c2, p0]: [&str; 5]) -> Output {
+    swarm(&[
+        "threshold",
+        "--drift",
+        drift,
+        "--sigma",
+        sigma,
+        "--c1",
+        c1,
+        "--c2",
+        c2,
+        "--p0",
+        p0,
+        "--json",
+    ])
 }
 
 #[test]
@@ -23,20 +39,7 @@ fn help_names_every_command_and_an_example() {
 
 #[test]
 fn threshold_json_gives_the_papers_design() {
-    let o = swarm(&[
-        "threshold",
-        "--drift",
-        "1",
-        "--sigma",
-        "1.2",
-        "--c1",
-        "1",
-        "--c2",
-        "60",
-        "--p0",
-        "0.1",
-        "--json",
-    ]);
+    let o = threshold_json(["1", "1.2", "1", "60", "0.1"]);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let v: serde_json::Value = serde_json::from_slice(&o.stdout).expect("JSON on stdout");
     let keys: Vec<&String> = v.as_object().unwrap().keys().collect();
@@ -51,40 +54,14 @@ fn threshold_json_gives_the_papers_design() {
 
 #[test]
 fn threshold_known_value_for_zero_start() {
-    let o = swarm(&[
-        "threshold",
-        "--drift",
-        "1",
-        "--sigma",
-        "1",
-        "--c1",
-        "1",
-        "--c2",
-        "10",
-        "--p0",
-        "0",
-        "--json",
-    ]);
+    let o = threshold_json(["1", "1", "1", "10", "0"]);
     let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
     assert!((v["threshold"].as_f64().unwrap() - 1.3437).abs() < 5e-5);
 }
 
 #[test]
 fn no_interior_optimum_exits_1_with_a_clear_message() {
-    let o = swarm(&[
-        "threshold",
-        "--drift",
-        "1",
-        "--sigma",
-        "1",
-        "--c1",
-        "1",
-        "--c2",
-        "0.5",
-        "--p0",
-        "1",
-        "--json",
-    ]);
+    let o = threshold_json(["1", "1", "1", "0.5", "1"]);
     assert_eq!(o.status.code(), Some(1));
     assert!(o.stdout.is_empty(), "nothing on stdout when there is no optimum");
     let err = String::from_utf8_lossy(&o.stderr);

@@ -38,19 +38,37 @@ pub fn swarm(args: &[&str]) -> Output {
     cmd.output().expect("swarm runs")
 }
 
-/// Runs `swarm sim SCENARIO --out DIR EXTRA...`, asserts success, and
-/// returns the parsed `summary.json`.
-pub fn sim(scenario: &Path, out: &Path, extra: &[&str]) -> serde_json::Value {
-    let mut args = vec!["sim", scenario.to_str().unwrap(), "--out", out.to_str().unwrap()];
+/// Runs `swarm COMMAND SCENARIO --out OUT EXTRA...`, bounded by [`TIMEOUT`].
+pub fn swarm_on(command: &str, scenario: &Path, out: &Path, extra: &[&str]) -> Output {
+    let mut args = vec![command, scenario.to_str().unwrap(), "--out", out.to_str().unwrap()];
     args.extend_from_slice(extra);
-    let o = swarm(&args);
+    swarm(&args)
+}
+
+/// Runs `swarm COMMAND SCENARIO --out OUT EXTRA...`, asserts success, and
+/// returns the parsed `summary.json`.
+pub fn run_ok(command: &str, scenario: &Path, out: &Path, extra: &[&str]) -> serde_json::Value {
+    let o = swarm_on(command, scenario, out, extra);
     assert!(
         o.status.success(),
-        "swarm {args:?} failed: {}\n{}",
+        "swarm {command} {} --out {} {extra:?} failed: {}\n{}",
+        scenario.display(),
+        out.display(),
         o.status,
         String::from_utf8_lossy(&o.stderr)
     );
     summary(out)
+}
+
+/// Runs `swarm sim SCENARIO --out DIR EXTRA...`, asserts success, and
+/// returns the parsed `summary.json`.
+pub fn sim(scenario: &Path, out: &Path, extra: &[&str]) -> serde_json::Value {
+    run_ok("sim", scenario, out, extra)
+}
+
+/// `v` as a number; panics naming it otherwise.
+pub fn f(v: &serde_json::Value) -> f64 {
+    v.as_f64().unwrap_or_else(|| panic!("{v} is not a number"))
 }
 
 /// The parsed `summary.json` of a run folder.

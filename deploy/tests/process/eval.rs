@@ -1,16 +1,13 @@
-//! `swarm eval` (issue 6): timing equal to `swarm sim`'s on the paper
+//! `swarm eval`, the Monte-Carlo study of the triggers: timing equal to `swarm sim`'s on the paper
 //! scenario, no HDDM episode on never-stuck controls, results that depend on
 //! the seed but not on `--jobs`, the output folder, and exit code 2 for bad
 //! input. Studies here are small (20 trials, about a second in debug builds).
 
 use std::path::Path;
-use std::process::{Command, Output};
 
 use swarm_eval::{self as eval, Family, variant};
 
-fn swarm(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_swarm")).args(args).output().expect("swarm runs")
-}
+use crate::common::swarm;
 
 fn json(path: &Path) -> serde_json::Value {
     serde_json::from_str(

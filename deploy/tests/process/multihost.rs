@@ -7,30 +7,35 @@
 use std::fs;
 use std::path::Path;
 use std::process::Command;
+use std::time::Duration;
 
-use crate::common::{episodes, repo_root, robot, scenario, serial, sim, summary, swarm_bin};
+use crate::common::{episodes, f, repo_root, robot, scenario, serial, sim, summary, swarm_bin};
 use serde_json::Value;
+use swarm_launcher::supervisor::{NextLine, Stream, Supervised, piped};
 
-fn f(v: &Value) -> f64 {
-    v.as_f64().unwrap_or_else(|| panic!("{v} is not a number"))
-}
+/// Longest one run of the demo script may take.
+const DEMO_LIMIT: Duration = Duration::from_secs(180);
 
 fn demo(out: &Path, extra: &[&str]) -> String {
     assert!(
         Command::new("id").arg("-u").output().map(|o| o.stdout.starts_with(b"0")).unwrap_or(false),
         "the multi-host tests need root (network namespaces); CI runs as root"
     );
-    let o = Command::new("timeout")
-        .arg("180")
-        .arg(repo_root().join("deploy/multihost-demo.sh"))
-        .arg("--out")
-        .arg(out)
-        .args(extra)
-        .env("SWARM", swarm_bin())
-        .output()
-        .expect("the demo script runs");
-    let stderr = String::from_utf8_lossy(&o.stderr).to_string();
-    assert!(o.status.success(), "demo failed: {}\n{stderr}", o.status);
+    let mut script = Command::new(repo_root().join("deploy/multihost-demo.sh"));
+    script.arg("--out").arg(out).args(extra).env("SWARM", swarm_bin());
+    let mut demo =
+        Supervised::spawn("multihost demo", piped(script)).expect("the demo script runs");
+    // On SIGINT the script removes what it made before it exits.
+    let status = match demo.wait_timeout(DEMO_LIMIT).expect("wait") {
+        Some(status) => status,
+        None => demo.stop(Duration::from_secs(30)).expect("stop the demo"),
+    };
+    let mut stderr = String::new();
+    while let NextLine::Line(l) = demo.next_line(Stream::Stderr, Duration::from_secs(1)) {
+        stderr.push_str(&l);
+        stderr.push('\n');
+    }
+    assert!(status.success(), "demo failed: {status}\n{stderr}");
     // Nothing of the demo is left: no namespace, no link.
     let netns = Command::new("ip").args(["netns", "list"]).output().unwrap();
     let links = Command::new("ip").args(["-o", "link"]).output().unwrap();

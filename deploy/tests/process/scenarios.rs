@@ -1,21 +1,18 @@
 //! The shipped scenarios end to end through `swarm sim`: the paper's
-//! timeline (DESIGN §7), the counterfactual without intervention, the
-//! baseline beside the HDDM, the UAV experiment, the run-folder contract,
-//! and determinism.
+//! timeline (three robots, four obstacles, robot 2 stuck in a local minimum
+//! until a person sends it a waypoint), the counterfactual without
+//! intervention, the baseline beside the HDDM, the UAV experiment, the
+//! run-folder contract, and determinism.
 
 use std::fs;
 use std::path::Path;
 
-use crate::common::{episodes, robot, scenario, sim};
+use crate::common::{episodes, f, robot, scenario, sim};
 use serde_json::Value;
 
-/// The window for the intervention start (s); not 2 pi.
+/// The window the intervention must start in (s); its upper end is not 2 pi.
 #[allow(clippy::approx_constant)]
 const ON_WINDOW: std::ops::RangeInclusive<f64> = 6.18..=6.28;
-
-fn f(v: &Value) -> f64 {
-    v.as_f64().unwrap_or_else(|| panic!("{v} is not a number"))
-}
 
 #[test]
 fn paper_scenario_reproduces_the_papers_timeline() {

@@ -5,20 +5,28 @@
 
 use std::collections::BTreeSet;
 use std::fs;
-use std::io::{BufRead, BufReader};
 use std::path::{Path, PathBuf};
-use std::process::{Child, Command, Stdio};
+use std::process::{ChildStdin, Command, Stdio};
+use std::sync::MutexGuard;
 use std::time::{Duration, Instant};
 
-use crate::common::{episodes, robot, scenario, serial, sim, summary, swarm, swarm_bin};
+use crate::common::{
+    episodes, f, robot, run_ok, scenario, serial, sim, summary, swarm, swarm_bin, swarm_on,
+};
 use serde_json::Value;
+use swarm_launcher::supervisor::{NextLine, Stream, Supervised};
 
 fn domain(tag: &str) -> String {
     format!("t{}{tag}", std::process::id())
 }
 
-fn f(v: &Value) -> f64 {
-    v.as_f64().unwrap_or_else(|| panic!("{v} is not a number"))
+/// What most tests here start with: the one-at-a-time lock, a temporary
+/// folder, the test's own domain and the run folder `run` inside it.
+fn setup(tag: &str) -> (MutexGuard<'static, ()>, tempfile::TempDir, String, PathBuf) {
+    let serial = serial();
+    let tmp = tempfile::tempdir().unwrap();
+    let out = tmp.path().join("run");
+    (serial, tmp, domain(tag), out)
 }
 
 /// Files iceoryx2 left for `domain` in /dev/shm or /tmp/iceoryx2.
@@ -43,71 +51,84 @@ fn assert_clean(domain: &str) {
     assert!(left.is_empty(), "domain {domain} left iceoryx2 files: {left:?}");
 }
 
-/// `swarm up` in the background, its stderr collected line by line.
+/// `swarm clean --domain DOMAIN` succeeds and leaves nothing of the domain.
+fn clean_and_check(domain: &str) {
+    let o = swarm(&["clean", "--domain", domain]);
+    assert!(o.status.success());
+    assert_clean(domain);
+}
+
+/// `swarm up` in the background under the supervisor (killed and reaped if
+/// the test panics), one of its output streams collected line by line.
 struct Up {
-    child: Child,
-    lines: std::sync::mpsc::Receiver<String>,
+    child: Supervised,
+    stream: Stream,
     seen: Vec<String>,
 }
 
 impl Up {
-    fn start(args: &[&str]) -> Self {
-        let mut child = Command::new(swarm_bin())
-            .arg("up")
-            .args(args)
-            .stdin(Stdio::null())
-            .stdout(Stdio::null())
-            .stderr(Stdio::piped())
-            .spawn()
-            .expect("swarm up starts");
-        let stderr = child.stderr.take().unwrap();
-        let (tx, rx) = std::sync::mpsc::channel();
-        std::thread::spawn(move || {
-            for line in BufReader::new(stderr).lines().map_while(Result::ok) {
-                let _ = tx.send(line);
-            }
-        });
-        Self { child, lines: rx, seen: Vec::new() }
+    /// `swarm up SCENARIO --out OUT --domain DOMAIN EXTRA...`; collects stderr.
+    fn start(scenario: &Path, out: &Path, domain: &str, extra: &[&str]) -> Self {
+        let mut cmd = up_command(scenario, out, domain, extra);
+        cmd.stdin(Stdio::null()).stdout(Stdio::null()).stderr(Stdio::piped());
+        Self::spawn(cmd, Stream::Stderr)
     }
 
-    /// Waits for a stderr line containing `needle`.
+    /// The same with `--interactive`: a person's console on stdin, and
+    /// collects stdout (where the console prints).
+    fn console(scenario: &Path, out: &Path, domain: &str, extra: &[&str]) -> (Self, ChildStdin) {
+        let mut cmd = up_command(scenario, out, domain, extra);
+        cmd.arg("--interactive").stdin(Stdio::piped()).stdout(Stdio::piped()).stderr(Stdio::null());
+        let mut up = Self::spawn(cmd, Stream::Stdout);
+        let stdin = up.child.take_stdin().unwrap();
+        (up, stdin)
+    }
+
+    fn spawn(cmd: Command, stream: Stream) -> Self {
+        let child = Supervised::spawn("swarm up", cmd).expect("swarm up starts");
+        Self { child, stream, seen: Vec::new() }
+    }
+
+    /// Waits for a line containing `needle`.
     fn wait_for(&mut self, needle: &str, timeout: Duration) -> String {
         let until = Instant::now() + timeout;
         if let Some(l) = self.seen.iter().find(|l| l.contains(needle)) {
             return l.clone();
         }
         while Instant::now() < until {
-            if let Ok(l) = self.lines.recv_timeout(Duration::from_millis(100)) {
-                self.seen.push(l.clone());
-                if l.contains(needle) {
-                    return l;
+            match self.child.next_line(self.stream, Duration::from_millis(100)) {
+                NextLine::Line(l) => {
+                    self.seen.push(l.clone());
+                    if l.contains(needle) {
+                        return l;
+                    }
                 }
+                NextLine::TimedOut => {}
+                NextLine::Closed => std::thread::sleep(Duration::from_millis(100)),
             }
         }
-        panic!("no `{needle}` on swarm up's stderr within {timeout:?}; saw: {:#?}", self.seen);
+        panic!("no `{needle}` from swarm up within {timeout:?}; saw: {:#?}", self.seen);
     }
 
-    /// Waits for the launcher to exit; returns its code and all stderr.
+    /// Waits for the launcher to exit; returns its code and every line collected.
     fn finish(mut self, timeout: Duration) -> (Option<i32>, String) {
-        let until = Instant::now() + timeout;
-        loop {
-            if let Some(status) = self.child.try_wait().unwrap() {
-                while let Ok(l) = self.lines.recv_timeout(Duration::from_millis(200)) {
-                    self.seen.push(l);
-                }
-                return (status.code(), self.seen.join("\n"));
-            }
-            if Instant::now() > until {
-                let _ = self.child.kill();
-                let _ = self.child.wait();
-                panic!("swarm up did not finish within {timeout:?}: {:#?}", self.seen);
-            }
-            while let Ok(l) = self.lines.try_recv() {
-                self.seen.push(l);
-            }
-            std::thread::sleep(Duration::from_millis(50));
+        let Some(status) = self.child.wait_timeout(timeout).unwrap() else {
+            let _ = self.child.kill();
+            panic!("swarm up did not finish within {timeout:?}: {:#?}", self.seen);
+        };
+        while let NextLine::Line(l) = self.child.next_line(self.stream, Duration::from_millis(200))
+        {
+            self.seen.push(l);
         }
+        (status.code(), self.seen.join("\n"))
     }
+}
+
+/// `swarm up SCENARIO --out OUT --domain DOMAIN EXTRA...`, not started.
+fn up_command(scenario: &Path, out: &Path, domain: &str, extra: &[&str]) -> Command {
+    let mut cmd = Command::new(swarm_bin());
+    cmd.arg("up").arg(scenario).arg("--out").arg(out).args(["--domain", domain]).args(extra);
+    cmd
 }
 
 fn pid_alive(pid: u32) -> bool {
@@ -122,25 +143,14 @@ fn pid_in(line: &str) -> u32 {
         .unwrap_or_else(|| panic!("no pid in `{line}`"))
 }
 
+/// `swarm up` to the end; asserts success and returns its summary.
 fn up_ok(scenario: &Path, out: &Path, domain: &str, extra: &[&str]) -> Value {
-    let mut args =
-        vec!["up", scenario.to_str().unwrap(), "--out", out.to_str().unwrap(), "--domain", domain];
-    args.extend_from_slice(extra);
-    let o = swarm(&args);
-    assert!(
-        o.status.success(),
-        "swarm {args:?} failed: {}\n{}",
-        o.status,
-        String::from_utf8_lossy(&o.stderr)
-    );
-    summary(out)
+    run_ok("up", scenario, out, &[&["--domain", domain], extra].concat())
 }
 
 #[test]
 fn paper_scenario_as_processes_matches_the_lockstep_run() {
-    let _g = serial();
-    let tmp = tempfile::tempdir().unwrap();
-    let d = domain("paper");
+    let (_g, tmp, d, _) = setup("paper");
     let reference = sim(&scenario("paper"), &tmp.path().join("sim"), &["--no-plots"]);
     let s = up_ok(&scenario("paper"), &tmp.path().join("up"), &d, &["--speed", "10"]);
     assert_eq!(s["mode"], "up");
@@ -180,21 +190,8 @@ fn paper_scenario_as_processes_matches_the_lockstep_run() {
 
 #[test]
 fn a_killed_agent_is_reported_lost_and_nothing_is_left_behind() {
-    let _g = serial();
-    let tmp = tempfile::tempdir().unwrap();
-    let d = domain("kill");
-    let out = tmp.path().join("run");
-    let paper = scenario("paper");
-    let mut up = Up::start(&[
-        paper.to_str().unwrap(),
-        "--out",
-        out.to_str().unwrap(),
-        "--domain",
-        &d,
-        "--speed",
-        "5",
-        "--no-plots",
-    ]);
+    let (_g, _tmp, d, out) = setup("kill");
+    let mut up = Up::start(&scenario("paper"), &out, &d, &["--speed", "5", "--no-plots"]);
     let line = up.wait_for("started agent (robot 3", Duration::from_secs(30));
     let pid = pid_in(&line);
     up.wait_for("t = ", Duration::from_secs(30));
@@ -235,10 +232,7 @@ fn a_killed_agent_is_reported_lost_and_nothing_is_left_behind() {
 
 #[test]
 fn a_lost_command_is_resent_and_applied_once() {
-    let _g = serial();
-    let tmp = tempfile::tempdir().unwrap();
-    let d = domain("resend");
-    let out = tmp.path().join("run");
+    let (_g, _tmp, d, out) = setup("resend");
     let s = up_ok(
         &scenario("paper"),
         &out,
@@ -260,16 +254,14 @@ fn a_lost_command_is_resent_and_applied_once() {
 
 #[test]
 fn a_human_task_that_times_out_fails_and_is_raised_again() {
-    let _g = serial();
-    let tmp = tempfile::tempdir().unwrap();
-    let d = domain("timeout");
+    let (_g, tmp, d, out) = setup("timeout");
     let text = fs::read_to_string(scenario("paper")).unwrap().replace(
         "waypoint = [14.0, 9.0]\neps = 0.075",
         "waypoint = [29.0, 19.0]\ngain = 0.05\neps = 0.075\ntimeout = 2.0",
     );
     let path = tmp.path().join("timeout.toml");
     fs::write(&path, text).unwrap();
-    let s = up_ok(&path, &tmp.path().join("run"), &d, &["--speed", "10", "--no-plots"]);
+    let s = up_ok(&path, &out, &d, &["--speed", "10", "--no-plots"]);
     let eps = episodes(robot(&s, 2));
     assert!(eps.len() >= 2, "episodes: {eps:?}");
     assert_eq!(eps[0]["outcome"], "failed");
@@ -290,38 +282,18 @@ fn two_domains_run_side_by_side_and_one_domain_only_once() {
     let (a, b) = (domain("a"), domain("b"));
     let paper = scenario("paper");
     let (out_a, out_b) = (tmp.path().join("a"), tmp.path().join("b"));
-    let args = |out: &Path, d: &str| {
-        vec![
-            paper.to_str().unwrap().to_string(),
-            "--out".into(),
-            out.to_str().unwrap().to_string(),
-            "--domain".into(),
-            d.to_string(),
-            "--speed".into(),
-            "10".into(),
-            "--no-plots".into(),
-        ]
-    };
-    let first: Vec<String> = args(&out_a, &a);
-    let mut up_a = Up::start(&first.iter().map(String::as_str).collect::<Vec<_>>());
+    let fast = ["--speed", "10", "--no-plots"];
+    let mut up_a = Up::start(&paper, &out_a, &a, &fast);
     up_a.wait_for("started agent (robot 3", Duration::from_secs(30));
     // The same domain again is refused, and does not disturb the first.
-    let clash = swarm(&[
-        "up",
-        paper.to_str().unwrap(),
-        "--out",
-        tmp.path().join("c").to_str().unwrap(),
-        "--domain",
-        &a,
-    ]);
+    let clash = swarm_on("up", &paper, &tmp.path().join("c"), &["--domain", &a]);
     assert_eq!(clash.status.code(), Some(2));
     assert!(
         String::from_utf8_lossy(&clash.stderr).contains("in use"),
         "{}",
         String::from_utf8_lossy(&clash.stderr)
     );
-    let second: Vec<String> = args(&out_b, &b);
-    let up_b = Up::start(&second.iter().map(String::as_str).collect::<Vec<_>>());
+    let up_b = Up::start(&paper, &out_b, &b, &fast);
     let (code_a, err_a) = up_a.finish(Duration::from_secs(90));
     let (code_b, err_b) = up_b.finish(Duration::from_secs(90));
     assert_eq!(code_a, Some(0), "{err_a}");
@@ -339,19 +311,8 @@ fn two_domains_run_side_by_side_and_one_domain_only_once() {
 
 #[test]
 fn ctrl_c_stops_everything_and_leaves_only_the_partial_run() {
-    let _g = serial();
-    let tmp = tempfile::tempdir().unwrap();
-    let d = domain("int");
-    let out = tmp.path().join("run");
-    let paper = scenario("paper");
-    let mut up = Up::start(&[
-        paper.to_str().unwrap(),
-        "--out",
-        out.to_str().unwrap(),
-        "--domain",
-        &d,
-        "--no-plots",
-    ]);
+    let (_g, tmp, d, out) = setup("int");
+    let mut up = Up::start(&scenario("paper"), &out, &d, &["--no-plots"]);
     let mut pids = Vec::new();
     for role in [
         "started station",
@@ -363,7 +324,7 @@ fn ctrl_c_stops_everything_and_leaves_only_the_partial_run() {
         pids.push(pid_in(&up.wait_for(role, Duration::from_secs(30))));
     }
     up.wait_for("t = ", Duration::from_secs(30));
-    Command::new("kill").args(["-INT", &up.child.id().to_string()]).status().unwrap();
+    up.child.interrupt().unwrap();
     let (code, stderr) = up.finish(Duration::from_secs(30));
     assert_eq!(code, Some(130), "{stderr}");
     for pid in pids {
@@ -376,36 +337,20 @@ fn ctrl_c_stops_everything_and_leaves_only_the_partial_run() {
 
 #[test]
 fn bad_deployments_are_refused_before_anything_starts() {
-    let _g = serial();
-    let tmp = tempfile::tempdir().unwrap();
+    let (_g, tmp, bad, out) = setup("bad");
     let paper = scenario("paper");
-    let o = swarm(&["agent", paper.to_str().unwrap(), "--robot", "9", "--domain", &domain("bad")]);
+    let o = swarm(&["agent", paper.to_str().unwrap(), "--robot", "9", "--domain", &bad]);
     assert_eq!(o.status.code(), Some(2));
     let err = String::from_utf8_lossy(&o.stderr);
     assert!(err.contains("--robot 9") && err.contains("1..=3"), "{err}");
     let broken = tmp.path().join("broken.toml");
     fs::write(&broken, fs::read_to_string(&paper).unwrap().replace("dt = 0.01", "dt = -0.01"))
         .unwrap();
-    let out = tmp.path().join("run");
-    let o = swarm(&[
-        "up",
-        broken.to_str().unwrap(),
-        "--out",
-        out.to_str().unwrap(),
-        "--domain",
-        &domain("bad"),
-    ]);
+    let o = swarm_on("up", &broken, &out, &["--domain", &bad]);
     assert_eq!(o.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&o.stderr).contains("broken.toml: dt"));
     assert!(!out.exists() && !tmp.path().join("run.partial").exists());
-    let o = swarm(&[
-        "up",
-        paper.to_str().unwrap(),
-        "--out",
-        out.to_str().unwrap(),
-        "--domain",
-        "no/slash",
-    ]);
+    let o = swarm_on("up", &paper, &out, &["--domain", "no/slash"]);
     assert_eq!(o.status.code(), Some(2), "{}", String::from_utf8_lossy(&o.stderr));
 }
 
@@ -429,12 +374,10 @@ fn swarm_scenario(n: usize, horizon: f64, inter_robot: bool) -> String {
 
 #[test]
 fn sixty_four_agents_every_sample_accounted_for() {
-    let _g = serial();
-    let tmp = tempfile::tempdir().unwrap();
-    let d = domain("s64");
+    let (_g, tmp, d, out) = setup("s64");
     let path = tmp.path().join("swarm64.toml");
     fs::write(&path, swarm_scenario(64, 10.0, false)).unwrap();
-    let s = up_ok(&path, &tmp.path().join("run"), &d, &["--no-plots"]);
+    let s = up_ok(&path, &out, &d, &["--no-plots"]);
     let m = &s["messages"];
     let (sent, received, gaps) = (f(&m["sent"]), f(&m["received"]), f(&m["gaps"]));
     assert_eq!(sent, 64.0 * 1000.0, "every agent published every step");
@@ -452,21 +395,8 @@ fn sixty_four_agents_every_sample_accounted_for() {
 
 #[test]
 fn topic_tools_inspect_a_running_deployment() {
-    let _g = serial();
-    let tmp = tempfile::tempdir().unwrap();
-    let d = domain("tools");
-    let paper = scenario("paper");
-    let out = tmp.path().join("run");
-    let mut up = Up::start(&[
-        paper.to_str().unwrap(),
-        "--out",
-        out.to_str().unwrap(),
-        "--domain",
-        &d,
-        "--speed",
-        "2",
-        "--no-plots",
-    ]);
+    let (_g, _tmp, d, out) = setup("tools");
+    let mut up = Up::start(&scenario("paper"), &out, &d, &["--speed", "2", "--no-plots"]);
     up.wait_for("t = ", Duration::from_secs(30));
 
     let o = swarm(&["topic", "list", "--domain", &d]);
@@ -517,57 +447,15 @@ fn topic_tools_inspect_a_running_deployment() {
 
     let (code, stderr) = up.finish(Duration::from_secs(60));
     assert_eq!(code, Some(0), "{stderr}");
-    let o = swarm(&["clean", "--domain", &d]);
-    assert!(o.status.success());
-    assert_clean(&d);
+    clean_and_check(&d);
 }
 
 #[test]
 fn a_person_answers_at_the_console() {
-    let _g = serial();
-    let tmp = tempfile::tempdir().unwrap();
-    let d = domain("console");
-    let paper = scenario("paper");
-    let out = tmp.path().join("run");
-    let mut child = Command::new(swarm_bin())
-        .args([
-            "up",
-            paper.to_str().unwrap(),
-            "--out",
-            out.to_str().unwrap(),
-            "--domain",
-            &d,
-            "--speed",
-            "5",
-            "--no-plots",
-            "--interactive",
-        ])
-        .stdin(Stdio::piped())
-        .stdout(Stdio::piped())
-        .stderr(Stdio::null())
-        .spawn()
-        .unwrap();
-    let mut stdin = child.stdin.take().unwrap();
-    let stdout = BufReader::new(child.stdout.take().unwrap());
-    let (tx, rx) = std::sync::mpsc::channel();
-    std::thread::spawn(move || {
-        for l in stdout.lines().map_while(Result::ok) {
-            let _ = tx.send(l);
-        }
-    });
-    let mut seen = Vec::new();
-    let mut expect = |needle: &str| {
-        let until = Instant::now() + Duration::from_secs(40);
-        while Instant::now() < until {
-            if let Ok(l) = rx.recv_timeout(Duration::from_millis(100)) {
-                seen.push(l.clone());
-                if l.contains(needle) {
-                    return l;
-                }
-            }
-        }
-        panic!("console never printed `{needle}`: {seen:#?}");
-    };
+    let (_g, _tmp, d, out) = setup("console");
+    let (mut up, mut stdin) =
+        Up::console(&scenario("paper"), &out, &d, &["--speed", "5", "--no-plots"]);
+    let mut expect = |needle: &str| up.wait_for(needle, Duration::from_secs(40));
     use std::io::Write as _;
     let request = expect("REQUEST robot 2");
     assert!(request.contains("threshold 3.002") && request.contains("position ("), "{request}");
@@ -576,15 +464,8 @@ fn a_person_answers_at_the_console() {
     writeln!(stdin, "accept").unwrap();
     expect("robot 2 applied command");
     drop(stdin);
-    let until = Instant::now() + Duration::from_secs(60);
-    let status = loop {
-        if let Some(s) = child.try_wait().unwrap() {
-            break s;
-        }
-        assert!(Instant::now() < until, "swarm up --interactive did not finish");
-        std::thread::sleep(Duration::from_millis(100));
-    };
-    assert!(status.success());
+    let (code, _) = up.finish(Duration::from_secs(60));
+    assert_eq!(code, Some(0), "swarm up --interactive did not succeed");
     let s = summary(&out);
     let eps = episodes(robot(&s, 2));
     assert_eq!(eps.len(), 1);
@@ -596,9 +477,7 @@ fn a_person_answers_at_the_console() {
 #[test]
 fn an_agent_alone_keeps_controlling_itself() {
     // No station, no operator: the robot still runs its whole horizon.
-    let _g = serial();
-    let tmp = tempfile::tempdir().unwrap();
-    let d = domain("alone");
+    let (_g, tmp, d, _) = setup("alone");
     let stats = tmp.path().join("agent-1.json");
     let o = swarm(&[
         "agent",
@@ -616,28 +495,13 @@ fn an_agent_alone_keeps_controlling_itself() {
     let v: Value = serde_json::from_str(&fs::read_to_string(&stats).unwrap()).unwrap();
     assert_eq!(v["published"], 3000);
     assert!(f(&v["goal_reached_at"]) > 17.0, "{v}");
-    let o = swarm(&["clean", "--domain", &d]);
-    assert!(o.status.success());
-    assert_clean(&d);
+    clean_and_check(&d);
 }
 
 #[test]
 fn a_stalled_agent_is_reported_lost_then_back() {
-    let _g = serial();
-    let tmp = tempfile::tempdir().unwrap();
-    let d = domain("stall");
-    let out = tmp.path().join("run");
-    let paper = scenario("paper");
-    let mut up = Up::start(&[
-        paper.to_str().unwrap(),
-        "--out",
-        out.to_str().unwrap(),
-        "--domain",
-        &d,
-        "--speed",
-        "5",
-        "--no-plots",
-    ]);
+    let (_g, _tmp, d, out) = setup("stall");
+    let mut up = Up::start(&scenario("paper"), &out, &d, &["--speed", "5", "--no-plots"]);
     let pid = pid_in(&up.wait_for("started agent (robot 1", Duration::from_secs(30)));
     up.wait_for("t = ", Duration::from_secs(30));
     Command::new("kill").args(["-STOP", &pid.to_string()]).status().unwrap();

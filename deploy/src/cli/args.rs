@@ -1,0 +1,97 @@
+//! Arguments and checks several subcommands share: the options of every
+//! process of a deployment ([`DeployArgs`]), the trigger rule, positive
+//! durations and the deployment manifest. Every check fails as bad input.
+
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+use std::time::Duration;
+
+use clap::Args;
+use swarm_runtime::Scenario;
+use swarm_runtime::deployment::Deployment;
+use swarm_station::TriggerKind;
+
+use crate::failure::Failure;
+
+/// Options every process of a deployment shares.
+#[derive(Args, Clone)]
+pub struct DeployArgs {
+    /// Scenario file (TOML).
+    pub scenario: PathBuf,
+    /// Deployment domain: deployments with different domains never see each other.
+    #[arg(long, default_value = "default")]
+    pub domain: String,
+    /// Common start instant, ns since the Unix epoch (default: 1 s from now).
+    #[arg(long, value_name = "NS")]
+    pub start_at: Option<u64>,
+    /// Run this many times faster than real time.
+    #[arg(long, default_value_t = 1.0)]
+    pub speed: f64,
+}
+
+impl DeployArgs {
+    /// The checked scenario and the start instant (ns since the epoch).
+    pub fn load(&self) -> Result<(Arc<Scenario>, u64), Failure> {
+        // Each peer connection costs descriptors (about 400 per robot at 64 robots).
+        if let Err(e) = swarm_runtime::bus::raise_fd_limit() {
+            tracing::warn!("cannot raise the open-file limit: {e}");
+        }
+        let scenario = Scenario::load(&self.scenario)?;
+        let valid = |c: char| c.is_ascii_alphanumeric() || c == '_' || c == '-';
+        if self.domain.is_empty() || self.domain.len() > 32 || !self.domain.chars().all(valid) {
+            return Err(Failure::usage(format_args!(
+                "--domain `{}`: use 1 to 32 letters, digits, `_` or `-`",
+                self.domain
+            )));
+        }
+        if !(self.speed.is_finite() && self.speed > 0.0 && self.speed <= 1000.0) {
+            return Err(Failure::usage(format_args!(
+                "--speed {} must be in (0, 1000]",
+                self.speed
+            )));
+        }
+        let start = self.start_at.unwrap_or_else(|| swarm_runtime::clock::now_ns() + 1_000_000_000);
+        Ok((Arc::new(scenario), start))
+    }
+}
+
+/// First thing in every process `swarm up` starts (agent, station,
+/// operator, bridge): die when the launcher dies, so a killed `swarm up`
+/// leaves no process behind. Does nothing when started by hand or by systemd.
+pub fn die_with_launcher() -> Result<(), Failure> {
+    swarm_launcher::supervisor::die_with_parent()?;
+    Ok(())
+}
+
+/// Parses `--trigger`: hddm, baseline or none.
+pub fn parse_trigger(s: &str) -> Result<TriggerKind, String> {
+    s.parse()
+}
+
+/// `seconds` of the option `flag` as a duration; it must be finite and > 0.
+pub fn positive_seconds(flag: &str, seconds: f64) -> Result<Duration, Failure> {
+    if seconds.is_finite() && seconds > 0.0 {
+        Ok(Duration::from_secs_f64(seconds))
+    } else {
+        Err(Failure::usage(format_args!("{flag} must be > 0")))
+    }
+}
+
+/// The deployment manifest at `path`, checked against `scenario`, which must
+/// name `host`.
+pub fn load_deployment(
+    path: &Path,
+    host: &str,
+    scenario: &Scenario,
+) -> Result<Deployment, Failure> {
+    let d = Deployment::load(path, scenario.robot_count())?;
+    if d.host(host).is_none() {
+        let names: Vec<&str> = d.hosts.iter().map(|h| h.name.as_str()).collect();
+        return Err(Failure::usage(format_args!(
+            "--host {host}: {} has hosts {}",
+            path.display(),
+            names.join(", ")
+        )));
+    }
+    Ok(d)
+}

@@ -1,0 +1,71 @@
+//! `swarm eval`: the Monte-Carlo study of the triggers, written to a run
+//! folder that appears complete or not at all; the table goes to stdout.
+
+use std::io::Write;
+use std::path::PathBuf;
+use std::time::Instant;
+
+use clap::Args;
+use swarm_eval::{Family, StudyConfig, markdown_table, run_study, write_outputs};
+use swarm_sim::run_folder::Claim;
+
+use crate::failure::Failure;
+use crate::progress::Progress;
+
+/// Arguments of `swarm eval`.
+#[derive(Args)]
+pub struct EvalArgs {
+    /// Variant family: local-minima.
+    #[arg(long, value_parser = |s: &str| s.parse::<Family>())]
+    family: Family,
+    /// Number of trials, >= 1.
+    #[arg(long, default_value_t = 1000)]
+    trials: u32,
+    /// Study seed: every trial's variant and run seed derive from it.
+    #[arg(long, default_value_t = 0)]
+    seed: u64,
+    /// Output folder; must not exist unless --force.
+    #[arg(long, value_name = "DIR")]
+    out: PathBuf,
+    /// Worker threads, >= 1 (default: every core).
+    #[arg(long)]
+    jobs: Option<usize>,
+    /// Replace DIR if it exists (only once the new study is complete).
+    #[arg(long)]
+    force: bool,
+    /// Skip the PNG plots.
+    #[arg(long)]
+    no_plots: bool,
+}
+
+/// Runs the study on `--jobs` threads and writes its outputs.
+pub fn run(args: EvalArgs) -> Result<(), Failure> {
+    let jobs =
+        args.jobs.unwrap_or_else(|| std::thread::available_parallelism().map_or(1, usize::from));
+    if args.trials == 0 {
+        return Err(Failure::usage("--trials must be at least 1"));
+    }
+    if jobs == 0 {
+        return Err(Failure::usage("--jobs must be at least 1"));
+    }
+    let config = StudyConfig { family: args.family, trials: args.trials, seed: args.seed, jobs };
+    // Any failure to claim --out is about the folder the user named.
+    let claim = Claim::new(&args.out, args.force).map_err(Failure::bad_input)?;
+    let started = Instant::now();
+    let mut progress = Progress::new("eval");
+    let study = run_study(&config, &mut |f| progress.report(f))?;
+    progress.note("writing plots and tables");
+    write_outputs(claim.partial(), &study, !args.no_plots)?;
+    let dir = claim.commit()?;
+    progress.done();
+    eprintln!(
+        "{}: {} trials on {} threads, {:.1} s wall",
+        dir.display(),
+        config.trials,
+        jobs,
+        started.elapsed().as_secs_f64()
+    );
+    let mut out = std::io::stdout().lock();
+    write!(out, "{}", markdown_table(&study.report))?;
+    Ok(())
+}

@@ -1,0 +1,101 @@
+//! The `swarm` subcommands: one module per subcommand, each holding its clap
+//! arguments and its `run(args) -> Result<(), Failure>`, plus [`args`] for
+//! what several of them share. The submodules never use this module, so the
+//! only way between them is through `args` and the crate's `failure`.
+
+pub mod agent;
+pub mod args;
+pub mod bench;
+pub mod bridge;
+pub mod clean;
+pub mod eval;
+pub mod operator;
+pub mod sim;
+pub mod station;
+pub mod threshold;
+pub mod topic;
+pub mod up;
+
+use clap::Subcommand;
+
+/// The subcommands of `swarm`.
+#[derive(Subcommand)]
+pub enum Command {
+    /// Run a scenario in one deterministic process (all robots, station and operator in lockstep).
+    #[command(long_about = "Run a scenario in one process, every robot, the station and the \
+        scripted operator stepping in lockstep. Deterministic for a seed: the oracle for \
+        multi-process runs.\n\nWrites DIR.partial/ while running and renames it to DIR when \
+        done: summary.json, trajectory.csv, events.csv and the plots trajectories.png, \
+        obstacle_distances.png, decision_info.png, intervention.png.\n\n\
+        Example: swarm sim deploy/scenarios/paper.toml --out runs/paper --trigger baseline")]
+    Sim(sim::SimArgs),
+    /// Compute the Bayes-risk-optimal HDDM threshold (eq. 14-17).
+    #[command(long_about = "Compute the HDDM threshold that minimises the Bayes risk \
+        B = c1 DT + c2 ER of a drift-diffusion model with drift V (the initial velocity error \
+        v~0), noise S and start point P (the initial position error p~0). With P > 0 the \
+        wanted threshold is B's interior local minimum; if B has none the command says so \
+        and exits with 1.\n\nExample (the paper scenario's 3.00 m): \
+        swarm threshold --drift 1 --sigma 1.2 --c1 1 --c2 60 --p0 0.1")]
+    Threshold(threshold::ThresholdArgs),
+    /// Run a scenario as a multi-process deployment on this host (station, operator, one process per robot).
+    #[command(long_about = "Run a scenario as separate processes on this host: one station, one \
+        operator and one agent per robot, all started from this binary and sharing state \
+        zero-copy through iceoryx2 shared memory. Runs to the scenario's horizon in real time \
+        (--speed 10: ten times faster), stops and reaps every process, and writes the same run \
+        folder as `swarm sim` (mode \"up\") plus process ids, latencies and each process's log \
+        in DIR/logs/. Ctrl-C stops everything and leaves no process and no shared memory behind.\n\n\
+        Example: swarm up deploy/scenarios/paper.toml --out runs/paper-up --speed 10\n\
+        Watch it from another terminal: swarm topic list --domain default")]
+    Up(up::UpArgs),
+    /// One robot as its own process (normally started by `swarm up`).
+    #[command(long_about = "Run robot N of a scenario as its own process: NSBC control in real \
+        time, state published every step on swarm/<scenario>/robot/N/state, commands read from \
+        .../robot/N/command and acknowledged on .../robot/N/ack. Keeps controlling itself when \
+        the station or the operator is gone. `swarm up` starts one per robot; by hand, give every \
+        process the same --domain and --start-at, and start `swarm station` and \
+        `swarm operator` too.")]
+    Agent(agent::AgentArgs),
+    /// The data-processing station as its own process (normally started by `swarm up`).
+    Station(station::StationArgs),
+    /// The operator as its own process: scripted policy or a console for a person (normally started by `swarm up`).
+    #[command(long_about = "Answer the station's intervention requests. By default the \
+        scenario's scripted policy answers; with --interactive a person does, at this terminal: \
+        `[ROBOT] intervene X Y`, `[ROBOT] accept` (the scenario's suggested task), \
+        `[ROBOT] supervise`, `[ROBOT] cancel`, `list`, `help`. Commands are re-sent until the \
+        robot acknowledges them.")]
+    Operator(operator::OperatorArgs),
+    /// The host bridge: carries a multi-host deployment's topics between this host's iceoryx2 and zenoh.
+    #[command(long_about = "Forward the topics of a multi-host deployment between this host's \
+        iceoryx2 bus and zenoh: robot states and acks leave the robot's host, commands leave the \
+        operator's host, requests leave the station's host, each tagged with its origin host and \
+        never sent back to it. zenoh uses only the manifest's explicit tcp endpoints, with \
+        multicast scouting off. Normally started by `swarm up --deployment FILE --host NAME`; run \
+        one per host.\n\nExample: swarm bridge deploy/scenarios/paper.toml --deployment \
+        deploy/hosts/local.toml --host station --domain st")]
+    Bridge(bridge::BridgeArgs),
+    /// Inspect a running deployment's topics: list, echo, hz.
+    #[command(subcommand)]
+    Topic(topic::TopicCommand),
+    /// Remove what a crashed deployment left in shared memory.
+    #[command(long_about = "Remove the iceoryx2 resources (dead nodes, their services and \
+        files in /dev/shm and /tmp/iceoryx2) that a crashed deployment of DOMAIN left behind. \
+        Safe while nothing of that domain runs.\n\nExample: swarm clean --domain default")]
+    Clean(clean::CleanArgs),
+    /// Benchmarks against raw iceoryx2 / zenoh baselines: latency on host, over zenoh and across simulated hosts; scale; a deployment's cost.
+    #[command(subcommand)]
+    Bench(bench::BenchCommand),
+    /// Monte-Carlo study of the triggers on randomized variants of the paper scenario.
+    #[command(long_about = "Run a study: randomized one-robot variants of the paper scenario \
+        (obstacle pair spacing and placement, lateral offset, preset speed, gains, the sigma that \
+        designs the threshold, wind) plus never-stuck controls (one obstacle or none). Ground \
+        truth comes from each trial's no-intervention counterfactual: stuck from the first time \
+        the robot is within 1 cm of where it finally rests short of its goal. Every trigger \
+        (hddm, hddm-0.1, hddm-0.5 with decision noise, baseline) runs with the scripted operator \
+        and is scored on detection rate, false-alarm rate, detection delay and completion; the \
+        HDDM threshold and the baseline dwell are swept for the trade-off plot. Uses --jobs \
+        threads; results depend only on --seed and --trials.\n\nWrites DIR.partial/ and renames \
+        it to DIR: eval.json (= summary.json), sweep.json, trials.csv, delay_histograms.png, \
+        tradeoff.png; prints the table as markdown on stdout.\n\n\
+        Example: swarm eval --family local-minima --trials 1000 --seed 1 --out runs/eval")]
+    Eval(eval::EvalArgs),
+}

@@ -1,0 +1,50 @@
+//! `swarm station`: the data-processing station as its own process (normally
+//! started by `swarm up`), writing into a run folder `swarm up` claimed.
+
+use std::path::PathBuf;
+
+use clap::Args;
+use swarm_launcher::roles::RunContext;
+use swarm_launcher::roles::station::{StationOptions, run_station};
+use swarm_station::TriggerKind;
+
+use crate::cli::args::{DeployArgs, die_with_launcher, parse_trigger, positive_seconds};
+use crate::failure::Failure;
+
+/// Arguments of `swarm station`.
+#[derive(Args)]
+pub struct StationArgs {
+    #[command(flatten)]
+    deploy: DeployArgs,
+    /// The claimed run folder (DIR.partial) to write into.
+    #[arg(long, value_name = "DIR")]
+    partial: PathBuf,
+    /// Run seed (decision noise).
+    #[arg(long, default_value_t = 0)]
+    seed: u64,
+    /// Rule that raises intervention requests.
+    #[arg(long, default_value = "hddm", value_parser = parse_trigger)]
+    trigger: TriggerKind,
+    /// Report a robot lost after this many wall seconds of silence.
+    #[arg(long, default_value_t = 0.5)]
+    lost_after: f64,
+    /// Skip the PNG plots.
+    #[arg(long)]
+    no_plots: bool,
+}
+
+/// Watches every robot to the horizon and writes the run's records.
+pub fn run(args: StationArgs) -> Result<(), Failure> {
+    die_with_launcher()?;
+    let (scenario, start_ns) = args.deploy.load()?;
+    let opts = StationOptions {
+        lost_after: positive_seconds("--lost-after", args.lost_after)?,
+        run: RunContext { domain: args.deploy.domain, start_ns, speed: args.deploy.speed },
+        seed: args.seed,
+        trigger: args.trigger,
+        partial: args.partial,
+        plots: !args.no_plots,
+    };
+    run_station(scenario, &opts)?;
+    Ok(())
+}

@@ -1,0 +1,189 @@
+//! `swarm topic list|echo|hz`: look into a running deployment, as `ros2
+//! topic` does. The tools open their own iceoryx2 node in the deployment's
+//! domain and only subscribe; they never publish, and never create a topic.
+
+use std::io::Write;
+use std::time::{Duration, Instant};
+
+use clap::Subcommand;
+use swarm_runtime::bus::{Bus, BusConfig, BusError, Message};
+use swarm_runtime::by_message_type;
+use swarm_runtime::topic::Topic;
+
+use crate::cli::args::positive_seconds;
+use crate::failure::Failure;
+
+/// The `swarm topic` subcommands.
+#[derive(Subcommand)]
+pub enum TopicCommand {
+    /// List the topics of a running deployment.
+    List {
+        /// Deployment domain.
+        #[arg(long, default_value = "default")]
+        domain: String,
+    },
+    /// Print every message of a topic as JSON, one per line.
+    #[command(long_about = "Print every message of TOPIC as one JSON line, e.g.\n  \
+        swarm topic echo swarm/paper/robot/2/state --domain default --count 10")]
+    Echo {
+        /// Topic path, as `swarm topic list` prints it.
+        topic: String,
+        /// Deployment domain.
+        #[arg(long, default_value = "default")]
+        domain: String,
+        /// Stop after this many messages.
+        #[arg(long)]
+        count: Option<u64>,
+        /// Stop after this many seconds.
+        #[arg(long, default_value_t = 3600.0)]
+        duration: f64,
+    },
+    /// Print the message rate of a topic every second.
+    Hz {
+        /// Topic path, as `swarm topic list` prints it.
+        topic: String,
+        /// Deployment domain.
+        #[arg(long, default_value = "default")]
+        domain: String,
+        /// Stop after this many seconds.
+        #[arg(long, default_value_t = 3600.0)]
+        duration: f64,
+    },
+}
+
+/// Runs one topic tool.
+pub fn run(cmd: TopicCommand) -> Result<(), Failure> {
+    match cmd {
+        TopicCommand::List { domain } => list(&domain),
+        TopicCommand::Echo { topic, domain, count, duration } => {
+            echo(&domain, &topic, count, positive_seconds("--duration", duration)?)
+        }
+        TopicCommand::Hz { topic, domain, duration } => {
+            hz(&domain, &topic, positive_seconds("--duration", duration)?)
+        }
+    }
+}
+
+/// The bus of `swarm` in `domain`, sized for one robot: the tools only open
+/// services that exist, which keep the size their deployment gave them.
+fn config(domain: &str, swarm: &str) -> BusConfig {
+    BusConfig::new(domain, swarm, 1)
+}
+
+/// The topic of `path`, which must exist in `domain`: a tool never creates a
+/// service (it would size it for one robot and lock the deployment out).
+fn existing(domain: &str, path: &str) -> Result<(String, Topic), Failure> {
+    let swarm = path.split('/').nth(1).unwrap_or_default().to_string();
+    let topic = Topic::parse(&swarm, path).ok_or_else(|| {
+        Failure::usage(format_args!(
+            "`{path}` is not a topic: use a path that `swarm topic list` prints, e.g. swarm/paper/robot/1/state"
+        ))
+    })?;
+    if !Bus::list_topics(&config(domain, &swarm))?.iter().any(|t| t == path) {
+        return Err(Failure::usage(format_args!(
+            "no `{path}` in domain `{domain}`: is the deployment running? `swarm topic list --domain {domain}` shows what is there"
+        )));
+    }
+    Ok((swarm, topic))
+}
+
+/// Prints the topics of `domain`, one per line.
+fn list(domain: &str) -> Result<(), Failure> {
+    let mut out = std::io::stdout().lock();
+    for t in Bus::list_topics(&config(domain, ""))? {
+        writeln!(out, "{t}")?;
+    }
+    Ok(())
+}
+
+/// Prints up to `count` messages of `path` as JSON lines, for at most `duration`.
+fn echo(domain: &str, path: &str, count: Option<u64>, duration: Duration) -> Result<(), Failure> {
+    let (swarm, topic) = existing(domain, path)?;
+    let bus = Bus::open(&config(domain, &swarm), "topic-echo")?;
+    by_message_type!(
+        topic.kind(),
+        T => echo_as::<T>(&bus, &topic, count, duration),
+        events => Err(Failure::usage(format_args!(
+            "`{path}` is an event topic (wake-ups only): nothing to echo; use `swarm topic hz`"
+        ))),
+    )
+}
+
+fn echo_as<T: Message + serde::Serialize>(
+    bus: &Bus,
+    topic: &Topic,
+    count: Option<u64>,
+    duration: Duration,
+) -> Result<(), Failure> {
+    let sub = bus.subscriber::<T>(topic)?;
+    let until = Instant::now() + duration;
+    let mut seen = 0u64;
+    let mut out = std::io::stdout().lock();
+    while Instant::now() < until && count.is_none_or(|c| seen < c) {
+        if bus.wait(Duration::from_millis(5)).is_err() {
+            break;
+        }
+        let mut failed = None;
+        sub.drain(|m| {
+            if count.is_some_and(|c| seen >= c) {
+                return;
+            }
+            seen += 1;
+            if let Err(e) = serde_json::to_writer(&mut out, m)
+                .map_err(Failure::from)
+                .and_then(|()| writeln!(out).map_err(Failure::from))
+            {
+                failed = Some(e);
+            }
+        })?;
+        if let Some(e) = failed {
+            return Err(e);
+        }
+        out.flush()?;
+    }
+    Ok(())
+}
+
+/// Prints the message rate of `path` once a second for `duration`.
+fn hz(domain: &str, path: &str, duration: Duration) -> Result<(), Failure> {
+    let (swarm, topic) = existing(domain, path)?;
+    let bus = Bus::open(&config(domain, &swarm), "topic-hz")?;
+    let mut count: Counter<'_> = by_message_type!(
+        topic.kind(),
+        T => counter::<T>(&bus, &topic)?,
+        events => {
+            let l = bus.listener(&topic)?;
+            Box::new(move || Ok(usize::from(l.try_wait()?)))
+        },
+    );
+    let until = Instant::now() + duration;
+    let mut window = Instant::now();
+    let mut n = 0usize;
+    let mut out = std::io::stdout().lock();
+    while Instant::now() < until {
+        if bus.wait(Duration::from_millis(2)).is_err() {
+            break;
+        }
+        n += count()?;
+        let elapsed = window.elapsed();
+        if elapsed >= Duration::from_secs(1) {
+            writeln!(
+                out,
+                "{path}: {:.1} Hz ({n} messages in {:.2} s)",
+                n as f64 / elapsed.as_secs_f64(),
+                elapsed.as_secs_f64()
+            )?;
+            out.flush()?;
+            n = 0;
+            window = Instant::now();
+        }
+    }
+    Ok(())
+}
+
+type Counter<'a> = Box<dyn FnMut() -> Result<usize, BusError> + 'a>;
+
+fn counter<'a, T: Message>(bus: &'a Bus, topic: &Topic) -> Result<Counter<'a>, Failure> {
+    let sub = bus.subscriber::<T>(topic)?;
+    Ok(Box::new(move || sub.drain(|_| {})))
+}

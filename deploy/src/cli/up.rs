@@ -1,0 +1,129 @@
+//! `swarm up`: a scenario as a multi-process deployment on this host (or this
+//! host's share of a multi-host manifest), then a summary on stderr.
+
+use std::path::PathBuf;
+use std::time::Instant;
+
+use clap::Args;
+use swarm_launcher::up::{MultiHost, UpOptions, up};
+use swarm_station::TriggerKind;
+
+use crate::cli::args::{DeployArgs, load_deployment, parse_trigger};
+use crate::failure::Failure;
+
+/// Arguments of `swarm up`.
+#[derive(Args)]
+pub struct UpArgs {
+    #[command(flatten)]
+    deploy: DeployArgs,
+    /// Output folder; must not exist unless --force.
+    #[arg(long, value_name = "DIR")]
+    out: PathBuf,
+    /// Replace DIR if it exists (only once the new run is complete).
+    #[arg(long)]
+    force: bool,
+    /// Run seed for wind and decision noise.
+    #[arg(long, default_value_t = 0)]
+    seed: u64,
+    /// Rule that raises intervention requests: hddm, baseline, or none.
+    #[arg(long, default_value = "hddm", value_parser = parse_trigger)]
+    trigger: TriggerKind,
+    /// A person answers requests at this terminal instead of the scripted policy.
+    #[arg(long)]
+    interactive: bool,
+    /// Skip the PNG plots.
+    #[arg(long)]
+    no_plots: bool,
+    /// Agents tick at staggered phases of the period: lower station latency, more wake-ups.
+    #[arg(long)]
+    stagger: bool,
+    /// Test hook: pass `ROBOT:ARG` to that agent (e.g. 2:--drop-first-commands=1).
+    #[arg(long, hide = true, value_name = "ROBOT:ARG")]
+    agent_arg: Vec<String>,
+    /// Across hosts: the deployment manifest (deploy/hosts/*.toml); start only --host's share and its bridge.
+    #[arg(long, value_name = "FILE", requires = "host")]
+    deployment: Option<PathBuf>,
+    /// This host's name in the manifest.
+    #[arg(long, value_name = "NAME", requires = "deployment")]
+    host: Option<String>,
+}
+
+/// Runs the deployment to its horizon and prints what its summary says.
+pub fn run(args: UpArgs) -> Result<(), Failure> {
+    let (scenario, _) = args.deploy.load()?;
+    let agent_extra = agent_extra(&args.agent_arg)?;
+    let scenario_path = std::fs::canonicalize(&args.deploy.scenario)?;
+    let multi_host = match (&args.deployment, &args.host) {
+        (Some(path), Some(host)) => Some(MultiHost {
+            path: std::fs::canonicalize(path)?,
+            deployment: load_deployment(path, host, &scenario)?,
+            host: host.clone(),
+        }),
+        _ => None,
+    };
+    let opts = UpOptions {
+        scenario_path,
+        out: args.out.clone(),
+        force: args.force,
+        speed: args.deploy.speed,
+        domain: args.deploy.domain.clone(),
+        seed: args.seed,
+        trigger: args.trigger,
+        interactive: args.interactive,
+        plots: !args.no_plots,
+        agent_extra,
+        multi_host,
+        start_ns: args.deploy.start_at,
+        stagger: args.stagger,
+    };
+    let started = Instant::now();
+    let dir = up(&scenario, &opts)?;
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json"))?)?;
+    eprintln!(
+        "{}: {} processes, {:.1} s wall, states sent {} received {} gaps {}",
+        dir.display(),
+        summary["processes"].as_array().map_or(0, Vec::len),
+        started.elapsed().as_secs_f64(),
+        summary["messages"]["sent"],
+        summary["messages"]["received"],
+        summary["messages"]["gaps"]
+    );
+    print_robots(&summary);
+    let lat = &summary["latency"]["agent_to_station"];
+    eprintln!(
+        "  agent -> station latency: p50 {} us, p99 {} us ({} samples)",
+        lat["p50_us"], lat["p99_us"], lat["samples"]
+    );
+    Ok(())
+}
+
+/// The `--agent-arg ROBOT:ARG` hooks, grouped per robot.
+fn agent_extra(hooks: &[String]) -> Result<Vec<(u32, Vec<String>)>, Failure> {
+    hooks
+        .iter()
+        .map(|a| {
+            a.split_once(':')
+                .and_then(|(r, arg)| Some((r.parse::<u32>().ok()?, vec![arg.to_string()])))
+                .ok_or_else(|| Failure::usage(format_args!("--agent-arg {a}: expected ROBOT:ARG")))
+        })
+        .collect()
+}
+
+/// One line per robot: when it reached its goal and its episodes.
+fn print_robots(summary: &serde_json::Value) {
+    for r in summary["robots"].as_array().into_iter().flatten() {
+        let episodes: Vec<String> = r["episodes"]
+            .as_array()
+            .into_iter()
+            .flatten()
+            .map(|e| format!("on {} s, applied {} s, off {} s", e["on"], e["applied_at"], e["off"]))
+            .collect();
+        eprintln!(
+            "  robot {}: goal {} s, episodes [{}]",
+            r["id"],
+            r["goal_reached_at"],
+            episodes.join("; ")
+        );
+    }
+}
