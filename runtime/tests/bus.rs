@@ -14,7 +14,10 @@ use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::mpsc;
 use std::time::{Duration, Instant};
 
-use swarm_runtime::bus::{Bus, BusConfig, BusError, ThreadSafeBus, file_prefix, raise_fd_limit};
+use swarm_runtime::bus::{
+    Bus, BusConfig, BusError, Message, Publisher, Subscriber, ThreadSafeBus, file_prefix,
+    raise_fd_limit,
+};
 use swarm_runtime::msg::{
     AckOutcome, CommandAck, Header, HumanTaskStatus, InterventionCommand, RobotState, StationStatus,
 };
@@ -52,6 +55,11 @@ impl Domain {
     fn config(&self, robots: usize) -> BusConfig {
         BusConfig::new(&self.0, SWARM, robots)
     }
+
+    /// The bus of this domain for `robots` robots, as node `node`.
+    fn bus(&self, robots: usize, node: &str) -> Bus {
+        Bus::open(&self.config(robots), node).unwrap()
+    }
 }
 
 impl Drop for Domain {
@@ -88,6 +96,11 @@ fn files_of(domain: &str) -> Vec<PathBuf> {
     out
 }
 
+/// A publisher and a subscriber of `T` on `topic`.
+fn ports<T: Message>(bus: &Bus, topic: &Topic) -> (Publisher<T>, Subscriber<T>) {
+    (bus.publisher(topic).unwrap(), bus.subscriber(topic).unwrap())
+}
+
 /// Polls `f` until it returns `Some` or `timeout` passes.
 fn poll<R>(timeout: Duration, mut f: impl FnMut() -> Option<R>) -> Option<R> {
     let start = Instant::now();
@@ -122,17 +135,15 @@ fn state(robot: u32, seq: u64) -> RobotState {
 #[test]
 fn publish_subscribe_round_trips_all_fields() {
     let domain = Domain::new();
-    let bus = Bus::open(&domain.config(3), "rt").unwrap();
-    let sub = bus.subscriber::<RobotState>(&Topic::RobotState(2)).unwrap();
-    let publisher = bus.publisher::<RobotState>(&Topic::RobotState(2)).unwrap();
+    let bus = domain.bus(3, "rt");
+    let (publisher, sub) = ports::<RobotState>(&bus, &Topic::RobotState(2));
     let sent = state(2, 7);
     publisher.publish(&sent).unwrap();
     let got = poll(Duration::from_secs(5), || sub.try_recv().unwrap()).expect("no sample");
     assert_eq!(got, sent);
 
     // publish_with builds in place; drain hands out every queued sample.
-    let acks = bus.publisher::<CommandAck>(&Topic::CommandAck(2)).unwrap();
-    let ack_sub = bus.subscriber::<CommandAck>(&Topic::CommandAck(2)).unwrap();
+    let (acks, ack_sub) = ports::<CommandAck>(&bus, &Topic::CommandAck(2));
     for id in 1..=3 {
         acks.publish_with(|a| {
             a.command_id = id;
@@ -153,7 +164,7 @@ fn publish_subscribe_round_trips_all_fields() {
 #[test]
 fn thread_safe_ports_move_to_other_threads_and_meet_plain_ports() {
     let domain = Domain::new();
-    let plain = Bus::open(&domain.config(2), "plain").unwrap();
+    let plain = domain.bus(2, "plain");
     let sub = plain.subscriber::<RobotState>(&Topic::RobotState(1)).unwrap();
     let listener = plain.listener(&Topic::StationWake).unwrap();
     let shared = ThreadSafeBus::open_thread_safe(&domain.config(2), "shared").unwrap();
@@ -188,7 +199,7 @@ fn thread_safe_ports_move_to_other_threads_and_meet_plain_ports() {
 #[test]
 fn late_subscriber_gets_history() {
     let domain = Domain::new();
-    let bus = Bus::open(&domain.config(2), "hist").unwrap();
+    let bus = domain.bus(2, "hist");
     let publisher = bus.publisher::<RobotState>(&Topic::RobotState(1)).unwrap();
     for seq in 1..=3 {
         publisher.publish(&state(1, seq)).unwrap();
@@ -219,8 +230,8 @@ fn late_subscriber_gets_history() {
 #[test]
 fn domains_do_not_see_each_other() {
     let (da, db) = (Domain::new(), Domain::new());
-    let a = Bus::open(&da.config(2), "a").unwrap();
-    let b = Bus::open(&db.config(2), "b").unwrap();
+    let a = da.bus(2, "a");
+    let b = db.bus(2, "b");
     let pub_a = a.publisher::<RobotState>(&Topic::RobotState(1)).unwrap();
     let sub_b = b.subscriber::<RobotState>(&Topic::RobotState(1)).unwrap();
     let sub_a = a.subscriber::<RobotState>(&Topic::RobotState(1)).unwrap();
@@ -257,7 +268,7 @@ fn topic_path_parse_round_trip() {
 fn listener_wakes_on_notify_and_times_out_otherwise() {
     let domain = Domain::longest();
     assert_eq!(domain.0.len(), 32);
-    let bus = Bus::open(&domain.config(2), "ev").unwrap();
+    let bus = domain.bus(2, "ev");
     let listener = bus.listener(&Topic::StationWake).unwrap();
     let notifier = bus.notifier(&Topic::StationWake).unwrap();
 
@@ -287,18 +298,22 @@ fn listener_wakes_on_notify_and_times_out_otherwise() {
 #[test]
 fn mismatched_types_and_settings_fail_loudly() {
     let domain = Domain::new();
-    let bus = Bus::open(&domain.config(2), "types").unwrap();
+    let bus = domain.bus(2, "types");
     let _p = bus.publisher::<RobotState>(&Topic::RobotState(1)).unwrap();
     let err = bus.subscriber::<StationStatus>(&Topic::RobotState(1)).unwrap_err();
     assert!(matches!(err, BusError::IncompatibleType { .. }), "{err}");
     assert!(err.to_string().contains("swarm clean --domain"), "{err}");
 
     // A process that believes the swarm is larger cannot use the smaller service...
-    let big = Bus::open(&domain.config(20), "big").unwrap();
+    let big = domain.bus(20, "big");
     let err = big.subscriber::<RobotState>(&Topic::RobotState(1)).unwrap_err();
     assert!(matches!(err, BusError::IncompatibleService { .. }), "{err}");
+    // ...nor the smaller event service.
+    let _l = bus.listener(&Topic::StationWake).unwrap();
+    let err = big.listener(&Topic::StationWake).unwrap_err();
+    assert!(matches!(err, BusError::IncompatibleService { .. }), "{err}");
     // ...one that asks for less can.
-    let small = Bus::open(&domain.config(1), "small").unwrap();
+    let small = domain.bus(1, "small");
     small.subscriber::<RobotState>(&Topic::RobotState(1)).unwrap();
 
     assert!(matches!(
@@ -311,9 +326,8 @@ fn mismatched_types_and_settings_fail_loudly() {
 fn clean_removes_every_file_of_the_domain() {
     let domain = Domain::new();
     {
-        let bus = Bus::open(&domain.config(2), "files").unwrap();
-        let p = bus.publisher::<RobotState>(&Topic::RobotState(1)).unwrap();
-        let s = bus.subscriber::<RobotState>(&Topic::RobotState(1)).unwrap();
+        let bus = domain.bus(2, "files");
+        let (p, s) = ports::<RobotState>(&bus, &Topic::RobotState(1));
         let _l = bus.listener(&Topic::OperatorWake).unwrap();
         let _n = bus.notifier(&Topic::OperatorWake).unwrap();
         p.publish(&state(1, 0)).unwrap();
@@ -466,7 +480,7 @@ fn child_role() {
 #[test]
 fn child_process_publishes_100_samples() {
     let domain = Domain::new();
-    let bus = Bus::open(&domain.config(2), "parent").unwrap();
+    let bus = domain.bus(2, "parent");
     // Subscribe first: the child's first send connects to us.
     let sub = bus.subscriber::<RobotState>(&Topic::RobotState(1)).unwrap();
     let (mut child, _lines) = ChildGuard::spawn("publish100", &domain.0);

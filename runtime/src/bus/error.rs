@@ -9,10 +9,11 @@ use iceoryx2::port::listener::ListenerCreateError;
 use iceoryx2::port::notifier::NotifierCreateError;
 use iceoryx2::port::publisher::PublisherCreateError;
 use iceoryx2::port::subscriber::SubscriberCreateError;
-use iceoryx2::service::builder::event::{EventCreateError, EventOpenError, EventOpenOrCreateError};
+use iceoryx2::service::builder::event::{EventOpenError, EventOpenOrCreateError};
 use iceoryx2::service::builder::publish_subscribe::{
     PublishSubscribeCreateError, PublishSubscribeOpenError, PublishSubscribeOpenOrCreateError,
 };
+use iceoryx2::service::builder::{ServiceCreateError, ServiceOpenError};
 
 use super::fd::fd_hint;
 
@@ -218,9 +219,48 @@ enum OpenFailure {
 }
 
 impl OpenFailure {
+    /// What a failed open means, judged on iceoryx2's service-level error
+    /// (public, if undocumented), which both kinds of service convert theirs
+    /// into; so the judgement is written once for both. That conversion
+    /// keeps every distinction made here except one: a setting only one
+    /// kind has (buffer size, deadline, listener count, ...) that the
+    /// service does not support becomes `InternalFailure`. So the caller
+    /// sorts out a genuine `InternalFailure` first, and the converted one
+    /// means the settings do not match.
+    fn of_open(e: ServiceOpenError) -> Self {
+        use ServiceOpenError as O;
+        match e {
+            O::DoesNotExist
+            | O::HangsInCreation
+            | O::IsMarkedForDestruction
+            | O::ServiceInCorruptedState => Self::InFlux,
+            O::Interrupt => Self::Interrupted,
+            O::ExceedsMaxNumberOfNodes => Self::NodesFull,
+            O::InsufficientPermissions => Self::Denied,
+            O::IncompatibleMessagingPattern | O::VersionMismatch | O::InternalFailure => {
+                Self::Incompatible
+            }
+            _ => Self::Other,
+        }
+    }
+
+    /// What a failed create means, judged on iceoryx2's service-level
+    /// error, which both kinds of service convert theirs into.
+    fn of_create(e: ServiceCreateError) -> Self {
+        use ServiceCreateError as C;
+        match e {
+            C::AlreadyExists | C::IsBeingCreatedByAnotherInstance | C::ServiceInCorruptedState => {
+                Self::InFlux
+            }
+            C::Interrupt => Self::Interrupted,
+            C::InsufficientPermissions => Self::Denied,
+            _ => Self::Other,
+        }
+    }
+
     /// The attempt's fate; `detail` is iceoryx2's error.
-    fn attempt(self, detail: String, path: &str, domain: &str) -> Attempt {
-        let (topic, domain) = (path.to_owned(), domain.to_owned());
+    fn attempt(self, detail: String, id: &PortId) -> Attempt {
+        let (topic, domain) = (id.path.clone(), id.domain.clone());
         Attempt::Fail(match self {
             Self::InFlux => return Attempt::Retry(detail),
             Self::Interrupted => BusError::Terminated,
@@ -241,85 +281,38 @@ impl OpenFailure {
 /// How a failed open-or-create of a publish-subscribe service of `kind` is handled.
 pub(super) fn classify_pubsub(
     e: PublishSubscribeOpenOrCreateError,
-    path: &str,
-    domain: &str,
+    id: &PortId,
     kind: &'static str,
 ) -> Attempt {
     use PublishSubscribeCreateError as C;
     use PublishSubscribeOpenError as O;
     use PublishSubscribeOpenOrCreateError as E;
-    let detail = format!("{e:?}");
     let failure = match e {
-        E::SystemInFlux
-        | E::PublishSubscribeOpenError(
-            O::DoesNotExist
-            | O::HangsInCreation
-            | O::IsMarkedForDestruction
-            | O::ServiceInCorruptedState,
-        )
-        | E::PublishSubscribeCreateError(
-            C::AlreadyExists | C::IsBeingCreatedByAnotherInstance | C::HangsInCreation,
-        ) => OpenFailure::InFlux,
-        E::PublishSubscribeOpenError(O::Interrupt)
-        | E::PublishSubscribeCreateError(C::Interrupt) => OpenFailure::Interrupted,
+        E::SystemInFlux => OpenFailure::InFlux,
         E::PublishSubscribeOpenError(O::IncompatibleTypes) => OpenFailure::WrongType(kind),
-        E::PublishSubscribeOpenError(O::ExceedsMaxNumberOfNodes) => OpenFailure::NodesFull,
-        E::PublishSubscribeOpenError(O::InsufficientPermissions)
-        | E::PublishSubscribeCreateError(C::InsufficientPermissions) => OpenFailure::Denied,
-        E::PublishSubscribeOpenError(
-            O::IncompatibleMessagingPattern
-            | O::IncompatibleAttributes
-            | O::DoesNotSupportRequestedMinBufferSize
-            | O::DoesNotSupportRequestedMinHistorySize
-            | O::DoesNotSupportRequestedMinSubscriberBorrowedSamples
-            | O::DoesNotSupportRequestedAmountOfPublishers
-            | O::DoesNotSupportRequestedAmountOfSubscribers
-            | O::DoesNotSupportRequestedAmountOfNodes
-            | O::IncompatibleOverflowBehavior
-            | O::VersionMismatch,
-        ) => OpenFailure::Incompatible,
-        _ => OpenFailure::Other,
+        // A genuine one (see `OpenFailure::of_open`).
+        E::PublishSubscribeOpenError(O::InternalFailure) => OpenFailure::Other,
+        E::PublishSubscribeOpenError(open) => OpenFailure::of_open(open.into()),
+        // Only publish-subscribe creation can hang, and the service-level
+        // error folds it into `InternalFailure`: sorted out here.
+        E::PublishSubscribeCreateError(C::HangsInCreation) => OpenFailure::InFlux,
+        // Given up on, not waited for as an event service is.
+        E::PublishSubscribeCreateError(C::ServiceInCorruptedState) => OpenFailure::Other,
+        E::PublishSubscribeCreateError(create) => OpenFailure::of_create(create.into()),
     };
-    failure.attempt(detail, path, domain)
+    failure.attempt(format!("{e:?}"), id)
 }
 
 /// How a failed open-or-create of an event service is handled.
-pub(super) fn classify_event(e: EventOpenOrCreateError, path: &str, domain: &str) -> Attempt {
-    use EventCreateError as C;
+pub(super) fn classify_event(e: EventOpenOrCreateError, id: &PortId) -> Attempt {
     use EventOpenError as O;
     use EventOpenOrCreateError as E;
-    let detail = format!("{e:?}");
     let failure = match e {
-        E::SystemInFlux
-        | E::EventOpenError(
-            O::DoesNotExist
-            | O::HangsInCreation
-            | O::IsMarkedForDestruction
-            | O::ServiceInCorruptedState,
-        )
-        | E::EventCreateError(
-            C::AlreadyExists | C::IsBeingCreatedByAnotherInstance | C::ServiceInCorruptedState,
-        ) => OpenFailure::InFlux,
-        E::EventOpenError(O::Interrupt) | E::EventCreateError(C::Interrupt) => {
-            OpenFailure::Interrupted
-        }
-        E::EventOpenError(O::ExceedsMaxNumberOfNodes) => OpenFailure::NodesFull,
-        E::EventOpenError(O::InsufficientPermissions)
-        | E::EventCreateError(C::InsufficientPermissions) => OpenFailure::Denied,
-        E::EventOpenError(
-            O::IncompatibleMessagingPattern
-            | O::IncompatibleAttributes
-            | O::IncompatibleDeadline
-            | O::IncompatibleNotifierCreatedEvent
-            | O::IncompatibleNotifierDroppedEvent
-            | O::IncompatibleNotifierDeadEvent
-            | O::DoesNotSupportRequestedAmountOfNotifiers
-            | O::DoesNotSupportRequestedAmountOfListeners
-            | O::DoesNotSupportRequestedMaxEventId
-            | O::DoesNotSupportRequestedAmountOfNodes
-            | O::VersionMismatch,
-        ) => OpenFailure::Incompatible,
-        _ => OpenFailure::Other,
+        E::SystemInFlux => OpenFailure::InFlux,
+        // A genuine one (see `OpenFailure::of_open`).
+        E::EventOpenError(O::InternalFailure) => OpenFailure::Other,
+        E::EventOpenError(open) => OpenFailure::of_open(open.into()),
+        E::EventCreateError(create) => OpenFailure::of_create(create.into()),
     };
-    failure.attempt(detail, path, domain)
+    failure.attempt(format!("{e:?}"), id)
 }

@@ -10,72 +10,62 @@ use iceoryx2::port::listener::ListenerWaitError;
 use iceoryx2::prelude::*;
 
 use super::config::Ipc;
-use super::error::{BusError, PortId};
+use super::endpoint::Endpoint;
+use super::error::BusError;
 use super::signal::{SIGNAL_POLL, TERMINATED, poll_termination};
 
 /// [`Listener::wait`] asks the node about signals at least this often
 /// while events keep arriving.
 const SIGNAL_RECHECK: Duration = Duration::from_millis(10);
 
+/// The event service a port belongs to.
+pub(super) type EventService<S> = iceoryx2::service::port_factory::event::PortFactory<S>;
+
 /// Wakes the listeners of one event topic. Not `Send`.
-pub struct Notifier<S: Service = Ipc> {
-    port: iceoryx2::port::notifier::Notifier<S>,
-    _service: iceoryx2::service::port_factory::event::PortFactory<S>,
-    id: PortId,
-}
+pub struct Notifier<S: Service = Ipc>(
+    pub(super) Endpoint<iceoryx2::port::notifier::Notifier<S>, EventService<S>>,
+);
 
 impl<S: Service> fmt::Debug for Notifier<S> {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        f.debug_struct("Notifier").field("topic", &self.id.path).finish_non_exhaustive()
+        self.0.debug_struct(f, "Notifier").finish_non_exhaustive()
     }
 }
 
 impl<S: Service> Notifier<S> {
-    pub(super) fn new(
-        port: iceoryx2::port::notifier::Notifier<S>,
-        service: iceoryx2::service::port_factory::event::PortFactory<S>,
-        id: PortId,
-    ) -> Self {
-        Self { port, _service: service, id }
-    }
-
     /// Wakes every listener of the topic (a listener that is not waiting
     /// finds the event at its next wait).
     pub fn notify(&self) -> Result<(), BusError> {
-        self.port.notify().map(|_| ()).map_err(|e| self.id.error("notify", e))
+        self.0.port.notify().map(|_| ()).map_err(|e| self.0.id.error("notify", e))
     }
 
     /// The topic's service name.
     pub fn topic(&self) -> &str {
-        &self.id.path
+        self.0.topic()
     }
 }
 
 /// Sleeps until one event topic is notified. Not `Send`.
 pub struct Listener<S: Service = Ipc> {
-    port: iceoryx2::port::listener::Listener<S>,
-    _service: iceoryx2::service::port_factory::event::PortFactory<S>,
+    endpoint: Endpoint<iceoryx2::port::listener::Listener<S>, EventService<S>>,
     node: Arc<Node<S>>,
     /// When [`Listener::wait`] last asked the node about signals.
     last_signal_poll: std::cell::Cell<Instant>,
-    id: PortId,
 }
 
 impl<S: Service> fmt::Debug for Listener<S> {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        f.debug_struct("Listener").field("topic", &self.id.path).finish_non_exhaustive()
+        self.endpoint.debug_struct(f, "Listener").finish_non_exhaustive()
     }
 }
 
 impl<S: Service> Listener<S> {
     pub(super) fn new(
-        port: iceoryx2::port::listener::Listener<S>,
-        service: iceoryx2::service::port_factory::event::PortFactory<S>,
+        endpoint: Endpoint<iceoryx2::port::listener::Listener<S>, EventService<S>>,
         node: Arc<Node<S>>,
-        id: PortId,
     ) -> Self {
         let last_signal_poll = std::cell::Cell::new(Instant::now());
-        Self { port, _service: service, node, last_signal_poll, id }
+        Self { endpoint, node, last_signal_poll }
     }
 
     /// Blocks until a notification arrives (`Ok(true)`) or `timeout`
@@ -102,11 +92,11 @@ impl<S: Service> Listener<S> {
             // resolution and 0 would mean "forever".
             let slice =
                 Duration::from_micros(remaining.min(SIGNAL_POLL).as_nanos().div_ceil(1000) as u64);
-            match self.port.timed_wait(|_| {}, slice) {
+            match self.endpoint.port.timed_wait(|_| {}, slice) {
                 Ok(n) if n > 0 => return Ok(true),
                 // A timeout or EINTR (perhaps the signal): ask the node now.
                 Ok(_) | Err(ListenerWaitError::InterruptSignal) => woken_without_event = true,
-                Err(e) => return Err(self.id.error("wait for event", e)),
+                Err(e) => return Err(self.endpoint.id.error("wait for event", e)),
             }
             now = Instant::now();
         }
@@ -131,15 +121,15 @@ impl<S: Service> Listener<S> {
 
     /// Drains pending notifications without blocking; `true` if any.
     pub fn try_wait(&self) -> Result<bool, BusError> {
-        match self.port.try_wait(|_| {}) {
+        match self.endpoint.port.try_wait(|_| {}) {
             Ok(n) => Ok(n > 0),
             Err(ListenerWaitError::InterruptSignal) => Ok(false),
-            Err(e) => Err(self.id.error("wait for event", e)),
+            Err(e) => Err(self.endpoint.id.error("wait for event", e)),
         }
     }
 
     /// The topic's service name.
     pub fn topic(&self) -> &str {
-        &self.id.path
+        self.endpoint.topic()
     }
 }

@@ -50,6 +50,7 @@
 mod clean;
 mod config;
 mod domain;
+mod endpoint;
 mod error;
 mod event;
 mod fd;
@@ -63,6 +64,7 @@ use std::time::{Duration, Instant};
 
 use iceoryx2::node::NodeWaitFailure;
 use iceoryx2::prelude::*;
+use iceoryx2::service::builder::Builder as ServiceBuilder;
 
 pub use clean::CleanReport;
 pub use config::{BusConfig, BusTopic, Ipc, IpcThreadSafe, ServiceSettings, TopicService};
@@ -73,8 +75,11 @@ pub use fd::raise_fd_limit;
 pub use port::{Message, Publisher, Subscriber};
 
 use domain::{domain_config, quiet_iceoryx2_logs};
+use endpoint::Endpoint;
 use error::{Attempt, PortCreateError, PortId, classify_event, classify_pubsub};
+use event::EventService;
 use fd::fd_hint;
+use port::PubSub;
 use signal::{SIGNAL_POLL, TERMINATED, poll_termination};
 
 /// A bus whose ports may move to, and be shared with, other threads (e.g.
@@ -192,9 +197,7 @@ impl<S: Service> Bus<S> {
         &self,
         topic: &impl BusTopic,
     ) -> Result<Publisher<T, S>, BusError> {
-        let (service, id) = self.open_pubsub::<T>(topic)?;
-        let port = self.create_port(&id, || service.publisher_builder().create())?;
-        Ok(Publisher::new(port, service, id))
+        self.open_port(topic, |s: &PubSub<S, T>| s.publisher_builder().create()).map(Publisher)
     }
 
     /// A subscriber of `T` on `topic`; it receives the topic's history
@@ -203,23 +206,19 @@ impl<S: Service> Bus<S> {
         &self,
         topic: &impl BusTopic,
     ) -> Result<Subscriber<T, S>, BusError> {
-        let (service, id) = self.open_pubsub::<T>(topic)?;
-        let port = self.create_port(&id, || service.subscriber_builder().create())?;
-        Ok(Subscriber::new(port, service, id))
+        self.open_port(topic, |s: &PubSub<S, T>| s.subscriber_builder().create()).map(Subscriber)
     }
 
     /// A notifier on the event `topic`.
     pub fn notifier(&self, topic: &impl BusTopic) -> Result<Notifier<S>, BusError> {
-        let (service, id) = self.open_event(topic)?;
-        let port = self.create_port(&id, || service.notifier_builder().create())?;
-        Ok(Notifier::new(port, service, id))
+        self.open_port(topic, |s: &EventService<S>| s.notifier_builder().create()).map(Notifier)
     }
 
     /// A listener on the event `topic`.
     pub fn listener(&self, topic: &impl BusTopic) -> Result<Listener<S>, BusError> {
-        let (service, id) = self.open_event(topic)?;
-        let port = self.create_port(&id, || service.listener_builder().create())?;
-        Ok(Listener::new(port, service, Arc::clone(&self.node), id))
+        let endpoint =
+            self.open_port(topic, |s: &EventService<S>| s.listener_builder().create())?;
+        Ok(Listener::new(endpoint, Arc::clone(&self.node)))
     }
 
     /// Sleeps for `timeout` (the idle wait of a process without listener);
@@ -317,17 +316,18 @@ impl<S: Service> Bus<S> {
         }
     }
 
-    /// Creates a port; when the service is full, removes dead nodes (a
-    /// crashed process may hold the slot) and tries once more.
-    fn create_port<P, E: PortCreateError>(
+    /// Creates a port of the opened service with `create`; when the
+    /// service is full, removes dead nodes (a crashed process may hold the
+    /// slot) and tries once more.
+    fn create_port<F, P, E: PortCreateError>(
         &self,
-        id: &PortId,
-        mut create: impl FnMut() -> Result<P, E>,
-    ) -> Result<P, BusError> {
+        (service, id): (F, PortId),
+        create: impl Fn(&F) -> Result<P, E>,
+    ) -> Result<Endpoint<P, F>, BusError> {
         let mut cleaned = false;
         loop {
-            match create() {
-                Ok(port) => return Ok(port),
+            match create(&service) {
+                Ok(port) => return Ok(Endpoint::new(port, service, id)),
                 Err(e) if e.is_full() && !cleaned => {
                     cleaned = true;
                     self.node.try_cleanup_dead_nodes();
@@ -351,52 +351,59 @@ impl<S: Service> Bus<S> {
         }
     }
 
-    /// Opens (or creates) the service of the message `topic`.
-    fn open_pubsub<T: Message>(
+    /// Opens (or creates) the service of `topic` and creates a port of it
+    /// with `create`.
+    fn open_port<F: ServiceKind<S>, P, E: PortCreateError>(
         &self,
         topic: &dyn BusTopic,
-    ) -> Result<
-        (iceoryx2::service::port_factory::publish_subscribe::PortFactory<S, T, ()>, PortId),
-        BusError,
-    > {
-        let (id, s) = self.check_kind(topic, false)?;
-        let (path, name) = (id.path.as_str(), self.service_name(&id.path)?);
-        let domain = &self.config.domain;
-        self.retry(path, || {
-            self.node
-                .service_builder(&name)
-                .publish_subscribe::<T>()
-                .max_publishers(s.max_senders)
-                .max_subscribers(s.max_receivers)
-                .max_nodes(s.max_nodes)
-                .subscriber_max_buffer_size(s.buffer)
-                .history_size(s.history)
-                .subscriber_max_borrowed_samples(2)
-                .enable_safe_overflow(true)
-                .open_or_create()
-                .map_err(|e| classify_pubsub(e, path, domain, T::KIND))
-        })
-        .map(|service| (service, id))
+        create: impl Fn(&F) -> Result<P, E>,
+    ) -> Result<Endpoint<P, F>, BusError> {
+        let (id, settings) = self.check_kind(topic, F::EVENT)?;
+        let name = self.service_name(&id.path)?;
+        let service =
+            self.retry(&id.path, || F::open(self.node.service_builder(&name), &settings, &id))?;
+        self.create_port((service, id), create)
     }
+}
 
-    /// Opens (or creates) the service of the event `topic`.
-    fn open_event(
-        &self,
-        topic: &dyn BusTopic,
-    ) -> Result<(iceoryx2::service::port_factory::event::PortFactory<S>, PortId), BusError> {
-        let (id, s) = self.check_kind(topic, true)?;
-        let (path, name) = (id.path.as_str(), self.service_name(&id.path)?);
-        let domain = &self.config.domain;
-        self.retry(path, || {
-            self.node
-                .service_builder(&name)
-                .event()
-                .max_notifiers(s.max_senders)
-                .max_listeners(s.max_receivers)
-                .max_nodes(s.max_nodes)
-                .open_or_create()
-                .map_err(|e| classify_event(e, path, domain))
-        })
-        .map(|service| (service, id))
+/// A kind of service (publish-subscribe of one message type, or event):
+/// how it is opened or created with a topic's settings.
+trait ServiceKind<S: Service>: Sized {
+    /// Whether the topics of this kind are events.
+    const EVENT: bool;
+
+    /// One attempt to open or create the service `builder` names.
+    fn open(builder: ServiceBuilder<S>, s: &ServiceSettings, id: &PortId) -> Result<Self, Attempt>;
+}
+
+impl<S: Service, T: Message> ServiceKind<S> for PubSub<S, T> {
+    const EVENT: bool = false;
+
+    fn open(builder: ServiceBuilder<S>, s: &ServiceSettings, id: &PortId) -> Result<Self, Attempt> {
+        builder
+            .publish_subscribe::<T>()
+            .max_publishers(s.max_senders)
+            .max_subscribers(s.max_receivers)
+            .max_nodes(s.max_nodes)
+            .subscriber_max_buffer_size(s.buffer)
+            .history_size(s.history)
+            .subscriber_max_borrowed_samples(2)
+            .enable_safe_overflow(true)
+            .open_or_create()
+            .map_err(|e| classify_pubsub(e, id, T::KIND))
+    }
+}
+
+impl<S: Service> ServiceKind<S> for EventService<S> {
+    const EVENT: bool = true;
+
+    fn open(builder: ServiceBuilder<S>, s: &ServiceSettings, id: &PortId) -> Result<Self, Attempt> {
+        builder
+            .event()
+            .max_notifiers(s.max_senders)
+            .max_listeners(s.max_receivers)
+            .max_nodes(s.max_nodes)
+            .open_or_create()
+            .map_err(|e| classify_event(e, id))
     }
 }

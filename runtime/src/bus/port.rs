@@ -7,7 +7,8 @@ use iceoryx2::port::update_connections::UpdateConnections;
 use iceoryx2::prelude::*;
 
 use super::config::Ipc;
-use super::error::{BusError, PortId};
+use super::endpoint::Endpoint;
+use super::error::BusError;
 use crate::msg::{CommandAck, InterventionCommand, InterventionRequest, RobotState, StationStatus};
 
 /// Most samples one [`Subscriber::drain`] call hands out, so a publisher
@@ -39,39 +40,24 @@ impl Message for StationStatus {
     const KIND: &'static str = "StationStatus";
 }
 
-/// Publishes `T` on one topic. Not `Send`.
-pub struct Publisher<T: Message, S: Service = Ipc> {
-    port: iceoryx2::port::publisher::Publisher<S, T, ()>,
-    _service: iceoryx2::service::port_factory::publish_subscribe::PortFactory<S, T, ()>,
-    id: PortId,
-}
+/// The publish-subscribe service of `T` a port belongs to.
+pub(super) type PubSub<S, T> =
+    iceoryx2::service::port_factory::publish_subscribe::PortFactory<S, T, ()>;
 
-impl<T: Message, S: Service> fmt::Debug for Publisher<T, S> {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        f.debug_struct("Publisher")
-            .field("topic", &self.id.path)
-            .field("kind", &T::KIND)
-            .finish_non_exhaustive()
-    }
-}
+/// Publishes `T` on one topic. Not `Send`.
+pub struct Publisher<T: Message, S: Service = Ipc>(
+    pub(super) Endpoint<iceoryx2::port::publisher::Publisher<S, T, ()>, PubSub<S, T>>,
+);
 
 impl<T: Message, S: Service> Publisher<T, S> {
-    pub(super) fn new(
-        port: iceoryx2::port::publisher::Publisher<S, T, ()>,
-        service: iceoryx2::service::port_factory::publish_subscribe::PortFactory<S, T, ()>,
-        id: PortId,
-    ) -> Self {
-        Self { port, _service: service, id }
-    }
-
     /// Copies `msg` into a loaned shared-memory slot and sends it to every
     /// connected subscriber (a full subscriber queue drops its oldest
     /// sample). Also connects subscribers that appeared since the last call
     /// and hands them the history. After an error the publisher stays
     /// usable.
     pub fn publish(&self, msg: &T) -> Result<(), BusError> {
-        let sample = self.port.loan_uninit().map_err(|e| self.id.error("publish", e))?;
-        sample.write_payload(*msg).send().map_err(|e| self.id.error("publish", e))?;
+        let sample = self.0.port.loan_uninit().map_err(|e| self.0.id.error("publish", e))?;
+        sample.write_payload(*msg).send().map_err(|e| self.0.id.error("publish", e))?;
         Ok(())
     }
 
@@ -81,10 +67,10 @@ impl<T: Message, S: Service> Publisher<T, S> {
     where
         T: Default,
     {
-        let sample = self.port.loan_uninit().map_err(|e| self.id.error("publish", e))?;
+        let sample = self.0.port.loan_uninit().map_err(|e| self.0.id.error("publish", e))?;
         let mut sample = sample.write_payload(T::default());
         fill(sample.payload_mut());
-        sample.send().map_err(|e| self.id.error("publish", e))?;
+        sample.send().map_err(|e| self.0.id.error("publish", e))?;
         Ok(())
     }
 
@@ -97,7 +83,7 @@ impl<T: Message, S: Service> Publisher<T, S> {
     where
         T: PlacementDefault,
     {
-        let mut sample = self.port.loan_uninit().map_err(|e| self.id.error("publish", e))?;
+        let mut sample = self.0.port.loan_uninit().map_err(|e| self.0.id.error("publish", e))?;
         let slot = sample.payload_mut().as_mut_ptr();
         // SAFETY: `slot` points at the freshly loaned, not yet initialised
         // payload of this sample, which iceoryx2 allocates with the size and
@@ -111,7 +97,7 @@ impl<T: Message, S: Service> Publisher<T, S> {
             sample.assume_init()
         };
         fill(sample.payload_mut());
-        sample.send().map_err(|e| self.id.error("publish", e))?;
+        sample.send().map_err(|e| self.0.id.error("publish", e))?;
         Ok(())
     }
 
@@ -120,47 +106,28 @@ impl<T: Message, S: Service> Publisher<T, S> {
     /// publishes rarely (status, requests) should call this every loop
     /// tick so late joiners get the latest value promptly.
     pub fn update_connections(&self) -> Result<(), BusError> {
-        self.port.update_connections().map_err(|e| self.id.error("update connections", e))
+        self.0.port.update_connections().map_err(|e| self.0.id.error("update connections", e))
     }
 
     /// The topic's service name.
     pub fn topic(&self) -> &str {
-        &self.id.path
+        self.0.topic()
     }
 }
 
 /// Receives `T` from one topic. Not `Send`.
-pub struct Subscriber<T: Message, S: Service = Ipc> {
-    port: iceoryx2::port::subscriber::Subscriber<S, T, ()>,
-    _service: iceoryx2::service::port_factory::publish_subscribe::PortFactory<S, T, ()>,
-    id: PortId,
-}
-
-impl<T: Message, S: Service> fmt::Debug for Subscriber<T, S> {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        f.debug_struct("Subscriber")
-            .field("topic", &self.id.path)
-            .field("kind", &T::KIND)
-            .finish_non_exhaustive()
-    }
-}
+pub struct Subscriber<T: Message, S: Service = Ipc>(
+    pub(super) Endpoint<iceoryx2::port::subscriber::Subscriber<S, T, ()>, PubSub<S, T>>,
+);
 
 impl<T: Message, S: Service> Subscriber<T, S> {
-    pub(super) fn new(
-        port: iceoryx2::port::subscriber::Subscriber<S, T, ()>,
-        service: iceoryx2::service::port_factory::publish_subscribe::PortFactory<S, T, ()>,
-        id: PortId,
-    ) -> Self {
-        Self { port, _service: service, id }
-    }
-
     /// Hands every queued sample, oldest first, to `f` (borrowed straight
     /// from shared memory) and returns how many there were. Stops after
     /// 4096 samples so a fast publisher cannot trap the caller.
     pub fn drain(&self, mut f: impl FnMut(&T)) -> Result<usize, BusError> {
         let mut count = 0;
         while count < DRAIN_LIMIT {
-            match self.port.receive().map_err(|e| self.id.error("receive", e))? {
+            match self.receive()? {
                 Some(sample) => {
                     f(sample.payload());
                     count += 1;
@@ -175,24 +142,33 @@ impl<T: Message, S: Service> Subscriber<T, S> {
     /// memory, to `f` and returns its result; `None` if the queue is empty.
     /// Zero copy, one sample: the receive path of large messages.
     pub fn try_recv_with<R>(&self, f: impl FnOnce(&T) -> R) -> Result<Option<R>, BusError> {
-        Ok(self
-            .port
-            .receive()
-            .map_err(|e| self.id.error("receive", e))?
-            .map(|sample| f(sample.payload())))
+        Ok(self.receive()?.map(|sample| f(sample.payload())))
     }
 
     /// The oldest queued sample, copied out, if any.
     pub fn try_recv(&self) -> Result<Option<T>, BusError> {
-        Ok(self
-            .port
-            .receive()
-            .map_err(|e| self.id.error("receive", e))?
-            .map(|sample| *sample.payload()))
+        Ok(self.receive()?.map(|sample| *sample.payload()))
     }
 
     /// The topic's service name.
     pub fn topic(&self) -> &str {
-        &self.id.path
+        self.0.topic()
+    }
+
+    /// The oldest queued sample, still in shared memory, if any.
+    fn receive(&self) -> Result<Option<iceoryx2::sample::Sample<S, T, ()>>, BusError> {
+        self.0.port.receive().map_err(|e| self.0.id.error("receive", e))
+    }
+}
+
+impl<T: Message, S: Service> fmt::Debug for Publisher<T, S> {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        self.0.debug_struct(f, "Publisher").field("kind", &T::KIND).finish_non_exhaustive()
+    }
+}
+
+impl<T: Message, S: Service> fmt::Debug for Subscriber<T, S> {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        self.0.debug_struct(f, "Subscriber").field("kind", &T::KIND).finish_non_exhaustive()
     }
 }
