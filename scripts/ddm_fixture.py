@@ -8,8 +8,8 @@
   independently: sign changes of a numerical dB/dzt of the oracle B on a fine
   grid, refined by mpmath.findroot.
 
-The oracle is the textbook first-passage result (DESIGN.md section 6, "Test
-oracles"): for dX = A dt + c dW between barriers -z and +z, started at x0,
+The oracle is the textbook first-passage result of the drift-diffusion
+model: for dX = A dt + c dW between barriers -z and +z, started at x0,
 with nu = 2A/c^2,
 
     P_b  = (1 - e^{-nu (x0 + z)}) / (1 - e^{-nu 2z})   (hit +z first)
@@ -105,7 +105,7 @@ def rows():
 
 
 # Designs (drift, sigma, c1, c2, p0) for bayes_optima.csv. The first three
-# are DESIGN.md's known values (1.3437, 2.963, 3.002).
+# are the known optima of the paper's designs (1.3437, 2.963, 3.002).
 DESIGNS = [
     (1.0, 1.0, 1.0, 10.0, 0.0),
     (1.0, 1.2, 1.0, 50.0, 0.0),

@@ -1,5 +1,5 @@
 //! The plots of a study, drawn with `plotters` and the embedded DejaVu Sans
-//! (registered here once; no system font library is needed):
+//! (registered by `swarm_sim::plots::kit`; no system font library is needed):
 //!
 //! - `delay_histograms.png`: one panel per trigger, the detection delays
 //!   after the onset over the stuck trials, with the p50 and p90 marked;

@@ -1,21 +1,31 @@
 //! The one way every process writes a JSON file (run summaries, role
 //! statistics, bench reports, the bridge's counters).
 //!
-//! [`write_json`] writes pretty JSON with a trailing newline, atomically:
-//! into `<path>.tmp` beside the target, then renamed over it, so a reader
-//! (or a crash) never sees half a file. Every error names the path.
+//! [`write_json`] writes pretty JSON with a trailing newline. A new or
+//! regular file is written atomically: into `<path>.tmp` beside the target,
+//! then renamed over it, so a reader (or a crash) never sees half a file.
+//! Anything else the user names (`/dev/stdout`, a FIFO, a symlink) is
+//! written through in place, never replaced. Every error names the path.
 
 use std::io;
 use std::path::{Path, PathBuf};
 
 /// Writes `value` as pretty JSON plus a newline to `path`, atomically
-/// (temporary file, then rename). The error's message names the path; an
-/// unencodable value is [`io::ErrorKind::InvalidData`].
+/// (temporary file, then rename) unless `path` exists as something other than
+/// a regular file. The error's message names the path; an unencodable value
+/// is [`io::ErrorKind::InvalidData`].
 pub fn write_json(path: &Path, value: &impl serde::Serialize) -> io::Result<()> {
     let mut text = serde_json::to_string_pretty(value).map_err(|e| {
         io::Error::new(io::ErrorKind::InvalidData, format!("encoding {}: {e}", path.display()))
     })?;
     text.push('\n');
+    let regular_or_new = match std::fs::symlink_metadata(path) {
+        Ok(meta) => meta.file_type().is_file(),
+        Err(e) => e.kind() == io::ErrorKind::NotFound,
+    };
+    if !regular_or_new {
+        return std::fs::write(path, text).map_err(|e| named(path, e));
+    }
     let mut tmp = path.as_os_str().to_os_string();
     tmp.push(".tmp");
     let tmp = PathBuf::from(tmp);
@@ -42,6 +52,18 @@ mod tests {
         write_json(&path, &2).unwrap();
         assert_eq!(std::fs::read_to_string(&path).unwrap(), "2\n");
         assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 1);
+    }
+
+    #[test]
+    fn a_symlink_is_written_through_not_replaced() {
+        let dir = tempfile::tempdir().unwrap();
+        let target = dir.path().join("target.json");
+        std::fs::write(&target, "").unwrap();
+        let link = dir.path().join("link.json");
+        std::os::unix::fs::symlink(&target, &link).unwrap();
+        write_json(&link, &3).unwrap();
+        assert!(std::fs::symlink_metadata(&link).unwrap().file_type().is_symlink());
+        assert_eq!(std::fs::read_to_string(&target).unwrap(), "3\n");
     }
 
     #[test]

@@ -447,7 +447,14 @@ mod tests {
             })
             .unwrap();
         let publisher = a.publisher::<crate::msg::RobotState>(&topic).unwrap();
-        let raw = a.session().declare_publisher(a.key(&topic)).wait().unwrap();
+        // The garbage must arrive to be counted: block instead of dropping
+        // when a loaded machine stalls zenoh's send task.
+        let raw = a
+            .session()
+            .declare_publisher(a.key(&topic))
+            .congestion_control(zenoh::qos::CongestionControl::Block)
+            .wait()
+            .unwrap();
         let mut own = Vec::new();
         encode("hostC", &state(1, 99).wrap(), &mut own);
         // Until the link is up nothing arrives: publish until the first one does.
@@ -469,10 +476,15 @@ mod tests {
         let mut wrong = Vec::new();
         encode("hostA", &state(2, 1).wrap(), &mut wrong);
         raw.put(wrong).wait().unwrap();
-        publisher.publish(&state(1, 1000)).unwrap();
+        // The state publisher drops under congestion, as the bridge wants for
+        // states: re-send the last valid message until it is through.
         let mut got = vec![first];
+        let start = Instant::now();
         while got.last() != Some(&1000) {
-            got.push(rx.recv_timeout(Duration::from_secs(10)).expect("the last valid message"));
+            publisher.publish(&state(1, 1000)).unwrap();
+            got.extend(rx.recv_timeout(Duration::from_millis(200)));
+            got.extend(rx.try_iter());
+            assert!(start.elapsed() < Duration::from_secs(20), "the last valid message");
         }
         let mut drained = Vec::new();
         queued.drain(|m| drained.push(m.header.seq)).unwrap();
