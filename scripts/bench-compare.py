@@ -94,8 +94,9 @@ def main():
         for label, cells in runs.items():
             values = [c[key] for c in cells if key in c]
             med[label] = statistics.median(values) if values else float("nan")
-        noise = abs(med["control"] - med["old"])
-        diff = abs(med["new"] - med["old"])
+        # The ratios carry 3 decimals: compare at that precision.
+        noise = round(abs(med["control"] - med["old"]), 3)
+        diff = round(abs(med["new"] - med["old"]), 3)
         ok = diff <= noise + a.floor and diff <= 0.05
         all_ok &= ok
         table.append({"path": key[0], "payload": key[1], **med, "noise": noise,
