@@ -8,7 +8,16 @@
 //! each process's CPU time (`logs/agent-N.json` `cpu_seconds`, summary
 //! `station_cpu_seconds`) as % of one core over the run's wall time, plus
 //! the total. The operator does not report its CPU time yet and is left
-//! out (it sleeps on an event and wakes only for requests).
+//! out (it sleeps on an event and wakes only for requests). The recorder
+//! (on by default in `swarm up`) is one of the processes.
+//!
+//! `--recorder-rounds N` then asks whether recording costs the deployment
+//! anything: N rounds, each one run with the recorder and one without (in
+//! alternating order, so neither always runs on a warmer machine), and the
+//! median agent-to-station p50 of each side with their ratio (target at
+//! most 1.05). Every round is reported: on these machines the event path
+//! is bimodal (same-core vs cross-core wake-ups), so single runs differ by
+//! more than the effect asked about.
 //!
 //! Guarantees: the run is bounded by `swarm up`'s own guarantees (every
 //! child reaped, the domain cleaned); the temporary scenario and run folder
@@ -38,17 +47,21 @@ pub struct DeploymentOptions {
     pub scenario: Option<PathBuf>,
     /// Keep the run folder here instead of a temporary one.
     pub keep: Option<PathBuf>,
+    /// Rounds of recorder on / off runs after the main run (0: none).
+    pub recorder_rounds: u32,
 }
 
 /// The built-in scenario (the paper's Section IV).
 const PAPER: &str = include_str!("../../deploy/scenarios/paper.toml");
 /// The CPU budget of a 3-robot deployment at 100 Hz (% of one core).
 pub const TARGET_PERCENT: f64 = 5.0;
+/// Largest ratio of the agent-to-station p50 medians, recorder on / off.
+pub const RECORDER_TARGET_RATIO: f64 = 1.05;
 
 /// CPU use of one process.
 #[derive(Debug, Clone, Serialize)]
 pub struct ProcessCpu {
-    /// `station` or `agent`.
+    /// `station`, `agent` or `recorder`.
     pub role: &'static str,
     /// Robot id of an agent.
     pub robot: Option<u32>,
@@ -83,6 +96,35 @@ pub struct DeploymentResult {
     pub meets_target: bool,
 }
 
+/// One round of `--recorder-rounds`: the agent-to-station p50 (µs) with
+/// and without the recorder.
+#[derive(Debug, Clone, Copy, Serialize)]
+pub struct RecorderRound {
+    /// Recorder on.
+    pub on_p50_us: f64,
+    /// Recorder off.
+    pub off_p50_us: f64,
+    /// Whether the recorder-on run went first.
+    pub on_first: bool,
+}
+
+/// What `--recorder-rounds` found.
+#[derive(Debug, Clone, Serialize)]
+pub struct RecorderCost {
+    /// Every round.
+    pub rounds: Vec<RecorderRound>,
+    /// Median of the rounds' p50 with the recorder (µs).
+    pub median_on_us: f64,
+    /// Median of the rounds' p50 without it (µs).
+    pub median_off_us: f64,
+    /// `median_on_us / median_off_us`.
+    pub ratio: f64,
+    /// [`RECORDER_TARGET_RATIO`].
+    pub target_ratio: f64,
+    /// `ratio <= target_ratio`.
+    pub meets_target: bool,
+}
+
 /// The JSON document of `--json`.
 #[derive(Debug, Clone, Serialize)]
 pub struct Report {
@@ -90,6 +132,8 @@ pub struct Report {
     pub machine: Machine,
     /// The result.
     pub deployment: DeploymentResult,
+    /// Recorder on vs off, with `--recorder-rounds`.
+    pub recorder: Option<RecorderCost>,
 }
 
 /// `swarm bench deployment`.
@@ -109,15 +153,58 @@ pub fn run(args: &DeploymentOptions) -> Result<(), BenchError> {
     let pid = std::process::id();
     let tmp = std::env::temp_dir().join(format!("swarm-bench-deployment-{pid}"));
     std::fs::create_dir_all(&tmp)?;
-    let result = deploy(args, &text, &tmp, pid);
+    let result = deploy(args.keep.clone(), true, &text, &tmp, pid)
+        .and_then(|d| Ok((d, recorder_cost(args.recorder_rounds, &text, &tmp, pid)?)));
     let _ = std::fs::remove_dir_all(&tmp);
-    let deployment = result?;
-    let report = Report { machine: Machine::probe(None), deployment };
+    let (deployment, recorder) = result?;
+    let report = Report { machine: Machine::probe(None), deployment, recorder };
     crate::report::publish(&report, args.json.as_deref(), &table(&report))
 }
 
+/// `rounds` rounds of one run with and one without the recorder, in
+/// alternating order; `None` for no rounds.
+fn recorder_cost(
+    rounds: u32,
+    text: &str,
+    tmp: &std::path::Path,
+    pid: u32,
+) -> Result<Option<RecorderCost>, BenchError> {
+    if rounds == 0 {
+        return Ok(None);
+    }
+    let mut all = Vec::new();
+    for round in 0..rounds {
+        let on_first = round % 2 == 0;
+        let mut p50 = [0.0; 2];
+        for record in if on_first { [true, false] } else { [false, true] } {
+            eprintln!("recorder round {}/{rounds}: recorder {}", round + 1, on_off(record));
+            let run = deploy(None, record, text, tmp, pid)?;
+            let _ = std::fs::remove_dir_all(tmp.join("run"));
+            p50[usize::from(!record)] = run.agent_to_station["p50_us"].as_f64().unwrap_or(f64::NAN);
+        }
+        all.push(RecorderRound { on_p50_us: p50[0], off_p50_us: p50[1], on_first });
+    }
+    let median_on_us = crate::stats::median(all.iter().map(|r| r.on_p50_us).collect());
+    let median_off_us = crate::stats::median(all.iter().map(|r| r.off_p50_us).collect());
+    let ratio = crate::stats::ratio(median_on_us, median_off_us).unwrap_or(f64::NAN);
+    Ok(Some(RecorderCost {
+        rounds: all,
+        median_on_us,
+        median_off_us,
+        ratio,
+        target_ratio: RECORDER_TARGET_RATIO,
+        meets_target: ratio <= RECORDER_TARGET_RATIO,
+    }))
+}
+
+fn on_off(on: bool) -> &'static str {
+    if on { "on" } else { "off" }
+}
+
+/// One `swarm up` of the scenario `text`, with or without the recorder.
 fn deploy(
-    args: &DeploymentOptions,
+    keep: Option<PathBuf>,
+    record: bool,
     text: &str,
     tmp: &std::path::Path,
     pid: u32,
@@ -126,8 +213,9 @@ fn deploy(
     std::fs::write(&scenario_path, text)?;
     let scenario =
         Scenario::load(&scenario_path).map_err(|e| BenchError::BadInput(e.to_string()))?;
-    let out: PathBuf = args.keep.clone().unwrap_or_else(|| tmp.join("run"));
-    let opts = UpOptions::on_host(scenario_path, out, format!("benchdep{pid}"));
+    let out: PathBuf = keep.unwrap_or_else(|| tmp.join("run"));
+    let mut opts = UpOptions::on_host(scenario_path, out, format!("benchdep{pid}"));
+    opts.record = record;
     let started = Instant::now();
     let dir = up(&scenario, &opts)?;
     let wall_s = started.elapsed().as_secs_f64();
@@ -152,6 +240,17 @@ fn deploy(
         processes.push(ProcessCpu {
             role: "agent",
             robot: Some(id),
+            cpu_seconds: cpu,
+            cpu_percent: pct(cpu),
+        });
+    }
+    if record {
+        let cpu = summary["recording"]["cpu_seconds"].as_f64().ok_or_else(|| {
+            BenchError::Protocol("summary.json has no recording.cpu_seconds".into())
+        })?;
+        processes.push(ProcessCpu {
+            role: "recorder",
+            robot: None,
             cpu_seconds: cpu,
             cpu_percent: pct(cpu),
         });
@@ -201,6 +300,34 @@ pub fn table(report: &Report) -> String {
         d.total_cpu_percent,
         d.target_percent,
         if d.meets_target { "met" } else { "missed" }
+    ));
+    if let Some(r) = &report.recorder {
+        s.push_str(&recorder_table(r));
+    }
+    s
+}
+
+/// The rounds of `--recorder-rounds` and their medians.
+fn recorder_table(r: &RecorderCost) -> String {
+    let mut s = String::from(
+        "\n| round | first | agent -> station p50 µs, recorder on | off |\n|---:|---|---:|---:|\n",
+    );
+    for (i, round) in r.rounds.iter().enumerate() {
+        s.push_str(&format!(
+            "| {} | {} | {:.1} | {:.1} |\n",
+            i + 1,
+            if round.on_first { "on" } else { "off" },
+            round.on_p50_us,
+            round.off_p50_us
+        ));
+    }
+    s.push_str(&format!(
+        "| **median** | | **{:.1}** | **{:.1}** |\n\nRecorder on / off: {:.2}x (target <= {:.2}x: {})\n",
+        r.median_on_us,
+        r.median_off_us,
+        r.ratio,
+        r.target_ratio,
+        if r.meets_target { "met" } else { "missed" }
     ));
     s
 }

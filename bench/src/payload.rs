@@ -62,6 +62,7 @@ macro_rules! bench_payloads {
 
         impl Message for $name {
             const KIND: &'static str = $type_name;
+            const TYPE_NAME: &'static str = $type_name;
         }
 
         impl BenchPayload for $name {

@@ -8,8 +8,10 @@
 //! (its drain-and-ingest time minus the agent's publish time), missed control
 //! deadlines (the agents' overruns), whether every sample is accounted for
 //! (received + gaps = sent), and CPU (% of one core over the horizon, the
-//! time robots run) and peak RSS per role. With `--stagger` robots tick at
-//! staggered phases of the period.
+//! time robots run) and peak RSS per role, and what recording costs: the
+//! recorder's CPU, the recording's size in bytes per robot-hour and the
+//! samples it could not take. With `--stagger` robots tick at staggered
+//! phases of the period.
 //! The temporary scenario and run folders are removed unless `--keep DIR`.
 
 use std::path::{Path, PathBuf};
@@ -85,6 +87,14 @@ pub struct ScaleRow {
     pub station_peak_rss_kb: u64,
     /// Largest agent peak RSS (KiB).
     pub agent_peak_rss_kb_max: u64,
+    /// Recorder CPU (% of one core).
+    pub recorder_cpu_percent: f64,
+    /// Size of the recording (bytes, every file).
+    pub recording_bytes: u64,
+    /// `recording_bytes` per robot per hour of sim time.
+    pub recording_bytes_per_robot_hour: f64,
+    /// Messages the recorder could not take (counted gaps, every topic).
+    pub recording_gaps: u64,
     /// Wall time of the run (s).
     pub wall_s: f64,
 }
@@ -172,6 +182,13 @@ fn one(n: usize, args: &ScaleOptions, tmp: &Path, pid: u32) -> Result<ScaleRow, 
             .filter_map(|a| a["peak_rss_kb"].as_u64())
             .max()
             .unwrap_or(0),
+        recorder_cpu_percent: pct(summary["recording"]["cpu_seconds"].as_f64().unwrap_or(f64::NAN)),
+        recording_bytes: summary["recording"]["bytes"].as_u64().unwrap_or(0),
+        recording_bytes_per_robot_hour: round2(
+            summary["recording"]["bytes"].as_f64().unwrap_or(f64::NAN) * 3600.0
+                / (n as f64 * scenario.horizon),
+        ),
+        recording_gaps: summary["recording"]["gaps"].as_u64().unwrap_or(0),
         wall_s: round2(wall_s),
     })
 }
@@ -180,15 +197,15 @@ fn one(n: usize, args: &ScaleOptions, tmp: &Path, pid: u32) -> Result<ScaleRow, 
 pub fn table(report: &Report) -> String {
     let mut s = format!(
         "Scale: agents at 100 Hz, real time, {} ({} CPUs, {}); CPU % of one core over the horizon\n\n\
-         | robots | ingest /s | decision p50 µs | p99 µs | missed deadlines | sent | received | gaps | accounted | station CPU % | agent CPU % mean / max | station RSS MiB | agent RSS MiB max |\n\
-         |---:|---:|---:|---:|---:|---:|---:|---:|---|---:|---:|---:|---:|\n",
+         | robots | ingest /s | decision p50 µs | p99 µs | missed deadlines | sent | received | gaps | accounted | station CPU % | agent CPU % mean / max | station RSS MiB | agent RSS MiB max | recorder CPU % | recording MB per robot-hour | recorder gaps |\n\
+         |---:|---:|---:|---:|---:|---:|---:|---:|---|---:|---:|---:|---:|---:|---:|---:|\n",
         if report.stagger { "staggered tick phases" } else { "ticks aligned" },
         report.machine.cpus,
         report.machine.cpu_model
     );
     for r in &report.results {
         s.push_str(&format!(
-            "| {} | {:.0} | {} | {} | {} | {} | {} | {} | {} | {:.2} | {:.2} / {:.2} | {:.1} | {:.1} |\n",
+            "| {} | {:.0} | {} | {} | {} | {} | {} | {} | {} | {:.2} | {:.2} / {:.2} | {:.1} | {:.1} | {:.2} | {:.1} | {} |\n",
             r.robots,
             r.ingest_per_s,
             r.decision_latency["p50_us"],
@@ -203,6 +220,9 @@ pub fn table(report: &Report) -> String {
             r.agent_cpu_percent_max,
             r.station_peak_rss_kb as f64 / 1024.0,
             r.agent_peak_rss_kb_max as f64 / 1024.0,
+            r.recorder_cpu_percent,
+            r.recording_bytes_per_robot_hour / 1e6,
+            r.recording_gaps,
         ));
     }
     s

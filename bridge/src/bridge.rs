@@ -157,7 +157,7 @@ fn owner<'a>(d: &'a Deployment, topic: &Topic) -> Option<&'a HostConfig> {
     match topic {
         Topic::RobotState(j) | Topic::CommandAck(j) => d.host_of_robot(*j),
         Topic::Command(_) => Some(d.operator_host()),
-        Topic::Request | Topic::Status => Some(d.station_host()),
+        Topic::Request | Topic::Status | Topic::Decision(_) => Some(d.station_host()),
         Topic::StationWake | Topic::OperatorWake => None,
     }
 }
@@ -170,7 +170,7 @@ fn consumes(scenario: &Scenario, host: &HostConfig, topic: &Topic) -> bool {
         }
         Topic::Command(j) => host.robots.contains(j),
         Topic::CommandAck(_) => host.station || host.operator,
-        Topic::Request => host.operator,
+        Topic::Request | Topic::Decision(_) => host.operator,
         Topic::Status => false,
         Topic::StationWake | Topic::OperatorWake => false,
     }
@@ -234,7 +234,9 @@ pub fn run_bridge(
 /// message topic (events stay on their host).
 fn bridged_topics(robots: u32) -> Vec<Topic> {
     let mut topics: Vec<Topic> = (1..=robots)
-        .flat_map(|j| [Topic::RobotState(j), Topic::Command(j), Topic::CommandAck(j)])
+        .flat_map(|j| {
+            [Topic::RobotState(j), Topic::Command(j), Topic::CommandAck(j), Topic::Decision(j)]
+        })
         .collect();
     topics.extend([Topic::Request, Topic::Status]);
     topics

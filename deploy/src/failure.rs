@@ -13,9 +13,11 @@ use swarm_bridge::BridgeError;
 use swarm_eval::EvalError;
 use swarm_launcher::roles::RoleError;
 use swarm_launcher::up::UpError;
+use swarm_recording::{ReadError, RecordError};
 use swarm_runtime::bus::BusError;
 use swarm_runtime::deployment::DeploymentError;
 use swarm_runtime::scenario::ScenarioError;
+use swarm_sim::decide::DecideError;
 use swarm_sim::run_folder::RunFolderError;
 use swarm_station::threshold::ThresholdError;
 
@@ -115,4 +117,9 @@ classify! {
     BridgeError { BridgeError::Remote(_) | BridgeError::UnknownHost(_) => Verdict::BadInput }
     EvalError { EvalError::BadInput(_) => Verdict::BadInput }
     BenchError { e if e.is_bad_input() => Verdict::BadInput }
+    // The recording is the user's input (a file they named).
+    ReadError { _ => Verdict::BadInput }
+    RecordError { RecordError::Invalid(_) => Verdict::BadInput }
+    // Every other case is about the recording file or the flags.
+    DecideError { DecideError::Threshold(e) => e.verdict(), _ => Verdict::BadInput }
 }

@@ -183,8 +183,8 @@ impl Deployment {
     }
 }
 
-/// Checks an endpoint against the network rule: `tcp/<ipv4>:<port>`, no
-/// wildcard, no port 0 (a listener must be findable).
+/// Checks an endpoint against the network rule: `tcp/<ipv4>:<port>` with
+/// the address and port of [`check_socket_addr`].
 pub fn check_endpoint(e: &str) -> Result<SocketAddrV4, String> {
     let addr = e
         .strip_prefix("tcp/")
@@ -192,15 +192,34 @@ pub fn check_endpoint(e: &str) -> Result<SocketAddrV4, String> {
     let sock: SocketAddrV4 = addr
         .parse()
         .map_err(|_| format!("`{e}`: not an IPv4 address and port, e.g. tcp/127.0.0.1:7447"))?;
+    check_unicast(sock).map_err(|reason| format!("`{e}`: {reason}"))?;
+    Ok(sock)
+}
+
+/// Checks an `<ipv4>:<port>` address (a listener such as the live view)
+/// against the network rule of [`check_unicast`].
+pub fn check_socket_addr(s: &str) -> Result<SocketAddrV4, String> {
+    let sock: SocketAddrV4 = s
+        .parse()
+        .map_err(|_| format!("`{s}`: not an IPv4 address and port, e.g. 127.0.0.1:8765"))?;
+    check_unicast(sock).map_err(|reason| format!("`{s}`: {reason}"))?;
+    Ok(sock)
+}
+
+/// The network rule for one socket address: an explicit unicast IPv4
+/// address (never a wildcard, broadcast or multicast address) and an
+/// explicit port (not 0: a listener must be findable). The error says
+/// which part breaks the rule.
+pub fn check_unicast(sock: SocketAddrV4) -> Result<(), &'static str> {
     if sock.ip().is_unspecified() || *sock.ip() == Ipv4Addr::BROADCAST || sock.ip().is_multicast() {
-        return Err(format!(
-            "`{e}`: wildcard, broadcast and multicast addresses are not allowed: name the interface's address"
-        ));
+        return Err(
+            "wildcard, broadcast and multicast addresses are not allowed: name the interface's address",
+        );
     }
     if sock.port() == 0 {
-        return Err(format!("`{e}`: give an explicit port"));
+        return Err("give an explicit port");
     }
-    Ok(sock)
+    Ok(())
 }
 
 #[cfg(test)]
@@ -251,6 +270,25 @@ zenoh = { mode = "router", listen = ["tcp/10.77.0.3:7447"] }
         ] {
             assert!(check_endpoint(bad).is_err(), "{bad} accepted");
         }
+        for bad in [
+            format!("{}:8765", Ipv4Addr::UNSPECIFIED),
+            format!("{}:8765", Ipv4Addr::BROADCAST),
+            "239.1.2.3:8765".to_owned(),
+            "127.0.0.1:0".to_owned(),
+            "tcp/127.0.0.1:8765".to_owned(),
+            "localhost:8765".to_owned(),
+            "[::1]:8765".to_owned(),
+        ] {
+            assert!(check_socket_addr(&bad).is_err(), "{bad} accepted");
+        }
+        assert_eq!(
+            check_socket_addr("127.0.0.1:8765"),
+            Ok(SocketAddrV4::new([127, 0, 0, 1].into(), 8765))
+        );
+        assert_eq!(
+            check_endpoint("tcp/10.0.0.1:0").unwrap_err(),
+            "`tcp/10.0.0.1:0`: give an explicit port"
+        );
         let (_d, p) = write(
             &GOOD
                 .replace("tcp/10.77.0.3:7447\"] }\n[[hosts]]", &format!("{any4}\"] }}\n[[hosts]]")),

@@ -10,11 +10,13 @@
 use serde::{Deserialize, Serialize};
 
 use crate::bus::Message;
-use crate::msg::{CommandAck, InterventionCommand, InterventionRequest, RobotState, StationStatus};
+use crate::msg::{
+    CommandAck, DecisionState, InterventionCommand, InterventionRequest, RobotState, StationStatus,
+};
 use crate::topic::{Topic, TopicKind};
 
 /// Version of the envelope format; bump on any change of the encoding.
-pub const WIRE_VERSION: u8 = 1;
+pub const WIRE_VERSION: u8 = 2;
 
 /// Longest origin host name carried.
 pub const MAX_ORIGIN: usize = 24;
@@ -32,6 +34,8 @@ pub enum Payload {
     Request(InterventionRequest),
     /// The station's status.
     Status(StationStatus),
+    /// The station's decision state over one robot.
+    Decision(DecisionState),
 }
 
 impl Payload {
@@ -43,22 +47,45 @@ impl Payload {
             Self::CommandAck(_) => TopicKind::CommandAck,
             Self::Request(_) => TopicKind::Request,
             Self::Status(_) => TopicKind::Status,
+            Self::Decision(_) => TopicKind::Decision,
+        }
+    }
+
+    /// The topic a message of this payload is published on.
+    pub fn topic(&self) -> Topic {
+        let robot = self.robot();
+        match self {
+            Self::RobotState(_) => Topic::RobotState(robot),
+            Self::Command(_) => Topic::Command(robot),
+            Self::CommandAck(_) => Topic::CommandAck(robot),
+            Self::Request(_) => Topic::Request,
+            Self::Status(_) => Topic::Status,
+            Self::Decision(_) => Topic::Decision(robot),
+        }
+    }
+
+    /// The message's header.
+    pub fn header(&self) -> &crate::msg::Header {
+        match self {
+            Self::RobotState(m) => &m.header,
+            Self::Command(m) => &m.header,
+            Self::CommandAck(m) => &m.header,
+            Self::Request(m) => &m.header,
+            Self::Status(m) => &m.header,
+            Self::Decision(m) => &m.header,
         }
     }
 
     fn robot(&self) -> u32 {
-        match self {
-            Self::RobotState(m) => m.header.robot,
-            Self::Command(m) => m.header.robot,
-            Self::CommandAck(m) => m.header.robot,
-            Self::Request(m) => m.header.robot,
-            Self::Status(m) => m.header.robot,
-        }
+        self.header().robot
     }
 }
 
-/// A message type that crosses hosts: which [`Payload`] variant carries it.
-pub trait Wire: Message {
+/// A wire type of the deployment (it crosses hosts and is recorded): which
+/// [`Payload`] variant carries it. Every one is serde (postcard across
+/// hosts, JSON in recordings and `swarm topic echo`) and derives its JSON
+/// Schema.
+pub trait Wire: Message + Serialize + serde::de::DeserializeOwned + schemars::JsonSchema {
     /// Short name for counters and logs (`state`, `command`, ...).
     const NAME: &'static str;
     /// Wraps the message for the wire.
@@ -88,6 +115,7 @@ wire!(InterventionCommand, Command, "command");
 wire!(CommandAck, CommandAck, "ack");
 wire!(InterventionRequest, Request, "request");
 wire!(StationStatus, Status, "status");
+wire!(DecisionState, Decision, "decision");
 
 /// A message with the host it entered the network from; the origin
 /// borrows from the received bytes, so decoding allocates nothing.

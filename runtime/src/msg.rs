@@ -12,13 +12,23 @@
 //! alignment, when a process opens a service, so two builds that disagree
 //! about a message fail loudly instead of misreading bytes. Change a
 //! message's layout or meaning => bump its version.
+//!
+//! Every type also derives its JSON Schema ([`JsonSchema`]): a recording
+//! names each channel's schema after the type name and carries the schema
+//! derived here, so a version bump changes both and a reader without our
+//! code can decode every message. In human-readable formats (JSON) a
+//! non-finite float is written `null` and read back as NaN (JSON has no
+//! NaN); binary formats (postcard across hosts) carry the float as it is.
 
 use iceoryx2::prelude::ZeroCopySend;
+use schemars::JsonSchema;
 use serde::{Deserialize, Serialize};
 
 /// Common header of every message.
 #[repr(C)]
-#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize, ZeroCopySend)]
+#[derive(
+    Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize, JsonSchema, ZeroCopySend,
+)]
 #[type_name("swarm.Header.v1")]
 pub struct Header {
     /// Robot the message is about, 1-based.
@@ -26,6 +36,8 @@ pub struct Header {
     /// Per-sender sequence number, starting at 0, +1 per message.
     pub seq: u64,
     /// Sim time of the sample (s).
+    #[serde(with = "json_float")]
+    #[schemars(with = "Option<f64>")]
     pub t: f64,
     /// Wall-clock send time (ns since the Unix epoch); 0 in lockstep simulation.
     pub sent_ns: u64,
@@ -34,7 +46,7 @@ pub struct Header {
 /// Where the human task of the robot's latest command stands; the status
 /// persists until the next command, so one lost sample loses nothing.
 #[repr(u8)]
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize, JsonSchema)]
 pub enum HumanTaskStatus {
     /// No human task has been commanded yet.
     #[default]
@@ -51,14 +63,18 @@ pub enum HumanTaskStatus {
 
 /// A robot's state, published every control step.
 #[repr(C)]
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, ZeroCopySend)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, JsonSchema, ZeroCopySend)]
 #[type_name("swarm.RobotState.v1")]
 pub struct RobotState {
     /// Header; `t` is the sim time at which `position` was measured.
     pub header: Header,
     /// Position (m).
+    #[serde(with = "json_float::pair")]
+    #[schemars(with = "[Option<f64>; 2]")]
     pub position: [f64; 2],
     /// Actual velocity during the step that starts at `header.t` (m/s).
+    #[serde(with = "json_float::pair")]
+    #[schemars(with = "[Option<f64>; 2]")]
     pub velocity: [f64; 2],
     /// Status of the human task of command `command_id`.
     pub human: HumanTaskStatus,
@@ -67,12 +83,14 @@ pub struct RobotState {
     /// Id of the human command `human` refers to; 0 if none.
     pub command_id: u64,
     /// Sim time the human task of `command_id` started (s); NaN if none.
+    #[serde(with = "json_float")]
+    #[schemars(with = "Option<f64>")]
     pub human_since: f64,
 }
 
 /// Whether a request is raised or withdrawn.
 #[repr(u8)]
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize, JsonSchema)]
 pub enum RequestAction {
     /// The station asks a person to look at this robot.
     #[default]
@@ -83,7 +101,9 @@ pub enum RequestAction {
 
 /// The station asks for a human decision about one robot.
 #[repr(C)]
-#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize, ZeroCopySend)]
+#[derive(
+    Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize, JsonSchema, ZeroCopySend,
+)]
 #[type_name("swarm.InterventionRequest.v1")]
 pub struct InterventionRequest {
     /// Header; `t` is the sim time of the sample that crossed the threshold.
@@ -93,16 +113,66 @@ pub struct InterventionRequest {
     /// Raise or withdraw.
     pub action: RequestAction,
     /// Decision information Z at the crossing (m).
+    #[serde(with = "json_float")]
+    #[schemars(with = "Option<f64>")]
     pub decision_info: f64,
     /// Threshold Z was compared with (m).
+    #[serde(with = "json_float")]
+    #[schemars(with = "Option<f64>")]
     pub threshold: f64,
     /// The robot's position at the crossing (m).
+    #[serde(with = "json_float::pair")]
+    #[schemars(with = "[Option<f64>; 2]")]
     pub position: [f64; 2],
+}
+
+/// What the station's decision over one robot stands at after one sample.
+#[repr(C)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, JsonSchema, ZeroCopySend)]
+#[type_name("swarm.DecisionState.v1")]
+pub struct DecisionState {
+    /// Header; `robot` the robot decided on, `seq` the station's per-robot
+    /// count, `t` the sim time of the sample decided on.
+    pub header: Header,
+    /// Sequence number of the robot's state sample decided on.
+    pub sample_seq: u64,
+    /// Decision information Z after the sample (m).
+    #[serde(with = "json_float")]
+    #[schemars(with = "Option<f64>")]
+    pub decision_info: f64,
+    /// Threshold Z is compared with (m).
+    #[serde(with = "json_float")]
+    #[schemars(with = "Option<f64>")]
+    pub threshold: f64,
+    /// Whether the HDDM rule fires at this sample (Z reached the threshold
+    /// on its way from the previous sample).
+    pub hddm_firing: bool,
+    /// Whether the baseline rule (slow for a dwell time) fires at this sample.
+    pub baseline_firing: bool,
+    /// The robot's latest episode, 1-based; 0 before the first.
+    pub episode: u32,
+    /// Whether that episode is still open.
+    pub episode_open: bool,
+}
+
+impl Default for DecisionState {
+    fn default() -> Self {
+        Self {
+            header: Header::default(),
+            sample_seq: 0,
+            decision_info: f64::NAN,
+            threshold: f64::NAN,
+            hddm_firing: false,
+            baseline_firing: false,
+            episode: 0,
+            episode_open: false,
+        }
+    }
 }
 
 /// What a human command tells a robot to do.
 #[repr(u8)]
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize, JsonSchema)]
 pub enum CommandAction {
     /// Run a human task to `waypoint` at top priority.
     #[default]
@@ -115,7 +185,9 @@ pub enum CommandAction {
 
 /// The operator's answer to a request.
 #[repr(C)]
-#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize, ZeroCopySend)]
+#[derive(
+    Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize, JsonSchema, ZeroCopySend,
+)]
 #[type_name("swarm.InterventionCommand.v1")]
 pub struct InterventionCommand {
     /// Header; `robot` is the robot the command is for, `t` the sim time it was decided.
@@ -127,12 +199,20 @@ pub struct InterventionCommand {
     /// What to do.
     pub action: CommandAction,
     /// Human task waypoint (m), for `Intervene`.
+    #[serde(with = "json_float::pair")]
+    #[schemars(with = "[Option<f64>; 2]")]
     pub waypoint: [f64; 2],
     /// Human task gain Lambda_h (1/s), for `Intervene`.
+    #[serde(with = "json_float")]
+    #[schemars(with = "Option<f64>")]
     pub gain: f64,
     /// The task ends within this distance (m), for `Intervene`.
+    #[serde(with = "json_float")]
+    #[schemars(with = "Option<f64>")]
     pub eps: f64,
     /// Abort the task after this many seconds; 0 or less means never.
+    #[serde(with = "json_float")]
+    #[schemars(with = "Option<f64>")]
     pub timeout: f64,
 }
 
@@ -155,7 +235,7 @@ impl std::fmt::Display for InterventionCommand {
 
 /// How a robot handled a command.
 #[repr(u8)]
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize, JsonSchema)]
 pub enum AckOutcome {
     /// The command was applied.
     #[default]
@@ -172,7 +252,7 @@ pub const ACK_REASON_LEN: usize = 120;
 /// A robot's answer to an [`InterventionCommand`], so the sender can stop
 /// re-sending it (and measure the command's one-way latency).
 #[repr(C)]
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, ZeroCopySend)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, JsonSchema, ZeroCopySend)]
 #[type_name("swarm.CommandAck.v1")]
 pub struct CommandAck {
     /// Header; `robot` is the acknowledging robot, `t` its sim time when it handled the command.
@@ -187,6 +267,7 @@ pub struct CommandAck {
     pub outcome: AckOutcome,
     /// Free text (UTF-8, zero padded); read it with [`CommandAck::reason_str`].
     #[serde(with = "reason_text")]
+    #[schemars(with = "String")]
     pub reason: [u8; ACK_REASON_LEN],
 }
 
@@ -275,12 +356,63 @@ mod reason_text {
     }
 }
 
+/// serde for floats: human-readable formats (JSON, which has no NaN or
+/// infinity) write a non-finite value as `null` and read `null` back as
+/// NaN; binary formats carry the float unchanged.
+mod json_float {
+    use serde::{Deserialize, Deserializer, Serialize, Serializer};
+
+    pub(super) fn serialize<S: Serializer>(v: &f64, serializer: S) -> Result<S::Ok, S::Error> {
+        if serializer.is_human_readable() {
+            v.is_finite().then_some(*v).serialize(serializer)
+        } else {
+            v.serialize(serializer)
+        }
+    }
+
+    pub(super) fn deserialize<'de, D: Deserializer<'de>>(deserializer: D) -> Result<f64, D::Error> {
+        if deserializer.is_human_readable() {
+            Ok(Option::<f64>::deserialize(deserializer)?.unwrap_or(f64::NAN))
+        } else {
+            f64::deserialize(deserializer)
+        }
+    }
+
+    /// The same for a pair (positions, velocities, waypoints).
+    pub(super) mod pair {
+        use serde::{Deserialize, Deserializer, Serialize, Serializer};
+
+        pub(in super::super) fn serialize<S: Serializer>(
+            v: &[f64; 2],
+            serializer: S,
+        ) -> Result<S::Ok, S::Error> {
+            if serializer.is_human_readable() {
+                v.map(|x| x.is_finite().then_some(x)).serialize(serializer)
+            } else {
+                v.serialize(serializer)
+            }
+        }
+
+        pub(in super::super) fn deserialize<'de, D: Deserializer<'de>>(
+            deserializer: D,
+        ) -> Result<[f64; 2], D::Error> {
+            if deserializer.is_human_readable() {
+                Ok(<[Option<f64>; 2]>::deserialize(deserializer)?.map(|x| x.unwrap_or(f64::NAN)))
+            } else {
+                <[f64; 2]>::deserialize(deserializer)
+            }
+        }
+    }
+}
+
 /// Most robots [`StationStatus::lost_mask`] can describe.
 pub const STATUS_MAX_ROBOTS: u32 = 256;
 
 /// The station's periodic summary (also its heartbeat).
 #[repr(C)]
-#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize, ZeroCopySend)]
+#[derive(
+    Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize, JsonSchema, ZeroCopySend,
+)]
 #[type_name("swarm.StationStatus.v1")]
 pub struct StationStatus {
     /// Header; `robot` is 0 (the station), `t` the latest sim time it has seen.
@@ -389,6 +521,29 @@ mod tests {
         assert!(json.contains("\"seen\""), "{json}");
         let back: CommandAck = serde_json::from_str(&json).unwrap();
         assert_eq!(back, ack);
+    }
+
+    #[test]
+    fn non_finite_floats_are_json_null_and_come_back_as_nan() {
+        let mut state = RobotState {
+            header: Header { robot: 2, seq: 7, t: 0.5, sent_ns: 9 },
+            position: [1.0, f64::INFINITY],
+            velocity: [0.0, 0.0],
+            human: HumanTaskStatus::Idle,
+            goal_reached: false,
+            command_id: 0,
+            human_since: f64::NAN,
+        };
+        let json = serde_json::to_string(&state).unwrap();
+        assert!(json.contains("\"human_since\":null") && json.contains("[1.0,null]"), "{json}");
+        let back: RobotState = serde_json::from_str(&json).unwrap();
+        assert!(back.human_since.is_nan() && back.position[1].is_nan());
+        assert_eq!(back.position[0], 1.0);
+        // Binary formats carry the float as it is.
+        state.position[1] = -0.0;
+        let bytes = postcard::to_allocvec(&state).unwrap();
+        let back: RobotState = postcard::from_bytes(&bytes).unwrap();
+        assert!(back.human_since.is_nan() && back.position[1].is_sign_negative());
     }
 
     #[test]

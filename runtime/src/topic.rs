@@ -23,6 +23,8 @@ pub enum Topic {
     Command(u32),
     /// `CommandAck`s of one robot.
     CommandAck(u32),
+    /// `DecisionState`s of one robot, from the station, one per sample it ingests.
+    Decision(u32),
     /// `InterventionRequest`s from the station (all robots).
     Request,
     /// `StationStatus` from the station.
@@ -43,6 +45,8 @@ pub enum TopicKind {
     Command,
     /// [`Topic::CommandAck`].
     CommandAck,
+    /// [`Topic::Decision`].
+    Decision,
     /// [`Topic::Request`].
     Request,
     /// [`Topic::Status`].
@@ -74,6 +78,7 @@ macro_rules! by_message_type {
             RobotState => RobotState,
             Command => InterventionCommand,
             CommandAck => CommandAck,
+            Decision => DecisionState,
             Request => InterventionRequest,
             Status => StationStatus)
     };
@@ -93,7 +98,7 @@ macro_rules! by_message_type {
 impl Topic {
     /// The stream's path in the namespace of `swarm`:
     /// `swarm/<swarm>/robot/<id>/state`, `.../robot/<id>/command`,
-    /// `.../robot/<id>/ack`, `swarm/<swarm>/station/request`,
+    /// `.../robot/<id>/ack`, `.../robot/<id>/decision`, `swarm/<swarm>/station/request`,
     /// `swarm/<swarm>/station/status`, `swarm/<swarm>/station/wake`,
     /// `swarm/<swarm>/operator/wake`.
     pub fn path(&self, swarm: &str) -> String {
@@ -101,6 +106,7 @@ impl Topic {
             Topic::RobotState(id) => format!("swarm/{swarm}/robot/{id}/state"),
             Topic::Command(id) => format!("swarm/{swarm}/robot/{id}/command"),
             Topic::CommandAck(id) => format!("swarm/{swarm}/robot/{id}/ack"),
+            Topic::Decision(id) => format!("swarm/{swarm}/robot/{id}/decision"),
             Topic::Request => format!("swarm/{swarm}/station/request"),
             Topic::Status => format!("swarm/{swarm}/station/status"),
             Topic::StationWake => format!("swarm/{swarm}/station/wake"),
@@ -125,6 +131,7 @@ impl Topic {
                     "state" => Some(Topic::RobotState(id)),
                     "command" => Some(Topic::Command(id)),
                     "ack" => Some(Topic::CommandAck(id)),
+                    "decision" => Some(Topic::Decision(id)),
                     _ => None,
                 }
             }
@@ -142,6 +149,7 @@ impl Topic {
             Topic::RobotState(_) => TopicKind::RobotState,
             Topic::Command(_) => TopicKind::Command,
             Topic::CommandAck(_) => TopicKind::CommandAck,
+            Topic::Decision(_) => TopicKind::Decision,
             Topic::Request => TopicKind::Request,
             Topic::Status => TopicKind::Status,
             Topic::StationWake => TopicKind::StationWake,
@@ -158,7 +166,10 @@ impl Topic {
     /// The robot the topic belongs to, if it is a per-robot topic.
     pub fn robot(&self) -> Option<u32> {
         match self {
-            Topic::RobotState(id) | Topic::Command(id) | Topic::CommandAck(id) => Some(*id),
+            Topic::RobotState(id)
+            | Topic::Command(id)
+            | Topic::CommandAck(id)
+            | Topic::Decision(id) => Some(*id),
             _ => None,
         }
     }
@@ -247,6 +258,8 @@ mod tests {
         assert_eq!(Topic::RobotState(3).path("paper"), "swarm/paper/robot/3/state");
         assert_eq!(Topic::Command(1).path("paper"), "swarm/paper/robot/1/command");
         assert_eq!(Topic::CommandAck(2).path("p"), "swarm/p/robot/2/ack");
+        assert_eq!(Topic::Decision(2).path("p"), "swarm/p/robot/2/decision");
+        assert_eq!(Topic::parse("p", "swarm/p/robot/2/decision"), Some(Topic::Decision(2)));
         assert_eq!(Topic::Request.path("p"), "swarm/p/station/request");
         assert_eq!(Topic::Status.path("p"), "swarm/p/station/status");
         assert_eq!(Topic::StationWake.path("p"), "swarm/p/station/wake");

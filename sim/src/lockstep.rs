@@ -12,7 +12,11 @@
 //! 4. the operator answers the requests that are due (reaction delay).
 //!
 //! So a request raised at `t` with no reaction delay is applied at `t + dt`,
-//! as it would be over a bus. After setup a tick allocates only when an event
+//! as it would be over a bus. Every message a deployment would publish
+//! (states, the station's decisions and requests, commands, acks; not the
+//! status heartbeat, which has no meaning without a wall clock) goes to
+//! [`Recorder::message`] at its sim time, so `swarm sim` records the same
+//! topics as `swarm up`. After setup a tick allocates only when an event
 //! (a request, a command) happens.
 
 use std::sync::Arc;
@@ -20,14 +24,15 @@ use std::sync::Arc;
 use nalgebra::Vector2;
 use swarm_agents::Robot;
 use swarm_operator::ScriptedPolicy;
-use swarm_runtime::msg::{InterventionCommand, InterventionRequest, RobotState};
+use swarm_runtime::envelope::Payload;
+use swarm_runtime::msg::{Header, InterventionCommand, InterventionRequest, RobotState};
 use swarm_runtime::scenario::Scenario;
 use swarm_station::threshold::ThresholdError;
 use swarm_station::{Station, TriggerKind};
 
 use crate::observe::RunObserver;
 use crate::record::{
-    CommandCounts, EventKind, EventRow, Recorder, RunOutcome, TraceRow, command_event,
+    CommandCounts, EventKind, EventRow, Recorder, RunOutcome, TraceRow, ack_of, command_event,
 };
 
 /// How to run a simulation.
@@ -76,6 +81,7 @@ pub fn simulate(
     let mut commands: Vec<InterventionCommand> = Vec::new();
     let mut counts = CommandCounts::default();
     let mut sent = 0u64;
+    let mut acks_sent = vec![0u64; n];
 
     let steps = scenario.steps();
     for k in 0..steps {
@@ -84,7 +90,11 @@ pub fn simulate(
         events.clear();
 
         for cmd in commands.drain(..) {
-            let outcome = robots[cmd.header.robot as usize - 1].handle_command(&cmd);
+            let i = cmd.header.robot as usize - 1;
+            let outcome = robots[i].handle_command(&cmd);
+            let header = Header { robot: cmd.header.robot, seq: acks_sent[i], t, sent_ns: 0 };
+            acks_sent[i] += 1;
+            recorder.message(&Payload::CommandAck(ack_of(header, &cmd, &outcome)), t)?;
             events.push(command_event(t, &cmd, &outcome, &mut counts));
         }
 
@@ -99,11 +109,15 @@ pub fn simulate(
         }
 
         for state in &states {
+            recorder.message(&Payload::RobotState(*state), t)?;
             requests.clear();
-            observer
+            let mut decision = observer
                 .observe(state, &mut rows, &mut events, &mut requests)
                 .expect("lockstep samples are valid and in order");
+            decision.header.seq = state.header.seq;
+            recorder.message(&Payload::Decision(decision), t)?;
             for req in &requests {
+                recorder.message(&Payload::Request(*req), t)?;
                 policy.on_request(req);
             }
         }
@@ -111,6 +125,7 @@ pub fn simulate(
         let before = commands.len();
         policy.poll(t, &mut commands);
         for cmd in &commands[before..] {
+            recorder.message(&Payload::Command(*cmd), t)?;
             counts.sent += 1;
             events.push(EventRow {
                 t,

@@ -5,7 +5,9 @@
 //! same samples.
 
 use nalgebra::Vector2;
-use swarm_runtime::msg::{HumanTaskStatus, InterventionRequest, RequestAction, RobotState};
+use swarm_runtime::msg::{
+    DecisionState, Header, HumanTaskStatus, InterventionRequest, RequestAction, RobotState,
+};
 use swarm_runtime::scenario::{Scenario, distance};
 use swarm_station::episode::EpisodeEvent;
 use swarm_station::{Dropped, Station};
@@ -53,18 +55,30 @@ impl RunObserver {
     }
 
     /// Feeds one state sample: appends its trace row and events, and the
-    /// requests to forward to the operator. A dropped sample changes nothing
-    /// but the station's counters.
+    /// requests to forward to the operator, and returns the station's
+    /// decision state after it (its header's `seq` and `sent_ns` are left 0
+    /// for the publisher to stamp). A dropped sample changes nothing but the
+    /// station's counters.
     pub fn observe(
         &mut self,
         state: &RobotState,
         rows: &mut Vec<TraceRow>,
         events: &mut Vec<EventRow>,
         requests: &mut Vec<InterventionRequest>,
-    ) -> Result<(), Dropped> {
+    ) -> Result<DecisionState, Dropped> {
         let threshold = self.station.threshold().threshold;
         let ingested = self.station.ingest(state)?;
         let (id, t) = (state.header.robot, state.header.t);
+        let decision = DecisionState {
+            header: Header { robot: id, seq: 0, t, sent_ns: 0 },
+            sample_seq: state.header.seq,
+            decision_info: ingested.decision_info,
+            threshold,
+            hddm_firing: ingested.hddm_firing,
+            baseline_firing: ingested.baseline_firing,
+            episode: ingested.episode.0,
+            episode_open: ingested.episode.1,
+        };
         let i = id as usize - 1;
         let human = state.human == HumanTaskStatus::Running;
         rows.push(TraceRow {
@@ -118,7 +132,7 @@ impl RunObserver {
                 detail: String::new(),
             });
         }
-        Ok(())
+        Ok(decision)
     }
 
     /// The run's results so far; `sent` states were published by robots.

@@ -8,7 +8,8 @@
 //! simulator crate.
 
 use swarm_agents::CommandOutcome;
-use swarm_runtime::msg::{AckOutcome, CommandAck, InterventionCommand};
+use swarm_runtime::envelope::Payload;
+use swarm_runtime::msg::{AckOutcome, CommandAck, Header, InterventionCommand};
 use swarm_station::MessageCounts;
 use swarm_station::episode::InterventionEpisode;
 use swarm_station::threshold::ThresholdSolution;
@@ -112,6 +113,24 @@ pub struct EventRow {
 pub trait Recorder {
     /// The rows and events of one tick.
     fn tick(&mut self, rows: &[TraceRow], events: &[EventRow]) -> std::io::Result<()>;
+
+    /// One message the run would have put on the bus, at sim time `t`
+    /// (the lockstep run has no wall clock). Recorders that keep only rows
+    /// and events ignore it.
+    fn message(&mut self, _payload: &Payload, _t: f64) -> std::io::Result<()> {
+        Ok(())
+    }
+}
+
+/// The acknowledgement a robot publishes for `cmd` handled with `outcome`
+/// (`header` stamped by the caller; no wall clock in lockstep).
+pub fn ack_of(header: Header, cmd: &InterventionCommand, outcome: &CommandOutcome) -> CommandAck {
+    let (kind, reason) = match outcome {
+        CommandOutcome::Applied => (AckOutcome::Applied, ""),
+        CommandOutcome::Duplicate => (AckOutcome::Duplicate, ""),
+        CommandOutcome::Rejected(why) => (AckOutcome::Rejected, why.as_str()),
+    };
+    CommandAck::new(header, cmd, kind, 0, reason)
 }
 
 /// A recorder that keeps nothing (benchmarks, studies).

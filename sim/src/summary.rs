@@ -50,6 +50,9 @@ pub struct Summary {
     /// Peak resident set size of the station process (KiB; multi-process runs only).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub station_peak_rss_kb: Option<u64>,
+    /// The run's recording (`run.mcap`), if it was recorded.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub recording: Option<swarm_recording::RecordingSummary>,
 }
 
 /// One-way latencies of a multi-process run, from send stamps on one clock.
@@ -175,6 +178,7 @@ impl Summary {
             latency: None,
             station_cpu_seconds: None,
             station_peak_rss_kb: None,
+            recording: None,
         }
     }
 }

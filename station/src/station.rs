@@ -104,6 +104,12 @@ pub struct Station {
 pub struct Ingested<'a> {
     /// The robot's decision information after the sample (m).
     pub decision_info: f64,
+    /// Whether the HDDM rule fires at this sample.
+    pub hddm_firing: bool,
+    /// Whether the baseline rule fires at this sample.
+    pub baseline_firing: bool,
+    /// The robot's latest episode number (0 before the first) and whether it is open.
+    pub episode: (u32, bool),
     /// Episode changes.
     pub events: &'a [EpisodeEvent],
     /// Requests to publish (raise or withdraw).
@@ -178,6 +184,15 @@ impl Station {
     /// The HDDM threshold design.
     pub fn threshold(&self) -> &ThresholdSolution {
         &self.threshold
+    }
+
+    /// The same station comparing Z with `threshold` (m) instead of the
+    /// designed one (a what-if on a recording); the design's other figures
+    /// (error rate, decision time, risk) stay those of the design.
+    #[must_use]
+    pub fn with_threshold(mut self, threshold: f64) -> Self {
+        self.threshold.threshold = threshold;
+        self
     }
 
     /// The trigger driving episodes.
@@ -259,6 +274,17 @@ impl Station {
             });
             self.request_seq += 1;
         }
-        Ok(Ingested { decision_info: evidence.z, events: &self.events, requests: &self.requests })
+        let episode = (
+            m.tracker.episodes().last().map_or(0, |e| e.number),
+            m.tracker.open_episode().is_some(),
+        );
+        Ok(Ingested {
+            decision_info: evidence.z,
+            hddm_firing: hddm,
+            baseline_firing: baseline,
+            episode,
+            events: &self.events,
+            requests: &self.requests,
+        })
     }
 }

@@ -37,22 +37,31 @@ impl DeployArgs {
             tracing::warn!("cannot raise the open-file limit: {e}");
         }
         let scenario = Scenario::load(&self.scenario)?;
-        let valid = |c: char| c.is_ascii_alphanumeric() || c == '_' || c == '-';
-        if self.domain.is_empty() || self.domain.len() > 32 || !self.domain.chars().all(valid) {
-            return Err(Failure::usage(format_args!(
-                "--domain `{}`: use 1 to 32 letters, digits, `_` or `-`",
-                self.domain
-            )));
-        }
-        if !(self.speed.is_finite() && self.speed > 0.0 && self.speed <= 1000.0) {
-            return Err(Failure::usage(format_args!(
-                "--speed {} must be in (0, 1000]",
-                self.speed
-            )));
-        }
+        check_domain(&self.domain)?;
+        check_speed(self.speed)?;
         let start = self.start_at.unwrap_or_else(|| swarm_runtime::clock::now_ns() + 1_000_000_000);
         Ok((Arc::new(scenario), start))
     }
+}
+
+/// Checks `--domain`: 1 to 32 letters, digits, `_` or `-` (it becomes part
+/// of file and service names).
+pub fn check_domain(domain: &str) -> Result<(), Failure> {
+    let valid = |c: char| c.is_ascii_alphanumeric() || c == '_' || c == '-';
+    if domain.is_empty() || domain.len() > 32 || !domain.chars().all(valid) {
+        return Err(Failure::usage(format_args!(
+            "--domain `{domain}`: use 1 to 32 letters, digits, `_` or `-`"
+        )));
+    }
+    Ok(())
+}
+
+/// Checks `--speed`: finite, in (0, 1000].
+pub fn check_speed(speed: f64) -> Result<(), Failure> {
+    if !(speed.is_finite() && speed > 0.0 && speed <= 1000.0) {
+        return Err(Failure::usage(format_args!("--speed {speed} must be in (0, 1000]")));
+    }
+    Ok(())
 }
 
 /// First thing in every process `swarm up` starts (agent, station,
@@ -94,4 +103,11 @@ pub fn load_deployment(
         )));
     }
     Ok(d)
+}
+
+/// Parses `--live IP:PORT` by the project's one address rule: an explicit
+/// unicast IPv4 address and a port, never a wildcard, broadcast or
+/// multicast address, never port 0.
+pub fn parse_live(s: &str) -> Result<std::net::SocketAddrV4, String> {
+    swarm_runtime::deployment::check_socket_addr(s)
 }

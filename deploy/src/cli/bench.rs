@@ -78,7 +78,7 @@ macro_rules! into_options {
 }
 
 into_options!(LatencyArgs => LatencyOptions { quick, json, payloads, paths, paced, samples, pin });
-into_options!(DeploymentArgs => DeploymentOptions { quick, json, scenario, keep });
+into_options!(DeploymentArgs => DeploymentOptions { quick, json, scenario, keep, recorder_rounds });
 into_options!(ScaleArgs => ScaleOptions { sizes, seconds, json, keep, stagger });
 into_options!(PeerArgs => PeerOptions {
     domain, path, payload, cpu, idle_timeout_ms, raw_domain, zenoh_ports
@@ -168,8 +168,12 @@ operator) as a real multi-process deployment at speed 1 (`swarm up`, 30 s; --qui
 10 s variant) and report from its run folder: the agent-to-station one-way latency \
 (the runtime's event path, measured by the station from the send stamps) and the CPU \
 time of each process as % of one core over the run's wall time, with the total \
-(target: below 5% of one core).\n\n\
-Example: swarm bench deployment --quick --json deployment.json";
+(target: below 5% of one core). The recorder (`run.mcap`) is one of the processes.\n\n\
+--recorder-rounds N then runs N rounds of one deployment with the recorder and one \
+without, in alternating order, and reports every round's agent-to-station p50 and the \
+medians' ratio (target: at most 1.05).\n\n\
+Example: swarm bench deployment --quick --json deployment.json\n\
+Example: swarm bench deployment --quick --recorder-rounds 10";
 
 /// Options of `swarm bench latency`.
 #[derive(Debug, Clone, Args)]
@@ -217,6 +221,9 @@ pub struct DeploymentArgs {
     /// Keep the run folder here instead of a temporary one.
     #[arg(long, value_name = "DIR")]
     keep: Option<PathBuf>,
+    /// Then N rounds of one run with the recorder and one without (alternating order): median agent -> station p50 of each, ratio (target <= 1.05).
+    #[arg(long, value_name = "N", default_value_t = 0)]
+    recorder_rounds: u32,
 }
 
 /// Options of `swarm bench scale`.

@@ -9,7 +9,10 @@ pub mod bench;
 pub mod bridge;
 pub mod clean;
 pub mod eval;
+pub mod inspect;
 pub mod operator;
+pub mod record;
+pub mod replay;
 pub mod sim;
 pub mod station;
 pub mod threshold;
@@ -73,6 +76,27 @@ pub enum Command {
         one per host.\n\nExample: swarm bridge deploy/scenarios/paper.toml --deployment \
         deploy/hosts/local.toml --host station --domain st")]
     Bridge(bridge::BridgeArgs),
+    /// Record a running deployment's topics into an MCAP file.
+    Record(record::RecordArgs),
+    /// Re-decide a recorded run offline (--decide), or publish it again onto a bus with its recorded timing.
+    #[command(
+        long_about = "Read a recording (run.mcap of `swarm sim --out` or `swarm up --out`).\n\n\
+        With --decide: feed the recorded robot states, as fast as they can be read, through the \
+        same station code as the live station (the recorded scenario, seed and trigger) and \
+        print the crossings and episodes it would raise beside the recorded requests; \
+        --threshold Z, --c2 X or --trigger T change one parameter. Open loop: the recorded \
+        trajectory already holds the operator's help, so crossings at or after a robot's \
+        first recorded human task are marked post-intervention. A closed-loop what-if is \
+        `swarm sim` with the other parameters.\n\n\
+        Without --decide: publish the recorded robot states (--only all: every recorded \
+        topic) onto the bus of --domain at the recorded timing (/ --speed), so `swarm \
+        station`, `swarm topic echo` or a console attach as to a live run; give a station \
+        the same --start-at and --speed. A recording of another wire version is refused.\n\n\
+        Example: swarm replay runs/paper/run.mcap --decide --threshold 4"
+    )]
+    Replay(replay::ReplayArgs),
+    /// Show what an MCAP recording holds: duration, topics, counts, rates, sizes, metadata.
+    Inspect(inspect::InspectArgs),
     /// Inspect a running deployment's topics: list, echo, hz.
     #[command(subcommand)]
     Topic(topic::TopicCommand),

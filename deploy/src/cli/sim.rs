@@ -7,8 +7,10 @@ use std::time::Instant;
 
 use anyhow::Context;
 use clap::Args;
+use swarm_recording::{Recording, RecordingOptions};
 use swarm_runtime::Scenario;
 use swarm_sim::lockstep::{SimConfig, simulate};
+use swarm_sim::recorded::{WithRecording, run_metadata};
 use swarm_sim::run_folder::{Claim, RunFolder};
 use swarm_sim::summary::Summary;
 use swarm_station::TriggerKind;
@@ -37,6 +39,9 @@ pub struct SimArgs {
     /// Skip the PNG plots.
     #[arg(long)]
     no_plots: bool,
+    /// Do not write run.mcap (the recording of every topic, sim time as log time).
+    #[arg(long)]
+    no_record: bool,
 }
 
 /// Runs the scenario, writes the run folder and prints a summary on stderr.
@@ -48,10 +53,25 @@ pub fn run(args: SimArgs) -> Result<(), Failure> {
     let mut folder = RunFolder::open(claim.partial())?;
     let started = Instant::now();
     let mut progress = Progress::new("sim");
-    let outcome = simulate(scenario.clone(), config, &mut folder, &mut |f| progress.report(f))
-        .with_context(|| format!("run left in {}", folder.partial_dir().display()))?;
+    let left = || format!("run left in {}", claim.partial().display());
+    let (outcome, recording) = if args.no_record {
+        let outcome = simulate(scenario.clone(), config, &mut folder, &mut |f| progress.report(f))
+            .with_context(left)?;
+        (outcome, None)
+    } else {
+        let toml = std::fs::read_to_string(&args.scenario)?;
+        let metadata = run_metadata(&scenario, toml, config.seed, config.trigger, "sim", 0)?;
+        let path = claim.partial().join("run.mcap");
+        let recording = Recording::create(&path, &scenario, metadata, RecordingOptions::default())?;
+        let mut recorder = WithRecording::new(&mut folder, recording);
+        let outcome =
+            simulate(scenario.clone(), config, &mut recorder, &mut |f| progress.report(f))
+                .with_context(left)?;
+        (outcome, Some(recorder.finish(claim.partial())?))
+    };
     progress.note("writing plots and summary");
-    let summary = Summary::new(&scenario, "sim", config, &outcome);
+    let mut summary = Summary::new(&scenario, "sim", config, &outcome);
+    summary.recording = recording;
     folder.write_outputs(&scenario, &summary, &outcome.episode_spans(), !args.no_plots)?;
     let dir = claim.commit()?;
     progress.done();

@@ -1,6 +1,7 @@
 //! `swarm up`: a scenario as a multi-process deployment on this host (or this
 //! host's share of a multi-host manifest), then a summary on stderr.
 
+use std::net::SocketAddrV4;
 use std::path::PathBuf;
 use std::time::Instant;
 
@@ -8,7 +9,7 @@ use clap::Args;
 use swarm_launcher::up::{MultiHost, UpOptions, up};
 use swarm_station::TriggerKind;
 
-use crate::cli::args::{DeployArgs, load_deployment, parse_trigger};
+use crate::cli::args::{DeployArgs, load_deployment, parse_live, parse_trigger};
 use crate::failure::Failure;
 
 /// Arguments of `swarm up`.
@@ -37,6 +38,12 @@ pub struct UpArgs {
     /// Agents tick at staggered phases of the period: lower station latency, more wake-ups.
     #[arg(long)]
     stagger: bool,
+    /// Do not record: no recorder process, no run.mcap.
+    #[arg(long)]
+    no_record: bool,
+    /// Serve the run live over the Foxglove WebSocket protocol at this address (e.g. 127.0.0.1:8765; explicit unicast IPv4 only); open ws://ADDR in the Foxglove app.
+    #[arg(long, value_name = "IP:PORT", value_parser = parse_live, conflicts_with = "no_record")]
+    live: Option<SocketAddrV4>,
     /// Test hook: pass `ROBOT:ARG` to that agent (e.g. 2:--drop-first-commands=1).
     #[arg(long, hide = true, value_name = "ROBOT:ARG")]
     agent_arg: Vec<String>,
@@ -75,6 +82,8 @@ pub fn run(args: UpArgs) -> Result<(), Failure> {
         multi_host,
         start_ns: args.deploy.start_at,
         stagger: args.stagger,
+        record: !args.no_record,
+        live: args.live,
     };
     let started = Instant::now();
     let dir = up(&scenario, &opts)?;

@@ -91,3 +91,32 @@ pub fn robot(summary: &serde_json::Value, id: u64) -> &serde_json::Value {
 pub fn episodes(robot: &serde_json::Value) -> &Vec<serde_json::Value> {
     robot["episodes"].as_array().expect("episodes array")
 }
+
+/// The Python interpreter of the tests' virtual environment (`SWARM_PYTHON`,
+/// set by scripts/test.sh), which holds the independent readers (`mcap`,
+/// `jsonschema`, `websockets`, Foxglove's schemas). Fails the test naming
+/// what is missing, never skips it.
+pub fn python() -> PathBuf {
+    let Some(python) = std::env::var_os("SWARM_PYTHON") else {
+        panic!(
+            "SWARM_PYTHON is not set: this test checks its output with Python's mcap / jsonschema / \
+             websockets packages; run the tests with `bash scripts/test.sh` (it creates .venv), or \
+             `eval \"$(bash scripts/test-setup.sh)\"` first"
+        );
+    };
+    let python = PathBuf::from(python);
+    assert!(
+        python.exists(),
+        "SWARM_PYTHON={} does not exist: rerun scripts/test-setup.sh",
+        python.display()
+    );
+    python
+}
+
+/// Runs `scripts/<script>` with the tests' Python and `args`, bounded by
+/// [`TIMEOUT`]; returns its output (the caller checks the status).
+pub fn python_script(script: &str, args: &[&std::ffi::OsStr]) -> Output {
+    let mut cmd = std::process::Command::new(python());
+    cmd.arg(repo_root().join("scripts").join(script)).args(args);
+    assert_cmd::Command::from_std(cmd).timeout(TIMEOUT).output().expect("start python")
+}

@@ -8,5 +8,6 @@ mod cli;
 mod common;
 mod eval;
 mod multihost;
+mod replay;
 mod scenarios;
 mod up;

@@ -385,9 +385,22 @@ fn sixty_four_agents_every_sample_accounted_for() {
     assert!(gaps <= 0.001 * sent, "lost {gaps} of {sent}");
     let cpu = f(&s["station_cpu_seconds"]);
     assert!(cpu > 0.0, "station CPU time reported: {cpu}");
-    assert_eq!(s["processes"].as_array().unwrap().len(), 66);
+    // 64 agents, the station, the operator and the recorder.
+    assert_eq!(s["processes"].as_array().unwrap().len(), 67);
+    let recording = &s["recording"];
+    let mut recorded_gaps = 0.0;
+    for agent in s["agents"].as_array().unwrap() {
+        let (id, published) = (agent["robot"].as_u64().unwrap(), f(&agent["published"]));
+        let topic = &recording["per_topic"][format!("robot/{id}/state")];
+        let (recorded, missed) = (f(&topic["recorded"]), f(&topic["gaps"]));
+        assert_eq!(recorded + missed, published, "robot {id}: recorded + gaps = sent: {topic}");
+        recorded_gaps += missed;
+    }
+    assert!(recorded_gaps <= 0.001 * sent, "recorder lost {recorded_gaps} of {sent}");
+    assert!(out.join("run.mcap").is_file());
     eprintln!(
-        "64 agents: received {received}, gaps {gaps}, station CPU {cpu:.2} s, overruns {}",
+        "64 agents: received {received}, gaps {gaps}, recorded gaps {recorded_gaps}, station CPU \
+         {cpu:.2} s, overruns {}",
         s["overruns"]
     );
     assert_clean(&d);

@@ -221,6 +221,10 @@ impl<'a> AgentLoop<'a> {
     fn apply_command(&mut self, cmd: &InterventionCommand, t: f64) -> Result<(), RoleError> {
         let id = self.opts.robot;
         let received_ns = now_ns();
+        // Acks are numbered like every stream, so a recorder can count gaps.
+        let seq = self.stats.commands_applied
+            + self.stats.commands_duplicate
+            + self.stats.commands_rejected;
         let (kind, reason) = match self.robot.handle_command(cmd) {
             CommandOutcome::Applied => {
                 self.stats.commands_applied += 1;
@@ -237,7 +241,7 @@ impl<'a> AgentLoop<'a> {
                 (AckOutcome::Rejected, why)
             }
         };
-        let header = Header { robot: id, seq: 0, t, sent_ns: now_ns() };
+        let header = Header { robot: id, seq, t, sent_ns: now_ns() };
         let ack = CommandAck::new(header, cmd, kind, received_ns, &reason);
         self.ports.acks.publish(&ack)?;
         Ok(())

@@ -14,6 +14,8 @@
 
 pub mod agent;
 pub mod operator;
+pub mod recorder;
+pub mod replay;
 pub mod station;
 
 use swarm_runtime::bus::BusError;

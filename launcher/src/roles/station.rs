@@ -3,7 +3,9 @@
 //! It sleeps on the station wake event (agents notify after each publish).
 //! Each wake-up runs the same steps in the same order: drain every robot's
 //! state subscriber into the same [`RunObserver`] the lockstep simulator uses
-//! (so decisions depend only on the samples' sim time), forward the requests
+//! (so decisions depend only on the samples' sim time) and publish the
+//! decision state after each sample on the robot's decision topic (stamped
+//! with a per-robot sequence number and the send instant), forward the requests
 //! this raised (waking the operator), drain the robots' acknowledgements,
 //! check liveness (a robot silent for longer than its deadline is reported
 //! lost, and back when its samples return), write the tick to the run folder,
@@ -21,7 +23,8 @@ use swarm_runtime::bus::{Bus, BusConfig, Listener, Notifier, Publisher, Subscrib
 use swarm_runtime::clock::{SimClock, now_ns};
 use swarm_runtime::latency::{LatencyHistogram, LatencySummary};
 use swarm_runtime::msg::{
-    CommandAck, Header, InterventionRequest, RequestAction, RobotState, StationStatus,
+    CommandAck, DecisionState, Header, InterventionRequest, RequestAction, RobotState,
+    StationStatus,
 };
 use swarm_runtime::topic::Topic;
 use swarm_station::liveness::Liveness;
@@ -70,6 +73,8 @@ struct Ports {
     bus: Bus,
     states: Vec<Subscriber<RobotState>>,
     acks: Vec<Subscriber<CommandAck>>,
+    /// One decision publisher per robot, robot 1 first.
+    decisions: Vec<Publisher<DecisionState>>,
     wake: Listener,
     requests: Publisher<InterventionRequest>,
     wake_operator: Notifier,
@@ -83,6 +88,7 @@ impl Ports {
         Ok(Self {
             states: per_robot(n, |id| bus.subscriber(&Topic::RobotState(id)))?,
             acks: per_robot(n, |id| bus.subscriber(&Topic::CommandAck(id)))?,
+            decisions: per_robot(n, |id| bus.publisher(&Topic::Decision(id)))?,
             wake: bus.listener(&Topic::StationWake)?,
             requests: bus.publisher(&Topic::Request)?,
             wake_operator: bus.notifier(&Topic::OperatorWake)?,
@@ -133,6 +139,8 @@ struct StationLoop<'a> {
     /// Operator-to-robot command latency.
     command: LatencyHistogram,
     counts: CommandCounts,
+    /// Decision states published per robot (the next one's `seq`), robot 1 first.
+    decision_seqs: Vec<u64>,
     /// Samples of one robot with their arrival instants (wall ns).
     samples: Vec<(u64, RobotState)>,
     tick: Tick,
@@ -162,6 +170,7 @@ impl<'a> StationLoop<'a> {
             to_station: LatencyHistogram::new(),
             command: LatencyHistogram::new(),
             counts: CommandCounts::default(),
+            decision_seqs: vec![0; n],
             samples: Vec::with_capacity(16),
             tick: Tick { rows: Vec::with_capacity(4 * n), ..Tick::default() },
             status_seq: 0,
@@ -193,9 +202,11 @@ impl<'a> StationLoop<'a> {
         Ok(self.next(now))
     }
 
-    /// Feeds every robot's new samples to the observer, in robot order.
+    /// Feeds every robot's new samples to the observer, in robot order, and
+    /// publishes the decision state after each accepted one.
     fn drain_states(&mut self) -> Result<(), RoleError> {
-        for (robot, sub) in (1u32..).zip(&self.ports.states) {
+        for (i, sub) in self.ports.states.iter().enumerate() {
+            let robot = i as u32 + 1;
             let samples = &mut self.samples;
             samples.clear();
             sub.drain(|s| samples.push((now_ns(), *s)))?;
@@ -205,7 +216,11 @@ impl<'a> StationLoop<'a> {
                 }
                 let t = &mut self.tick;
                 match self.observer.observe(s, &mut t.rows, &mut t.events, &mut t.requests) {
-                    Ok(()) => {
+                    Ok(mut decision) => {
+                        decision.header.seq = self.decision_seqs[i];
+                        decision.header.sent_ns = now_ns();
+                        self.ports.decisions[i].publish(&decision)?;
+                        self.decision_seqs[i] += 1;
                         if self.liveness.heard(robot, s.header.t, *arrived) {
                             tracing::warn!(robot, t = s.header.t, "robot back");
                             t.events.push(EventRow {

@@ -22,7 +22,7 @@ pub(super) const GRACE: Duration = Duration::from_secs(3);
 /// One process of the deployment.
 #[derive(Debug, Clone, Serialize)]
 pub struct ProcessEntry {
-    /// `station`, `operator`, `agent` or `bridge`.
+    /// `station`, `operator`, `agent`, `bridge` or `recorder`.
     pub role: &'static str,
     /// Robot id for agents.
     pub robot: Option<u32>,
@@ -64,8 +64,9 @@ impl Proc {
     }
 }
 
-/// Starts this host's children: the bridge, the station, the operator, the
-/// agents, in that order. If one cannot start, those already started are
+/// Starts this host's children: the bridge, the recorder, the station, the
+/// operator, the agents, in that order (the recorder before the first
+/// sample is published). If one cannot start, those already started are
 /// stopped.
 pub(super) fn spawn_all(plan: &Plan) -> Result<Vec<Proc>, UpError> {
     let launcher = Launcher { plan, exe: std::env::current_exe()? };
@@ -106,6 +107,9 @@ impl Launcher<'_> {
         let (plan, opts) = (self.plan, self.plan.opts);
         if let Some(m) = &opts.multi_host {
             procs.push(self.spawn("bridge", None, self.bridge_args(m), false)?);
+        }
+        if plan.records() {
+            procs.push(self.spawn("recorder", None, self.recorder_args(), false)?);
         }
         if plan.station {
             procs.push(self.spawn("station", None, self.station_args(), false)?);
@@ -168,6 +172,30 @@ impl Launcher<'_> {
         ]);
         if !opts.plots {
             args.push("--no-plots".into());
+        }
+        args
+    }
+
+    /// The recorder writes `run.mcap` into the run folder and its counts
+    /// into `logs/recorder.json`; it ends by itself after the horizon, as
+    /// the station does.
+    fn recorder_args(&self) -> Vec<String> {
+        let opts = self.plan.opts;
+        let mut args = self.common("record");
+        args.extend([
+            "--out".into(),
+            self.plan.recording().display().to_string(),
+            "--stats".into(),
+            self.stats_file("recorder.json"),
+            "--seed".into(),
+            opts.seed.to_string(),
+            "--trigger".into(),
+            opts.trigger.name().into(),
+            "--mode".into(),
+            "up".into(),
+        ]);
+        if let Some(live) = opts.live {
+            args.extend(["--live".into(), live.to_string()]);
         }
         args
     }

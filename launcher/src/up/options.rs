@@ -1,6 +1,7 @@
 //! What `swarm up` is asked to run: the options of one deployment and, across
 //! hosts, this host's share of the manifest.
 
+use std::net::SocketAddrV4;
 use std::path::PathBuf;
 
 use swarm_runtime::deployment::{Deployment, HostConfig};
@@ -35,6 +36,10 @@ pub struct UpOptions {
     pub start_ns: Option<u64>,
     /// Agents tick at staggered phases of the period.
     pub stagger: bool,
+    /// Record every topic into `run.mcap` (a recorder process on the station's host).
+    pub record: bool,
+    /// Serve the recorder's channels live over the Foxglove WebSocket protocol here.
+    pub live: Option<SocketAddrV4>,
 }
 
 impl UpOptions {
@@ -55,6 +60,8 @@ impl UpOptions {
             multi_host: None,
             start_ns: None,
             stagger: false,
+            record: true,
+            live: None,
         }
     }
 }

@@ -62,6 +62,17 @@ impl<'a> Plan<'a> {
         self.clock.wall_ns(self.scenario.horizon)
     }
 
+    /// Whether this host runs the recorder: it records what the station's
+    /// host sees (every topic there, the remote ones through the bridge).
+    pub fn records(&self) -> bool {
+        self.station && self.opts.record
+    }
+
+    /// The recording's path in the run folder.
+    pub fn recording(&self) -> PathBuf {
+        self.partial.join("run.mcap")
+    }
+
     /// The station's log file.
     pub fn station_log(&self) -> String {
         self.logs.join("station.log").display().to_string()

@@ -36,6 +36,9 @@ pub(super) fn complete(plan: &Plan, procs: &[Proc]) -> Result<(), UpError> {
     summary["agents"] = Value::Array(agents.entries);
     summary["overruns"] = agents.overruns.into();
     summary["bridges"] = Value::Array(bridge_stats(&plan.logs));
+    if plan.records() {
+        summary["recording"] = recording(plan, procs);
+    }
     write_json(&path, &summary)?;
     Ok(())
 }
@@ -56,6 +59,31 @@ pub(super) fn of_host(plan: &Plan, procs: &[Proc]) -> Result<(), UpError> {
     });
     write_json(&plan.partial.join("summary.json"), &summary)?;
     Ok(())
+}
+
+/// What the recorder wrote (`logs/recorder.json`: path, messages, bytes,
+/// per topic, gaps), with the path relative to the run folder; if it wrote
+/// nothing (it died), the file it left and how the recorder ended.
+fn recording(plan: &Plan, procs: &[Proc]) -> Value {
+    let stats = plan.logs.join("recorder.json");
+    match fs::read_to_string(&stats).ok().and_then(|s| serde_json::from_str::<Value>(&s).ok()) {
+        Some(mut v) => {
+            v["path"] = "run.mcap".into();
+            v
+        }
+        None => {
+            let exit = procs
+                .iter()
+                .find(|p| p.entry.role == "recorder")
+                .and_then(|p| p.entry.exit.clone());
+            tracing::warn!(?exit, "the recorder wrote no statistics (did it die?)");
+            serde_json::json!({
+                "path": "run.mcap",
+                "complete": false,
+                "recorder_exit": exit,
+            })
+        }
+    }
 }
 
 fn entries(procs: &[Proc]) -> Vec<&ProcessEntry> {

@@ -65,18 +65,18 @@ impl ServiceSettings {
     ///   `swarm topic echo` (iceoryx2's default of 8 breaks at 8 robots);
     /// * nodes `robots + 16`: iceoryx2's default of 20 fails from ~20 robots;
     /// * buffer 16: rides out the 40-90 ms stalls of a loaded VM at 100 Hz;
-    /// * history 1 for state and status (a late joiner wants the latest
+    /// * history 1 for state, decision and status (a late joiner wants the latest
     ///   value only), 8 for commands, acks and requests (nothing sent while
     ///   a peer is still connecting is lost);
-    /// * senders: state 2 (the robot, or the host bridge for a remote
-    ///   robot), everything else 3 (operator and a re-sending console or
+    /// * senders: state and decision 2 (the robot or the station, or the
+    ///   host bridge for a remote one), everything else 3 (operator and a re-sending console or
     ///   launcher, plus the host bridge); event notifiers `robots + 8`
     ///   (every robot may wake the station), listeners 8.
     pub fn for_topic(topic: &Topic, robots: usize) -> Self {
         let max_receivers = robots + 8;
         let max_nodes = robots + 16;
         match topic {
-            Topic::RobotState(_) => {
+            Topic::RobotState(_) | Topic::Decision(_) => {
                 Self { max_senders: 2, max_receivers, max_nodes, buffer: 16, history: 1 }
             }
             Topic::Status => {

@@ -9,7 +9,9 @@ use iceoryx2::prelude::*;
 use super::config::Ipc;
 use super::endpoint::Endpoint;
 use super::error::BusError;
-use crate::msg::{CommandAck, InterventionCommand, InterventionRequest, RobotState, StationStatus};
+use crate::msg::{
+    CommandAck, DecisionState, InterventionCommand, InterventionRequest, RobotState, StationStatus,
+};
 
 /// Most samples one [`Subscriber::drain`] call hands out, so a publisher
 /// that outpaces the reader cannot trap it in the loop.
@@ -17,27 +19,36 @@ const DRAIN_LIMIT: usize = 4096;
 
 /// A message type that can travel on the bus.
 ///
-/// Implemented for the five wire types of [`crate::msg`]. `KIND` is a short
-/// stable name (also used as the message kind of the zenoh envelope).
+/// Implemented for the six wire types of [`crate::msg`] (and the
+/// benchmarks' payloads). `KIND` is a short stable name (also used as the
+/// message kind of the zenoh envelope); `TYPE_NAME` the versioned name
+/// iceoryx2 compares (`swarm.RobotState.v1`), which recordings also give
+/// the message's schema.
 pub trait Message: ZeroCopySend + Copy + fmt::Debug + 'static {
     /// Stable short name of the message kind, e.g. `"RobotState"`.
     const KIND: &'static str;
+    /// The versioned type name, e.g. `"swarm.RobotState.v1"`.
+    const TYPE_NAME: &'static str;
 }
 
-impl Message for RobotState {
-    const KIND: &'static str = "RobotState";
+macro_rules! message {
+    ($($ty:ident => $name:literal),* $(,)?) => {$(
+        impl Message for $ty {
+            const KIND: &'static str = stringify!($ty);
+            const TYPE_NAME: &'static str = $name;
+        }
+    )*};
 }
-impl Message for InterventionRequest {
-    const KIND: &'static str = "InterventionRequest";
-}
-impl Message for InterventionCommand {
-    const KIND: &'static str = "InterventionCommand";
-}
-impl Message for CommandAck {
-    const KIND: &'static str = "CommandAck";
-}
-impl Message for StationStatus {
-    const KIND: &'static str = "StationStatus";
+
+// The names must equal the `#[type_name]` of each type in `crate::msg`
+// (a test below checks it).
+message! {
+    RobotState => "swarm.RobotState.v1",
+    InterventionRequest => "swarm.InterventionRequest.v1",
+    InterventionCommand => "swarm.InterventionCommand.v1",
+    CommandAck => "swarm.CommandAck.v1",
+    StationStatus => "swarm.StationStatus.v1",
+    DecisionState => "swarm.DecisionState.v1",
 }
 
 /// The publish-subscribe service of `T` a port belongs to.
@@ -170,5 +181,27 @@ impl<T: Message, S: Service> fmt::Debug for Publisher<T, S> {
 impl<T: Message, S: Service> fmt::Debug for Subscriber<T, S> {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         self.0.debug_struct(f, "Subscriber").field("kind", &T::KIND).finish_non_exhaustive()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn names_match<T: Message>() {
+        // SAFETY: `type_name` only returns the `#[type_name]` literal.
+        #[allow(unsafe_code)]
+        let iceoryx = unsafe { <T as ZeroCopySend>::type_name() };
+        assert_eq!(T::TYPE_NAME, iceoryx, "{}", T::KIND);
+    }
+
+    #[test]
+    fn type_names_are_the_iceoryx2_type_names() {
+        names_match::<RobotState>();
+        names_match::<InterventionRequest>();
+        names_match::<InterventionCommand>();
+        names_match::<CommandAck>();
+        names_match::<StationStatus>();
+        names_match::<DecisionState>();
     }
 }
