@@ -40,7 +40,12 @@ def connect_until(uri, deadline):
     while time.monotonic() < deadline:
         try:
             return connect(
-                uri, subprotocols=[SUBPROTOCOL], open_timeout=2, max_size=None, compression=None
+                uri,
+                subprotocols=[SUBPROTOCOL],
+                open_timeout=2,
+                close_timeout=1,
+                max_size=None,
+                compression=None,
             )
         except (OSError, TimeoutError) as e:
             last = e

@@ -213,16 +213,24 @@ mod tests {
         live.write(id, Stamp::default(), b"{}").unwrap();
         let unknown = live.write(ChannelId(7), Stamp::default(), b"{}").unwrap_err();
         assert!(matches!(unknown, LiveError::UnknownChannel(ChannelId(7))), "{unknown}");
-        let client = TcpStream::connect(addr).unwrap();
         // A second server on the same address fails to bind, naming it.
         let taken = LiveServer::start(addr).unwrap_err();
-        assert!(
-            matches!(taken, LiveError::Start { .. })
-                && taken.to_string().contains(&addr.to_string())
-        );
+        assert!(matches!(taken, LiveError::Start { .. }), "{taken}");
+        assert!(taken.to_string().contains(&addr.to_string()), "{taken}");
+        // A client that connects and never shakes hands cannot hold the stop.
+        let silent = TcpStream::connect(addr).unwrap();
+        std::thread::sleep(Duration::from_millis(100));
+        let stopping = Instant::now();
         drop(live);
-        drop(client);
-        assert!(TcpStream::connect(addr).is_err(), "still listening after drop");
+        let took = stopping.elapsed();
+        assert!(took < STOP_GRACE + Duration::from_secs(1), "{took:?}");
+        drop(silent);
+        // The SDK closes its listener on its runtime, right after the stop.
+        let closing = Instant::now();
+        while TcpStream::connect(addr).is_ok() {
+            assert!(closing.elapsed() < Duration::from_secs(1), "still listening after drop");
+            std::thread::sleep(Duration::from_millis(10));
+        }
         // The address is free again.
         drop(LiveServer::start(addr).unwrap());
     }

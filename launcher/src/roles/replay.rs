@@ -119,29 +119,26 @@ pub fn wire_mismatch(recorded: &BTreeMap<String, String>, selection: Selection) 
     })
 }
 
-/// Sim seconds per recorded second, from the robot states of the first sim
-/// second of `reader` (1 for `swarm sim`, S for `swarm up --speed S`); None
-/// without two states of one robot at different times.
+/// Sim seconds per recorded second (1 for `swarm sim`, S for `swarm up
+/// --speed S`): the sim time of the first robot state at or after 10 s (or
+/// the last one of a shorter recording) over its log time since the
+/// recorded start; None without such a state.
 pub fn recorded_pace(reader: &RecordingReader) -> Option<f64> {
-    let mut first: Option<(u32, f64, u64)> = None;
-    let mut last = None;
+    let origin = reader.metadata().start_ns;
+    let mut pace = None;
     for m in reader.messages() {
         let Ok(RecordedMessage { payload: Payload::RobotState(s), log_time_ns, .. }) = m else {
             continue;
         };
-        let (robot, t) = (s.header.robot, s.header.t);
-        let Some((robot0, t0, log0)) = first else {
-            first = Some((robot, t, log_time_ns));
-            continue;
-        };
-        if robot == robot0 && t > t0 && log_time_ns > log0 {
-            last = Some((t - t0) / ((log_time_ns - log0) as f64 * 1e-9));
-            if t >= t0 + 1.0 {
+        let t = s.header.t;
+        if t > 0.0 && log_time_ns > origin {
+            pace = Some(t / ((log_time_ns - origin) as f64 * 1e-9));
+            if t >= 10.0 {
                 break;
             }
         }
     }
-    last
+    pace
 }
 
 /// Opens the recording at `path` for a replay: bad files are bad input.
@@ -327,4 +324,30 @@ fn stamp<T: Message + Copy>(
     header(&mut copy).sent_ns = now;
     port.publish(&copy)?;
     Ok(true)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn another_wire_version_of_a_replayed_kind_is_named_with_ours() {
+        let mut recorded = swarm_recording::wire_versions();
+        assert_eq!(wire_mismatch(&recorded, Selection::All), None);
+        recorded.insert("StationStatus".into(), "swarm.StationStatus.v0".into());
+        // Inputs replay robot states only: another status version does not matter.
+        assert_eq!(wire_mismatch(&recorded, Selection::Inputs), None);
+        let why = wire_mismatch(&recorded, Selection::All).expect("refused");
+        assert!(why.contains("swarm.StationStatus.v0") && why.contains("swarm.StationStatus.v1"));
+        recorded.remove("RobotState");
+        let why = wire_mismatch(&recorded, Selection::Inputs).expect("refused");
+        assert!(why.contains("RobotState: recorded none"), "{why}");
+    }
+
+    #[test]
+    fn selections_parse_by_name() {
+        assert_eq!("inputs".parse(), Ok(Selection::Inputs));
+        assert_eq!("all".parse(), Ok(Selection::All));
+        assert!("some".parse::<Selection>().is_err());
+    }
 }

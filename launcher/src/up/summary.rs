@@ -68,7 +68,15 @@ fn recording(plan: &Plan, procs: &[Proc]) -> Value {
     let stats = plan.logs.join("recorder.json");
     match fs::read_to_string(&stats).ok().and_then(|s| serde_json::from_str::<Value>(&s).ok()) {
         Some(mut v) => {
+            // The recorder wrote into DIR.partial, which becomes DIR: name
+            // the files relative to the run folder.
             v["path"] = "run.mcap".into();
+            if let Some(files) = v["files"].as_array_mut() {
+                for f in files {
+                    let name = f.as_str().map(|p| relative_to(p, &plan.partial));
+                    *f = name.into();
+                }
+            }
             v
         }
         None => {
@@ -84,6 +92,13 @@ fn recording(plan: &Plan, procs: &[Proc]) -> Value {
             })
         }
     }
+}
+
+/// `path` relative to `folder` if it lies inside it.
+fn relative_to(path: &str, folder: &Path) -> String {
+    Path::new(path)
+        .strip_prefix(folder)
+        .map_or_else(|_| path.to_owned(), |p| p.display().to_string())
 }
 
 fn entries(procs: &[Proc]) -> Vec<&ProcessEntry> {
