@@ -26,7 +26,7 @@ import sys
 import tomllib
 
 import jsonschema
-from mcap.reader import make_reader
+from mcap.reader import NonSeekingReader, SeekingReader
 from mcap_protobuf.decoder import DecoderFactory
 
 WIRE_SCHEMA = re.compile(r"^swarm\.[A-Za-z]+\.v[0-9]+$")
@@ -34,29 +34,29 @@ SCENE_TOPIC = "/view/scene"
 
 
 def read_file(path, allow_truncated, out):
-    """Adds the messages of one MCAP file to `out`."""
+    """Adds the messages of one MCAP file to `out`: through its summary
+    when it has one, else (cut short) streamed from the start."""
     validators = {}
     decoder_factory = DecoderFactory()
     decoders = {}
     with open(path, "rb") as f:
-        reader = make_reader(f, decoder_factories=[decoder_factory])
         try:
+            reader = SeekingReader(f, decoder_factories=[decoder_factory])
+            reader.get_summary()
             for record in reader.iter_metadata():
                 out["metadata"].setdefault(record.name, dict(record.metadata))
-        except Exception:  # no summary (truncated): metadata read in the linear pass below
-            pass
-        f.seek(0)
-        reader = make_reader(f, decoder_factories=[decoder_factory])
+        except Exception:  # no footer or summary: the file was cut short
+            f.seek(0)
+            reader = NonSeekingReader(f, decoder_factories=[decoder_factory])
+            read_metadata_linear(path, out)
         try:
-            for schema, channel, message in reader.iter_messages():
+            for schema, channel, message in reader.iter_messages(log_time_order=False):
                 check_message(schema, channel, message, validators, decoders, decoder_factory, out)
         except Exception as e:  # a file cut short ends in an incomplete record
             if not allow_truncated:
                 out["errors"].append(f"{path}: {type(e).__name__}: {e}")
             else:
                 out["truncated"].append(path)
-    if not out["metadata"]:
-        read_metadata_linear(path, out)
 
 
 def read_metadata_linear(path, out):

@@ -2,12 +2,17 @@
 //! metadata, its time span, and per channel (bus and view) the schema, the
 //! message count, rate and bytes, like `mcap info`.
 //!
-//! [`inspect`] reads every message once without decoding it; bad input
-//! fails as [`RecordingReader::open`] does.
+//! [`inspect`] reads every record once without decoding a message (only
+//! chunks are decompressed); bad input fails as [`RecordingReader::open`]
+//! does, and a broken record after the start is an error too.
 
-use std::collections::BTreeMap;
+use std::collections::{BTreeMap, HashMap};
 use std::fmt;
+use std::io::Read;
 use std::path::{Path, PathBuf};
+
+use mcap::records::Record;
+use mcap::sans_io::LinearReadEvent;
 
 use serde::Serialize;
 
@@ -31,9 +36,9 @@ pub struct TopicStats {
     /// Messages per second of log time, over the span from the topic's
     /// first message to its last; 0 with fewer than two messages.
     pub rate_hz: f64,
-    /// Log time of the topic's first message (ns).
+    /// Log time of the topic's first message (ns); 0 if none.
     pub first_ns: u64,
-    /// Log time of the topic's last message (ns).
+    /// Log time of the topic's last message (ns); 0 if none.
     pub last_ns: u64,
 }
 
@@ -60,52 +65,103 @@ pub struct Inspection {
     pub topics: Vec<TopicStats>,
 }
 
-/// Reads the recording at `path` once and says what it holds.
+/// Reads the recording at `path` once and says what it holds: every
+/// channel declared (also those without messages), in topic order.
 pub fn inspect(path: &Path) -> Result<Inspection, ReadError> {
     let reader = RecordingReader::open(path)?;
-    let mut topics: BTreeMap<String, TopicStats> = BTreeMap::new();
-    let (mut start_ns, mut end_ns, mut messages) = (u64::MAX, 0, 0);
-    for message in reader.raw_messages() {
-        let message = message?;
-        start_ns = start_ns.min(message.log_time);
-        end_ns = end_ns.max(message.log_time);
-        messages += 1;
-        let channel = &message.channel;
-        let stats = topics.entry(channel.topic.clone()).or_insert_with(|| TopicStats {
-            topic: channel.topic.clone(),
-            schema: channel.schema.as_ref().map(|s| s.name.clone()).unwrap_or_default(),
-            message_encoding: channel.message_encoding.clone(),
-            messages: 0,
-            bytes: 0,
-            rate_hz: 0.0,
-            first_ns: message.log_time,
-            last_ns: message.log_time,
-        });
-        stats.first_ns = stats.first_ns.min(message.log_time);
-        stats.last_ns = stats.last_ns.max(message.log_time);
-        stats.messages += 1;
-        stats.bytes += message.data.len() as u64;
+    let mut tally = Tally::default();
+    let mut source = reader.data_source();
+    let mut records = mcap::sans_io::LinearReader::new_with_options(
+        mcap::sans_io::LinearReaderOptions::default().with_skip_end_magic(true),
+    );
+    let mcap_error = |source| ReadError::Mcap { path: path.to_owned(), source };
+    while let Some(event) = records.next_event() {
+        match event.map_err(mcap_error)? {
+            LinearReadEvent::ReadRequest(need) => {
+                let read = source
+                    .read(records.insert(need))
+                    .map_err(|source| ReadError::Io { path: path.to_owned(), source })?;
+                records.notify_read(read);
+            }
+            LinearReadEvent::Record { data, opcode } => {
+                tally.add(mcap::parse_record(opcode, data).map_err(mcap_error)?);
+            }
+        }
     }
-    if messages == 0 {
-        start_ns = 0;
+    Ok(tally.into_inspection(&reader))
+}
+
+/// What the records read so far hold.
+#[derive(Default)]
+struct Tally {
+    schemas: HashMap<u16, String>,
+    /// Channel id -> topic.
+    channels: HashMap<u16, String>,
+    topics: BTreeMap<String, TopicStats>,
+    start_ns: Option<u64>,
+    end_ns: u64,
+    messages: u64,
+}
+
+impl Tally {
+    fn add(&mut self, record: Record<'_>) {
+        match record {
+            Record::Schema { header, .. } => {
+                self.schemas.insert(header.id, header.name);
+            }
+            Record::Channel(channel) => {
+                let schema = self.schemas.get(&channel.schema_id).cloned().unwrap_or_default();
+                self.topics.entry(channel.topic.clone()).or_insert_with(|| TopicStats {
+                    topic: channel.topic.clone(),
+                    schema,
+                    message_encoding: channel.message_encoding.clone(),
+                    messages: 0,
+                    bytes: 0,
+                    rate_hz: 0.0,
+                    first_ns: 0,
+                    last_ns: 0,
+                });
+                self.channels.insert(channel.id, channel.topic);
+            }
+            Record::Message { header, data } => {
+                let t = header.log_time;
+                self.start_ns = Some(self.start_ns.map_or(t, |s| s.min(t)));
+                self.end_ns = self.end_ns.max(t);
+                self.messages += 1;
+                let topic = self.channels.get(&header.channel_id);
+                if let Some(stats) = topic.and_then(|topic| self.topics.get_mut(topic)) {
+                    if stats.messages == 0 {
+                        (stats.first_ns, stats.last_ns) = (t, t);
+                    }
+                    stats.first_ns = stats.first_ns.min(t);
+                    stats.last_ns = stats.last_ns.max(t);
+                    stats.messages += 1;
+                    stats.bytes += data.len() as u64;
+                }
+            }
+            _ => {}
+        }
     }
-    let duration_s = end_ns.saturating_sub(start_ns) as f64 * 1e-9;
-    let mut topics: Vec<TopicStats> = topics.into_values().collect();
-    for stats in &mut topics {
-        let span_s = (stats.last_ns - stats.first_ns) as f64 * 1e-9;
-        stats.rate_hz = if span_s > 0.0 { (stats.messages - 1) as f64 / span_s } else { 0.0 };
+
+    fn into_inspection(self, reader: &RecordingReader) -> Inspection {
+        let start_ns = self.start_ns.unwrap_or(0);
+        let mut topics: Vec<TopicStats> = self.topics.into_values().collect();
+        for stats in &mut topics {
+            let span_s = (stats.last_ns - stats.first_ns) as f64 * 1e-9;
+            stats.rate_hz = if span_s > 0.0 { (stats.messages - 1) as f64 / span_s } else { 0.0 };
+        }
+        Inspection {
+            path: reader.path().to_owned(),
+            file_bytes: reader.file_bytes(),
+            truncated: reader.truncated(),
+            metadata: reader.metadata().clone(),
+            start_ns,
+            end_ns: self.end_ns,
+            duration_s: self.end_ns.saturating_sub(start_ns) as f64 * 1e-9,
+            messages: self.messages,
+            topics,
+        }
     }
-    Ok(Inspection {
-        path: path.to_owned(),
-        file_bytes: reader.file_bytes(),
-        truncated: reader.truncated(),
-        metadata: reader.metadata().clone(),
-        start_ns,
-        end_ns,
-        duration_s,
-        messages,
-        topics,
-    })
 }
 
 /// `bytes` in B, KiB, MiB or GiB.

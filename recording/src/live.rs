@@ -13,24 +13,22 @@
 //!   advertises and nothing reaches a robot through the viewer;
 //! - it has its own SDK [`Context`], so nothing else logged through the
 //!   SDK in this process reaches its clients;
-//! - dropping it stops the server: it closes the listener, asks every
-//!   client to close and waits up to [`STOP_GRACE`] for the connections to
-//!   end, then aborts those left (a client that never finishes its
-//!   handshake cannot hold the process). The connection tasks run on the
-//!   SDK's tokio runtime, which the SDK starts once per process and keeps
-//!   for the process's life; no thread of ours is left behind.
+//! - it runs on its own tokio runtime (one worker thread, `live-<port>`), not on the SDK's
+//!   process-wide one, so it ends completely with it;
+//! - dropping it stops the server: it asks every client to close, waits up
+//!   to [`STOP_GRACE`] for the connections to end, then shuts its runtime
+//!   down, which ends every task left (the listener's, a client's that
+//!   never finished its handshake) and joins the worker. When the drop
+//!   returns the port is closed and no thread of it is left.
 //!
 //! A client that falls behind loses the oldest messages beyond the SDK's
 //! per-client backlog; the run never waits for a viewer. The server is
-//! driven from synchronous code: starting and dropping it block on the
-//! SDK's runtime, so neither may happen inside an async task.
+//! driven from synchronous code: starting and dropping it block on its
+//! runtime, so neither may happen inside an async task.
 
 use std::net::SocketAddrV4;
-use std::pin::pin;
 use std::sync::Arc;
-use std::task::{Context as TaskContext, Poll, Wake, Waker};
-use std::thread::Thread;
-use std::time::{Duration, Instant};
+use std::time::Duration;
 
 use foxglove::{
     ChannelBuilder, Context, FoxgloveError, PartialMetadata, RawChannel, Schema, WebSocketServer,
@@ -49,6 +47,9 @@ pub const STOP_GRACE: Duration = Duration::from_secs(2);
 /// Why the live view failed.
 #[derive(Debug, thiserror::Error)]
 pub enum LiveError {
+    /// The live view's runtime could not start (no thread for it).
+    #[error("cannot start the live view's runtime: {0}")]
+    Runtime(std::io::Error),
     /// The address breaks the network rule.
     #[error("live view address {addr}: {reason}")]
     Address {
@@ -88,6 +89,8 @@ pub enum LiveError {
 pub struct LiveServer {
     addr: SocketAddrV4,
     server: Option<WebSocketServerHandle>,
+    /// Runs the server's tasks; `None` once shut down (see `Drop`).
+    runtime: Option<tokio::runtime::Runtime>,
     /// Dropped after the server has stopped (see `Drop`).
     context: Arc<Context>,
     channels: Vec<Arc<RawChannel>>,
@@ -97,26 +100,29 @@ impl LiveServer {
     /// Starts serving on `addr`, which must pass the network rule.
     pub fn start(addr: SocketAddrV4) -> Result<Self, LiveError> {
         check_unicast(addr).map_err(|reason| LiveError::Address { addr, reason })?;
+        let runtime = tokio::runtime::Builder::new_multi_thread()
+            .worker_threads(1)
+            .thread_name(format!("live-{}", addr.port()))
+            .enable_all()
+            .build()
+            .map_err(LiveError::Runtime)?;
         let context = Context::new();
         let server = WebSocketServer::new()
             .name(SERVER_NAME)
             .bind(addr.ip().to_string(), addr.port())
             .capabilities([])
             .context(&context)
+            .tokio_runtime(runtime.handle())
             .start_blocking()
             .map_err(|source| LiveError::Start { addr, source })?;
         tracing::info!(%addr, "live view listening (Foxglove WebSocket, ws://{addr})");
-        Ok(Self { addr, server: Some(server), context, channels: Vec::new() })
+        let runtime = Some(runtime);
+        Ok(Self { addr, server: Some(server), runtime, context, channels: Vec::new() })
     }
 
     /// The address the server listens on.
     pub fn addr(&self) -> SocketAddrV4 {
         self.addr
-    }
-
-    /// Clients connected right now.
-    pub fn client_count(&self) -> usize {
-        self.server.as_ref().map_or(0, WebSocketServerHandle::client_count)
     }
 }
 
@@ -147,39 +153,24 @@ impl Sink for LiveServer {
 
 impl Drop for LiveServer {
     fn drop(&mut self) {
-        if let Some(server) = self.server.take() {
-            // The SDK's own wait has no bound; past the grace the shutdown
-            // handle is dropped, which aborts the connection tasks left.
-            let closed = block_on_for(server.stop().wait(), STOP_GRACE).is_some();
-            tracing::info!(addr = %self.addr, closed, "live view stopped");
-        }
-    }
-}
-
-/// Polls `future` on this thread for at most `limit`; `None` if it did not
-/// finish in time (the future is then dropped).
-fn block_on_for<F: Future>(future: F, limit: Duration) -> Option<F::Output> {
-    struct Unpark(Thread);
-    impl Wake for Unpark {
-        fn wake(self: Arc<Self>) {
-            self.0.unpark();
-        }
-    }
-    let waker = Waker::from(Arc::new(Unpark(std::thread::current())));
-    let mut cx = TaskContext::from_waker(&waker);
-    let mut future = pin!(future);
-    let deadline = Instant::now() + limit;
-    loop {
-        if let Poll::Ready(output) = future.as_mut().poll(&mut cx) {
-            return Some(output);
-        }
-        std::thread::park_timeout(deadline.checked_duration_since(Instant::now())?);
+        let (Some(server), Some(runtime)) = (self.server.take(), self.runtime.take()) else {
+            return;
+        };
+        let shutdown = server.stop();
+        // The SDK's own wait has no bound: a client that never finishes its
+        // handshake would hold it for ever.
+        let closed = runtime
+            .block_on(async { tokio::time::timeout(STOP_GRACE, shutdown.wait()).await.is_ok() });
+        // Ends every task left, the listener's among them, and joins the worker.
+        runtime.shutdown_timeout(STOP_GRACE);
+        tracing::info!(addr = %self.addr, closed, "live view stopped");
     }
 }
 
 #[cfg(test)]
 mod tests {
     use std::net::{Ipv4Addr, TcpListener, TcpStream};
+    use std::time::Instant;
 
     use super::*;
 
@@ -187,6 +178,13 @@ mod tests {
     fn free_port() -> u16 {
         let probe = TcpListener::bind((Ipv4Addr::LOCALHOST, 0)).unwrap();
         probe.local_addr().unwrap().port()
+    }
+
+    /// The names of this process's threads.
+    fn threads() -> Vec<String> {
+        let tasks = std::fs::read_dir("/proc/self/task").unwrap();
+        let comm = |t: std::fs::DirEntry| std::fs::read_to_string(t.path().join("comm")).ok();
+        tasks.flatten().filter_map(comm).map(|c| c.trim().to_owned()).collect()
     }
 
     #[test]
@@ -219,18 +217,16 @@ mod tests {
         assert!(taken.to_string().contains(&addr.to_string()), "{taken}");
         // A client that connects and never shakes hands cannot hold the stop.
         let silent = TcpStream::connect(addr).unwrap();
+        assert!(threads().contains(&format!("live-{}", addr.port())), "{:?}", threads());
         std::thread::sleep(Duration::from_millis(100));
         let stopping = Instant::now();
         drop(live);
         let took = stopping.elapsed();
         assert!(took < STOP_GRACE + Duration::from_secs(1), "{took:?}");
         drop(silent);
-        // The SDK closes its listener on its runtime, right after the stop.
-        let closing = Instant::now();
-        while TcpStream::connect(addr).is_ok() {
-            assert!(closing.elapsed() < Duration::from_secs(1), "still listening after drop");
-            std::thread::sleep(Duration::from_millis(10));
-        }
+        assert!(TcpStream::connect(addr).is_err(), "still listening after drop");
+        let worker = format!("live-{}", addr.port());
+        assert!(!threads().contains(&worker), "{worker} left: {:?}", threads());
         // The address is free again.
         drop(LiveServer::start(addr).unwrap());
     }

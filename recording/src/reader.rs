@@ -122,18 +122,20 @@ impl RecordingReader {
 
     /// Every message of every channel (bus and view), undecoded, in file
     /// order; ends after the first error.
-    pub(crate) fn raw_messages(
-        &self,
-    ) -> impl Iterator<Item = Result<mcap::Message<'static>, ReadError>> + '_ {
-        let source = BufReader::with_capacity(
-            1 << 16,
-            FileSlice { file: &self.file, pos: 0, end: self.data_end },
-        );
+    fn raw_messages(&self) -> impl Iterator<Item = Result<mcap::Message<'static>, ReadError>> + '_ {
         mcap::io::MessageReader::new_with_options(
-            source,
+            self.data_source(),
             LinearReaderOptions::default().with_skip_end_magic(true),
         )
         .map(|m| m.map_err(|source| ReadError::Mcap { path: self.path.clone(), source }))
+    }
+
+    /// The data records' bytes (from the magic to the data end or the cut).
+    pub(crate) fn data_source(&self) -> impl Read + '_ {
+        BufReader::with_capacity(
+            1 << 16,
+            FileSlice { file: &self.file, pos: 0, end: self.data_end },
+        )
     }
 
     /// The size of the file in bytes.

@@ -117,4 +117,7 @@ fn an_independent_client_receives_states_and_scenes_and_cannot_publish() {
     let ids: Vec<_> = entities.iter().map(|e| e["id"].as_str().unwrap()).collect();
     assert_eq!(ids, ["arena", "obstacles", "goals", "robot 1", "robot 2", "robot 3"], "{scenes}");
     assert_eq!(entities[1]["cylinders"].as_array().unwrap().len(), 8);
+
+    drop(live);
+    assert!(std::net::TcpStream::connect(addr).is_err(), "still listening after drop");
 }

@@ -237,3 +237,28 @@ fn inspect_counts_every_channel_with_its_rate() {
     let text = inspection.to_string();
     assert!(text.contains("swarm/paper/robot/1/state") && text.contains("seed 42"), "{text}");
 }
+
+#[test]
+fn a_live_view_runs_beside_the_file_and_a_taken_port_is_an_error() {
+    let dir = tempfile::tempdir().unwrap();
+    let taken = std::net::TcpListener::bind("127.0.0.1:0").unwrap();
+    let std::net::SocketAddr::V4(taken_addr) = taken.local_addr().unwrap() else {
+        panic!("an IPv4 listener")
+    };
+    let scenario = scenario();
+    let options = RecordingOptions { live: Some(taken_addr), ..Default::default() };
+    let err =
+        Recording::create(&dir.path().join("a.mcap"), &scenario, metadata(&scenario), options)
+            .unwrap_err();
+    assert!(err.to_string().contains(&taken_addr.to_string()), "{err}");
+    drop(taken);
+    // The port is free now: the live view starts, and the file is as without it.
+    let options = RecordingOptions { live: Some(taken_addr), ..Default::default() };
+    let path = dir.path().join("b.mcap");
+    let mut recording = Recording::create(&path, &scenario, metadata(&scenario), options).unwrap();
+    for seq in 0..10 {
+        recording.record(Topic::RobotState(1), &state(1, seq), seq * 10 * MS).unwrap();
+    }
+    assert_eq!(recording.finish().unwrap().messages, 10);
+    assert_eq!(read_all(&path).1.len(), 10);
+}

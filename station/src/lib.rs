@@ -2,6 +2,7 @@
 //! time, the Bayes-risk-optimal threshold, the baseline rule, intervention
 //! episodes, and which robots have gone silent.
 
+pub mod alerts;
 pub mod episode;
 pub mod hddm;
 pub mod liveness;

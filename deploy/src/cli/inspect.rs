@@ -10,7 +10,7 @@ use crate::failure::Failure;
 
 /// Arguments of `swarm inspect`.
 #[derive(Args)]
-#[command(long_about = "Show what an MCAP recording of swarm holds: the run's metadata \
+#[command(after_long_help = "Show what an MCAP recording of swarm holds: the run's metadata \
     (scenario, seed, trigger, wire versions, threshold design), its duration, and per \
     channel the schema, message count, rate and bytes. A recording cut short (recorder \
     killed) is read up to its last complete chunk and marked truncated. A file that is not \

@@ -91,7 +91,9 @@ pub enum Command {
         Without --decide: publish the recorded robot states (--only all: every recorded \
         topic) onto the bus of --domain at the recorded timing (/ --speed), so `swarm \
         station`, `swarm topic echo` or a console attach as to a live run; give a station \
-        the same --start-at and --speed. A recording of another wire version is refused.\n\n\
+        the --start-at and --speed the replay prints (its --speed times the recorded pace: a \
+        `swarm up --speed S` recording is already S times fast). A recording of another wire \
+        version is refused.\n\n\
         Example: swarm replay runs/paper/run.mcap --decide --threshold 4"
     )]
     Replay(replay::ReplayArgs),

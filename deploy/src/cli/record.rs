@@ -17,7 +17,7 @@ use crate::failure::Failure;
 
 /// Arguments of `swarm record`.
 #[derive(Args)]
-#[command(long_about = "Record every message topic of a running deployment on this host \
+#[command(after_long_help = "Record every message topic of a running deployment on this host \
     (robot states, decisions, commands, acks, requests, status) into an MCAP file that \
     Foxglove and any MCAP reader open, with the Foxglove views (scene, poses, log) beside them. \
     Drains on its own 20 ms timer with the drain instant as log time, flushes at least every \

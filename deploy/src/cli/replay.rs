@@ -47,7 +47,8 @@ pub struct ReplayArgs {
     #[arg(long, default_value = "default", conflicts_with = "decide")]
     domain: String,
     /// Wall instant (ns since the Unix epoch) the recorded start maps to (default: 1 s from
-    /// now); give a station the same --start-at and --speed.
+    /// now). Give a station the --start-at and --speed this command prints on start: the speed
+    /// is --speed times the recorded pace (a `swarm up --speed S` recording is S times fast).
     #[arg(long, value_name = "NS", conflicts_with = "decide")]
     start_at: Option<u64>,
     /// Start again at the end, until Ctrl-C.

@@ -143,8 +143,12 @@ fn a_killed_recorder_leaves_a_readable_file_and_the_run_goes_on() {
     let end_ns = inspection["end_ns"].as_u64().unwrap();
     let lost_ms = killed_ns.saturating_sub(end_ns) as f64 * 1e-6;
     assert!(lost_ms <= 1000.0, "the file ends {lost_ms:.0} ms before the kill");
-    assert!(inspected_bus_counts(&inspection)["swarm/paper/robot/1/state"] > 500);
+    let ours = inspected_bus_counts(&inspection);
+    assert!(ours["swarm/paper/robot/1/state"] > 500, "{ours:?}");
+    // Python's streaming reader reads the same messages up to the cut.
     let check = python_check(&file, &["--allow-truncated"]);
+    let theirs: BTreeMap<String, u64> = serde_json::from_value(check["topics"].clone()).unwrap();
+    assert_eq!(theirs, ours.into_iter().filter(|(_, n)| *n > 0).collect());
     assert_eq!(check["scene"]["robots"], 3);
 }
 
@@ -209,6 +213,59 @@ fn bad_input_exits_2_with_the_reason() {
         assert_eq!(o.status.code(), Some(2), "{flags:?}: {stderr}");
         assert!(stderr.contains(reason), "{flags:?}: {stderr}");
     }
+    let o = swarm(&["clean", "--domain", &dom]);
+    assert!(o.status.success());
+}
+
+#[test]
+fn sigint_finishes_the_file_and_duration_ends_the_recorder() {
+    let tmp = tempfile::tempdir().unwrap();
+    let dom = domain("int");
+    let paper = scenario("paper");
+    let (file, stats) = (tmp.path().join("idle.mcap"), tmp.path().join("idle.json"));
+    let mut record = Command::new(swarm_bin());
+    record
+        .args(["record", paper.to_str().unwrap(), "--domain", &dom, "--out"])
+        .arg(&file)
+        .arg("--stats")
+        .arg(&stats)
+        .stdout(Stdio::null())
+        .stderr(Stdio::null());
+    let mut recorder = Supervised::spawn("swarm record", record).unwrap();
+    std::thread::sleep(Duration::from_millis(1500));
+    recorder.interrupt().unwrap();
+    let status = recorder.wait_timeout(Duration::from_secs(10)).unwrap();
+    assert!(status.is_some_and(|s| s.success()), "SIGINT: {status:?}");
+    let inspection = inspect(&file);
+    assert_eq!(inspection["truncated"], false);
+    assert_eq!(inspection["metadata"]["mode"], "record");
+    let stats = json(&stats);
+    assert_eq!(stats["messages"], 0);
+    assert_eq!(stats["per_topic"].as_object().unwrap().len(), 3 * 4 + 2);
+    // --duration: ends by itself, file complete.
+    let short = tmp.path().join("short.mcap");
+    let o = swarm(&[
+        "record",
+        paper.to_str().unwrap(),
+        "--domain",
+        &dom,
+        "--duration",
+        "0.5",
+        "--topics",
+        "robot/*/state",
+        "--out",
+        short.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let channels: Vec<String> = inspect(&short)["topics"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|t| t["topic"].as_str().unwrap().to_owned())
+        .collect();
+    // Every declared channel is listed, messages or not: the three states and the views.
+    assert_eq!(channels.iter().filter(|t| t.starts_with("swarm/")).count(), 3, "{channels:?}");
+    assert!(channels.iter().all(|t| !t.contains("decision")), "{channels:?}");
     let o = swarm(&["clean", "--domain", &dom]);
     assert!(o.status.success());
 }

@@ -9,9 +9,9 @@ use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 
 use serde_json::Value;
-use swarm_launcher::supervisor::Supervised;
+use swarm_launcher::supervisor::{Stream, Supervised};
 
-use crate::common::{episodes, f, robot, scenario, serial, sim, summary, swarm, swarm_bin};
+use crate::common::{episodes, f, robot, run_ok, scenario, serial, sim, summary, swarm, swarm_bin};
 
 /// The paper run's robot 2 episode opens here (s), in `swarm sim` and so in
 /// every faithful re-decision.
@@ -136,33 +136,60 @@ fn finish_ok(mut child: Supervised, timeout: Duration) {
     assert!(status.success(), "{} exited {status}", child.label());
 }
 
-#[test]
-fn a_live_station_on_a_replay_raises_robot_2s_request_at_the_recorded_time() {
-    let _serial = serial();
-    let tmp = tempfile::tempdir().unwrap();
-    let (s, mcap) = recorded(tmp.path(), "paper", &[]);
-    let domain = format!("t{}replay", std::process::id());
-    let partial = tmp.path().join("live.partial");
+/// Replays `mcap` at `speed` onto a fresh domain with a live `swarm station`
+/// started on the `--start-at` and `--speed` the replay prints (which must be
+/// `station_speed`); asserts the station raised robot 2's request (its only
+/// one) at `recorded_on`, in its own folder's summary and events.
+fn live_station_raises_at(
+    tmp: &Path,
+    mcap: &Path,
+    speed: &str,
+    station_speed: &str,
+    recorded_on: f64,
+) {
+    let tag = format!("live{station_speed}x{speed}");
+    let domain = format!("t{}{tag}", std::process::id());
+    let partial = tmp.join(format!("live-{tag}.partial"));
     fs::create_dir(&partial).unwrap();
     let start_at = (swarm_runtime::clock::now_ns() + 2_000_000_000).to_string();
+    let d = domain.as_str();
+    let mut replay = start(&[
+        "replay",
+        mcap.to_str().unwrap(),
+        "--domain",
+        d,
+        "--start-at",
+        &start_at,
+        "--speed",
+        speed,
+    ]);
+    let line = replay
+        .wait_for_line(Stream::Stderr, Duration::from_secs(10), |l| l.contains("give a station"))
+        .unwrap();
+    let told = line.split("--speed ").nth(1).expect("the replay names the station's speed");
+    assert_eq!(told.trim(), station_speed, "{line}");
+    assert!(line.contains(&format!("--start-at {start_at} ")), "{line}");
     let paper = scenario("paper");
-    let common = ["--domain", domain.as_str(), "--start-at", start_at.as_str(), "--speed", "10"];
-    let mut station_args = vec!["station", paper.to_str().unwrap()];
-    station_args.extend_from_slice(&common);
-    station_args.extend_from_slice(&["--partial", partial.to_str().unwrap(), "--no-plots"]);
-    let station = start(&station_args);
-    let mut replay_args = vec!["replay", mcap.to_str().unwrap()];
-    replay_args.extend_from_slice(&common);
-    let replay = start(&replay_args);
+    let station = start(&[
+        "station",
+        paper.to_str().unwrap(),
+        "--domain",
+        d,
+        "--start-at",
+        &start_at,
+        "--speed",
+        told.trim(),
+        "--partial",
+        partial.to_str().unwrap(),
+        "--no-plots",
+    ]);
     finish_ok(replay, Duration::from_secs(30));
     finish_ok(station, Duration::from_secs(30));
-    assert!(swarm(&["clean", "--domain", &domain]).status.success());
+    assert!(swarm(&["clean", "--domain", d]).status.success());
 
     let live = summary(&partial);
     let eps = episodes(robot(&live, 2));
     assert_eq!(eps.len(), 1, "live station's robot 2 episodes: {eps:?}");
-    let recorded_on = f(&episodes(robot(&s, 2))[0]["on"]);
-    assert!((recorded_on - PAPER_ON).abs() < 1e-9);
     assert_eq!(f(&eps[0]["on"]), recorded_on, "the live station raised at another time");
     for id in [1, 3] {
         assert!(episodes(robot(&live, id)).is_empty(), "robot {id} triggered live");
@@ -178,7 +205,35 @@ fn a_live_station_on_a_replay_raises_robot_2s_request_at_the_recorded_time() {
     });
     assert!(raised_live, "no request of robot 2 at {recorded_on} in the live events: {events}");
     assert_eq!(live["mode"], "up");
-    assert!(f(&live["messages"]["received"]) > 8900.0, "{}", live["messages"]);
+    // As in `swarm up`, a loaded machine may drop a few samples; none may go unaccounted.
+    let m = &live["messages"];
+    assert!(f(&m["received"]) > 8000.0, "{m}");
+    assert_eq!(f(&m["received"]) + f(&m["gaps"]), 9000.0, "{m}");
+    // Nobody was lost: the samples came when the station expected them.
+    assert!(!events.contains("robot_lost"), "{events}");
+}
+
+#[test]
+fn a_live_station_on_a_replay_raises_robot_2s_request_at_the_recorded_time() {
+    let _serial = serial();
+    let tmp = tempfile::tempdir().unwrap();
+    let (s, mcap) = recorded(tmp.path(), "paper", &[]);
+    let recorded_on = f(&episodes(robot(&s, 2))[0]["on"]);
+    assert!((recorded_on - PAPER_ON).abs() < 1e-9);
+    live_station_raises_at(tmp.path(), &mcap, "10", "10", recorded_on);
+}
+
+#[test]
+fn a_replayed_up_recording_keeps_its_pace() {
+    let _serial = serial();
+    let tmp = tempfile::tempdir().unwrap();
+    let out = tmp.path().join("up");
+    let domain = format!("t{}upsource", std::process::id());
+    let flags = ["--domain", domain.as_str(), "--speed", "10", "--no-plots"];
+    let s = run_ok("up", &scenario("paper"), &out, &flags);
+    // Recorded at speed 10 and replayed at 1: the station runs at 10.
+    let recorded_on = f(&episodes(robot(&s, 2))[0]["on"]);
+    live_station_raises_at(tmp.path(), &out.join("run.mcap"), "1", "10", recorded_on);
 }
 
 #[test]

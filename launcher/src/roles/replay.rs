@@ -120,22 +120,25 @@ pub fn wire_mismatch(recorded: &BTreeMap<String, String>, selection: Selection) 
 }
 
 /// Sim seconds per recorded second (1 for `swarm sim`, S for `swarm up
-/// --speed S`): the sim time of the first robot state at or after 10 s (or
-/// the last one of a shorter recording) over its log time since the
-/// recorded start; None without such a state.
+/// --speed S`), from the robot states of the first 10 sim seconds; None
+/// without any. A state is logged after its
+/// step's deadline, never before, so each state's sim time over its log
+/// time since the recorded start underestimates the pace; the largest
+/// ratio (the state logged with the least delay) is the estimate.
 pub fn recorded_pace(reader: &RecordingReader) -> Option<f64> {
     let origin = reader.metadata().start_ns;
-    let mut pace = None;
+    let mut pace: Option<f64> = None;
     for m in reader.messages() {
         let Ok(RecordedMessage { payload: Payload::RobotState(s), log_time_ns, .. }) = m else {
             continue;
         };
         let t = s.header.t;
         if t > 0.0 && log_time_ns > origin {
-            pace = Some(t / ((log_time_ns - origin) as f64 * 1e-9));
-            if t >= 10.0 {
-                break;
-            }
+            let ratio = t / ((log_time_ns - origin) as f64 * 1e-9);
+            pace = Some(pace.map_or(ratio, |p| p.max(ratio)));
+        }
+        if t >= 10.0 {
+            break;
         }
     }
     pace

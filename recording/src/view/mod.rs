@@ -16,21 +16,25 @@
 //! `.threshold` from it as it is, so a protobuf copy would only double the
 //! bytes; the view derives nothing from decisions.
 //!
-//! Scenes and poses are published at most every [`PUBLISH_PERIOD_NS`] of
-//! log time (20 Hz) per robot state, not per state: robots report every
-//! control step (100 Hz each), far above what a viewer redraws, and at
-//! most `v_max` (1 m/s in the shipped scenarios) a robot moves 5 cm
-//! between two scenes. Events are written as they happen. Log time is
-//! the caller's (wall clock live, sim time in `swarm sim`), and a view
-//! message is stamped with it for both log and publish time.
+//! A robot state causes a scene (and a pose of its robot) only if the
+//! last one is [`PUBLISH_PERIOD_NS`] of log time old (20 Hz): robots report
+//! every control step (100 Hz each), far above what a viewer redraws; at
+//! `v_max` (1 m/s in the shipped scenarios) a robot moves 5 cm between two
+//! scenes; and a whole scene (about 3 kB for the paper scenario) at 20 Hz
+//! is 60 kB/s, where one per state would be 900 kB/s. Events are written
+//! as they happen. Log time is the caller's (wall clock live, sim time in
+//! `swarm sim`), and a view message is stamped with it for both log and
+//! publish time.
 //!
 //! The view is driven by [`View::on_message`] with the payloads a run
 //! carries; messages about robots the scenario does not have, and states
 //! with non-finite positions, are counted ([`View::ignored`]) and dropped.
-//! After start-up a message allocates nothing: every view message is kept
-//! and changed in place and encoded into one reused buffer.
+//! After start-up the view allocates nothing per message: every view
+//! message is kept and changed in place and encoded into one reused buffer
+//! (what a sink does with the bytes is the sink's).
 
 mod events;
+mod frame;
 mod poses;
 mod scene;
 
@@ -38,19 +42,20 @@ use foxglove::Encode;
 use foxglove::messages::{Log, PoseInFrame, SceneUpdate, Timestamp};
 use swarm_runtime::envelope::Payload;
 use swarm_runtime::msg::{AckOutcome, RobotState};
-use swarm_runtime::scenario::{Point, Scenario};
+use swarm_runtime::scenario::Scenario;
 
 use crate::channel::{ChannelId, ChannelSpec, SchemaSpec, Sink, Stamp};
 use events::EventLog;
 use poses::Poses;
 use scene::Scene;
 
+pub use frame::FRAME_ID;
+
 /// Topic of the scene.
 pub const SCENE_TOPIC: &str = "/view/scene";
 /// Topic of the event log.
 pub const LOG_TOPIC: &str = "/view/log";
-/// The frame every view is drawn in: the scenario's coordinates (m).
-pub const FRAME_ID: &str = "arena";
+
 /// Shortest log time between two scenes, and between two poses of one
 /// robot (ns): 20 Hz.
 pub const PUBLISH_PERIOD_NS: u64 = 50_000_000;
@@ -334,11 +339,6 @@ fn timestamp(ns: u64) -> Timestamp {
     const NS_PER_S: u64 = 1_000_000_000;
     let sec = u32::try_from(ns / NS_PER_S).unwrap_or(u32::MAX);
     Timestamp::new(sec, (ns % NS_PER_S) as u32)
-}
-
-/// The direction (rad) from `from` to `to`.
-fn heading(to: Point, from: Point) -> f64 {
-    (to[1] - from[1]).atan2(to[0] - from[0])
 }
 
 #[cfg(test)]

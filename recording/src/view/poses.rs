@@ -8,8 +8,8 @@
 use foxglove::messages::{PoseInFrame, Timestamp};
 use swarm_runtime::scenario::{Point, Scenario};
 
+use super::frame::{FRAME_ID, heading};
 use super::scene::pose;
-use super::{FRAME_ID, heading};
 
 /// The latest pose of every robot.
 #[derive(Debug)]

@@ -17,7 +17,7 @@ use foxglove::messages::{
 use swarm_runtime::msg::{CommandAction, HumanTaskStatus, InterventionCommand, RobotState};
 use swarm_runtime::scenario::{Point, Scenario};
 
-use super::{FRAME_ID, heading};
+use super::frame::{FRAME_ID, heading};
 
 /// Diameter of a robot's body (m); the robots of a scenario are points.
 const ROBOT_DIAMETER: f64 = 0.3;

@@ -9,6 +9,7 @@ use swarm_runtime::msg::{
 };
 
 use super::*;
+use swarm_runtime::scenario::Point;
 
 /// A sink that keeps everything written to it.
 #[derive(Default)]

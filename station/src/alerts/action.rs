@@ -44,7 +44,10 @@ pub struct OperatorAction {
     /// The operator's name: 1 to [`MAX_OPERATOR_NAME`] ASCII letters,
     /// digits, `-` or `_` (it is one level of the action's key).
     pub operator: String,
-    /// Unique per operator name, across the operator's restarts.
+    /// Unique per operator name, across the operator's restarts (e.g. the
+    /// operator's start instant in ns plus a counter): the arbiter cannot
+    /// tell a re-send from a reuse, so it refuses a reused id whose action
+    /// differs ([`Refusal::RequestIdReused`]).
     pub request: u64,
     /// What it asks for.
     pub kind: ActionKind,

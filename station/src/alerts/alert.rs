@@ -253,7 +253,9 @@ impl AlertState {
     pub fn is_final(&self) -> bool {
         matches!(
             self,
-            AlertState::Responded { .. } | AlertState::Retracted { .. } | AlertState::Expired { .. }
+            AlertState::Responded { .. }
+                | AlertState::Retracted { .. }
+                | AlertState::Expired { .. }
         )
     }
 
