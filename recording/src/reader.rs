@@ -27,7 +27,7 @@ use std::path::{Path, PathBuf};
 use mcap::records::op;
 use mcap::sans_io::LinearReaderOptions;
 use swarm_runtime::envelope::Payload;
-use swarm_runtime::topic::Topic;
+use swarm_runtime::topic::{Topic, TopicKind};
 
 use crate::decode::{self, Decode};
 use crate::error::ReadError;
@@ -147,7 +147,23 @@ impl RecordingReader {
     /// `Err` about the file's structure the iterator ends; an `Err` about
     /// one message (it does not decode) is followed by the next message.
     pub fn messages(&self) -> impl Iterator<Item = Result<RecordedMessage, ReadError>> + '_ {
-        Messages { reader: self, inner: self.raw_messages(), channels: HashMap::new() }
+        Messages { reader: self, inner: self.raw_messages(), channels: HashMap::new(), kinds: None }
+    }
+
+    /// The bus messages of the topic kinds `kinds` only, in file order; the
+    /// other channels are skipped without decoding (what [`Self::messages`]
+    /// says holds otherwise). Re-deciding reads the states alone this way,
+    /// not the decisions beside them.
+    pub fn messages_of<'a>(
+        &'a self,
+        kinds: &'a [TopicKind],
+    ) -> impl Iterator<Item = Result<RecordedMessage, ReadError>> + 'a {
+        Messages {
+            reader: self,
+            inner: self.raw_messages(),
+            channels: HashMap::new(),
+            kinds: Some(kinds),
+        }
     }
 }
 
@@ -241,6 +257,8 @@ struct Messages<'a, I> {
     reader: &'a RecordingReader,
     inner: I,
     channels: HashMap<u16, ChannelRole>,
+    /// Only these kinds, if given.
+    kinds: Option<&'a [TopicKind]>,
 }
 
 impl<I: Iterator<Item = Result<mcap::Message<'static>, ReadError>>> Iterator for Messages<'_, I> {
@@ -252,17 +270,25 @@ impl<I: Iterator<Item = Result<mcap::Message<'static>, ReadError>>> Iterator for
                 Ok(message) => message,
                 Err(e) => return Some(Err(e)),
             };
-            let role = self
-                .channels
-                .entry(message.channel.id)
-                .or_insert_with(|| channel_role(&message.channel, &self.reader.metadata));
-            let path = self.reader.path.clone();
+            let (metadata, kinds) = (&self.reader.metadata, self.kinds);
+            let role =
+                self.channels.entry(message.channel.id).or_insert_with(|| {
+                    match channel_role(&message.channel, metadata) {
+                        ChannelRole::Bus { topic, .. }
+                            if kinds.is_some_and(|k| !k.contains(&topic.kind())) =>
+                        {
+                            ChannelRole::Skip
+                        }
+                        role => role,
+                    }
+                });
+            let path = || self.reader.path.clone();
             let (topic, schema, decode) = match role {
                 ChannelRole::Skip => continue,
                 ChannelRole::Bus { topic, schema, decode } => (*topic, schema, *decode),
                 ChannelRole::UnknownSchema { topic, schema } => {
                     return Some(Err(ReadError::UnknownSchema {
-                        path,
+                        path: path(),
                         topic: topic.clone(),
                         schema: schema.clone(),
                         known: decode::known_schemas(),
@@ -270,7 +296,7 @@ impl<I: Iterator<Item = Result<mcap::Message<'static>, ReadError>>> Iterator for
                 }
                 ChannelRole::ForeignTopic { topic, schema } => {
                     return Some(Err(ReadError::ForeignTopic {
-                        path,
+                        path: path(),
                         topic: topic.clone(),
                         schema: schema.clone(),
                         swarm: self.reader.metadata.scenario_name.clone(),
@@ -279,7 +305,7 @@ impl<I: Iterator<Item = Result<mcap::Message<'static>, ReadError>>> Iterator for
             };
             return Some(decoded(&message, topic, schema, decode).map_err(|reason| {
                 ReadError::Decode {
-                    path,
+                    path: path(),
                     topic: message.channel.topic.clone(),
                     schema: schema.clone(),
                     sequence: message.sequence,

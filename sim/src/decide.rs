@@ -39,7 +39,7 @@ use swarm_runtime::msg::{
     AckOutcome, HumanTaskStatus, InterventionRequest, RequestAction, RobotState,
 };
 use swarm_runtime::scenario::{Scenario, ScenarioError};
-use swarm_runtime::topic::Topic;
+use swarm_runtime::topic::{Topic, TopicKind};
 use swarm_station::episode::InterventionEpisode;
 use swarm_station::threshold::ThresholdError;
 use swarm_station::{MessageCounts, Station, TriggerKind};
@@ -448,6 +448,13 @@ pub fn decide_recording(path: &Path, overrides: &Overrides) -> Result<DecideRepo
     Ok(decider.finish(reader.truncated()))
 }
 
+/// What re-deciding reads: the states, the recorded requests beside the
+/// re-decided ones, and the acks (a robot's first applied command marks
+/// where its trajectory holds the operator's help). The decisions and views
+/// are skipped undecoded.
+const DECIDE_READS: [TopicKind; 3] =
+    [TopicKind::RobotState, TopicKind::Request, TopicKind::CommandAck];
+
 /// Reads `reader`'s messages into `batches` of [`BATCH`], until the end,
 /// an error about the file's structure, or the receiver hanging up.
 fn read_batches(
@@ -455,7 +462,7 @@ fn read_batches(
     batches: std::sync::mpsc::SyncSender<Vec<Result<RecordedMessage, ReadError>>>,
 ) {
     let mut batch = Vec::with_capacity(BATCH);
-    for message in reader.messages() {
+    for message in reader.messages_of(&DECIDE_READS) {
         let fatal = matches!(&message, Err(e) if !matches!(e, ReadError::Decode { .. }));
         batch.push(message);
         if (batch.len() == BATCH || fatal)

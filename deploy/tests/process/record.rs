@@ -150,6 +150,9 @@ fn a_killed_recorder_leaves_a_readable_file_and_the_run_goes_on() {
     let theirs: BTreeMap<String, u64> = serde_json::from_value(check["topics"].clone()).unwrap();
     assert_eq!(theirs, ours.into_iter().filter(|(_, n)| *n > 0).collect());
     assert_eq!(check["scene"]["robots"], 3);
+    // The killed recorder's node is dead; cleaning the domain removes what it left.
+    let o = swarm(&["clean", "--domain", &dom]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
 }
 
 /// A file named `name` with `bytes`, given to `swarm inspect`: exit 2, the

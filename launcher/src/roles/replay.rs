@@ -39,7 +39,7 @@ use swarm_runtime::envelope::Payload;
 use swarm_runtime::msg::{
     CommandAck, DecisionState, InterventionCommand, InterventionRequest, RobotState, StationStatus,
 };
-use swarm_runtime::topic::Topic;
+use swarm_runtime::topic::{Topic, TopicKind};
 
 use super::{RoleError, per_robot};
 
@@ -128,7 +128,7 @@ pub fn wire_mismatch(recorded: &BTreeMap<String, String>, selection: Selection) 
 pub fn recorded_pace(reader: &RecordingReader) -> Option<f64> {
     let origin = reader.metadata().start_ns;
     let mut pace: Option<f64> = None;
-    for m in reader.messages() {
+    for m in reader.messages_of(&[TopicKind::RobotState]) {
         let Ok(RecordedMessage { payload: Payload::RobotState(s), log_time_ns, .. }) = m else {
             continue;
         };
