@@ -178,8 +178,9 @@ fn recorder_cost(
         let mut p50 = [0.0; 2];
         for record in if on_first { [true, false] } else { [false, true] } {
             eprintln!("recorder round {}/{rounds}: recorder {}", round + 1, on_off(record));
-            let run = deploy(None, record, text, tmp, pid)?;
+            // Each run writes the temporary run folder anew.
             let _ = std::fs::remove_dir_all(tmp.join("run"));
+            let run = deploy(None, record, text, tmp, pid)?;
             p50[usize::from(!record)] = run.agent_to_station["p50_us"].as_f64().unwrap_or(f64::NAN);
         }
         all.push(RecorderRound { on_p50_us: p50[0], off_p50_us: p50[1], on_first });

@@ -31,6 +31,12 @@ use crate::error::RecordError;
 /// Longest stretch of log time one chunk holds before it is flushed (1 s).
 pub const FLUSH_INTERVAL_NS: u64 = 1_000_000_000;
 
+/// zstd level of the chunks: 1, zstd's fastest standard level. Recording 64
+/// robots at 100 Hz (the lanes scenario of `swarm bench scale`), zstd was a
+/// quarter of the recorder's profile at zstd's default level 3 and an eighth
+/// at level 1, for a file 1 % larger.
+const ZSTD_LEVEL: u32 = 1;
+
 /// MCAP profile written into each file's header.
 const PROFILE: &str = "swarm";
 
@@ -218,6 +224,7 @@ fn open_file(
     let mcap_error = |source| RecordError::Mcap { path: path.to_owned(), source };
     let mut writer = mcap::WriteOptions::new()
         .compression(Some(mcap::Compression::Zstd))
+        .compression_level(ZSTD_LEVEL)
         .compression_threads(0)
         .profile(PROFILE)
         .create(counted)
