@@ -28,7 +28,8 @@ pub enum Command {
     #[command(long_about = "Run a scenario in one process, every robot, the station and the \
         scripted operator stepping in lockstep. Deterministic for a seed: the oracle for \
         multi-process runs.\n\nWrites DIR.partial/ while running and renames it to DIR when \
-        done: summary.json, trajectory.csv, events.csv and the plots trajectories.png, \
+        done: summary.json, trajectory.csv, events.csv, run.mcap (every topic, sim time as \
+        log time; --no-record: none) and the plots trajectories.png, \
         obstacle_distances.png, decision_info.png, intervention.png.\n\n\
         Example: swarm sim deploy/scenarios/paper.toml --out runs/paper --trigger baseline")]
     Sim(sim::SimArgs),
@@ -46,7 +47,8 @@ pub enum Command {
         zero-copy through iceoryx2 shared memory. Runs to the scenario's horizon in real time \
         (--speed 10: ten times faster), stops and reaps every process, and writes the same run \
         folder as `swarm sim` (mode \"up\") plus process ids, latencies and each process's log \
-        in DIR/logs/. Ctrl-C stops everything and leaves no process and no shared memory behind.\n\n\
+        in DIR/logs/, and the recording of every topic in DIR/run.mcap (a `swarm record` \
+        process; --no-record: none; --live IP:PORT also serves it to the Foxglove app). Ctrl-C stops everything and leaves no process and no shared memory behind.\n\n\
         Example: swarm up deploy/scenarios/paper.toml --out runs/paper-up --speed 10\n\
         Watch it from another terminal: swarm topic list --domain default")]
     Up(up::UpArgs),
