@@ -96,7 +96,7 @@ pub fn run_trial(v: &Variant, index: u32) -> Result<TrialResult, EvalError> {
     }
 
     let h = v.scenario.hddm;
-    let design = ThresholdDesign { drift: h.drift, sigma: h.sigma, c1: h.c1, c2: h.c2, p0: h.p0 };
+    let design = ThresholdDesign::of(&h);
     // The error cost of every threshold factor (the design's own at 1).
     let mut c2s = Vec::with_capacity(THRESHOLD_FACTORS.len());
     for &factor in &THRESHOLD_FACTORS {

@@ -35,8 +35,7 @@ pub fn run_metadata(
     start_ns: u64,
 ) -> Result<RunMetadata, ThresholdError> {
     let h = &scenario.hddm;
-    let design = ThresholdDesign { drift: h.drift, sigma: h.sigma, c1: h.c1, c2: h.c2, p0: h.p0 };
-    let solution = design.solve()?;
+    let solution = ThresholdDesign::of(h).solve()?;
     let threshold = serde_json::json!({
         "design": { "drift": h.drift, "sigma": h.sigma, "c1": h.c1, "c2": h.c2, "p0": h.p0 },
         "solution": solution,

@@ -139,9 +139,7 @@ impl Station {
         run_seed: u64,
     ) -> Result<Self, ThresholdError> {
         let h = &scenario.hddm;
-        let threshold =
-            ThresholdDesign { drift: h.drift, sigma: h.sigma, c1: h.c1, c2: h.c2, p0: h.p0 }
-                .solve()?;
+        let threshold = ThresholdDesign::of(h).solve()?;
         let monitors = scenario
             .robots
             .iter()

@@ -112,6 +112,11 @@ pub enum ThresholdError {
 }
 
 impl ThresholdDesign {
+    /// The design of a scenario's `[hddm]` section (the station's threshold).
+    pub fn of(h: &swarm_runtime::scenario::HddmConfig) -> Self {
+        Self { drift: h.drift, sigma: h.sigma, c1: h.c1, c2: h.c2, p0: h.p0 }
+    }
+
     /// The Bayes-risk-optimal threshold: the interior local minimum of `B`
     /// with the least `B`, or [`ThresholdError::NoInteriorOptimum`].
     pub fn solve(&self) -> Result<ThresholdSolution, ThresholdError> {
