@@ -4,8 +4,25 @@
 //! The robot never waits for anyone (the paper's Assumption 1): [`Robot::step`]
 //! needs only its own state and the latest peer positions it has. Human
 //! commands arrive through [`Robot::handle_command`], which validates them and
-//! is idempotent per command id, so a re-sent command is applied once. A
+//! is idempotent per command id: it remembers the last [`RECENT_COMMANDS`] ids
+//! it applied, whatever their order, so a command re-sent after later ones
+//! (an outbox re-sends every unacknowledged command) is applied once. A
 //! step allocates nothing.
+//!
+//! A hold (the e-stop of a hold-all) outranks every task, the human task
+//! included: from the step that follows the [`CommandAction::Hold`] (the
+//! same lockstep tick) until a [`CommandAction::Release`], the top of the
+//! stack is a full-rank position-hold task, `v = kappa (p_hold - p)`
+//! saturated at `v_max`: move-to-target with the hold point as its goal and
+//! the tracking controller's gain `kappa`. Being full rank, nothing below it
+//! moves the robot. The tracking controller integrates that velocity as for
+//! any other, which acts as integral action: a steady wind is rejected
+//! entirely, so the robot stays at the hold point instead of drifting
+//! downwind, and gusts move it by centimetres. The tasks below keep their
+//! state: a human task stays as it was, its timeout keeps running on sim
+//! time (so it can end `Aborted` during a hold), and it drives the robot
+//! again after the release. Every sample reports [`RobotState::holding`]
+//! while the hold is in force.
 
 use std::sync::Arc;
 
@@ -23,7 +40,8 @@ use crate::tasks::{DistanceAvoidance, HumanIntervention, MoveToTarget};
 /// What became of a command.
 #[derive(Debug, Clone, PartialEq)]
 pub enum CommandOutcome {
-    /// Taken: an intervention starts at the next step, a cancel ends the running task.
+    /// Taken: an intervention starts at the next step, a cancel ends the
+    /// running task, a hold holds from the next step, a release ends the hold.
     Applied,
     /// Already handled under this id; nothing changed.
     Duplicate,
@@ -62,15 +80,28 @@ pub struct Robot {
     obstacles: Vec<Vector2<f64>>,
     sensor: ObstacleSensor,
     human: Option<ActiveHumanTask>,
-    last_command: u64,
+    /// The hold task while a hold is in force.
+    hold: Option<MoveToTarget>,
+    /// Ids applied lately, oldest overwritten first; 0 is a free slot.
+    recent_commands: [u64; RECENT_COMMANDS],
+    next_recent: usize,
+    /// Id of the latest human-task command (intervene, supervise, cancel),
+    /// reported in [`RobotState::command_id`]; holds and releases leave it,
+    /// so the station still sees how the human task it sent ends.
+    human_command: u64,
     status: HumanTaskStatus,
     human_since: f64,
     goal_reached_at: Option<f64>,
     seq: u64,
 }
 
-/// The robot tasks a stack may hold plus the human slot.
-const MAX_TASKS: usize = 4;
+/// The robot tasks a stack may hold plus the human and hold slots.
+const MAX_TASKS: usize = 5;
+
+/// Applied command ids a robot remembers to recognise re-sends. A station
+/// has a few commands per robot in flight at once (an answer, a hold, its
+/// release), so 16 is plenty.
+pub const RECENT_COMMANDS: usize = 16;
 
 impl Robot {
     /// Robot `id` (1-based) of `scenario`; `run_seed` seeds its wind.
@@ -106,7 +137,10 @@ impl Robot {
             obstacles: scenario.obstacles.iter().map(|o| Vector2::from(o.position)).collect(),
             sensor: ObstacleSensor { range: c.sensor_range },
             human: None,
-            last_command: 0,
+            hold: None,
+            recent_commands: [0; RECENT_COMMANDS],
+            next_recent: 0,
+            human_command: 0,
             status: HumanTaskStatus::Idle,
             human_since: f64::NAN,
             goal_reached_at: None,
@@ -135,7 +169,22 @@ impl Robot {
         self.human.is_some()
     }
 
+    /// Whether a hold is in force.
+    pub fn holding(&self) -> bool {
+        self.hold.is_some()
+    }
+
     /// Takes a human command; see [`CommandOutcome`].
+    ///
+    /// A [`CommandAction::Hold`] holds the robot where it is now; a hold
+    /// while already holding is applied and keeps the first hold point, so
+    /// a repeated hold-all never creeps. A [`CommandAction::Release`] while
+    /// not holding is applied and changes nothing rather than rejected: a
+    /// release-all goes to every robot, and one that joined or restarted
+    /// after the hold already is where the release wants it (free), so a
+    /// rejection would only raise a false alarm, as re-pressing an e-stop
+    /// reset does nothing. The waypoint, gain, eps and timeout of both are
+    /// unused and not checked.
     pub fn handle_command(&mut self, cmd: &InterventionCommand) -> CommandOutcome {
         if cmd.header.robot != self.id {
             return CommandOutcome::Rejected(format!(
@@ -146,7 +195,7 @@ impl Robot {
         if cmd.command_id == 0 {
             return CommandOutcome::Rejected("command id 0 is reserved".into());
         }
-        if cmd.command_id == self.last_command {
+        if self.recent_commands.contains(&cmd.command_id) {
             return CommandOutcome::Duplicate;
         }
         match cmd.action {
@@ -185,8 +234,18 @@ impl Robot {
                 }
             }
             CommandAction::Supervise => {}
+            CommandAction::Hold => {
+                let point = self.plant.position();
+                let gain = self.scenario.control.kappa;
+                self.hold.get_or_insert(MoveToTarget { goal: point, gain, ..self.target });
+            }
+            CommandAction::Release => self.hold = None,
         }
-        self.last_command = cmd.command_id;
+        if !matches!(cmd.action, CommandAction::Hold | CommandAction::Release) {
+            self.human_command = cmd.command_id;
+        }
+        self.recent_commands[self.next_recent] = cmd.command_id;
+        self.next_recent = (self.next_recent + 1) % RECENT_COMMANDS;
         CommandOutcome::Applied
     }
 
@@ -202,19 +261,14 @@ impl Robot {
 
         let mut outputs = [TaskOutput::inactive(); MAX_TASKS];
         let mut n = 0;
-        if let Some(mut h) = self.human.take() {
-            let started = *h.started_at.get_or_insert(t);
-            self.human_since = started;
-            self.status = if h.task.finished(p) {
-                HumanTaskStatus::Done
-            } else if h.timeout.is_some_and(|limit| t - started >= limit) {
-                HumanTaskStatus::Aborted
-            } else {
-                outputs[0] = h.task.output(p);
-                n = 1;
-                self.human = Some(h);
-                HumanTaskStatus::Running
-            };
+        // Full rank on top: while it holds, nothing below moves the robot.
+        if let Some(hold) = &self.hold {
+            outputs[n] = hold.output(p);
+            n += 1;
+        }
+        if let Some(human) = self.human_output(t, p) {
+            outputs[n] = human;
+            n += 1;
         }
         let heading = self.target.velocity(p);
         for kind in &self.scenario.control.priority {
@@ -241,11 +295,31 @@ impl Robot {
             velocity: velocity.into(),
             human: self.status,
             goal_reached: self.goal_reached_at.is_some(),
-            command_id: self.last_command,
+            holding: self.hold.is_some(),
+            command_id: self.human_command,
             human_since: self.human_since,
         };
         self.seq += 1;
         state
+    }
+
+    /// Advances the human task at `t`, position `p`: ends it if it reached
+    /// its waypoint or ran out of time, else returns its output.
+    fn human_output(&mut self, t: f64, p: Vector2<f64>) -> Option<TaskOutput> {
+        let mut h = self.human.take()?;
+        let started = *h.started_at.get_or_insert(t);
+        self.human_since = started;
+        if h.task.finished(p) {
+            self.status = HumanTaskStatus::Done;
+            None
+        } else if h.timeout.is_some_and(|limit| t - started >= limit) {
+            self.status = HumanTaskStatus::Aborted;
+            None
+        } else {
+            self.status = HumanTaskStatus::Running;
+            self.human = Some(h);
+            Some(h.task.output(p))
+        }
     }
 }
 
@@ -287,6 +361,33 @@ dwell = 0.5
     fn robot() -> Robot {
         let s = Scenario::parse(SCENARIO, Path::new("unit.toml")).unwrap();
         Robot::new(Arc::new(s), 1, 0).unwrap()
+    }
+
+    /// The unit robot in a strong steady wind with the UAV scenario's gusts.
+    fn windy_robot() -> Robot {
+        let toml =
+            format!("{SCENARIO}[wind]\nmean = [0.3, -0.2]\ngust_sigma = 0.08\ngust_tau = 1.5\n");
+        let s = Scenario::parse(&toml, Path::new("windy.toml")).unwrap();
+        Robot::new(Arc::new(s), 1, 3).unwrap()
+    }
+
+    fn hold_command(id: u64, action: CommandAction) -> InterventionCommand {
+        InterventionCommand {
+            header: Header { robot: 1, ..Header::default() },
+            command_id: id,
+            episode: 0,
+            action,
+            ..InterventionCommand::default()
+        }
+    }
+
+    /// Steps `r` `steps` times from sim time `t0`; returns the samples.
+    fn run(r: &mut Robot, t0: f64, steps: usize) -> Vec<RobotState> {
+        (0..steps).map(|k| r.step(t0 + k as f64 * 0.01, &[])).collect()
+    }
+
+    fn distance(s: &RobotState, point: Vector2<f64>) -> f64 {
+        (Vector2::from(s.position) - point).norm()
     }
 
     fn intervene(id: u64, waypoint: [f64; 2]) -> InterventionCommand {
@@ -374,5 +475,143 @@ dwell = 0.5
         let statuses: Vec<_> = (0..60).map(|k| r.step(1.0 + k as f64 * 0.01, &[]).human).collect();
         assert_eq!(statuses[0], HumanTaskStatus::Running);
         assert_eq!(statuses[59], HumanTaskStatus::Aborted);
+    }
+
+    #[test]
+    fn hold_stops_a_moving_robot_in_the_wind_and_release_resumes() {
+        let mut r = windy_robot();
+        let moving = run(&mut r, 0.0, 100);
+        assert!(Vector2::from(moving[99].velocity).norm() > 0.5, "not moving: {:?}", moving[99]);
+        assert!(moving.iter().all(|s| !s.holding));
+        let point = r.position();
+        assert_eq!(
+            r.handle_command(&hold_command(1, CommandAction::Hold)),
+            CommandOutcome::Applied
+        );
+        assert!(r.holding());
+        let held = run(&mut r, 1.0, 200);
+        // The first held sample already has the hold controller's near-zero speed.
+        let first = Vector2::from(held[0].velocity).norm();
+        assert!(first < 0.1, "first held speed {first}");
+        assert!(held.iter().all(|s| s.holding));
+        let drift = held.iter().map(|s| distance(s, point)).fold(0.0, f64::max);
+        // The mean wind alone would carry a robot 0.7 m in these 2 s.
+        assert!(drift < 0.05, "drifted {drift} m in 2 s of wind");
+        let speed =
+            held[100..].iter().map(|s| Vector2::from(s.velocity).norm()).fold(0.0, f64::max);
+        assert!(speed < 0.2, "held speed {speed}");
+        assert_eq!(held[199].command_id, 0, "a hold is not a human-task command");
+
+        let goal = Vector2::new(8.0, 5.0);
+        let before = (goal - r.position()).norm();
+        assert_eq!(
+            r.handle_command(&hold_command(2, CommandAction::Release)),
+            CommandOutcome::Applied
+        );
+        assert!(!r.holding());
+        let released = run(&mut r, 3.0, 100);
+        assert!(released.iter().all(|s| !s.holding));
+        assert!((goal - r.position()).norm() < before - 0.5, "no progress after release");
+        run(&mut r, 4.0, 1000);
+        assert!(r.goal_reached_at().is_some());
+    }
+
+    #[test]
+    fn hold_outranks_a_running_human_task_which_resumes_after_release() {
+        let mut r = windy_robot();
+        let waypoint = Vector2::new(4.0, 2.0);
+        r.handle_command(&intervene(5, waypoint.into()));
+        run(&mut r, 0.0, 50);
+        assert!(distance(&r.step(0.5, &[]), waypoint) > 0.5);
+        let point = r.position();
+        r.handle_command(&hold_command(6, CommandAction::Hold));
+        let held = run(&mut r, 0.51, 200);
+        for s in &held {
+            assert!(s.holding);
+            assert_eq!((s.human, s.command_id, s.human_since), (HumanTaskStatus::Running, 5, 0.0));
+            assert!(distance(s, point) < 0.05, "moved while held: {s:?}");
+        }
+        assert!(r.human_task_running());
+        r.handle_command(&hold_command(7, CommandAction::Release));
+        let done = run(&mut r, 2.51, 1000)
+            .into_iter()
+            .find(|s| s.human != HumanTaskStatus::Running)
+            .expect("the human task ends after the release");
+        assert_eq!((done.human, done.command_id, done.holding), (HumanTaskStatus::Done, 5, false));
+        assert!(distance(&done, waypoint) < 0.075);
+    }
+
+    #[test]
+    fn human_timeout_runs_on_during_a_hold() {
+        let mut r = robot();
+        let mut slow = intervene(1, [25.0, 15.0]);
+        slow.timeout = 0.5;
+        r.handle_command(&slow);
+        r.step(0.0, &[]);
+        r.handle_command(&hold_command(2, CommandAction::Hold));
+        let held = run(&mut r, 0.01, 60);
+        assert_eq!(held[0].human, HumanTaskStatus::Running);
+        assert_eq!((held[59].human, held[59].holding), (HumanTaskStatus::Aborted, true));
+        assert!(!r.human_task_running());
+    }
+
+    #[test]
+    fn holds_and_releases_are_idempotent_per_id() {
+        let mut r = robot();
+        run(&mut r, 0.0, 50);
+        let point = r.position();
+        assert_eq!(
+            r.handle_command(&hold_command(3, CommandAction::Hold)),
+            CommandOutcome::Applied
+        );
+        assert_eq!(
+            r.handle_command(&hold_command(3, CommandAction::Hold)),
+            CommandOutcome::Duplicate
+        );
+        run(&mut r, 0.5, 50);
+        // A second hold-all keeps the first hold point.
+        assert_eq!(
+            r.handle_command(&hold_command(4, CommandAction::Hold)),
+            CommandOutcome::Applied
+        );
+        let held = run(&mut r, 1.0, 50);
+        assert!(held.iter().all(|s| s.holding && distance(s, point) < 1e-9));
+        assert_eq!(
+            r.handle_command(&hold_command(5, CommandAction::Release)),
+            CommandOutcome::Applied
+        );
+        // Late re-sends of the holds do not hold again.
+        for id in [3, 4] {
+            let resent = r.handle_command(&hold_command(id, CommandAction::Hold));
+            assert_eq!(resent, CommandOutcome::Duplicate);
+        }
+        assert_eq!(
+            r.handle_command(&hold_command(5, CommandAction::Release)),
+            CommandOutcome::Duplicate
+        );
+        assert!(!r.holding());
+        // A release while free is applied and changes nothing.
+        assert_eq!(
+            r.handle_command(&hold_command(6, CommandAction::Release)),
+            CommandOutcome::Applied
+        );
+        assert!(!r.step(1.5, &[]).holding);
+        let mut other = hold_command(7, CommandAction::Hold);
+        other.header.robot = 2;
+        assert!(matches!(r.handle_command(&other), CommandOutcome::Rejected(_)));
+        assert!(matches!(
+            r.handle_command(&hold_command(0, CommandAction::Hold)),
+            CommandOutcome::Rejected(_)
+        ));
+        assert!(!r.holding());
+    }
+
+    #[test]
+    fn an_intervention_re_sent_after_a_hold_is_a_duplicate() {
+        let mut r = robot();
+        r.handle_command(&intervene(1, [4.0, 2.0]));
+        r.handle_command(&hold_command(2, CommandAction::Hold));
+        assert_eq!(r.handle_command(&intervene(1, [4.0, 2.0])), CommandOutcome::Duplicate);
+        assert_eq!(r.step(0.0, &[]).command_id, 1);
     }
 }

@@ -335,6 +335,7 @@ fn robot_state(seq: u64, sent_ns: u64) -> RobotState {
         velocity: [0.5, 0.0],
         human: HumanTaskStatus::Idle,
         goal_reached: false,
+        holding: false,
         command_id: 0,
         human_since: f64::NAN,
     }

@@ -3,11 +3,29 @@
 //!
 //! Who sends what follows from the manifest (ownership), which is what
 //! keeps the bridges loop-free: a topic leaves a host only from the host
-//! that owns it (robot states and acks from the robot's host, commands from
-//! the operator's host, requests and status from the station's host), and
-//! enters a host only where something consumes it. Every message is tagged
-//! with its origin host; one that comes back to its origin is counted and
-//! dropped, never re-published. Bytes that fail to decode are counted,
+//! that owns it, and enters a host only where something consumes it.
+//!
+//! - robot states: owned by the robot's host; consumed by the station's
+//!   host, and by robots' hosts when the robots sense each other;
+//! - command acks: owned by the robot's host; consumed by the station's host
+//!   and the scripted operator's (`operator = true`);
+//! - commands: owned by the station's host (the station is the one authority
+//!   over the robots); consumed by the robot's host;
+//! - requests and decisions: owned by the station's host; consumed by the
+//!   scripted operator's host;
+//! - status: owned by the station's host; consumed by none (it stays there);
+//! - alerts and replies: owned by the station's host; consumed by every host
+//!   with operators;
+//! - the actions of operator `n` (`operator/<n>/action`): owned by the one
+//!   host that declares `n`; consumed by the station's host.
+//!
+//! A host "with operators" has `operator = true` or declared `operators`
+//! ([`Deployment::operators_of`] gives its names). An action arriving from
+//! zenoh wakes the station, as a robot state does; alerts, replies and
+//! requests wake the operators. Every message is tagged with its origin
+//! host; one that comes back to its origin is counted and dropped, never
+//! re-published. Bytes that fail to decode, and valid messages on another
+//! key (an action on another operator's key among them), are counted,
 //! logged (rate-limited) and dropped. Each local robot has a zenoh
 //! liveliness token while its samples flow.
 
@@ -152,12 +170,18 @@ struct Inbound {
     _callback: RemoteCallback,
 }
 
-/// Which host owns (publishes) `topic`.
+/// Which host owns (publishes) `topic`: the station is the one authority
+/// over the robots, so it sends their commands.
 fn owner<'a>(d: &'a Deployment, topic: &Topic) -> Option<&'a HostConfig> {
     match topic {
         Topic::RobotState(j) | Topic::CommandAck(j) => d.host_of_robot(*j),
-        Topic::Command(_) => Some(d.operator_host()),
-        Topic::Request | Topic::Status | Topic::Decision(_) => Some(d.station_host()),
+        Topic::Command(_)
+        | Topic::Request
+        | Topic::Status
+        | Topic::Decision(_)
+        | Topic::Alerts
+        | Topic::Reply => Some(d.station_host()),
+        Topic::OperatorAction(name) => d.host_of_operator(*name),
         Topic::StationWake | Topic::OperatorWake => None,
     }
 }
@@ -171,6 +195,8 @@ fn consumes(scenario: &Scenario, host: &HostConfig, topic: &Topic) -> bool {
         Topic::Command(j) => host.robots.contains(j),
         Topic::CommandAck(_) => host.station || host.operator,
         Topic::Request | Topic::Decision(_) => host.operator,
+        Topic::Alerts | Topic::Reply => host.operator || !host.operators.is_empty(),
+        Topic::OperatorAction(_) => host.station,
         Topic::Status => false,
         Topic::StationWake | Topic::OperatorWake => false,
     }
@@ -198,8 +224,8 @@ pub fn run_bridge(
     let mut links = Links::open(scenario, deployment, &me, &bus, &remote)?;
     let liveliness = Liveliness::declare(&remote, &me, swarm)?;
     // Robot states wake the outbound loop at once (agents notify the
-    // station's wake event after each state); commands, acks and requests
-    // are picked up at the next tick (~4 ms). A host without robot states to
+    // station's wake event after each state); everything else is picked up
+    // at the next tick (~4 ms). A host without robot states to
     // send does not listen: on the station's host that event is the
     // station's, and waking this loop too would make it race the station
     // for a core on every injected state.
@@ -230,15 +256,43 @@ pub fn run_bridge(
     Ok(stats)
 }
 
-/// The topics of a swarm of `robots` that a bridge may carry: every
-/// message topic (events stay on their host).
-fn bridged_topics(robots: u32) -> Vec<Topic> {
+/// What one host's bridge does with one topic.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Route {
+    /// iceoryx2 -> zenoh: the host owns it and another host consumes it.
+    Send,
+    /// zenoh -> iceoryx2: the host consumes it and does not own it.
+    Receive,
+    /// Nothing: it stays on (or never reaches) the host.
+    Neither,
+}
+
+/// What `me`'s bridge does with `topic`: only the owner sends, only what
+/// someone elsewhere consumes leaves the owner, and the owner never takes
+/// its own topic back (so no message circles).
+fn route(scenario: &Scenario, deployment: &Deployment, me: &HostConfig, topic: &Topic) -> Route {
+    if owner(deployment, topic).is_some_and(|h| h.name == me.name) {
+        let elsewhere = |h: &HostConfig| h.name != me.name && consumes(scenario, h, topic);
+        if deployment.hosts.iter().any(elsewhere) { Route::Send } else { Route::Neither }
+    } else if consumes(scenario, me, topic) {
+        Route::Receive
+    } else {
+        Route::Neither
+    }
+}
+
+/// The topics of a swarm of `robots` under `deployment` that a bridge may
+/// carry: every message topic, with one action topic per operator name the
+/// manifest declares (events stay on their host).
+fn bridged_topics(deployment: &Deployment, robots: u32) -> Vec<Topic> {
     let mut topics: Vec<Topic> = (1..=robots)
         .flat_map(|j| {
             [Topic::RobotState(j), Topic::Command(j), Topic::CommandAck(j), Topic::Decision(j)]
         })
         .collect();
-    topics.extend([Topic::Request, Topic::Status]);
+    topics.extend([Topic::Request, Topic::Status, Topic::Alerts, Topic::Reply]);
+    let operators = deployment.hosts.iter().flat_map(|h| deployment.operators_of(h));
+    topics.extend(operators.map(Topic::OperatorAction));
     topics
 }
 
@@ -261,12 +315,9 @@ impl Links {
     ) -> Result<Self, BridgeError> {
         let mut links =
             Links { pumps: Vec::new(), inbound: Vec::new(), inject_failed: Arc::default() };
-        for topic in &bridged_topics(scenario.robot_count() as u32) {
-            let owned = owner(deployment, topic).is_some_and(|h| h.name == me.name);
-            if owned {
-                // Only what someone elsewhere consumes leaves the host.
-                let elsewhere = |h: &HostConfig| h.name != me.name && consumes(scenario, h, topic);
-                if deployment.hosts.iter().any(elsewhere) {
+        for topic in &bridged_topics(deployment, scenario.robot_count() as u32) {
+            match route(scenario, deployment, me, topic) {
+                Route::Send => {
                     let robot_token = match topic {
                         Topic::RobotState(j) => Some(RobotToken {
                             session: remote.session().clone(),
@@ -278,8 +329,11 @@ impl Links {
                     };
                     links.pumps.push(outbound(bus, remote, topic, robot_token)?);
                 }
-            } else if consumes(scenario, me, topic) {
-                links.inbound.push(inbound_topic(bus, remote, me, topic, &links.inject_failed)?);
+                Route::Receive => {
+                    let inbound = inbound_topic(bus, remote, me, topic, &links.inject_failed)?;
+                    links.inbound.push(inbound);
+                }
+                Route::Neither => {}
             }
         }
         Ok(links)
@@ -460,11 +514,137 @@ fn inbound_topic(
         })?;
         Ok(Inbound { kind: T::NAME, received, _callback: callback })
     }
+    // What arrives for the station or the operators wakes them.
     let wake = match topic {
-        Topic::RobotState(_) if me.station => Some(bus.notifier(&Topic::StationWake)?),
-        Topic::Request => Some(bus.notifier(&Topic::OperatorWake)?),
+        Topic::RobotState(_) | Topic::OperatorAction(_) if me.station => {
+            Some(bus.notifier(&Topic::StationWake)?)
+        }
+        Topic::Request | Topic::Alerts | Topic::Reply => Some(bus.notifier(&Topic::OperatorWake)?),
         _ => None,
     };
     by_message_type!(topic.kind(), T => make::<T>(bus, remote, topic, wake, failed.clone()),
         events => unreachable!("event topics are not bridged"))
+}
+
+#[cfg(test)]
+mod tests {
+    use std::path::Path;
+
+    use swarm_runtime::msg::OperatorName;
+
+    use super::*;
+
+    fn scenario() -> Scenario {
+        let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
+        Scenario::load(&root.join("deploy/scenarios/paper.toml")).unwrap()
+    }
+
+    /// Robots on `robots` (which also has the operators ana and bo),
+    /// station and scripted operator on `station`, a console host `desk`
+    /// with cy, and a host `idle` with neither.
+    fn deployment() -> Deployment {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("hosts.toml");
+        let host = |name: &str, extra: &str| {
+            format!(
+                "[[hosts]]\nname = \"{name}\"\naddress = \"127.0.0.1\"\n{extra}\n\
+                 zenoh = {{ mode = \"client\", connect = [\"tcp/127.0.0.1:7447\"] }}\n"
+            )
+        };
+        let text = [
+            host("robots", "robots = [1, 2, 3]\noperators = [\"ana\", \"bo\"]"),
+            host("station", "station = true\noperator = true"),
+            host("desk", "operators = [\"cy\"]"),
+            host("idle", ""),
+        ]
+        .concat();
+        std::fs::write(&path, text).unwrap();
+        Deployment::load(&path, 3).unwrap()
+    }
+
+    fn action(name: &str) -> Topic {
+        Topic::OperatorAction(OperatorName::new(name).unwrap())
+    }
+
+    /// The hosts that consume `topic`.
+    fn consumers(s: &Scenario, d: &Deployment, topic: &Topic) -> Vec<String> {
+        d.hosts.iter().filter(|h| consumes(s, h, topic)).map(|h| h.name.clone()).collect()
+    }
+
+    #[test]
+    fn the_station_owns_commands_alerts_and_replies() {
+        let (s, d) = (scenario(), deployment());
+        for topic in [Topic::Command(2), Topic::Alerts, Topic::Reply] {
+            assert_eq!(owner(&d, &topic).map(|h| h.name.as_str()), Some("station"), "{topic}");
+        }
+        assert_eq!(consumers(&s, &d, &Topic::Command(2)), ["robots"]);
+        // Every host with operators, the scripted one's included.
+        for topic in [Topic::Alerts, Topic::Reply] {
+            assert_eq!(consumers(&s, &d, &topic), ["robots", "station", "desk"], "{topic}");
+        }
+    }
+
+    #[test]
+    fn an_operators_actions_go_from_its_host_to_the_station() {
+        let (s, d) = (scenario(), deployment());
+        for (name, host) in [("ana", "robots"), ("bo", "robots"), ("cy", "desk")] {
+            let topic = action(name);
+            assert_eq!(owner(&d, &topic).map(|h| h.name.as_str()), Some(host), "{name}");
+            assert_eq!(consumers(&s, &d, &topic), ["station"], "{name}");
+        }
+        // The scripted operator's default name, on the station's own host:
+        // owned and consumed there, so it never crosses zenoh.
+        let scripted = action(swarm_runtime::deployment::DEFAULT_OPERATOR);
+        assert_eq!(owner(&d, &scripted).map(|h| h.name.as_str()), Some("station"));
+        // A name the manifest does not declare has no owner: nobody sends it.
+        assert!(owner(&d, &action("eve")).is_none());
+    }
+
+    #[test]
+    fn every_declared_operator_has_its_action_topic() {
+        let d = deployment();
+        let topics = bridged_topics(&d, 3);
+        let actions: Vec<Topic> =
+            topics.iter().filter(|t| matches!(t, Topic::OperatorAction(_))).copied().collect();
+        let expected: Vec<Topic> =
+            ["ana", "bo", swarm_runtime::deployment::DEFAULT_OPERATOR, "cy"].map(action).into();
+        assert_eq!(actions, expected);
+        for t in [Topic::Alerts, Topic::Reply, Topic::Request, Topic::Status, Topic::Command(3)] {
+            assert!(topics.contains(&t), "{t}");
+        }
+        assert!(!topics.iter().any(Topic::is_event));
+    }
+
+    /// The hosts whose bridge does `what` with `topic`.
+    fn hosts_that(s: &Scenario, d: &Deployment, topic: &Topic, what: Route) -> Vec<String> {
+        let doing = |h: &&HostConfig| route(s, d, h, topic) == what;
+        d.hosts.iter().filter(doing).map(|h| h.name.clone()).collect()
+    }
+
+    #[test]
+    fn each_topic_has_one_sender_and_reaches_its_consumers() {
+        let (s, d) = (scenario(), deployment());
+        for topic in bridged_topics(&d, 3) {
+            let senders = hosts_that(&s, &d, &topic, Route::Send);
+            let receivers = hosts_that(&s, &d, &topic, Route::Receive);
+            let own = owner(&d, &topic).map(|h| h.name.clone());
+            let mut elsewhere = consumers(&s, &d, &topic);
+            elsewhere.retain(|h| Some(h) != own.as_ref());
+            assert_eq!(receivers, elsewhere, "{topic}");
+            let expected: Vec<String> = own.filter(|_| !elsewhere.is_empty()).into_iter().collect();
+            assert_eq!(senders, expected, "{topic}");
+        }
+        let station = d.station_host();
+        assert_eq!(route(&s, &d, station, &Topic::Alerts), Route::Send);
+        assert_eq!(route(&s, &d, station, &action("cy")), Route::Receive);
+        // The scripted operator acts from the station's host: no zenoh hop.
+        let scripted = action(swarm_runtime::deployment::DEFAULT_OPERATOR);
+        assert_eq!(route(&s, &d, station, &scripted), Route::Neither);
+        let desk = d.host("desk").unwrap();
+        assert_eq!(route(&s, &d, desk, &action("cy")), Route::Send);
+        assert_eq!(route(&s, &d, desk, &Topic::Reply), Route::Receive);
+        assert_eq!(route(&s, &d, desk, &Topic::Request), Route::Neither);
+        let idle = d.host("idle").unwrap();
+        assert!(bridged_topics(&d, 3).iter().all(|t| route(&s, &d, idle, t) == Route::Neither));
+    }
 }

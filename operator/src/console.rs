@@ -1,37 +1,44 @@
-//! The operator console's language and its list of open requests, without
-//! any terminal: what `swarm operator --interactive` reads and shows.
+//! The operator console's language and its words, without any terminal:
+//! what `swarm operator --interactive` reads and shows.
 //!
-//! A line is `[ROBOT] intervene X Y`, `[ROBOT] accept` (the scenario's
-//! suggested task), `[ROBOT] supervise`, `[ROBOT] cancel`, `list` or `help`;
-//! without a robot number a command answers the oldest open request.
-//! [`parse_console_line`] checks a line against the scenario (the robot
-//! exists, the waypoint is free) and numbers every command it returns with
-//! the operator's [`CommandIds`]; a bad line costs no id.
-
-use std::time::Duration;
+//! A line is an answer (`[TARGET] accept`, `[TARGET] intervene X Y`,
+//! `[TARGET] supervise`, `[TARGET] cancel`), a claim (`[TARGET] claim`,
+//! `[TARGET] release`), `hold` (every robot stops and holds), `go` (release
+//! the hold), `list` or `help`. TARGET is a robot number (its newest open
+//! alert) or an alert id as shown (`r2-e1`); without it a line acts on the
+//! oldest open alert nobody else holds. [`parse_console_line`] turns a line
+//! into an action numbered by the operator's [`RequestIds`]; a bad line
+//! costs no id. The station checks everything else (the waypoint's rules,
+//! who holds the alert, what it allows) and its reply says why it refused.
 
 use swarm_runtime::msg::{
-    CommandAction, Header, InterventionCommand, InterventionRequest, RequestAction,
+    ActionCode, ActionReply, AlertId, AlertStateCode, AlertUpdate, ChangeCode, Header,
+    OperatorAction, OperatorName, ResponseCode,
 };
-use swarm_runtime::scenario::Scenario;
 
-use crate::ids::CommandIds;
+use crate::board::AlertBoard;
+use crate::ids::RequestIds;
 
 /// The console's help text.
-pub const HELP: &str = "commands (ROBOT optional: defaults to the oldest open request):\n  \
-    [ROBOT] intervene X Y   send the robot to (X, Y) as a human task\n  \
-    [ROBOT] accept          run the scenario's suggested human task\n  \
-    [ROBOT] supervise       leave the robot to its own tasks\n  \
-    [ROBOT] cancel          end a running human task\n  \
-    list                    show open requests\n  \
-    help                    this text";
+pub const HELP: &str = "commands (TARGET optional: a robot number or an alert id like r2-e1;\n\
+    without it: the oldest open alert nobody else holds):\n  \
+    [TARGET] accept          answer: run the scenario's suggested human task\n  \
+    [TARGET] intervene X Y   answer: send the robot to (X, Y) as a human task\n  \
+    [TARGET] supervise       answer: leave the robot to its own tasks\n  \
+    [TARGET] cancel          answer: end the robot's running human task\n  \
+    [TARGET] claim           tell the others \"I have this one\" (renews your claim)\n  \
+    [TARGET] release         give your claim back\n  \
+    hold                     every robot stops and holds its position (e-stop)\n  \
+    go                       release the hold: the robots move on\n  \
+    list                     show the alerts not final\n  \
+    help                     this text";
 
 /// What a console line asks for.
 #[derive(Debug, Clone, PartialEq)]
 pub enum ConsoleAction {
-    /// Send this command (already numbered).
-    Command(InterventionCommand),
-    /// Show open requests.
+    /// Send this action (already numbered).
+    Act(OperatorAction),
+    /// Show the open alerts.
     List,
     /// Show help.
     Help,
@@ -39,290 +46,264 @@ pub enum ConsoleAction {
     Nothing,
 }
 
-/// One request waiting for an answer.
-#[derive(Debug, Clone, Copy)]
-struct OpenRequest {
-    request: InterventionRequest,
-    /// When it was last shown (wall ns); 0 before it was shown.
-    shown_ns: u64,
-}
-
-/// The requests waiting for a person's answer, oldest first: at most one per
-/// robot (a new raise replaces the robot's older one).
-#[derive(Debug, Clone, Default)]
-pub struct OpenRequests {
-    open: Vec<OpenRequest>,
-}
-
-impl OpenRequests {
-    /// Takes a request from the station: a raise opens it, a withdraw closes
-    /// the robot's request of that episode.
-    pub fn on_request(&mut self, r: &InterventionRequest) {
-        let robot = r.header.robot;
-        match r.action {
-            RequestAction::Raise => {
-                self.open.retain(|o| o.request.header.robot != robot);
-                self.open.push(OpenRequest { request: *r, shown_ns: 0 });
-            }
-            RequestAction::Withdraw => self
-                .open
-                .retain(|o| !(o.request.header.robot == robot && o.request.episode == r.episode)),
-        }
-    }
-
-    /// A command for `robot` was sent: its request is answered.
-    pub fn answered(&mut self, robot: u32) {
-        self.open.retain(|o| o.request.header.robot != robot);
-    }
-
-    /// The open requests, oldest first.
-    pub fn iter(&self) -> impl Iterator<Item = &InterventionRequest> {
-        self.open.iter().map(|o| &o.request)
-    }
-
-    /// Whether no request is open.
-    pub fn is_empty(&self) -> bool {
-        self.open.is_empty()
-    }
-
-    /// Hands `show` every request not shown yet (`again` false) or last shown
-    /// at least `every` before wall instant `now_ns` (`again` true), and
-    /// notes it shown at `now_ns`.
-    pub fn remind(
-        &mut self,
-        now_ns: u64,
-        every: Duration,
-        mut show: impl FnMut(&InterventionRequest, bool),
-    ) {
-        let every_ns = u64::try_from(every.as_nanos()).unwrap_or(u64::MAX);
-        for o in &mut self.open {
-            if o.shown_ns == 0 || now_ns.saturating_sub(o.shown_ns) >= every_ns {
-                show(&o.request, o.shown_ns != 0);
-                o.shown_ns = now_ns;
-            }
-        }
-    }
-}
-
-/// How the console shows a request (`again`: it was shown before).
-pub fn describe_request(r: &InterventionRequest, again: bool) -> String {
-    format!(
-        "{}REQUEST robot {} episode {} at t = {:.2} s: decision information {:.3} m >= threshold {:.3} m, position ({:.2}, {:.2})",
-        if again { "STILL OPEN: " } else { "" },
-        r.header.robot,
-        r.episode,
-        r.header.t,
-        r.decision_info,
-        r.threshold,
-        r.position[0],
-        r.position[1]
-    )
-}
-
-/// Parses one console line against the open requests; a command it returns
-/// carries the next id of `ids`.
+/// Parses one console line of operator `me` against the open alerts; an
+/// action it returns carries the next id of `ids`.
 pub fn parse_console_line(
     line: &str,
-    scenario: &Scenario,
-    open: &OpenRequests,
-    ids: &mut CommandIds,
+    board: &AlertBoard,
+    me: OperatorName,
+    ids: &mut RequestIds,
 ) -> Result<ConsoleAction, String> {
     let mut words: Vec<&str> = line.split_whitespace().collect();
-    let Some(first) = words.first() else {
+    let Some(first) = words.first().copied() else {
         return Ok(ConsoleAction::Nothing);
     };
-    match *first {
+    let mut action = OperatorAction { operator: me, ..OperatorAction::default() };
+    match first {
         "list" => return Ok(ConsoleAction::List),
         "help" | "?" => return Ok(ConsoleAction::Help),
+        "hold" | "go" if words.len() == 1 => {
+            action.action =
+                if first == "hold" { ActionCode::HoldAll } else { ActionCode::ReleaseAll };
+            action.request = ids.next_id();
+            return Ok(ConsoleAction::Act(action));
+        }
         _ => {}
     }
-    let robot: Option<u32> = first.parse().ok();
-    if robot.is_some() {
+    let target = target(first, board)?;
+    if target.is_some() {
         words.remove(0);
     }
-    let request = match robot {
-        Some(id) => open.iter().find(|r| r.header.robot == id),
-        None => open.iter().next(),
+    let alert = match target {
+        Some(t) => t,
+        None => board
+            .iter()
+            .find(|u| u.state != AlertStateCode::Claimed || u.by == me)
+            .map(|u| u.id)
+            .ok_or("no open alert: wait for one, or `list`")?,
     };
-    let robot = match (robot, request) {
-        (Some(id), _) => id,
-        (None, Some(r)) => r.header.robot,
-        (None, None) => return Err("no open request: name the robot, e.g. `2 cancel`".into()),
-    };
-    if scenario.robot(robot).is_none() {
-        return Err(format!("robot {robot} does not exist (1..={})", scenario.robot_count()));
-    }
-    let mut cmd = InterventionCommand {
-        header: Header { robot, ..Header::default() },
-        episode: request.map_or(0, |r| r.episode),
-        gain: scenario.control.lambda_human,
-        eps: scenario.human_task(robot).map_or(0.075, |t| t.eps),
-        timeout: scenario.human_task(robot).and_then(|t| t.timeout).unwrap_or(0.0),
-        ..InterventionCommand::default()
-    };
-    set_action(&mut cmd, &words, line, scenario)?;
-    ids.assign(&mut cmd);
-    Ok(ConsoleAction::Command(cmd))
+    set_action(&mut action, &words, line)?;
+    action.alert = alert;
+    action.header = Header { robot: alert.robot, ..Header::default() };
+    action.request = ids.next_id();
+    Ok(ConsoleAction::Act(action))
 }
 
-/// Fills in the action part of `cmd` (for `cmd.header.robot`) from the words
-/// after the robot number.
-fn set_action(
-    cmd: &mut InterventionCommand,
-    words: &[&str],
-    line: &str,
-    scenario: &Scenario,
-) -> Result<(), String> {
-    let robot = cmd.header.robot;
+/// The alert a first word names, if it names one (`None`: it is a verb).
+fn target(word: &str, board: &AlertBoard) -> Result<Option<AlertId>, String> {
+    if let Ok(robot) = word.parse::<u32>() {
+        let alert = board.of_robot(robot).ok_or(format!("no open alert for robot {robot}"))?;
+        return Ok(Some(alert.id));
+    }
+    if word.starts_with('r') && word.contains("-e") {
+        return board
+            .iter()
+            .find(|u| u.id.to_string() == word)
+            .map(|u| Some(u.id))
+            .ok_or(format!("no open alert {word} (list shows them)"));
+    }
+    Ok(None)
+}
+
+/// Fills in what `action` asks from the words after the target.
+fn set_action(action: &mut OperatorAction, words: &[&str], line: &str) -> Result<(), String> {
+    let respond = |action: &mut OperatorAction, response| {
+        action.action = ActionCode::Respond;
+        action.response = response;
+    };
     match words {
         ["intervene", x, y] => {
-            let (x, y) = (x.parse::<f64>(), y.parse::<f64>());
-            let (Ok(x), Ok(y)) = (x, y) else {
-                return Err("usage: [ROBOT] intervene X Y (metres)".into());
+            let (Ok(x), Ok(y)) = (x.parse::<f64>(), y.parse::<f64>()) else {
+                return Err("usage: [TARGET] intervene X Y (metres)".into());
             };
-            if let Some(problem) = scenario.waypoint_problem([x, y]) {
-                return Err(format!("not a waypoint: {problem}"));
+            if !(x.is_finite() && y.is_finite()) {
+                return Err("usage: [TARGET] intervene X Y (finite metres)".into());
             }
-            cmd.action = CommandAction::Intervene;
-            cmd.waypoint = [x, y];
+            respond(action, ResponseCode::InterveneAt);
+            action.waypoint = [x, y];
         }
-        ["accept"] => {
-            let Some(task) = scenario.human_task(robot) else {
-                return Err(format!(
-                    "the scenario suggests no task for robot {robot}: use intervene X Y"
-                ));
-            };
-            cmd.action = CommandAction::Intervene;
-            cmd.waypoint = task.waypoint;
-            cmd.gain = task.gain.unwrap_or(scenario.control.lambda_human);
-        }
-        ["supervise"] => cmd.action = CommandAction::Supervise,
-        ["cancel"] => cmd.action = CommandAction::Cancel,
+        ["accept"] => respond(action, ResponseCode::InterveneSuggested),
+        ["supervise"] => respond(action, ResponseCode::Supervise),
+        ["cancel"] => respond(action, ResponseCode::Cancel),
+        ["claim"] => action.action = ActionCode::Claim,
+        ["release"] => action.action = ActionCode::Release,
         _ => return Err(format!("unknown command `{line}`: type `help`")),
     }
     Ok(())
 }
 
+fn answers(u: &AlertUpdate) -> String {
+    let names: Vec<&str> = ResponseCode::ANSWERS
+        .iter()
+        .filter(|r| u.allows(**r))
+        .map(|r| match r {
+            ResponseCode::InterveneSuggested => "accept",
+            ResponseCode::InterveneAt => "intervene X Y",
+            ResponseCode::Supervise => "supervise",
+            ResponseCode::Cancel => "cancel",
+            ResponseCode::None => "",
+        })
+        .collect();
+    names.join(", ")
+}
+
+/// How the console shows an alert update (`again`: a reminder of an alert
+/// still open).
+pub fn describe_update(u: &AlertUpdate, again: bool) -> String {
+    let tier = format!("{:?}", u.tier).to_lowercase();
+    let id = u.id;
+    match (u.change, again) {
+        (_, true) => format!("STILL OPEN: ALERT {id} [{tier}] {}", u.title_str()),
+        (ChangeCode::Raised | ChangeCode::Snapshot | ChangeCode::Escalated, false) => {
+            let held = match u.state {
+                AlertStateCode::Claimed => format!(" (claimed by {})", u.by),
+                _ => String::new(),
+            };
+            let lead = if u.change == ChangeCode::Escalated { "ESCALATED " } else { "" };
+            format!(
+                "{lead}ALERT {id} [{tier}] {}{held}: {} answers: {}",
+                u.title_str(),
+                u.message_str(),
+                answers(u)
+            )
+        }
+        (ChangeCode::Claimed | ChangeCode::Renewed, false) => {
+            format!("{id} claimed by {} until {:.2} s", u.by, u.until)
+        }
+        (ChangeCode::Released, false) => format!("{id} released by its holder: open again"),
+        (ChangeCode::LeaseExpired, false) => format!("{id}: the claim lapsed: open again"),
+        (ChangeCode::Responded, false) => format!(
+            "{id} answered by {}: {} (command {})",
+            u.by,
+            format!("{:?}", u.response).to_lowercase(),
+            u.command_id
+        ),
+        (ChangeCode::Retracted, false) => {
+            let why = match u.retract {
+                swarm_runtime::msg::RetractCode::Recovered => {
+                    format!("robot {} recovered by itself", id.robot)
+                }
+                swarm_runtime::msg::RetractCode::Superseded => {
+                    format!("superseded by {}", u.superseded_by)
+                }
+                _ => "its human task ended".to_owned(),
+            };
+            format!("{id} retracted: {why}")
+        }
+        (ChangeCode::Expired, false) => format!("{id} expired unanswered"),
+    }
+}
+
+/// How the console shows the station's reply to one of its actions.
+pub fn describe_reply(r: &ActionReply) -> String {
+    let what = match r.action {
+        ActionCode::Respond => format!("{:?} {}", r.response, r.alert).to_lowercase(),
+        ActionCode::HoldAll => "hold".into(),
+        ActionCode::ReleaseAll => "go".into(),
+        ActionCode::Snapshot => "snapshot".into(),
+        other => format!("{:?} {}", other, r.alert).to_lowercase(),
+    };
+    if r.accepted {
+        format!("ok: {what} (request {})", r.request)
+    } else {
+        format!("refused: {what}: {}", r.text_str())
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
-    use std::path::Path;
 
-    fn paper() -> Scenario {
-        Scenario::load(
-            &Path::new(env!("CARGO_MANIFEST_DIR")).join("../deploy/scenarios/paper.toml"),
-        )
-        .unwrap()
+    fn me() -> OperatorName {
+        OperatorName::new("ana").unwrap()
     }
 
-    fn request(robot: u32) -> InterventionRequest {
-        InterventionRequest {
-            header: Header { robot, ..Header::default() },
-            episode: 1,
-            ..InterventionRequest::default()
+    fn alert(robot: u32, holder: Option<&str>) -> AlertUpdate {
+        let mut u = AlertUpdate {
+            header: Header { robot, t: 6.0, ..Header::default() },
+            id: AlertId { deployment_start_ns: 1, robot, episode: 1, revision: 0 },
+            raised_at: f64::from(robot),
+            allowed: ResponseCode::InterveneSuggested.bit() | ResponseCode::Supervise.bit(),
+            ..AlertUpdate::default()
+        };
+        if let Some(h) = holder {
+            (u.state, u.by) = (AlertStateCode::Claimed, OperatorName::new(h).unwrap());
         }
+        u.set_text("Robot needs a decision", "Decision information 3.1 m reached 3.002 m.");
+        u
     }
 
-    fn open(requests: &[InterventionRequest]) -> OpenRequests {
-        let mut open = OpenRequests::default();
-        for r in requests {
-            open.on_request(r);
+    fn board(alerts: &[AlertUpdate]) -> AlertBoard {
+        let mut b = AlertBoard::default();
+        for a in alerts {
+            b.apply(a);
         }
-        open
+        b
     }
 
-    fn parse(line: &str, requests: &[InterventionRequest]) -> Result<ConsoleAction, String> {
-        parse_console_line(line, &paper(), &open(requests), &mut CommandIds::default())
-    }
-
-    fn command(
-        line: &str,
-        requests: &[InterventionRequest],
-    ) -> Result<InterventionCommand, String> {
-        match parse(line, requests)? {
-            ConsoleAction::Command(c) => Ok(c),
+    fn act(line: &str, b: &AlertBoard) -> Result<OperatorAction, String> {
+        match parse_console_line(line, b, me(), &mut RequestIds::new(0))? {
+            ConsoleAction::Act(a) => Ok(a),
             other => Err(format!("{other:?}")),
         }
     }
 
     #[test]
-    fn console_commands_answer_the_oldest_request_or_the_named_robot() {
-        let open = [request(2), request(3)];
-        let c = command("intervene 14 9", &open).unwrap();
+    fn lines_become_actions_on_the_named_or_oldest_free_alert() {
+        let b = board(&[alert(2, Some("bo")), alert(3, None)]);
+        let a = act("accept", &b).unwrap();
         assert_eq!(
-            (c.header.robot, c.action, c.waypoint),
-            (2, CommandAction::Intervene, [14.0, 9.0])
+            (a.alert.robot, a.action, a.response),
+            (3, ActionCode::Respond, ResponseCode::InterveneSuggested)
         );
-        let c = command("3 supervise", &open).unwrap();
-        assert_eq!((c.header.robot, c.action), (3, CommandAction::Supervise));
-        let c = command("accept", &open).unwrap();
-        assert_eq!((c.waypoint, c.eps), ([14.0, 9.0], 0.075));
-        assert_eq!(command("1 cancel", &[]).unwrap().action, CommandAction::Cancel);
-    }
-
-    #[test]
-    fn console_rejects_bad_lines() {
-        let open = [request(2)];
-        assert!(command("intervene 13 8", &open).unwrap_err().contains("inside obstacles"));
-        assert!(command("intervene nan 8", &open).is_err());
-        assert!(command("intervene 100 8", &open).unwrap_err().contains("outside the arena"));
-        assert!(command("9 supervise", &open).unwrap_err().contains("does not exist"));
-        assert!(command("cancel", &[]).unwrap_err().contains("no open request"));
-        assert!(command("1 accept", &open).unwrap_err().contains("suggests no task"));
-        assert!(command("fly away", &open).unwrap_err().contains("help"));
-        assert!(command("2 intervene 14 x", &open).unwrap_err().contains("usage"));
-        assert_eq!(parse("  ", &open).unwrap(), ConsoleAction::Nothing);
-        assert_eq!(parse("list", &open).unwrap(), ConsoleAction::List);
-        assert_eq!(parse("help", &open).unwrap(), ConsoleAction::Help);
-        assert_eq!(parse("?", &open).unwrap(), ConsoleAction::Help);
-    }
-
-    #[test]
-    fn only_commands_take_an_id() {
-        let (scenario, open) = (paper(), open(&[request(2)]));
-        let mut ids = CommandIds::default();
-        for line in ["list", "fly away", "9 cancel", ""] {
-            let _ = parse_console_line(line, &scenario, &open, &mut ids);
-        }
-        let ids: Vec<u64> = ["supervise", "2 cancel"]
-            .iter()
-            .map(|line| match parse_console_line(line, &scenario, &open, &mut ids) {
-                Ok(ConsoleAction::Command(c)) => c.command_id,
-                other => panic!("{other:?}"),
-            })
-            .collect();
-        assert_eq!(ids, [1, 2]);
-    }
-
-    #[test]
-    fn open_requests_follow_raises_withdraws_and_answers() {
-        let mut open = open(&[request(2), request(3)]);
-        let mut again = request(2);
-        again.episode = 2;
-        open.on_request(&again);
+        let a = act("2 intervene 14 9.5", &b).unwrap();
         assert_eq!(
-            open.iter().map(|r| (r.header.robot, r.episode)).collect::<Vec<_>>(),
-            [(3, 1), (2, 2)]
+            (a.alert.robot, a.response, a.waypoint),
+            (2, ResponseCode::InterveneAt, [14.0, 9.5])
         );
-        let mut withdraw = request(2);
-        withdraw.action = RequestAction::Withdraw;
-        open.on_request(&withdraw);
-        assert_eq!(open.iter().count(), 2, "an older episode's withdraw closes nothing");
-        withdraw.episode = 2;
-        open.on_request(&withdraw);
-        open.answered(3);
-        assert!(open.is_empty());
+        let a = act("r3-e1 claim", &b).unwrap();
+        assert_eq!((a.alert.robot, a.action), (3, ActionCode::Claim));
+        assert_eq!(act("hold", &b).unwrap().action, ActionCode::HoldAll);
+        assert_eq!(act("go", &b).unwrap().action, ActionCode::ReleaseAll);
+        assert_eq!(act("release", &b).unwrap().operator, me());
     }
 
     #[test]
-    fn unanswered_requests_are_shown_again_after_the_reminder_interval() {
-        let mut open = open(&[request(2)]);
-        let mut shown = Vec::new();
-        let every = Duration::from_secs(5);
-        for now in [100, 101, 100 + 5_000_000_000, 100 + 6_000_000_000] {
-            open.remind(now, every, |r, again| shown.push((now, r.header.robot, again)));
+    fn bad_lines_are_explained_and_cost_no_id() {
+        let b = board(&[alert(2, None)]);
+        assert!(act("9 supervise", &b).unwrap_err().contains("no open alert for robot 9"));
+        assert!(act("r7-e1 accept", &b).unwrap_err().contains("no open alert r7-e1"));
+        assert!(act("2 intervene nan 8", &b).unwrap_err().contains("usage"));
+        assert!(act("2 intervene 14 x", &b).unwrap_err().contains("usage"));
+        assert!(act("fly away", &b).unwrap_err().contains("help"));
+        assert!(act("accept", &AlertBoard::default()).unwrap_err().contains("no open alert"));
+        let mut ids = RequestIds::new(0);
+        for line in ["list", "fly away", "9 cancel", "", "help"] {
+            let _ = parse_console_line(line, &b, me(), &mut ids);
         }
-        assert_eq!(shown, [(100, 2, false), (5_000_000_100, 2, true)]);
-        assert!(describe_request(&request(2), true).starts_with("STILL OPEN: REQUEST robot 2"));
+        assert_eq!(ids.next_id(), 1);
+    }
+
+    #[test]
+    fn updates_and_replies_read_as_one_line_each() {
+        let u = alert(2, None);
+        let shown = describe_update(&u, false);
+        assert!(
+            shown.starts_with("ALERT r2-e1 [info] Robot needs a decision: Decision"),
+            "{shown}"
+        );
+        assert!(shown.ends_with("answers: accept, supervise"), "{shown}");
+        assert!(describe_update(&u, true).starts_with("STILL OPEN: ALERT r2-e1"));
+        let mut r = ActionReply {
+            accepted: false,
+            action: ActionCode::Claim,
+            alert: u.id,
+            ..Default::default()
+        };
+        r.set_text("alert r2-e1 is claimed by bo until 36.00 s");
+        assert_eq!(
+            describe_reply(&r),
+            "refused: claim r2-e1: alert r2-e1 is claimed by bo until 36.00 s"
+        );
     }
 }

@@ -1,28 +1,30 @@
-//! Command ids: the one place a run's intervention commands are numbered.
+//! Request ids: the one place an operator numbers its actions.
 //!
-//! Ids start at 1 and grow by one per command in the order the commands are
-//! answered; 0 stays free to mean "no command". A robot applies an id once,
-//! so a command re-sent until acknowledged keeps the id given here.
+//! The station applies an action once per (operator name, request id) and
+//! answers a repeat with its first answer, so ids must never repeat under
+//! one name, across the operator's restarts too. [`RequestIds::new`] starts
+//! at a base the caller picks: 0 in a lockstep run (reproducible), the
+//! process's start instant in ns live (a restarted operator under the same
+//! name starts above every id its predecessor used, at any sane action
+//! rate). Ids grow by one per action; a re-send keeps its id.
 
-use swarm_runtime::msg::InterventionCommand;
-
-/// Hands out the command ids of one operator.
+/// Hands out the request ids of one operator.
 #[derive(Debug, Clone)]
-pub struct CommandIds {
+pub struct RequestIds {
     next: u64,
 }
 
-impl Default for CommandIds {
-    fn default() -> Self {
-        Self { next: 1 }
+impl RequestIds {
+    /// Ids from `base + 1` on.
+    pub fn new(base: u64) -> Self {
+        Self { next: base.saturating_add(1) }
     }
-}
 
-impl CommandIds {
-    /// Gives `cmd` the next id.
-    pub fn assign(&mut self, cmd: &mut InterventionCommand) {
-        cmd.command_id = self.next;
-        self.next += 1;
+    /// The next id.
+    pub fn next_id(&mut self) -> u64 {
+        let id = self.next;
+        self.next = self.next.saturating_add(1);
+        id
     }
 }
 
@@ -31,15 +33,10 @@ mod tests {
     use super::*;
 
     #[test]
-    fn ids_start_at_one_and_never_repeat() {
-        let mut ids = CommandIds::default();
-        let mut cmd = InterventionCommand::default();
-        let got: Vec<u64> = (0..3)
-            .map(|_| {
-                ids.assign(&mut cmd);
-                cmd.command_id
-            })
-            .collect();
-        assert_eq!(got, [1, 2, 3]);
+    fn ids_start_above_the_base_and_never_repeat() {
+        let mut ids = RequestIds::new(0);
+        assert_eq!([ids.next_id(), ids.next_id(), ids.next_id()], [1, 2, 3]);
+        let mut live = RequestIds::new(1_700_000_000_000_000_000);
+        assert_eq!(live.next_id(), 1_700_000_000_000_000_001);
     }
 }

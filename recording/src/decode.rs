@@ -1,38 +1,109 @@
 //! Decoding recorded bus messages by their channel's schema name.
 //!
 //! A recording names each bus channel's schema after its wire type's
-//! versioned name (`swarm.RobotState.v1`). [`decoder`] maps every name this
+//! versioned name (`swarm.RobotState.v2`). [`decoder`] maps every name this
 //! build reads to the function that turns a message's JSON into a
-//! [`Payload`]: today the current version of each type. When a wire type's
-//! version is bumped, its old struct stays here (as a private copy) with a
-//! conversion to the new type, and its name keeps its entry, so recordings
-//! of older builds stay readable.
+//! [`Payload`]: the current version of each recorded type, and every older
+//! version a recording of an earlier build may hold.
+//!
+//! The rule for a version bump: the old name keeps an entry here, with a
+//! decoder into the current type, so recordings of older builds stay
+//! readable. If the old JSON is the new one without the fields the bump
+//! added (each with a serde default), the current struct reads it and the
+//! decoder refuses what the old version could not hold (the added fields,
+//! and values it had not yet, such as a new enum variant); otherwise the old
+//! struct stays here as a private copy with a conversion to the new type.
+//!
+//! Old versions read today, all by the current struct:
+//!
+//! * `swarm.RobotState.v1`: no `holding` (false);
+//! * `swarm.InterventionCommand.v1`: no `Hold` or `Release` action;
+//! * `swarm.StationStatus.v1`: no `open_alerts`, `holding`, `hold_by`
+//!   (0, false, no operator).
 
+use serde::de::{DeserializeOwned, Error as _};
 use swarm_runtime::bus::Message;
 use swarm_runtime::envelope::{Payload, Wire};
+use swarm_runtime::msg::{CommandAction, InterventionCommand, RobotState, StationStatus};
 
 use crate::metadata::MESSAGE_KINDS;
 
 /// Turns one message's JSON into the payload it carries.
 pub type Decode = fn(&[u8]) -> Result<Payload, serde_json::Error>;
 
+/// The older versions this build reads, with their decoders (see the
+/// module docs).
+const OLD_VERSIONS: [(&str, Decode); 3] = [
+    ("swarm.RobotState.v1", robot_state_v1),
+    ("swarm.InterventionCommand.v1", command_v1),
+    ("swarm.StationStatus.v1", status_v1),
+];
+
 /// Decodes a message of this build's version of `T`.
 fn current<T: Message + Wire>(data: &[u8]) -> Result<Payload, serde_json::Error> {
     serde_json::from_slice::<T>(data).map(Wire::wrap)
 }
 
-/// Every schema name this build decodes, with its decoder.
+/// Reads an old version's JSON with the current struct `T`; an error if it
+/// has one of the fields the old version lacks (`added`).
+fn without<T: DeserializeOwned>(data: &[u8], added: &[&str]) -> Result<T, serde_json::Error> {
+    let value: serde_json::Value = serde_json::from_slice(data)?;
+    if let Some(field) = added.iter().find(|field| value.get(**field).is_some()) {
+        return Err(serde_json::Error::custom(format!(
+            "field `{field}` is newer than this version"
+        )));
+    }
+    serde_json::from_value(value)
+}
+
+/// `swarm.RobotState.v1`: v2 without `holding`.
+fn robot_state_v1(data: &[u8]) -> Result<Payload, serde_json::Error> {
+    without::<RobotState>(data, &["holding"]).map(Payload::RobotState)
+}
+
+/// `swarm.InterventionCommand.v1`: v2 without the `Hold` and `Release`
+/// actions (same fields).
+fn command_v1(data: &[u8]) -> Result<Payload, serde_json::Error> {
+    let command = without::<InterventionCommand>(data, &[])?;
+    if matches!(command.action, CommandAction::Hold | CommandAction::Release) {
+        return Err(serde_json::Error::custom(format!(
+            "action {:?} is newer than swarm.InterventionCommand.v1",
+            command.action
+        )));
+    }
+    Ok(Payload::Command(command))
+}
+
+/// `swarm.StationStatus.v1`: v2 without `open_alerts`, `holding`, `hold_by`.
+fn status_v1(data: &[u8]) -> Result<Payload, serde_json::Error> {
+    without::<StationStatus>(data, &["open_alerts", "holding", "hold_by"]).map(Payload::Status)
+}
+
+/// Every schema name this build decodes, with its decoder: the current
+/// versions, then the older ones.
 fn decoders() -> impl Iterator<Item = (&'static str, Decode)> {
-    MESSAGE_KINDS.into_iter().filter_map(|kind| {
+    let current = MESSAGE_KINDS.into_iter().filter_map(|kind| {
         swarm_runtime::by_message_type!(kind,
             T => Some((T::TYPE_NAME, current::<T> as Decode)),
             events => None)
-    })
+    });
+    current.chain(OLD_VERSIONS)
 }
 
 /// The decoder of schema `name`, if this build reads it.
 pub fn decoder(name: &str) -> Option<Decode> {
     decoders().find(|(known, _)| *known == name).map(|(_, decode)| decode)
+}
+
+/// Whether this build reads messages of kind `kind` (a [`Message::KIND`],
+/// e.g. `RobotState`) recorded as schema `name`: the current version or an
+/// older one it still decodes.
+pub fn reads(kind: &str, name: &str) -> bool {
+    let names_kind = name
+        .strip_prefix("swarm.")
+        .and_then(|rest| rest.rsplit_once(".v"))
+        .is_some_and(|(named, _)| named == kind);
+    names_kind && decoder(name).is_some()
 }
 
 /// The schema names this build reads, comma separated (for error messages).
@@ -54,21 +125,75 @@ pub fn is_wire_schema(name: &str) -> bool {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use swarm_runtime::msg::RobotState;
+    use swarm_runtime::msg::{ActionReply, AlertUpdate, OperatorName};
     use swarm_runtime::topic::TopicKind;
+
+    const STATE_V1: &[u8] = br#"{"header":{"robot":2,"seq":5,"t":null,"sent_ns":9},
+        "position":[1.0,null],"velocity":[0.0,0.0],"human":"Idle","goal_reached":false,
+        "command_id":0,"human_since":null}"#;
 
     #[test]
     fn every_current_type_decodes_by_its_name() {
-        assert_eq!(decoders().count(), 6);
-        let json = br#"{"header":{"robot":2,"seq":5,"t":null,"sent_ns":9},"position":[1.0,null],
-            "velocity":[0.0,0.0],"human":"Idle","goal_reached":false,"command_id":0,
-            "human_since":null}"#;
+        // 8 recorded kinds, 3 older versions.
+        assert_eq!(decoders().count(), 11);
+        for (kind, name) in crate::metadata::wire_versions() {
+            assert!(decoder(&name).is_some() && reads(&kind, &name), "{kind} {name}");
+        }
+        let Ok(Payload::RobotState(mut state)) = robot_state_v1(STATE_V1) else { panic!() };
+        state.holding = true;
+        let json = serde_json::to_vec(&state).unwrap();
         let decode = decoder(RobotState::TYPE_NAME).unwrap();
-        let Payload::RobotState(state) = decode(json).unwrap() else { panic!("not a state") };
-        assert_eq!(state.header.seq, 5);
-        assert!(state.header.t.is_nan() && state.position[1].is_nan());
-        assert_eq!(decode(json).unwrap().kind(), TopicKind::RobotState);
+        let Payload::RobotState(back) = decode(&json).unwrap() else { panic!("not a state") };
+        assert!(back.holding);
+        assert_eq!(decode(&json).unwrap().kind(), TopicKind::RobotState);
         assert!(decode(b"{}").is_err());
+        let mut alert = AlertUpdate::default();
+        alert.set_text("robot 2", "Z crossed");
+        let decode = decoder(AlertUpdate::TYPE_NAME).unwrap();
+        assert_eq!(decode(&serde_json::to_vec(&alert).unwrap()).unwrap().kind(), TopicKind::Alerts);
+        let reply = ActionReply::default();
+        let decode = decoder(ActionReply::TYPE_NAME).unwrap();
+        assert_eq!(decode(&serde_json::to_vec(&reply).unwrap()).unwrap().kind(), TopicKind::Reply);
+    }
+
+    #[test]
+    fn v1_robot_states_read_as_not_holding() {
+        let decode = decoder("swarm.RobotState.v1").unwrap();
+        let Payload::RobotState(state) = decode(STATE_V1).unwrap() else { panic!("not a state") };
+        assert_eq!((state.header.seq, state.holding), (5, false));
+        assert!(state.header.t.is_nan() && state.position[1].is_nan());
+        let v2 = serde_json::to_vec(&state).unwrap();
+        let err = decode(&v2).unwrap_err().to_string();
+        assert!(err.contains("holding"), "{err}");
+    }
+
+    #[test]
+    fn v1_commands_read_without_hold_or_release() {
+        let decode = decoder("swarm.InterventionCommand.v1").unwrap();
+        let mut command = InterventionCommand { command_id: 4, episode: 1, ..Default::default() };
+        for action in [CommandAction::Intervene, CommandAction::Supervise, CommandAction::Cancel] {
+            command.action = action;
+            let back = decode(&serde_json::to_vec(&command).unwrap()).unwrap();
+            assert_eq!(back, Payload::Command(command));
+        }
+        for action in [CommandAction::Hold, CommandAction::Release] {
+            command.action = action;
+            let err = decode(&serde_json::to_vec(&command).unwrap()).unwrap_err().to_string();
+            assert!(err.contains("newer than swarm.InterventionCommand.v1"), "{err}");
+        }
+    }
+
+    #[test]
+    fn v1_statuses_read_without_alerts_or_hold() {
+        let decode = decoder("swarm.StationStatus.v1").unwrap();
+        let json = br#"{"header":{"robot":0,"seq":1,"t":0.5,"sent_ns":0},"robot_count":3,
+            "received":10,"gaps":0,"lost_mask":[4,0,0,0],"start_ns":0}"#;
+        let Payload::Status(status) = decode(json).unwrap() else { panic!("not a status") };
+        assert!(status.is_lost(3) && !status.holding);
+        assert_eq!((status.open_alerts, status.hold_by), (0, OperatorName::default()));
+        let v2 = StationStatus { holding: true, ..status };
+        let err = decode(&serde_json::to_vec(&v2).unwrap()).unwrap_err().to_string();
+        assert!(err.contains("open_alerts"), "{err}");
     }
 
     #[test]
@@ -77,6 +202,10 @@ mod tests {
         for other in ["foxglove.SceneUpdate", "swarm.RobotState", "swarm..v1", "swarm.A.B.v1"] {
             assert!(!is_wire_schema(other), "{other}");
         }
-        assert!(decoder("swarm.RobotState.v2").is_none());
+        assert!(decoder("swarm.RobotState.v9").is_none());
+        assert!(reads("RobotState", "swarm.RobotState.v1"));
+        assert!(!reads("RobotState", "swarm.RobotState.v9"));
+        assert!(!reads("RobotState", "swarm.StationStatus.v1"));
+        assert!(!reads("OperatorAction", "swarm.OperatorAction.v1"), "never recorded");
     }
 }

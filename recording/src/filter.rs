@@ -12,8 +12,11 @@ use swarm_runtime::topic::Topic;
 
 use crate::error::RecordError;
 
-/// Every message topic (not events) of a swarm of `robots`: per robot its
-/// state, decision, command and ack, then the station's requests and status.
+/// Every recorded message topic of a swarm of `robots`, one per topic of
+/// each of [`MESSAGE_KINDS`](crate::metadata::MESSAGE_KINDS) (so no events,
+/// and no operator actions: why is said there): per robot its state,
+/// decision, command and ack, then the station's requests, status, alerts
+/// and replies.
 pub fn message_topics(robots: usize) -> Vec<Topic> {
     let robots = u32::try_from(robots).unwrap_or(u32::MAX);
     let mut topics = Vec::new();
@@ -25,7 +28,7 @@ pub fn message_topics(robots: usize) -> Vec<Topic> {
             Topic::CommandAck(id),
         ]);
     }
-    topics.extend([Topic::Request, Topic::Status]);
+    topics.extend([Topic::Request, Topic::Status, Topic::Alerts, Topic::Reply]);
     topics
 }
 
@@ -72,7 +75,7 @@ impl TopicFilter {
         {
             return Err(RecordError::Invalid(format!(
                 "--topics {unmatched:?} matches no topic of swarm `{swarm}` (topics look like \
-                 robot/1/state, robot/*/decision, station/status or swarm/{swarm}/robot/1/ack)"
+                 robot/1/state, robot/*/decision, station/alerts or swarm/{swarm}/robot/1/ack)"
             )));
         }
         Ok(topics.iter().filter(|t| self.globs.iter().any(|g| matches(g, t))).copied().collect())
@@ -110,24 +113,42 @@ fn glob_match(glob: &[u8], text: &[u8]) -> bool {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::metadata::MESSAGE_KINDS;
+    use swarm_runtime::topic::TopicKind;
 
     #[test]
     fn globs_match_relative_and_full_paths() {
         let topics = message_topics(3);
-        assert_eq!(topics.len(), 14);
+        assert_eq!(topics.len(), 16);
         let pick = |globs: &[&str]| {
             TopicFilter::new(globs.iter().map(|g| (*g).to_owned()).collect())
                 .unwrap()
                 .select("paper", &topics)
         };
-        assert_eq!(pick(&[]).unwrap().len(), 14);
+        assert_eq!(pick(&[]).unwrap().len(), 16);
         assert_eq!(
             pick(&["robot/*/state"]).unwrap(),
             vec![Topic::RobotState(1), Topic::RobotState(2), Topic::RobotState(3)]
         );
-        assert_eq!(pick(&["swarm/paper/station/*"]).unwrap(), vec![Topic::Request, Topic::Status]);
+        assert_eq!(
+            pick(&["swarm/paper/station/*"]).unwrap(),
+            vec![Topic::Request, Topic::Status, Topic::Alerts, Topic::Reply]
+        );
         assert_eq!(pick(&["robot/?/ack", "station/status"]).unwrap().len(), 4);
-        assert_eq!(pick(&["*"]).unwrap().len(), 14);
+        assert_eq!(pick(&["station/alerts", "station/reply"]).unwrap().len(), 2);
+        assert_eq!(pick(&["*"]).unwrap().len(), 16);
+        assert!(
+            TopicFilter::new(vec!["operator/*".into()]).unwrap().select("paper", &topics).is_err()
+        );
+    }
+
+    #[test]
+    fn the_topics_are_those_of_the_recorded_kinds() {
+        let mut kinds: Vec<TopicKind> = message_topics(2).iter().map(Topic::kind).collect();
+        kinds.dedup();
+        kinds.sort_by_key(|k| MESSAGE_KINDS.iter().position(|m| m == k));
+        kinds.dedup();
+        assert_eq!(kinds, MESSAGE_KINDS);
     }
 
     #[test]

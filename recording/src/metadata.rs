@@ -7,8 +7,10 @@
 //!   `scenario_name`, `seed`, `trigger`, `mode`, `start_ns`,
 //!   `swarm_version` and `threshold` (the threshold design, as JSON text);
 //! * `swarm.wire_versions`: message kind -> versioned type name
-//!   (`RobotState` -> `swarm.RobotState.v1`), what a replay compares with
-//!   its own build's [`wire_versions`] before it publishes a recording;
+//!   (`RobotState` -> `swarm.RobotState.v2`) of every kind in
+//!   [`MESSAGE_KINDS`], what a replay compares with its own build's
+//!   [`wire_versions`] (and the older versions it decodes) before it
+//!   publishes a recording;
 //! * `swarm.scenario`: `toml`, the scenario file as the run read it.
 //!
 //! [`RunMetadata::from_records`] is the exact inverse of
@@ -29,14 +31,26 @@ pub const SCENARIO_RECORD: &str = "swarm.scenario";
 /// Version of the metadata layout described in the module docs.
 pub const METADATA_FORMAT: &str = "1";
 
-/// The message kinds of the bus (every [`TopicKind`] that carries messages).
-pub const MESSAGE_KINDS: [TopicKind; 6] = [
+/// The message kinds a recording holds: every [`TopicKind`] that carries
+/// messages, except the operators' actions.
+///
+/// Actions are not recorded: their topics are dynamic (one per operator
+/// name, `operator/<name>/action`, not known when a recording declares its
+/// channels), and the station answers every action with an
+/// [`ActionReply`](swarm_runtime::msg::ActionReply) on `station/reply` that
+/// repeats it (operator, request id, action, alert, response, waypoint)
+/// with its outcome (accepted, or the refusal), so the replies are the
+/// record of who asked what and what came of it. Alerts and replies, the
+/// station's, are recorded.
+pub const MESSAGE_KINDS: [TopicKind; 8] = [
     TopicKind::RobotState,
     TopicKind::Command,
     TopicKind::CommandAck,
     TopicKind::Decision,
     TopicKind::Request,
     TopicKind::Status,
+    TopicKind::Alerts,
+    TopicKind::Reply,
 ];
 
 /// What a recording says about the run it holds.
@@ -63,7 +77,7 @@ pub struct RunMetadata {
 }
 
 /// This build's wire versions: message kind -> versioned type name, e.g.
-/// `RobotState` -> `swarm.RobotState.v1`.
+/// `RobotState` -> `swarm.RobotState.v2`.
 pub fn wire_versions() -> BTreeMap<String, String> {
     MESSAGE_KINDS
         .iter()
@@ -168,9 +182,12 @@ mod tests {
     #[test]
     fn this_build_names_every_message_kind() {
         let versions = wire_versions();
-        assert_eq!(versions.len(), 6);
-        assert_eq!(versions["RobotState"], "swarm.RobotState.v1");
+        assert_eq!(versions.len(), 8);
+        assert_eq!(versions["RobotState"], "swarm.RobotState.v2");
         assert_eq!(versions["DecisionState"], "swarm.DecisionState.v1");
+        assert_eq!(versions["AlertUpdate"], "swarm.AlertUpdate.v1");
+        assert_eq!(versions["ActionReply"], "swarm.ActionReply.v1");
+        assert!(!versions.contains_key("OperatorAction"), "actions are not recorded");
     }
 
     #[test]

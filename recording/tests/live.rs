@@ -64,6 +64,7 @@ fn state(robot: u32, seq: u64) -> RobotState {
         velocity: [1.0, 0.0],
         human: HumanTaskStatus::Idle,
         goal_reached: false,
+        holding: false,
         command_id: 0,
         human_since: f64::NAN,
     }
@@ -107,7 +108,7 @@ fn an_independent_client_receives_states_and_scenes_and_cannot_publish() {
     assert_eq!(states["subprotocol"], "foxglove.sdk.v1", "{states}");
     assert_eq!(states["client_publish_refused"], true);
     assert!(states["messages"].as_u64().unwrap() >= 20, "{states}");
-    assert_eq!(states["schema_name"], "swarm.RobotState.v1");
+    assert_eq!(states["schema_name"], "swarm.RobotState.v2");
     assert_eq!(states["first_payload"]["header"]["robot"], 1, "{states}");
     assert_eq!(states["log_times_increase"], true);
 

@@ -9,7 +9,10 @@ use swarm_recording::metadata::wire_versions;
 use swarm_recording::{Recording, RecordingOptions, RecordingReader, RunMetadata, TopicFilter};
 use swarm_runtime::Scenario;
 use swarm_runtime::envelope::Payload;
-use swarm_runtime::msg::{Header, RobotState, StationStatus};
+use swarm_runtime::msg::{
+    ActionCode, ActionReply, AlertId, AlertUpdate, Header, OperatorName, RobotState, StationStatus,
+    Tier,
+};
 use swarm_runtime::topic::Topic;
 
 fn scenario() -> Scenario {
@@ -38,6 +41,7 @@ fn state(robot: u32, seq: u64) -> RobotState {
         velocity: [0.5, f64::NAN],
         human: Default::default(),
         goal_reached: false,
+        holding: false,
         command_id: 0,
         human_since: f64::NAN,
     }
@@ -71,7 +75,7 @@ fn what_is_recorded_reads_back() {
     let mut recording =
         Recording::create(&path, &scenario, metadata(&scenario), RecordingOptions::default())
             .unwrap();
-    assert_eq!(recording.topics().len(), 3 * 4 + 2);
+    assert_eq!(recording.topics().len(), 3 * 4 + 4);
     // Robot 2's seq jumps 0 -> 3: two gaps.
     for (robot, seq) in [(1, 0), (2, 0), (1, 1), (2, 3)] {
         recording.record(Topic::RobotState(robot), &state(robot, seq), seq * MS).unwrap();
@@ -81,8 +85,25 @@ fn what_is_recorded_reads_back() {
         ..Default::default()
     };
     recording.record(Topic::Status, &status, 5 * MS).unwrap();
+    let id = AlertId { deployment_start_ns: 1_000, robot: 2, episode: 1, revision: 0 };
+    let mut alert = AlertUpdate { id, tier: Tier::Warning, ..AlertUpdate::default() };
+    alert.header.robot = 2;
+    alert.set_text("robot 2 may be stuck", "Z reached the threshold");
+    recording.record(Topic::Alerts, &alert, 6 * MS).unwrap();
+    let operator = OperatorName::new("ana").unwrap();
+    let reply = ActionReply {
+        operator,
+        request: 7,
+        action: ActionCode::Claim,
+        alert: id,
+        accepted: true,
+        ..ActionReply::default()
+    };
+    recording.record(Topic::Reply, &reply, 7 * MS).unwrap();
     let summary = recording.finish().unwrap();
-    assert_eq!((summary.messages, summary.gaps, summary.files.len()), (5, 2, 1));
+    assert_eq!((summary.messages, summary.gaps, summary.files.len()), (7, 2, 1));
+    assert_eq!(summary.per_topic["station/alerts"].recorded, 1);
+    assert_eq!(summary.per_topic["station/reply"].recorded, 1);
     assert_eq!(summary.per_topic["robot/2/state"].gaps, 2);
     assert_eq!(summary.per_topic["robot/3/ack"].recorded, 0);
     assert_eq!(summary.bytes, std::fs::metadata(&path).unwrap().len());
@@ -90,7 +111,7 @@ fn what_is_recorded_reads_back() {
     let (reader, messages) = read_all(&path);
     assert!(!reader.truncated());
     assert_eq!(reader.metadata(), &metadata(&scenario));
-    assert_eq!(messages.len(), 5);
+    assert_eq!(messages.len(), 7);
     assert_eq!(messages[3].topic, Topic::RobotState(2));
     assert_eq!(messages[3].log_time_ns, 3 * MS);
     // No sent_ns: the publish time is the sample's sim time.
@@ -100,6 +121,13 @@ fn what_is_recorded_reads_back() {
     assert!(back.velocity[1].is_nan() && back.human_since.is_nan());
     assert_eq!(messages[4].publish_time_ns, 77);
     assert_eq!(messages[4].payload, Payload::Status(status));
+    assert_eq!(messages[5].topic, Topic::Alerts);
+    let Payload::Alert(back) = messages[5].payload else { panic!("not an alert") };
+    assert_eq!((back.id, back.tier, back.title_str()), (id, Tier::Warning, "robot 2 may be stuck"));
+    assert!(back.until.is_nan() && back.waypoint[0].is_nan());
+    assert_eq!(messages[6].topic, Topic::Reply);
+    let Payload::Reply(back) = messages[6].payload else { panic!("not a reply") };
+    assert_eq!((back.operator, back.request, back.accepted), (operator, 7, true));
 }
 
 #[test]
@@ -229,7 +257,7 @@ fn inspect_counts_every_channel_with_its_rate() {
     assert!(!inspection.truncated);
     assert_eq!(inspection.metadata.seed, 42);
     let state = inspection.topics.iter().find(|t| t.topic == "swarm/paper/robot/1/state").unwrap();
-    assert_eq!((state.messages, state.schema.as_str()), (101, "swarm.RobotState.v1"));
+    assert_eq!((state.messages, state.schema.as_str()), (101, "swarm.RobotState.v2"));
     assert!((state.rate_hz - 100.0).abs() < 1e-6, "{}", state.rate_hz);
     assert!((inspection.duration_s - 1.0).abs() < 1e-9, "{}", inspection.duration_s);
     // The views are channels too.

@@ -1,18 +1,27 @@
 //! Deployment manifests: which host runs which robots, the station and the
-//! operator, and how the hosts' bridges reach each other over zenoh.
+//! operators, and how the hosts' bridges reach each other over zenoh.
 //!
 //! [`Deployment::load`] guarantees a usable manifest: host names unique and
-//! valid, every robot on exactly one host, exactly one station host (which
-//! also runs the operator unless another host does), and zenoh endpoints that
-//! obey the network rule (a deployment talks only over the links its
-//! manifest names): explicit `tcp/<ipv4>:<port>` only, never a wildcard
-//! address, and never a default listen.
+//! valid, every robot on exactly one host, exactly one station host, exactly
+//! one host that runs `swarm up`'s scripted operator (`operator = true`),
+//! every operator name valid and acting from exactly one host (counting the
+//! scripted operator's [`DEFAULT_OPERATOR`] where its host declares no
+//! name), and zenoh endpoints that obey the network rule (a deployment
+//! talks only over the links its manifest names): explicit
+//! `tcp/<ipv4>:<port>` only, never a wildcard address, and never a default
+//! listen.
 
-use std::collections::BTreeSet;
+use std::collections::{BTreeMap, BTreeSet};
 use std::net::{Ipv4Addr, SocketAddrV4};
 use std::path::{Path, PathBuf};
 
 use serde::{Deserialize, Serialize};
+
+use crate::msg::{OPERATOR_NAME_LEN, OperatorName};
+
+/// The name `swarm up` gives its scripted operator: the operator of the
+/// host with `operator = true` when that host declares no `operators`.
+pub const DEFAULT_OPERATOR: &str = "operator";
 
 /// The zenoh role of a host's bridge.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
@@ -54,9 +63,14 @@ pub struct HostConfig {
     /// Whether the station runs here.
     #[serde(default)]
     pub station: bool,
-    /// Whether the operator runs here.
+    /// Whether `swarm up`'s scripted operator runs here.
     #[serde(default)]
     pub operator: bool,
+    /// The operator names that act from this host (each on its own action
+    /// key, which only this host's bridge carries out); see
+    /// [`Deployment::operators_of`] for the default.
+    #[serde(default)]
+    pub operators: Vec<String>,
     /// The bridge's zenoh endpoints.
     pub zenoh: ZenohEndpoints,
 }
@@ -115,9 +129,25 @@ impl Deployment {
         self.hosts.iter().find(|h| h.station).expect("validated: one station host")
     }
 
-    /// The operator's host.
+    /// The host of `swarm up`'s scripted operator (`operator = true`).
     pub fn operator_host(&self) -> &HostConfig {
         self.hosts.iter().find(|h| h.operator).expect("validated: one operator host")
+    }
+
+    /// The operator names that act from `host`: its declared `operators`,
+    /// or [`DEFAULT_OPERATOR`] alone for the scripted operator's host when it
+    /// declares none. A name that is no operator name (possible only in a
+    /// manifest built by hand, never in a loaded one) is left out.
+    pub fn operators_of(&self, host: &HostConfig) -> Vec<OperatorName> {
+        if host.operators.is_empty() && host.operator {
+            return OperatorName::new(DEFAULT_OPERATOR).into_iter().collect();
+        }
+        host.operators.iter().filter_map(|n| OperatorName::new(n).ok()).collect()
+    }
+
+    /// The host operator `name` acts from (see [`Deployment::operators_of`]).
+    pub fn host_of_operator(&self, name: OperatorName) -> Option<&HostConfig> {
+        self.hosts.iter().find(|h| self.operators_of(h).contains(&name))
     }
 
     fn validate(&self, robots: usize) -> Result<(), (String, String)> {
@@ -165,6 +195,7 @@ impl Deployment {
                 return Err((f("zenoh.connect"), "a client needs a router to connect to".into()));
             }
         }
+        self.validate_operators()?;
         if let Some(missing) = (1..=robots as u32).find(|r| !seen.contains(r)) {
             return Err(("hosts".into(), format!("robot {missing} runs on no host")));
         }
@@ -177,6 +208,46 @@ impl Deployment {
                     "hosts".into(),
                     format!("exactly one host must run the {role} ({count} do)"),
                 ));
+            }
+        }
+        Ok(())
+    }
+
+    /// Every operator name valid and acting from one host only, the
+    /// scripted operator's default name included (two hosts sending on one
+    /// action key would break the bridges' ownership).
+    fn validate_operators(&self) -> Result<(), (String, String)> {
+        let mut host_of: BTreeMap<&str, &str> = BTreeMap::new();
+        for (i, h) in self.hosts.iter().enumerate() {
+            // The scripted operator's default name counts where it applies;
+            // an error about it points at `operator`, the field that gives it.
+            let default = (h.operators.is_empty() && h.operator).then_some(DEFAULT_OPERATOR);
+            let declared = h.operators.iter().map(String::as_str).enumerate();
+            let field = |j: Option<usize>| match j {
+                Some(j) => format!("hosts[{i}].operators[{j}]"),
+                None => format!("hosts[{i}].operator"),
+            };
+            for (j, name) in declared.map(|(j, n)| (Some(j), n)).chain(default.map(|n| (None, n))) {
+                if !OperatorName::is_valid(name) {
+                    return Err((
+                        field(j),
+                        format!(
+                            "`{name}`: use 1 to {OPERATOR_NAME_LEN} letters, digits, `_` or `-`"
+                        ),
+                    ));
+                }
+                match host_of.insert(name, &h.name) {
+                    Some(other) if other == h.name => {
+                        return Err((field(j), format!("`{name}` is declared twice")));
+                    }
+                    Some(other) => {
+                        return Err((
+                            field(j),
+                            format!("operator `{name}` acts from two hosts (`{other}` too)"),
+                        ));
+                    }
+                    None => {}
+                }
             }
         }
         Ok(())
@@ -329,5 +400,69 @@ zenoh = { mode = "router", listen = ["tcp/10.77.0.3:7447"] }
         assert!(Deployment::load(&p, 3).unwrap_err().message.contains("robot 3 runs on no host"));
         let (_d, p) = write(GOOD);
         assert!(Deployment::load(&p, 2).unwrap_err().message.contains("does not exist"));
+    }
+
+    /// GOOD with `operators` lines on hostA and hostC (`None`: no line).
+    fn with_operators(a: Option<&str>, c: Option<&str>) -> String {
+        let line =
+            |names: Option<&str>| names.map_or(String::new(), |n| format!("\noperators = {n}"));
+        GOOD.replace("robots = [1, 2]", &format!("robots = [1, 2]{}", line(a)))
+            .replace("operator = true", &format!("operator = true{}", line(c)))
+    }
+
+    fn names(list: &[&str]) -> Vec<OperatorName> {
+        list.iter().map(|n| OperatorName::new(n).unwrap()).collect()
+    }
+
+    #[test]
+    fn the_scripted_operators_host_has_the_default_name() {
+        let (_d, p) = write(GOOD);
+        let d = Deployment::load(&p, 3).unwrap();
+        assert_eq!(d.operators_of(d.host("hostC").unwrap()), names(&[DEFAULT_OPERATOR]));
+        assert_eq!(d.operators_of(d.host("hostA").unwrap()), names(&[]));
+        let default = OperatorName::new(DEFAULT_OPERATOR).unwrap();
+        assert_eq!(d.host_of_operator(default).unwrap().name, "hostC");
+        assert!(d.host_of_operator(OperatorName::new("ana").unwrap()).is_none());
+    }
+
+    #[test]
+    fn declared_operators_are_found_on_their_hosts() {
+        let (_d, p) = write(&with_operators(Some(r#"["ana", "bo"]"#), Some(r#"["cy"]"#)));
+        let d = Deployment::load(&p, 3).unwrap();
+        assert_eq!(d.operators_of(d.host("hostA").unwrap()), names(&["ana", "bo"]));
+        // Declared names replace the default on the scripted operator's host.
+        assert_eq!(d.operators_of(d.host("hostC").unwrap()), names(&["cy"]));
+        for (name, host) in [("ana", "hostA"), ("bo", "hostA"), ("cy", "hostC")] {
+            let found = d.host_of_operator(OperatorName::new(name).unwrap());
+            assert_eq!(found.map(|h| h.name.as_str()), Some(host), "{name}");
+        }
+        assert!(d.host_of_operator(OperatorName::new(DEFAULT_OPERATOR).unwrap()).is_none());
+        // The default name may be declared elsewhere once the scripted
+        // operator's host names its own.
+        let (_d, p) = write(&with_operators(Some(r#"["operator"]"#), Some(r#"["cy"]"#)));
+        let d = Deployment::load(&p, 3).unwrap();
+        let default = OperatorName::new(DEFAULT_OPERATOR).unwrap();
+        assert_eq!(d.host_of_operator(default).unwrap().name, "hostA");
+    }
+
+    #[test]
+    fn operator_names_are_valid_and_act_from_one_host() {
+        let long = format!(r#"["{}"]"#, "a".repeat(OPERATOR_NAME_LEN + 1));
+        for (a, c, field, says) in [
+            (Some(r#"["a.b"]"#), None, "hosts[0].operators[0]", "`a.b`: use 1 to 32"),
+            (Some(r#"["ana", ""]"#), None, "hosts[0].operators[1]", "``: use 1 to 32"),
+            (Some(long.as_str()), None, "hosts[0].operators[0]", "use 1 to 32"),
+            (Some(r#"["ana", "bo", "ana"]"#), None, "hosts[0].operators[2]", "declared twice"),
+            (Some(r#"["ana"]"#), Some(r#"["ana"]"#), "hosts[1].operators[0]", "two hosts"),
+            // The scripted operator's default name clashes with a declared one.
+            (Some(r#"["operator"]"#), None, "hosts[1].operator", "`operator` acts from two"),
+        ] {
+            let (_d, p) = write(&with_operators(a, c));
+            let e = Deployment::load(&p, 3).unwrap_err();
+            assert_eq!(e.field, field, "{a:?} {c:?}: {e}");
+            assert!(e.message.contains(says), "{a:?} {c:?}: {e}");
+        }
+        let (_d, p) = write(&with_operators(Some("[1]"), None));
+        assert_eq!(Deployment::load(&p, 3).unwrap_err().field, "");
     }
 }

@@ -11,17 +11,24 @@ use serde::{Deserialize, Serialize};
 
 use crate::bus::Message;
 use crate::msg::{
-    CommandAck, DecisionState, InterventionCommand, InterventionRequest, RobotState, StationStatus,
+    ActionReply, AlertUpdate, CommandAck, DecisionState, InterventionCommand, InterventionRequest,
+    OperatorAction, RobotState, StationStatus,
 };
 use crate::topic::{Topic, TopicKind};
 
 /// Version of the envelope format; bump on any change of the encoding.
-pub const WIRE_VERSION: u8 = 2;
+pub const WIRE_VERSION: u8 = 3;
 
 /// Longest origin host name carried.
 pub const MAX_ORIGIN: usize = 24;
 
 /// One message of a topic.
+///
+/// The variants differ in size (an alert update carries its texts): a
+/// `Payload` is a `Copy` value passed by reference or decoded into a
+/// buffer, never stored in bulk, so boxing the large ones would only add
+/// an allocation to every decode.
+#[allow(clippy::large_enum_variant, reason = "see above: Copy, never stored in bulk")]
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub enum Payload {
     /// A robot's state.
@@ -36,6 +43,12 @@ pub enum Payload {
     Status(StationStatus),
     /// The station's decision state over one robot.
     Decision(DecisionState),
+    /// A change of an alert, from the station.
+    Alert(AlertUpdate),
+    /// An operator's action.
+    Action(OperatorAction),
+    /// The station's reply to an action.
+    Reply(ActionReply),
 }
 
 impl Payload {
@@ -48,6 +61,9 @@ impl Payload {
             Self::Request(_) => TopicKind::Request,
             Self::Status(_) => TopicKind::Status,
             Self::Decision(_) => TopicKind::Decision,
+            Self::Alert(_) => TopicKind::Alerts,
+            Self::Action(_) => TopicKind::OperatorAction,
+            Self::Reply(_) => TopicKind::Reply,
         }
     }
 
@@ -61,6 +77,9 @@ impl Payload {
             Self::Request(_) => Topic::Request,
             Self::Status(_) => Topic::Status,
             Self::Decision(_) => Topic::Decision(robot),
+            Self::Alert(_) => Topic::Alerts,
+            Self::Action(a) => Topic::OperatorAction(a.operator),
+            Self::Reply(_) => Topic::Reply,
         }
     }
 
@@ -73,6 +92,9 @@ impl Payload {
             Self::Request(m) => &m.header,
             Self::Status(m) => &m.header,
             Self::Decision(m) => &m.header,
+            Self::Alert(m) => &m.header,
+            Self::Action(m) => &m.header,
+            Self::Reply(m) => &m.header,
         }
     }
 
@@ -116,6 +138,9 @@ wire!(CommandAck, CommandAck, "ack");
 wire!(InterventionRequest, Request, "request");
 wire!(StationStatus, Status, "status");
 wire!(DecisionState, Decision, "decision");
+wire!(AlertUpdate, Alert, "alert");
+wire!(OperatorAction, Action, "action");
+wire!(ActionReply, Reply, "reply");
 
 /// A message with the host it entered the network from; the origin
 /// borrows from the received bytes, so decoding allocates nothing.
@@ -174,7 +199,12 @@ pub fn decode<'a>(bytes: &'a [u8], topic: &Topic) -> Result<Envelope<'a>, Decode
         return Err(DecodeError::Malformed(format!("origin name of {} bytes", origin.len())));
     }
     let robot_ok = topic.robot().is_none_or(|r| r == payload.robot());
-    if payload.kind() != topic.kind() || !robot_ok {
+    // An action names its operator; it must be the operator of its key.
+    let operator_ok = match (topic, &payload) {
+        (Topic::OperatorAction(name), Payload::Action(a)) => a.operator == *name,
+        _ => true,
+    };
+    if payload.kind() != topic.kind() || !robot_ok || !operator_ok {
         return Err(DecodeError::WrongTopic {
             topic: topic.to_string(),
             found: payload.kind(),
@@ -196,6 +226,7 @@ mod tests {
             velocity: [0.5, -0.5],
             human: crate::msg::HumanTaskStatus::Running,
             goal_reached: false,
+            holding: false,
             command_id: 3,
             human_since: 1.0,
         })
@@ -252,5 +283,23 @@ mod tests {
         encode("hostA", &state(2), &mut buf);
         assert!(matches!(decode(&buf, &Topic::RobotState(3)), Err(DecodeError::WrongTopic { .. })));
         assert!(matches!(decode(&buf, &Topic::Command(2)), Err(DecodeError::WrongTopic { .. })));
+    }
+
+    #[test]
+    fn an_action_on_another_operators_key_is_refused() {
+        let ana = crate::msg::OperatorName::new("ana").unwrap();
+        let bo = crate::msg::OperatorName::new("bo").unwrap();
+        let action = Payload::Action(OperatorAction {
+            operator: ana,
+            waypoint: [1.0, 2.0],
+            ..Default::default()
+        });
+        let mut buf = Vec::new();
+        encode("hostB", &action, &mut buf);
+        assert_eq!(decode(&buf, &Topic::OperatorAction(ana)).unwrap().payload, action);
+        assert!(matches!(
+            decode(&buf, &Topic::OperatorAction(bo)),
+            Err(DecodeError::WrongTopic { .. })
+        ));
     }
 }

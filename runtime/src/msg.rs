@@ -64,7 +64,7 @@ pub enum HumanTaskStatus {
 /// A robot's state, published every control step.
 #[repr(C)]
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, JsonSchema, ZeroCopySend)]
-#[type_name("swarm.RobotState.v1")]
+#[type_name("swarm.RobotState.v2")]
 pub struct RobotState {
     /// Header; `t` is the sim time at which `position` was measured.
     pub header: Header,
@@ -80,6 +80,10 @@ pub struct RobotState {
     pub human: HumanTaskStatus,
     /// Whether the robot has been within the goal tolerance at some sample.
     pub goal_reached: bool,
+    /// Whether the robot holds its position on a hold-all (the e-stop),
+    /// whatever its tasks say. New in v2 (absent in v1: false).
+    #[serde(default)]
+    pub holding: bool,
     /// Id of the human command `human` refers to; 0 if none.
     pub command_id: u64,
     /// Sim time the human task of `command_id` started (s); NaN if none.
@@ -181,14 +185,20 @@ pub enum CommandAction {
     Supervise = 1,
     /// End a running human task.
     Cancel = 2,
+    /// Stop and hold the current position until released, above every
+    /// task (the e-stop of a hold-all). New in v2.
+    Hold = 3,
+    /// End a hold: the tasks drive the robot again. New in v2.
+    Release = 4,
 }
 
-/// The operator's answer to a request.
+/// A command to one robot: the station's dispatch of an accepted answer to
+/// an alert, or of a hold-all / release-all.
 #[repr(C)]
 #[derive(
     Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize, JsonSchema, ZeroCopySend,
 )]
-#[type_name("swarm.InterventionCommand.v1")]
+#[type_name("swarm.InterventionCommand.v2")]
 pub struct InterventionCommand {
     /// Header; `robot` is the robot the command is for, `t` the sim time it was decided.
     pub header: Header,
@@ -229,6 +239,8 @@ impl std::fmt::Display for InterventionCommand {
             ),
             CommandAction::Supervise => write!(f, "command {id} episode {episode}: supervise"),
             CommandAction::Cancel => write!(f, "command {id} episode {episode}: cancel"),
+            CommandAction::Hold => write!(f, "command {id}: hold position"),
+            CommandAction::Release => write!(f, "command {id}: release the hold"),
         }
     }
 }
@@ -266,7 +278,7 @@ pub struct CommandAck {
     /// What the robot did with it.
     pub outcome: AckOutcome,
     /// Free text (UTF-8, zero padded); read it with [`CommandAck::reason_str`].
-    #[serde(with = "reason_text")]
+    #[serde(with = "fixed_text")]
     #[schemars(with = "String")]
     pub reason: [u8; ACK_REASON_LEN],
 }
@@ -288,19 +300,19 @@ impl CommandAck {
             command_sent_ns: command.header.sent_ns,
             received_ns,
             outcome,
-            reason: reason_text::pack(reason),
+            reason: fixed_text::pack(reason),
         }
     }
 
     /// The reason text, up to the first zero byte. Bytes that are not valid
     /// UTF-8 (a misbehaving peer) end the text instead of panicking.
     pub fn reason_str(&self) -> &str {
-        reason_text::unpack(&self.reason)
+        fixed_text::unpack(&self.reason)
     }
 
     /// Replaces the reason, truncated as in [`CommandAck::new`].
     pub fn set_reason(&mut self, reason: &str) {
-        self.reason = reason_text::pack(reason);
+        self.reason = fixed_text::pack(reason);
     }
 }
 
@@ -317,40 +329,42 @@ impl Default for CommandAck {
     }
 }
 
-/// serde for the fixed reason buffer: a string on the wire (serde derives
-/// stop at arrays of 32), the zero-padded array in memory.
-mod reason_text {
-    use super::ACK_REASON_LEN;
+/// serde for fixed text buffers: a string on the wire (serde derives
+/// stop at arrays of 32), zero-padded bytes in memory. Packing truncates on
+/// a char boundary, so the stored text is always valid UTF-8; unpacking
+/// stops at the first zero byte or at bytes that are not UTF-8 (a
+/// misbehaving peer), never panicking.
+mod fixed_text {
     use serde::{Deserialize, Deserializer, Serializer};
 
-    pub(super) fn pack(text: &str) -> [u8; ACK_REASON_LEN] {
-        let mut end = text.len().min(ACK_REASON_LEN);
+    pub(super) fn pack<const N: usize>(text: &str) -> [u8; N] {
+        let mut end = text.len().min(N);
         while !text.is_char_boundary(end) {
             end -= 1;
         }
-        let mut out = [0u8; ACK_REASON_LEN];
+        let mut out = [0u8; N];
         out[..end].copy_from_slice(&text.as_bytes()[..end]);
         out
     }
 
-    pub(super) fn unpack(bytes: &[u8; ACK_REASON_LEN]) -> &str {
-        let len = bytes.iter().position(|&b| b == 0).unwrap_or(ACK_REASON_LEN);
+    pub(super) fn unpack<const N: usize>(bytes: &[u8; N]) -> &str {
+        let len = bytes.iter().position(|&b| b == 0).unwrap_or(N);
         match std::str::from_utf8(&bytes[..len]) {
             Ok(text) => text,
             Err(e) => std::str::from_utf8(&bytes[..e.valid_up_to()]).unwrap_or_default(),
         }
     }
 
-    pub(super) fn serialize<S: Serializer>(
-        bytes: &[u8; ACK_REASON_LEN],
+    pub(super) fn serialize<S: Serializer, const N: usize>(
+        bytes: &[u8; N],
         serializer: S,
     ) -> Result<S::Ok, S::Error> {
         serializer.serialize_str(unpack(bytes))
     }
 
-    pub(super) fn deserialize<'de, D: Deserializer<'de>>(
+    pub(super) fn deserialize<'de, D: Deserializer<'de>, const N: usize>(
         deserializer: D,
-    ) -> Result<[u8; ACK_REASON_LEN], D::Error> {
+    ) -> Result<[u8; N], D::Error> {
         let text = String::deserialize(deserializer)?;
         Ok(pack(&text))
     }
@@ -413,7 +427,7 @@ pub const STATUS_MAX_ROBOTS: u32 = 256;
 #[derive(
     Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize, JsonSchema, ZeroCopySend,
 )]
-#[type_name("swarm.StationStatus.v1")]
+#[type_name("swarm.StationStatus.v2")]
 pub struct StationStatus {
     /// Header; `robot` is 0 (the station), `t` the latest sim time it has seen.
     pub header: Header,
@@ -427,6 +441,15 @@ pub struct StationStatus {
     pub lost_mask: [u64; 4],
     /// The run's common start instant (wall clock, ns since the Unix epoch); 0 if none.
     pub start_ns: u64,
+    /// Alerts not final yet (open or claimed). New in v2.
+    #[serde(default)]
+    pub open_alerts: u32,
+    /// Whether a hold-all is in force. New in v2.
+    #[serde(default)]
+    pub holding: bool,
+    /// Who started the hold (empty if none). New in v2.
+    #[serde(default)]
+    pub hold_by: OperatorName,
 }
 
 impl StationStatus {
@@ -479,9 +502,16 @@ macro_rules! zero_copy_enum {
 zero_copy_enum! {
     HumanTaskStatus => "swarm.HumanTaskStatus.v1",
     RequestAction => "swarm.RequestAction.v1",
-    CommandAction => "swarm.CommandAction.v1",
+    CommandAction => "swarm.CommandAction.v2",
     AckOutcome => "swarm.AckOutcome.v1",
 }
+
+mod alerts;
+pub use alerts::{
+    ALERT_MESSAGE_LEN, ALERT_TITLE_LEN, ActionCode, ActionReply, AlertCause, AlertId,
+    AlertStateCode, AlertUpdate, ChangeCode, OPERATOR_NAME_LEN, OperatorAction, OperatorName,
+    OperatorNameError, REPLY_TEXT_LEN, RefusalCode, ResponseCode, RetractCode, Tier,
+};
 
 #[cfg(test)]
 mod tests {
@@ -531,6 +561,7 @@ mod tests {
             velocity: [0.0, 0.0],
             human: HumanTaskStatus::Idle,
             goal_reached: false,
+            holding: false,
             command_id: 0,
             human_since: f64::NAN,
         };

@@ -414,6 +414,7 @@ mod tests {
             velocity: [0.0; 2],
             human: crate::msg::HumanTaskStatus::Idle,
             goal_reached: false,
+            holding: false,
             command_id: 0,
             human_since: 0.0,
         }

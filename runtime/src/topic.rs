@@ -14,6 +14,8 @@
 
 use std::fmt;
 
+use crate::msg::OperatorName;
+
 /// A stream of the swarm. Robot ids are 1-based.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
 pub enum Topic {
@@ -29,6 +31,13 @@ pub enum Topic {
     Request,
     /// `StationStatus` from the station.
     Status,
+    /// `AlertUpdate`s from the station: every change of every alert.
+    Alerts,
+    /// `ActionReply`s from the station: one per operator action.
+    Reply,
+    /// `OperatorAction`s of one operator, on a key of its own (so the
+    /// bridge and access rules know which host may send them).
+    OperatorAction(OperatorName),
     /// Event: wakes the station (something arrived for it).
     StationWake,
     /// Event: wakes the operator (a request arrived).
@@ -51,6 +60,12 @@ pub enum TopicKind {
     Request,
     /// [`Topic::Status`].
     Status,
+    /// [`Topic::Alerts`].
+    Alerts,
+    /// [`Topic::Reply`].
+    Reply,
+    /// [`Topic::OperatorAction`].
+    OperatorAction,
     /// [`Topic::StationWake`] (an event).
     StationWake,
     /// [`Topic::OperatorWake`] (an event).
@@ -80,7 +95,10 @@ macro_rules! by_message_type {
             CommandAck => CommandAck,
             Decision => DecisionState,
             Request => InterventionRequest,
-            Status => StationStatus)
+            Status => StationStatus,
+            Alerts => AlertUpdate,
+            Reply => ActionReply,
+            OperatorAction => OperatorAction)
     };
     (@match $kind:expr, $T:ident, $body:expr, $events:expr; $($stream:ident => $msg:ident),*) => {
         match $kind {
@@ -99,8 +117,9 @@ impl Topic {
     /// The stream's path in the namespace of `swarm`:
     /// `swarm/<swarm>/robot/<id>/state`, `.../robot/<id>/command`,
     /// `.../robot/<id>/ack`, `.../robot/<id>/decision`, `swarm/<swarm>/station/request`,
-    /// `swarm/<swarm>/station/status`, `swarm/<swarm>/station/wake`,
-    /// `swarm/<swarm>/operator/wake`.
+    /// `swarm/<swarm>/station/status`, `swarm/<swarm>/station/alerts`,
+    /// `swarm/<swarm>/station/reply`, `swarm/<swarm>/operator/<name>/action`,
+    /// `swarm/<swarm>/station/wake`, `swarm/<swarm>/operator/wake`.
     pub fn path(&self, swarm: &str) -> String {
         match self {
             Topic::RobotState(id) => format!("swarm/{swarm}/robot/{id}/state"),
@@ -109,6 +128,9 @@ impl Topic {
             Topic::Decision(id) => format!("swarm/{swarm}/robot/{id}/decision"),
             Topic::Request => format!("swarm/{swarm}/station/request"),
             Topic::Status => format!("swarm/{swarm}/station/status"),
+            Topic::Alerts => format!("swarm/{swarm}/station/alerts"),
+            Topic::Reply => format!("swarm/{swarm}/station/reply"),
+            Topic::OperatorAction(name) => format!("swarm/{swarm}/operator/{name}/action"),
             Topic::StationWake => format!("swarm/{swarm}/station/wake"),
             Topic::OperatorWake => format!("swarm/{swarm}/operator/wake"),
         }
@@ -137,6 +159,9 @@ impl Topic {
             }
             ["station", "request"] => Some(Topic::Request),
             ["station", "status"] => Some(Topic::Status),
+            ["station", "alerts"] => Some(Topic::Alerts),
+            ["station", "reply"] => Some(Topic::Reply),
+            ["operator", name, "action"] => OperatorName::new(name).ok().map(Topic::OperatorAction),
             ["station", "wake"] => Some(Topic::StationWake),
             ["operator", "wake"] => Some(Topic::OperatorWake),
             _ => None,
@@ -152,6 +177,9 @@ impl Topic {
             Topic::Decision(_) => TopicKind::Decision,
             Topic::Request => TopicKind::Request,
             Topic::Status => TopicKind::Status,
+            Topic::Alerts => TopicKind::Alerts,
+            Topic::Reply => TopicKind::Reply,
+            Topic::OperatorAction(_) => TopicKind::OperatorAction,
             Topic::StationWake => TopicKind::StationWake,
             Topic::OperatorWake => TopicKind::OperatorWake,
         }
@@ -264,6 +292,13 @@ mod tests {
         assert_eq!(Topic::Status.path("p"), "swarm/p/station/status");
         assert_eq!(Topic::StationWake.path("p"), "swarm/p/station/wake");
         assert_eq!(Topic::OperatorWake.path("p"), "swarm/p/operator/wake");
+        assert_eq!(Topic::Alerts.path("p"), "swarm/p/station/alerts");
+        assert_eq!(Topic::Reply.path("p"), "swarm/p/station/reply");
+        let ana = Topic::OperatorAction(OperatorName::new("ana-1").unwrap());
+        assert_eq!(ana.path("p"), "swarm/p/operator/ana-1/action");
+        for t in [Topic::Alerts, Topic::Reply, ana] {
+            assert_eq!(Topic::parse("p", &t.path("p")), Some(t));
+        }
         assert_eq!(Topic::RobotState(3).to_string(), "robot/3/state");
     }
 
@@ -312,6 +347,9 @@ mod tests {
             "swarm/paper/robot/1/state/extra",
             "swarm/paper/robot/1/pose",
             "swarm/paper/station/other",
+            "swarm/paper/operator/a.b/action",
+            "swarm/paper/operator//action",
+            "swarm/paper/operator/ana/other",
             "swarm/paperx/station/status",
             "swarm/paper",
             "",

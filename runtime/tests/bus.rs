@@ -127,6 +127,7 @@ fn state(robot: u32, seq: u64) -> RobotState {
         velocity: [0.5, 0.75],
         human: HumanTaskStatus::Running,
         goal_reached: true,
+        holding: false,
         command_id: 42,
         human_since: 6.22,
     }

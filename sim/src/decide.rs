@@ -736,6 +736,7 @@ mod tests {
             velocity: [if moving { 1.0 } else { 0.0 }, 0.0],
             human: HumanTaskStatus::Idle,
             goal_reached: x >= r.goal[0],
+            holding: false,
             command_id: 0,
             human_since: f64::NAN,
         }

@@ -2,6 +2,7 @@
 //! record, run folders, `summary.json` and the plots.
 
 pub mod decide;
+pub mod desk;
 pub mod lockstep;
 pub mod observe;
 pub mod plots;

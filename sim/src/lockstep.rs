@@ -8,13 +8,19 @@
 //! 1. commands decided at the previous tick reach their robots;
 //! 2. every robot measures the others' positions at `t` and steps, publishing
 //!    its state sample of `t`;
-//! 3. the station ingests the samples and raises or withdraws requests;
-//! 4. the operator answers the requests that are due (reaction delay).
+//! 3. the station ingests the samples, raises or withdraws requests, and its
+//!    alert desk ([`AlertDesk`]) turns them into alerts;
+//! 4. the scripted operator answers the alerts that are due (reaction
+//!    delay) with respond actions, and the desk takes them in a second
+//!    station pass of the same tick: the commands of accepted answers are
+//!    delivered at the next tick.
 //!
-//! So a request raised at `t` with no reaction delay is applied at `t + dt`,
-//! as it would be over a bus. Every message a deployment would publish
-//! (states, the station's decisions and requests, commands, acks; not the
-//! status heartbeat, which has no meaning without a wall clock) goes to
+//! So an alert raised at `t` with no reaction delay is applied at `t + dt`,
+//! as it would be over a bus. Alert leases and escalations run on sim time.
+//! Every message a deployment would publish (states, the station's
+//! decisions, requests, alerts, replies and commands, the operator's
+//! actions, acks; not the status heartbeat, which has no meaning without a
+//! wall clock) goes to
 //! [`Recorder::message`] at its sim time, so `swarm sim` records the same
 //! topics as `swarm up`. After setup a tick allocates only when an event
 //! (a request, a command) happens.
@@ -23,17 +29,28 @@ use std::sync::Arc;
 
 use nalgebra::Vector2;
 use swarm_agents::Robot;
-use swarm_operator::ScriptedPolicy;
+use swarm_operator::{RequestIds, ScriptedPolicy};
 use swarm_runtime::envelope::Payload;
-use swarm_runtime::msg::{Header, InterventionCommand, InterventionRequest, RobotState};
+use swarm_runtime::msg::{
+    Header, InterventionCommand, InterventionRequest, OperatorAction, OperatorName, RobotState,
+};
 use swarm_runtime::scenario::Scenario;
 use swarm_station::threshold::ThresholdError;
 use swarm_station::{Station, TriggerKind};
 
+use crate::desk::AlertDesk;
 use crate::observe::RunObserver;
 use crate::record::{
-    CommandCounts, EventKind, EventRow, Recorder, RunOutcome, TraceRow, ack_of, command_event,
+    CommandCounts, EventRow, Recorder, RunOutcome, TraceRow, ack_of, command_event,
 };
+
+/// The name of `swarm sim`'s scripted operator (the name `swarm up` gives
+/// its own).
+pub const SCRIPTED_OPERATOR: &str = swarm_runtime::deployment::DEFAULT_OPERATOR;
+
+/// The deployment start instant of a lockstep run: none (0), so alert ids
+/// are the same in every run of a scenario.
+const LOCKSTEP_START_NS: u64 = 0;
 
 /// How to run a simulation.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -53,6 +70,9 @@ pub enum SimError {
     /// The recorder failed.
     #[error("writing the run failed: {0}")]
     Record(#[from] std::io::Error),
+    /// The alert arbiter's settings are unusable.
+    #[error("the alert arbiter cannot run: {0}")]
+    Arbiter(#[from] swarm_station::alerts::ConfigError),
 }
 
 /// Runs `scenario` to its horizon; `progress` gets the fraction done.
@@ -62,84 +82,162 @@ pub fn simulate(
     recorder: &mut dyn Recorder,
     progress: &mut dyn FnMut(f64),
 ) -> Result<RunOutcome, SimError> {
-    let n = scenario.robot_count();
-    let mut observer =
-        RunObserver::new(&scenario, Station::new(&scenario, config.trigger, config.seed)?);
-    let mut robots: Vec<Robot> = (1..=n as u32)
-        .map(|id| {
-            Robot::new(scenario.clone(), id, config.seed).expect("ids come from the scenario")
-        })
-        .collect();
-    let mut policy = ScriptedPolicy::new(&scenario);
-
-    let mut positions: Vec<Vector2<f64>> = Vec::with_capacity(n);
-    let mut peers: Vec<Vector2<f64>> = Vec::with_capacity(n);
-    let mut states: Vec<RobotState> = Vec::with_capacity(n);
-    let mut rows: Vec<TraceRow> = Vec::with_capacity(n);
-    let mut events: Vec<EventRow> = Vec::new();
-    let mut requests: Vec<InterventionRequest> = Vec::new();
-    let mut commands: Vec<InterventionCommand> = Vec::new();
-    let mut counts = CommandCounts::default();
-    let mut sent = 0u64;
-    let mut acks_sent = vec![0u64; n];
-
+    let mut run = Lockstep::new(scenario.clone(), config)?;
     let steps = scenario.steps();
     for k in 0..steps {
-        let t = k as f64 * scenario.dt;
-        rows.clear();
-        events.clear();
-
-        for cmd in commands.drain(..) {
-            let i = cmd.header.robot as usize - 1;
-            let outcome = robots[i].handle_command(&cmd);
-            let header = Header { robot: cmd.header.robot, seq: acks_sent[i], t, sent_ns: 0 };
-            acks_sent[i] += 1;
-            recorder.message(&Payload::CommandAck(ack_of(header, &cmd, &outcome)), t)?;
-            events.push(command_event(t, &cmd, &outcome, &mut counts));
-        }
-
-        positions.clear();
-        positions.extend(robots.iter().map(Robot::position));
-        states.clear();
-        for (i, robot) in robots.iter_mut().enumerate() {
-            peers.clear();
-            peers.extend(positions.iter().enumerate().filter(|&(j, _)| j != i).map(|(_, p)| *p));
-            states.push(robot.step(t, &peers));
-            sent += 1;
-        }
-
-        for state in &states {
-            recorder.message(&Payload::RobotState(*state), t)?;
-            requests.clear();
-            let mut decision = observer
-                .observe(state, &mut rows, &mut events, &mut requests)
-                .expect("lockstep samples are valid and in order");
-            decision.header.seq = state.header.seq;
-            recorder.message(&Payload::Decision(decision), t)?;
-            for req in &requests {
-                recorder.message(&Payload::Request(*req), t)?;
-                policy.on_request(req);
-            }
-        }
-
-        let before = commands.len();
-        policy.poll(t, &mut commands);
-        for cmd in &commands[before..] {
-            recorder.message(&Payload::Command(*cmd), t)?;
-            counts.sent += 1;
-            events.push(EventRow {
-                t,
-                robot: cmd.header.robot,
-                kind: EventKind::CommandSent,
-                detail: cmd.to_string(),
-            });
-        }
-
-        recorder.tick(&rows, &events)?;
+        run.tick(k as f64 * scenario.dt, recorder)?;
         if k % 100 == 0 {
             progress(k as f64 / steps as f64);
         }
     }
+    run.finish(steps as f64 * scenario.dt, recorder)?;
     progress(1.0);
-    Ok(observer.outcome(sent, counts))
+    let mut outcome = run.observer.outcome(run.sent, run.counts);
+    outcome.alerts = run.desk.records();
+    Ok(outcome)
+}
+
+/// A lockstep run between ticks; the buffers are reused.
+struct Lockstep {
+    observer: RunObserver,
+    desk: AlertDesk,
+    robots: Vec<Robot>,
+    policy: ScriptedPolicy,
+    positions: Vec<Vector2<f64>>,
+    peers: Vec<Vector2<f64>>,
+    states: Vec<RobotState>,
+    rows: Vec<TraceRow>,
+    events: Vec<EventRow>,
+    requests: Vec<InterventionRequest>,
+    actions: Vec<OperatorAction>,
+    /// Commands decided this tick, delivered at the next.
+    commands: Vec<InterventionCommand>,
+    counts: CommandCounts,
+    sent: u64,
+    acks_sent: Vec<u64>,
+}
+
+impl Lockstep {
+    fn new(scenario: Arc<Scenario>, config: SimConfig) -> Result<Self, SimError> {
+        let n = scenario.robot_count();
+        let observer =
+            RunObserver::new(&scenario, Station::new(&scenario, config.trigger, config.seed)?);
+        let robots = (1..=n as u32)
+            .map(|id| {
+                Robot::new(scenario.clone(), id, config.seed).expect("ids come from the scenario")
+            })
+            .collect();
+        let name = OperatorName::new(SCRIPTED_OPERATOR).expect("a valid name");
+        Ok(Self {
+            desk: AlertDesk::new(&scenario, LOCKSTEP_START_NS)?,
+            policy: ScriptedPolicy::new(&scenario, name, RequestIds::new(0)),
+            observer,
+            robots,
+            positions: Vec::with_capacity(n),
+            peers: Vec::with_capacity(n),
+            states: Vec::with_capacity(n),
+            rows: Vec::with_capacity(n),
+            events: Vec::new(),
+            requests: Vec::new(),
+            actions: Vec::new(),
+            commands: Vec::new(),
+            counts: CommandCounts::default(),
+            sent: 0,
+            acks_sent: vec![0; n],
+        })
+    }
+
+    /// One tick at sim time `t` (see the module docs for its steps).
+    fn tick(&mut self, t: f64, recorder: &mut dyn Recorder) -> Result<(), SimError> {
+        self.rows.clear();
+        self.events.clear();
+        self.deliver(t, recorder)?;
+
+        self.positions.clear();
+        self.positions.extend(self.robots.iter().map(Robot::position));
+        self.states.clear();
+        for (i, robot) in self.robots.iter_mut().enumerate() {
+            self.peers.clear();
+            let others = self.positions.iter().enumerate().filter(|&(j, _)| j != i);
+            self.peers.extend(others.map(|(_, p)| *p));
+            self.states.push(robot.step(t, &self.peers));
+            self.sent += 1;
+        }
+
+        for state in &self.states {
+            recorder.message(&Payload::RobotState(*state), t)?;
+            self.requests.clear();
+            let mut decision = self
+                .observer
+                .observe(state, &mut self.rows, &mut self.events, &mut self.requests)
+                .expect("lockstep samples are valid and in order");
+            decision.header.seq = state.header.seq;
+            recorder.message(&Payload::Decision(decision), t)?;
+            for req in &self.requests {
+                recorder.message(&Payload::Request(*req), t)?;
+            }
+            self.desk.sample(t, state, &mut self.events);
+            self.desk.requests(t, &self.requests, &mut self.events);
+        }
+        self.desk.tick(t, &mut self.events);
+        self.publish(t, recorder)?;
+
+        // The operator answers what is due; the station takes the answers
+        // in a second pass of the same tick.
+        self.policy.poll(t, &mut self.actions);
+        for action in self.actions.drain(..) {
+            recorder.message(&Payload::Action(action), t)?;
+            self.desk.action(t, &action, action.operator, &mut self.events);
+        }
+        self.publish(t, recorder)?;
+
+        recorder.tick(&self.rows, &self.events)?;
+        Ok(())
+    }
+
+    /// Delivers the previous tick's commands and records the robots' acks.
+    fn deliver(&mut self, t: f64, recorder: &mut dyn Recorder) -> Result<(), SimError> {
+        for cmd in self.commands.drain(..) {
+            let i = cmd.header.robot as usize - 1;
+            let outcome = self.robots[i].handle_command(&cmd);
+            let header = Header { robot: cmd.header.robot, seq: self.acks_sent[i], t, sent_ns: 0 };
+            self.acks_sent[i] += 1;
+            let ack = ack_of(header, &cmd, &outcome);
+            recorder.message(&Payload::CommandAck(ack), t)?;
+            self.desk.ack(t, &ack, &mut self.events);
+            self.events.push(command_event(t, &cmd, &outcome, &mut self.counts));
+        }
+        Ok(())
+    }
+
+    /// Records the desk's outputs, hands the alert updates to the operator
+    /// and queues the commands for the next tick.
+    fn publish(&mut self, t: f64, recorder: &mut dyn Recorder) -> Result<(), SimError> {
+        for u in &self.desk.updates {
+            recorder.message(&Payload::Alert(*u), t)?;
+            self.policy.on_update(u);
+        }
+        for r in &self.desk.replies {
+            recorder.message(&Payload::Reply(*r), t)?;
+        }
+        for cmd in &self.desk.commands {
+            recorder.message(&Payload::Command(*cmd), t)?;
+            self.counts.sent += 1;
+        }
+        self.commands.extend_from_slice(&self.desk.commands);
+        self.desk.clear();
+        Ok(())
+    }
+
+    /// The run ended at `t`: unanswered alerts expire.
+    fn finish(&mut self, t: f64, recorder: &mut dyn Recorder) -> Result<(), SimError> {
+        self.events.clear();
+        self.desk.finish(t, &mut self.events);
+        for u in &self.desk.updates {
+            recorder.message(&Payload::Alert(*u), t)?;
+        }
+        self.desk.clear();
+        recorder.tick(&[], &self.events)?;
+        Ok(())
+    }
 }

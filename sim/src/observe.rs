@@ -160,6 +160,7 @@ impl RunObserver {
             sent,
             received: self.station.counts(),
             commands,
+            alerts: Vec::new(),
         }
     }
 }

@@ -75,6 +75,28 @@ pub enum EventKind {
     RobotLost,
     /// A lost robot was heard from again.
     RobotBack,
+    /// The station raised an alert (detail: id, tier, cause).
+    AlertRaised,
+    /// An operator claimed an alert.
+    AlertClaimed,
+    /// The holder renewed its claim.
+    AlertRenewed,
+    /// The holder released an alert.
+    AlertReleased,
+    /// A claim's lease ran out.
+    AlertLeaseExpired,
+    /// An alert waited unclaimed past the escalation delay.
+    AlertEscalated,
+    /// An operator answered an alert.
+    AlertResponded,
+    /// An alert was taken back (recovered, superseded, task ended).
+    AlertRetracted,
+    /// An alert was still unanswered at the end of the run.
+    AlertExpired,
+    /// The station accepted an operator's action (detail: who, what).
+    ActionAccepted,
+    /// The station refused an operator's action (detail: who, what, why).
+    ActionRefused,
 }
 
 impl EventKind {
@@ -92,6 +114,17 @@ impl EventKind {
             Self::CommandRejected => "command_rejected",
             Self::RobotLost => "robot_lost",
             Self::RobotBack => "robot_back",
+            Self::AlertRaised => "alert_raised",
+            Self::AlertClaimed => "alert_claimed",
+            Self::AlertRenewed => "alert_renewed",
+            Self::AlertReleased => "alert_released",
+            Self::AlertLeaseExpired => "alert_lease_expired",
+            Self::AlertEscalated => "alert_escalated",
+            Self::AlertResponded => "alert_responded",
+            Self::AlertRetracted => "alert_retracted",
+            Self::AlertExpired => "alert_expired",
+            Self::ActionAccepted => "action_accepted",
+            Self::ActionRefused => "action_refused",
         }
     }
 }
@@ -146,7 +179,7 @@ impl Recorder for Discard {
 /// Command counters of a run.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq, serde::Serialize)]
 pub struct CommandCounts {
-    /// Commands the operator sent.
+    /// Commands the station sent (first sends; re-sends not counted).
     pub sent: u64,
     /// Commands a robot applied.
     pub applied: u64,
@@ -264,6 +297,8 @@ pub struct RunOutcome {
     pub received: MessageCounts,
     /// Commands.
     pub commands: CommandCounts,
+    /// Every alert the station raised, with its waiting times and outcome.
+    pub alerts: Vec<swarm_station::alerts::AlertRecord>,
 }
 
 impl RunOutcome {

@@ -96,6 +96,11 @@ impl<R: Recorder> Recorder for WithRecording<'_, R> {
             Payload::Request(m) => rec.record(topic, m, log_time_ns),
             Payload::Status(m) => rec.record(topic, m, log_time_ns),
             Payload::Decision(m) => rec.record(topic, m, log_time_ns),
+            Payload::Alert(m) => rec.record(topic, m, log_time_ns),
+            Payload::Reply(m) => rec.record(topic, m, log_time_ns),
+            // Like the `swarm record` process: the per-operator action keys
+            // are not recorded, the station's replies repeat every action.
+            Payload::Action(_) => return Ok(()),
         };
         recorded.map_err(io::Error::other)
     }

@@ -39,8 +39,11 @@ pub struct Summary {
     pub robots: Vec<RobotSummary>,
     /// Robot state messages.
     pub messages: Messages,
-    /// Operator commands.
+    /// Commands the station sent and what the robots did with them.
     pub commands: CommandCounts,
+    /// Every alert: who answered, after how long (time to claim, time to
+    /// respond, in the run's seconds), and how it ended.
+    pub alerts: Vec<swarm_station::alerts::AlertRecord>,
     /// Latency from the messages' send stamps (multi-process runs only).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub latency: Option<Latency>,
@@ -62,8 +65,12 @@ pub struct Latency {
     pub agent_to_station: LatencySummary,
     /// Robot state publish to another robot's receipt.
     pub agent_to_agent: LatencySummary,
-    /// Operator command publish to robot receipt.
+    /// Station command publish to robot receipt.
     pub command: LatencySummary,
+    /// An accepted response's send (the operator's stamp) to the publish of
+    /// its command (the station's stamp): the arbitration's own cost,
+    /// apart from the robot's tick wait.
+    pub action_to_command: LatencySummary,
 }
 
 /// One robot's results.
@@ -142,6 +149,7 @@ impl Summary {
             horizon: scenario.horizon,
             trigger: config.trigger.name(),
             hddm: outcome.threshold,
+            alerts: outcome.alerts.clone(),
             robots: outcome
                 .robots
                 .iter()

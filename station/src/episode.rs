@@ -159,6 +159,7 @@ mod tests {
             velocity: [0.0, 0.0],
             human,
             goal_reached: false,
+            holding: false,
             command_id: cmd,
             human_since: since,
         }

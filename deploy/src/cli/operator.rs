@@ -1,38 +1,52 @@
-//! `swarm operator`: answers the station's intervention requests as its own
-//! process, by the scenario's scripted policy or a person at this terminal.
-
-use std::time::Duration;
+//! `swarm operator`: answers the station's alerts as its own process, under
+//! its own name, by the scenario's scripted policy or a person at this
+//! terminal. Several run side by side on one deployment.
 
 use clap::Args;
-use swarm_launcher::roles::RunContext;
 use swarm_launcher::roles::operator::{OperatorOptions, run_operator};
+use swarm_launcher::roles::{RESEND, RunContext};
+use swarm_runtime::msg::OperatorName;
 
 use crate::cli::args::{DeployArgs, die_with_launcher, positive_seconds};
 use crate::failure::Failure;
 
-/// How often an unacknowledged command is sent again.
-const RESEND: Duration = Duration::from_millis(100);
-
 /// Arguments of `swarm operator`.
 #[derive(Args)]
+#[command(after_help = "Counterpart: a running deployment (`swarm up SCENARIO --domain D`, whose \
+own scripted operator is called `operator`). Join it with another name, e.g.\n  \
+swarm operator SCENARIO --domain D --start-at NS --name ana --interactive\n\
+(NS: the start instant in the station's status, `swarm topic echo station/status`). \
+Every operator sees every alert and the others' claims; the station accepts the first \
+valid answer and tells the rest who answered.")]
 pub struct OperatorArgs {
     #[command(flatten)]
     deploy: DeployArgs,
+    /// This operator's name (1-32 of A-Z a-z 0-9 _ -): its action key
+    /// `swarm/<scenario>/operator/NAME/action`; claims belong to it, so an
+    /// operator restarted under its name keeps them. Across hosts the
+    /// manifest declares each name on the host it acts from.
+    #[arg(long, default_value = swarm_runtime::deployment::DEFAULT_OPERATOR, value_parser = parse_name)]
+    name: OperatorName,
     /// Answer at this terminal instead of the scenario's scripted policy.
     #[arg(long)]
     interactive: bool,
-    /// Show an unanswered request again after this many seconds.
+    /// Show an unanswered alert again after this many seconds.
     #[arg(long, default_value_t = 10.0)]
     remind: f64,
 }
 
-/// Answers requests until the horizon.
+fn parse_name(s: &str) -> Result<OperatorName, String> {
+    OperatorName::new(s).map_err(|e| e.to_string())
+}
+
+/// Answers alerts until the horizon.
 pub fn run(args: OperatorArgs) -> Result<(), Failure> {
     die_with_launcher()?;
     let (scenario, start_ns) = args.deploy.load()?;
     let remind = positive_seconds("--remind", args.remind)?;
     let opts = OperatorOptions {
         run: RunContext { domain: args.deploy.domain, start_ns, speed: args.deploy.speed },
+        name: args.name,
         interactive: args.interactive,
         remind,
         resend: RESEND,

@@ -18,7 +18,8 @@ use crate::failure::Failure;
 /// Arguments of `swarm record`.
 #[derive(Args)]
 #[command(after_long_help = "Record every message topic of a running deployment on this host \
-    (robot states, decisions, commands, acks, requests, status) into an MCAP file that \
+    (robot states, decisions, commands, acks, requests, status, alerts, action replies; not the \
+    operators' actions, which the replies repeat) into an MCAP file that \
     Foxglove and any MCAP reader open, with the Foxglove views (scene, poses, log) beside them. \
     Drains on its own 20 ms timer with the drain instant as log time, flushes at least every \
     second (a killed recorder loses at most that), and stops on Ctrl-C, after --duration, or, \
@@ -32,7 +33,8 @@ pub struct RecordArgs {
     /// The MCAP file to write (split files get -001, -002, ... before the extension).
     #[arg(long, value_name = "FILE")]
     out: PathBuf,
-    /// Record only topics matching this glob (`*`, `?`), e.g. `robot/*/state`; repeatable.
+    /// Record only topics matching this glob (`*`, `?`), e.g. `robot/*/state` or
+    /// `station/alerts`; repeatable.
     #[arg(long, value_name = "GLOB")]
     topics: Vec<String>,
     /// Start a new file once one has grown past N bytes.

@@ -54,8 +54,9 @@ pub struct ReplayArgs {
     /// Start again at the end, until Ctrl-C.
     #[arg(long = "loop", conflicts_with = "decide")]
     looping: bool,
-    /// What to publish: `inputs` (robot states only) or `all` (the recorded station's and
-    /// operator's messages too).
+    /// What to publish: `inputs` (robot states only) or `all` (the recorded station's
+    /// messages too: decisions, requests, status, alerts, replies, commands, acks). A recording
+    /// of an older build replays if this build still reads its wire versions.
     #[arg(long, default_value = "inputs", conflicts_with = "decide")]
     only: Selection,
 }

@@ -4,7 +4,7 @@
 use std::path::PathBuf;
 
 use clap::Args;
-use swarm_launcher::roles::RunContext;
+use swarm_launcher::roles::{RESEND, RunContext};
 use swarm_launcher::roles::station::{StationOptions, run_station};
 use swarm_station::TriggerKind;
 
@@ -44,6 +44,7 @@ pub fn run(args: StationArgs) -> Result<(), Failure> {
         trigger: args.trigger,
         partial: args.partial,
         plots: !args.no_plots,
+        resend: RESEND,
     };
     run_station(scenario, &opts)?;
     Ok(())

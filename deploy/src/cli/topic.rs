@@ -1,6 +1,9 @@
 //! `swarm topic list|echo|hz`: look into a running deployment, as `ros2
 //! topic` does. The tools open their own iceoryx2 node in the deployment's
 //! domain and only subscribe; they never publish, and never create a topic.
+//! Every message topic echoes as its wire type's JSON: the robots' (state,
+//! command, ack, decision), the station's (request, status, alerts, reply)
+//! and each operator's actions (`operator/<name>/action`).
 
 use std::io::Write;
 use std::time::{Duration, Instant};
@@ -24,7 +27,10 @@ pub enum TopicCommand {
     },
     /// Print every message of a topic as JSON, one per line.
     #[command(long_about = "Print every message of TOPIC as one JSON line, e.g.\n  \
-        swarm topic echo swarm/paper/robot/2/state --domain default --count 10")]
+        swarm topic echo swarm/paper/robot/2/state --domain default --count 10\n  \
+        swarm topic echo swarm/paper/station/alerts   (every change of every alert)\n  \
+        swarm topic echo swarm/paper/station/reply    (the station's answer to each action)\n  \
+        swarm topic echo swarm/paper/operator/ana/action   (operator ana's actions)")]
     Echo {
         /// Topic path, as `swarm topic list` prints it.
         topic: String,
@@ -70,15 +76,23 @@ fn config(domain: &str, swarm: &str) -> BusConfig {
     BusConfig::new(domain, swarm, 1)
 }
 
-/// The topic of `path`, which must exist in `domain`: a tool never creates a
-/// service (it would size it for one robot and lock the deployment out).
-fn existing(domain: &str, path: &str) -> Result<(String, Topic), Failure> {
+/// The swarm and topic of `path` (`swarm/<swarm>/...`).
+fn parse_path(path: &str) -> Result<(String, Topic), Failure> {
     let swarm = path.split('/').nth(1).unwrap_or_default().to_string();
     let topic = Topic::parse(&swarm, path).ok_or_else(|| {
         Failure::usage(format_args!(
-            "`{path}` is not a topic: use a path that `swarm topic list` prints, e.g. swarm/paper/robot/1/state"
+            "`{path}` is not a topic: use a path that `swarm topic list` prints, e.g. \
+             swarm/paper/robot/1/state, swarm/paper/station/alerts or \
+             swarm/paper/operator/NAME/action"
         ))
     })?;
+    Ok((swarm, topic))
+}
+
+/// The topic of `path`, which must exist in `domain`: a tool never creates a
+/// service (it would size it for one robot and lock the deployment out).
+fn existing(domain: &str, path: &str) -> Result<(String, Topic), Failure> {
+    let (swarm, topic) = parse_path(path)?;
     if !Bus::list_topics(&config(domain, &swarm))?.iter().any(|t| t == path) {
         return Err(Failure::usage(format_args!(
             "no `{path}` in domain `{domain}`: is the deployment running? `swarm topic list --domain {domain}` shows what is there"
@@ -186,4 +200,34 @@ type Counter<'a> = Box<dyn FnMut() -> Result<usize, BusError> + 'a>;
 fn counter<'a, T: Message>(bus: &'a Bus, topic: &Topic) -> Result<Counter<'a>, Failure> {
     let sub = bus.subscriber::<T>(topic)?;
     Ok(Box::new(move || sub.drain(|_| {})))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The message type `swarm topic echo` reads `path` as; None for an event.
+    fn echoed_as(path: &str) -> Option<&'static str> {
+        fn kind<T: Message>() -> &'static str {
+            T::KIND
+        }
+        let (_, topic) = parse_path(path).ok()?;
+        by_message_type!(topic.kind(), T => Some(kind::<T>()), events => None)
+    }
+
+    #[test]
+    fn every_message_topic_echoes_as_its_type() {
+        for (path, kind) in [
+            ("swarm/paper/robot/2/state", "RobotState"),
+            ("swarm/paper/station/status", "StationStatus"),
+            ("swarm/paper/station/alerts", "AlertUpdate"),
+            ("swarm/paper/station/reply", "ActionReply"),
+            ("swarm/paper/operator/ana/action", "OperatorAction"),
+        ] {
+            assert_eq!(echoed_as(path), Some(kind), "{path}");
+        }
+        assert_eq!(echoed_as("swarm/paper/operator/wake"), None);
+        assert!(parse_path("swarm/paper/operator/a.b/action").is_err());
+        assert!(parse_path("swarm/paper/station/alert").is_err());
+    }
 }

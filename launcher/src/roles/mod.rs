@@ -43,6 +43,12 @@ impl RunContext {
     }
 }
 
+/// How often an unacknowledged message (a station's command, an
+/// operator's action) is sent again: several times within a robot's
+/// 100 ms lost-sample budget would flood; once per 100 ms recovers a lost
+/// sample well within a person's reaction time.
+pub const RESEND: std::time::Duration = std::time::Duration::from_millis(100);
+
 /// One port per robot of a swarm of `robots`, robot 1 first.
 fn per_robot<T>(
     robots: usize,

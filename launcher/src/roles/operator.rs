@@ -1,28 +1,34 @@
-//! `swarm operator`: answers the station's requests, as a scripted policy or
-//! through a console for a person.
+//! `swarm operator --name NAME`: answers the station's alerts, as a
+//! scripted policy or through a console for a person. Several run side by
+//! side on one deployment, each under its own name.
 //!
-//! It sleeps on the operator wake event. Each wake-up runs the same steps in
-//! the same order: take the station's requests, collect the answers (from
-//! the scripted policy, or from the console's lines), settle the robots'
-//! acknowledgements, and send what is due. Every command waits in an
-//! [`Outbox`] and is re-sent with the same id until the robot acknowledges
-//! it (early samples can be lost while iceoryx2 connects; the robot applies
-//! an id once). The console (`--interactive`, language in
-//! [`swarm_operator::console`]) lists open requests and reads commands from
-//! stdin; an unanswered request is shown again every `remind` seconds.
+//! It never commands a robot: it sends actions (claim, release, respond,
+//! hold-all, release-all) on its own key, `operator/<NAME>/action`, and the
+//! station arbitrates and commands. On start it asks the station for a
+//! snapshot of every alert not final yet, so a console that joins late sees
+//! them. It sleeps on the operator wake event (the station notifies after
+//! each alert update or reply). Each wake-up runs the same steps in the
+//! same order: apply the station's alert updates to its [`AlertBoard`],
+//! read the replies to its own actions, collect new actions (from the
+//! scripted policy, or from the console's lines), note the robots'
+//! acknowledgements (shown at the console), and send what is due. Every
+//! action waits in an [`Outbox`] and is re-sent with the same request id
+//! until the station's reply arrives (the station answers a repeat with its
+//! first answer).
 
 use std::io::{BufRead, Write};
 use std::sync::Arc;
 use std::sync::mpsc::{self, Receiver, TryRecvError};
 use std::time::Duration;
 
-use swarm_operator::console::{self, ConsoleAction, OpenRequests, parse_console_line};
-use swarm_operator::{CommandIds, ScriptedPolicy};
+use swarm_operator::console::{self, ConsoleAction, parse_console_line};
+use swarm_operator::{AlertBoard, RequestIds, ScriptedPolicy};
 use swarm_runtime::Scenario;
-use swarm_runtime::bus::{Bus, BusConfig, Listener, Publisher, Subscriber};
+use swarm_runtime::bus::{Bus, BusConfig, Listener, Notifier, Publisher, Subscriber};
 use swarm_runtime::clock::{SimClock, now_ns};
 use swarm_runtime::msg::{
-    AckOutcome, CommandAck, InterventionCommand, InterventionRequest, RequestAction,
+    AckOutcome, ActionCode, ActionReply, AlertUpdate, CommandAck, Header, OperatorAction,
+    OperatorName,
 };
 use swarm_runtime::outbox::Outbox;
 use swarm_runtime::topic::Topic;
@@ -39,11 +45,13 @@ const GRACE_NS: u64 = 1_000_000_000;
 pub struct OperatorOptions {
     /// Bus domain and common clock.
     pub run: RunContext,
+    /// The operator's name (its action key; claims belong to it).
+    pub name: OperatorName,
     /// Read a person's answers from stdin instead of the scripted policy.
     pub interactive: bool,
-    /// Re-show an unanswered request after this many wall seconds.
+    /// Re-show an unanswered alert after this many wall seconds.
     pub remind: Duration,
-    /// Re-send an unacknowledged command after this long.
+    /// Re-send an unanswered action after this long.
     pub resend: Duration,
 }
 
@@ -54,7 +62,7 @@ pub fn run_operator(scenario: Arc<Scenario>, opts: &OperatorOptions) -> Result<(
         operator.tick()?;
     }
     if !operator.outbox.is_empty() {
-        tracing::warn!(unacknowledged = operator.outbox.len(), "commands never acknowledged");
+        tracing::warn!(unanswered = operator.outbox.len(), "actions the station never answered");
     }
     Ok(())
 }
@@ -62,28 +70,31 @@ pub fn run_operator(scenario: Arc<Scenario>, opts: &OperatorOptions) -> Result<(
 /// The operator's bus ports.
 struct Ports {
     bus: Bus,
-    requests: Subscriber<InterventionRequest>,
+    alerts: Subscriber<AlertUpdate>,
+    replies: Subscriber<ActionReply>,
     wake: Listener,
-    /// Robot `j`'s command publisher at `j - 1`.
-    commands: Vec<Publisher<InterventionCommand>>,
+    actions: Publisher<OperatorAction>,
+    wake_station: Notifier,
     acks: Vec<Subscriber<CommandAck>>,
 }
 
 impl Ports {
-    fn open(scenario: &Scenario, domain: &str) -> Result<Self, RoleError> {
+    fn open(scenario: &Scenario, domain: &str, name: OperatorName) -> Result<Self, RoleError> {
         let n = scenario.robot_count();
-        let bus = Bus::open(&BusConfig::for_scenario(scenario, domain), "operator")?;
+        let bus = Bus::open(&BusConfig::for_scenario(scenario, domain), &format!("operator-{name}"))?;
         Ok(Self {
-            requests: bus.subscriber(&Topic::Request)?,
+            alerts: bus.subscriber(&Topic::Alerts)?,
+            replies: bus.subscriber(&Topic::Reply)?,
             wake: bus.listener(&Topic::OperatorWake)?,
-            commands: per_robot(n, |id| bus.publisher(&Topic::Command(id)))?,
+            actions: bus.publisher(&Topic::OperatorAction(name))?,
+            wake_station: bus.notifier(&Topic::StationWake)?,
             acks: per_robot(n, |id| bus.subscriber(&Topic::CommandAck(id)))?,
             bus,
         })
     }
 }
 
-/// Where the answers come from.
+/// Where the actions come from.
 enum Answerer {
     /// The scenario's scripted person.
     Scripted(ScriptedPolicy),
@@ -93,39 +104,47 @@ enum Answerer {
 
 /// The operator between wake-ups.
 struct OperatorLoop<'a> {
-    scenario: Arc<Scenario>,
     opts: &'a OperatorOptions,
     ports: Ports,
     clock: SimClock,
     /// Wall instant after which the operator stops.
     end_ns: u64,
     answerer: Answerer,
-    open: OpenRequests,
-    outbox: Outbox<u64, InterventionCommand>,
-    /// This wake-up's answers; reused.
-    answers: Vec<InterventionCommand>,
-    /// Sequence number of the next command sent (re-sends included).
+    board: AlertBoard,
+    outbox: Outbox<u64, OperatorAction>,
+    /// This wake-up's new actions; reused.
+    actions: Vec<OperatorAction>,
+    /// Sequence number of the next action sent (re-sends included).
     seq: u64,
 }
 
 impl<'a> OperatorLoop<'a> {
     fn open(scenario: Arc<Scenario>, opts: &'a OperatorOptions) -> Result<Self, RoleError> {
-        let ports = Ports::open(&scenario, &opts.run.domain)?;
+        let ports = Ports::open(&scenario, &opts.run.domain, opts.name)?;
         let clock = opts.run.clock(scenario.dt, 0);
-        let answerer = if opts.interactive {
-            Answerer::Person(Console::start())
-        } else {
-            Answerer::Scripted(ScriptedPolicy::new(&scenario))
+        // Above every id an earlier process of this name used (see RequestIds).
+        let mut ids = RequestIds::new(now_ns());
+        let snapshot = OperatorAction {
+            operator: opts.name,
+            request: ids.next_id(),
+            action: ActionCode::Snapshot,
+            ..OperatorAction::default()
         };
-        tracing::info!(interactive = opts.interactive, "operator ready");
+        let answerer = if opts.interactive {
+            Answerer::Person(Console::start(opts.name, ids))
+        } else {
+            Answerer::Scripted(ScriptedPolicy::new(&scenario, opts.name, ids))
+        };
+        let mut outbox = Outbox::new(opts.resend);
+        outbox.push(snapshot.request, snapshot);
+        tracing::info!(name = %opts.name, interactive = opts.interactive, "operator ready");
         Ok(Self {
             end_ns: clock.wall_ns(scenario.horizon) + GRACE_NS,
             answerer,
-            open: OpenRequests::default(),
-            outbox: Outbox::new(opts.resend),
-            answers: Vec::new(),
+            board: AlertBoard::default(),
+            outbox,
+            actions: Vec::new(),
             seq: 0,
-            scenario,
             opts,
             ports,
             clock,
@@ -140,117 +159,130 @@ impl<'a> OperatorLoop<'a> {
         }
         let now = now_ns();
         let t = self.clock.sim_time(now).max(0.0);
-        self.take_requests()?;
-        self.collect_answers(now, t);
-        self.settle_acks()?;
+        self.take_updates()?;
+        self.take_replies()?;
+        self.collect_actions(now, t);
+        self.show_acks()?;
         self.send_due(now, t)
     }
 
-    /// Hands the station's new requests to the policy or the console.
-    fn take_requests(&mut self) -> Result<(), RoleError> {
-        let (answerer, open) = (&mut self.answerer, &mut self.open);
-        self.ports.requests.drain(|r| {
-            open.on_request(r);
+    /// Applies the station's alert updates to the board and hands them to
+    /// the policy or the console.
+    fn take_updates(&mut self) -> Result<(), RoleError> {
+        let (answerer, board) = (&mut self.answerer, &mut self.board);
+        self.ports.alerts.drain(|u| {
+            let changed = board.apply(u);
             match answerer {
-                Answerer::Scripted(policy) => policy.on_request(r),
-                Answerer::Person(c) if r.action == RequestAction::Withdraw => c.say(&format!(
-                    "robot {} recovered by itself: request {} withdrawn",
-                    r.header.robot, r.episode
-                )),
+                Answerer::Scripted(policy) => policy.on_update(u),
+                Answerer::Person(c) if changed => c.say(&console::describe_update(u, false)),
                 Answerer::Person(_) => {}
+            }
+            if changed {
+                tracing::info!(alert = %u.id, change = ?u.change, by = %u.by, "alert update");
             }
         })?;
         Ok(())
     }
 
-    /// Puts the answers due at wall `now` (sim time `t`) into the outbox.
-    fn collect_answers(&mut self, now: u64, t: f64) {
-        self.answers.clear();
+    /// Takes the replies to this operator's actions out of the outbox.
+    fn take_replies(&mut self) -> Result<(), RoleError> {
+        let (outbox, answerer, me) = (&mut self.outbox, &self.answerer, self.opts.name);
+        self.ports.replies.drain(|r| {
+            if r.operator != me || outbox.acknowledge(&r.request).is_none() {
+                return;
+            }
+            let line = console::describe_reply(r);
+            if r.accepted {
+                tracing::info!(request = r.request, "{line}");
+            } else {
+                tracing::warn!(request = r.request, "{line}");
+            }
+            if let Answerer::Person(c) = answerer {
+                c.say(&line);
+            }
+        })?;
+        Ok(())
+    }
+
+    /// Puts the actions due at wall `now` (sim time `t`) into the outbox.
+    fn collect_actions(&mut self, now: u64, t: f64) {
+        self.actions.clear();
         match &mut self.answerer {
-            Answerer::Scripted(policy) => policy.poll(t, &mut self.answers),
+            Answerer::Scripted(policy) => policy.poll(t, &mut self.actions),
             Answerer::Person(c) => {
-                self.open.remind(now, self.opts.remind, |r, again| {
-                    c.say(&console::describe_request(r, again));
+                self.board.remind(now, self.opts.remind, |u, again| {
+                    if again {
+                        c.say(&console::describe_update(u, true));
+                    }
                 });
-                c.read_answers(&self.scenario, &self.open, &mut self.answers);
+                c.read_actions(&self.board, &mut self.actions);
             }
         }
-        for cmd in self.answers.drain(..) {
-            self.open.answered(cmd.header.robot);
-            self.outbox.push(cmd.command_id, cmd);
+        for action in self.actions.drain(..) {
+            self.outbox.push(action.request, action);
         }
     }
 
-    /// Takes the acknowledged commands out of the outbox.
-    fn settle_acks(&mut self) -> Result<(), RoleError> {
-        let (outbox, answerer) = (&mut self.outbox, &self.answerer);
+    /// Shows what the robots did with the station's commands (the console
+    /// follows its answers to the robot).
+    fn show_acks(&mut self) -> Result<(), RoleError> {
+        let answerer = &self.answerer;
         for sub in &self.ports.acks {
             sub.drain(|a| {
-                let Some(delivered) = outbox.acknowledge(&a.command_id) else {
-                    return;
-                };
-                let msg = match a.outcome {
-                    AckOutcome::Applied | AckOutcome::Duplicate => format!(
-                        "robot {} applied command {} after {} send(s)",
-                        a.header.robot, a.command_id, delivered.sends
-                    ),
-                    AckOutcome::Rejected => format!(
+                let Answerer::Person(c) = answerer else { return };
+                match a.outcome {
+                    AckOutcome::Applied => c.say(&format!(
+                        "robot {} applied command {}",
+                        a.header.robot, a.command_id
+                    )),
+                    AckOutcome::Rejected => c.say(&format!(
                         "robot {} REJECTED command {}: {}",
                         a.header.robot,
                         a.command_id,
                         a.reason_str()
-                    ),
-                };
-                tracing::info!("{msg}");
-                if let Answerer::Person(c) = answerer {
-                    c.say(&msg);
+                    )),
+                    AckOutcome::Duplicate => {}
                 }
             })?;
         }
         Ok(())
     }
 
-    /// Sends every command that was never sent or is due again at wall
-    /// `now`, stamped with sim time `t`.
+    /// Sends every action never sent or due again at wall `now`, stamped
+    /// with sim time `t`, and wakes the station if anything went out.
     fn send_due(&mut self, now: u64, t: f64) -> Result<(), RoleError> {
-        let (commands, seq) = (&self.ports.commands, &mut self.seq);
-        self.outbox.send_due(now, |cmd, send| {
-            let robot = cmd.header.robot;
-            let Some(publisher) = (robot as usize).checked_sub(1).and_then(|i| commands.get(i))
-            else {
-                tracing::warn!(robot, "command for unknown robot dropped");
-                return Ok(false);
-            };
-            cmd.header.seq = *seq;
-            cmd.header.t = t;
-            cmd.header.sent_ns = now_ns();
+        let (publisher, seq) = (&self.ports.actions, &mut self.seq);
+        let mut sent = 0;
+        self.outbox.send_due(now, |action, send| {
+            action.header = Header { seq: *seq, t, sent_ns: now_ns(), ..action.header };
             *seq += 1;
-            publisher.publish(cmd)?;
+            publisher.publish(action)?;
+            sent += 1;
             if send == 1 {
-                tracing::info!(t, "sent {cmd}");
+                tracing::info!(t, request = action.request, action = ?action.action, alert = %action.alert, "sent");
             } else {
-                tracing::info!(
-                    t,
-                    command = cmd.command_id,
-                    sends = send,
-                    "re-sent: no acknowledgement yet"
-                );
+                tracing::info!(request = action.request, sends = send, "re-sent: no reply yet");
             }
             Ok::<_, RoleError>(true)
-        })
+        })?;
+        if sent > 0 {
+            self.ports.wake_station.notify()?;
+        }
+        Ok(())
     }
 }
 
 /// The terminal console: lines from stdin on a reader thread, so the
 /// operator loop never blocks on a person.
 struct Console {
+    name: OperatorName,
     lines: Receiver<String>,
     closed: bool,
-    ids: CommandIds,
+    ids: RequestIds,
 }
 
 impl Console {
-    fn start() -> Self {
+    fn start(name: OperatorName, ids: RequestIds) -> Self {
         let (tx, rx) = mpsc::channel();
         std::thread::spawn(move || {
             for line in std::io::stdin().lock().lines() {
@@ -260,8 +292,8 @@ impl Console {
                 }
             }
         });
-        let c = Self { lines: rx, closed: false, ids: CommandIds::default() };
-        c.say("operator console: type `help` for commands");
+        let c = Self { name, lines: rx, closed: false, ids };
+        c.say(&format!("operator console of {name}: type `help` for commands"));
         c
     }
 
@@ -271,13 +303,8 @@ impl Console {
         let _ = out.flush();
     }
 
-    /// Answers the lines typed since the last call; commands go to `out`.
-    fn read_answers(
-        &mut self,
-        scenario: &Scenario,
-        open: &OpenRequests,
-        out: &mut Vec<InterventionCommand>,
-    ) {
+    /// Turns the lines typed since the last call into actions in `out`.
+    fn read_actions(&mut self, board: &AlertBoard, out: &mut Vec<OperatorAction>) {
         loop {
             let line = match self.lines.try_recv() {
                 Ok(l) => l,
@@ -290,14 +317,14 @@ impl Console {
                     return;
                 }
             };
-            match parse_console_line(&line, scenario, open, &mut self.ids) {
-                Ok(ConsoleAction::Command(cmd)) => out.push(cmd),
+            match parse_console_line(&line, board, self.name, &mut self.ids) {
+                Ok(ConsoleAction::Act(action)) => out.push(action),
                 Ok(ConsoleAction::List) => {
-                    if open.is_empty() {
-                        self.say("no open requests");
+                    if board.is_empty() {
+                        self.say("no open alerts");
                     }
-                    for r in open.iter() {
-                        self.say(&console::describe_request(r, true));
+                    for u in board.iter() {
+                        self.say(&console::describe_update(u, false));
                     }
                 }
                 Ok(ConsoleAction::Help) => self.say(console::HELP),

@@ -1,8 +1,12 @@
 //! `swarm record`: the recorder as its own process, writing every message
 //! topic of a deployment on this host into an MCAP file
-//! ([`swarm_recording::Recording`]).
+//! ([`swarm_recording::Recording`]): per robot its state, decision, command
+//! and ack, and the station's requests, status, alerts and replies (those of
+//! [`MESSAGE_KINDS`](swarm_recording::metadata::MESSAGE_KINDS); the
+//! operators' actions are not recorded, their replies repeat them).
 //!
-//! It subscribes to the topics it records ([`BusTap`]) and drains them on
+//! It subscribes to the topics it records ([`BusTap`], one subscriber per
+//! topic of [`Recording::topics`]) and drains them on
 //! its own timer, every [`DRAIN_PERIOD`] (divided by the run's speed-up),
 //! never on the station's wake
 //! event, so recording changes nothing for the other processes; each

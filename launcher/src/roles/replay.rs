@@ -16,10 +16,16 @@
 //!   states only, never what the recorded station or operator sent, so a
 //!   live station decides afresh; [`Selection::All`] publishes every
 //!   recorded bus topic. After each state the station's wake event is
-//!   notified, as agents do; after each request the operator's.
-//! * **Same wire version or nothing.** A recording whose replayed message
-//!   kinds have another versioned type name than this build's bus is
-//!   refused before anything is published (naming both versions).
+//!   notified, as agents do; after each request, alert change or reply the
+//!   operator's, as the bridge does. Operator actions are never replayed
+//!   (a recording of ours holds none: the replies repeat them).
+//! * **Decodable wire versions or nothing.** Every replayed message kind
+//!   must be recorded under this build's versioned type name or an older
+//!   one this build still decodes ([`swarm_recording::decode::reads`]):
+//!   an old message is read into this build's type (what its version
+//!   lacked at its default) and published as that. A recording with any
+//!   other version (a newer build's, say) is refused before anything is
+//!   published, naming both versions.
 //! * **Headers stay recorded** except `sent_ns`, stamped with the publish
 //!   instant so latencies read sane; `seq` and `t` are the recorded ones.
 //! * **Bounded.** It ends at the recording's end (or loops with `looping`,
@@ -37,7 +43,8 @@ use swarm_runtime::bus::{Bus, BusConfig, Message, Notifier, Publisher};
 use swarm_runtime::clock::now_ns;
 use swarm_runtime::envelope::Payload;
 use swarm_runtime::msg::{
-    CommandAck, DecisionState, InterventionCommand, InterventionRequest, RobotState, StationStatus,
+    ActionReply, AlertUpdate, CommandAck, DecisionState, InterventionCommand, InterventionRequest,
+    RobotState, StationStatus,
 };
 use swarm_runtime::topic::{Topic, TopicKind};
 
@@ -86,7 +93,8 @@ pub struct ReplayStats {
     pub passes: u64,
     /// Messages published.
     pub published: u64,
-    /// Messages not selected (station or operator outputs under `inputs`).
+    /// Messages not selected (station or operator outputs under `inputs`;
+    /// operator actions, never replayed).
     pub skipped: u64,
     /// Messages for a robot the scenario does not have, or that did not decode.
     pub dropped: u64,
@@ -95,7 +103,8 @@ pub struct ReplayStats {
 }
 
 /// Why the recording cannot go onto this build's bus, if it cannot: a
-/// replayed message kind recorded with another versioned type name.
+/// replayed message kind recorded with a versioned type name that is
+/// neither this build's nor an older one it decodes.
 pub fn wire_mismatch(recorded: &BTreeMap<String, String>, selection: Selection) -> Option<String> {
     let ours = swarm_recording::wire_versions();
     let kinds: Vec<&str> = match selection {
@@ -107,13 +116,15 @@ pub fn wire_mismatch(recorded: &BTreeMap<String, String>, selection: Selection) 
         .filter_map(|kind| {
             let theirs = recorded.get(*kind).map_or("none", String::as_str);
             let mine = ours.get(*kind).map_or("none", String::as_str);
-            (theirs != mine).then(|| format!("{kind}: recorded {theirs}, this build's bus {mine}"))
+            let decodable = theirs == mine || swarm_recording::decode::reads(kind, theirs);
+            (!decodable).then(|| format!("{kind}: recorded {theirs}, this build's bus {mine}"))
         })
         .collect();
     (!mismatches.is_empty()).then(|| {
         format!(
-            "the recording's wire versions differ from this build's ({}); a live replay needs \
-             the same versions (`swarm replay --decide` still reads the recording)",
+            "the recording's wire versions are not this build's nor older ones it reads ({}); \
+             a live replay needs versions this build decodes (`swarm replay --decide` still \
+             reads the recording)",
             mismatches.join("; ")
         )
     })
@@ -191,6 +202,8 @@ struct Outputs {
     decisions: Vec<Publisher<DecisionState>>,
     requests: Publisher<InterventionRequest>,
     status: Publisher<StationStatus>,
+    alerts: Publisher<AlertUpdate>,
+    replies: Publisher<ActionReply>,
     wake_operator: Notifier,
 }
 
@@ -206,6 +219,8 @@ impl Ports {
                 decisions: per_robot(n, |id| bus.publisher(&Topic::Decision(id)))?,
                 requests: bus.publisher(&Topic::Request)?,
                 status: bus.publisher(&Topic::Status)?,
+                alerts: bus.publisher(&Topic::Alerts)?,
+                replies: bus.publisher(&Topic::Reply)?,
                 wake_operator: bus.notifier(&Topic::OperatorWake)?,
             }),
         };
@@ -285,7 +300,7 @@ impl Replay<'_> {
                 }
                 sent
             }
-            (_, None) => {
+            (Payload::Action(_), _) | (_, None) => {
                 self.stats.skipped += 1;
                 return Ok(());
             }
@@ -301,6 +316,16 @@ impl Replay<'_> {
             (Payload::Status(s), Some(o)) => stamp(Some(&o.status), s, |s| &mut s.header, now)?,
             (Payload::Request(r), Some(o)) => {
                 stamp(Some(&o.requests), r, |r| &mut r.header, now)?;
+                o.wake_operator.notify()?;
+                true
+            }
+            (Payload::Alert(a), Some(o)) => {
+                stamp(Some(&o.alerts), a, |a| &mut a.header, now)?;
+                o.wake_operator.notify()?;
+                true
+            }
+            (Payload::Reply(r), Some(o)) => {
+                stamp(Some(&o.replies), r, |r| &mut r.header, now)?;
                 o.wake_operator.notify()?;
                 true
             }
@@ -337,14 +362,59 @@ mod tests {
     fn another_wire_version_of_a_replayed_kind_is_named_with_ours() {
         let mut recorded = swarm_recording::wire_versions();
         assert_eq!(wire_mismatch(&recorded, Selection::All), None);
-        recorded.insert("StationStatus".into(), "swarm.StationStatus.v0".into());
+        recorded.insert("StationStatus".into(), "swarm.StationStatus.v9".into());
         // Inputs replay robot states only: another status version does not matter.
         assert_eq!(wire_mismatch(&recorded, Selection::Inputs), None);
         let why = wire_mismatch(&recorded, Selection::All).expect("refused");
-        assert!(why.contains("swarm.StationStatus.v0") && why.contains("swarm.StationStatus.v1"));
+        assert!(why.contains("swarm.StationStatus.v9") && why.contains("swarm.StationStatus.v2"));
+        recorded.insert("RobotState".into(), "swarm.RobotState.v9".into());
+        let why = wire_mismatch(&recorded, Selection::Inputs).expect("refused");
+        assert!(why.contains("RobotState: recorded swarm.RobotState.v9"), "{why}");
+        // Another kind's name under a kind is no version of it.
+        recorded.insert("RobotState".into(), "swarm.StationStatus.v1".into());
+        assert!(wire_mismatch(&recorded, Selection::Inputs).is_some());
         recorded.remove("RobotState");
         let why = wire_mismatch(&recorded, Selection::Inputs).expect("refused");
         assert!(why.contains("RobotState: recorded none"), "{why}");
+    }
+
+    #[test]
+    fn a_recording_of_older_versions_this_build_decodes_replays() {
+        // What a build before the alert protocol recorded (the v1 fixture's
+        // wire versions): no alerts or replies, v1 states, commands, status.
+        let recorded: BTreeMap<String, String> = [
+            ("CommandAck", "swarm.CommandAck.v1"),
+            ("DecisionState", "swarm.DecisionState.v1"),
+            ("InterventionCommand", "swarm.InterventionCommand.v1"),
+            ("InterventionRequest", "swarm.InterventionRequest.v1"),
+            ("RobotState", "swarm.RobotState.v1"),
+            ("StationStatus", "swarm.StationStatus.v1"),
+        ]
+        .into_iter()
+        .map(|(kind, name)| (kind.to_owned(), name.to_owned()))
+        .collect();
+        assert_eq!(wire_mismatch(&recorded, Selection::Inputs), None);
+        assert_eq!(wire_mismatch(&recorded, Selection::All), None);
+        let mut newer = recorded.clone();
+        newer.insert("InterventionCommand".into(), "swarm.InterventionCommand.v9".into());
+        assert_eq!(wire_mismatch(&newer, Selection::Inputs), None);
+        let why = wire_mismatch(&newer, Selection::All).expect("refused");
+        assert!(
+            why.contains("InterventionCommand: recorded swarm.InterventionCommand.v9"),
+            "{why}"
+        );
+        assert!(!why.contains("RobotState"), "{why}");
+    }
+
+    #[test]
+    fn the_v1_fixture_passes_the_version_check() {
+        let path = Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("../recording/tests/fixtures/paper-3s-v1.mcap");
+        let reader = open_recording(&path).expect("the fixture opens");
+        let recorded = &reader.metadata().wire_versions;
+        assert_eq!(recorded["RobotState"], "swarm.RobotState.v1");
+        assert_eq!(wire_mismatch(recorded, Selection::Inputs), None);
+        assert_eq!(wire_mismatch(recorded, Selection::All), None);
     }
 
     #[test]

@@ -1,18 +1,25 @@
 //! `swarm station`: the data-processing station as its own process.
 //!
-//! It sleeps on the station wake event (agents notify after each publish).
-//! Each wake-up runs the same steps in the same order: drain every robot's
-//! state subscriber into the same [`RunObserver`] the lockstep simulator uses
-//! (so decisions depend only on the samples' sim time) and publish the
-//! decision state after each sample on the robot's decision topic (stamped
-//! with a per-robot sequence number and the send instant), forward the requests
-//! this raised (waking the operator), drain the robots' acknowledgements,
-//! check liveness (a robot silent for longer than its deadline is reported
-//! lost, and back when its samples return), write the tick to the run folder,
-//! publish the status stream at most every 100 ms, and decide whether the run
-//! is over: when every robot's last sample has arrived, or at the horizon
-//! plus a grace period. Then it writes the run folder's CSVs, plots and
-//! summary.
+//! It sleeps on the station wake event (agents notify after each publish,
+//! operators after each action). Each wake-up runs the same steps in the
+//! same order: drain every robot's state subscriber into the same
+//! [`RunObserver`] the lockstep simulator uses (so decisions depend only on
+//! the samples' sim time) and publish the decision state after each sample
+//! on the robot's decision topic (stamped with a per-robot sequence number
+//! and the send instant), hand the samples' requests to the alert desk and
+//! forward them, take the operators' actions, drain the robots'
+//! acknowledgements, check liveness (a robot silent for longer than its
+//! deadline is reported lost, and back when its samples return), let the
+//! desk apply what is due (leases, escalations) and publish its alert
+//! updates, replies and commands (the station is the one process that
+//! commands robots; commands are re-sent until acknowledged), write the tick
+//! to the run folder, publish the status stream at most every 100 ms, and
+//! decide whether the run is over: when every robot's last sample has
+//! arrived, or at the horizon plus a grace period. Then every unanswered
+//! alert expires and it writes the run folder's CSVs, plots and summary.
+//!
+//! The desk runs on the deployment's clock (sim time from the common start
+//! instant: wall time at `--speed 1`), kept apart from the decisions.
 
 use std::path::PathBuf;
 use std::sync::Arc;
@@ -23,14 +30,18 @@ use swarm_runtime::bus::{Bus, BusConfig, Listener, Notifier, Publisher, Subscrib
 use swarm_runtime::clock::{SimClock, now_ns};
 use swarm_runtime::latency::{LatencyHistogram, LatencySummary};
 use swarm_runtime::msg::{
-    CommandAck, DecisionState, Header, InterventionRequest, RequestAction, RobotState,
-    StationStatus,
+    CommandAck, DecisionState, Header, InterventionRequest, OperatorName, RequestAction,
+    RobotState, StationStatus,
 };
 use swarm_runtime::topic::Topic;
 use swarm_station::liveness::Liveness;
 use swarm_station::{Station, TriggerKind};
 
 use super::{RoleError, RunContext, per_robot};
+use desk::DeskPorts;
+use swarm_sim::desk::AlertDesk;
+
+mod desk;
 use swarm_sim::lockstep::SimConfig;
 use swarm_sim::observe::RunObserver;
 use swarm_sim::record::{CommandCounts, EventKind, EventRow, Recorder, TraceRow, ack_event};
@@ -59,12 +70,15 @@ pub struct StationOptions {
     pub plots: bool,
     /// A robot silent this long (wall) is reported lost.
     pub lost_after: Duration,
+    /// Re-send an unacknowledged command after this long.
+    pub resend: Duration,
 }
 
 /// Runs the station until the run ends; writes the outputs into `opts.partial`.
 pub fn run_station(scenario: Arc<Scenario>, opts: &StationOptions) -> Result<(), RoleError> {
     let mut station = StationLoop::open(scenario, opts)?;
     while station.tick()? == Next::Wait {}
+    station.expire_alerts()?;
     station.finish()
 }
 
@@ -129,6 +143,8 @@ struct StationLoop<'a> {
     opts: &'a StationOptions,
     ports: Ports,
     observer: RunObserver,
+    desk: AlertDesk,
+    desk_ports: DeskPorts,
     folder: RunFolder,
     clock: SimClock,
     liveness: Liveness,
@@ -155,6 +171,10 @@ impl<'a> StationLoop<'a> {
             RoleError::BadInput(format!("the scenario's [hddm] parameters give no threshold: {e}"))
         })?;
         let observer = RunObserver::new(&scenario, station);
+        let desk = AlertDesk::new(&scenario, opts.run.start_ns)
+            .map_err(|e| RoleError::BadInput(format!("the alert arbiter cannot run: {e}")))?;
+        let mut desk_ports = DeskPorts::open(&ports.bus, &scenario, opts.resend)?;
+        desk_ports.discover(&ports.bus, now_ns())?;
         let folder = RunFolder::open(&opts.partial)?;
         let clock = opts.run.clock(scenario.dt, 0);
         let last_t = (scenario.steps() - 1) as f64 * scenario.dt;
@@ -179,6 +199,8 @@ impl<'a> StationLoop<'a> {
             opts,
             ports,
             observer,
+            desk,
+            desk_ports,
             folder,
             clock,
         })
@@ -193,18 +215,27 @@ impl<'a> StationLoop<'a> {
         }
         self.tick.clear();
         let now = now_ns();
-        self.drain_states()?;
+        let t = self.clock.sim_time(now);
+        self.drain_states(t)?;
         self.forward_requests()?;
-        self.drain_acks()?;
+        self.desk_ports.drain_actions(&mut self.desk, t, &mut self.tick.events)?;
+        self.drain_acks(t)?;
         self.check_liveness(now);
+        self.desk.tick(t, &mut self.tick.events);
+        if self.desk_ports.publish(&mut self.desk)? > 0 {
+            self.ports.wake_operator.notify()?;
+        }
+        self.desk_ports.send_due(now)?;
+        self.desk_ports.discover(&self.ports.bus, now)?;
         self.folder.tick(&self.tick.rows, &self.tick.events)?;
         self.publish_status(now)?;
         Ok(self.next(now))
     }
 
-    /// Feeds every robot's new samples to the observer, in robot order, and
-    /// publishes the decision state after each accepted one.
-    fn drain_states(&mut self) -> Result<(), RoleError> {
+    /// Feeds every robot's new samples to the observer, in robot order,
+    /// publishes the decision state after each accepted one, and hands the
+    /// sample and its requests to the alert desk at time `t`.
+    fn drain_states(&mut self, t_desk: f64) -> Result<(), RoleError> {
         for (i, sub) in self.ports.states.iter().enumerate() {
             let robot = i as u32 + 1;
             let samples = &mut self.samples;
@@ -215,8 +246,11 @@ impl<'a> StationLoop<'a> {
                     self.to_station.record_stamps(s.header.sent_ns, *arrived);
                 }
                 let t = &mut self.tick;
+                let before = t.requests.len();
                 match self.observer.observe(s, &mut t.rows, &mut t.events, &mut t.requests) {
                     Ok(mut decision) => {
+                        self.desk.sample(t_desk, s, &mut t.events);
+                        self.desk.requests(t_desk, &t.requests[before..], &mut t.events);
                         decision.header.seq = self.decision_seqs[i];
                         decision.header.sent_ns = now_ns();
                         self.ports.decisions[i].publish(&decision)?;
@@ -258,16 +292,20 @@ impl<'a> StationLoop<'a> {
         Ok(())
     }
 
-    /// Counts and records every robot's acknowledgements of commands.
-    fn drain_acks(&mut self) -> Result<(), RoleError> {
+    /// Counts and records every robot's acknowledgements of commands and
+    /// settles them in the outbox and the desk (at time `t`).
+    fn drain_acks(&mut self, t: f64) -> Result<(), RoleError> {
         let (command, counts, events) =
             (&mut self.command, &mut self.counts, &mut self.tick.events);
+        let (desk, ports) = (&mut self.desk, &mut self.desk_ports);
         for sub in &self.ports.acks {
             sub.drain(|a| {
                 if a.received_ns > a.command_sent_ns && a.command_sent_ns > 0 {
                     command.record_stamps(a.command_sent_ns, a.received_ns);
                 }
                 events.push(ack_event(a, counts));
+                ports.acknowledge(a);
+                desk.ack(t, a, events);
             })?;
         }
         Ok(())
@@ -277,6 +315,7 @@ impl<'a> StationLoop<'a> {
     fn check_liveness(&mut self, now: u64) {
         let (clock, lost_after, events) =
             (&self.clock, self.opts.lost_after, &mut self.tick.events);
+        let desk = &mut self.desk;
         self.liveness.check(now, |lost| {
             let t = clock.sim_time(now);
             tracing::warn!(robot = lost.robot, t, "robot lost: silent for {lost_after:?}");
@@ -286,6 +325,7 @@ impl<'a> StationLoop<'a> {
                 kind: EventKind::RobotLost,
                 detail: format!("no sample for {:.3} s", lost.silent_ns as f64 * 1e-9),
             });
+            desk.lost(t, lost.robot, events);
         });
     }
 
@@ -307,6 +347,14 @@ impl<'a> StationLoop<'a> {
             received: c.received,
             gaps: c.gaps,
             start_ns: self.opts.run.start_ns,
+            open_alerts: self.desk.open_alerts(),
+            holding: self.desk.arbiter().hold().is_some(),
+            hold_by: self
+                .desk
+                .arbiter()
+                .hold()
+                .and_then(|h| OperatorName::new(&h.by).ok())
+                .unwrap_or_default(),
             ..StationStatus::default()
         };
         for (id, lost) in self.liveness.lost_flags() {
@@ -330,13 +378,31 @@ impl<'a> StationLoop<'a> {
         Next::Finish
     }
 
+    /// The run is over: every unanswered alert expires, and the last
+    /// updates are published and written.
+    fn expire_alerts(&mut self) -> Result<(), RoleError> {
+        self.tick.clear();
+        let t = self.clock.sim_time(now_ns());
+        self.desk.finish(t, &mut self.tick.events);
+        if self.desk_ports.publish(&mut self.desk)? > 0 {
+            self.ports.wake_operator.notify()?;
+        }
+        self.folder.tick(&[], &self.tick.events)?;
+        let unacknowledged = self.desk_ports.unacknowledged();
+        if unacknowledged > 0 {
+            tracing::warn!(unacknowledged, "commands never acknowledged");
+        }
+        Ok(())
+    }
+
     /// Writes the run folder's outputs and summary.
     fn finish(self) -> Result<(), RoleError> {
         let scenario = &self.scenario;
         let c = self.observer.station().counts();
         // Samples never seen at the end of a stream are gaps too.
         let tail = self.liveness.missing_tail(scenario.dt, scenario.steps());
-        let outcome = self.observer.outcome(c.received + c.gaps + tail, self.counts);
+        let mut outcome = self.observer.outcome(c.received + c.gaps + tail, self.counts);
+        outcome.alerts = self.desk.records();
         let config = SimConfig { seed: self.opts.seed, trigger: self.opts.trigger };
         let mut summary = Summary::new(scenario, "up", config, &outcome);
         summary.messages.gaps += tail;
@@ -344,6 +410,7 @@ impl<'a> StationLoop<'a> {
             agent_to_station: LatencySummary::of(&self.to_station),
             agent_to_agent: LatencySummary::default(),
             command: LatencySummary::of(&self.command),
+            action_to_command: LatencySummary::of(&self.desk_ports.action_to_command),
         });
         summary.station_cpu_seconds = Some(super::cpu_seconds());
         summary.station_peak_rss_kb = Some(super::peak_rss_kb());

@@ -116,6 +116,7 @@ impl Launcher<'_> {
         }
         if plan.operator {
             let mut args = self.common("operator");
+            args.extend(["--name".into(), plan.operator_name.clone()]);
             if opts.interactive {
                 args.push("--interactive".into());
             }

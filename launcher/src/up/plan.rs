@@ -27,8 +27,11 @@ pub(super) struct Plan<'a> {
     pub clock: SimClock,
     /// Whether the station runs on this host.
     pub station: bool,
-    /// Whether the operator runs on this host.
+    /// Whether the scripted (or `--interactive`) operator runs on this host.
     pub operator: bool,
+    /// Its name: the first the manifest declares for this host, else the
+    /// default name.
+    pub operator_name: String,
     /// The robots whose agents run on this host.
     pub robots: Vec<u32>,
 }
@@ -44,6 +47,11 @@ impl<'a> Plan<'a> {
             None => (true, true, all),
             Some(m) => (m.me().station, m.me().operator, m.me().robots.clone()),
         };
+        let operator_name = opts
+            .multi_host
+            .as_ref()
+            .and_then(|m| m.deployment.operators_of(m.me()).first().map(|n| n.to_string()))
+            .unwrap_or_else(|| swarm_runtime::deployment::DEFAULT_OPERATOR.to_owned());
         Self {
             scenario,
             opts,
@@ -53,6 +61,7 @@ impl<'a> Plan<'a> {
             clock: SimClock::new(start_ns, scenario.dt, opts.speed),
             station,
             operator,
+            operator_name,
             robots,
         }
     }

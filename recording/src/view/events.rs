@@ -1,19 +1,29 @@
 //! The run's events as `foxglove.Log` lines (the Log panel): requests
 //! raised and withdrawn, commands, acks, human tasks ending, robots lost
-//! and back.
+//! and back, alert changes and the station's replies to operator actions.
 //!
-//! Each event is written once: a command the operator re-sends until its
-//! ack arrives is logged the first time its id is seen, and the station's
-//! periodic status only when its set of lost robots changes. One `Log` is
-//! kept and rewritten in place, so an event allocates nothing once its
-//! text has fit once.
+//! Each event is written once: a command re-sent until its ack arrives is
+//! logged the first time its id is seen, the station's periodic status only
+//! when its set of lost robots changes, a reply only if it differs from the
+//! one last logged for its operator (a re-sent action is answered again
+//! alike), and a snapshot entry of an alert (nothing changed) not at all.
+//! One `Log` is kept and rewritten in place, so an event allocates nothing
+//! once its text has fit once (and its operator has been seen once).
+//!
+//! Levels: an alert change that leaves the alert waiting for someone
+//! (raised, escalated, given back, its claim run out) or unanswered for
+//! good (expired) takes the alert's tier (warning, error); a claim, an
+//! answer or a retraction is info, a renewed claim debug. An accepted
+//! action is info (a snapshot request debug), a refused one a warning.
 
-use std::fmt::Write as _;
+use std::collections::HashMap;
+use std::fmt::{self, Write as _};
 
 use foxglove::messages::{Log, Timestamp, log::Level};
 use swarm_runtime::msg::{
-    AckOutcome, CommandAck, HumanTaskStatus, InterventionCommand, InterventionRequest,
-    RequestAction, STATUS_MAX_ROBOTS, StationStatus,
+    AckOutcome, ActionCode, ActionReply, AlertCause, AlertUpdate, ChangeCode, CommandAck,
+    HumanTaskStatus, InterventionCommand, InterventionRequest, OperatorName, RefusalCode,
+    RequestAction, ResponseCode, RetractCode, STATUS_MAX_ROBOTS, StationStatus, Tier,
 };
 
 use super::scene::TaskEnd;
@@ -26,12 +36,29 @@ pub(super) struct EventLog {
     last_command: Vec<u64>,
     /// The station's lost robots as last logged.
     lost: [u64; 4],
+    /// Per operator, the reply last logged.
+    last_reply: HashMap<OperatorName, ReplyKey>,
+}
+
+/// What tells a reply from the one before it (its header, the station's
+/// count, differs for every reply, also a repeated one).
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct ReplyKey {
+    request: u64,
+    action: ActionCode,
+    accepted: bool,
+    refusal: RefusalCode,
 }
 
 impl EventLog {
     /// The log of a swarm of `robots` robots.
     pub fn new(robots: usize) -> Self {
-        Self { log: Log::default(), last_command: vec![0; robots], lost: [0; 4] }
+        Self {
+            log: Log::default(),
+            last_command: vec![0; robots],
+            lost: [0; 4],
+            last_reply: HashMap::new(),
+        }
     }
 
     /// A request raised or withdrawn.
@@ -115,6 +142,97 @@ impl EventLog {
         true
     }
 
+    /// A change of an alert; false (no entry) for a snapshot entry.
+    pub fn alert(&mut self, alert: &AlertUpdate, at: Timestamp) -> bool {
+        let (id, by) = (alert.id, By(alert.by));
+        let waiting = tier_level(alert.tier);
+        match alert.change {
+            ChangeCode::Snapshot => return false,
+            ChangeCode::Raised => self.entry(at, waiting, "station", |m| {
+                write!(
+                    m,
+                    "alert {id} raised, {} tier, {}: {}",
+                    tier_name(alert.tier),
+                    cause_text(alert.cause),
+                    alert.title_str()
+                )?;
+                match alert.message_str() {
+                    "" => Ok(()),
+                    message => write!(m, " - {message}"),
+                }
+            }),
+            ChangeCode::Claimed => self.entry(at, Level::Info, "station", |m| {
+                write!(m, "alert {id} claimed{by} until {:.1} s", alert.until)
+            }),
+            ChangeCode::Renewed => self.entry(at, Level::Debug, "station", |m| {
+                write!(m, "alert {id}: claim{by} renewed until {:.1} s", alert.until)
+            }),
+            ChangeCode::Released => self.entry(at, waiting, "station", |m| {
+                write!(m, "alert {id} given back{by}, open again")
+            }),
+            ChangeCode::LeaseExpired => self.entry(at, waiting, "station", |m| {
+                write!(m, "alert {id}: the claim ran out, open again")
+            }),
+            ChangeCode::Escalated => self.entry(at, waiting, "station", |m| {
+                write!(
+                    m,
+                    "alert {id} escalated to {} tier: unclaimed too long",
+                    tier_name(alert.tier)
+                )
+            }),
+            ChangeCode::Responded => self.entry(at, Level::Info, "station", |m| {
+                let answer = Answer(alert.response, alert.waypoint);
+                write!(m, "alert {id} answered{by}: {answer} (command {})", alert.command_id)
+            }),
+            ChangeCode::Retracted => self.entry(at, Level::Info, "station", |m| {
+                write!(m, "alert {id} retracted: ")?;
+                match alert.retract {
+                    RetractCode::Recovered => write!(m, "the robot recovered"),
+                    RetractCode::Superseded => write!(m, "superseded by {}", alert.superseded_by),
+                    RetractCode::TaskEnded => write!(m, "the human task ended"),
+                    RetractCode::None => write!(m, "no reason given"),
+                }
+            }),
+            ChangeCode::Expired => self.entry(at, waiting, "station", |m| {
+                write!(m, "alert {id} expired: the run ended before anyone answered")
+            }),
+        }
+        true
+    }
+
+    /// The station's reply to an operator's action; false (no entry) for a
+    /// repeat of the reply last logged for the same operator.
+    pub fn reply(&mut self, reply: &ActionReply, at: Timestamp) -> bool {
+        let key = ReplyKey {
+            request: reply.request,
+            action: reply.action,
+            accepted: reply.accepted,
+            refusal: reply.refusal,
+        };
+        if self.last_reply.insert(reply.operator, key) == Some(key) {
+            return false;
+        }
+        let level = match (reply.accepted, reply.action) {
+            (false, _) => Level::Warning,
+            (true, ActionCode::Snapshot) => Level::Debug,
+            (true, _) => Level::Info,
+        };
+        let request = reply.request;
+        self.entry(at, level, Operator(reply.operator), |m| {
+            write!(m, "request {request}: {} ", Asked(reply))?;
+            if reply.accepted {
+                write!(m, "accepted")?;
+            } else {
+                write!(m, "refused ({:?})", reply.refusal)?;
+            }
+            match reply.text_str() {
+                "" => Ok(()),
+                text => write!(m, ": {text}"),
+            }
+        });
+        true
+    }
+
     /// The latest entry.
     pub fn log(&self) -> &Log {
         &self.log
@@ -125,8 +243,8 @@ impl EventLog {
         &mut self,
         at: Timestamp,
         level: Level,
-        name: impl std::fmt::Display,
-        text: impl FnOnce(&mut String) -> std::fmt::Result,
+        name: impl fmt::Display,
+        text: impl FnOnce(&mut String) -> fmt::Result,
     ) {
         let log = &mut self.log;
         log.timestamp = Some(at);
@@ -142,8 +260,91 @@ impl EventLog {
 /// A robot as a log line's source name: `robot 2`.
 struct Robot(u32);
 
-impl std::fmt::Display for Robot {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+impl fmt::Display for Robot {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         write!(f, "robot {}", self.0)
+    }
+}
+
+/// An operator as a log line's source name: `operator ana`.
+struct Operator(OperatorName);
+
+impl fmt::Display for Operator {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        if self.0.is_empty() {
+            f.write_str("operator (no name)")
+        } else {
+            write!(f, "operator {}", self.0)
+        }
+    }
+}
+
+/// ` by ana`, or nothing for no operator.
+struct By(OperatorName);
+
+impl fmt::Display for By {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        if self.0.is_empty() { Ok(()) } else { write!(f, " by {}", self.0) }
+    }
+}
+
+/// An answer to an alert, with its waypoint where it has one.
+struct Answer(ResponseCode, [f64; 2]);
+
+impl fmt::Display for Answer {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        let [x, y] = self.1;
+        match self.0 {
+            ResponseCode::InterveneSuggested => f.write_str("intervene at the suggested waypoint"),
+            ResponseCode::InterveneAt => write!(f, "intervene at ({x:.2}, {y:.2})"),
+            ResponseCode::Supervise => f.write_str("supervise"),
+            ResponseCode::Cancel => f.write_str("cancel the human task"),
+            ResponseCode::None => f.write_str("no answer"),
+        }
+    }
+}
+
+/// What a reply says the operator asked for.
+struct Asked<'a>(&'a ActionReply);
+
+impl fmt::Display for Asked<'_> {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        let (reply, alert) = (self.0, self.0.alert);
+        match reply.action {
+            ActionCode::Claim => write!(f, "claim {alert}"),
+            ActionCode::Release => write!(f, "give back {alert}"),
+            ActionCode::Respond => {
+                write!(f, "answer {alert}: {}", Answer(reply.response, reply.waypoint))
+            }
+            ActionCode::HoldAll => f.write_str("hold all robots"),
+            ActionCode::ReleaseAll => f.write_str("release the hold"),
+            ActionCode::Snapshot => f.write_str("snapshot of the open alerts"),
+        }
+    }
+}
+
+/// The log level of an alert of `tier` that waits for someone.
+fn tier_level(tier: Tier) -> Level {
+    match tier {
+        Tier::Info => Level::Info,
+        Tier::Warning => Level::Warning,
+        Tier::Error => Level::Error,
+    }
+}
+
+fn tier_name(tier: Tier) -> &'static str {
+    match tier {
+        Tier::Info => "info",
+        Tier::Warning => "warning",
+        Tier::Error => "error",
+    }
+}
+
+fn cause_text(cause: AlertCause) -> &'static str {
+    match cause {
+        AlertCause::Crossing => "decision information crossed the threshold",
+        AlertCause::Lost => "robot lost",
+        AlertCause::TaskTimedOut => "human task ran out of time",
+        AlertCause::TaskRejected => "the robot refused the command",
     }
 }

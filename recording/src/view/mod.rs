@@ -5,7 +5,7 @@
 //! |---|---|---|
 //! | `/view/scene` ([`SCENE_TOPIC`]) | `foxglove.SceneUpdate` | arena, obstacles with their safety discs, goals, robots, commanded waypoints |
 //! | `/view/robot/<id>/pose` ([`pose_topic`]) | `foxglove.PoseInFrame` | each robot's pose, heading from its velocity |
-//! | `/view/log` ([`LOG_TOPIC`]) | `foxglove.Log` | requests, commands, acks, human tasks ending, robots lost and back |
+//! | `/view/log` ([`LOG_TOPIC`]) | `foxglove.Log` | requests, commands, acks, human tasks ending, robots lost and back, alert changes, replies to operator actions |
 //!
 //! Every channel is `protobuf` with the SDK's `FileDescriptorSet` as its
 //! schema, in frame [`FRAME_ID`] (the scenario's coordinates, metres).
@@ -29,6 +29,8 @@
 //! The view is driven by [`View::on_message`] with the payloads a run
 //! carries; messages about robots the scenario does not have, and states
 //! with non-finite positions, are counted ([`View::ignored`]) and dropped.
+//! An operator's action causes nothing: the station's reply repeats it
+//! with its outcome, and the reply is logged.
 //! After start-up the view allocates nothing per message: every view
 //! message is kept and changed in place and encoded into one reused buffer
 //! (what a sink does with the bytes is the sink's).
@@ -206,7 +208,14 @@ impl SwarmView {
                 true
             }
             Payload::Status(status) => self.events.status(status, now.stamp),
-            Payload::Decision(_) => false,
+            Payload::Alert(alert) => {
+                if self.index(alert.header.robot).is_none() {
+                    return Ok(false);
+                }
+                self.events.alert(alert, now.stamp)
+            }
+            Payload::Reply(reply) => self.events.reply(reply, now.stamp),
+            Payload::Decision(_) | Payload::Action(_) => false,
         };
         if logged {
             out.log(self.events.log(), now.ns, sink)?;

@@ -4,8 +4,9 @@ use foxglove::Decode;
 use foxglove::messages::log::Level;
 use foxglove::messages::{Pose, SceneEntity};
 use swarm_runtime::msg::{
+    ActionCode, ActionReply, AlertCause, AlertId, AlertStateCode, AlertUpdate, ChangeCode,
     CommandAck, CommandAction, Header, HumanTaskStatus, InterventionCommand, InterventionRequest,
-    RequestAction, StationStatus,
+    OperatorName, RefusalCode, RequestAction, ResponseCode, RetractCode, StationStatus, Tier,
 };
 
 use super::*;
@@ -68,6 +69,7 @@ fn state(robot: u32, position: Point, velocity: Point) -> Payload {
         velocity,
         human: HumanTaskStatus::Idle,
         goal_reached: false,
+        holding: false,
         command_id: 0,
         human_since: f64::NAN,
     })
@@ -288,4 +290,119 @@ fn an_undeclared_view_keeps_its_state_and_writes_nothing() {
     view.declare(&mut sink).unwrap();
     view.on_message(&state(2, [12.0, 9.0], [0.0, 0.0]), 2, &mut sink).unwrap();
     assert_eq!(xy(&entity(&sink.scenes()[0], "robot 2").cubes[0].pose), (14.0, 9.0));
+}
+
+fn alert(robot: u32, change: ChangeCode, tier: Tier) -> Payload {
+    let mut alert = AlertUpdate {
+        header: Header { robot, ..Header::default() },
+        change,
+        id: AlertId { deployment_start_ns: 1, robot, episode: 1, revision: 0 },
+        tier,
+        ..AlertUpdate::default()
+    };
+    alert.set_text("robot 2 may be stuck", "intervene, supervise or cancel");
+    Payload::Alert(alert)
+}
+
+#[test]
+fn alert_changes_are_logged_at_the_level_they_call_for() {
+    let (mut view, mut sink) = declared();
+    let ana = OperatorName::new("ana").unwrap();
+    let mut changes = vec![
+        alert(2, ChangeCode::Raised, Tier::Warning),
+        alert(2, ChangeCode::Snapshot, Tier::Warning),
+        alert(2, ChangeCode::Escalated, Tier::Error),
+        alert(2, ChangeCode::Claimed, Tier::Error),
+        alert(2, ChangeCode::Renewed, Tier::Error),
+        alert(2, ChangeCode::Responded, Tier::Error),
+        alert(2, ChangeCode::Retracted, Tier::Warning),
+        alert(2, ChangeCode::Expired, Tier::Warning),
+    ];
+    for change in &mut changes {
+        let Payload::Alert(a) = change else { unreachable!() };
+        a.cause = AlertCause::Crossing;
+        a.by = ana;
+        a.until = 12.5;
+        a.response = ResponseCode::InterveneAt;
+        a.waypoint = [14.0, 9.5];
+        a.command_id = 3;
+        a.retract = RetractCode::Superseded;
+        a.superseded_by = AlertId { revision: 1, ..a.id };
+        a.state = AlertStateCode::Open;
+    }
+    for (n, change) in changes.iter().enumerate() {
+        view.on_message(change, n as u64, &mut sink).unwrap();
+    }
+    view.on_message(&alert(9, ChangeCode::Raised, Tier::Error), 20, &mut sink).unwrap();
+    assert_eq!(view.ignored(), 1, "robot 9 is not in the scenario");
+    let logs = sink.logs();
+    let lines: Vec<_> = logs.iter().map(|l| (l.level, l.message.as_str())).collect();
+    let (debug, info) = (Level::Debug as i32, Level::Info as i32);
+    let (warn, error) = (Level::Warning as i32, Level::Error as i32);
+    assert_eq!(
+        lines,
+        [
+            (
+                warn,
+                "alert r2-e1 raised, warning tier, decision information crossed the threshold: \
+                 robot 2 may be stuck - intervene, supervise or cancel"
+            ),
+            (error, "alert r2-e1 escalated to error tier: unclaimed too long"),
+            (info, "alert r2-e1 claimed by ana until 12.5 s"),
+            (debug, "alert r2-e1: claim by ana renewed until 12.5 s"),
+            (info, "alert r2-e1 answered by ana: intervene at (14.00, 9.50) (command 3)"),
+            (info, "alert r2-e1 retracted: superseded by r2-e1.1"),
+            (warn, "alert r2-e1 expired: the run ended before anyone answered"),
+        ]
+    );
+    assert!(logs.iter().all(|l| l.name == "station"));
+}
+
+#[test]
+fn replies_are_logged_once_refusals_as_warnings() {
+    let (mut view, mut sink) = declared();
+    let ana = OperatorName::new("ana").unwrap();
+    let bo = OperatorName::new("bo").unwrap();
+    let id = AlertId { deployment_start_ns: 1, robot: 2, episode: 1, revision: 0 };
+    let mut claim = ActionReply {
+        operator: ana,
+        request: 1,
+        action: ActionCode::Claim,
+        alert: id,
+        accepted: true,
+        ..ActionReply::default()
+    };
+    claim.set_text("ana holds r2-e1");
+    let mut refused = ActionReply {
+        operator: bo,
+        request: 4,
+        refusal: RefusalCode::ClaimedByOther,
+        by: ana,
+        ..claim
+    };
+    refused.accepted = false;
+    refused.set_text("ana holds r2-e1");
+    let hold = ActionReply { request: 2, action: ActionCode::HoldAll, ..claim };
+    let mut resent = claim;
+    resent.header.seq = 9; // the station answers a re-send alike
+    for (n, reply) in [claim, refused, resent, hold].into_iter().enumerate() {
+        view.on_message(&Payload::Reply(reply), n as u64, &mut sink).unwrap();
+    }
+    assert_eq!(view.ignored(), 0);
+    let logs = sink.logs();
+    let lines: Vec<_> =
+        logs.iter().map(|l| (l.level, l.name.as_str(), l.message.as_str())).collect();
+    let (info, warn) = (Level::Info as i32, Level::Warning as i32);
+    assert_eq!(
+        lines,
+        [
+            (info, "operator ana", "request 1: claim r2-e1 accepted: ana holds r2-e1"),
+            (
+                warn,
+                "operator bo",
+                "request 4: claim r2-e1 refused (ClaimedByOther): ana holds r2-e1"
+            ),
+            (info, "operator ana", "request 2: hold all robots accepted: ana holds r2-e1"),
+        ]
+    );
 }

@@ -85,6 +85,20 @@ impl ServiceSettings {
             Topic::Command(_) | Topic::CommandAck(_) | Topic::Request => {
                 Self { max_senders: 3, max_receivers, max_nodes, buffer: 16, history: 8 }
             }
+            // Alerts and replies: a burst (a hold-all answers and changes
+            // many at once; a snapshot sends every open alert) must fit the
+            // queue of a console that is slow to drain; a late console asks
+            // for a snapshot rather than relying on history.
+            Topic::Alerts | Topic::Reply => {
+                Self { max_senders: 3, max_receivers, max_nodes, buffer: 256, history: 16 }
+            }
+            // An operator's actions: its own process (several consoles may
+            // share a name, e.g. a restart overlapping its predecessor),
+            // the host bridge; history so an action sent while the station
+            // connects is not lost.
+            Topic::OperatorAction(_) => {
+                Self { max_senders: 4, max_receivers: 8, max_nodes: 16, buffer: 64, history: 8 }
+            }
             Topic::StationWake | Topic::OperatorWake => {
                 Self { max_senders: robots + 8, max_receivers: 8, max_nodes, buffer: 0, history: 0 }
             }

@@ -10,7 +10,8 @@ use super::config::Ipc;
 use super::endpoint::Endpoint;
 use super::error::BusError;
 use crate::msg::{
-    CommandAck, DecisionState, InterventionCommand, InterventionRequest, RobotState, StationStatus,
+    ActionReply, AlertUpdate, CommandAck, DecisionState, InterventionCommand, InterventionRequest,
+    OperatorAction, RobotState, StationStatus,
 };
 
 /// Most samples one [`Subscriber::drain`] call hands out, so a publisher
@@ -43,12 +44,15 @@ macro_rules! message {
 // The names must equal the `#[type_name]` of each type in `crate::msg`
 // (a test below checks it).
 message! {
-    RobotState => "swarm.RobotState.v1",
+    RobotState => "swarm.RobotState.v2",
     InterventionRequest => "swarm.InterventionRequest.v1",
-    InterventionCommand => "swarm.InterventionCommand.v1",
+    InterventionCommand => "swarm.InterventionCommand.v2",
     CommandAck => "swarm.CommandAck.v1",
-    StationStatus => "swarm.StationStatus.v1",
+    StationStatus => "swarm.StationStatus.v2",
     DecisionState => "swarm.DecisionState.v1",
+    AlertUpdate => "swarm.AlertUpdate.v1",
+    OperatorAction => "swarm.OperatorAction.v1",
+    ActionReply => "swarm.ActionReply.v1",
 }
 
 /// The publish-subscribe service of `T` a port belongs to.

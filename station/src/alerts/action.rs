@@ -14,8 +14,8 @@ use super::alert::{AlertId, Response, ResponseKind, RetractReason};
 use super::time::Seconds;
 use super::waypoint::WaypointProblem;
 
-/// Longest operator name, in bytes.
-pub const MAX_OPERATOR_NAME: usize = 32;
+/// Longest operator name, in bytes (the wire's rule).
+pub const MAX_OPERATOR_NAME: usize = swarm_runtime::msg::OPERATOR_NAME_LEN;
 
 /// What an operator asks for.
 #[derive(Debug, Clone, PartialEq, Serialize)]
@@ -159,6 +159,5 @@ pub struct ActionReply {
 
 /// Whether `name` may name an operator.
 pub fn valid_operator_name(name: &str) -> bool {
-    (1..=MAX_OPERATOR_NAME).contains(&name.len())
-        && name.bytes().all(|b| b.is_ascii_alphanumeric() || b == b'-' || b == b'_')
+    swarm_runtime::msg::OperatorName::is_valid(name)
 }

@@ -6,59 +6,17 @@
 //! arbiter. An alert in a final state (responded, retracted, expired) never
 //! changes again, so its [`AlertRecord`] is settled.
 
-use std::fmt;
-
 use serde::{Serialize, Serializer};
 use swarm_runtime::scenario::Point;
 
 use super::time::Seconds;
 
-/// Identity of an alert, unique in a deployment and across deployments.
-///
-/// A struct of integers rather than a hash or a string: it is exact (no
-/// collision, unlike a 64-bit hash of the parts), fixed-size (the wire
-/// types are `#[repr(C)]` values without heap pointers, so a later wire
-/// message can carry it as it is), and a pure function of facts every
-/// station incarnation derives alike: the deployment's start instant, the
-/// robot, its episode number and how many alerts that episode had before.
-/// A station that restarts and is fed the same episodes gives the same ids.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize)]
-pub struct AlertId {
-    /// The deployment's common start instant (wall ns since the Unix epoch).
-    pub deployment_start_ns: u64,
-    /// Robot, 1-based.
-    pub robot: u32,
-    /// The robot's episode, 1-based.
-    pub episode: u32,
-    /// 0 for the episode's first alert, +1 for each alert that supersedes
-    /// one of the same episode (robot lost, human task failed).
-    pub revision: u32,
-}
-
-impl fmt::Display for AlertId {
-    /// The short form a console shows, `r2-e1` or `r2-e1.1`: within one
-    /// deployment the start instant adds nothing a person needs.
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        write!(f, "r{}-e{}", self.robot, self.episode)?;
-        if self.revision > 0 {
-            write!(f, ".{}", self.revision)?;
-        }
-        Ok(())
-    }
-}
-
-/// How urgent an alert is; ordered, `Error` highest.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Serialize)]
-#[serde(rename_all = "snake_case")]
-pub enum Tier {
-    /// Reserved for the forecast of a later issue; never raised yet.
-    Info,
-    /// The decision information crossed the threshold.
-    Warning,
-    /// The robot was lost, its human task failed, or nobody claimed the
-    /// alert within the escalation delay.
-    Error,
-}
+/// Identity of an alert: the wire type, so the id a console shows and
+/// sends back is the one the arbiter keeps (see its docs for why a struct
+/// of integers).
+pub use swarm_runtime::msg::AlertId;
+/// How urgent an alert is; ordered, `Error` highest (the wire type).
+pub use swarm_runtime::msg::Tier;
 
 /// How a human task failed.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]

@@ -24,6 +24,7 @@ pub mod output;
 mod text;
 pub mod time;
 pub mod waypoint;
+pub mod wire;
 
 #[cfg(test)]
 mod tests;

@@ -1,0 +1,192 @@
+//! The station's alert ports: what connects its [`AlertDesk`] to the bus.
+//!
+//! - **Operators' actions** come on one key per operator name. On a host
+//!   any name may act, so the station finds the action services by listing
+//!   the domain's services (at start and every [`DISCOVERY_PERIOD_NS`]) and
+//!   subscribes to each new one; the service history hands it what was sent
+//!   before it subscribed. Across hosts the bridge creates the service of
+//!   every name the manifest declares.
+//! - **Alert updates and replies** are published as the desk produces them,
+//!   each stamped with the station's own sequence number and send instant.
+//! - **Commands** (the desk's, exactly one per accepted response) wait in an
+//!   [`Outbox`] and are re-sent with the same id until the robot's ack
+//!   arrives: the station is the one process that commands robots.
+//!
+//! From each accepted response's send stamp (the operator's) to the publish
+//! of its command (the station's) is measured into
+//! [`DeskPorts::action_to_command`].
+
+use std::time::Duration;
+
+use swarm_runtime::Scenario;
+use swarm_runtime::bus::{Bus, BusConfig, BusError, Publisher, Subscriber};
+use swarm_runtime::clock::now_ns;
+use swarm_runtime::latency::LatencyHistogram;
+use swarm_runtime::msg::{
+    ActionCode, ActionReply, AlertUpdate, ChangeCode, CommandAck, InterventionCommand,
+    OperatorAction, OperatorName,
+};
+use swarm_runtime::outbox::Outbox;
+use swarm_runtime::topic::Topic;
+use swarm_sim::desk::AlertDesk;
+use swarm_sim::record::EventRow;
+
+/// How often the station looks for operators' action services (wall ns):
+/// an operator that joins is heard within this, and its first actions wait
+/// in the service history meanwhile.
+pub(super) const DISCOVERY_PERIOD_NS: u64 = 250_000_000;
+
+/// Most operator names the station listens to: bounds the ports a flood
+/// of made-up names can make it open (each is a subscriber and its memory).
+const MAX_OPERATORS: usize = 64;
+
+/// The station's alert ports.
+pub(super) struct DeskPorts {
+    swarm: String,
+    config: BusConfig,
+    alerts: Publisher<AlertUpdate>,
+    replies: Publisher<ActionReply>,
+    /// Robot `j`'s command publisher at `j - 1`.
+    commands: Vec<Publisher<InterventionCommand>>,
+    actions: Vec<(OperatorName, Subscriber<OperatorAction>)>,
+    outbox: Outbox<u64, InterventionCommand>,
+    next_discovery_ns: u64,
+    seq: u64,
+    /// (command id, the answering action's send stamp) awaiting their first send.
+    awaiting: Vec<(u64, u64)>,
+    /// From an accepted response's send stamp to its command's publish.
+    pub(super) action_to_command: LatencyHistogram,
+    /// Actions drained (all operators).
+    pub(super) actions_received: u64,
+}
+
+impl DeskPorts {
+    /// Opens the ports on `bus`; commands are re-sent every `resend`.
+    pub(super) fn open(bus: &Bus, scenario: &Scenario, resend: Duration) -> Result<Self, BusError> {
+        let n = scenario.robot_count() as u32;
+        Ok(Self {
+            swarm: scenario.name.clone(),
+            config: bus.config().clone(),
+            alerts: bus.publisher(&Topic::Alerts)?,
+            replies: bus.publisher(&Topic::Reply)?,
+            commands: (1..=n).map(|id| bus.publisher(&Topic::Command(id))).collect::<Result<_, _>>()?,
+            actions: Vec::new(),
+            outbox: Outbox::new(resend),
+            next_discovery_ns: 0,
+            seq: 0,
+            awaiting: Vec::new(),
+            action_to_command: LatencyHistogram::new(),
+            actions_received: 0,
+        })
+    }
+
+    /// Subscribes to the action services that appeared since the last
+    /// look, if the period has passed at `now`.
+    pub(super) fn discover(&mut self, bus: &Bus, now: u64) -> Result<(), BusError> {
+        if now < self.next_discovery_ns {
+            return Ok(());
+        }
+        self.next_discovery_ns = now + DISCOVERY_PERIOD_NS;
+        for path in Bus::list_topics(&self.config)? {
+            let Some(Topic::OperatorAction(name)) = Topic::parse(&self.swarm, &path) else {
+                continue;
+            };
+            if self.actions.iter().any(|(n, _)| *n == name) {
+                continue;
+            }
+            if self.actions.len() == MAX_OPERATORS {
+                tracing::warn!(%name, "operator ignored: {MAX_OPERATORS} operators already");
+                continue;
+            }
+            self.actions.push((name, bus.subscriber(&Topic::OperatorAction(name))?));
+            tracing::info!(%name, "listening to operator");
+        }
+        Ok(())
+    }
+
+    /// Hands every operator's new actions to `desk` at time `t`.
+    pub(super) fn drain_actions(
+        &mut self,
+        desk: &mut AlertDesk,
+        t: f64,
+        events: &mut Vec<EventRow>,
+    ) -> Result<(), BusError> {
+        for (name, sub) in &self.actions {
+            let n = sub.drain(|a| desk.action(t, a, *name, events))?;
+            self.actions_received += n as u64;
+        }
+        Ok(())
+    }
+
+    /// A robot's ack: its command is delivered.
+    pub(super) fn acknowledge(&mut self, ack: &CommandAck) {
+        self.outbox.acknowledge(&ack.command_id);
+    }
+
+    /// Commands never acknowledged yet.
+    pub(super) fn unacknowledged(&self) -> usize {
+        self.outbox.len()
+    }
+
+    /// Publishes the desk's updates and replies and queues its commands;
+    /// empties the desk's lists. Returns how many updates and replies it
+    /// published (the operators are to be woken for them).
+    pub(super) fn publish(&mut self, desk: &mut AlertDesk) -> Result<usize, BusError> {
+        let published = desk.updates.len() + desk.replies.len();
+        for u in &desk.updates {
+            let mut u = *u;
+            (u.header.seq, u.header.sent_ns) = (self.seq, now_ns());
+            self.seq += 1;
+            self.alerts.publish(&u)?;
+            if u.change == ChangeCode::Responded && u.command_id != 0 {
+                let answer = desk.replies.iter().find(|r| {
+                    r.accepted && r.action == ActionCode::Respond && r.alert == u.id
+                });
+                if let Some(r) = answer.filter(|r| r.action_sent_ns > 0) {
+                    self.awaiting.push((u.command_id, r.action_sent_ns));
+                }
+            }
+        }
+        for r in &desk.replies {
+            let mut r = *r;
+            (r.header.seq, r.header.sent_ns) = (self.seq, now_ns());
+            self.seq += 1;
+            self.replies.publish(&r)?;
+        }
+        for cmd in &desk.commands {
+            self.outbox.push(cmd.command_id, *cmd);
+        }
+        desk.clear();
+        Ok(published)
+    }
+
+    /// Sends every command never sent or due again at wall `now`.
+    pub(super) fn send_due(&mut self, now: u64) -> Result<(), BusError> {
+        let (commands, awaiting, latency) =
+            (&self.commands, &mut self.awaiting, &mut self.action_to_command);
+        self.outbox.send_due(now, |cmd, send| {
+            let Some(publisher) =
+                (cmd.header.robot as usize).checked_sub(1).and_then(|i| commands.get(i))
+            else {
+                tracing::warn!(robot = cmd.header.robot, "command for unknown robot dropped");
+                return Ok(false);
+            };
+            cmd.header.sent_ns = now_ns();
+            publisher.publish(cmd)?;
+            if send == 1 {
+                if let Some(i) = awaiting.iter().position(|(id, _)| *id == cmd.command_id) {
+                    let (_, action_sent_ns) = awaiting.swap_remove(i);
+                    latency.record_stamps(action_sent_ns, cmd.header.sent_ns);
+                }
+                tracing::info!(t = cmd.header.t, "sent {cmd}");
+            } else {
+                tracing::info!(
+                    command = cmd.command_id,
+                    sends = send,
+                    "re-sent: no acknowledgement yet"
+                );
+            }
+            Ok::<_, BusError>(true)
+        })
+    }
+}

@@ -1,0 +1,311 @@
+//! The station's alert desk: the alert arbiter fed by what the station
+//! sees, its outputs as wire messages and `events.csv` rows. One
+//! [`AlertDesk`] serves the lockstep simulator and the `swarm station`
+//! process, so both arbitrate, number commands and write the same record
+//! from the same inputs.
+//!
+//! Inputs, each with the caller's time (sim time in `swarm sim` and replay,
+//! the deployment's clock live): a sample's episode requests (a raise opens
+//! an alert, a withdraw retracts it) and its human-task status (a task the
+//! desk commanded that ends closes what waits on it), the robots'
+//! acknowledgements (a refused command is a failed task), robot losses,
+//! operator actions and the passing of time. The HDDM decision is not
+//! made here: the desk only arbitrates what the station decided.
+//!
+//! Outputs, drained by the caller after each call: alert updates to
+//! publish, commands to send (exactly one per accepted response, one per
+//! robot for a hold or its release), replies to actions, and one event row
+//! per transition, action and command.
+
+use swarm_runtime::msg::{
+    ActionReply, AlertUpdate, CommandAck, CommandAction, Header, HumanTaskStatus,
+    InterventionCommand, InterventionRequest, OperatorAction, OperatorName, RequestAction,
+    RobotState,
+};
+use swarm_runtime::scenario::Scenario;
+use swarm_station::alerts::wire::{self as alert_wire, Unreadable};
+use swarm_station::alerts::{
+    AlertRecord, Arbiter, ArbiterConfig, ChangeKind, ConfigError, Dispatch, EpisodeInput,
+    HoldAction, Outputs, Reading, Seconds, TaskEnd, TaskFailure,
+};
+
+use crate::record::{EventKind, EventRow};
+
+/// A human task the desk commanded, watched until it ends.
+#[derive(Debug, Clone, Copy)]
+struct Watch {
+    command_id: u64,
+    robot: u32,
+    episode: u32,
+}
+
+/// The alert arbiter of one run with its wire outputs.
+#[derive(Debug)]
+pub struct AlertDesk {
+    arbiter: Arbiter,
+    out: Outputs,
+    watches: Vec<Watch>,
+    /// Alert updates to publish, oldest first.
+    pub updates: Vec<AlertUpdate>,
+    /// Commands to send, in the order decided.
+    pub commands: Vec<InterventionCommand>,
+    /// Replies to operator actions.
+    pub replies: Vec<ActionReply>,
+}
+
+impl AlertDesk {
+    /// The desk of a deployment of `scenario` started at `deployment_start_ns`.
+    pub fn new(scenario: &Scenario, deployment_start_ns: u64) -> Result<Self, ConfigError> {
+        Ok(Self {
+            arbiter: Arbiter::new(scenario, ArbiterConfig::new(deployment_start_ns))?,
+            out: Outputs::default(),
+            watches: Vec::new(),
+            updates: Vec::new(),
+            commands: Vec::new(),
+            replies: Vec::new(),
+        })
+    }
+
+    /// Empties the output lists (keeping their capacity).
+    pub fn clear(&mut self) {
+        self.updates.clear();
+        self.commands.clear();
+        self.replies.clear();
+    }
+
+    /// The arbiter (alerts, hold, snapshot).
+    pub fn arbiter(&self) -> &Arbiter {
+        &self.arbiter
+    }
+
+    /// Alerts not final yet.
+    pub fn open_alerts(&self) -> u32 {
+        self.arbiter.alerts().iter().filter(|a| !a.state.is_final()).count() as u32
+    }
+
+    /// The record of every alert, for `summary.json`.
+    pub fn records(&self) -> Vec<AlertRecord> {
+        self.arbiter.records()
+    }
+
+    /// Takes one state sample at `now`: a human task the desk commanded
+    /// that this sample shows ended reaches the arbiter. Call it before
+    /// [`AlertDesk::requests`] of the same sample (a failed task is
+    /// raised again in the same sample).
+    pub fn sample(&mut self, now: f64, state: &RobotState, events: &mut Vec<EventRow>) {
+        let end = match state.human {
+            HumanTaskStatus::Done => TaskEnd::Completed,
+            HumanTaskStatus::Cancelled => TaskEnd::Cancelled,
+            HumanTaskStatus::Aborted => TaskEnd::Failed(TaskFailure::TimedOut),
+            HumanTaskStatus::Idle | HumanTaskStatus::Running => return,
+        };
+        let Some(i) = self.watches.iter().position(|w| w.command_id == state.command_id) else {
+            return;
+        };
+        let w = self.watches.swap_remove(i);
+        let reading =
+            Reading { decision_info: f64::NAN, threshold: f64::NAN, position: state.position };
+        let input = EpisodeInput::TaskEnded { robot: w.robot, episode: w.episode, end, reading };
+        self.arbiter.episode(Seconds(now), input, &mut self.out);
+        self.drain(events);
+    }
+
+    /// Takes the requests the station's samples raised or withdrew at `now`.
+    pub fn requests(
+        &mut self,
+        now: f64,
+        requests: &[InterventionRequest],
+        events: &mut Vec<EventRow>,
+    ) {
+        for r in requests {
+            let (robot, episode) = (r.header.robot, r.episode);
+            let input = match r.action {
+                RequestAction::Raise => EpisodeInput::Opened {
+                    robot,
+                    episode,
+                    reading: Reading {
+                        decision_info: r.decision_info,
+                        threshold: r.threshold,
+                        position: r.position,
+                    },
+                },
+                RequestAction::Withdraw => EpisodeInput::Withdrawn { robot, episode },
+            };
+            self.arbiter.episode(Seconds(now), input, &mut self.out);
+        }
+        self.drain(events);
+    }
+
+    /// Takes a robot's acknowledgement: a refused command of a human task
+    /// is a failed task.
+    pub fn ack(&mut self, now: f64, ack: &CommandAck, events: &mut Vec<EventRow>) {
+        let Some(i) = self.watches.iter().position(|w| w.command_id == ack.command_id) else {
+            return;
+        };
+        if ack.outcome != swarm_runtime::msg::AckOutcome::Rejected {
+            return;
+        }
+        let w = self.watches.swap_remove(i);
+        let reading =
+            Reading { decision_info: f64::NAN, threshold: f64::NAN, position: [f64::NAN; 2] };
+        let end = TaskEnd::Failed(TaskFailure::Rejected);
+        let input = EpisodeInput::TaskEnded { robot: w.robot, episode: w.episode, end, reading };
+        self.arbiter.episode(Seconds(now), input, &mut self.out);
+        self.drain(events);
+    }
+
+    /// `robot` was reported lost at `now`.
+    pub fn lost(&mut self, now: f64, robot: u32, events: &mut Vec<EventRow>) {
+        self.arbiter.robot_lost(Seconds(now), robot, &mut self.out);
+        self.drain(events);
+    }
+
+    /// Takes an operator's action that came on the key of `key` at `now`.
+    pub fn action(
+        &mut self,
+        now: f64,
+        msg: &OperatorAction,
+        key: OperatorName,
+        events: &mut Vec<EventRow>,
+    ) {
+        match alert_wire::action_of(msg, key) {
+            Ok(Some(action)) => {
+                // The reply is in the outputs; the result is for callers
+                // that act on it directly.
+                let _ = self.arbiter.act(Seconds(now), action, &mut self.out);
+                self.drain_with(events, Some(msg));
+            }
+            Ok(None) => {
+                self.arbiter.tick(Seconds(now), &mut self.out);
+                self.drain(events);
+                let snapshot = self.arbiter.snapshot();
+                let at = snapshot.at;
+                for alert in &snapshot.alerts {
+                    let update =
+                        alert_wire::update_of(swarm_runtime::msg::ChangeCode::Snapshot, at, alert);
+                    self.updates.push(update);
+                }
+                let reply = alert_wire::snapshot_reply(msg, at, snapshot.alerts.len());
+                events.push(reply_event(&reply));
+                self.replies.push(reply);
+            }
+            Err(Unreadable(code)) => {
+                let reply = alert_wire::refusal_of(msg, Seconds(now), code);
+                events.push(reply_event(&reply));
+                self.replies.push(reply);
+            }
+        }
+    }
+
+    /// Applies what is due by `now` (lease expiries, escalations).
+    pub fn tick(&mut self, now: f64, events: &mut Vec<EventRow>) {
+        self.arbiter.tick(Seconds(now), &mut self.out);
+        self.drain(events);
+    }
+
+    /// The run ended at `now`: every unanswered alert expires.
+    pub fn finish(&mut self, now: f64, events: &mut Vec<EventRow>) {
+        self.arbiter.finish(Seconds(now), &mut self.out);
+        self.drain(events);
+    }
+
+    fn drain(&mut self, events: &mut Vec<EventRow>) {
+        self.drain_with(events, None);
+    }
+
+    /// Moves the arbiter's outputs into the wire lists and `events`;
+    /// `action` is the wire action the replies answer, if any.
+    fn drain_with(&mut self, events: &mut Vec<EventRow>, action: Option<&OperatorAction>) {
+        for change in self.out.changes.drain(..) {
+            let code = alert_wire::change_code(change.kind);
+            let update = alert_wire::update_of(code, change.at, &change.alert);
+            events.push(change_event(change.kind, &update));
+            self.updates.push(update);
+        }
+        for reply in self.out.replies.drain(..) {
+            if let Some(msg) = action {
+                let wire = alert_wire::reply_of(msg, &reply);
+                events.push(reply_event(&wire));
+                self.replies.push(wire);
+            }
+        }
+        for dispatch in self.out.dispatch.drain(..) {
+            let cmd = match dispatch {
+                Dispatch::Command(cmd) => {
+                    if cmd.action == CommandAction::Intervene {
+                        self.watches.push(Watch {
+                            command_id: cmd.command_id,
+                            robot: cmd.header.robot,
+                            episode: cmd.episode,
+                        });
+                    }
+                    cmd
+                }
+                Dispatch::Hold(hold) => InterventionCommand {
+                    header: Header { robot: hold.robot, seq: 0, t: hold.at.0, sent_ns: 0 },
+                    command_id: hold.command_id,
+                    action: match hold.action {
+                        HoldAction::Hold => CommandAction::Hold,
+                        HoldAction::Release => CommandAction::Release,
+                    },
+                    ..InterventionCommand::default()
+                },
+            };
+            events.push(EventRow {
+                t: cmd.header.t,
+                robot: cmd.header.robot,
+                kind: EventKind::CommandSent,
+                detail: cmd.to_string(),
+            });
+            self.commands.push(cmd);
+        }
+    }
+}
+
+/// The event row of one alert change.
+fn change_event(kind: ChangeKind, u: &AlertUpdate) -> EventRow {
+    let event = match kind {
+        ChangeKind::Raised => EventKind::AlertRaised,
+        ChangeKind::Claimed => EventKind::AlertClaimed,
+        ChangeKind::Renewed => EventKind::AlertRenewed,
+        ChangeKind::Released => EventKind::AlertReleased,
+        ChangeKind::LeaseExpired => EventKind::AlertLeaseExpired,
+        ChangeKind::Escalated => EventKind::AlertEscalated,
+        ChangeKind::Responded => EventKind::AlertResponded,
+        ChangeKind::Retracted => EventKind::AlertRetracted,
+        ChangeKind::Expired => EventKind::AlertExpired,
+    };
+    let mut detail = format!("{} {:?} {:?} {:?}", u.id, u.tier, u.cause, u.state).to_lowercase();
+    if !u.by.is_empty() {
+        detail.push_str(&format!(" by {}", u.by));
+    }
+    match u.state {
+        swarm_runtime::msg::AlertStateCode::Responded => {
+            detail.push_str(&format!(" {:?} command {}", u.response, u.command_id).to_lowercase());
+        }
+        swarm_runtime::msg::AlertStateCode::Retracted => {
+            detail.push_str(&format!(" {:?}", u.retract).to_lowercase());
+        }
+        _ => {}
+    }
+    EventRow { t: u.header.t, robot: u.id.robot, kind: event, detail }
+}
+
+/// The event row of one reply (who, what, accepted or why not).
+fn reply_event(r: &ActionReply) -> EventRow {
+    let what = format!("{:?}", r.action).to_lowercase();
+    let mut detail = format!("{} request {} {what}", r.operator, r.request);
+    if r.alert.robot != 0 {
+        detail.push_str(&format!(" {}", r.alert));
+    }
+    if r.response != swarm_runtime::msg::ResponseCode::None {
+        detail.push_str(&format!(" {:?}", r.response).to_lowercase());
+    }
+    let kind = if r.accepted {
+        EventKind::ActionAccepted
+    } else {
+        detail.push_str(&format!(": {}", r.text_str()));
+        EventKind::ActionRefused
+    };
+    EventRow { t: r.header.t, robot: r.alert.robot, kind, detail }
+}
