@@ -19,6 +19,16 @@
 //! is bimodal (same-core vs cross-core wake-ups), so single runs differ by
 //! more than the effect asked about.
 //!
+//! The alert path: every run's station measures, for each accepted
+//! response, the time from the operator's send stamp to the station's
+//! publish of the command it produced (`summary.latency.action_to_command`,
+//! one sample per answered alert: one per paper run). That is the
+//! arbitration's own cost, reported apart from the robot's wait for its
+//! next tick (up to one control period) and from the command's own
+//! transport (`summary.latency.command`). `--alert-rounds N` adds N runs
+//! at `--speed 10` (no recorder) for more samples; the report gives every
+//! sample and their median (target < 200 µs).
+//!
 //! Guarantees: the run is bounded by `swarm up`'s own guarantees (every
 //! child reaped, the domain cleaned); the temporary scenario and run folder
 //! are removed unless `--keep DIR` is given.
@@ -49,6 +59,8 @@ pub struct DeploymentOptions {
     pub keep: Option<PathBuf>,
     /// Rounds of recorder on / off runs after the main run (0: none).
     pub recorder_rounds: u32,
+    /// Extra runs at speed 10 for action-to-command samples (0: none).
+    pub alert_rounds: u32,
 }
 
 /// The built-in scenario (the paper's Section IV).
@@ -57,6 +69,8 @@ const PAPER: &str = include_str!("../../deploy/scenarios/paper.toml");
 pub const TARGET_PERCENT: f64 = 5.0;
 /// Largest ratio of the agent-to-station p50 medians, recorder on / off.
 pub const RECORDER_TARGET_RATIO: f64 = 1.05;
+/// Largest median from an accepted response's send to its command's publish (µs).
+pub const ALERT_TARGET_US: f64 = 200.0;
 
 /// CPU use of one process.
 #[derive(Debug, Clone, Serialize)]
@@ -86,6 +100,10 @@ pub struct DeploymentResult {
     pub wall_s: f64,
     /// `summary.latency.agent_to_station` as the station wrote it (µs).
     pub agent_to_station: Value,
+    /// `summary.latency.action_to_command` (µs).
+    pub action_to_command: Value,
+    /// `summary.latency.command`: station publish to robot receipt (µs).
+    pub command: Value,
     /// Per process.
     pub processes: Vec<ProcessCpu>,
     /// Sum over `processes` (% of one core).
@@ -125,6 +143,23 @@ pub struct RecorderCost {
     pub meets_target: bool,
 }
 
+/// What the runs said about the alert path: one sample per answered alert.
+#[derive(Debug, Clone, Serialize)]
+pub struct AlertPath {
+    /// Every run's action-to-command p50 (µs; one sample per paper run).
+    pub action_to_command_us: Vec<f64>,
+    /// Every run's station-to-robot command p50 (µs).
+    pub command_us: Vec<f64>,
+    /// Median of `action_to_command_us`.
+    pub median_action_to_command_us: f64,
+    /// Median of `command_us`.
+    pub median_command_us: f64,
+    /// [`ALERT_TARGET_US`].
+    pub target_us: f64,
+    /// `median_action_to_command_us < target_us`.
+    pub meets_target: bool,
+}
+
 /// The JSON document of `--json`.
 #[derive(Debug, Clone, Serialize)]
 pub struct Report {
@@ -134,6 +169,8 @@ pub struct Report {
     pub deployment: DeploymentResult,
     /// Recorder on vs off, with `--recorder-rounds`.
     pub recorder: Option<RecorderCost>,
+    /// The alert path, from every run.
+    pub alerts: AlertPath,
 }
 
 /// `swarm bench deployment`.
@@ -153,11 +190,21 @@ pub fn run(args: &DeploymentOptions) -> Result<(), BenchError> {
     let pid = std::process::id();
     let tmp = std::env::temp_dir().join(format!("swarm-bench-deployment-{pid}"));
     std::fs::create_dir_all(&tmp)?;
-    let result = deploy(args.keep.clone(), true, &text, &tmp, pid)
-        .and_then(|d| Ok((d, recorder_cost(args.recorder_rounds, &text, &tmp, pid)?)));
+    let mut runs = Vec::new();
+    let result = deploy(args.keep.clone(), true, 1.0, &text, &tmp, pid).and_then(|d| {
+        runs.push(d.clone());
+        let recorder = recorder_cost(args.recorder_rounds, &text, &tmp, pid, &mut runs)?;
+        for round in 0..args.alert_rounds {
+            eprintln!("alert round {}/{}", round + 1, args.alert_rounds);
+            let _ = std::fs::remove_dir_all(tmp.join("run"));
+            runs.push(deploy(None, false, 10.0, &text, &tmp, pid)?);
+        }
+        Ok((d, recorder))
+    });
     let _ = std::fs::remove_dir_all(&tmp);
     let (deployment, recorder) = result?;
-    let report = Report { machine: Machine::probe(None), deployment, recorder };
+    let alerts = alert_path(&runs);
+    let report = Report { machine: Machine::probe(None), deployment, recorder, alerts };
     crate::report::publish(&report, args.json.as_deref(), &table(&report))
 }
 
@@ -168,6 +215,7 @@ fn recorder_cost(
     text: &str,
     tmp: &std::path::Path,
     pid: u32,
+    runs: &mut Vec<DeploymentResult>,
 ) -> Result<Option<RecorderCost>, BenchError> {
     if rounds == 0 {
         return Ok(None);
@@ -180,8 +228,9 @@ fn recorder_cost(
             eprintln!("recorder round {}/{rounds}: recorder {}", round + 1, on_off(record));
             // Each run writes the temporary run folder anew.
             let _ = std::fs::remove_dir_all(tmp.join("run"));
-            let run = deploy(None, record, text, tmp, pid)?;
+            let run = deploy(None, record, 1.0, text, tmp, pid)?;
             p50[usize::from(!record)] = run.agent_to_station["p50_us"].as_f64().unwrap_or(f64::NAN);
+            runs.push(run);
         }
         all.push(RecorderRound { on_p50_us: p50[0], off_p50_us: p50[1], on_first });
     }
@@ -198,14 +247,37 @@ fn recorder_cost(
     }))
 }
 
+/// The alert path over `runs` (runs without an answered alert add nothing).
+fn alert_path(runs: &[DeploymentResult]) -> AlertPath {
+    let p50s = |pick: fn(&DeploymentResult) -> &Value| -> Vec<f64> {
+        runs.iter()
+            .filter(|r| r.action_to_command["samples"].as_u64().unwrap_or(0) > 0)
+            .filter_map(|r| pick(r)["p50_us"].as_f64())
+            .collect()
+    };
+    let action_to_command_us = p50s(|r| &r.action_to_command);
+    let command_us = p50s(|r| &r.command);
+    let median_action_to_command_us = crate::stats::median(action_to_command_us.clone());
+    let median_command_us = crate::stats::median(command_us.clone());
+    AlertPath {
+        action_to_command_us,
+        command_us,
+        median_action_to_command_us,
+        median_command_us,
+        target_us: ALERT_TARGET_US,
+        meets_target: median_action_to_command_us < ALERT_TARGET_US,
+    }
+}
+
 fn on_off(on: bool) -> &'static str {
     if on { "on" } else { "off" }
 }
 
-/// One `swarm up` of the scenario `text`, with or without the recorder.
+/// One `swarm up` of the scenario `text` at `speed`, with or without the recorder.
 fn deploy(
     keep: Option<PathBuf>,
     record: bool,
+    speed: f64,
     text: &str,
     tmp: &std::path::Path,
     pid: u32,
@@ -217,6 +289,7 @@ fn deploy(
     let out: PathBuf = keep.unwrap_or_else(|| tmp.join("run"));
     let mut opts = UpOptions::on_host(scenario_path, out, format!("benchdep{pid}"));
     opts.record = record;
+    opts.speed = speed;
     let started = Instant::now();
     let dir = up(&scenario, &opts)?;
     let wall_s = started.elapsed().as_secs_f64();
@@ -264,6 +337,8 @@ fn deploy(
         horizon_s: scenario.horizon,
         wall_s: round2(wall_s),
         agent_to_station: summary["latency"]["agent_to_station"].clone(),
+        action_to_command: summary["latency"]["action_to_command"].clone(),
+        command: summary["latency"]["command"].clone(),
         processes,
         total_cpu_percent: total,
         target_percent: TARGET_PERCENT,
@@ -305,7 +380,28 @@ pub fn table(report: &Report) -> String {
     if let Some(r) = &report.recorder {
         s.push_str(&recorder_table(r));
     }
+    s.push_str(&alert_table(&report.alerts));
     s
+}
+
+/// The alert path's samples and medians.
+fn alert_table(a: &AlertPath) -> String {
+    let list = |v: &[f64]| v.iter().map(|x| format!("{x:.0}")).collect::<Vec<_>>().join(", ");
+    format!(
+        "\n| alert path ({} answered alerts) | median µs | samples µs |\n|---|---:|---|\n\
+         | operator action send -> station command publish | **{:.0}** | {} |\n\
+         | station command publish -> robot receipt | {:.0} | {} |\n\n\
+         Action to command: median {:.0} µs (target < {:.0} µs: {}); the robot then applies it at \
+         its next control step (up to one period later).\n",
+        a.action_to_command_us.len(),
+        a.median_action_to_command_us,
+        list(&a.action_to_command_us),
+        a.median_command_us,
+        list(&a.command_us),
+        a.median_action_to_command_us,
+        a.target_us,
+        if a.meets_target { "met" } else { "missed" }
+    )
 }
 
 /// The rounds of `--recorder-rounds` and their medians.

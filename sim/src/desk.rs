@@ -31,6 +31,9 @@ use swarm_station::alerts::{
 
 use crate::record::{EventKind, EventRow};
 
+/// Snapshot requests remembered (one per operator start; operators are few).
+const MAX_SNAPSHOTS_KEPT: usize = 256;
+
 /// A human task the desk commanded, watched until it ends.
 #[derive(Debug, Clone, Copy)]
 struct Watch {
@@ -45,6 +48,9 @@ pub struct AlertDesk {
     arbiter: Arbiter,
     out: Outputs,
     watches: Vec<Watch>,
+    /// Snapshot requests answered (operator, request id): a re-send gets
+    /// the snapshot again but is recorded once.
+    snapshots: Vec<(OperatorName, u64)>,
     /// Alert updates to publish, oldest first.
     pub updates: Vec<AlertUpdate>,
     /// Commands to send, in the order decided.
@@ -60,6 +66,7 @@ impl AlertDesk {
             arbiter: Arbiter::new(scenario, ArbiterConfig::new(deployment_start_ns))?,
             out: Outputs::default(),
             watches: Vec::new(),
+            snapshots: Vec::new(),
             updates: Vec::new(),
             commands: Vec::new(),
             replies: Vec::new(),
@@ -186,7 +193,14 @@ impl AlertDesk {
                     self.updates.push(update);
                 }
                 let reply = alert_wire::snapshot_reply(msg, at, snapshot.alerts.len());
-                events.push(reply_event(&reply));
+                let asked = (msg.operator, msg.request);
+                if !self.snapshots.contains(&asked) {
+                    if self.snapshots.len() == MAX_SNAPSHOTS_KEPT {
+                        self.snapshots.remove(0);
+                    }
+                    self.snapshots.push(asked);
+                    events.push(reply_event(&reply));
+                }
                 self.replies.push(reply);
             }
             Err(Unreadable(code)) => {

@@ -241,3 +241,69 @@ impl Lockstep {
         Ok(())
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::record::Discard;
+    use std::path::Path;
+    use swarm_runtime::msg::ActionCode;
+
+    fn paper() -> Arc<Scenario> {
+        let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../deploy/scenarios/paper.toml");
+        Arc::new(Scenario::load(&path).unwrap())
+    }
+
+    fn hold_action(action: ActionCode, request: u64) -> OperatorAction {
+        OperatorAction {
+            operator: OperatorName::new("ana").unwrap(),
+            request,
+            action,
+            ..OperatorAction::default()
+        }
+    }
+
+    #[test]
+    fn hold_all_holds_every_robot_within_one_tick_until_release() {
+        let scenario = paper();
+        let config = SimConfig { seed: 1, trigger: TriggerKind::Hddm };
+        let mut run = Lockstep::new(scenario.clone(), config).unwrap();
+        let dt = scenario.dt;
+        let mut k = 0;
+        let mut tick = |run: &mut Lockstep| {
+            run.tick(k as f64 * dt, &mut Discard).unwrap();
+            k += 1;
+        };
+        for _ in 0..200 {
+            tick(&mut run);
+        }
+        assert!(run.states.iter().all(|s| !s.holding));
+        let hold = hold_action(ActionCode::HoldAll, 1);
+        run.desk.action(2.0, &hold, hold.operator, &mut run.events);
+        run.publish(2.0, &mut Discard).unwrap();
+        assert_eq!(run.commands.len(), 3, "one hold command per robot");
+        tick(&mut run);
+        assert!(run.states.iter().all(|s| s.holding), "every robot holds at the next tick");
+        let held: Vec<[f64; 2]> = run.states.iter().map(|s| s.position).collect();
+        for _ in 0..300 {
+            tick(&mut run);
+        }
+        for (s, p) in run.states.iter().zip(&held) {
+            let moved = (s.position[0] - p[0]).hypot(s.position[1] - p[1]);
+            assert!(s.holding && moved < 0.1, "robot {} moved {moved} m", s.header.robot);
+        }
+        let release = hold_action(ActionCode::ReleaseAll, 2);
+        run.desk.action(5.0, &release, release.operator, &mut run.events);
+        run.publish(5.0, &mut Discard).unwrap();
+        for _ in 0..100 {
+            tick(&mut run);
+        }
+        let moved = run
+            .states
+            .iter()
+            .zip(&held)
+            .map(|(s, p)| (s.position[0] - p[0]).hypot(s.position[1] - p[1]))
+            .fold(0.0, f64::max);
+        assert!(run.states.iter().all(|s| !s.holding) && moved > 0.3, "moved on: {moved} m");
+    }
+}

@@ -78,7 +78,7 @@ macro_rules! into_options {
 }
 
 into_options!(LatencyArgs => LatencyOptions { quick, json, payloads, paths, paced, samples, pin });
-into_options!(DeploymentArgs => DeploymentOptions { quick, json, scenario, keep, recorder_rounds });
+into_options!(DeploymentArgs => DeploymentOptions { quick, json, scenario, keep, recorder_rounds, alert_rounds });
 into_options!(ScaleArgs => ScaleOptions { sizes, seconds, json, keep, stagger });
 into_options!(PeerArgs => PeerOptions {
     domain, path, payload, cpu, idle_timeout_ms, raw_domain, zenoh_ports
@@ -172,8 +172,14 @@ time of each process as % of one core over the run's wall time, with the total \
 --recorder-rounds N then runs N rounds of one deployment with the recorder and one \
 without, in alternating order, and reports every round's agent-to-station p50 and the \
 medians' ratio (target: at most 1.05).\n\n\
+The alert path: each run's station measures, for the answered alert, the time from the \
+operator's action send stamp to the station's command publish (the arbitration's own cost, \
+apart from the robot's wait for its next control step). --alert-rounds N adds N runs at \
+--speed 10 for more samples; the report lists every sample and the median (target: below \
+200 µs).\n\n\
 Example: swarm bench deployment --quick --json deployment.json\n\
-Example: swarm bench deployment --quick --recorder-rounds 10";
+Example: swarm bench deployment --quick --recorder-rounds 10\n\
+Example: swarm bench deployment --quick --alert-rounds 20";
 
 /// Options of `swarm bench latency`.
 #[derive(Debug, Clone, Args)]
@@ -224,6 +230,9 @@ pub struct DeploymentArgs {
     /// Then N rounds of one run with the recorder and one without (alternating order): median agent -> station p50 of each, ratio (target <= 1.05).
     #[arg(long, value_name = "N", default_value_t = 0)]
     recorder_rounds: u32,
+    /// Then N more runs at speed 10 (no recorder), each adding one answered alert's action -> command sample (target: median < 200 µs).
+    #[arg(long, value_name = "N", default_value_t = 0)]
+    alert_rounds: u32,
 }
 
 /// Options of `swarm bench scale`.

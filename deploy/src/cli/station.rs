@@ -4,8 +4,8 @@
 use std::path::PathBuf;
 
 use clap::Args;
-use swarm_launcher::roles::{RESEND, RunContext};
 use swarm_launcher::roles::station::{StationOptions, run_station};
+use swarm_launcher::roles::{RESEND, RunContext};
 use swarm_station::TriggerKind;
 
 use crate::cli::args::{DeployArgs, die_with_launcher, parse_trigger, positive_seconds};

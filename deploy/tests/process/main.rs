@@ -2,6 +2,7 @@
 //! run (`CARGO_BIN_EXE_swarm`). One test binary with a module per area, so
 //! the binary's dependencies are linked once.
 
+mod alerts;
 mod bad_input;
 mod bench;
 mod cli;

@@ -247,8 +247,12 @@ fn a_lost_command_is_resent_and_applied_once() {
     assert_eq!(eps[0]["outcome"], "completed");
     let events = fs::read_to_string(out.join("events.csv")).unwrap();
     assert_eq!(events.lines().filter(|l| l.contains(",2,command_applied,")).count(), 1, "{events}");
-    let log = fs::read_to_string(out.join("logs/operator.log")).unwrap();
-    assert!(log.contains("re-sent"), "the operator never re-sent: {log}");
+    // The station alone commands the robots, so the re-send is its own.
+    let log = fs::read_to_string(out.join("logs/station.log")).unwrap();
+    assert!(
+        log.contains("re-sent: no acknowledgement yet"),
+        "the station never re-sent the dropped command: {log}"
+    );
     assert_clean(&d);
 }
 
@@ -470,10 +474,15 @@ fn a_person_answers_at_the_console() {
         Up::console(&scenario("paper"), &out, &d, &["--speed", "5", "--no-plots"]);
     let mut expect = |needle: &str| up.wait_for(needle, Duration::from_secs(40));
     use std::io::Write as _;
-    let request = expect("REQUEST robot 2");
-    assert!(request.contains("threshold 3.002") && request.contains("position ("), "{request}");
+    let alert = expect("ALERT r2-e1");
+    assert!(alert.contains("threshold 3.002"), "{alert}");
+    // (13, 8) is an obstacle's centre: the station refuses the waypoint.
     writeln!(stdin, "intervene 13 8").unwrap();
-    expect("not a waypoint");
+    let refused = expect("refused");
+    assert!(
+        refused.contains("safety distance") || refused.contains("obstacle"),
+        "the station's refusal names no obstacle: {refused}"
+    );
     writeln!(stdin, "accept").unwrap();
     expect("robot 2 applied command");
     drop(stdin);

@@ -81,7 +81,8 @@ struct Ports {
 impl Ports {
     fn open(scenario: &Scenario, domain: &str, name: OperatorName) -> Result<Self, RoleError> {
         let n = scenario.robot_count();
-        let bus = Bus::open(&BusConfig::for_scenario(scenario, domain), &format!("operator-{name}"))?;
+        let bus =
+            Bus::open(&BusConfig::for_scenario(scenario, domain), &format!("operator-{name}"))?;
         Ok(Self {
             alerts: bus.subscriber(&Topic::Alerts)?,
             replies: bus.subscriber(&Topic::Reply)?,
@@ -231,10 +232,9 @@ impl<'a> OperatorLoop<'a> {
             sub.drain(|a| {
                 let Answerer::Person(c) = answerer else { return };
                 match a.outcome {
-                    AckOutcome::Applied => c.say(&format!(
-                        "robot {} applied command {}",
-                        a.header.robot, a.command_id
-                    )),
+                    AckOutcome::Applied => {
+                        c.say(&format!("robot {} applied command {}", a.header.robot, a.command_id))
+                    }
                     AckOutcome::Rejected => c.say(&format!(
                         "robot {} REJECTED command {}: {}",
                         a.header.robot,

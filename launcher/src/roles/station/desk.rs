@@ -2,9 +2,14 @@
 //!
 //! - **Operators' actions** come on one key per operator name. On a host
 //!   any name may act, so the station finds the action services by listing
-//!   the domain's services (at start and every [`DISCOVERY_PERIOD_NS`]) and
-//!   subscribes to each new one; the service history hands it what was sent
-//!   before it subscribed. Across hosts the bridge creates the service of
+//!   the domain's services and subscribes to each new one; the service
+//!   history hands it what was sent before it subscribed. Listing reads
+//!   every service's static file (measured: about 3 % of a core at 4 Hz on
+//!   this deployment, against 1 % for the whole station without it), so it
+//!   runs every [`FAST_DISCOVERY_NS`] while the deployment starts (the
+//!   operators `swarm up` starts are heard at once) and every
+//!   [`DISCOVERY_PERIOD_NS`] after: an operator that joins later is heard
+//!   within that, its first actions waiting in the history meanwhile. Across hosts the bridge creates the service of
 //!   every name the manifest declares.
 //! - **Alert updates and replies** are published as the desk produces them,
 //!   each stamped with the station's own sequence number and send instant.
@@ -31,10 +36,13 @@ use swarm_runtime::topic::Topic;
 use swarm_sim::desk::AlertDesk;
 use swarm_sim::record::EventRow;
 
-/// How often the station looks for operators' action services (wall ns):
-/// an operator that joins is heard within this, and its first actions wait
-/// in the service history meanwhile.
-pub(super) const DISCOVERY_PERIOD_NS: u64 = 250_000_000;
+/// How often the station looks for operators' action services once the
+/// deployment runs (wall ns).
+const DISCOVERY_PERIOD_NS: u64 = 2_000_000_000;
+/// How often it looks while the deployment starts (wall ns) ...
+const FAST_DISCOVERY_NS: u64 = 250_000_000;
+/// ... for this long after the station opened (wall ns).
+const STARTUP_NS: u64 = 5_000_000_000;
 
 /// Most operator names the station listens to: bounds the ports a flood
 /// of made-up names can make it open (each is a subscriber and its memory).
@@ -51,7 +59,10 @@ pub(super) struct DeskPorts {
     actions: Vec<(OperatorName, Subscriber<OperatorAction>)>,
     outbox: Outbox<u64, InterventionCommand>,
     next_discovery_ns: u64,
-    seq: u64,
+    opened_ns: u64,
+    /// `header.seq` of the next alert update and reply: each topic counts its own.
+    update_seq: u64,
+    reply_seq: u64,
     /// (command id, the answering action's send stamp) awaiting their first send.
     awaiting: Vec<(u64, u64)>,
     /// From an accepted response's send stamp to its command's publish.
@@ -69,11 +80,15 @@ impl DeskPorts {
             config: bus.config().clone(),
             alerts: bus.publisher(&Topic::Alerts)?,
             replies: bus.publisher(&Topic::Reply)?,
-            commands: (1..=n).map(|id| bus.publisher(&Topic::Command(id))).collect::<Result<_, _>>()?,
+            commands: (1..=n)
+                .map(|id| bus.publisher(&Topic::Command(id)))
+                .collect::<Result<_, _>>()?,
             actions: Vec::new(),
             outbox: Outbox::new(resend),
             next_discovery_ns: 0,
-            seq: 0,
+            opened_ns: now_ns(),
+            update_seq: 0,
+            reply_seq: 0,
             awaiting: Vec::new(),
             action_to_command: LatencyHistogram::new(),
             actions_received: 0,
@@ -86,7 +101,9 @@ impl DeskPorts {
         if now < self.next_discovery_ns {
             return Ok(());
         }
-        self.next_discovery_ns = now + DISCOVERY_PERIOD_NS;
+        let starting = now.saturating_sub(self.opened_ns) < STARTUP_NS;
+        self.next_discovery_ns =
+            now + if starting { FAST_DISCOVERY_NS } else { DISCOVERY_PERIOD_NS };
         for path in Bus::list_topics(&self.config)? {
             let Some(Topic::OperatorAction(name)) = Topic::parse(&self.swarm, &path) else {
                 continue;
@@ -135,13 +152,14 @@ impl DeskPorts {
         let published = desk.updates.len() + desk.replies.len();
         for u in &desk.updates {
             let mut u = *u;
-            (u.header.seq, u.header.sent_ns) = (self.seq, now_ns());
-            self.seq += 1;
+            (u.header.seq, u.header.sent_ns) = (self.update_seq, now_ns());
+            self.update_seq += 1;
             self.alerts.publish(&u)?;
             if u.change == ChangeCode::Responded && u.command_id != 0 {
-                let answer = desk.replies.iter().find(|r| {
-                    r.accepted && r.action == ActionCode::Respond && r.alert == u.id
-                });
+                let answer = desk
+                    .replies
+                    .iter()
+                    .find(|r| r.accepted && r.action == ActionCode::Respond && r.alert == u.id);
                 if let Some(r) = answer.filter(|r| r.action_sent_ns > 0) {
                     self.awaiting.push((u.command_id, r.action_sent_ns));
                 }
@@ -149,8 +167,8 @@ impl DeskPorts {
         }
         for r in &desk.replies {
             let mut r = *r;
-            (r.header.seq, r.header.sent_ns) = (self.seq, now_ns());
-            self.seq += 1;
+            (r.header.seq, r.header.sent_ns) = (self.reply_seq, now_ns());
+            self.reply_seq += 1;
             self.replies.publish(&r)?;
         }
         for cmd in &desk.commands {
