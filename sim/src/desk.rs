@@ -323,3 +323,88 @@ fn reply_event(r: &ActionReply) -> EventRow {
     };
     EventRow { t: r.header.t, robot: r.alert.robot, kind, detail }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::path::Path;
+    use swarm_runtime::msg::{ActionCode, AlertId, ChangeCode, RefusalCode, ResponseCode};
+
+    fn desk() -> AlertDesk {
+        let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../deploy/scenarios/paper.toml");
+        AlertDesk::new(&Scenario::load(&path).unwrap(), 1).unwrap()
+    }
+
+    fn raise(robot: u32) -> InterventionRequest {
+        InterventionRequest {
+            header: Header { robot, t: 6.23, ..Header::default() },
+            episode: 1,
+            decision_info: 3.01,
+            threshold: 3.0023,
+            position: [12.0, 9.0],
+            ..InterventionRequest::default()
+        }
+    }
+
+    fn act(who: &str, request: u64, action: ActionCode, response: ResponseCode) -> OperatorAction {
+        OperatorAction {
+            operator: OperatorName::new(who).unwrap(),
+            request,
+            action,
+            alert: AlertId { deployment_start_ns: 1, robot: 2, episode: 1, revision: 0 },
+            response,
+            ..OperatorAction::default()
+        }
+    }
+
+    #[test]
+    fn two_operators_one_command_and_every_step_on_record() {
+        let (mut d, mut events) = (desk(), Vec::new());
+        d.requests(6.23, &[raise(2)], &mut events);
+        assert_eq!(d.updates.len(), 1);
+        assert_eq!(
+            (d.updates[0].change, d.updates[0].title_str()),
+            (ChangeCode::Raised, "Robot 2 needs a decision")
+        );
+        let claim = act("ana", 1, ActionCode::Claim, ResponseCode::None);
+        d.action(6.3, &claim, claim.operator, &mut events);
+        let late = act("bo", 1, ActionCode::Respond, ResponseCode::Supervise);
+        d.action(6.4, &late, late.operator, &mut events);
+        let answer = act("ana", 2, ActionCode::Respond, ResponseCode::InterveneSuggested);
+        d.action(6.5, &answer, answer.operator, &mut events);
+        d.action(6.6, &answer, answer.operator, &mut events);
+        assert_eq!(d.commands.len(), 1, "one command for the accepted answer, none for the repeat");
+        assert_eq!((d.commands[0].command_id, d.commands[0].waypoint), (1, [14.0, 9.0]));
+        let refused: Vec<_> = d.replies.iter().filter(|r| !r.accepted).collect();
+        assert_eq!(refused.len(), 1);
+        assert_eq!(
+            (refused[0].refusal, refused[0].by.as_str()),
+            (RefusalCode::ClaimedByOther, "ana")
+        );
+        let kinds: Vec<&str> = events.iter().map(|e| e.kind.as_str()).collect();
+        for kind in
+            ["alert_raised", "alert_claimed", "action_refused", "alert_responded", "command_sent"]
+        {
+            assert!(kinds.contains(&kind), "{kind} missing: {kinds:?}");
+        }
+        assert_eq!(d.records()[0].responded_by.as_deref(), Some("ana"));
+    }
+
+    #[test]
+    fn a_snapshot_sends_every_open_alert_and_a_wrong_key_is_refused() {
+        let (mut d, mut events) = (desk(), Vec::new());
+        d.requests(6.23, &[raise(2), raise(3)], &mut events);
+        d.clear();
+        let ask = act("late", 9, ActionCode::Snapshot, ResponseCode::None);
+        d.action(7.0, &ask, ask.operator, &mut events);
+        d.action(7.1, &ask, ask.operator, &mut events);
+        assert_eq!(d.updates.iter().filter(|u| u.change == ChangeCode::Snapshot).count(), 4);
+        let snapshot_events = events.iter().filter(|e| e.detail.contains("snapshot")).count();
+        assert_eq!(snapshot_events, 1, "a re-sent snapshot request is recorded once");
+        d.clear();
+        let forged = act("ana", 3, ActionCode::Claim, ResponseCode::None);
+        d.action(7.2, &forged, OperatorName::new("bo").unwrap(), &mut events);
+        assert_eq!(d.replies[0].refusal, RefusalCode::WrongKey);
+        assert!(d.updates.is_empty() && d.commands.is_empty());
+    }
+}

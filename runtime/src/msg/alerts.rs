@@ -638,3 +638,53 @@ impl ActionReply {
         self.text = fixed_text::pack(text);
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn operator_names_follow_the_key_rule_and_forged_bytes_are_caught() {
+        for good in ["a", "ana-1", "B_2", &"x".repeat(OPERATOR_NAME_LEN)] {
+            let name = OperatorName::new(good).unwrap();
+            assert_eq!(name.as_str(), good);
+            assert!(name.is_well_formed());
+        }
+        for bad in ["", "a b", "a/b", "a.b", "é", &"x".repeat(OPERATOR_NAME_LEN + 1)] {
+            assert!(OperatorName::new(bad).is_err(), "{bad:?}");
+        }
+        // Bytes from shared memory: garbage after the name, or no valid UTF-8.
+        let mut forged = OperatorName::new("ana").unwrap();
+        forged.bytes[5] = b'x';
+        assert!(!forged.is_well_formed());
+        forged.bytes = [0xff; OPERATOR_NAME_LEN];
+        assert_eq!(forged.as_str(), "");
+        assert!(!forged.is_well_formed());
+        // A malformed name from the network fails to decode.
+        assert!(serde_json::from_str::<OperatorName>("\"a/b\"").is_err());
+        assert!(serde_json::from_str::<OperatorName>("\"\"").unwrap().is_empty());
+        let json = serde_json::to_string(&OperatorName::new("bo").unwrap()).unwrap();
+        assert_eq!(json, "\"bo\"");
+    }
+
+    #[test]
+    fn allowed_answers_are_bits_and_texts_truncate_on_char_boundaries() {
+        let mut u = AlertUpdate {
+            allowed: ResponseCode::Supervise.bit() | ResponseCode::Cancel.bit(),
+            ..AlertUpdate::default()
+        };
+        assert!(u.allows(ResponseCode::Supervise) && u.allows(ResponseCode::Cancel));
+        assert!(!u.allows(ResponseCode::InterveneAt) && !u.allows(ResponseCode::None));
+        let long = "é".repeat(ALERT_MESSAGE_LEN);
+        u.set_text("title", &long);
+        assert_eq!(u.title_str(), "title");
+        assert_eq!(u.message_str().len(), ALERT_MESSAGE_LEN);
+        let json = serde_json::to_string(&u).unwrap();
+        let back: AlertUpdate = serde_json::from_str(&json).unwrap();
+        assert_eq!((back.title_str(), back.message_str()), (u.title_str(), u.message_str()));
+        assert!(back.until.is_nan() && back.waypoint[0].is_nan());
+        assert_eq!(Tier::Error.max(Tier::Warning), Tier::Error);
+        assert_eq!(ActionCode::from_u8(5), Some(ActionCode::Snapshot));
+        assert_eq!(ActionCode::from_u8(6), None);
+    }
+}

@@ -216,3 +216,70 @@ fn echo(msg: &wire::OperatorAction, at: Seconds) -> wire::ActionReply {
         ..wire::ActionReply::default()
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use swarm_runtime::msg::AlertId;
+
+    fn ana() -> OperatorName {
+        OperatorName::new("ana").unwrap()
+    }
+
+    fn action(kind: ActionCode, response: ResponseCode) -> wire::OperatorAction {
+        wire::OperatorAction {
+            operator: ana(),
+            request: 7,
+            action: kind,
+            alert: AlertId { deployment_start_ns: 1, robot: 2, episode: 1, revision: 0 },
+            response,
+            waypoint: [14.0, 9.5],
+            ..wire::OperatorAction::default()
+        }
+    }
+
+    #[test]
+    fn wire_actions_read_into_arbiter_actions_or_are_refused() {
+        let a = action_of(&action(ActionCode::Respond, ResponseCode::InterveneAt), ana())
+            .unwrap()
+            .unwrap();
+        assert_eq!((a.operator.as_str(), a.request), ("ana", 7));
+        assert!(matches!(
+            a.kind,
+            ActionKind::Respond { response: Response::InterveneAt([14.0, 9.5]), .. }
+        ));
+        let claim = action_of(&action(ActionCode::Claim, ResponseCode::None), ana());
+        assert!(matches!(claim.unwrap().unwrap().kind, ActionKind::Claim(_)));
+        assert_eq!(action_of(&action(ActionCode::Snapshot, ResponseCode::None), ana()), Ok(None));
+        let bo = OperatorName::new("bo").unwrap();
+        let wrong = action_of(&action(ActionCode::Claim, ResponseCode::None), bo);
+        assert_eq!(wrong, Err(Unreadable(RefusalCode::WrongKey)));
+        for (kind, response) in [
+            (ActionCode::Respond, ResponseCode::None),
+            (ActionCode::Claim, ResponseCode::Cancel),
+            (ActionCode::HoldAll, ResponseCode::Supervise),
+        ] {
+            let got = action_of(&action(kind, response), ana());
+            assert_eq!(got, Err(Unreadable(RefusalCode::Malformed)), "{kind:?} {response:?}");
+        }
+    }
+
+    #[test]
+    fn a_refusal_names_the_other_operator_and_says_why() {
+        let msg = action(ActionCode::Claim, ResponseCode::None);
+        let refusal =
+            Refusal::ClaimedByOther { alert: msg.alert, by: "bo".into(), until: Seconds(36.0) };
+        let reply = ActionReply {
+            operator: "ana".into(),
+            request: 7,
+            kind: ActionKind::Claim(msg.alert),
+            at: Seconds(6.5),
+            result: Err(refusal),
+        };
+        let wire = reply_of(&msg, &reply);
+        assert!(!wire.accepted);
+        assert_eq!((wire.refusal, wire.by.as_str()), (RefusalCode::ClaimedByOther, "bo"));
+        assert_eq!(wire.text_str(), "alert r2-e1 is claimed by bo until 36.00 s");
+        assert_eq!((wire.request, wire.header.t, wire.alert), (7, 6.5, msg.alert));
+    }
+}
