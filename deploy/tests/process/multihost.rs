@@ -105,9 +105,18 @@ fn three_hosts_reproduce_the_lockstep_timeline_through_zenoh_only() {
         assert_eq!(h["mode"], "up-host");
         assert!(h["processes"].as_array().unwrap().iter().all(|p| p["role"] != "station"));
     }
-    // The command crossed from hostC to hostA and was acknowledged back.
+    // The command crossed from hostC (the station's: the one sender of
+    // commands) to hostA and was acknowledged back.
     assert!(f(&bridge(&s, "hostC")["sent"]["command"]) >= 1.0);
     assert!(f(&bridge(&host_a, "hostA")["received"]["command"]) >= 1.0);
+    // Through the alert protocol: one alert, answered by the scripted operator.
+    let alerts = s["alerts"].as_array().unwrap();
+    assert_eq!(alerts.len(), 1, "{alerts:?}");
+    assert_eq!(
+        (alerts[0]["outcome"].as_str(), alerts[0]["responded_by"].as_str()),
+        (Some("responded"), Some("operator"))
+    );
+    assert_eq!(alerts[0]["id"]["robot"], 2);
 }
 
 #[test]
