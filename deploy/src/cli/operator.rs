@@ -15,7 +15,8 @@ use crate::failure::Failure;
 #[command(after_help = "Counterpart: a running deployment (`swarm up SCENARIO --domain D`, whose \
 own scripted operator is called `operator`). Join it with another name, e.g.\n  \
 swarm operator SCENARIO --domain D --start-at NS --name ana --interactive\n\
-(NS: the start instant in the station's status, `swarm topic echo station/status`). \
+(NS: `start_ns` of the station's status: \
+`swarm topic echo swarm/<scenario>/station/status --domain D --count 1`). \
 Every operator sees every alert and the others' claims; the station accepts the first \
 valid answer and tells the rest who answered.")]
 pub struct OperatorArgs {
