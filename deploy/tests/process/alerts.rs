@@ -9,10 +9,9 @@ use std::fs;
 use std::io::Write as _;
 use std::path::{Path, PathBuf};
 use std::process::{ChildStdin, Command, Stdio};
-use std::sync::MutexGuard;
 use std::time::{Duration, Instant};
 
-use crate::common::{f, run_ok, scenario, serial, summary, swarm_bin};
+use crate::common::{assert_clean, f, run_ok, scenario, setup, summary, swarm_bin};
 use serde_json::Value;
 use swarm_launcher::supervisor::{NextLine, Stream, Supervised};
 use swarm_runtime::clock::now_ns;
@@ -23,36 +22,6 @@ const SHOW: Duration = Duration::from_secs(40);
 const END: Duration = Duration::from_secs(90);
 /// Wall time the processes get between their start and the common start.
 const SETUP_NS: u64 = 3_000_000_000;
-
-fn domain(tag: &str) -> String {
-    format!("t{}al{tag}", std::process::id())
-}
-
-/// The one-at-a-time lock, a temporary folder, the test's own domain and
-/// the run folder `run` inside it.
-fn setup(tag: &str) -> (MutexGuard<'static, ()>, tempfile::TempDir, String, PathBuf) {
-    let serial = serial();
-    let tmp = tempfile::tempdir().unwrap();
-    let out = tmp.path().join("run");
-    (serial, tmp, domain(tag), out)
-}
-
-/// Asserts that iceoryx2 left no file of `domain` in /dev/shm or /tmp/iceoryx2.
-fn assert_clean(domain: &str) {
-    let mut left = Vec::new();
-    for dir in ["/dev/shm", "/tmp/iceoryx2"] {
-        let Ok(walk) = fs::read_dir(dir) else { continue };
-        let mut stack: Vec<PathBuf> = walk.flatten().map(|e| e.path()).collect();
-        while let Some(p) = stack.pop() {
-            if p.is_dir() {
-                stack.extend(fs::read_dir(&p).into_iter().flatten().flatten().map(|e| e.path()));
-            } else if p.to_string_lossy().contains(domain) {
-                left.push(p);
-            }
-        }
-    }
-    assert!(left.is_empty(), "domain {domain} left iceoryx2 files: {left:?}");
-}
 
 /// A common start instant far enough ahead for every process to be ready.
 fn start_at() -> String {
@@ -144,6 +113,20 @@ impl Console {
         self.wait_after(0, needle).1
     }
 
+    /// A joined operator leaves (Ctrl-C) once its part is done: it must
+    /// stop at once and remove its own shared memory. (One that outlives
+    /// `swarm up` would leave the domain's last file to `swarm clean`,
+    /// which `swarm up` runs when its own processes have ended.)
+    fn leave(mut self) {
+        drop(self.stdin.take());
+        self.child.interrupt().unwrap();
+        let Some(status) = self.child.wait_timeout(Duration::from_secs(10)).unwrap() else {
+            let _ = self.child.kill();
+            panic!("{} did not stop on Ctrl-C: {:#?}", self.name, self.seen);
+        };
+        assert_eq!(status.code(), Some(130), "{} stopped with {status}", self.name);
+    }
+
     /// Closes the console's input and waits for its process to end
     /// successfully by itself (after the horizon).
     fn finish(mut self) {
@@ -184,7 +167,7 @@ fn alert_of_robot_2(s: &Value) -> &Value {
 
 #[test]
 fn two_operators_answer_the_same_alert_and_robot_2_applies_one_command() {
-    let (_g, _tmp, d, out) = setup("two");
+    let (_g, _tmp, d, out) = setup("al-two");
     let (paper, start) = (scenario("paper"), start_at());
     let mut ana = Console::up(&paper, &out, &d, &start, "2");
     let mut bo = Console::join(&paper, &d, &start, "2", "bo");
@@ -204,7 +187,7 @@ fn two_operators_answer_the_same_alert_and_robot_2_applies_one_command() {
     for console in [&mut ana, &mut bo] {
         console.wait_for("robot 2 applied command");
     }
-    bo.finish();
+    bo.leave();
     ana.finish();
 
     let events = events(&out);
@@ -224,7 +207,7 @@ fn two_operators_answer_the_same_alert_and_robot_2_applies_one_command() {
 
 #[test]
 fn a_console_started_after_the_alert_sees_it_open() {
-    let (_g, tmp, d, out) = setup("late");
+    let (_g, tmp, d, out) = setup("al-late");
     // The scripted operator waits 20 s: the alert stays open for the late console.
     let (paper, start) = (paper_with_delay(tmp.path(), 20.0), start_at());
     let mut up = Command::new(swarm_bin());
@@ -247,7 +230,7 @@ fn a_console_started_after_the_alert_sees_it_open() {
     late.type_line("r2-e1 accept");
     late.wait_for("ok: intervenesuggested r2-e1");
     late.wait_for("robot 2 applied command");
-    late.finish();
+    late.leave();
     let status = up.wait_timeout(END).unwrap().expect("swarm up ends after the horizon");
     assert!(status.success(), "swarm up: {status}");
 
@@ -264,7 +247,7 @@ fn a_console_started_after_the_alert_sees_it_open() {
     assert_clean(&d);
 }
 
-/// Robot `robot`'s samples `(t, x, y)` in `trajectory.csv` of `out`.
+/// Robot `robot`'s samples `(t, x, y)` in the text of a `trajectory.csv`.
 fn track(trajectory: &str, robot: u32) -> Vec<(f64, f64, f64)> {
     let mut lines = trajectory.lines();
     assert_eq!(lines.next().map(|h| h.starts_with("t,robot,x,y,")), Some(true), "header");
@@ -295,7 +278,7 @@ fn command_id(row: &str) -> String {
 
 #[test]
 fn hold_all_holds_every_robot_until_release() {
-    let (_g, _tmp, d, out) = setup("hold");
+    let (_g, _tmp, d, out) = setup("al-hold");
     let start = start_at();
     let mut ana = Console::up(&scenario("paper"), &out, &d, &start, "2");
     ana.wait_for("ok: snapshot");
@@ -344,7 +327,7 @@ fn hold_all_holds_every_robot_until_release() {
 
 #[test]
 fn the_scripted_operator_answers_the_paper_alert_through_the_station() {
-    let (_g, _tmp, d, out) = setup("paper");
+    let (_g, _tmp, d, out) = setup("al-paper");
     let s =
         run_ok("up", &scenario("paper"), &out, &["--domain", &d, "--speed", "10", "--no-plots"]);
     let alert = alert_of_robot_2(&s);

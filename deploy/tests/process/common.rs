@@ -120,3 +120,43 @@ pub fn python_script(script: &str, args: &[&std::ffi::OsStr]) -> Output {
     cmd.arg(repo_root().join("scripts").join(script)).args(args);
     assert_cmd::Command::from_std(cmd).timeout(TIMEOUT).output().expect("start python")
 }
+
+/// The test's own iceoryx2 domain: the test binary's pid and a tag unique
+/// among the tests.
+pub fn domain(tag: &str) -> String {
+    format!("t{}{tag}", std::process::id())
+}
+
+/// What most tests here start with: the one-at-a-time lock, a temporary
+/// folder, the test's own domain and the run folder `run` inside it.
+pub fn setup(tag: &str) -> (MutexGuard<'static, ()>, tempfile::TempDir, String, PathBuf) {
+    let serial = serial();
+    let tmp = tempfile::tempdir().unwrap();
+    let out = tmp.path().join("run");
+    (serial, tmp, domain(tag), out)
+}
+
+/// Files iceoryx2 left for `domain` in /dev/shm or /tmp/iceoryx2.
+fn leftovers(domain: &str) -> Vec<PathBuf> {
+    let mut found = Vec::new();
+    for dir in ["/dev/shm", "/tmp/iceoryx2"] {
+        let Ok(walk) = std::fs::read_dir(dir) else { continue };
+        let mut stack: Vec<PathBuf> = walk.flatten().map(|e| e.path()).collect();
+        while let Some(p) = stack.pop() {
+            if p.is_dir() {
+                stack.extend(
+                    std::fs::read_dir(&p).into_iter().flatten().flatten().map(|e| e.path()),
+                );
+            } else if p.to_string_lossy().contains(domain) {
+                found.push(p);
+            }
+        }
+    }
+    found
+}
+
+/// Asserts that iceoryx2 left no file of `domain` in /dev/shm or /tmp/iceoryx2.
+pub fn assert_clean(domain: &str) {
+    let left = leftovers(domain);
+    assert!(left.is_empty(), "domain {domain} left iceoryx2 files: {left:?}");
+}

@@ -5,51 +5,16 @@
 
 use std::collections::BTreeSet;
 use std::fs;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::process::{ChildStdin, Command, Stdio};
-use std::sync::MutexGuard;
 use std::time::{Duration, Instant};
 
 use crate::common::{
-    episodes, f, robot, run_ok, scenario, serial, sim, summary, swarm, swarm_bin, swarm_on,
+    assert_clean, domain, episodes, f, robot, run_ok, scenario, serial, setup, sim, summary, swarm,
+    swarm_bin, swarm_on,
 };
 use serde_json::Value;
 use swarm_launcher::supervisor::{NextLine, Stream, Supervised};
-
-fn domain(tag: &str) -> String {
-    format!("t{}{tag}", std::process::id())
-}
-
-/// What most tests here start with: the one-at-a-time lock, a temporary
-/// folder, the test's own domain and the run folder `run` inside it.
-fn setup(tag: &str) -> (MutexGuard<'static, ()>, tempfile::TempDir, String, PathBuf) {
-    let serial = serial();
-    let tmp = tempfile::tempdir().unwrap();
-    let out = tmp.path().join("run");
-    (serial, tmp, domain(tag), out)
-}
-
-/// Files iceoryx2 left for `domain` in /dev/shm or /tmp/iceoryx2.
-fn leftovers(domain: &str) -> Vec<PathBuf> {
-    let mut found = Vec::new();
-    for dir in ["/dev/shm", "/tmp/iceoryx2"] {
-        let Ok(walk) = fs::read_dir(dir) else { continue };
-        let mut stack: Vec<PathBuf> = walk.flatten().map(|e| e.path()).collect();
-        while let Some(p) = stack.pop() {
-            if p.is_dir() {
-                stack.extend(fs::read_dir(&p).into_iter().flatten().flatten().map(|e| e.path()));
-            } else if p.to_string_lossy().contains(domain) {
-                found.push(p);
-            }
-        }
-    }
-    found
-}
-
-fn assert_clean(domain: &str) {
-    let left = leftovers(domain);
-    assert!(left.is_empty(), "domain {domain} left iceoryx2 files: {left:?}");
-}
 
 /// `swarm clean --domain DOMAIN` succeeds and leaves nothing of the domain.
 fn clean_and_check(domain: &str) {
