@@ -111,3 +111,8 @@ pub fn load_deployment(
 pub fn parse_live(s: &str) -> Result<std::net::SocketAddrV4, String> {
     swarm_runtime::deployment::check_socket_addr(s)
 }
+
+/// An operator name argument (`--name`, `--operator`): the key rule.
+pub fn parse_operator_name(s: &str) -> Result<swarm_runtime::msg::OperatorName, String> {
+    swarm_runtime::msg::OperatorName::new(s).map_err(|e| e.to_string())
+}

@@ -7,7 +7,7 @@ use swarm_launcher::roles::operator::{OperatorOptions, run_operator};
 use swarm_launcher::roles::{RESEND, RunContext};
 use swarm_runtime::msg::OperatorName;
 
-use crate::cli::args::{DeployArgs, die_with_launcher, positive_seconds};
+use crate::cli::args::{DeployArgs, die_with_launcher, parse_operator_name, positive_seconds};
 use crate::failure::Failure;
 
 /// Arguments of `swarm operator`.
@@ -26,7 +26,7 @@ pub struct OperatorArgs {
     /// `swarm/<scenario>/operator/NAME/action`; claims belong to it, so an
     /// operator restarted under its name keeps them. Across hosts the
     /// manifest declares each name on the host it acts from.
-    #[arg(long, default_value = swarm_runtime::deployment::DEFAULT_OPERATOR, value_parser = parse_name)]
+    #[arg(long, default_value = swarm_runtime::deployment::DEFAULT_OPERATOR, value_parser = parse_operator_name)]
     name: OperatorName,
     /// Answer at this terminal instead of the scenario's scripted policy.
     #[arg(long)]
@@ -34,10 +34,6 @@ pub struct OperatorArgs {
     /// Show an unanswered alert again after this many seconds.
     #[arg(long, default_value_t = 10.0)]
     remind: f64,
-}
-
-fn parse_name(s: &str) -> Result<OperatorName, String> {
-    OperatorName::new(s).map_err(|e| e.to_string())
 }
 
 /// Answers alerts until the horizon.

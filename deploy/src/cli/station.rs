@@ -6,9 +6,12 @@ use std::path::PathBuf;
 use clap::Args;
 use swarm_launcher::roles::station::{StationOptions, run_station};
 use swarm_launcher::roles::{RESEND, RunContext};
+use swarm_runtime::msg::OperatorName;
 use swarm_station::TriggerKind;
 
-use crate::cli::args::{DeployArgs, die_with_launcher, parse_trigger, positive_seconds};
+use crate::cli::args::{
+    DeployArgs, die_with_launcher, parse_operator_name, parse_trigger, positive_seconds,
+};
 use crate::failure::Failure;
 
 /// Arguments of `swarm station`.
@@ -31,6 +34,10 @@ pub struct StationArgs {
     /// Skip the PNG plots.
     #[arg(long)]
     no_plots: bool,
+    /// Listen to this operator's actions from the start (repeatable; `swarm
+    /// up` passes its own and the manifest's). Others are found within 2 s.
+    #[arg(long = "operator", value_name = "NAME", value_parser = parse_operator_name)]
+    operators: Vec<OperatorName>,
 }
 
 /// Watches every robot to the horizon and writes the run's records.
@@ -45,6 +52,7 @@ pub fn run(args: StationArgs) -> Result<(), Failure> {
         partial: args.partial,
         plots: !args.no_plots,
         resend: RESEND,
+        operators: args.operators,
     };
     run_station(scenario, &opts)?;
     Ok(())

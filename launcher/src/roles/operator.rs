@@ -55,16 +55,31 @@ pub struct OperatorOptions {
     pub resend: Duration,
 }
 
-/// Runs the operator until the horizon (plus a grace period) has passed.
+/// Runs the operator until the horizon (plus a grace period) has passed
+/// or it is told to stop.
+///
+/// An operator that joined a deployment can outlive it (it ends on its own
+/// clock, at the same instant as the deployment's processes), after
+/// `swarm up` cleaned the domain; so on the way out it removes what its
+/// own node left, and the domain's files if no process of the domain is
+/// alive any more (never disturbing a live one).
 pub fn run_operator(scenario: Arc<Scenario>, opts: &OperatorOptions) -> Result<(), RoleError> {
-    let mut operator = OperatorLoop::open(scenario, opts)?;
-    while now_ns() < operator.end_ns {
-        operator.tick()?;
+    let result = OperatorLoop::open(scenario, opts).and_then(|mut operator| {
+        while now_ns() < operator.end_ns {
+            operator.tick()?;
+        }
+        if !operator.outbox.is_empty() {
+            tracing::warn!(
+                unanswered = operator.outbox.len(),
+                "actions the station never answered"
+            );
+        }
+        Ok(())
+    });
+    if let Err(e) = Bus::clean(&opts.run.domain) {
+        tracing::debug!("cleaning the domain on exit: {e}");
     }
-    if !operator.outbox.is_empty() {
-        tracing::warn!(unanswered = operator.outbox.len(), "actions the station never answered");
-    }
-    Ok(())
+    result
 }
 
 /// The operator's bus ports.

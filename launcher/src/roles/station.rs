@@ -72,6 +72,8 @@ pub struct StationOptions {
     pub lost_after: Duration,
     /// Re-send an unacknowledged command after this long.
     pub resend: Duration,
+    /// Operators listened to from the start (others are discovered).
+    pub operators: Vec<OperatorName>,
 }
 
 /// Runs the station until the run ends; writes the outputs into `opts.partial`.
@@ -174,6 +176,9 @@ impl<'a> StationLoop<'a> {
         let desk = AlertDesk::new(&scenario, opts.run.start_ns)
             .map_err(|e| RoleError::BadInput(format!("the alert arbiter cannot run: {e}")))?;
         let mut desk_ports = DeskPorts::open(&ports.bus, &scenario, opts.resend)?;
+        for name in &opts.operators {
+            desk_ports.listen(&ports.bus, *name)?;
+        }
         desk_ports.discover(&ports.bus, now_ns())?;
         let folder = RunFolder::open(&opts.partial)?;
         let clock = opts.run.clock(scenario.dt, 0);

@@ -174,6 +174,9 @@ impl Launcher<'_> {
         if !opts.plots {
             args.push("--no-plots".into());
         }
+        for name in self.plan.known_operators() {
+            args.extend(["--operator".into(), name]);
+        }
         args
     }
 

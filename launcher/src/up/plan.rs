@@ -66,6 +66,20 @@ impl<'a> Plan<'a> {
         }
     }
 
+    /// The operator names the station listens to from the start: this
+    /// host's operator, and across hosts every name the manifest declares
+    /// (others that join are found by the station's discovery).
+    pub fn known_operators(&self) -> Vec<String> {
+        let mut names = vec![self.operator_name.clone()];
+        if let Some(m) = &self.opts.multi_host {
+            let declared = m.deployment.hosts.iter().flat_map(|h| m.deployment.operators_of(h));
+            names.extend(declared.map(|n| n.to_string()));
+        }
+        names.sort();
+        names.dedup();
+        names
+    }
+
     /// Wall-clock instant of the horizon.
     pub fn horizon_ns(&self) -> u64 {
         self.clock.wall_ns(self.scenario.horizon)

@@ -1,15 +1,15 @@
 //! The station's alert ports: what connects its [`AlertDesk`] to the bus.
 //!
 //! - **Operators' actions** come on one key per operator name. On a host
-//!   any name may act, so the station finds the action services by listing
-//!   the domain's services and subscribes to each new one; the service
-//!   history hands it what was sent before it subscribed. Listing reads
-//!   every service's static file (measured: about 3 % of a core at 4 Hz on
-//!   this deployment, against 1 % for the whole station without it), so it
-//!   runs every [`FAST_DISCOVERY_NS`] while the deployment starts (the
-//!   operators `swarm up` starts are heard at once) and every
-//!   [`DISCOVERY_PERIOD_NS`] after: an operator that joins later is heard
-//!   within that, its first actions waiting in the history meanwhile. Across hosts the bridge creates the service of
+//!   the station listens from the start to the names it is given (those
+//!   `swarm up` starts and the manifest declares); any other name may act
+//!   too, so the station finds further action services by listing the
+//!   domain's services every [`DISCOVERY_PERIOD_NS`] and subscribes to each
+//!   new one; the service history hands it what was sent before it
+//!   subscribed. Listing reads every service's static file (measured: about
+//!   3 % of a core at 4 Hz on this deployment, against 1 % for the whole
+//!   station without it), hence the known names and the slow period: an
+//!   operator that joins is heard within it. Across hosts the bridge creates the service of
 //!   every name the manifest declares.
 //! - **Alert updates and replies** are published as the desk produces them,
 //!   each stamped with the station's own sequence number and send instant.
@@ -36,13 +36,8 @@ use swarm_runtime::topic::Topic;
 use swarm_sim::desk::AlertDesk;
 use swarm_sim::record::EventRow;
 
-/// How often the station looks for operators' action services once the
-/// deployment runs (wall ns).
+/// How often the station looks for operators' action services (wall ns).
 const DISCOVERY_PERIOD_NS: u64 = 2_000_000_000;
-/// How often it looks while the deployment starts (wall ns) ...
-const FAST_DISCOVERY_NS: u64 = 250_000_000;
-/// ... for this long after the station opened (wall ns).
-const STARTUP_NS: u64 = 5_000_000_000;
 
 /// Most operator names the station listens to: bounds the ports a flood
 /// of made-up names can make it open (each is a subscriber and its memory).
@@ -59,7 +54,6 @@ pub(super) struct DeskPorts {
     actions: Vec<(OperatorName, Subscriber<OperatorAction>)>,
     outbox: Outbox<u64, InterventionCommand>,
     next_discovery_ns: u64,
-    opened_ns: u64,
     /// `header.seq` of the next alert update and reply: each topic counts its own.
     update_seq: u64,
     reply_seq: u64,
@@ -86,7 +80,6 @@ impl DeskPorts {
             actions: Vec::new(),
             outbox: Outbox::new(resend),
             next_discovery_ns: 0,
-            opened_ns: now_ns(),
             update_seq: 0,
             reply_seq: 0,
             awaiting: Vec::new(),
@@ -101,23 +94,28 @@ impl DeskPorts {
         if now < self.next_discovery_ns {
             return Ok(());
         }
-        let starting = now.saturating_sub(self.opened_ns) < STARTUP_NS;
-        self.next_discovery_ns =
-            now + if starting { FAST_DISCOVERY_NS } else { DISCOVERY_PERIOD_NS };
+        self.next_discovery_ns = now + DISCOVERY_PERIOD_NS;
         for path in Bus::list_topics(&self.config)? {
             let Some(Topic::OperatorAction(name)) = Topic::parse(&self.swarm, &path) else {
                 continue;
             };
-            if self.actions.iter().any(|(n, _)| *n == name) {
-                continue;
-            }
-            if self.actions.len() == MAX_OPERATORS {
-                tracing::warn!(%name, "operator ignored: {MAX_OPERATORS} operators already");
-                continue;
-            }
-            self.actions.push((name, bus.subscriber(&Topic::OperatorAction(name))?));
-            tracing::info!(%name, "listening to operator");
+            self.listen(bus, name)?;
         }
+        Ok(())
+    }
+
+    /// Subscribes to `name`'s actions, unless it already does or listens
+    /// to [`MAX_OPERATORS`] names.
+    pub(super) fn listen(&mut self, bus: &Bus, name: OperatorName) -> Result<(), BusError> {
+        if self.actions.iter().any(|(n, _)| *n == name) {
+            return Ok(());
+        }
+        if self.actions.len() == MAX_OPERATORS {
+            tracing::warn!(%name, "operator ignored: {MAX_OPERATORS} operators already");
+            return Ok(());
+        }
+        self.actions.push((name, bus.subscriber(&Topic::OperatorAction(name))?));
+        tracing::info!(%name, "listening to operator");
         Ok(())
     }
 
