@@ -179,7 +179,7 @@ impl<'a> StationLoop<'a> {
         for name in &opts.operators {
             desk_ports.listen(&ports.bus, *name)?;
         }
-        desk_ports.discover(&ports.bus, now_ns())?;
+        desk_ports.discover(&ports.bus)?;
         let folder = RunFolder::open(&opts.partial)?;
         let clock = opts.run.clock(scenario.dt, 0);
         let last_t = (scenario.steps() - 1) as f64 * scenario.dt;
@@ -231,7 +231,7 @@ impl<'a> StationLoop<'a> {
             self.ports.wake_operator.notify()?;
         }
         self.desk_ports.send_due(now)?;
-        self.desk_ports.discover(&self.ports.bus, now)?;
+        self.desk_ports.discover(&self.ports.bus)?;
         self.folder.tick(&self.tick.rows, &self.tick.events)?;
         self.publish_status(now)?;
         Ok(self.next(now))

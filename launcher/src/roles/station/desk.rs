@@ -3,13 +3,15 @@
 //! - **Operators' actions** come on one key per operator name. On a host
 //!   the station listens from the start to the names it is given (those
 //!   `swarm up` starts and the manifest declares); any other name may act
-//!   too, so the station finds further action services by listing the
-//!   domain's services every [`DISCOVERY_PERIOD_NS`] and subscribes to each
-//!   new one; the service history hands it what was sent before it
-//!   subscribed. Listing reads every service's static file (measured: about
-//!   3 % of a core at 4 Hz on this deployment, against 1 % for the whole
-//!   station without it), hence the known names and the slow period: an
-//!   operator that joins is heard within it. Across hosts the bridge creates the service of
+//!   too, so a thread of its own lists the domain's services every
+//!   [`DISCOVERY_PERIOD`] and hands the station each new operator name, to
+//!   which it subscribes; the service history hands it what was sent before
+//!   it subscribed. Listing reads every service's static file (measured:
+//!   about 3 % of a core at 4 Hz on the paper deployment, against 1 % for
+//!   the whole station without it; with 64 robots one listing stalled the
+//!   station long enough to lose samples when it ran in the station's loop),
+//!   hence the known names, the slow period and the thread: an operator
+//!   that joins is heard within the period. Across hosts the bridge creates the service of
 //!   every name the manifest declares.
 //! - **Alert updates and replies** are published as the desk produces them,
 //!   each stamped with the station's own sequence number and send instant.
@@ -21,6 +23,7 @@
 //! of its command (the station's) is measured into
 //! [`DeskPorts::action_to_command`].
 
+use std::sync::mpsc::{self, Receiver};
 use std::time::Duration;
 
 use swarm_runtime::Scenario;
@@ -36,8 +39,8 @@ use swarm_runtime::topic::Topic;
 use swarm_sim::desk::AlertDesk;
 use swarm_sim::record::EventRow;
 
-/// How often the station looks for operators' action services (wall ns).
-const DISCOVERY_PERIOD_NS: u64 = 2_000_000_000;
+/// How often the station looks for operators' action services.
+const DISCOVERY_PERIOD: Duration = Duration::from_secs(2);
 
 /// Most operator names the station listens to: bounds the ports a flood
 /// of made-up names can make it open (each is a subscriber and its memory).
@@ -45,15 +48,14 @@ const MAX_OPERATORS: usize = 64;
 
 /// The station's alert ports.
 pub(super) struct DeskPorts {
-    swarm: String,
-    config: BusConfig,
+    /// Operator names the discovery thread found, not yet subscribed to.
+    found: Receiver<OperatorName>,
     alerts: Publisher<AlertUpdate>,
     replies: Publisher<ActionReply>,
     /// Robot `j`'s command publisher at `j - 1`.
     commands: Vec<Publisher<InterventionCommand>>,
     actions: Vec<(OperatorName, Subscriber<OperatorAction>)>,
     outbox: Outbox<u64, InterventionCommand>,
-    next_discovery_ns: u64,
     /// `header.seq` of the next alert update and reply: each topic counts its own.
     update_seq: u64,
     reply_seq: u64,
@@ -70,8 +72,7 @@ impl DeskPorts {
     pub(super) fn open(bus: &Bus, scenario: &Scenario, resend: Duration) -> Result<Self, BusError> {
         let n = scenario.robot_count() as u32;
         Ok(Self {
-            swarm: scenario.name.clone(),
-            config: bus.config().clone(),
+            found: spawn_discovery(bus.config().clone(), scenario.name.clone()),
             alerts: bus.publisher(&Topic::Alerts)?,
             replies: bus.publisher(&Topic::Reply)?,
             commands: (1..=n)
@@ -79,7 +80,6 @@ impl DeskPorts {
                 .collect::<Result<_, _>>()?,
             actions: Vec::new(),
             outbox: Outbox::new(resend),
-            next_discovery_ns: 0,
             update_seq: 0,
             reply_seq: 0,
             awaiting: Vec::new(),
@@ -88,17 +88,10 @@ impl DeskPorts {
         })
     }
 
-    /// Subscribes to the action services that appeared since the last
-    /// look, if the period has passed at `now`.
-    pub(super) fn discover(&mut self, bus: &Bus, now: u64) -> Result<(), BusError> {
-        if now < self.next_discovery_ns {
-            return Ok(());
-        }
-        self.next_discovery_ns = now + DISCOVERY_PERIOD_NS;
-        for path in Bus::list_topics(&self.config)? {
-            let Some(Topic::OperatorAction(name)) = Topic::parse(&self.swarm, &path) else {
-                continue;
-            };
+    /// Subscribes to the operators the discovery thread found since the
+    /// last call.
+    pub(super) fn discover(&mut self, bus: &Bus) -> Result<(), BusError> {
+        while let Ok(name) = self.found.try_recv() {
             self.listen(bus, name)?;
         }
         Ok(())
@@ -205,4 +198,35 @@ impl DeskPorts {
             Ok::<_, BusError>(true)
         })
     }
+}
+
+/// Starts the thread that lists the domain's services every
+/// [`DISCOVERY_PERIOD`] and sends each operator name it has not sent
+/// before; it ends when the receiver is gone (or with the process).
+fn spawn_discovery(config: BusConfig, swarm: String) -> Receiver<OperatorName> {
+    let (tx, rx) = mpsc::channel();
+    std::thread::spawn(move || {
+        let mut sent: Vec<OperatorName> = Vec::new();
+        loop {
+            match Bus::list_topics(&config) {
+                Ok(paths) => {
+                    for path in paths {
+                        let Some(Topic::OperatorAction(name)) = Topic::parse(&swarm, &path) else {
+                            continue;
+                        };
+                        if sent.contains(&name) {
+                            continue;
+                        }
+                        if tx.send(name).is_err() {
+                            return;
+                        }
+                        sent.push(name);
+                    }
+                }
+                Err(e) => tracing::debug!("listing services for operators: {e}"),
+            }
+            std::thread::sleep(DISCOVERY_PERIOD);
+        }
+    });
+    rx
 }
