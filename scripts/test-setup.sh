@@ -6,6 +6,14 @@
 #   tests check our files and protocols with (the `mcap` reader with
 #   protobuf support and Foxglove's schemas, `jsonschema`, `websockets`),
 #   pinned in scripts/requirements-test.txt.
+# - Chromium and Node.js (Debian's `chromium`, `nodejs` and `npm` packages,
+#   installed with apt-get when missing and running as root) and
+#   deploy/tests/browser/node_modules: playwright-core, pinned in its
+#   package-lock.json, which drives Debian's Chromium (it downloads no
+#   browser) for the web console's browser test.
+#
+# Everything on stdout is an `export` line (it is eval'ed); progress and
+# errors go to stderr.
 #
 # Usage: eval "$(bash scripts/test-setup.sh)"
 set -euo pipefail
@@ -27,3 +35,40 @@ if [ ! -x "$venv/bin/python" ] || ! cmp -s "$req" "$stamp"; then
 fi
 "$venv/bin/python" -c "import mcap, mcap_protobuf, foxglove_schemas_protobuf, jsonschema, websockets" >&2
 echo "export SWARM_PYTHON=$venv/bin/python"
+
+# apt-get install of Debian packages when a command is missing: as root only,
+# else fail naming the package (a test that needs it fails, never skips).
+need_debian() {
+  local cmd=$1 pkg=$2
+  command -v "$cmd" >/dev/null && return 0
+  if [ "$(id -u)" -ne 0 ]; then
+    echo "test-setup: $cmd is missing: install Debian's $pkg package (apt-get install $pkg) as root" >&2
+    exit 1
+  fi
+  echo "test-setup: installing Debian's $pkg for $cmd" >&2
+  if [ -z "${apt_updated:-}" ]; then
+    apt-get update -q >&2
+    apt_updated=1
+  fi
+  DEBIAN_FRONTEND=noninteractive apt-get install -y -q "$pkg" >&2
+  command -v "$cmd" >/dev/null || { echo "test-setup: $pkg installed no $cmd" >&2; exit 1; }
+}
+
+chromium=/usr/bin/chromium
+if [ ! -x "$chromium" ]; then
+  need_debian chromium chromium
+  [ -x "$chromium" ] || { echo "test-setup: Debian's chromium did not install $chromium" >&2; exit 1; }
+fi
+need_debian node nodejs
+need_debian npm npm
+browser="$root/deploy/tests/browser"
+lock="$browser/package-lock.json"
+browser_stamp="$browser/node_modules/.package-lock.stamp"
+if [ ! -d "$browser/node_modules" ] || ! cmp -s "$lock" "$browser_stamp"; then
+  echo "test-setup: npm ci in $browser (playwright-core from $lock; no browser download)" >&2
+  (cd "$browser" && npm ci --no-audit --no-fund >&2)
+  cp "$lock" "$browser_stamp"
+fi
+(cd "$browser" && node -e "import('playwright-core')" >&2)
+echo "export SWARM_CHROMIUM=$chromium"
+echo "export SWARM_BROWSER_DIR=$browser"

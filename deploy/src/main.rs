@@ -48,6 +48,7 @@ fn main() -> ExitCode {
         Command::Agent(args) => cli::agent::run(args),
         Command::Station(args) => cli::station::run(args),
         Command::Operator(args) => cli::operator::run(args),
+        Command::Console(args) => cli::console::run(args),
         Command::Bridge(args) => cli::bridge::run(args),
         Command::Record(args) => cli::record::run(args),
         Command::Replay(args) => cli::replay::run(args),

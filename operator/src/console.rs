@@ -150,7 +150,7 @@ fn answers(u: &AlertUpdate) -> String {
 /// How the console shows an alert update (`again`: a reminder of an alert
 /// still open).
 pub fn describe_update(u: &AlertUpdate, again: bool) -> String {
-    let tier = format!("{:?}", u.tier).to_lowercase();
+    let tier = snake_case(&format!("{:?}", u.tier));
     let id = u.id;
     match (u.change, again) {
         (_, true) => format!("STILL OPEN: ALERT {id} [{tier}] {}", u.title_str()),
@@ -175,7 +175,7 @@ pub fn describe_update(u: &AlertUpdate, again: bool) -> String {
         (ChangeCode::Responded, false) => format!(
             "{id} answered by {}: {} (command {})",
             u.by,
-            format!("{:?}", u.response).to_lowercase(),
+            snake_case(&format!("{:?}", u.response)),
             u.command_id
         ),
         (ChangeCode::Retracted, false) => {
@@ -194,14 +194,31 @@ pub fn describe_update(u: &AlertUpdate, again: bool) -> String {
     }
 }
 
+/// A wire enum's variant name (its `Debug` form, `InterveneSuggested`) in
+/// the words the consoles and the wire's JSON use (`intervene_suggested`).
+pub fn snake_case(debug: &str) -> String {
+    let mut out = String::with_capacity(debug.len() + 4);
+    for (i, c) in debug.chars().enumerate() {
+        if c.is_ascii_uppercase() {
+            if i > 0 {
+                out.push('_');
+            }
+            out.push(c.to_ascii_lowercase());
+        } else {
+            out.push(c);
+        }
+    }
+    out
+}
+
 /// How the console shows the station's reply to one of its actions.
 pub fn describe_reply(r: &ActionReply) -> String {
     let what = match r.action {
-        ActionCode::Respond => format!("{:?} {}", r.response, r.alert).to_lowercase(),
+        ActionCode::Respond => format!("{} {}", snake_case(&format!("{:?}", r.response)), r.alert),
         ActionCode::HoldAll => "hold".into(),
         ActionCode::ReleaseAll => "go".into(),
         ActionCode::Snapshot => "snapshot".into(),
-        other => format!("{:?} {}", other, r.alert).to_lowercase(),
+        other => format!("{} {}", snake_case(&format!("{other:?}")), r.alert),
     };
     if r.accepted {
         format!("ok: {what} (request {})", r.request)

@@ -289,31 +289,36 @@ fn change_event(kind: ChangeKind, u: &AlertUpdate) -> EventRow {
         ChangeKind::Retracted => EventKind::AlertRetracted,
         ChangeKind::Expired => EventKind::AlertExpired,
     };
-    let mut detail = format!("{} {:?} {:?} {:?}", u.id, u.tier, u.cause, u.state).to_lowercase();
+    let mut detail = format!("{} {} {} {}", u.id, words(u.tier), words(u.cause), words(u.state));
     if !u.by.is_empty() {
         detail.push_str(&format!(" by {}", u.by));
     }
     match u.state {
         swarm_runtime::msg::AlertStateCode::Responded => {
-            detail.push_str(&format!(" {:?} command {}", u.response, u.command_id).to_lowercase());
+            detail.push_str(&format!(" {} command {}", words(u.response), u.command_id));
         }
         swarm_runtime::msg::AlertStateCode::Retracted => {
-            detail.push_str(&format!(" {:?}", u.retract).to_lowercase());
+            detail.push_str(&format!(" {}", words(u.retract)));
         }
         _ => {}
     }
     EventRow { t: u.header.t, robot: u.id.robot, kind: event, detail }
 }
 
+/// A wire enum in the words of its JSON (`intervene_suggested`).
+fn words(code: impl std::fmt::Debug) -> String {
+    swarm_operator::console::snake_case(&format!("{code:?}"))
+}
+
 /// The event row of one reply (who, what, accepted or why not).
 fn reply_event(r: &ActionReply) -> EventRow {
-    let what = format!("{:?}", r.action).to_lowercase();
+    let what = words(r.action);
     let mut detail = format!("{} request {} {what}", r.operator, r.request);
     if r.alert.robot != 0 {
         detail.push_str(&format!(" {}", r.alert));
     }
     if r.response != swarm_runtime::msg::ResponseCode::None {
-        detail.push_str(&format!(" {:?}", r.response).to_lowercase());
+        detail.push_str(&format!(" {}", words(r.response)));
     }
     let kind = if r.accepted {
         EventKind::ActionAccepted

@@ -39,7 +39,7 @@ pub fn run(args: AgentArgs) -> Result<(), Failure> {
         return Err(Failure::usage(format_args!(
             "--robot {}: {} has robots 1..={}",
             args.robot,
-            args.deploy.scenario.display(),
+            args.deploy.scenario_path().display(),
             scenario.robot_count()
         )));
     }

@@ -17,7 +17,11 @@ use crate::failure::Failure;
 #[derive(Args, Clone)]
 pub struct DeployArgs {
     /// Scenario file (TOML).
-    pub scenario: PathBuf,
+    #[arg(required_unless_present = "scenario_file", value_name = "SCENARIO")]
+    scenario: Option<PathBuf>,
+    /// The scenario file, as an option (the same as SCENARIO).
+    #[arg(long = "scenario", value_name = "FILE", conflicts_with = "scenario")]
+    scenario_file: Option<PathBuf>,
     /// Deployment domain: deployments with different domains never see each other.
     #[arg(long, default_value = "default")]
     pub domain: String,
@@ -30,13 +34,18 @@ pub struct DeployArgs {
 }
 
 impl DeployArgs {
+    /// The scenario file, given as SCENARIO or `--scenario FILE`.
+    pub fn scenario_path(&self) -> &Path {
+        self.scenario.as_deref().or(self.scenario_file.as_deref()).unwrap_or(Path::new(""))
+    }
+
     /// The checked scenario and the start instant (ns since the epoch).
     pub fn load(&self) -> Result<(Arc<Scenario>, u64), Failure> {
         // Each peer connection costs descriptors (about 400 per robot at 64 robots).
         if let Err(e) = swarm_runtime::bus::raise_fd_limit() {
             tracing::warn!("cannot raise the open-file limit: {e}");
         }
-        let scenario = Scenario::load(&self.scenario)?;
+        let scenario = Scenario::load(self.scenario_path())?;
         check_domain(&self.domain)?;
         check_speed(self.speed)?;
         let start = self.start_at.unwrap_or_else(|| swarm_runtime::clock::now_ns() + 1_000_000_000);

@@ -8,6 +8,7 @@ pub mod args;
 pub mod bench;
 pub mod bridge;
 pub mod clean;
+pub mod console;
 pub mod eval;
 pub mod inspect;
 pub mod operator;
@@ -63,12 +64,24 @@ pub enum Command {
     /// The data-processing station as its own process (normally started by `swarm up`).
     Station(station::StationArgs),
     /// The operator as its own process: scripted policy or a console for a person (normally started by `swarm up`).
-    #[command(long_about = "Answer the station's intervention requests. By default the \
-        scenario's scripted policy answers; with --interactive a person does, at this terminal: \
-        `[ROBOT] intervene X Y`, `[ROBOT] accept` (the scenario's suggested task), \
-        `[ROBOT] supervise`, `[ROBOT] cancel`, `list`, `help`. Commands are re-sent until the \
-        robot acknowledges them.")]
+    #[command(long_about = "Answer the station's alerts under a name of one's own. By default \
+        the scenario's scripted policy answers; with --interactive a person does, at this \
+        terminal: `[TARGET] accept` (the scenario's suggested task), `[TARGET] intervene X Y`, \
+        `[TARGET] supervise`, `[TARGET] cancel`, `claim`, `release`, `hold`, `go`, `list`, \
+        `help`. Actions are re-sent until the station replies; the station alone commands the \
+        robots.")]
     Operator(operator::OperatorArgs),
+    /// The web console: an operator whose answers come from people at a page it serves.
+    #[command(long_about = "Serve the web console of a running deployment at --listen and answer \
+        the station's alerts under --name from it: a live map (arena, obstacles and their safety \
+        circles, robots with their trails and goals, human-task waypoints), each robot's \
+        decision evidence Z against its threshold, the alerts with claim / release and their \
+        allowed answers (click the map to pick a waypoint), hold-all and release, and the event \
+        log. The page and its scripts are built in: it loads nothing from the network. \
+        `swarm up --console ADDR` starts one in place of the scripted operator.\n\n\
+        Example: swarm console deploy/scenarios/paper.toml --domain D --start-at NS \
+        --listen 127.0.0.1:8081 --name bob")]
+    Console(console::ConsoleArgs),
     /// The host bridge: carries a multi-host deployment's topics between this host's iceoryx2 and zenoh.
     #[command(long_about = "Forward the topics of a multi-host deployment between this host's \
         iceoryx2 bus and zenoh: robot states and acks leave the robot's host, commands leave the \

@@ -3,7 +3,7 @@
 //! terminal. Several run side by side on one deployment.
 
 use clap::Args;
-use swarm_launcher::roles::operator::{OperatorOptions, run_operator};
+use swarm_launcher::roles::operator::{Front, OperatorOptions, run_operator};
 use swarm_launcher::roles::{RESEND, RunContext};
 use swarm_runtime::msg::OperatorName;
 
@@ -44,7 +44,7 @@ pub fn run(args: OperatorArgs) -> Result<(), Failure> {
     let opts = OperatorOptions {
         run: RunContext { domain: args.deploy.domain, start_ns, speed: args.deploy.speed },
         name: args.name,
-        interactive: args.interactive,
+        front: if args.interactive { Front::Terminal } else { Front::Scripted },
         remind,
         resend: RESEND,
     };

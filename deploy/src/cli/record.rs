@@ -68,7 +68,7 @@ pub fn run(args: RecordArgs) -> Result<(), Failure> {
     if args.split_size == Some(0) {
         return Err(Failure::usage("--split-size must be > 0"));
     }
-    let toml = std::fs::read_to_string(&args.deploy.scenario).map_err(Failure::bad_input)?;
+    let toml = std::fs::read_to_string(args.deploy.scenario_path()).map_err(Failure::bad_input)?;
     let given_start = args.deploy.start_at.is_some();
     let metadata = run_metadata(
         &scenario,

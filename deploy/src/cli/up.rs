@@ -9,8 +9,11 @@ use clap::Args;
 use swarm_launcher::up::{MultiHost, UpOptions, up};
 use swarm_station::TriggerKind;
 
-use crate::cli::args::{DeployArgs, load_deployment, parse_live, parse_trigger};
+use crate::cli::args::{
+    DeployArgs, load_deployment, parse_live, parse_operator_name, parse_trigger,
+};
 use crate::failure::Failure;
+use swarm_runtime::msg::OperatorName;
 
 /// Arguments of `swarm up`.
 #[derive(Args)]
@@ -30,8 +33,16 @@ pub struct UpArgs {
     #[arg(long, default_value = "hddm", value_parser = parse_trigger)]
     trigger: TriggerKind,
     /// A person answers requests at this terminal instead of the scripted policy.
-    #[arg(long)]
+    #[arg(long, conflicts_with = "console")]
     interactive: bool,
+    /// Serve the web console here (explicit unicast IPv4, e.g. 127.0.0.1:8080) in place of the
+    /// scripted operator: people answer at the page. Off loopback a token is made and printed.
+    #[arg(long, value_name = "IP:PORT", value_parser = parse_live)]
+    console: Option<SocketAddrV4>,
+    /// Name of the operator (scripted, terminal or web) this host starts; across hosts one the
+    /// manifest declares for this host. Default: the host's first declared name, or `operator`.
+    #[arg(long, value_name = "NAME", value_parser = parse_operator_name)]
+    operator: Option<OperatorName>,
     /// Skip the PNG plots.
     #[arg(long)]
     no_plots: bool,
@@ -59,7 +70,7 @@ pub struct UpArgs {
 pub fn run(args: UpArgs) -> Result<(), Failure> {
     let (scenario, _) = args.deploy.load()?;
     let agent_extra = agent_extra(&args.agent_arg)?;
-    let scenario_path = std::fs::canonicalize(&args.deploy.scenario)?;
+    let scenario_path = std::fs::canonicalize(args.deploy.scenario_path())?;
     let multi_host = match (&args.deployment, &args.host) {
         (Some(path), Some(host)) => Some(MultiHost {
             path: std::fs::canonicalize(path)?,
@@ -68,6 +79,18 @@ pub fn run(args: UpArgs) -> Result<(), Failure> {
         }),
         _ => None,
     };
+    if let (Some(m), Some(name)) = (&multi_host, args.operator) {
+        let host = m.deployment.host(&m.host).filter(|h| h.operator);
+        let declared = host.map(|h| m.deployment.operators_of(h)).unwrap_or_default();
+        if !declared.contains(&name) {
+            return Err(Failure::usage(format_args!(
+                "--operator {name}: host {} of {} runs no operator of that name (declare it in \
+                 the host's `operators`, on the host with `operator = true`)",
+                m.host,
+                m.path.display()
+            )));
+        }
+    }
     let opts = UpOptions {
         scenario_path,
         out: args.out.clone(),
@@ -77,6 +100,8 @@ pub fn run(args: UpArgs) -> Result<(), Failure> {
         seed: args.seed,
         trigger: args.trigger,
         interactive: args.interactive,
+        console: args.console,
+        operator: args.operator,
         plots: !args.no_plots,
         agent_extra,
         multi_host,

@@ -178,12 +178,12 @@ fn two_operators_answer_the_same_alert_and_robot_2_applies_one_command() {
     ana.wait_for("ok: claim r2-e1");
     bo.wait_for("r2-e1 claimed by operator");
     bo.type_line("2 accept");
-    let refused = bo.wait_for("refused: intervenesuggested r2-e1");
+    let refused = bo.wait_for("refused: intervene_suggested r2-e1");
     assert!(refused.contains("claimed by operator"), "bo's refusal names no holder: {refused}");
     ana.type_line("2 accept");
-    ana.wait_for("ok: intervenesuggested r2-e1");
+    ana.wait_for("ok: intervene_suggested r2-e1");
     let answered = bo.wait_for("r2-e1 answered by operator");
-    assert!(answered.contains("intervenesuggested"), "{answered}");
+    assert!(answered.contains("intervene_suggested"), "{answered}");
     for console in [&mut ana, &mut bo] {
         console.wait_for("robot 2 applied command");
     }
@@ -228,7 +228,7 @@ fn a_console_started_after_the_alert_sees_it_open() {
     assert!(!shown.contains("claimed by"), "the open alert shows a holder: {shown}");
     // The late operator is heard too: its answer is the one applied.
     late.type_line("r2-e1 accept");
-    late.wait_for("ok: intervenesuggested r2-e1");
+    late.wait_for("ok: intervene_suggested r2-e1");
     late.wait_for("robot 2 applied command");
     late.leave();
     let status = up.wait_timeout(END).unwrap().expect("swarm up ends after the horizon");

@@ -1,6 +1,7 @@
 //! `swarm operator --name NAME`: answers the station's alerts, as a
-//! scripted policy or through a console for a person. Several run side by
-//! side on one deployment, each under its own name.
+//! scripted policy, through a terminal console for a person, or through a
+//! web console (`swarm console`: the page, see [`web`]). Several run side
+//! by side on one deployment, each under its own name.
 //!
 //! It never commands a robot: it sends actions (claim, release, respond,
 //! hold-all, release-all) on its own key, `operator/<NAME>/action`, and the
@@ -17,6 +18,7 @@
 //! first answer).
 
 use std::io::{BufRead, Write};
+use std::net::SocketAddrV4;
 use std::sync::Arc;
 use std::sync::mpsc::{self, Receiver, TryRecvError};
 use std::time::Duration;
@@ -34,6 +36,10 @@ use swarm_runtime::outbox::Outbox;
 use swarm_runtime::topic::Topic;
 
 use super::{RoleError, RunContext, per_robot};
+use swarm_console::ConsoleServer;
+use web::WebFront;
+
+pub mod web;
 
 /// How long the operator sleeps on its wake event at most.
 const WAKE_TIMEOUT: Duration = Duration::from_millis(10);
@@ -47,12 +53,28 @@ pub struct OperatorOptions {
     pub run: RunContext,
     /// The operator's name (its action key; claims belong to it).
     pub name: OperatorName,
-    /// Read a person's answers from stdin instead of the scripted policy.
-    pub interactive: bool,
+    /// Who answers.
+    pub front: Front,
     /// Re-show an unanswered alert after this many wall seconds.
     pub remind: Duration,
     /// Re-send an unanswered action after this long.
     pub resend: Duration,
+}
+
+/// Who answers the alerts.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum Front {
+    /// The scenario's scripted policy.
+    Scripted,
+    /// A person at this terminal (stdin and stdout).
+    Terminal,
+    /// People at the web console served on `listen`.
+    Web {
+        /// The address served (explicit unicast IPv4).
+        listen: SocketAddrV4,
+        /// The token every request must carry (required off loopback).
+        token: Option<String>,
+    },
 }
 
 /// Runs the operator until the horizon (plus a grace period) has passed
@@ -65,9 +87,14 @@ pub struct OperatorOptions {
 /// alive any more (never disturbing a live one).
 pub fn run_operator(scenario: Arc<Scenario>, opts: &OperatorOptions) -> Result<(), RoleError> {
     let result = OperatorLoop::open(scenario, opts).and_then(|mut operator| {
-        while now_ns() < operator.end_ns {
-            operator.tick()?;
-        }
+        let ticks = (|| -> Result<(), RoleError> {
+            while now_ns() < operator.end_ns {
+                operator.tick()?;
+            }
+            Ok(())
+        })();
+        operator.finish();
+        ticks?;
         if !operator.outbox.is_empty() {
             tracing::warn!(
                 unanswered = operator.outbox.len(),
@@ -116,6 +143,8 @@ enum Answerer {
     Scripted(ScriptedPolicy),
     /// A person at the console.
     Person(Console),
+    /// People at the web console.
+    Web(WebFront, ConsoleServer),
 }
 
 /// The operator between wake-ups.
@@ -146,14 +175,20 @@ impl<'a> OperatorLoop<'a> {
             action: ActionCode::Snapshot,
             ..OperatorAction::default()
         };
-        let answerer = if opts.interactive {
-            Answerer::Person(Console::start(opts.name, ids))
-        } else {
-            Answerer::Scripted(ScriptedPolicy::new(&scenario, opts.name, ids))
+        let answerer = match &opts.front {
+            Front::Terminal => Answerer::Person(Console::start(opts.name, ids)),
+            Front::Scripted => Answerer::Scripted(ScriptedPolicy::new(&scenario, opts.name, ids)),
+            Front::Web { listen, token } => {
+                let front = WebFront::open(&ports.bus, scenario.clone(), opts.name, ids)?;
+                let server = ConsoleServer::start(front.hub(), *listen, token.clone())
+                    .map_err(|e| RoleError::BadInput(e.to_string()))?;
+                tracing::info!(url = %server.url(), "web console ready");
+                Answerer::Web(front, server)
+            }
         };
         let mut outbox = Outbox::new(opts.resend);
         outbox.push(snapshot.request, snapshot);
-        tracing::info!(name = %opts.name, interactive = opts.interactive, "operator ready");
+        tracing::info!(name = %opts.name, front = ?opts.front, "operator ready");
         Ok(Self {
             end_ns: clock.wall_ns(scenario.horizon) + GRACE_NS,
             answerer,
@@ -179,7 +214,21 @@ impl<'a> OperatorLoop<'a> {
         self.take_replies()?;
         self.collect_actions(now, t);
         self.show_acks()?;
+        if let Answerer::Web(front, _) = &mut self.answerer {
+            front.observe(&self.board, now)?;
+        }
         self.send_due(now, t)
+    }
+
+    /// Ends what the front end started: the web console's last frame says
+    /// the run is over, then its server stops.
+    fn finish(&mut self) {
+        if let Answerer::Web(front, server) = &mut self.answerer {
+            front.finish(&self.board, now_ns());
+            // Time for the pages to receive the last frame.
+            std::thread::sleep(Duration::from_millis(300));
+            server.stop();
+        }
     }
 
     /// Applies the station's alert updates to the board and hands them to
@@ -192,6 +241,7 @@ impl<'a> OperatorLoop<'a> {
                 Answerer::Scripted(policy) => policy.on_update(u),
                 Answerer::Person(c) if changed => c.say(&console::describe_update(u, false)),
                 Answerer::Person(_) => {}
+                Answerer::Web(front, _) => front.on_update(u, changed),
             }
             if changed {
                 tracing::info!(alert = %u.id, change = ?u.change, by = %u.by, "alert update");
@@ -202,7 +252,7 @@ impl<'a> OperatorLoop<'a> {
 
     /// Takes the replies to this operator's actions out of the outbox.
     fn take_replies(&mut self) -> Result<(), RoleError> {
-        let (outbox, answerer, me) = (&mut self.outbox, &self.answerer, self.opts.name);
+        let (outbox, answerer, me) = (&mut self.outbox, &mut self.answerer, self.opts.name);
         self.ports.replies.drain(|r| {
             if r.operator != me || outbox.acknowledge(&r.request).is_none() {
                 return;
@@ -213,8 +263,10 @@ impl<'a> OperatorLoop<'a> {
             } else {
                 tracing::warn!(request = r.request, "{line}");
             }
-            if let Answerer::Person(c) = answerer {
-                c.say(&line);
+            match answerer {
+                Answerer::Person(c) => c.say(&line),
+                Answerer::Web(front, _) => front.on_reply(r),
+                Answerer::Scripted(_) => {}
             }
         })?;
         Ok(())
@@ -233,6 +285,7 @@ impl<'a> OperatorLoop<'a> {
                 });
                 c.read_actions(&self.board, &mut self.actions);
             }
+            Answerer::Web(front, _) => front.read_actions(&self.board, &mut self.actions),
         }
         for action in self.actions.drain(..) {
             self.outbox.push(action.request, action);
@@ -245,7 +298,11 @@ impl<'a> OperatorLoop<'a> {
         let answerer = &self.answerer;
         for sub in &self.ports.acks {
             sub.drain(|a| {
-                let Answerer::Person(c) = answerer else { return };
+                let c = match answerer {
+                    Answerer::Person(c) => c,
+                    Answerer::Web(front, _) => return front.on_ack(a),
+                    Answerer::Scripted(_) => return,
+                };
                 match a.outcome {
                     AckOutcome::Applied => {
                         c.say(&format!("robot {} applied command {}", a.header.robot, a.command_id))

@@ -96,6 +96,19 @@ fn record_exits(procs: &mut [Proc]) {
     }
 }
 
+/// The web console's token (one made here, so this terminal can show it)
+/// when it serves an address off loopback; says where the page is.
+fn console_token(listen: Option<std::net::SocketAddrV4>) -> Result<Option<String>, UpError> {
+    let Some(listen) = listen else { return Ok(None) };
+    if listen.ip().is_loopback() {
+        eprintln!("swarm up: web console at http://{listen}/");
+        return Ok(None);
+    }
+    let token = swarm_console::server::generate_token()?;
+    eprintln!("swarm up: web console at http://{listen}/?token={token}");
+    Ok(Some(token))
+}
+
 /// Builds and starts the children of a plan from this same binary.
 struct Launcher<'a> {
     plan: &'a Plan<'a>,
@@ -106,24 +119,30 @@ impl Launcher<'_> {
     fn spawn_into(&self, procs: &mut Vec<Proc>) -> Result<(), UpError> {
         let (plan, opts) = (self.plan, self.plan.opts);
         if let Some(m) = &opts.multi_host {
-            procs.push(self.spawn("bridge", None, self.bridge_args(m), false)?);
+            procs.push(self.spawn("bridge", None, self.bridge_args(m), false, &[])?);
         }
         if plan.records() {
-            procs.push(self.spawn("recorder", None, self.recorder_args(), false)?);
+            procs.push(self.spawn("recorder", None, self.recorder_args(), false, &[])?);
         }
         if plan.station {
-            procs.push(self.spawn("station", None, self.station_args(), false)?);
+            procs.push(self.spawn("station", None, self.station_args(), false, &[])?);
         }
         if plan.operator {
-            let mut args = self.common("operator");
+            let mut args = self.common(if opts.console.is_some() { "console" } else { "operator" });
             args.extend(["--name".into(), plan.operator_name.clone()]);
+            if let Some(listen) = opts.console {
+                args.extend(["--listen".into(), listen.to_string()]);
+            }
             if opts.interactive {
                 args.push("--interactive".into());
             }
-            procs.push(self.spawn("operator", None, args, opts.interactive)?);
+            let token = console_token(opts.console)?;
+            let env: Vec<(&str, &str)> =
+                token.iter().map(|t| ("SWARM_CONSOLE_TOKEN", t.as_str())).collect();
+            procs.push(self.spawn("operator", None, args, opts.interactive, &env)?);
         }
         for &id in &plan.robots {
-            procs.push(self.spawn("agent", Some(id), self.agent_args(id), false)?);
+            procs.push(self.spawn("agent", Some(id), self.agent_args(id), false, &[])?);
         }
         Ok(())
     }
@@ -232,6 +251,7 @@ impl Launcher<'_> {
         robot: Option<u32>,
         args: Vec<String>,
         console: bool,
+        env: &[(&str, &str)],
     ) -> Result<Proc, UpError> {
         let name = robot.map_or_else(|| role.to_string(), |r| format!("{role}-{r}"));
         let log = self.plan.logs.join(format!("{name}.log"));
@@ -239,6 +259,7 @@ impl Launcher<'_> {
         let mut cmd = Command::new(&self.exe);
         cmd.args(&args)
             .env("RUST_LOG", std::env::var("RUST_LOG").unwrap_or_else(|_| "info".into()))
+            .envs(env.iter().copied())
             .stderr(out.try_clone()?);
         if console {
             cmd.stdin(Stdio::inherit()).stdout(Stdio::inherit());

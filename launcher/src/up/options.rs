@@ -26,6 +26,11 @@ pub struct UpOptions {
     pub trigger: TriggerKind,
     /// A person answers at this terminal.
     pub interactive: bool,
+    /// Serve the web console here in place of the scripted operator.
+    pub console: Option<SocketAddrV4>,
+    /// The name of the operator this host starts (default: the host's first
+    /// declared name, or `operator`).
+    pub operator: Option<swarm_runtime::msg::OperatorName>,
     /// Write plots.
     pub plots: bool,
     /// Extra arguments for one agent (test hooks), by robot id.
@@ -55,6 +60,8 @@ impl UpOptions {
             seed: 0,
             trigger: TriggerKind::Hddm,
             interactive: false,
+            console: None,
+            operator: None,
             plots: false,
             agent_extra: Vec::new(),
             multi_host: None,

@@ -47,10 +47,14 @@ impl<'a> Plan<'a> {
             None => (true, true, all),
             Some(m) => (m.me().station, m.me().operator, m.me().robots.clone()),
         };
-        let operator_name = opts
+        let declared = opts
             .multi_host
             .as_ref()
-            .and_then(|m| m.deployment.operators_of(m.me()).first().map(|n| n.to_string()))
+            .and_then(|m| m.deployment.operators_of(m.me()).first().map(|n| n.to_string()));
+        let operator_name = opts
+            .operator
+            .map(|n| n.to_string())
+            .or(declared)
             .unwrap_or_else(|| swarm_runtime::deployment::DEFAULT_OPERATOR.to_owned());
         Self {
             scenario,
