@@ -1,7 +1,7 @@
 // swarm-hddm web console page: follows the server's stream (init + frames over EventSource),
 // draws the arena, the robots, their decision evidence and the open alerts, and sends the
 // operator's actions. The contract with the server (routes, JSON shapes, the element ids and
-// data-attributes the browser test uses) is the console protocol; nothing here reaches any
+// data-attributes the browser test uses) is described in docs/ARCHITECTURE.md ("Web console"); nothing here reaches any
 // address other than the page's own origin.
 "use strict";
 (function () {
@@ -302,7 +302,6 @@
     for (let y = Math.ceil(min[1] / major) * major; y <= max[1] + 1e-9; y += major) {
       label(min[0], y, -6, 3.5, "end", String(+y.toFixed(3)));
     }
-    label(max[0], min[1], 0, 15, "end", "m");
   }
 
   // ---------- robots on the map ----------

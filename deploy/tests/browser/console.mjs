@@ -1,6 +1,7 @@
 // The web console in a real browser: Debian's Chromium ($SWARM_CHROMIUM),
 // driven through playwright-core (which never downloads a browser). Only the
-// hooks of plan/console-protocol.md "Hooks for the browser test" are used.
+// page's test hooks are used (console/assets/app.js lists them: ids and
+// data- attributes, window.swarmConsole.worldToClient, window.consoleStats).
 //
 // Alert mode (two consoles of one deployment, A and B):
 //   node console.mjs --a URL --b URL --waypoint X,Y --artifacts DIR [--alert r2-e1]

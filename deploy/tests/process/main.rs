@@ -7,6 +7,7 @@ mod bad_input;
 mod bench;
 mod cli;
 mod common;
+mod console_browser;
 mod eval;
 mod live;
 mod multihost;
