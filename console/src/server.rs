@@ -261,7 +261,17 @@ async fn state(State(app): State<App>) -> Response {
     ([(header::CONTENT_TYPE, "application/json")], json.to_string()).into_response()
 }
 
-async fn action(State(app): State<App>, body: Bytes) -> Response {
+async fn action(
+    State(app): State<App>,
+    body: Result<Bytes, axum::extract::rejection::BytesRejection>,
+) -> Response {
+    // A refused body (over the limit, unreadable) still gets a JSON reason.
+    let body = match body {
+        Ok(b) => b,
+        Err(e) => {
+            return error(e.status(), &format!("body refused: {}", e.body_text()), None, None);
+        }
+    };
     let request = match ActionRequest::parse(&body) {
         Ok(r) => r,
         Err(e) => return refused(&e),

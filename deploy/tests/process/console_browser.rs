@@ -27,7 +27,7 @@ const LISTENS: Duration = Duration::from_secs(30);
 /// How long a deployment or console may take to end once the browser is done.
 const END: Duration = Duration::from_secs(90);
 /// Wall time between starting the processes and the common start.
-const SETUP_NS: u64 = 5_000_000_000;
+pub const SETUP_NS: u64 = 5_000_000_000;
 /// The same for 64 robot processes on a small machine.
 const SETUP_64_NS: u64 = 10_000_000_000;
 /// How far past the safety distance the test's waypoint lies: a click lands
@@ -35,7 +35,7 @@ const SETUP_64_NS: u64 = 10_000_000_000;
 const CLICK_MARGIN: f64 = 0.25;
 
 /// A common start instant `setup_ns` ahead.
-fn start_at(setup_ns: u64) -> String {
+pub fn start_at(setup_ns: u64) -> String {
     (now_ns() + setup_ns).to_string()
 }
 
@@ -65,7 +65,7 @@ fn browser_env() -> (PathBuf, PathBuf) {
 }
 
 /// A loopback port nothing listens on right now.
-fn free_port() -> u16 {
+pub fn free_port() -> u16 {
     let l = TcpListener::bind("127.0.0.1:0").expect("bind a loopback port");
     l.local_addr().expect("its address").port()
 }
@@ -105,7 +105,7 @@ fn picked_waypoint(s: &Scenario) -> [f64; 2] {
 
 /// `swarm COMMAND SCENARIO --domain D --start-at START EXTRA...` under the
 /// supervisor, its stderr in `log`.
-fn spawn_swarm(
+pub fn spawn_swarm(
     command: &str,
     scenario: &Path,
     domain_start: [&str; 2],
@@ -124,7 +124,7 @@ fn spawn_swarm(
 }
 
 /// The end of a log file, for failure messages.
-fn tail(log: &Path) -> String {
+pub fn tail(log: &Path) -> String {
     let text = fs::read_to_string(log).unwrap_or_default();
     let lines: Vec<&str> = text.lines().collect();
     lines[lines.len().saturating_sub(40)..].join("\n")
@@ -132,7 +132,7 @@ fn tail(log: &Path) -> String {
 
 /// Waits until `port` on loopback accepts connections; fails early if
 /// `child` ends first.
-fn wait_listening(child: &mut Supervised, port: u16, log: &Path) {
+pub fn wait_listening(child: &mut Supervised, port: u16, log: &Path) {
     let addr = format!("127.0.0.1:{port}");
     let ready = child
         .wait_ready(&format!("listen on {addr}"), LISTENS, || TcpStream::connect(&addr).is_ok());
@@ -183,7 +183,7 @@ fn keep(from: &Path, to: &Path) -> Vec<String> {
 }
 
 /// Waits for `child` to end by itself, successfully.
-fn finish(child: &mut Supervised, log: &Path) {
+pub fn finish(child: &mut Supervised, log: &Path) {
     let Some(status) = child.wait_timeout(END).unwrap() else {
         let _ = child.kill();
         panic!("{} did not end within {END:?}; its log:\n{}", child.label(), tail(log));
@@ -192,13 +192,13 @@ fn finish(child: &mut Supervised, log: &Path) {
 }
 
 /// The rows of `events.csv` of the run folder `out`.
-fn events(out: &Path) -> Vec<String> {
+pub fn events(out: &Path) -> Vec<String> {
     let text = fs::read_to_string(out.join("events.csv")).expect("events.csv");
     text.lines().skip(1).map(str::to_owned).collect()
 }
 
 /// The rows of `events` of robot `robot` and `kind`.
-fn rows<'a>(events: &'a [String], robot: u32, kind: &str) -> Vec<&'a str> {
+pub fn rows<'a>(events: &'a [String], robot: u32, kind: &str) -> Vec<&'a str> {
     let key = format!(",{robot},{kind},");
     events.iter().map(String::as_str).filter(|l| l.contains(&key)).collect()
 }

@@ -8,6 +8,7 @@ mod bench;
 mod cli;
 mod common;
 mod console_browser;
+mod console_http;
 mod eval;
 mod live;
 mod multihost;
