@@ -395,9 +395,7 @@ impl ConsoleView {
             track.trail_t = s.header.t;
         }
         track.state = Some(*s);
-        if !(self.t >= s.header.t) {
-            self.t = s.header.t;
-        }
+        self.t = self.t.max(s.header.t);
         self.changed = true;
     }
 

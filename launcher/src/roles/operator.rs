@@ -143,8 +143,8 @@ enum Answerer {
     Scripted(ScriptedPolicy),
     /// A person at the console.
     Person(Console),
-    /// People at the web console.
-    Web(WebFront, ConsoleServer),
+    /// People at the web console (boxed: the front holds a port per robot).
+    Web(Box<WebFront>, ConsoleServer),
 }
 
 /// The operator between wake-ups.
@@ -183,7 +183,7 @@ impl<'a> OperatorLoop<'a> {
                 let server = ConsoleServer::start(front.hub(), *listen, token.clone())
                     .map_err(|e| RoleError::BadInput(e.to_string()))?;
                 tracing::info!(url = %server.url(), "web console ready");
-                Answerer::Web(front, server)
+                Answerer::Web(Box::new(front), server)
             }
         };
         let mut outbox = Outbox::new(opts.resend);

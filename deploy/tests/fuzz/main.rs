@@ -1,0 +1,420 @@
+//! Fuzz targets for everything that reaches a process from outside it: the
+//! cross-host envelope (what the bridge decodes off the network), scenario
+//! files, deployment manifests, the terminal console's lines and the web
+//! console's JSON actions. None may panic; a decoded envelope survives a
+//! typed round trip; an accepted web action is one the station can take.
+//!
+//! Each target first replays its corpus: the hand-made inputs of
+//! `tests/fuzz/corpus/<target>/` (one file per input, committed; the
+//! attacks of issue-style reports and every input that ever failed) and the
+//! seeds built here, then searches new inputs (arbtest over `arbitrary`, on
+//! stable Rust) for the time budget: 1 s per target under `cargo test`,
+//! `ARBTEST_BUDGET_MS` to change it. A failing input is written to
+//! `target/fuzz-failures/<target>/` (copy it into the corpus with the fix)
+//! and the seed arbtest prints reproduces it (`ARBTEST_SEED=0x...`).
+//!
+//! A longer run, ten minutes per target:
+//!
+//! ```sh
+//! ARBTEST_BUDGET_MS=600000 cargo test --release -p swarm-deploy --test fuzz -- --nocapture --test-threads 1
+//! ```
+
+use std::fs;
+use std::io::Write;
+use std::panic::{AssertUnwindSafe, catch_unwind, resume_unwind};
+use std::path::{Path, PathBuf};
+use std::time::{Duration, Instant};
+
+use arbitrary::Unstructured;
+use swarm_console::request::ActionRequest;
+use swarm_operator::console::parse_console_line;
+use swarm_operator::{AlertBoard, RequestIds};
+use swarm_runtime::Scenario;
+use swarm_runtime::deployment::Deployment;
+use swarm_runtime::envelope::{Payload, decode, encode};
+use swarm_runtime::msg::{
+    ActionCode, AlertId, AlertStateCode, AlertUpdate, ChangeCode, Header, HumanTaskStatus,
+    InterventionCommand, OperatorName, ResponseCode, RobotState,
+};
+use swarm_runtime::topic::Topic;
+
+/// Search time per target when `ARBTEST_BUDGET_MS` is not set.
+const DEFAULT_BUDGET: Duration = Duration::from_secs(1);
+
+fn repo_file(path: &str) -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("..").join(path)
+}
+
+fn read(path: &str) -> String {
+    fs::read_to_string(repo_file(path)).unwrap_or_else(|e| panic!("read {path}: {e}"))
+}
+
+/// Runs `target` on `input`; if it panics, keeps the input for the corpus.
+fn guarded(name: &str, target: &mut dyn FnMut(&[u8]), input: &[u8]) {
+    if let Err(panic) = catch_unwind(AssertUnwindSafe(|| target(input))) {
+        let dir = repo_file("target/fuzz-failures").join(name);
+        let file = dir.join(format!("{:016x}", fnv(input)));
+        if fs::create_dir_all(&dir).and_then(|()| fs::write(&file, input)).is_ok() {
+            eprintln!("fuzz {name}: the failing input is in {}", file.display());
+        }
+        resume_unwind(panic);
+    }
+}
+
+/// FNV-1a, to name a kept input by its content.
+fn fnv(bytes: &[u8]) -> u64 {
+    bytes
+        .iter()
+        .fold(0xcbf2_9ce4_8422_2325, |h, b| (h ^ u64::from(*b)).wrapping_mul(0x100_0000_01b3))
+}
+
+/// Replays the corpus and `seeds` through `target`, then feeds it what
+/// `generate` makes of random bytes for the budget; says how many of each.
+fn fuzz(
+    name: &str,
+    seeds: &[Vec<u8>],
+    mut generate: impl FnMut(&mut Unstructured) -> arbitrary::Result<Vec<u8>>,
+    mut target: impl FnMut(&[u8]),
+) {
+    let dir = repo_file("deploy/tests/fuzz/corpus").join(name);
+    let mut files: Vec<PathBuf> = fs::read_dir(&dir)
+        .unwrap_or_else(|e| panic!("the corpus {} of target {name}: {e}", dir.display()))
+        .map(|entry| entry.expect("a corpus entry").path())
+        .collect();
+    files.sort();
+    for file in &files {
+        let input = fs::read(file).expect("read a corpus file");
+        guarded(name, &mut target, &input);
+    }
+    for seed in seeds {
+        guarded(name, &mut target, seed);
+    }
+    let (began, mut searched) = (Instant::now(), 0u64);
+    let search = arbtest::arbtest(|u| {
+        let input = generate(u)?;
+        searched += 1;
+        guarded(name, &mut target, &input);
+        Ok(())
+    });
+    if std::env::var_os("ARBTEST_BUDGET_MS").is_none() {
+        search.budget(DEFAULT_BUDGET).run();
+    } else {
+        search.run();
+    }
+    eprintln!(
+        "fuzz {name}: {} corpus files, {} seeds, {searched} new inputs in {:.1} s",
+        files.len(),
+        seeds.len(),
+        began.elapsed().as_secs_f64()
+    );
+}
+
+/// `base` with up to eight edits: a number replaced by an extreme one, a
+/// line dropped or repeated, arbitrary text put in.
+fn mutate_text(u: &mut Unstructured, base: &[u8]) -> arbitrary::Result<Vec<u8>> {
+    const EXTREMES: [&str; 12] = [
+        "nan",
+        "inf",
+        "-inf",
+        "1e308",
+        "-1e308",
+        "1e999",
+        "0",
+        "-1",
+        "5e-324",
+        "18446744073709551616",
+        "[1.0, 2.0, 3.0]",
+        "\"x\"",
+    ];
+    let mut lines: Vec<String> = String::from_utf8_lossy(base).lines().map(str::to_owned).collect();
+    for _ in 0..u.int_in_range(1..=8)? {
+        let at = u.choose_index(lines.len())?;
+        match u.int_in_range(0..=4)? {
+            0 => {
+                let line = &lines[at];
+                let digits: Vec<usize> =
+                    line.match_indices(|c: char| c.is_ascii_digit()).map(|(i, _)| i).collect();
+                let Some(&i) = digits.get(u.choose_index(digits.len().max(1))?) else { continue };
+                let end = line[i..]
+                    .find(|c: char| !(c.is_ascii_digit() || c == '.' || c == 'e' || c == '-'))
+                    .map_or(line.len(), |n| i + n);
+                let extreme = *u.choose(&EXTREMES)?;
+                lines[at].replace_range(i..end, extreme);
+            }
+            1 => drop(lines.remove(at)),
+            2 => lines.insert(at, lines[at].clone()),
+            3 => lines[at] = format!("{} = {}", u.arbitrary::<&str>()?, u.choose(&EXTREMES)?),
+            _ => lines.insert(at, u.arbitrary::<String>()?),
+        }
+        if lines.is_empty() {
+            lines.push(String::new());
+        }
+    }
+    Ok(lines.join("\n").into_bytes())
+}
+
+/// The topics an envelope may arrive on: one of each kind, robot 2.
+fn topics() -> Vec<Topic> {
+    vec![
+        Topic::RobotState(2),
+        Topic::Command(2),
+        Topic::CommandAck(2),
+        Topic::Decision(2),
+        Topic::Request,
+        Topic::Status,
+        Topic::Alerts,
+        Topic::Reply,
+        Topic::OperatorAction(ana()),
+    ]
+}
+
+/// The first byte picks the topic (index into [`topics`]), the rest arrived.
+fn on_topic(topic: usize, payload: &Payload) -> Vec<u8> {
+    let mut wire = Vec::new();
+    encode("hostA", payload, &mut wire);
+    wire.insert(0, u8::try_from(topic).expect("a topic index"));
+    wire
+}
+
+/// Envelopes that decode, among them the attacks a forged sender tries.
+fn envelope_seeds() -> Vec<Vec<u8>> {
+    let header = |seq, t| Header { robot: 2, seq, t, ..Header::default() };
+    let state = |header, position| RobotState {
+        header,
+        position,
+        velocity: [0.0; 2],
+        human: HumanTaskStatus::Idle,
+        goal_reached: false,
+        holding: false,
+        command_id: 0,
+        human_since: f64::NAN,
+    };
+    let command = |gain| InterventionCommand {
+        header: header(1, 6.0),
+        command_id: 1,
+        gain,
+        ..InterventionCommand::default()
+    };
+    vec![
+        on_topic(0, &Payload::RobotState(state(header(7, 1.25), [8.78, 10.24]))),
+        on_topic(0, &Payload::RobotState(state(header(8, 1.26), [1e300, -1e300]))),
+        on_topic(0, &Payload::RobotState(state(header(1 << 63, 1e6), [10.0, 10.0]))),
+        on_topic(0, &Payload::RobotState(state(header(9, f64::NAN), [f64::INFINITY, 0.0]))),
+        on_topic(1, &Payload::Command(command(1e300))),
+        on_topic(1, &Payload::Command(command(f64::NAN))),
+    ]
+}
+
+#[test]
+fn envelope() {
+    let (topics, seeds) = (topics(), envelope_seeds());
+    // Raw bytes, or a valid envelope with a few bytes overwritten.
+    let generate = |u: &mut Unstructured| {
+        if u.ratio(1, 4)? {
+            return u.arbitrary::<Vec<u8>>();
+        }
+        let mut bytes = u.choose(&seeds)?.clone();
+        for _ in 0..u.int_in_range(1..=4)? {
+            let at = u.choose_index(bytes.len())?;
+            bytes[at] = u.arbitrary()?;
+        }
+        Ok(bytes)
+    };
+    fuzz("envelope", &seeds, generate, |bytes| {
+        let Some((&pick, wire)) = bytes.split_first() else { return };
+        let topic = &topics[usize::from(pick) % topics.len()];
+        let Ok(got) = decode(wire, topic) else { return };
+        let mut again = Vec::new();
+        encode(got.origin, &got.payload, &mut again);
+        let back = decode(&again, topic).expect("a decoded envelope encodes to a decodable one");
+        assert_eq!(back.origin, got.origin);
+        // Debug, not ==: a NaN field is the same NaN after the round trip.
+        assert_eq!(format!("{:?}", back.payload), format!("{:?}", got.payload));
+    });
+}
+
+fn text_seeds(paths: &[&str]) -> Vec<Vec<u8>> {
+    paths.iter().map(|p| read(p).into_bytes()).collect()
+}
+
+#[test]
+fn scenario_file() {
+    let seeds = text_seeds(&["deploy/scenarios/paper.toml", "deploy/scenarios/uav.toml"]);
+    let generate = |u: &mut Unstructured| {
+        let base = &seeds[u.choose_index(seeds.len())?];
+        mutate_text(u, base)
+    };
+    fuzz("scenario_file", &seeds, generate, |bytes| {
+        let _ = Scenario::parse(&String::from_utf8_lossy(bytes), Path::new("fuzz.toml"));
+    });
+}
+
+#[test]
+fn deployment_manifest() {
+    let dir = tempfile::tempdir().expect("a temporary folder");
+    let path = dir.path().join("hosts.toml");
+    let seeds = text_seeds(&["deploy/hosts/demo.toml", "deploy/hosts/local.toml"]);
+    let generate = |u: &mut Unstructured| {
+        let base = &seeds[u.choose_index(seeds.len())?];
+        mutate_text(u, base)
+    };
+    fuzz("deployment_manifest", &seeds, generate, |bytes| {
+        let mut f = fs::File::create(&path).expect("create the manifest");
+        f.write_all(bytes).expect("write the manifest");
+        drop(f);
+        let _ = Deployment::load(&path, 3);
+    });
+}
+
+fn ana() -> OperatorName {
+    OperatorName::new("ana").expect("a valid name")
+}
+
+fn paper() -> Scenario {
+    Scenario::parse(&read("deploy/scenarios/paper.toml"), Path::new("paper.toml"))
+        .expect("paper.toml parses")
+}
+
+/// Robot 2's open alert `r2-e1`, allowing every answer.
+fn board() -> AlertBoard {
+    let mut board = AlertBoard::default();
+    let every = [
+        ResponseCode::InterveneSuggested,
+        ResponseCode::InterveneAt,
+        ResponseCode::Supervise,
+        ResponseCode::Cancel,
+    ];
+    board.apply(&AlertUpdate {
+        header: Header { robot: 2, t: 6.23, ..Header::default() },
+        change: ChangeCode::Raised,
+        id: AlertId { deployment_start_ns: 1, robot: 2, episode: 1, revision: 0 },
+        state: AlertStateCode::Open,
+        allowed: every.iter().fold(0, |bits, r| bits | r.bit()),
+        waypoint: [14.0, 9.0],
+        raised_at: 6.23,
+        ..AlertUpdate::default()
+    });
+    board
+}
+
+/// Words people type, and numbers that are not what they seem.
+const WORDS: [&str; 24] = [
+    "accept",
+    "intervene",
+    "supervise",
+    "cancel",
+    "claim",
+    "release",
+    "hold",
+    "go",
+    "list",
+    "help",
+    "?",
+    "r2-e1",
+    "r2-e99",
+    "r0-e0",
+    "2",
+    "0",
+    "-1",
+    "4294967297",
+    "NaN",
+    "inf",
+    "1e308",
+    "14",
+    "9",
+    "\u{0}",
+];
+
+#[test]
+fn terminal_line() {
+    let board = board();
+    let generate = |u: &mut Unstructured| {
+        let mut words = Vec::new();
+        for _ in 0..u.int_in_range(0..=5)? {
+            words.push(if u.ratio(1, 5)? {
+                u.arbitrary::<String>()?
+            } else {
+                u.choose(&WORDS)?.to_string()
+            });
+        }
+        Ok(words.join(" ").into_bytes())
+    };
+    let seeds: Vec<Vec<u8>> = ["accept", "2 intervene 14 9", "r2-e1 intervene NaN 1e308"]
+        .iter()
+        .map(|l| l.as_bytes().to_vec())
+        .collect();
+    fuzz("terminal_line", &seeds, generate, |bytes| {
+        let line = String::from_utf8_lossy(bytes);
+        let _ = parse_console_line(&line, &board, ana(), &mut RequestIds::new(0));
+    });
+}
+
+/// A JSON value that is sometimes one an action takes and sometimes not.
+fn json_value(u: &mut Unstructured, depth: u32) -> arbitrary::Result<String> {
+    const ATOMS: [&str; 20] = [
+        "\"claim\"",
+        "\"release\"",
+        "\"respond\"",
+        "\"hold_all\"",
+        "\"release_all\"",
+        "\"r2-e1\"",
+        "\"r7-e1\"",
+        "\"intervene_suggested\"",
+        "\"intervene_at\"",
+        "\"supervise\"",
+        "\"cancel\"",
+        "[14.24, 9.24]",
+        "[1e308, 9]",
+        "[1e999, 0]",
+        "[-1e308, -1e308]",
+        "[14]",
+        "null",
+        "true",
+        "-0.0",
+        "\"\"",
+    ];
+    Ok(match u.int_in_range(0..=3)? {
+        0 if depth < 3 => {
+            let items: arbitrary::Result<Vec<String>> =
+                (0..u.int_in_range(0..=3)?).map(|_| json_value(u, depth + 1)).collect();
+            format!("[{}]", items?.join(","))
+        }
+        1 => format!("{}", u.arbitrary::<f64>()?),
+        2 => serde_json::to_string(&u.arbitrary::<String>()?).expect("a string serialises"),
+        _ => u.choose(&ATOMS)?.to_string(),
+    })
+}
+
+#[test]
+fn web_action() {
+    let (board, scenario) = (board(), paper());
+    let generate = |u: &mut Unstructured| {
+        const KEYS: [&str; 5] = ["action", "alert", "response", "waypoint", "extra"];
+        if u.ratio(1, 8)? {
+            return u.arbitrary::<Vec<u8>>();
+        }
+        let mut fields = Vec::new();
+        for _ in 0..u.int_in_range(0..=5)? {
+            fields.push(format!("\"{}\": {}", u.choose(&KEYS)?, json_value(u, 0)?));
+        }
+        Ok(format!("{{{}}}", fields.join(", ")).into_bytes())
+    };
+    let seeds: Vec<Vec<u8>> = [
+        r#"{"action": "respond", "alert": "r2-e1", "response": "intervene_at", "waypoint": [14.24, 9.24]}"#,
+        r#"{"action": "respond", "alert": "r2-e1", "response": "intervene_at", "waypoint": [1e308, 9]}"#,
+        r#"{"action": "claim", "alert": "r2-e1"}"#,
+    ]
+    .iter()
+    .map(|l| l.as_bytes().to_vec())
+    .collect();
+    fuzz("web_action", &seeds, generate, |bytes| {
+        let Ok(request) = ActionRequest::parse(bytes) else { return };
+        let mut ids = RequestIds::new(0);
+        let Ok(action) = request.to_action(&board, &scenario, ana(), &mut ids) else { return };
+        if action.action == ActionCode::Respond && action.response == ResponseCode::InterveneAt {
+            let [x, y] = action.waypoint;
+            assert!(x.is_finite() && y.is_finite(), "{action:?}");
+            assert!(scenario.arena.contains([x, y]), "{action:?} lies outside the arena");
+        }
+    });
+}
