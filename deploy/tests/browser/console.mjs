@@ -7,8 +7,10 @@
 //   node console.mjs --a URL --b URL --waypoint X,Y --artifacts DIR [--alert r2-e1]
 // A and B show the alert; a page opened on B after it was raised shows it
 // too; A claims it; B sees it claimed by A's operator with every answer
-// disabled; A picks X,Y on the map and answers intervene_at; both see the
-// alert closed as responded. Every step leaves a screenshot in DIR.
+// disabled; B's console is restarted (the script prints "console.mjs:
+// restart B" and the harness does it) and B and C reconnect by themselves and
+// show the claim again; A picks X,Y on the map and answers intervene_at; every
+// page sees the alert closed as responded. Every step leaves a screenshot in DIR.
 //
 // Perf mode (one console, no clicks):
 //   node console.mjs --perf URL --seconds 10 --artifacts DIR
@@ -44,6 +46,9 @@ const ALERT_SHOWS = 30_000;
 const REACTS = 10_000;
 /** How long a console's server may take to answer its first request (ms). */
 const SERVES = 20_000;
+
+/** The line (on stderr) that asks the harness to restart B's console. */
+const RESTART_B = 'console.mjs: restart B';
 
 const pages = {};
 const errors = {};
@@ -233,6 +238,19 @@ async function alertMode() {
     const claim = await claimed.locator('button[data-act="claim"]').evaluateAll((bs) => bs.map((b) => b.disabled));
     if (claim.some((d) => !d)) throw new Error('B may still claim an alert claimed by someone else');
     await shot('b', 'b-claimed.png');
+  });
+
+  // The harness restarts B's console when it reads this line: B and C must
+  // notice, reconnect by themselves and resynchronise (a fresh init, the
+  // restarted console's alert snapshot) to the alert still claimed by A's operator.
+  await run(`B's console restarts; B and C reconnect and show ${id} claimed by ${who} again`, async () => {
+    console.error(RESTART_B);
+    for (const page of [B, C]) {
+      await page.locator('#events', { hasText: 'lost the console stream' }).waitFor({ timeout: SERVES });
+      await page.locator('#conn[data-state="open"]').waitFor({ state: 'attached', timeout: SERVES });
+      await page.locator(`[data-alert="${id}"][data-state="claimed"][data-by="${who}"]`).waitFor({ timeout: SERVES });
+    }
+    await shot('b', 'b-reconnected.png');
   });
 
   await run(`A picks (${waypoint}) on the map`, async () => {

@@ -30,6 +30,11 @@ const END: Duration = Duration::from_secs(90);
 pub const SETUP_NS: u64 = 5_000_000_000;
 /// The same for 64 robot processes on a small machine.
 const SETUP_64_NS: u64 = 10_000_000_000;
+/// Speed of the alert test's deployment (`--speed`).
+const ALERT_SPEED: &str = "0.5";
+/// The line the browser script prints to have bob's console restarted
+/// (`RESTART_B` in console.mjs).
+const RESTART_B: &str = "console.mjs: restart B";
 /// How far past the safety distance the test's waypoint lies: a click lands
 /// on a pixel, which is a few centimetres of arena away from the exact point.
 const CLICK_MARGIN: f64 = 0.25;
@@ -142,8 +147,14 @@ pub fn wait_listening(child: &mut Supervised, port: u16, log: &Path) {
 }
 
 /// Runs `node console.mjs ARGS` in `dir`, bounded by `timeout` (SIGINT,
-/// then SIGKILL), echoing its progress; returns how it ended.
-fn run_browser(dir: &Path, args: &[String], timeout: Duration) -> ExitStatus {
+/// then SIGKILL), echoing its progress and handing each line to `on_line`
+/// (the script asks the harness for things that way); returns how it ended.
+fn run_browser(
+    dir: &Path,
+    args: &[String],
+    timeout: Duration,
+    on_line: &mut dyn FnMut(&str),
+) -> ExitStatus {
     let mut cmd = Command::new("node");
     cmd.current_dir(dir).arg("console.mjs").args(args);
     cmd.stdin(Stdio::null()).stdout(Stdio::null()).stderr(Stdio::piped());
@@ -152,7 +163,10 @@ fn run_browser(dir: &Path, args: &[String], timeout: Duration) -> ExitStatus {
     let until = Instant::now() + timeout;
     loop {
         match node.next_line(Stream::Stderr, Duration::from_millis(200)) {
-            NextLine::Line(l) => eprintln!("{l}"),
+            NextLine::Line(l) => {
+                eprintln!("{l}");
+                on_line(&l);
+            }
             NextLine::TimedOut => {}
             NextLine::Closed => match node.wait_timeout(Duration::from_secs(5)).unwrap() {
                 Some(status) => return status,
@@ -244,9 +258,14 @@ fn two_browsers_claim_and_answer_the_paper_alert() {
     let out_s = out.to_str().unwrap();
     let (up_log, bob_log) = (tmp.path().join("up.log"), tmp.path().join("bob.log"));
     let (a, b) = (format!("127.0.0.1:{pa}"), format!("127.0.0.1:{pb}"));
-    let up_extra = ["--out", out_s, "--no-plots", "--console", &a, "--operator", "alice"];
+    // Half speed (60 s of wall time for the 30 s run): a loaded machine's
+    // browser steps must not outlast robot 2's alert.
+    let speed = ["--speed", ALERT_SPEED];
+    let up_extra =
+        [&speed[..], &["--out", out_s, "--no-plots", "--console", &a, "--operator", "alice"]]
+            .concat();
     let mut up = spawn_swarm("up", &paper, [&d, &start], &up_extra, &up_log);
-    let bob_extra = ["--listen", &b, "--name", "bob"];
+    let bob_extra = [&speed[..], &["--listen", &b, "--name", "bob"]].concat();
     let mut bob = spawn_swarm("console", &paper, [&d, &start], &bob_extra, &bob_log);
     wait_listening(&mut up, pa, &up_log);
     wait_listening(&mut bob, pb, &bob_log);
@@ -263,11 +282,19 @@ fn two_browsers_claim_and_answer_the_paper_alert() {
         artifacts.display().to_string(),
     ];
     let began = Instant::now();
-    let status = run_browser(&dir, &args, BROWSER);
+    let bob_log2 = tmp.path().join("bob-restarted.log");
+    let mut restart_bob = |line: &str| {
+        if line.trim_end() == RESTART_B {
+            let status = bob.stop(Duration::from_secs(10)).expect("stop bob's console");
+            eprintln!("harness: bob's console stopped ({status}); starting it again");
+            bob = spawn_swarm("console", &paper, [&d, &start], &bob_extra, &bob_log2);
+        }
+    };
+    let status = run_browser(&dir, &args, BROWSER, &mut restart_bob);
     let kept = keep(&artifacts, &kept_artifacts());
     eprintln!("browser ({}) took {:?}; kept {kept:?}", chromium.display(), began.elapsed());
     assert!(status.success(), "the browser script failed ({status}): see its FAILED line above");
-    finish(&mut bob, &bob_log);
+    finish(&mut bob, &bob_log2);
     finish(&mut up, &up_log);
     check_alice_answered(&out, waypoint);
     assert_clean(&d);
@@ -341,7 +368,7 @@ fn run_perf(dir: &Path, tmp: &Path, d: &str, out: &Path) -> PerfRun {
     ];
     let cpu_before = cpu_seconds(console.pid(), tick).expect("the console runs");
     let browser = Instant::now();
-    let status = run_browser(dir, &args, Duration::from_secs(90));
+    let status = run_browser(dir, &args, Duration::from_secs(90), &mut |_| {});
     let browser_wall_s = browser.elapsed().as_secs_f64();
     let cpu_after = cpu_seconds(console.pid(), tick).expect("the console still runs");
     let _ = fs::copy(artifacts.join("perf.png"), kept_artifacts().join("perf.png"));

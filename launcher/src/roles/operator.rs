@@ -220,13 +220,19 @@ impl<'a> OperatorLoop<'a> {
         self.send_due(now, t)
     }
 
-    /// Ends what the front end started: the web console's last frame says
-    /// the run is over, then its server stops.
+    /// Ends what the front end started: at the end of the run the web
+    /// console's last frame says the run is over (its pages stop); a console
+    /// stopped before that (a signal, a restart) only closes its streams, so
+    /// its pages reconnect to the console that takes its place.
     fn finish(&mut self) {
         if let Answerer::Web(front, server) = &mut self.answerer {
-            front.finish(&self.board, now_ns());
-            // Time for the pages to receive the last frame.
-            std::thread::sleep(Duration::from_millis(300));
+            let now = now_ns();
+            let run_over = now >= self.end_ns;
+            front.finish(&self.board, now, run_over);
+            if run_over {
+                // Time for the pages to receive the last frame.
+                std::thread::sleep(Duration::from_millis(300));
+            }
             server.stop();
         }
     }

@@ -132,14 +132,17 @@ impl WebFront {
         Ok(())
     }
 
-    /// Publishes the last frame (`ended`), answers the pages still waiting.
-    pub fn finish(&mut self, board: &AlertBoard, now: u64) {
-        let frame = {
-            let mut view = self.hub.view();
-            view.end();
-            view.frame(board, now)
-        };
-        self.hub.publish(&frame);
+    /// Answers the pages still waiting; when `run_over`, first publishes
+    /// the last frame (`ended`: the pages stop instead of reconnecting).
+    pub fn finish(&mut self, board: &AlertBoard, now: u64, run_over: bool) {
+        if run_over {
+            let frame = {
+                let mut view = self.hub.view();
+                view.end();
+                view.frame(board, now)
+            };
+            self.hub.publish(&frame);
+        }
         for (_, page) in self.waiting.drain() {
             page.answer(Outcome::Conflict {
                 error: "the console stopped before the station answered".into(),
