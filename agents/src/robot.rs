@@ -4,9 +4,13 @@
 //! The robot never waits for anyone (the paper's Assumption 1): [`Robot::step`]
 //! needs only its own state and the latest peer positions it has. Human
 //! commands arrive through [`Robot::handle_command`], which validates them and
-//! is idempotent per command id: it remembers the last [`RECENT_COMMANDS`] ids
-//! it applied, whatever their order, so a command re-sent after later ones
-//! (an outbox re-sends every unacknowledged command) is applied once. A
+//! is idempotent per command id within the station's incarnation: it
+//! remembers the last [`RECENT_COMMANDS`] `(incarnation, id)` pairs it
+//! applied, whatever their order, so a command re-sent after later ones
+//! (an outbox re-sends every unacknowledged command) is applied once, and a
+//! command of another incarnation (a forged one) never makes the station's
+//! own a duplicate. A human task's gain, eps and timeout must lie within
+//! the scenario's [`Bounds`](swarm_runtime::bounds::Bounds), so no command can drive the state to NaN. A
 //! step allocates nothing.
 //!
 //! A hold (the e-stop of a hold-all) outranks every task, the human task
@@ -82,8 +86,8 @@ pub struct Robot {
     human: Option<ActiveHumanTask>,
     /// The hold task while a hold is in force.
     hold: Option<MoveToTarget>,
-    /// Ids applied lately, oldest overwritten first; 0 is a free slot.
-    recent_commands: [u64; RECENT_COMMANDS],
+    /// `(incarnation, id)` applied lately, oldest overwritten first; id 0 is a free slot.
+    recent_commands: [(u64, u64); RECENT_COMMANDS],
     next_recent: usize,
     /// Id of the latest human-task command (intervene, supervise, cancel),
     /// reported in [`RobotState::command_id`]; holds and releases leave it,
@@ -138,7 +142,7 @@ impl Robot {
             sensor: ObstacleSensor { range: c.sensor_range },
             human: None,
             hold: None,
-            recent_commands: [0; RECENT_COMMANDS],
+            recent_commands: [(0, 0); RECENT_COMMANDS],
             next_recent: 0,
             human_command: 0,
             status: HumanTaskStatus::Idle,
@@ -195,7 +199,7 @@ impl Robot {
         if cmd.command_id == 0 {
             return CommandOutcome::Rejected("command id 0 is reserved".into());
         }
-        if self.recent_commands.contains(&cmd.command_id) {
+        if self.recent_commands.contains(&(cmd.incarnation, cmd.command_id)) {
             return CommandOutcome::Duplicate;
         }
         match cmd.action {
@@ -203,20 +207,13 @@ impl Robot {
                 if let Some(problem) = self.scenario.waypoint_problem(cmd.waypoint) {
                     return CommandOutcome::Rejected(format!("waypoint {problem}"));
                 }
-                if !(cmd.gain.is_finite() && cmd.gain > 0.0) {
-                    return CommandOutcome::Rejected(format!(
-                        "gain {} must be finite and > 0",
-                        cmd.gain
-                    ));
-                }
-                if !(cmd.eps.is_finite() && cmd.eps > 0.0) {
-                    return CommandOutcome::Rejected(format!(
-                        "eps {} must be finite and > 0",
-                        cmd.eps
-                    ));
-                }
-                if cmd.timeout.is_nan() {
-                    return CommandOutcome::Rejected("timeout is not a number".into());
+                let bounds = self.scenario.bounds();
+                let problem = bounds
+                    .gain_problem(cmd.gain)
+                    .or_else(|| bounds.eps_problem(cmd.eps))
+                    .or_else(|| bounds.timeout_problem(cmd.timeout));
+                if let Some(problem) = problem {
+                    return CommandOutcome::Rejected(problem);
                 }
                 self.human = Some(ActiveHumanTask {
                     task: HumanIntervention {
@@ -224,7 +221,7 @@ impl Robot {
                         gain: cmd.gain,
                         eps: cmd.eps,
                     },
-                    timeout: (cmd.timeout > 0.0 && cmd.timeout.is_finite()).then_some(cmd.timeout),
+                    timeout: (cmd.timeout > 0.0).then_some(cmd.timeout),
                     started_at: None,
                 });
             }
@@ -244,7 +241,7 @@ impl Robot {
         if !matches!(cmd.action, CommandAction::Hold | CommandAction::Release) {
             self.human_command = cmd.command_id;
         }
-        self.recent_commands[self.next_recent] = cmd.command_id;
+        self.recent_commands[self.next_recent] = (cmd.incarnation, cmd.command_id);
         self.next_recent = (self.next_recent + 1) % RECENT_COMMANDS;
         CommandOutcome::Applied
     }
@@ -400,7 +397,44 @@ dwell = 0.5
             gain: 1.0,
             eps: 0.075,
             timeout: 0.0,
+            incarnation: 0,
         }
+    }
+
+    #[test]
+    fn gains_eps_and_timeouts_beyond_the_scenario_bounds_are_rejected() {
+        let mut r = robot();
+        let mut huge = intervene(1, [4.0, 2.0]);
+        huge.gain = 1e300;
+        assert!(
+            matches!(r.handle_command(&huge), CommandOutcome::Rejected(m) if m.contains("gain"))
+        );
+        huge = intervene(2, [4.0, 2.0]);
+        huge.eps = 1e300;
+        assert!(
+            matches!(r.handle_command(&huge), CommandOutcome::Rejected(m) if m.contains("eps"))
+        );
+        huge = intervene(3, [4.0, 2.0]);
+        huge.timeout = f64::INFINITY;
+        assert!(matches!(r.handle_command(&huge), CommandOutcome::Rejected(_)));
+        for s in run(&mut r, 0.0, 50) {
+            assert!(s.position.iter().chain(&s.velocity).all(|v| v.is_finite()), "{s:?}");
+        }
+        assert!(!r.human_task_running());
+    }
+
+    #[test]
+    fn a_forged_command_of_another_incarnation_does_not_make_the_real_one_a_duplicate() {
+        let mut r = robot();
+        let mut forged = intervene(1, [0.0, 0.0]);
+        forged.action = CommandAction::Supervise;
+        forged.incarnation = 99;
+        assert_eq!(r.handle_command(&forged), CommandOutcome::Applied);
+        let mut real = intervene(1, [4.0, 2.0]);
+        real.incarnation = 1_766_000_000;
+        assert_eq!(r.handle_command(&real), CommandOutcome::Applied);
+        assert!(r.human_task_running());
+        assert_eq!(r.handle_command(&real), CommandOutcome::Duplicate);
     }
 
     #[test]

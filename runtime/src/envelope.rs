@@ -17,7 +17,7 @@ use crate::msg::{
 use crate::topic::{Topic, TopicKind};
 
 /// Version of the envelope format; bump on any change of the encoding.
-pub const WIRE_VERSION: u8 = 3;
+pub const WIRE_VERSION: u8 = 4;
 
 /// Longest origin host name carried.
 pub const MAX_ORIGIN: usize = 24;

@@ -7,6 +7,7 @@
 //! the latency histogram, the JSON writer and the re-send-until-acknowledged
 //! outbox.
 
+pub mod bounds;
 pub mod bus;
 pub mod clock;
 pub mod deployment;

@@ -198,12 +198,20 @@ pub enum CommandAction {
 #[derive(
     Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize, JsonSchema, ZeroCopySend,
 )]
-#[type_name("swarm.InterventionCommand.v2")]
+#[type_name("swarm.InterventionCommand.v3")]
 pub struct InterventionCommand {
     /// Header; `robot` is the robot the command is for, `t` the sim time it was decided.
     pub header: Header,
-    /// Unique id of the command (non-zero); re-sends carry the same id.
+    /// Id of the command (non-zero), unique within `incarnation`; re-sends
+    /// carry the same id.
     pub command_id: u64,
+    /// The incarnation of the station that issued `command_id` (its start
+    /// instant, wall clock ns; 0 in lockstep simulation). A robot tells
+    /// re-sends by `(incarnation, command_id)`, so a command of another
+    /// incarnation (an earlier station's, or a forged one) never makes the
+    /// station's own a duplicate. New in v3.
+    #[serde(default)]
+    pub incarnation: u64,
     /// The episode this answers.
     pub episode: u32,
     /// What to do.

@@ -14,6 +14,8 @@ use std::path::{Path, PathBuf};
 
 use serde::{Deserialize, Serialize};
 
+use crate::bounds::Bounds;
+
 /// A 2-D point or vector as written in scenario files: `[x, y]` in metres.
 pub type Point = [f64; 2];
 
@@ -290,6 +292,11 @@ impl Scenario {
         self.operator.tasks.iter().find(|t| t.robot == id)
     }
 
+    /// The bounds received samples and commands are checked against.
+    pub fn bounds(&self) -> Bounds {
+        Bounds::new(self.arena.min, self.arena.max, self.horizon, self.dt)
+    }
+
     /// Number of control steps in the horizon.
     pub fn steps(&self) -> u64 {
         (self.horizon / self.dt).round() as u64
@@ -368,6 +375,7 @@ impl Scenario {
         v.positive("control.v_max", c.v_max);
         v.positive("control.lambda_avoid", c.lambda_avoid);
         v.positive("control.lambda_human", c.lambda_human);
+        v.check("control.lambda_human", || self.bounds().gain_problem(c.lambda_human));
         v.non_negative("control.kappa", c.kappa);
         v.positive("control.goal_tolerance", c.goal_tolerance);
         v.positive("control.sensor_range", c.sensor_range);
@@ -459,12 +467,16 @@ impl Scenario {
             }
             v.point(&f("waypoint"), t.waypoint);
             v.check(&f("waypoint"), || self.waypoint_problem(t.waypoint));
+            let bounds = self.bounds();
             if let Some(g) = t.gain {
                 v.positive(&f("gain"), g);
+                v.check(&f("gain"), || bounds.gain_problem(g));
             }
             v.positive(&f("eps"), t.eps);
+            v.check(&f("eps"), || bounds.eps_problem(t.eps));
             if let Some(to) = t.timeout {
                 v.positive(&f("timeout"), to);
+                v.check(&f("timeout"), || bounds.timeout_problem(to));
             }
         }
     }
@@ -555,3 +567,22 @@ impl fmt::Display for ScenarioError {
 }
 
 impl std::error::Error for ScenarioError {}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const PAPER: &str = include_str!("../../deploy/scenarios/paper.toml");
+
+    #[test]
+    fn human_task_limits_are_those_of_the_bounds() {
+        let origin = Path::new("paper.toml");
+        assert!(Scenario::parse(PAPER, origin).is_ok());
+        let huge = PAPER.replace("lambda_human = 1.0", "lambda_human = 1e300");
+        let e = Scenario::parse(&huge, origin).unwrap_err();
+        assert_eq!(e.field, "control.lambda_human", "{e}");
+        let wide = PAPER.replace("eps = 0.075", "eps = 1e300");
+        let e = Scenario::parse(&wide, origin).unwrap_err();
+        assert!(e.field.ends_with(".eps"), "{e}");
+    }
+}

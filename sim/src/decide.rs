@@ -346,7 +346,13 @@ impl Decider {
     /// Feeds one sample to the observer and notes the requests it made.
     fn feed(&mut self, state: &RobotState) {
         self.states += 1;
-        let ok = self.observer.observe(state, &mut self.rows, &mut self.events, &mut self.requests);
+        let ok = self.observer.observe(
+            state.header.robot,
+            state,
+            &mut self.rows,
+            &mut self.events,
+            &mut self.requests,
+        );
         if ok.is_ok() {
             let i = state.header.robot as usize - 1;
             for req in &self.requests {

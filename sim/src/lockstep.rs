@@ -169,7 +169,13 @@ impl Lockstep {
             self.requests.clear();
             let mut decision = self
                 .observer
-                .observe(state, &mut self.rows, &mut self.events, &mut self.requests)
+                .observe(
+                    state.header.robot,
+                    state,
+                    &mut self.rows,
+                    &mut self.events,
+                    &mut self.requests,
+                )
                 .expect("lockstep samples are valid and in order");
             decision.header.seq = state.header.seq;
             recorder.message(&Payload::Decision(decision), t)?;

@@ -54,20 +54,22 @@ impl RunObserver {
         &self.station
     }
 
-    /// Feeds one state sample: appends its trace row and events, and the
+    /// Feeds one state sample that arrived on robot `topic`'s topic (see
+    /// [`Station::ingest_from`]): appends its trace row and events, and the
     /// requests to forward to the operator, and returns the station's
     /// decision state after it (its header's `seq` and `sent_ns` are left 0
     /// for the publisher to stamp). A dropped sample changes nothing but the
     /// station's counters.
     pub fn observe(
         &mut self,
+        topic: u32,
         state: &RobotState,
         rows: &mut Vec<TraceRow>,
         events: &mut Vec<EventRow>,
         requests: &mut Vec<InterventionRequest>,
     ) -> Result<DecisionState, Dropped> {
         let threshold = self.station.threshold().threshold;
-        let ingested = self.station.ingest(state)?;
+        let ingested = self.station.ingest_from(topic, state)?;
         let (id, t) = (state.header.robot, state.header.t);
         let decision = DecisionState {
             header: Header { robot: id, seq: 0, t, sent_ns: 0 },

@@ -7,6 +7,7 @@
 use serde::Serialize;
 use swarm_runtime::Scenario;
 use swarm_runtime::latency::LatencySummary;
+use swarm_station::DropCounts;
 use swarm_station::episode::EpisodeOutcome;
 use swarm_station::threshold::ThresholdSolution;
 
@@ -122,8 +123,10 @@ pub struct Messages {
     pub received: u64,
     /// Never seen by the station (sequence gaps).
     pub gaps: u64,
-    /// Dropped as stale, malformed or for an unknown robot.
+    /// Dropped by the station's checks, all reasons.
     pub dropped: u64,
+    /// The same, per reason.
+    pub dropped_by: DropCounts,
 }
 
 /// `None` for the infinite distance of "never near anything".
@@ -180,7 +183,8 @@ impl Summary {
                 sent: outcome.sent,
                 received: r.received,
                 gaps: r.gaps,
-                dropped: r.stale + r.malformed + r.unknown_robot,
+                dropped: r.dropped.total(),
+                dropped_by: r.dropped,
             },
             commands: outcome.commands,
             latency: None,

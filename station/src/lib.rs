@@ -10,5 +10,5 @@ pub mod station;
 pub mod threshold;
 pub mod trigger;
 
-pub use station::{Dropped, Ingested, MessageCounts, RobotMonitor, Station};
+pub use station::{DropCounts, Dropped, Ingested, MessageCounts, RobotMonitor, Station};
 pub use trigger::TriggerKind;

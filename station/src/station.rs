@@ -4,12 +4,18 @@
 //! The station is a pure function of the samples it is given (plus its seed
 //! for decision noise): it never reads a clock, so the same samples give the
 //! same decisions in the lockstep simulator and in a multi-process run.
-//! Samples are checked before they touch any state: unknown robots,
-//! non-finite values and stale or duplicate sequence numbers are counted and
-//! dropped; sequence gaps are counted.
+//! Samples are checked before they touch any state, against the scenario's
+//! [`Bounds`]: a sample for an unknown robot or published on another robot's
+//! topic, with a non-finite value, a sim time outside the horizon, a
+//! position or speed outside the arena's margin, a sequence number or time
+//! that does not move forward, or a sequence number that jumps further than
+//! the elapsed sim time allows is dropped and counted under its reason
+//! ([`MessageCounts`]), so no sample can panic the station or lock out the
+//! later real ones. Sequence gaps are counted.
 
 use nalgebra::Vector2;
 use serde::Serialize;
+use swarm_runtime::bounds::Bounds;
 use swarm_runtime::msg::{Header, InterventionRequest, RequestAction, RobotState};
 use swarm_runtime::scenario::Scenario;
 use swarm_runtime::seed::{self, Stream};
@@ -19,19 +25,61 @@ use crate::hddm::{DecisionAccumulator, PresetTrajectory};
 use crate::threshold::{ThresholdDesign, ThresholdError, ThresholdSolution};
 use crate::trigger::{FiringLog, SlowSpeedRule, TriggerKind};
 
-/// Counters of what the station received.
+/// Counters of what the station received: accepted, missed, and dropped
+/// per reason.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize)]
 pub struct MessageCounts {
     /// Samples accepted.
     pub received: u64,
     /// Samples never seen: the sum of sequence-number jumps.
     pub gaps: u64,
-    /// Samples older than or equal to one already accepted.
+    /// Samples dropped, per reason.
+    pub dropped: DropCounts,
+}
+
+/// Samples the station dropped, per reason (one [`Dropped`] variant each).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize)]
+pub struct DropCounts {
+    /// Samples whose sequence number or time is not past one already accepted.
     pub stale: u64,
     /// Samples for a robot the scenario does not have.
     pub unknown_robot: u64,
     /// Samples with non-finite time, position or velocity.
     pub malformed: u64,
+    /// Samples whose header names another robot than their topic.
+    pub wrong_topic: u64,
+    /// Samples with a sim time outside `[0, horizon + slack]`.
+    pub beyond_horizon: u64,
+    /// Samples with a position or speed outside the arena's margin.
+    pub outside_arena: u64,
+    /// Samples whose sequence number jumps further than the elapsed sim time allows.
+    pub seq_jump: u64,
+}
+
+impl DropCounts {
+    /// Samples dropped, all reasons.
+    pub fn total(&self) -> u64 {
+        self.stale
+            + self.unknown_robot
+            + self.malformed
+            + self.wrong_topic
+            + self.beyond_horizon
+            + self.outside_arena
+            + self.seq_jump
+    }
+
+    /// Counts one drop under its reason.
+    fn count(&mut self, dropped: Dropped) {
+        *match dropped {
+            Dropped::UnknownRobot(_) => &mut self.unknown_robot,
+            Dropped::Malformed(_) => &mut self.malformed,
+            Dropped::Stale(_) => &mut self.stale,
+            Dropped::WrongTopic { .. } => &mut self.wrong_topic,
+            Dropped::BeyondHorizon(_) => &mut self.beyond_horizon,
+            Dropped::OutsideArena(_) => &mut self.outside_arena,
+            Dropped::SeqJump(_) => &mut self.seq_jump,
+        } += 1;
+    }
 }
 
 /// What the station knows about one robot.
@@ -92,6 +140,7 @@ impl RobotMonitor {
 pub struct Station {
     trigger: TriggerKind,
     threshold: ThresholdSolution,
+    bounds: Bounds,
     monitors: Vec<RobotMonitor>,
     counts: MessageCounts,
     request_seq: u64,
@@ -128,6 +177,23 @@ pub enum Dropped {
     /// Not newer than an accepted sample.
     #[error("stale sample of robot {0}")]
     Stale(u32),
+    /// Published on robot `topic`'s topic, but its header names robot `header`.
+    #[error("sample on robot {topic}'s topic names robot {header}")]
+    WrongTopic {
+        /// The robot of the topic.
+        topic: u32,
+        /// The robot of the header.
+        header: u32,
+    },
+    /// Sim time outside the horizon.
+    #[error("sample of robot {0} lies beyond the horizon")]
+    BeyondHorizon(u32),
+    /// Position or speed outside the arena's margin.
+    #[error("sample of robot {0} lies outside the arena")]
+    OutsideArena(u32),
+    /// Sequence number further ahead than the elapsed sim time allows.
+    #[error("sample of robot {0} jumps its sequence number")]
+    SeqJump(u32),
 }
 
 impl Station {
@@ -171,6 +237,7 @@ impl Station {
         Ok(Self {
             trigger,
             threshold,
+            bounds: scenario.bounds(),
             monitors,
             counts: MessageCounts::default(),
             request_seq: 0,
@@ -208,35 +275,40 @@ impl Station {
         &self.monitors
     }
 
-    /// Feeds one state sample.
+    /// Feeds one state sample that arrived on robot `topic`'s topic:
+    /// dropped and counted as [`Dropped::WrongTopic`] if its header names
+    /// another robot, else as [`Station::ingest`].
+    pub fn ingest_from(&mut self, topic: u32, state: &RobotState) -> Result<Ingested<'_>, Dropped> {
+        if state.header.robot != topic {
+            let dropped = Dropped::WrongTopic { topic, header: state.header.robot };
+            self.counts.dropped.count(dropped);
+            return Err(dropped);
+        }
+        self.ingest(state)
+    }
+
+    /// Feeds one state sample; a dropped one changes nothing but the counts.
     pub fn ingest(&mut self, state: &RobotState) -> Result<Ingested<'_>, Dropped> {
         self.events.clear();
         self.requests.clear();
         let id = state.header.robot;
         let Some(m) = (id as usize).checked_sub(1).and_then(|i| self.monitors.get_mut(i)) else {
-            self.counts.unknown_robot += 1;
+            self.counts.dropped.count(Dropped::UnknownRobot(id));
             return Err(Dropped::UnknownRobot(id));
         };
-        let finite = state.header.t.is_finite()
-            && state.position.iter().chain(&state.velocity).all(|v| v.is_finite());
-        if !finite {
-            self.counts.malformed += 1;
-            return Err(Dropped::Malformed(id));
+        if let Err(dropped) = Self::check(&self.bounds, m, state) {
+            self.counts.dropped.count(dropped);
+            return Err(dropped);
         }
-        let seq = state.header.seq;
-        if let Some(last) = m.last_seq {
-            if seq <= last || state.header.t <= m.last_t {
-                self.counts.stale += 1;
-                return Err(Dropped::Stale(id));
-            }
-            self.counts.gaps += seq - last - 1;
-        } else {
-            self.counts.gaps += seq;
-        }
-        let t = state.header.t;
+        let (seq, t) = (state.header.seq, state.header.t);
         let p = Vector2::from(state.position);
         let error = (m.preset.position(t) - p).norm();
-        let evidence = m.accumulator.update(t, error).expect("finite, newer sample checked above");
+        // Finite, in bounds and newer: checked above; a `None` is counted, not a panic.
+        let Some(evidence) = m.accumulator.update(t, error) else {
+            self.counts.dropped.count(Dropped::Malformed(id));
+            return Err(Dropped::Malformed(id));
+        };
+        self.counts.gaps += seq - m.last_seq.map_or(0, |last| last + 1);
         m.last_seq = Some(seq);
         m.last_t = t;
         m.last_z = evidence.z;
@@ -284,5 +356,29 @@ impl Station {
             events: &self.events,
             requests: &self.requests,
         })
+    }
+
+    /// Why `state` may not be fed to monitor `m`, if it may not.
+    fn check(bounds: &Bounds, m: &RobotMonitor, state: &RobotState) -> Result<(), Dropped> {
+        let (id, seq, t) = (m.id, state.header.seq, state.header.t);
+        let finite =
+            t.is_finite() && state.position.iter().chain(&state.velocity).all(|v| v.is_finite());
+        if !finite {
+            return Err(Dropped::Malformed(id));
+        }
+        if !bounds.time_ok(t) {
+            return Err(Dropped::BeyondHorizon(id));
+        }
+        if !(bounds.position_ok(state.position) && bounds.velocity_ok(state.velocity)) {
+            return Err(Dropped::OutsideArena(id));
+        }
+        let last = m.last_seq.map(|s| (s, m.last_t));
+        if last.is_some_and(|(s, lt)| seq <= s || t <= lt) {
+            return Err(Dropped::Stale(id));
+        }
+        if !bounds.seq_jump_ok(last, seq, t) {
+            return Err(Dropped::SeqJump(id));
+        }
+        Ok(())
     }
 }

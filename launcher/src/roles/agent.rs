@@ -9,7 +9,9 @@
 //! and wake the station. A late agent runs the missed steps back to back and
 //! counts them as overruns, so its trajectory stays that of the lockstep
 //! simulation. Every command is acknowledged (applied, duplicate or rejected
-//! with the reason).
+//! with the reason). A peer's sample is used only if its header names the
+//! robot of its topic and its position is finite and within the arena's
+//! margin; any other is dropped and counted (`peer_samples_dropped`).
 
 use std::path::PathBuf;
 use std::sync::Arc;
@@ -66,6 +68,10 @@ pub struct AgentStats {
     pub commands_dropped: u64,
     /// Peer samples received.
     pub peer_samples: u64,
+    /// Peer samples dropped: the header names another robot than the topic,
+    /// or the position is not finite or lies outside the arena's margin
+    /// ([`Bounds::position_ok`](swarm_runtime::bounds::Bounds::position_ok)).
+    pub peer_samples_dropped: u64,
     /// CPU time of the process (s).
     pub cpu_seconds: f64,
     /// Peak resident set size (KiB).
@@ -251,8 +257,15 @@ impl<'a> AgentLoop<'a> {
     fn read_peers(&mut self) -> Result<(), RoleError> {
         let (positions, latency, stats) =
             (&mut self.peer_positions, &mut self.latency, &mut self.stats);
-        for (position, sub) in positions.iter_mut().zip(&self.ports.peers) {
+        let (me, bounds) = (self.robot.id(), self.scenario.bounds());
+        for ((position, sub), index) in positions.iter_mut().zip(&self.ports.peers).zip(1u32..) {
+            // Peers are every other robot, lowest id first.
+            let peer = if index < me { index } else { index + 1 };
             sub.drain(|s| {
+                if s.header.robot != peer || !bounds.position_ok(s.position) {
+                    stats.peer_samples_dropped += 1;
+                    return;
+                }
                 *position = Some(Vector2::from(s.position));
                 if s.header.sent_ns > 0 {
                     latency.record_stamps(s.header.sent_ns, now_ns());

@@ -252,7 +252,7 @@ impl<'a> StationLoop<'a> {
                 }
                 let t = &mut self.tick;
                 let before = t.requests.len();
-                match self.observer.observe(s, &mut t.rows, &mut t.events, &mut t.requests) {
+                match self.observer.observe(robot, s, &mut t.rows, &mut t.events, &mut t.requests) {
                     Ok(mut decision) => {
                         self.desk.sample(t_desk, s, &mut t.events);
                         self.desk.requests(t_desk, &t.requests[before..], &mut t.events);

@@ -170,6 +170,7 @@ fn command(robot: u32, id: u64, waypoint: Point) -> Payload {
         gain: 1.0,
         eps: 0.075,
         timeout: 0.0,
+        incarnation: 0,
     })
 }
 

@@ -46,7 +46,7 @@ macro_rules! message {
 message! {
     RobotState => "swarm.RobotState.v2",
     InterventionRequest => "swarm.InterventionRequest.v1",
-    InterventionCommand => "swarm.InterventionCommand.v2",
+    InterventionCommand => "swarm.InterventionCommand.v3",
     CommandAck => "swarm.CommandAck.v1",
     StationStatus => "swarm.StationStatus.v2",
     DecisionState => "swarm.DecisionState.v1",

@@ -65,6 +65,8 @@ pub(super) struct DeskPorts {
     pub(super) action_to_command: LatencyHistogram,
     /// Actions drained (all operators).
     pub(super) actions_received: u64,
+    /// This station's incarnation, stamped on every command: its start instant (ns).
+    incarnation: u64,
 }
 
 impl DeskPorts {
@@ -85,6 +87,7 @@ impl DeskPorts {
             awaiting: Vec::new(),
             action_to_command: LatencyHistogram::new(),
             actions_received: 0,
+            incarnation: now_ns(),
         })
     }
 
@@ -163,7 +166,8 @@ impl DeskPorts {
             self.replies.publish(&r)?;
         }
         for cmd in &desk.commands {
-            self.outbox.push(cmd.command_id, *cmd);
+            let cmd = InterventionCommand { incarnation: self.incarnation, ..*cmd };
+            self.outbox.push(cmd.command_id, cmd);
         }
         desk.clear();
         Ok(published)
