@@ -3,6 +3,7 @@
 # benchmarks the cross-host latency on them.
 #
 #   deploy/multihost-demo.sh --out DIR [--speed X] [--scenario FILE] [--cut-b AT:FOR]
+#                            [--tcp] [--outsider CMD]
 #   deploy/multihost-demo.sh --bench --out DIR [--quick] [--scenario FILE]
 #
 # hostA (robots 1, 2), hostB (robot 3) and hostC (station, operator, zenoh
@@ -13,7 +14,14 @@
 # Demo: every host runs its share (`swarm up --host`). The station's run
 # folder is written to DIR, each host's logs and summary to
 # DIR/hosts/<host>. --cut-b AT:FOR takes hostB's link down AT seconds
-# (wall) after the start for FOR seconds.
+# (wall) after the start for FOR seconds. The demo runs under mutual TLS
+# with access control (deploy/hosts/demo-mtls.toml, copied with fresh
+# certificates from `swarm certs` to DIR/security); --tcp runs plain TCP
+# (deploy/hosts/demo.toml) instead. --outsider CMD runs CMD (bash -c) one
+# second after the start in a fourth namespace, 10.213.77.9, that runs no
+# part of the deployment, with SWARM_DEMO_CERTS (the certificates' folder)
+# and SWARM_DEMO_ROUTER (hostC's endpoint) set; its output goes to
+# DIR/hosts/outsider.log, and the demo fails if it fails or runs over 60 s.
 # --bench: hostA and hostC each get one idle anchor process instead, and
 # `swarm bench hosts --enter hostA=PID --enter hostC=PID --out DIR` (run
 # here, in the root namespace) starts the bridges and every sender and
@@ -27,7 +35,7 @@ set -euo pipefail
 
 here="$(cd "$(dirname "$0")" && pwd)"
 root="$(dirname "$here")"
-out="" speed=1 scenario="$root/deploy/scenarios/paper.toml" cut="" bench="" quick=""
+out="" speed=1 scenario="$root/deploy/scenarios/paper.toml" cut="" bench="" quick="" tcp="" outsider=""
 while [ $# -gt 0 ]; do
   case "$1" in
     --out) out="$2"; shift 2 ;;
@@ -36,13 +44,15 @@ while [ $# -gt 0 ]; do
     --cut-b) cut="$2"; shift 2 ;;
     --bench) bench=1; shift ;;
     --quick) quick=1; shift ;;
-    -h|--help) sed -n '2,25p' "$0" | sed 's/^# \{0,1\}//'; exit 0 ;;
+    --tcp) tcp=1; shift ;;
+    --outsider) outsider="$2"; shift 2 ;;
+    -h|--help) sed -n '2,35p' "$0" | sed 's/^# \{0,1\}//'; exit 0 ;;
     *) echo "multihost-demo: unknown argument $1 (see --help)" >&2; exit 2 ;;
   esac
 done
 [ -n "$out" ] || { echo "multihost-demo: --out DIR is required" >&2; exit 2; }
 if [ -n "$bench" ]; then
-  [ -z "$cut" ] && [ "$speed" = 1 ] || { echo "multihost-demo: --speed and --cut-b are for the demo, not --bench" >&2; exit 2; }
+  [ -z "$cut" ] && [ "$speed" = 1 ] && [ -z "$tcp$outsider" ] || { echo "multihost-demo: --speed, --cut-b, --tcp and --outsider are for the demo, not --bench (which measures plain TCP)" >&2; exit 2; }
 else
   [ -z "$quick" ] || { echo "multihost-demo: --quick needs --bench" >&2; exit 2; }
 fi
@@ -63,7 +73,8 @@ out="$(cd "$(dirname "$out")" && pwd)/$(basename "$out")"
 tag="sw$$"                      # unique per run: parallel demos never share a name
 br="br$tag"
 hosts=(hostA hostB hostC)
-declare -A addr=([hostA]=10.213.77.1 [hostB]=10.213.77.2 [hostC]=10.213.77.3)
+[ -n "$outsider" ] && hosts+=(hostX)
+declare -A addr=([hostA]=10.213.77.1 [hostB]=10.213.77.2 [hostC]=10.213.77.3 [hostX]=10.213.77.9)
 declare -A pids=()
 
 cleanup() {
@@ -136,9 +147,17 @@ if [ -n "$bench" ]; then
   exit $status
 fi
 
-start=$(( $(date +%s%N) + 6000000000 ))
 mkdir -p "$out.hosts"
-for h in "${hosts[@]}"; do
+if [ -z "$tcp" ]; then
+  # The mTLS manifest beside fresh certificates (its paths are relative).
+  security="$out.hosts/security"
+  mkdir -p "$security"
+  cp "$root/deploy/hosts/demo-mtls.toml" "$security/manifest.toml"
+  manifest="$security/manifest.toml"
+  "$swarm" certs --deployment "$manifest" --out "$security/certs" >&2
+fi
+start=$(( $(date +%s%N) + 6000000000 ))
+for h in hostA hostB hostC; do
   if [ "$h" = hostC ]; then dir="$out"; else dir="$out.hosts/$h"; fi
   in_host "$h" "$swarm" up "$scenario" --deployment "$manifest" --host "$h" \
       --start-at "$start" --speed "$speed" --domain demo --out "$dir" \
@@ -157,11 +176,23 @@ if [ -n "$cut" ]; then
   echo "multihost-demo: hostB link up" >&2
 fi
 
+if [ -n "$outsider" ]; then
+  now=$(date +%s%N)
+  sleep "$(awk -v s="$start" -v n="$now" 'BEGIN { d = (s - n) / 1e9 + 1; print (d > 0 ? d : 0) }')"
+  echo "multihost-demo: outsider starts" >&2
+  SWARM_DEMO_CERTS="${security:-}/certs" SWARM_DEMO_ROUTER="tls/${addr[hostC]}:7447" \
+    ip netns exec "${tag}hostX" timeout -s KILL 60 bash -c "$outsider" \
+    >"$out.hosts/outsider.log" 2>&1 &
+  pids[hostX]=$!
+fi
+
 status=0
-for h in "${hosts[@]}"; do
+for h in "${!pids[@]}"; do
   if wait "${pids[$h]}"; then :; else
     code=$?; status=1
-    echo "multihost-demo: $h failed (exit $code); see $out.hosts/$h.launcher.log" >&2
+    log="$out.hosts/$h.launcher.log"
+    [ "$h" = hostX ] && log="$out.hosts/outsider.log"
+    echo "multihost-demo: $h failed (exit $code); see $log" >&2
   fi
   unset "pids[$h]"
 done

@@ -5,7 +5,8 @@
 # - .venv/: a Python virtual environment with the independent readers the
 #   tests check our files and protocols with (the `mcap` reader with
 #   protobuf support and Foxglove's schemas, `jsonschema`, `websockets`),
-#   pinned in scripts/requirements-test.txt.
+#   pinned in scripts/requirements-test.txt, and `eclipse-zenoh`, the stock
+#   zenoh client the mTLS test tries the deployment's router with.
 # - Chromium and Node.js (Debian's `chromium`, `nodejs` and `npm` packages,
 #   installed with apt-get when missing and running as root) and
 #   deploy/tests/browser/node_modules: playwright-core, pinned in its
@@ -33,7 +34,7 @@ if [ ! -x "$venv/bin/python" ] || ! cmp -s "$req" "$stamp"; then
   "$venv/bin/pip" install --quiet --disable-pip-version-check -r "$req" >&2
   cp "$req" "$stamp"
 fi
-"$venv/bin/python" -c "import mcap, mcap_protobuf, foxglove_schemas_protobuf, jsonschema, websockets" >&2
+"$venv/bin/python" -c "import mcap, mcap_protobuf, foxglove_schemas_protobuf, jsonschema, websockets, zenoh" >&2
 echo "export SWARM_PYTHON=$venv/bin/python"
 
 # apt-get install of Debian packages when a command is missing: as root only,

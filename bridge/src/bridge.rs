@@ -40,10 +40,12 @@ use swarm_runtime::bus::{
     BusConfig, BusError, IpcThreadSafe, Listener, Notifier, Publisher, Subscriber, ThreadSafeBus,
 };
 use swarm_runtime::clock::now_ns;
-use swarm_runtime::deployment::{Deployment, HostConfig};
+use swarm_runtime::deployment::{Deployment, HostConfig, SecurityMode};
 use swarm_runtime::envelope::Wire;
 use swarm_runtime::json::write_json;
-use swarm_runtime::remote::{RemoteBus, RemoteCallback, RemoteError, RemotePublisher};
+use swarm_runtime::remote::{
+    RemoteBus, RemoteCallback, RemoteError, RemotePublisher, SessionSecurity,
+};
 use swarm_runtime::topic::Topic;
 use swarm_runtime::{Scenario, by_message_type};
 use zenoh::Wait;
@@ -217,10 +219,17 @@ pub fn run_bridge(
         &format!("bridge-{}", me.name),
     )?;
     let swarm = scenario.name.as_str();
+    if deployment.security.mode == SecurityMode::None {
+        tracing::warn!(
+            host = %me.name,
+            "security mode `none`: zenoh links are plain TCP and any peer that reaches an \
+             endpoint may read and send every topic; use mode `mtls` (see `swarm certs`)"
+        );
+    }
+    let security = SessionSecurity::of_host(deployment, &me.name);
+    let times = (opts.lease, Duration::from_secs(60));
     let remote =
-        RemoteBus::open(&me.zenoh, &me.name, swarm, opts.lease, Duration::from_secs(60), &|| {
-            bus.terminated()
-        })?;
+        RemoteBus::open(&me.zenoh, &security, &me.name, swarm, times, &|| bus.terminated())?;
     let mut links = Links::open(scenario, deployment, &me, &bus, &remote)?;
     let liveliness = Liveliness::declare(&remote, &me, swarm)?;
     // Robot states wake the outbound loop at once (agents notify the

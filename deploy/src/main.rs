@@ -50,6 +50,7 @@ fn main() -> ExitCode {
         Command::Operator(args) => cli::operator::run(args),
         Command::Console(args) => cli::console::run(args),
         Command::Bridge(args) => cli::bridge::run(args),
+        Command::Certs(args) => cli::certs::run(args),
         Command::Record(args) => cli::record::run(args),
         Command::Replay(args) => cli::replay::run(args),
         Command::Inspect(args) => cli::inspect::run(args),

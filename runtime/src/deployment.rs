@@ -84,6 +84,45 @@ pub struct Deployment {
     pub description: String,
     /// Hosts.
     pub hosts: Vec<HostConfig>,
+    /// How the hosts authenticate each other (default: `none`).
+    #[serde(default)]
+    pub security: Security,
+}
+
+/// How the hosts of a deployment authenticate each other.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum SecurityMode {
+    /// Plain TCP, no authentication: anyone who reaches an endpoint is in.
+    #[default]
+    None,
+    /// Mutual TLS against the deployment's CA, plus zenoh access control.
+    Mtls,
+}
+
+/// One host's certificate and private key (PEM files).
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct HostCredentials {
+    /// The host's certificate, signed by the CA (`swarm certs` makes it).
+    pub certificate: PathBuf,
+    /// The host's private key (mode 0600).
+    pub key: PathBuf,
+}
+
+/// The manifest's `[security]` section.
+#[derive(Debug, Clone, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Security {
+    /// `mtls` or `none`.
+    #[serde(default)]
+    pub mode: SecurityMode,
+    /// The CA certificate every host's certificate is checked against.
+    #[serde(default)]
+    pub ca: Option<PathBuf>,
+    /// Each host's certificate and key, by host name.
+    #[serde(default)]
+    pub hosts: BTreeMap<String, HostCredentials>,
 }
 
 /// A manifest that cannot be used, with the file and field to fix.
@@ -108,10 +147,53 @@ impl Deployment {
         };
         let text = std::fs::read_to_string(path)
             .map_err(|e| err("", format!("cannot read the file: {e}")))?;
-        let d: Deployment =
+        let mut d: Deployment =
             toml::from_str(&text).map_err(|e| err("", e.message().replace('\n', " ")))?;
         d.validate(robots).map_err(|(f, m)| err(&f, m))?;
+        d.resolve_paths(path.parent().unwrap_or(Path::new(".")));
         Ok(d)
+    }
+
+    /// Reads and validates a manifest for its hosts alone (no scenario at
+    /// hand, e.g. `swarm certs`): the robots it places must be 1..=N.
+    pub fn load_hosts(path: &Path) -> Result<Self, DeploymentError> {
+        let text = std::fs::read_to_string(path).map_err(|e| DeploymentError {
+            file: path.to_path_buf(),
+            field: String::new(),
+            message: format!("cannot read the file: {e}"),
+        })?;
+        // The robot count only bounds the ids; a parse error is reported by `load`.
+        let robots = toml::from_str::<Deployment>(&text)
+            .map(|d| d.hosts.iter().flat_map(|h| h.robots.iter().copied()).max().unwrap_or(0))
+            .unwrap_or(0);
+        Self::load(path, robots as usize)
+    }
+
+    /// Makes the security section's relative paths relative to `dir`.
+    fn resolve_paths(&mut self, dir: &Path) {
+        let resolve = |p: &mut PathBuf| {
+            if p.is_relative() {
+                *p = dir.join(&*p);
+            }
+        };
+        if let Some(ca) = &mut self.security.ca {
+            resolve(ca);
+        }
+        for c in self.security.hosts.values_mut() {
+            resolve(&mut c.certificate);
+            resolve(&mut c.key);
+        }
+    }
+
+    /// The TLS files of `host` under `mtls` (`None` under `none`).
+    pub fn tls_files(&self, host: &str) -> Option<TlsFiles> {
+        let ca = self.security.ca.clone()?;
+        let own = self.security.hosts.get(host)?;
+        (self.security.mode == SecurityMode::Mtls).then(|| TlsFiles {
+            ca,
+            certificate: own.certificate.clone(),
+            key: own.key.clone(),
+        })
     }
 
     /// The host called `name`.
@@ -196,6 +278,7 @@ impl Deployment {
             }
         }
         self.validate_operators()?;
+        self.validate_security()?;
         if let Some(missing) = (1..=robots as u32).find(|r| !seen.contains(r)) {
             return Err(("hosts".into(), format!("robot {missing} runs on no host")));
         }
@@ -209,6 +292,55 @@ impl Deployment {
                     format!("exactly one host must run the {role} ({count} do)"),
                 ));
             }
+        }
+        Ok(())
+    }
+
+    /// The security section agrees with the endpoints and the hosts:
+    /// `mtls` needs the CA, every host's credentials (and none for a host
+    /// not in the manifest) and `tls/` endpoints only; `none` `tcp/` only.
+    fn validate_security(&self) -> Result<(), (String, String)> {
+        let sec = &self.security;
+        let want = match sec.mode {
+            SecurityMode::Mtls => "tls/",
+            SecurityMode::None => "tcp/",
+        };
+        for (i, h) in self.hosts.iter().enumerate() {
+            for (kind, list) in [("listen", &h.zenoh.listen), ("connect", &h.zenoh.connect)] {
+                if let Some((j, e)) = list.iter().enumerate().find(|(_, e)| !e.starts_with(want)) {
+                    let why = match sec.mode {
+                        SecurityMode::Mtls => {
+                            "security mode `mtls` needs tls/<ipv4>:<port> endpoints"
+                        }
+                        SecurityMode::None => {
+                            "a tls/ endpoint needs security mode `mtls` (with its certificates)"
+                        }
+                    };
+                    return Err((format!("hosts[{i}].zenoh.{kind}[{j}]"), format!("`{e}`: {why}")));
+                }
+            }
+        }
+        if sec.mode == SecurityMode::None {
+            if sec.ca.is_some() || !sec.hosts.is_empty() {
+                return Err((
+                    "security".into(),
+                    "certificates are given but mode is `none`: set mode = \"mtls\" or drop them"
+                        .into(),
+                ));
+            }
+            return Ok(());
+        }
+        if sec.ca.is_none() {
+            return Err(("security.ca".into(), "mode `mtls` needs the CA certificate".into()));
+        }
+        if let Some(h) = self.hosts.iter().find(|h| !sec.hosts.contains_key(&h.name)) {
+            return Err((
+                "security.hosts".into(),
+                format!("host `{}` has no certificate and key (mode `mtls`)", h.name),
+            ));
+        }
+        if let Some(name) = sec.hosts.keys().find(|n| self.host(n).is_none()) {
+            return Err((format!("security.hosts.{name}"), format!("`{name}` is no host")));
         }
         Ok(())
     }
@@ -254,12 +386,24 @@ impl Deployment {
     }
 }
 
-/// Checks an endpoint against the network rule: `tcp/<ipv4>:<port>` with
-/// the address and port of [`check_socket_addr`].
+/// One host's TLS files under `mtls`: the CA to check peers against, the
+/// host's own certificate and key.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct TlsFiles {
+    /// The deployment's CA certificate.
+    pub ca: PathBuf,
+    /// This host's certificate.
+    pub certificate: PathBuf,
+    /// This host's private key.
+    pub key: PathBuf,
+}
+
+/// Checks an endpoint against the network rule: `tcp/<ipv4>:<port>` or
+/// `tls/<ipv4>:<port>` with the address and port of [`check_socket_addr`].
 pub fn check_endpoint(e: &str) -> Result<SocketAddrV4, String> {
-    let addr = e
-        .strip_prefix("tcp/")
-        .ok_or_else(|| format!("`{e}`: only tcp/<ipv4>:<port> endpoints are allowed"))?;
+    let addr = e.strip_prefix("tcp/").or_else(|| e.strip_prefix("tls/")).ok_or_else(|| {
+        format!("`{e}`: only tcp/<ipv4>:<port> or tls/<ipv4>:<port> endpoints are allowed")
+    })?;
     let sock: SocketAddrV4 = addr
         .parse()
         .map_err(|_| format!("`{e}`: not an IPv4 address and port, e.g. tcp/127.0.0.1:7447"))?;
@@ -347,6 +491,7 @@ zenoh = { mode = "router", listen = ["tcp/10.77.0.3:7447"] }
             "239.1.2.3:8765".to_owned(),
             "127.0.0.1:0".to_owned(),
             "tcp/127.0.0.1:8765".to_owned(),
+            "tls/127.0.0.1:8765".to_owned(),
             "localhost:8765".to_owned(),
             "[::1]:8765".to_owned(),
         ] {
@@ -464,5 +609,71 @@ zenoh = { mode = "router", listen = ["tcp/10.77.0.3:7447"] }
         }
         let (_d, p) = write(&with_operators(Some("[1]"), None));
         assert_eq!(Deployment::load(&p, 3).unwrap_err().field, "");
+    }
+
+    /// GOOD under mTLS: tls/ endpoints, the CA and both hosts' files.
+    fn mtls() -> String {
+        let security = "[security]\nmode = \"mtls\"\nca = \"certs/ca.pem\"\n\
+            hosts.hostA = { certificate = \"certs/hostA.pem\", key = \"certs/hostA.key\" }\n\
+            hosts.hostC = { certificate = \"/etc/c.pem\", key = \"/etc/c.key\" }\n";
+        format!("{security}{}", GOOD.replace("tcp/", "tls/"))
+    }
+
+    #[test]
+    fn an_mtls_manifest_loads_with_paths_beside_it() {
+        let (dir, p) = write(&mtls());
+        let d = Deployment::load(&p, 3).unwrap();
+        assert_eq!(d.security.mode, SecurityMode::Mtls);
+        let a = d.tls_files("hostA").unwrap();
+        assert_eq!(a.ca, dir.path().join("certs/ca.pem"));
+        assert_eq!(a.key, dir.path().join("certs/hostA.key"));
+        assert_eq!(d.tls_files("hostC").unwrap().certificate, Path::new("/etc/c.pem"));
+        let (_d, p) = write(GOOD);
+        let plain = Deployment::load(&p, 3).unwrap();
+        assert_eq!(plain.security.mode, SecurityMode::None, "the default");
+        assert!(plain.tls_files("hostA").is_none());
+    }
+
+    #[test]
+    fn the_security_section_must_match_the_endpoints_and_hosts() {
+        let one_tcp = mtls().replacen(
+            "tls/10.77.0.3:7447\"] }\n[[hosts]]",
+            "tcp/10.77.0.3:7447\"] }\n[[hosts]]",
+            1,
+        );
+        for (text, field, says) in [
+            (
+                one_tcp,
+                "hosts[0].zenoh.connect[0]",
+                "`tcp/10.77.0.3:7447`: security mode `mtls` needs tls/",
+            ),
+            (
+                GOOD.replacen("tcp/", "tls/", 1),
+                "hosts[0].zenoh.connect[0]",
+                "needs security mode `mtls`",
+            ),
+            (mtls().replace("ca = \"certs/ca.pem\"\n", ""), "security.ca", "needs the CA"),
+            (
+                mtls().replace("hosts.hostA", "hosts.hostX"),
+                "security.hosts",
+                "host `hostA` has no certificate",
+            ),
+            (
+                mtls().replace("mode = \"mtls\"", "mode = \"none\"").replace("tls/", "tcp/"),
+                "security",
+                "mode is `none`",
+            ),
+        ] {
+            let (_d, p) = write(&text);
+            let e = Deployment::load(&p, 3).unwrap_err();
+            assert_eq!(e.field, field, "{e}");
+            assert!(e.message.contains(says), "{e}");
+        }
+        // An entry for a host the manifest does not have.
+        let extra = "hosts.hostQ = { certificate = \"q.pem\", key = \"q.key\" }\n[[hosts]]";
+        let (_d, p) = write(&mtls().replacen("[[hosts]]", extra, 1));
+        assert_eq!(Deployment::load(&p, 3).unwrap_err().field, "security.hosts.hostQ");
+        let (_d, p) = write(&mtls().replace("mode = \"mtls\"", "mode = \"tls\""));
+        assert!(Deployment::load(&p, 3).unwrap_err().message.contains("unknown variant"));
     }
 }

@@ -12,6 +12,12 @@
 //!   are retried in the background, so a session survives its link going
 //!   away and coming back; the transport lease bounds how fast a dead link
 //!   is seen.
+//! * **Mutual TLS and access control** (a manifest in mode `mtls`):
+//!   [`SessionSecurity`] gives the CA, the host's certificate and key, and
+//!   the access-control list of [`acl::access_control`]; both sides of
+//!   every link authenticate against the CA (`enable_mtls`), a server's
+//!   name is checked on connect (`verify_name_on_connect`), and nothing
+//!   turns verification off.
 //! * **The bus's typed API.** [`RemoteBus::publisher`] and
 //!   [`RemoteBus::subscriber`] take the same [`Topic`]s and message types as
 //!   [`crate::bus::Bus`]; [`RemotePublisher::publish`] and
@@ -39,9 +45,11 @@ use zenoh::Wait;
 use zenoh::handlers::FifoChannelHandler;
 use zenoh::sample::Sample;
 
-use crate::deployment::{ZenohEndpoints, ZenohMode, check_endpoint};
+use crate::deployment::{Deployment, TlsFiles, ZenohEndpoints, ZenohMode, check_endpoint};
 use crate::envelope::{DecodeError, Wire, decode, encode};
 use crate::topic::Topic;
+
+pub mod acl;
 
 /// Why the zenoh side could not start.
 #[derive(Debug, thiserror::Error)]
@@ -64,11 +72,78 @@ fn json_list(endpoints: &[String]) -> Result<String, RemoteError> {
 /// zenoh send-queue batches at data priority (zenoh's maximum; default 2).
 pub const QUEUE_BATCHES: usize = 16;
 
+/// How a session authenticates its links and what it lets through: plain
+/// (the default) or mutual TLS with an access-control list.
+#[derive(Debug, Clone, Default)]
+pub struct SessionSecurity {
+    /// The CA and this host's certificate and key; `None`: plain TCP.
+    pub tls: Option<TlsFiles>,
+    /// zenoh's `access_control` section; `None`: everything passes.
+    pub access_control: Option<serde_json::Value>,
+}
+
+impl SessionSecurity {
+    /// What the manifest asks of host `host`'s session: under `mtls` its TLS
+    /// files and the generated access control, under `none` nothing.
+    pub fn of_host(deployment: &Deployment, host: &str) -> Self {
+        match (deployment.tls_files(host), deployment.host(host)) {
+            (Some(tls), Some(me)) => {
+                Self { tls: Some(tls), access_control: Some(acl::access_control(deployment, me)) }
+            }
+            _ => Self::default(),
+        }
+    }
+
+    /// The zenoh settings for this security.
+    fn settings(&self) -> Result<Vec<(&'static str, String)>, RemoteError> {
+        let mut out = Vec::new();
+        if let Some(tls) = &self.tls {
+            let file = |p: &std::path::Path, what: &str| -> Result<String, RemoteError> {
+                std::fs::File::open(p).map_err(|e| {
+                    RemoteError::Zenoh(format!(
+                        "{what} {}: {e} (make the certificates with `swarm certs`)",
+                        p.display()
+                    ))
+                })?;
+                serde_json::to_string(&p.to_string_lossy())
+                    .map_err(|e| RemoteError::Zenoh(e.to_string()))
+            };
+            let (ca, cert, key) = (
+                file(&tls.ca, "the CA certificate")?,
+                file(&tls.certificate, "the host certificate")?,
+                file(&tls.key, "the host key")?,
+            );
+            out.extend([
+                ("transport/link/tls/root_ca_certificate", ca),
+                ("transport/link/tls/listen_certificate", cert.clone()),
+                ("transport/link/tls/listen_private_key", key.clone()),
+                ("transport/link/tls/connect_certificate", cert),
+                ("transport/link/tls/connect_private_key", key),
+                ("transport/link/tls/enable_mtls", "true".into()),
+                ("transport/link/tls/verify_name_on_connect", "true".into()),
+            ]);
+        }
+        if let Some(acl) = &self.access_control {
+            out.push(("access_control", acl.to_string()));
+        }
+        Ok(out)
+    }
+}
+
 /// The zenoh configuration of one host's bridge. `lease` is the transport
 /// lease: a link silent for that long is declared dead.
 pub fn session_config(
     endpoints: &ZenohEndpoints,
     lease: Duration,
+) -> Result<zenoh::Config, RemoteError> {
+    secure_session_config(endpoints, lease, &SessionSecurity::default())
+}
+
+/// [`session_config`] with `security`'s TLS and access control.
+pub fn secure_session_config(
+    endpoints: &ZenohEndpoints,
+    lease: Duration,
+    security: &SessionSecurity,
 ) -> Result<zenoh::Config, RemoteError> {
     let mode = match endpoints.mode {
         ZenohMode::Router => "router",
@@ -97,7 +172,7 @@ pub fn session_config(
         ("transport/link/tx/queue/size/data", QUEUE_BATCHES.to_string()),
     ];
     let mut config = zenoh::Config::default();
-    for (key, value) in settings {
+    for (key, value) in settings.into_iter().chain(security.settings()?) {
         config
             .insert_json5(key, &value)
             .map_err(|e| RemoteError::Zenoh(format!("{key} = {value}: {e}")))?;
@@ -114,7 +189,15 @@ pub fn open(
     patience: Duration,
     stop: &dyn Fn() -> bool,
 ) -> Result<zenoh::Session, RemoteError> {
-    let config = session_config(endpoints, lease)?;
+    open_config(session_config(endpoints, lease)?, patience, stop)
+}
+
+/// Opens a session with `config` ([`open`]'s retry rules).
+fn open_config(
+    config: zenoh::Config,
+    patience: Duration,
+    stop: &dyn Fn() -> bool,
+) -> Result<zenoh::Session, RemoteError> {
     let until = std::time::Instant::now() + patience;
     loop {
         match zenoh::open(config.clone()).wait() {
@@ -216,17 +299,18 @@ pub struct RemoteBus {
 
 impl RemoteBus {
     /// Opens the session of host `origin` (its name in the manifest) for
-    /// swarm `swarm`, with [`open`]'s retry rules.
+    /// swarm `swarm` with `security`, with [`open`]'s retry rules.
     pub fn open(
         endpoints: &ZenohEndpoints,
+        security: &SessionSecurity,
         origin: &str,
         swarm: &str,
-        lease: Duration,
-        patience: Duration,
+        (lease, patience): (Duration, Duration),
         stop: &dyn Fn() -> bool,
     ) -> Result<Self, RemoteError> {
+        let config = secure_session_config(endpoints, lease, security)?;
         Ok(Self {
-            session: open(endpoints, lease, patience, stop)?,
+            session: open_config(config, patience, stop)?,
             origin: origin.into(),
             swarm: swarm.to_owned(),
             drops: Arc::default(),
@@ -436,8 +520,10 @@ mod tests {
         };
         let lease = Duration::from_secs(1);
         let patience = Duration::from_secs(20);
-        let a = RemoteBus::open(&listen, "hostA", "t", lease, patience, &|| false).unwrap();
-        let c = RemoteBus::open(&connect, "hostC", "t", lease, patience, &|| false).unwrap();
+        let plain = SessionSecurity::default();
+        let times = (lease, patience);
+        let a = RemoteBus::open(&listen, &plain, "hostA", "t", times, &|| false).unwrap();
+        let c = RemoteBus::open(&connect, &plain, "hostC", "t", times, &|| false).unwrap();
         let topic = Topic::RobotState(1);
         let queued = c.subscriber::<crate::msg::RobotState>(&topic).unwrap();
         let (tx, rx) = std::sync::mpsc::channel();

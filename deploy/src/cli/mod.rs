@@ -7,6 +7,7 @@ pub mod agent;
 pub mod args;
 pub mod bench;
 pub mod bridge;
+pub mod certs;
 pub mod clean;
 pub mod console;
 pub mod eval;
@@ -91,6 +92,16 @@ pub enum Command {
         one per host.\n\nExample: swarm bridge deploy/scenarios/paper.toml --deployment \
         deploy/hosts/local.toml --host station --domain st")]
     Bridge(bridge::BridgeArgs),
+    /// Make the CA and per-host certificates and keys for a deployment's mutual TLS.
+    #[command(long_about = "Make the certificates of a deployment's mutual TLS: a CA \
+        (DIR/ca.pem, DIR/ca.key) and per host of the manifest a key and a certificate signed by \
+        the CA (DIR/<host>.pem, DIR/<host>.key). A certificate's common name is the host's name \
+        (what the access-control list matches), its subject alternative name the host's manifest \
+        address (which TLS checks on connect). Keys are written mode 0600; existing files are \
+        never replaced without --force. Copy to each host ca.pem and its own .pem and .key, keep \
+        ca.key offline, and point the manifest's [security] section at them (mode = \"mtls\").\n\n\
+        Example: swarm certs --deployment deploy/hosts/demo-mtls.toml --out deploy/hosts/certs")]
+    Certs(certs::CertsArgs),
     /// Record a running deployment's topics into an MCAP file.
     Record(record::RecordArgs),
     /// Re-decide a recorded run offline (--decide), or publish it again onto a bus with its recorded timing.

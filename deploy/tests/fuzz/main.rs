@@ -263,6 +263,7 @@ fn deployment_manifest() {
         f.write_all(bytes).expect("write the manifest");
         drop(f);
         let _ = Deployment::load(&path, 3);
+        let _ = Deployment::load_hosts(&path);
     });
 }
 

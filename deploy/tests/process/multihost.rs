@@ -2,7 +2,8 @@
 //! private /dev/shm and /tmp/iceoryx2, joined by a Linux bridge), through
 //! `deploy/multihost-demo.sh`. Needs root and iproute2, as CI has. The
 //! script removes every namespace, link and process it made; the tests check
-//! that too. Traffic stays inside the namespaces the script made.
+//! that too. Traffic stays inside the namespaces the script made. The demo
+//! runs under mutual TLS with the manifest's access control by default.
 
 use std::fs;
 use std::path::Path;
@@ -16,7 +17,9 @@ use swarm_launcher::supervisor::{NextLine, Stream, Supervised, piped};
 /// Longest one run of the demo script may take.
 const DEMO_LIMIT: Duration = Duration::from_secs(180);
 
-fn demo(out: &Path, extra: &[&str]) -> String {
+/// Runs the demo script with `extra` into `out` (under mTLS + ACL unless
+/// `--tcp`) and checks it left nothing behind; returns its stderr.
+pub fn demo(out: &Path, extra: &[&str]) -> String {
     assert!(
         Command::new("id").arg("-u").output().map(|o| o.stdout.starts_with(b"0")).unwrap_or(false),
         "the multi-host tests need root (network namespaces); CI runs as root"
@@ -67,6 +70,14 @@ fn three_hosts_reproduce_the_lockstep_timeline_through_zenoh_only() {
     demo(&out, &["--speed", "5"]);
     let s = summary(&out);
     assert_eq!(s["mode"], "up");
+    // Under mutual TLS with the manifest's access control, fresh keys owner-only.
+    let security = out.join("hosts/security");
+    let manifest = fs::read_to_string(security.join("manifest.toml")).unwrap();
+    assert!(manifest.contains("mode = \"mtls\""), "{manifest}");
+    for h in ["hostA", "hostB", "hostC"] {
+        let key = fs::metadata(security.join(format!("certs/{h}.key"))).unwrap();
+        assert_eq!(std::os::unix::fs::PermissionsExt::mode(&key.permissions()) & 0o777, 0o600);
+    }
 
     let ep_sim = &episodes(robot(&reference, 2))[0];
     let eps = episodes(robot(&s, 2));
