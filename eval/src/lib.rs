@@ -4,18 +4,26 @@
 //! Per trial ([`run_trial`]):
 //! 1. **Ground truth** from the no-intervention counterfactual (`--trigger
 //!    none`), judged with hindsight and independent of every trigger's rule
-//!    ([`GroundTruth`]): a subject that reaches its goal is never stuck;
-//!    otherwise it is stuck from the *onset*, the first time it comes within
-//!    [`ONSET_RADIUS`] of the point where it finally rests, to the end.
+//!    ([`GroundTruth`]). A *trap*: the counterfactual does not reach the
+//!    goal; its onset is the capture time, the first time the subject is
+//!    within the capture radius of its rest point (its mean position over the
+//!    last [`REST_WINDOW`]; the radius is [`ONSET_RADIUS`] or
+//!    [`JITTER_FACTOR`] times the position jitter there, whichever is
+//!    larger). A second event, *needs help* at a lateness `L` of
+//!    [`NEEDS_HELP_LATENESS`] (declared: 5 s; swept: 2, 5, 10 s): a trap, or
+//!    a counterfactual arriving more than `L` later than the same robot's
+//!    no-intervention run without obstacles; its onset is the capture, or the
+//!    time the subject is `L` behind that run if earlier.
 //! 2. **Each trigger** of [`TRIGGERS`] with the scripted operator: `hddm` (no
 //!    decision noise), `hddm-0.1` and `hddm-0.5` (the random-walk noise model
 //!    of the decision information: Z gains a Wiener increment
-//!    `sigma_noise * dW` each step, `sigma_noise` 0.1 and 0.5), and `baseline`. An episode
-//!    is a *false alarm* on a never-stuck trial, or when it opens before the
-//!    onset; the first episode at or after the onset is the *detection*, its
-//!    delay `on - onset` ([`judge`]).
+//!    `sigma_noise * dW` each step, `sigma_noise` 0.1 and 0.5), and
+//!    `baseline`. Only the first episode is judged against each event
+//!    ([`judge`]): a true positive on a trial with the event (its delay
+//!    `on - onset` signed), a false positive on one without, a miss if there
+//!    is none; later episodes are nuisance alarms.
 //! 3. **Sweeps** for the speed-accuracy trade-off, each trigger run again
-//!    with the operator and judged the same way: the HDDM threshold scaled by
+//!    with the operator and judged the same way against the trap: the HDDM threshold scaled by
 //!    [`THRESHOLD_FACTORS`] of the designed zeta, and the baseline's dwell
 //!    time over [`DWELLS`]; the scenario's own setting is the table's run.
 //!    The threshold is always *designed* (the station has no override): a
@@ -38,11 +46,12 @@ pub mod variant;
 
 pub use report::{markdown_table, trials_csv, write_outputs};
 pub use runner::run_study;
-pub use score::{judge, percentile, summarize};
+pub use score::{judge, percentile, rates, summarize};
 pub use study::{
-    DWELLS, EvalError, EvalReport, GroundTruth, ONSET_RADIUS, Study, StudyConfig, SweepCurve,
-    SweepPoint, THRESHOLD_FACTORS, TRIGGERS, TrialResult, TriggerSpec, TriggerSummary,
-    TriggerTrial, Verdict,
+    DWELLS, EvalError, EvalReport, EventRates, GroundTruth, JITTER_FACTOR, LatenessRates,
+    NEEDS_HELP_LATENESS, NeedsHelpCount, ONSET_RADIUS, Outcome, REST_WINDOW, SCHEMA_VERSION, Study,
+    StudyConfig, SweepCurve, SweepPoint, THRESHOLD_FACTORS, TRIGGERS, TrialResult, TriggerSpec,
+    TriggerSummary, TriggerTrial, Verdict,
 };
 pub use trial::{TrackRecorder, c2_for_threshold, run_trial};
 pub use variant::{Family, SUBJECT, Variant, VariantKind};

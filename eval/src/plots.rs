@@ -1,11 +1,13 @@
 //! The plots of a study, drawn with `plotters` and the embedded DejaVu Sans
 //! (registered by `swarm_sim::plots::kit`; no system font library is needed):
 //!
-//! - `delay_histograms.png`: one panel per trigger, the detection delays
-//!   after the onset over the stuck trials, with the p50 and p90 marked;
+//! - `delay_histograms.png`: one panel per trigger, the signed delays of the
+//!   first alarms on the trap trials against the capture (negative = before
+//!   it), with the onset, the p50 and the p90 marked;
 //! - `tradeoff.png`: the speed-accuracy trade-off as the HDDM threshold
 //!   (0.5-2 times the designed zeta) or the baseline's dwell time is swept:
-//!   false-alarm rate (left) and miss rate (right) against the median delay,
+//!   false-alarm rate (left) and miss rate (right) against the median signed
+//!   delay,
 //!   each curve's scenario setting (the study table's row) ringed.
 
 use std::path::Path;
@@ -55,26 +57,28 @@ pub fn write_plots(dir: &Path, study: &Study) -> Result<(), EvalError> {
 fn draw_histograms(root: &Root<'_>, study: &Study) -> DrawResult {
     let r = &study.report;
     let title = format!(
-        "Detection delay after the onset ({} stuck of {} trials, family {}, seed {})",
+        "First alarm against the trap's capture ({} traps of {} trials, family {}, seed {})",
         r.stuck_trials, r.trials, r.family, r.seed
     );
     let body = titled(root, title, 28.0)?;
     let delays: Vec<Vec<f64>> = (0..TRIGGERS.len())
         .map(|i| study.trials.iter().filter_map(|t| t.triggers[i].verdict.delay).collect())
         .collect();
-    // A shared axis up to 1.8 times the largest p90: a few very late
-    // detections would squash every histogram; a note counts them instead.
-    let x_max =
-        study.report.triggers.iter().filter_map(|t| t.delay_p90).fold(0.0_f64, f64::max).max(0.6)
-            * 1.8;
+    // A shared axis from 1.8 times the lowest p10 to 1.8 times the largest
+    // p90: a few extreme alarms would squash every histogram; a note counts
+    // them instead.
+    let rows = &study.report.triggers;
+    let x_max = rows.iter().filter_map(|t| t.trap.delay_p90).fold(0.0_f64, f64::max).max(0.6) * 1.8;
+    let x_min = rows.iter().filter_map(|t| t.trap.delay_p10).fold(0.0_f64, f64::min) * 1.8;
     let bins = 46usize;
-    let width = x_max / bins as f64;
+    let width = (x_max - x_min) / bins as f64;
+    let inside = |x: f64| (x_min..x_max).contains(&x);
     let counts: Vec<Vec<u32>> = delays
         .iter()
         .map(|d| {
             let mut c = vec![0u32; bins];
-            for &x in d.iter().filter(|&&x| x < x_max) {
-                c[((x / width) as usize).min(bins - 1)] += 1;
+            for &x in d.iter().filter(|&&x| inside(x)) {
+                c[(((x - x_min) / width) as usize).min(bins - 1)] += 1;
             }
             c
         })
@@ -85,23 +89,24 @@ fn draw_histograms(root: &Root<'_>, study: &Study) -> DrawResult {
         let mut chart = ChartBuilder::on(area)
             .caption(
                 format!(
-                    "{}: {} detections ({}), false alarms {:.1}%",
+                    "{}: {} detections ({}), false alarms {}",
                     row.trigger,
                     delays[i].len(),
-                    row.detection_rate
-                        .map_or("-".into(), |r| format!("{:.1}% of stuck", 100.0 * r)),
-                    100.0 * row.false_alarm_rate
+                    row.trap
+                        .detection_rate
+                        .map_or("-".into(), |r| format!("{:.1}% of traps", 100.0 * r)),
+                    row.trap.false_alarm_rate.map_or("-".into(), |r| format!("{:.1}%", 100.0 * r)),
                 ),
                 font(22.0),
             )
             .margin(14)
             .x_label_area_size(52)
             .y_label_area_size(70)
-            .build_cartesian_2d(0.0..x_max, 0.0..y_max)?;
+            .build_cartesian_2d(x_min..x_max, 0.0..y_max)?;
         chart
             .configure_mesh()
-            .x_desc("delay after onset (s)")
-            .y_desc("stuck trials per bin")
+            .x_desc("first alarm minus capture time (s)")
+            .y_desc("trap trials per bin")
             .y_label_formatter(&|y| format!("{y:.0}"))
             .label_style(font(16.0))
             .axis_desc_style(font(18.0))
@@ -110,12 +115,13 @@ fn draw_histograms(root: &Root<'_>, study: &Study) -> DrawResult {
         let color = COLORS[i];
         chart.draw_series(counts[i].iter().enumerate().filter(|&(_, &c)| c > 0).map(
             |(b, &c)| {
-                let x0 = b as f64 * width;
+                let x0 = x_min + b as f64 * width;
                 Rectangle::new([(x0, 0.0), (x0 + width, c as f64)], color.mix(0.75).filled())
             },
         ))?;
+        chart.draw_series(LineSeries::new([(0.0, 0.0), (0.0, y_max)], RGBColor(150, 150, 150)))?;
         for (q, label, dash, h) in
-            [(row.delay_p50, "p50", false, 0.95), (row.delay_p90, "p90", true, 0.86)]
+            [(row.trap.delay_p50, "p50", false, 0.95), (row.trap.delay_p90, "p90", true, 0.86)]
         {
             let Some(q) = q else { continue };
             let style = BLACK.stroke_width(2);
@@ -135,12 +141,14 @@ fn draw_histograms(root: &Root<'_>, study: &Study) -> DrawResult {
                 font(16.0).color(&BLACK).pos(Pos::new(HPos::Left, VPos::Center)),
             )])?;
         }
-        let beyond = delays[i].iter().filter(|&&x| x >= x_max).count();
+        let beyond = delays[i].iter().filter(|&&x| !inside(x)).count();
         if beyond > 0 {
+            let fold = |f: fn(f64, f64) -> f64| delays[i].iter().copied().reduce(f).unwrap_or(0.0);
             chart.draw_series([Text::new(
                 format!(
-                    "{beyond} later than {x_max:.1} s (max {:.1} s)",
-                    delays[i].iter().copied().fold(0.0, f64::max)
+                    "{beyond} outside {x_min:.1} to {x_max:.1} s (range {:.1} to {:.1} s)",
+                    fold(f64::min),
+                    fold(f64::max)
                 ),
                 (x_max * 0.98, y_max * 0.5),
                 font(16.0).color(&BLACK).pos(Pos::new(HPos::Right, VPos::Center)),
@@ -149,7 +157,7 @@ fn draw_histograms(root: &Root<'_>, study: &Study) -> DrawResult {
         if delays[i].is_empty() {
             chart.draw_series([Text::new(
                 "no detections",
-                (x_max * 0.4, y_max * 0.5),
+                (x_min + (x_max - x_min) * 0.4, y_max * 0.5),
                 font(20.0),
             )])?;
         }
@@ -181,19 +189,21 @@ fn draw_tradeoff(root: &Root<'_>, study: &Study) -> DrawResult {
         c.points
             .iter()
             .filter_map(|p| {
-                let y = if miss { 1.0 - p.detection_rate? } else { p.false_alarm_rate };
-                Some((p.delay_p50?, 100.0 * y, p.parameter))
+                let r = &p.rates;
+                let y = if miss { 1.0 - r.detection_rate? } else { r.false_alarm_rate? };
+                Some((r.delay_p50?, 100.0 * y, p.parameter))
             })
             .collect()
     };
-    let x_max = study
-        .sweeps
-        .iter()
-        .flat_map(|c| c.points.iter().filter_map(|p| p.delay_p50))
-        .chain(study.report.triggers.iter().filter_map(|t| t.delay_p50))
-        .fold(0.0_f64, f64::max)
-        .max(0.5)
-        * 1.12;
+    let medians = || {
+        study
+            .sweeps
+            .iter()
+            .flat_map(|c| c.points.iter().filter_map(|p| p.rates.delay_p50))
+            .chain(study.report.triggers.iter().filter_map(|t| t.trap.delay_p50))
+    };
+    let x_max = medians().fold(0.0_f64, f64::max).max(0.5) * 1.12;
+    let x_min = medians().fold(0.0_f64, f64::min) * 1.12;
     for (panel, miss) in panels.iter().zip([false, true]) {
         let y_max = study
             .sweeps
@@ -201,32 +211,33 @@ fn draw_tradeoff(root: &Root<'_>, study: &Study) -> DrawResult {
             .flat_map(|c| points(c, miss))
             .map(|p| p.1)
             .chain(study.report.triggers.iter().map(|t| {
+                let r = &t.trap;
                 100.0
-                    * if miss { 1.0 - t.detection_rate.unwrap_or(0.0) } else { t.false_alarm_rate }
+                    * if miss {
+                        1.0 - r.detection_rate.unwrap_or(0.0)
+                    } else {
+                        r.false_alarm_rate.unwrap_or(0.0)
+                    }
             }))
             .fold(0.0_f64, f64::max)
             .max(5.0)
             * 1.12;
         let mut chart = ChartBuilder::on(panel)
             .caption(
-                if miss {
-                    "Missed stuck trials against delay"
-                } else {
-                    "False alarms against delay"
-                },
+                if miss { "Missed traps against delay" } else { "False alarms against delay" },
                 font(24.0),
             )
             .margin(16)
             .x_label_area_size(56)
             .y_label_area_size(76)
-            .build_cartesian_2d(0.0..x_max, 0.0..y_max)?;
+            .build_cartesian_2d(x_min..x_max, 0.0..y_max)?;
         chart
             .configure_mesh()
-            .x_desc("median detection delay after onset (s)")
+            .x_desc("median first alarm minus capture time (s)")
             .y_desc(if miss {
-                "miss rate (% of stuck trials)"
+                "miss rate (% of trap trials)"
             } else {
-                "false-alarm rate (% of trials)"
+                "false-alarm rate (% of trials without a trap)"
             })
             .y_label_formatter(&|y| format!("{y:.0}"))
             .label_style(font(16.0))

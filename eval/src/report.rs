@@ -8,7 +8,7 @@ use std::path::Path;
 use swarm_runtime::json::write_json;
 
 use crate::plots;
-use crate::study::{EvalError, EvalReport, Study, TRIGGERS, TrialResult};
+use crate::study::{EvalError, EvalReport, NEEDS_HELP_LATENESS, Study, TRIGGERS, TrialResult};
 
 fn fmt_opt(x: Option<f64>, unit: &str) -> String {
     x.map_or_else(|| "-".to_string(), |x| format!("{x:.2}{unit}"))
@@ -18,34 +18,65 @@ fn fmt_rate(x: Option<f64>) -> String {
     x.map_or_else(|| "-".to_string(), |x| format!("{:.1}%", 100.0 * x))
 }
 
-/// The results table as markdown, with a line saying what was run.
+/// The results tables as markdown (the trap, then needs-help at each
+/// lateness), with a line saying what was run.
 pub fn markdown_table(report: &EvalReport) -> String {
     let mut s = String::new();
+    let negatives = report.trials - report.stuck_trials;
     let _ = writeln!(
         s,
-        "family {}, {} trials ({} stuck without intervention, {} controls), seed {}\n",
+        "family {}, {} trials ({} traps without intervention, {} controls), seed {}\n",
         report.family, report.trials, report.stuck_trials, report.control_trials, report.seed
     );
-    s.push_str("| trigger | detection rate | false-alarm rate | delay p50 | delay p90 | completion rate | completion time p50 |\n");
-    s.push_str("|---|---|---|---|---|---|---|\n");
+    let _ = writeln!(
+        s,
+        "Trap (first alarm judged; false alarms over the {negatives} trials without a trap):\n"
+    );
+    s.push_str("| trigger | detection rate | false-alarm rate | early | delay p10 | delay p50 | delay p90 | nuisance alarms / trial | completion rate | completion time p50 |\n");
+    s.push_str("|---|---|---|---|---|---|---|---|---|---|\n");
     for t in &report.triggers {
+        let r = &t.trap;
         let _ = writeln!(
             s,
-            "| {} | {} | {} | {} | {} | {} | {} |",
+            "| {} | {} | {} | {} | {} | {} | {} | {:.2} | {} | {} |",
             t.trigger,
-            fmt_rate(t.detection_rate),
-            fmt_rate(Some(t.false_alarm_rate)),
-            fmt_opt(t.delay_p50, " s"),
-            fmt_opt(t.delay_p90, " s"),
+            fmt_rate(r.detection_rate),
+            fmt_rate(r.false_alarm_rate),
+            fmt_rate(r.early_rate),
+            fmt_opt(r.delay_p10, " s"),
+            fmt_opt(r.delay_p50, " s"),
+            fmt_opt(r.delay_p90, " s"),
+            t.nuisance_alarms_per_trial,
             fmt_rate(Some(t.completion_rate)),
             fmt_opt(t.completion_time_p50, " s"),
         );
     }
     let _ = writeln!(
         s,
-        "| (no intervention) | - | - | - | - | {} | - |",
+        "| (no intervention) | - | - | - | - | - | - | - | {} | - |",
         fmt_rate(Some(report.no_intervention_completion_rate))
     );
+    s.push_str("\nNeeds help (a trap, or arriving more than L later than without obstacles): detection / false alarms / delay p50\n\n| trigger |");
+    for c in &report.needs_help_trials {
+        let _ = write!(s, " L = {} s ({} trials) |", c.lateness_s, c.trials);
+    }
+    s.push_str("\n|---|");
+    s.push_str(&"---|".repeat(report.needs_help_trials.len()));
+    s.push('\n');
+    for t in &report.triggers {
+        let _ = write!(s, "| {} |", t.trigger);
+        for l in &t.needs_help {
+            let r = &l.rates;
+            let _ = write!(
+                s,
+                " {} / {} / {} |",
+                fmt_rate(r.detection_rate),
+                fmt_rate(r.false_alarm_rate),
+                fmt_opt(r.delay_p50, " s")
+            );
+        }
+        s.push('\n');
+    }
     s
 }
 
@@ -61,18 +92,21 @@ fn csv_opt(x: Option<f64>) -> String {
 pub fn trials_csv(trials: &[TrialResult]) -> String {
     let mut s = String::from(
         "trial,kind,seed,spacing,center_x,center_y,tilt,offset,preset_speed,design_sigma,threshold,wind,\
-         stuck,onset,rest_x,rest_y,goal_no_intervention",
+         stuck,onset,rest_x,rest_y,radius,goal_no_intervention,goal_no_obstacles",
     );
     for t in &TRIGGERS {
         let n = t.name;
-        let _ = write!(s, ",{n}_episodes,{n}_first_on,{n}_false_alarm,{n}_delay,{n}_goal");
+        let _ = write!(s, ",{n}_episodes,{n}_first_on,{n}_outcome,{n}_delay,{n}_goal");
+        for l in NEEDS_HELP_LATENESS {
+            let _ = write!(s, ",{n}_help_{l}s");
+        }
     }
     s.push('\n');
     for t in trials {
         let p = &t.params;
         let _ = write!(
             s,
-            "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}",
+            "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}",
             t.index,
             t.kind.name(),
             t.seed,
@@ -89,7 +123,9 @@ pub fn trials_csv(trials: &[TrialResult]) -> String {
             csv_opt(t.truth.onset),
             t.truth.rest[0],
             t.truth.rest[1],
+            t.truth.radius,
             csv_opt(t.truth.goal_reached_at),
+            csv_opt(t.truth.reference_goal_at),
         );
         for r in &t.triggers {
             let _ = write!(
@@ -97,10 +133,13 @@ pub fn trials_csv(trials: &[TrialResult]) -> String {
                 ",{},{},{},{},{}",
                 r.episodes.len(),
                 csv_opt(r.episodes.first().copied()),
-                r.verdict.false_alarm,
+                r.verdict.outcome.name(),
                 csv_opt(r.verdict.delay),
                 csv_opt(r.goal_reached_at)
             );
+            for v in &r.needs_help {
+                let _ = write!(s, ",{}", v.outcome.name());
+            }
         }
         s.push('\n');
     }

@@ -1,34 +1,41 @@
 //! Scoring: a trigger's alarms judged against the hindsight truth, and the
 //! trials aggregated into the table and the trade-off curves.
 //!
-//! The detection rate is over stuck trials, the false-alarm rate over all
-//! trials (a trial counts once however many false alarms it has), the
-//! completion rate over all trials (subject reaches its goal in the run with
-//! the trigger and the scripted operator). Percentiles interpolate linearly
-//! between order statistics.
+//! Only a trigger's *first* alarm is judged ([`judge`]): up to it the run
+//! with the operator is the no-intervention counterfactual the truth comes
+//! from (the operator acts only on alarms, and the robots' wind does not
+//! share a random stream with the station's decision noise); after it the
+//! run has left the counterfactual, so the later alarms are not judged but
+//! counted as nuisance alarms. On a trial with the event the first alarm is a
+//! true positive whenever it comes, its delay signed against the onset; no
+//! alarm is a miss. On a trial without it any alarm is a false positive.
+//!
+//! The detection rate is over the trials with the event, the false-alarm
+//! rate over the trials without it, the early rate over the detections, the
+//! nuisance alarms and the completion rate (subject reaches its goal with the
+//! trigger and the scripted operator) over all trials. Percentiles
+//! interpolate linearly between order statistics.
 
 use swarm_station::TriggerKind;
 
 use crate::study::{
-    DWELLS, EvalReport, GroundTruth, Study, StudyConfig, SweepCurve, SweepPoint, THRESHOLD_FACTORS,
-    TRIGGERS, TrialResult, TriggerSummary, Verdict,
+    DWELLS, EvalReport, EventRates, LatenessRates, NEEDS_HELP_LATENESS, NeedsHelpCount, Outcome,
+    SCHEMA_VERSION, Study, StudyConfig, SweepCurve, SweepPoint, THRESHOLD_FACTORS, TRIGGERS,
+    TrialResult, TriggerSummary, Verdict,
 };
 use crate::variant;
 
-/// Judges alarm times (episode `on`s or firing times) against the truth.
-pub fn judge(truth: &GroundTruth, alarms: impl IntoIterator<Item = f64>) -> Verdict {
-    let mut verdict = Verdict { false_alarm: false, delay: None };
-    for t in alarms {
-        match truth.onset {
-            Some(onset) if t >= onset => {
-                if verdict.delay.is_none() {
-                    verdict.delay = Some(t - onset);
-                }
-            }
-            _ => verdict.false_alarm = true,
-        }
-    }
-    verdict
+/// Judges alarm times (episode `on`s, oldest first) against an event with
+/// `onset` (`None` = the trial has no such event).
+pub fn judge(onset: Option<f64>, alarms: &[f64]) -> Verdict {
+    let nuisance = alarms.len().saturating_sub(1) as u32;
+    let (outcome, delay) = match (onset, alarms.first()) {
+        (Some(onset), Some(&t)) => (Outcome::TruePositive, Some(t - onset)),
+        (Some(_), None) => (Outcome::Missed, None),
+        (None, Some(_)) => (Outcome::FalsePositive, None),
+        (None, None) => (Outcome::TrueNegative, None),
+    };
+    Verdict { outcome, delay, nuisance }
 }
 /// Linear-interpolation percentile of `values` (sorted in place); `q` in [0, 1].
 pub fn percentile(values: &mut [f64], q: f64) -> Option<f64> {
@@ -43,51 +50,49 @@ pub fn percentile(values: &mut [f64], q: f64) -> Option<f64> {
 fn ratio(n: usize, d: usize) -> Option<f64> {
     (d > 0).then(|| n as f64 / d as f64)
 }
-struct Rates {
-    false_alarm_rate: f64,
-    detection_rate: Option<f64>,
-    delay_p50: Option<f64>,
-    delay_p90: Option<f64>,
-}
-fn rates(trials: &[TrialResult], verdict: impl Fn(&TrialResult) -> Verdict) -> Rates {
-    let stuck = trials.iter().filter(|t| t.truth.stuck()).count();
-    let false_alarms = trials.iter().filter(|t| verdict(t).false_alarm).count();
-    let mut delays: Vec<f64> = trials.iter().filter_map(|t| verdict(t).delay).collect();
-    Rates {
-        false_alarm_rate: ratio(false_alarms, trials.len()).unwrap_or(0.0),
-        detection_rate: ratio(delays.len(), stuck),
+/// Rates of the verdicts of one trigger against one event, one per trial.
+pub fn rates(verdicts: impl IntoIterator<Item = Verdict>) -> EventRates {
+    let mut count = [0usize; 4];
+    let mut delays = Vec::new();
+    for v in verdicts {
+        count[v.outcome as usize] += 1;
+        delays.extend(v.delay);
+    }
+    let [tp, fp, missed, tn] = count;
+    let early = delays.iter().filter(|&&d| d < 0.0).count();
+    EventRates {
+        detection_rate: ratio(tp, tp + missed),
+        false_alarm_rate: ratio(fp, fp + tn),
+        early_rate: ratio(early, delays.len()),
+        delay_p10: percentile(&mut delays, 0.1),
         delay_p50: percentile(&mut delays, 0.5),
         delay_p90: percentile(&mut delays, 0.9),
+    }
+}
+fn summary(trials: &[TrialResult], i: usize) -> TriggerSummary {
+    let n = trials.len();
+    let mut goals: Vec<f64> = trials.iter().filter_map(|t| t.triggers[i].goal_reached_at).collect();
+    let nuisance: u32 = trials.iter().map(|t| t.triggers[i].verdict.nuisance).sum();
+    TriggerSummary {
+        trigger: TRIGGERS[i].name.to_string(),
+        trap: rates(trials.iter().map(|t| t.triggers[i].verdict)),
+        needs_help: NEEDS_HELP_LATENESS
+            .iter()
+            .enumerate()
+            .map(|(k, &lateness_s)| LatenessRates {
+                lateness_s,
+                rates: rates(trials.iter().map(|t| t.triggers[i].needs_help[k])),
+            })
+            .collect(),
+        nuisance_alarms_per_trial: ratio(nuisance as usize, n).unwrap_or(0.0),
+        completion_rate: ratio(goals.len(), n).unwrap_or(0.0),
+        completion_time_p50: percentile(&mut goals, 0.5),
     }
 }
 /// Aggregates trials into the table and the sweep curves.
 pub fn summarize(config: &StudyConfig, trials: Vec<TrialResult>) -> Study {
     let n = trials.len();
-    let triggers = TRIGGERS
-        .iter()
-        .enumerate()
-        .map(|(i, spec)| {
-            let r = rates(&trials, |t| t.triggers[i].verdict);
-            let mut goals: Vec<f64> =
-                trials.iter().filter_map(|t| t.triggers[i].goal_reached_at).collect();
-            TriggerSummary {
-                trigger: spec.name.to_string(),
-                detection_rate: r.detection_rate,
-                false_alarm_rate: r.false_alarm_rate,
-                delay_p50: r.delay_p50,
-                delay_p90: r.delay_p90,
-                completion_rate: ratio(goals.len(), n).unwrap_or(0.0),
-                completion_time_p50: percentile(&mut goals, 0.5),
-            }
-        })
-        .collect();
-    let point = |parameter: f64, r: Rates| SweepPoint {
-        parameter,
-        false_alarm_rate: r.false_alarm_rate,
-        detection_rate: r.detection_rate,
-        delay_p50: r.delay_p50,
-        delay_p90: r.delay_p90,
-    };
+    let triggers = (0..TRIGGERS.len()).map(|i| summary(&trials, i)).collect();
     let dwell = variant::paper().baseline.dwell;
     let sweeps: Vec<SweepCurve> = TRIGGERS
         .iter()
@@ -102,22 +107,31 @@ pub fn summarize(config: &StudyConfig, trials: Vec<TrialResult>) -> Study {
                 points: params
                     .iter()
                     .enumerate()
-                    .map(|(j, &p)| point(p, rates(&trials, |t| t.sweep[i][j])))
+                    .map(|(j, &parameter)| SweepPoint {
+                        parameter,
+                        rates: rates(trials.iter().map(|t| t.sweep[i][j])),
+                    })
                     .collect(),
             }
         })
         .collect();
+    let count = |f: &dyn Fn(&TrialResult) -> bool| trials.iter().filter(|t| f(t)).count();
     let report = EvalReport {
+        schema_version: SCHEMA_VERSION,
         family: config.family.name().to_string(),
         trials: n as u32,
         seed: config.seed,
-        stuck_trials: trials.iter().filter(|t| t.truth.stuck()).count() as u32,
-        control_trials: trials.iter().filter(|t| t.kind.is_control()).count() as u32,
-        no_intervention_completion_rate: ratio(
-            trials.iter().filter(|t| t.truth.goal_reached_at.is_some()).count(),
-            n,
-        )
-        .unwrap_or(0.0),
+        stuck_trials: count(&|t| t.truth.stuck()) as u32,
+        control_trials: count(&|t| t.kind.is_control()) as u32,
+        needs_help_trials: NEEDS_HELP_LATENESS
+            .iter()
+            .map(|&l| NeedsHelpCount {
+                lateness_s: l,
+                trials: count(&|t| t.truth.needs_help(l).is_some()) as u32,
+            })
+            .collect(),
+        no_intervention_completion_rate: ratio(count(&|t| t.truth.goal_reached_at.is_some()), n)
+            .unwrap_or(0.0),
         triggers,
     };
     Study { report, sweeps, trials }
@@ -127,15 +141,62 @@ pub fn summarize(config: &StudyConfig, trials: Vec<TrialResult>) -> Study {
 mod tests {
     use super::*;
 
+    const TRAP: Option<f64> = Some(6.0);
+
+    /// An HDDM alarm 1 s before the capture, while the robot still creeps
+    /// into the trap, is the detection. The old scoring made it a false alarm
+    /// *and* the trial a miss (`false_alarm: true, delay: None`).
     #[test]
-    fn judge_follows_the_definitions() {
-        let never = GroundTruth { goal_reached_at: Some(20.0), rest: [24.0, 10.0], onset: None };
-        assert_eq!(judge(&never, []), Verdict { false_alarm: false, delay: None });
-        assert!(judge(&never, [5.0]).false_alarm);
-        let stuck = GroundTruth { goal_reached_at: None, rest: [12.0, 9.0], onset: Some(6.0) };
-        assert_eq!(judge(&stuck, [6.5, 9.0]), Verdict { false_alarm: false, delay: Some(0.5) });
-        assert_eq!(judge(&stuck, [6.0]).delay, Some(0.0));
-        assert_eq!(judge(&stuck, [5.0, 7.0]), Verdict { false_alarm: true, delay: Some(1.0) });
+    fn an_early_alarm_on_a_trap_is_a_detection_with_a_negative_delay() {
+        let v = judge(TRAP, &[5.0]);
+        assert_eq!(v, Verdict { outcome: Outcome::TruePositive, delay: Some(-1.0), nuisance: 0 });
+        let r = rates([v]);
+        assert_eq!(
+            (r.detection_rate, r.false_alarm_rate, r.early_rate),
+            (Some(1.0), None, Some(1.0))
+        );
+    }
+
+    /// A baseline alarm at 5.5 s, a rescue, and the rule firing again at 9 s
+    /// while the rescued robot crawls round the obstacle: the first alarm is
+    /// the detection and the re-alarm a nuisance. The old scoring counted
+    /// the re-alarm as the detection (`delay: Some(3.0)`) and the first
+    /// alarm as a false alarm.
+    #[test]
+    fn a_re_alarm_after_a_rescue_is_a_nuisance_not_the_detection() {
+        let v = judge(TRAP, &[5.5, 9.0, 9.6]);
+        assert_eq!(v, Verdict { outcome: Outcome::TruePositive, delay: Some(-0.5), nuisance: 2 });
+        // Only the first alarm decides, however late the others come.
+        assert_eq!(judge(TRAP, &[6.5, 7.0]).delay, Some(0.5));
+    }
+
+    /// On a control every alarm is false, but the trial counts one false
+    /// positive; the rest are nuisance alarms.
+    #[test]
+    fn alarms_on_a_control_are_one_false_positive() {
+        let v = judge(None, &[3.0, 8.0]);
+        assert_eq!(v, Verdict { outcome: Outcome::FalsePositive, delay: None, nuisance: 1 });
+        assert_eq!(judge(None, &[]).outcome, Outcome::TrueNegative);
+        assert_eq!(judge(TRAP, &[]).outcome, Outcome::Missed);
+    }
+
+    /// Detection over the trials with the event, false alarms over the
+    /// trials without it (the old rate was over all trials).
+    #[test]
+    fn rates_have_the_right_denominators() {
+        let r = rates([
+            judge(TRAP, &[7.0]),
+            judge(TRAP, &[4.0]),
+            judge(TRAP, &[]),
+            judge(None, &[2.0]),
+            judge(None, &[]),
+            judge(None, &[]),
+            judge(None, &[]),
+        ]);
+        assert_eq!(r.detection_rate, Some(2.0 / 3.0));
+        assert_eq!(r.false_alarm_rate, Some(0.25));
+        assert_eq!(r.early_rate, Some(0.5));
+        assert_eq!(r.delay_p50, Some(-0.5));
     }
 
     #[test]

@@ -1,18 +1,32 @@
 //! The study's vocabulary: the triggers it compares and the sweeps, what one
-//! trial produced (its hindsight ground truth and each trigger's verdict),
+//! trial produced (its hindsight ground truth and each trigger's verdicts),
 //! the aggregated table and curves, and the study's errors. Plain data,
-//! serialized as it is into `eval.json` and `sweep.json`.
+//! serialized as it is into `eval.json` (versioned by [`SCHEMA_VERSION`]) and
+//! `sweep.json`.
 
 use serde::Serialize;
-use swarm_runtime::scenario::distance;
+use swarm_runtime::scenario::{Point, distance};
 use swarm_sim::lockstep::SimError;
 use swarm_station::TriggerKind;
 use swarm_station::threshold::ThresholdError;
 
 use crate::variant::{Family, VariantKind, VariantParams};
 
-/// The subject is stuck once within this distance (m) of where it finally rests.
+/// Version of `eval.json`'s layout. 2: first-alarm scoring, signed delays,
+/// nuisance alarms, the needs-help event; false-alarm rates over the
+/// negative trials.
+pub const SCHEMA_VERSION: u32 = 2;
+/// Smallest capture radius (m): the subject is captured once this close to
+/// where it finally rests.
 pub const ONSET_RADIUS: f64 = 0.01;
+/// The capture radius is at least this many times the position jitter at rest.
+pub const JITTER_FACTOR: f64 = 3.0;
+/// The final stretch of the counterfactual (s) whose mean position is the rest
+/// point and whose RMS distance from it is the position jitter.
+pub const REST_WINDOW: f64 = 2.0;
+/// Lateness (s) against the obstacle-free run beyond which an arriving
+/// subject needs help; the study's declared value is 5 s, the others its sweep.
+pub const NEEDS_HELP_LATENESS: [f64; 3] = [2.0, 5.0, 10.0];
 /// Threshold factors of the HDDM sweep (times the designed zeta).
 pub const THRESHOLD_FACTORS: [f64; 9] = [0.5, 0.625, 0.75, 0.875, 1.0, 1.25, 1.5, 1.75, 2.0];
 /// Dwell times of the baseline sweep (s); the paper scenario's is 0.5 s.
@@ -78,51 +92,119 @@ pub enum EvalError {
         message: String,
     },
 }
-/// The hindsight ground truth of one trial.
+/// The hindsight ground truth of one trial, from its no-intervention
+/// counterfactual and the same robot's run without obstacles.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct GroundTruth {
     /// When the subject reached its goal without intervention.
     pub goal_reached_at: Option<f64>,
-    /// Where it was at the end of the counterfactual.
-    pub rest: [f64; 2],
-    /// When it became stuck; `None` = never stuck.
+    /// When it reached its goal with no obstacles and no intervention.
+    pub reference_goal_at: Option<f64>,
+    /// Its mean position over the last [`REST_WINDOW`] of the counterfactual.
+    pub rest: Point,
+    /// The capture radius (m): [`ONSET_RADIUS`], or [`JITTER_FACTOR`] times
+    /// the RMS distance from `rest` over that window if larger.
+    pub radius: f64,
+    /// The trap's onset, the capture time: the first time within `radius` of
+    /// `rest`; `None` = no trap (the counterfactual reaches its goal).
     pub onset: Option<f64>,
 }
 
 impl GroundTruth {
-    /// Whether the trial is stuck.
+    /// Whether the trial is a trap (the counterfactual fails).
     pub fn stuck(&self) -> bool {
         self.onset.is_some()
     }
 
     /// The ground truth of a counterfactual trajectory `(t, position)`,
-    /// oldest first, whose goal was reached at `goal_reached_at`.
-    pub fn from_track(track: &[(f64, [f64; 2])], goal_reached_at: Option<f64>) -> Self {
-        let rest = track.last().map_or([f64::NAN; 2], |&(_, p)| p);
+    /// oldest first, whose goal was reached at `goal_reached_at`; the
+    /// obstacle-free run reached it at `reference_goal_at`.
+    pub fn from_track(
+        track: &[(f64, Point)],
+        goal_reached_at: Option<f64>,
+        reference_goal_at: Option<f64>,
+    ) -> Self {
+        let t_end = track.last().map_or(0.0, |&(t, _)| t);
+        let window: Vec<Point> =
+            track.iter().filter(|&&(t, _)| t >= t_end - REST_WINDOW).map(|&(_, p)| p).collect();
+        let n = window.len().max(1) as f64;
+        let rest = window.iter().fold([0.0; 2], |m, p| [m[0] + p[0] / n, m[1] + p[1] / n]);
+        let jitter = (window.iter().map(|&p| distance(p, rest).powi(2)).sum::<f64>() / n).sqrt();
+        let radius = ONSET_RADIUS.max(JITTER_FACTOR * jitter);
         let onset = match goal_reached_at {
             Some(_) => None,
-            None => {
-                track.iter().find(|&&(_, p)| distance(p, rest) <= ONSET_RADIUS).map(|&(t, _)| t)
-            }
+            None => track.iter().find(|&&(_, p)| distance(p, rest) <= radius).map(|&(t, _)| t),
         };
-        Self { goal_reached_at, rest, onset }
+        Self { goal_reached_at, reference_goal_at, rest, radius, onset }
+    }
+
+    /// How much later (s) the counterfactual arrives than the obstacle-free
+    /// run; `None` unless both arrive.
+    pub fn lateness(&self) -> Option<f64> {
+        Some(self.goal_reached_at? - self.reference_goal_at?)
+    }
+
+    /// The onset of the needs-help event at `lateness` (s), `None` = the
+    /// subject does not need help: a trap needs help from its capture, or from
+    /// the time it is `lateness` behind the obstacle-free run if earlier; an
+    /// arriving subject needs help, from that time, if it arrives more than
+    /// `lateness` later than the obstacle-free run.
+    pub fn needs_help(&self, lateness: f64) -> Option<f64> {
+        let behind = self.reference_goal_at.map(|r| r + lateness);
+        match (self.onset, behind) {
+            (Some(capture), Some(b)) => Some(capture.min(b)),
+            (Some(capture), None) => Some(capture),
+            (None, Some(b)) => self.lateness().is_some_and(|l| l > lateness).then_some(b),
+            (None, None) => None,
+        }
     }
 }
-/// How a trigger's alarms on one trial are judged.
+/// How a trigger's first alarm on one trial is judged against one event.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Outcome {
+    /// An alarm on a trial with the event.
+    TruePositive,
+    /// An alarm on a trial without it.
+    FalsePositive,
+    /// No alarm on a trial with the event.
+    Missed,
+    /// No alarm on a trial without it.
+    TrueNegative,
+}
+
+impl Outcome {
+    /// Name in `trials.csv`.
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::TruePositive => "tp",
+            Self::FalsePositive => "fp",
+            Self::Missed => "missed",
+            Self::TrueNegative => "tn",
+        }
+    }
+}
+/// A trigger's alarms on one trial judged against one event: the first alarm
+/// decides, the rest are nuisance alarms.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct Verdict {
-    /// Some alarm on a never-stuck trial, or before the onset.
-    pub false_alarm: bool,
-    /// Delay (s) of the first alarm at or after the onset.
+    /// What the first alarm was.
+    pub outcome: Outcome,
+    /// First alarm minus the event's onset (s), signed (negative = before the
+    /// onset); only for a true positive.
     pub delay: Option<f64>,
+    /// Alarms after the first.
+    pub nuisance: u32,
 }
 /// One trigger on one trial, with the scripted operator.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct TriggerTrial {
     /// Episode `on` times of the subject.
     pub episodes: Vec<f64>,
-    /// The judgement.
+    /// Judged against the trap.
     pub verdict: Verdict,
+    /// Judged against needs-help, per [`NEEDS_HELP_LATENESS`] entry.
+    pub needs_help: Vec<Verdict>,
     /// When the subject reached its goal.
     pub goal_reached_at: Option<f64>,
 }
@@ -143,8 +225,9 @@ pub struct TrialResult {
     pub truth: GroundTruth,
     /// Per trigger, in [`TRIGGERS`] order.
     pub triggers: Vec<TriggerTrial>,
-    /// Sweeps, per trigger in [`TRIGGERS`] order: the HDDM triggers per
-    /// [`THRESHOLD_FACTORS`] entry, the baseline per [`DWELLS`] entry.
+    /// Sweeps judged against the trap, per trigger in [`TRIGGERS`] order: the
+    /// HDDM triggers per [`THRESHOLD_FACTORS`] entry, the baseline per
+    /// [`DWELLS`] entry.
     pub sweep: Vec<Vec<Verdict>>,
 }
 /// A study to run.
@@ -159,37 +242,73 @@ pub struct StudyConfig {
     /// Worker threads, > 0.
     pub jobs: usize,
 }
+/// How a trigger's first alarms fare against one event over the trials.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct EventRates {
+    /// True positives / trials with the event; `None` without such trials.
+    pub detection_rate: Option<f64>,
+    /// False positives / trials without the event; `None` without such trials.
+    pub false_alarm_rate: Option<f64>,
+    /// Detections before the onset / detections.
+    pub early_rate: Option<f64>,
+    /// 10th percentile of the signed detection delay (s).
+    pub delay_p10: Option<f64>,
+    /// Median signed detection delay (s).
+    pub delay_p50: Option<f64>,
+    /// 90th percentile of the signed detection delay (s).
+    pub delay_p90: Option<f64>,
+}
+/// [`EventRates`] against needs-help at one lateness.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct LatenessRates {
+    /// The lateness (s).
+    pub lateness_s: f64,
+    /// The rates.
+    #[serde(flatten)]
+    pub rates: EventRates,
+}
 /// One row of the results table.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct TriggerSummary {
     /// Trigger name.
     pub trigger: String,
-    /// Stuck trials detected / stuck trials; `None` without stuck trials.
-    pub detection_rate: Option<f64>,
-    /// Trials with a false alarm / trials.
-    pub false_alarm_rate: f64,
-    /// Median detection delay (s).
-    pub delay_p50: Option<f64>,
-    /// 90th percentile of the detection delay (s).
-    pub delay_p90: Option<f64>,
+    /// Against the trap.
+    #[serde(flatten)]
+    pub trap: EventRates,
+    /// Against needs-help, per [`NEEDS_HELP_LATENESS`] entry.
+    pub needs_help: Vec<LatenessRates>,
+    /// Alarms after the first, per trial.
+    pub nuisance_alarms_per_trial: f64,
     /// Trials whose subject reached its goal / trials.
     pub completion_rate: f64,
     /// Median goal time of the completed trials (s).
     pub completion_time_p50: Option<f64>,
 }
+/// How many trials need help at one lateness.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct NeedsHelpCount {
+    /// The lateness (s).
+    pub lateness_s: f64,
+    /// Trials that need help.
+    pub trials: u32,
+}
 /// `eval.json`.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct EvalReport {
+    /// [`SCHEMA_VERSION`].
+    pub schema_version: u32,
     /// Variant family.
     pub family: String,
     /// Number of trials.
     pub trials: u32,
     /// Study seed.
     pub seed: u64,
-    /// Trials stuck without intervention.
+    /// Trap trials (the counterfactual fails).
     pub stuck_trials: u32,
     /// Control trials (one obstacle or none).
     pub control_trials: u32,
+    /// Trials needing help, per [`NEEDS_HELP_LATENESS`] entry.
+    pub needs_help_trials: Vec<NeedsHelpCount>,
     /// Trials whose subject reaches its goal without intervention / trials.
     pub no_intervention_completion_rate: f64,
     /// One row per trigger.
@@ -200,14 +319,9 @@ pub struct EvalReport {
 pub struct SweepPoint {
     /// Threshold factor or dwell time (s).
     pub parameter: f64,
-    /// Trials with a false alarm / trials.
-    pub false_alarm_rate: f64,
-    /// Stuck trials detected / stuck trials.
-    pub detection_rate: Option<f64>,
-    /// Median detection delay (s).
-    pub delay_p50: Option<f64>,
-    /// 90th percentile of the detection delay (s).
-    pub delay_p90: Option<f64>,
+    /// Against the trap.
+    #[serde(flatten)]
+    pub rates: EventRates,
 }
 /// One swept trigger.
 #[derive(Debug, Clone, PartialEq, Serialize)]
@@ -238,12 +352,52 @@ mod tests {
 
     #[test]
     fn onset_is_the_first_time_within_a_centimetre_of_the_rest() {
-        let track: Vec<(f64, [f64; 2])> =
+        let track: Vec<(f64, Point)> =
             (0..100).map(|k| (k as f64 * 0.1, [(k.min(50)) as f64 * 0.003, 0.0])).collect();
-        let truth = GroundTruth::from_track(&track, None);
+        let truth = GroundTruth::from_track(&track, None, Some(16.0));
         assert!((truth.rest[0] - 0.15).abs() < 1e-12);
+        assert_eq!(truth.radius, ONSET_RADIUS);
         // 0.15 - 0.003 k <= 0.01  <=>  k >= 46.7.
         assert!((truth.onset.unwrap() - 4.7).abs() < 1e-12);
-        assert_eq!(GroundTruth::from_track(&track, Some(3.0)).onset, None);
+        assert_eq!(GroundTruth::from_track(&track, Some(3.0), Some(2.0)).onset, None);
+    }
+
+    /// At rest with a +-5 cm jitter, the capture radius is 3 x 5 cm: the
+    /// robot is captured when it first comes within 15 cm, not 1 cm.
+    #[test]
+    fn the_capture_radius_is_three_times_the_jitter() {
+        let track: Vec<(f64, Point)> = (0..100)
+            .map(|k| {
+                let t = k as f64 * 0.1;
+                let x = if k < 50 { t - 5.0 } else { 0.05 * if k % 2 == 0 { 1.0 } else { -1.0 } };
+                (t, [x, 0.0])
+            })
+            .collect();
+        let truth = GroundTruth::from_track(&track, None, None);
+        assert!(truth.rest[0].abs() < 0.005, "{:?}", truth.rest);
+        assert!((truth.radius - 0.15).abs() < 1e-3, "{}", truth.radius);
+        // x = t - 5 is within 0.15 of 0 from t = 4.85, the first sample 4.9.
+        assert!((truth.onset.unwrap() - 4.9).abs() < 1e-9, "{:?}", truth.onset);
+    }
+
+    #[test]
+    fn needs_help_is_a_trap_or_a_late_arrival() {
+        let at = |goal, onset| GroundTruth {
+            goal_reached_at: goal,
+            reference_goal_at: Some(16.0),
+            rest: [0.0; 2],
+            radius: ONSET_RADIUS,
+            onset,
+        };
+        // A trap needs help from its capture, or once 2 s behind if earlier.
+        assert_eq!(at(None, Some(7.0)).needs_help(5.0), Some(7.0));
+        assert_eq!(at(None, Some(20.0)).needs_help(2.0), Some(18.0));
+        // Arriving 6 s late needs help at 2 and 5 s from 18 and 21 s, not at 10 s.
+        let late = at(Some(22.0), None);
+        assert_eq!(late.lateness(), Some(6.0));
+        assert_eq!(late.needs_help(2.0), Some(18.0));
+        assert_eq!(late.needs_help(5.0), Some(21.0));
+        assert_eq!(late.needs_help(10.0), None);
+        assert_eq!(at(Some(16.5), None).needs_help(2.0), None);
     }
 }

@@ -1,7 +1,8 @@
-//! One trial of the study: the no-intervention counterfactual that gives the
-//! ground truth, every trigger of [`TRIGGERS`] with the scripted operator,
-//! and the sweeps. Every run is [`simulate`] itself, the oracle; a trial
-//! depends only on its variant.
+//! One trial of the study: the no-intervention counterfactual and the same
+//! robot's no-intervention run without obstacles, which give the ground
+//! truth; every trigger of [`TRIGGERS`] with the scripted operator; and the
+//! sweeps. Every run is [`simulate`] itself, the oracle; a trial depends only
+//! on its variant.
 
 use std::sync::Arc;
 
@@ -13,7 +14,8 @@ use swarm_station::threshold::{ThresholdDesign, ThresholdError};
 
 use crate::score::judge;
 use crate::study::{
-    DWELLS, EvalError, GroundTruth, THRESHOLD_FACTORS, TRIGGERS, TrialResult, TriggerTrial,
+    DWELLS, EvalError, GroundTruth, NEEDS_HELP_LATENESS, THRESHOLD_FACTORS, TRIGGERS, TrialResult,
+    TriggerTrial,
 };
 use crate::variant::{SUBJECT, Variant};
 
@@ -71,7 +73,8 @@ pub fn c2_for_threshold(design: ThresholdDesign, target: f64) -> Result<f64, Thr
     }
     Ok(hi.exp())
 }
-/// Runs one trial: the counterfactual, every trigger, the sweeps.
+/// Runs one trial: the counterfactual and the obstacle-free run, every
+/// trigger, the sweeps.
 pub fn run_trial(v: &Variant, index: u32) -> Result<TrialResult, EvalError> {
     let sim = |scenario: Arc<Scenario>, trigger: TriggerKind, rec: &mut dyn Recorder| {
         simulate(scenario, SimConfig { seed: v.seed, trigger }, rec, &mut |_| {})
@@ -80,8 +83,16 @@ pub fn run_trial(v: &Variant, index: u32) -> Result<TrialResult, EvalError> {
     let quiet = with_noise(&v.scenario, 0.0);
     let mut rec = TrackRecorder::new(SUBJECT);
     let cf = sim(quiet.clone(), TriggerKind::None, &mut rec)?;
-    let truth = GroundTruth::from_track(&rec.track, subject(&cf).goal_reached_at);
+    let mut open = (*quiet).clone();
+    open.obstacles.clear();
+    let reference = sim(Arc::new(open), TriggerKind::None, &mut Discard)?;
+    let truth = GroundTruth::from_track(
+        &rec.track,
+        subject(&cf).goal_reached_at,
+        subject(&reference).goal_reached_at,
+    );
     let threshold = cf.threshold.threshold;
+    let help: Vec<Option<f64>> = NEEDS_HELP_LATENESS.iter().map(|&l| truth.needs_help(l)).collect();
 
     let mut triggers = Vec::with_capacity(TRIGGERS.len());
     for spec in &TRIGGERS {
@@ -89,7 +100,8 @@ pub fn run_trial(v: &Variant, index: u32) -> Result<TrialResult, EvalError> {
         let r = subject(&out);
         let episodes: Vec<f64> = r.episodes.iter().map(|e| e.on).collect();
         triggers.push(TriggerTrial {
-            verdict: judge(&truth, episodes.iter().copied()),
+            verdict: judge(truth.onset, &episodes),
+            needs_help: help.iter().map(|&onset| judge(onset, &episodes)).collect(),
             episodes,
             goal_reached_at: r.goal_reached_at,
         });
@@ -129,7 +141,8 @@ pub fn run_trial(v: &Variant, index: u32) -> Result<TrialResult, EvalError> {
                 continue;
             }
             let out = sim(Arc::new(s), spec.kind, &mut Discard)?;
-            verdicts.push(judge(&truth, subject(&out).episodes.iter().map(|e| e.on)));
+            let episodes: Vec<f64> = subject(&out).episodes.iter().map(|e| e.on).collect();
+            verdicts.push(judge(truth.onset, &episodes));
         }
         sweep.push(verdicts);
     }
@@ -149,6 +162,7 @@ pub fn run_trial(v: &Variant, index: u32) -> Result<TrialResult, EvalError> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::study::Outcome;
     use crate::variant;
 
     #[test]
@@ -180,7 +194,45 @@ mod tests {
         assert_eq!(hddm.goal_reached_at, r2.goal_reached_at);
         assert!((hddm.episodes[0] - 6.23).abs() < 1e-9);
         assert!(trial.truth.stuck(), "{:?}", trial.truth);
+        assert_eq!(hddm.verdict.outcome, Outcome::TruePositive);
         let delay = hddm.verdict.delay.unwrap();
-        assert!(!hddm.verdict.false_alarm && (0.0..1.0).contains(&delay), "{delay}");
+        assert!((0.0..1.0).contains(&delay), "{delay}");
+        // A trap needs help at every lateness; the obstacle-free robot arrives.
+        assert!(trial.truth.reference_goal_at.is_some());
+        assert!(hddm.needs_help.iter().all(|v| v.outcome == Outcome::TruePositive));
+    }
+
+    /// Up to a trigger's first alarm the run with the operator is the
+    /// counterfactual, which is why only the first alarm is judged.
+    #[test]
+    fn the_operator_run_follows_the_counterfactual_until_the_first_alarm() {
+        let paper = variant::paper();
+        let track = |v: &Variant, noise: f64, trigger: TriggerKind| {
+            let mut rec = TrackRecorder::new(SUBJECT);
+            let out = simulate(
+                with_noise(&v.scenario, noise),
+                SimConfig { seed: v.seed, trigger },
+                &mut rec,
+                &mut |_| {},
+            )
+            .unwrap();
+            (rec.track, subject(&out).episodes.first().map(|e| e.on), subject(&out).goal_reached_at)
+        };
+        // A windy trap.
+        let (windy, cf) = (0..60)
+            .map(|i| variant::variant(&paper, variant::Family::LocalMinima, 5, i))
+            .filter(|v| v.scenario.wind.is_some() && v.kind == variant::VariantKind::Pair)
+            .find_map(|v| {
+                let (cf, _, goal) = track(&v, 0.0, TriggerKind::None);
+                goal.is_none().then_some((v, cf))
+            })
+            .expect("a windy trap in 60 draws");
+        for (noise, trigger) in [(0.5, TriggerKind::Hddm), (0.0, TriggerKind::Baseline)] {
+            let (run, first, _) = track(&windy, noise, trigger);
+            let first = first.expect("an alarm");
+            let k = run.iter().take_while(|(t, _)| *t <= first).count();
+            assert!(k > 100, "{trigger:?} alarm at {first}");
+            assert_eq!(run[..k], cf[..k], "{trigger:?}");
+        }
     }
 }

@@ -1,11 +1,13 @@
 //! `swarm eval`, the Monte-Carlo study of the triggers: timing equal to `swarm sim`'s on the paper
 //! scenario, no HDDM episode on never-stuck controls, results that depend on
-//! the seed but not on `--jobs`, the output folder, and exit code 2 for bad
-//! input. Studies here are small (20 trials, about a second in debug builds).
+//! the seed but not on `--jobs`, `eval.json` at schema version 2 (first-alarm
+//! scoring, needs-help beside the trap), the output folder, and exit code 2
+//! for bad input. Studies here are small (20 trials, about a second in debug
+//! builds).
 
 use std::path::Path;
 
-use swarm_eval::{self as eval, Family, variant};
+use swarm_eval::{self as eval, Family, Outcome, variant};
 
 use crate::common::swarm;
 
@@ -67,9 +69,10 @@ fn paper_timing_equals_swarm_sim() {
     let goal = r2["goal_reached_at"].as_f64().expect("robot 2 reaches its goal");
     assert!((hddm.goal_reached_at.unwrap() - goal).abs() < 1e-9);
     assert!((sim_on[0] - 6.23).abs() < 1e-9, "the README's 6.23 s");
-    // Ground truth: stuck without intervention, the HDDM detects after the onset.
+    // Ground truth: a trap without intervention, the HDDM's first alarm after the capture.
     assert!(trial.truth.stuck() && trial.truth.goal_reached_at.is_none());
-    assert!(!hddm.verdict.false_alarm && hddm.verdict.delay.is_some());
+    assert_eq!(hddm.verdict.outcome, Outcome::TruePositive);
+    assert!(hddm.verdict.delay.is_some_and(|d| d > 0.0));
 }
 
 /// Controls (one obstacle passed with clearance, or none) are never stuck,
@@ -88,8 +91,9 @@ fn controls_are_never_stuck_and_never_flagged_by_the_noiseless_hddm() {
         assert!(!t.truth.stuck(), "control trial {i} is stuck: {:?}", t.truth);
         let hddm = &t.triggers[0];
         assert!(hddm.episodes.is_empty(), "hddm fired on control trial {i}: {:?}", hddm.episodes);
-        assert_eq!(hddm.verdict.delay, None);
-        assert!(!hddm.verdict.false_alarm);
+        assert_eq!(hddm.verdict.outcome, Outcome::TrueNegative);
+        assert_eq!(t.truth.needs_help(5.0), None, "control trial {i} is 5 s late");
+        assert!(hddm.needs_help.iter().all(|v| v.outcome == Outcome::TrueNegative));
     }
     assert!(controls >= 15, "only {controls} controls drawn");
 }
@@ -105,25 +109,38 @@ fn results_depend_on_the_seed_and_not_on_jobs() {
     assert_ne!(a["triggers"], c["triggers"], "a different seed gave the same results");
 
     // The schema of eval.json and the table on stdout.
+    assert_eq!(a["schema_version"], 2);
     assert_eq!(a["family"], "local-minima");
     assert_eq!(a["trials"], 20);
     assert_eq!(a["seed"], 1);
     let names: Vec<&str> =
         a["triggers"].as_array().unwrap().iter().map(|t| t["trigger"].as_str().unwrap()).collect();
     assert_eq!(names, ["hddm", "hddm-0.1", "hddm-0.5", "baseline"]);
+    let lateness = |v: &serde_json::Value| -> Vec<f64> {
+        v.as_array().unwrap().iter().map(|l| l["lateness_s"].as_f64().unwrap()).collect()
+    };
+    assert_eq!(lateness(&a["needs_help_trials"]), [2.0, 5.0, 10.0]);
+    let stuck = a["stuck_trials"].as_u64().unwrap();
+    for c in a["needs_help_trials"].as_array().unwrap() {
+        assert!(c["trials"].as_u64().unwrap() >= stuck, "every trap needs help: {c}");
+    }
+    const RATES: [&str; 6] =
+        ["detection_rate", "false_alarm_rate", "early_rate", "delay_p10", "delay_p50", "delay_p90"];
     for t in a["triggers"].as_array().unwrap() {
-        for key in [
-            "detection_rate",
-            "false_alarm_rate",
-            "delay_p50",
-            "delay_p90",
+        for key in RATES.iter().chain(&[
+            "nuisance_alarms_per_trial",
             "completion_rate",
             "completion_time_p50",
-        ] {
+        ]) {
             assert!(t.get(key).is_some(), "{key} missing in {t}");
+        }
+        assert_eq!(lateness(&t["needs_help"]), [2.0, 5.0, 10.0]);
+        for l in t["needs_help"].as_array().unwrap() {
+            assert!(RATES.iter().all(|k| l.get(k).is_some()), "{l}");
         }
         let fa = t["false_alarm_rate"].as_f64().unwrap();
         assert!((0.0..=1.0).contains(&fa));
+        assert!(t["nuisance_alarms_per_trial"].as_f64().unwrap() >= 0.0);
         assert!(table_a.contains(&format!("| {} |", t["trigger"].as_str().unwrap())), "{table_a}");
     }
     let dir = tmp.path().join("a");
