@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Supply-chain audit of the dependency tree, offline: cargo-deny's advisories,
 # bans, licenses and sources checks (policy in deny.toml) against the dated
-# RustSec snapshot beside the repository, plus the feature check that keeps
+# RustSec snapshot committed in supply-chain/, plus the feature check that keeps
 # deny.toml's one advisory exception true. Exits non-zero on any finding that
 # deny.toml does not allow.
 #
@@ -13,10 +13,9 @@ cd "$(dirname "$0")/.."
 root=$(pwd)
 
 deny_version=0.22.2
-# CI clones the repository into a folder of its own with a copy of shared/
-# beside it, so the snapshot is found relative to the repository, not at a
-# fixed path.
-bundle="$root/../shared/advisory-db-2026-08-21.bundle"
+# The dated snapshot is committed (supply-chain/README.md says what it is and
+# how to replace it), so a fresh clone audits offline with nothing beside it.
+bundle="$root/supply-chain/advisory-db-2026-08-21.bundle"
 
 # The pinned version, so a newer cargo-deny's new lints cannot change the
 # verdict on an unchanged tree.
