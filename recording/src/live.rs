@@ -19,7 +19,7 @@
 //!   to [`STOP_GRACE`] for the connections to end, then shuts its runtime
 //!   down, which ends every task left (the listener's, a client's that
 //!   never finished its handshake) and joins the worker. When the drop
-//!   returns the port is closed and no thread of it is left.
+//!   returns the port is closed and every thread of it has ended.
 //!
 //! A client that falls behind loses the oldest messages beyond the SDK's
 //! per-client backlog; the run never waits for a viewer. The server is
@@ -187,6 +187,18 @@ mod tests {
         tasks.flatten().filter_map(comm).map(|c| c.trim().to_owned()).collect()
     }
 
+    /// Whether a thread named `name` is listed within a second of asking.
+    /// Both ways need the wait: a new thread names itself only once it
+    /// runs, and the kernel wakes a joiner before it removes the joined
+    /// thread's `/proc` entry.
+    fn thread_listed_becomes(name: &str, listed: bool) -> bool {
+        let until = Instant::now() + Duration::from_secs(1);
+        while threads().iter().any(|t| t == name) != listed && Instant::now() < until {
+            std::thread::sleep(Duration::from_millis(10));
+        }
+        threads().iter().any(|t| t == name) == listed
+    }
+
     #[test]
     fn the_network_rule_refuses_wildcards_and_port_zero() {
         for addr in [
@@ -217,7 +229,8 @@ mod tests {
         assert!(taken.to_string().contains(&addr.to_string()), "{taken}");
         // A client that connects and never shakes hands cannot hold the stop.
         let silent = TcpStream::connect(addr).unwrap();
-        assert!(threads().contains(&format!("live-{}", addr.port())), "{:?}", threads());
+        let worker = format!("live-{}", addr.port());
+        assert!(thread_listed_becomes(&worker, true), "no {worker}: {:?}", threads());
         std::thread::sleep(Duration::from_millis(100));
         let stopping = Instant::now();
         drop(live);
@@ -225,8 +238,7 @@ mod tests {
         assert!(took < STOP_GRACE + Duration::from_secs(1), "{took:?}");
         drop(silent);
         assert!(TcpStream::connect(addr).is_err(), "still listening after drop");
-        let worker = format!("live-{}", addr.port());
-        assert!(!threads().contains(&worker), "{worker} left: {:?}", threads());
+        assert!(thread_listed_becomes(&worker, false), "{worker} left: {:?}", threads());
         // The address is free again.
         drop(LiveServer::start(addr).unwrap());
     }
