@@ -8,6 +8,7 @@
 
 use iceoryx2::prelude::{PlacementDefault, ZeroCopySend};
 use swarm_runtime::bus::Message;
+use swarm_runtime::msg::{ByteChecked, ByteField};
 
 /// Every benchmark message starts with this.
 #[repr(C)]
@@ -58,6 +59,13 @@ macro_rules! bench_payloads {
             pub header: BenchHeader,
             /// Filler up to the message size (zeroed in place).
             pub data: [u8; $size - std::mem::size_of::<BenchHeader>()],
+        }
+
+        // SAFETY: a header of integers and filler bytes: every byte
+        // pattern is a value, so there is nothing to check.
+        #[allow(unsafe_code)]
+        unsafe impl ByteChecked for $name {
+            const BYTE_FIELDS: &'static [ByteField] = &[];
         }
 
         impl Message for $name {

@@ -24,6 +24,60 @@ use iceoryx2::prelude::ZeroCopySend;
 use schemars::JsonSchema;
 use serde::{Deserialize, Serialize};
 
+/// Defines a fieldless `#[repr(u8)]` wire enum: its serde (variant names,
+/// or `as "snake_case"`), schema, iceoryx2 type name and the checked
+/// conversion from a raw byte ([`TryFrom<u8>`], refusing a byte no variant
+/// has, which a forged sample may hold; [`WireByte`] for the receive
+/// check of [`Raw`]).
+macro_rules! wire_enum {
+    ($(#[$meta:meta])* $name:ident => $type_name:literal $(as $case:literal)? {
+        $($(#[$vmeta:meta])* $variant:ident = $value:literal),* $(,)?
+    }) => {
+        $(#[$meta])*
+        #[repr(u8)]
+        #[derive(
+            Debug, Clone, Copy, PartialEq, Eq, Hash, Default, Serialize, Deserialize, JsonSchema,
+        )]
+        $(#[serde(rename_all = $case)])?
+        pub enum $name {
+            $($(#[$vmeta])* $variant = $value),*
+        }
+
+        impl TryFrom<u8> for $name {
+            type Error = $crate::msg::UnknownVariant;
+
+            fn try_from(value: u8) -> Result<Self, $crate::msg::UnknownVariant> {
+                match value {
+                    $($value => Ok(Self::$variant),)*
+                    _ => Err($crate::msg::UnknownVariant { type_name: $type_name, value }),
+                }
+            }
+        }
+
+        impl $crate::msg::WireByte for $name {
+            fn valid(byte: u8) -> bool {
+                Self::try_from(byte).is_ok()
+            }
+        }
+
+        // SAFETY: a fieldless `#[repr(u8)]` enum is one byte with a fixed
+        // layout, holds no pointers, references or handles, and is the same
+        // in every process of one build; the versioned type name makes
+        // iceoryx2 refuse peers whose definition differs. (The derive
+        // insists on `#[repr(C)]`, which conflicts with `#[repr(u8)]` on
+        // fieldless enums, rustc E0566, so the impl is written out.)
+        #[allow(unsafe_code)]
+        unsafe impl ZeroCopySend for $name {
+            unsafe fn type_name() -> &'static str {
+                $type_name
+            }
+        }
+    };
+}
+
+mod raw;
+pub use raw::{ByteChecked, ByteField, InvalidByte, Raw, UnknownVariant, WireByte};
+
 /// Common header of every message.
 #[repr(C)]
 #[derive(
@@ -43,22 +97,22 @@ pub struct Header {
     pub sent_ns: u64,
 }
 
-/// Where the human task of the robot's latest command stands; the status
-/// persists until the next command, so one lost sample loses nothing.
-#[repr(u8)]
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize, JsonSchema)]
-pub enum HumanTaskStatus {
-    /// No human task has been commanded yet.
-    #[default]
-    Idle = 0,
-    /// The human task produced this sample's velocity.
-    Running = 1,
-    /// The human task reached its waypoint.
-    Done = 2,
-    /// The human task ran out of time before reaching its waypoint.
-    Aborted = 3,
-    /// The human task was cancelled by the operator.
-    Cancelled = 4,
+wire_enum! {
+    /// Where the human task of the robot's latest command stands; the status
+    /// persists until the next command, so one lost sample loses nothing.
+    HumanTaskStatus => "swarm.HumanTaskStatus.v1" {
+        /// No human task has been commanded yet.
+        #[default]
+        Idle = 0,
+        /// The human task produced this sample's velocity.
+        Running = 1,
+        /// The human task reached its waypoint.
+        Done = 2,
+        /// The human task ran out of time before reaching its waypoint.
+        Aborted = 3,
+        /// The human task was cancelled by the operator.
+        Cancelled = 4,
+    }
 }
 
 /// A robot's state, published every control step.
@@ -92,15 +146,15 @@ pub struct RobotState {
     pub human_since: f64,
 }
 
-/// Whether a request is raised or withdrawn.
-#[repr(u8)]
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize, JsonSchema)]
-pub enum RequestAction {
-    /// The station asks a person to look at this robot.
-    #[default]
-    Raise = 0,
-    /// The robot recovered before anyone answered.
-    Withdraw = 1,
+wire_enum! {
+    /// Whether a request is raised or withdrawn.
+    RequestAction => "swarm.RequestAction.v1" {
+        /// The station asks a person to look at this robot.
+        #[default]
+        Raise = 0,
+        /// The robot recovered before anyone answered.
+        Withdraw = 1,
+    }
 }
 
 /// The station asks for a human decision about one robot.
@@ -174,22 +228,22 @@ impl Default for DecisionState {
     }
 }
 
-/// What a human command tells a robot to do.
-#[repr(u8)]
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize, JsonSchema)]
-pub enum CommandAction {
-    /// Run a human task to `waypoint` at top priority.
-    #[default]
-    Intervene = 0,
-    /// Leave the robot to its own tasks.
-    Supervise = 1,
-    /// End a running human task.
-    Cancel = 2,
-    /// Stop and hold the current position until released, above every
-    /// task (the e-stop of a hold-all). New in v2.
-    Hold = 3,
-    /// End a hold: the tasks drive the robot again. New in v2.
-    Release = 4,
+wire_enum! {
+    /// What a human command tells a robot to do.
+    CommandAction => "swarm.CommandAction.v2" {
+        /// Run a human task to `waypoint` at top priority.
+        #[default]
+        Intervene = 0,
+        /// Leave the robot to its own tasks.
+        Supervise = 1,
+        /// End a running human task.
+        Cancel = 2,
+        /// Stop and hold the current position until released, above every
+        /// task (the e-stop of a hold-all). New in v2.
+        Hold = 3,
+        /// End a hold: the tasks drive the robot again. New in v2.
+        Release = 4,
+    }
 }
 
 /// A command to one robot: the station's dispatch of an accepted answer to
@@ -253,17 +307,17 @@ impl std::fmt::Display for InterventionCommand {
     }
 }
 
-/// How a robot handled a command.
-#[repr(u8)]
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize, JsonSchema)]
-pub enum AckOutcome {
-    /// The command was applied.
-    #[default]
-    Applied = 0,
-    /// The command id was seen before (a re-send); nothing changed.
-    Duplicate = 1,
-    /// The command was refused; `reason` says why.
-    Rejected = 2,
+wire_enum! {
+    /// How a robot handled a command.
+    AckOutcome => "swarm.AckOutcome.v1" {
+        /// The command was applied.
+        #[default]
+        Applied = 0,
+        /// The command id was seen before (a re-send); nothing changed.
+        Duplicate = 1,
+        /// The command was refused; `reason` says why.
+        Rejected = 2,
+    }
 }
 
 /// Capacity of [`CommandAck::reason`] in bytes.
@@ -487,31 +541,6 @@ impl StationStatus {
         let index = robot - 1;
         Some(((index / 64) as usize, 1u64 << (index % 64)))
     }
-}
-
-/// `ZeroCopySend` for the fieldless `#[repr(u8)]` enums. The derive insists
-/// on `#[repr(C)]`, which conflicts with `#[repr(u8)]` on fieldless enums
-/// (rustc E0566), so the impls are written out.
-macro_rules! zero_copy_enum {
-    ($($ty:ty => $name:literal),* $(,)?) => {$(
-        // SAFETY: a fieldless `#[repr(u8)]` enum is one byte with a fixed
-        // layout, holds no pointers, references or handles, and is the same
-        // in every process of one build; the versioned type name makes
-        // iceoryx2 refuse peers whose definition differs.
-        #[allow(unsafe_code)]
-        unsafe impl ZeroCopySend for $ty {
-            unsafe fn type_name() -> &'static str {
-                $name
-            }
-        }
-    )*};
-}
-
-zero_copy_enum! {
-    HumanTaskStatus => "swarm.HumanTaskStatus.v1",
-    RequestAction => "swarm.RequestAction.v1",
-    CommandAction => "swarm.CommandAction.v2",
-    AckOutcome => "swarm.AckOutcome.v1",
 }
 
 mod alerts;

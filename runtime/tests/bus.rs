@@ -14,6 +14,7 @@ use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::mpsc;
 use std::time::{Duration, Instant};
 
+use iceoryx2::prelude::ZeroCopySend;
 use swarm_runtime::bus::{
     Bus, BusConfig, BusError, Message, Publisher, Subscriber, ThreadSafeBus, file_prefix,
     raise_fd_limit,
@@ -531,4 +532,114 @@ fn listener_wait_returns_on_sigterm() {
 #[test]
 fn bus_wait_returns_on_sigint() {
     terminate_child("sleep", nix::sys::signal::Signal::SIGINT);
+}
+
+/// An [`InterventionCommand`] as a forger lays it out: the same fields and
+/// iceoryx2 type name, but the action a plain byte, so it can be any byte.
+#[repr(C)]
+#[derive(Debug, Clone, Copy, ZeroCopySend)]
+#[type_name("swarm.InterventionCommand.v3")]
+struct ForgedCommand {
+    header: Header,
+    command_id: u64,
+    incarnation: u64,
+    episode: u32,
+    action: u8,
+    waypoint: [f64; 2],
+    gain: f64,
+    eps: f64,
+    timeout: f64,
+}
+
+// SAFETY: every field is an integer or a float: every byte pattern is a value.
+#[allow(unsafe_code)]
+unsafe impl swarm_runtime::msg::ByteChecked for ForgedCommand {
+    const BYTE_FIELDS: &'static [swarm_runtime::msg::ByteField] = &[];
+}
+
+impl Message for ForgedCommand {
+    const KIND: &'static str = "InterventionCommand";
+    const TYPE_NAME: &'static str = "swarm.InterventionCommand.v3";
+}
+
+#[test]
+fn a_sample_with_a_byte_no_value_has_is_refused_and_counted() {
+    assert_eq!(std::mem::size_of::<ForgedCommand>(), std::mem::size_of::<InterventionCommand>());
+    let d = Domain::new();
+    let bus = d.bus(2, "forger");
+    let forger = bus.publisher::<ForgedCommand>(&Topic::Command(1)).unwrap();
+    let robot_sub = bus.subscriber::<InterventionCommand>(&Topic::Command(1)).unwrap();
+    let forged = |command_id, action| ForgedCommand {
+        header: Header { robot: 1, seq: command_id, t: 1.0, sent_ns: 0 },
+        command_id,
+        incarnation: 0,
+        episode: 1,
+        action,
+        waypoint: [1.0, 2.0],
+        gain: 1.0,
+        eps: 0.1,
+        timeout: 0.0,
+    };
+    // Action byte 7 (no variant), then a real hold (3).
+    forger.publish(&forged(1, 7)).unwrap();
+    forger.publish(&forged(2, 255)).unwrap();
+    forger.publish(&forged(3, 3)).unwrap();
+    let mut got = Vec::new();
+    poll(Duration::from_secs(5), || {
+        robot_sub.drain(|c| got.push(*c)).unwrap();
+        (!got.is_empty()).then_some(())
+    })
+    .expect("the valid command arrives");
+    assert_eq!(got.len(), 1, "{got:?}");
+    assert_eq!((got[0].command_id, got[0].action), (3, swarm_runtime::msg::CommandAction::Hold));
+    let invalid = robot_sub.take_invalid();
+    assert_eq!(invalid.count, 2);
+    let last = invalid.last.expect("the fault is kept");
+    assert_eq!((last.field, last.value), ("action", 255));
+    assert_eq!(robot_sub.take_invalid().count, 0, "taking resets the count");
+}
+
+#[test]
+fn a_robot_has_one_command_writer_per_host() {
+    let d = Domain::new();
+    let bus = d.bus(2, "station");
+    let writer = bus.publisher::<InterventionCommand>(&Topic::Command(1)).unwrap();
+    let other = Bus::open(&d.config(2), "outsider").unwrap();
+    let second = other.publisher::<InterventionCommand>(&Topic::Command(1)).unwrap_err();
+    assert!(matches!(second, BusError::LimitReached { what: "publisher", .. }), "{second}");
+    // Once the writer is gone, its successor may write.
+    drop(writer);
+    drop(other.publisher::<InterventionCommand>(&Topic::Command(1)).unwrap());
+}
+
+#[test]
+fn a_command_service_made_with_a_looser_limit_is_refused() {
+    use iceoryx2::prelude::{FileName, NodeBuilder, SemanticString, ServiceName, ipc};
+    use swarm_runtime::bus::BusTopic;
+
+    let d = Domain::new();
+    let mut config = iceoryx2::config::Config::default();
+    config.global.prefix = FileName::new(file_prefix(&d.0).unwrap().as_bytes()).unwrap();
+    let node = NodeBuilder::new().config(&config).create::<ipc::Service>().unwrap();
+    let service = Topic::Command(2).service(SWARM, 2);
+    let name = ServiceName::new(&service.path).unwrap();
+    let s = service.settings;
+    let loose = node
+        .service_builder(&name)
+        .publish_subscribe::<swarm_runtime::msg::Raw<InterventionCommand>>()
+        .max_publishers(3)
+        .max_subscribers(s.max_receivers)
+        .max_nodes(s.max_nodes)
+        .subscriber_max_buffer_size(s.buffer)
+        .history_size(s.history)
+        .subscriber_max_borrowed_samples(2)
+        .enable_safe_overflow(true)
+        .create()
+        .unwrap();
+    let bus = d.bus(2, "station");
+    let e = bus.subscriber::<InterventionCommand>(&Topic::Command(2)).unwrap_err();
+    assert!(matches!(e, BusError::LooseService { expected: 1, found: 3, .. }), "{e}");
+    assert!(e.to_string().contains("swarm clean --domain"), "{e}");
+    drop(loose);
+    drop(node);
 }

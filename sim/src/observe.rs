@@ -54,6 +54,12 @@ impl RunObserver {
         &self.station
     }
 
+    /// Counts `samples` refused on robot `topic`'s topic before they were a
+    /// state (see [`Station::count_invalid`]).
+    pub fn count_invalid(&mut self, topic: u32, samples: u64) {
+        self.station.count_invalid(topic, samples);
+    }
+
     /// Feeds one state sample that arrived on robot `topic`'s topic (see
     /// [`Station::ingest_from`]): appends its trace row and events, and the
     /// requests to forward to the operator, and returns the station's

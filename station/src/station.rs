@@ -54,6 +54,9 @@ pub struct DropCounts {
     pub outside_arena: u64,
     /// Samples whose sequence number jumps further than the elapsed sim time allows.
     pub seq_jump: u64,
+    /// Samples refused before they were a state: a one-byte field (an
+    /// enum, a bool) held a byte that is no value of its type.
+    pub invalid_field: u64,
 }
 
 impl DropCounts {
@@ -66,6 +69,7 @@ impl DropCounts {
             + self.beyond_horizon
             + self.outside_arena
             + self.seq_jump
+            + self.invalid_field
     }
 
     /// Counts one drop under its reason.
@@ -78,6 +82,7 @@ impl DropCounts {
             Dropped::BeyondHorizon(_) => &mut self.beyond_horizon,
             Dropped::OutsideArena(_) => &mut self.outside_arena,
             Dropped::SeqJump(_) => &mut self.seq_jump,
+            Dropped::InvalidField(_) => &mut self.invalid_field,
         } += 1;
     }
 }
@@ -194,6 +199,10 @@ pub enum Dropped {
     /// Sequence number further ahead than the elapsed sim time allows.
     #[error("sample of robot {0} jumps its sequence number")]
     SeqJump(u32),
+    /// Refused by the receiver before it was a state (a one-byte field held
+    /// a byte that is no value; see `swarm_runtime::msg::Raw`).
+    #[error("sample on robot {0}'s topic holds a field that is no value")]
+    InvalidField(u32),
 }
 
 impl Station {
@@ -285,6 +294,14 @@ impl Station {
             return Err(dropped);
         }
         self.ingest(state)
+    }
+
+    /// Counts `samples` that arrived on robot `topic`'s topic but were
+    /// refused before they were a state ([`Dropped::InvalidField`]).
+    pub fn count_invalid(&mut self, topic: u32, samples: u64) {
+        for _ in 0..samples {
+            self.counts.dropped.count(Dropped::InvalidField(topic));
+        }
     }
 
     /// Feeds one state sample; a dropped one changes nothing but the counts.

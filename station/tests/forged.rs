@@ -97,6 +97,7 @@ fn forged_samples_are_dropped_per_reason_and_change_nothing() {
         wrong_topic: 1,
         stale: 1,
         unknown_robot: 0,
+        invalid_field: 0,
     };
     assert_eq!(c, MessageCounts { dropped, ..clean.counts() });
     assert_eq!(c.dropped.total(), 6);

@@ -66,10 +66,14 @@ pub struct AgentStats {
     pub commands_rejected: u64,
     /// Commands dropped on purpose (test hook).
     pub commands_dropped: u64,
+    /// Commands refused before they were a command: a one-byte field (the
+    /// action) held a byte that is no value of its type. Never acknowledged.
+    pub commands_invalid: u64,
     /// Peer samples received.
     pub peer_samples: u64,
-    /// Peer samples dropped: the header names another robot than the topic,
-    /// or the position is not finite or lies outside the arena's margin
+    /// Peer samples dropped: a one-byte field held no value, the header
+    /// names another robot than the topic, or the position is not finite or
+    /// lies outside the arena's margin
     /// ([`Bounds::position_ok`](swarm_runtime::bounds::Bounds::position_ok)).
     pub peer_samples_dropped: u64,
     /// CPU time of the process (s).
@@ -210,6 +214,7 @@ impl<'a> AgentLoop<'a> {
         let commands = &mut self.commands;
         commands.clear();
         self.ports.commands.drain(|c| commands.push(*c))?;
+        self.stats.commands_invalid += self.ports.commands.take_invalid().count;
         for i in 0..self.commands.len() {
             let cmd = self.commands[i];
             if self.stats.commands_dropped < u64::from(self.opts.drop_first_commands) {
@@ -272,6 +277,7 @@ impl<'a> AgentLoop<'a> {
                 }
                 stats.peer_samples += 1;
             })?;
+            stats.peer_samples_dropped += sub.take_invalid().count;
         }
         self.peers.clear();
         self.peers.extend(self.peer_positions.iter().flatten().copied());

@@ -246,6 +246,10 @@ impl<'a> StationLoop<'a> {
             let samples = &mut self.samples;
             samples.clear();
             sub.drain(|s| samples.push((now_ns(), *s)))?;
+            let invalid = sub.take_invalid();
+            if invalid.count > 0 {
+                self.observer.count_invalid(robot, invalid.count);
+            }
             for (arrived, s) in &self.samples {
                 if s.header.sent_ns > 0 {
                     self.to_station.record_stamps(s.header.sent_ns, *arrived);

@@ -69,8 +69,9 @@ impl ServiceSettings {
     ///   value only), 8 for commands, acks and requests (nothing sent while
     ///   a peer is still connecting is lost);
     /// * senders: state and decision 2 (the robot or the station, or the
-    ///   host bridge for a remote one), everything else 3 (operator and a re-sending console or
-    ///   launcher, plus the host bridge); event notifiers `robots + 8`
+    ///   host bridge for a remote one), commands 1 (see below), everything
+    ///   else 3 (operator and a re-sending console or launcher, plus the
+    ///   host bridge); event notifiers `robots + 8`
     ///   (every robot may wake the station), listeners 8.
     pub fn for_topic(topic: &Topic, robots: usize) -> Self {
         let max_receivers = robots + 8;
@@ -82,7 +83,13 @@ impl ServiceSettings {
             Topic::Status => {
                 Self { max_senders: 3, max_receivers, max_nodes, buffer: 16, history: 1 }
             }
-            Topic::Command(_) | Topic::CommandAck(_) | Topic::Request => {
+            // One writer of a robot's commands on each host: the station
+            // on its own, the host bridge on a robot's; nobody else can
+            // open a command publisher while it lives.
+            Topic::Command(_) => {
+                Self { max_senders: 1, max_receivers, max_nodes, buffer: 16, history: 8 }
+            }
+            Topic::CommandAck(_) | Topic::Request => {
                 Self { max_senders: 3, max_receivers, max_nodes, buffer: 16, history: 8 }
             }
             // Alerts and replies: a burst (a hold-all answers and changes
@@ -170,7 +177,7 @@ mod tests {
         assert_eq!((s.max_receivers, s.max_nodes, s.history), (72, 80, 1));
         assert!(s.buffer >= 8);
         let c = ServiceSettings::for_topic(&Topic::Command(1), 64);
-        assert!(c.history >= 8 && c.max_senders >= 2);
+        assert!(c.history >= 8 && c.max_senders == 1);
         let e = ServiceSettings::for_topic(&Topic::StationWake, 64);
         assert!(e.max_senders >= 72);
     }

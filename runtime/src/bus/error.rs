@@ -89,6 +89,22 @@ pub enum BusError {
         /// "process", "publisher", "subscriber", "notifier" or "listener".
         what: &'static str,
     },
+    /// The service exists with another publisher limit than this build
+    /// gives it: iceoryx2 would accept a looser one, which lets a process
+    /// outside the deployment write on it (a second command writer).
+    #[error(
+        "service {topic:?} of domain {domain:?} admits {found} publishers, not {expected}: another build or a process outside the deployment made it; stop everything and run `swarm clean --domain {domain}`"
+    )]
+    LooseService {
+        /// Service name.
+        topic: String,
+        /// The domain.
+        domain: String,
+        /// The limit this build gives the topic.
+        expected: usize,
+        /// The limit of the service as it exists.
+        found: usize,
+    },
     /// The service stayed unavailable while peers were starting.
     #[error(
         "service {topic:?} of domain {domain:?} could not be opened within {waited:?} (last error: {last}); if a crashed run left it half-made, stop everything and run `swarm clean --domain {domain}`"

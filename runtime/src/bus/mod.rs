@@ -72,7 +72,7 @@ pub use domain::file_prefix;
 pub use error::{BusError, Terminated};
 pub use event::{Listener, Notifier};
 pub use fd::raise_fd_limit;
-pub use port::{Message, Publisher, Subscriber};
+pub use port::{InvalidSamples, Message, Publisher, Subscriber};
 
 use domain::{domain_config, quiet_iceoryx2_logs};
 use endpoint::Endpoint;
@@ -80,6 +80,8 @@ use error::{Attempt, PortCreateError, PortId, classify_event, classify_pubsub};
 use event::EventService;
 use fd::fd_hint;
 use port::PubSub;
+
+use crate::msg::Raw;
 use signal::{SIGNAL_POLL, TERMINATED, poll_termination};
 
 /// A bus whose ports may move to, and be shared with, other threads (e.g.
@@ -206,7 +208,8 @@ impl<S: Service> Bus<S> {
         &self,
         topic: &impl BusTopic,
     ) -> Result<Subscriber<T, S>, BusError> {
-        self.open_port(topic, |s: &PubSub<S, T>| s.subscriber_builder().create()).map(Subscriber)
+        self.open_port(topic, |s: &PubSub<S, T>| s.subscriber_builder().create())
+            .map(Subscriber::new)
     }
 
     /// A notifier on the event `topic`.
@@ -380,8 +383,8 @@ impl<S: Service, T: Message> ServiceKind<S> for PubSub<S, T> {
     const EVENT: bool = false;
 
     fn open(builder: ServiceBuilder<S>, s: &ServiceSettings, id: &PortId) -> Result<Self, Attempt> {
-        builder
-            .publish_subscribe::<T>()
+        let service = builder
+            .publish_subscribe::<Raw<T>>()
             .max_publishers(s.max_senders)
             .max_subscribers(s.max_receivers)
             .max_nodes(s.max_nodes)
@@ -390,7 +393,19 @@ impl<S: Service, T: Message> ServiceKind<S> for PubSub<S, T> {
             .subscriber_max_borrowed_samples(2)
             .enable_safe_overflow(true)
             .open_or_create()
-            .map_err(|e| classify_pubsub(e, id, T::KIND))
+            .map_err(|e| classify_pubsub(e, id, T::KIND))?;
+        // iceoryx2 opens a service whose limit is at least the one asked
+        // for; a single-writer topic must admit exactly its writer.
+        let found = service.static_config().max_publishers();
+        if found != s.max_senders {
+            return Err(Attempt::Fail(BusError::LooseService {
+                topic: id.path.clone(),
+                domain: id.domain.clone(),
+                expected: s.max_senders,
+                found,
+            }));
+        }
+        Ok(service)
     }
 }
 

@@ -1,6 +1,7 @@
 //! Publish-subscribe ports: typed [`Publisher`]s and [`Subscriber`]s of the
 //! wire types ([`Message`]), zero copy through shared memory.
 
+use std::cell::Cell;
 use std::fmt;
 
 use iceoryx2::port::update_connections::UpdateConnections;
@@ -10,8 +11,8 @@ use super::config::Ipc;
 use super::endpoint::Endpoint;
 use super::error::BusError;
 use crate::msg::{
-    ActionReply, AlertUpdate, CommandAck, DecisionState, InterventionCommand, InterventionRequest,
-    OperatorAction, RobotState, StationStatus,
+    ActionReply, AlertUpdate, ByteChecked, CommandAck, DecisionState, InterventionCommand,
+    InterventionRequest, InvalidByte, OperatorAction, Raw, RobotState, StationStatus,
 };
 
 /// Most samples one [`Subscriber::drain`] call hands out, so a publisher
@@ -20,12 +21,13 @@ const DRAIN_LIMIT: usize = 4096;
 
 /// A message type that can travel on the bus.
 ///
-/// Implemented for the six wire types of [`crate::msg`] (and the
+/// Implemented for the wire types of [`crate::msg`] (and the
 /// benchmarks' payloads). `KIND` is a short stable name (also used as the
 /// message kind of the zenoh envelope); `TYPE_NAME` the versioned name
 /// iceoryx2 compares (`swarm.RobotState.v1`), which recordings also give
-/// the message's schema.
-pub trait Message: ZeroCopySend + Copy + fmt::Debug + 'static {
+/// the message's schema. A subscriber checks every sample's one-byte
+/// fields ([`ByteChecked`]) before it becomes a `T`.
+pub trait Message: ZeroCopySend + ByteChecked + fmt::Debug + 'static {
     /// Stable short name of the message kind, e.g. `"RobotState"`.
     const KIND: &'static str;
     /// The versioned type name, e.g. `"swarm.RobotState.v1"`.
@@ -55,13 +57,15 @@ message! {
     ActionReply => "swarm.ActionReply.v1",
 }
 
-/// The publish-subscribe service of `T` a port belongs to.
+/// The publish-subscribe service of `T` a port belongs to: it carries
+/// [`Raw<T>`], `T`'s bytes under `T`'s type name, so nothing read from it
+/// is a `T` before it is checked.
 pub(super) type PubSub<S, T> =
-    iceoryx2::service::port_factory::publish_subscribe::PortFactory<S, T, ()>;
+    iceoryx2::service::port_factory::publish_subscribe::PortFactory<S, Raw<T>, ()>;
 
 /// Publishes `T` on one topic. Not `Send`.
 pub struct Publisher<T: Message, S: Service = Ipc>(
-    pub(super) Endpoint<iceoryx2::port::publisher::Publisher<S, T, ()>, PubSub<S, T>>,
+    pub(super) Endpoint<iceoryx2::port::publisher::Publisher<S, Raw<T>, ()>, PubSub<S, T>>,
 );
 
 impl<T: Message, S: Service> Publisher<T, S> {
@@ -72,7 +76,7 @@ impl<T: Message, S: Service> Publisher<T, S> {
     /// usable.
     pub fn publish(&self, msg: &T) -> Result<(), BusError> {
         let sample = self.0.port.loan_uninit().map_err(|e| self.0.id.error("publish", e))?;
-        sample.write_payload(*msg).send().map_err(|e| self.0.id.error("publish", e))?;
+        sample.write_payload(Raw::new(*msg)).send().map_err(|e| self.0.id.error("publish", e))?;
         Ok(())
     }
 
@@ -83,8 +87,10 @@ impl<T: Message, S: Service> Publisher<T, S> {
         T: Default,
     {
         let sample = self.0.port.loan_uninit().map_err(|e| self.0.id.error("publish", e))?;
-        let mut sample = sample.write_payload(T::default());
-        fill(sample.payload_mut());
+        let mut sample = sample.write_payload(Raw::new(T::default()));
+        // SAFETY: the payload was just written from a valid `T`.
+        #[allow(unsafe_code)]
+        fill(unsafe { sample.payload_mut().assume_init_mut() });
         sample.send().map_err(|e| self.0.id.error("publish", e))?;
         Ok(())
     }
@@ -99,19 +105,20 @@ impl<T: Message, S: Service> Publisher<T, S> {
         T: PlacementDefault,
     {
         let mut sample = self.0.port.loan_uninit().map_err(|e| self.0.id.error("publish", e))?;
-        let slot = sample.payload_mut().as_mut_ptr();
+        let slot = sample.payload_mut().as_mut_ptr().cast::<T>();
         // SAFETY: `slot` points at the freshly loaned, not yet initialised
         // payload of this sample, which iceoryx2 allocates with the size and
-        // alignment of `T`; that is exactly what `placement_default`
-        // requires. Afterwards every field of the payload is initialised
-        // (the derive initialises each field recursively), so
-        // `assume_init` is sound.
+        // alignment of `Raw<T>`, `T`'s (`repr(transparent)`); that is
+        // exactly what `placement_default` requires. Afterwards every field
+        // of the payload is initialised (the derive initialises each field
+        // recursively), so `assume_init` and `assume_init_mut` are sound.
         #[allow(unsafe_code)]
         let mut sample = unsafe {
             T::placement_default(slot);
             sample.assume_init()
         };
-        fill(sample.payload_mut());
+        #[allow(unsafe_code)]
+        fill(unsafe { sample.payload_mut().assume_init_mut() });
         sample.send().map_err(|e| self.0.id.error("publish", e))?;
         Ok(())
     }
@@ -131,48 +138,102 @@ impl<T: Message, S: Service> Publisher<T, S> {
 }
 
 /// Receives `T` from one topic. Not `Send`.
-pub struct Subscriber<T: Message, S: Service = Ipc>(
-    pub(super) Endpoint<iceoryx2::port::subscriber::Subscriber<S, T, ()>, PubSub<S, T>>,
-);
+///
+/// A sample whose one-byte fields do not all hold a value (a forged or
+/// corrupt one) is never handed out: it is counted, and
+/// [`Subscriber::take_invalid`] tells how many and the last one's fault.
+/// The first of each subscriber is also logged as a warning.
+pub struct Subscriber<T: Message, S: Service = Ipc> {
+    pub(super) endpoint:
+        Endpoint<iceoryx2::port::subscriber::Subscriber<S, Raw<T>, ()>, PubSub<S, T>>,
+    invalid: Cell<InvalidSamples>,
+    /// Whether a refusal has been logged.
+    warned: Cell<bool>,
+}
+
+/// Samples a [`Subscriber`] refused since it was last asked.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct InvalidSamples {
+    /// How many.
+    pub count: u64,
+    /// The last one's fault.
+    pub last: Option<InvalidByte>,
+}
 
 impl<T: Message, S: Service> Subscriber<T, S> {
-    /// Hands every queued sample, oldest first, to `f` (borrowed straight
-    /// from shared memory) and returns how many there were. Stops after
-    /// 4096 samples so a fast publisher cannot trap the caller.
+    pub(super) fn new(
+        endpoint: Endpoint<iceoryx2::port::subscriber::Subscriber<S, Raw<T>, ()>, PubSub<S, T>>,
+    ) -> Self {
+        Self { endpoint, invalid: Cell::default(), warned: Cell::new(false) }
+    }
+
+    /// Hands every queued valid sample, oldest first, to `f` and returns
+    /// how many there were. Stops after 4096 samples (valid or not) so a
+    /// fast publisher cannot trap the caller.
     pub fn drain(&self, mut f: impl FnMut(&T)) -> Result<usize, BusError> {
         let mut count = 0;
-        while count < DRAIN_LIMIT {
-            match self.receive()? {
-                Some(sample) => {
-                    f(sample.payload());
-                    count += 1;
-                }
-                None => break,
+        for _ in 0..DRAIN_LIMIT {
+            let Some(sample) = self.receive()? else { break };
+            if self.with_checked(sample.payload(), &mut f).is_some() {
+                count += 1;
             }
         }
         Ok(count)
     }
 
-    /// Hands the oldest queued sample, borrowed straight from shared
-    /// memory, to `f` and returns its result; `None` if the queue is empty.
-    /// Zero copy, one sample: the receive path of large messages.
+    /// Hands the oldest queued valid sample to `f` and returns its result;
+    /// `None` if no valid sample is queued. Zero copy when `T` has no byte
+    /// to check (the receive path of large messages), one copy otherwise.
     pub fn try_recv_with<R>(&self, f: impl FnOnce(&T) -> R) -> Result<Option<R>, BusError> {
-        Ok(self.receive()?.map(|sample| f(sample.payload())))
+        let mut f = Some(f);
+        for _ in 0..DRAIN_LIMIT {
+            let Some(sample) = self.receive()? else { return Ok(None) };
+            let once = |v: &T| f.take().map(|f| f(v));
+            if let Some(r) = self.with_checked(sample.payload(), once) {
+                return Ok(r);
+            }
+        }
+        Ok(None)
     }
 
-    /// The oldest queued sample, copied out, if any.
+    /// The oldest queued valid sample, copied out, if any.
     pub fn try_recv(&self) -> Result<Option<T>, BusError> {
-        Ok(self.receive()?.map(|sample| *sample.payload()))
+        self.try_recv_with(|v| *v)
+    }
+
+    /// The samples refused since the last call (see the type's docs).
+    pub fn take_invalid(&self) -> InvalidSamples {
+        self.invalid.take()
     }
 
     /// The topic's service name.
     pub fn topic(&self) -> &str {
-        self.0.topic()
+        self.endpoint.topic()
+    }
+
+    /// `f` of the sample `raw` holds if it is valid; counts it otherwise.
+    fn with_checked<R>(&self, raw: &Raw<T>, f: impl FnOnce(&T) -> R) -> Option<R> {
+        if let Some(value) = raw.as_any_bytes() {
+            return Some(f(value));
+        }
+        match raw.read() {
+            Ok(value) => Some(f(&value)),
+            Err(fault) => {
+                if !self.warned.replace(true) {
+                    tracing::warn!(topic = self.topic(), kind = T::KIND, %fault, "sample refused");
+                }
+                let mut invalid = self.invalid.get();
+                invalid.count += 1;
+                invalid.last = Some(fault);
+                self.invalid.set(invalid);
+                None
+            }
+        }
     }
 
     /// The oldest queued sample, still in shared memory, if any.
-    fn receive(&self) -> Result<Option<iceoryx2::sample::Sample<S, T, ()>>, BusError> {
-        self.0.port.receive().map_err(|e| self.0.id.error("receive", e))
+    fn receive(&self) -> Result<Option<iceoryx2::sample::Sample<S, Raw<T>, ()>>, BusError> {
+        self.endpoint.port.receive().map_err(|e| self.endpoint.id.error("receive", e))
     }
 }
 
@@ -184,7 +245,7 @@ impl<T: Message, S: Service> fmt::Debug for Publisher<T, S> {
 
 impl<T: Message, S: Service> fmt::Debug for Subscriber<T, S> {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        self.0.debug_struct(f, "Subscriber").field("kind", &T::KIND).finish_non_exhaustive()
+        self.endpoint.debug_struct(f, "Subscriber").field("kind", &T::KIND).finish_non_exhaustive()
     }
 }
 

@@ -173,40 +173,9 @@ impl std::fmt::Display for AlertId {
     }
 }
 
-/// Defines a fieldless `#[repr(u8)]` wire enum with its serde, schema and
-/// a checked conversion from a raw byte (`from_u8`: `None` for a byte no
-/// variant has, which a forged sample may hold).
-macro_rules! wire_enum {
-    ($(#[$meta:meta])* $name:ident => $type_name:literal {
-        $($(#[$vmeta:meta])* $variant:ident = $value:literal),* $(,)?
-    }) => {
-        $(#[$meta])*
-        #[repr(u8)]
-        #[derive(
-            Debug, Clone, Copy, PartialEq, Eq, Hash, Default, Serialize, Deserialize, JsonSchema,
-        )]
-        #[serde(rename_all = "snake_case")]
-        pub enum $name {
-            $($(#[$vmeta])* $variant = $value),*
-        }
-
-        impl $name {
-            /// The variant whose byte is `value`.
-            pub fn from_u8(value: u8) -> Option<Self> {
-                match value {
-                    $($value => Some(Self::$variant),)*
-                    _ => None,
-                }
-            }
-        }
-
-        zero_copy_enum! { $name => $type_name }
-    };
-}
-
 wire_enum! {
     /// How urgent an alert is; ordered, `Error` highest.
-    Tier => "swarm.Tier.v1" {
+    Tier => "swarm.Tier.v1" as "snake_case" {
         /// Reserved for a forecast; never raised yet.
         #[default]
         Info = 0,
@@ -232,7 +201,7 @@ impl Ord for Tier {
 
 wire_enum! {
     /// What raised an alert.
-    AlertCause => "swarm.AlertCause.v1" {
+    AlertCause => "swarm.AlertCause.v1" as "snake_case" {
         /// The robot's decision information crossed the threshold.
         #[default]
         Crossing = 0,
@@ -247,7 +216,7 @@ wire_enum! {
 
 wire_enum! {
     /// Where an alert stands.
-    AlertStateCode => "swarm.AlertState.v1" {
+    AlertStateCode => "swarm.AlertState.v1" as "snake_case" {
         /// Waiting for someone to claim or answer it.
         #[default]
         Open = 0,
@@ -264,7 +233,7 @@ wire_enum! {
 
 wire_enum! {
     /// What changed about an alert.
-    ChangeCode => "swarm.AlertChange.v1" {
+    ChangeCode => "swarm.AlertChange.v1" as "snake_case" {
         /// Raised.
         #[default]
         Raised = 0,
@@ -291,7 +260,7 @@ wire_enum! {
 
 wire_enum! {
     /// Why an alert was taken back.
-    RetractCode => "swarm.RetractReason.v1" {
+    RetractCode => "swarm.RetractReason.v1" as "snake_case" {
         /// Not retracted.
         #[default]
         None = 0,
@@ -306,7 +275,7 @@ wire_enum! {
 
 wire_enum! {
     /// A person's answer to an alert, without its data.
-    ResponseCode => "swarm.Response.v1" {
+    ResponseCode => "swarm.Response.v1" as "snake_case" {
         /// No answer (an action that is not a response).
         #[default]
         None = 0,
@@ -341,7 +310,7 @@ impl ResponseCode {
 
 wire_enum! {
     /// What an operator asks for.
-    ActionCode => "swarm.ActionKind.v1" {
+    ActionCode => "swarm.ActionKind.v1" as "snake_case" {
         /// "I have this one": take the alert, or renew the lease on it.
         #[default]
         Claim = 0,
@@ -361,7 +330,7 @@ wire_enum! {
 
 wire_enum! {
     /// Why the station refused an action.
-    RefusalCode => "swarm.Refusal.v1" {
+    RefusalCode => "swarm.Refusal.v1" as "snake_case" {
         /// Not refused.
         #[default]
         None = 0,
@@ -684,7 +653,8 @@ mod tests {
         assert_eq!((back.title_str(), back.message_str()), (u.title_str(), u.message_str()));
         assert!(back.until.is_nan() && back.waypoint[0].is_nan());
         assert_eq!(Tier::Error.max(Tier::Warning), Tier::Error);
-        assert_eq!(ActionCode::from_u8(5), Some(ActionCode::Snapshot));
-        assert_eq!(ActionCode::from_u8(6), None);
+        assert_eq!(ActionCode::try_from(5), Ok(ActionCode::Snapshot));
+        let unknown = ActionCode::try_from(6).unwrap_err();
+        assert_eq!(unknown.to_string(), "byte 6 is no swarm.ActionKind.v1");
     }
 }
