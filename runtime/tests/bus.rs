@@ -16,8 +16,8 @@ use std::time::{Duration, Instant};
 
 use iceoryx2::prelude::ZeroCopySend;
 use swarm_runtime::bus::{
-    Bus, BusConfig, BusError, Message, Publisher, Subscriber, ThreadSafeBus, file_prefix,
-    raise_fd_limit,
+    Bus, BusConfig, BusError, Message, Publisher, STARTING_GRACE, Subscriber, ThreadSafeBus,
+    file_prefix, raise_fd_limit,
 };
 use swarm_runtime::msg::{
     AckOutcome, CommandAck, Header, HumanTaskStatus, InterventionCommand, RobotState, StationStatus,
@@ -349,6 +349,29 @@ fn clean_removes_every_file_of_the_domain() {
     let report = Bus::clean(&domain.0).unwrap();
     assert_eq!(report.alive_nodes, 0);
     assert_eq!(files_of(&domain.0), Vec::<PathBuf>::new());
+}
+
+#[test]
+fn clean_sweeps_nothing_while_a_node_is_being_created() {
+    let domain = Domain::new();
+    let prefix = file_prefix(&domain.0).unwrap();
+    // What a process creating its node has written so far: the node's
+    // details, not yet the monitor token that lists it (iceoryx2's default
+    // root). And a leftover of a crashed run.
+    let half_made = Path::new("/tmp/iceoryx2/nodes").join(format!("9{}", std::process::id()));
+    std::fs::create_dir_all(&half_made).unwrap();
+    std::fs::write(half_made.join(format!("{prefix}node.details")), b"").unwrap();
+    let leftover = Path::new("/dev/shm").join(format!("{prefix}leftover"));
+    std::fs::write(&leftover, b"").unwrap();
+    let report = Bus::clean(&domain.0).unwrap();
+    assert_eq!((report.starting_nodes, report.files_removed), (1, 0), "{report:?}");
+    assert!(leftover.exists());
+    // A node half made for longer than the grace is what a crash left: swept.
+    let long_ago = std::time::SystemTime::now() - STARTING_GRACE * 2;
+    std::fs::File::open(&half_made).unwrap().set_modified(long_ago).unwrap();
+    let report = Bus::clean(&domain.0).unwrap();
+    assert_eq!((report.starting_nodes, report.files_removed), (0, 2), "{report:?}");
+    assert!(!half_made.exists() && !leftover.exists());
 }
 
 #[test]

@@ -19,6 +19,14 @@ pub fn run(args: CleanArgs) -> Result<(), Failure> {
     // Cleaning fails when iceoryx2 cannot use the domain the user named
     // (its name or its node list), so that is reported as bad input.
     let report = Bus::clean(&args.domain).map_err(Failure::bad_input)?;
-    eprintln!("domain {}: {report:?}", args.domain);
+    let r = report;
+    eprintln!(
+        "domain {}: removed {} dead nodes ({} could not be), {} leftover files; {} nodes alive, {} \
+         starting",
+        args.domain, r.dead_nodes, r.failed_nodes, r.files_removed, r.alive_nodes, r.starting_nodes
+    );
+    if r.alive_nodes + r.starting_nodes > 0 {
+        eprintln!("  (files are swept only when no process of the domain runs or is starting)");
+    }
     Ok(())
 }

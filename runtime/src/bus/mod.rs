@@ -66,7 +66,7 @@ use iceoryx2::node::NodeWaitFailure;
 use iceoryx2::prelude::*;
 use iceoryx2::service::builder::Builder as ServiceBuilder;
 
-pub use clean::CleanReport;
+pub use clean::{CleanReport, STARTING_GRACE};
 pub use config::{BusConfig, BusTopic, Ipc, IpcThreadSafe, ServiceSettings, TopicService};
 pub use domain::file_prefix;
 pub use error::{BusError, Terminated};
