@@ -121,15 +121,42 @@ pub fn python_script(script: &str, args: &[&std::ffi::OsStr]) -> Output {
     assert_cmd::Command::from_std(cmd).timeout(TIMEOUT).output().expect("start python")
 }
 
-/// The test's own iceoryx2 domain: the test binary's pid and a tag unique
-/// among the tests.
-pub fn domain(tag: &str) -> String {
-    format!("t{}{tag}", std::process::id())
+/// A test's own iceoryx2 domain, named by the test binary's pid and a tag
+/// unique among the tests. Dropping it cleans the domain (`Bus::clean`),
+/// also when the test failed: a panicking test leaves nothing in /dev/shm.
+/// Tests that check cleanliness call [`assert_clean`] before it drops.
+pub struct TestDomain(String);
+
+impl std::ops::Deref for TestDomain {
+    type Target = String;
+
+    fn deref(&self) -> &String {
+        &self.0
+    }
+}
+
+impl std::fmt::Display for TestDomain {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(&self.0)
+    }
+}
+
+impl Drop for TestDomain {
+    fn drop(&mut self) {
+        if let Err(e) = swarm_runtime::bus::Bus::clean(&self.0) {
+            eprintln!("cleaning domain {}: {e}", self.0);
+        }
+    }
+}
+
+/// The test's own iceoryx2 domain (see [`TestDomain`]).
+pub fn domain(tag: &str) -> TestDomain {
+    TestDomain(format!("t{}{tag}", std::process::id()))
 }
 
 /// What most tests here start with: the one-at-a-time lock, a temporary
 /// folder, the test's own domain and the run folder `run` inside it.
-pub fn setup(tag: &str) -> (MutexGuard<'static, ()>, tempfile::TempDir, String, PathBuf) {
+pub fn setup(tag: &str) -> (MutexGuard<'static, ()>, tempfile::TempDir, TestDomain, PathBuf) {
     let serial = serial();
     let tmp = tempfile::tempdir().unwrap();
     let out = tmp.path().join("run");

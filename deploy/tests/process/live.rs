@@ -10,7 +10,7 @@ use std::time::{Duration, Instant};
 use serde_json::Value;
 use swarm_launcher::supervisor::{NextLine, Stream, Supervised, piped};
 
-use crate::common::{TIMEOUT, python, repo_root, scenario, serial, swarm, swarm_bin};
+use crate::common::{TIMEOUT, domain, python, repo_root, scenario, serial, swarm, swarm_bin};
 
 /// A port on 127.0.0.1 that was free a moment ago.
 fn free_port() -> u16 {
@@ -48,7 +48,7 @@ fn summary(mut client: Supervised, until: Instant) -> Value {
 fn a_live_client_receives_states_and_scenes_while_the_deployment_runs() {
     let _g = serial();
     let tmp = tempfile::tempdir().unwrap();
-    let domain = format!("t{}live", std::process::id());
+    let domain = domain("live");
     let addr = format!("127.0.0.1:{}", free_port());
     let mut up = Command::new(swarm_bin());
     up.arg("up").arg(scenario("paper")).arg("--out").arg(tmp.path().join("run"));

@@ -7,6 +7,7 @@
 
 use std::collections::BTreeMap;
 use std::ffi::OsStr;
+use std::os::unix::process::ExitStatusExt;
 use std::path::Path;
 use std::process::{Command, Stdio};
 use std::time::Duration;
@@ -14,11 +15,7 @@ use std::time::Duration;
 use serde_json::Value;
 use swarm_launcher::supervisor::Supervised;
 
-use crate::common::{TIMEOUT, python_script, scenario, serial, swarm, swarm_bin};
-
-fn domain(tag: &str) -> String {
-    format!("r{}{tag}", std::process::id())
-}
+use crate::common::{TIMEOUT, domain, python_script, scenario, serial, swarm, swarm_bin};
 
 fn json(path: &Path) -> Value {
     let text = std::fs::read_to_string(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
@@ -63,7 +60,7 @@ fn swarm_up_records_every_topic_and_an_independent_reader_agrees() {
     let _serial = serial();
     let tmp = tempfile::tempdir().unwrap();
     let out = tmp.path().join("run");
-    let dom = domain("up");
+    let dom = domain("rup");
     let paper = scenario("paper");
     let o = swarm(&[
         "up",
@@ -110,11 +107,12 @@ fn swarm_up_records_every_topic_and_an_independent_reader_agrees() {
 fn a_killed_recorder_leaves_a_readable_file_and_the_run_goes_on() {
     let _serial = serial();
     let tmp = tempfile::tempdir().unwrap();
-    let dom = domain("kill");
+    let dom = domain("rkill");
     let paper = scenario("paper");
     let start_ns = swarm_runtime::clock::now_ns() + 2_000_000_000;
     let start = start_ns.to_string();
     let file = tmp.path().join("killed.mcap");
+    let recorder_log = tmp.path().join("recorder.log");
     let mut up = Command::new(swarm_bin());
     up.args(["up", paper.to_str().unwrap(), "--out"])
         .arg(tmp.path().join("run"))
@@ -127,7 +125,7 @@ fn a_killed_recorder_leaves_a_readable_file_and_the_run_goes_on() {
         .args(["record", paper.to_str().unwrap(), "--domain", &dom, "--speed", "4", "--out"])
         .arg(&file)
         .stdout(Stdio::null())
-        .stderr(Stdio::null());
+        .stderr(std::fs::File::create(&recorder_log).unwrap());
     let mut recorder = Supervised::spawn("swarm record", record).unwrap();
     // 3 s into the run (12 s of sim time at --speed 4), kill the recorder.
     let kill_at = start_ns + 3_000_000_000;
@@ -135,7 +133,9 @@ fn a_killed_recorder_leaves_a_readable_file_and_the_run_goes_on() {
         kill_at.saturating_sub(swarm_runtime::clock::now_ns()),
     ));
     let killed_ns = swarm_runtime::clock::now_ns();
-    recorder.kill().unwrap();
+    let status = recorder.kill().unwrap();
+    let log = std::fs::read_to_string(&recorder_log).unwrap_or_default();
+    assert_eq!(status.signal(), Some(9), "the recorder ended before the kill ({status}): {log}");
     // The deployment does not notice: it runs to its horizon (7.5 s) and succeeds.
     up.finish(TIMEOUT).expect("swarm up finishes after the recorder was killed");
     let inspection = inspect(&file);
@@ -201,7 +201,7 @@ fn bad_input_exits_2_with_the_reason() {
     assert_eq!(o.status.code(), Some(2), "{}", String::from_utf8_lossy(&o.stderr));
     let paper = scenario("paper");
     let out = dir.join("r.mcap");
-    let dom = domain("bad");
+    let dom = domain("rbad");
     // The unspecified (wildcard) address, spelled from its constant so no
     // listen string appears in the tree; the recorder must refuse it.
     let wildcard = format!("{}:8765", std::net::Ipv4Addr::UNSPECIFIED);
@@ -226,7 +226,7 @@ fn bad_input_exits_2_with_the_reason() {
 #[test]
 fn sigint_finishes_the_file_and_duration_ends_the_recorder() {
     let tmp = tempfile::tempdir().unwrap();
-    let dom = domain("int");
+    let dom = domain("rint");
     let paper = scenario("paper");
     let (file, stats) = (tmp.path().join("idle.mcap"), tmp.path().join("idle.json"));
     let mut record = Command::new(swarm_bin());

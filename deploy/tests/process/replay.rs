@@ -11,7 +11,9 @@ use std::time::{Duration, Instant};
 use serde_json::Value;
 use swarm_launcher::supervisor::{Stream, Supervised};
 
-use crate::common::{episodes, f, robot, run_ok, scenario, serial, sim, summary, swarm, swarm_bin};
+use crate::common::{
+    domain, episodes, f, robot, run_ok, scenario, serial, sim, summary, swarm, swarm_bin,
+};
 
 /// The paper run's robot 2 episode opens here (s), in `swarm sim` and so in
 /// every faithful re-decision.
@@ -148,7 +150,7 @@ fn live_station_raises_at(
     recorded_on: f64,
 ) {
     let tag = format!("live{station_speed}x{speed}");
-    let domain = format!("t{}{tag}", std::process::id());
+    let domain = domain(&tag);
     let partial = tmp.join(format!("live-{tag}.partial"));
     fs::create_dir(&partial).unwrap();
     let start_at = (swarm_runtime::clock::now_ns() + 2_000_000_000).to_string();
@@ -228,7 +230,7 @@ fn a_replayed_up_recording_keeps_its_pace() {
     let _serial = serial();
     let tmp = tempfile::tempdir().unwrap();
     let out = tmp.path().join("up");
-    let domain = format!("t{}upsource", std::process::id());
+    let domain = domain("upsource");
     let flags = ["--domain", domain.as_str(), "--speed", "10", "--no-plots"];
     let s = run_ok("up", &scenario("paper"), &out, &flags);
     // Recorded at speed 10 and replayed at 1: the station runs at 10.
@@ -241,7 +243,7 @@ fn replaying_all_topics_publishes_the_recorded_station_outputs_stamped_now() {
     let _serial = serial();
     let tmp = tempfile::tempdir().unwrap();
     let (_, mcap) = recorded(tmp.path(), "paper", &[]);
-    let domain = format!("t{}replayall", std::process::id());
+    let domain = domain("replayall");
     let d = domain.as_str();
     let replay =
         start(&["replay", mcap.to_str().unwrap(), "--domain", d, "--only", "all", "--speed", "5"]);
@@ -276,7 +278,7 @@ fn a_looping_replay_runs_until_ctrl_c() {
     let _serial = serial();
     let tmp = tempfile::tempdir().unwrap();
     let (_, mcap) = recorded(tmp.path(), "paper", &[]);
-    let domain = format!("t{}replayloop", std::process::id());
+    let domain = domain("replayloop");
     let start_at = swarm_runtime::clock::now_ns().to_string();
     let mut replay = start(&[
         "replay",
