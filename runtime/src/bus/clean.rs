@@ -6,7 +6,9 @@
 //! it listed. The sweep of the domain's files therefore also looks for such
 //! half-made nodes and leaves the domain alone while one is younger than
 //! [`STARTING_GRACE`]; otherwise a `swarm up` started beside a starting
-//! recorder would delete the recorder's node under it.
+//! recorder would delete the recorder's node under it. A node whose
+//! creation begins during the sweep itself (milliseconds) can still lose
+//! its files.
 
 use std::path::Path;
 use std::time::{Duration, SystemTime};
