@@ -1,8 +1,11 @@
 //! Fuzz targets for everything that reaches a process from outside it: the
-//! cross-host envelope (what the bridge decodes off the network), scenario
-//! files, deployment manifests, the terminal console's lines and the web
-//! console's JSON actions. None may panic; a decoded envelope survives a
-//! typed round trip; an accepted web action is one the station can take.
+//! cross-host envelope (what the bridge decodes off the network), a sample's
+//! bytes in shared memory (what a process of the same user may forge),
+//! scenario files, deployment manifests, the terminal console's lines and
+//! the web console's JSON actions. None may panic; a decoded envelope
+//! survives a typed round trip; a sample that passes the byte check and
+//! reaches the station or a robot leaves their state finite; an accepted web
+//! action is one the station can take.
 //!
 //! Each target first replays its corpus: the hand-made inputs of
 //! `tests/fuzz/corpus/<target>/` (one file per input, committed; the
@@ -26,6 +29,7 @@ use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
 
 use arbitrary::Unstructured;
+use swarm_agents::Robot;
 use swarm_console::request::ActionRequest;
 use swarm_operator::console::parse_console_line;
 use swarm_operator::{AlertBoard, RequestIds};
@@ -33,10 +37,13 @@ use swarm_runtime::Scenario;
 use swarm_runtime::deployment::Deployment;
 use swarm_runtime::envelope::{Payload, decode, encode};
 use swarm_runtime::msg::{
-    ActionCode, AlertId, AlertStateCode, AlertUpdate, ChangeCode, Header, HumanTaskStatus,
-    InterventionCommand, OperatorName, ResponseCode, RobotState,
+    ActionCode, ActionReply, AlertId, AlertStateCode, AlertUpdate, ByteChecked, ChangeCode,
+    CommandAck, CommandAction, DecisionState, Header, HumanTaskStatus, InterventionCommand,
+    InterventionRequest, OperatorAction, OperatorName, Raw, ResponseCode, RobotState,
+    StationStatus,
 };
 use swarm_runtime::topic::Topic;
+use swarm_station::{Station, TriggerKind};
 
 /// Search time per target when `ARBTEST_BUDGET_MS` is not set.
 const DEFAULT_BUDGET: Duration = Duration::from_secs(1);
@@ -176,10 +183,9 @@ fn on_topic(topic: usize, payload: &Payload) -> Vec<u8> {
     wire
 }
 
-/// Envelopes that decode, among them the attacks a forged sender tries.
-fn envelope_seeds() -> Vec<Vec<u8>> {
-    let header = |seq, t| Header { robot: 2, seq, t, ..Header::default() };
-    let state = |header, position| RobotState {
+/// Robot 2's state at rest at `position`, with `header`.
+fn robot_2_state(header: Header, position: [f64; 2]) -> RobotState {
+    RobotState {
         header,
         position,
         velocity: [0.0; 2],
@@ -188,7 +194,13 @@ fn envelope_seeds() -> Vec<Vec<u8>> {
         holding: false,
         command_id: 0,
         human_since: f64::NAN,
-    };
+    }
+}
+
+/// Envelopes that decode, among them the attacks a forged sender tries.
+fn envelope_seeds() -> Vec<Vec<u8>> {
+    let header = |seq, t| Header { robot: 2, seq, t, ..Header::default() };
+    let state = robot_2_state;
     let command = |gain| InterventionCommand {
         header: header(1, 6.0),
         command_id: 1,
@@ -230,6 +242,165 @@ fn envelope() {
         assert_eq!(back.origin, got.origin);
         // Debug, not ==: a NaN field is the same NaN after the round trip.
         assert_eq!(format!("{:?}", back.payload), format!("{:?}", got.payload));
+    });
+}
+
+/// Whether `bytes` pass the byte check of a `T` (never a panic).
+fn passes<T: ByteChecked>(bytes: &[u8]) -> bool {
+    Raw::<T>::from_bytes(bytes).is_some_and(|raw| raw.read().is_ok())
+}
+
+/// A sample's bytes as a forging process writes them: zeros, then fields
+/// put at their offsets (built from bytes, not from a `T`: a `T`'s padding
+/// is no bytes to read).
+struct SampleBytes(Vec<u8>);
+
+impl SampleBytes {
+    fn of<T>() -> Self {
+        Self(vec![0; size_of::<T>()])
+    }
+
+    fn put(mut self, offset: usize, bytes: &[u8]) -> Self {
+        self.0[offset..offset + bytes.len()].copy_from_slice(bytes);
+        self
+    }
+
+    fn f64s(self, offset: usize, values: &[f64]) -> Self {
+        values.iter().enumerate().fold(self, |b, (i, v)| b.put(offset + 8 * i, &v.to_ne_bytes()))
+    }
+
+    /// The header at `at`: robot 2, `seq`, sim time `t`.
+    fn header(self, at: usize, seq: u64, t: f64) -> Self {
+        use std::mem::offset_of;
+        self.put(at + offset_of!(Header, robot), &2u32.to_ne_bytes())
+            .put(at + offset_of!(Header, seq), &seq.to_ne_bytes())
+            .f64s(at + offset_of!(Header, t), &[t])
+    }
+}
+
+/// Robot 2's state at `seq`, `t`, `position`; `goal_reached` as the byte given.
+fn state_bytes(seq: u64, t: f64, position: [f64; 2], goal_reached: u8) -> Vec<u8> {
+    use std::mem::offset_of;
+    SampleBytes::of::<RobotState>()
+        .header(offset_of!(RobotState, header), seq, t)
+        .f64s(offset_of!(RobotState, position), &position)
+        .put(offset_of!(RobotState, goal_reached), &[goal_reached])
+        .f64s(offset_of!(RobotState, human_since), &[f64::NAN])
+        .0
+}
+
+/// Command 1 to robot 2 with the action byte given, to (14, 9) at `gain`.
+fn command_bytes(action: u8, gain: f64) -> Vec<u8> {
+    use std::mem::offset_of;
+    SampleBytes::of::<InterventionCommand>()
+        .header(offset_of!(InterventionCommand, header), 1, 6.3)
+        .put(offset_of!(InterventionCommand, command_id), &1u64.to_ne_bytes())
+        .put(offset_of!(InterventionCommand, action), &[action])
+        .f64s(offset_of!(InterventionCommand, waypoint), &[14.0, 9.0])
+        .f64s(offset_of!(InterventionCommand, gain), &[gain])
+        .f64s(offset_of!(InterventionCommand, eps), &[0.075])
+        .0
+}
+
+/// Sample bytes of the attacks: a huge position, a sequence of 2^63, a NaN
+/// time, a bool of 2, gain 1e300, NaN and action byte 7; the first byte
+/// picks the type (0 a state, 1 a command).
+fn sample_seeds() -> Vec<Vec<u8>> {
+    let states = [
+        state_bytes(7, 1.25, [8.78, 10.24], 0),
+        state_bytes(8, 1.26, [1e300, -1e300], 0),
+        state_bytes(1 << 63, 1e6, [10.0, 10.0], 0),
+        state_bytes(9, f64::NAN, [f64::INFINITY, 0.0], 0),
+        state_bytes(3, 0.03, [9.0, 10.0], 2),
+    ];
+    let intervene = CommandAction::Intervene as u8;
+    let commands = [
+        command_bytes(intervene, 1.0),
+        command_bytes(intervene, 1e300),
+        command_bytes(CommandAction::Hold as u8, f64::NAN),
+        command_bytes(7, 1.0),
+    ];
+    let typed = |pick: u8| move |bytes: Vec<u8>| [vec![pick], bytes].concat();
+    states.into_iter().map(typed(0)).chain(commands.into_iter().map(typed(1))).collect()
+}
+
+/// A state that passed the byte check reaches robot 2's monitor: the
+/// station's state stays finite, and a refused sample blocks nothing.
+fn station_takes_a_forged_state(scenario: &Scenario, sample: &[u8]) {
+    let Some(state) = Raw::<RobotState>::from_bytes(sample).and_then(|r| r.read().ok()) else {
+        return;
+    };
+    let mut station = Station::new(scenario, TriggerKind::Hddm, 0).expect("the paper's station");
+    let forged_taken = station.ingest_from(2, &state).is_ok();
+    // A refused sample leaves no trace: robot 2's first real sample is still taken.
+    let real = robot_2_state(Header { robot: 2, ..Header::default() }, [8.78, 10.24]);
+    let real_taken = station.ingest_from(2, &real).is_ok();
+    assert!(forged_taken || real_taken, "{state:?} was refused but blocked the real one");
+    let z = station.monitors()[1].decision_info();
+    assert!(z.is_finite(), "{state:?} left robot 2's decision information {z}");
+}
+
+/// A command that passed the byte check reaches robot 2: its position stays
+/// finite for the 20 steps after.
+fn robot_takes_a_forged_command(scenario: &std::sync::Arc<Scenario>, sample: &[u8]) {
+    let Some(cmd) = Raw::<InterventionCommand>::from_bytes(sample).and_then(|r| r.read().ok())
+    else {
+        return;
+    };
+    let mut robot = Robot::new(scenario.clone(), 2, 0).expect("robot 2");
+    let _ = robot.handle_command(&cmd);
+    for step in 0..20 {
+        let _ = robot.step(f64::from(step) * scenario.dt, &[]);
+    }
+    let p = robot.position();
+    assert!(p.x.is_finite() && p.y.is_finite(), "{cmd:?} made robot 2's position {p}");
+}
+
+#[test]
+fn shared_memory_sample() {
+    let scenario = std::sync::Arc::new(paper());
+    let seeds = sample_seeds();
+    // A seed with a few bytes overwritten, or bytes of any type's size.
+    let sizes = [
+        size_of::<RobotState>(),
+        size_of::<InterventionCommand>(),
+        size_of::<CommandAck>(),
+        size_of::<DecisionState>(),
+        size_of::<InterventionRequest>(),
+        size_of::<StationStatus>(),
+        size_of::<AlertUpdate>(),
+        size_of::<OperatorAction>(),
+        size_of::<ActionReply>(),
+    ];
+    let generate = |u: &mut Unstructured| {
+        if u.ratio(1, 4)? {
+            let pick = u.choose_index(sizes.len())?;
+            let mut bytes = vec![u8::try_from(pick).expect("a type index")];
+            bytes.extend(
+                (0..sizes[pick]).map(|_| u.arbitrary::<u8>()).collect::<Result<Vec<_>, _>>()?,
+            );
+            return Ok(bytes);
+        }
+        let mut bytes = u.choose(&seeds)?.clone();
+        for _ in 0..u.int_in_range(1..=4)? {
+            let at = 1 + u.choose_index(bytes.len() - 1)?;
+            bytes[at] = u.arbitrary()?;
+        }
+        Ok(bytes)
+    };
+    fuzz("shared_memory_sample", &seeds, generate, |bytes| {
+        let Some((&pick, sample)) = bytes.split_first() else { return };
+        match pick {
+            0 => station_takes_a_forged_state(&scenario, sample),
+            1 => robot_takes_a_forged_command(&scenario, sample),
+            2 => drop(passes::<CommandAck>(sample)),
+            3 => drop(passes::<DecisionState>(sample)),
+            4 => drop(passes::<InterventionRequest>(sample)),
+            5 => drop(passes::<StationStatus>(sample)),
+            6 => drop(passes::<AlertUpdate>(sample)),
+            7 => drop(passes::<OperatorAction>(sample)),
+            _ => drop(passes::<ActionReply>(sample)),
+        }
     });
 }
 

@@ -104,6 +104,36 @@ impl<T: ByteChecked> Raw<T> {
         Self(MaybeUninit::new(value))
     }
 
+    /// The bytes another process wrote for a `T` (as many as a `T` has;
+    /// `None` for any other length), unchecked until [`Raw::read`]: what
+    /// tests and fuzzers hand a receiver.
+    ///
+    /// ```
+    /// use swarm_runtime::msg::{InterventionCommand, Raw};
+    ///
+    /// let forged = vec![7u8; size_of::<InterventionCommand>()];
+    /// assert!(Raw::<InterventionCommand>::from_bytes(&forged).unwrap().read().is_err());
+    /// assert!(Raw::<InterventionCommand>::from_bytes(&forged[1..]).is_none());
+    /// ```
+    pub fn from_bytes(bytes: &[u8]) -> Option<Self> {
+        if bytes.len() != size_of::<T>() {
+            return None;
+        }
+        let mut raw = MaybeUninit::<T>::uninit();
+        // SAFETY: `bytes` holds exactly `size_of::<T>()` bytes and a
+        // `MaybeUninit<T>` may hold any bytes; nothing reads them as a `T`
+        // before `read` checks them.
+        #[allow(unsafe_code)]
+        unsafe {
+            std::ptr::copy_nonoverlapping(
+                bytes.as_ptr(),
+                raw.as_mut_ptr().cast::<u8>(),
+                bytes.len(),
+            );
+        }
+        Some(Self(raw))
+    }
+
     /// A copy of the sample, if every checked byte holds a value.
     pub fn read(&self) -> Result<T, InvalidByte> {
         let copy = self.0;
