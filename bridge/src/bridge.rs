@@ -90,6 +90,9 @@ pub struct BridgeStats {
     pub liveliness_alive: u64,
     /// Liveliness tokens that vanished.
     pub liveliness_dropped: u64,
+    /// Messages zenoh's access control denied on this host's session
+    /// (counted by [`crate::acl_audit`] when its layer is installed).
+    pub acl_denied: u64,
 }
 
 /// Why the bridge stopped.
@@ -257,6 +260,7 @@ pub fn run_bridge(
     stats.malformed = drops.malformed;
     stats.version_mismatch = drops.version_mismatch;
     stats.wrong_topic = drops.wrong_topic;
+    stats.acl_denied = crate::acl_audit::denied();
     if let Some(path) = &opts.stats {
         write_json(path, &stats)?;
     }

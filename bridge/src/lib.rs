@@ -8,6 +8,7 @@
 //! and a network stack, and a multi-host run is the same processes plus one
 //! bridge per host.
 
+pub mod acl_audit;
 pub mod bridge;
 
 pub use bridge::{BridgeError, BridgeOptions, BridgeStats, run_bridge};

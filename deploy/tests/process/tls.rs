@@ -164,4 +164,25 @@ fn only_the_station_hosts_certificate_may_command_a_robot_across_hosts() {
         !agent_log.contains("9001"),
         "the robot host's command reached the agent:\n{agent_log}"
     );
+    // The router's bridge counted (c)'s puts as denied and logged who sent
+    // them where; the clients' bridges denied nothing of the deployment's own.
+    let host_c = summary(&out);
+    let router = &host_c["bridges"][0];
+    // (c) puts five times; each is one denial, and nothing else is denied.
+    assert_eq!(f(&router["acl_denied"]), 5.0, "hostC's bridge: {router}");
+    let bridge_log = fs::read_to_string(out.join("logs/bridge.log")).unwrap();
+    let denial = bridge_log.lines().find(|l| l.contains("access control denied"));
+    assert!(
+        denial.is_some_and(|l| l.contains("swarm/paper/robot/1/command")),
+        "no denial of robot 1's command key in hostC's bridge log:\n{bridge_log}"
+    );
+    eprintln!(
+        "hostC's bridge denied {} messages; the first: {}",
+        router["acl_denied"],
+        denial.unwrap()
+    );
+    for host in ["hostA", "hostB"] {
+        let bridge = &summary(&out.join("hosts").join(host))["bridges"][0];
+        assert_eq!(f(&bridge["acl_denied"]), 0.0, "{host}'s bridge: {bridge}");
+    }
 }
