@@ -27,7 +27,10 @@
 # here, in the root namespace) starts the bridges and every sender and
 # receiver inside the hosts with nsenter: robot-on-hostA to station-on-hostC
 # latency through both bridges beside raw iceoryx2 on hostA + raw zenoh
-# A to C + raw iceoryx2 on hostC, in DIR/bench.json (--quick: 3 short rounds).
+# A to C + raw iceoryx2 on hostC, and the bridged path again through a
+# second pair of bridges under mutual TLS with access control (the demo's
+# mTLS manifest with the router on port 7449, fresh certificates in
+# DIR.tls), interleaved, in DIR/bench.json (--quick: 3 short rounds).
 # Every namespace, link and process this script makes is removed on exit,
 # also on failure or Ctrl-C. Needs root and iproute2. Uses $SWARM (default:
 # target/release/swarm, else target/debug/swarm).
@@ -52,7 +55,7 @@ while [ $# -gt 0 ]; do
 done
 [ -n "$out" ] || { echo "multihost-demo: --out DIR is required" >&2; exit 2; }
 if [ -n "$bench" ]; then
-  [ -z "$cut" ] && [ "$speed" = 1 ] && [ -z "$tcp$outsider" ] || { echo "multihost-demo: --speed, --cut-b, --tcp and --outsider are for the demo, not --bench (which measures plain TCP)" >&2; exit 2; }
+  [ -z "$cut" ] && [ "$speed" = 1 ] && [ -z "$tcp$outsider" ] || { echo "multihost-demo: --speed, --cut-b, --tcp and --outsider are for the demo, not --bench (which measures TCP and mTLS side by side)" >&2; exit 2; }
 else
   [ -z "$quick" ] || { echo "multihost-demo: --quick needs --bench" >&2; exit 2; }
 fi
@@ -141,8 +144,14 @@ if [ -n "$bench" ]; then
     done
     [ "$(cat "/proc/${pids[$h]}/comm" 2>/dev/null)" = sleep ] || { echo "multihost-demo: the anchor of $h did not start" >&2; exit 1; }
   done
+  # The TLS bridges: the router on 7449 (7447 is the TCP bridges', 7448 the raw zenoh leg's).
+  tls="$out.tls"
+  mkdir -p "$tls"
+  sed 's/:7447"/:7449"/g' "$root/deploy/hosts/demo-mtls.toml" >"$tls/manifest.toml"
+  "$swarm" certs --deployment "$tls/manifest.toml" --out "$tls/certs" >&2
   status=0
-  "$swarm" bench hosts "${enter[@]}" --out "$out" --scenario "$scenario" --deployment "$manifest" ${quick:+--quick} || status=$?
+  "$swarm" bench hosts "${enter[@]}" --out "$out" --scenario "$scenario" --deployment "$manifest" \
+    --tls-deployment "$tls/manifest.toml" ${quick:+--quick} || status=$?
   [ $status = 0 ] && echo "multihost-demo: bench in $out" >&2
   exit $status
 fi

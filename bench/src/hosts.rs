@@ -37,6 +37,11 @@
 //!   never disturbs a live process); the bridges are stopped by SIGTERM.
 //! * **Network rule.** Only the manifest's explicit endpoints and one more
 //!   port on the station host's manifest address; no scouting.
+//! * **TLS beside TCP.** Given `--tls-deployment` (an `mtls` manifest of the
+//!   same hosts on other ports), a second pair of bridges runs over mutual
+//!   TLS with access control on a domain of its own, and each round also
+//!   runs `bridged-tls` through them: the cost of TLS is the ratio of the
+//!   two bridged legs of one run.
 
 use std::collections::BTreeMap;
 use std::io::Write;
@@ -50,7 +55,9 @@ use swarm_launcher::supervisor::{Stream, Supervised};
 use swarm_runtime::Scenario;
 use swarm_runtime::bus::{Bus, BusConfig, BusError, ServiceSettings};
 use swarm_runtime::clock::now_ns;
-use swarm_runtime::deployment::{Deployment, ZenohEndpoints, ZenohMode, check_endpoint};
+use swarm_runtime::deployment::{
+    Deployment, SecurityMode, ZenohEndpoints, ZenohMode, check_endpoint,
+};
 use swarm_runtime::envelope::{Payload, encode};
 use swarm_runtime::json::write_json;
 use swarm_runtime::latency::LatencyHistogram;
@@ -75,6 +82,8 @@ const _: () = assert!(std::mem::size_of::<RobotState>() == std::mem::size_of::<B
 /// The iceoryx2 domain of the bridges and the `bridged` leg on every host
 /// (the default `--domain` of `swarm bench leg`).
 pub const DOMAIN: &str = "hostbench";
+/// The iceoryx2 domain of the TLS bridges and the `bridged-tls` leg.
+const TLS_DOMAIN: &str = "hostbench-tls";
 /// The iceoryx2 domain of the raw `iox-*` legs.
 const RAW_DOMAIN: &str = "hostbench-iox";
 /// zenoh key of the raw zenoh leg.
@@ -87,8 +96,11 @@ const POLL: Duration = Duration::from_millis(100);
 /// Transport lease of the raw zenoh leg: `swarm bridge`'s default.
 const LEASE: Duration = Duration::from_millis(1000);
 
-/// The legs, in the order every round runs them.
-const LEGS: [Leg; 4] = [Leg::Bridged, Leg::IoxA, Leg::Zenoh, Leg::IoxC];
+/// The legs, in the order every round runs them (`bridged-tls` only with
+/// `--tls-deployment`).
+const LEGS: [Leg; 5] = [Leg::Bridged, Leg::BridgedTls, Leg::IoxA, Leg::Zenoh, Leg::IoxC];
+/// What mutual TLS may add to the bridged p50 and p99 (at most 10 %).
+const TLS_TARGET_RATIO: f64 = 1.1;
 /// The raw legs whose sum the bridged leg is compared with.
 const RAW_LEGS: [Leg; 3] = [Leg::IoxA, Leg::Zenoh, Leg::IoxC];
 
@@ -98,6 +110,8 @@ const RAW_LEGS: [Leg; 3] = [Leg::IoxA, Leg::Zenoh, Leg::IoxC];
 pub enum Leg {
     /// Through both bridges.
     Bridged,
+    /// Through both TLS bridges (mutual TLS, access control).
+    BridgedTls,
     /// Raw iceoryx2 on the robot's host.
     IoxA,
     /// Raw zenoh across.
@@ -112,6 +126,7 @@ impl Choice for Leg {
     fn name(self) -> &'static str {
         match self {
             Leg::Bridged => "bridged",
+            Leg::BridgedTls => "bridged-tls",
             Leg::IoxA => "iox-a",
             Leg::Zenoh => "zenoh",
             Leg::IoxC => "iox-c",
@@ -122,6 +137,9 @@ impl Choice for Leg {
         match self {
             Leg::Bridged => {
                 "Robot on the robot's host to station on the station's host, through both bridges"
+            }
+            Leg::BridgedTls => {
+                "As bridged, through the bridges of --tls-deployment (mutual TLS, ACL)"
             }
             Leg::IoxA => "Raw iceoryx2 event between two processes on the robot's host",
             Leg::Zenoh => "Raw zenoh from the robot's host to the station's",
@@ -181,6 +199,8 @@ pub struct HostsOptions {
     pub deployment: PathBuf,
     /// Port of the raw zenoh leg on the station host's address (not a bridge's port).
     pub raw_zenoh_port: u16,
+    /// An `mtls` manifest of the same hosts on other ports: adds `bridged-tls`.
+    pub tls_deployment: Option<PathBuf>,
 }
 
 /// Options of the hidden `swarm bench leg`.
@@ -354,8 +374,8 @@ pub fn leg(args: &LegOptions) -> Result<(), BenchError> {
         return Err(BenchError::BadInput("--period-us must be at least 1".into()));
     }
     let result = match (args.leg, args.role) {
-        (Leg::Bridged, Role::Sender) => bridged_sender(args),
-        (Leg::Bridged, Role::Receiver) => bridged_receiver(args),
+        (Leg::Bridged | Leg::BridgedTls, Role::Sender) => bridged_sender(args),
+        (Leg::Bridged | Leg::BridgedTls, Role::Receiver) => bridged_receiver(args),
         (Leg::IoxA | Leg::IoxC, Role::Sender) => iox_sender(args),
         (Leg::IoxA | Leg::IoxC, Role::Receiver) => iox_receiver(args),
         (Leg::Zenoh, Role::Sender) => zenoh_sender(args),
@@ -671,7 +691,14 @@ pub struct HostsReport {
     pub ratio_p99: Option<f64>,
     /// The target for the ratios (at most this much over the raw legs' sum).
     pub target_ratio: f64,
-    /// Each bridge's counters (`swarm bridge --stats`).
+    /// bridged-tls p50 / bridged p50 (with `--tls-deployment`).
+    pub tls_ratio_p50: Option<f64>,
+    /// bridged-tls p99 / bridged p99.
+    pub tls_ratio_p99: Option<f64>,
+    /// The target for the TLS ratios.
+    pub tls_target_ratio: f64,
+    /// Each bridge's counters (`swarm bridge --stats`), with `bridge` its
+    /// name (`bridge-HOST`, `bridge-tls-HOST`).
     pub bridges: Vec<serde_json::Value>,
 }
 
@@ -682,6 +709,10 @@ struct Run {
     pids: BTreeMap<String, i32>,
     scenario: PathBuf,
     deployment: PathBuf,
+    /// The `mtls` manifest of the TLS bridges, if any.
+    tls_deployment: Option<PathBuf>,
+    /// The legs every round runs.
+    legs: Vec<Leg>,
     /// Robot 1's host (senders of `bridged`, `zenoh`; `iox-a`).
     robot_host: String,
     /// The station's host (receivers of `bridged`, `zenoh`; `iox-c`).
@@ -721,25 +752,35 @@ impl Run {
         Ok(Proc { child, log })
     }
 
-    fn bridge(&self, host: &str) -> Result<Proc, BenchError> {
+    /// The name (log, stats file) of `leg`'s bridge on `host`.
+    fn bridge_name(&self, leg: Leg, host: &str) -> String {
+        match leg {
+            Leg::BridgedTls => format!("bridge-tls-{host}"),
+            _ => format!("bridge-{host}"),
+        }
+    }
+
+    /// `host`'s bridge of `leg` (`bridged` or `bridged-tls`) under `manifest`.
+    fn bridge(&self, leg: Leg, manifest: &std::path::Path, host: &str) -> Result<Proc, BenchError> {
+        let name = self.bridge_name(leg, host);
         let args = [
             "bridge".to_string(),
             self.scenario.display().to_string(),
             "--deployment".into(),
-            self.deployment.display().to_string(),
+            manifest.display().to_string(),
             "--host".into(),
             host.into(),
             "--domain".into(),
-            DOMAIN.into(),
+            bridge_domain(leg).into(),
             "--stats".into(),
-            self.out.join(format!("bridge-{host}.json")).display().to_string(),
+            self.out.join(format!("{name}.json")).display().to_string(),
         ];
-        self.spawn(host, &format!("bridge-{host}"), &args)
+        self.spawn(host, &name, &args)
     }
 
     fn hosts_of(&self, leg: Leg) -> (&str, &str) {
         match leg {
-            Leg::Bridged | Leg::Zenoh => (&self.robot_host, &self.station_host),
+            Leg::Bridged | Leg::BridgedTls | Leg::Zenoh => (&self.robot_host, &self.station_host),
             Leg::IoxA => (&self.robot_host, &self.robot_host),
             Leg::IoxC => (&self.station_host, &self.station_host),
         }
@@ -749,6 +790,10 @@ impl Run {
         match leg {
             Leg::Bridged => format!(
                 "robot 1 state on {} -> bridge -> zenoh -> bridge -> station wake on {}",
+                self.robot_host, self.station_host
+            ),
+            Leg::BridgedTls => format!(
+                "as bridged, over mutual TLS with access control, {} -> {}",
                 self.robot_host, self.station_host
             ),
             Leg::IoxA => format!("raw iceoryx2 event on {}", self.robot_host),
@@ -770,6 +815,7 @@ impl Run {
         let scenario = ("--scenario", self.scenario.display().to_string());
         args.extend(child::flags(match leg {
             Leg::Bridged => vec![scenario],
+            Leg::BridgedTls => vec![scenario, ("--domain", TLS_DOMAIN.into())],
             Leg::IoxA | Leg::IoxC => vec![scenario, ("--domain", RAW_DOMAIN.into())],
             Leg::Zenoh => vec![
                 ("--zenoh", self.raw_endpoint.clone()),
@@ -822,6 +868,45 @@ impl Run {
         let text = std::fs::read_to_string(&file)
             .map_err(|e| rx.failed(format_args!("{}: {e}", file.display())))?;
         Ok(serde_json::from_str(&text)?)
+    }
+}
+
+/// The iceoryx2 domain of `leg`'s bridges.
+fn bridge_domain(leg: Leg) -> &'static str {
+    if leg == Leg::BridgedTls { TLS_DOMAIN } else { DOMAIN }
+}
+
+/// The `--tls-deployment` manifest at `path`, checked against the TCP one:
+/// mode `mtls`, robot 1 and the station on the same hosts, and no endpoint
+/// of the TCP bridges or the raw zenoh leg (both pairs run at once).
+fn check_tls_deployment(
+    path: &std::path::Path,
+    scenario: &Scenario,
+    tcp: &Deployment,
+    raw_endpoint: &str,
+) -> Result<PathBuf, BenchError> {
+    let path = canonical(path, "--tls-deployment")?;
+    let tls = Deployment::load(&path, scenario.robot_count()).map_err(|e| bad(e.to_string()))?;
+    let name = |d: &Deployment| {
+        (d.host_of_robot(1).map(|h| h.name.clone()), d.station_host().name.clone())
+    };
+    let problem = if tls.security.mode != SecurityMode::Mtls {
+        Some("its security mode is not mtls".to_string())
+    } else if name(&tls) != name(tcp) {
+        Some("robot 1 or the station is on another host than in --deployment".to_string())
+    } else {
+        let taken: Vec<&String> = tcp.hosts.iter().flat_map(|h| h.zenoh.listen.iter()).collect();
+        tls.hosts.iter().flat_map(|h| h.zenoh.listen.iter()).find_map(|e| {
+            let port = |e: &str| e.rsplit(':').next().map(str::to_owned);
+            let clash = taken.iter().any(|t| port(t) == port(e)) || port(raw_endpoint) == port(e);
+            clash.then(|| {
+                format!("it listens on {e}, a port the TCP bridges or the raw zenoh leg use")
+            })
+        })
+    };
+    match problem {
+        Some(p) => Err(bad(format!("--tls-deployment {}: {p}", path.display()))),
+        None => Ok(path),
     }
 }
 
@@ -931,6 +1016,15 @@ impl Run {
                 args.raw_zenoh_port
             )));
         }
+        let tls_deployment = args
+            .tls_deployment
+            .as_deref()
+            .map(|path| check_tls_deployment(path, &scenario, &deployment, &raw_endpoint))
+            .transpose()?;
+        let legs = LEGS
+            .into_iter()
+            .filter(|&l| l != Leg::BridgedTls || tls_deployment.is_some())
+            .collect();
         let mut envelope = Vec::new();
         let state = Payload::RobotState(robot_state(samples / 2, now_ns()));
         encode(&robot_host.name, &state, &mut envelope);
@@ -945,6 +1039,8 @@ impl Run {
             pids,
             scenario: scenario_path,
             deployment: deployment_path,
+            tls_deployment,
+            legs,
             robot_host: robot_host.name.clone(),
             station_host: station_host.name.clone(),
             raw_endpoint,
@@ -965,18 +1061,26 @@ impl Run {
         let started = Instant::now();
         // The router's bridge first, then the client's.
         let mut bridges = Vec::new();
-        for host in [&self.station_host, &self.robot_host] {
-            bridges.push((host.clone(), self.bridge(host)?));
+        let pairs = [
+            (Leg::Bridged, Some(&self.deployment)),
+            (Leg::BridgedTls, self.tls_deployment.as_ref()),
+        ];
+        for (leg, manifest) in pairs {
+            let Some(manifest) = manifest else { continue };
+            for host in [&self.station_host, &self.robot_host] {
+                bridges.push((self.bridge_name(leg, host), self.bridge(leg, manifest, host)?));
+            }
+            self.round(leg, "settle", 1, 0, true)?;
         }
-        self.round(Leg::Bridged, "settle", 1, 0, true)?;
         let _ = writeln!(
             std::io::stderr(),
             "bench hosts: bridges up, first message through ({:.1} s)",
             started.elapsed().as_secs_f64()
         );
-        let mut merged: Merged = LEGS.iter().map(|&l| (l, (LatencyHistogram::new(), 0))).collect();
+        let mut merged: Merged =
+            self.legs.iter().map(|&l| (l, (LatencyHistogram::new(), 0))).collect();
         for r in 0..rounds {
-            for leg in LEGS {
+            for &leg in &self.legs {
                 let f = self.round(leg, &format!("r{r}"), samples, warmup, false)?;
                 let (h, lost) = merged.get_mut(&leg).expect("every leg");
                 for &ns in &f.latencies_ns {
@@ -992,12 +1096,14 @@ impl Run {
             );
         }
         let mut stats = Vec::new();
-        for (host, mut b) in bridges {
+        for (name, mut b) in bridges {
             b.stop(Duration::from_secs(10))?;
-            let path = self.out.join(format!("bridge-{host}.json"));
+            let path = self.out.join(format!("{name}.json"));
             let text = std::fs::read_to_string(&path)
                 .map_err(|e| b.failed(format_args!("{}: {e}", path.display())))?;
-            stats.push(serde_json::from_str(&text)?);
+            let mut counters: serde_json::Value = serde_json::from_str(&text)?;
+            counters["bridge"] = name.into();
+            stats.push(counters);
         }
         Ok((merged, stats))
     }
@@ -1034,6 +1140,11 @@ impl Run {
             samples: raw.iter().map(|r| r.stats.samples).min().unwrap_or(0),
         };
         let bridged = &legs[Leg::Bridged.name()].stats;
+        let (ratio_p50, ratio_p99) =
+            (ratio(bridged.p50_us, sum.p50_us), ratio(bridged.p99_us, sum.p99_us));
+        let tls = legs.get(Leg::BridgedTls.name()).map(|row| &row.stats);
+        let tls_ratio_p50 = tls.and_then(|t| ratio(t.p50_us, bridged.p50_us));
+        let tls_ratio_p99 = tls.and_then(|t| ratio(t.p99_us, bridged.p99_us));
         HostsReport {
             machine,
             command: std::env::args().collect::<Vec<_>>().join(" "),
@@ -1045,11 +1156,14 @@ impl Run {
             period_us: self.period_us,
             state_bytes: std::mem::size_of::<RobotState>(),
             envelope_bytes: self.envelope_bytes,
-            ratio_p50: ratio(bridged.p50_us, sum.p50_us),
-            ratio_p99: ratio(bridged.p99_us, sum.p99_us),
+            ratio_p50,
+            ratio_p99,
             legs,
             sum,
             target_ratio: 1.2,
+            tls_ratio_p50,
+            tls_ratio_p99,
+            tls_target_ratio: TLS_TARGET_RATIO,
             bridges,
         }
     }
@@ -1075,7 +1189,7 @@ pub fn table(r: &HostsReport) -> String {
     s.push_str("| leg | path | samples | lost | p50 µs | p90 µs | p99 µs | p99.9 µs | max µs |\n");
     s.push_str("|---|---|---:|---:|---:|---:|---:|---:|---:|\n");
     for leg in LEGS {
-        let row = &r.legs[leg.name()];
+        let Some(row) = r.legs.get(leg.name()) else { continue };
         let st = &row.stats;
         s.push_str(&format!(
             "| {} | {} | {} | {} | {:.2} | {:.2} | {:.2} | {:.2} | {:.2} |\n",
@@ -1103,6 +1217,14 @@ pub fn table(r: &HostsReport) -> String {
         ratio_cell(r.ratio_p99),
         r.target_ratio
     ));
+    if r.legs.contains_key(Leg::BridgedTls.name()) {
+        s.push_str(&format!(
+            "bridged-tls / bridged: p50 {}, p99 {} (target: at most {:.1})\n",
+            ratio_cell(r.tls_ratio_p50),
+            ratio_cell(r.tls_ratio_p99),
+            r.tls_target_ratio
+        ));
+    }
     s
 }
 

@@ -85,7 +85,8 @@ into_options!(PeerArgs => PeerOptions {
 });
 into_options!(BridgeArgs => BridgeOptions { domain, payload, side, port, idle_timeout_ms });
 into_options!(HostsArgs => HostsOptions {
-    enter, out, quick, rounds, samples, warmup, period_us, scenario, deployment, raw_zenoh_port
+    enter, out, quick, rounds, samples, warmup, period_us, scenario, deployment, raw_zenoh_port,
+    tls_deployment
 });
 into_options!(LegArgs => LegOptions {
     leg, role, samples, warmup, period_us, domain, scenario, zenoh, bytes, out, idle_timeout_ms
@@ -335,6 +336,12 @@ pub struct HostsArgs {
     /// Port of the raw zenoh leg on the station host's address (not a bridge's port).
     #[arg(long, value_name = "PORT", default_value_t = 7448)]
     raw_zenoh_port: u16,
+    /// Also measure the bridged leg over mutual TLS with access control
+    /// (`bridged-tls`, interleaved with the others): an `mtls` manifest of the
+    /// same hosts whose bridges listen on other ports, its certificates made
+    /// by `swarm certs`. deploy/multihost-demo.sh --bench passes one.
+    #[arg(long, value_name = "FILE")]
+    tls_deployment: Option<PathBuf>,
 }
 
 /// Options of the hidden `swarm bench leg`.

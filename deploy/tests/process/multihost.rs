@@ -171,7 +171,7 @@ fn the_cross_host_bench_reports_every_leg_and_the_ratio_to_the_sum_of_the_raw_le
     let b: Value = serde_json::from_str(&text).expect("bench.json parses");
     let recorded = f(&b["rounds"]) * (f(&b["samples_per_round"]) - f(&b["warmup"]));
     assert!(recorded > 0.0, "{b}");
-    for leg in ["bridged", "iox-a", "zenoh", "iox-c"] {
+    for leg in ["bridged", "bridged-tls", "iox-a", "zenoh", "iox-c"] {
         let l = &b["legs"][leg];
         // Every message is accounted for; a few may be lost to zenoh's
         // drop-on-congestion when a loaded VM stalls a send task, never many.
@@ -195,15 +195,28 @@ fn the_cross_host_bench_reports_every_leg_and_the_ratio_to_the_sum_of_the_raw_le
         let ratio = f(&b["legs"]["bridged"][&key]) / f(&sum[&key]);
         let reported = f(&b[format!("ratio_{q}")]);
         assert!((reported - ratio).abs() <= 0.0005 + 1e-9, "ratio_{q} {reported} vs {ratio}");
+        // What mutual TLS adds: bridged-tls over bridged, of the same run.
+        let tls = f(&b["legs"]["bridged-tls"][&key]) / f(&b["legs"]["bridged"][&key]);
+        let reported = f(&b[format!("tls_ratio_{q}")]);
+        assert!((reported - tls).abs() <= 0.0005 + 1e-9, "tls_ratio_{q} {reported} vs {tls}");
     }
+    eprintln!("bridged-tls / bridged: p50 {}, p99 {}", b["tls_ratio_p50"], b["tls_ratio_p99"]);
     // The bridged messages went through both bridges.
-    let host_a = bridge(&b, "hostA");
-    let host_c = bridge(&b, "hostC");
-    assert!(f(&host_a["sent"]["state"]) >= recorded, "hostA's bridge: {host_a}");
-    assert!(
-        f(&host_c["received"]["state"]) >= f(&b["legs"]["bridged"]["samples"]),
-        "hostC's bridge: {host_c}"
-    );
+    let named = |name: String| {
+        let all = b["bridges"].as_array().unwrap();
+        all.iter().find(|x| x["bridge"] == name.as_str()).unwrap_or_else(|| panic!("no {name}"))
+    };
+    for (leg, tag) in [("bridged", ""), ("bridged-tls", "tls-")] {
+        let host_a = named(format!("bridge-{tag}hostA"));
+        let host_c = named(format!("bridge-{tag}hostC"));
+        assert!(f(&host_a["sent"]["state"]) >= recorded, "{leg}: hostA's bridge: {host_a}");
+        assert!(
+            f(&host_c["received"]["state"]) >= f(&b["legs"][leg]["samples"]),
+            "{leg}: hostC's bridge: {host_c}"
+        );
+        // The deployment's own traffic passes the access control whole.
+        assert_eq!(f(&host_c["acl_denied"]), 0.0, "{leg}: hostC's bridge: {host_c}");
+    }
     assert!(
         b["machine"]["cpus"].as_u64().unwrap_or(0) >= 1
             && b["command"].as_str().unwrap_or("").contains("bench hosts")
