@@ -74,10 +74,15 @@ pub fn check_speed(speed: f64) -> Result<(), Failure> {
 }
 
 /// First thing in every process `swarm up` starts (agent, station,
-/// operator, bridge): die when the launcher dies, so a killed `swarm up`
-/// leaves no process behind. Does nothing when started by hand or by systemd.
+/// operator, bridge, recorder): die when the launcher dies, so a killed
+/// `swarm up` leaves no process behind (nothing when started by hand or by
+/// systemd); and take SIGINT/SIGTERM as a stop request from the first
+/// instant, so a signal while the role starts never kills it half-way
+/// through creating its bus node.
 pub fn die_with_launcher() -> Result<(), Failure> {
     swarm_launcher::supervisor::die_with_parent()?;
+    // A Ctrl-C while the role starts (its node half made) is a stop request.
+    swarm_runtime::bus::latch_termination_signals()?;
     Ok(())
 }
 

@@ -304,6 +304,48 @@ fn ctrl_c_stops_everything_and_leaves_only_the_partial_run() {
     assert_clean(&d);
 }
 
+/// After a Ctrl-C during the start-up: every child named so far is gone,
+/// the lock is released, the domain holds nothing and no run was committed.
+fn assert_nothing_left(up: Up, tmp: &Path, out: &Path, domain: &str) -> Option<i32> {
+    let (code, stderr) = up.finish(Duration::from_secs(30));
+    for line in stderr.lines().filter(|l| l.contains("swarm up: started ")) {
+        let pid = pid_in(line);
+        assert!(!pid_alive(pid), "process {pid} survived: {line}");
+    }
+    let lock = std::env::temp_dir().join(format!("swarm-hddm/{domain}.lock"));
+    assert!(!lock.exists(), "{} left: {stderr}", lock.display());
+    assert!(!out.exists(), "an interrupted start-up must not look complete");
+    assert_clean(domain);
+    assert!(!tmp.join("run").exists());
+    code
+}
+
+#[test]
+fn ctrl_c_at_any_step_of_the_start_up_stops_it_like_a_later_one() {
+    let (_g, tmp, d, out) = setup("early");
+    let paper = scenario("paper");
+    // While it spawns its children: deterministic, once the first is named.
+    let mut up = Up::start(&paper, &out, &d, &["--no-plots"]);
+    up.wait_for("swarm up: started ", Duration::from_secs(30));
+    up.child.interrupt().unwrap();
+    assert_eq!(assert_nothing_left(up, tmp.path(), &out, &d), Some(130));
+    assert!(
+        tmp.path().join("run.partial/logs").exists(),
+        "the partial run stays, as on a later Ctrl-C"
+    );
+    // At fixed instants from its start: taking the lock, cleaning, claiming
+    // the folder. A signal before `main` runs kills it by the default
+    // action (nothing made yet); from then on it is a stop request.
+    for ms in [0, 5, 15, 40] {
+        let _ = fs::remove_dir_all(tmp.path().join("run.partial"));
+        let mut up = Up::start(&paper, &out, &d, &["--no-plots"]);
+        std::thread::sleep(Duration::from_millis(ms));
+        up.child.interrupt().unwrap();
+        let code = assert_nothing_left(up, tmp.path(), &out, &d);
+        assert!(matches!(code, Some(130) | None), "SIGINT after {ms} ms: exit {code:?}");
+    }
+}
+
 #[test]
 fn bad_deployments_are_refused_before_anything_starts() {
     let (_g, tmp, bad, out) = setup("bad");

@@ -253,6 +253,11 @@ impl Launcher<'_> {
         console: bool,
         env: &[(&str, &str)],
     ) -> Result<Proc, UpError> {
+        // Ctrl-C during the start-up: no further child; the caller stops
+        // those already started.
+        if swarm_runtime::bus::termination_requested() {
+            return Err(UpError::Interrupted(self.plan.partial.clone()));
+        }
         let name = robot.map_or_else(|| role.to_string(), |r| format!("{role}-{r}"));
         let log = self.plan.logs.join(format!("{name}.log"));
         let out = File::create(&log)?;

@@ -10,6 +10,9 @@
 //!   SIGINT, then SIGKILL after a grace period; what the domain left in
 //!   shared memory is removed; a child dies with the launcher;
 //! - a child that dies unexpectedly is reported by role, robot and status;
+//! - Ctrl-C (or SIGTERM) at any step of the start-up ends it like one
+//!   during the run: the children started so far are stopped, the domain
+//!   cleaned, the lock released, only the partial folder left (exit 130);
 //! - each process logs to `DIR.partial/logs/`; the folder becomes `DIR` only
 //!   when the station wrote a complete run.
 //!
@@ -41,6 +44,8 @@ use watch::Ending;
 
 /// Runs the deployment; returns the final run folder.
 pub fn up(scenario: &Scenario, opts: &UpOptions) -> Result<PathBuf, UpError> {
+    // From here a Ctrl-C at any step ends the start-up like one during the run.
+    swarm_runtime::bus::latch_termination_signals()?;
     let _lock = DomainLock::acquire(&opts.domain)?;
     let cleaned = Bus::clean(&opts.domain)?;
     tracing::info!(?cleaned, "cleaned leftovers of domain {}", opts.domain);

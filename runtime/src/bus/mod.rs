@@ -73,6 +73,7 @@ pub use error::{BusError, Terminated};
 pub use event::{Listener, Notifier};
 pub use fd::raise_fd_limit;
 pub use port::{InvalidSamples, Message, Publisher, Subscriber};
+pub use signal::{latch_termination_signals, termination_requested};
 
 use domain::{domain_config, quiet_iceoryx2_logs};
 use endpoint::Endpoint;
