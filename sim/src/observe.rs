@@ -54,6 +54,12 @@ impl RunObserver {
         &self.station
     }
 
+    /// Drops samples dated after sim time `t` from now on (see
+    /// [`Station::admit_until`]).
+    pub fn admit_until(&mut self, t: f64) {
+        self.station.admit_until(t);
+    }
+
     /// Counts `samples` refused on robot `topic`'s topic before they were a
     /// state (see [`Station::count_invalid`]).
     pub fn count_invalid(&mut self, topic: u32, samples: u64) {

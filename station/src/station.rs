@@ -57,6 +57,9 @@ pub struct DropCounts {
     /// Samples refused before they were a state: a one-byte field (an
     /// enum, a bool) held a byte that is no value of its type.
     pub invalid_field: u64,
+    /// Samples dated after the latest sim time the live station admits
+    /// ([`Station::admit_until`]): ahead of the run's own clock.
+    pub future: u64,
 }
 
 impl DropCounts {
@@ -70,6 +73,7 @@ impl DropCounts {
             + self.outside_arena
             + self.seq_jump
             + self.invalid_field
+            + self.future
     }
 
     /// Counts one drop under its reason.
@@ -83,6 +87,7 @@ impl DropCounts {
             Dropped::OutsideArena(_) => &mut self.outside_arena,
             Dropped::SeqJump(_) => &mut self.seq_jump,
             Dropped::InvalidField(_) => &mut self.invalid_field,
+            Dropped::Future(_) => &mut self.future,
         } += 1;
     }
 }
@@ -148,6 +153,8 @@ pub struct Station {
     bounds: Bounds,
     monitors: Vec<RobotMonitor>,
     counts: MessageCounts,
+    /// The latest sim time a sample may claim (infinite unless a clock says).
+    admit_until: f64,
     request_seq: u64,
     events: Vec<EpisodeEvent>,
     requests: Vec<InterventionRequest>,
@@ -203,6 +210,9 @@ pub enum Dropped {
     /// a byte that is no value; see `swarm_runtime::msg::Raw`).
     #[error("sample on robot {0}'s topic holds a field that is no value")]
     InvalidField(u32),
+    /// Dated after the latest sim time admitted ([`Station::admit_until`]).
+    #[error("sample of robot {0} is dated ahead of the run's clock")]
+    Future(u32),
 }
 
 impl Station {
@@ -249,6 +259,7 @@ impl Station {
             bounds: scenario.bounds(),
             monitors,
             counts: MessageCounts::default(),
+            admit_until: f64::INFINITY,
             request_seq: 0,
             events: Vec::with_capacity(4),
             requests: Vec::with_capacity(4),
@@ -304,6 +315,17 @@ impl Station {
         }
     }
 
+    /// From now on, drops a sample dated after sim time `t`
+    /// ([`Dropped::Future`]). A live station calls it before each drain with
+    /// its clock's sim time plus a slack: a forged sample dated ahead within
+    /// the horizon (with a sequence number to match) would otherwise make
+    /// every real sample after it stale. Without it (the lockstep
+    /// simulator, re-decisions of a recording) nothing is too new, and the
+    /// station stays a function of its samples alone.
+    pub fn admit_until(&mut self, t: f64) {
+        self.admit_until = t;
+    }
+
     /// Feeds one state sample; a dropped one changes nothing but the counts.
     pub fn ingest(&mut self, state: &RobotState) -> Result<Ingested<'_>, Dropped> {
         self.events.clear();
@@ -313,7 +335,7 @@ impl Station {
             self.counts.dropped.count(Dropped::UnknownRobot(id));
             return Err(Dropped::UnknownRobot(id));
         };
-        if let Err(dropped) = Self::check(&self.bounds, m, state) {
+        if let Err(dropped) = Self::check(&self.bounds, self.admit_until, m, state) {
             self.counts.dropped.count(dropped);
             return Err(dropped);
         }
@@ -376,7 +398,12 @@ impl Station {
     }
 
     /// Why `state` may not be fed to monitor `m`, if it may not.
-    fn check(bounds: &Bounds, m: &RobotMonitor, state: &RobotState) -> Result<(), Dropped> {
+    fn check(
+        bounds: &Bounds,
+        admit_until: f64,
+        m: &RobotMonitor,
+        state: &RobotState,
+    ) -> Result<(), Dropped> {
         let (id, seq, t) = (m.id, state.header.seq, state.header.t);
         let finite =
             t.is_finite() && state.position.iter().chain(&state.velocity).all(|v| v.is_finite());
@@ -395,6 +422,10 @@ impl Station {
         }
         if !bounds.seq_jump_ok(last, seq, t) {
             return Err(Dropped::SeqJump(id));
+        }
+        // Last: a sample wrong in another way as well is counted for that.
+        if t > admit_until {
+            return Err(Dropped::Future(id));
         }
         Ok(())
     }

@@ -17,8 +17,9 @@ fn paper() -> Arc<Scenario> {
 }
 
 /// Runs the paper scenario for `steps` steps, feeding `forge(step)`'s
-/// samples (on robot 2's topic) before each step's real ones; returns the
-/// station and what each forged sample got.
+/// samples (on robot 2's topic) before each step's real ones, with the
+/// station admitting samples up to 0.5 s ahead of the step as a live one
+/// does; returns the station and what each forged sample got.
 fn run(steps: u64, forge: impl Fn(u64) -> Vec<RobotState>) -> (Station, Vec<Dropped>) {
     let scenario = paper();
     let mut station = Station::new(&scenario, TriggerKind::Hddm, 7).unwrap();
@@ -28,6 +29,7 @@ fn run(steps: u64, forge: impl Fn(u64) -> Vec<RobotState>) -> (Station, Vec<Drop
     let mut drops = Vec::new();
     for k in 0..steps {
         let t = k as f64 * scenario.dt;
+        station.admit_until(t + 0.5);
         for forged in forge(k) {
             match station.ingest_from(2, &forged) {
                 Ok(_) => panic!("forged sample accepted: {forged:?}"),
@@ -66,6 +68,9 @@ fn forged_samples_are_dropped_per_reason_and_change_nothing() {
         let t = k as f64 * 0.01;
         match k {
             100 => vec![forged(k, t + 0.001, [1e300, -1e300])],
+            // Dated ahead within the horizon, its sequence number to match:
+            // accepted, it would make every real sample after it stale.
+            150 => vec![forged(2900, 29.0, [10.0, 10.0])],
             200 => vec![forged(1 << 63, 1e6, [10.0, 10.0])],
             300 => vec![forged(1 << 63, t + 0.001, [10.0, 10.0])],
             400 => vec![forged(k, f64::NAN, [10.0, 10.0])],
@@ -81,6 +86,7 @@ fn forged_samples_are_dropped_per_reason_and_change_nothing() {
         drops,
         [
             Dropped::OutsideArena(2),
+            Dropped::Future(2),
             Dropped::BeyondHorizon(2),
             Dropped::SeqJump(2),
             Dropped::Malformed(2),
@@ -98,9 +104,10 @@ fn forged_samples_are_dropped_per_reason_and_change_nothing() {
         stale: 1,
         unknown_robot: 0,
         invalid_field: 0,
+        future: 1,
     };
     assert_eq!(c, MessageCounts { dropped, ..clean.counts() });
-    assert_eq!(c.dropped.total(), 6);
+    assert_eq!(c.dropped.total(), 7);
     let two = |s: &Station| s.monitors()[1].episodes().episodes().to_vec();
     assert!(!two(&clean).is_empty(), "robot 2 has its episode by 7 s");
     assert_eq!(two(&attacked), two(&clean));

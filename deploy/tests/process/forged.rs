@@ -129,6 +129,7 @@ fn forged_states_are_dropped_and_counted_and_robot_2_is_still_helped() {
             forged(2, 1, 0.5, [1e300, -1e300]), // outside the arena (panicked the station)
             forged(2, 1 << 63, 1e6, [10.0, 10.0]), // beyond the horizon
             forged(2, 1 << 63, 29.0, [10.0, 10.0]), // a sequence jump (locked out real samples)
+            forged(2, 2900, 29.0, [10.0, 10.0]), // dated ahead, its sequence to match (the same)
             forged(2, 5, f64::NAN, [10.0, 10.0]), // not finite
             forged(3, 5, 0.5, [10.0, 10.0]),    // robot 3's header on robot 2's topic
             ForgedState { human: 9, ..forged(2, 1, 0.5, [10.0, 10.0]) }, // no task status
@@ -158,6 +159,7 @@ fn forged_states_are_dropped_and_counted_and_robot_2_is_still_helped() {
         "malformed",
         "wrong_topic",
         "invalid_field",
+        "future",
     ];
     for reason in reasons {
         assert!(f(&by[reason]) >= 1.0, "{reason} not counted: {by}");
@@ -171,6 +173,7 @@ fn forged_states_are_dropped_and_counted_and_robot_2_is_still_helped() {
             "malformed",
             "wrong_topic",
             "invalid_field",
+            "future",
             "stale",
             "unknown_robot"
         ]

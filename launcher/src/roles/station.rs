@@ -54,6 +54,12 @@ const WAKE_TIMEOUT: Duration = Duration::from_millis(20);
 const STATUS_PERIOD_NS: u64 = 100_000_000;
 /// How long past the horizon the station waits for late samples (wall ns).
 const GRACE_NS: u64 = 2_000_000_000;
+/// How far ahead of this station's clock (wall time) a sample may be dated:
+/// the clock offset between hosts and a tick's scheduling. An agent stamps a
+/// sample with its tick's sim time, which this clock reaches at the same
+/// instant on one host; a sample dated later is dropped (`future`), so a
+/// forged one dated ahead cannot make the real ones after it stale.
+const FUTURE_SLACK: Duration = Duration::from_millis(500);
 
 /// How to run the station.
 #[derive(Debug, Clone)]
@@ -241,6 +247,8 @@ impl<'a> StationLoop<'a> {
     /// publishes the decision state after each accepted one, and hands the
     /// sample and its requests to the alert desk at time `t`.
     fn drain_states(&mut self, t_desk: f64) -> Result<(), RoleError> {
+        let latest = self.clock.sim_time(now_ns() + FUTURE_SLACK.as_nanos() as u64);
+        self.observer.admit_until(latest);
         for (i, sub) in self.ports.states.iter().enumerate() {
             let robot = i as u32 + 1;
             let samples = &mut self.samples;
