@@ -109,7 +109,7 @@ classify! {
         RoleError::BadInput(_) => Verdict::BadInput,
     }
     UpError {
-        UpError::DomainInUse { .. } => Verdict::BadInput,
+        UpError::DomainInUse { .. } | UpError::HostLimit(_) => Verdict::BadInput,
         UpError::Output(e) => e.verdict(),
         UpError::Interrupted(_) => Verdict::Interrupted,
     }

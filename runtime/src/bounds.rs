@@ -16,6 +16,11 @@
 //! * A human task's gain lies in `(0, 1/dt]` (above it one step overshoots
 //!   the waypoint), its eps in `(0, arena diagonal]` and its timeout is at
 //!   most the horizon (0 or less means none).
+//! * A scenario's horizon holds at most [`MAX_STEPS`] control steps, and no
+//!   speed (a robot's limit, the wind's mean plus three gust deviations)
+//!   moves a robot more than half the safety distance in one step.
+
+use crate::shown::Shown;
 
 /// How far outside the arena a measured position may lie (m): wind and
 /// avoidance may push a robot past a border, never by this much.
@@ -28,6 +33,11 @@ pub const HORIZON_SLACK: f64 = 1.0;
 /// Sequence numbers a sender may advance beyond what the elapsed sim time
 /// holds (rounding, a sender stamping time a step late).
 pub const SEQ_SLACK: u64 = 100;
+
+/// The most control steps a scenario's horizon may hold: an hour at
+/// 100 Hz. Beyond it a run's trajectory and recording outgrow what a run
+/// folder is for (an hour of 32 robots is about 1 GB of CSV and MCAP).
+pub const MAX_STEPS: u64 = 360_000;
 
 /// The bounds of one scenario.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -80,21 +90,53 @@ impl Bounds {
     /// Why `gain` cannot be a human task's gain, if it cannot.
     pub fn gain_problem(&self, gain: f64) -> Option<String> {
         let max = 1.0 / self.dt;
-        (!(gain > 0.0 && gain <= max)).then(|| format!("gain {gain} must be in (0, {max}] (1/dt)"))
+        (!(gain > 0.0 && gain <= max))
+            .then(|| format!("gain {} must be in (0, {}] (1/dt)", Shown(gain), Shown(max)))
     }
 
     /// Why `eps` cannot be a human task's end distance, if it cannot.
     pub fn eps_problem(&self, eps: f64) -> Option<String> {
+        self.distance_problem(eps).map(|why| format!("eps {why}"))
+    }
+
+    /// Why `d` cannot be a distance of the arena (a task's end distance, a
+    /// safety distance), if it cannot: it must lie in `(0, diagonal]`;
+    /// beyond the diagonal an avoidance task's push grows without bound.
+    pub fn distance_problem(&self, d: f64) -> Option<String> {
         let max = self.diagonal();
-        (!(eps > 0.0 && eps <= max))
-            .then(|| format!("eps {eps} must be in (0, {max}] (the arena's diagonal)"))
+        (!(d > 0.0 && d <= max))
+            .then(|| format!("{} must be in (0, {}] (the arena's diagonal)", Shown(d), Shown(max)))
     }
 
     /// Why `timeout` cannot be a human task's timeout, if it cannot (0 or
     /// less means none and always passes).
     pub fn timeout_problem(&self, timeout: f64) -> Option<String> {
-        (!(timeout <= 0.0 || timeout <= self.horizon))
-            .then(|| format!("timeout {timeout} must be at most the horizon {}", self.horizon))
+        (!(timeout <= 0.0 || timeout <= self.horizon)).then(|| {
+            format!(
+                "timeout {} must be at most the horizon {}",
+                Shown(timeout),
+                Shown(self.horizon)
+            )
+        })
+    }
+
+    /// Why a robot may not move at `speed` (m/s) among obstacles kept
+    /// `safety_distance` (m) away, if it may not: one step at that speed must
+    /// cover at most half the safety distance, or a robot crosses the
+    /// avoidance zone in fewer than two steps and the avoidance task cannot
+    /// act before it reaches the obstacle.
+    pub fn speed_problem(&self, speed: f64, safety_distance: f64) -> Option<String> {
+        let max = safety_distance / 2.0 / self.dt;
+        (!(speed.is_finite() && speed.abs() <= max)).then(|| {
+            format!(
+                "{} m/s must be at most {} m/s (half of the safety distance {} m per step of \
+                 dt = {} s)",
+                Shown(speed),
+                Shown(max),
+                Shown(safety_distance),
+                Shown(self.dt)
+            )
+        })
     }
 
     fn diagonal(&self) -> f64 {
@@ -151,6 +193,10 @@ mod tests {
         }
         assert!(b.timeout_problem(0.0).is_none() && b.timeout_problem(-1.0).is_none());
         assert!(b.timeout_problem(5.0).is_none());
+        assert!(b.speed_problem(1.0, 1.5).is_none() && b.speed_problem(75.0, 1.5).is_none());
+        for v in [75.1, -1e308, f64::NAN, f64::INFINITY] {
+            assert!(b.speed_problem(v, 1.5).is_some(), "{v}");
+        }
         for t in [1e300, f64::NAN, f64::INFINITY] {
             assert!(b.timeout_problem(t).is_some(), "{t}");
         }

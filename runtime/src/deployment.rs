@@ -55,8 +55,9 @@ pub struct ZenohEndpoints {
 pub struct HostConfig {
     /// Name, e.g. `hostA` (letters, digits, `_`, `-`; at most 24).
     pub name: String,
-    /// The host's address (informational; endpoints carry the real ones).
-    pub address: String,
+    /// The host's IPv4 address: its certificate's subject alternative name
+    /// (endpoints carry the addresses zenoh uses).
+    pub address: Ipv4Addr,
     /// Robot ids (1-based) that run here.
     #[serde(default)]
     pub robots: Vec<u32>,
@@ -147,8 +148,7 @@ impl Deployment {
         };
         let text = std::fs::read_to_string(path)
             .map_err(|e| err("", format!("cannot read the file: {e}")))?;
-        let mut d: Deployment =
-            toml::from_str(&text).map_err(|e| err("", e.message().replace('\n', " ")))?;
+        let mut d: Deployment = crate::toml_file::from_toml(&text).map_err(|(f, m)| err(&f, m))?;
         d.validate(robots).map_err(|(f, m)| err(&f, m))?;
         d.resolve_paths(path.parent().unwrap_or(Path::new(".")));
         Ok(d)
@@ -250,6 +250,8 @@ impl Deployment {
             if !names.insert(h.name.as_str()) {
                 return Err((f("name"), format!("`{}` is used twice", h.name)));
             }
+            check_unicast(SocketAddrV4::new(h.address, 1))
+                .map_err(|reason| (f("address"), format!("`{}`: {reason}", h.address)))?;
             for &r in &h.robots {
                 if r == 0 || r as usize > robots {
                     return Err((
@@ -608,7 +610,8 @@ zenoh = { mode = "router", listen = ["tcp/10.77.0.3:7447"] }
             assert!(e.message.contains(says), "{a:?} {c:?}: {e}");
         }
         let (_d, p) = write(&with_operators(Some("[1]"), None));
-        assert_eq!(Deployment::load(&p, 3).unwrap_err().field, "");
+        // A type error names its field and line too.
+        assert_eq!(Deployment::load(&p, 3).unwrap_err().field, "hosts[0].operators[0] (line 6)");
     }
 
     /// GOOD under mTLS: tls/ endpoints, the CA and both hosts' files.

@@ -20,6 +20,8 @@ pub mod outbox;
 pub mod remote;
 pub mod scenario;
 pub mod seed;
+pub mod shown;
+mod toml_file;
 pub mod topic;
 
 pub use scenario::{Scenario, ScenarioError};

@@ -12,12 +12,35 @@
 use std::fmt;
 use std::path::{Path, PathBuf};
 
-use serde::{Deserialize, Serialize};
+use serde::{Deserialize, Deserializer, Serialize};
 
-use crate::bounds::Bounds;
+use crate::bounds::{Bounds, MAX_STEPS};
+use crate::shown::Shown;
 
 /// A 2-D point or vector as written in scenario files: `[x, y]` in metres.
 pub type Point = [f64; 2];
+
+/// The longest scenario name: the name is part of every topic
+/// (`swarm/<name>/operator/<operator>/action`), which must stay well inside
+/// iceoryx2's 255-byte service names.
+pub const MAX_NAME_LEN: usize = 64;
+
+/// The most robots a scenario may hold: robot ids, service tables and the
+/// station's per-robot state are sized by it before a run starts, so an
+/// absurd count fails here instead of exhausting the host half-way through.
+pub const MAX_ROBOTS: usize = 4096;
+
+/// The most obstacles a scenario may hold: every robot checks each of them
+/// every step.
+pub const MAX_OBSTACLES: usize = 4096;
+
+/// Reads a [`Point`] from exactly two numbers: a third value is an error,
+/// never silently dropped.
+fn exact_point<'de, D: Deserializer<'de>>(d: D) -> Result<Point, D::Error> {
+    let values = Vec::<f64>::deserialize(d)?;
+    <Point>::try_from(values.as_slice())
+        .map_err(|_| serde::de::Error::invalid_length(values.len(), &"two numbers [x, y]"))
+}
 
 /// One complete, validated scenario.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -61,8 +84,10 @@ pub struct Scenario {
 #[serde(deny_unknown_fields)]
 pub struct Arena {
     /// Lower-left corner.
+    #[serde(deserialize_with = "exact_point")]
     pub min: Point,
     /// Upper-right corner.
+    #[serde(deserialize_with = "exact_point")]
     pub max: Point,
 }
 
@@ -143,6 +168,7 @@ pub struct InterRobotConfig {
 #[serde(deny_unknown_fields)]
 pub struct WindConfig {
     /// Mean wind velocity (m/s).
+    #[serde(deserialize_with = "exact_point")]
     pub mean: Point,
     /// Stationary standard deviation of each gust component (m/s).
     pub gust_sigma: f64,
@@ -159,6 +185,7 @@ fn default_obstacle_radius() -> f64 {
 #[serde(deny_unknown_fields)]
 pub struct Obstacle {
     /// Centre (m).
+    #[serde(deserialize_with = "exact_point")]
     pub position: Point,
     /// Physical radius (m); nothing may start or be sent inside it.
     #[serde(default = "default_obstacle_radius")]
@@ -170,8 +197,10 @@ pub struct Obstacle {
 #[serde(deny_unknown_fields)]
 pub struct RobotConfig {
     /// Start position (m).
+    #[serde(deserialize_with = "exact_point")]
     pub start: Point,
     /// Goal (m).
+    #[serde(deserialize_with = "exact_point")]
     pub goal: Point,
     /// Speed of the preset trajectory (m/s); defaults to `control.v_max`.
     #[serde(default)]
@@ -226,6 +255,7 @@ pub struct HumanTaskConfig {
     /// Robot id, 1-based.
     pub robot: u32,
     /// Where the person sends the robot (m).
+    #[serde(deserialize_with = "exact_point")]
     pub waypoint: Point,
     /// Task gain Lambda_h; defaults to `control.lambda_human`.
     #[serde(default)]
@@ -255,19 +285,8 @@ impl Scenario {
             field,
             message,
         };
-        let de = toml::Deserializer::parse(text)
-            .map_err(|e| err(line_of(text, e.span()), e.message().to_string()))?;
-        let scenario: Scenario = serde_path_to_error::deserialize(de).map_err(|e| {
-            let path = e.path().to_string();
-            let inner = e.into_inner();
-            let line = line_of(text, inner.span());
-            let field = match (path.as_str(), line.is_empty()) {
-                (".", _) => line,
-                (_, true) => path,
-                (_, false) => format!("{path} ({line})"),
-            };
-            err(field, inner.message().to_string())
-        })?;
+        let scenario: Scenario =
+            crate::toml_file::from_toml(text).map_err(|(field, message)| err(field, message))?;
         scenario.validate().map_err(|(field, message)| err(field, message))?;
         Ok(scenario)
     }
@@ -305,17 +324,17 @@ impl Scenario {
     /// Why `p` may not be a waypoint: outside the arena or inside an obstacle.
     pub fn waypoint_problem(&self, p: Point) -> Option<String> {
         if !p.iter().all(|v| v.is_finite()) {
-            return Some(format!("({}, {}) is not a finite position", p[0], p[1]));
+            return Some(format!("{} is not a finite position", shown_point(p)));
         }
         if !self.arena.contains(p) {
+            let (min, max) = (self.arena.min, self.arena.max);
             return Some(format!(
-                "({}, {}) is outside the arena [{}, {}] x [{}, {}]",
-                p[0],
-                p[1],
-                self.arena.min[0],
-                self.arena.max[0],
-                self.arena.min[1],
-                self.arena.max[1]
+                "{} is outside the arena [{}, {}] x [{}, {}]",
+                shown_point(p),
+                Shown(min[0]),
+                Shown(max[0]),
+                Shown(min[1]),
+                Shown(max[1])
             ));
         }
         self.obstacles.iter().enumerate().find_map(|(i, o)| {
@@ -333,6 +352,7 @@ impl Scenario {
     /// the order the fields appear in a scenario file.
     fn validate(&self) -> Result<(), (String, String)> {
         let mut v = Validator::default();
+        self.validate_name(&mut v);
         self.validate_time(&mut v);
         self.validate_arena(&mut v);
         self.validate_control(&mut v);
@@ -343,19 +363,45 @@ impl Scenario {
         v.finish()
     }
 
+    fn validate_name(&self, v: &mut Validator) {
+        let valid = |c: char| c.is_ascii_alphanumeric() || c == '_' || c == '-';
+        if self.name.is_empty() || self.name.len() > MAX_NAME_LEN || !self.name.chars().all(valid) {
+            let shown: String = self.name.chars().take(MAX_NAME_LEN + 1).collect();
+            v.fail(
+                "name",
+                format!(
+                    "`{shown}`{} ({} bytes): use 1 to {MAX_NAME_LEN} letters, digits, `_` or `-` \
+                     (it is part of every topic name)",
+                    if shown.len() < self.name.len() { "..." } else { "" },
+                    self.name.len()
+                ),
+            );
+        }
+    }
+
     fn validate_time(&self, v: &mut Validator) {
         v.positive("dt", self.dt);
         v.positive("horizon", self.horizon);
         if v.ok() && self.horizon < self.dt {
             v.fail(
                 "horizon",
-                format!("{} s is shorter than one step dt = {} s", self.horizon, self.dt),
+                format!(
+                    "{} s is shorter than one step dt = {} s",
+                    Shown(self.horizon),
+                    Shown(self.dt)
+                ),
             );
         }
-        if v.ok() && self.steps() > 100_000_000 {
+        if v.ok() && self.steps() > MAX_STEPS {
             v.fail(
                 "horizon",
-                format!("{} steps is more than 1e8; raise dt or shorten horizon", self.steps()),
+                format!(
+                    "{} s holds {} steps of dt = {} s, more than {MAX_STEPS} (an hour at 100 Hz); \
+                     shorten the horizon or raise dt",
+                    self.horizon,
+                    self.steps(),
+                    self.dt
+                ),
             );
         }
     }
@@ -370,13 +416,23 @@ impl Scenario {
 
     fn validate_control(&self, v: &mut Validator) {
         let c = &self.control;
+        let bounds = self.bounds();
         v.positive("control.safety_distance", c.safety_distance);
-        v.positive("control.lambda_move", c.lambda_move);
+        v.check("control.safety_distance", || bounds.distance_problem(c.safety_distance));
+        for (field, gain) in [
+            ("control.lambda_move", c.lambda_move),
+            ("control.lambda_avoid", c.lambda_avoid),
+            ("control.lambda_human", c.lambda_human),
+        ] {
+            v.positive(field, gain);
+            v.check(field, || bounds.gain_problem(gain));
+        }
         v.positive("control.v_max", c.v_max);
-        v.positive("control.lambda_avoid", c.lambda_avoid);
-        v.positive("control.lambda_human", c.lambda_human);
-        v.check("control.lambda_human", || self.bounds().gain_problem(c.lambda_human));
+        v.check("control.v_max", || bounds.speed_problem(c.v_max, c.safety_distance));
         v.non_negative("control.kappa", c.kappa);
+        v.check("control.kappa", || {
+            (c.kappa > 0.0).then(|| bounds.gain_problem(c.kappa)).flatten()
+        });
         v.positive("control.goal_tolerance", c.goal_tolerance);
         v.positive("control.sensor_range", c.sensor_range);
         if !c.priority.contains(&TaskKind::Target) {
@@ -391,23 +447,40 @@ impl Scenario {
 
     /// Inter-robot avoidance, wind and obstacles.
     fn validate_world(&self, v: &mut Validator) {
+        let bounds = self.bounds();
         if let Some(ir) = &self.inter_robot {
             v.positive("inter_robot.safety_distance", ir.safety_distance);
+            v.check("inter_robot.safety_distance", || bounds.distance_problem(ir.safety_distance));
             v.positive("inter_robot.gain", ir.gain);
+            v.check("inter_robot.gain", || bounds.gain_problem(ir.gain));
         }
         if let Some(w) = &self.wind {
             v.point("wind.mean", w.mean);
             v.non_negative("wind.gust_sigma", w.gust_sigma);
             v.positive("wind.gust_tau", w.gust_tau);
+            // The wind moves a robot as its own speed does: its mean plus three
+            // deviations of each gust component must obey the same step rule.
+            let strongest = w.mean[0].hypot(w.mean[1]) + 3.0 * w.gust_sigma * 2f64.sqrt();
+            v.check("wind", || bounds.speed_problem(strongest, self.control.safety_distance));
         }
         let safety = self.control.safety_distance;
+        if self.obstacles.len() > MAX_OBSTACLES {
+            v.fail(
+                "obstacles",
+                format!("{} obstacles: at most {MAX_OBSTACLES}", self.obstacles.len()),
+            );
+        }
         for (i, o) in self.obstacles.iter().enumerate() {
             v.point(&format!("obstacles[{i}].position"), o.position);
             v.non_negative(&format!("obstacles[{i}].radius"), o.radius);
             if v.ok() && o.radius >= safety {
                 v.fail(
                     &format!("obstacles[{i}].radius"),
-                    format!("{} m is not below control.safety_distance = {safety} m", o.radius),
+                    format!(
+                        "{} m is not below control.safety_distance = {} m",
+                        Shown(o.radius),
+                        Shown(safety)
+                    ),
                 );
             }
         }
@@ -417,6 +490,9 @@ impl Scenario {
         if self.robots.is_empty() {
             v.fail("robots", "at least one robot is needed".into());
         }
+        if self.robots.len() > MAX_ROBOTS {
+            v.fail("robots", format!("{} robots: at most {MAX_ROBOTS}", self.robots.len()));
+        }
         let v_max = self.control.v_max;
         for (i, r) in self.robots.iter().enumerate() {
             for (name, p) in [("start", r.start), ("goal", r.goal)] {
@@ -424,11 +500,15 @@ impl Scenario {
                 v.point(&field, p);
                 v.check(&field, || self.waypoint_problem(p));
             }
+            v.check(&format!("robots[{i}].goal"), || self.unreachable_goal(r.goal));
             if let Some(s) = r.preset_speed {
                 let field = format!("robots[{i}].preset_speed");
                 v.positive(&field, s);
                 if v.ok() && s > v_max {
-                    v.fail(&field, format!("{s} m/s is above control.v_max = {v_max} m/s"));
+                    v.fail(
+                        &field,
+                        format!("{} m/s is above control.v_max = {} m/s", Shown(s), Shown(v_max)),
+                    );
                 }
             }
         }
@@ -482,6 +562,32 @@ impl Scenario {
     }
 }
 
+impl Scenario {
+    /// Why a robot cannot settle at `goal`, if it cannot: within an
+    /// obstacle's safety distance, obstacle avoidance (above move-to-target)
+    /// pushes it out, so it would never arrive. A human task's waypoint may
+    /// lie there: the human task ranks above avoidance.
+    fn unreachable_goal(&self, goal: Point) -> Option<String> {
+        let safety = self.control.safety_distance;
+        self.obstacles.iter().enumerate().find_map(|(i, o)| {
+            let d = distance(goal, o.position);
+            (d < safety).then(|| {
+                format!(
+                    "({}, {}) lies {d:.3} m from obstacles[{i}] at ({}, {}), inside \
+                     control.safety_distance = {safety} m: avoidance keeps the robot out, so it \
+                     never arrives",
+                    goal[0], goal[1], o.position[0], o.position[1]
+                )
+            })
+        })
+    }
+}
+
+/// `(x, y)` for a message (see [`Shown`]).
+fn shown_point(p: Point) -> String {
+    format!("({}, {})", Shown(p[0]), Shown(p[1]))
+}
+
 /// Euclidean distance of two points.
 pub fn distance(a: Point, b: Point) -> f64 {
     (a[0] - b[0]).hypot(a[1] - b[1])
@@ -510,38 +616,30 @@ impl Validator {
     }
     fn finite(&mut self, field: &str, x: f64) -> bool {
         if !x.is_finite() {
-            self.fail(field, format!("{x} is not a finite number"));
+            self.fail(field, format!("{} is not a finite number", Shown(x)));
         }
         x.is_finite()
     }
     fn positive(&mut self, field: &str, x: f64) {
         if self.finite(field, x) && x <= 0.0 {
-            self.fail(field, format!("{x} must be greater than 0"));
+            self.fail(field, format!("{} must be greater than 0", Shown(x)));
         }
     }
     fn non_negative(&mut self, field: &str, x: f64) {
         if self.finite(field, x) && x < 0.0 {
-            self.fail(field, format!("{x} must not be negative"));
+            self.fail(field, format!("{} must not be negative", Shown(x)));
         }
     }
     fn point(&mut self, field: &str, p: Point) {
         for (axis, x) in ["x", "y"].iter().zip(p) {
             if !x.is_finite() {
-                self.fail(field, format!("{axis} = {x} is not a finite number"));
+                self.fail(field, format!("{axis} = {} is not a finite number", Shown(x)));
             }
         }
     }
     fn finish(self) -> Result<(), (String, String)> {
         self.first.map_or(Ok(()), Err)
     }
-}
-
-fn line_of(text: &str, span: Option<std::ops::Range<usize>>) -> String {
-    span.map(|s| {
-        let line = text[..s.start.min(text.len())].matches('\n').count() + 1;
-        format!("line {line}")
-    })
-    .unwrap_or_default()
 }
 
 /// A scenario that cannot be used, with the file and field to fix.

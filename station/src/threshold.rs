@@ -40,6 +40,7 @@
 //! returned.
 
 use serde::Serialize;
+use swarm_runtime::shown::Shown;
 use thiserror::Error;
 
 /// Grid density of the bracketing search, points per decade of `zt - xt`
@@ -85,7 +86,7 @@ pub struct ThresholdSolution {
 pub enum ThresholdError {
     /// A parameter (or a quantity derived from parameters) is not finite or
     /// out of range.
-    #[error("invalid threshold design parameter {name} = {value}: {rule}")]
+    #[error("invalid threshold design parameter {name} = {}: {rule}", Shown(*value))]
     InvalidParameter {
         /// The parameter's name, e.g. `"sigma"` or `"(drift/sigma)^2"`.
         name: &'static str,
@@ -97,10 +98,13 @@ pub enum ThresholdError {
     /// `B(zt)` has no interior local minimum on `(lower, upper]`.
     #[error(
         "no Bayes-risk-optimal threshold: B = c1 DT + c2 ER has no interior local minimum \
-         for zt = zeta/drift in ({lower}, {upper}] (dB/dzt never turns from negative to \
+         for zt = zeta/drift in ({}, {}] (dB/dzt never turns from negative to \
          positive) and provably increases beyond, so the only optimum is the trivial one, \
-         zt -> p0/drift = {lower}, i.e. intervene at once; errors cost too little relative \
-         to decision time: raise c2/c1 or lower sigma"
+         zt -> p0/drift = {}, i.e. intervene at once; errors cost too little relative \
+         to decision time: raise c2/c1 or lower sigma",
+        Shown(*lower),
+        Shown(*upper),
+        Shown(*lower)
     )]
     NoInteriorOptimum {
         /// Lower end of the searched range, `xt = p0/drift` (excluded).

@@ -45,12 +45,56 @@ impl DeployArgs {
         if let Err(e) = swarm_runtime::bus::raise_fd_limit() {
             tracing::warn!("cannot raise the open-file limit: {e}");
         }
-        let scenario = Scenario::load(self.scenario_path())?;
+        let scenario = load_scenario(self.scenario_path())?;
         check_domain(&self.domain)?;
         check_speed(self.speed)?;
-        let start = self.start_at.unwrap_or_else(|| swarm_runtime::clock::now_ns() + 1_000_000_000);
+        let start = match self.start_at {
+            Some(start) => check_start_at(start, &scenario, self.speed)?,
+            None => swarm_runtime::clock::now_ns() + 1_000_000_000,
+        };
         Ok((Arc::new(scenario), start))
     }
+}
+
+/// The scenario at `path`, validated, with a threshold its `[hddm]` design
+/// yields: a design without a Bayes-risk optimum is a scenario error (field
+/// `hddm`), found before any process starts rather than by the station.
+pub fn load_scenario(path: &Path) -> Result<Scenario, Failure> {
+    let scenario = Scenario::load(path)?;
+    if let Err(e) = swarm_station::threshold::ThresholdDesign::of(&scenario.hddm).solve() {
+        return Err(Failure::bad_input(swarm_runtime::ScenarioError {
+            file: path.to_path_buf(),
+            field: "hddm".into(),
+            message: e.to_string(),
+        }));
+    }
+    Ok(scenario)
+}
+
+/// The latest `--start-at` accepted: a day from now. A later instant is a
+/// typo (or u64::MAX), and the run's wall-clock deadlines must not wrap.
+const MAX_START_AHEAD_NS: u64 = 86_400_000_000_000;
+
+/// Checks `--start-at NS` of a process of a deployment: at most a day ahead,
+/// and not so far in the past that the run of that instant has ended (a
+/// role that rejoins a running deployment starts late on purpose; `swarm
+/// up` checks that a fresh deployment's start lies ahead).
+pub fn check_start_at(start: u64, scenario: &Scenario, speed: f64) -> Result<u64, Failure> {
+    let now = swarm_runtime::clock::now_ns();
+    if start > now.saturating_add(MAX_START_AHEAD_NS) {
+        return Err(Failure::usage(format_args!(
+            "--start-at {start}: more than a day from now ({now} ns since the epoch)"
+        )));
+    }
+    let run_ns = (scenario.horizon / speed * 1e9) as u64;
+    if start.saturating_add(run_ns) < now {
+        return Err(Failure::usage(format_args!(
+            "--start-at {start}: a run starting then ended {:.1} s ago (now is {now} ns since \
+             the epoch)",
+            (now - start - run_ns) as f64 / 1e9
+        )));
+    }
+    Ok(start)
 }
 
 /// Checks `--domain`: 1 to 32 letters, digits, `_` or `-` (it becomes part

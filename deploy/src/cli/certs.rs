@@ -3,7 +3,6 @@
 
 use std::fs::OpenOptions;
 use std::io::Write;
-use std::net::Ipv4Addr;
 use std::os::unix::fs::OpenOptionsExt;
 use std::path::{Path, PathBuf};
 
@@ -64,13 +63,7 @@ fn host_certificate(
     h: &HostConfig,
     issuer: &Issuer<'_, KeyPair>,
 ) -> Result<(Certificate, KeyPair), Failure> {
-    let ip: Ipv4Addr = h.address.parse().map_err(|_| {
-        Failure::usage(format_args!(
-            "host `{}`: address `{}` is not an IPv4 address (it becomes the certificate's \
-             subject alternative name, which TLS checks on connect)",
-            h.name, h.address
-        ))
-    })?;
+    let ip = h.address;
     let mut params = CertificateParams::default();
     params.distinguished_name.push(DnType::CommonName, h.name.as_str());
     params.subject_alt_names = vec![

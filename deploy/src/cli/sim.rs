@@ -8,14 +8,13 @@ use std::time::Instant;
 use anyhow::Context;
 use clap::Args;
 use swarm_recording::{Recording, RecordingOptions};
-use swarm_runtime::Scenario;
 use swarm_sim::lockstep::{SimConfig, simulate};
 use swarm_sim::recorded::{WithRecording, run_metadata};
 use swarm_sim::run_folder::{Claim, RunFolder};
 use swarm_sim::summary::Summary;
 use swarm_station::TriggerKind;
 
-use crate::cli::args::parse_trigger;
+use crate::cli::args::{load_scenario, parse_trigger};
 use crate::failure::Failure;
 use crate::progress::Progress;
 
@@ -46,7 +45,7 @@ pub struct SimArgs {
 
 /// Runs the scenario, writes the run folder and prints a summary on stderr.
 pub fn run(args: SimArgs) -> Result<(), Failure> {
-    let scenario = Arc::new(Scenario::load(&args.scenario)?);
+    let scenario = Arc::new(load_scenario(&args.scenario)?);
     let config = SimConfig { seed: args.seed, trigger: args.trigger };
     // Any failure to claim --out is about the folder the user named.
     let claim = Claim::new(&args.out, args.force).map_err(Failure::bad_input)?;

@@ -69,6 +69,9 @@ pub struct UpArgs {
 /// Runs the deployment to its horizon and prints what its summary says.
 pub fn run(args: UpArgs) -> Result<(), Failure> {
     let (scenario, _) = args.deploy.load()?;
+    if let Some(start) = args.deploy.start_at {
+        check_fresh_start(start)?;
+    }
     let agent_extra = agent_extra(&args.agent_arg)?;
     let scenario_path = std::fs::canonicalize(args.deploy.scenario_path())?;
     let multi_host = match (&args.deployment, &args.host) {
@@ -132,6 +135,23 @@ pub fn run(args: UpArgs) -> Result<(), Failure> {
     Ok(())
 }
 
+/// A fresh deployment's `--start-at` must lie ahead: its processes need time
+/// to open their services before the first step (the launcher warns when
+/// less than its usual set-up time remains).
+fn check_fresh_start(start: u64) -> Result<(), Failure> {
+    const LEAST_AHEAD_NS: u64 = 100_000_000;
+    let now = swarm_runtime::clock::now_ns();
+    if start < now + LEAST_AHEAD_NS {
+        let ago = now.saturating_sub(start) as f64 / 1e9;
+        return Err(Failure::usage(format_args!(
+            "--start-at {start}: a new deployment cannot start {}: give an instant at least \
+             0.1 s ahead (now is {now} ns since the epoch), or leave it out for 'soon'",
+            if start <= now { format!("{ago:.3} s in the past") } else { "that soon".into() }
+        )));
+    }
+    Ok(())
+}
+
 /// The `--agent-arg ROBOT:ARG` hooks, grouped per robot.
 fn agent_extra(hooks: &[String]) -> Result<Vec<(u32, Vec<String>)>, Failure> {
     hooks
@@ -151,13 +171,26 @@ fn print_robots(summary: &serde_json::Value) {
             .as_array()
             .into_iter()
             .flatten()
-            .map(|e| format!("on {} s, applied {} s, off {} s", e["on"], e["applied_at"], e["off"]))
+            .map(|e| {
+                format!(
+                    "on {}, applied {}, off {}",
+                    seconds(&e["on"], "?"),
+                    seconds(&e["applied_at"], "never"),
+                    seconds(&e["off"], "open")
+                )
+            })
             .collect();
         eprintln!(
-            "  robot {}: goal {} s, episodes [{}]",
+            "  robot {}: goal {}, episodes [{}]",
             r["id"],
-            r["goal_reached_at"],
+            seconds(&r["goal_reached_at"], "never"),
             episodes.join("; ")
         );
     }
+}
+
+/// A summary's time in seconds as `28.57 s`, or `missing` where it has none
+/// (JSON null: the goal never reached, a task never applied).
+fn seconds(v: &serde_json::Value, missing: &str) -> String {
+    v.as_f64().map_or_else(|| missing.to_owned(), |t| format!("{t} s"))
 }

@@ -25,6 +25,10 @@ pub enum UpError {
         /// Lock file.
         lock: String,
     },
+    /// This host cannot run its share of the deployment (open files,
+    /// processes or memory); nothing was started.
+    #[error("this host cannot run the deployment: {0}")]
+    HostLimit(String),
     /// The output folder could not be claimed (it, or a partial run, is in
     /// the way) or committed.
     #[error(transparent)]

@@ -2,6 +2,8 @@
 //! the operator as separate processes started from this one binary.
 //!
 //! The launcher guarantees, whatever happens:
+//! - nothing starts unless the host can run its share (open files,
+//!   processes, memory: `limits`);
 //! - one deployment per domain: a lock file refuses a second `swarm up` on a
 //!   domain in use, instead of corrupting its services;
 //! - one common start instant for every process (`--start-at`), far enough
@@ -22,6 +24,7 @@
 
 mod children;
 mod error;
+mod limits;
 mod lock;
 mod options;
 mod plan;
@@ -46,6 +49,15 @@ use watch::Ending;
 pub fn up(scenario: &Scenario, opts: &UpOptions) -> Result<PathBuf, UpError> {
     // From here a Ctrl-C at any step ends the start-up like one during the run.
     swarm_runtime::bus::latch_termination_signals()?;
+    let here = match &opts.multi_host {
+        None => scenario.robot_count(),
+        Some(m) => m.me().robots.len(),
+    };
+    if let Some(why) =
+        limits::HostLimits::read().problem(here as u64, scenario.robot_count() as u64)
+    {
+        return Err(UpError::HostLimit(why));
+    }
     let _lock = DomainLock::acquire(&opts.domain)?;
     let cleaned = Bus::clean(&opts.domain)?;
     tracing::info!(?cleaned, "cleaned leftovers of domain {}", opts.domain);

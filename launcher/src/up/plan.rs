@@ -39,9 +39,18 @@ pub(super) struct Plan<'a> {
 impl<'a> Plan<'a> {
     /// The plan of `opts` writing into the claimed folder `partial`.
     pub fn new(scenario: &'a Scenario, opts: &'a UpOptions, partial: &Path) -> Self {
-        let start_ns = opts
-            .start_ns
-            .unwrap_or_else(|| now_ns() + setup_time(scenario.robot_count()).as_nanos() as u64);
+        let setup = setup_time(scenario.robot_count()).as_nanos() as u64;
+        let start_ns = opts.start_ns.unwrap_or_else(|| now_ns() + setup);
+        let ahead = start_ns.saturating_sub(now_ns());
+        if opts.start_ns.is_some() && ahead < setup {
+            tracing::warn!(
+                "--start-at is {:.2} s ahead, less than the {:.2} s {} robots usually need to \
+                 open their services: the first steps may find peers missing",
+                ahead as f64 / 1e9,
+                setup as f64 / 1e9,
+                scenario.robot_count()
+            );
+        }
         let all: Vec<u32> = (1..=scenario.robot_count() as u32).collect();
         let (station, operator, robots) = match &opts.multi_host {
             None => (true, true, all),
