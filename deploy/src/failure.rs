@@ -102,7 +102,10 @@ classify! {
     DeploymentError { _ => Verdict::BadInput }
     ThresholdError { ThresholdError::InvalidParameter { .. } => Verdict::BadInput }
     RunFolderError {
-        RunFolderError::Exists(_) | RunFolderError::PartialExists(_) => Verdict::BadInput,
+        RunFolderError::Exists(_)
+        | RunFolderError::PartialExists(_)
+        | RunFolderError::InUse { .. }
+        | RunFolderError::NoFolderName(_) => Verdict::BadInput,
     }
     RoleError {
         RoleError::Terminated => Verdict::Interrupted,

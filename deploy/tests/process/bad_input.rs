@@ -2,7 +2,7 @@
 //! field, no panic, and no run folder (neither DIR nor DIR.partial).
 
 use std::fs;
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 use crate::common::{scenario, swarm_on};
 
@@ -444,4 +444,24 @@ fn up_refuses_more_robots_than_the_hosts_open_file_limit_allows() {
     assert!(stderr.contains("64 robots need about 1664 open files"), "{stderr}");
     assert!(stderr.contains("at most 36 robots"), "{stderr}");
     assert!(!out.exists() && !tmp.path().join("run.partial").exists());
+}
+
+#[test]
+fn out_with_a_trailing_slash_over_a_file_or_naming_no_folder() {
+    let tmp = tempfile::tempdir().unwrap();
+    let paper = scenario("paper");
+    let slash = PathBuf::from(format!("{}/run/", tmp.path().display()));
+    let o = swarm_on("sim", &paper, &slash, &["--no-plots"]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(tmp.path().join("run/summary.json").exists());
+    let file = tmp.path().join("file");
+    fs::write(&file, "not a run").unwrap();
+    let o = swarm_on("sim", &paper, &file, &["--no-plots", "--force"]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(file.join("summary.json").exists() && !tmp.path().join("file.replaced").exists());
+    for none in [".", ".."] {
+        let o = swarm_on("sim", &paper, Path::new(none), &["--no-plots", "--force"]);
+        assert_eq!(o.status.code(), Some(2));
+        assert!(String::from_utf8_lossy(&o.stderr).contains("name a folder to create"));
+    }
 }

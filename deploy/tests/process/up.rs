@@ -262,6 +262,16 @@ fn two_domains_run_side_by_side_and_one_domain_only_once() {
         "{}",
         String::from_utf8_lossy(&clash.stderr)
     );
+    // So is a second run into the same folder, on another domain or by
+    // `swarm sim`, --force or not: the message names the first run's pid.
+    let held = format!("being written by another run (pid {})", up_a.child.pid());
+    let on_b = ["--domain", b.as_str(), "--force"];
+    for (cmd, extra) in [("up", &on_b[..]), ("sim", &["--force"][..]), ("sim", &[][..])] {
+        let second = swarm_on(cmd, &paper, &out_a, extra);
+        let stderr = String::from_utf8_lossy(&second.stderr);
+        assert_eq!(second.status.code(), Some(2), "{cmd} {extra:?}: {stderr}");
+        assert!(stderr.contains(&held), "{cmd} {extra:?}: {stderr}");
+    }
     let up_b = Up::start(&paper, &out_b, &b, &fast);
     let (code_a, err_a) = up_a.finish(Duration::from_secs(90));
     let (code_b, err_b) = up_b.finish(Duration::from_secs(90));
