@@ -60,6 +60,36 @@ pub enum RemoteError {
     /// zenoh refused the configuration or could not open.
     #[error("zenoh: {0}")]
     Zenoh(String),
+    /// A listen endpoint cannot be listened on (another process holds it,
+    /// or the address is not this host's).
+    #[error("cannot listen on {endpoint}: {reason}")]
+    Listen {
+        /// The endpoint, as the manifest gives it.
+        endpoint: String,
+        /// Why, from the operating system.
+        reason: String,
+    },
+}
+
+/// Fails at once, naming the endpoint, when a listen endpoint cannot be
+/// bound: zenoh would report it only as a warning and a failed open, which
+/// looks the same as a router that is not up yet and would be retried.
+fn check_listeners(endpoints: &[String]) -> Result<(), RemoteError> {
+    for e in endpoints {
+        let addr = check_endpoint(e).map_err(RemoteError::Endpoint)?;
+        if let Err(error) = std::net::TcpListener::bind(addr) {
+            let hint = match error.kind() {
+                std::io::ErrorKind::AddrInUse => ": another process listens there (`ss -ltnp`)",
+                std::io::ErrorKind::AddrNotAvailable => ": the address is not this host's",
+                _ => "",
+            };
+            return Err(RemoteError::Listen {
+                endpoint: e.clone(),
+                reason: format!("{error}{hint}"),
+            });
+        }
+    }
+    Ok(())
 }
 
 fn json_list(endpoints: &[String]) -> Result<String, RemoteError> {
@@ -189,6 +219,7 @@ pub fn open(
     patience: Duration,
     stop: &dyn Fn() -> bool,
 ) -> Result<zenoh::Session, RemoteError> {
+    check_listeners(&endpoints.listen)?;
     open_config(session_config(endpoints, lease)?, patience, stop)
 }
 
@@ -309,6 +340,7 @@ impl RemoteBus {
         stop: &dyn Fn() -> bool,
     ) -> Result<Self, RemoteError> {
         let config = secure_session_config(endpoints, lease, security)?;
+        check_listeners(&endpoints.listen)?;
         Ok(Self {
             session: open_config(config, patience, stop)?,
             origin: origin.into(),

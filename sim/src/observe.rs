@@ -162,6 +162,8 @@ impl RunObserver {
                 goal_reached_at: r.goal_reached_at,
                 closest: r.closest,
                 max_decision_info: m.max_decision_info(),
+                received: m.received_and_gaps().0,
+                gaps: m.received_and_gaps().1,
                 trigger_times: TriggerTimes {
                     hddm: m.hddm_firings().to_vec(),
                     baseline: m.baseline_firings().to_vec(),

@@ -241,6 +241,10 @@ pub struct RobotResult {
     pub max_decision_info: f64,
     /// When each rule started firing, whichever drove the episodes.
     pub trigger_times: TriggerTimes,
+    /// Its samples the station accepted.
+    pub received: u64,
+    /// Its samples the station never saw (sequence gaps).
+    pub gaps: u64,
 }
 
 /// A robot's closest approaches over a run (m); infinite while it has never

@@ -95,6 +95,18 @@ pub struct RobotSummary {
     pub max_decision_info: f64,
     /// When each rule started firing, whichever drove the episodes.
     pub trigger_times: TriggerTimes,
+    /// Its state samples: the station's counts (and, from `swarm up`, the
+    /// agent's own `sent` and the `lost` = sent - received).
+    pub messages: RobotMessages,
+}
+
+/// One robot's state samples as the station counted them.
+#[derive(Debug, Clone, Copy, Serialize)]
+pub struct RobotMessages {
+    /// Accepted by the station.
+    pub received: u64,
+    /// Never seen by the station (its sequence gaps).
+    pub gaps: u64,
 }
 
 /// One episode.
@@ -177,6 +189,7 @@ impl Summary {
                     min_robot_distance_autonomous: finite(rr.closest.robot_autonomous),
                     max_decision_info: rr.max_decision_info,
                     trigger_times: rr.trigger_times.clone(),
+                    messages: RobotMessages { received: rr.received, gaps: rr.gaps },
                 })
                 .collect(),
             messages: Messages {

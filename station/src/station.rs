@@ -103,6 +103,8 @@ pub struct RobotMonitor {
     hddm_log: FiringLog,
     baseline_log: FiringLog,
     last_seq: Option<u64>,
+    received: u64,
+    gaps: u64,
     last_z: f64,
     max_z: f64,
     last_t: f64,
@@ -117,6 +119,12 @@ impl RobotMonitor {
     /// The episode tracker.
     pub fn episodes(&self) -> &EpisodeTracker {
         &self.tracker
+    }
+
+    /// This robot's samples accepted, and never seen (the sum of its
+    /// sequence-number jumps): its share of [`Station::counts`].
+    pub fn received_and_gaps(&self) -> (u64, u64) {
+        (self.received, self.gaps)
     }
 
     /// Latest decision information (m); NaN before the first sample.
@@ -248,6 +256,8 @@ impl Station {
                 hddm_log: FiringLog::default(),
                 baseline_log: FiringLog::default(),
                 last_seq: None,
+                received: 0,
+                gaps: 0,
                 last_z: f64::NAN,
                 max_z: f64::NAN,
                 last_t: f64::NAN,
@@ -347,7 +357,10 @@ impl Station {
             self.counts.dropped.count(Dropped::Malformed(id));
             return Err(Dropped::Malformed(id));
         };
-        self.counts.gaps += seq - m.last_seq.map_or(0, |last| last + 1);
+        let gap = seq - m.last_seq.map_or(0, |last| last + 1);
+        self.counts.gaps += gap;
+        m.gaps += gap;
+        m.received += 1;
         m.last_seq = Some(seq);
         m.last_t = t;
         m.last_z = evidence.z;

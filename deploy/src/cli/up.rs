@@ -6,7 +6,7 @@ use std::path::PathBuf;
 use std::time::Instant;
 
 use clap::Args;
-use swarm_launcher::up::{MultiHost, UpOptions, up};
+use swarm_launcher::up::{MultiHost, UpError, UpOptions, up};
 use swarm_station::TriggerKind;
 
 use crate::cli::args::{
@@ -114,7 +114,12 @@ pub fn run(args: UpArgs) -> Result<(), Failure> {
         live: args.live,
     };
     let started = Instant::now();
-    let dir = up(&scenario, &opts)?;
+    let result = up(&scenario, &opts);
+    // A run some of whose processes died is still a run: show it, then fail.
+    let dir = match &result {
+        Ok(dir) | Err(UpError::RolesDied { dir, .. }) => dir.clone(),
+        Err(_) => return Err(result.unwrap_err().into()),
+    };
     let summary: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json"))?)?;
     eprintln!(
@@ -132,6 +137,7 @@ pub fn run(args: UpArgs) -> Result<(), Failure> {
         "  agent -> station latency: p50 {} us, p99 {} us ({} samples)",
         lat["p50_us"], lat["p99_us"], lat["samples"]
     );
+    result?;
     Ok(())
 }
 

@@ -10,8 +10,8 @@ use std::process::{ChildStdin, Command, Stdio};
 use std::time::{Duration, Instant};
 
 use crate::common::{
-    assert_clean, domain, episodes, f, robot, run_ok, scenario, serial, setup, sim, summary, swarm,
-    swarm_bin, swarm_on,
+    assert_clean, domain, episodes, f, repo_root, robot, run_ok, scenario, serial, setup, sim,
+    summary, swarm, swarm_bin, swarm_on,
 };
 use serde_json::Value;
 use swarm_launcher::supervisor::{NextLine, Stream, Supervised};
@@ -164,11 +164,11 @@ fn a_killed_agent_is_reported_lost_and_nothing_is_left_behind() {
     let killed_at = Instant::now();
     Command::new("kill").args(["-9", &pid.to_string()]).status().unwrap();
     let (code, stderr) = up.finish(Duration::from_secs(60));
-    assert_eq!(code, Some(0), "{stderr}");
-    assert!(
-        stderr.contains(&format!("agent (robot 3, pid {pid}) died unexpectedly: signal 9")),
-        "swarm up did not report the dead agent: {stderr}"
-    );
+    // The run is committed, but a dead agent makes the exit status say so.
+    assert_eq!(code, Some(1), "{stderr}");
+    let died = format!("agent (robot 3, pid {pid}) died unexpectedly: signal 9");
+    assert!(stderr.contains(&died), "swarm up did not report the dead agent: {stderr}");
+    assert!(stderr.contains("died before the end: agent (robot 3"), "{stderr}");
     let _ = killed_at;
     let events = fs::read_to_string(out.join("events.csv")).unwrap();
     let lost: Vec<&str> = events.lines().filter(|l| l.contains(",3,robot_lost,")).collect();
@@ -188,6 +188,19 @@ fn a_killed_agent_is_reported_lost_and_nothing_is_left_behind() {
     let entry =
         s["processes"].as_array().unwrap().iter().find(|p| p["robot"] == 3).unwrap().clone();
     assert_eq!(entry["unexpected"], true);
+    assert_eq!(s["failures"], serde_json::json!([format!("agent (robot 3, pid {pid}): signal 9")]));
+    // Honest accounting: robot 3's own count of what it sent before it died,
+    // the station's received and gaps, and the rest counted apart.
+    let m = &robot(&s, 3)["messages"];
+    let (sent, received, gaps) = (f(&m["sent"]), f(&m["received"]), f(&m["gaps"]));
+    assert!(sent > 0.0 && sent < 3000.0, "robot 3 sent {sent} of 3000 steps before dying");
+    assert_eq!(f(&m["lost"]), sent - received, "{m}");
+    assert_eq!(received + gaps + f(&m["unseen_after_last"]), sent, "{m}");
+    assert!(sent - received <= 2.0, "robot 3 lost {} of {sent}", sent - received);
+    let all = &s["messages"];
+    let robots_sent: f64 = (1..=3).map(|id| f(&robot(&s, id)["messages"]["sent"])).sum();
+    assert_eq!(f(&all["sent"]), robots_sent, "{all}");
+    assert_eq!(f(&all["lost"]), f(&all["sent"]) - f(&all["received"]), "{all}");
     assert!(!pid_alive(pid));
     for p in s["processes"].as_array().unwrap() {
         assert!(!pid_alive(p["pid"].as_u64().unwrap() as u32));
@@ -560,5 +573,28 @@ fn a_stalled_agent_is_reported_lost_then_back() {
     // The late agent caught up: it still published every step.
     assert_eq!(s["agents"][0]["published"], 3000);
     assert!(f(&s["agents"][0]["overruns"]) >= 1.0);
+    assert_clean(&d);
+}
+
+#[test]
+fn a_bridge_that_cannot_listen_fails_the_host_naming_the_endpoint() {
+    let (_g, tmp, d, out) = setup("nolisten");
+    // Another process (this test) holds the station host's zenoh port.
+    let taken = std::net::TcpListener::bind("127.0.0.1:0").unwrap();
+    let port = taken.local_addr().unwrap().port();
+    let local = fs::read_to_string(repo_root().join("deploy/hosts/local.toml")).unwrap();
+    let manifest = tmp.path().join("local.toml");
+    fs::write(&manifest, local.replace(":17447", &format!(":{port}"))).unwrap();
+    let started = Instant::now();
+    let m = manifest.to_str().unwrap();
+    let args = ["--deployment", m, "--host", "station", "--speed", "10", "--no-plots"];
+    let o =
+        swarm_on("up", &scenario("paper"), &out, &[&["--domain", d.as_str()], &args[..]].concat());
+    let stderr = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(1), "{stderr}");
+    let endpoint = format!("cannot listen on tcp/127.0.0.1:{port}: Address already in use");
+    assert!(stderr.contains(&endpoint), "{stderr}");
+    assert!(started.elapsed() < Duration::from_secs(20), "took {:?}", started.elapsed());
+    assert!(!out.exists(), "no run is committed");
     assert_clean(&d);
 }

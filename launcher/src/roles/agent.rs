@@ -28,6 +28,7 @@ use swarm_runtime::latency::LatencyHistogram;
 use swarm_runtime::msg::{AckOutcome, CommandAck, Header, InterventionCommand, RobotState};
 use swarm_runtime::topic::Topic;
 
+use super::sent_counter::{self, SentCounter};
 use super::{RoleError, RunContext};
 
 /// How to run one agent.
@@ -146,6 +147,8 @@ struct AgentLoop<'a> {
     /// This tick's commands; reused.
     commands: Vec<InterventionCommand>,
     stats: AgentStats,
+    /// `stats.published`, kept where a SIGKILL cannot lose it (with `opts.stats`).
+    sent: Option<SentCounter>,
 }
 
 impl<'a> AgentLoop<'a> {
@@ -161,6 +164,10 @@ impl<'a> AgentLoop<'a> {
         let phase_ns = if opts.stagger { period_ns * u64::from(id - 1) / n } else { 0 };
         let clock = opts.run.clock(scenario.dt, phase_ns);
         let peers = ports.peers.len();
+        let sent = match &opts.stats {
+            Some(path) => Some(SentCounter::create(&sent_counter::path_beside(path))?),
+            None => None,
+        };
         tracing::info!(
             robot = id,
             start_ns = opts.run.start_ns,
@@ -177,6 +184,7 @@ impl<'a> AgentLoop<'a> {
             latency: LatencyHistogram::new(),
             commands: Vec::with_capacity(4),
             stats: AgentStats { robot: id, ..AgentStats::default() },
+            sent,
             scenario,
             opts,
         })
@@ -292,6 +300,9 @@ impl<'a> AgentLoop<'a> {
         self.ports.state.publish(&state)?;
         self.ports.wake_station.notify()?;
         self.stats.published += 1;
+        if let Some(sent) = &self.sent {
+            sent.set(self.stats.published)?;
+        }
         Ok(())
     }
 

@@ -16,6 +16,7 @@ pub mod agent;
 pub mod operator;
 pub mod recorder;
 pub mod replay;
+pub mod sent_counter;
 pub mod station;
 
 use swarm_runtime::bus::BusError;

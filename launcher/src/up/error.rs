@@ -48,6 +48,26 @@ pub enum UpError {
         /// Its log.
         log: String,
     },
+    /// This host's bridge ended during the run; `reason` is the last error
+    /// its log gives (which names the endpoint it could not use).
+    #[error("the bridge failed ({status}): {reason}; see {log}")]
+    BridgeFailed {
+        /// Its exit status.
+        status: String,
+        /// The last error line of its log.
+        reason: String,
+        /// Its log.
+        log: String,
+    },
+    /// The run completed, but processes of it died before their job was
+    /// done (the summary's `failures` lists them).
+    #[error("the run is in {dir}, but {} died before the end: {}", failures.len(), failures.join("; "))]
+    RolesDied {
+        /// The committed run folder.
+        dir: PathBuf,
+        /// Each process that died, with how it ended.
+        failures: Vec<String>,
+    },
     /// Cleaning the domain's shared memory, or opening the launcher's own
     /// node (which watches for Ctrl-C), failed.
     #[error(transparent)]

@@ -11,7 +11,10 @@
 //! - every child is reaped: at the end, on Ctrl-C, or on failure it gets
 //!   SIGINT, then SIGKILL after a grace period; what the domain left in
 //!   shared memory is removed; a child dies with the launcher;
-//! - a child that dies unexpectedly is reported by role, robot and status;
+//! - a child that dies unexpectedly is reported by role, robot and status,
+//!   listed in the summary's `failures`, and makes the exit status non-zero
+//!   (the run folder is still committed); a bridge that ends stops the run
+//!   at once, with its error;
 //! - Ctrl-C (or SIGTERM) at any step of the start-up ends it like one
 //!   during the run: the children started so far are stopped, the domain
 //!   cleaned, the lock released, only the partial folder left (exit 130);
@@ -67,7 +70,12 @@ pub fn up(scenario: &Scenario, opts: &UpOptions) -> Result<PathBuf, UpError> {
     let ending = watch_then_stop(&plan, &mut procs);
     clean(&plan);
     conclude(&plan, ending?, &procs)?;
-    Ok(claim.commit()?)
+    let dir = claim.commit()?;
+    let failures = summary::failures(&procs);
+    if !failures.is_empty() {
+        return Err(UpError::RolesDied { dir, failures });
+    }
+    Ok(dir)
 }
 
 /// Waits for the horizon, then stops every child (giving them a moment to
@@ -105,7 +113,23 @@ fn conclude(plan: &Plan, ending: Ending, procs: &[Proc]) -> Result<(), UpError> 
         Ending::TimedOut => {
             Err(UpError::StationFailed { status: "timeout".into(), log: plan.station_log() })
         }
+        Ending::BridgeFailed { status, log } => Err(UpError::BridgeFailed {
+            status,
+            reason: last_error_line(&log),
+            log: log.display().to_string(),
+        }),
     }
+}
+
+/// The last line of `log` that reports an error (without the log's
+/// time and level prefix), or a pointer to the log.
+fn last_error_line(log: &std::path::Path) -> String {
+    let text = std::fs::read_to_string(log).unwrap_or_default();
+    let line = text.lines().rev().find(|l| l.contains("error") || l.contains("ERROR"));
+    line.map_or_else(
+        || "it gave no error".into(),
+        |l| l.split_once("error: ").map_or(l, |(_, rest)| rest).trim().to_owned(),
+    )
 }
 
 /// Removes what the domain left in shared memory (nothing of a live

@@ -11,6 +11,8 @@ use serde_json::Value;
 use swarm_runtime::json::write_json;
 use swarm_runtime::latency::{LatencyHistogram, LatencySummary};
 
+use crate::roles::sent_counter::{self, SentCounter};
+
 use super::children::{Proc, ProcessEntry};
 use super::error::UpError;
 use super::plan::Plan;
@@ -24,15 +26,36 @@ pub(super) fn complete(plan: &Plan, procs: &[Proc]) -> Result<(), UpError> {
     let mut summary: Value = serde_json::from_str(&fs::read_to_string(&path)?)
         .map_err(|e| std::io::Error::other(format!("{}: {e}", path.display())))?;
     let agents = AgentStats::read(&plan.logs, &plan.robots);
-    if plan.robots.len() == plan.scenario.robot_count() {
+    let all_here = plan.robots.len() == plan.scenario.robot_count();
+    let mut sequence_gaps = 0;
+    for r in summary["robots"].as_array_mut().into_iter().flatten() {
+        let id = r["id"].as_u64().unwrap_or(0);
+        let m = &mut r["messages"];
+        let (received, gaps) = (count(&m["received"]), count(&m["gaps"]));
+        sequence_gaps += gaps;
+        if let Some(&(_, sent)) = agents.sent.iter().find(|(robot, _)| u64::from(*robot) == id) {
+            m["sent"] = sent.into();
+            m["lost"] = sent.saturating_sub(received).into();
+            m["unseen_after_last"] = sent.saturating_sub(received + gaps).into();
+        }
+    }
+    if all_here {
+        // Sent is the agents' own count; gaps are the station's sequence
+        // gaps; what was sent after a robot's last accepted sample (a robot
+        // that died, the run's end) is counted apart, never inferred.
         let messages = &mut summary["messages"];
-        let received = messages["received"].as_u64().unwrap_or(0);
+        let received = count(&messages["received"]);
         messages["sent"] = agents.published.into();
-        messages["gaps"] = agents.published.saturating_sub(received).into();
+        messages["sent_source"] = "agents".into();
+        messages["gaps"] = sequence_gaps.into();
+        messages["lost"] = agents.published.saturating_sub(received).into();
+        messages["unseen_after_last"] =
+            agents.published.saturating_sub(received + sequence_gaps).into();
         summary["latency"]["agent_to_agent"] =
             serde_json::to_value(LatencySummary::of(&agents.agent_to_agent)).expect("serializable");
     }
     summary["processes"] = serde_json::to_value(entries(procs)).expect("serializable");
+    summary["failures"] = failures(procs).into();
     summary["agents"] = Value::Array(agents.entries);
     summary["overruns"] = agents.overruns.into();
     summary["bridges"] = Value::Array(bridge_stats(&plan.logs));
@@ -52,6 +75,7 @@ pub(super) fn of_host(plan: &Plan, procs: &[Proc]) -> Result<(), UpError> {
         "mode": "up-host",
         "host": plan.opts.multi_host.as_ref().map(|m| m.host.clone()),
         "processes": entries(procs),
+        "failures": failures(procs),
         "agents": agents.entries,
         "published": agents.published,
         "overruns": agents.overruns,
@@ -101,6 +125,17 @@ fn relative_to(path: &str, folder: &Path) -> String {
         .map_or_else(|_| path.to_owned(), |p| p.display().to_string())
 }
 
+/// Each process that died before its job was done: `agent (robot 2, pid
+/// N): signal 9`.
+pub(super) fn failures(procs: &[Proc]) -> Vec<String> {
+    let died = procs.iter().filter(|p| p.entry.unexpected);
+    died.map(|p| format!("{}: {}", p.label(), p.entry.exit.as_deref().unwrap_or("?"))).collect()
+}
+
+fn count(v: &Value) -> u64 {
+    v.as_u64().unwrap_or(0)
+}
+
 fn entries(procs: &[Proc]) -> Vec<&ProcessEntry> {
     procs.iter().map(|p| &p.entry).collect()
 }
@@ -127,6 +162,9 @@ struct AgentStats {
     entries: Vec<Value>,
     /// States published.
     published: u64,
+    /// States published per robot: its statistics file's count, or for
+    /// an agent that died, its SIGKILL-proof counter's.
+    sent: Vec<(u32, u64)>,
     /// Ticks that overran their period.
     overruns: u64,
     /// Agent-to-agent latency of all agents (their `.hgrm` files).
@@ -141,21 +179,30 @@ impl AgentStats {
         let mut all = Self {
             entries: Vec::new(),
             published: 0,
+            sent: Vec::new(),
             overruns: 0,
             agent_to_agent: LatencyHistogram::new(),
         };
         for &id in robots {
             let file = stats.join(format!("agent-{id}.json"));
-            match fs::read_to_string(&file)
-                .ok()
-                .and_then(|s| serde_json::from_str::<Value>(&s).ok())
-            {
+            let written =
+                fs::read_to_string(&file).ok().and_then(|s| serde_json::from_str::<Value>(&s).ok());
+            let sent = match written {
                 Some(v) => {
-                    all.published += v["published"].as_u64().unwrap_or(0);
                     all.overruns += v["overruns"].as_u64().unwrap_or(0);
+                    let sent = v["published"].as_u64().unwrap_or(0);
                     all.entries.push(v);
+                    Some(sent)
                 }
-                None => tracing::warn!(robot = id, "agent wrote no statistics (did it die?)"),
+                None => {
+                    let counted = SentCounter::read(&sent_counter::path_beside(&file));
+                    tracing::warn!(robot = id, ?counted, "agent wrote no statistics (it died)");
+                    counted
+                }
+            };
+            if let Some(sent) = sent {
+                all.published += sent;
+                all.sent.push((id, sent));
             }
             if let Ok(h) = LatencyHistogram::read(&file.with_extension("hgrm")) {
                 all.agent_to_agent.merge(&h);

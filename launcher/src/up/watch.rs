@@ -26,6 +26,14 @@ pub(super) enum Ending {
     Interrupted,
     /// The station did not finish by the deadline.
     TimedOut,
+    /// The bridge ended before the run did: this host is cut off from the
+    /// others, so the run cannot go on.
+    BridgeFailed {
+        /// How it ended.
+        status: String,
+        /// Its log.
+        log: std::path::PathBuf,
+    },
 }
 
 impl Ending {
@@ -69,8 +77,8 @@ impl Watch<'_> {
         if !self.plan.station && agents_done {
             return Some(Ending::AgentsDone);
         }
-        if let Some(status) = self.reap(procs) {
-            return Some(Ending::Station(status));
+        if let Some(ending) = self.reap(procs) {
+            return Some(ending);
         }
         if now_ns() > self.deadline_ns {
             eprintln!("swarm up: the station did not finish in time; stopping everything");
@@ -81,10 +89,10 @@ impl Watch<'_> {
     }
 
     /// Records every child that ended since the last look, reports those
-    /// that ended before their job was done; the station's status if it
-    /// ended.
-    fn reap(&self, procs: &mut [Proc]) -> Option<ExitStatus> {
-        let mut station = None;
+    /// that ended before their job was done; the ending if the station or
+    /// the bridge ended.
+    fn reap(&self, procs: &mut [Proc]) -> Option<Ending> {
+        let mut ending = None;
         for p in procs.iter_mut() {
             let Some(status) = p.poll() else { continue };
             // An agent that ends before the horizon died early; the others may
@@ -92,7 +100,13 @@ impl Watch<'_> {
             let expected =
                 status.success() && (p.entry.role != "agent" || now_ns() >= self.plan.horizon_ns());
             if p.entry.role == "station" {
-                station = Some(status);
+                ending = Some(Ending::Station(status));
+            } else if p.entry.role == "bridge" && ending.is_none() {
+                // A bridge serves until it is stopped: any end is a failure.
+                p.entry.unexpected = true;
+                eprintln!("swarm up: {} ended: {}", p.label(), describe(status));
+                ending =
+                    Some(Ending::BridgeFailed { status: describe(status), log: p.log.clone() });
             } else if !expected {
                 p.entry.unexpected = true;
                 eprintln!(
@@ -103,7 +117,7 @@ impl Watch<'_> {
                 );
             }
         }
-        station
+        ending
     }
 
     /// Every 2 s of a scripted run: how far the simulated time is.
