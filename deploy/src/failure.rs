@@ -65,9 +65,23 @@ impl Failure {
         }
     }
 
-    /// The error, for printing with its causes (`{:#}`).
-    pub fn error(&self) -> &anyhow::Error {
-        &self.error
+    /// The error and its causes in one line, each said once: many error
+    /// types already show their source in their own message, and `{:#}`
+    /// would print it a second time ("No such file (os error 2): No such
+    /// file (os error 2)").
+    pub fn message(&self) -> String {
+        let mut line = String::new();
+        for cause in self.error.chain() {
+            let text = cause.to_string();
+            if line.contains(&text) {
+                continue;
+            }
+            if !line.is_empty() {
+                line.push_str(": ");
+            }
+            line.push_str(&text);
+        }
+        line
     }
 }
 

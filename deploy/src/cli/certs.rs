@@ -185,7 +185,7 @@ mod tests {
         let before = std::fs::read(dir.path().join("certs/hostA.key")).unwrap();
         let e = run(args(dir.path(), false)).unwrap_err();
         assert_eq!(e.exit_code(), 2);
-        assert!(format!("{:#}", e.error()).contains("--force"), "{:#}", e.error());
+        assert!(e.message().contains("--force"), "{}", e.message());
         assert_eq!(std::fs::read(dir.path().join("certs/hostA.key")).unwrap(), before);
         run(args(dir.path(), true)).unwrap();
         let after = std::fs::read(dir.path().join("certs/hostA.key")).unwrap();
@@ -201,7 +201,8 @@ mod tests {
         let text = std::fs::read_to_string(&a.deployment).unwrap();
         std::fs::write(&a.deployment, text.replace("\"10.213.77.1\"", "\"hostA.lan\"")).unwrap();
         let e = run(a).unwrap_err();
-        assert!(format!("{:#}", e.error()).contains("not an IPv4 address"), "{:#}", e.error());
+        let message = e.message();
+        assert!(message.contains("hosts[0].address") && message.contains("IPv4"), "{message}");
         assert!(!dir.path().join("certs").exists(), "nothing written");
     }
 }

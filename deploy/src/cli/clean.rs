@@ -1,7 +1,8 @@
 //! `swarm clean`: removes what a crashed deployment of a domain left in
-//! shared memory.
+//! shared memory, and its domain lock if the `swarm up` that took it is gone.
 
 use clap::Args;
+use swarm_launcher::up::{LockState, remove_stale_lock};
 use swarm_runtime::bus::Bus;
 
 use crate::failure::Failure;
@@ -27,6 +28,14 @@ pub fn run(args: CleanArgs) -> Result<(), Failure> {
     );
     if r.alive_nodes + r.starting_nodes > 0 {
         eprintln!("  (files are swept only when no process of the domain runs or is starting)");
+    }
+    match remove_stale_lock(&args.domain)? {
+        LockState::Free => {}
+        LockState::Held(pid) => eprintln!("  its lock is held by a running swarm up (pid {pid})"),
+        LockState::RemovedStale(pid) => eprintln!(
+            "  removed its stale lock (left by pid {}, no longer running)",
+            pid.map_or("?".into(), |p| p.to_string())
+        ),
     }
     Ok(())
 }

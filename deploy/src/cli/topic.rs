@@ -101,11 +101,20 @@ fn existing(domain: &str, path: &str) -> Result<(String, Topic), Failure> {
     Ok((swarm, topic))
 }
 
-/// Prints the topics of `domain`, one per line.
+/// Prints the topics of `domain`, one per line; `(stale)` after each when
+/// no process of the domain is alive (a crashed deployment left them).
 fn list(domain: &str) -> Result<(), Failure> {
+    let topics = Bus::list_topics(&config(domain, ""))?;
+    let stale = !topics.is_empty() && Bus::alive_nodes(domain)? == 0;
     let mut out = std::io::stdout().lock();
-    for t in Bus::list_topics(&config(domain, ""))? {
-        writeln!(out, "{t}")?;
+    for t in &topics {
+        writeln!(out, "{t}{}", if stale { " (stale)" } else { "" })?;
+    }
+    if stale {
+        eprintln!(
+            "no process of domain `{domain}` is alive: these topics were left by a crashed \
+             deployment; `swarm clean --domain {domain}` removes them"
+        );
     }
     Ok(())
 }

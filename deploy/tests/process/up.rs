@@ -598,3 +598,39 @@ fn a_bridge_that_cannot_listen_fails_the_host_naming_the_endpoint() {
     assert!(!out.exists(), "no run is committed");
     assert_clean(&d);
 }
+
+#[test]
+fn a_crashed_domain_shows_stale_topics_and_clean_removes_them_and_its_lock() {
+    let (_g, tmp, d, _) = setup("stale");
+    let stats = tmp.path().join("agent-1.json");
+    let mut cmd = Command::new(swarm_bin());
+    cmd.arg("agent").arg(scenario("paper")).args(["--robot", "1", "--domain", &d]);
+    cmd.arg("--stats").arg(&stats).stdout(Stdio::null()).stderr(Stdio::null());
+    let mut agent = Supervised::spawn("swarm agent", cmd).unwrap();
+    // Its counter moves once it publishes; then it is killed mid-run.
+    let until = Instant::now() + Duration::from_secs(30);
+    let counter = stats.with_extension("sent");
+    while fs::read(&counter).map_or(true, |b| b.iter().all(|&x| x == 0)) {
+        assert!(Instant::now() < until, "the agent never published");
+        std::thread::sleep(Duration::from_millis(50));
+    }
+    agent.kill().unwrap();
+    let _ = agent.wait_timeout(Duration::from_secs(5));
+    let list = swarm(&["topic", "list", "--domain", &d]);
+    let topics = String::from_utf8_lossy(&list.stdout);
+    assert!(topics.contains("swarm/paper/robot/1/state (stale)"), "{topics}");
+    assert!(topics.lines().all(|l| l.ends_with(" (stale)")), "{topics}");
+    assert!(String::from_utf8_lossy(&list.stderr).contains(&format!("swarm clean --domain {d}")));
+    // A lock a dead `swarm up` left: a pid above the kernel's maximum.
+    let lock = std::env::temp_dir().join("swarm-hddm").join(format!("{}.lock", d.as_str()));
+    fs::create_dir_all(lock.parent().unwrap()).unwrap();
+    fs::write(&lock, "4194305\n").unwrap();
+    let o = swarm(&["clean", "--domain", &d]);
+    let said = String::from_utf8_lossy(&o.stderr);
+    assert!(o.status.success(), "{said}");
+    assert!(said.contains("removed its stale lock (left by pid 4194305"), "{said}");
+    assert!(!lock.exists());
+    let list = swarm(&["topic", "list", "--domain", &d]);
+    assert_eq!(String::from_utf8_lossy(&list.stdout), "", "clean removed every topic");
+    clean_and_check(&d);
+}

@@ -44,6 +44,35 @@ impl DomainLock {
     }
 }
 
+/// What a domain's lock says.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum LockState {
+    /// No lock file.
+    Free,
+    /// Held by this live process.
+    Held(u32),
+    /// Left by a dead process (its pid, if the file gave one); removed.
+    RemovedStale(Option<u32>),
+}
+
+/// Removes `domain`'s lock if the process that took it is gone (what
+/// `swarm clean` does); a live holder's lock is left alone.
+pub fn remove_stale_lock(domain: &str) -> std::io::Result<LockState> {
+    let path = std::env::temp_dir().join("swarm-hddm").join(format!("{domain}.lock"));
+    if !path.exists() {
+        return Ok(LockState::Free);
+    }
+    if let Some(pid) = live_holder(&path) {
+        return Ok(LockState::Held(pid));
+    }
+    let pid = fs::read_to_string(&path).ok().and_then(|s| s.trim().parse().ok());
+    match fs::remove_file(&path) {
+        Ok(()) => Ok(LockState::RemovedStale(pid)),
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => Ok(LockState::Free),
+        Err(e) => Err(e),
+    }
+}
+
 /// The pid in the lock file at `path`, if that process is alive.
 fn live_holder(path: &Path) -> Option<u32> {
     let pid: u32 = fs::read_to_string(path).ok()?.trim().parse().ok()?;
@@ -88,6 +117,12 @@ mod tests {
         fs::write(&path, "4194305\n").unwrap();
         let lock = DomainLock::acquire(&d).unwrap();
         assert_eq!(fs::read_to_string(&path).unwrap().trim(), std::process::id().to_string());
+        assert_eq!(remove_stale_lock(&d).unwrap(), LockState::Held(std::process::id()));
+        assert!(path.exists(), "a live holder's lock stays");
         drop(lock);
+        fs::write(&path, "4194305\n").unwrap();
+        assert_eq!(remove_stale_lock(&d).unwrap(), LockState::RemovedStale(Some(4194305)));
+        assert!(!path.exists());
+        assert_eq!(remove_stale_lock(&d).unwrap(), LockState::Free);
     }
 }

@@ -77,6 +77,12 @@ pub(super) fn clean(domain: &str) -> Result<CleanReport, BusError> {
     Ok(report)
 }
 
+/// How many nodes of `domain` are alive.
+pub(super) fn alive_nodes(domain: &str) -> Result<usize, BusError> {
+    quiet_iceoryx2_logs();
+    Ok(list_nodes(&domain_config(domain)?, domain)?.0)
+}
+
 /// The domain's listed nodes: how many are alive, and the dead ones.
 /// Unreadable or inconsistent ones are neither; their files go in the sweep.
 fn list_nodes(

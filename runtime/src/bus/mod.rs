@@ -139,6 +139,12 @@ impl Bus {
     pub fn clean(domain: &str) -> Result<CleanReport, BusError> {
         clean::clean(domain)
     }
+
+    /// How many processes of `domain` have a live bus node (0: whatever
+    /// services the domain still lists were left by dead processes).
+    pub fn alive_nodes(domain: &str) -> Result<usize, BusError> {
+        clean::alive_nodes(domain)
+    }
 }
 
 impl ThreadSafeBus {
