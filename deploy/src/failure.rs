@@ -126,7 +126,8 @@ classify! {
         RoleError::BadInput(_) => Verdict::BadInput,
     }
     UpError {
-        UpError::DomainInUse { .. } | UpError::HostLimit(_) => Verdict::BadInput,
+        UpError::DomainInUse { .. } | UpError::DomainHeld { .. } => Verdict::BadInput,
+        UpError::HostLimit(_) => Verdict::BadInput,
         UpError::Output(e) => e.verdict(),
         UpError::Interrupted(_) => Verdict::Interrupted,
     }

@@ -31,7 +31,9 @@ pub fn run(args: CleanArgs) -> Result<(), Failure> {
     }
     match remove_stale_lock(&args.domain)? {
         LockState::Free => {}
-        LockState::Held(pid) => eprintln!("  its lock is held by a running swarm up (pid {pid})"),
+        LockState::Held(pids) => {
+            eprintln!("  its lock is held by running processes: pids {pids:?}")
+        }
         LockState::RemovedStale(pid) => eprintln!(
             "  removed its stale lock (left by pid {}, no longer running)",
             pid.map_or("?".into(), |p| p.to_string())

@@ -634,3 +634,37 @@ fn a_crashed_domain_shows_stale_topics_and_clean_removes_them_and_its_lock() {
     assert_eq!(String::from_utf8_lossy(&list.stdout), "", "clean removed every topic");
     clean_and_check(&d);
 }
+
+#[test]
+fn a_killed_launcher_leaves_no_process_and_the_next_run_is_clean() {
+    let (_g, tmp, d, out) = setup("killlauncher");
+    let paper = scenario("paper");
+    let mut up = Up::start(&paper, &out, &d, &["--speed", "5", "--no-plots"]);
+    let mut children: Vec<u32> = Vec::new();
+    for role in ["recorder", "station", "operator", "agent (robot 1", "agent (robot 3"] {
+        children.push(pid_in(&up.wait_for(&format!("started {role}"), Duration::from_secs(30))));
+    }
+    let lock = std::env::temp_dir().join("swarm-hddm").join(format!("{}.lock", d.as_str()));
+    let recorded = fs::read_to_string(&lock).unwrap();
+    for pid in &children {
+        assert!(recorded.contains(&format!(" {pid}\n")), "{pid} not in the lock: {recorded}");
+    }
+    up.wait_for("t = ", Duration::from_secs(30));
+    Command::new("kill").args(["-9", &up.child.pid().to_string()]).status().unwrap();
+    let killed = Instant::now();
+    while children.iter().any(|&p| pid_alive(p)) {
+        assert!(killed.elapsed() < Duration::from_secs(2), "children alive 2 s after the launcher");
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    let _ = up.finish(Duration::from_secs(5));
+    // The next run on the domain takes the lock nobody holds and runs clean.
+    let s = up_ok(&paper, &out, &d, &["--speed", "10", "--no-plots", "--force"]);
+    let reference = sim(&paper, &tmp.path().join("sim"), &["--no-plots"]);
+    assert_eq!(s["messages"]["sent"], 9000, "only the new run's agents published");
+    let (eps, ep_sim) = (episodes(robot(&s, 2)), &episodes(robot(&reference, 2))[0]);
+    assert_eq!(eps.len(), 1, "robot 2 episodes: {eps:?}");
+    let on = f(&eps[0]["on"]);
+    assert!((on - f(&ep_sim["on"])).abs() <= 0.03 + 1e-9, "on {on} vs sim {}", ep_sim["on"]);
+    assert!(!lock.exists());
+    assert_clean(&d);
+}

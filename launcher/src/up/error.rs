@@ -25,6 +25,20 @@ pub enum UpError {
         /// Lock file.
         lock: String,
     },
+    /// The domain's lock is still held by processes of a deployment whose
+    /// launcher is gone, and they could not be stopped.
+    #[error(
+        "domain `{domain}` is held by processes of an earlier deployment whose launcher is gone \
+         (pids {pids:?}, lock {lock}): stop them, or pass another --domain"
+    )]
+    DomainHeld {
+        /// The domain.
+        domain: String,
+        /// The live holders.
+        pids: Vec<u32>,
+        /// Lock file.
+        lock: String,
+    },
     /// This host cannot run its share of the deployment (open files,
     /// processes or memory); nothing was started.
     #[error("this host cannot run the deployment: {0}")]

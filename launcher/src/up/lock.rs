@@ -1,86 +1,197 @@
 //! One deployment per domain: a lock file in the temporary folder refuses a
 //! second `swarm up` on a domain in use, instead of letting it corrupt the
-//! first one's services. A lock left by a dead process is taken over.
+//! first one's services.
+//!
+//! The lock is the kernel's (`flock`) on `<tmp>/swarm-hddm/<domain>.lock`,
+//! and every child inherits it: the domain stays locked while the launcher
+//! *or any process it started* lives, so a killed launcher whose children
+//! somehow survived cannot be run beside. The file names the launcher's pid
+//! and, line by line, each child's role and pid. A new `swarm up` that
+//! finds the lock held although the launcher is gone stops the recorded
+//! children still alive (SIGKILL, by pid, only processes of this binary)
+//! and takes the lock, or refuses, naming the pids that hold it. A lock
+//! nobody holds (its deployment ended, however) is simply taken over.
 
-use std::fs::{self, OpenOptions};
-use std::io::Write;
+use std::fs::{self, File, OpenOptions};
+use std::io::{Read, Seek, SeekFrom, Write};
+use std::os::fd::AsFd;
 use std::path::{Path, PathBuf};
+use std::time::{Duration, Instant};
 
 use super::error::UpError;
 
-/// An exclusive claim on a domain for this process's lifetime.
+/// How long a new launcher waits for a dead deployment's children to die
+/// once it has killed them.
+const ORPHANS_GRACE: Duration = Duration::from_secs(2);
+
+/// An exclusive claim on a domain for this process's (and its children's)
+/// lifetime.
+#[derive(Debug)]
 pub struct DomainLock {
     path: PathBuf,
+    file: File,
+}
+
+/// Where `domain`'s lock lives.
+fn lock_path(domain: &str) -> PathBuf {
+    std::env::temp_dir().join("swarm-hddm").join(format!("{domain}.lock"))
+}
+
+/// What a lock file says: the launcher's pid, then each child's.
+#[derive(Debug, Default, PartialEq, Eq)]
+struct Holders {
+    launcher: Option<u32>,
+    children: Vec<u32>,
+}
+
+impl Holders {
+    fn read(file: &mut File) -> Self {
+        let mut text = String::new();
+        let _ = file.seek(SeekFrom::Start(0)).and_then(|_| file.read_to_string(&mut text));
+        let mut lines = text.lines();
+        let pid = |l: &str| l.split_whitespace().last().and_then(|p| p.parse::<u32>().ok());
+        let launcher = lines.next().and_then(pid);
+        Self { launcher, children: lines.filter_map(pid).collect() }
+    }
+
+    /// The recorded processes still alive and running this binary's name.
+    fn alive(&self) -> Vec<u32> {
+        let all = self.launcher.iter().chain(&self.children);
+        all.copied().filter(|&pid| is_swarm_process(pid)).collect()
+    }
+}
+
+/// Whether `pid` is alive (not a zombie) and runs a program named like this one.
+fn is_swarm_process(pid: u32) -> bool {
+    let Ok(stat) = fs::read_to_string(format!("/proc/{pid}/stat")) else { return false };
+    let zombie = stat.rsplit_once(") ").is_some_and(|(_, rest)| rest.starts_with('Z'));
+    let exe = std::env::current_exe().ok();
+    let name = exe.as_deref().and_then(Path::file_name).map(|n| n.to_string_lossy().into_owned());
+    let cmdline = fs::read(format!("/proc/{pid}/cmdline")).unwrap_or_default();
+    let argv0 = cmdline.split(|&b| b == 0).next().unwrap_or_default();
+    let runs_us = name.is_some_and(|n| String::from_utf8_lossy(argv0).ends_with(n.as_str()));
+    !zombie && runs_us
+}
+
+/// Opens `path` and takes its lock, if free: `Ok(Err(file))` with the file
+/// when someone holds it.
+fn try_take(path: &Path) -> std::io::Result<Result<File, File>> {
+    loop {
+        let file =
+            OpenOptions::new().read(true).write(true).create(true).truncate(false).open(path)?;
+        match file.try_lock() {
+            Ok(()) => {}
+            Err(fs::TryLockError::WouldBlock) => return Ok(Err(file)),
+            Err(fs::TryLockError::Error(e)) => return Err(e),
+        }
+        // The holder before us may have removed the file between our open
+        // and our lock: then we locked a file nobody else sees.
+        use std::os::unix::fs::MetadataExt;
+        let (a, b) = (file.metadata()?, fs::metadata(path));
+        if b.is_ok_and(|b| b.ino() == a.ino() && b.dev() == a.dev()) {
+            return Ok(Ok(file));
+        }
+    }
 }
 
 impl DomainLock {
-    /// Takes the lock of `domain`, or says who holds it. A lock left by a dead
-    /// process is taken over.
+    /// Takes the lock of `domain`, or says who holds it. A lock nobody
+    /// holds is taken over; one held only by a dead launcher's children is
+    /// taken once they are stopped.
     pub fn acquire(domain: &str) -> Result<Self, UpError> {
-        let dir = std::env::temp_dir().join("swarm-hddm");
-        fs::create_dir_all(&dir)?;
-        let path = dir.join(format!("{domain}.lock"));
-        for _ in 0..2 {
-            match OpenOptions::new().write(true).create_new(true).open(&path) {
-                Ok(mut f) => {
-                    writeln!(f, "{}", std::process::id())?;
-                    return Ok(Self { path });
-                }
-                Err(e) if e.kind() == std::io::ErrorKind::AlreadyExists => {
-                    if let Some(pid) = live_holder(&path) {
-                        return Err(UpError::DomainInUse {
-                            domain: domain.to_string(),
-                            pid,
-                            lock: path.display().to_string(),
-                        });
-                    }
-                    tracing::warn!(lock = %path.display(), "taking over a stale domain lock");
-                    fs::remove_file(&path)?;
-                }
-                Err(e) => return Err(e.into()),
+        let path = lock_path(domain);
+        fs::create_dir_all(path.parent().expect("a folder"))?;
+        let deadline = Instant::now() + ORPHANS_GRACE;
+        let mut killed = Vec::new();
+        let file = loop {
+            let mut held = match try_take(&path)? {
+                Ok(file) => break file,
+                Err(held) => held,
+            };
+            let holders = Holders::read(&mut held);
+            if let Some(pid) = holders.launcher.filter(|&p| is_swarm_process(p)) {
+                return Err(UpError::DomainInUse {
+                    domain: domain.to_string(),
+                    pid,
+                    lock: path.display().to_string(),
+                });
             }
+            let alive = holders.alive();
+            if killed.is_empty() && !alive.is_empty() {
+                eprintln!(
+                    "swarm up: the last deployment of domain `{domain}` lost its launcher; \
+                     stopping its processes still alive: pids {alive:?}"
+                );
+                for &pid in &alive {
+                    let _ = nix::sys::signal::kill(
+                        nix::unistd::Pid::from_raw(pid as i32),
+                        nix::sys::signal::Signal::SIGKILL,
+                    );
+                }
+                killed = alive;
+            } else if Instant::now() > deadline || (alive.is_empty() && killed.is_empty()) {
+                return Err(UpError::DomainHeld {
+                    domain: domain.to_string(),
+                    pids: alive,
+                    lock: path.display().to_string(),
+                });
+            }
+            std::thread::sleep(Duration::from_millis(20));
+        };
+        let mut lock = Self { path, file };
+        lock.file.set_len(0)?;
+        writeln!(lock.file, "launcher {}", std::process::id())?;
+        // Children inherit the descriptor, and with it the lock.
+        let fd = lock.file.as_fd();
+        nix::fcntl::fcntl(
+            std::os::fd::AsRawFd::as_raw_fd(&fd),
+            nix::fcntl::FcntlArg::F_SETFD(nix::fcntl::FdFlag::empty()),
+        )
+        .map_err(std::io::Error::from)?;
+        Ok(lock)
+    }
+
+    /// Records a child the launcher started (it holds the lock too).
+    pub fn record_child(&self, role: &str, pid: u32) {
+        let mut file = &self.file;
+        let line = format!("{role} {pid}\n");
+        if let Err(e) = file.seek(SeekFrom::End(0)).and_then(|_| file.write_all(line.as_bytes())) {
+            tracing::warn!(lock = %self.path.display(), "cannot record child {pid}: {e}");
         }
-        Err(UpError::Io(std::io::Error::other(format!("cannot take {}", path.display()))))
     }
 }
 
 /// What a domain's lock says.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[derive(Debug, Clone, PartialEq, Eq)]
 pub enum LockState {
     /// No lock file.
     Free,
-    /// Held by this live process.
-    Held(u32),
-    /// Left by a dead process (its pid, if the file gave one); removed.
+    /// Held by these live processes (the launcher first, when alive).
+    Held(Vec<u32>),
+    /// Held by nobody (its launcher's pid, if the file gave one); removed.
     RemovedStale(Option<u32>),
 }
 
-/// Removes `domain`'s lock if the process that took it is gone (what
-/// `swarm clean` does); a live holder's lock is left alone.
+/// Removes `domain`'s lock if nobody holds it any more (what `swarm
+/// clean` does); a held lock is left alone.
 pub fn remove_stale_lock(domain: &str) -> std::io::Result<LockState> {
-    let path = std::env::temp_dir().join("swarm-hddm").join(format!("{domain}.lock"));
+    let path = lock_path(domain);
     if !path.exists() {
         return Ok(LockState::Free);
     }
-    if let Some(pid) = live_holder(&path) {
-        return Ok(LockState::Held(pid));
+    match try_take(&path)? {
+        Err(mut held) => Ok(LockState::Held(Holders::read(&mut held).alive())),
+        Ok(mut file) => {
+            let launcher = Holders::read(&mut file).launcher;
+            fs::remove_file(&path)?;
+            Ok(LockState::RemovedStale(launcher))
+        }
     }
-    let pid = fs::read_to_string(&path).ok().and_then(|s| s.trim().parse().ok());
-    match fs::remove_file(&path) {
-        Ok(()) => Ok(LockState::RemovedStale(pid)),
-        Err(e) if e.kind() == std::io::ErrorKind::NotFound => Ok(LockState::Free),
-        Err(e) => Err(e),
-    }
-}
-
-/// The pid in the lock file at `path`, if that process is alive.
-fn live_holder(path: &Path) -> Option<u32> {
-    let pid: u32 = fs::read_to_string(path).ok()?.trim().parse().ok()?;
-    Path::new(&format!("/proc/{pid}")).exists().then_some(pid)
 }
 
 impl Drop for DomainLock {
     fn drop(&mut self) {
+        // Removed while still locked, so no one else can hold this file.
         let _ = fs::remove_file(&self.path);
     }
 }
@@ -97,10 +208,7 @@ mod tests {
     fn a_held_domain_is_refused_and_freed_on_drop() {
         let d = domain("held");
         let lock = DomainLock::acquire(&d).unwrap();
-        match DomainLock::acquire(&d) {
-            Err(UpError::DomainInUse { pid, .. }) => assert_eq!(pid, std::process::id()),
-            other => panic!("expected DomainInUse, got {:?}", other.err()),
-        }
+        assert!(matches!(remove_stale_lock(&d).unwrap(), LockState::Held(_)));
         let path = lock.path.clone();
         drop(lock);
         assert!(!path.exists());
@@ -108,21 +216,52 @@ mod tests {
     }
 
     #[test]
-    fn a_stale_lock_is_taken_over() {
+    fn a_lock_nobody_holds_is_taken_over_and_cleaned() {
         let d = domain("stale");
-        let dir = std::env::temp_dir().join("swarm-hddm");
-        fs::create_dir_all(&dir).unwrap();
-        let path = dir.join(format!("{d}.lock"));
-        // No process has this pid (above the kernel's maximum).
+        let path = lock_path(&d);
+        fs::create_dir_all(path.parent().unwrap()).unwrap();
+        // The old format, a bare pid no process has (above the kernel's maximum).
         fs::write(&path, "4194305\n").unwrap();
         let lock = DomainLock::acquire(&d).unwrap();
-        assert_eq!(fs::read_to_string(&path).unwrap().trim(), std::process::id().to_string());
-        assert_eq!(remove_stale_lock(&d).unwrap(), LockState::Held(std::process::id()));
-        assert!(path.exists(), "a live holder's lock stays");
+        let text = fs::read_to_string(&path).unwrap();
+        assert_eq!(text.trim(), format!("launcher {}", std::process::id()));
         drop(lock);
-        fs::write(&path, "4194305\n").unwrap();
+        fs::write(&path, "launcher 4194305\nagent 4194306\n").unwrap();
         assert_eq!(remove_stale_lock(&d).unwrap(), LockState::RemovedStale(Some(4194305)));
         assert!(!path.exists());
         assert_eq!(remove_stale_lock(&d).unwrap(), LockState::Free);
+    }
+
+    /// Started by the test below as a child of its own: a process of this
+    /// binary that holds an inherited lock, as a surviving child would.
+    #[test]
+    #[ignore = "a helper process of the test below"]
+    fn sleeper_holding_an_inherited_lock() {
+        std::thread::sleep(Duration::from_secs(30));
+    }
+
+    #[test]
+    fn the_children_of_a_dead_launcher_are_stopped_and_the_lock_taken() {
+        let d = domain("orphans");
+        let path = lock_path(&d);
+        fs::create_dir_all(path.parent().unwrap()).unwrap();
+        let file = File::create(&path).unwrap();
+        file.lock().unwrap();
+        let fd = std::os::fd::AsRawFd::as_raw_fd(&file);
+        let no_cloexec = nix::fcntl::FcntlArg::F_SETFD(nix::fcntl::FdFlag::empty());
+        nix::fcntl::fcntl(fd, no_cloexec).unwrap();
+        let mut child = std::process::Command::new(std::env::current_exe().unwrap())
+            .args(["--exact", "up::lock::tests::sleeper_holding_an_inherited_lock"])
+            .args(["--ignored", "--quiet"])
+            .stdout(std::process::Stdio::null())
+            .spawn()
+            .unwrap();
+        drop(file);
+        fs::write(&path, format!("launcher 4194305\nagent {}\n", child.id())).unwrap();
+        assert!(matches!(remove_stale_lock(&d).unwrap(), LockState::Held(p) if p == [child.id()]));
+        let lock = DomainLock::acquire(&d).unwrap();
+        let status = child.wait().unwrap();
+        assert_eq!(std::os::unix::process::ExitStatusExt::signal(&status), Some(9));
+        drop(lock);
     }
 }

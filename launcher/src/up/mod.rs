@@ -62,11 +62,11 @@ pub fn up(scenario: &Scenario, opts: &UpOptions) -> Result<PathBuf, UpError> {
     {
         return Err(UpError::HostLimit(why));
     }
-    let _lock = DomainLock::acquire(&opts.domain)?;
+    let lock = DomainLock::acquire(&opts.domain)?;
     let cleaned = Bus::clean(&opts.domain)?;
     tracing::info!(?cleaned, "cleaned leftovers of domain {}", opts.domain);
     let claim = Claim::new(&opts.out, opts.force)?;
-    let plan = Plan::new(scenario, opts, claim.partial());
+    let plan = Plan::new(scenario, opts, claim.partial(), &lock);
     let mut procs = children::spawn_all(&plan).inspect_err(|_| clean(&plan))?;
     let ending = watch_then_stop(&plan, &mut procs);
     clean(&plan);

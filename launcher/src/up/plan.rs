@@ -8,6 +8,7 @@ use std::time::Duration;
 use swarm_runtime::Scenario;
 use swarm_runtime::clock::{SimClock, now_ns};
 
+use super::lock::DomainLock;
 use super::options::UpOptions;
 
 /// What every step of `swarm up` needs to know about the run.
@@ -34,11 +35,18 @@ pub(super) struct Plan<'a> {
     pub operator_name: String,
     /// The robots whose agents run on this host.
     pub robots: Vec<u32>,
+    /// The domain's lock, which records every child.
+    pub lock: &'a DomainLock,
 }
 
 impl<'a> Plan<'a> {
     /// The plan of `opts` writing into the claimed folder `partial`.
-    pub fn new(scenario: &'a Scenario, opts: &'a UpOptions, partial: &Path) -> Self {
+    pub fn new(
+        scenario: &'a Scenario,
+        opts: &'a UpOptions,
+        partial: &Path,
+        lock: &'a DomainLock,
+    ) -> Self {
         let setup = setup_time(scenario.robot_count()).as_nanos() as u64;
         let start_ns = opts.start_ns.unwrap_or_else(|| now_ns() + setup);
         let ahead = start_ns.saturating_sub(now_ns());
@@ -76,6 +84,7 @@ impl<'a> Plan<'a> {
             operator,
             operator_name,
             robots,
+            lock,
         }
     }
 
