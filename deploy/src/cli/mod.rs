@@ -17,6 +17,7 @@ pub mod record;
 pub mod replay;
 pub mod sim;
 pub mod station;
+pub mod status;
 pub mod threshold;
 pub mod topic;
 pub mod up;
@@ -133,6 +134,8 @@ pub enum Command {
         files in /dev/shm and /tmp/iceoryx2) that a crashed deployment of DOMAIN left behind. \
         Safe while nothing of that domain runs.\n\nExample: swarm clean --domain default")]
     Clean(clean::CleanArgs),
+    /// Every process of a running deployment and every robot's last sample.
+    Status(status::StatusArgs),
     /// Benchmarks against raw iceoryx2 / zenoh baselines: latency on host, over zenoh and across simulated hosts; scale; a deployment's cost.
     #[command(subcommand)]
     Bench(bench::BenchCommand),

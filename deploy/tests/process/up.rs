@@ -668,3 +668,31 @@ fn a_killed_launcher_leaves_no_process_and_the_next_run_is_clean() {
     assert!(!lock.exists());
     assert_clean(&d);
 }
+
+#[test]
+fn swarm_status_lists_every_process_and_each_robots_last_sample() {
+    let (_g, _tmp, d, out) = setup("status");
+    let mut up = Up::start(&scenario("paper"), &out, &d, &["--speed", "3", "--no-plots"]);
+    let agent2 = pid_in(&up.wait_for("started agent (robot 2", Duration::from_secs(30)));
+    up.wait_for("t = ", Duration::from_secs(30));
+    let o = swarm(&["status", "--domain", &d]);
+    let text = String::from_utf8_lossy(&o.stdout);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let launcher = up.child.pid();
+    assert!(
+        text.lines().any(|l| l.starts_with("launcher") && l.contains(&format!(" {launcher} ")))
+    );
+    let agent_line = text.lines().find(|l| l.contains(&format!(" {agent2} "))).unwrap_or_default();
+    assert!(agent_line.starts_with("agent") && agent_line.contains(" 2 "), "{text}");
+    assert!(!agent_line.contains("gone"), "{text}");
+    for role in ["station", "operator", "recorder"] {
+        assert!(text.lines().any(|l| l.starts_with(role)), "{role} missing: {text}");
+    }
+    for id in 1..=3 {
+        let line = format!("robot {id:>3}: sim time");
+        assert!(text.contains(&line), "{line} missing: {text}");
+    }
+    let (code, stderr) = up.finish(Duration::from_secs(60));
+    assert_eq!(code, Some(0), "{stderr}");
+    assert_clean(&d);
+}

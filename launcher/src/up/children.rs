@@ -273,7 +273,8 @@ impl Launcher<'_> {
         }
         let label = robot.map_or_else(|| role.to_string(), |r| format!("{role} (robot {r})"));
         let child = Supervised::spawn(label, cmd)?;
-        self.plan.lock.record_child(role, child.pid());
+        let name = robot.map_or_else(|| role.to_string(), |r| format!("{role}:{r}"));
+        self.plan.lock.record_child(&name, child.pid());
         let entry = ProcessEntry { role, robot, pid: child.pid(), exit: None, unexpected: false };
         let proc = Proc { entry, child, log };
         eprintln!("swarm up: started {} (log: {})", proc.label(), proc.log.display());

@@ -161,6 +161,18 @@ impl DomainLock {
     }
 }
 
+/// The processes `domain`'s lock records, launcher first: `(name, pid)`,
+/// the name a role with its robot (`agent:2`); empty without a lock.
+/// Whether each is still alive is the caller's to check.
+pub fn recorded_processes(domain: &str) -> Vec<(String, u32)> {
+    let text = fs::read_to_string(lock_path(domain)).unwrap_or_default();
+    let entry = |l: &str| {
+        let (name, pid) = l.rsplit_once(' ')?;
+        Some((name.trim().to_owned(), pid.trim().parse().ok()?))
+    };
+    text.lines().filter_map(entry).collect()
+}
+
 /// What a domain's lock says.
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub enum LockState {
@@ -225,6 +237,9 @@ mod tests {
         let lock = DomainLock::acquire(&d).unwrap();
         let text = fs::read_to_string(&path).unwrap();
         assert_eq!(text.trim(), format!("launcher {}", std::process::id()));
+        lock.record_child("agent:2", 7);
+        let me = ("launcher".to_owned(), std::process::id());
+        assert_eq!(recorded_processes(&d), [me, ("agent:2".to_owned(), 7)]);
         drop(lock);
         fs::write(&path, "launcher 4194305\nagent 4194306\n").unwrap();
         assert_eq!(remove_stale_lock(&d).unwrap(), LockState::RemovedStale(Some(4194305)));

@@ -41,7 +41,7 @@ use swarm_runtime::bus::{Bus, BusConfig};
 use swarm_sim::run_folder::Claim;
 
 pub use error::UpError;
-pub use lock::{LockState, remove_stale_lock};
+pub use lock::{LockState, recorded_processes, remove_stale_lock};
 pub use options::{MultiHost, UpOptions};
 
 use children::Proc;
