@@ -122,14 +122,25 @@ pub fn run(args: UpArgs) -> Result<(), Failure> {
     };
     let summary: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json"))?)?;
+    let processes = summary["processes"].as_array().map_or(0, Vec::len);
+    let wall = started.elapsed().as_secs_f64();
+    if summary["mode"] == "up-host" {
+        // A host without the station: what its agents published.
+        eprintln!(
+            "{}: {processes} processes, {wall:.1} s wall, states published {}",
+            dir.display(),
+            summary["published"]
+        );
+        return result.map(|_| ()).map_err(Failure::from);
+    }
+    let m = &summary["messages"];
     eprintln!(
-        "{}: {} processes, {:.1} s wall, states sent {} received {} gaps {}",
+        "{}: {processes} processes, {wall:.1} s wall, states sent {} received {} gaps {} lost {}",
         dir.display(),
-        summary["processes"].as_array().map_or(0, Vec::len),
-        started.elapsed().as_secs_f64(),
-        summary["messages"]["sent"],
-        summary["messages"]["received"],
-        summary["messages"]["gaps"]
+        m["sent"],
+        m["received"],
+        m["gaps"],
+        m["lost"]
     );
     print_robots(&summary);
     let lat = &summary["latency"]["agent_to_station"];

@@ -597,6 +597,18 @@ fn a_bridge_that_cannot_listen_fails_the_host_naming_the_endpoint() {
     assert!(started.elapsed() < Duration::from_secs(20), "took {:?}", started.elapsed());
     assert!(!out.exists(), "no run is committed");
     assert_clean(&d);
+    // A robots host whose router never comes: its agents run their horizon
+    // alone (robots never wait), but the bridge gave up, so the exit says so.
+    drop(taken);
+    let args = ["--deployment", m, "--host", "robots", "--speed", "10", "--no-plots", "--force"];
+    let o =
+        swarm_on("up", &scenario("paper"), &out, &[&["--domain", d.as_str()], &args[..]].concat());
+    let stderr = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(1), "{stderr}");
+    let endpoint = format!("Unable to connect to any of [Single(tcp/127.0.0.1:{port})]");
+    assert!(stderr.contains("bridge (pid") && stderr.contains(&endpoint), "{stderr}");
+    assert!(summary(&out)["failures"][0].as_str().unwrap().contains(&endpoint));
+    assert_clean(&d);
 }
 
 #[test]

@@ -71,8 +71,9 @@ pub fn up(scenario: &Scenario, opts: &UpOptions) -> Result<PathBuf, UpError> {
     let ending = watch_then_stop(&plan, &mut procs);
     clean(&plan);
     conclude(&plan, ending?, &procs)?;
-    let dir = claim.commit()?;
+    // Read before the commit renames the folder that holds the logs.
     let failures = summary::failures(&procs);
+    let dir = claim.commit()?;
     if !failures.is_empty() {
         return Err(UpError::RolesDied { dir, failures });
     }
@@ -97,6 +98,13 @@ fn watch_then_stop(plan: &Plan, procs: &mut [Proc]) -> Result<Ending, UpError> {
         children::wait_all(procs);
     }
     children::stop_all(procs);
+    // A bridge serves until it is stopped and then ends cleanly: any other
+    // end (it gave up connecting, say) is a failure of the run.
+    for p in procs.iter_mut().filter(|p| p.entry.role == "bridge") {
+        if p.entry.exit.as_deref() != Some("exit 0") {
+            p.entry.unexpected = true;
+        }
+    }
     Ok(ending)
 }
 
@@ -129,7 +137,11 @@ fn last_error_line(log: &std::path::Path) -> String {
     let line = text.lines().rev().find(|l| l.contains("error") || l.contains("ERROR"));
     line.map_or_else(
         || "it gave no error".into(),
-        |l| l.split_once("error: ").map_or(l, |(_, rest)| rest).trim().to_owned(),
+        |l| {
+            let message = l.split_once("error: ").map_or(l, |(_, rest)| rest);
+            // zenoh appends the source file of its error: not for people.
+            message.split(" at /").next().unwrap_or(message).trim().to_owned()
+        },
     )
 }
 

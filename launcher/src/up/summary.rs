@@ -127,9 +127,18 @@ fn relative_to(path: &str, folder: &Path) -> String {
 
 /// Each process that died before its job was done: `agent (robot 2, pid
 /// N): signal 9`.
+/// A bridge's entry also gives the last error of its log (the endpoint it
+/// could not listen on or connect to).
 pub(super) fn failures(procs: &[Proc]) -> Vec<String> {
     let died = procs.iter().filter(|p| p.entry.unexpected);
-    died.map(|p| format!("{}: {}", p.label(), p.entry.exit.as_deref().unwrap_or("?"))).collect()
+    died.map(|p| {
+        let how = format!("{}: {}", p.label(), p.entry.exit.as_deref().unwrap_or("?"));
+        match p.entry.role {
+            "bridge" => format!("{how} ({})", super::last_error_line(&p.log)),
+            _ => how,
+        }
+    })
+    .collect()
 }
 
 fn count(v: &Value) -> u64 {

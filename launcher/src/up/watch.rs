@@ -72,13 +72,15 @@ struct Watch<'a> {
 impl Watch<'_> {
     /// One look at the children; the ending once there is one.
     fn step(&mut self, procs: &mut [Proc]) -> Option<Ending> {
+        // Reaped first: a bridge that failed before the agents finished is
+        // the ending, not the agents' end.
+        if let Some(ending) = self.reap(procs) {
+            return Some(ending);
+        }
         let agents_done =
             procs.iter().filter(|p| p.entry.role == "agent").all(|p| p.entry.exit.is_some());
         if !self.plan.station && agents_done {
             return Some(Ending::AgentsDone);
-        }
-        if let Some(ending) = self.reap(procs) {
-            return Some(ending);
         }
         if now_ns() > self.deadline_ns {
             eprintln!("swarm up: the station did not finish in time; stopping everything");
