@@ -62,6 +62,11 @@ impl Plant {
         Self { position, wind }
     }
 
+    /// Puts the plant at `position` (a robot resumed from a checkpoint).
+    pub fn place(&mut self, position: Vector2<f64>) {
+        self.position = position;
+    }
+
     /// Current position (m).
     pub fn position(&self) -> Vector2<f64> {
         self.position

@@ -153,6 +153,29 @@ impl Robot {
         })
     }
 
+    /// Robot `id` going on from where an earlier process of it stopped: at
+    /// `position`, its next sample numbered `seq`, its goal reached at
+    /// `goal_reached_at` if it was. A restarted agent so neither teleports
+    /// back to its start nor reuses a sequence number. (A human task or
+    /// hold in force when it stopped is not resumed: the station sees the
+    /// robot idle and decides again.)
+    pub fn resume(
+        scenario: Arc<Scenario>,
+        id: u32,
+        run_seed: u64,
+        position: [f64; 2],
+        seq: u64,
+        goal_reached_at: Option<f64>,
+    ) -> Result<Self, UnknownRobot> {
+        let mut robot = Self::new(scenario, id, run_seed)?;
+        let p = Vector2::from(position);
+        robot.plant.place(p);
+        robot.controller = TrackingController::new(robot.scenario.control.kappa, p);
+        robot.seq = seq;
+        robot.goal_reached_at = goal_reached_at;
+        Ok(robot)
+    }
+
     /// The robot's id, 1-based.
     pub fn id(&self) -> u32 {
         self.id

@@ -29,6 +29,10 @@ pub struct AgentArgs {
     /// Tick at phase (robot - 1) / robots of the period (lower station latency, more wake-ups).
     #[arg(long)]
     stagger: bool,
+    /// Go on from the checkpoint an earlier process of this robot left beside --stats (its
+    /// position and sequence number), from the current step (what `swarm up --restart` does).
+    #[arg(long, requires = "stats")]
+    resume: bool,
 }
 
 /// Runs robot `--robot` of the scenario to its horizon.
@@ -50,6 +54,7 @@ pub fn run(args: AgentArgs) -> Result<(), Failure> {
         stats: args.stats,
         drop_first_commands: args.drop_first_commands,
         stagger: args.stagger,
+        resume: args.resume,
     };
     run_agent(scenario, &opts)?;
     Ok(())

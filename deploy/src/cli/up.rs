@@ -6,11 +6,12 @@ use std::path::PathBuf;
 use std::time::Instant;
 
 use clap::Args;
+use swarm_launcher::up::restart::{RestartMode, RestartPolicy};
 use swarm_launcher::up::{MultiHost, UpError, UpOptions, up};
 use swarm_station::TriggerKind;
 
 use crate::cli::args::{
-    DeployArgs, load_deployment, parse_live, parse_operator_name, parse_trigger,
+    DeployArgs, load_deployment, parse_live, parse_operator_name, parse_trigger, positive_seconds,
 };
 use crate::failure::Failure;
 use swarm_runtime::msg::OperatorName;
@@ -55,6 +56,18 @@ pub struct UpArgs {
     /// Serve the run live over the Foxglove WebSocket protocol at this address (e.g. 127.0.0.1:8765; explicit unicast IPv4 only); open ws://ADDR in the Foxglove app.
     #[arg(long, value_name = "IP:PORT", value_parser = parse_live, conflicts_with = "no_record")]
     live: Option<SocketAddrV4>,
+    /// Start a dead agent again from its checkpoint (position, sequence number) on the same
+    /// start instant: never, on-failure (died or failed before the horizon) or always. Back-off
+    /// 0.5 s doubling to 8 s, reset after 10 s without dying; a Ctrl-C or the end never restarts.
+    #[arg(long, default_value = "never", value_name = "POLICY")]
+    restart: RestartMode,
+    /// With --restart: the most restarts of one agent within --restart-window; beyond it the
+    /// agent is a failure of the run.
+    #[arg(long, default_value_t = 5, value_name = "N")]
+    max_restarts: u32,
+    /// With --restart: the window --max-restarts counts in (s).
+    #[arg(long, default_value_t = 60.0, value_name = "SECONDS")]
+    restart_window: f64,
     /// Test hook: pass `ROBOT:ARG` to that agent (e.g. 2:--drop-first-commands=1).
     #[arg(long, hide = true, value_name = "ROBOT:ARG")]
     agent_arg: Vec<String>,
@@ -112,6 +125,11 @@ pub fn run(args: UpArgs) -> Result<(), Failure> {
         stagger: args.stagger,
         record: !args.no_record,
         live: args.live,
+        restart: RestartPolicy {
+            mode: args.restart,
+            max_restarts: args.max_restarts,
+            window: positive_seconds("--restart-window", args.restart_window)?,
+        },
     };
     let started = Instant::now();
     let result = up(&scenario, &opts);
@@ -120,10 +138,17 @@ pub fn run(args: UpArgs) -> Result<(), Failure> {
         Ok(dir) | Err(UpError::RolesDied { dir, .. }) => dir.clone(),
         Err(_) => return Err(result.unwrap_err().into()),
     };
+    print_summary(&dir, started.elapsed().as_secs_f64())?;
+    result?;
+    Ok(())
+}
+
+/// What the run's summary says, on stderr: its counts and, with the
+/// station here, every robot and the latency.
+fn print_summary(dir: &std::path::Path, wall: f64) -> Result<(), Failure> {
     let summary: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json"))?)?;
     let processes = summary["processes"].as_array().map_or(0, Vec::len);
-    let wall = started.elapsed().as_secs_f64();
     if summary["mode"] == "up-host" {
         // A host without the station: what its agents published.
         eprintln!(
@@ -131,7 +156,7 @@ pub fn run(args: UpArgs) -> Result<(), Failure> {
             dir.display(),
             summary["published"]
         );
-        return result.map(|_| ()).map_err(Failure::from);
+        return Ok(());
     }
     let m = &summary["messages"];
     eprintln!(
@@ -148,7 +173,6 @@ pub fn run(args: UpArgs) -> Result<(), Failure> {
         "  agent -> station latency: p50 {} us, p99 {} us ({} samples)",
         lat["p50_us"], lat["p99_us"], lat["samples"]
     );
-    result?;
     Ok(())
 }
 

@@ -621,7 +621,7 @@ fn a_crashed_domain_shows_stale_topics_and_clean_removes_them_and_its_lock() {
     let mut agent = Supervised::spawn("swarm agent", cmd).unwrap();
     // Its counter moves once it publishes; then it is killed mid-run.
     let until = Instant::now() + Duration::from_secs(30);
-    let counter = stats.with_extension("sent");
+    let counter = stats.with_extension("checkpoint");
     while fs::read(&counter).map_or(true, |b| b.iter().all(|&x| x == 0)) {
         assert!(Instant::now() < until, "the agent never published");
         std::thread::sleep(Duration::from_millis(50));
@@ -706,5 +706,61 @@ fn swarm_status_lists_every_process_and_each_robots_last_sample() {
     }
     let (code, stderr) = up.finish(Duration::from_secs(60));
     assert_eq!(code, Some(0), "{stderr}");
+    assert_clean(&d);
+}
+
+#[test]
+fn a_killed_agent_restarts_from_where_it_was_and_robot_2_is_still_helped() {
+    let (_g, _tmp, d, out) = setup("restart");
+    let extra = ["--speed", "2", "--no-plots", "--restart", "on-failure"];
+    let mut up = Up::start(&scenario("paper"), &out, &d, &extra);
+    let pid = pid_in(&up.wait_for("started agent (robot 2", Duration::from_secs(30)));
+    // Killed at about 3 s of sim time, well before its episode (6.23 s):
+    // the first progress line comes in the run's first 2 s of wall time.
+    up.wait_for("t = ", Duration::from_secs(30));
+    std::thread::sleep(Duration::from_millis(1200));
+    Command::new("kill").args(["-9", &pid.to_string()]).status().unwrap();
+    let restarted = up.wait_for("restarted agent (robot 2", Duration::from_secs(10));
+    let new_pid = pid_in(&restarted);
+    assert_ne!(new_pid, pid);
+    let (code, stderr) = up.finish(Duration::from_secs(90));
+    assert_eq!(code, Some(0), "a restart within the policy is no failure: {stderr}");
+    assert!(stderr.contains("died: signal 9; restarting it in 0.5 s (restart 1)"), "{stderr}");
+    let s = summary(&out);
+    assert_eq!(s["failures"], serde_json::json!([]));
+    let restarts = s["restarts"].as_array().unwrap();
+    assert_eq!(restarts.len(), 1, "{restarts:?}");
+    assert!(restarts[0].as_str().unwrap().starts_with("agent (robot 2): signal 9 at "));
+    // No teleport: robot 2's trajectory moves on from where it was.
+    let traj = fs::read_to_string(out.join("trajectory.csv")).unwrap();
+    let rows: Vec<(f64, f64, f64)> = traj
+        .lines()
+        .skip(1)
+        .filter(|l| l.split(',').nth(1) == Some("2"))
+        .map(|l| {
+            let v: Vec<f64> = l.split(',').map(|x| x.parse().unwrap_or(f64::NAN)).collect();
+            (v[0], v[2], v[3])
+        })
+        .collect();
+    let jump =
+        rows.windows(2).max_by(|a, b| (a[1].0 - a[0].0).total_cmp(&(b[1].0 - b[0].0))).unwrap();
+    let (before, after) = (jump[0], jump[1]);
+    assert!(after.0 - before.0 > 0.5, "the silence while it was dead: {before:?} -> {after:?}");
+    let moved = (after.1 - before.1).hypot(after.2 - before.2);
+    assert!(moved < 0.05, "robot 2 jumped {moved} m across its restart: {before:?} -> {after:?}");
+    // The station saw it lost and back, counted nothing twice, and it was still helped.
+    let events = fs::read_to_string(out.join("events.csv")).unwrap();
+    assert!(events.lines().any(|l| l.contains(",2,robot_lost,")), "{events}");
+    assert!(events.lines().any(|l| l.contains(",2,robot_back,")), "{events}");
+    let r2 = robot(&s, 2);
+    assert_eq!(episodes(r2).len(), 1, "{r2}");
+    assert!(!r2["goal_reached_at"].is_null(), "{r2}");
+    let m = &r2["messages"];
+    assert_eq!(
+        f(&m["received"]) + f(&m["gaps"]) + f(&m["unseen_after_last"]),
+        f(&m["sent"]),
+        "{m}"
+    );
+    assert!(f(&m["sent"]) < 3000.0, "it sent nothing while dead: {m}");
     assert_clean(&d);
 }

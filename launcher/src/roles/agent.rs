@@ -28,7 +28,7 @@ use swarm_runtime::latency::LatencyHistogram;
 use swarm_runtime::msg::{AckOutcome, CommandAck, Header, InterventionCommand, RobotState};
 use swarm_runtime::topic::Topic;
 
-use super::sent_counter::{self, SentCounter};
+use super::checkpoint::{self, Checkpoint, CheckpointFile};
 use super::{RoleError, RunContext};
 
 /// How to run one agent.
@@ -46,6 +46,8 @@ pub struct AgentOptions {
     pub drop_first_commands: u32,
     /// Tick at phase (robot - 1) / robots of the period instead of all together.
     pub stagger: bool,
+    /// Go on from the checkpoint beside `stats` (a restart), from the current step.
+    pub resume: bool,
 }
 
 /// What an agent reports at exit.
@@ -88,7 +90,7 @@ pub struct AgentStats {
 /// Runs one agent to the scenario's horizon. Returns its statistics.
 pub fn run_agent(scenario: Arc<Scenario>, opts: &AgentOptions) -> Result<AgentStats, RoleError> {
     let mut agent = AgentLoop::open(scenario, opts)?;
-    for k in 0..agent.scenario.steps() {
+    for k in agent.first_step..agent.scenario.steps() {
         agent.step(k)?;
     }
     agent.finish()
@@ -147,15 +149,30 @@ struct AgentLoop<'a> {
     /// This tick's commands; reused.
     commands: Vec<InterventionCommand>,
     stats: AgentStats,
-    /// `stats.published`, kept where a SIGKILL cannot lose it (with `opts.stats`).
-    sent: Option<SentCounter>,
+    /// The checkpoint, kept where a SIGKILL cannot lose it (with `opts.stats`).
+    checkpoint: Option<CheckpointFile>,
+    /// The first step this process runs: 0, or after a resume the current one.
+    first_step: u64,
 }
 
 impl<'a> AgentLoop<'a> {
     fn open(scenario: Arc<Scenario>, opts: &'a AgentOptions) -> Result<Self, RoleError> {
         let id = opts.robot;
-        let robot = Robot::new(scenario.clone(), id, opts.seed)
-            .map_err(|e| RoleError::BadInput(e.to_string()))?;
+        let checkpoint_path = opts.stats.as_deref().map(checkpoint::path_beside);
+        let resumed = match (&checkpoint_path, opts.resume) {
+            (Some(path), true) => Some(CheckpointFile::read(path).ok_or_else(|| {
+                RoleError::BadInput(format!("--resume: no checkpoint in {}", path.display()))
+            })?),
+            _ => None,
+        };
+        let robot = match resumed {
+            Some(c) => {
+                let goal = (!c.goal_reached_at.is_nan()).then_some(c.goal_reached_at);
+                Robot::resume(scenario.clone(), id, opts.seed, c.position, c.sent, goal)
+            }
+            None => Robot::new(scenario.clone(), id, opts.seed),
+        }
+        .map_err(|e| RoleError::BadInput(e.to_string()))?;
         let ports = Ports::open(&scenario, &opts.run.domain, id)?;
         // Staggered robots hand the station their samples one after another:
         // lower latency per sample, but a wake-up per sample instead of per tick.
@@ -164,9 +181,26 @@ impl<'a> AgentLoop<'a> {
         let phase_ns = if opts.stagger { period_ns * u64::from(id - 1) / n } else { 0 };
         let clock = opts.run.clock(scenario.dt, phase_ns);
         let peers = ports.peers.len();
-        let sent = match &opts.stats {
-            Some(path) => Some(SentCounter::create(&sent_counter::path_beside(path))?),
+        let start = resumed.unwrap_or(Checkpoint {
+            sent: 0,
+            t: f64::NAN,
+            position: robot.position().into(),
+            goal_reached_at: f64::NAN,
+        });
+        let checkpoint = match &checkpoint_path {
+            Some(path) => Some(CheckpointFile::create(path, start)?),
             None => None,
+        };
+        // A resumed agent goes on at the current step (the run went on
+        // without it), never before its predecessor's last one.
+        let first_step = match resumed {
+            Some(c) => {
+                let now = (clock.sim_time(now_ns()) / scenario.dt).ceil().max(0.0) as u64;
+                let after_last =
+                    if c.t.is_nan() { 0 } else { (c.t / scenario.dt).round() as u64 + 1 };
+                now.max(after_last)
+            }
+            None => 0,
         };
         tracing::info!(
             robot = id,
@@ -183,8 +217,9 @@ impl<'a> AgentLoop<'a> {
             peers: Vec::with_capacity(peers),
             latency: LatencyHistogram::new(),
             commands: Vec::with_capacity(4),
-            stats: AgentStats { robot: id, ..AgentStats::default() },
-            sent,
+            stats: AgentStats { robot: id, published: start.sent, ..AgentStats::default() },
+            checkpoint,
+            first_step,
             scenario,
             opts,
         })
@@ -300,8 +335,13 @@ impl<'a> AgentLoop<'a> {
         self.ports.state.publish(&state)?;
         self.ports.wake_station.notify()?;
         self.stats.published += 1;
-        if let Some(sent) = &self.sent {
-            sent.set(self.stats.published)?;
+        if let Some(checkpoint) = &self.checkpoint {
+            checkpoint.write(Checkpoint {
+                sent: self.stats.published,
+                t,
+                position: state.position,
+                goal_reached_at: self.robot.goal_reached_at().unwrap_or(f64::NAN),
+            })?;
         }
         Ok(())
     }

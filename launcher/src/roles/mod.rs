@@ -13,10 +13,10 @@
 //! writer and plots.
 
 pub mod agent;
+pub mod checkpoint;
 pub mod operator;
 pub mod recorder;
 pub mod replay;
-pub mod sent_counter;
 pub mod station;
 
 use swarm_runtime::bus::BusError;

@@ -3,7 +3,6 @@
 //! and stopping them all. Every child is a [`Supervised`], so none outlives
 //! the launcher.
 
-use std::fs::File;
 use std::path::PathBuf;
 use std::process::{Command, ExitStatus, Stdio};
 use std::time::Duration;
@@ -30,8 +29,23 @@ pub struct ProcessEntry {
     pub pid: u32,
     /// How it ended, e.g. `exit 0` or `signal 9`.
     pub exit: Option<String>,
-    /// Whether it ended before its job was done.
+    /// Whether it ended before its job was done (and was not restarted).
     pub unexpected: bool,
+    /// Each time it died and was started again (`swarm up --restart`).
+    pub restarts: Vec<Restart>,
+}
+
+/// One restart of a process.
+#[derive(Debug, Clone, Serialize)]
+pub struct Restart {
+    /// The pid that died.
+    pub pid: u32,
+    /// How it ended.
+    pub exit: String,
+    /// When, in the run's sim time (s).
+    pub at: f64,
+    /// The back-off before the new process (s).
+    pub after: f64,
 }
 
 /// A started child with its record and log.
@@ -76,6 +90,34 @@ pub(super) fn spawn_all(plan: &Plan) -> Result<Vec<Proc>, UpError> {
         return Err(e);
     }
     Ok(procs)
+}
+
+/// Starts agent `proc` again, resuming from its checkpoint; it keeps its
+/// record (and its restarts).
+pub(super) fn respawn_agent(plan: &Plan, proc: &mut Proc) -> Result<(), UpError> {
+    let launcher = Launcher { plan, exe: std::env::current_exe()? };
+    let id = proc.entry.robot.expect("an agent has a robot");
+    let mut args = launcher.agent_args(id);
+    args.push("--resume".into());
+    let mut new = launcher.spawn("agent", Some(id), args, false, &[])?;
+    new.entry.restarts = std::mem::take(&mut proc.entry.restarts);
+    *proc = new;
+    Ok(())
+}
+
+/// The last line of `log` that reports an error (without the log's
+/// time and level prefix), or a pointer to the log.
+pub(super) fn last_error_line(log: &std::path::Path) -> String {
+    let text = std::fs::read_to_string(log).unwrap_or_default();
+    let line = text.lines().rev().find(|l| l.contains("error") || l.contains("ERROR"));
+    line.map_or_else(
+        || "it gave no error".into(),
+        |l| {
+            let message = l.split_once("error: ").map_or(l, |(_, rest)| rest);
+            // zenoh appends the source file of its error: not for people.
+            message.split(" at /").next().unwrap_or(message).trim().to_owned()
+        },
+    )
 }
 
 /// Waits up to [`GRACE`] for every child to end by itself.
@@ -260,7 +302,8 @@ impl Launcher<'_> {
         }
         let name = robot.map_or_else(|| role.to_string(), |r| format!("{role}-{r}"));
         let log = self.plan.logs.join(format!("{name}.log"));
-        let out = File::create(&log)?;
+        // Appended: a restarted agent's log follows its predecessor's.
+        let out = std::fs::OpenOptions::new().create(true).append(true).open(&log)?;
         let mut cmd = Command::new(&self.exe);
         cmd.args(&args)
             .env("RUST_LOG", std::env::var("RUST_LOG").unwrap_or_else(|_| "info".into()))
@@ -275,7 +318,14 @@ impl Launcher<'_> {
         let child = Supervised::spawn(label, cmd)?;
         let name = robot.map_or_else(|| role.to_string(), |r| format!("{role}:{r}"));
         self.plan.lock.record_child(&name, child.pid());
-        let entry = ProcessEntry { role, robot, pid: child.pid(), exit: None, unexpected: false };
+        let entry = ProcessEntry {
+            role,
+            robot,
+            pid: child.pid(),
+            exit: None,
+            unexpected: false,
+            restarts: Vec::new(),
+        };
         let proc = Proc { entry, child, log };
         eprintln!("swarm up: started {} (log: {})", proc.label(), proc.log.display());
         Ok(proc)

@@ -6,6 +6,8 @@
 //!   processes, memory: `limits`);
 //! - one deployment per domain: a lock file refuses a second `swarm up` on a
 //!   domain in use, instead of corrupting its services;
+//! - an agent that dies is started again when the restart policy says so
+//!   (`restart`), from its checkpoint, on the same start instant;
 //! - one common start instant for every process (`--start-at`), far enough
 //!   ahead for all of them to open their services;
 //! - every child is reaped: at the end, on Ctrl-C, or on failure it gets
@@ -31,6 +33,7 @@ mod limits;
 mod lock;
 mod options;
 mod plan;
+pub mod restart;
 mod summary;
 mod watch;
 
@@ -124,25 +127,10 @@ fn conclude(plan: &Plan, ending: Ending, procs: &[Proc]) -> Result<(), UpError> 
         }
         Ending::BridgeFailed { status, log } => Err(UpError::BridgeFailed {
             status,
-            reason: last_error_line(&log),
+            reason: children::last_error_line(&log),
             log: log.display().to_string(),
         }),
     }
-}
-
-/// The last line of `log` that reports an error (without the log's
-/// time and level prefix), or a pointer to the log.
-fn last_error_line(log: &std::path::Path) -> String {
-    let text = std::fs::read_to_string(log).unwrap_or_default();
-    let line = text.lines().rev().find(|l| l.contains("error") || l.contains("ERROR"));
-    line.map_or_else(
-        || "it gave no error".into(),
-        |l| {
-            let message = l.split_once("error: ").map_or(l, |(_, rest)| rest);
-            // zenoh appends the source file of its error: not for people.
-            message.split(" at /").next().unwrap_or(message).trim().to_owned()
-        },
-    )
 }
 
 /// Removes what the domain left in shared memory (nothing of a live

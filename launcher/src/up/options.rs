@@ -7,6 +7,8 @@ use std::path::PathBuf;
 use swarm_runtime::deployment::{Deployment, HostConfig};
 use swarm_station::TriggerKind;
 
+use super::restart::RestartPolicy;
+
 /// How to run a deployment.
 #[derive(Debug, Clone)]
 pub struct UpOptions {
@@ -45,6 +47,8 @@ pub struct UpOptions {
     pub record: bool,
     /// Serve the recorder's channels live over the Foxglove WebSocket protocol here.
     pub live: Option<SocketAddrV4>,
+    /// When a dead agent is started again.
+    pub restart: RestartPolicy,
 }
 
 impl UpOptions {
@@ -69,6 +73,7 @@ impl UpOptions {
             stagger: false,
             record: true,
             live: None,
+            restart: RestartPolicy::default(),
         }
     }
 }

@@ -11,7 +11,7 @@ use serde_json::Value;
 use swarm_runtime::json::write_json;
 use swarm_runtime::latency::{LatencyHistogram, LatencySummary};
 
-use crate::roles::sent_counter::{self, SentCounter};
+use crate::roles::checkpoint::{self, CheckpointFile};
 
 use super::children::{Proc, ProcessEntry};
 use super::error::UpError;
@@ -56,6 +56,7 @@ pub(super) fn complete(plan: &Plan, procs: &[Proc]) -> Result<(), UpError> {
     }
     summary["processes"] = serde_json::to_value(entries(procs)).expect("serializable");
     summary["failures"] = failures(procs).into();
+    summary["restarts"] = restarts(procs).into();
     summary["agents"] = Value::Array(agents.entries);
     summary["overruns"] = agents.overruns.into();
     summary["bridges"] = Value::Array(bridge_stats(&plan.logs));
@@ -76,6 +77,7 @@ pub(super) fn of_host(plan: &Plan, procs: &[Proc]) -> Result<(), UpError> {
         "host": plan.opts.multi_host.as_ref().map(|m| m.host.clone()),
         "processes": entries(procs),
         "failures": failures(procs),
+        "restarts": restarts(procs),
         "agents": agents.entries,
         "published": agents.published,
         "overruns": agents.overruns,
@@ -134,9 +136,22 @@ pub(super) fn failures(procs: &[Proc]) -> Vec<String> {
     died.map(|p| {
         let how = format!("{}: {}", p.label(), p.entry.exit.as_deref().unwrap_or("?"));
         match p.entry.role {
-            "bridge" => format!("{how} ({})", super::last_error_line(&p.log)),
+            "bridge" => format!("{how} ({})", super::children::last_error_line(&p.log)),
             _ => how,
         }
+    })
+    .collect()
+}
+
+/// Each restart: `agent (robot 2): signal 9 at 5.01 s, started again after 0.5 s`.
+fn restarts(procs: &[Proc]) -> Vec<String> {
+    let each = procs.iter().flat_map(|p| p.entry.restarts.iter().map(move |r| (p, r)));
+    each.map(|(p, r)| {
+        let who = p
+            .entry
+            .robot
+            .map_or(p.entry.role.to_owned(), |id| format!("{} (robot {id})", p.entry.role));
+        format!("{who}: {} at {:.2} s, started again after {} s", r.exit, r.at, r.after)
     })
     .collect()
 }
@@ -172,7 +187,7 @@ struct AgentStats {
     /// States published.
     published: u64,
     /// States published per robot: its statistics file's count, or for
-    /// an agent that died, its SIGKILL-proof counter's.
+    /// an agent that died, its SIGKILL-proof checkpoint's.
     sent: Vec<(u32, u64)>,
     /// Ticks that overran their period.
     overruns: u64,
@@ -204,7 +219,8 @@ impl AgentStats {
                     Some(sent)
                 }
                 None => {
-                    let counted = SentCounter::read(&sent_counter::path_beside(&file));
+                    let counted =
+                        CheckpointFile::read(&checkpoint::path_beside(&file)).map(|c| c.sent);
                     tracing::warn!(robot = id, ?counted, "agent wrote no statistics (it died)");
                     counted
                 }

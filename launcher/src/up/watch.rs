@@ -9,8 +9,9 @@ use std::time::{Duration, Instant};
 use swarm_runtime::bus::Bus;
 use swarm_runtime::clock::now_ns;
 
-use super::children::Proc;
+use super::children::{Proc, Restart};
 use super::plan::Plan;
+use super::restart::{Backoff, RestartMode};
 use crate::supervisor::describe;
 
 /// How long after the horizon the station may take to write its run.
@@ -50,6 +51,8 @@ pub(super) fn wait_for_horizon(plan: &Plan, bus: &Bus, procs: &mut [Proc]) -> En
         plan,
         deadline_ns: plan.horizon_ns() + FINISH_TIME_NS,
         last_progress: Instant::now(),
+        backoffs: procs.iter().map(|_| Backoff::new(Instant::now())).collect(),
+        pending: Vec::new(),
     };
     loop {
         let _ = bus.wait(Duration::from_millis(50));
@@ -67,6 +70,10 @@ struct Watch<'a> {
     plan: &'a Plan<'a>,
     deadline_ns: u64,
     last_progress: Instant,
+    /// Each child's restarts, by index in `procs`.
+    backoffs: Vec<Backoff>,
+    /// Agents to start again: index in `procs` and when.
+    pending: Vec<(usize, Instant)>,
 }
 
 impl Watch<'_> {
@@ -77,8 +84,9 @@ impl Watch<'_> {
         if let Some(ending) = self.reap(procs) {
             return Some(ending);
         }
-        let agents_done =
-            procs.iter().filter(|p| p.entry.role == "agent").all(|p| p.entry.exit.is_some());
+        self.restart_due(procs);
+        let agents_done = self.pending.is_empty()
+            && procs.iter().filter(|p| p.entry.role == "agent").all(|p| p.entry.exit.is_some());
         if !self.plan.station && agents_done {
             return Some(Ending::AgentsDone);
         }
@@ -93,9 +101,9 @@ impl Watch<'_> {
     /// Records every child that ended since the last look, reports those
     /// that ended before their job was done; the ending if the station or
     /// the bridge ended.
-    fn reap(&self, procs: &mut [Proc]) -> Option<Ending> {
+    fn reap(&mut self, procs: &mut [Proc]) -> Option<Ending> {
         let mut ending = None;
-        for p in procs.iter_mut() {
+        for (i, p) in procs.iter_mut().enumerate() {
             let Some(status) = p.poll() else { continue };
             // An agent that ends before the horizon died early; the others may
             // end whenever they succeed.
@@ -110,16 +118,62 @@ impl Watch<'_> {
                 ending =
                     Some(Ending::BridgeFailed { status: describe(status), log: p.log.clone() });
             } else if !expected {
-                p.entry.unexpected = true;
-                eprintln!(
-                    "swarm up: {} died unexpectedly: {} (log: {})",
-                    p.label(),
-                    describe(status),
-                    p.log.display()
-                );
+                let restarted = p.entry.role == "agent" && self.schedule_restart(i, p, status);
+                if !restarted {
+                    p.entry.unexpected = true;
+                    eprintln!(
+                        "swarm up: {} died unexpectedly: {} (log: {})",
+                        p.label(),
+                        describe(status),
+                        p.log.display()
+                    );
+                }
             }
         }
         ending
+    }
+
+    /// Whether dead agent `p` (index `i`) is to start again; if so it is
+    /// scheduled and its restart recorded.
+    fn schedule_restart(&mut self, i: usize, p: &mut Proc, status: ExitStatus) -> bool {
+        let now = Instant::now();
+        let Some(delay) = self.backoffs[i].next(&self.plan.opts.restart, status, now) else {
+            if self.plan.opts.restart.mode != RestartMode::Never {
+                eprintln!("swarm up: {} reached its restart limit", p.label());
+            }
+            return false;
+        };
+        let exit = describe(status);
+        eprintln!(
+            "swarm up: {} died: {exit}; restarting it in {:.1} s (restart {})",
+            p.label(),
+            delay.as_secs_f64(),
+            p.entry.restarts.len() + 1
+        );
+        let at = self.plan.clock.sim_time(now_ns());
+        p.entry.restarts.push(Restart { pid: p.entry.pid, exit, at, after: delay.as_secs_f64() });
+        self.pending.push((i, now + delay));
+        true
+    }
+
+    /// Starts the agents whose back-off is over.
+    fn restart_due(&mut self, procs: &mut [Proc]) {
+        let now = Instant::now();
+        let (due, later): (Vec<_>, Vec<_>) = self.pending.drain(..).partition(|&(_, at)| at <= now);
+        self.pending = later;
+        for (i, _) in due {
+            let p = &mut procs[i];
+            match super::children::respawn_agent(self.plan, p) {
+                Ok(()) => {
+                    self.backoffs[i].started(now);
+                    eprintln!("swarm up: restarted {}", p.label());
+                }
+                Err(e) => {
+                    p.entry.unexpected = true;
+                    eprintln!("swarm up: cannot restart {}: {e}", p.label());
+                }
+            }
+        }
     }
 
     /// Every 2 s of a scripted run: how far the simulated time is.

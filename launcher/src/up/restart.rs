@@ -1,0 +1,164 @@
+//! Restarting an agent that dies: the policy (`swarm up --restart never |
+//! on-failure | always`), at most `max_restarts` within a window, and a
+//! back-off that doubles from 0.5 s to 8 s and resets once the agent has
+//! run 10 s without dying. A stop the launcher makes (the end, Ctrl-C) never
+//! restarts anything: only a death the watch sees during the run does.
+//!
+//! A restarted agent (`swarm agent --resume`) goes on from its checkpoint on
+//! the deployment's original `--start-at`: same position, the next sequence
+//! number, the current step. The other roles are not restarted yet.
+
+use std::collections::VecDeque;
+use std::process::ExitStatus;
+use std::time::{Duration, Instant};
+
+/// When a dead agent is started again.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum RestartMode {
+    /// Never: a dead agent is a failure of the run.
+    #[default]
+    Never,
+    /// When it died or exited with a failure before the horizon.
+    OnFailure,
+    /// Whenever it ended before the horizon, even with success.
+    Always,
+}
+
+impl std::str::FromStr for RestartMode {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        match s {
+            "never" => Ok(Self::Never),
+            "on-failure" => Ok(Self::OnFailure),
+            "always" => Ok(Self::Always),
+            _ => Err(format!("`{s}`: use never, on-failure or always")),
+        }
+    }
+}
+
+/// The restart policy of a deployment's agents.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct RestartPolicy {
+    /// When to restart.
+    pub mode: RestartMode,
+    /// The most restarts of one agent within `window`.
+    pub max_restarts: u32,
+    /// The window `max_restarts` counts in.
+    pub window: Duration,
+}
+
+impl Default for RestartPolicy {
+    fn default() -> Self {
+        Self { mode: RestartMode::Never, max_restarts: 5, window: Duration::from_secs(60) }
+    }
+}
+
+/// The first back-off.
+pub const FIRST_DELAY: Duration = Duration::from_millis(500);
+/// The longest back-off.
+pub const MAX_DELAY: Duration = Duration::from_secs(8);
+/// An agent that ran this long without dying gets the first back-off again.
+pub const STABLE: Duration = Duration::from_secs(10);
+
+/// One agent's restarts so far.
+#[derive(Debug, Clone)]
+pub(super) struct Backoff {
+    restarts: VecDeque<Instant>,
+    delay: Duration,
+    started: Instant,
+}
+
+impl Backoff {
+    pub fn new(now: Instant) -> Self {
+        Self { restarts: VecDeque::new(), delay: FIRST_DELAY, started: now }
+    }
+
+    /// The delay before restarting an agent that ended with `status` at
+    /// `now`, or `None` when the policy says no (or its limit is reached).
+    pub fn next(
+        &mut self,
+        policy: &RestartPolicy,
+        status: ExitStatus,
+        now: Instant,
+    ) -> Option<Duration> {
+        let wanted = match policy.mode {
+            RestartMode::Never => false,
+            RestartMode::OnFailure => !status.success(),
+            RestartMode::Always => true,
+        };
+        if !wanted {
+            return None;
+        }
+        while self.restarts.front().is_some_and(|&t| now.duration_since(t) > policy.window) {
+            self.restarts.pop_front();
+        }
+        if self.restarts.len() >= policy.max_restarts as usize {
+            return None;
+        }
+        if now.duration_since(self.started) >= STABLE {
+            self.delay = FIRST_DELAY;
+        }
+        let delay = self.delay;
+        self.delay = (self.delay * 2).min(MAX_DELAY);
+        self.restarts.push_back(now);
+        Some(delay)
+    }
+
+    /// The agent was started again at `now`.
+    pub fn started(&mut self, now: Instant) {
+        self.started = now;
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::os::unix::process::ExitStatusExt;
+
+    fn killed() -> ExitStatus {
+        ExitStatus::from_raw(9)
+    }
+
+    #[test]
+    fn the_back_off_doubles_to_its_cap_resets_when_stable_and_the_limit_binds() {
+        let policy = RestartPolicy {
+            mode: RestartMode::OnFailure,
+            max_restarts: 6,
+            window: Duration::from_secs(600),
+        };
+        let t0 = Instant::now();
+        let mut b = Backoff::new(t0);
+        let delays: Vec<_> = (0..6)
+            .map(|i| b.next(&policy, killed(), t0 + Duration::from_millis(i)).unwrap())
+            .collect();
+        let ms: Vec<u128> = delays.iter().map(Duration::as_millis).collect();
+        assert_eq!(ms, [500, 1000, 2000, 4000, 8000, 8000]);
+        assert_eq!(b.next(&policy, killed(), t0 + Duration::from_millis(7)), None, "the limit");
+        let mut b = Backoff::new(t0);
+        b.next(&policy, killed(), t0);
+        b.next(&policy, killed(), t0);
+        b.started(t0);
+        assert_eq!(b.next(&policy, killed(), t0 + STABLE), Some(FIRST_DELAY), "reset when stable");
+    }
+
+    #[test]
+    fn the_mode_decides_and_the_window_forgets() {
+        let t0 = Instant::now();
+        let ok = ExitStatus::from_raw(0);
+        let never = RestartPolicy::default();
+        assert_eq!(Backoff::new(t0).next(&never, killed(), t0), None);
+        let on_failure = RestartPolicy { mode: RestartMode::OnFailure, ..never };
+        assert_eq!(Backoff::new(t0).next(&on_failure, ok, t0), None);
+        let always = RestartPolicy {
+            mode: RestartMode::Always,
+            max_restarts: 1,
+            window: Duration::from_secs(1),
+        };
+        let mut b = Backoff::new(t0);
+        assert!(b.next(&always, ok, t0).is_some());
+        assert_eq!(b.next(&always, ok, t0), None);
+        assert!(b.next(&always, ok, t0 + Duration::from_secs(2)).is_some(), "the window moved on");
+        assert_eq!("on-failure".parse::<RestartMode>(), Ok(RestartMode::OnFailure));
+        assert!("sometimes".parse::<RestartMode>().is_err());
+    }
+}
