@@ -764,3 +764,35 @@ fn a_killed_agent_restarts_from_where_it_was_and_robot_2_is_still_helped() {
     assert!(f(&m["sent"]) < 3000.0, "it sent nothing while dead: {m}");
     assert_clean(&d);
 }
+
+#[test]
+fn a_killed_operator_restarts_and_answers_the_open_alert_once() {
+    let (_g, tmp, d, out) = setup("oprestart");
+    // The scripted operator answers 1 s after the alert (raised at 6.23 s).
+    let text = fs::read_to_string(scenario("paper")).unwrap();
+    let paper = tmp.path().join("paper-delay.toml");
+    fs::write(&paper, text.replace("reaction_delay = 0.0", "reaction_delay = 1.0")).unwrap();
+    let extra = ["--no-plots", "--restart", "on-failure"];
+    let mut up = Up::start(&paper, &out, &d, &extra);
+    let operator = pid_in(&up.wait_for("started operator", Duration::from_secs(30)));
+    let station_log = tmp.path().join("run.partial/logs/station.log");
+    let until = Instant::now() + Duration::from_secs(40);
+    while !fs::read_to_string(&station_log).is_ok_and(|l| l.contains("request raised")) {
+        assert!(Instant::now() < until, "the station raised nothing");
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    // Killed after the alert, before its answer.
+    Command::new("kill").args(["-9", &operator.to_string()]).status().unwrap();
+    up.wait_for("restarted operator", Duration::from_secs(10));
+    let (code, stderr) = up.finish(Duration::from_secs(90));
+    assert_eq!(code, Some(0), "{stderr}");
+    let s = summary(&out);
+    let restarts = s["restarts"].as_array().unwrap();
+    assert!(restarts.len() == 1 && restarts[0].as_str().unwrap().starts_with("operator: signal 9"));
+    let agent2 = s["agents"].as_array().unwrap().iter().find(|a| a["robot"] == 2).unwrap();
+    assert_eq!(agent2["commands_applied"], 1, "one command for the one answer: {agent2}");
+    let eps = episodes(robot(&s, 2));
+    assert_eq!(eps.len(), 1, "no second alert for the episode: {eps:?}");
+    assert!(f(&eps[0]["applied_at"]) > 7.0, "answered by the restarted operator: {eps:?}");
+    assert_clean(&d);
+}

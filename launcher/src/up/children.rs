@@ -92,17 +92,33 @@ pub(super) fn spawn_all(plan: &Plan) -> Result<Vec<Proc>, UpError> {
     Ok(procs)
 }
 
-/// Starts agent `proc` again, resuming from its checkpoint; it keeps its
-/// record (and its restarts).
-pub(super) fn respawn_agent(plan: &Plan, proc: &mut Proc) -> Result<(), UpError> {
+/// Starts `proc` (an agent or the scripted operator) again: an agent
+/// resumes from its checkpoint, the operator rejoins under its name and
+/// sees the open alerts again. It keeps its record (and its restarts).
+pub(super) fn respawn(plan: &Plan, proc: &mut Proc) -> Result<(), UpError> {
     let launcher = Launcher { plan, exe: std::env::current_exe()? };
-    let id = proc.entry.robot.expect("an agent has a robot");
-    let mut args = launcher.agent_args(id);
-    args.push("--resume".into());
-    let mut new = launcher.spawn("agent", Some(id), args, false, &[])?;
+    let mut new = match proc.entry.robot {
+        Some(id) => {
+            let mut args = launcher.agent_args(id);
+            args.push("--resume".into());
+            launcher.spawn("agent", Some(id), args, false, &[])?
+        }
+        None => launcher.spawn("operator", None, launcher.operator_args(), false, &[])?,
+    };
     new.entry.restarts = std::mem::take(&mut proc.entry.restarts);
     *proc = new;
     Ok(())
+}
+
+/// Whether the watch may start `entry` again: an agent, or the scripted
+/// operator (a person's console or the web console is not restarted: it
+/// holds a terminal or a page).
+pub(super) fn restartable(entry: &ProcessEntry, opts: &super::UpOptions) -> bool {
+    match entry.role {
+        "agent" => true,
+        "operator" => !opts.interactive && opts.console.is_none(),
+        _ => false,
+    }
 }
 
 /// The last line of `log` that reports an error (without the log's
@@ -170,14 +186,7 @@ impl Launcher<'_> {
             procs.push(self.spawn("station", None, self.station_args(), false, &[])?);
         }
         if plan.operator {
-            let mut args = self.common(if opts.console.is_some() { "console" } else { "operator" });
-            args.extend(["--name".into(), plan.operator_name.clone()]);
-            if let Some(listen) = opts.console {
-                args.extend(["--listen".into(), listen.to_string()]);
-            }
-            if opts.interactive {
-                args.push("--interactive".into());
-            }
+            let args = self.operator_args();
             let token = console_token(opts.console)?;
             let env: Vec<(&str, &str)> =
                 token.iter().map(|t| ("SWARM_CONSOLE_TOKEN", t.as_str())).collect();
@@ -187,6 +196,20 @@ impl Launcher<'_> {
             procs.push(self.spawn("agent", Some(id), self.agent_args(id), false, &[])?);
         }
         Ok(())
+    }
+
+    /// The operator's: scripted, at this terminal, or the web console.
+    fn operator_args(&self) -> Vec<String> {
+        let (plan, opts) = (self.plan, self.plan.opts);
+        let mut args = self.common(if opts.console.is_some() { "console" } else { "operator" });
+        args.extend(["--name".into(), plan.operator_name.clone()]);
+        if let Some(listen) = opts.console {
+            args.extend(["--listen".into(), listen.to_string()]);
+        }
+        if opts.interactive {
+            args.push("--interactive".into());
+        }
+        args
     }
 
     /// What every role is told: scenario, domain, start instant, speed.

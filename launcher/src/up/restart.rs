@@ -1,4 +1,4 @@
-//! Restarting an agent that dies: the policy (`swarm up --restart never |
+//! Restarting an agent or the scripted operator that dies: the policy (`swarm up --restart never |
 //! on-failure | always`), at most `max_restarts` within a window, and a
 //! back-off that doubles from 0.5 s to 8 s and resets once the agent has
 //! run 10 s without dying. A stop the launcher makes (the end, Ctrl-C) never
@@ -6,7 +6,9 @@
 //!
 //! A restarted agent (`swarm agent --resume`) goes on from its checkpoint on
 //! the deployment's original `--start-at`: same position, the next sequence
-//! number, the current step. The other roles are not restarted yet.
+//! number, the current step. A restarted operator rejoins under its name
+//! and sees every open alert again (the station's alert snapshot). The
+//! station, the recorder and the bridge are not restarted yet.
 
 use std::collections::VecDeque;
 use std::process::ExitStatus;

@@ -118,7 +118,8 @@ impl Watch<'_> {
                 ending =
                     Some(Ending::BridgeFailed { status: describe(status), log: p.log.clone() });
             } else if !expected {
-                let restarted = p.entry.role == "agent" && self.schedule_restart(i, p, status);
+                let restarted = super::children::restartable(&p.entry, self.plan.opts)
+                    && self.schedule_restart(i, p, status);
                 if !restarted {
                     p.entry.unexpected = true;
                     eprintln!(
@@ -133,7 +134,7 @@ impl Watch<'_> {
         ending
     }
 
-    /// Whether dead agent `p` (index `i`) is to start again; if so it is
+    /// Whether dead process `p` (index `i`) is to start again; if so it is
     /// scheduled and its restart recorded.
     fn schedule_restart(&mut self, i: usize, p: &mut Proc, status: ExitStatus) -> bool {
         let now = Instant::now();
@@ -156,14 +157,14 @@ impl Watch<'_> {
         true
     }
 
-    /// Starts the agents whose back-off is over.
+    /// Starts the processes whose back-off is over.
     fn restart_due(&mut self, procs: &mut [Proc]) {
         let now = Instant::now();
         let (due, later): (Vec<_>, Vec<_>) = self.pending.drain(..).partition(|&(_, at)| at <= now);
         self.pending = later;
         for (i, _) in due {
             let p = &mut procs[i];
-            match super::children::respawn_agent(self.plan, p) {
+            match super::children::respawn(self.plan, p) {
                 Ok(()) => {
                     self.backoffs[i].started(now);
                     eprintln!("swarm up: restarted {}", p.label());
