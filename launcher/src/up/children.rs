@@ -113,7 +113,7 @@ pub(super) fn respawn(plan: &Plan, proc: &mut Proc) -> Result<(), UpError> {
 /// Whether the watch may start `entry` again: an agent, or the scripted
 /// operator (a person's console or the web console is not restarted: it
 /// holds a terminal or a page).
-pub(super) fn restartable(entry: &ProcessEntry, opts: &super::UpOptions) -> bool {
+pub(super) fn restartable(entry: &ProcessEntry, opts: &super::options::UpOptions) -> bool {
     match entry.role {
         "agent" => true,
         "operator" => !opts.interactive && opts.console.is_none(),
