@@ -29,8 +29,10 @@ pub struct AgentArgs {
     /// Tick at phase (robot - 1) / robots of the period (lower station latency, more wake-ups).
     #[arg(long)]
     stagger: bool,
-    /// Go on from the checkpoint an earlier process of this robot left beside --stats (its
-    /// position and sequence number), from the current step (what `swarm up --restart` does).
+    /// Go on from the checkpoint an earlier process of this robot and this run (same
+    /// --start-at) left beside --stats: its position and sequence number, from the current step
+    /// (what `swarm up --restart` does). Without such a checkpoint it starts from the beginning,
+    /// so a process manager may pass it on every start.
     #[arg(long, requires = "stats")]
     resume: bool,
 }

@@ -547,6 +547,19 @@ fn an_agent_alone_keeps_controlling_itself() {
     let v: Value = serde_json::from_str(&fs::read_to_string(&stats).unwrap()).unwrap();
     assert_eq!(v["published"], 3000);
     assert!(f(&v["goal_reached_at"]) > 17.0, "{v}");
+    // --resume with the checkpoint of another run (another start instant)
+    // starts from the beginning: the whole horizon again, from the start.
+    let path = scenario("paper");
+    let (paper, stats_file) = (path.to_str().unwrap(), stats.to_str().unwrap());
+    let args = ["agent", paper, "--robot", "1", "--domain", &d, "--speed", "20"];
+    let mut cmd = assert_cmd::Command::new(swarm_bin());
+    cmd.args(args).args(["--stats", stats_file, "--resume"]).env("RUST_LOG", "info");
+    let o = cmd.timeout(Duration::from_secs(60)).output().unwrap();
+    let said = String::from_utf8_lossy(&o.stderr);
+    assert!(o.status.success(), "{said}");
+    assert!(said.contains("no checkpoint of this run: from the start"), "{said}");
+    let v: Value = serde_json::from_str(&fs::read_to_string(&stats).unwrap()).unwrap();
+    assert_eq!(v["published"], 3000, "a fresh run, not a continuation: {v}");
     clean_and_check(&d);
 }
 

@@ -159,10 +159,18 @@ impl<'a> AgentLoop<'a> {
     fn open(scenario: Arc<Scenario>, opts: &'a AgentOptions) -> Result<Self, RoleError> {
         let id = opts.robot;
         let checkpoint_path = opts.stats.as_deref().map(checkpoint::path_beside);
+        // Only a checkpoint of this run (its start instant) is resumed from.
         let resumed = match (&checkpoint_path, opts.resume) {
-            (Some(path), true) => Some(CheckpointFile::read(path).ok_or_else(|| {
-                RoleError::BadInput(format!("--resume: no checkpoint in {}", path.display()))
-            })?),
+            (Some(path), true) => {
+                let found = CheckpointFile::read(path).filter(|c| c.start_ns == opts.run.start_ns);
+                if found.is_none() {
+                    tracing::info!(
+                        robot = id,
+                        "--resume: no checkpoint of this run: from the start"
+                    );
+                }
+                found
+            }
             _ => None,
         };
         let robot = match resumed {
@@ -182,6 +190,7 @@ impl<'a> AgentLoop<'a> {
         let clock = opts.run.clock(scenario.dt, phase_ns);
         let peers = ports.peers.len();
         let start = resumed.unwrap_or(Checkpoint {
+            start_ns: opts.run.start_ns,
             sent: 0,
             t: f64::NAN,
             position: robot.position().into(),
@@ -337,6 +346,7 @@ impl<'a> AgentLoop<'a> {
         self.stats.published += 1;
         if let Some(checkpoint) = &self.checkpoint {
             checkpoint.write(Checkpoint {
+                start_ns: self.opts.run.start_ns,
                 sent: self.stats.published,
                 t,
                 position: state.position,

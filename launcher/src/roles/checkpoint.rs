@@ -1,6 +1,7 @@
-//! An agent's checkpoint, kept where a SIGKILL cannot lose it: how many
-//! states it published and the last one's time, position, velocity and
-//! goal time, 40 bytes at the start of a file beside its statistics,
+//! An agent's checkpoint, kept where a SIGKILL cannot lose it: the run it
+//! belongs to (its start instant), how many states it published and the
+//! last one's time, position and goal time, 48 bytes at the start of a file
+//! beside its statistics,
 //! rewritten in place after every publish (one `pwrite`, no allocation).
 //!
 //! Whatever kills the agent, the launcher reads how many states it sent,
@@ -9,7 +10,10 @@
 //! the sequence number after its last one: no teleport, and no sequence
 //! number used twice.
 //!
-//! Guarantees: one write of 40 bytes inside the file's first page, which a
+//! A checkpoint of another run (another start instant) is never resumed
+//! from, so a process manager may pass `--resume` on every start.
+//!
+//! Guarantees: one write of 48 bytes inside the file's first page, which a
 //! signal cannot tear; the checkpoint is at most one publish behind.
 
 use std::fs::File;
@@ -20,6 +24,8 @@ use std::path::{Path, PathBuf};
 /// What an agent had published when it wrote its checkpoint.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Checkpoint {
+    /// The run's start instant (ns since the epoch, its `--start-at`).
+    pub start_ns: u64,
     /// States published (the next state's sequence number).
     pub sent: u64,
     /// The last state's sim time (s); NaN before the first.
@@ -30,7 +36,7 @@ pub struct Checkpoint {
     pub goal_reached_at: f64,
 }
 
-const LEN: usize = 40;
+const LEN: usize = 48;
 
 impl Checkpoint {
     fn to_bytes(self) -> [u8; LEN] {
@@ -40,6 +46,7 @@ impl Checkpoint {
         for (i, x) in floats.iter().enumerate() {
             b[8 + 8 * i..16 + 8 * i].copy_from_slice(&x.to_le_bytes());
         }
+        b[40..48].copy_from_slice(&self.start_ns.to_le_bytes());
         b
     }
 
@@ -47,6 +54,7 @@ impl Checkpoint {
         let word = |i: usize| -> Option<[u8; 8]> { b.get(8 * i..8 * i + 8)?.try_into().ok() };
         let float = |i: usize| word(i).map(f64::from_le_bytes);
         Some(Self {
+            start_ns: u64::from_le_bytes(word(5)?),
             sent: u64::from_le_bytes(word(0)?),
             t: float(1)?,
             position: [float(2)?, float(3)?],
@@ -95,8 +103,13 @@ mod tests {
     fn the_checkpoint_survives_the_writer() {
         let tmp = tempfile::tempdir().unwrap();
         let path = path_beside(&tmp.path().join("agent-2.json"));
-        let start =
-            Checkpoint { sent: 0, t: f64::NAN, position: [1.0, 2.0], goal_reached_at: f64::NAN };
+        let start = Checkpoint {
+            start_ns: 7,
+            sent: 0,
+            t: f64::NAN,
+            position: [1.0, 2.0],
+            goal_reached_at: f64::NAN,
+        };
         let c = CheckpointFile::create(&path, start).unwrap();
         for n in 1..=1000 {
             let at = Checkpoint {
@@ -104,6 +117,7 @@ mod tests {
                 t: n as f64 * 0.01,
                 position: [1.5, -2.0],
                 goal_reached_at: 9.5,
+                ..start
             };
             c.write(at).unwrap();
         }
@@ -114,6 +128,7 @@ mod tests {
             (back.sent, back.t, back.position, back.goal_reached_at),
             (1000, 10.0, [1.5, -2.0], 9.5)
         );
+        assert_eq!(back.start_ns, 7, "the run it belongs to");
         assert_eq!(CheckpointFile::read(&tmp.path().join("none.checkpoint")), None);
     }
 }
