@@ -410,7 +410,8 @@ fn up_refuses_a_manifest_address_that_is_no_ip() {
     let tmp = tempfile::tempdir().unwrap();
     let local =
         fs::read_to_string(crate::common::repo_root().join("deploy/hosts/local.toml")).unwrap();
-    for (tag, address) in [("name", "robots.local"), ("wild", "0.0.0.0")] {
+    let wildcard = std::net::Ipv4Addr::UNSPECIFIED.to_string();
+    for (tag, address) in [("name", "robots.local"), ("wild", wildcard.as_str())] {
         let manifest = tmp.path().join(format!("{tag}.toml"));
         fs::write(
             &manifest,
