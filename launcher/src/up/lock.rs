@@ -8,7 +8,8 @@
 //! somehow survived cannot be run beside. The file names the launcher's pid
 //! and, line by line, each child's role and pid. A new `swarm up` that
 //! finds the lock held although the launcher is gone stops the recorded
-//! children still alive (SIGKILL, by pid, only processes of this binary)
+//! children still alive (SIGKILL, by pid, only processes of this binary
+//! that hold the lock file open)
 //! and takes the lock, or refuses, naming the pids that hold it. A lock
 //! nobody holds (its deployment ended, however) is simply taken over.
 
@@ -54,11 +55,21 @@ impl Holders {
         Self { launcher, children: lines.filter_map(pid).collect() }
     }
 
-    /// The recorded processes still alive and running this binary's name.
-    fn alive(&self) -> Vec<u32> {
+    /// The recorded processes still alive, running this binary's name and
+    /// holding the lock file at `path` open (so a pid the kernel has since
+    /// given to another process is never taken for a holder).
+    fn alive(&self, path: &Path) -> Vec<u32> {
         let all = self.launcher.iter().chain(&self.children);
-        all.copied().filter(|&pid| is_swarm_process(pid)).collect()
+        all.copied().filter(|&pid| is_swarm_process(pid) && holds_open(pid, path)).collect()
     }
+}
+
+/// Whether process `pid` has the file at `path` open.
+fn holds_open(pid: u32, path: &Path) -> bool {
+    let Ok(fds) = fs::read_dir(format!("/proc/{pid}/fd")) else { return false };
+    // /proc names the file by its resolved path.
+    let path = fs::canonicalize(path).unwrap_or_else(|_| path.to_path_buf());
+    fds.flatten().any(|fd| fs::read_link(fd.path()).is_ok_and(|target| target == path))
 }
 
 /// Whether `pid` is alive (not a zombie) and runs a program named like this one.
@@ -116,7 +127,7 @@ impl DomainLock {
                     lock: path.display().to_string(),
                 });
             }
-            let alive = holders.alive();
+            let alive = holders.alive(&path);
             if killed.is_empty() && !alive.is_empty() {
                 eprintln!(
                     "swarm up: the last deployment of domain `{domain}` lost its launcher; \
@@ -192,7 +203,7 @@ pub fn remove_stale_lock(domain: &str) -> std::io::Result<LockState> {
         return Ok(LockState::Free);
     }
     match try_take(&path)? {
-        Err(mut held) => Ok(LockState::Held(Holders::read(&mut held).alive())),
+        Err(mut held) => Ok(LockState::Held(Holders::read(&mut held).alive(&path))),
         Ok(mut file) => {
             let launcher = Holders::read(&mut file).launcher;
             fs::remove_file(&path)?;
