@@ -587,6 +587,13 @@ mod tests {
             }
             assert!(start.elapsed() < Duration::from_secs(20), "no message crossed");
         };
+        // The raw publisher is a publisher of its own: a put before it knows
+        // of the remote subscribers would go nowhere.
+        let start = Instant::now();
+        while !raw.matching_status().wait().unwrap().matching() {
+            assert!(start.elapsed() < Duration::from_secs(20), "the raw publisher never matched");
+            std::thread::sleep(Duration::from_millis(20));
+        }
         for bad in
             [&[][..], &[200, 1, 2][..], &[crate::envelope::WIRE_VERSION, 0xff][..], own.as_slice()]
         {
@@ -609,13 +616,15 @@ mod tests {
         queued.drain(|m| drained.push(m.header.seq)).unwrap();
         assert_eq!(drained.last(), Some(&1000), "the queued subscriber sees the same stream");
         assert!(drained.iter().all(|s| *s != 99), "own-origin message delivered");
+        // Each bad payload is seen by both subscriptions; on a loaded machine
+        // zenoh's callbacks may still be running: wait for the counts.
+        let want = DropCounts { own_origin: 2, malformed: 4, version_mismatch: 2, wrong_topic: 2 };
+        let start = Instant::now();
+        while c.drops() != want && start.elapsed() < Duration::from_secs(10) {
+            std::thread::sleep(Duration::from_millis(20));
+        }
         let d = c.drops();
-        // Each bad payload was seen by both subscriptions.
-        assert_eq!(
-            d,
-            DropCounts { own_origin: 2, malformed: 4, version_mismatch: 2, wrong_topic: 2 },
-            "{d:?}"
-        );
+        assert_eq!(d, want, "{d:?}");
         a.close().unwrap();
         c.close().unwrap();
     }
