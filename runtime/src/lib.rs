@@ -14,6 +14,7 @@ pub mod deployment;
 pub mod envelope;
 pub mod json;
 pub mod latency;
+pub mod lock_file;
 pub mod msg;
 pub mod outbox;
 #[cfg(feature = "zenoh")]

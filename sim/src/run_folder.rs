@@ -181,42 +181,18 @@ impl FolderLock {
         if let Some(parent) = path.parent().filter(|p| !p.as_os_str().is_empty()) {
             fs::create_dir_all(parent).map_err(io_err(parent))?;
         }
-        loop {
-            let mut file = fs::OpenOptions::new()
-                .read(true)
-                .write(true)
-                .create(true)
-                .truncate(false)
-                .open(&path)
-                .map_err(io_err(&path))?;
-            match file.try_lock() {
-                Ok(()) => {}
-                Err(fs::TryLockError::WouldBlock) => {
-                    let mut pid = String::new();
-                    let _ = file.read_to_string(&mut pid);
-                    let pid = pid.trim().to_owned();
-                    return Err(RunFolderError::InUse { dir: dir.to_path_buf(), pid });
-                }
-                Err(fs::TryLockError::Error(e)) => return Err(io_err(&path)(e)),
+        match swarm_runtime::lock_file::try_lock(&path).map_err(io_err(&path))? {
+            Ok(mut file) => {
+                file.set_len(0).map_err(io_err(&path))?;
+                writeln!(file, "{}", std::process::id()).map_err(io_err(&path))?;
+                Ok(Self { path, file })
             }
-            // The holder before us may have removed the file between our
-            // open and our lock: then the lock is on a file nobody sees.
-            if !same_file(&file, &path) {
-                continue;
+            Err(mut held) => {
+                let mut pid = String::new();
+                let _ = held.read_to_string(&mut pid);
+                Err(RunFolderError::InUse { dir: dir.to_path_buf(), pid: pid.trim().to_owned() })
             }
-            file.set_len(0).map_err(io_err(&path))?;
-            writeln!(file, "{}", std::process::id()).map_err(io_err(&path))?;
-            return Ok(Self { path, file });
         }
-    }
-}
-
-/// Whether `path` still names the open `file`.
-fn same_file(file: &File, path: &Path) -> bool {
-    use std::os::unix::fs::MetadataExt;
-    match (file.metadata(), fs::metadata(path)) {
-        (Ok(a), Ok(b)) => a.dev() == b.dev() && a.ino() == b.ino(),
-        _ => false,
     }
 }
 

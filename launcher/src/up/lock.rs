@@ -13,7 +13,7 @@
 //! and takes the lock, or refuses, naming the pids that hold it. A lock
 //! nobody holds (its deployment ended, however) is simply taken over.
 
-use std::fs::{self, File, OpenOptions};
+use std::fs::{self, File};
 use std::io::{Read, Seek, SeekFrom, Write};
 use std::os::fd::AsFd;
 use std::path::{Path, PathBuf};
@@ -84,27 +84,6 @@ fn is_swarm_process(pid: u32) -> bool {
     !zombie && runs_us
 }
 
-/// Opens `path` and takes its lock, if free: `Ok(Err(file))` with the file
-/// when someone holds it.
-fn try_take(path: &Path) -> std::io::Result<Result<File, File>> {
-    loop {
-        let file =
-            OpenOptions::new().read(true).write(true).create(true).truncate(false).open(path)?;
-        match file.try_lock() {
-            Ok(()) => {}
-            Err(fs::TryLockError::WouldBlock) => return Ok(Err(file)),
-            Err(fs::TryLockError::Error(e)) => return Err(e),
-        }
-        // The holder before us may have removed the file between our open
-        // and our lock: then we locked a file nobody else sees.
-        use std::os::unix::fs::MetadataExt;
-        let (a, b) = (file.metadata()?, fs::metadata(path));
-        if b.is_ok_and(|b| b.ino() == a.ino() && b.dev() == a.dev()) {
-            return Ok(Ok(file));
-        }
-    }
-}
-
 impl DomainLock {
     /// Takes the lock of `domain`, or says who holds it. A lock nobody
     /// holds is taken over; one held only by a dead launcher's children is
@@ -115,7 +94,7 @@ impl DomainLock {
         let deadline = Instant::now() + ORPHANS_GRACE;
         let mut killed = Vec::new();
         let file = loop {
-            let mut held = match try_take(&path)? {
+            let mut held = match swarm_runtime::lock_file::try_lock(&path)? {
                 Ok(file) => break file,
                 Err(held) => held,
             };
@@ -202,7 +181,7 @@ pub fn remove_stale_lock(domain: &str) -> std::io::Result<LockState> {
     if !path.exists() {
         return Ok(LockState::Free);
     }
-    match try_take(&path)? {
+    match swarm_runtime::lock_file::try_lock(&path)? {
         Err(mut held) => Ok(LockState::Held(Holders::read(&mut held).alive(&path))),
         Ok(mut file) => {
             let launcher = Holders::read(&mut file).launcher;
