@@ -12,6 +12,7 @@ robot. Prints JSON on stdout:
     {"files": [...], "bus_messages": N, "topics": {topic: count},
      "schemas": {topic: schema}, "metadata": {record: {...}},
      "scene": {"obstacles": [[x, y], ...], "robots": n} | null,
+     "alert_changes": [{"robot": r, "id": {...}, "change": c}, ...],
      "errors": ["...", ...]}
 
 Exit status: 0 when `errors` is empty, 1 otherwise, 2 when a file cannot
@@ -90,9 +91,16 @@ def check_message(schema, channel, message, validators, decoders, factory, out):
             cls.check_schema(schema_doc)
             validator = validators[channel.id] = cls(schema_doc)
         try:
-            validator.validate(json.loads(message.data))
+            decoded = json.loads(message.data)
+            validator.validate(decoded)
         except (jsonschema.ValidationError, ValueError) as e:
             out["errors"].append(f"{topic} seq {message.sequence}: {str(e).splitlines()[0]}")
+        else:
+            if topic.endswith("/station/alerts"):
+                out["alert_changes"].append(
+                    {"robot": decoded["header"]["robot"], "id": decoded["id"],
+                     "change": decoded["change"]}
+                )
         out["topics"][topic] = out["topics"].get(topic, 0) + 1
         out["bus_messages"] += 1
     elif channel.message_encoding == "protobuf" and schema.encoding == "protobuf":
@@ -157,6 +165,7 @@ def main():
         "schemas": {},
         "metadata": {},
         "truncated": [],
+        "alert_changes": [],
         "errors": [],
     }
     for path in args.files:

@@ -128,6 +128,7 @@ classify! {
     UpError {
         UpError::DomainInUse { .. } | UpError::DomainHeld { .. } => Verdict::BadInput,
         UpError::HostLimit(_) => Verdict::BadInput,
+        UpError::Options(_) => Verdict::BadInput,
         UpError::Output(e) => e.verdict(),
         UpError::Interrupted(_) => Verdict::Interrupted,
     }

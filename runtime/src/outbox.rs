@@ -61,6 +61,17 @@ impl<K: PartialEq, M> Outbox<K, M> {
         true
     }
 
+    /// Queues `message` under `key` as sent once already at `sent_ns` (by
+    /// a sender this one took over from): due again only `resend` later,
+    /// unless acknowledged first. Returns `false` as [`Outbox::push`].
+    pub fn push_sent(&mut self, key: K, message: M, sent_ns: u64) -> bool {
+        if self.pending.iter().any(|p| p.key == key) {
+            return false;
+        }
+        self.pending.push(Pending { key, message, last_sent_ns: sent_ns, sends: 1 });
+        true
+    }
+
     /// Hands every due message (never sent, or last sent at least `resend`
     /// before `now_ns`), oldest first, to `send` with the number this send
     /// will have (1 for the first). `send` may update the message (stamps,

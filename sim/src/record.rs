@@ -97,6 +97,9 @@ pub enum EventKind {
     ActionAccepted,
     /// The station refused an operator's action (detail: who, what, why).
     ActionRefused,
+    /// A restarted station rebuilt its state from the run's recording and
+    /// went live (detail: what it replayed).
+    StationResumed,
 }
 
 impl EventKind {
@@ -125,6 +128,7 @@ impl EventKind {
             Self::AlertExpired => "alert_expired",
             Self::ActionAccepted => "action_accepted",
             Self::ActionRefused => "action_refused",
+            Self::StationResumed => "station_resumed",
         }
     }
 }

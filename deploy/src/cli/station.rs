@@ -38,6 +38,12 @@ pub struct StationArgs {
     /// up` passes its own and the manifest's). Others are found within 2 s.
     #[arg(long = "operator", value_name = "NAME", value_parser = parse_operator_name)]
     operators: Vec<OperatorName>,
+    /// Restarted: rebuild the station from the run's recording so far (the
+    /// first file, e.g. DIR.partial/run.mcap, while `swarm record` writes
+    /// it), then go live; the same alerts keep their ids. `swarm up
+    /// --restart on-failure` passes it when it restarts the station.
+    #[arg(long, value_name = "FILE.mcap")]
+    resume_from: Option<PathBuf>,
 }
 
 /// Watches every robot to the horizon and writes the run's records.
@@ -53,6 +59,7 @@ pub fn run(args: StationArgs) -> Result<(), Failure> {
         plots: !args.no_plots,
         resend: RESEND,
         operators: args.operators,
+        resume_from: args.resume_from,
     };
     run_station(scenario, &opts)?;
     Ok(())

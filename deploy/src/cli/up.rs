@@ -56,14 +56,15 @@ pub struct UpArgs {
     /// Serve the run live over the Foxglove WebSocket protocol at this address (e.g. 127.0.0.1:8765; explicit unicast IPv4 only); open ws://ADDR in the Foxglove app.
     #[arg(long, value_name = "IP:PORT", value_parser = parse_live, conflicts_with = "no_record")]
     live: Option<SocketAddrV4>,
-    /// Start a dead agent again from its checkpoint (position, sequence number), or the scripted
-    /// operator under its name, on the same start instant: never, on-failure (died or failed
-    /// before the horizon) or always. Back-off
+    /// Start a dead agent again from its checkpoint (position, sequence number), the station from
+    /// the run's recording (same alerts, same ids; needs the recording, so not with --no-record),
+    /// or the scripted operator under its name, on the same start instant: never, on-failure
+    /// (died or failed before the horizon) or always. Back-off
     /// 0.5 s doubling to 8 s, reset after 10 s without dying; a Ctrl-C or the end never restarts.
     #[arg(long, default_value = "never", value_name = "POLICY")]
     restart: RestartMode,
-    /// With --restart: the most restarts of one agent within --restart-window; beyond it the
-    /// agent is a failure of the run.
+    /// With --restart: the most restarts of one process within --restart-window; beyond it the
+    /// process is a failure of the run.
     #[arg(long, default_value_t = 5, value_name = "N")]
     max_restarts: u32,
     /// With --restart: the window --max-restarts counts in (s).

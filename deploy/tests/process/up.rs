@@ -10,8 +10,8 @@ use std::process::{ChildStdin, Command, Stdio};
 use std::time::{Duration, Instant};
 
 use crate::common::{
-    assert_clean, domain, episodes, f, repo_root, robot, run_ok, scenario, serial, setup, sim,
-    summary, swarm, swarm_bin, swarm_on,
+    assert_clean, domain, episodes, f, python_script, repo_root, robot, run_ok, scenario, serial,
+    setup, sim, summary, swarm, swarm_bin, swarm_on,
 };
 use serde_json::Value;
 use swarm_launcher::supervisor::{NextLine, Stream, Supervised};
@@ -386,6 +386,14 @@ fn bad_deployments_are_refused_before_anything_starts() {
     assert!(!out.exists() && !tmp.path().join("run.partial").exists());
     let o = swarm_on("up", &paper, &out, &["--domain", "no/slash"]);
     assert_eq!(o.status.code(), Some(2), "{}", String::from_utf8_lossy(&o.stderr));
+    // The station restarts from the recording: no restart policy without it.
+    let o =
+        swarm_on("up", &paper, &out, &["--domain", &bad, "--restart", "on-failure", "--no-record"]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert!(err.contains("--restart on-failure") && err.contains("--no-record"), "{err}");
+    assert!(!out.exists() && !tmp.path().join("run.partial").exists());
+    crate::common::assert_clean(&bad);
 }
 
 /// A generated scenario: `n` robots in lanes 0.4 m apart, no obstacles.
@@ -781,19 +789,11 @@ fn a_killed_agent_restarts_from_where_it_was_and_robot_2_is_still_helped() {
 #[test]
 fn a_killed_operator_restarts_and_answers_the_open_alert_once() {
     let (_g, tmp, d, out) = setup("oprestart");
-    // The scripted operator answers 1 s after the alert (raised at 6.23 s).
-    let text = fs::read_to_string(scenario("paper")).unwrap();
-    let paper = tmp.path().join("paper-delay.toml");
-    fs::write(&paper, text.replace("reaction_delay = 0.0", "reaction_delay = 1.0")).unwrap();
+    let paper = paper_with_reaction_delay(tmp.path());
     let extra = ["--no-plots", "--restart", "on-failure"];
     let mut up = Up::start(&paper, &out, &d, &extra);
     let operator = pid_in(&up.wait_for("started operator", Duration::from_secs(30)));
-    let station_log = tmp.path().join("run.partial/logs/station.log");
-    let until = Instant::now() + Duration::from_secs(40);
-    while !fs::read_to_string(&station_log).is_ok_and(|l| l.contains("request raised")) {
-        assert!(Instant::now() < until, "the station raised nothing");
-        std::thread::sleep(Duration::from_millis(20));
-    }
+    wait_for_station_log(tmp.path(), "request raised");
     // Killed after the alert, before its answer.
     Command::new("kill").args(["-9", &operator.to_string()]).status().unwrap();
     up.wait_for("restarted operator", Duration::from_secs(10));
@@ -807,5 +807,87 @@ fn a_killed_operator_restarts_and_answers_the_open_alert_once() {
     let eps = episodes(robot(&s, 2));
     assert_eq!(eps.len(), 1, "no second alert for the episode: {eps:?}");
     assert!(f(&eps[0]["applied_at"]) > 7.0, "answered by the restarted operator: {eps:?}");
+    assert_clean(&d);
+}
+
+/// The paper scenario with the scripted operator answering 1 s after an
+/// alert (the one raised at 6.23 s stays open until about 7.23 s).
+fn paper_with_reaction_delay(dir: &Path) -> std::path::PathBuf {
+    let text = fs::read_to_string(scenario("paper")).unwrap();
+    let paper = dir.join("paper-delay.toml");
+    fs::write(&paper, text.replace("reaction_delay = 0.0", "reaction_delay = 1.0")).unwrap();
+    paper
+}
+
+/// Waits until the station's log says `line`.
+fn wait_for_station_log(dir: &Path, line: &str) {
+    let station_log = dir.join("run.partial/logs/station.log");
+    let until = Instant::now() + Duration::from_secs(40);
+    while !fs::read_to_string(&station_log).is_ok_and(|l| l.contains(line)) {
+        assert!(Instant::now() < until, "the station never logged `{line}`");
+        std::thread::sleep(Duration::from_millis(20));
+    }
+}
+
+#[test]
+fn a_killed_station_resumes_from_the_recording_and_its_open_alert_is_answered_once() {
+    let (_g, tmp, d, out) = setup("strestart");
+    let paper = paper_with_reaction_delay(tmp.path());
+    let mut up = Up::start(&paper, &out, &d, &["--no-plots", "--restart", "on-failure"]);
+    let station = pid_in(&up.wait_for("started station", Duration::from_secs(30)));
+    wait_for_station_log(tmp.path(), "request raised");
+    // Killed with robot 2's alert open, before its answer.
+    Command::new("kill").args(["-9", &station.to_string()]).status().unwrap();
+    let restarted = up.wait_for("restarted station", Duration::from_secs(10));
+    assert_ne!(pid_in(&restarted), station);
+    let (code, stderr) = up.finish(Duration::from_secs(90));
+    assert_eq!(code, Some(0), "a restart within the policy is no failure: {stderr}");
+    let s = summary(&out);
+    let restarts = s["restarts"].as_array().unwrap();
+    assert!(
+        restarts.len() == 1 && restarts[0].as_str().unwrap().starts_with("station: signal 9"),
+        "{restarts:?}"
+    );
+    // One alert, answered once, one command applied.
+    let eps = episodes(robot(&s, 2));
+    assert_eq!(eps.len(), 1, "no second episode: {eps:?}");
+    let agent2 = s["agents"].as_array().unwrap().iter().find(|a| a["robot"] == 2).unwrap();
+    assert_eq!(agent2["commands_applied"], 1, "one command for the one answer: {agent2}");
+    assert_eq!(agent2["commands_duplicate"].as_u64().unwrap_or(0), 0, "{agent2}");
+    let alerts: Vec<&Value> =
+        s["alerts"].as_array().unwrap().iter().filter(|a| a["id"]["robot"] == 2).collect();
+    assert_eq!(alerts.len(), 1, "{alerts:?}");
+    assert!(!alerts[0]["time_to_respond"].is_null(), "answered: {alerts:?}");
+    assert!(!robot(&s, 2)["goal_reached_at"].is_null());
+    // The run folder was rewritten by the resumed station, from the start.
+    let events = fs::read_to_string(out.join("events.csv")).unwrap();
+    let count = |kind: &str| events.lines().filter(|l| l.contains(&format!(",2,{kind},"))).count();
+    assert_eq!(count("alert_raised"), 1, "{events}");
+    assert_eq!(count("alert_responded"), 1, "{events}");
+    assert_eq!(events.lines().filter(|l| l.contains(",station_resumed,")).count(), 1, "{events}");
+    let traj = fs::read_to_string(out.join("trajectory.csv")).unwrap();
+    let first_t = traj.lines().nth(1).and_then(|l| l.split(',').next()).unwrap();
+    assert_eq!(first_t.parse::<f64>().unwrap(), 0.0, "the trajectory starts at 0: {first_t}");
+    // Every sample is accounted for: the ones no station saw are gaps.
+    for id in 1..=3 {
+        let m = &robot(&s, id)["messages"];
+        assert_eq!(
+            f(&m["received"]) + f(&m["gaps"]) + f(&m["unseen_after_last"]),
+            f(&m["sent"]),
+            "robot {id}: {m}"
+        );
+    }
+    // The recording, read by the Python MCAP reader: the station before
+    // and after the restart raised robot 2's alert once, under one id.
+    let o = python_script("check_recording.py", &[out.join("run.mcap").as_os_str()]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let rec: Value = serde_json::from_slice(&o.stdout).unwrap();
+    let changes: Vec<&Value> =
+        rec["alert_changes"].as_array().unwrap().iter().filter(|c| c["robot"] == 2).collect();
+    let raised = changes.iter().filter(|c| c["change"] == "raised").count();
+    assert_eq!(raised, 1, "{changes:?}");
+    let ids: BTreeSet<String> = changes.iter().map(|c| c["id"].to_string()).collect();
+    assert_eq!(ids.len(), 1, "{ids:?}");
+    assert!(changes.iter().any(|c| c["change"] == "responded"), "{changes:?}");
     assert_clean(&d);
 }

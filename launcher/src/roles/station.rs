@@ -42,6 +42,7 @@ use desk::DeskPorts;
 use swarm_sim::desk::AlertDesk;
 
 mod desk;
+mod resume;
 use swarm_sim::lockstep::SimConfig;
 use swarm_sim::observe::RunObserver;
 use swarm_sim::record::{CommandCounts, EventKind, EventRow, Recorder, TraceRow, ack_event};
@@ -80,11 +81,17 @@ pub struct StationOptions {
     pub resend: Duration,
     /// Operators listened to from the start (others are discovered).
     pub operators: Vec<OperatorName>,
+    /// A restarted station: the run's recording (its first file) to
+    /// rebuild the station's state from before it goes live.
+    pub resume_from: Option<PathBuf>,
 }
 
 /// Runs the station until the run ends; writes the outputs into `opts.partial`.
 pub fn run_station(scenario: Arc<Scenario>, opts: &StationOptions) -> Result<(), RoleError> {
     let mut station = StationLoop::open(scenario, opts)?;
+    if let Some(recording) = &opts.resume_from {
+        station.resume(recording)?;
+    }
     while station.tick()? == Next::Wait {}
     station.expire_alerts()?;
     station.finish()
@@ -135,6 +142,7 @@ struct Tick {
     rows: Vec<TraceRow>,
     events: Vec<EventRow>,
     requests: Vec<InterventionRequest>,
+    acks: Vec<CommandAck>,
 }
 
 impl Tick {
@@ -142,6 +150,7 @@ impl Tick {
         self.rows.clear();
         self.events.clear();
         self.requests.clear();
+        self.acks.clear();
     }
 }
 
@@ -167,6 +176,10 @@ struct StationLoop<'a> {
     decision_seqs: Vec<u64>,
     /// Samples of one robot with their arrival instants (wall ns).
     samples: Vec<(u64, RobotState)>,
+    /// Per robot, robot 1 first: the last sequence number a resumed
+    /// station replayed from the recording, until a later sample arrives
+    /// live (the samples up to it are not taken twice).
+    replayed_seq: Vec<Option<u64>>,
     tick: Tick,
     status_seq: u64,
     next_status_ns: u64,
@@ -203,6 +216,7 @@ impl<'a> StationLoop<'a> {
             counts: CommandCounts::default(),
             decision_seqs: vec![0; n],
             samples: Vec::with_capacity(16),
+            replayed_seq: vec![None; n],
             tick: Tick { rows: Vec::with_capacity(4 * n), ..Tick::default() },
             status_seq: 0,
             next_status_ns: 0,
@@ -249,44 +263,83 @@ impl<'a> StationLoop<'a> {
     fn drain_states(&mut self, t_desk: f64) -> Result<(), RoleError> {
         let latest = self.clock.sim_time(now_ns() + FUTURE_SLACK.as_nanos() as u64);
         self.observer.admit_until(latest);
-        for (i, sub) in self.ports.states.iter().enumerate() {
+        for i in 0..self.ports.states.len() {
             let robot = i as u32 + 1;
-            let samples = &mut self.samples;
+            let (sub, samples) = (&self.ports.states[i], &mut self.samples);
             samples.clear();
             sub.drain(|s| samples.push((now_ns(), *s)))?;
             let invalid = sub.take_invalid();
             if invalid.count > 0 {
                 self.observer.count_invalid(robot, invalid.count);
             }
-            for (arrived, s) in &self.samples {
-                if s.header.sent_ns > 0 {
-                    self.to_station.record_stamps(s.header.sent_ns, *arrived);
-                }
-                let t = &mut self.tick;
-                let before = t.requests.len();
-                match self.observer.observe(robot, s, &mut t.rows, &mut t.events, &mut t.requests) {
-                    Ok(mut decision) => {
-                        self.desk.sample(t_desk, s, &mut t.events);
-                        self.desk.requests(t_desk, &t.requests[before..], &mut t.events);
-                        decision.header.seq = self.decision_seqs[i];
-                        decision.header.sent_ns = now_ns();
-                        self.ports.decisions[i].publish(&decision)?;
-                        self.decision_seqs[i] += 1;
-                        if self.liveness.heard(robot, s.header.t, *arrived) {
-                            tracing::warn!(robot, t = s.header.t, "robot back");
-                            t.events.push(EventRow {
-                                t: s.header.t,
-                                robot,
-                                kind: EventKind::RobotBack,
-                                detail: String::new(),
-                            });
-                        }
-                    }
-                    Err(dropped) => tracing::debug!("dropped: {dropped}"),
-                }
+            for k in 0..self.samples.len() {
+                let (arrived, s) = self.samples[k];
+                self.live_sample(robot, arrived, &s, t_desk)?;
             }
         }
         Ok(())
+    }
+
+    /// One sample of `robot` from its topic, arrived at wall `arrived`:
+    /// observed, and its decision state published. A sample the resumed
+    /// station replayed already is skipped.
+    fn live_sample(
+        &mut self,
+        robot: u32,
+        arrived: u64,
+        s: &RobotState,
+        t_desk: f64,
+    ) -> Result<(), RoleError> {
+        let i = robot as usize - 1;
+        if self.replayed_seq[i].is_some_and(|last| s.header.seq <= last) {
+            return Ok(());
+        }
+        self.replayed_seq[i] = None;
+        if s.header.sent_ns > 0 {
+            self.to_station.record_stamps(s.header.sent_ns, arrived);
+        }
+        if let Some(mut decision) = self.take_sample(robot, arrived, s, t_desk) {
+            decision.header.sent_ns = now_ns();
+            self.ports.decisions[i].publish(&decision)?;
+        }
+        Ok(())
+    }
+
+    /// Takes one sample of `robot` that arrived at wall `arrived`: the
+    /// observer's decision, the desk's sample and requests at `t_desk`,
+    /// liveness. Returns the decision state to publish (its `seq` stamped),
+    /// or `None` for a dropped sample.
+    fn take_sample(
+        &mut self,
+        robot: u32,
+        arrived: u64,
+        s: &RobotState,
+        t_desk: f64,
+    ) -> Option<DecisionState> {
+        let (i, t) = (robot as usize - 1, &mut self.tick);
+        let before = t.requests.len();
+        let mut decision =
+            match self.observer.observe(robot, s, &mut t.rows, &mut t.events, &mut t.requests) {
+                Ok(decision) => decision,
+                Err(dropped) => {
+                    tracing::debug!("dropped: {dropped}");
+                    return None;
+                }
+            };
+        self.desk.sample(t_desk, s, &mut t.events);
+        self.desk.requests(t_desk, &t.requests[before..], &mut t.events);
+        decision.header.seq = self.decision_seqs[i];
+        self.decision_seqs[i] += 1;
+        if self.liveness.heard(robot, s.header.t, arrived) {
+            tracing::warn!(robot, t = s.header.t, "robot back");
+            t.events.push(EventRow {
+                t: s.header.t,
+                robot,
+                kind: EventKind::RobotBack,
+                detail: String::new(),
+            });
+        }
+        Some(decision)
     }
 
     /// Publishes the requests the samples raised or withdrew, waking the
@@ -312,20 +365,26 @@ impl<'a> StationLoop<'a> {
     /// Counts and records every robot's acknowledgements of commands and
     /// settles them in the outbox and the desk (at time `t`).
     fn drain_acks(&mut self, t: f64) -> Result<(), RoleError> {
-        let (command, counts, events) =
-            (&mut self.command, &mut self.counts, &mut self.tick.events);
-        let (desk, ports) = (&mut self.desk, &mut self.desk_ports);
+        let acks = &mut self.tick.acks;
         for sub in &self.ports.acks {
-            sub.drain(|a| {
-                if a.received_ns > a.command_sent_ns && a.command_sent_ns > 0 {
-                    command.record_stamps(a.command_sent_ns, a.received_ns);
-                }
-                events.push(ack_event(a, counts));
-                ports.acknowledge(a);
-                desk.ack(t, a, events);
-            })?;
+            sub.drain(|a| acks.push(*a))?;
+        }
+        for k in 0..self.tick.acks.len() {
+            let a = self.tick.acks[k];
+            self.take_ack(&a, t);
         }
         Ok(())
+    }
+
+    /// One acknowledgement of a command: its latency, event and count; it
+    /// settles the command in the outbox and the desk (at time `t`).
+    fn take_ack(&mut self, a: &CommandAck, t: f64) {
+        if a.received_ns > a.command_sent_ns && a.command_sent_ns > 0 {
+            self.command.record_stamps(a.command_sent_ns, a.received_ns);
+        }
+        self.tick.events.push(ack_event(a, &mut self.counts));
+        self.desk_ports.acknowledge(a);
+        self.desk.ack(t, a, &mut self.tick.events);
     }
 
     /// Reports the robots silent for too long at `now` lost.

@@ -56,16 +56,19 @@ pub(super) struct Proc {
     pub child: Supervised,
     /// Its log file (stderr, and stdout unless it is the console).
     pub log: PathBuf,
+    /// How it ended, as the kernel said (`entry.exit` is its text).
+    pub status: Option<ExitStatus>,
 }
 
 impl Proc {
     /// How it ended, the first time this sees it ended (then recorded).
     pub fn poll(&mut self) -> Option<ExitStatus> {
-        if self.entry.exit.is_some() {
+        if self.status.is_some() {
             return None;
         }
         let status = self.child.try_wait().ok().flatten()?;
         self.entry.exit = Some(describe(status));
+        self.status = Some(status);
         Some(status)
     }
 
@@ -92,30 +95,38 @@ pub(super) fn spawn_all(plan: &Plan) -> Result<Vec<Proc>, UpError> {
     Ok(procs)
 }
 
-/// Starts `proc` (an agent or the scripted operator) again: an agent
-/// resumes from its checkpoint, the operator rejoins under its name and
-/// sees the open alerts again. It keeps its record (and its restarts).
+/// Starts `proc` (an agent, the station or the scripted operator) again:
+/// an agent resumes from its checkpoint, the station from the run's
+/// recording, the operator rejoins under its name and sees the open alerts
+/// again. It keeps its record (and its restarts).
 pub(super) fn respawn(plan: &Plan, proc: &mut Proc) -> Result<(), UpError> {
     let launcher = Launcher { plan, exe: std::env::current_exe()? };
-    let mut new = match proc.entry.robot {
-        Some(id) => {
+    let mut new = match (proc.entry.role, proc.entry.robot) {
+        ("agent", Some(id)) => {
             let mut args = launcher.agent_args(id);
             args.push("--resume".into());
             launcher.spawn("agent", Some(id), args, false, &[])?
         }
-        None => launcher.spawn("operator", None, launcher.operator_args(), false, &[])?,
+        ("station", _) => {
+            let mut args = launcher.station_args();
+            args.extend(["--resume-from".into(), plan.recording().display().to_string()]);
+            launcher.spawn("station", None, args, false, &[])?
+        }
+        _ => launcher.spawn("operator", None, launcher.operator_args(), false, &[])?,
     };
     new.entry.restarts = std::mem::take(&mut proc.entry.restarts);
     *proc = new;
     Ok(())
 }
 
-/// Whether the watch may start `entry` again: an agent, or the scripted
+/// Whether the watch may start `entry` again: an agent, the station when
+/// the run is recorded (it resumes from the recording), or the scripted
 /// operator (a person's console or the web console is not restarted: it
 /// holds a terminal or a page).
 pub(super) fn restartable(entry: &ProcessEntry, opts: &super::options::UpOptions) -> bool {
     match entry.role {
         "agent" => true,
+        "station" => opts.record,
         "operator" => !opts.interactive && opts.console.is_none(),
         _ => false,
     }
@@ -349,7 +360,7 @@ impl Launcher<'_> {
             unexpected: false,
             restarts: Vec::new(),
         };
-        let proc = Proc { entry, child, log };
+        let proc = Proc { entry, child, log, status: None };
         eprintln!("swarm up: started {} (log: {})", proc.label(), proc.log.display());
         Ok(proc)
     }

@@ -39,6 +39,9 @@ pub enum UpError {
         /// Lock file.
         lock: String,
     },
+    /// The options contradict each other; nothing was started.
+    #[error("{0}")]
+    Options(String),
     /// This host cannot run its share of the deployment (open files,
     /// processes or memory); nothing was started.
     #[error("this host cannot run the deployment: {0}")]

@@ -50,6 +50,7 @@ pub use options::{MultiHost, UpOptions};
 use children::Proc;
 use lock::DomainLock;
 use plan::Plan;
+use restart::RestartMode;
 use watch::Ending;
 
 /// Runs the deployment; returns the final run folder.
@@ -64,6 +65,14 @@ pub fn up(scenario: &Scenario, opts: &UpOptions) -> Result<PathBuf, UpError> {
         limits::HostLimits::read().problem(here as u64, scenario.robot_count() as u64)
     {
         return Err(UpError::HostLimit(why));
+    }
+    let station_here = opts.multi_host.as_ref().is_none_or(|m| m.me().station);
+    if opts.restart.mode != RestartMode::Never && !opts.record && station_here {
+        return Err(UpError::Options(format!(
+            "--restart {} restarts the station from the run's recording, which --no-record \
+             turns off: drop --no-record, or run without --restart",
+            opts.restart.mode
+        )));
     }
     let lock = DomainLock::acquire(&opts.domain)?;
     let cleaned = Bus::clean(&opts.domain)?;
@@ -104,7 +113,7 @@ fn watch_then_stop(plan: &Plan, procs: &mut [Proc]) -> Result<Ending, UpError> {
     // A bridge serves until it is stopped and then ends cleanly: any other
     // end (it gave up connecting, say) is a failure of the run.
     for p in procs.iter_mut().filter(|p| p.entry.role == "bridge") {
-        if p.entry.exit.as_deref() != Some("exit 0") {
+        if !p.status.is_some_and(|s| s.success()) {
             p.entry.unexpected = true;
         }
     }

@@ -14,10 +14,10 @@ use std::collections::VecDeque;
 use std::process::ExitStatus;
 use std::time::{Duration, Instant};
 
-/// When a dead agent is started again.
+/// When a dead process (an agent, the station, the scripted operator) is started again.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub enum RestartMode {
-    /// Never: a dead agent is a failure of the run.
+    /// Never: a dead process is a failure of the run.
     #[default]
     Never,
     /// When it died or exited with a failure before the horizon.
@@ -38,7 +38,17 @@ impl std::str::FromStr for RestartMode {
     }
 }
 
-/// The restart policy of a deployment's agents.
+impl std::fmt::Display for RestartMode {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(match self {
+            Self::Never => "never",
+            Self::OnFailure => "on-failure",
+            Self::Always => "always",
+        })
+    }
+}
+
+/// The restart policy of a deployment's processes.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct RestartPolicy {
     /// When to restart.

@@ -72,7 +72,7 @@ struct Watch<'a> {
     last_progress: Instant,
     /// Each child's restarts, by index in `procs`.
     backoffs: Vec<Backoff>,
-    /// Agents to start again: index in `procs` and when.
+    /// Processes to start again: index in `procs` and when.
     pending: Vec<(usize, Instant)>,
 }
 
@@ -110,7 +110,14 @@ impl Watch<'_> {
             let expected =
                 status.success() && (p.entry.role != "agent" || now_ns() >= self.plan.horizon_ns());
             if p.entry.role == "station" {
-                ending = Some(Ending::Station(status));
+                // Its success is the run's end; a station that died resumes
+                // from the recording when the policy says so.
+                let restarted = !status.success()
+                    && super::children::restartable(&p.entry, self.plan.opts)
+                    && self.schedule_restart(i, p, status);
+                if !restarted {
+                    ending = Some(Ending::Station(status));
+                }
             } else if p.entry.role == "bridge" && ending.is_none() {
                 // A bridge serves until it is stopped: any end is a failure.
                 p.entry.unexpected = true;

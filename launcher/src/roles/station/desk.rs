@@ -173,6 +173,33 @@ impl DeskPorts {
         Ok(published)
     }
 
+    /// Takes the desk's outputs of a replayed stretch (a resumed station):
+    /// the station before published them already, so the updates and
+    /// replies are dropped and the commands queued as sent at `sent_ns`
+    /// (sent again only if no acknowledgement settles them in time).
+    pub(super) fn replayed(&mut self, desk: &mut AlertDesk, sent_ns: u64) {
+        for cmd in &desk.commands {
+            let cmd = InterventionCommand { incarnation: self.incarnation, ..*cmd };
+            self.outbox.push_sent(cmd.command_id, cmd, sent_ns);
+        }
+        desk.clear();
+    }
+
+    /// Goes on from a recorded station: after its last alert update's and
+    /// reply's sequence numbers, and under its incarnation, so a command
+    /// it sent and this one sends again is the same command to the robot.
+    /// Called before the replay.
+    pub(super) fn go_on_from(
+        &mut self,
+        updates: Option<u64>,
+        replies: Option<u64>,
+        incarnation: Option<u64>,
+    ) {
+        self.update_seq = updates.map_or(self.update_seq, |s| s + 1);
+        self.reply_seq = replies.map_or(self.reply_seq, |s| s + 1);
+        self.incarnation = incarnation.unwrap_or(self.incarnation);
+    }
+
     /// Sends every command never sent or due again at wall `now`.
     pub(super) fn send_due(&mut self, now: u64) -> Result<(), BusError> {
         let (commands, awaiting, latency) =
