@@ -51,6 +51,11 @@ pub struct RecordingOptions {
     pub live: Option<SocketAddrV4>,
     /// The topics to record (default: all).
     pub topics: TopicFilter,
+    /// Go on with a recording whose recorder died: its files stay as they
+    /// are and are counted in (messages, gaps, each topic's next sequence
+    /// number, so what was lost meanwhile is a gap), and this recorder
+    /// writes the next split file.
+    pub continues: bool,
 }
 
 /// Messages of one topic: recorded and missed.
@@ -92,6 +97,21 @@ struct Slot {
     last_t: f64,
 }
 
+impl Slot {
+    /// Counts one message with `header`: recorded, and the sequence jump
+    /// before it as gaps.
+    fn count(&mut self, header: &swarm_runtime::msg::Header) {
+        self.count.recorded += 1;
+        self.last_t = header.t;
+        if self.counts_gaps && header.seq > self.next_seq {
+            self.count.gaps += header.seq - self.next_seq;
+        }
+        if header.seq >= self.next_seq || header.seq == 0 {
+            self.next_seq = header.seq.saturating_add(1);
+        }
+    }
+}
+
 /// A recording being written.
 #[derive(Debug)]
 pub struct Recording {
@@ -114,7 +134,12 @@ impl Recording {
     ) -> Result<Self, RecordError> {
         let swarm = scenario.name.as_str();
         let topics = options.topics.select(swarm, &message_topics(scenario.robot_count()))?;
-        let file = McapWriter::create(path, metadata.to_records(), options.split_size)?;
+        let file = if options.continues {
+            McapWriter::continue_after(path, metadata.to_records(), options.split_size)?
+        } else {
+            McapWriter::create(path, metadata.to_records(), options.split_size)?
+        };
+        let earlier = file.written_files().to_vec();
         let live = options.live.map(LiveServer::start).transpose()?;
         let mut file = Outputs::new(file, live);
         let mut slots = HashMap::with_capacity(topics.len());
@@ -140,7 +165,28 @@ impl Recording {
         }
         let mut view = View::new(scenario);
         view.declare(&mut file)?;
-        Ok(Self { file, view, topics, slots, json: Vec::with_capacity(1024), messages: 0 })
+        let mut recording =
+            Self { file, view, topics, slots, json: Vec::with_capacity(1024), messages: 0 };
+        // The file being written is the last; the ones before are counted in.
+        for done in earlier.iter().take(earlier.len().saturating_sub(1)) {
+            recording.count_in(done)?;
+        }
+        Ok(recording)
+    }
+
+    /// Counts the bus messages of the earlier file `path` (of a recording
+    /// this one continues) as recorded; a file cut short is read up to its
+    /// last complete record.
+    fn count_in(&mut self, path: &Path) -> Result<(), RecordError> {
+        let reader = crate::RecordingReader::open(path)
+            .map_err(|e| RecordError::Invalid(format!("cannot continue the recording: {e}")))?;
+        for m in reader.messages().flatten() {
+            if let Some(slot) = self.slots.get_mut(&m.topic) {
+                slot.count(m.payload.header());
+                self.messages += 1;
+            }
+        }
+        Ok(())
     }
 
     /// The topics recorded, in channel order (per robot, then the station's).
@@ -166,14 +212,7 @@ impl Recording {
         // The MCAP sequence field is 32 bits; the wrap is documented on `Stamp`.
         let stamp = Stamp { log_time_ns, publish_time_ns, sequence: header.seq as u32 };
         self.file.write(slot.channel, stamp, &self.json)?;
-        slot.count.recorded += 1;
-        slot.last_t = header.t;
-        if slot.counts_gaps && header.seq > slot.next_seq {
-            slot.count.gaps += header.seq - slot.next_seq;
-        }
-        if header.seq >= slot.next_seq || header.seq == 0 {
-            slot.next_seq = header.seq.saturating_add(1);
-        }
+        slot.count(&header);
         self.messages += 1;
         self.view.on_message(&payload, log_time_ns, &mut self.file)
     }

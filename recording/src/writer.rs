@@ -101,6 +101,31 @@ impl McapWriter {
         })
     }
 
+    /// Continues the recording whose first file is `first` after its
+    /// recorder died: the files that exist (the last one maybe cut short)
+    /// stay as they are, and this writer writes the next split file, then
+    /// splits on from there. The written files it reports include the
+    /// earlier ones.
+    pub fn continue_after(
+        first: &Path,
+        metadata: Vec<mcap::records::Metadata>,
+        split_size: Option<u64>,
+    ) -> Result<Self, RecordError> {
+        let earlier = existing_files(first);
+        let path = split_path(first, earlier.len());
+        let mut writer = Self::create(&path, metadata, split_size)?;
+        writer.finished_bytes = earlier.iter().map(|f| f.metadata().map_or(0, |m| m.len())).sum();
+        writer.first = first.to_owned();
+        writer.files = earlier;
+        writer.files.push(path);
+        Ok(writer)
+    }
+
+    /// The recording's files so far, the one being written last.
+    pub fn written_files(&self) -> &[PathBuf] {
+        &self.files
+    }
+
     /// The file being written.
     pub fn current_path(&self) -> &Path {
         self.files.last().map_or(self.first.as_path(), PathBuf::as_path)
@@ -195,6 +220,16 @@ fn add_to(
     writer
         .add_channel(schema, &spec.topic, spec.message_encoding, &BTreeMap::new())
         .map_err(mcap_error)
+}
+
+/// The files of the recording whose first file is `first` that exist, in
+/// order: `first` and each split file after it, up to the first missing.
+pub fn existing_files(first: &Path) -> Vec<PathBuf> {
+    let mut files = Vec::new();
+    while let Some(next) = Some(split_path(first, files.len())).filter(|p| p.exists()) {
+        files.push(next);
+    }
+    files
 }
 
 /// The `index`-th file of a recording whose first file is `first`:

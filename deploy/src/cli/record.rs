@@ -58,6 +58,12 @@ pub struct RecordArgs {
     /// Stop after this many wall seconds.
     #[arg(long, value_name = "SECONDS")]
     duration: Option<f64>,
+    /// The recorder before this one died: keep its files as they are (the last one read up to
+    /// its last complete record), count their messages in (what was lost meanwhile is a gap),
+    /// and go on in the next split file, FILE-NNN.mcap. `swarm up --restart on-failure` passes it
+    /// when it restarts the recorder.
+    #[arg(long = "continue")]
+    continues: bool,
 }
 
 /// Records until the run ends, a signal arrives or --duration passes.
@@ -86,6 +92,7 @@ pub fn run(args: RecordArgs) -> Result<(), Failure> {
             split_size: args.split_size,
             live: args.live,
             topics: TopicFilter::new(args.topics)?,
+            continues: args.continues,
         },
         run: given_start.then(|| RunContext {
             domain: args.deploy.domain.clone(),

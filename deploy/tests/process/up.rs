@@ -908,3 +908,43 @@ fn a_station_killed_during_the_human_task_raises_no_second_alert() {
     assert_eq!(robot2_events(&events, "episode_closed"), 1, "{events}");
     assert_eq!(events.lines().filter(|l| l.contains(",station_resumed,")).count(), 1, "{events}");
 }
+
+#[test]
+fn a_killed_recorder_restarts_in_the_next_split_file_and_counts_what_it_missed() {
+    let (_g, _tmp, d, out) = setup("recrestart");
+    let extra = ["--speed", "2", "--no-plots", "--restart", "on-failure"];
+    let mut up = Up::start(&scenario("paper"), &out, &d, &extra);
+    let recorder = pid_in(&up.wait_for("started recorder", Duration::from_secs(30)));
+    up.wait_for("t = ", Duration::from_secs(30));
+    Command::new("kill").args(["-9", &recorder.to_string()]).status().unwrap();
+    let restarted = up.wait_for("restarted recorder", Duration::from_secs(10));
+    assert_ne!(pid_in(&restarted), recorder);
+    let (code, stderr) = up.finish(Duration::from_secs(90));
+    assert_eq!(code, Some(0), "{stderr}");
+    let s = summary(&out);
+    let restarts = s["restarts"].as_array().unwrap();
+    assert!(restarts.len() == 1 && restarts[0].as_str().unwrap().starts_with("recorder: signal 9"));
+    let rec = &s["recording"];
+    let files: Vec<&str> =
+        rec["files"].as_array().unwrap().iter().map(|f| f.as_str().unwrap()).collect();
+    assert_eq!(files.len(), 2, "{rec}");
+    assert!(files[0].ends_with("run.mcap") && files[1].ends_with("run-001.mcap"), "{files:?}");
+    // Both files read by the Python MCAP reader (the first cut short by the kill).
+    let paths = [out.join("run.mcap"), out.join("run-001.mcap")];
+    let mut args: Vec<&std::ffi::OsStr> = paths.iter().map(|p| p.as_os_str()).collect();
+    args.push("--allow-truncated".as_ref());
+    let o = python_script("check_recording.py", &args);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stdout));
+    let check: Value = serde_json::from_slice(&o.stdout).unwrap();
+    for id in 1..=3 {
+        let topic = format!("robot/{id}/state");
+        let count = &rec["per_topic"][&topic];
+        let theirs = check["topics"][format!("swarm/paper/{topic}")].as_u64().unwrap();
+        assert_eq!(count["recorded"].as_u64().unwrap(), theirs, "{topic}: {count}");
+        // What the recorder missed while it was dead is counted as gaps.
+        let sent = f(&robot(&s, id)["messages"]["sent"]);
+        assert_eq!(f(&count["recorded"]) + f(&count["gaps"]), sent, "{topic}: {count}");
+        assert!(f(&count["gaps"]) > 0.0, "{topic}: {count}");
+    }
+    assert_clean(&d);
+}

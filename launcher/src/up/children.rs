@@ -95,9 +95,10 @@ pub(super) fn spawn_all(plan: &Plan) -> Result<Vec<Proc>, UpError> {
     Ok(procs)
 }
 
-/// Starts `proc` (an agent, the station or the scripted operator) again:
-/// an agent resumes from its checkpoint, the station from the run's
-/// recording, the operator rejoins under its name and sees the open alerts
+/// Starts `proc` (an agent, the station, the recorder or the scripted
+/// operator) again: an agent resumes from its checkpoint, the station from
+/// the run's recording, the recorder in its next split file, the operator
+/// rejoins under its name and sees the open alerts
 /// again. It keeps its record (and its restarts).
 pub(super) fn respawn(plan: &Plan, proc: &mut Proc) -> Result<(), UpError> {
     let launcher = Launcher { plan, exe: std::env::current_exe()? };
@@ -106,6 +107,11 @@ pub(super) fn respawn(plan: &Plan, proc: &mut Proc) -> Result<(), UpError> {
             let mut args = launcher.agent_args(id);
             args.push("--resume".into());
             launcher.spawn("agent", Some(id), args, false, &[])?
+        }
+        ("recorder", _) => {
+            let mut args = launcher.recorder_args();
+            args.push("--continue".into());
+            launcher.spawn("recorder", None, args, false, &[])?
         }
         ("station", _) => {
             let mut args = launcher.station_args();
@@ -119,14 +125,15 @@ pub(super) fn respawn(plan: &Plan, proc: &mut Proc) -> Result<(), UpError> {
     Ok(())
 }
 
-/// Whether the watch may start `entry` again: an agent, the station when
-/// the run is recorded (it resumes from the recording), or the scripted
+/// Whether the watch may start `entry` again: an agent, the station and
+/// the recorder when the run is recorded (the station resumes from the
+/// recording), or the scripted
 /// operator (a person's console or the web console is not restarted: it
 /// holds a terminal or a page).
 pub(super) fn restartable(entry: &ProcessEntry, opts: &super::options::UpOptions) -> bool {
     match entry.role {
         "agent" => true,
-        "station" => opts.record,
+        "station" | "recorder" => opts.record,
         "operator" => !opts.interactive && opts.console.is_none(),
         _ => false,
     }

@@ -27,10 +27,11 @@
 //!   the held samples after the last replayed one. What neither has (the
 //!   recorder was dead too, say) is a sequence gap: counted as gaps.
 
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::time::{Duration, Instant};
 
-use swarm_recording::{RecordedMessage, RecordingReader, writer::split_path};
+use swarm_recording::writer::existing_files;
+use swarm_recording::{RecordedMessage, RecordingReader};
 use swarm_runtime::clock::now_ns;
 use swarm_runtime::envelope::Payload;
 use swarm_runtime::msg::{ActionReply, Header, OperatorAction, RobotState};
@@ -122,7 +123,7 @@ impl StationLoop<'_> {
         first: &Path,
     ) -> Result<Vec<(u64, u32, RobotState)>, RoleError> {
         let size = || {
-            recording_files(first).iter().map(|f| f.metadata().map_or(0, |m| m.len())).sum::<u64>()
+            existing_files(first).iter().map(|f| f.metadata().map_or(0, |m| m.len())).sum::<u64>()
         };
         let before = size();
         let deadline = Instant::now() + FLUSH_WAIT;
@@ -183,16 +184,6 @@ fn action_of_reply(r: &ActionReply) -> OperatorAction {
     }
 }
 
-/// The files of the recording whose first file is `first`, in order: the
-/// first and each split file after it that exists.
-fn recording_files(first: &Path) -> Vec<PathBuf> {
-    let mut files = vec![first.to_owned()];
-    while let Some(next) = Some(split_path(first, files.len())).filter(|p| p.exists()) {
-        files.push(next);
-    }
-    files
-}
-
 /// Every message of the recording a station takes or goes on from, in the
 /// order they were sent (each sender's send instant, one host's clock).
 fn read_recording(first: &Path) -> Result<Vec<RecordedMessage>, RoleError> {
@@ -200,7 +191,7 @@ fn read_recording(first: &Path) -> Result<Vec<RecordedMessage>, RoleError> {
         RoleError::BadInput(format!("cannot resume from the recording: {e}"))
     };
     let mut messages = Vec::new();
-    for file in recording_files(first) {
+    for file in existing_files(first) {
         let reader = RecordingReader::open(&file).map_err(bad)?;
         for m in reader.messages() {
             match m {
