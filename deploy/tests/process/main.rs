@@ -5,6 +5,7 @@
 mod alerts;
 mod bad_input;
 mod bench;
+mod chaos;
 mod cli;
 mod common;
 mod console_browser;

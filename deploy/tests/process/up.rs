@@ -25,15 +25,15 @@ fn clean_and_check(domain: &str) {
 
 /// `swarm up` in the background under the supervisor (killed and reaped if
 /// the test panics), one of its output streams collected line by line.
-struct Up {
-    child: Supervised,
+pub(crate) struct Up {
+    pub(crate) child: Supervised,
     stream: Stream,
     seen: Vec<String>,
 }
 
 impl Up {
     /// `swarm up SCENARIO --out OUT --domain DOMAIN EXTRA...`; collects stderr.
-    fn start(scenario: &Path, out: &Path, domain: &str, extra: &[&str]) -> Self {
+    pub(crate) fn start(scenario: &Path, out: &Path, domain: &str, extra: &[&str]) -> Self {
         let mut cmd = up_command(scenario, out, domain, extra);
         cmd.stdin(Stdio::null()).stdout(Stdio::null()).stderr(Stdio::piped());
         Self::spawn(cmd, Stream::Stderr)
@@ -54,8 +54,20 @@ impl Up {
         Self { child, stream, seen: Vec::new() }
     }
 
+    /// Collects what it prints for `period` (so its pipe never fills).
+    pub(crate) fn collect_for(&mut self, period: Duration) {
+        let until = Instant::now() + period;
+        while let Some(left) = until.checked_duration_since(Instant::now()) {
+            match self.child.next_line(self.stream, left.min(Duration::from_millis(100))) {
+                NextLine::Line(l) => self.seen.push(l),
+                NextLine::TimedOut => {}
+                NextLine::Closed => std::thread::sleep(left.min(Duration::from_millis(100))),
+            }
+        }
+    }
+
     /// Waits for a line containing `needle`.
-    fn wait_for(&mut self, needle: &str, timeout: Duration) -> String {
+    pub(crate) fn wait_for(&mut self, needle: &str, timeout: Duration) -> String {
         let until = Instant::now() + timeout;
         if let Some(l) = self.seen.iter().find(|l| l.contains(needle)) {
             return l.clone();
@@ -76,7 +88,7 @@ impl Up {
     }
 
     /// Waits for the launcher to exit; returns its code and every line collected.
-    fn finish(mut self, timeout: Duration) -> (Option<i32>, String) {
+    pub(crate) fn finish(mut self, timeout: Duration) -> (Option<i32>, String) {
         let Some(status) = self.child.wait_timeout(timeout).unwrap() else {
             let _ = self.child.kill();
             panic!("swarm up did not finish within {timeout:?}: {:#?}", self.seen);
@@ -96,7 +108,7 @@ fn up_command(scenario: &Path, out: &Path, domain: &str, extra: &[&str]) -> Comm
     cmd
 }
 
-fn pid_alive(pid: u32) -> bool {
+pub(crate) fn pid_alive(pid: u32) -> bool {
     fs::read_to_string(format!("/proc/{pid}/stat")).map(|s| !s.contains(") Z ")).unwrap_or(false)
 }
 
@@ -396,8 +408,9 @@ fn bad_deployments_are_refused_before_anything_starts() {
     crate::common::assert_clean(&bad);
 }
 
-/// A generated scenario: `n` robots in lanes 0.4 m apart, no obstacles.
-fn swarm_scenario(n: usize, horizon: f64, inter_robot: bool) -> String {
+/// A generated scenario: `n` robots in lanes 0.4 m apart from x = 1 to
+/// `goal_x`, no obstacles.
+pub(crate) fn swarm_scenario(n: usize, horizon: f64, inter_robot: bool, goal_x: f64) -> String {
     let mut s = format!(
         "name = \"swarm{n}\"\ndt = 0.01\nhorizon = {horizon}\narena = {{ min = [0.0, 0.0], max = [40.0, 40.0] }}\n\
          [control]\nsafety_distance = 1.5\nlambda_move = 1.0\nv_max = 1.0\nlambda_avoid = 2.0\nlambda_human = 1.0\n\
@@ -408,7 +421,7 @@ fn swarm_scenario(n: usize, horizon: f64, inter_robot: bool) -> String {
     }
     for i in 0..n {
         let y = 0.5 + 0.4 * i as f64;
-        s.push_str(&format!("[[robots]]\nstart = [1.0, {y}]\ngoal = [39.0, {y}]\n"));
+        s.push_str(&format!("[[robots]]\nstart = [1.0, {y}]\ngoal = [{goal_x}, {y}]\n"));
     }
     s.push_str("[hddm]\ndrift = 1.0\nsigma = 1.2\nc1 = 1.0\nc2 = 60.0\np0 = 0.1\n[baseline]\nspeed_below = 0.05\ndwell = 0.5\n");
     s
@@ -418,7 +431,7 @@ fn swarm_scenario(n: usize, horizon: f64, inter_robot: bool) -> String {
 fn sixty_four_agents_every_sample_accounted_for() {
     let (_g, tmp, d, out) = setup("s64");
     let path = tmp.path().join("swarm64.toml");
-    fs::write(&path, swarm_scenario(64, 10.0, false)).unwrap();
+    fs::write(&path, swarm_scenario(64, 10.0, false, 39.0)).unwrap();
     let s = up_ok(&path, &out, &d, &["--no-plots"]);
     let m = &s["messages"];
     let (sent, received, gaps) = (f(&m["sent"]), f(&m["received"]), f(&m["gaps"]));
