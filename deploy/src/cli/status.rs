@@ -21,8 +21,9 @@ use crate::failure::Failure;
 /// Arguments of `swarm status`.
 #[derive(Args)]
 #[command(long_about = "Show every process of the deployment running in DOMAIN on this host \
-    (role, robot, pid, state, CPU time, memory) and every robot's last state sample (its sim \
-    time and how long ago it was published).\n\nExample, beside `swarm up deploy/scenarios/\
+    (role, robot, pid, incarnation, restarts, state, CPU time, memory; a restarted process \
+    has one line per incarnation, the dead ones `gone`) and every robot's last state sample \
+    (its sim time and how long ago it was published).\n\nExample, beside `swarm up deploy/scenarios/\
     paper.toml --out runs/paper`:\n  swarm status --domain default --watch")]
 pub struct StatusArgs {
     /// Deployment domain.
@@ -69,14 +70,23 @@ fn status(domain: &str) -> Result<String, Failure> {
         text.push_str(&format!("domain `{domain}`: no swarm up holds it on this host\n"));
     } else {
         text.push_str(&format!(
-            "{:<12} {:>5} {:>8} {:<8} {:>8} {:>8}\n",
-            "ROLE", "ROBOT", "PID", "STATE", "CPU s", "RSS MiB"
+            "{:<12} {:>5} {:>8} {:>4} {:>8} {:<8} {:>8} {:>8}\n",
+            "ROLE", "ROBOT", "PID", "INC", "RESTARTS", "STATE", "CPU s", "RSS MiB"
         ));
+        // A restarted process is a new line under the same name: its
+        // incarnation is its place among them, the restarts their count - 1.
+        let mut starts: BTreeMap<&str, u32> = BTreeMap::new();
+        for (name, _) in &procs {
+            *starts.entry(name).or_default() += 1;
+        }
+        let mut seen: BTreeMap<&str, u32> = BTreeMap::new();
         for (name, pid) in &procs {
             let (role, robot) = name.split_once(':').unwrap_or((name, "-"));
+            let incarnation = seen.entry(name).and_modify(|n| *n += 1).or_insert(1);
+            let restarts = starts[name.as_str()] - 1;
             let p = ProcInfo::read(*pid);
             text.push_str(&format!(
-                "{role:<12} {robot:>5} {pid:>8} {:<8} {:>8} {:>8}\n",
+                "{role:<12} {robot:>5} {pid:>8} {incarnation:>4} {restarts:>8} {:<8} {:>8} {:>8}\n",
                 p.state,
                 p.cpu_seconds.map_or("-".into(), |c| format!("{c:.2}")),
                 p.rss_mib.map_or("-".into(), |m| format!("{m:.1}"))

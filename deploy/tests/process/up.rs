@@ -757,6 +757,18 @@ fn a_killed_agent_restarts_from_where_it_was_and_robot_2_is_still_helped() {
     let restarted = up.wait_for("restarted agent (robot 2", Duration::from_secs(10));
     let new_pid = pid_in(&restarted);
     assert_ne!(new_pid, pid);
+    // `swarm status`: one line per incarnation of agent 2.
+    let o = swarm(&["status", "--domain", &d]);
+    let text = String::from_utf8_lossy(&o.stdout).into_owned();
+    let columns = |pid: u32| -> Vec<String> {
+        let line = text.lines().find(|l| l.split_whitespace().nth(2) == Some(&pid.to_string()));
+        line.unwrap_or_else(|| panic!("no line of pid {pid}: {text}"))
+            .split_whitespace()
+            .map(str::to_owned)
+            .collect()
+    };
+    assert_eq!(columns(pid)[..6], ["agent", "2", &pid.to_string(), "1", "1", "gone"], "{text}");
+    assert_eq!(columns(new_pid)[..5], ["agent", "2", &new_pid.to_string(), "2", "1"], "{text}");
     let (code, stderr) = up.finish(Duration::from_secs(90));
     assert_eq!(code, Some(0), "a restart within the policy is no failure: {stderr}");
     assert!(stderr.contains("died: signal 9; restarting it in 0.5 s (restart 1)"), "{stderr}");
