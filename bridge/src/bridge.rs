@@ -187,7 +187,8 @@ fn owner<'a>(d: &'a Deployment, topic: &Topic) -> Option<&'a HostConfig> {
         | Topic::Alerts
         | Topic::Reply => Some(d.station_host()),
         Topic::OperatorAction(name) => d.host_of_operator(*name),
-        Topic::StationWake | Topic::OperatorWake => None,
+        // Each host's launcher speaks of its own processes, on its host.
+        Topic::Supervision | Topic::StationWake | Topic::OperatorWake => None,
     }
 }
 
@@ -202,7 +203,7 @@ fn consumes(scenario: &Scenario, host: &HostConfig, topic: &Topic) -> bool {
         Topic::Request | Topic::Decision(_) => host.operator,
         Topic::Alerts | Topic::Reply => host.operator || !host.operators.is_empty(),
         Topic::OperatorAction(_) => host.station,
-        Topic::Status => false,
+        Topic::Status | Topic::Supervision => false,
         Topic::StationWake | Topic::OperatorWake => false,
     }
 }

@@ -134,8 +134,8 @@ mod tests {
 
     #[test]
     fn every_current_type_decodes_by_its_name() {
-        // 8 recorded kinds, 3 older versions.
-        assert_eq!(decoders().count(), 11);
+        // 9 recorded kinds, 3 older versions.
+        assert_eq!(decoders().count(), 12);
         for (kind, name) in crate::metadata::wire_versions() {
             assert!(decoder(&name).is_some() && reads(&kind, &name), "{kind} {name}");
         }

@@ -16,7 +16,7 @@ use crate::error::RecordError;
 /// each of [`MESSAGE_KINDS`](crate::metadata::MESSAGE_KINDS) (so no events,
 /// and no operator actions: why is said there): per robot its state,
 /// decision, command and ack, then the station's requests, status, alerts
-/// and replies.
+/// and replies, and the launcher's process events.
 pub fn message_topics(robots: usize) -> Vec<Topic> {
     let robots = u32::try_from(robots).unwrap_or(u32::MAX);
     let mut topics = Vec::new();
@@ -28,7 +28,7 @@ pub fn message_topics(robots: usize) -> Vec<Topic> {
             Topic::CommandAck(id),
         ]);
     }
-    topics.extend([Topic::Request, Topic::Status, Topic::Alerts, Topic::Reply]);
+    topics.extend([Topic::Request, Topic::Status, Topic::Alerts, Topic::Reply, Topic::Supervision]);
     topics
 }
 
@@ -119,13 +119,14 @@ mod tests {
     #[test]
     fn globs_match_relative_and_full_paths() {
         let topics = message_topics(3);
-        assert_eq!(topics.len(), 16);
+        // 4 per robot; request, status, alerts, reply, process events.
+        assert_eq!(topics.len(), 17);
         let pick = |globs: &[&str]| {
             TopicFilter::new(globs.iter().map(|g| (*g).to_owned()).collect())
                 .unwrap()
                 .select("paper", &topics)
         };
-        assert_eq!(pick(&[]).unwrap().len(), 16);
+        assert_eq!(pick(&[]).unwrap().len(), 17);
         assert_eq!(
             pick(&["robot/*/state"]).unwrap(),
             vec![Topic::RobotState(1), Topic::RobotState(2), Topic::RobotState(3)]
@@ -136,7 +137,7 @@ mod tests {
         );
         assert_eq!(pick(&["robot/?/ack", "station/status"]).unwrap().len(), 4);
         assert_eq!(pick(&["station/alerts", "station/reply"]).unwrap().len(), 2);
-        assert_eq!(pick(&["*"]).unwrap().len(), 16);
+        assert_eq!(pick(&["*"]).unwrap().len(), 17);
         assert!(
             TopicFilter::new(vec!["operator/*".into()]).unwrap().select("paper", &topics).is_err()
         );

@@ -41,8 +41,8 @@ pub const METADATA_FORMAT: &str = "1";
 /// repeats it (operator, request id, action, alert, response, waypoint)
 /// with its outcome (accepted, or the refusal), so the replies are the
 /// record of who asked what and what came of it. Alerts and replies, the
-/// station's, are recorded.
-pub const MESSAGE_KINDS: [TopicKind; 8] = [
+/// station's, are recorded, and the launcher's process events.
+pub const MESSAGE_KINDS: [TopicKind; 9] = [
     TopicKind::RobotState,
     TopicKind::Command,
     TopicKind::CommandAck,
@@ -51,6 +51,7 @@ pub const MESSAGE_KINDS: [TopicKind; 8] = [
     TopicKind::Status,
     TopicKind::Alerts,
     TopicKind::Reply,
+    TopicKind::Supervision,
 ];
 
 /// What a recording says about the run it holds.
@@ -182,7 +183,8 @@ mod tests {
     #[test]
     fn this_build_names_every_message_kind() {
         let versions = wire_versions();
-        assert_eq!(versions.len(), 8);
+        assert_eq!(versions.len(), 9);
+        assert_eq!(versions["ProcessEvent"], "swarm.ProcessEvent.v1");
         assert_eq!(versions["RobotState"], "swarm.RobotState.v2");
         assert_eq!(versions["DecisionState"], "swarm.DecisionState.v1");
         assert_eq!(versions["AlertUpdate"], "swarm.AlertUpdate.v1");

@@ -12,7 +12,7 @@ use serde::{Deserialize, Serialize};
 use crate::bus::Message;
 use crate::msg::{
     ActionReply, AlertUpdate, CommandAck, DecisionState, InterventionCommand, InterventionRequest,
-    OperatorAction, RobotState, StationStatus,
+    OperatorAction, ProcessEvent, RobotState, StationStatus,
 };
 use crate::topic::{Topic, TopicKind};
 
@@ -49,6 +49,8 @@ pub enum Payload {
     Action(OperatorAction),
     /// The station's reply to an action.
     Reply(ActionReply),
+    /// The launcher's word on a process that died.
+    Process(ProcessEvent),
 }
 
 impl Payload {
@@ -64,6 +66,7 @@ impl Payload {
             Self::Alert(_) => TopicKind::Alerts,
             Self::Action(_) => TopicKind::OperatorAction,
             Self::Reply(_) => TopicKind::Reply,
+            Self::Process(_) => TopicKind::Supervision,
         }
     }
 
@@ -80,6 +83,7 @@ impl Payload {
             Self::Alert(_) => Topic::Alerts,
             Self::Action(a) => Topic::OperatorAction(a.operator),
             Self::Reply(_) => Topic::Reply,
+            Self::Process(_) => Topic::Supervision,
         }
     }
 
@@ -95,6 +99,7 @@ impl Payload {
             Self::Alert(m) => &m.header,
             Self::Action(m) => &m.header,
             Self::Reply(m) => &m.header,
+            Self::Process(m) => &m.header,
         }
     }
 
@@ -141,6 +146,7 @@ wire!(DecisionState, Decision, "decision");
 wire!(AlertUpdate, Alert, "alert");
 wire!(OperatorAction, Action, "action");
 wire!(ActionReply, Reply, "reply");
+wire!(ProcessEvent, Process, "process");
 
 /// A message with the host it entered the network from; the origin
 /// borrows from the received bytes, so decoding allocates nothing.

@@ -543,6 +543,9 @@ impl StationStatus {
     }
 }
 
+mod supervision;
+pub use supervision::{ProcessChange, ProcessEvent, RoleCode};
+
 mod alerts;
 pub use alerts::{
     ALERT_MESSAGE_LEN, ALERT_TITLE_LEN, ActionCode, ActionReply, AlertCause, AlertId,

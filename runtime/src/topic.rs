@@ -38,6 +38,8 @@ pub enum Topic {
     /// `OperatorAction`s of one operator, on a key of its own (so the
     /// bridge and access rules know which host may send them).
     OperatorAction(OperatorName),
+    /// `ProcessEvent`s from the launcher: a process restarted or given up.
+    Supervision,
     /// Event: wakes the station (something arrived for it).
     StationWake,
     /// Event: wakes the operator (a request arrived).
@@ -66,6 +68,8 @@ pub enum TopicKind {
     Reply,
     /// [`Topic::OperatorAction`].
     OperatorAction,
+    /// [`Topic::Supervision`].
+    Supervision,
     /// [`Topic::StationWake`] (an event).
     StationWake,
     /// [`Topic::OperatorWake`] (an event).
@@ -98,7 +102,8 @@ macro_rules! by_message_type {
             Status => StationStatus,
             Alerts => AlertUpdate,
             Reply => ActionReply,
-            OperatorAction => OperatorAction)
+            OperatorAction => OperatorAction,
+            Supervision => ProcessEvent)
     };
     (@match $kind:expr, $T:ident, $body:expr, $events:expr; $($stream:ident => $msg:ident),*) => {
         match $kind {
@@ -119,7 +124,8 @@ impl Topic {
     /// `.../robot/<id>/ack`, `.../robot/<id>/decision`, `swarm/<swarm>/station/request`,
     /// `swarm/<swarm>/station/status`, `swarm/<swarm>/station/alerts`,
     /// `swarm/<swarm>/station/reply`, `swarm/<swarm>/operator/<name>/action`,
-    /// `swarm/<swarm>/station/wake`, `swarm/<swarm>/operator/wake`.
+    /// `swarm/<swarm>/launcher/events`, `swarm/<swarm>/station/wake`,
+    /// `swarm/<swarm>/operator/wake`.
     pub fn path(&self, swarm: &str) -> String {
         match self {
             Topic::RobotState(id) => format!("swarm/{swarm}/robot/{id}/state"),
@@ -131,6 +137,7 @@ impl Topic {
             Topic::Alerts => format!("swarm/{swarm}/station/alerts"),
             Topic::Reply => format!("swarm/{swarm}/station/reply"),
             Topic::OperatorAction(name) => format!("swarm/{swarm}/operator/{name}/action"),
+            Topic::Supervision => format!("swarm/{swarm}/launcher/events"),
             Topic::StationWake => format!("swarm/{swarm}/station/wake"),
             Topic::OperatorWake => format!("swarm/{swarm}/operator/wake"),
         }
@@ -162,6 +169,7 @@ impl Topic {
             ["station", "alerts"] => Some(Topic::Alerts),
             ["station", "reply"] => Some(Topic::Reply),
             ["operator", name, "action"] => OperatorName::new(name).ok().map(Topic::OperatorAction),
+            ["launcher", "events"] => Some(Topic::Supervision),
             ["station", "wake"] => Some(Topic::StationWake),
             ["operator", "wake"] => Some(Topic::OperatorWake),
             _ => None,
@@ -180,6 +188,7 @@ impl Topic {
             Topic::Alerts => TopicKind::Alerts,
             Topic::Reply => TopicKind::Reply,
             Topic::OperatorAction(_) => TopicKind::OperatorAction,
+            Topic::Supervision => TopicKind::Supervision,
             Topic::StationWake => TopicKind::StationWake,
             Topic::OperatorWake => TopicKind::OperatorWake,
         }

@@ -97,6 +97,10 @@ pub enum EventKind {
     ActionAccepted,
     /// The station refused an operator's action (detail: who, what, why).
     ActionRefused,
+    /// The launcher restarts a process that died (detail: which, how, when).
+    ProcessRestarted,
+    /// A process died beyond its restart policy (detail: which, how).
+    ProcessGivenUp,
     /// A restarted station rebuilt its state from the run's recording and
     /// went live (detail: what it replayed).
     StationResumed,
@@ -128,6 +132,8 @@ impl EventKind {
             Self::AlertExpired => "alert_expired",
             Self::ActionAccepted => "action_accepted",
             Self::ActionRefused => "action_refused",
+            Self::ProcessRestarted => "process_restarted",
+            Self::ProcessGivenUp => "process_given_up",
             Self::StationResumed => "station_resumed",
         }
     }

@@ -98,6 +98,7 @@ impl<R: Recorder> Recorder for WithRecording<'_, R> {
             Payload::Decision(m) => rec.record(topic, m, log_time_ns),
             Payload::Alert(m) => rec.record(topic, m, log_time_ns),
             Payload::Reply(m) => rec.record(topic, m, log_time_ns),
+            Payload::Process(m) => rec.record(topic, m, log_time_ns),
             // Like the `swarm record` process: the per-operator action keys
             // are not recorded, the station's replies repeat every action.
             Payload::Action(_) => return Ok(()),

@@ -17,7 +17,7 @@ use std::fs;
 use std::process::Command;
 use std::time::{Duration, Instant};
 
-use crate::common::{assert_clean, f, robot, setup, sim, summary};
+use crate::common::{assert_clean, f, python_script, robot, setup, sim, summary};
 use crate::up::{Up, pid_alive, swarm_scenario};
 
 /// How often the killer strikes.
@@ -114,6 +114,20 @@ fn a_seeded_killer_every_1_5_s_loses_no_sample_and_leaves_nothing_behind() {
         };
         assert!(restarts.iter().any(|r| r.starts_with(&named)), "{named}: {restarts:#?}");
     }
+    // Each restart is an event in events.csv (the station's) and in the
+    // recording (read by the Python MCAP reader).
+    let events = fs::read_to_string(out.join("events.csv")).unwrap();
+    let restarted = events.lines().filter(|l| l.contains(",process_restarted,")).count();
+    assert_eq!(restarted, killed.len(), "{events}");
+    let files = swarm_recording::writer::existing_files(&out.join("run.mcap"));
+    let mut args: Vec<&std::ffi::OsStr> = files.iter().map(|p| p.as_os_str()).collect();
+    args.push("--allow-truncated".as_ref());
+    let o = python_script("check_recording.py", &args);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stdout));
+    let check: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    let topic = format!("swarm/swarm{robots}/launcher/events");
+    let recorded = check["topics"][&topic].as_u64().unwrap_or(0);
+    assert_eq!(recorded, killed.len() as u64, "{}", check["topics"]);
     for id in 1..=robots {
         let ours = robot(&s, id);
         // Every robot that reaches its goal alone reaches it here too.

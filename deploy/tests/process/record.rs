@@ -247,7 +247,7 @@ fn sigint_finishes_the_file_and_duration_ends_the_recorder() {
     assert_eq!(inspection["metadata"]["mode"], "record");
     let stats = json(&stats);
     assert_eq!(stats["messages"], 0);
-    assert_eq!(stats["per_topic"].as_object().unwrap().len(), 3 * 4 + 4);
+    assert_eq!(stats["per_topic"].as_object().unwrap().len(), 3 * 4 + 5);
     // --duration: ends by itself, file complete.
     let short = tmp.path().join("short.mcap");
     let o = swarm(&[

@@ -185,6 +185,11 @@ fn a_killed_agent_is_reported_lost_and_nothing_is_left_behind() {
     let events = fs::read_to_string(out.join("events.csv")).unwrap();
     let lost: Vec<&str> = events.lines().filter(|l| l.contains(",3,robot_lost,")).collect();
     assert_eq!(lost.len(), 1, "robot 3 lost events: {lost:?}");
+    // The launcher's word on it, written by the station.
+    let given_up: Vec<&str> =
+        events.lines().filter(|l| l.contains(",3,process_given_up,")).collect();
+    assert_eq!(given_up.len(), 1, "{events}");
+    assert!(given_up[0].contains(&format!("agent (robot 3, pid {pid}): signal 9")), "{given_up:?}");
     // Reported within 1 s of wall time: at speed 5 that is 5 s of sim time after its last sample.
     let t_lost: f64 = lost[0].split(',').next().unwrap().parse().unwrap();
     let traj = fs::read_to_string(out.join("trajectory.csv")).unwrap();

@@ -44,7 +44,7 @@ use swarm_runtime::clock::now_ns;
 use swarm_runtime::envelope::Payload;
 use swarm_runtime::msg::{
     ActionReply, AlertUpdate, CommandAck, DecisionState, InterventionCommand, InterventionRequest,
-    RobotState, StationStatus,
+    ProcessEvent, RobotState, StationStatus,
 };
 use swarm_runtime::topic::{Topic, TopicKind};
 
@@ -204,6 +204,7 @@ struct Outputs {
     status: Publisher<StationStatus>,
     alerts: Publisher<AlertUpdate>,
     replies: Publisher<ActionReply>,
+    processes: Publisher<ProcessEvent>,
     wake_operator: Notifier,
 }
 
@@ -221,6 +222,7 @@ impl Ports {
                 status: bus.publisher(&Topic::Status)?,
                 alerts: bus.publisher(&Topic::Alerts)?,
                 replies: bus.publisher(&Topic::Reply)?,
+                processes: bus.publisher(&Topic::Supervision)?,
                 wake_operator: bus.notifier(&Topic::OperatorWake)?,
             }),
         };
@@ -329,6 +331,7 @@ impl Replay<'_> {
                 o.wake_operator.notify()?;
                 true
             }
+            (Payload::Process(e), Some(o)) => stamp(Some(&o.processes), e, |e| &mut e.header, now)?,
         };
         if published {
             self.stats.published += 1;

@@ -8,7 +8,8 @@
 //! on the robot's decision topic (stamped with a per-robot sequence number
 //! and the send instant), hand the samples' requests to the alert desk and
 //! forward them, take the operators' actions, drain the robots'
-//! acknowledgements, check liveness (a robot silent for longer than its
+//! acknowledgements, write the launcher's process events (a process
+//! restarted or given up) into the events, check liveness (a robot silent for longer than its
 //! deadline is reported lost, and back when its samples return), let the
 //! desk apply what is due (leases, escalations) and publish its alert
 //! updates, replies and commands (the station is the one process that
@@ -30,8 +31,8 @@ use swarm_runtime::bus::{Bus, BusConfig, Listener, Notifier, Publisher, Subscrib
 use swarm_runtime::clock::{SimClock, now_ns};
 use swarm_runtime::latency::{LatencyHistogram, LatencySummary};
 use swarm_runtime::msg::{
-    CommandAck, DecisionState, Header, InterventionRequest, OperatorName, RequestAction,
-    RobotState, StationStatus,
+    CommandAck, DecisionState, Header, InterventionRequest, OperatorName, ProcessChange,
+    ProcessEvent, RequestAction, RobotState, StationStatus,
 };
 use swarm_runtime::topic::Topic;
 use swarm_station::liveness::Liveness;
@@ -108,6 +109,7 @@ struct Ports {
     requests: Publisher<InterventionRequest>,
     wake_operator: Notifier,
     status: Publisher<StationStatus>,
+    processes: Subscriber<ProcessEvent>,
 }
 
 impl Ports {
@@ -122,6 +124,7 @@ impl Ports {
             requests: bus.publisher(&Topic::Request)?,
             wake_operator: bus.notifier(&Topic::OperatorWake)?,
             status: bus.publisher(&Topic::Status)?,
+            processes: bus.subscriber(&Topic::Supervision)?,
             bus,
         })
     }
@@ -143,6 +146,7 @@ struct Tick {
     events: Vec<EventRow>,
     requests: Vec<InterventionRequest>,
     acks: Vec<CommandAck>,
+    processes: Vec<ProcessEvent>,
 }
 
 impl Tick {
@@ -151,6 +155,7 @@ impl Tick {
         self.events.clear();
         self.requests.clear();
         self.acks.clear();
+        self.processes.clear();
     }
 }
 
@@ -180,6 +185,8 @@ struct StationLoop<'a> {
     /// station replayed from the recording, until a later sample arrives
     /// live (the samples up to it are not taken twice).
     replayed_seq: Vec<Option<u64>>,
+    /// The last process event taken (its `seq`).
+    process_seq: Option<u64>,
     tick: Tick,
     status_seq: u64,
     next_status_ns: u64,
@@ -217,6 +224,7 @@ impl<'a> StationLoop<'a> {
             decision_seqs: vec![0; n],
             samples: Vec::with_capacity(16),
             replayed_seq: vec![None; n],
+            process_seq: None,
             tick: Tick { rows: Vec::with_capacity(4 * n), ..Tick::default() },
             status_seq: 0,
             next_status_ns: 0,
@@ -245,6 +253,7 @@ impl<'a> StationLoop<'a> {
         self.forward_requests()?;
         self.desk_ports.drain_actions(&mut self.desk, t, &mut self.tick.events)?;
         self.drain_acks(t)?;
+        self.drain_processes()?;
         self.check_liveness(now);
         self.desk.tick(t, &mut self.tick.events);
         if self.desk_ports.publish(&mut self.desk)? > 0 {
@@ -385,6 +394,33 @@ impl<'a> StationLoop<'a> {
         self.tick.events.push(ack_event(a, &mut self.counts));
         self.desk_ports.acknowledge(a);
         self.desk.ack(t, a, &mut self.tick.events);
+    }
+
+    /// Takes the launcher's process events.
+    fn drain_processes(&mut self) -> Result<(), RoleError> {
+        let events = &mut self.tick.processes;
+        self.ports.processes.drain(|e| events.push(*e))?;
+        for k in 0..self.tick.processes.len() {
+            let e = self.tick.processes[k];
+            self.take_process(&e);
+        }
+        Ok(())
+    }
+
+    /// One process event of the launcher, into the events (once: the
+    /// topic's history repeats what a resumed station replayed).
+    fn take_process(&mut self, e: &ProcessEvent) {
+        if self.process_seq.is_some_and(|last| e.header.seq <= last) {
+            return;
+        }
+        self.process_seq = Some(e.header.seq);
+        let kind = match e.change {
+            ProcessChange::Restarting => EventKind::ProcessRestarted,
+            ProcessChange::GivenUp => EventKind::ProcessGivenUp,
+        };
+        tracing::warn!("{e}");
+        let (t, robot, detail) = (e.header.t, e.header.robot, e.to_string());
+        self.tick.events.push(EventRow { t, robot, kind, detail });
     }
 
     /// Reports the robots silent for too long at `now` lost.

@@ -6,8 +6,12 @@
 use std::process::ExitStatus;
 use std::time::{Duration, Instant};
 
-use swarm_runtime::bus::Bus;
+use std::os::unix::process::ExitStatusExt;
+
+use swarm_runtime::bus::{Bus, Publisher};
 use swarm_runtime::clock::now_ns;
+use swarm_runtime::msg::{Header, ProcessChange, ProcessEvent, RoleCode};
+use swarm_runtime::topic::Topic;
 
 use super::children::{Proc, Restart};
 use super::plan::Plan;
@@ -47,8 +51,14 @@ impl Ending {
 /// Watches `procs` until the run ends; `bus` is the launcher's own node,
 /// which sees the user's Ctrl-C.
 pub(super) fn wait_for_horizon(plan: &Plan, bus: &Bus, procs: &mut [Proc]) -> Ending {
+    let events = bus
+        .publisher(&Topic::Supervision)
+        .inspect_err(|e| tracing::warn!("process events are not published: {e}"))
+        .ok();
     let mut watch = Watch {
         plan,
+        events,
+        event_seq: 0,
         deadline_ns: plan.horizon_ns() + FINISH_TIME_NS,
         last_progress: Instant::now(),
         backoffs: procs.iter().map(|_| Backoff::new(Instant::now())).collect(),
@@ -68,6 +78,10 @@ pub(super) fn wait_for_horizon(plan: &Plan, bus: &Bus, procs: &mut [Proc]) -> En
 
 struct Watch<'a> {
     plan: &'a Plan<'a>,
+    /// Where each death and restart is said (the station writes it into
+    /// `events.csv`, the recorder into the recording).
+    events: Option<Publisher<ProcessEvent>>,
+    event_seq: u64,
     deadline_ns: u64,
     last_progress: Instant,
     /// Each child's restarts, by index in `procs`.
@@ -116,6 +130,9 @@ impl Watch<'_> {
                     && super::children::restartable(&p.entry, self.plan.opts)
                     && self.schedule_restart(i, p, status);
                 if !restarted {
+                    if !status.success() {
+                        self.publish(p, status, ProcessChange::GivenUp, Duration::ZERO);
+                    }
                     ending = Some(Ending::Station(status));
                 }
             } else if p.entry.role == "bridge" && ending.is_none() {
@@ -128,6 +145,7 @@ impl Watch<'_> {
                 let restarted = super::children::restartable(&p.entry, self.plan.opts)
                     && self.schedule_restart(i, p, status);
                 if !restarted {
+                    self.publish(p, status, ProcessChange::GivenUp, Duration::ZERO);
                     p.entry.unexpected = true;
                     eprintln!(
                         "swarm up: {} died unexpectedly: {} (log: {})",
@@ -160,8 +178,34 @@ impl Watch<'_> {
         );
         let at = self.plan.clock.sim_time(now_ns());
         p.entry.restarts.push(Restart { pid: p.entry.pid, exit, at, after: delay.as_secs_f64() });
+        self.publish(p, status, ProcessChange::Restarting, delay);
         self.pending.push((i, now + delay));
         true
+    }
+
+    /// Says on the bus that `p` ended with `status` and what happens now.
+    fn publish(&mut self, p: &Proc, status: ExitStatus, change: ProcessChange, backoff: Duration) {
+        let Some(events) = &self.events else { return };
+        let Some(role) = RoleCode::of_name(p.entry.role) else { return };
+        let now = now_ns();
+        let event = ProcessEvent {
+            header: Header {
+                robot: p.entry.robot.unwrap_or(0),
+                seq: self.event_seq,
+                t: self.plan.clock.sim_time(now),
+                sent_ns: now,
+            },
+            role,
+            change,
+            pid: p.entry.pid,
+            exit: status.code().or(status.signal().map(|s| -s)).unwrap_or(0),
+            restarts: p.entry.restarts.len() as u32,
+            backoff_ms: u32::try_from(backoff.as_millis()).unwrap_or(u32::MAX),
+        };
+        self.event_seq += 1;
+        if let Err(e) = events.publish(&event) {
+            tracing::warn!("cannot publish `{event}`: {e}");
+        }
     }
 
     /// Starts the processes whose back-off is over.

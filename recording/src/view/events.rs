@@ -22,8 +22,9 @@ use std::fmt::{self, Write as _};
 use foxglove::messages::{Log, Timestamp, log::Level};
 use swarm_runtime::msg::{
     AckOutcome, ActionCode, ActionReply, AlertCause, AlertUpdate, ChangeCode, CommandAck,
-    HumanTaskStatus, InterventionCommand, InterventionRequest, OperatorName, RefusalCode,
-    RequestAction, ResponseCode, RetractCode, STATUS_MAX_ROBOTS, StationStatus, Tier,
+    HumanTaskStatus, InterventionCommand, InterventionRequest, OperatorName, ProcessChange,
+    ProcessEvent, RefusalCode, RequestAction, ResponseCode, RetractCode, STATUS_MAX_ROBOTS,
+    StationStatus, Tier,
 };
 
 use super::scene::TaskEnd;
@@ -80,6 +81,16 @@ impl EventLog {
                 write!(m, "robot {robot} episode {episode}: request withdrawn, the robot recovered")
             }),
         }
+    }
+
+    /// The launcher's word on a process that died: a warning when it
+    /// restarts, an error when it is given up.
+    pub fn process(&mut self, event: &ProcessEvent, at: Timestamp) {
+        let level = match event.change {
+            ProcessChange::Restarting => Level::Warning,
+            ProcessChange::GivenUp => Level::Error,
+        };
+        self.entry(at, level, "launcher", |m| write!(m, "{event}"));
     }
 
     /// A command to robot `index` (0-based); false (no entry) for a re-send.

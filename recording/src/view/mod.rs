@@ -215,6 +215,10 @@ impl SwarmView {
                 self.events.alert(alert, now.stamp)
             }
             Payload::Reply(reply) => self.events.reply(reply, now.stamp),
+            Payload::Process(event) => {
+                self.events.process(event, now.stamp);
+                true
+            }
             Payload::Decision(_) | Payload::Action(_) => false,
         };
         if logged {

@@ -106,6 +106,12 @@ impl ServiceSettings {
             Topic::OperatorAction(_) => {
                 Self { max_senders: 4, max_receivers: 8, max_nodes: 16, buffer: 64, history: 8 }
             }
+            // The launcher's process events: its own publisher and the
+            // host bridge's; history so a station that restarts hears what
+            // was published while it was down.
+            Topic::Supervision => {
+                Self { max_senders: 2, max_receivers, max_nodes, buffer: 64, history: 16 }
+            }
             Topic::StationWake | Topic::OperatorWake => {
                 Self { max_senders: robots + 8, max_receivers: 8, max_nodes, buffer: 0, history: 0 }
             }

@@ -12,7 +12,7 @@ use super::endpoint::Endpoint;
 use super::error::BusError;
 use crate::msg::{
     ActionReply, AlertUpdate, ByteChecked, CommandAck, DecisionState, InterventionCommand,
-    InterventionRequest, InvalidByte, OperatorAction, Raw, RobotState, StationStatus,
+    InterventionRequest, InvalidByte, OperatorAction, ProcessEvent, Raw, RobotState, StationStatus,
 };
 
 /// Most samples one [`Subscriber::drain`] call hands out, so a publisher
@@ -55,6 +55,7 @@ message! {
     AlertUpdate => "swarm.AlertUpdate.v1",
     OperatorAction => "swarm.OperatorAction.v1",
     ActionReply => "swarm.ActionReply.v1",
+    ProcessEvent => "swarm.ProcessEvent.v1",
 }
 
 /// The publish-subscribe service of `T` a port belongs to: it carries

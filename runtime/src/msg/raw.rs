@@ -33,8 +33,8 @@ use iceoryx2::prelude::ZeroCopySend;
 use super::{
     AckOutcome, ActionCode, ActionReply, AlertCause, AlertStateCode, AlertUpdate, ChangeCode,
     CommandAck, CommandAction, DecisionState, HumanTaskStatus, InterventionCommand,
-    InterventionRequest, OperatorAction, RefusalCode, RequestAction, ResponseCode, RetractCode,
-    RobotState, StationStatus, Tier,
+    InterventionRequest, OperatorAction, ProcessChange, ProcessEvent, RefusalCode, RequestAction,
+    ResponseCode, RetractCode, RobotState, RoleCode, StationStatus, Tier,
 };
 
 /// A one-byte wire type, and which of its 256 byte patterns are values.
@@ -228,6 +228,7 @@ byte_checked! {
     },
     OperatorAction { action: ActionCode, response: ResponseCode },
     ActionReply { action: ActionCode, response: ResponseCode, accepted: bool, refusal: RefusalCode },
+    ProcessEvent { role: RoleCode, change: ProcessChange },
 }
 
 #[cfg(test)]

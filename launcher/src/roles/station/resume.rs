@@ -157,6 +157,7 @@ impl StationLoop<'_> {
                 let _ = self.take_sample(*robot, now, s, t_desk);
             }
             (_, Payload::CommandAck(a)) => self.take_ack(a, t_desk),
+            (_, Payload::Process(e)) => self.take_process(e),
             (_, Payload::Reply(r)) => {
                 let action = action_of_reply(r);
                 self.desk.action(t_desk, &action, r.operator, &mut self.tick.events);
