@@ -167,6 +167,13 @@ impl AlertDesk {
         self.drain(events);
     }
 
+    /// `robot`'s agent was given up at `now` (`how`: the launcher's words):
+    /// an error-tier alert.
+    pub fn given_up(&mut self, now: f64, robot: u32, how: &str, events: &mut Vec<EventRow>) {
+        self.arbiter.robot_given_up(Seconds(now), robot, how, &mut self.out);
+        self.drain(events);
+    }
+
     /// Takes an operator's action that came on the key of `key` at `now`.
     pub fn action(
         &mut self,

@@ -190,6 +190,10 @@ fn a_killed_agent_is_reported_lost_and_nothing_is_left_behind() {
         events.lines().filter(|l| l.contains(",3,process_given_up,")).collect();
     assert_eq!(given_up.len(), 1, "{events}");
     assert!(given_up[0].contains(&format!("agent (robot 3, pid {pid}): signal 9")), "{given_up:?}");
+    // ... and the error-tier alert it raised for a person to see to.
+    let raised: Vec<&str> = events.lines().filter(|l| l.contains(",3,alert_raised,")).collect();
+    assert_eq!(raised.len(), 1, "{events}");
+    assert!(raised[0].to_lowercase().contains("error"), "{raised:?}");
     // Reported within 1 s of wall time: at speed 5 that is 5 s of sim time after its last sample.
     let t_lost: f64 = lost[0].split(',').next().unwrap().parse().unwrap();
     let traj = fs::read_to_string(out.join("trajectory.csv")).unwrap();

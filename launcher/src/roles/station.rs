@@ -32,7 +32,7 @@ use swarm_runtime::clock::{SimClock, now_ns};
 use swarm_runtime::latency::{LatencyHistogram, LatencySummary};
 use swarm_runtime::msg::{
     CommandAck, DecisionState, Header, InterventionRequest, OperatorName, ProcessChange,
-    ProcessEvent, RequestAction, RobotState, StationStatus,
+    ProcessEvent, RequestAction, RobotState, RoleCode, StationStatus,
 };
 use swarm_runtime::topic::Topic;
 use swarm_station::liveness::Liveness;
@@ -420,6 +420,9 @@ impl<'a> StationLoop<'a> {
         };
         tracing::warn!("{e}");
         let (t, robot, detail) = (e.header.t, e.header.robot, e.to_string());
+        if e.change == ProcessChange::GivenUp && e.role == RoleCode::Agent {
+            self.desk.given_up(t, robot, &detail, &mut self.tick.events);
+        }
         self.tick.events.push(EventRow { t, robot, kind, detail });
     }
 

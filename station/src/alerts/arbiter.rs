@@ -348,6 +348,33 @@ impl Arbiter {
         self.raise(draft, parameters, allowed, out);
     }
 
+    /// `robot`'s agent died beyond its restart policy at `now` (`how`: the
+    /// launcher's words): an error-tier alert, once per robot, about its
+    /// latest episode (superseding an alert still waiting), for a person
+    /// to see to; the answer it allows is to supervise.
+    pub fn robot_given_up(&mut self, now: Seconds, robot: u32, how: &str, out: &mut Outputs) {
+        self.advance(now, out);
+        let Some(book) = self.book(robot) else {
+            self.dropped_inputs += 1;
+            return;
+        };
+        let (title, message) = text::given_up(robot, how);
+        if self.alerts.iter().any(|a| a.id.robot == robot && a.title == title) {
+            return;
+        }
+        let episode = book.latest_episode.max(1);
+        let parameters = match self.pending_of(robot, None) {
+            Some(i) => self.alerts[i].parameters,
+            None => parameters(
+                Reading { decision_info: f64::NAN, threshold: f64::NAN, position: [f64::NAN; 2] },
+                None,
+            ),
+        };
+        let allowed = AllowedResponses::of(&[ResponseKind::Supervise]);
+        let draft = Draft { robot, episode, cause: Cause::Lost, tier: Tier::Error, title, message };
+        self.raise(draft, parameters, allowed, out);
+    }
+
     /// The run ended at `now`: every unanswered alert expires.
     pub fn finish(&mut self, now: Seconds, out: &mut Outputs) {
         self.advance(now, out);

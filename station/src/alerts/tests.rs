@@ -248,6 +248,30 @@ fn an_unanswered_alert_of_a_lost_robot_turns_into_an_error_alert() {
 }
 
 #[test]
+fn a_robot_whose_agent_is_given_up_gets_one_error_alert() {
+    let (mut arb, mut out) = (arbiter(), Outputs::default());
+    // No episode ever: about episode 1, with no readings.
+    arb.robot_given_up(s(1.0), 3, "agent (robot 3, pid 9): signal 9", &mut out);
+    let gone = raised(&out);
+    assert_eq!((gone.robot, gone.episode, gone.revision), (3, 1, 0));
+    let alert = arb.alert(gone).unwrap();
+    assert_eq!((alert.tier, alert.cause), (Tier::Error, Cause::Lost));
+    assert!(alert.title.contains("gone") && alert.message.contains("signal 9"), "{alert:?}");
+    assert!(alert.parameters.position[0].is_nan());
+    // Once per robot.
+    out.clear();
+    arb.robot_given_up(s(2.0), 3, "again", &mut out);
+    assert!(out.changes.is_empty());
+    // An alert still waiting for robot 2 is superseded, its readings kept.
+    let waiting = open(&mut arb, &mut out, 3.0, 2, 1);
+    arb.robot_given_up(s(4.0), 2, "agent (robot 2, pid 8): signal 9", &mut out);
+    let gone = raised(&out);
+    assert_eq!(gone, AlertId { revision: 1, ..waiting });
+    assert_eq!(arb.alert(gone).unwrap().parameters.position, reading().position);
+    assert_eq!(arb.alert(gone).unwrap().tier, Tier::Error);
+}
+
+#[test]
 fn a_lost_robot_without_a_pending_decision_raises_nothing() {
     let (mut arb, mut out) = (arbiter(), Outputs::default());
     arb.robot_lost(s(1.0), 1, &mut out);

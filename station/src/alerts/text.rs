@@ -34,6 +34,17 @@ pub(super) fn lost(robot: u32, episode: u32, waiting: Option<AlertId>) -> (Strin
     (format!("Robot {robot} lost"), message)
 }
 
+/// Title and message of a robot whose agent died beyond its restart
+/// policy (`how`: what the launcher said).
+pub(super) fn given_up(robot: u32, how: &str) -> (String, String) {
+    (
+        format!("Robot {robot} is gone"),
+        format!(
+            "Its agent died and will not be restarted ({how}): the robot stays where it stopped until someone sees to it."
+        ),
+    )
+}
+
 /// Title and message of a failed human task.
 pub(super) fn task_failed(
     robot: u32,
