@@ -88,6 +88,83 @@ pub struct Deployment {
     /// How the hosts authenticate each other (default: `none`).
     #[serde(default)]
     pub security: Security,
+    /// Which roles `swarm up` restarts when they die (default: none);
+    /// `swarm up --restart` overrides it.
+    #[serde(default)]
+    pub restart: RoleRestarts,
+}
+
+/// When a dead process (an agent, the station, the scripted operator) is started again.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum RestartMode {
+    /// Never: a dead process is a failure of the run.
+    #[default]
+    Never,
+    /// When it died or exited with a failure before the horizon.
+    OnFailure,
+    /// Whenever it ended before the horizon, even with success.
+    Always,
+}
+
+impl std::str::FromStr for RestartMode {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        match s {
+            "never" => Ok(Self::Never),
+            "on-failure" => Ok(Self::OnFailure),
+            "always" => Ok(Self::Always),
+            _ => Err(format!("`{s}`: use never, on-failure or always")),
+        }
+    }
+}
+
+impl std::fmt::Display for RestartMode {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(match self {
+            Self::Never => "never",
+            Self::OnFailure => "on-failure",
+            Self::Always => "always",
+        })
+    }
+}
+
+/// The restart mode of each role of a deployment (its `[restart]` table;
+/// `swarm up --restart` overrides it for every role).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RoleRestarts {
+    /// Agents (each resumes from its checkpoint).
+    #[serde(default)]
+    pub agent: RestartMode,
+    /// The station (resumes from the run's recording: needs the recorder).
+    #[serde(default)]
+    pub station: RestartMode,
+    /// The scripted operator (rejoins under its name).
+    #[serde(default)]
+    pub operator: RestartMode,
+    /// The recorder (goes on in the next split file).
+    #[serde(default)]
+    pub recorder: RestartMode,
+}
+
+impl RoleRestarts {
+    /// Every role with `mode`.
+    pub fn all(mode: RestartMode) -> Self {
+        Self { agent: mode, station: mode, operator: mode, recorder: mode }
+    }
+
+    /// The mode of `role` (`agent`, `station`, ...); `never` for a role that
+    /// is never restarted (the bridge).
+    pub fn of(&self, role: &str) -> RestartMode {
+        match role {
+            "agent" => self.agent,
+            "station" => self.station,
+            "operator" => self.operator,
+            "recorder" => self.recorder,
+            _ => RestartMode::Never,
+        }
+    }
 }
 
 /// How the hosts of a deployment authenticate each other.
@@ -471,6 +548,22 @@ zenoh = { mode = "router", listen = ["tcp/10.77.0.3:7447"] }
         let d = Deployment::load(&p, 3).unwrap();
         assert_eq!(d.host_of_robot(2).unwrap().name, "hostA");
         assert_eq!(d.station_host().name, "hostC");
+    }
+
+    #[test]
+    fn the_restart_table_sets_each_role_and_refuses_unknown_ones() {
+        let (_d, p) = write(GOOD);
+        assert_eq!(Deployment::load(&p, 3).unwrap().restart, RoleRestarts::default());
+        let text = format!("[restart]\nagent = \"on-failure\"\nstation = \"always\"\n{GOOD}");
+        let (_d, p) = write(&text);
+        let r = Deployment::load(&p, 3).unwrap().restart;
+        assert_eq!((r.of("agent"), r.of("station")), (RestartMode::OnFailure, RestartMode::Always));
+        assert_eq!((r.of("operator"), r.of("bridge")), (RestartMode::Never, RestartMode::Never));
+        for bad in ["bridge = \"always\"", "agent = \"sometimes\""] {
+            let (_d, p) = write(&format!("[restart]\n{bad}\n{GOOD}"));
+            let e = Deployment::load(&p, 3).unwrap_err().to_string();
+            assert!(e.contains("restart"), "{bad}: {e}");
+        }
     }
 
     #[test]

@@ -6,7 +6,7 @@ use std::path::PathBuf;
 use std::time::Instant;
 
 use clap::Args;
-use swarm_launcher::up::restart::{RestartMode, RestartPolicy};
+use swarm_launcher::up::restart::{RestartMode, RestartPolicy, RoleRestarts};
 use swarm_launcher::up::{MultiHost, UpError, UpOptions, up};
 use swarm_station::TriggerKind;
 
@@ -58,11 +58,16 @@ pub struct UpArgs {
     live: Option<SocketAddrV4>,
     /// Start a dead agent again from its checkpoint (position, sequence number), the station from
     /// the run's recording (same alerts, same ids; needs the recording, so not with --no-record),
-    /// or the scripted operator under its name, on the same start instant: never, on-failure
+    /// the recorder in the recording's next split file, or the scripted operator under its name,
+    /// on the same start instant: never, on-failure
     /// (died or failed before the horizon) or always. Back-off
     /// 0.5 s doubling to 8 s, reset after 10 s without dying; a Ctrl-C or the end never restarts.
-    #[arg(long, default_value = "never", value_name = "POLICY")]
-    restart: RestartMode,
+    ///
+    /// Precedence: --restart sets every role; without it the manifest's `[restart]` table (with
+    /// --deployment) sets each role's (`agent`, `station`, `operator`, `recorder`); without either,
+    /// never.
+    #[arg(long, value_name = "POLICY")]
+    restart: Option<RestartMode>,
     /// With --restart: the most restarts of one process within --restart-window; beyond it the
     /// process is a failure of the run.
     #[arg(long, default_value_t = 5, value_name = "N")]
@@ -109,6 +114,12 @@ pub fn run(args: UpArgs) -> Result<(), Failure> {
             )));
         }
     }
+    // --restart sets every role; without it the manifest says, per role.
+    let modes = match (args.restart, &multi_host) {
+        (Some(mode), _) => RoleRestarts::all(mode),
+        (None, Some(m)) => m.deployment.restart,
+        (None, None) => RoleRestarts::default(),
+    };
     let opts = UpOptions {
         scenario_path,
         out: args.out.clone(),
@@ -128,7 +139,7 @@ pub fn run(args: UpArgs) -> Result<(), Failure> {
         record: !args.no_record,
         live: args.live,
         restart: RestartPolicy {
-            mode: args.restart,
+            modes,
             max_restarts: args.max_restarts,
             window: positive_seconds("--restart-window", args.restart_window)?,
         },

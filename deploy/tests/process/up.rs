@@ -412,7 +412,10 @@ fn bad_deployments_are_refused_before_anything_starts() {
         swarm_on("up", &paper, &out, &["--domain", &bad, "--restart", "on-failure", "--no-record"]);
     let err = String::from_utf8_lossy(&o.stderr);
     assert_eq!(o.status.code(), Some(2), "{err}");
-    assert!(err.contains("--restart on-failure") && err.contains("--no-record"), "{err}");
+    assert!(
+        err.contains("restart on-failure for the station") && err.contains("--no-record"),
+        "{err}"
+    );
     assert!(!out.exists() && !tmp.path().join("run.partial").exists());
     crate::common::assert_clean(&bad);
 }

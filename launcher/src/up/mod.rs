@@ -67,11 +67,11 @@ pub fn up(scenario: &Scenario, opts: &UpOptions) -> Result<PathBuf, UpError> {
         return Err(UpError::HostLimit(why));
     }
     let station_here = opts.multi_host.as_ref().is_none_or(|m| m.me().station);
-    if opts.restart.mode != RestartMode::Never && !opts.record && station_here {
+    let station_mode = opts.restart.modes.station;
+    if station_mode != RestartMode::Never && !opts.record && station_here {
         return Err(UpError::Options(format!(
-            "--restart {} restarts the station from the run's recording, which --no-record \
-             turns off: drop --no-record, or run without --restart",
-            opts.restart.mode
+            "restart {station_mode} for the station restarts it from the run's recording, which \
+             --no-record turns off: drop --no-record, or restart the station never"
         )));
     }
     let lock = DomainLock::acquire(&opts.domain)?;

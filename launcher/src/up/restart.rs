@@ -7,52 +7,25 @@
 //! A restarted agent (`swarm agent --resume`) goes on from its checkpoint on
 //! the deployment's original `--start-at`: same position, the next sequence
 //! number, the current step. A restarted operator rejoins under its name
-//! and sees every open alert again (the station's alert snapshot). The
-//! station, the recorder and the bridge are not restarted yet.
+//! and sees every open alert again (the station's alert snapshot); the
+//! station resumes from the run's recording, the recorder in its next split
+//! file. The bridge is not restarted.
+//!
+//! Each role has its mode: `swarm up --restart MODE` sets every role's;
+//! without it the deployment manifest's `[restart]` table says, per role
+//! (`agent`, `station`, `operator`, `recorder`); without either, `never`.
 
 use std::collections::VecDeque;
 use std::process::ExitStatus;
 use std::time::{Duration, Instant};
 
-/// When a dead process (an agent, the station, the scripted operator) is started again.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
-pub enum RestartMode {
-    /// Never: a dead process is a failure of the run.
-    #[default]
-    Never,
-    /// When it died or exited with a failure before the horizon.
-    OnFailure,
-    /// Whenever it ended before the horizon, even with success.
-    Always,
-}
-
-impl std::str::FromStr for RestartMode {
-    type Err = String;
-    fn from_str(s: &str) -> Result<Self, String> {
-        match s {
-            "never" => Ok(Self::Never),
-            "on-failure" => Ok(Self::OnFailure),
-            "always" => Ok(Self::Always),
-            _ => Err(format!("`{s}`: use never, on-failure or always")),
-        }
-    }
-}
-
-impl std::fmt::Display for RestartMode {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.write_str(match self {
-            Self::Never => "never",
-            Self::OnFailure => "on-failure",
-            Self::Always => "always",
-        })
-    }
-}
+pub use swarm_runtime::deployment::{RestartMode, RoleRestarts};
 
 /// The restart policy of a deployment's processes.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct RestartPolicy {
-    /// When to restart.
-    pub mode: RestartMode,
+    /// When to restart, per role.
+    pub modes: RoleRestarts,
     /// The most restarts of one agent within `window`.
     pub max_restarts: u32,
     /// The window `max_restarts` counts in.
@@ -61,7 +34,7 @@ pub struct RestartPolicy {
 
 impl Default for RestartPolicy {
     fn default() -> Self {
-        Self { mode: RestartMode::Never, max_restarts: 5, window: Duration::from_secs(60) }
+        Self { modes: RoleRestarts::default(), max_restarts: 5, window: Duration::from_secs(60) }
     }
 }
 
@@ -85,15 +58,17 @@ impl Backoff {
         Self { restarts: VecDeque::new(), delay: FIRST_DELAY, started: now }
     }
 
-    /// The delay before restarting an agent that ended with `status` at
-    /// `now`, or `None` when the policy says no (or its limit is reached).
+    /// The delay before restarting a process of `role` that ended with
+    /// `status` at `now`, or `None` when the policy says no (or its limit
+    /// is reached).
     pub fn next(
         &mut self,
+        role: &str,
         policy: &RestartPolicy,
         status: ExitStatus,
         now: Instant,
     ) -> Option<Duration> {
-        let wanted = match policy.mode {
+        let wanted = match policy.modes.of(role) {
             RestartMode::Never => false,
             RestartMode::OnFailure => !status.success(),
             RestartMode::Always => true,
@@ -134,23 +109,31 @@ mod tests {
     #[test]
     fn the_back_off_doubles_to_its_cap_resets_when_stable_and_the_limit_binds() {
         let policy = RestartPolicy {
-            mode: RestartMode::OnFailure,
+            modes: RoleRestarts::all(RestartMode::OnFailure),
             max_restarts: 6,
             window: Duration::from_secs(600),
         };
         let t0 = Instant::now();
         let mut b = Backoff::new(t0);
         let delays: Vec<_> = (0..6)
-            .map(|i| b.next(&policy, killed(), t0 + Duration::from_millis(i)).unwrap())
+            .map(|i| b.next("agent", &policy, killed(), t0 + Duration::from_millis(i)).unwrap())
             .collect();
         let ms: Vec<u128> = delays.iter().map(Duration::as_millis).collect();
         assert_eq!(ms, [500, 1000, 2000, 4000, 8000, 8000]);
-        assert_eq!(b.next(&policy, killed(), t0 + Duration::from_millis(7)), None, "the limit");
+        assert_eq!(
+            b.next("agent", &policy, killed(), t0 + Duration::from_millis(7)),
+            None,
+            "the limit"
+        );
         let mut b = Backoff::new(t0);
-        b.next(&policy, killed(), t0);
-        b.next(&policy, killed(), t0);
+        b.next("agent", &policy, killed(), t0);
+        b.next("agent", &policy, killed(), t0);
         b.started(t0);
-        assert_eq!(b.next(&policy, killed(), t0 + STABLE), Some(FIRST_DELAY), "reset when stable");
+        assert_eq!(
+            b.next("agent", &policy, killed(), t0 + STABLE),
+            Some(FIRST_DELAY),
+            "reset when stable"
+        );
     }
 
     #[test]
@@ -158,18 +141,31 @@ mod tests {
         let t0 = Instant::now();
         let ok = ExitStatus::from_raw(0);
         let never = RestartPolicy::default();
-        assert_eq!(Backoff::new(t0).next(&never, killed(), t0), None);
-        let on_failure = RestartPolicy { mode: RestartMode::OnFailure, ..never };
-        assert_eq!(Backoff::new(t0).next(&on_failure, ok, t0), None);
+        assert_eq!(Backoff::new(t0).next("agent", &never, killed(), t0), None);
+        let on_failure =
+            RestartPolicy { modes: RoleRestarts::all(RestartMode::OnFailure), ..never };
+        assert_eq!(Backoff::new(t0).next("agent", &on_failure, ok, t0), None);
         let always = RestartPolicy {
-            mode: RestartMode::Always,
+            modes: RoleRestarts::all(RestartMode::Always),
             max_restarts: 1,
             window: Duration::from_secs(1),
         };
         let mut b = Backoff::new(t0);
-        assert!(b.next(&always, ok, t0).is_some());
-        assert_eq!(b.next(&always, ok, t0), None);
-        assert!(b.next(&always, ok, t0 + Duration::from_secs(2)).is_some(), "the window moved on");
+        assert!(b.next("agent", &always, ok, t0).is_some());
+        assert_eq!(b.next("agent", &always, ok, t0), None);
+        assert!(
+            b.next("agent", &always, ok, t0 + Duration::from_secs(2)).is_some(),
+            "the window moved on"
+        );
+        // Each role its own mode; the bridge is never restarted.
+        let station_only = RestartPolicy {
+            modes: RoleRestarts { station: RestartMode::OnFailure, ..RoleRestarts::default() },
+            ..never
+        };
+        assert!(Backoff::new(t0).next("station", &station_only, killed(), t0).is_some());
+        assert_eq!(Backoff::new(t0).next("agent", &station_only, killed(), t0), None);
+        let all = RestartPolicy { modes: RoleRestarts::all(RestartMode::Always), ..never };
+        assert_eq!(Backoff::new(t0).next("bridge", &all, killed(), t0), None);
         assert_eq!("on-failure".parse::<RestartMode>(), Ok(RestartMode::OnFailure));
         assert!("sometimes".parse::<RestartMode>().is_err());
     }

@@ -163,8 +163,9 @@ impl Watch<'_> {
     /// scheduled and its restart recorded.
     fn schedule_restart(&mut self, i: usize, p: &mut Proc, status: ExitStatus) -> bool {
         let now = Instant::now();
-        let Some(delay) = self.backoffs[i].next(&self.plan.opts.restart, status, now) else {
-            if self.plan.opts.restart.mode != RestartMode::Never {
+        let policy = &self.plan.opts.restart;
+        let Some(delay) = self.backoffs[i].next(p.entry.role, policy, status, now) else {
+            if policy.modes.of(p.entry.role) != RestartMode::Never {
                 eprintln!("swarm up: {} reached its restart limit", p.label());
             }
             return false;
