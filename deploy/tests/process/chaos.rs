@@ -17,7 +17,7 @@ use std::fs;
 use std::process::Command;
 use std::time::{Duration, Instant};
 
-use crate::common::{assert_clean, f, python_script, robot, setup, sim, summary};
+use crate::common::{assert_accounted, assert_clean, python_script, robot, setup, sim, summary};
 use crate::up::{Up, pid_alive, swarm_scenario};
 
 /// How often the killer strikes.
@@ -134,13 +134,7 @@ fn a_seeded_killer_every_1_5_s_loses_no_sample_and_leaves_nothing_behind() {
         if !robot(&reference, id)["goal_reached_at"].is_null() {
             assert!(!ours["goal_reached_at"].is_null(), "robot {id}: {ours}");
         }
-        // Every sample is accounted for.
-        let m = &ours["messages"];
-        assert_eq!(
-            f(&m["received"]) + f(&m["gaps"]) + f(&m["unseen_after_last"]),
-            f(&m["sent"]),
-            "robot {id}: {m}"
-        );
+        assert_accounted(ours);
     }
     assert_clean(&d);
 }

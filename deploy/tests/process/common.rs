@@ -67,6 +67,14 @@ pub fn sim(scenario: &Path, out: &Path, extra: &[&str]) -> serde_json::Value {
 }
 
 /// `v` as a number; panics naming it otherwise.
+/// Every sample of one robot's summary entry is accounted for: received +
+/// gaps + unseen after its last = sent.
+pub fn assert_accounted(robot: &serde_json::Value) {
+    let m = &robot["messages"];
+    let seen = f(&m["received"]) + f(&m["gaps"]) + f(&m["unseen_after_last"]);
+    assert_eq!(seen, f(&m["sent"]), "robot {}: {m}", robot["id"]);
+}
+
 pub fn f(v: &serde_json::Value) -> f64 {
     v.as_f64().unwrap_or_else(|| panic!("{v} is not a number"))
 }

@@ -10,8 +10,8 @@ use std::process::{ChildStdin, Command, Stdio};
 use std::time::{Duration, Instant};
 
 use crate::common::{
-    assert_clean, domain, episodes, f, python_script, repo_root, robot, run_ok, scenario, serial,
-    setup, sim, summary, swarm, swarm_bin, swarm_on,
+    assert_accounted, assert_clean, domain, episodes, f, python_script, repo_root, robot, run_ok,
+    scenario, serial, setup, sim, summary, swarm, swarm_bin, swarm_on,
 };
 use serde_json::Value;
 use swarm_launcher::supervisor::{NextLine, Stream, Supervised};
@@ -813,12 +813,8 @@ fn a_killed_agent_restarts_from_where_it_was_and_robot_2_is_still_helped() {
     let r2 = robot(&s, 2);
     assert_eq!(episodes(r2).len(), 1, "{r2}");
     assert!(!r2["goal_reached_at"].is_null(), "{r2}");
+    assert_accounted(r2);
     let m = &r2["messages"];
-    assert_eq!(
-        f(&m["received"]) + f(&m["gaps"]) + f(&m["unseen_after_last"]),
-        f(&m["sent"]),
-        "{m}"
-    );
     assert!(f(&m["sent"]) < 3000.0, "it sent nothing while dead: {m}");
     assert_clean(&d);
 }
@@ -899,12 +895,7 @@ fn kill_the_station_when_it_logs(tag: &str, line: &str) -> String {
     assert!(!alerts[0]["time_to_respond"].is_null(), "answered: {alerts:?}");
     assert!(!robot(&s, 2)["goal_reached_at"].is_null());
     for id in 1..=3 {
-        let m = &robot(&s, id)["messages"];
-        assert_eq!(
-            f(&m["received"]) + f(&m["gaps"]) + f(&m["unseen_after_last"]),
-            f(&m["sent"]),
-            "robot {id}: {m}"
-        );
+        assert_accounted(robot(&s, id));
     }
     let o = python_script("check_recording.py", &[out.join("run.mcap").as_os_str()]);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
@@ -934,6 +925,11 @@ fn a_station_killed_with_an_open_alert_resumes_and_the_alert_is_answered_once() 
     let events = kill_the_station_when_it_logs("stopen", "request raised");
     assert_eq!(robot2_events(&events, "alert_raised"), 1, "{events}");
     assert_eq!(robot2_events(&events, "alert_responded"), 1, "{events}");
+    assert_resumed_once(&events);
+}
+
+/// One `station_resumed` row in `events`.
+fn assert_resumed_once(events: &str) {
     assert_eq!(events.lines().filter(|l| l.contains(",station_resumed,")).count(), 1, "{events}");
 }
 
@@ -943,7 +939,7 @@ fn a_station_killed_during_the_human_task_raises_no_second_alert() {
     let events = kill_the_station_when_it_logs("sttask", "sent command");
     assert_eq!(robot2_events(&events, "alert_raised"), 1, "{events}");
     assert_eq!(robot2_events(&events, "episode_closed"), 1, "{events}");
-    assert_eq!(events.lines().filter(|l| l.contains(",station_resumed,")).count(), 1, "{events}");
+    assert_resumed_once(&events);
 }
 
 #[test]
