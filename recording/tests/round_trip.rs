@@ -75,7 +75,7 @@ fn what_is_recorded_reads_back() {
     let mut recording =
         Recording::create(&path, &scenario, metadata(&scenario), RecordingOptions::default())
             .unwrap();
-    assert_eq!(recording.topics().len(), 3 * 4 + 4);
+    assert_eq!(recording.topics().len(), 3 * 4 + 5);
     // Robot 2's seq jumps 0 -> 3: two gaps.
     for (robot, seq) in [(1, 0), (2, 0), (1, 1), (2, 3)] {
         recording.record(Topic::RobotState(robot), &state(robot, seq), seq * MS).unwrap();
