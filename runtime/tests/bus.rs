@@ -459,6 +459,14 @@ fn child_role() {
         return;
     };
     let (role, domain) = spec.split_once(':').unwrap();
+    if role == "churn" {
+        // Nodes made and dropped back to back, and no other: between two,
+        // the domain has no live node, and a peer's sweep may run.
+        for n in 0..CHURN_NODES {
+            drop(Bus::open(&BusConfig::new(domain, SWARM, 2), &format!("churn-{n}")).unwrap());
+        }
+        return;
+    }
     let bus = Bus::open(&BusConfig::new(domain, SWARM, 2), &format!("child-{role}")).unwrap();
     match role {
         "publish100" => {
@@ -518,6 +526,36 @@ fn child_process_publishes_100_samples() {
     assert_eq!(seqs, (0..100).collect::<Vec<u64>>());
     let status = child.wait(Duration::from_secs(20)).expect("child did not exit");
     assert!(status.success(), "child failed: {status}");
+}
+
+/// Nodes each `churn` child creates.
+const CHURN_NODES: usize = 100;
+
+/// What `swarm up` beside a starting `swarm console` does: one process
+/// sweeps the domain (`Bus::clean`) while others create their nodes.
+#[test]
+fn nodes_created_while_a_peer_sweeps_the_domain_all_come_up() {
+    let domain = Domain::new();
+    // The line receivers stay alive: a child writing to a closed pipe dies.
+    let mut children: Vec<_> = (0..2).map(|_| ChildGuard::spawn("churn", &domain.0)).collect();
+    let mut sweeps = 0;
+    let mut ended = Vec::new();
+    let deadline = Instant::now() + Duration::from_secs(60);
+    while ended.len() < children.len() && Instant::now() < deadline {
+        sweeps += Bus::clean(&domain.0).unwrap().files_removed.min(1);
+        for (i, (child, _)) in children.iter_mut().enumerate() {
+            if !ended.iter().any(|(j, _)| *j == i) {
+                if let Some(status) = child.wait(Duration::ZERO) {
+                    ended.push((i, status));
+                }
+            }
+        }
+    }
+    assert_eq!(ended.len(), children.len(), "a churning child did not exit in 60 s");
+    assert!(sweeps > 0, "no sweep removed anything: the test raced nothing");
+    for (_, status) in ended {
+        assert!(status.success(), "a child could not create its node: {status}");
+    }
 }
 
 #[test]

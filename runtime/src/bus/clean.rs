@@ -8,7 +8,8 @@
 //! [`STARTING_GRACE`]; otherwise a `swarm up` started beside a starting
 //! recorder would delete the recorder's node under it. A node whose
 //! creation begins during the sweep itself (milliseconds) can still lose
-//! its files.
+//! its files; its creation then fails and [`Bus::open`](super::Bus::open)
+//! tries again (for up to 2 s).
 
 use std::path::Path;
 use std::time::{Duration, SystemTime};

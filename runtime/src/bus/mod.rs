@@ -24,7 +24,9 @@
 //!   and [`Subscriber::try_recv_with`] reads it there (large messages never
 //!   touch the stack).
 //! * **Bounded start-up.** Opening a service retries transient failures
-//!   (a peer is creating or removing it) for [`DEFAULT_OPEN_TIMEOUT`].
+//!   (a peer is creating or removing it) for [`DEFAULT_OPEN_TIMEOUT`];
+//!   creating the node retries for 2 s when a peer's cleanup removed it
+//!   half made.
 //! * **Clean shutdown.** The iceoryx2 node catches SIGINT/SIGTERM (from
 //!   [`Bus::open`] on); [`Bus::wait`], [`Bus::terminated`] and
 //!   [`Listener::wait`] report it, and the flag is latched for the whole
@@ -62,7 +64,7 @@ use std::sync::Arc;
 use std::sync::atomic::Ordering;
 use std::time::{Duration, Instant};
 
-use iceoryx2::node::NodeWaitFailure;
+use iceoryx2::node::{NodeCreationFailure, NodeWaitFailure};
 use iceoryx2::prelude::*;
 use iceoryx2::service::builder::Builder as ServiceBuilder;
 
@@ -157,6 +159,43 @@ impl ThreadSafeBus {
     }
 }
 
+/// How long [`create_node`] retries a node creation that a peer's
+/// dead-node cleanup spoiled.
+const NODE_CREATE_TIMEOUT: Duration = Duration::from_secs(2);
+
+/// Creates the process's iceoryx2 node, retrying the failures a peer causes.
+///
+/// iceoryx2 writes a node's details before its monitor token; a process
+/// whose own start-up cleans dead nodes at that moment takes the half-made
+/// node for a dead one and removes its files, and this creation then fails
+/// with `InternalError` or `SystemCorrupted` (two processes of one domain
+/// starting together, e.g. `swarm up` and `swarm console`). A fresh attempt
+/// gets a fresh node id and succeeds; permission errors are not retried.
+fn create_node<S: Service>(
+    name: &NodeName,
+    config: &Config,
+) -> Result<Node<S>, NodeCreationFailure> {
+    let deadline = Instant::now() + NODE_CREATE_TIMEOUT;
+    let mut pause = Duration::from_millis(5);
+    loop {
+        let created = NodeBuilder::new()
+            .name(name)
+            .config(config)
+            .signal_handling_mode(SignalHandlingMode::HandleTerminationRequests)
+            .create::<S>();
+        match created {
+            Err(NodeCreationFailure::InternalError | NodeCreationFailure::SystemCorrupted)
+                if Instant::now() < deadline =>
+            {
+                tracing::debug!(?pause, "bus node creation spoiled by a peer's cleanup; retrying");
+                std::thread::sleep(pause);
+                pause = (pause * 2).min(Duration::from_millis(200));
+            }
+            done => return done,
+        }
+    }
+}
+
 impl<S: Service> Bus<S> {
     fn open_as(config: &BusConfig, node_name: &str) -> Result<Self, BusError> {
         quiet_iceoryx2_logs();
@@ -166,15 +205,10 @@ impl<S: Service> Bus<S> {
             name: node_name.to_owned(),
             reason: format!("{e:?} (use at most 128 characters)"),
         })?;
-        let node = NodeBuilder::new()
-            .name(&name)
-            .config(&iox_config)
-            .signal_handling_mode(SignalHandlingMode::HandleTerminationRequests)
-            .create::<S>()
-            .map_err(|e| BusError::NodeCreation {
-                domain: config.domain.clone(),
-                detail: format!("{e:?}"),
-            })?;
+        let node = create_node::<S>(&name, &iox_config).map_err(|e| BusError::NodeCreation {
+            domain: config.domain.clone(),
+            detail: format!("{e:?}"),
+        })?;
         // The builder already cleans on creation (config default); this
         // second pass costs one directory listing and gives us the count.
         let cleanup = node.try_cleanup_dead_nodes();
