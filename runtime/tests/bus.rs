@@ -539,21 +539,19 @@ fn nodes_created_while_a_peer_sweeps_the_domain_all_come_up() {
     // The line receivers stay alive: a child writing to a closed pipe dies.
     let mut children: Vec<_> = (0..2).map(|_| ChildGuard::spawn("churn", &domain.0)).collect();
     let mut sweeps = 0;
-    let mut ended = Vec::new();
+    let mut ended: Vec<Option<std::process::ExitStatus>> = vec![None; children.len()];
     let deadline = Instant::now() + Duration::from_secs(60);
-    while ended.len() < children.len() && Instant::now() < deadline {
+    while ended.contains(&None) && Instant::now() < deadline {
         sweeps += Bus::clean(&domain.0).unwrap().files_removed.min(1);
-        for (i, (child, _)) in children.iter_mut().enumerate() {
-            if !ended.iter().any(|(j, _)| *j == i) {
-                if let Some(status) = child.wait(Duration::ZERO) {
-                    ended.push((i, status));
-                }
+        for ((child, _), status) in children.iter_mut().zip(&mut ended) {
+            if status.is_none() {
+                *status = child.wait(Duration::ZERO);
             }
         }
     }
-    assert_eq!(ended.len(), children.len(), "a churning child did not exit in 60 s");
     assert!(sweeps > 0, "no sweep removed anything: the test raced nothing");
-    for (_, status) in ended {
+    for status in ended {
+        let status = status.expect("a churning child did not exit in 60 s");
         assert!(status.success(), "a child could not create its node: {status}");
     }
 }
