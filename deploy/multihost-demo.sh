@@ -3,7 +3,7 @@
 # benchmarks the cross-host latency on them.
 #
 #   deploy/multihost-demo.sh --out DIR [--speed X] [--scenario FILE] [--cut-b AT:FOR]
-#                            [--tcp] [--outsider CMD]
+#                            [--kill-bridge-b AT] [--tcp] [--outsider CMD]
 #   deploy/multihost-demo.sh --bench --out DIR [--quick] [--scenario FILE]
 #
 # hostA (robots 1, 2), hostB (robot 3) and hostC (station, operator, zenoh
@@ -14,7 +14,9 @@
 # Demo: every host runs its share (`swarm up --host`). The station's run
 # folder is written to DIR, each host's logs and summary to
 # DIR/hosts/<host>. --cut-b AT:FOR takes hostB's link down AT seconds
-# (wall) after the start for FOR seconds. The demo runs under mutual TLS
+# (wall) after the start for FOR seconds. --kill-bridge-b AT SIGKILLs
+# hostB's bridge AT seconds (wall) after the start; hostB then runs with
+# `--restart on-failure`, so its launcher starts the bridge again. The demo runs under mutual TLS
 # with access control (deploy/hosts/demo-mtls.toml, copied with fresh
 # certificates from `swarm certs` to DIR/security); --tcp runs plain TCP
 # (deploy/hosts/demo.toml) instead. --outsider CMD runs CMD (bash -c) one
@@ -38,24 +40,25 @@ set -euo pipefail
 
 here="$(cd "$(dirname "$0")" && pwd)"
 root="$(dirname "$here")"
-out="" speed=1 scenario="$root/deploy/scenarios/paper.toml" cut="" bench="" quick="" tcp="" outsider=""
+out="" speed=1 scenario="$root/deploy/scenarios/paper.toml" cut="" kill_bridge="" bench="" quick="" tcp="" outsider=""
 while [ $# -gt 0 ]; do
   case "$1" in
     --out) out="$2"; shift 2 ;;
     --speed) speed="$2"; shift 2 ;;
     --scenario) scenario="$2"; shift 2 ;;
     --cut-b) cut="$2"; shift 2 ;;
+    --kill-bridge-b) kill_bridge="$2"; shift 2 ;;
     --bench) bench=1; shift ;;
     --quick) quick=1; shift ;;
     --tcp) tcp=1; shift ;;
     --outsider) outsider="$2"; shift 2 ;;
-    -h|--help) sed -n '2,35p' "$0" | sed 's/^# \{0,1\}//'; exit 0 ;;
+    -h|--help) sed -n '2,38p' "$0" | sed 's/^# \{0,1\}//'; exit 0 ;;
     *) echo "multihost-demo: unknown argument $1 (see --help)" >&2; exit 2 ;;
   esac
 done
 [ -n "$out" ] || { echo "multihost-demo: --out DIR is required" >&2; exit 2; }
 if [ -n "$bench" ]; then
-  [ -z "$cut" ] && [ "$speed" = 1 ] && [ -z "$tcp$outsider" ] || { echo "multihost-demo: --speed, --cut-b, --tcp and --outsider are for the demo, not --bench (which measures TCP and mTLS side by side)" >&2; exit 2; }
+  [ -z "$cut$kill_bridge" ] && [ "$speed" = 1 ] && [ -z "$tcp$outsider" ] || { echo "multihost-demo: --speed, --cut-b, --kill-bridge-b, --tcp and --outsider are for the demo, not --bench (which measures TCP and mTLS side by side)" >&2; exit 2; }
 else
   [ -z "$quick" ] || { echo "multihost-demo: --quick needs --bench" >&2; exit 2; }
 fi
@@ -168,8 +171,10 @@ fi
 start=$(( $(date +%s%N) + 6000000000 ))
 for h in hostA hostB hostC; do
   if [ "$h" = hostC ]; then dir="$out"; else dir="$out.hosts/$h"; fi
+  restart=()
+  [ "$h" = hostB ] && [ -n "$kill_bridge" ] && restart=(--restart on-failure)
   in_host "$h" "$swarm" up "$scenario" --deployment "$manifest" --host "$h" \
-      --start-at "$start" --speed "$speed" --domain demo --out "$dir" \
+      --start-at "$start" --speed "$speed" --domain demo --out "$dir" "${restart[@]}" \
       >"$out.hosts/$h.launcher.log" 2>&1 &
   pids[$h]=$!
 done
@@ -183,6 +188,16 @@ if [ -n "$cut" ]; then
   sleep "$for"
   ip netns exec "${tag}hostB" ip link set "v${tag}Bp" up
   echo "multihost-demo: hostB link up" >&2
+fi
+
+if [ -n "$kill_bridge" ]; then
+  now=$(date +%s%N)
+  sleep "$(awk -v s="$start" -v n="$now" -v a="$kill_bridge" 'BEGIN { d = (s - n) / 1e9 + a; print (d > 0 ? d : 0) }')"
+  # hostB's launcher is ${pids[hostB]} (in_host execs); its bridge is its child.
+  bridge_pid=$(pgrep -P "${pids[hostB]}" -f ' bridge ' | head -n 1)
+  [ -n "$bridge_pid" ] || { echo "multihost-demo: hostB has no bridge to kill" >&2; exit 1; }
+  kill -KILL "$bridge_pid"
+  echo "multihost-demo: hostB bridge (pid $bridge_pid) killed" >&2
 fi
 
 if [ -n "$outsider" ]; then

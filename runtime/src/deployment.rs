@@ -146,22 +146,27 @@ pub struct RoleRestarts {
     /// The recorder (goes on in the next split file).
     #[serde(default)]
     pub recorder: RestartMode,
+    /// The host bridge (opens a new zenoh session; what the robots sent
+    /// meanwhile is counted as the station's sequence gaps).
+    #[serde(default)]
+    pub bridge: RestartMode,
 }
 
 impl RoleRestarts {
     /// Every role with `mode`.
     pub fn all(mode: RestartMode) -> Self {
-        Self { agent: mode, station: mode, operator: mode, recorder: mode }
+        Self { agent: mode, station: mode, operator: mode, recorder: mode, bridge: mode }
     }
 
-    /// The mode of `role` (`agent`, `station`, ...); `never` for a role that
-    /// is never restarted (the bridge).
+    /// The mode of `role` (`agent`, `station`, ...); `never` for a name
+    /// that is no role.
     pub fn of(&self, role: &str) -> RestartMode {
         match role {
             "agent" => self.agent,
             "station" => self.station,
             "operator" => self.operator,
             "recorder" => self.recorder,
+            "bridge" => self.bridge,
             _ => RestartMode::Never,
         }
     }

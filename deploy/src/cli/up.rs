@@ -58,13 +58,14 @@ pub struct UpArgs {
     live: Option<SocketAddrV4>,
     /// Start a dead agent again from its checkpoint (position, sequence number), the station from
     /// the run's recording (same alerts, same ids; needs the recording, so not with --no-record),
-    /// the recorder in the recording's next split file, or the scripted operator under its name,
-    /// on the same start instant: never, on-failure
+    /// the recorder in the recording's next split file, the scripted operator under its name, or
+    /// a host's bridge with a new zenoh session, on the same start instant: never, on-failure
     /// (died or failed before the horizon) or always. Back-off
     /// 0.5 s doubling to 8 s, reset after 10 s without dying; a Ctrl-C or the end never restarts.
     ///
     /// Precedence: --restart sets every role; without it the manifest's `[restart]` table (with
-    /// --deployment) sets each role's (`agent`, `station`, `operator`, `recorder`); without either,
+    /// --deployment) sets each role's (`agent`, `station`, `operator`, `recorder`, `bridge`); without
+    /// either,
     /// never.
     #[arg(long, value_name = "POLICY")]
     restart: Option<RestartMode>,

@@ -162,6 +162,41 @@ fn cutting_host_b_loses_robot_3_and_restoring_it_brings_it_back() {
 }
 
 #[test]
+fn a_killed_bridge_restarts_with_a_new_session_and_the_lost_samples_are_counted() {
+    let _g = serial();
+    let tmp = tempfile::tempdir().unwrap();
+    let out = tmp.path().join("run");
+    // Speed 2: the kill at 3 s wall is at sim 6 s; the restart takes 0.5 s
+    // of back-off plus a new session.
+    let stderr = demo(&out, &["--speed", "2", "--kill-bridge-b", "3"]);
+    assert!(stderr.contains("hostB bridge (pid"), "{stderr}");
+    let host_b = summary(&out.join("hosts/hostB"));
+    let restarts: Vec<&str> =
+        host_b["restarts"].as_array().unwrap().iter().filter_map(|r| r.as_str()).collect();
+    assert!(
+        restarts.len() == 1 && restarts[0].starts_with("bridge: signal 9"),
+        "hostB's restarts: {restarts:?}"
+    );
+    assert_eq!(host_b["failures"].as_array().map(Vec::len), Some(0), "{host_b}");
+    // The new bridge carried robot 3 again: the station saw it lost, then
+    // back, and counted what it missed meanwhile.
+    let s = summary(&out);
+    let r3 = robot(&s, 3);
+    let (received, gaps) = (f(&r3["messages"]["received"]), f(&r3["messages"]["gaps"]));
+    assert!(gaps > 0.0, "robot 3's samples lost while its bridge was dead are counted: {r3}");
+    assert!(received > 2000.0, "robot 3's samples after the restart arrived: {r3}");
+    let events = fs::read_to_string(out.join("events.csv")).unwrap();
+    let robot_3: Vec<&str> = events
+        .lines()
+        .filter(|l| l.split(',').nth(1) == Some("3"))
+        .filter_map(|l| l.split(',').nth(2))
+        .filter(|k| k.starts_with("robot_"))
+        .collect();
+    assert_eq!(robot_3.last(), Some(&"robot_back"), "robot 3's events: {robot_3:?}");
+    assert!(!r3["goal_reached_at"].is_null(), "robot 3 reached its goal");
+}
+
+#[test]
 fn the_cross_host_bench_reports_every_leg_and_the_ratio_to_the_sum_of_the_raw_legs() {
     let _g = serial();
     let tmp = tempfile::tempdir().unwrap();

@@ -95,11 +95,11 @@ pub(super) fn spawn_all(plan: &Plan) -> Result<Vec<Proc>, UpError> {
     Ok(procs)
 }
 
-/// Starts `proc` (an agent, the station, the recorder or the scripted
-/// operator) again: an agent resumes from its checkpoint, the station from
-/// the run's recording, the recorder in its next split file, the operator
-/// rejoins under its name and sees the open alerts
-/// again. It keeps its record (and its restarts).
+/// Starts `proc` (an agent, the station, the recorder, the scripted
+/// operator or the bridge) again: an agent resumes from its checkpoint, the
+/// station from the run's recording, the recorder in its next split file,
+/// the operator rejoins under its name and sees the open alerts again, the
+/// bridge opens a new zenoh session. It keeps its record (and its restarts).
 pub(super) fn respawn(plan: &Plan, proc: &mut Proc) -> Result<(), UpError> {
     let launcher = Launcher { plan, exe: std::env::current_exe()? };
     let mut new = match (proc.entry.role, proc.entry.robot) {
@@ -118,6 +118,11 @@ pub(super) fn respawn(plan: &Plan, proc: &mut Proc) -> Result<(), UpError> {
             args.extend(["--resume-from".into(), plan.recording().display().to_string()]);
             launcher.spawn("station", None, args, false, &[])?
         }
+        ("bridge", _) => {
+            let m =
+                plan.opts.multi_host.as_ref().expect("a bridge runs only on a multi-host share");
+            launcher.spawn("bridge", None, launcher.bridge_args(m), false, &[])?
+        }
         _ => launcher.spawn("operator", None, launcher.operator_args(), false, &[])?,
     };
     new.entry.restarts = std::mem::take(&mut proc.entry.restarts);
@@ -125,14 +130,13 @@ pub(super) fn respawn(plan: &Plan, proc: &mut Proc) -> Result<(), UpError> {
     Ok(())
 }
 
-/// Whether the watch may start `entry` again: an agent, the station and
-/// the recorder when the run is recorded (the station resumes from the
-/// recording), or the scripted
-/// operator (a person's console or the web console is not restarted: it
-/// holds a terminal or a page).
+/// Whether the watch may start `entry` again: an agent, the bridge, the
+/// station and the recorder when the run is recorded (the station resumes
+/// from the recording), or the scripted operator (a person's console or
+/// the web console is not restarted: it holds a terminal or a page).
 pub(super) fn restartable(entry: &ProcessEntry, opts: &super::options::UpOptions) -> bool {
     match entry.role {
-        "agent" => true,
+        "agent" | "bridge" => true,
         "station" | "recorder" => opts.record,
         "operator" => !opts.interactive && opts.console.is_none(),
         _ => false,

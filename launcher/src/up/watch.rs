@@ -135,12 +135,18 @@ impl Watch<'_> {
                     }
                     ending = Some(Ending::Station(status));
                 }
-            } else if p.entry.role == "bridge" && ending.is_none() {
-                // A bridge serves until it is stopped: any end is a failure.
-                p.entry.unexpected = true;
-                eprintln!("swarm up: {} ended: {}", p.label(), describe(status));
-                ending =
-                    Some(Ending::BridgeFailed { status: describe(status), log: p.log.clone() });
+            } else if p.entry.role == "bridge" {
+                // A bridge serves until it is stopped: any end is a failure,
+                // unless the policy starts it again (a new zenoh session).
+                let restarted = super::children::restartable(&p.entry, self.plan.opts)
+                    && self.schedule_restart(i, p, status);
+                if !restarted && ending.is_none() {
+                    self.publish(p, status, ProcessChange::GivenUp, Duration::ZERO);
+                    p.entry.unexpected = true;
+                    eprintln!("swarm up: {} ended: {}", p.label(), describe(status));
+                    ending =
+                        Some(Ending::BridgeFailed { status: describe(status), log: p.log.clone() });
+                }
             } else if !expected {
                 let restarted = super::children::restartable(&p.entry, self.plan.opts)
                     && self.schedule_restart(i, p, status);
