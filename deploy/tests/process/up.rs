@@ -13,7 +13,7 @@ use crate::common::{
     assert_accounted, assert_clean, domain, episodes, f, python_script, repo_root, robot, run_ok,
     scenario, serial, setup, sim, summary, swarm, swarm_bin, swarm_on,
 };
-use serde_json::Value;
+use serde_json::{Value, json};
 use swarm_launcher::supervisor::{NextLine, Stream, Supervised};
 
 /// `swarm clean --domain DOMAIN` succeeds and leaves nothing of the domain.
@@ -940,6 +940,46 @@ fn a_station_killed_during_the_human_task_raises_no_second_alert() {
     assert_eq!(robot2_events(&events, "alert_raised"), 1, "{events}");
     assert_eq!(robot2_events(&events, "episode_closed"), 1, "{events}");
     assert_resumed_once(&events);
+}
+
+#[test]
+fn a_station_beyond_its_restart_limit_fails_the_run_and_the_summary_says_so() {
+    let (_g, tmp, d, out) = setup("stlimit");
+    let extra = ["--speed", "2", "--no-plots", "--restart", "on-failure", "--max-restarts", "1"];
+    let mut up = Up::start(&scenario("paper"), &out, &d, &extra);
+    let first = pid_in(&up.wait_for("started station", Duration::from_secs(30)));
+    up.wait_for("t = ", Duration::from_secs(30));
+    Command::new("kill").args(["-9", &first.to_string()]).status().unwrap();
+    let second = pid_in(&up.wait_for("restarted station", Duration::from_secs(10)));
+    std::thread::sleep(Duration::from_secs(1));
+    Command::new("kill").args(["-9", &second.to_string()]).status().unwrap();
+    let (code, stderr) = up.finish(Duration::from_secs(60));
+    assert_eq!(code, Some(1), "{stderr}");
+    assert!(
+        stderr.contains("station (pid") && stderr.contains("reached its restart limit"),
+        "{stderr}"
+    );
+    assert!(stderr.contains("the run's summary so far:"), "{stderr}");
+    // Not committed: the partial folder holds the launcher's summary.
+    assert!(!out.exists());
+    let s = summary(&tmp.path().join("run.partial"));
+    assert_eq!(
+        (&s["mode"], &s["complete"], &s["station_end"]),
+        (&json!("up"), &json!(false), &json!("signal 9"))
+    );
+    let restarts = s["restarts"].as_array().unwrap();
+    assert!(
+        restarts.len() == 1 && restarts[0].as_str().unwrap().starts_with("station: signal 9"),
+        "{s}"
+    );
+    let failures: Vec<&str> =
+        s["failures"].as_array().unwrap().iter().filter_map(Value::as_str).collect();
+    assert_eq!(failures, [format!("station (pid {second}): signal 9")], "{s}");
+    // What each robot sent, from its checkpoint (agents stopped by the
+    // launcher write no statistics).
+    let sent = s["sent"].as_array().unwrap();
+    assert_eq!(sent.len(), 3, "{s}");
+    assert!(sent.iter().all(|r| r["sent"].as_u64().is_some_and(|n| n > 0)), "{s}");
 }
 
 #[test]

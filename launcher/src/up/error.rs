@@ -58,12 +58,14 @@ pub enum UpError {
     #[error("interrupted: every process stopped, the partial run is in {0}")]
     Interrupted(PathBuf),
     /// The station did not produce a run.
-    #[error("the station failed ({status}); see {log}")]
+    #[error("the station failed ({status}); see {log}; the run's summary so far: {summary}")]
     StationFailed {
         /// Its exit status, or `timeout`.
         status: String,
         /// Its log.
         log: String,
+        /// The launcher's `summary.json` in the partial folder.
+        summary: String,
     },
     /// This host's bridge ended during the run; `reason` is the last error
     /// its log gives (which names the endpoint it could not use).

@@ -125,21 +125,26 @@ fn watch_then_stop(plan: &Plan, procs: &mut [Proc]) -> Result<Ending, UpError> {
 fn conclude(plan: &Plan, ending: Ending, procs: &[Proc]) -> Result<(), UpError> {
     match ending {
         Ending::Station(status) if status.success() => summary::complete(plan, procs),
-        Ending::Station(status) => Err(UpError::StationFailed {
-            status: crate::supervisor::describe(status),
-            log: plan.station_log(),
-        }),
+        Ending::Station(status) => station_failed(plan, procs, crate::supervisor::describe(status)),
         Ending::AgentsDone => summary::of_host(plan, procs),
         Ending::Interrupted => Err(UpError::Interrupted(plan.partial.clone())),
-        Ending::TimedOut => {
-            Err(UpError::StationFailed { status: "timeout".into(), log: plan.station_log() })
-        }
+        Ending::TimedOut => station_failed(plan, procs, "timeout".into()),
         Ending::BridgeFailed { status, log } => Err(UpError::BridgeFailed {
             status,
             reason: children::last_error_line(&log),
             log: log.display().to_string(),
         }),
     }
+}
+
+/// The station ended the run without finishing it: the launcher's summary
+/// goes into the partial folder, and the error names it.
+fn station_failed(plan: &Plan, procs: &[Proc], status: String) -> Result<(), UpError> {
+    let summary = match summary::of_failed_station(plan, procs, &status) {
+        Ok(path) => path.display().to_string(),
+        Err(e) => format!("none ({e})"),
+    };
+    Err(UpError::StationFailed { status, log: plan.station_log(), summary })
 }
 
 /// Removes what the domain left in shared memory (nothing of a live

@@ -70,21 +70,57 @@ pub(super) fn complete(plan: &Plan, procs: &[Proc]) -> Result<(), UpError> {
 /// The summary of a host without the station: its processes, agents and
 /// bridge.
 pub(super) fn of_host(plan: &Plan, procs: &[Proc]) -> Result<(), UpError> {
-    let agents = AgentStats::read(&plan.logs, &plan.robots);
-    let summary = serde_json::json!({
+    let mut summary = serde_json::json!({
         "schema_version": swarm_sim::summary::SCHEMA_VERSION,
         "mode": "up-host",
         "host": plan.opts.multi_host.as_ref().map(|m| m.host.clone()),
-        "processes": entries(procs),
-        "failures": failures(procs),
-        "restarts": restarts(procs),
-        "agents": agents.entries,
-        "published": agents.published,
-        "overruns": agents.overruns,
-        "bridges": bridge_stats(&plan.logs),
     });
+    add_launcher_view(&mut summary, plan, procs);
     write_json(&plan.partial.join("summary.json"), &summary)?;
     Ok(())
+}
+
+/// The summary of a run whose station ended without finishing it (it died
+/// beyond its restart policy, or the run ran out of time): what the
+/// launcher knows, written into the partial folder so that how the run
+/// ended is on record (`complete: false`, `station_end`). Returns its path.
+pub(super) fn of_failed_station(
+    plan: &Plan,
+    procs: &[Proc],
+    station_end: &str,
+) -> Result<std::path::PathBuf, UpError> {
+    let path = plan.partial.join("summary.json");
+    let mut summary = serde_json::json!({
+        "schema_version": swarm_sim::summary::SCHEMA_VERSION,
+        "mode": "up",
+        "complete": false,
+        "station_end": station_end,
+    });
+    add_launcher_view(&mut summary, plan, procs);
+    write_json(&path, &summary)?;
+    Ok(path)
+}
+
+/// What only the launcher knows, for a summary the station did not write:
+/// the processes and how they ended, the restarts, what the agents
+/// published, the bridges' counters.
+fn add_launcher_view(summary: &mut Value, plan: &Plan, procs: &[Proc]) {
+    let agents = AgentStats::read(&plan.logs, &plan.robots);
+    summary["processes"] = serde_json::to_value(entries(procs)).expect("serializable");
+    summary["failures"] = failures(procs).into();
+    summary["restarts"] = restarts(procs).into();
+    summary["agents"] = Value::Array(agents.entries);
+    summary["published"] = agents.published.into();
+    // Per robot, from its statistics or, if it wrote none (stopped or
+    // killed), its checkpoint.
+    summary["sent"] = agents
+        .sent
+        .iter()
+        .map(|&(robot, sent)| serde_json::json!({ "robot": robot, "sent": sent }))
+        .collect::<Vec<_>>()
+        .into();
+    summary["overruns"] = agents.overruns.into();
+    summary["bridges"] = Value::Array(bridge_stats(&plan.logs));
 }
 
 /// What the recorder wrote (`logs/recorder.json`: path, messages, bytes,

@@ -132,6 +132,7 @@ impl Watch<'_> {
                 if !restarted {
                     if !status.success() {
                         self.publish(p, status, ProcessChange::GivenUp, Duration::ZERO);
+                        p.entry.unexpected = true;
                     }
                     ending = Some(Ending::Station(status));
                 }
