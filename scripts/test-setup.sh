@@ -12,6 +12,8 @@
 #   deploy/tests/browser/node_modules: playwright-core, pinned in its
 #   package-lock.json, which drives Debian's Chromium (it downloads no
 #   browser) for the web console's browser test.
+# - systemd-analyze (Debian's `systemd`), which verifies the generated
+#   systemd units.
 #
 # Everything on stdout is an `export` line (it is eval'ed); progress and
 # errors go to stderr.
@@ -62,6 +64,8 @@ if [ ! -x "$chromium" ]; then
 fi
 need_debian node nodejs
 need_debian npm npm
+# systemd's own unit reader, for the units `swarm systemd` writes.
+need_debian systemd-analyze systemd
 browser="$root/deploy/tests/browser"
 lock="$browser/package-lock.json"
 browser_stamp="$browser/node_modules/.package-lock.stamp"

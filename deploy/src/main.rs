@@ -58,6 +58,7 @@ fn main() -> ExitCode {
         Command::Inspect(args) => cli::inspect::run(args),
         Command::Topic(cmd) => cli::topic::run(cmd),
         Command::Clean(args) => cli::clean::run(args),
+        Command::Systemd(args) => cli::systemd::run(args),
         Command::Status(args) => cli::status::run(args),
         Command::Bench(cmd) => cli::bench::run(cmd),
         Command::Eval(args) => cli::eval::run(args),

@@ -4,4 +4,5 @@
 
 pub mod roles;
 pub mod supervisor;
+pub mod units;
 pub mod up;

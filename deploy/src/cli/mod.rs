@@ -18,6 +18,7 @@ pub mod replay;
 pub mod sim;
 pub mod station;
 pub mod status;
+pub mod systemd;
 pub mod threshold;
 pub mod topic;
 pub mod up;
@@ -134,6 +135,17 @@ pub enum Command {
         files in /dev/shm and /tmp/iceoryx2) that a crashed deployment of DOMAIN left behind. \
         Safe while nothing of that domain runs.\n\nExample: swarm clean --domain default")]
     Clean(clean::CleanArgs),
+    /// Write the systemd units of one host of a deployment, restarted under its `[restart]` policy.
+    #[command(long_about = "Write the systemd units of one host of a deployment manifest: its \
+        bridge, the recorder and the station where the manifest puts the station, the scripted \
+        operator where it puts `operator = true`, swarm-agent@.service (one instance per robot) \
+        where it puts robots, and the env file they all read (/etc/swarm-hddm/env). Each unit \
+        restarts as `swarm up` would: `Restart=` from the manifest's [restart] table (or \
+        --restart for every role), a back-off from 0.5 s doubling to 8 s, at most \
+        --max-restarts within --restart-window; an agent resumes from its checkpoint, the \
+        recorder in the next split file, the station from the recording so far.\n\n\
+        Example: swarm systemd --deployment deploy/hosts/demo.toml --host hostC --out units/hostC")]
+    Systemd(systemd::SystemdArgs),
     /// Every process of a running deployment and every robot's last sample.
     Status(status::StatusArgs),
     /// Benchmarks against raw iceoryx2 / zenoh baselines: latency on host, over zenoh and across simulated hosts; scale; a deployment's cost.

@@ -17,5 +17,6 @@ mod multihost;
 mod record;
 mod replay;
 mod scenarios;
+mod systemd;
 mod tls;
 mod up;
