@@ -19,6 +19,12 @@
 //! is bimodal (same-core vs cross-core wake-ups), so single runs differ by
 //! more than the effect asked about.
 //!
+//! `--supervision-rounds N` asks the same of supervision: every role under
+//! `--restart on-failure` with the agents keeping their checkpoints (one
+//! `pwrite` per publish) against no restart policy and no checkpoints;
+//! nothing dies in either run, so what differs is what supervision costs
+//! when nothing fails. The total CPU medians are reported beside.
+//!
 //! The alert path: every run's station measures, for each accepted
 //! response, the time from the operator's send stamp to the station's
 //! publish of the command it produced (`summary.latency.action_to_command`,
@@ -41,6 +47,7 @@ use serde_json::Value;
 use swarm_runtime::Scenario;
 
 use swarm_launcher::up::{UpOptions, up};
+use swarm_runtime::deployment::{RestartMode, RoleRestarts};
 
 use crate::error::BenchError;
 use crate::machine::Machine;
@@ -59,6 +66,8 @@ pub struct DeploymentOptions {
     pub keep: Option<PathBuf>,
     /// Rounds of recorder on / off runs after the main run (0: none).
     pub recorder_rounds: u32,
+    /// Rounds of supervision on / off runs (0: none).
+    pub supervision_rounds: u32,
     /// Extra runs at speed 10 for action-to-command samples (0: none).
     pub alert_rounds: u32,
 }
@@ -67,7 +76,8 @@ pub struct DeploymentOptions {
 const PAPER: &str = include_str!("../../deploy/scenarios/paper.toml");
 /// The CPU budget of a 3-robot deployment at 100 Hz (% of one core).
 pub const TARGET_PERCENT: f64 = 5.0;
-/// Largest ratio of the agent-to-station p50 medians, recorder on / off.
+/// Largest ratio of the agent-to-station p50 medians, recorder (or
+/// supervision) on / off.
 pub const RECORDER_TARGET_RATIO: f64 = 1.05;
 /// Largest median from an accepted response's send to its command's publish (µs).
 pub const ALERT_TARGET_US: f64 = 200.0;
@@ -114,30 +124,38 @@ pub struct DeploymentResult {
     pub meets_target: bool,
 }
 
-/// One round of `--recorder-rounds`: the agent-to-station p50 (µs) with
-/// and without the recorder.
+/// One round of an on/off comparison (`--recorder-rounds`,
+/// `--supervision-rounds`): one run with the feature and one without.
 #[derive(Debug, Clone, Copy, Serialize)]
-pub struct RecorderRound {
-    /// Recorder on.
+pub struct PairedRound {
+    /// Agent-to-station p50 with the feature on (µs).
     pub on_p50_us: f64,
-    /// Recorder off.
+    /// Agent-to-station p50 with it off (µs).
     pub off_p50_us: f64,
-    /// Whether the recorder-on run went first.
+    /// Total CPU of the measured processes with it on (% of one core).
+    pub on_cpu_percent: f64,
+    /// Total CPU with it off (% of one core).
+    pub off_cpu_percent: f64,
+    /// Whether the feature-on run went first.
     pub on_first: bool,
 }
 
-/// What `--recorder-rounds` found.
+/// What an on/off comparison found: the medians over its rounds.
 #[derive(Debug, Clone, Serialize)]
-pub struct RecorderCost {
+pub struct PairedCost {
     /// Every round.
-    pub rounds: Vec<RecorderRound>,
-    /// Median of the rounds' p50 with the recorder (µs).
+    pub rounds: Vec<PairedRound>,
+    /// Median of the rounds' p50 with the feature (µs).
     pub median_on_us: f64,
     /// Median of the rounds' p50 without it (µs).
     pub median_off_us: f64,
     /// `median_on_us / median_off_us`.
     pub ratio: f64,
-    /// [`RECORDER_TARGET_RATIO`].
+    /// Median total CPU with the feature (% of one core).
+    pub median_on_cpu_percent: f64,
+    /// Median total CPU without it (% of one core).
+    pub median_off_cpu_percent: f64,
+    /// The largest latency ratio that counts as no cost.
     pub target_ratio: f64,
     /// `ratio <= target_ratio`.
     pub meets_target: bool,
@@ -168,7 +186,9 @@ pub struct Report {
     /// The result.
     pub deployment: DeploymentResult,
     /// Recorder on vs off, with `--recorder-rounds`.
-    pub recorder: Option<RecorderCost>,
+    pub recorder: Option<PairedCost>,
+    /// Supervision on vs off, with `--supervision-rounds`.
+    pub supervision: Option<PairedCost>,
     /// The alert path, from every run.
     pub alerts: AlertPath,
 }
@@ -191,60 +211,107 @@ pub fn run(args: &DeploymentOptions) -> Result<(), BenchError> {
     let tmp = std::env::temp_dir().join(format!("swarm-bench-deployment-{pid}"));
     std::fs::create_dir_all(&tmp)?;
     let mut runs = Vec::new();
-    let result = deploy(args.keep.clone(), true, 1.0, &text, &tmp, pid).and_then(|d| {
+    let bench = Bench { text: &text, tmp: &tmp, pid };
+    let result = bench.deploy(args.keep.clone(), Variant::DEFAULT, 1.0).and_then(|d| {
         runs.push(d.clone());
-        let recorder = recorder_cost(args.recorder_rounds, &text, &tmp, pid, &mut runs)?;
+        let recorder = bench.paired("recorder", args.recorder_rounds, &mut runs, |on| Variant {
+            record: on,
+            ..Variant::DEFAULT
+        })?;
+        let supervision =
+            bench.paired("supervision", args.supervision_rounds, &mut runs, |on| Variant {
+                restarts: on,
+                checkpoint: on,
+                ..Variant::DEFAULT
+            })?;
         for round in 0..args.alert_rounds {
             eprintln!("alert round {}/{}", round + 1, args.alert_rounds);
             let _ = std::fs::remove_dir_all(tmp.join("run"));
-            runs.push(deploy(None, false, 10.0, &text, &tmp, pid)?);
+            let quiet = Variant { record: false, ..Variant::DEFAULT };
+            runs.push(bench.deploy(None, quiet, 10.0)?);
         }
-        Ok((d, recorder))
+        Ok((d, recorder, supervision))
     });
     let _ = std::fs::remove_dir_all(&tmp);
-    let (deployment, recorder) = result?;
+    let (deployment, recorder, supervision) = result?;
     let alerts = alert_path(&runs);
-    let report = Report { machine: Machine::probe(None), deployment, recorder, alerts };
+    let machine = Machine::probe(None);
+    let report = Report { machine, deployment, recorder, supervision, alerts };
     crate::report::publish(&report, args.json.as_deref(), &table(&report))
 }
 
-/// `rounds` rounds of one run with and one without the recorder, in
-/// alternating order; `None` for no rounds.
-fn recorder_cost(
-    rounds: u32,
-    text: &str,
-    tmp: &std::path::Path,
+/// What one run of the deployment has on or off.
+#[derive(Debug, Clone, Copy)]
+struct Variant {
+    /// The recorder runs (`run.mcap`).
+    record: bool,
+    /// Every role under `--restart on-failure` (the watch that reaps the
+    /// children runs either way).
+    restarts: bool,
+    /// The agents keep their checkpoint (one `pwrite` per publish).
+    checkpoint: bool,
+}
+
+impl Variant {
+    /// What `swarm up` does by default: recording, checkpoints, no restarts.
+    const DEFAULT: Variant = Variant { record: true, restarts: false, checkpoint: true };
+}
+
+/// The runs of one benchmark: its scenario text and temporary folder.
+struct Bench<'a> {
+    text: &'a str,
+    tmp: &'a std::path::Path,
     pid: u32,
-    runs: &mut Vec<DeploymentResult>,
-) -> Result<Option<RecorderCost>, BenchError> {
-    if rounds == 0 {
-        return Ok(None);
-    }
-    let mut all = Vec::new();
-    for round in 0..rounds {
-        let on_first = round % 2 == 0;
-        let mut p50 = [0.0; 2];
-        for record in if on_first { [true, false] } else { [false, true] } {
-            eprintln!("recorder round {}/{rounds}: recorder {}", round + 1, on_off(record));
-            // Each run writes the temporary run folder anew.
-            let _ = std::fs::remove_dir_all(tmp.join("run"));
-            let run = deploy(None, record, 1.0, text, tmp, pid)?;
-            p50[usize::from(!record)] = run.agent_to_station["p50_us"].as_f64().unwrap_or(f64::NAN);
-            runs.push(run);
+}
+
+impl Bench<'_> {
+    /// `rounds` rounds of one run with `feature` on and one with it off
+    /// (`variant(on)`), in alternating order; `None` for no rounds.
+    fn paired(
+        &self,
+        feature: &str,
+        rounds: u32,
+        runs: &mut Vec<DeploymentResult>,
+        variant: impl Fn(bool) -> Variant,
+    ) -> Result<Option<PairedCost>, BenchError> {
+        if rounds == 0 {
+            return Ok(None);
         }
-        all.push(RecorderRound { on_p50_us: p50[0], off_p50_us: p50[1], on_first });
+        let mut all = Vec::new();
+        for round in 0..rounds {
+            let on_first = round % 2 == 0;
+            let (mut p50, mut cpu) = ([0.0; 2], [0.0; 2]);
+            for on in if on_first { [true, false] } else { [false, true] } {
+                eprintln!("{feature} round {}/{rounds}: {feature} {}", round + 1, on_off(on));
+                // Each run writes the temporary run folder anew.
+                let _ = std::fs::remove_dir_all(self.tmp.join("run"));
+                let run = self.deploy(None, variant(on), 1.0)?;
+                p50[usize::from(!on)] = run.agent_to_station["p50_us"].as_f64().unwrap_or(f64::NAN);
+                cpu[usize::from(!on)] = run.total_cpu_percent;
+                runs.push(run);
+            }
+            all.push(PairedRound {
+                on_p50_us: p50[0],
+                off_p50_us: p50[1],
+                on_cpu_percent: cpu[0],
+                off_cpu_percent: cpu[1],
+                on_first,
+            });
+        }
+        let median = |f: fn(&PairedRound) -> f64| crate::stats::median(all.iter().map(f).collect());
+        let (median_on_us, median_off_us) = (median(|r| r.on_p50_us), median(|r| r.off_p50_us));
+        let ratio = crate::stats::ratio(median_on_us, median_off_us).unwrap_or(f64::NAN);
+        Ok(Some(PairedCost {
+            median_on_cpu_percent: median(|r| r.on_cpu_percent),
+            median_off_cpu_percent: median(|r| r.off_cpu_percent),
+            rounds: all,
+            median_on_us,
+            median_off_us,
+            ratio,
+            target_ratio: RECORDER_TARGET_RATIO,
+            meets_target: ratio <= RECORDER_TARGET_RATIO,
+        }))
     }
-    let median_on_us = crate::stats::median(all.iter().map(|r| r.on_p50_us).collect());
-    let median_off_us = crate::stats::median(all.iter().map(|r| r.off_p50_us).collect());
-    let ratio = crate::stats::ratio(median_on_us, median_off_us).unwrap_or(f64::NAN);
-    Ok(Some(RecorderCost {
-        rounds: all,
-        median_on_us,
-        median_off_us,
-        ratio,
-        target_ratio: RECORDER_TARGET_RATIO,
-        meets_target: ratio <= RECORDER_TARGET_RATIO,
-    }))
 }
 
 /// The alert path over `runs` (runs without an answered alert add nothing).
@@ -273,77 +340,85 @@ fn on_off(on: bool) -> &'static str {
     if on { "on" } else { "off" }
 }
 
-/// One `swarm up` of the scenario `text` at `speed`, with or without the recorder.
-fn deploy(
-    keep: Option<PathBuf>,
-    record: bool,
-    speed: f64,
-    text: &str,
-    tmp: &std::path::Path,
-    pid: u32,
-) -> Result<DeploymentResult, BenchError> {
-    let scenario_path = tmp.join("scenario.toml");
-    std::fs::write(&scenario_path, text)?;
-    let scenario =
-        Scenario::load(&scenario_path).map_err(|e| BenchError::BadInput(e.to_string()))?;
-    let out: PathBuf = keep.unwrap_or_else(|| tmp.join("run"));
-    let mut opts = UpOptions::on_host(scenario_path, out, format!("benchdep{pid}"));
-    opts.record = record;
-    opts.speed = speed;
-    let started = Instant::now();
-    let dir = up(&scenario, &opts)?;
-    let wall_s = started.elapsed().as_secs_f64();
-    let summary: Value = serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json"))?)?;
-    let pct = |cpu: f64| round2(cpu / wall_s * 100.0);
-    let mut processes = Vec::new();
-    let station = summary["station_cpu_seconds"]
-        .as_f64()
-        .ok_or_else(|| BenchError::Protocol("summary.json has no station_cpu_seconds".into()))?;
-    processes.push(ProcessCpu {
-        role: "station",
-        robot: None,
-        cpu_seconds: station,
-        cpu_percent: pct(station),
-    });
-    for id in 1..=scenario.robot_count() as u32 {
-        let file = dir.join("logs").join(format!("agent-{id}.json"));
-        let stats: Value = serde_json::from_str(&std::fs::read_to_string(&file)?)?;
-        let cpu = stats["cpu_seconds"].as_f64().ok_or_else(|| {
-            BenchError::Protocol(format!("{} has no cpu_seconds", file.display()))
+impl Bench<'_> {
+    /// One `swarm up` of the scenario at `speed` as `variant` says.
+    fn deploy(
+        &self,
+        keep: Option<PathBuf>,
+        variant: Variant,
+        speed: f64,
+    ) -> Result<DeploymentResult, BenchError> {
+        let scenario_path = self.tmp.join("scenario.toml");
+        std::fs::write(&scenario_path, self.text)?;
+        let scenario =
+            Scenario::load(&scenario_path).map_err(|e| BenchError::BadInput(e.to_string()))?;
+        let out: PathBuf = keep.unwrap_or_else(|| self.tmp.join("run"));
+        let mut opts = UpOptions::on_host(scenario_path, out, format!("benchdep{}", self.pid));
+        opts.record = variant.record;
+        opts.speed = speed;
+        if variant.restarts {
+            opts.restart.modes = RoleRestarts::all(RestartMode::OnFailure);
+        }
+        if !variant.checkpoint {
+            let robots = 1..=scenario.robot_count() as u32;
+            opts.agent_extra = robots.map(|id| (id, vec!["--no-checkpoint".to_owned()])).collect();
+        }
+        let started = Instant::now();
+        let dir = up(&scenario, &opts)?;
+        let wall_s = started.elapsed().as_secs_f64();
+        let summary: Value =
+            serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json"))?)?;
+        let pct = |cpu: f64| round2(cpu / wall_s * 100.0);
+        let mut processes = Vec::new();
+        let station = summary["station_cpu_seconds"].as_f64().ok_or_else(|| {
+            BenchError::Protocol("summary.json has no station_cpu_seconds".into())
         })?;
         processes.push(ProcessCpu {
-            role: "agent",
-            robot: Some(id),
-            cpu_seconds: cpu,
-            cpu_percent: pct(cpu),
-        });
-    }
-    if record {
-        let cpu = summary["recording"]["cpu_seconds"].as_f64().ok_or_else(|| {
-            BenchError::Protocol("summary.json has no recording.cpu_seconds".into())
-        })?;
-        processes.push(ProcessCpu {
-            role: "recorder",
+            role: "station",
             robot: None,
-            cpu_seconds: cpu,
-            cpu_percent: pct(cpu),
+            cpu_seconds: station,
+            cpu_percent: pct(station),
         });
+        for id in 1..=scenario.robot_count() as u32 {
+            let file = dir.join("logs").join(format!("agent-{id}.json"));
+            let stats: Value = serde_json::from_str(&std::fs::read_to_string(&file)?)?;
+            let cpu = stats["cpu_seconds"].as_f64().ok_or_else(|| {
+                BenchError::Protocol(format!("{} has no cpu_seconds", file.display()))
+            })?;
+            processes.push(ProcessCpu {
+                role: "agent",
+                robot: Some(id),
+                cpu_seconds: cpu,
+                cpu_percent: pct(cpu),
+            });
+        }
+        if variant.record {
+            let cpu = summary["recording"]["cpu_seconds"].as_f64().ok_or_else(|| {
+                BenchError::Protocol("summary.json has no recording.cpu_seconds".into())
+            })?;
+            processes.push(ProcessCpu {
+                role: "recorder",
+                robot: None,
+                cpu_seconds: cpu,
+                cpu_percent: pct(cpu),
+            });
+        }
+        let total = round2(processes.iter().map(|p| p.cpu_seconds).sum::<f64>() / wall_s * 100.0);
+        Ok(DeploymentResult {
+            scenario: scenario.name.clone(),
+            robots: scenario.robot_count(),
+            rate_hz: round2(1.0 / scenario.dt),
+            horizon_s: scenario.horizon,
+            wall_s: round2(wall_s),
+            agent_to_station: summary["latency"]["agent_to_station"].clone(),
+            action_to_command: summary["latency"]["action_to_command"].clone(),
+            command: summary["latency"]["command"].clone(),
+            processes,
+            total_cpu_percent: total,
+            target_percent: TARGET_PERCENT,
+            meets_target: total < TARGET_PERCENT,
+        })
     }
-    let total = round2(processes.iter().map(|p| p.cpu_seconds).sum::<f64>() / wall_s * 100.0);
-    Ok(DeploymentResult {
-        scenario: scenario.name.clone(),
-        robots: scenario.robot_count(),
-        rate_hz: round2(1.0 / scenario.dt),
-        horizon_s: scenario.horizon,
-        wall_s: round2(wall_s),
-        agent_to_station: summary["latency"]["agent_to_station"].clone(),
-        action_to_command: summary["latency"]["action_to_command"].clone(),
-        command: summary["latency"]["command"].clone(),
-        processes,
-        total_cpu_percent: total,
-        target_percent: TARGET_PERCENT,
-        meets_target: total < TARGET_PERCENT,
-    })
 }
 
 /// The markdown tables of `report`.
@@ -378,7 +453,10 @@ pub fn table(report: &Report) -> String {
         if d.meets_target { "met" } else { "missed" }
     ));
     if let Some(r) = &report.recorder {
-        s.push_str(&recorder_table(r));
+        s.push_str(&paired_table("recorder", r));
+    }
+    if let Some(r) = &report.supervision {
+        s.push_str(&paired_table("supervision (restarts + checkpoints)", r));
     }
     s.push_str(&alert_table(&report.alerts));
     s
@@ -404,24 +482,30 @@ fn alert_table(a: &AlertPath) -> String {
     )
 }
 
-/// The rounds of `--recorder-rounds` and their medians.
-fn recorder_table(r: &RecorderCost) -> String {
-    let mut s = String::from(
-        "\n| round | first | agent -> station p50 µs, recorder on | off |\n|---:|---|---:|---:|\n",
+/// The rounds of an on/off comparison and their medians.
+fn paired_table(feature: &str, r: &PairedCost) -> String {
+    let mut s = format!(
+        "\n| round | first | agent -> station p50 µs, {feature} on | off | CPU % on | off \
+         |\n|---:|---|---:|---:|---:|---:|\n"
     );
     for (i, round) in r.rounds.iter().enumerate() {
         s.push_str(&format!(
-            "| {} | {} | {:.1} | {:.1} |\n",
+            "| {} | {} | {:.1} | {:.1} | {:.2} | {:.2} |\n",
             i + 1,
-            if round.on_first { "on" } else { "off" },
+            on_off(round.on_first),
             round.on_p50_us,
-            round.off_p50_us
+            round.off_p50_us,
+            round.on_cpu_percent,
+            round.off_cpu_percent
         ));
     }
     s.push_str(&format!(
-        "| **median** | | **{:.1}** | **{:.1}** |\n\nRecorder on / off: {:.2}x (target <= {:.2}x: {})\n",
+        "| **median** | | **{:.1}** | **{:.1}** | **{:.2}** | **{:.2}** |\n\n{feature} on / off: \
+         {:.2}x latency (target <= {:.2}x: {})\n",
         r.median_on_us,
         r.median_off_us,
+        r.median_on_cpu_percent,
+        r.median_off_cpu_percent,
         r.ratio,
         r.target_ratio,
         if r.meets_target { "met" } else { "missed" }

@@ -35,6 +35,9 @@ pub struct AgentArgs {
     /// so a process manager may pass it on every start.
     #[arg(long, requires = "stats")]
     resume: bool,
+    /// Benchmark hook: keep no checkpoint (a restart then starts from the beginning).
+    #[arg(long, hide = true, conflicts_with = "resume")]
+    no_checkpoint: bool,
 }
 
 /// Runs robot `--robot` of the scenario to its horizon.
@@ -57,6 +60,7 @@ pub fn run(args: AgentArgs) -> Result<(), Failure> {
         drop_first_commands: args.drop_first_commands,
         stagger: args.stagger,
         resume: args.resume,
+        checkpoint: !args.no_checkpoint,
     };
     run_agent(scenario, &opts)?;
     Ok(())

@@ -78,7 +78,7 @@ macro_rules! into_options {
 }
 
 into_options!(LatencyArgs => LatencyOptions { quick, json, payloads, paths, paced, samples, pin });
-into_options!(DeploymentArgs => DeploymentOptions { quick, json, scenario, keep, recorder_rounds, alert_rounds });
+into_options!(DeploymentArgs => DeploymentOptions { quick, json, scenario, keep, recorder_rounds, supervision_rounds, alert_rounds });
 into_options!(ScaleArgs => ScaleOptions { sizes, seconds, json, keep, stagger });
 into_options!(PeerArgs => PeerOptions {
     domain, path, payload, cpu, idle_timeout_ms, raw_domain, zenoh_ports
@@ -172,7 +172,9 @@ time of each process as % of one core over the run's wall time, with the total \
 (target: below 5% of one core). The recorder (`run.mcap`) is one of the processes.\n\n\
 --recorder-rounds N then runs N rounds of one deployment with the recorder and one \
 without, in alternating order, and reports every round's agent-to-station p50 and the \
-medians' ratio (target: at most 1.05).\n\n\
+medians' ratio (target: at most 1.05). --supervision-rounds N does the same for supervision: \
+every role under `--restart on-failure` with the agents' checkpoints, against no restart \
+policy and no checkpoints (nothing dies in either run), with the CPU medians beside.\n\n\
 The alert path: each run's station measures, for the answered alert, the time from the \
 operator's action send stamp to the station's command publish (the arbitration's own cost, \
 apart from the robot's wait for its next control step). --alert-rounds N adds N runs at \
@@ -180,6 +182,7 @@ apart from the robot's wait for its next control step). --alert-rounds N adds N 
 200 µs).\n\n\
 Example: swarm bench deployment --quick --json deployment.json\n\
 Example: swarm bench deployment --quick --recorder-rounds 10\n\
+Example: swarm bench deployment --quick --supervision-rounds 6\n\
 Example: swarm bench deployment --quick --alert-rounds 20";
 
 /// Options of `swarm bench latency`.
@@ -231,6 +234,9 @@ pub struct DeploymentArgs {
     /// Then N rounds of one run with the recorder and one without (alternating order): median agent -> station p50 of each, ratio (target <= 1.05).
     #[arg(long, value_name = "N", default_value_t = 0)]
     recorder_rounds: u32,
+    /// Then N rounds of one run under supervision (every role `--restart on-failure`, agents keeping their checkpoints) and one without (no restarts, no checkpoints), alternating: latency and CPU medians of each (target ratio <= 1.05).
+    #[arg(long, value_name = "N", default_value_t = 0)]
+    supervision_rounds: u32,
     /// Then N more runs at speed 10 (no recorder), each adding one answered alert's action -> command sample (target: median < 200 µs).
     #[arg(long, value_name = "N", default_value_t = 0)]
     alert_rounds: u32,

@@ -209,3 +209,28 @@ fn bench_help_explains_measure_ratio_and_example() {
     let (_, bench, _, _) = swarm_bounded(&["bench", "--help"]);
     assert!(!bench.contains("peer"), "the peer role must be hidden: {bench}");
 }
+
+#[test]
+fn the_deployment_bench_compares_supervision_on_and_off_in_one_run() {
+    let tmp = tempfile::tempdir().unwrap();
+    let json = tmp.path().join("deployment.json");
+    let args = ["bench", "deployment", "--quick", "--supervision-rounds", "1", "--json"];
+    let (status, stdout, stderr, _) =
+        swarm_bounded(&[&args[..], &[json.to_str().unwrap()]].concat());
+    assert!(status.success(), "{stderr}");
+    let report: serde_json::Value = serde_json::from_slice(&std::fs::read(&json).unwrap()).unwrap();
+    let s = &report["supervision"];
+    let rounds = s["rounds"].as_array().unwrap();
+    assert_eq!(rounds.len(), 1, "{s}");
+    let f = |v: &serde_json::Value, k: &str| v[k].as_f64().unwrap_or_else(|| panic!("{k} of {v}"));
+    for k in ["on_p50_us", "off_p50_us", "on_cpu_percent", "off_cpu_percent"] {
+        assert!(f(&rounds[0], k) > 0.0, "{k}: {s}");
+    }
+    // One round: the medians are its numbers, the ratio theirs.
+    assert_eq!(f(s, "median_on_us"), f(&rounds[0], "on_p50_us"));
+    let ratio = f(&rounds[0], "on_p50_us") / f(&rounds[0], "off_p50_us");
+    assert!((f(s, "ratio") - ratio).abs() < 1e-9, "{s}");
+    assert!(report["recorder"].is_null(), "no recorder rounds were asked for");
+    assert!(stdout.contains("supervision (restarts + checkpoints) on / off:"), "{stdout}");
+    assert!(stderr.contains("supervision round 1/1: supervision off"), "{stderr}");
+}

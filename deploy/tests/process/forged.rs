@@ -254,3 +254,58 @@ fn the_agent_refuses_forged_commands_when_the_test_holds_the_writer_slot() {
     Bus::clean(&d).unwrap();
     assert_clean(&d);
 }
+
+/// Publishes `cmd` on robot 2's command topic as the only writer, and keeps
+/// the connection fresh for `hold` so the agent takes it.
+fn publish_for(
+    writer: &swarm_runtime::bus::Publisher<ForgedCommand>,
+    cmd: &ForgedCommand,
+    hold: Duration,
+) {
+    writer.publish(cmd).unwrap();
+    let until = Instant::now() + hold;
+    while Instant::now() < until {
+        writer.update_connections().unwrap();
+        std::thread::sleep(Duration::from_millis(50));
+    }
+}
+
+#[test]
+fn under_a_launcher_the_agent_takes_commands_only_from_the_recorded_station() {
+    let (_g, tmp, d, _out) = setup("foreign-cmd");
+    let path = scenario("paper");
+    let paper = Scenario::load(&path).unwrap();
+    let stats = tmp.path().join("agent-2.json");
+    // This test plays the launcher: the domain's lock records it, and a
+    // station that is not this process.
+    let lock = swarm_launcher::records::lock_path(&d);
+    std::fs::create_dir_all(lock.parent().unwrap()).unwrap();
+    let me = std::process::id();
+    std::fs::write(&lock, format!("launcher {me}\nstation 4194305\n")).unwrap();
+    let start = (now_ns() + 1_500_000_000).to_string();
+    let mut cmd = Command::new(swarm_bin());
+    cmd.arg("agent").arg(&path).args(["--domain", &d, "--start-at", &start, "--speed", "4"]);
+    cmd.args(["--robot", "2", "--seed", "1", "--stats"]).arg(&stats);
+    cmd.stdin(Stdio::null()).stdout(Stdio::null()).stderr(Stdio::null());
+    let mut agent = Supervised::spawn("swarm agent", cmd).expect("swarm agent starts");
+    {
+        let bus = Bus::open(&BusConfig::for_scenario(&paper, &d), "writer").unwrap();
+        let writer = bus.publisher::<ForgedCommand>(&Topic::Command(2)).unwrap();
+        let goal = paper.robots[1].goal;
+        let station = 1_766_000_000;
+        // The slot was free (the station died, say) and this process took
+        // it: not the station the launcher recorded.
+        publish_for(&writer, &command(1, station, 0, goal), Duration::from_secs(3));
+        // The launcher records its restarted station: this process.
+        std::fs::write(&lock, format!("launcher {me}\nstation 4194305\nstation {me}\n")).unwrap();
+        publish_for(&writer, &command(2, station, 0, goal), Duration::from_secs(2));
+    }
+    let status = agent.wait_timeout(Duration::from_secs(30)).unwrap().expect("the agent ends");
+    std::fs::remove_file(&lock).unwrap();
+    assert!(status.success(), "swarm agent failed: {status}");
+    let s: serde_json::Value = serde_json::from_slice(&std::fs::read(&stats).unwrap()).unwrap();
+    assert_eq!(f(&s["commands_foreign"]), 1.0, "the unrecorded writer's command: {s}");
+    assert_eq!(f(&s["commands_applied"]), 1.0, "the recorded station's: {s}");
+    Bus::clean(&d).unwrap();
+    assert_clean(&d);
+}

@@ -29,6 +29,7 @@ use swarm_runtime::msg::{AckOutcome, CommandAck, Header, InterventionCommand, Ro
 use swarm_runtime::topic::Topic;
 
 use super::checkpoint::{self, Checkpoint, CheckpointFile};
+use super::writers::CommandWriters;
 use super::{RoleError, RunContext};
 
 /// How to run one agent.
@@ -48,6 +49,8 @@ pub struct AgentOptions {
     pub stagger: bool,
     /// Go on from the checkpoint beside `stats` (a restart), from the current step.
     pub resume: bool,
+    /// Keep the checkpoint beside `stats` (off only to measure what it costs).
+    pub checkpoint: bool,
 }
 
 /// What an agent reports at exit.
@@ -69,6 +72,10 @@ pub struct AgentStats {
     pub commands_rejected: u64,
     /// Commands dropped on purpose (test hook).
     pub commands_dropped: u64,
+    /// Commands dropped because their writer is not the deployment's own
+    /// (under a launcher: a process it did not record as its station or
+    /// bridge). Never acknowledged.
+    pub commands_foreign: u64,
     /// Commands refused before they were a command: a one-byte field (the
     /// action) held a byte that is no value of its type. Never acknowledged.
     pub commands_invalid: u64,
@@ -148,6 +155,8 @@ struct AgentLoop<'a> {
     latency: LatencyHistogram,
     /// This tick's commands; reused.
     commands: Vec<InterventionCommand>,
+    /// Whose commands are taken (the launcher's station or bridge).
+    writers: CommandWriters,
     stats: AgentStats,
     /// The checkpoint, kept where a SIGKILL cannot lose it (with `opts.stats`).
     checkpoint: Option<CheckpointFile>,
@@ -182,6 +191,10 @@ impl<'a> AgentLoop<'a> {
         }
         .map_err(|e| RoleError::BadInput(e.to_string()))?;
         let ports = Ports::open(&scenario, &opts.run.domain, id)?;
+        let writers = CommandWriters::new(&opts.run.domain);
+        if writers.checked() {
+            tracing::info!(robot = id, "commands only from the launcher's station or bridge");
+        }
         // Staggered robots hand the station their samples one after another:
         // lower latency per sample, but a wake-up per sample instead of per tick.
         let n = scenario.robot_count() as u64;
@@ -197,8 +210,8 @@ impl<'a> AgentLoop<'a> {
             goal_reached_at: f64::NAN,
         });
         let checkpoint = match &checkpoint_path {
-            Some(path) => Some(CheckpointFile::create(path, start)?),
-            None => None,
+            Some(path) if opts.checkpoint => Some(CheckpointFile::create(path, start)?),
+            _ => None,
         };
         // A resumed agent goes on at the current step (the run went on
         // without it), never before its predecessor's last one.
@@ -226,6 +239,7 @@ impl<'a> AgentLoop<'a> {
             peers: Vec::with_capacity(peers),
             latency: LatencyHistogram::new(),
             commands: Vec::with_capacity(4),
+            writers,
             stats: AgentStats { robot: id, published: start.sent, ..AgentStats::default() },
             checkpoint,
             first_step,
@@ -263,9 +277,23 @@ impl<'a> AgentLoop<'a> {
 
     /// Hands the robot every command received and acknowledges each.
     fn apply_commands(&mut self, t: f64) -> Result<(), RoleError> {
-        let commands = &mut self.commands;
+        let (commands, writers) = (&mut self.commands, &mut self.writers);
+        let foreign = &mut self.stats.commands_foreign;
         commands.clear();
-        self.ports.commands.drain(|c| commands.push(*c))?;
+        self.ports.commands.drain_with_writer(|writer, c| {
+            if writers.admits(writer) {
+                commands.push(*c);
+                return;
+            }
+            *foreign += 1;
+            if *foreign == 1 {
+                tracing::warn!(
+                    ?writer,
+                    "dropped a command from a process the launcher did not start as its station or \
+                     bridge (counted in commands_foreign)"
+                );
+            }
+        })?;
         self.stats.commands_invalid += self.ports.commands.take_invalid().count;
         for i in 0..self.commands.len() {
             let cmd = self.commands[i];

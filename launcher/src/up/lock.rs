@@ -20,6 +20,8 @@ use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
 
 use super::error::UpError;
+use crate::records::lock_path;
+pub use crate::records::recorded_processes;
 
 /// How long a new launcher waits for a dead deployment's children to die
 /// once it has killed them.
@@ -31,11 +33,6 @@ const ORPHANS_GRACE: Duration = Duration::from_secs(2);
 pub struct DomainLock {
     path: PathBuf,
     file: File,
-}
-
-/// Where `domain`'s lock lives.
-fn lock_path(domain: &str) -> PathBuf {
-    std::env::temp_dir().join("swarm-hddm").join(format!("{domain}.lock"))
 }
 
 /// What a lock file says: the launcher's pid, then each child's.
@@ -149,18 +146,6 @@ impl DomainLock {
             tracing::warn!(lock = %self.path.display(), "cannot record child {pid}: {e}");
         }
     }
-}
-
-/// The processes `domain`'s lock records, launcher first: `(name, pid)`,
-/// the name a role with its robot (`agent:2`); empty without a lock.
-/// Whether each is still alive is the caller's to check.
-pub fn recorded_processes(domain: &str) -> Vec<(String, u32)> {
-    let text = fs::read_to_string(lock_path(domain)).unwrap_or_default();
-    let entry = |l: &str| {
-        let (name, pid) = l.rsplit_once(' ')?;
-        Some((name.trim().to_owned(), pid.trim().parse().ok()?))
-    };
-    text.lines().filter_map(entry).collect()
 }
 
 /// What a domain's lock says.

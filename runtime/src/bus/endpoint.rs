@@ -10,15 +10,16 @@ use super::error::PortId;
 pub(super) struct Endpoint<P, F> {
     /// The iceoryx2 port.
     pub(super) port: P,
-    /// Held only so the service outlives the port.
-    _service: F,
+    /// The service, held so it outlives the port (and asked who its
+    /// publishers are).
+    pub(super) service: F,
     /// Which service the port belongs to.
     pub(super) id: PortId,
 }
 
 impl<P, F> Endpoint<P, F> {
     pub(super) fn new(port: P, service: F, id: PortId) -> Self {
-        Self { port, _service: service, id }
+        Self { port, service, id }
     }
 
     /// Starts the `Debug` output of the port type `name`: its topic.

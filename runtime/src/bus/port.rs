@@ -182,6 +182,36 @@ impl<T: Message, S: Service> Subscriber<T, S> {
         Ok(count)
     }
 
+    /// Like [`Subscriber::drain`], handing `f` also the process id of each
+    /// sample's publisher, as iceoryx2 records it for the publisher's node
+    /// (`None` when the publisher left the service before the sample was
+    /// read, or its id names no process). For a topic with one writer
+    /// (the commands), so the receiver can tell whose the writer is.
+    pub fn drain_with_writer(&self, mut f: impl FnMut(Option<u32>, &T)) -> Result<usize, BusError> {
+        let mut count = 0;
+        for _ in 0..DRAIN_LIMIT {
+            let Some(sample) = self.receive()? else { break };
+            let writer = self.writer_pid(sample.header().publisher_id());
+            if self.with_checked(sample.payload(), |v| f(writer, v)).is_some() {
+                count += 1;
+            }
+        }
+        Ok(count)
+    }
+
+    /// The process id of the node that owns publisher `id` of this service.
+    fn writer_pid(&self, id: iceoryx2::identifiers::UniquePublisherId) -> Option<u32> {
+        let mut pid = None;
+        self.endpoint.service.dynamic_config().list_publishers(|p| {
+            if p.publisher_id == id {
+                pid = p.node_id.pid::<S>().ok().and_then(|p| u32::try_from(p.value()).ok());
+                return iceoryx2::prelude::CallbackProgression::Stop;
+            }
+            iceoryx2::prelude::CallbackProgression::Continue
+        });
+        pid
+    }
+
     /// Hands the oldest queued valid sample to `f` and returns its result;
     /// `None` if no valid sample is queued. Zero copy when `T` has no byte
     /// to check (the receive path of large messages), one copy otherwise.
