@@ -207,18 +207,24 @@ fn command(command_id: u64, incarnation: u64, action: u8, waypoint: [f64; 2]) ->
     }
 }
 
+/// Robot 2 of the paper scenario alone in domain `d` at speed 4 (7.5 s),
+/// starting 1.5 s from now, writing its statistics to `stats`.
+fn lone_agent_2(path: &std::path::Path, d: &str, stats: &std::path::Path) -> Supervised {
+    let start = (now_ns() + 1_500_000_000).to_string();
+    let mut cmd = Command::new(swarm_bin());
+    cmd.arg("agent").arg(path).args(["--domain", d, "--start-at", &start, "--speed", "4"]);
+    cmd.args(["--robot", "2", "--seed", "1", "--stats"]).arg(stats);
+    cmd.stdin(Stdio::null()).stdout(Stdio::null()).stderr(Stdio::null());
+    Supervised::spawn("swarm agent", cmd).expect("swarm agent starts")
+}
+
 #[test]
 fn the_agent_refuses_forged_commands_when_the_test_holds_the_writer_slot() {
     let (_g, tmp, d, _out) = setup("forged-cmd");
     let path = scenario("paper");
     let paper = Scenario::load(&path).unwrap();
     let stats = tmp.path().join("agent-2.json");
-    let start = (now_ns() + 1_500_000_000).to_string();
-    let mut cmd = Command::new(swarm_bin());
-    cmd.arg("agent").arg(&path).args(["--domain", &d, "--start-at", &start, "--speed", "4"]);
-    cmd.args(["--robot", "2", "--seed", "1", "--stats"]).arg(&stats);
-    cmd.stdin(Stdio::null()).stdout(Stdio::null()).stderr(Stdio::piped());
-    let mut agent = Supervised::spawn("swarm agent", cmd).expect("swarm agent starts");
+    let mut agent = lone_agent_2(&path, &d, &stats);
     {
         let bus = Bus::open(&BusConfig::for_scenario(&paper, &d), "forger").unwrap();
         let writer = bus.publisher::<ForgedCommand>(&Topic::Command(2)).unwrap();
@@ -282,12 +288,7 @@ fn under_a_launcher_the_agent_takes_commands_only_from_the_recorded_station() {
     std::fs::create_dir_all(lock.parent().unwrap()).unwrap();
     let me = std::process::id();
     std::fs::write(&lock, format!("launcher {me}\nstation 4194305\n")).unwrap();
-    let start = (now_ns() + 1_500_000_000).to_string();
-    let mut cmd = Command::new(swarm_bin());
-    cmd.arg("agent").arg(&path).args(["--domain", &d, "--start-at", &start, "--speed", "4"]);
-    cmd.args(["--robot", "2", "--seed", "1", "--stats"]).arg(&stats);
-    cmd.stdin(Stdio::null()).stdout(Stdio::null()).stderr(Stdio::null());
-    let mut agent = Supervised::spawn("swarm agent", cmd).expect("swarm agent starts");
+    let mut agent = lone_agent_2(&path, &d, &stats);
     {
         let bus = Bus::open(&BusConfig::for_scenario(&paper, &d), "writer").unwrap();
         let writer = bus.publisher::<ForgedCommand>(&Topic::Command(2)).unwrap();
