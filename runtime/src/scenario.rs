@@ -224,6 +224,12 @@ pub struct HddmConfig {
     /// Noise of the person's reading added to the accumulator (m/sqrt(s)); 0 = none.
     #[serde(default)]
     pub sigma_noise: f64,
+    /// Time constant (s) of a leaky decision noise, which forgets: its
+    /// spread settles at `sigma_noise sqrt(tau / 2)`. Absent: the random
+    /// walk of the paper's DDM, whose spread grows like `sigma_noise
+    /// sqrt(t)` (so false alarms grow with run length).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub noise_time_constant: Option<f64>,
 }
 
 /// The rule-based baseline: a robot moving slower than a bound for a dwell time.
@@ -524,6 +530,9 @@ impl Scenario {
         }
         v.non_negative("hddm.p0", h.p0);
         v.non_negative("hddm.sigma_noise", h.sigma_noise);
+        if let Some(tau) = h.noise_time_constant {
+            v.positive("hddm.noise_time_constant", tau);
+        }
         v.positive("baseline.speed_below", self.baseline.speed_below);
         v.positive("baseline.dwell", self.baseline.dwell);
     }
@@ -682,5 +691,25 @@ mod tests {
         let wide = PAPER.replace("eps = 0.075", "eps = 1e300");
         let e = Scenario::parse(&wide, origin).unwrap_err();
         assert!(e.field.ends_with(".eps"), "{e}");
+    }
+
+    #[test]
+    fn a_leaky_noise_needs_a_positive_time_constant_and_is_off_by_default() {
+        let origin = Path::new("paper.toml");
+        assert_eq!(Scenario::parse(PAPER, origin).unwrap().hddm.noise_time_constant, None);
+        let with = |tau: &str| {
+            PAPER.replace(
+                "sigma_noise = 0.0",
+                &format!("sigma_noise = 0.1\nnoise_time_constant = {tau}"),
+            )
+        };
+        assert_eq!(
+            Scenario::parse(&with("2.5"), origin).unwrap().hddm.noise_time_constant,
+            Some(2.5)
+        );
+        for bad in ["0.0", "-1.0", "nan", "inf"] {
+            let e = Scenario::parse(&with(bad), origin).unwrap_err();
+            assert_eq!(e.field, "hddm.noise_time_constant", "{bad}: {e}");
+        }
     }
 }

@@ -6,6 +6,13 @@
 //! jitter. With decision noise `sigma_noise > 0` the accumulator models a
 //! person's noisy reading as a random walk (a DDM):
 //! `Z_{k+1} = Z_k + (p~_{k+1} - p~_k) + sigma_noise sqrt(t_{k+1} - t_k) N(0,1)`.
+//! Its spread grows like `sigma_noise sqrt(t)`, so a long run sees more
+//! false alarms than a short one. A *leaky* accumulator
+//! ([`DecisionAccumulator::leaky`], time constant `tau`) forgets instead:
+//! the noise `N = Z - p~` is an Ornstein-Uhlenbeck process,
+//! `N_{k+1} = a N_k + sigma_noise sqrt(tau/2 (1 - a^2)) N(0,1)` with
+//! `a = exp(-dt / tau)`, exact for any step, whose spread settles at
+//! `sigma_noise sqrt(tau / 2)`; for `dt << tau` it is the random walk.
 //!
 //! Crossing detection is that of the continuous-time process: between two
 //! samples that both lie below a level, the path is taken to cross with the
@@ -64,6 +71,8 @@ pub fn bridge_crossing_probability(level: f64, z0: f64, z1: f64, s: f64, dt: f64
 #[derive(Debug, Clone)]
 pub struct DecisionAccumulator {
     sigma_noise: f64,
+    /// The leak's time constant (s); `None`: the random walk.
+    leak: Option<f64>,
     rng: ChaCha8Rng,
     last: Option<Sample>,
 }
@@ -89,7 +98,26 @@ pub struct Evidence {
 impl DecisionAccumulator {
     /// An accumulator with decision noise `sigma_noise`, seeded by `seed`.
     pub fn new(sigma_noise: f64, seed: u64) -> Self {
-        Self { sigma_noise, rng: ChaCha8Rng::seed_from_u64(seed), last: None }
+        Self { sigma_noise, leak: None, rng: ChaCha8Rng::seed_from_u64(seed), last: None }
+    }
+
+    /// The same accumulator whose noise forgets with time constant `tau`
+    /// (s; `None` keeps the random walk).
+    pub fn leaky(self, tau: Option<f64>) -> Self {
+        Self { leak: tau, ..self }
+    }
+
+    /// The standard deviation of the noise's increment over `dt`, and the
+    /// factor its previous value keeps.
+    fn noise_step(&self, dt: f64) -> (f64, f64) {
+        match self.leak {
+            None => (self.sigma_noise * dt.sqrt(), 1.0),
+            // -expm1 keeps 1 - a^2 exact when dt/tau is tiny (a huge tau).
+            Some(tau) => {
+                let spread = (-(tau / 2.0) * (-2.0 * dt / tau).exp_m1()).sqrt();
+                (self.sigma_noise * spread, (-dt / tau).exp())
+            }
+        }
     }
 
     /// Adds the position error `error` observed at sim time `t`. Samples not
@@ -106,7 +134,14 @@ impl DecisionAccumulator {
                 let mut z = last.z + (error - last.error);
                 if self.sigma_noise > 0.0 {
                     let n: f64 = self.rng.sample(StandardNormal);
-                    z += self.sigma_noise * dt.sqrt() * n;
+                    let (sd, keep) = self.noise_step(dt);
+                    let noise = last.z - last.error;
+                    // The leak: the noise so far decays by `keep` (an
+                    // overflowed Z stays where it went, as without a leak).
+                    if keep < 1.0 && noise.is_finite() {
+                        z -= (1.0 - keep) * noise;
+                    }
+                    z += sd * n;
                 }
                 Evidence { z, previous: last.z, dt }
             }
@@ -132,7 +167,13 @@ impl DecisionAccumulator {
         if self.sigma_noise <= 0.0 || dt <= 0.0 {
             return false;
         }
-        let p = bridge_crossing_probability(level, z0, z1, self.sigma_noise, dt);
+        // Over one short step the leaky noise moves like a random walk of
+        // the same increment spread.
+        let local_sigma = match self.leak {
+            None => self.sigma_noise,
+            Some(_) => self.noise_step(dt).0 / dt.sqrt(),
+        };
+        let p = bridge_crossing_probability(level, z0, z1, local_sigma, dt);
         // Skip the draw when the bridge cannot plausibly reach the level.
         p > 1e-12 && self.rng.random::<f64>() < p
     }
@@ -191,5 +232,49 @@ mod tests {
         // Var = sigma^2 t = 0.25 * 4 = 1.
         assert!((mean - 1.0).abs() < 0.05, "mean {mean}");
         assert!((var - 1.0).abs() < 0.08, "var {var}");
+    }
+
+    /// The variance of the noise at `t` over many seeds, with the error
+    /// held at 0.
+    fn noise_variance(tau: Option<f64>, t: f64) -> f64 {
+        let n = 4000;
+        let finals: Vec<f64> = (0..n as u64)
+            .map(|seed| {
+                let mut acc = DecisionAccumulator::new(0.5, seed).leaky(tau);
+                let steps = (t / 0.01) as usize;
+                (0..=steps).map(|k| acc.update(k as f64 * 0.01, 0.0).unwrap().z).last().unwrap()
+            })
+            .collect();
+        let mean = finals.iter().sum::<f64>() / n as f64;
+        finals.iter().map(|z| (z - mean).powi(2)).sum::<f64>() / (n - 1) as f64
+    }
+
+    #[test]
+    fn leaky_noise_settles_at_sigma_squared_tau_over_2() {
+        // sigma^2 tau / 2 = 0.25 * 1 / 2, whether the run lasts 10 s or 30 s.
+        for t in [10.0, 30.0] {
+            let var = noise_variance(Some(1.0), t);
+            assert!((var - 0.125).abs() < 0.01, "var at {t} s: {var}");
+        }
+        // A time constant far beyond the run is the random walk: 0.25 * 4.
+        let var = noise_variance(Some(1e6), 4.0);
+        assert!((var - 1.0).abs() < 0.08, "var {var}");
+    }
+
+    #[test]
+    fn a_leaky_crossing_uses_the_steps_own_spread() {
+        // Two samples just below the level: the bridge may touch it. With
+        // a short time constant the spread is smaller, so fewer touch.
+        let touches = |tau: Option<f64>| {
+            (0..2000u64)
+                .filter(|&seed| {
+                    let mut acc = DecisionAccumulator::new(1.0, seed).leaky(tau);
+                    let ev = Evidence { z: 0.9, previous: 0.9, dt: 0.5 };
+                    acc.crossed_up(&ev, 1.0)
+                })
+                .count()
+        };
+        let (walk, leaky) = (touches(None), touches(Some(0.05)));
+        assert!(walk > 1500 && leaky < walk, "random walk {walk}, leaky {leaky}");
     }
 }

@@ -247,7 +247,8 @@ impl Station {
                 accumulator: DecisionAccumulator::new(
                     h.sigma_noise,
                     seed::derive(run_seed, Stream::DecisionNoise(id)),
-                ),
+                )
+                .leaky(h.noise_time_constant),
                 baseline: SlowSpeedRule::new(
                     scenario.baseline.speed_below,
                     scenario.baseline.dwell,

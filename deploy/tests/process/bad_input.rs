@@ -203,6 +203,7 @@ fn every_value_class_in_every_numeric_field_is_refused_or_runs() {
             + "\n[inter_robot]\nsafety_distance = 0.5\ngain = 2.0\n\
            [wind]\nmean = [0.05, -0.03]\ngust_sigma = 0.08\ngust_tau = 1.5\n";
     let text = text
+        .replace("sigma_noise = 0.0 #", "sigma_noise = 0.1\nnoise_time_constant = 2.0 #")
         .replace("position = [13.0, 10.5]", "position = [13.0, 10.5]\nradius = 0.3")
         .replace("eps = 0.075", "eps = 0.075\ngain = 1.0\ntimeout = 2.5");
     let base: toml::Table = text.parse().unwrap();
