@@ -107,6 +107,18 @@ pub enum RestartMode {
     Always,
 }
 
+impl RestartMode {
+    /// Whether a process that ended with `success` (exit 0) before its job
+    /// was done is to start again.
+    pub fn wants(self, success: bool) -> bool {
+        match self {
+            Self::Never => false,
+            Self::OnFailure => !success,
+            Self::Always => true,
+        }
+    }
+}
+
 impl std::str::FromStr for RestartMode {
     type Err = String;
     fn from_str(s: &str) -> Result<Self, String> {

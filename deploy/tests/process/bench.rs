@@ -226,10 +226,11 @@ fn the_deployment_bench_compares_supervision_on_and_off_in_one_run() {
     for k in ["on_p50_us", "off_p50_us", "on_cpu_percent", "off_cpu_percent"] {
         assert!(f(&rounds[0], k) > 0.0, "{k}: {s}");
     }
-    // One round: the medians are its numbers, the ratio theirs.
+    // One round: the medians are its numbers, the ratio theirs (to the
+    // three decimals the report gives).
     assert_eq!(f(s, "median_on_us"), f(&rounds[0], "on_p50_us"));
     let ratio = f(&rounds[0], "on_p50_us") / f(&rounds[0], "off_p50_us");
-    assert!((f(s, "ratio") - ratio).abs() < 1e-9, "{s}");
+    assert!((f(s, "ratio") - ratio).abs() <= 5e-4 + 1e-12, "{s}");
     assert!(report["recorder"].is_null(), "no recorder rounds were asked for");
     assert!(stdout.contains("supervision (restarts + checkpoints) on / off:"), "{stdout}");
     assert!(stderr.contains("supervision round 1/1: supervision off"), "{stderr}");

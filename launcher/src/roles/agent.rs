@@ -368,19 +368,23 @@ impl<'a> AgentLoop<'a> {
     /// station.
     fn publish_step(&mut self, t: f64) -> Result<(), RoleError> {
         let mut state = self.robot.step(t, &self.peers);
-        state.header.sent_ns = now_ns();
-        self.ports.state.publish(&state)?;
-        self.ports.wake_station.notify()?;
-        self.stats.published += 1;
+        // The checkpoint counts this sample before it is sent: a SIGKILL in
+        // between claims one sample more than arrived (a gap, as a sample
+        // lost on the way), never fewer; and after the notify the agent
+        // goes straight back to sleep, leaving the cores to the station.
         if let Some(checkpoint) = &self.checkpoint {
             checkpoint.write(Checkpoint {
                 start_ns: self.opts.run.start_ns,
-                sent: self.stats.published,
+                sent: self.stats.published + 1,
                 t,
                 position: state.position,
                 goal_reached_at: self.robot.goal_reached_at().unwrap_or(f64::NAN),
             })?;
         }
+        state.header.sent_ns = now_ns();
+        self.ports.state.publish(&state)?;
+        self.ports.wake_station.notify()?;
+        self.stats.published += 1;
         Ok(())
     }
 

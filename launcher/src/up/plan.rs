@@ -107,6 +107,13 @@ impl<'a> Plan<'a> {
         self.clock.wall_ns(self.scenario.horizon)
     }
 
+    /// Wall-clock instant of the agents' last step (one period before the
+    /// horizon): an agent that exits 0 after it has finished its run.
+    pub fn last_step_ns(&self) -> u64 {
+        let last = self.scenario.steps().saturating_sub(1) as f64 * self.scenario.dt;
+        self.clock.wall_ns(last)
+    }
+
     /// Whether this host runs the recorder: it records what the station's
     /// host sees (every topic there, the remote ones through the bridge).
     pub fn records(&self) -> bool {

@@ -68,11 +68,7 @@ impl Backoff {
         status: ExitStatus,
         now: Instant,
     ) -> Option<Duration> {
-        let wanted = match policy.modes.of(role) {
-            RestartMode::Never => false,
-            RestartMode::OnFailure => !status.success(),
-            RestartMode::Always => true,
-        };
+        let wanted = policy.modes.of(role).wants(status.success());
         if !wanted {
             return None;
         }

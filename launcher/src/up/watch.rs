@@ -15,7 +15,7 @@ use swarm_runtime::topic::Topic;
 
 use super::children::{Proc, Restart};
 use super::plan::Plan;
-use super::restart::{Backoff, RestartMode};
+use super::restart::Backoff;
 use crate::supervisor::describe;
 
 /// How long after the horizon the station may take to write its run.
@@ -119,10 +119,11 @@ impl Watch<'_> {
         let mut ending = None;
         for (i, p) in procs.iter_mut().enumerate() {
             let Some(status) = p.poll() else { continue };
-            // An agent that ends before the horizon died early; the others may
-            // end whenever they succeed.
-            let expected =
-                status.success() && (p.entry.role != "agent" || now_ns() >= self.plan.horizon_ns());
+            // An agent that ends before its last step died early (it exits
+            // right after that step, one period before the horizon); the
+            // others may end whenever they succeed.
+            let expected = status.success()
+                && (p.entry.role != "agent" || now_ns() >= self.plan.last_step_ns());
             if p.entry.role == "station" {
                 // Its success is the run's end; a station that died resumes
                 // from the recording when the policy says so.
@@ -172,7 +173,7 @@ impl Watch<'_> {
         let now = Instant::now();
         let policy = &self.plan.opts.restart;
         let Some(delay) = self.backoffs[i].next(p.entry.role, policy, status, now) else {
-            if policy.modes.of(p.entry.role) != RestartMode::Never {
+            if policy.modes.of(p.entry.role).wants(status.success()) {
                 eprintln!("swarm up: {} reached its restart limit", p.label());
             }
             return false;
