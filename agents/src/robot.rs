@@ -82,6 +82,8 @@ pub struct Robot {
     obstacle_avoidance: DistanceAvoidance,
     robot_avoidance: Option<DistanceAvoidance>,
     obstacles: Vec<Vector2<f64>>,
+    /// Whether each obstacle's row is on (for the avoidance's hysteresis).
+    obstacle_rows: Vec<bool>,
     sensor: ObstacleSensor,
     human: Option<ActiveHumanTask>,
     /// The hold task while a hold is in force.
@@ -132,13 +134,16 @@ impl Robot {
                 safety_distance: c.safety_distance,
                 gain: c.lambda_avoid,
                 activation: c.activation,
+                hysteresis: c.avoidance_hysteresis,
             },
             robot_avoidance: scenario.inter_robot.map(|ir| DistanceAvoidance {
                 safety_distance: ir.safety_distance,
                 gain: ir.gain,
                 activation: c.activation,
+                hysteresis: 0.0,
             }),
             obstacles: scenario.obstacles.iter().map(|o| Vector2::from(o.position)).collect(),
+            obstacle_rows: vec![false; scenario.obstacles.len()],
             sensor: ObstacleSensor { range: c.sensor_range },
             human: None,
             hold: None,
@@ -293,11 +298,17 @@ impl Robot {
         let heading = self.target.velocity(p);
         for kind in &self.scenario.control.priority {
             outputs[n] = match kind {
-                TaskKind::Obstacles => self.obstacle_avoidance.output(
-                    p,
-                    self.sensor.sense(p, &self.obstacles),
-                    heading,
-                ),
+                TaskKind::Obstacles => {
+                    let sensor = self.sensor;
+                    // An obstacle out of range is off (and unlatched).
+                    let seen = self.obstacles.iter().zip(self.obstacle_rows.iter_mut()).filter_map(
+                        |(o, on)| {
+                            *on &= sensor.sees(p, *o);
+                            sensor.sees(p, *o).then_some((*o, on))
+                        },
+                    );
+                    self.obstacle_avoidance.output_latched(p, seen, heading)
+                }
                 TaskKind::Robots => self.robot_avoidance.map_or_else(TaskOutput::inactive, |a| {
                     a.output(p, peers.iter().copied(), heading)
                 }),

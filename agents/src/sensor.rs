@@ -1,6 +1,6 @@
 //! The simulated obstacle sensor: a robot perceives an obstacle only within
 //! its sensing range (the paper's robot 2 "detects a new obstacle" as it
-//! approaches). Allocation-free: it filters the world's obstacles lazily.
+//! approaches). Allocation-free: the robot asks it about each obstacle in turn.
 
 use nalgebra::Vector2;
 
@@ -12,14 +12,9 @@ pub struct ObstacleSensor {
 }
 
 impl ObstacleSensor {
-    /// The obstacles of `world` visible from `p`.
-    pub fn sense<'a>(
-        &self,
-        p: Vector2<f64>,
-        world: &'a [Vector2<f64>],
-    ) -> impl Iterator<Item = Vector2<f64>> + 'a {
-        let range = self.range;
-        world.iter().copied().filter(move |o| (o - p).norm() <= range)
+    /// Whether an obstacle at `o` is in range of `p`.
+    pub fn sees(&self, p: Vector2<f64>, o: Vector2<f64>) -> bool {
+        (o - p).norm() <= self.range
     }
 }
 
@@ -31,7 +26,7 @@ mod tests {
     fn only_obstacles_in_range_are_seen() {
         let world = [Vector2::new(1.0, 0.0), Vector2::new(5.0, 0.0)];
         let s = ObstacleSensor { range: 2.0 };
-        let seen: Vec<_> = s.sense(Vector2::zeros(), &world).collect();
+        let seen: Vec<_> = world.into_iter().filter(|o| s.sees(Vector2::zeros(), *o)).collect();
         assert_eq!(seen, vec![Vector2::new(1.0, 0.0)]);
     }
 }

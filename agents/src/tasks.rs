@@ -48,12 +48,16 @@ pub struct DistanceAvoidance {
     pub gain: f64,
     /// Which close points become rows.
     pub activation: Activation,
+    /// Hysteresis h (m): a latched point's row stays on until d >= D + h
+    /// ([`DistanceAvoidance::output_latched`]); 0 switches at D.
+    pub hysteresis: f64,
 }
 
 impl DistanceAvoidance {
     /// Task output at `p` for `points`; `heading` is the move-to-target
     /// velocity, used by set-based activation (a point is active only while
-    /// the robot heads into it, `r . heading < 0`).
+    /// the robot heads into it, `r . heading < 0`). Stateless: a row is on
+    /// exactly while d < D.
     pub fn output(
         &self,
         p: Vector2<f64>,
@@ -62,19 +66,59 @@ impl DistanceAvoidance {
     ) -> TaskOutput {
         let mut rows = DistanceRows::default();
         for q in points {
-            let offset = p - q;
-            let d = offset.norm();
-            // A point exactly on the robot has no direction to push along.
-            if d >= self.safety_distance || d <= f64::EPSILON {
-                continue;
-            }
-            let r = offset / d;
-            if self.activation == Activation::SetBased && r.dot(&heading) >= 0.0 {
-                continue;
-            }
-            rows.push(r, self.gain * (self.safety_distance - d));
+            self.push_row(&mut rows, p, q, heading, &mut false);
         }
         rows.output()
+    }
+
+    /// Like [`DistanceAvoidance::output`] with each point's on/off state
+    /// kept by the caller: a row switches on at d < D and off at d >= D + h.
+    /// Between D and D + h it holds the distance (task velocity 0) while
+    /// the robot heads into the point and lets go once it heads away, so a
+    /// robot pressed against a trap no longer loses the row for a step and
+    /// jumps, and a robot passing by is not held.
+    pub fn output_latched<'a>(
+        &self,
+        p: Vector2<f64>,
+        points: impl IntoIterator<Item = (Vector2<f64>, &'a mut bool)>,
+        heading: Vector2<f64>,
+    ) -> TaskOutput {
+        let mut rows = DistanceRows::default();
+        for (q, on) in points {
+            self.push_row(&mut rows, p, q, heading, on);
+        }
+        rows.output()
+    }
+
+    /// Updates the state `on` of point `q` and, if its row is on, adds it.
+    fn push_row(
+        &self,
+        rows: &mut DistanceRows,
+        p: Vector2<f64>,
+        q: Vector2<f64>,
+        heading: Vector2<f64>,
+        on: &mut bool,
+    ) {
+        let offset = p - q;
+        let d = offset.norm();
+        let reach = if *on { self.safety_distance + self.hysteresis } else { self.safety_distance };
+        // A point exactly on the robot has no direction to push along.
+        *on = d < reach && d > f64::EPSILON;
+        if !*on {
+            return;
+        }
+        let r = offset / d;
+        let heads_away = r.dot(&heading) >= 0.0;
+        if d >= self.safety_distance && heads_away {
+            // In the band the row only stops the robot from closing in: it
+            // lets go as soon as the robot's target takes it away.
+            *on = false;
+            return;
+        }
+        if self.activation == Activation::SetBased && heads_away {
+            return;
+        }
+        rows.push(r, self.gain * (self.safety_distance - d).max(0.0));
     }
 }
 
@@ -109,7 +153,12 @@ mod tests {
     use crate::nsbc::fuse;
 
     fn avoid() -> DistanceAvoidance {
-        DistanceAvoidance { safety_distance: 1.5, gain: 2.0, activation: Activation::Stacked }
+        DistanceAvoidance {
+            safety_distance: 1.5,
+            gain: 2.0,
+            activation: Activation::Stacked,
+            hysteresis: 0.0,
+        }
     }
 
     #[test]
@@ -152,6 +201,48 @@ mod tests {
         assert_eq!(set.output(p, behind, heading), TaskOutput::inactive());
         assert_ne!(set.output(p, ahead, heading), TaskOutput::inactive());
         assert_ne!(avoid().output(p, behind, heading), TaskOutput::inactive());
+    }
+
+    #[test]
+    fn a_latched_row_holds_the_distance_until_d_plus_h() {
+        let latched = DistanceAvoidance { hysteresis: 0.2, ..avoid() };
+        // The robot's target lies beyond the point: it heads into it.
+        let heading = Vector2::new(-1.0, 0.0);
+        let q = Vector2::new(0.0, 0.0);
+        let at = |x: f64| Vector2::new(x, 0.0);
+        let mut on = false;
+        // Outside D: off; inside: on and pushing out.
+        assert_eq!(
+            latched.output_latched(at(1.6), [(q, &mut on)], heading),
+            TaskOutput::inactive()
+        );
+        let inside = latched.output_latched(at(1.4), [(q, &mut on)], heading);
+        assert!(on && inside.velocity.x > 0.0, "{inside:?}");
+        // Between D and D + h: still on, holding (no velocity, the radial
+        // direction blocked), never pulling in.
+        let band = latched.output_latched(at(1.6), [(q, &mut on)], heading);
+        assert!(on, "still on at 1.6 < 1.7");
+        assert_eq!(band.velocity, Vector2::zeros());
+        assert!(band.null_space[(0, 0)].abs() < 1e-12, "radial motion blocked: {band:?}");
+        // At D + h it lets go.
+        assert_eq!(
+            latched.output_latched(at(1.7), [(q, &mut on)], heading),
+            TaskOutput::inactive()
+        );
+        assert!(!on);
+        // In the band a robot heading away is let go at once.
+        let _ = latched.output_latched(at(1.4), [(q, &mut on)], heading);
+        let band = latched.output_latched(at(1.6), [(q, &mut on)], -heading);
+        assert_eq!(band, TaskOutput::inactive());
+        assert!(!on, "let go while heading away");
+        // Without hysteresis the same path drops the row at D.
+        let mut on = false;
+        let _ = avoid().output_latched(at(1.4), [(q, &mut on)], heading);
+        assert_eq!(
+            avoid().output_latched(at(1.6), [(q, &mut on)], heading),
+            TaskOutput::inactive()
+        );
+        assert_eq!(avoid().output(at(1.4), [q], heading), latched.output(at(1.4), [q], heading));
     }
 
     #[test]

@@ -151,6 +151,17 @@ pub struct ControlConfig {
     /// Robot task priority, highest first.
     #[serde(default = "default_priority")]
     pub priority: Vec<TaskKind>,
+    /// Hysteresis h (m) of obstacle rows: a row switches on at d < D and
+    /// off only at d >= D + h (in between it holds the distance, never
+    /// pulling the robot in). 0, the default, is the paper's switch at D,
+    /// whose one-step drop-outs at a trap give the robot velocity spikes.
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub avoidance_hysteresis: f64,
+}
+
+/// Whether `x` is 0 (a default left out of the serialized scenario).
+fn is_zero(x: &f64) -> bool {
+    *x == 0.0
 }
 
 /// Inter-robot avoidance.
@@ -441,6 +452,11 @@ impl Scenario {
         });
         v.positive("control.goal_tolerance", c.goal_tolerance);
         v.positive("control.sensor_range", c.sensor_range);
+        v.non_negative("control.avoidance_hysteresis", c.avoidance_hysteresis);
+        v.check("control.avoidance_hysteresis", || {
+            let h = c.avoidance_hysteresis;
+            (h > 0.0).then(|| bounds.distance_problem(h)).flatten()
+        });
         if !c.priority.contains(&TaskKind::Target) {
             v.fail("control.priority", "must contain \"target\"".into());
         }

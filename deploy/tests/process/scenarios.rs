@@ -126,6 +126,48 @@ fn set_based_activation_reaches_the_goal_sooner() {
     assert!((4.0..=5.0).contains(&zmax), "max Z {zmax} (reference 4.4 m)");
 }
 
+/// Robot 2's largest speed from `after` s on, in the run folder `dir`.
+fn robot_2_top_speed(dir: &Path, after: f64) -> (f64, f64) {
+    let text = fs::read_to_string(dir.join("trajectory.csv")).unwrap();
+    let mut top = (0.0, 0.0);
+    for line in text.lines().skip(1) {
+        let c: Vec<f64> = line.split(',').map(|v| v.parse().unwrap_or(f64::NAN)).collect();
+        let speed = c[4].hypot(c[5]);
+        if c[1] == 2.0 && c[0] >= after && speed > top.1 {
+            top = (c[0], speed);
+        }
+    }
+    top
+}
+
+#[test]
+fn avoidance_hysteresis_removes_the_spike_at_the_trap_and_nothing_else() {
+    let tmp = tempfile::tempdir().unwrap();
+    let paper = scenario("paper");
+    let text = fs::read_to_string(&paper).unwrap();
+    assert!(text.contains("\nsensor_range = "), "paper.toml sets the sensor range");
+    let path = tmp.path().join("hysteresis.toml");
+    fs::write(
+        &path,
+        text.replace("\nsensor_range = ", "\navoidance_hysteresis = 0.1\nsensor_range = "),
+    )
+    .unwrap();
+    let (plain, latched) = (tmp.path().join("plain"), tmp.path().join("latched"));
+    let a = sim(&paper, &plain, &["--no-plots", "--trigger", "none"]);
+    let b = sim(&path, &latched, &["--no-plots", "--trigger", "none"]);
+    // Stuck at the trap, robot 2 loses an obstacle row for a step without
+    // hysteresis: a jump of about 0.9 m/s at 17.6 s. With it, it stays still.
+    let (t, spike) = robot_2_top_speed(&plain, 8.0);
+    assert!(spike > 0.5 && (17.0..18.5).contains(&t), "the twitch: {spike} m/s at {t} s");
+    let (t, still) = robot_2_top_speed(&latched, 8.0);
+    assert!(still < 0.05, "with hysteresis robot 2 moves at {still} m/s at {t} s");
+    // The robots passing by reach their goals as before.
+    for id in [1, 3] {
+        let (ga, gb) = (f(&robot(&a, id)["goal_reached_at"]), f(&robot(&b, id)["goal_reached_at"]));
+        assert!((ga - gb).abs() <= 0.05, "robot {id}: goal {ga} s, with hysteresis {gb} s");
+    }
+}
+
 #[test]
 fn uav_2_is_helped_out_and_uavs_keep_their_distance() {
     let tmp = tempfile::tempdir().unwrap();
