@@ -576,7 +576,10 @@ zenoh = { mode = "router", listen = ["tcp/10.77.0.3:7447"] }
         let r = Deployment::load(&p, 3).unwrap().restart;
         assert_eq!((r.of("agent"), r.of("station")), (RestartMode::OnFailure, RestartMode::Always));
         assert_eq!((r.of("operator"), r.of("bridge")), (RestartMode::Never, RestartMode::Never));
-        for bad in ["bridge = \"always\"", "agent = \"sometimes\""] {
+        let text = format!("[restart]\nbridge = \"always\"\n{GOOD}");
+        let (_d, p) = write(&text);
+        assert_eq!(Deployment::load(&p, 3).unwrap().restart.of("bridge"), RestartMode::Always);
+        for bad in ["console = \"always\"", "agent = \"sometimes\""] {
             let (_d, p) = write(&format!("[restart]\n{bad}\n{GOOD}"));
             let e = Deployment::load(&p, 3).unwrap_err().to_string();
             assert!(e.contains("restart"), "{bad}: {e}");

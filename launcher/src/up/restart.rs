@@ -153,7 +153,7 @@ mod tests {
             b.next("agent", &always, ok, t0 + Duration::from_secs(2)).is_some(),
             "the window moved on"
         );
-        // Each role its own mode; the bridge is never restarted.
+        // Each role its own mode; a name that is no role never restarts.
         let station_only = RestartPolicy {
             modes: RoleRestarts { station: RestartMode::OnFailure, ..RoleRestarts::default() },
             ..never
@@ -161,7 +161,8 @@ mod tests {
         assert!(Backoff::new(t0).next("station", &station_only, killed(), t0).is_some());
         assert_eq!(Backoff::new(t0).next("agent", &station_only, killed(), t0), None);
         let all = RestartPolicy { modes: RoleRestarts::all(RestartMode::Always), ..never };
-        assert_eq!(Backoff::new(t0).next("bridge", &all, killed(), t0), None);
+        assert!(Backoff::new(t0).next("bridge", &all, killed(), t0).is_some());
+        assert_eq!(Backoff::new(t0).next("console", &all, killed(), t0), None);
         assert_eq!("on-failure".parse::<RestartMode>(), Ok(RestartMode::OnFailure));
         assert!("sometimes".parse::<RestartMode>().is_err());
     }
