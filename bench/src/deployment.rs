@@ -312,35 +312,7 @@ impl Bench<'_> {
             meets_target: ratio <= RECORDER_TARGET_RATIO,
         }))
     }
-}
 
-/// The alert path over `runs` (runs without an answered alert add nothing).
-fn alert_path(runs: &[DeploymentResult]) -> AlertPath {
-    let p50s = |pick: fn(&DeploymentResult) -> &Value| -> Vec<f64> {
-        runs.iter()
-            .filter(|r| r.action_to_command["samples"].as_u64().unwrap_or(0) > 0)
-            .filter_map(|r| pick(r)["p50_us"].as_f64())
-            .collect()
-    };
-    let action_to_command_us = p50s(|r| &r.action_to_command);
-    let command_us = p50s(|r| &r.command);
-    let median_action_to_command_us = crate::stats::median(action_to_command_us.clone());
-    let median_command_us = crate::stats::median(command_us.clone());
-    AlertPath {
-        action_to_command_us,
-        command_us,
-        median_action_to_command_us,
-        median_command_us,
-        target_us: ALERT_TARGET_US,
-        meets_target: median_action_to_command_us < ALERT_TARGET_US,
-    }
-}
-
-fn on_off(on: bool) -> &'static str {
-    if on { "on" } else { "off" }
-}
-
-impl Bench<'_> {
     /// One `swarm up` of the scenario at `speed` as `variant` says.
     fn deploy(
         &self,
@@ -419,6 +391,32 @@ impl Bench<'_> {
             meets_target: total < TARGET_PERCENT,
         })
     }
+}
+
+/// The alert path over `runs` (runs without an answered alert add nothing).
+fn alert_path(runs: &[DeploymentResult]) -> AlertPath {
+    let p50s = |pick: fn(&DeploymentResult) -> &Value| -> Vec<f64> {
+        runs.iter()
+            .filter(|r| r.action_to_command["samples"].as_u64().unwrap_or(0) > 0)
+            .filter_map(|r| pick(r)["p50_us"].as_f64())
+            .collect()
+    };
+    let action_to_command_us = p50s(|r| &r.action_to_command);
+    let command_us = p50s(|r| &r.command);
+    let median_action_to_command_us = crate::stats::median(action_to_command_us.clone());
+    let median_command_us = crate::stats::median(command_us.clone());
+    AlertPath {
+        action_to_command_us,
+        command_us,
+        median_action_to_command_us,
+        median_command_us,
+        target_us: ALERT_TARGET_US,
+        meets_target: median_action_to_command_us < ALERT_TARGET_US,
+    }
+}
+
+fn on_off(on: bool) -> &'static str {
+    if on { "on" } else { "off" }
 }
 
 /// The markdown tables of `report`.

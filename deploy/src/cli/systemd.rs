@@ -5,6 +5,7 @@ use std::path::PathBuf;
 
 use clap::Args;
 use swarm_launcher::units::{UnitSettings, env_file, units_for};
+use swarm_launcher::up::restart::RestartPolicy;
 use swarm_runtime::deployment::{Deployment, RestartMode, RoleRestarts};
 
 use crate::failure::Failure;
@@ -65,12 +66,12 @@ pub fn run(args: SystemdArgs) -> Result<(), Failure> {
     if args.restart_window == 0 {
         return Err(Failure::usage("--restart-window must be > 0"));
     }
-    let settings = UnitSettings {
+    let policy = RestartPolicy {
         modes: args.restart.map_or(deployment.restart, RoleRestarts::all),
         max_restarts: args.max_restarts,
-        window_s: args.restart_window,
-        exe: args.exe.clone(),
+        window: std::time::Duration::from_secs(args.restart_window),
     };
+    let settings = UnitSettings { policy, exe: args.exe.clone() };
     let mut files = units_for(&deployment, host, &settings);
     files.push(env_file(host, INSTALLED_MANIFEST));
     let taken: Vec<String> = files

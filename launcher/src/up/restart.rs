@@ -1,4 +1,4 @@
-//! Restarting an agent or the scripted operator that dies: the policy (`swarm up --restart never |
+//! Restarting a process of the deployment that dies: the policy (`swarm up --restart never |
 //! on-failure | always`), at most `max_restarts` within a window, and a
 //! back-off that doubles from 0.5 s to 8 s and resets once the agent has
 //! run 10 s without dying. A stop the launcher makes (the end, Ctrl-C) never
@@ -9,11 +9,13 @@
 //! number, the current step. A restarted operator rejoins under its name
 //! and sees every open alert again (the station's alert snapshot); the
 //! station resumes from the run's recording, the recorder in its next split
-//! file. The bridge is not restarted.
+//! file, the bridge with a new zenoh session. `swarm systemd` writes the
+//! same policy into systemd units (`crate::units`).
 //!
 //! Each role has its mode: `swarm up --restart MODE` sets every role's;
 //! without it the deployment manifest's `[restart]` table says, per role
-//! (`agent`, `station`, `operator`, `recorder`); without either, `never`.
+//! (`agent`, `station`, `operator`, `recorder`, `bridge`); without either,
+//! `never`.
 
 use std::collections::VecDeque;
 use std::process::ExitStatus;

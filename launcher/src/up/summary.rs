@@ -54,12 +54,7 @@ pub(super) fn complete(plan: &Plan, procs: &[Proc]) -> Result<(), UpError> {
         summary["latency"]["agent_to_agent"] =
             serde_json::to_value(LatencySummary::of(&agents.agent_to_agent)).expect("serializable");
     }
-    summary["processes"] = serde_json::to_value(entries(procs)).expect("serializable");
-    summary["failures"] = failures(procs).into();
-    summary["restarts"] = restarts(procs).into();
-    summary["agents"] = Value::Array(agents.entries);
-    summary["overruns"] = agents.overruns.into();
-    summary["bridges"] = Value::Array(bridge_stats(&plan.logs));
+    add_processes(&mut summary, plan, procs, agents);
     if plan.records() {
         summary["recording"] = recording(plan, procs);
     }
@@ -102,23 +97,29 @@ pub(super) fn of_failed_station(
 }
 
 /// What only the launcher knows, for a summary the station did not write:
-/// the processes and how they ended, the restarts, what the agents
-/// published, the bridges' counters.
+/// what every summary gets from it ([`add_processes`]), and what the agents
+/// published, in all and per robot (from its statistics or, if it wrote
+/// none because it was stopped or killed, its checkpoint).
 fn add_launcher_view(summary: &mut Value, plan: &Plan, procs: &[Proc]) {
     let agents = AgentStats::read(&plan.logs, &plan.robots);
-    summary["processes"] = serde_json::to_value(entries(procs)).expect("serializable");
-    summary["failures"] = failures(procs).into();
-    summary["restarts"] = restarts(procs).into();
-    summary["agents"] = Value::Array(agents.entries);
     summary["published"] = agents.published.into();
-    // Per robot, from its statistics or, if it wrote none (stopped or
-    // killed), its checkpoint.
     summary["sent"] = agents
         .sent
         .iter()
         .map(|&(robot, sent)| serde_json::json!({ "robot": robot, "sent": sent }))
         .collect::<Vec<_>>()
         .into();
+    add_processes(summary, plan, procs, agents);
+}
+
+/// What every summary gets from the launcher: the processes and how they
+/// ended, the failures and restarts, the agents' statistics and overruns,
+/// the bridges' counters.
+fn add_processes(summary: &mut Value, plan: &Plan, procs: &[Proc], agents: AgentStats) {
+    summary["processes"] = serde_json::to_value(entries(procs)).expect("serializable");
+    summary["failures"] = failures(procs).into();
+    summary["restarts"] = restarts(procs).into();
+    summary["agents"] = Value::Array(agents.entries);
     summary["overruns"] = agents.overruns.into();
     summary["bridges"] = Value::Array(bridge_stats(&plan.logs));
 }

@@ -119,49 +119,44 @@ impl Watch<'_> {
         let mut ending = None;
         for (i, p) in procs.iter_mut().enumerate() {
             let Some(status) = p.poll() else { continue };
-            // An agent that ends before its last step died early (it exits
-            // right after that step, one period before the horizon); the
-            // others may end whenever they succeed.
-            let expected = status.success()
-                && (p.entry.role != "agent" || now_ns() >= self.plan.last_step_ns());
-            if p.entry.role == "station" {
-                // Its success is the run's end; a station that died resumes
-                // from the recording when the policy says so.
-                let restarted = !status.success()
-                    && super::children::restartable(&p.entry, self.plan.opts)
-                    && self.schedule_restart(i, p, status);
-                if !restarted {
-                    if !status.success() {
-                        self.publish(p, status, ProcessChange::GivenUp, Duration::ZERO);
-                        p.entry.unexpected = true;
-                    }
-                    ending = Some(Ending::Station(status));
-                }
-            } else if p.entry.role == "bridge" {
-                // A bridge serves until it is stopped: any end is a failure,
-                // unless the policy starts it again (a new zenoh session).
-                let restarted = super::children::restartable(&p.entry, self.plan.opts)
-                    && self.schedule_restart(i, p, status);
-                if !restarted && ending.is_none() {
-                    self.publish(p, status, ProcessChange::GivenUp, Duration::ZERO);
-                    p.entry.unexpected = true;
+            let role = p.entry.role;
+            // Whether it ended before its job was done. The station's
+            // success is the run's end; a bridge serves until it is stopped,
+            // so any end is a death; an agent that ends before its last step
+            // died early (it exits right after that step, one period before
+            // the horizon); the others may end whenever they succeed.
+            let died = match role {
+                "station" => !status.success(),
+                "bridge" => true,
+                "agent" => !(status.success() && now_ns() >= self.plan.last_step_ns()),
+                _ => !status.success(),
+            };
+            // The policy may start it again: the station from the recording,
+            // the bridge with a new zenoh session, ...
+            let restarted = died
+                && super::children::restartable(&p.entry, self.plan.opts)
+                && self.schedule_restart(i, p, status);
+            // A bridge that ends after the run's ending was found is part of
+            // that ending, not a failure of its own.
+            let given_up = died && !restarted && !(role == "bridge" && ending.is_some());
+            if given_up {
+                self.publish(p, status, ProcessChange::GivenUp, Duration::ZERO);
+                p.entry.unexpected = true;
+            }
+            match role {
+                "station" if !restarted => ending = Some(Ending::Station(status)),
+                "bridge" if given_up => {
                     eprintln!("swarm up: {} ended: {}", p.label(), describe(status));
-                    ending =
-                        Some(Ending::BridgeFailed { status: describe(status), log: p.log.clone() });
+                    let log = p.log.clone();
+                    ending = Some(Ending::BridgeFailed { status: describe(status), log });
                 }
-            } else if !expected {
-                let restarted = super::children::restartable(&p.entry, self.plan.opts)
-                    && self.schedule_restart(i, p, status);
-                if !restarted {
-                    self.publish(p, status, ProcessChange::GivenUp, Duration::ZERO);
-                    p.entry.unexpected = true;
-                    eprintln!(
-                        "swarm up: {} died unexpectedly: {} (log: {})",
-                        p.label(),
-                        describe(status),
-                        p.log.display()
-                    );
-                }
+                _ if given_up => eprintln!(
+                    "swarm up: {} died unexpectedly: {} (log: {})",
+                    p.label(),
+                    describe(status),
+                    p.log.display()
+                ),
+                _ => {}
             }
         }
         ending

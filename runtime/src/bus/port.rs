@@ -172,14 +172,7 @@ impl<T: Message, S: Service> Subscriber<T, S> {
     /// how many there were. Stops after 4096 samples (valid or not) so a
     /// fast publisher cannot trap the caller.
     pub fn drain(&self, mut f: impl FnMut(&T)) -> Result<usize, BusError> {
-        let mut count = 0;
-        for _ in 0..DRAIN_LIMIT {
-            let Some(sample) = self.receive()? else { break };
-            if self.with_checked(sample.payload(), &mut f).is_some() {
-                count += 1;
-            }
-        }
-        Ok(count)
+        self.drain_samples(|_, v| f(v))
     }
 
     /// Like [`Subscriber::drain`], handing `f` also the process id of each
@@ -188,11 +181,19 @@ impl<T: Message, S: Service> Subscriber<T, S> {
     /// read, or its id names no process). For a topic with one writer
     /// (the commands), so the receiver can tell whose the writer is.
     pub fn drain_with_writer(&self, mut f: impl FnMut(Option<u32>, &T)) -> Result<usize, BusError> {
+        self.drain_samples(|sample, v| f(self.writer_pid(sample.header().publisher_id()), v))
+    }
+
+    /// The loop of [`Subscriber::drain`]: hands every queued valid sample,
+    /// with the iceoryx2 sample it came in (its header), to `f`.
+    fn drain_samples(
+        &self,
+        mut f: impl FnMut(&iceoryx2::sample::Sample<S, Raw<T>, ()>, &T),
+    ) -> Result<usize, BusError> {
         let mut count = 0;
         for _ in 0..DRAIN_LIMIT {
             let Some(sample) = self.receive()? else { break };
-            let writer = self.writer_pid(sample.header().publisher_id());
-            if self.with_checked(sample.payload(), |v| f(writer, v)).is_some() {
+            if self.with_checked(sample.payload(), |v| f(&sample, v)).is_some() {
                 count += 1;
             }
         }
