@@ -27,7 +27,12 @@
 //! re-published. Bytes that fail to decode, and valid messages on another
 //! key (an action on another operator's key among them), are counted,
 //! logged (rate-limited) and dropped. Each local robot has a zenoh
-//! liveliness token while its samples flow.
+//! liveliness token while its samples flow. Under a launcher, a robot's
+//! local states and commands leave the host only if their writer is the
+//! one the launcher recorded for them (see
+//! [`swarm_runtime::records`]); any other writer's are counted
+//! (`foreign_writer`) and dropped, so a process outside the deployment
+//! cannot speak for a robot to the other hosts either.
 
 use std::collections::BTreeMap;
 use std::path::PathBuf;
@@ -43,6 +48,7 @@ use swarm_runtime::clock::now_ns;
 use swarm_runtime::deployment::{Deployment, HostConfig, SecurityMode};
 use swarm_runtime::envelope::Wire;
 use swarm_runtime::json::write_json;
+use swarm_runtime::records::{DeploymentWriters, Written};
 use swarm_runtime::remote::{
     RemoteBus, RemoteCallback, RemoteError, RemotePublisher, SessionSecurity,
 };
@@ -74,6 +80,9 @@ pub struct BridgeStats {
     pub host: String,
     /// Messages put on zenoh, by topic kind.
     pub sent: BTreeMap<&'static str, u64>,
+    /// Local messages not sent because their writer is not the
+    /// deployment's own (under a launcher only).
+    pub foreign_writer: u64,
     /// Messages taken from zenoh into iceoryx2, by topic kind.
     pub received: BTreeMap<&'static str, u64>,
     /// Messages from zenoh that could not be published into iceoryx2.
@@ -112,15 +121,32 @@ pub enum BridgeError {
     Io(#[from] std::io::Error),
 }
 
+/// What the outbound pumps did.
+#[derive(Debug, Default)]
+struct Pumped {
+    /// Messages put on zenoh, by topic kind.
+    sent: BTreeMap<&'static str, u64>,
+    /// Messages dropped for their writer ([`BridgeStats::foreign_writer`]).
+    foreign_writer: u64,
+}
+
 /// iceoryx2 -> zenoh for one topic this host owns.
 trait Pump {
-    fn pump(&mut self, sent: &mut BTreeMap<&'static str, u64>) -> Result<usize, BridgeError>;
+    /// Forwards what is queued; only what `writers` admits of a topic
+    /// whose writers the deployment fixes.
+    fn pump(
+        &mut self,
+        writers: &mut DeploymentWriters,
+        pumped: &mut Pumped,
+    ) -> Result<usize, BridgeError>;
     /// Whether this pump carries a robot's states (woken by the agents' events).
     fn sends_states(&self) -> bool;
 }
 
 struct Outbound<T: Wire> {
     sub: Subscriber<T, IpcThreadSafe>,
+    /// Whose messages these are, if the deployment fixes their writers.
+    written: Option<Written>,
     publisher: RemotePublisher<T>,
     robot_token: Option<RobotToken>,
 }
@@ -133,17 +159,45 @@ struct RobotToken {
 }
 
 impl<T: Wire> Pump for Outbound<T> {
-    fn pump(&mut self, sent: &mut BTreeMap<&'static str, u64>) -> Result<usize, BridgeError> {
-        let mut failed = None;
-        let n = self.sub.drain(|m| {
+    fn pump(
+        &mut self,
+        writers: &mut DeploymentWriters,
+        pumped: &mut Pumped,
+    ) -> Result<usize, BridgeError> {
+        let (mut failed, mut foreign) = (None, 0);
+        let publish = |m: &T| {
             if let Err(e) = self.publisher.publish(m) {
                 failed = Some(e);
             }
-        })?;
+        };
+        let n = match self.written {
+            None => self.sub.drain(publish)?,
+            Some(topic) => {
+                let mut publish = publish;
+                let mut n = 0;
+                self.sub.drain_with_writer(|writer, m| {
+                    if writers.admits(topic, writer) {
+                        publish(m);
+                        n += 1;
+                    } else {
+                        foreign += 1;
+                    }
+                })?;
+                n
+            }
+        };
         if let Some(e) = failed {
             tracing::warn!("{e}");
         }
-        *sent.entry(T::NAME).or_default() += n as u64;
+        if foreign > 0 && pumped.foreign_writer == 0 {
+            tracing::warn!(
+                topic = ?self.written,
+                "dropped a message from a process the launcher did not start as its writer \
+                 (counted in foreign_writer)"
+            );
+        }
+        pumped.foreign_writer += foreign;
+        *pumped.sent.entry(T::NAME).or_default() += n as u64;
         if let Some(rt) = &mut self.robot_token {
             let now = now_ns();
             if n > 0 {
@@ -251,9 +305,20 @@ pub fn run_bridge(
         "bridge ready"
     );
 
-    let mut stats = BridgeStats { host: me.name.clone(), ..BridgeStats::default() };
-    let mut forwarder = Forwarder { bus: &bus, wake, until_ns: opts.until_ns };
-    forwarder.run(&mut links.pumps, &remote, &mut stats.sent)?;
+    let mut forwarder = Forwarder {
+        bus: &bus,
+        wake,
+        until_ns: opts.until_ns,
+        writers: DeploymentWriters::new(&opts.domain),
+    };
+    let mut pumped = Pumped::default();
+    forwarder.run(&mut links.pumps, &remote, &mut pumped)?;
+    let mut stats = BridgeStats {
+        host: me.name.clone(),
+        sent: pumped.sent,
+        foreign_writer: pumped.foreign_writer,
+        ..BridgeStats::default()
+    };
     links.count(&mut stats);
     liveliness.count(&mut stats);
     let drops = remote.drops();
@@ -421,6 +486,8 @@ struct Forwarder<'a> {
     /// The agents' wake event, if this host sends robot states.
     wake: Option<Listener<IpcThreadSafe>>,
     until_ns: Option<u64>,
+    /// Whose local states and commands leave the host.
+    writers: DeploymentWriters,
 }
 
 impl Forwarder<'_> {
@@ -428,13 +495,13 @@ impl Forwarder<'_> {
         &mut self,
         pumps: &mut [Box<dyn Pump>],
         remote: &RemoteBus,
-        sent: &mut BTreeMap<&'static str, u64>,
+        pumped: &mut Pumped,
     ) -> Result<(), BridgeError> {
         let mut last_report = Instant::now();
         while self.wait_for_work()? {
             let mut moved = 0;
             for p in pumps.iter_mut() {
-                moved += p.pump(sent)?;
+                moved += p.pump(&mut self.writers, pumped)?;
             }
             if moved > 0 {
                 // Let zenoh's send task, just woken, run before this loop's
@@ -443,7 +510,12 @@ impl Forwarder<'_> {
             }
             if last_report.elapsed() >= Duration::from_secs(5) {
                 last_report = Instant::now();
-                tracing::info!(sent = ?sent, drops = ?remote.drops(), "bridge counters");
+                tracing::info!(
+                    sent = ?pumped.sent,
+                    foreign_writer = pumped.foreign_writer,
+                    drops = ?remote.drops(),
+                    "bridge counters"
+                );
             }
         }
         Ok(())
@@ -479,6 +551,7 @@ fn outbound(
     ) -> Result<Box<dyn Pump>, BridgeError> {
         Ok(Box::new(Outbound::<T> {
             sub: bus.subscriber::<T>(topic)?,
+            written: Written::of(topic),
             publisher: remote.publisher::<T>(topic)?,
             robot_token,
         }))

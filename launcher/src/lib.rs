@@ -2,7 +2,6 @@
 //! supervisor that starts, watches and stops child processes, and
 //! `swarm up`, the launcher built on it.
 
-pub mod records;
 pub mod roles;
 pub mod supervisor;
 pub mod units;

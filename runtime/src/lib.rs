@@ -17,6 +17,7 @@ pub mod latency;
 pub mod lock_file;
 pub mod msg;
 pub mod outbox;
+pub mod records;
 #[cfg(feature = "zenoh")]
 pub mod remote;
 pub mod scenario;

@@ -66,6 +66,12 @@ impl RunObserver {
         self.station.count_invalid(topic, samples);
     }
 
+    /// Refuses a sample on robot `topic`'s topic from a writer outside the
+    /// deployment (see [`Station::refuse_foreign`]).
+    pub fn refuse_foreign(&mut self, topic: u32, state: &RobotState) -> Dropped {
+        self.station.refuse_foreign(topic, state)
+    }
+
     /// Feeds one state sample that arrived on robot `topic`'s topic (see
     /// [`Station::ingest_from`]): appends its trace row and events, and the
     /// requests to forward to the operator, and returns the station's

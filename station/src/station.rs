@@ -60,6 +60,9 @@ pub struct DropCounts {
     /// Samples dated after the latest sim time the live station admits
     /// ([`Station::admit_until`]): ahead of the run's own clock.
     pub future: u64,
+    /// Samples valid in every other way from a writer that is not the
+    /// deployment's own ([`Station::refuse_foreign`]).
+    pub foreign_writer: u64,
 }
 
 impl DropCounts {
@@ -74,6 +77,7 @@ impl DropCounts {
             + self.seq_jump
             + self.invalid_field
             + self.future
+            + self.foreign_writer
     }
 
     /// Counts one drop under its reason.
@@ -88,6 +92,7 @@ impl DropCounts {
             Dropped::SeqJump(_) => &mut self.seq_jump,
             Dropped::InvalidField(_) => &mut self.invalid_field,
             Dropped::Future(_) => &mut self.future,
+            Dropped::ForeignWriter(_) => &mut self.foreign_writer,
         } += 1;
     }
 }
@@ -221,6 +226,10 @@ pub enum Dropped {
     /// Dated after the latest sim time admitted ([`Station::admit_until`]).
     #[error("sample of robot {0} is dated ahead of the run's clock")]
     Future(u32),
+    /// Valid, but written by a process that is not the deployment's writer
+    /// of the topic ([`Station::refuse_foreign`]).
+    #[error("sample on robot {0}'s topic comes from a writer outside the deployment")]
+    ForeignWriter(u32),
 }
 
 impl Station {
@@ -316,6 +325,28 @@ impl Station {
             return Err(dropped);
         }
         self.ingest(state)
+    }
+
+    /// Refuses a sample that arrived on robot `topic`'s topic from a writer
+    /// the deployment does not know: counted under the first reason
+    /// [`Station::ingest_from`] would have dropped it for, else as
+    /// [`Dropped::ForeignWriter`]. Nothing but the counts changes, so a
+    /// process that forges a robot's states cannot take over its sequence
+    /// (a forged sample one step ahead would make the real one stale).
+    pub fn refuse_foreign(&mut self, topic: u32, state: &RobotState) -> Dropped {
+        let id = state.header.robot;
+        let monitor = (id as usize).checked_sub(1).and_then(|i| self.monitors.get(i));
+        let dropped = if id != topic {
+            Dropped::WrongTopic { topic, header: id }
+        } else if let Some(m) = monitor {
+            Self::check(&self.bounds, self.admit_until, m, state)
+                .err()
+                .unwrap_or(Dropped::ForeignWriter(topic))
+        } else {
+            Dropped::UnknownRobot(id)
+        };
+        self.counts.dropped.count(dropped);
+        dropped
     }
 
     /// Counts `samples` that arrived on robot `topic`'s topic but were

@@ -2,9 +2,11 @@
 //! domain, publishes forged samples:
 //! - on robot 2's state topic while the paper deployment runs: nothing
 //!   crashes, every forged sample is dropped and counted under its reason
-//!   in `summary.json` (a byte no enum or bool value has among them), robot
-//!   2's episode (raised at 6.23 s) and goal are unchanged, and no second
-//!   command publisher can be opened beside the station's;
+//!   in `summary.json` (a byte no enum or bool value has among them), so
+//!   is a sample valid in every way but its writer (ahead of the real one,
+//!   far off robot 2's path), robot 2's episode (raised at
+//!   6.23 s) and goal are unchanged, and no second command publisher can
+//!   be opened beside the station's;
 //! - on robot 2's command topic, holding the command writer's slot itself
 //!   (standing in for the station) while only the agent runs: the agent's
 //!   own checks refuse action byte 7, a gain of 1e300 and a forged
@@ -18,7 +20,7 @@ use swarm_launcher::supervisor::{NextLine, Stream, Supervised};
 use swarm_runtime::Scenario;
 use swarm_runtime::bus::{Bus, BusConfig, BusError, Message};
 use swarm_runtime::clock::now_ns;
-use swarm_runtime::msg::{ByteChecked, ByteField, Header, InterventionCommand};
+use swarm_runtime::msg::{ByteChecked, ByteField, Header, InterventionCommand, RobotState};
 use swarm_runtime::topic::Topic;
 
 use crate::common::{assert_clean, episodes, f, robot, scenario, setup, summary, swarm_bin};
@@ -103,6 +105,59 @@ fn wait_for(child: &mut Supervised, needle: &str, timeout: Duration) {
     panic!("no `{needle}` from swarm up within {timeout:?}");
 }
 
+/// Sends every attack on robot 2's state topic of the paper run in domain
+/// `d`: 20 rounds of the invalid ones, then, once robot 2 publishes (the
+/// run may not have started), 10 valid forgeries; all well before 6.23 s
+/// of sim time (3.1 s of wall time at speed 2). Connections are made
+/// lazily, hence the rounds. Also checks that the station holds robot 2's
+/// only command slot.
+fn attack_robot_2(paper: &Scenario, d: &str) {
+    let bus = Bus::open(&BusConfig::for_scenario(paper, d), "forger").unwrap();
+    let states = bus.publisher::<ForgedState>(&Topic::RobotState(2)).unwrap();
+    let real = bus.subscriber::<RobotState>(&Topic::RobotState(2)).unwrap();
+    let mut latest = None;
+    let attacks = [
+        forged(2, 1, 0.5, [1e300, -1e300]), // outside the arena (panicked the station)
+        forged(2, 1 << 63, 1e6, [10.0, 10.0]), // beyond the horizon
+        forged(2, 1 << 63, 29.0, [10.0, 10.0]), // a sequence jump (locked out real samples)
+        forged(2, 2900, 29.0, [10.0, 10.0]), // dated ahead, its sequence to match (the same)
+        forged(2, 5, f64::NAN, [10.0, 10.0]), // not finite
+        forged(3, 5, 0.5, [10.0, 10.0]),    // robot 3's header on robot 2's topic
+        ForgedState { human: 9, ..forged(2, 1, 0.5, [10.0, 10.0]) }, // no task status
+        ForgedState { holding: 2, ..forged(2, 1, 0.5, [10.0, 10.0]) }, // no bool
+    ];
+    // The station holds robot 2's only command slot.
+    let second = bus.publisher::<InterventionCommand>(&Topic::Command(2)).unwrap_err();
+    assert!(matches!(second, BusError::LimitReached { what: "publisher", .. }), "{second}");
+    let (me, mut valid) = (std::process::id(), 0);
+    let until = Instant::now() + Duration::from_secs(10);
+    for round in 0.. {
+        if round >= 20 && valid >= 10 {
+            break;
+        }
+        assert!(Instant::now() < until, "robot 2 published nothing within 10 s");
+        for a in attacks.iter().filter(|_| round < 20) {
+            states.publish(a).unwrap();
+        }
+        // The latest real one: the forger reads its own samples too.
+        real.drain_with_writer(|w, s| {
+            if w != Some(me) {
+                latest = Some(s.header);
+            }
+        })
+        .unwrap();
+        if let Some(h) = latest {
+            // Valid in every way but its writer, 0.2 s ahead of the
+            // real one (a drain behind): accepted, it would make the
+            // next 20 real samples stale.
+            states.publish(&forged(2, h.seq + 20, h.t + 0.2, [10.0, 10.0])).unwrap();
+            valid += 1;
+        }
+        states.update_connections().unwrap();
+        std::thread::sleep(Duration::from_millis(50));
+    }
+}
+
 #[test]
 fn forged_states_are_dropped_and_counted_and_robot_2_is_still_helped() {
     let (_g, _tmp, d, out) = setup("forged");
@@ -121,32 +176,7 @@ fn forged_states_are_dropped_and_counted_and_robot_2_is_still_helped() {
         std::thread::sleep(Duration::from_millis(20));
     }
 
-    let paper = Scenario::load(&path).unwrap();
-    {
-        let bus = Bus::open(&BusConfig::for_scenario(&paper, &d), "forger").unwrap();
-        let states = bus.publisher::<ForgedState>(&Topic::RobotState(2)).unwrap();
-        let attacks = [
-            forged(2, 1, 0.5, [1e300, -1e300]), // outside the arena (panicked the station)
-            forged(2, 1 << 63, 1e6, [10.0, 10.0]), // beyond the horizon
-            forged(2, 1 << 63, 29.0, [10.0, 10.0]), // a sequence jump (locked out real samples)
-            forged(2, 2900, 29.0, [10.0, 10.0]), // dated ahead, its sequence to match (the same)
-            forged(2, 5, f64::NAN, [10.0, 10.0]), // not finite
-            forged(3, 5, 0.5, [10.0, 10.0]),    // robot 3's header on robot 2's topic
-            ForgedState { human: 9, ..forged(2, 1, 0.5, [10.0, 10.0]) }, // no task status
-            ForgedState { holding: 2, ..forged(2, 1, 0.5, [10.0, 10.0]) }, // no bool
-        ];
-        // The station holds robot 2's only command slot.
-        let second = bus.publisher::<InterventionCommand>(&Topic::Command(2)).unwrap_err();
-        assert!(matches!(second, BusError::LimitReached { what: "publisher", .. }), "{second}");
-        // Connections are made lazily: send for a while, well before 6.23 s of sim time.
-        for _ in 0..20 {
-            for a in &attacks {
-                states.publish(a).unwrap();
-            }
-            states.update_connections().unwrap();
-            std::thread::sleep(Duration::from_millis(50));
-        }
-    }
+    attack_robot_2(&Scenario::load(&path).unwrap(), &d);
     let status = up.wait_timeout(Duration::from_secs(60)).unwrap().expect("swarm up finishes");
     assert!(status.success(), "swarm up failed: {status}");
 
@@ -160,10 +190,12 @@ fn forged_states_are_dropped_and_counted_and_robot_2_is_still_helped() {
         "wrong_topic",
         "invalid_field",
         "future",
+        "foreign_writer",
     ];
     for reason in reasons {
         assert!(f(&by[reason]) >= 1.0, "{reason} not counted: {by}");
     }
+    assert_eq!(f(&by["foreign_writer"]), 10.0, "{by}");
     assert_eq!(
         f(&s["messages"]["dropped"]),
         [
@@ -174,6 +206,7 @@ fn forged_states_are_dropped_and_counted_and_robot_2_is_still_helped() {
             "wrong_topic",
             "invalid_field",
             "future",
+            "foreign_writer",
             "stale",
             "unknown_robot"
         ]
@@ -284,7 +317,7 @@ fn under_a_launcher_the_agent_takes_commands_only_from_the_recorded_station() {
     let stats = tmp.path().join("agent-2.json");
     // This test plays the launcher: the domain's lock records it, and a
     // station that is not this process.
-    let lock = swarm_launcher::records::lock_path(&d);
+    let lock = swarm_runtime::records::lock_path(&d);
     std::fs::create_dir_all(lock.parent().unwrap()).unwrap();
     let me = std::process::id();
     std::fs::write(&lock, format!("launcher {me}\nstation 4194305\n")).unwrap();

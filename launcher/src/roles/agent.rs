@@ -11,7 +11,10 @@
 //! simulation. Every command is acknowledged (applied, duplicate or rejected
 //! with the reason). A peer's sample is used only if its header names the
 //! robot of its topic and its position is finite and within the arena's
-//! margin; any other is dropped and counted (`peer_samples_dropped`).
+//! margin; any other is dropped and counted (`peer_samples_dropped`). Under
+//! a launcher, commands and peers' states are taken only from the writers
+//! it recorded (see `swarm_runtime::records`); any other writer's are
+//! dropped and counted (`commands_foreign`, `peer_samples_foreign`).
 
 use std::path::PathBuf;
 use std::sync::Arc;
@@ -26,10 +29,10 @@ use swarm_runtime::clock::{SimClock, now_ns};
 use swarm_runtime::json::write_json;
 use swarm_runtime::latency::LatencyHistogram;
 use swarm_runtime::msg::{AckOutcome, CommandAck, Header, InterventionCommand, RobotState};
+use swarm_runtime::records::{DeploymentWriters, Written};
 use swarm_runtime::topic::Topic;
 
 use super::checkpoint::{self, Checkpoint, CheckpointFile};
-use super::writers::CommandWriters;
 use super::{RoleError, RunContext};
 
 /// How to run one agent.
@@ -86,6 +89,10 @@ pub struct AgentStats {
     /// lies outside the arena's margin
     /// ([`Bounds::position_ok`](swarm_runtime::bounds::Bounds::position_ok)).
     pub peer_samples_dropped: u64,
+    /// Valid peers' samples dropped because their writer is not the
+    /// deployment's own (under a launcher: a process it did not record as
+    /// that peer's agent or as the bridge).
+    pub peer_samples_foreign: u64,
     /// CPU time of the process (s).
     pub cpu_seconds: f64,
     /// Peak resident set size (KiB).
@@ -156,7 +163,7 @@ struct AgentLoop<'a> {
     /// This tick's commands; reused.
     commands: Vec<InterventionCommand>,
     /// Whose commands are taken (the launcher's station or bridge).
-    writers: CommandWriters,
+    writers: DeploymentWriters,
     stats: AgentStats,
     /// The checkpoint, kept where a SIGKILL cannot lose it (with `opts.stats`).
     checkpoint: Option<CheckpointFile>,
@@ -191,9 +198,13 @@ impl<'a> AgentLoop<'a> {
         }
         .map_err(|e| RoleError::BadInput(e.to_string()))?;
         let ports = Ports::open(&scenario, &opts.run.domain, id)?;
-        let writers = CommandWriters::new(&opts.run.domain);
+        let writers = DeploymentWriters::new(&opts.run.domain);
         if writers.checked() {
-            tracing::info!(robot = id, "commands only from the launcher's station or bridge");
+            tracing::info!(
+                robot = id,
+                "commands only from the launcher's station or bridge, peers' states only from \
+                 their agents or the bridge"
+            );
         }
         // Staggered robots hand the station their samples one after another:
         // lower latency per sample, but a wake-up per sample instead of per tick.
@@ -281,7 +292,7 @@ impl<'a> AgentLoop<'a> {
         let foreign = &mut self.stats.commands_foreign;
         commands.clear();
         self.ports.commands.drain_with_writer(|writer, c| {
-            if writers.admits(writer) {
+            if writers.admits(Written::Commands, writer) {
                 commands.push(*c);
                 return;
             }
@@ -340,15 +351,19 @@ impl<'a> AgentLoop<'a> {
 
     /// Takes the peers' latest positions.
     fn read_peers(&mut self) -> Result<(), RoleError> {
-        let (positions, latency, stats) =
-            (&mut self.peer_positions, &mut self.latency, &mut self.stats);
+        let (positions, latency, stats, writers) =
+            (&mut self.peer_positions, &mut self.latency, &mut self.stats, &mut self.writers);
         let (me, bounds) = (self.robot.id(), self.scenario.bounds());
         for ((position, sub), index) in positions.iter_mut().zip(&self.ports.peers).zip(1u32..) {
             // Peers are every other robot, lowest id first.
             let peer = if index < me { index } else { index + 1 };
-            sub.drain(|s| {
+            sub.drain_with_writer(|writer, s| {
                 if s.header.robot != peer || !bounds.position_ok(s.position) {
                     stats.peer_samples_dropped += 1;
+                    return;
+                }
+                if !writers.admits(Written::State(peer), writer) {
+                    stats.peer_samples_foreign += 1;
                     return;
                 }
                 *position = Some(Vector2::from(s.position));

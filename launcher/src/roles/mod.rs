@@ -18,7 +18,6 @@ pub mod operator;
 pub mod recorder;
 pub mod replay;
 pub mod station;
-mod writers;
 
 use swarm_runtime::bus::BusError;
 use swarm_runtime::clock::SimClock;

@@ -27,6 +27,7 @@ use swarm_recording::{RecordError, Recording, RecordingOptions, RecordingSummary
 use swarm_runtime::Scenario;
 use swarm_runtime::bus::{Bus, BusConfig, BusError};
 use swarm_runtime::clock::now_ns;
+use swarm_runtime::records::DeploymentWriters;
 use swarm_runtime::topic::Topic;
 
 use super::{RoleError, RunContext, cpu_seconds};
@@ -83,6 +84,9 @@ pub struct RecorderReport {
     pub summary: RecordingSummary,
     /// CPU time the recorder process used (s).
     pub cpu_seconds: f64,
+    /// Robots' states and commands not recorded because their writer is
+    /// not the deployment's own (under a launcher only).
+    pub foreign_writer: u64,
 }
 
 /// Records until the run ends, a signal arrives or `duration` passes, and
@@ -96,7 +100,7 @@ pub fn run_recorder(
         Recording::create(&opts.out, scenario, opts.metadata.clone(), opts.recording.clone())
             .map_err(role_error)?;
     let bus = Bus::open(&BusConfig::for_scenario(scenario, &opts.domain), "recorder")?;
-    let tap = BusTap::open(&bus, &recording)?;
+    let mut tap = BusTap::open(&bus, &recording, DeploymentWriters::new(&opts.domain))?;
     let mut end = RunEnd::new(scenario, opts);
     tracing::info!(topics = recording.topics().len(), out = %opts.out.display(), "recording");
     let period = drain_period(opts.speed);
@@ -117,7 +121,14 @@ pub fn run_recorder(
     }
     let summary = recording.finish().map_err(role_error)?;
     tracing::info!(messages = summary.messages, gaps = summary.gaps, "recording finished");
-    Ok(RecorderReport { summary, cpu_seconds: cpu_seconds() })
+    let foreign_writer = tap.foreign_writer();
+    if foreign_writer > 0 {
+        tracing::warn!(
+            foreign_writer,
+            "not recorded: messages from writers outside the deployment"
+        );
+    }
+    Ok(RecorderReport { summary, cpu_seconds: cpu_seconds(), foreign_writer })
 }
 
 /// When the recorder stops by itself.

@@ -34,9 +34,10 @@ use swarm_runtime::msg::{
     CommandAck, DecisionState, Header, InterventionRequest, OperatorName, ProcessChange,
     ProcessEvent, RequestAction, RobotState, RoleCode, StationStatus,
 };
+use swarm_runtime::records::{DeploymentWriters, Written};
 use swarm_runtime::topic::Topic;
 use swarm_station::liveness::Liveness;
-use swarm_station::{Station, TriggerKind};
+use swarm_station::{Dropped, Station, TriggerKind};
 
 use super::{RoleError, RunContext, per_robot};
 use desk::DeskPorts;
@@ -139,6 +140,22 @@ enum Next {
     Finish,
 }
 
+/// A state sample as it arrived.
+#[derive(Debug, Clone, Copy)]
+struct Arrival {
+    /// Wall instant it was taken from the bus (ns).
+    at_ns: u64,
+    /// The process that wrote it, if its publisher is still known.
+    writer: Option<u32>,
+    state: RobotState,
+}
+
+impl Arrival {
+    fn now(writer: Option<u32>, state: RobotState) -> Self {
+        Self { at_ns: now_ns(), writer, state }
+    }
+}
+
 /// What one wake-up produced; the buffers are reused across wake-ups.
 #[derive(Default)]
 struct Tick {
@@ -179,8 +196,11 @@ struct StationLoop<'a> {
     counts: CommandCounts,
     /// Decision states published per robot (the next one's `seq`), robot 1 first.
     decision_seqs: Vec<u64>,
-    /// Samples of one robot with their arrival instants (wall ns).
-    samples: Vec<(u64, RobotState)>,
+    /// Samples of one robot as they arrived.
+    samples: Vec<Arrival>,
+    /// Whose states the station takes (under a launcher: each robot's
+    /// recorded agent or the bridge).
+    writers: DeploymentWriters,
     /// Per robot, robot 1 first: the last sequence number a resumed
     /// station replayed from the recording, until a later sample arrives
     /// live (the samples up to it are not taken twice).
@@ -223,6 +243,7 @@ impl<'a> StationLoop<'a> {
             counts: CommandCounts::default(),
             decision_seqs: vec![0; n],
             samples: Vec::with_capacity(16),
+            writers: DeploymentWriters::new(&opts.run.domain),
             replayed_seq: vec![None; n],
             process_seq: None,
             tick: Tick { rows: Vec::with_capacity(4 * n), ..Tick::default() },
@@ -276,30 +297,37 @@ impl<'a> StationLoop<'a> {
             let robot = i as u32 + 1;
             let (sub, samples) = (&self.ports.states[i], &mut self.samples);
             samples.clear();
-            sub.drain(|s| samples.push((now_ns(), *s)))?;
+            sub.drain_with_writer(|writer, s| samples.push(Arrival::now(writer, *s)))?;
             let invalid = sub.take_invalid();
             if invalid.count > 0 {
                 self.observer.count_invalid(robot, invalid.count);
             }
             for k in 0..self.samples.len() {
-                let (arrived, s) = self.samples[k];
-                self.live_sample(robot, arrived, &s, t_desk)?;
+                let arrival = self.samples[k];
+                self.live_sample(robot, &arrival, t_desk)?;
             }
         }
         Ok(())
     }
 
-    /// One sample of `robot` from its topic, arrived at wall `arrived`:
-    /// observed, and its decision state published. A sample the resumed
-    /// station replayed already is skipped.
-    fn live_sample(
-        &mut self,
-        robot: u32,
-        arrived: u64,
-        s: &RobotState,
-        t_desk: f64,
-    ) -> Result<(), RoleError> {
-        let i = robot as usize - 1;
+    /// One sample of `robot` from its topic: observed, and its decision
+    /// state published. A sample the resumed station replayed already is
+    /// skipped; one from a writer outside the deployment is refused.
+    fn live_sample(&mut self, robot: u32, arrival: &Arrival, t_desk: f64) -> Result<(), RoleError> {
+        let (i, arrived, s) = (robot as usize - 1, arrival.at_ns, &arrival.state);
+        if !self.writers.admits(Written::State(robot), arrival.writer) {
+            let dropped = self.observer.refuse_foreign(robot, s);
+            let foreign = self.observer.station().counts().dropped.foreign_writer;
+            if foreign == 1 && dropped == Dropped::ForeignWriter(robot) {
+                tracing::warn!(
+                    robot,
+                    writer = ?arrival.writer,
+                    "dropped a state from a process the launcher did not start as this robot's \
+                     agent or the bridge (counted in foreign_writer)"
+                );
+            }
+            return Ok(());
+        }
         if self.replayed_seq[i].is_some_and(|last| s.header.seq <= last) {
             return Ok(());
         }

@@ -20,8 +20,8 @@ use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
 
 use super::error::UpError;
-use crate::records::lock_path;
-pub use crate::records::recorded_processes;
+use swarm_runtime::records::lock_path;
+pub use swarm_runtime::records::recorded_processes;
 
 /// How long a new launcher waits for a dead deployment's children to die
 /// once it has killed them.

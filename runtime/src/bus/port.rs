@@ -150,7 +150,21 @@ pub struct Subscriber<T: Message, S: Service = Ipc> {
     invalid: Cell<InvalidSamples>,
     /// Whether a refusal has been logged.
     warned: Cell<bool>,
+    /// The publishers whose process [`Subscriber::drain_with_writer`] last
+    /// looked up, `(publisher id, pid)`, the newest at `writers_next - 1`
+    /// (modulo the length):
+    /// a sample read after its publisher left the service still names its
+    /// writer (an agent's last samples, read after it exited), and the
+    /// publisher list is walked once per publisher, not per sample. An id
+    /// is unique for good, so an entry never goes stale.
+    writers: Cell<[Option<(u128, u32)>; WRITERS_REMEMBERED]>,
+    writers_next: Cell<usize>,
 }
+
+/// Publishers a [`Subscriber`] remembers the process of: the most a
+/// service of this crate admits (a robot's state, its agent and a bridge)
+/// and the restarts of both, with room to spare.
+const WRITERS_REMEMBERED: usize = 8;
 
 /// Samples a [`Subscriber`] refused since it was last asked.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
@@ -165,7 +179,13 @@ impl<T: Message, S: Service> Subscriber<T, S> {
     pub(super) fn new(
         endpoint: Endpoint<iceoryx2::port::subscriber::Subscriber<S, Raw<T>, ()>, PubSub<S, T>>,
     ) -> Self {
-        Self { endpoint, invalid: Cell::default(), warned: Cell::new(false) }
+        Self {
+            endpoint,
+            invalid: Cell::default(),
+            warned: Cell::new(false),
+            writers: Cell::new([None; WRITERS_REMEMBERED]),
+            writers_next: Cell::new(0),
+        }
     }
 
     /// Hands every queued valid sample, oldest first, to `f` and returns
@@ -177,9 +197,9 @@ impl<T: Message, S: Service> Subscriber<T, S> {
 
     /// Like [`Subscriber::drain`], handing `f` also the process id of each
     /// sample's publisher, as iceoryx2 records it for the publisher's node
-    /// (`None` when the publisher left the service before the sample was
-    /// read, or its id names no process). For a topic with one writer
-    /// (the commands), so the receiver can tell whose the writer is.
+    /// (`None` when the publisher left the service before this subscriber
+    /// read any of its samples, or its id names no process), so the
+    /// receiver can tell whose the writer is.
     pub fn drain_with_writer(&self, mut f: impl FnMut(Option<u32>, &T)) -> Result<usize, BusError> {
         self.drain_samples(|sample, v| f(self.writer_pid(sample.header().publisher_id()), v))
     }
@@ -202,6 +222,20 @@ impl<T: Message, S: Service> Subscriber<T, S> {
 
     /// The process id of the node that owns publisher `id` of this service.
     fn writer_pid(&self, id: iceoryx2::identifiers::UniquePublisherId) -> Option<u32> {
+        let mut seen = self.writers.get();
+        if let Some((_, pid)) = seen.iter().flatten().find(|(known, _)| *known == id.value()) {
+            return Some(*pid);
+        }
+        let pid = self.listed_writer_pid(id)?;
+        let next = self.writers_next.get();
+        seen[next % WRITERS_REMEMBERED] = Some((id.value(), pid));
+        self.writers.set(seen);
+        self.writers_next.set(next.wrapping_add(1));
+        Some(pid)
+    }
+
+    /// [`Subscriber::writer_pid`] from the service's publisher list.
+    fn listed_writer_pid(&self, id: iceoryx2::identifiers::UniquePublisherId) -> Option<u32> {
         let mut pid = None;
         self.endpoint.service.dynamic_config().list_publishers(|p| {
             if p.publisher_id == id {

@@ -34,11 +34,11 @@ use swarm_recording::writer::existing_files;
 use swarm_recording::{RecordedMessage, RecordingReader};
 use swarm_runtime::clock::now_ns;
 use swarm_runtime::envelope::Payload;
-use swarm_runtime::msg::{ActionReply, Header, OperatorAction, RobotState};
+use swarm_runtime::msg::{ActionReply, Header, OperatorAction};
 use swarm_runtime::topic::Topic;
 use swarm_sim::record::{EventKind, EventRow, Recorder};
 
-use super::StationLoop;
+use super::{Arrival, StationLoop};
 use crate::roles::RoleError;
 
 /// How long a resuming station waits for the recorder's next flush: its
@@ -95,8 +95,8 @@ impl StationLoop<'_> {
         let now = now_ns();
         self.observer.admit_until(self.clock.sim_time(now + super::FUTURE_SLACK.as_nanos() as u64));
         let t_desk = self.clock.sim_time(now);
-        for (arrived, robot, s) in &held {
-            self.live_sample(*robot, *arrived, s, t_desk)?;
+        for (robot, arrival) in &held {
+            self.live_sample(*robot, arrival, t_desk)?;
         }
         let detail = format!(
             "replayed {} messages ({replayed_states} states) of {} in {:.0} ms",
@@ -117,11 +117,8 @@ impl StationLoop<'_> {
 
     /// Drains the state subscribers into a list until the recording at
     /// `first` has grown once (the recorder flushed) or [`FLUSH_WAIT`]
-    /// passed: `(arrival, robot, state)` in arrival order.
-    fn hold_until_flushed(
-        &mut self,
-        first: &Path,
-    ) -> Result<Vec<(u64, u32, RobotState)>, RoleError> {
+    /// passed: `(robot, arrival)` in arrival order.
+    fn hold_until_flushed(&mut self, first: &Path) -> Result<Vec<(u32, Arrival)>, RoleError> {
         let size = || {
             existing_files(first).iter().map(|f| f.metadata().map_or(0, |m| m.len())).sum::<u64>()
         };
@@ -130,7 +127,8 @@ impl StationLoop<'_> {
         let mut held = Vec::new();
         loop {
             for (i, sub) in self.ports.states.iter().enumerate() {
-                sub.drain(|s| held.push((now_ns(), i as u32 + 1, *s)))?;
+                let robot = i as u32 + 1;
+                sub.drain_with_writer(|writer, s| held.push((robot, Arrival::now(writer, *s))))?;
             }
             if size() != before {
                 return Ok(held);
