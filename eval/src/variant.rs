@@ -155,9 +155,11 @@ pub fn paper_subject(paper: &Scenario) -> Variant {
     let robot = *paper.robot(PAPER_ROBOT).expect("the paper has a robot 2");
     s.robots = vec![robot];
     s.operator.tasks = paper
-        .human_task(PAPER_ROBOT)
+        .operator
+        .tasks
+        .iter()
+        .filter(|t| t.robot == PAPER_ROBOT)
         .map(|t| HumanTaskConfig { robot: SUBJECT, ..*t })
-        .into_iter()
         .collect();
     let [a, b] = [paper.obstacles[0].position, paper.obstacles[1].position];
     let center = [(a[0] + b[0]) / 2.0, (a[1] + b[1]) / 2.0];
@@ -255,7 +257,7 @@ fn local_minima(paper: &Scenario, rng: &mut ChaCha8Rng) -> Option<Variant> {
         gust_sigma,
         gust_tau: 1.0,
     });
-    let task = paper.human_task(PAPER_ROBOT).expect("the paper has robot 2's task");
+    let task = paper.human_task(PAPER_ROBOT, 1).expect("the paper has robot 2's task");
     let waypoint = [center[0] + 1.0 - 0.25 * axis[0], center[1] - 0.25 * axis[1]];
     s.operator.tasks = vec![HumanTaskConfig { robot: SUBJECT, waypoint, ..*task }];
     let usable =
@@ -327,7 +329,7 @@ mod tests {
         let p = paper();
         let v = paper_subject(&p);
         assert_eq!(v.scenario.robots, vec![p.robots[1]]);
-        assert_eq!(v.scenario.human_task(SUBJECT).unwrap().waypoint, [14.0, 9.0]);
+        assert_eq!(v.scenario.human_task(SUBJECT, 1).unwrap().waypoint, [14.0, 9.0]);
         assert!((v.params.center[1] - 9.25).abs() < 1e-12);
         // The paper's geometry rule gives the paper's waypoint.
         let c = v.params.center;

@@ -241,6 +241,14 @@ pub struct HddmConfig {
     /// sqrt(t)` (so false alarms grow with run length).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub noise_time_constant: Option<f64>,
+    /// Whether a completed human task re-times the robot's preset
+    /// trajectory: from where the task left the robot, at the same speed,
+    /// starting when it ended. The position error (and with it Z) falls
+    /// back, so a second trap on the same mission raises its own episode.
+    /// Off (the paper): the preset keeps its schedule, Z stays above the
+    /// threshold after a rescue and the tracker never re-arms.
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    pub retime_after_intervention: bool,
 }
 
 /// The rule-based baseline: a robot moving slower than a bound for a dwell time.
@@ -260,7 +268,8 @@ pub struct OperatorConfig {
     /// Seconds of sim time between a request and the answer.
     #[serde(default)]
     pub reaction_delay: f64,
-    /// Human tasks per robot; a robot without one is supervised (no task).
+    /// Human tasks per robot (at most one per robot and episode); a robot
+    /// without one is supervised (no task).
     #[serde(default)]
     pub tasks: Vec<HumanTaskConfig>,
 }
@@ -271,6 +280,10 @@ pub struct OperatorConfig {
 pub struct HumanTaskConfig {
     /// Robot id, 1-based.
     pub robot: u32,
+    /// The robot's episode (1-based) this task answers; absent: every
+    /// episode no other task of the robot names.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub episode: Option<u32>,
     /// Where the person sends the robot (m).
     #[serde(deserialize_with = "exact_point")]
     pub waypoint: Point,
@@ -323,9 +336,14 @@ impl Scenario {
         r.preset_speed.unwrap_or(self.control.v_max)
     }
 
-    /// The scripted human task for robot `id`, if the scenario gives one.
-    pub fn human_task(&self, id: u32) -> Option<&HumanTaskConfig> {
-        self.operator.tasks.iter().find(|t| t.robot == id)
+    /// The scripted human task for episode `episode` of robot `id`, if the
+    /// scenario gives one: the task that names the episode, else the
+    /// robot's task that names none.
+    pub fn human_task(&self, id: u32, episode: u32) -> Option<&HumanTaskConfig> {
+        let of_robot = || self.operator.tasks.iter().filter(move |t| t.robot == id);
+        of_robot()
+            .find(|t| t.episode == Some(episode))
+            .or_else(|| of_robot().find(|t| t.episode.is_none()))
     }
 
     /// The bounds received samples and commands are checked against.
@@ -567,8 +585,13 @@ impl Scenario {
                     ),
                 );
             }
-            if self.operator.tasks[..i].iter().any(|u| u.robot == t.robot) {
-                v.fail(&f("robot"), format!("robot {} has two tasks", t.robot));
+            if self.operator.tasks[..i].iter().any(|u| (u.robot, u.episode) == (t.robot, t.episode))
+            {
+                let which = t.episode.map_or(String::new(), |e| format!(" for episode {e}"));
+                v.fail(&f("robot"), format!("robot {} has two tasks{which}", t.robot));
+            }
+            if t.episode == Some(0) {
+                v.fail(&f("episode"), "episodes are numbered from 1".to_owned());
             }
             v.point(&f("waypoint"), t.waypoint);
             v.check(&f("waypoint"), || self.waypoint_problem(t.waypoint));
@@ -707,6 +730,35 @@ mod tests {
         let wide = PAPER.replace("eps = 0.075", "eps = 1e300");
         let e = Scenario::parse(&wide, origin).unwrap_err();
         assert!(e.field.ends_with(".eps"), "{e}");
+    }
+
+    #[test]
+    fn a_task_may_name_its_episode_and_the_others_fall_back_to_the_one_that_does_not() {
+        let origin = Path::new("paper.toml");
+        let second =
+            "[[operator.tasks]]\nrobot = 2\nepisode = 2\nwaypoint = [20.0, 9.0]\neps = 0.1\n";
+        let s = Scenario::parse(&format!("{PAPER}\n{second}"), origin).unwrap();
+        assert_eq!(s.human_task(2, 1).unwrap().waypoint, [14.0, 9.0]);
+        assert_eq!(s.human_task(2, 2).unwrap().waypoint, [20.0, 9.0]);
+        assert_eq!(s.human_task(2, 3).unwrap().waypoint, [14.0, 9.0]);
+        assert!(s.human_task(1, 1).is_none());
+        let twice = format!("{PAPER}\n{second}\n{second}");
+        let e = Scenario::parse(&twice, origin).unwrap_err();
+        assert_eq!(e.field, "operator.tasks[2].robot", "{e}");
+        assert!(e.message.contains("two tasks for episode 2"), "{e}");
+        let zero = format!("{PAPER}\n{}", second.replace("episode = 2", "episode = 0"));
+        assert_eq!(Scenario::parse(&zero, origin).unwrap_err().field, "operator.tasks[1].episode");
+    }
+
+    #[test]
+    fn retiming_is_off_by_default_and_left_out_of_a_written_scenario() {
+        let origin = Path::new("paper.toml");
+        let paper = Scenario::parse(PAPER, origin).unwrap();
+        assert!(!paper.hddm.retime_after_intervention);
+        assert!(!serde_json::to_string(&paper.hddm).unwrap().contains("retime"));
+        let on = PAPER
+            .replace("sigma_noise = 0.0", "sigma_noise = 0.0\nretime_after_intervention = true");
+        assert!(Scenario::parse(&on, origin).unwrap().hddm.retime_after_intervention);
     }
 
     #[test]

@@ -27,31 +27,41 @@ use rand_chacha::ChaCha8Rng;
 use rand_distr::StandardNormal;
 
 /// The preset trajectory `p_rd(t)`: the straight line from start to goal at
-/// the preset speed, parked at the goal once reached.
+/// the preset speed, leaving at a departure time (0 unless re-timed) and
+/// parked at the goal once reached.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct PresetTrajectory {
     start: Vector2<f64>,
+    goal: Vector2<f64>,
     direction: Vector2<f64>,
     length: f64,
     speed: f64,
+    departure: f64,
 }
 
 impl PresetTrajectory {
-    /// Preset from `start` to `goal` at `speed` (m/s).
+    /// Preset from `start` to `goal` at `speed` (m/s), leaving at 0.
     pub fn new(start: Vector2<f64>, goal: Vector2<f64>, speed: f64) -> Self {
         let length = (goal - start).norm();
         let direction = if length > 0.0 { (goal - start) / length } else { Vector2::zeros() };
-        Self { start, direction, length, speed }
+        Self { start, goal, direction, length, speed, departure: 0.0 }
+    }
+
+    /// The same mission re-timed: from `from`, leaving at sim time `t`
+    /// (a human task left the robot there then), at the same speed.
+    pub fn retimed(&self, from: Vector2<f64>, t: f64) -> Self {
+        Self { departure: t, ..Self::new(from, self.goal, self.speed) }
     }
 
     /// Where the robot should be at sim time `t` (m).
     pub fn position(&self, t: f64) -> Vector2<f64> {
-        self.start + self.direction * (self.speed * t.max(0.0)).min(self.length)
+        let travelled = self.speed * (t - self.departure).max(0.0);
+        self.start + self.direction * travelled.min(self.length)
     }
 
     /// Sim time at which the preset parks at the goal (s).
     pub fn arrival(&self) -> f64 {
-        self.length / self.speed
+        self.departure + self.length / self.speed
     }
 }
 
@@ -194,6 +204,21 @@ mod tests {
         assert!((p.position(2.0) - Vector2::new(10.78, 10.24)).norm() < 1e-12);
         assert!((p.position(100.0) - Vector2::new(24.0, 10.24)).norm() < 1e-12);
         assert!((p.arrival() - 15.22).abs() < 1e-12);
+    }
+
+    #[test]
+    fn a_retimed_preset_leaves_from_where_and_when_it_is_told() {
+        let p = PresetTrajectory::new(Vector2::new(8.78, 10.24), Vector2::new(24.0, 10.24), 1.0);
+        let r = p.retimed(Vector2::new(14.0, 9.0), 12.0);
+        assert_eq!(r.position(5.0), Vector2::new(14.0, 9.0), "waits before it leaves");
+        assert_eq!(r.position(12.0), Vector2::new(14.0, 9.0));
+        let toward: Vector2<f64> =
+            (Vector2::new(24.0, 10.24) - Vector2::new(14.0, 9.0)).normalize();
+        let expected = Vector2::new(14.0, 9.0) + toward * 2.0;
+        assert!((r.position(14.0) - expected).norm() < 1e-12);
+        assert!((r.position(100.0) - Vector2::new(24.0, 10.24)).norm() < 1e-12, "parks");
+        let length: f64 = (Vector2::new(24.0, 10.24) - Vector2::new(14.0, 9.0)).norm();
+        assert!((r.arrival() - (12.0 + length)).abs() < 1e-12);
     }
 
     #[test]

@@ -162,6 +162,9 @@ impl RobotMonitor {
 #[derive(Debug, Clone)]
 pub struct Station {
     trigger: TriggerKind,
+    /// Whether a completed human task re-times the robot's preset
+    /// (`[hddm] retime_after_intervention`).
+    retime: bool,
     threshold: ThresholdSolution,
     bounds: Bounds,
     monitors: Vec<RobotMonitor>,
@@ -275,6 +278,7 @@ impl Station {
             .collect();
         Ok(Self {
             trigger,
+            retime: h.retime_after_intervention,
             threshold,
             bounds: scenario.bounds(),
             monitors,
@@ -410,6 +414,12 @@ impl Station {
             TriggerKind::None => false,
         };
         m.tracker.update(state, firing, evidence.z, &mut self.events);
+        let completed = |ev: &EpisodeEvent| matches!(ev, EpisodeEvent::Closed(e) if e.outcome == EpisodeOutcome::Completed);
+        if self.retime && self.events.iter().any(completed) {
+            // The schedule starts again from where the person left the
+            // robot: the next sample's error (and Z) falls back.
+            m.preset = m.preset.retimed(p, t);
+        }
         for ev in &self.events {
             let (episode, action) = match ev {
                 EpisodeEvent::Opened(e) => (e, RequestAction::Raise),

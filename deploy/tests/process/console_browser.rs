@@ -88,7 +88,7 @@ fn kept_artifacts() -> PathBuf {
 /// 1.5 m safety distance: the station vets a suggested point by its author's
 /// word but a picked one by the rule, and the page checks the same rule.)
 fn picked_waypoint(s: &Scenario) -> [f64; 2] {
-    let scripted = s.human_task(2).expect("the paper scenario scripts robot 2's task").waypoint;
+    let scripted = s.human_task(2, 1).expect("the paper scenario scripts robot 2's task").waypoint;
     let rules = WaypointRules::new(s);
     let point = match rules.check(scripted) {
         Ok(()) => scripted,

@@ -169,6 +169,33 @@ fn avoidance_hysteresis_removes_the_spike_at_the_trap_and_nothing_else() {
 }
 
 #[test]
+fn with_the_preset_retimed_both_traps_raise_an_episode_and_without_only_the_first() {
+    let tmp = tempfile::tempdir().unwrap();
+    let retimed = scenario("two-traps");
+    let text = fs::read_to_string(&retimed).unwrap();
+    let fixed = tmp.path().join("fixed.toml");
+    let line = "\nretime_after_intervention = true\n";
+    assert!(text.contains(line), "two-traps.toml re-times its preset");
+    fs::write(&fixed, text.replace(line, "\n")).unwrap();
+    let a = sim(&retimed, &tmp.path().join("retimed"), &["--no-plots"]);
+    let b = sim(&fixed, &tmp.path().join("fixed"), &["--no-plots"]);
+    let (with, without) = (episodes(robot(&a, 1)), episodes(robot(&b, 1)));
+    assert_eq!(with.len(), 2, "re-timed: {with:?}");
+    for e in with {
+        assert_eq!(e["outcome"], "completed", "re-timed: {with:?}");
+    }
+    // The second trap lies past x = 22 m: at least 8 m of travel after the first task.
+    assert!(f(&with[1]["on"]) > f(&with[0]["off"]) + 8.0, "re-timed: {with:?}");
+    assert!(!robot(&a, 1)["goal_reached_at"].is_null(), "re-timed: the goal is never reached");
+    assert_eq!(without.len(), 1, "fixed schedule: {without:?}");
+    // The first episode is the paper's either way.
+    for eps in [with, without] {
+        assert!(ON_WINDOW.contains(&f(&eps[0]["on"])), "{eps:?}");
+    }
+    assert!(robot(&b, 1)["goal_reached_at"].is_null(), "fixed schedule: stuck at the second");
+}
+
+#[test]
 fn uav_2_is_helped_out_and_uavs_keep_their_distance() {
     let tmp = tempfile::tempdir().unwrap();
     for seed in ["0", "1", "2"] {

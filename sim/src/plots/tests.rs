@@ -50,7 +50,7 @@ fn synthetic_run(sc: &Scenario) -> (Vec<TraceRow>, Vec<EpisodeSpan>) {
     let mut episodes = Vec::new();
     for (i, robot) in sc.robots.iter().enumerate() {
         let id = i as u32 + 1;
-        let task = sc.human_task(id);
+        let task = sc.human_task(id, 1);
         let mut p = robot.start;
         let mut episode: Option<EpisodeSpan> = None;
         let len = swarm_runtime::scenario::distance(robot.start, robot.goal);

@@ -44,7 +44,7 @@
 
 use std::collections::{HashMap, VecDeque};
 
-use swarm_runtime::scenario::{Point, Scenario};
+use swarm_runtime::scenario::{HumanTaskConfig, Point, Scenario};
 
 use super::action::ActionReply;
 use super::alert::{
@@ -188,10 +188,39 @@ struct RunningTask {
     parameters: AlertParameters,
 }
 
+/// A robot's human tasks as the scenario describes them: one per episode
+/// it names, and one for every other episode.
+#[derive(Debug, Clone)]
+struct HumanTasks {
+    by_episode: Vec<(u32, HumanTask)>,
+    other: HumanTask,
+}
+
+impl HumanTasks {
+    fn of(scenario: &Scenario, robot: u32) -> Self {
+        let task = |t: Option<&HumanTaskConfig>| HumanTask {
+            suggested: t.map(|t| t.waypoint),
+            gain: t.and_then(|t| t.gain).unwrap_or(scenario.control.lambda_human),
+            eps: t.map_or(DEFAULT_EPS, |t| t.eps),
+            timeout: t.and_then(|t| t.timeout).unwrap_or(0.0),
+        };
+        let of_robot = || scenario.operator.tasks.iter().filter(|t| t.robot == robot);
+        Self {
+            by_episode: of_robot().filter_map(|t| Some((t.episode?, task(Some(t))))).collect(),
+            other: task(of_robot().find(|t| t.episode.is_none())),
+        }
+    }
+
+    /// The task of `episode`.
+    fn of_episode(&self, episode: u32) -> HumanTask {
+        self.by_episode.iter().find(|(e, _)| *e == episode).map_or(self.other, |(_, t)| *t)
+    }
+}
+
 /// What the arbiter keeps per robot.
 #[derive(Debug, Clone)]
 struct RobotBook {
-    task: HumanTask,
+    tasks: HumanTasks,
     latest_episode: u32,
     running: Option<RunningTask>,
 }
@@ -230,15 +259,10 @@ impl Arbiter {
             return Err(ConfigError::CommandIdZero);
         }
         let robots = (1..=scenario.robot_count() as u32)
-            .map(|id| {
-                let t = scenario.human_task(id);
-                let task = HumanTask {
-                    suggested: t.map(|t| t.waypoint),
-                    gain: t.and_then(|t| t.gain).unwrap_or(scenario.control.lambda_human),
-                    eps: t.map_or(DEFAULT_EPS, |t| t.eps),
-                    timeout: t.and_then(|t| t.timeout).unwrap_or(0.0),
-                };
-                RobotBook { task, latest_episode: 0, running: None }
+            .map(|id| RobotBook {
+                tasks: HumanTasks::of(scenario, id),
+                latest_episode: 0,
+                running: None,
             })
             .collect();
         Ok(Self {
@@ -434,11 +458,12 @@ impl Arbiter {
         })
     }
 
-    /// What a person may answer about `robot` now.
-    fn allowed_for(&self, book: &RobotBook) -> AllowedResponses {
+    /// What a person may answer about episode `episode` of the robot of
+    /// `book` now.
+    fn allowed_for(&self, book: &RobotBook, episode: u32) -> AllowedResponses {
         let mut allowed =
             AllowedResponses::of(&[ResponseKind::InterveneAt, ResponseKind::Supervise]);
-        if book.task.suggested.is_some() {
+        if book.tasks.of_episode(episode).suggested.is_some() {
             allowed = allowed.with(ResponseKind::InterveneSuggested);
         }
         if book.running.is_some() {
@@ -459,8 +484,8 @@ impl Arbiter {
         }
         book.latest_episode = episode;
         let book = &self.robots[robot as usize - 1];
-        let parameters = parameters(reading, book.task.suggested);
-        let allowed = self.allowed_for(book);
+        let parameters = parameters(reading, book.tasks.of_episode(episode).suggested);
+        let allowed = self.allowed_for(book, episode);
         let (title, message) = text::crossing(robot, &parameters, self.now);
         let draft =
             Draft { robot, episode, cause: Cause::Crossing, tier: Tier::Warning, title, message };
@@ -501,8 +526,8 @@ impl Arbiter {
             return;
         }
         let book = &self.robots[robot as usize - 1];
-        let parameters = parameters(reading, book.task.suggested);
-        let allowed = self.allowed_for(book);
+        let parameters = parameters(reading, book.tasks.of_episode(episode).suggested);
+        let allowed = self.allowed_for(book, episode);
         let (title, message) = text::task_failed(robot, episode, failure, &parameters);
         let draft = Draft { robot, episode, cause, tier: Tier::Error, title, message };
         self.raise(draft, parameters, allowed, out);

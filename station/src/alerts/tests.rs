@@ -721,3 +721,28 @@ fn answers_are_remembered_for_the_latest_requests_only() {
     }
     assert_eq!(act(&mut arb, &mut out, 1.0, "ann", 0, ActionKind::Claim(id)), Ok(()));
 }
+
+#[test]
+fn a_task_that_names_its_episode_answers_that_episode_only() {
+    let mut scenario = paper();
+    let mut second = *scenario.human_task(2, 1).unwrap();
+    (second.episode, second.waypoint, second.eps) = (Some(2), [20.0, 9.0], 0.2);
+    scenario.operator.tasks.push(second);
+    let mut arb = Arbiter::new(&scenario, ArbiterConfig::new(START)).unwrap();
+    let mut out = Outputs::default();
+    let waypoints: Vec<_> = [1, 2, 3]
+        .into_iter()
+        .map(|episode| {
+            let id = open(&mut arb, &mut out, f64::from(episode), 2, episode);
+            let suggested = arb.alert(id).unwrap().parameters.suggested_waypoint;
+            let respond = respond(id, Response::InterveneSuggested);
+            act(&mut arb, &mut out, f64::from(episode), "ann", u64::from(episode), respond)
+                .unwrap();
+            let Some(Dispatch::Command(c)) = out.dispatch.last() else { panic!("no command") };
+            assert_eq!(suggested, Some(c.waypoint));
+            (c.waypoint, c.eps)
+        })
+        .collect();
+    // Episode 2 has its own task; 1 and 3 the one that names no episode.
+    assert_eq!(waypoints, [(SUGGESTED, 0.075), ([20.0, 9.0], 0.2), (SUGGESTED, 0.075)]);
+}

@@ -172,7 +172,7 @@ impl Arbiter {
             Response::Supervise | Response::Cancel => None,
         };
         let parameters = a.parameters;
-        let Some(task) = self.book(id.robot).map(|b| b.task) else {
+        let Some(task) = self.book(id.robot).map(|b| b.tasks.of_episode(id.episode)) else {
             return Err(Refusal::UnknownAlert(id));
         };
         let command = self.command(id, task, response, waypoint);
