@@ -109,6 +109,20 @@ pub enum Activation {
     SetBased,
 }
 
+/// What the HDDM accumulates as a robot's position error.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "kebab-case")]
+pub enum Evidence {
+    /// The distance to the preset position (the paper): being ahead of
+    /// schedule or beside the path counts as much as being behind.
+    #[default]
+    Norm,
+    /// The signed lag along the path: how far the robot is behind the
+    /// preset position (negative ahead of it); a sideways offset does not
+    /// count.
+    Lag,
+}
+
 /// The robot tasks a priority list may name (the human task is always first).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case")]
@@ -249,6 +263,14 @@ pub struct HddmConfig {
     /// threshold after a rescue and the tracker never re-arms.
     #[serde(default, skip_serializing_if = "std::ops::Not::not")]
     pub retime_after_intervention: bool,
+    /// What Z accumulates: `"norm"` (the paper, the default) or `"lag"`.
+    #[serde(default, skip_serializing_if = "is_default")]
+    pub evidence: Evidence,
+}
+
+/// Whether `v` is its type's default (left out of a written scenario).
+fn is_default<T: Default + PartialEq>(v: &T) -> bool {
+    *v == T::default()
 }
 
 /// The rule-based baseline: a robot moving slower than a bound for a dwell time.
@@ -759,6 +781,20 @@ mod tests {
         let on = PAPER
             .replace("sigma_noise = 0.0", "sigma_noise = 0.0\nretime_after_intervention = true");
         assert!(Scenario::parse(&on, origin).unwrap().hddm.retime_after_intervention);
+    }
+
+    #[test]
+    fn the_evidence_is_the_norm_by_default_and_left_out_of_a_written_scenario() {
+        let origin = Path::new("paper.toml");
+        let paper = Scenario::parse(PAPER, origin).unwrap();
+        assert_eq!(paper.hddm.evidence, Evidence::Norm);
+        assert!(!serde_json::to_string(&paper.hddm).unwrap().contains("evidence"));
+        let with = |e: &str| {
+            PAPER.replace("sigma_noise = 0.0", &format!("sigma_noise = 0.0\nevidence = {e}"))
+        };
+        assert_eq!(Scenario::parse(&with("\"lag\""), origin).unwrap().hddm.evidence, Evidence::Lag);
+        let e = Scenario::parse(&with("\"sideways\""), origin).unwrap_err();
+        assert!(e.to_string().contains("evidence"), "{e}");
     }
 
     #[test]

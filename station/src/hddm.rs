@@ -59,6 +59,12 @@ impl PresetTrajectory {
         self.start + self.direction * travelled.min(self.length)
     }
 
+    /// How far `p` lags behind the preset position at `t`, along the path
+    /// (m; negative ahead of it). A path of length 0 has no direction: 0.
+    pub fn lag(&self, t: f64, p: Vector2<f64>) -> f64 {
+        (self.position(t) - p).dot(&self.direction)
+    }
+
     /// Sim time at which the preset parks at the goal (s).
     pub fn arrival(&self) -> f64 {
         self.departure + self.length / self.speed
@@ -204,6 +210,17 @@ mod tests {
         assert!((p.position(2.0) - Vector2::new(10.78, 10.24)).norm() < 1e-12);
         assert!((p.position(100.0) - Vector2::new(24.0, 10.24)).norm() < 1e-12);
         assert!((p.arrival() - 15.22).abs() < 1e-12);
+    }
+
+    #[test]
+    fn the_lag_counts_behind_and_ahead_along_the_path_and_not_beside_it() {
+        let p = PresetTrajectory::new(Vector2::new(0.0, 0.0), Vector2::new(10.0, 0.0), 1.0);
+        assert_eq!(p.lag(5.0, Vector2::new(3.0, 0.0)), 2.0, "behind");
+        assert_eq!(p.lag(5.0, Vector2::new(6.5, 0.0)), -1.5, "ahead");
+        assert_eq!(p.lag(5.0, Vector2::new(5.0, 4.0)), 0.0, "beside");
+        assert_eq!(p.lag(5.0, Vector2::new(4.0, -3.0)), 1.0, "behind and beside");
+        let still = PresetTrajectory::new(Vector2::new(1.0, 1.0), Vector2::new(1.0, 1.0), 1.0);
+        assert_eq!(still.lag(5.0, Vector2::new(4.0, -3.0)), 0.0);
     }
 
     #[test]

@@ -17,7 +17,7 @@ use nalgebra::Vector2;
 use serde::Serialize;
 use swarm_runtime::bounds::Bounds;
 use swarm_runtime::msg::{Header, InterventionRequest, RequestAction, RobotState};
-use swarm_runtime::scenario::Scenario;
+use swarm_runtime::scenario::{Evidence, Scenario};
 use swarm_runtime::seed::{self, Stream};
 
 use crate::episode::{EpisodeEvent, EpisodeOutcome, EpisodeTracker};
@@ -165,6 +165,8 @@ pub struct Station {
     /// Whether a completed human task re-times the robot's preset
     /// (`[hddm] retime_after_intervention`).
     retime: bool,
+    /// What Z accumulates (`[hddm] evidence`).
+    evidence: Evidence,
     threshold: ThresholdSolution,
     bounds: Bounds,
     monitors: Vec<RobotMonitor>,
@@ -279,6 +281,7 @@ impl Station {
         Ok(Self {
             trigger,
             retime: h.retime_after_intervention,
+            evidence: h.evidence,
             threshold,
             bounds: scenario.bounds(),
             monitors,
@@ -387,7 +390,10 @@ impl Station {
         }
         let (seq, t) = (state.header.seq, state.header.t);
         let p = Vector2::from(state.position);
-        let error = (m.preset.position(t) - p).norm();
+        let error = match self.evidence {
+            Evidence::Norm => (m.preset.position(t) - p).norm(),
+            Evidence::Lag => m.preset.lag(t, p),
+        };
         // Finite, in bounds and newer: checked above; a `None` is counted, not a panic.
         let Some(evidence) = m.accumulator.update(t, error) else {
             self.counts.dropped.count(Dropped::Malformed(id));

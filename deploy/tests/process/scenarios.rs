@@ -196,6 +196,34 @@ fn with_the_preset_retimed_both_traps_raise_an_episode_and_without_only_the_firs
 }
 
 #[test]
+fn with_the_signed_lag_robot_2_is_still_helped_and_the_free_robots_gather_less_evidence() {
+    let tmp = tempfile::tempdir().unwrap();
+    let paper = scenario("paper");
+    let text = fs::read_to_string(&paper).unwrap();
+    let line = "\nsigma_noise = 0.0";
+    assert!(text.contains(line), "paper.toml sets sigma_noise");
+    let path = tmp.path().join("lag.toml");
+    fs::write(&path, text.replace(line, &format!("{line}\nevidence = \"lag\""))).unwrap();
+    let norm = sim(&paper, &tmp.path().join("norm"), &["--no-plots"]);
+    let lag = sim(&path, &tmp.path().join("lag"), &["--no-plots"]);
+    // Stuck in the trap, robot 2 lags along its path but is also pushed
+    // aside, which the lag leaves out: the same episode, a little later
+    // (6.40 s against 6.23 s).
+    let (a, b) = (episodes(robot(&norm, 2)), episodes(robot(&lag, 2)));
+    assert_eq!(b.len(), 1, "lag: {b:?}");
+    let later = f(&b[0]["on"]) - f(&a[0]["on"]);
+    assert!((0.0..=0.3).contains(&later), "norm {a:?}, lag {b:?}");
+    assert_eq!(b[0]["outcome"], "completed");
+    // Robots 1 and 3 pass the obstacles: pushed aside (and ahead), which the lag ignores.
+    for id in [1, 3] {
+        let (zn, zl) =
+            (f(&robot(&norm, id)["max_decision_info"]), f(&robot(&lag, id)["max_decision_info"]));
+        assert!(zl < zn, "robot {id}: max Z {zn} m with the norm, {zl} m with the lag");
+        assert!(eps_of(&lag, id).is_empty(), "robot {id} triggered on its lag");
+    }
+}
+
+#[test]
 fn uav_2_is_helped_out_and_uavs_keep_their_distance() {
     let tmp = tempfile::tempdir().unwrap();
     for seed in ["0", "1", "2"] {
