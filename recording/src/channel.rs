@@ -6,7 +6,7 @@
 //! Foxglove client understands it without this crate. Bus channels
 //! ([`ChannelSpec::bus`]) are JSON with the JSON Schema derived from the
 //! wire type (`schemars`), named after the type's versioned name
-//! (`swarm.RobotState.v2`): a version bump of a wire type changes the
+//! (`swarm.RobotState.v3`): a version bump of a wire type changes the
 //! schema's name and content together.
 
 use swarm_runtime::envelope::Wire;
@@ -14,7 +14,7 @@ use swarm_runtime::envelope::Wire;
 /// A schema as MCAP and the Foxglove WebSocket protocol carry it.
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct SchemaSpec {
-    /// Schema name, e.g. `swarm.RobotState.v2` or `foxglove.SceneUpdate`.
+    /// Schema name, e.g. `swarm.RobotState.v3` or `foxglove.SceneUpdate`.
     pub name: String,
     /// Schema encoding: `jsonschema` or `protobuf`.
     pub encoding: &'static str,
@@ -89,7 +89,7 @@ mod tests {
     fn a_bus_channel_is_json_with_the_versioned_schema() {
         let spec = ChannelSpec::bus::<RobotState>("swarm/paper/robot/1/state".into());
         assert_eq!(spec.message_encoding, "json");
-        assert_eq!(spec.schema.name, "swarm.RobotState.v2");
+        assert_eq!(spec.schema.name, "swarm.RobotState.v3");
         assert_eq!(spec.schema.encoding, "jsonschema");
         let schema: serde_json::Value = serde_json::from_slice(&spec.schema.data).unwrap();
         assert!(schema["properties"]["position"].is_object(), "{schema}");

@@ -1,7 +1,7 @@
 //! Decoding recorded bus messages by their channel's schema name.
 //!
 //! A recording names each bus channel's schema after its wire type's
-//! versioned name (`swarm.RobotState.v2`). [`decoder`] maps every name this
+//! versioned name (`swarm.RobotState.v3`). [`decoder`] maps every name this
 //! build reads to the function that turns a message's JSON into a
 //! [`Payload`]: the current version of each recorded type, and every older
 //! version a recording of an earlier build may hold.
@@ -19,12 +19,18 @@
 //! * `swarm.RobotState.v1`: no `holding` (false);
 //! * `swarm.InterventionCommand.v1`: no `Hold` or `Release` action;
 //! * `swarm.StationStatus.v1`: no `open_alerts`, `holding`, `hold_by`
-//!   (0, false, no operator).
+//!   (0, false, no operator);
+//! * the version before each current one ([`SAME_LAYOUT`]): the same
+//!   fields. That bump marks that receivers check every field (enum and
+//!   bool bytes, bounds, the writer), so a process of an older build,
+//!   which does not, cannot open this build's services; what it recorded
+//!   reads as it is.
 
 use serde::de::{DeserializeOwned, Error as _};
 use swarm_runtime::bus::Message;
 use swarm_runtime::envelope::{Payload, Wire};
 use swarm_runtime::msg::{CommandAction, InterventionCommand, RobotState, StationStatus};
+use swarm_runtime::topic::TopicKind;
 
 use crate::metadata::MESSAGE_KINDS;
 
@@ -37,6 +43,20 @@ const OLD_VERSIONS: [(&str, Decode); 3] = [
     ("swarm.RobotState.v1", robot_state_v1),
     ("swarm.InterventionCommand.v1", command_v1),
     ("swarm.StationStatus.v1", status_v1),
+];
+
+/// The names of the versions before the current ones that differ only in
+/// that name, with their message kind: read by the current decoder.
+const SAME_LAYOUT: [(&str, TopicKind); 9] = [
+    ("swarm.RobotState.v2", TopicKind::RobotState),
+    ("swarm.InterventionRequest.v1", TopicKind::Request),
+    ("swarm.InterventionCommand.v3", TopicKind::Command),
+    ("swarm.CommandAck.v1", TopicKind::CommandAck),
+    ("swarm.StationStatus.v2", TopicKind::Status),
+    ("swarm.DecisionState.v1", TopicKind::Decision),
+    ("swarm.AlertUpdate.v1", TopicKind::Alerts),
+    ("swarm.ActionReply.v1", TopicKind::Reply),
+    ("swarm.ProcessEvent.v1", TopicKind::Supervision),
 ];
 
 /// Decodes a message of this build's version of `T`.
@@ -82,12 +102,15 @@ fn status_v1(data: &[u8]) -> Result<Payload, serde_json::Error> {
 /// Every schema name this build decodes, with its decoder: the current
 /// versions, then the older ones.
 fn decoders() -> impl Iterator<Item = (&'static str, Decode)> {
-    let current = MESSAGE_KINDS.into_iter().filter_map(|kind| {
+    let this_build = MESSAGE_KINDS.into_iter().filter_map(|kind| {
         swarm_runtime::by_message_type!(kind,
             T => Some((T::TYPE_NAME, current::<T> as Decode)),
             events => None)
     });
-    current.chain(OLD_VERSIONS)
+    let same_layout = SAME_LAYOUT.into_iter().filter_map(|(old, kind)| {
+        swarm_runtime::by_message_type!(kind, T => Some((old, current::<T> as Decode)), events => None)
+    });
+    this_build.chain(same_layout).chain(OLD_VERSIONS)
 }
 
 /// The decoder of schema `name`, if this build reads it.
@@ -134,10 +157,15 @@ mod tests {
 
     #[test]
     fn every_current_type_decodes_by_its_name() {
-        // 9 recorded kinds, 3 older versions.
-        assert_eq!(decoders().count(), 12);
+        // 9 recorded kinds, each also by its previous name, and 3 older versions.
+        assert_eq!(decoders().count(), 21);
         for (kind, name) in crate::metadata::wire_versions() {
             assert!(decoder(&name).is_some() && reads(&kind, &name), "{kind} {name}");
+        }
+        for (old, kind) in SAME_LAYOUT {
+            let (kind, current) = swarm_runtime::by_message_type!(kind,
+                T => (T::KIND, T::TYPE_NAME), events => unreachable!("no event is recorded"));
+            assert!(old != current && reads(kind, old), "{old} is read as {current}");
         }
         let Ok(Payload::RobotState(mut state)) = robot_state_v1(STATE_V1) else { panic!() };
         state.holding = true;

@@ -25,7 +25,7 @@ use crate::reader::RecordingReader;
 pub struct TopicStats {
     /// The channel's topic.
     pub topic: String,
-    /// Its schema's name (`swarm.RobotState.v2`, `foxglove.SceneUpdate`).
+    /// Its schema's name (`swarm.RobotState.v3`, `foxglove.SceneUpdate`).
     pub schema: String,
     /// Its message encoding (`json`, `protobuf`).
     pub message_encoding: String,

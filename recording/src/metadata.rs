@@ -7,7 +7,7 @@
 //!   `scenario_name`, `seed`, `trigger`, `mode`, `start_ns`,
 //!   `swarm_version` and `threshold` (the threshold design, as JSON text);
 //! * `swarm.wire_versions`: message kind -> versioned type name
-//!   (`RobotState` -> `swarm.RobotState.v2`) of every kind in
+//!   (`RobotState` -> `swarm.RobotState.v3`) of every kind in
 //!   [`MESSAGE_KINDS`], what a replay compares with its own build's
 //!   [`wire_versions`] (and the older versions it decodes) before it
 //!   publishes a recording;
@@ -78,7 +78,7 @@ pub struct RunMetadata {
 }
 
 /// This build's wire versions: message kind -> versioned type name, e.g.
-/// `RobotState` -> `swarm.RobotState.v2`.
+/// `RobotState` -> `swarm.RobotState.v3`.
 pub fn wire_versions() -> BTreeMap<String, String> {
     MESSAGE_KINDS
         .iter()
@@ -184,11 +184,11 @@ mod tests {
     fn this_build_names_every_message_kind() {
         let versions = wire_versions();
         assert_eq!(versions.len(), 9);
-        assert_eq!(versions["ProcessEvent"], "swarm.ProcessEvent.v1");
-        assert_eq!(versions["RobotState"], "swarm.RobotState.v2");
-        assert_eq!(versions["DecisionState"], "swarm.DecisionState.v1");
-        assert_eq!(versions["AlertUpdate"], "swarm.AlertUpdate.v1");
-        assert_eq!(versions["ActionReply"], "swarm.ActionReply.v1");
+        assert_eq!(versions["ProcessEvent"], "swarm.ProcessEvent.v2");
+        assert_eq!(versions["RobotState"], "swarm.RobotState.v3");
+        assert_eq!(versions["DecisionState"], "swarm.DecisionState.v2");
+        assert_eq!(versions["AlertUpdate"], "swarm.AlertUpdate.v2");
+        assert_eq!(versions["ActionReply"], "swarm.ActionReply.v2");
         assert!(!versions.contains_key("OperatorAction"), "actions are not recorded");
     }
 

@@ -108,7 +108,7 @@ fn an_independent_client_receives_states_and_scenes_and_cannot_publish() {
     assert_eq!(states["subprotocol"], "foxglove.sdk.v1", "{states}");
     assert_eq!(states["client_publish_refused"], true);
     assert!(states["messages"].as_u64().unwrap() >= 20, "{states}");
-    assert_eq!(states["schema_name"], "swarm.RobotState.v2");
+    assert_eq!(states["schema_name"], "swarm.RobotState.v3");
     assert_eq!(states["first_payload"]["header"]["robot"], 1, "{states}");
     assert_eq!(states["log_times_increase"], true);
 

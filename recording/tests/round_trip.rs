@@ -257,7 +257,7 @@ fn inspect_counts_every_channel_with_its_rate() {
     assert!(!inspection.truncated);
     assert_eq!(inspection.metadata.seed, 42);
     let state = inspection.topics.iter().find(|t| t.topic == "swarm/paper/robot/1/state").unwrap();
-    assert_eq!((state.messages, state.schema.as_str()), (101, "swarm.RobotState.v2"));
+    assert_eq!((state.messages, state.schema.as_str()), (101, "swarm.RobotState.v3"));
     assert!((state.rate_hz - 100.0).abs() < 1e-6, "{}", state.rate_hz);
     assert!((inspection.duration_s - 1.0).abs() < 1e-9, "{}", inspection.duration_s);
     // The views are channels too.

@@ -118,7 +118,7 @@ wire_enum! {
 /// A robot's state, published every control step.
 #[repr(C)]
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, JsonSchema, ZeroCopySend)]
-#[type_name("swarm.RobotState.v2")]
+#[type_name("swarm.RobotState.v3")]
 pub struct RobotState {
     /// Header; `t` is the sim time at which `position` was measured.
     pub header: Header,
@@ -162,7 +162,7 @@ wire_enum! {
 #[derive(
     Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize, JsonSchema, ZeroCopySend,
 )]
-#[type_name("swarm.InterventionRequest.v1")]
+#[type_name("swarm.InterventionRequest.v2")]
 pub struct InterventionRequest {
     /// Header; `t` is the sim time of the sample that crossed the threshold.
     pub header: Header,
@@ -187,7 +187,7 @@ pub struct InterventionRequest {
 /// What the station's decision over one robot stands at after one sample.
 #[repr(C)]
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, JsonSchema, ZeroCopySend)]
-#[type_name("swarm.DecisionState.v1")]
+#[type_name("swarm.DecisionState.v2")]
 pub struct DecisionState {
     /// Header; `robot` the robot decided on, `seq` the station's per-robot
     /// count, `t` the sim time of the sample decided on.
@@ -252,7 +252,7 @@ wire_enum! {
 #[derive(
     Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize, JsonSchema, ZeroCopySend,
 )]
-#[type_name("swarm.InterventionCommand.v3")]
+#[type_name("swarm.InterventionCommand.v4")]
 pub struct InterventionCommand {
     /// Header; `robot` is the robot the command is for, `t` the sim time it was decided.
     pub header: Header,
@@ -327,7 +327,7 @@ pub const ACK_REASON_LEN: usize = 120;
 /// re-sending it (and measure the command's one-way latency).
 #[repr(C)]
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, JsonSchema, ZeroCopySend)]
-#[type_name("swarm.CommandAck.v1")]
+#[type_name("swarm.CommandAck.v2")]
 pub struct CommandAck {
     /// Header; `robot` is the acknowledging robot, `t` its sim time when it handled the command.
     pub header: Header,
@@ -489,7 +489,7 @@ pub const STATUS_MAX_ROBOTS: u32 = 256;
 #[derive(
     Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize, JsonSchema, ZeroCopySend,
 )]
-#[type_name("swarm.StationStatus.v2")]
+#[type_name("swarm.StationStatus.v3")]
 pub struct StationStatus {
     /// Header; `robot` is 0 (the station), `t` the latest sim time it has seen.
     pub header: Header,

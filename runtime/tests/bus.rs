@@ -597,7 +597,7 @@ fn bus_wait_returns_on_sigint() {
 /// iceoryx2 type name, but the action a plain byte, so it can be any byte.
 #[repr(C)]
 #[derive(Debug, Clone, Copy, ZeroCopySend)]
-#[type_name("swarm.InterventionCommand.v3")]
+#[type_name("swarm.InterventionCommand.v4")]
 struct ForgedCommand {
     header: Header,
     command_id: u64,
@@ -618,7 +618,7 @@ unsafe impl swarm_runtime::msg::ByteChecked for ForgedCommand {
 
 impl Message for ForgedCommand {
     const KIND: &'static str = "InterventionCommand";
-    const TYPE_NAME: &'static str = "swarm.InterventionCommand.v3";
+    const TYPE_NAME: &'static str = "swarm.InterventionCommand.v4";
 }
 
 #[test]

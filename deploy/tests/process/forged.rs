@@ -29,7 +29,7 @@ use crate::common::{assert_clean, episodes, f, robot, scenario, setup, summary, 
 /// type name, its enum and bools plain bytes that can hold anything.
 #[repr(C)]
 #[derive(Debug, Clone, Copy, ZeroCopySend)]
-#[type_name("swarm.RobotState.v2")]
+#[type_name("swarm.RobotState.v3")]
 struct ForgedState {
     header: Header,
     position: [f64; 2],
@@ -44,7 +44,7 @@ struct ForgedState {
 /// An `InterventionCommand` as a forger lays it out (the action a plain byte).
 #[repr(C)]
 #[derive(Debug, Clone, Copy, ZeroCopySend)]
-#[type_name("swarm.InterventionCommand.v3")]
+#[type_name("swarm.InterventionCommand.v4")]
 struct ForgedCommand {
     header: Header,
     command_id: u64,
@@ -71,12 +71,12 @@ unsafe impl ByteChecked for ForgedCommand {
 
 impl Message for ForgedState {
     const KIND: &'static str = "RobotState";
-    const TYPE_NAME: &'static str = "swarm.RobotState.v2";
+    const TYPE_NAME: &'static str = "swarm.RobotState.v3";
 }
 
 impl Message for ForgedCommand {
     const KIND: &'static str = "InterventionCommand";
-    const TYPE_NAME: &'static str = "swarm.InterventionCommand.v3";
+    const TYPE_NAME: &'static str = "swarm.InterventionCommand.v4";
 }
 
 fn forged(robot: u32, seq: u64, t: f64, position: [f64; 2]) -> ForgedState {

@@ -64,7 +64,7 @@ fn a_live_client_receives_states_and_scenes_while_the_deployment_runs() {
     assert_eq!(states["client_publish_refused"], true);
     assert!(!states["capabilities"].as_array().unwrap().iter().any(|c| c == "clientPublish"));
     assert!(states["messages"].as_u64().unwrap() >= 50, "{states}");
-    assert_eq!(states["schema_name"], "swarm.RobotState.v2");
+    assert_eq!(states["schema_name"], "swarm.RobotState.v3");
     assert_eq!(states["first_payload"]["header"]["robot"], 1, "{states}");
     assert_eq!(states["log_times_increase"], true);
     let channels: Vec<_> = states["channels"].as_array().unwrap().iter().collect();

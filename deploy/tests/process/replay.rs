@@ -370,7 +370,7 @@ fn a_live_replay_of_another_wire_version_is_refused_naming_both() {
     let mut bytes = fs::read(&mcap).unwrap();
     // The metadata records come first, uncompressed: the first occurrence of
     // the name is the recorded wire version of RobotState.
-    let name = b"swarm.RobotState.v2";
+    let name = b"swarm.RobotState.v3";
     let at = bytes.windows(name.len()).position(|w| w == name).expect("wire versions recorded");
     bytes[at + name.len() - 1] = b'9';
     let other = tmp.path().join("other.mcap");
@@ -378,7 +378,7 @@ fn a_live_replay_of_another_wire_version_is_refused_naming_both() {
     let o = swarm(&["replay", other.to_str().unwrap(), "--domain", "tversionreplay"]);
     let err = String::from_utf8_lossy(&o.stderr);
     assert_eq!(o.status.code(), Some(2), "{err}");
-    assert!(err.contains("swarm.RobotState.v9") && err.contains("swarm.RobotState.v2"), "{err}");
+    assert!(err.contains("swarm.RobotState.v9") && err.contains("swarm.RobotState.v3"), "{err}");
     // Offline re-deciding still reads it.
     assert_eq!(decide(&other, &[])["states"], 9000);
 }

@@ -46,16 +46,16 @@ macro_rules! message {
 // The names must equal the `#[type_name]` of each type in `crate::msg`
 // (a test below checks it).
 message! {
-    RobotState => "swarm.RobotState.v2",
-    InterventionRequest => "swarm.InterventionRequest.v1",
-    InterventionCommand => "swarm.InterventionCommand.v3",
-    CommandAck => "swarm.CommandAck.v1",
-    StationStatus => "swarm.StationStatus.v2",
-    DecisionState => "swarm.DecisionState.v1",
-    AlertUpdate => "swarm.AlertUpdate.v1",
-    OperatorAction => "swarm.OperatorAction.v1",
-    ActionReply => "swarm.ActionReply.v1",
-    ProcessEvent => "swarm.ProcessEvent.v1",
+    RobotState => "swarm.RobotState.v3",
+    InterventionRequest => "swarm.InterventionRequest.v2",
+    InterventionCommand => "swarm.InterventionCommand.v4",
+    CommandAck => "swarm.CommandAck.v2",
+    StationStatus => "swarm.StationStatus.v3",
+    DecisionState => "swarm.DecisionState.v2",
+    AlertUpdate => "swarm.AlertUpdate.v2",
+    OperatorAction => "swarm.OperatorAction.v2",
+    ActionReply => "swarm.ActionReply.v2",
+    ProcessEvent => "swarm.ProcessEvent.v2",
 }
 
 /// The publish-subscribe service of `T` a port belongs to: it carries

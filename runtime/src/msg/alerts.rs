@@ -369,7 +369,7 @@ wire_enum! {
 /// One state change of one alert, with the alert as it stands after it.
 #[repr(C)]
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, JsonSchema, ZeroCopySend)]
-#[type_name("swarm.AlertUpdate.v1")]
+#[type_name("swarm.AlertUpdate.v2")]
 pub struct AlertUpdate {
     /// Header; `robot` the alert's robot, `seq` the station's count of
     /// updates, `t` when the change happened (the arbiter's time, s).
@@ -504,7 +504,7 @@ impl AlertUpdate {
 /// One action of one operator, on its own key.
 #[repr(C)]
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, JsonSchema, ZeroCopySend)]
-#[type_name("swarm.OperatorAction.v1")]
+#[type_name("swarm.OperatorAction.v2")]
 pub struct OperatorAction {
     /// Header; `robot` the alert's robot (0 for hold-all, release-all and
     /// snapshot), `seq` the operator's count of sends, `t` its sim time,
@@ -543,7 +543,7 @@ impl Default for OperatorAction {
 /// The station's answer to one [`OperatorAction`], repeating it.
 #[repr(C)]
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, JsonSchema, ZeroCopySend)]
-#[type_name("swarm.ActionReply.v1")]
+#[type_name("swarm.ActionReply.v2")]
 pub struct ActionReply {
     /// Header; `robot` the alert's robot (0 if none), `seq` the station's
     /// count of replies, `t` when the action was first applied (s).

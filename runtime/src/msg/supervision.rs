@@ -47,7 +47,7 @@ wire_enum! {
 /// One process of a deployment died: restarted, or given up.
 #[repr(C)]
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, JsonSchema, ZeroCopySend)]
-#[type_name("swarm.ProcessEvent.v1")]
+#[type_name("swarm.ProcessEvent.v2")]
 pub struct ProcessEvent {
     /// Header; `robot` the agent's robot (0 for the other roles), `seq` the
     /// launcher's count of events, `t` the sim time it saw the death (s).
