@@ -1,6 +1,9 @@
 //! The bus side of a recording: one subscriber per recorded topic
-//! ([`BusTap`]), drained into a [`Recording`] with the drain's instant as
-//! every message's log time.
+//! ([`BusTap`]), drained into a [`Recording`], each message logged at the
+//! instant it was taken from its queue: never before it was published (a
+//! stamp taken once before a drain would date a message published during
+//! the drain ahead of its publication, and a replay's pace from it too
+//! high).
 //!
 //! A tap never waits on the bus's wake events (those belong to the station
 //! and the operator); its owner drains it on its own timer, so recording
@@ -11,6 +14,7 @@
 //! forged sample. The others are counted ([`BusTap::foreign_writer`]).
 
 use swarm_runtime::bus::{Bus, BusError, Message, Subscriber};
+use swarm_runtime::clock::now_ns;
 use swarm_runtime::envelope::Wire;
 use swarm_runtime::records::{DeploymentWriters, Written};
 use swarm_runtime::topic::Topic;
@@ -20,13 +24,12 @@ use crate::session::Recording;
 
 /// One topic's subscriber.
 trait TopicTap {
-    /// Records every queued message that `writers` admits, stamped
-    /// `log_time_ns`, and counts the others in `foreign`; how many there
-    /// were in all.
+    /// Records every queued message that `writers` admits, each stamped
+    /// when taken, and counts the others in `foreign`; how many there were
+    /// in all.
     fn drain_into(
         &self,
         recording: &mut Recording,
-        log_time_ns: u64,
         writers: &mut DeploymentWriters,
         foreign: &mut u64,
     ) -> Result<usize, RecordError>;
@@ -44,14 +47,13 @@ impl<T: Message + Wire> TopicTap for Typed<T> {
     fn drain_into(
         &self,
         recording: &mut Recording,
-        log_time_ns: u64,
         writers: &mut DeploymentWriters,
         foreign: &mut u64,
     ) -> Result<usize, RecordError> {
         let mut failure = None;
         let mut record = |msg: &T| {
             if failure.is_none() {
-                failure = recording.record(self.topic, msg, log_time_ns).err();
+                failure = recording.record(self.topic, msg, now_ns()).err();
             }
         };
         let count = match self.written {
@@ -112,17 +114,13 @@ impl BusTap {
         self.foreign_writer
     }
 
-    /// Records every message queued on any topic, stamped `log_time_ns`;
+    /// Records every message queued on any topic, each stamped when taken;
     /// how many there were.
-    pub fn drain_into(
-        &mut self,
-        recording: &mut Recording,
-        log_time_ns: u64,
-    ) -> Result<usize, RecordError> {
+    pub fn drain_into(&mut self, recording: &mut Recording) -> Result<usize, RecordError> {
         let mut total = 0;
         for tap in &self.taps {
             let (writers, foreign) = (&mut self.writers, &mut self.foreign_writer);
-            total += tap.drain_into(recording, log_time_ns, writers, foreign)?;
+            total += tap.drain_into(recording, writers, foreign)?;
         }
         Ok(total)
     }

@@ -10,7 +10,7 @@
 //! its own timer, every [`DRAIN_PERIOD`] (divided by the run's speed-up),
 //! never on the station's wake
 //! event, so recording changes nothing for the other processes; each
-//! message's log time is the instant of the drain that received it. It
+//! message's log time is the instant the drain took it from its queue. It
 //! flushes the file every [`FLUSH_PERIOD`] even when nothing arrives, so a
 //! SIGKILL loses at most that much. It stops, finishing the file, on
 //! SIGINT/SIGTERM, after `duration`, or, given the run's clock, by itself
@@ -107,7 +107,7 @@ pub fn run_recorder(
     let mut last_flush = now_ns();
     loop {
         let now = now_ns();
-        match tap.drain_into(&mut recording, now) {
+        match tap.drain_into(&mut recording) {
             Err(RecordError::Bus(BusError::Terminated)) => break,
             other => other.map_err(role_error)?,
         };
