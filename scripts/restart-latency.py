@@ -30,7 +30,9 @@ def main():
     lock = os.path.join(tempfile.gettempdir(), "swarm-hddm", f"{domain}.lock")
     def sent():
         try:
-            return struct.unpack("<Q", open(checkpoint, "rb").read(8))[0]
+            # Two slots of 56 bytes, each starting with the sent count.
+            data = open(checkpoint, "rb").read()
+            return max(struct.unpack_from("<Q", data, at)[0] for at in (0, 56))
         except (OSError, struct.error):
             return 0
     def agent2_pid():

@@ -668,7 +668,11 @@ fn a_crashed_domain_shows_stale_topics_and_clean_removes_them_and_its_lock() {
     // Its counter moves once it publishes; then it is killed mid-run.
     let until = Instant::now() + Duration::from_secs(30);
     let counter = stats.with_extension("checkpoint");
-    while fs::read(&counter).map_or(true, |b| b.iter().all(|&x| x == 0)) {
+    // Its two slots start with the sent count (56 bytes apart).
+    let sent = |b: Vec<u8>| {
+        b.chunks_exact(56).map(|s| u64::from_le_bytes(s[..8].try_into().unwrap())).max()
+    };
+    while fs::read(&counter).ok().and_then(sent).unwrap_or(0) == 0 {
         assert!(Instant::now() < until, "the agent never published");
         std::thread::sleep(Duration::from_millis(50));
     }

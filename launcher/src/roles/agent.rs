@@ -387,14 +387,14 @@ impl<'a> AgentLoop<'a> {
         // between claims one sample more than arrived (a gap, as a sample
         // lost on the way), never fewer; and after the notify the agent
         // goes straight back to sleep, leaving the cores to the station.
-        if let Some(checkpoint) = &self.checkpoint {
+        if let Some(checkpoint) = &mut self.checkpoint {
             checkpoint.write(Checkpoint {
                 start_ns: self.opts.run.start_ns,
                 sent: self.stats.published + 1,
                 t,
                 position: state.position,
                 goal_reached_at: self.robot.goal_reached_at().unwrap_or(f64::NAN),
-            })?;
+            });
         }
         state.header.sent_ns = now_ns();
         self.ports.state.publish(&state)?;
