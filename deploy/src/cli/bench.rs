@@ -174,7 +174,8 @@ time of each process as % of one core over the run's wall time, with the total \
 without, in alternating order, and reports every round's agent-to-station p50 and the \
 medians' ratio (target: at most 1.05). --supervision-rounds N does the same for supervision: \
 every role under `--restart on-failure` with the agents' checkpoints, against no restart \
-policy and no checkpoints (nothing dies in either run), with the CPU medians beside.\n\n\
+policy and no checkpoints (nothing dies in either run), with the CPU medians beside \
+(rounds spread by tens of µs here: 20 rounds resolve 5 %, 6 do not).\n\n\
 The alert path: each run's station measures, for the answered alert, the time from the \
 operator's action send stamp to the station's command publish (the arbitration's own cost, \
 apart from the robot's wait for its next control step). --alert-rounds N adds N runs at \
@@ -182,7 +183,7 @@ apart from the robot's wait for its next control step). --alert-rounds N adds N 
 200 µs).\n\n\
 Example: swarm bench deployment --quick --json deployment.json\n\
 Example: swarm bench deployment --quick --recorder-rounds 10\n\
-Example: swarm bench deployment --quick --supervision-rounds 6\n\
+Example: swarm bench deployment --quick --supervision-rounds 20\n\
 Example: swarm bench deployment --quick --alert-rounds 20";
 
 /// Options of `swarm bench latency`.
