@@ -579,12 +579,22 @@
       else if (level === "warn") near++;
       attr(b.root, "data-level", level);
       text(b.val, fmt(d.z, 2) + " / " + fmt(d.threshold, 2));
+      // The station's forecast: how likely an alert within 5 s, and when.
+      attr(b.root, "data-p5", num(d.p_within_5s) ? d.p_within_5s : "");
+      b.root.title = num(d.p_within_5s)
+        ? "P(alert within 5 s) " + Math.round(100 * d.p_within_5s) + " %, ETA " +
+          (num(d.eta_p50_s) ? fmt(d.eta_p50_s, 1) + " s" : "none")
+        : "no forecast yet";
       const s = robotState.get(d.id);
       const tags = [];
       if (s && s.lost) tags.push("lost");
       else if (s && s.holding) tags.push("hold");
       if (s && s.human === "running") tags.push("task");
       if (s && s.goal_reached) tags.push("✓");
+      if (num(d.p_within_5s) && d.p_within_5s >= 0.05 && !(ratio >= 1)) {
+        tags.push("P5 " + Math.round(100 * d.p_within_5s) + "%" +
+          (num(d.eta_p50_s) ? " ~" + fmt(d.eta_p50_s, 1) + "s" : ""));
+      }
       if (num(d.episode) && d.episode > 0) {
         tags.push("e" + d.episode + (d.episode_open ? "" : "·"));
       }

@@ -188,6 +188,11 @@ pub struct DecisionView {
     pub episode: u32,
     /// Whether that episode is open.
     pub episode_open: bool,
+    /// The station's forecast: P(Z reaches the threshold within 5 s).
+    pub p_within_5s: Option<f64>,
+    /// The forecast's median time until Z reaches the threshold (s after
+    /// the forecast); none: later than a minute or never.
+    pub eta_p50_s: Option<f64>,
 }
 
 /// One open alert, with what this operator may do about it.
@@ -533,6 +538,8 @@ impl ConsoleView {
                     threshold: num(d.threshold),
                     episode: d.episode,
                     episode_open: d.episode_open,
+                    p_within_5s: num(d.p_within_5s),
+                    eta_p50_s: num(d.eta_p50_s),
                 }
             })
             .collect();

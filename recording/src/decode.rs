@@ -20,6 +20,9 @@
 //! * `swarm.InterventionCommand.v1`: no `Hold` or `Release` action;
 //! * `swarm.StationStatus.v1`: no `open_alerts`, `holding`, `hold_by`
 //!   (0, false, no operator);
+//! * `swarm.DecisionState.v2` and `.v1` (the same fields): no forecast
+//!   (`forecast_t`, `p_within_5s`, `p_within_10s`, `eta_p10_s`,
+//!   `eta_p50_s`, `eta_p90_s`: NaN);
 //! * the version before each current one ([`SAME_LAYOUT`]): the same
 //!   fields. That bump marks that receivers check every field (enum and
 //!   bool bytes, bounds, the writer), so a process of an older build,
@@ -29,7 +32,9 @@
 use serde::de::{DeserializeOwned, Error as _};
 use swarm_runtime::bus::Message;
 use swarm_runtime::envelope::{Payload, Wire};
-use swarm_runtime::msg::{CommandAction, InterventionCommand, RobotState, StationStatus};
+use swarm_runtime::msg::{
+    CommandAction, DecisionState, InterventionCommand, RobotState, StationStatus,
+};
 use swarm_runtime::topic::TopicKind;
 
 use crate::metadata::MESSAGE_KINDS;
@@ -39,21 +44,22 @@ pub type Decode = fn(&[u8]) -> Result<Payload, serde_json::Error>;
 
 /// The older versions this build reads, with their decoders (see the
 /// module docs).
-const OLD_VERSIONS: [(&str, Decode); 3] = [
+const OLD_VERSIONS: [(&str, Decode); 5] = [
     ("swarm.RobotState.v1", robot_state_v1),
     ("swarm.InterventionCommand.v1", command_v1),
     ("swarm.StationStatus.v1", status_v1),
+    ("swarm.DecisionState.v2", decision_v2),
+    ("swarm.DecisionState.v1", decision_v2),
 ];
 
 /// The names of the versions before the current ones that differ only in
 /// that name, with their message kind: read by the current decoder.
-const SAME_LAYOUT: [(&str, TopicKind); 9] = [
+const SAME_LAYOUT: [(&str, TopicKind); 8] = [
     ("swarm.RobotState.v2", TopicKind::RobotState),
     ("swarm.InterventionRequest.v1", TopicKind::Request),
     ("swarm.InterventionCommand.v3", TopicKind::Command),
     ("swarm.CommandAck.v1", TopicKind::CommandAck),
     ("swarm.StationStatus.v2", TopicKind::Status),
-    ("swarm.DecisionState.v1", TopicKind::Decision),
     ("swarm.AlertUpdate.v1", TopicKind::Alerts),
     ("swarm.ActionReply.v1", TopicKind::Reply),
     ("swarm.ProcessEvent.v1", TopicKind::Supervision),
@@ -97,6 +103,14 @@ fn command_v1(data: &[u8]) -> Result<Payload, serde_json::Error> {
 /// `swarm.StationStatus.v1`: v2 without `open_alerts`, `holding`, `hold_by`.
 fn status_v1(data: &[u8]) -> Result<Payload, serde_json::Error> {
     without::<StationStatus>(data, &["open_alerts", "holding", "hold_by"]).map(Payload::Status)
+}
+
+/// `swarm.DecisionState.v2` (and v1, the same fields): v3 without the
+/// forecast.
+fn decision_v2(data: &[u8]) -> Result<Payload, serde_json::Error> {
+    let added =
+        ["forecast_t", "p_within_5s", "p_within_10s", "eta_p10_s", "eta_p50_s", "eta_p90_s"];
+    without::<DecisionState>(data, &added).map(Payload::Decision)
 }
 
 /// Every schema name this build decodes, with its decoder: the current
@@ -157,8 +171,9 @@ mod tests {
 
     #[test]
     fn every_current_type_decodes_by_its_name() {
-        // 9 recorded kinds, each also by its previous name, and 3 older versions.
-        assert_eq!(decoders().count(), 21);
+        // 9 recorded kinds, 8 also by a previous name of the same fields,
+        // and 5 older versions.
+        assert_eq!(decoders().count(), 22);
         for (kind, name) in crate::metadata::wire_versions() {
             assert!(decoder(&name).is_some() && reads(&kind, &name), "{kind} {name}");
         }
@@ -222,6 +237,22 @@ mod tests {
         let v2 = StationStatus { holding: true, ..status };
         let err = decode(&serde_json::to_vec(&v2).unwrap()).unwrap_err().to_string();
         assert!(err.contains("open_alerts"), "{err}");
+    }
+
+    #[test]
+    fn v2_decisions_read_without_a_forecast() {
+        let json = br#"{"header":{"robot":2,"seq":7,"t":6.2,"sent_ns":0},"sample_seq":620,
+            "decision_info":1.5,"threshold":1.77,"hddm_firing":false,"baseline_firing":false,
+            "episode":0,"episode_open":false}"#;
+        for name in ["swarm.DecisionState.v2", "swarm.DecisionState.v1"] {
+            let decode = decoder(name).unwrap();
+            let Payload::Decision(d) = decode(json).unwrap() else { panic!("not a decision") };
+            assert_eq!((d.sample_seq, d.decision_info), (620, 1.5));
+            assert!(d.forecast_t.is_nan() && d.p_within_5s.is_nan() && d.eta_p90_s.is_nan());
+            let v3 = DecisionState { p_within_5s: 0.4, ..d };
+            let err = decode(&serde_json::to_vec(&v3).unwrap()).unwrap_err().to_string();
+            assert!(err.contains("forecast_t"), "{err}");
+        }
     }
 
     #[test]

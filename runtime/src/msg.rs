@@ -187,7 +187,7 @@ pub struct InterventionRequest {
 /// What the station's decision over one robot stands at after one sample.
 #[repr(C)]
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, JsonSchema, ZeroCopySend)]
-#[type_name("swarm.DecisionState.v2")]
+#[type_name("swarm.DecisionState.v3")]
 pub struct DecisionState {
     /// Header; `robot` the robot decided on, `seq` the station's per-robot
     /// count, `t` the sim time of the sample decided on.
@@ -211,6 +211,39 @@ pub struct DecisionState {
     pub episode: u32,
     /// Whether that episode is still open.
     pub episode_open: bool,
+    /// Sim time of the station's latest intervention forecast of the
+    /// robot (renewed every 0.1 s of sim time; NaN until it has seen a
+    /// second of samples, and after a completed task re-times the robot).
+    /// New in v3, as the five fields after it.
+    #[serde(with = "json_float", default = "nan")]
+    #[schemars(with = "Option<f64>")]
+    pub forecast_t: f64,
+    /// P(Z reaches the threshold within 5 s of `forecast_t`).
+    #[serde(with = "json_float", default = "nan")]
+    #[schemars(with = "Option<f64>")]
+    pub p_within_5s: f64,
+    /// P(Z reaches the threshold within 10 s of `forecast_t`).
+    #[serde(with = "json_float", default = "nan")]
+    #[schemars(with = "Option<f64>")]
+    pub p_within_10s: f64,
+    /// When Z reaches the threshold, 10 % quantile (s after `forecast_t`;
+    /// NaN: later than 60 s or never, no ETA).
+    #[serde(with = "json_float", default = "nan")]
+    #[schemars(with = "Option<f64>")]
+    pub eta_p10_s: f64,
+    /// The median ETA (s after `forecast_t`; NaN: no ETA).
+    #[serde(with = "json_float", default = "nan")]
+    #[schemars(with = "Option<f64>")]
+    pub eta_p50_s: f64,
+    /// The 90 % quantile of the ETA (s after `forecast_t`; NaN: no ETA).
+    #[serde(with = "json_float", default = "nan")]
+    #[schemars(with = "Option<f64>")]
+    pub eta_p90_s: f64,
+}
+
+/// The value of a float field an older version did not have.
+fn nan() -> f64 {
+    f64::NAN
 }
 
 impl Default for DecisionState {
@@ -224,6 +257,12 @@ impl Default for DecisionState {
             baseline_firing: false,
             episode: 0,
             episode_open: false,
+            forecast_t: f64::NAN,
+            p_within_5s: f64::NAN,
+            p_within_10s: f64::NAN,
+            eta_p10_s: f64::NAN,
+            eta_p50_s: f64::NAN,
+            eta_p90_s: f64::NAN,
         }
     }
 }

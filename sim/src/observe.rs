@@ -98,6 +98,12 @@ impl RunObserver {
             baseline_firing: ingested.baseline_firing,
             episode: ingested.episode.0,
             episode_open: ingested.episode.1,
+            forecast_t: ingested.forecast.at,
+            p_within_5s: ingested.forecast.p_within[0],
+            p_within_10s: ingested.forecast.p_within[1],
+            eta_p10_s: ingested.forecast.eta[0],
+            eta_p50_s: ingested.forecast.eta[1],
+            eta_p90_s: ingested.forecast.eta[2],
         };
         let i = id as usize - 1;
         let human = state.human == HumanTaskStatus::Running;

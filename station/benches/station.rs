@@ -1,6 +1,8 @@
 //! The station's per-sample cost: the decision accumulator alone and a whole
-//! `Station::ingest` (preset, accumulator, both rules, episodes).
-//! Target: an HDDM update under 50 ns per sample.
+//! `Station::ingest` (preset, accumulator, both rules, episodes, the
+//! forecast's trend and, every tenth sample, its forecast), and one
+//! intervention forecast on its own (rising Z with ETAs, falling Z with none).
+//! Targets: an HDDM update under 50 ns per sample; a forecast under 20 µs.
 
 use std::hint::black_box;
 use std::path::Path;
@@ -9,6 +11,7 @@ use std::sync::Arc;
 use criterion::{Criterion, criterion_group, criterion_main};
 use swarm_agents::Robot;
 use swarm_runtime::Scenario;
+use swarm_station::forecast::Trend;
 use swarm_station::hddm::DecisionAccumulator;
 use swarm_station::{Station, TriggerKind};
 
@@ -22,6 +25,17 @@ fn station(c: &mut Criterion) {
                 black_box(acc.update(black_box(t), black_box(1.5)))
             })
         });
+    }
+
+    for (name, drift) in [("forecast_rising", 0.4), ("forecast_falling", -0.4)] {
+        // Two seconds of Z with this drift and a wobble, 1 m below the threshold.
+        let mut trend = Trend::default();
+        for k in 0..200 {
+            let t = k as f64 * 0.01;
+            trend.update(t, drift * t + 0.05 * (37.0 * t).sin());
+        }
+        let threshold = 0.8 + 1.0;
+        c.bench_function(name, |b| b.iter(|| black_box(trend.forecast(black_box(threshold)))));
     }
 
     let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../deploy/scenarios/paper.toml");

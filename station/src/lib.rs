@@ -4,6 +4,7 @@
 
 pub mod alerts;
 pub mod episode;
+pub mod forecast;
 pub mod hddm;
 pub mod liveness;
 pub mod station;

@@ -21,6 +21,7 @@ use swarm_runtime::scenario::{Evidence, Scenario};
 use swarm_runtime::seed::{self, Stream};
 
 use crate::episode::{EpisodeEvent, EpisodeOutcome, EpisodeTracker};
+use crate::forecast::{self, Forecast, Trend};
 use crate::hddm::{DecisionAccumulator, PresetTrajectory};
 use crate::threshold::{ThresholdDesign, ThresholdError, ThresholdSolution};
 use crate::trigger::{FiringLog, SlowSpeedRule, TriggerKind};
@@ -113,6 +114,12 @@ pub struct RobotMonitor {
     last_z: f64,
     max_z: f64,
     last_t: f64,
+    /// Z's drift and diffusion, for the forecast.
+    trend: Trend,
+    /// The latest forecast ([`Forecast::NONE`] before the first).
+    forecast: Forecast,
+    /// The sim time from which the next forecast is due.
+    next_forecast: f64,
 }
 
 impl RobotMonitor {
@@ -145,6 +152,26 @@ impl RobotMonitor {
     /// Sim time of the latest accepted sample; NaN before the first.
     pub fn last_sample_time(&self) -> f64 {
         self.last_t
+    }
+
+    /// The latest intervention forecast, renewed every
+    /// [`forecast::PERIOD`] of sim time ([`Forecast::NONE`] until a second
+    /// of samples).
+    pub fn forecast(&self) -> &Forecast {
+        &self.forecast
+    }
+
+    /// Adds Z = `z` at `t` to the trend, and forecasts when one is due.
+    fn follow_trend(&mut self, t: f64, z: f64, threshold: f64) {
+        self.trend.update(t, z);
+        if t >= self.next_forecast {
+            // Slack of a millionth of the period, so that a sample period
+            // dividing it lands on the due time despite rounding.
+            self.next_forecast = t + forecast::PERIOD * (1.0 - 1e-6);
+            if let Some(f) = self.trend.forecast(threshold) {
+                self.forecast = f;
+            }
+        }
     }
 
     /// Times the HDDM rule started firing.
@@ -193,6 +220,8 @@ pub struct Ingested<'a> {
     pub events: &'a [EpisodeEvent],
     /// Requests to publish (raise or withdraw).
     pub requests: &'a [InterventionRequest],
+    /// The robot's latest intervention forecast ([`RobotMonitor::forecast`]).
+    pub forecast: Forecast,
 }
 
 /// Why a sample was dropped.
@@ -276,6 +305,9 @@ impl Station {
                 last_z: f64::NAN,
                 max_z: f64::NAN,
                 last_t: f64::NAN,
+                trend: Trend::default(),
+                forecast: Forecast::NONE,
+                next_forecast: f64::NEG_INFINITY,
             })
             .collect();
         Ok(Self {
@@ -408,6 +440,7 @@ impl Station {
         m.last_z = evidence.z;
         m.max_z = if m.max_z.is_nan() { evidence.z } else { m.max_z.max(evidence.z) };
         self.counts.received += 1;
+        m.follow_trend(t, evidence.z, self.threshold.threshold);
 
         let hddm = m.accumulator.crossed_up(&evidence, self.threshold.threshold);
         let speed = Vector2::from(state.velocity).norm();
@@ -425,6 +458,9 @@ impl Station {
             // The schedule starts again from where the person left the
             // robot: the next sample's error (and Z) falls back.
             m.preset = m.preset.retimed(p, t);
+            // Z's fall is no diffusion: the forecast starts anew.
+            m.trend = Trend::default();
+            m.forecast = Forecast::NONE;
         }
         for ev in &self.events {
             let (episode, action) = match ev {
@@ -455,6 +491,7 @@ impl Station {
             episode,
             events: &self.events,
             requests: &self.requests,
+            forecast: m.forecast,
         })
     }
 
