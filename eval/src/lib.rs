@@ -36,6 +36,7 @@
 //! its number, so results do not depend on `jobs`. Scoring and rates:
 //! [`score`]; files written: [`report`].
 
+pub mod forecast;
 pub mod plots;
 pub mod report;
 pub mod runner;

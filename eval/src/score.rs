@@ -18,10 +18,11 @@
 
 use swarm_station::TriggerKind;
 
+use crate::forecast::{ForecastCalibration, ForecastTally};
 use crate::study::{
-    DWELLS, EvalReport, EventRates, LatenessRates, NEEDS_HELP_LATENESS, NeedsHelpCount, Outcome,
-    SCHEMA_VERSION, Study, StudyConfig, SweepCurve, SweepPoint, THRESHOLD_FACTORS, TRIGGERS,
-    TrialResult, TriggerSummary, Verdict,
+    DWELLS, EvalReport, EventRates, FORECAST_NOISE, LatenessRates, NEEDS_HELP_LATENESS,
+    NeedsHelpCount, Outcome, SCHEMA_VERSION, Study, StudyConfig, SweepCurve, SweepPoint,
+    THRESHOLD_FACTORS, TRIGGERS, TrialResult, TriggerSummary, Verdict,
 };
 use crate::variant;
 
@@ -133,8 +134,24 @@ pub fn summarize(config: &StudyConfig, trials: Vec<TrialResult>) -> Study {
         no_intervention_completion_rate: ratio(count(&|t| t.truth.goal_reached_at.is_some()), n)
             .unwrap_or(0.0),
         triggers,
+        forecast: forecast_calibration(&trials),
     };
     Study { report, sweeps, trials }
+}
+
+/// The forecast's calibration over `trials`, per decision noise and wind.
+fn forecast_calibration(trials: &[TrialResult]) -> Vec<ForecastCalibration> {
+    let mut out = Vec::with_capacity(4);
+    for (run, noise) in [0.0, FORECAST_NOISE].into_iter().enumerate() {
+        for (windy, wind) in [(false, "calm"), (true, "windy")] {
+            let mut tally = ForecastTally::default();
+            for t in trials.iter().filter(|t| (t.params.wind > 0.0) == windy) {
+                tally.add(&t.forecast[run]);
+            }
+            out.push(ForecastCalibration::of(format!("decision noise {noise}, {wind}"), &tally));
+        }
+    }
+    out
 }
 
 #[cfg(test)]

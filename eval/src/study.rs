@@ -10,12 +10,16 @@ use swarm_sim::lockstep::SimError;
 use swarm_station::TriggerKind;
 use swarm_station::threshold::ThresholdError;
 
+use crate::forecast::{ForecastCalibration, ForecastTally};
 use crate::variant::{Family, VariantKind, VariantParams};
 
 /// Version of `eval.json`'s layout. 2: first-alarm scoring, signed delays,
 /// nuisance alarms, the needs-help event; false-alarm rates over the
-/// negative trials.
-pub const SCHEMA_VERSION: u32 = 2;
+/// negative trials. 3: the intervention forecast's calibration (`forecast`).
+pub const SCHEMA_VERSION: u32 = 3;
+/// The decision noise of the second run the forecast is judged on (the
+/// first has none, as the counterfactual).
+pub const FORECAST_NOISE: f64 = 0.5;
 /// Smallest capture radius (m): the subject is captured once this close to
 /// where it finally rests.
 pub const ONSET_RADIUS: f64 = 0.01;
@@ -229,6 +233,9 @@ pub struct TrialResult {
     /// HDDM triggers per [`THRESHOLD_FACTORS`] entry, the baseline per
     /// [`DWELLS`] entry.
     pub sweep: Vec<Vec<Verdict>>,
+    /// The forecast along the counterfactual: without decision noise and
+    /// with [`FORECAST_NOISE`].
+    pub forecast: [ForecastTally; 2],
 }
 /// A study to run.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -313,6 +320,9 @@ pub struct EvalReport {
     pub no_intervention_completion_rate: f64,
     /// One row per trigger.
     pub triggers: Vec<TriggerSummary>,
+    /// The forecast's calibration per condition (decision noise 0 and
+    /// [`FORECAST_NOISE`], calm and windy trials).
+    pub forecast: Vec<ForecastCalibration>,
 }
 /// One point of a sweep.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]

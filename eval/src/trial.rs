@@ -12,31 +12,37 @@ use swarm_sim::record::{Discard, EventRow, Recorder, RobotResult, RunOutcome, Tr
 use swarm_station::TriggerKind;
 use swarm_station::threshold::{ThresholdDesign, ThresholdError};
 
+use crate::forecast::ForecastTally;
 use crate::score::judge;
 use crate::study::{
-    DWELLS, EvalError, GroundTruth, NEEDS_HELP_LATENESS, THRESHOLD_FACTORS, TRIGGERS, TrialResult,
-    TriggerTrial,
+    DWELLS, EvalError, FORECAST_NOISE, GroundTruth, NEEDS_HELP_LATENESS, THRESHOLD_FACTORS,
+    TRIGGERS, TrialResult, TriggerTrial,
 };
 use crate::variant::{SUBJECT, Variant};
 
-/// A recorder keeping one robot's positions.
+/// A recorder keeping one robot's positions and decision information.
 #[derive(Debug, Default)]
 pub struct TrackRecorder {
     robot: u32,
     /// `(t, position)` per step, oldest first.
     pub track: Vec<(f64, [f64; 2])>,
+    /// `(t, Z)` per step, oldest first.
+    pub z: Vec<(f64, f64)>,
 }
 
 impl TrackRecorder {
     /// Keeps robot `robot`'s positions.
     pub fn new(robot: u32) -> Self {
-        Self { robot, track: Vec::with_capacity(4096) }
+        Self { robot, track: Vec::with_capacity(4096), z: Vec::with_capacity(4096) }
     }
 }
 
 impl Recorder for TrackRecorder {
     fn tick(&mut self, rows: &[TraceRow], _: &[EventRow]) -> std::io::Result<()> {
-        self.track.extend(rows.iter().filter(|r| r.robot == self.robot).map(|r| (r.t, [r.x, r.y])));
+        for r in rows.iter().filter(|r| r.robot == self.robot) {
+            self.track.push((r.t, [r.x, r.y]));
+            self.z.push((r.t, r.decision_info));
+        }
         Ok(())
     }
 }
@@ -73,6 +79,27 @@ pub fn c2_for_threshold(design: ThresholdDesign, target: f64) -> Result<f64, Thr
     }
     Ok(hi.exp())
 }
+/// The error cost of every threshold factor of the sweep (the design's
+/// own at 1) for variant `v` whose designed threshold is `threshold`.
+fn sweep_costs(v: &Variant, threshold: f64, index: u32) -> Result<Vec<f64>, EvalError> {
+    let h = v.scenario.hddm;
+    let design = ThresholdDesign::of(&h);
+    THRESHOLD_FACTORS
+        .iter()
+        .map(|&factor| {
+            if factor == 1.0 {
+                return Ok(h.c2);
+            }
+            let target = factor * threshold;
+            c2_for_threshold(design, target).map_err(|source| EvalError::Sweep {
+                trial: index,
+                target,
+                source,
+            })
+        })
+        .collect()
+}
+
 /// Runs one trial: the counterfactual and the obstacle-free run, every
 /// trigger, the sweeps.
 pub fn run_trial(v: &Variant, index: u32) -> Result<TrialResult, EvalError> {
@@ -92,6 +119,12 @@ pub fn run_trial(v: &Variant, index: u32) -> Result<TrialResult, EvalError> {
         subject(&reference).goal_reached_at,
     );
     let threshold = cf.threshold.threshold;
+    // The forecast along the counterfactual, without and with decision
+    // noise (the noisy one is its own run: the noise is drawn there).
+    let mut noisy = TrackRecorder::new(SUBJECT);
+    sim(with_noise(&v.scenario, FORECAST_NOISE), TriggerKind::None, &mut noisy)?;
+    let forecast =
+        [ForecastTally::of_run(&rec.z, threshold), ForecastTally::of_run(&noisy.z, threshold)];
     let help: Vec<Option<f64>> = NEEDS_HELP_LATENESS.iter().map(|&l| truth.needs_help(l)).collect();
 
     let mut triggers = Vec::with_capacity(TRIGGERS.len());
@@ -107,22 +140,7 @@ pub fn run_trial(v: &Variant, index: u32) -> Result<TrialResult, EvalError> {
         });
     }
 
-    let h = v.scenario.hddm;
-    let design = ThresholdDesign::of(&h);
-    // The error cost of every threshold factor (the design's own at 1).
-    let mut c2s = Vec::with_capacity(THRESHOLD_FACTORS.len());
-    for &factor in &THRESHOLD_FACTORS {
-        c2s.push(if factor == 1.0 {
-            h.c2
-        } else {
-            let target = factor * threshold;
-            c2_for_threshold(design, target).map_err(|source| EvalError::Sweep {
-                trial: index,
-                target,
-                source,
-            })?
-        });
-    }
+    let c2s = sweep_costs(v, threshold, index)?;
     let mut sweep = Vec::with_capacity(TRIGGERS.len());
     for (spec, at_design) in TRIGGERS.iter().zip(&triggers) {
         let mut verdicts = Vec::with_capacity(THRESHOLD_FACTORS.len());
@@ -156,6 +174,7 @@ pub fn run_trial(v: &Variant, index: u32) -> Result<TrialResult, EvalError> {
         truth,
         triggers,
         sweep,
+        forecast,
     })
 }
 

@@ -7,6 +7,7 @@
 use std::hint::black_box;
 use std::path::Path;
 use std::sync::Arc;
+use std::time::Instant;
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use swarm_agents::Robot;
@@ -40,17 +41,34 @@ fn station(c: &mut Criterion) {
 
     let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../deploy/scenarios/paper.toml");
     let scenario = Arc::new(Scenario::load(&path).unwrap());
-    let mut st = Station::new(&scenario, TriggerKind::Hddm, 0).unwrap();
-    // Robot 1's first sample, then moving along x at 1 m/s with no human task.
-    let mut state = Robot::new(scenario.clone(), 1, 0).unwrap().step(0.0, &[]);
-    state.position = [8.78, 13.5];
-    state.velocity = [1.0, 0.0];
+    // Robot 1's first sample, then moving along x at 1 m/s with no human
+    // task, for the scenario's 30 s; then a fresh station, so that every
+    // timed sample is ingested (none lies beyond the horizon).
+    let first = Robot::new(scenario.clone(), 1, 0).unwrap().step(0.0, &[]);
+    let steps = (scenario.horizon / scenario.dt) as u64 - 1;
     c.bench_function("station_ingest", |b| {
-        b.iter(|| {
-            state.header.seq += 1;
-            state.header.t += 0.01;
-            state.position[0] = 8.78 + state.header.t.min(15.0);
-            black_box(st.ingest(black_box(&state)).map(|i| i.decision_info))
+        b.iter_custom(|iters| {
+            let mut timed = std::time::Duration::ZERO;
+            let mut done = 0;
+            while done < iters {
+                let mut st = Station::new(&scenario, TriggerKind::Hddm, 0).unwrap();
+                let mut state = first;
+                state.position = [8.78, 13.5];
+                state.velocity = [1.0, 0.0];
+                let batch = steps.min(iters - done);
+                let start = Instant::now();
+                for k in 1..=batch {
+                    state.header.seq = k;
+                    state.header.t = k as f64 * scenario.dt;
+                    state.position[0] = 8.78 + state.header.t.min(15.0);
+                    let ingested = st.ingest(black_box(&state));
+                    assert!(ingested.is_ok(), "sample {k} dropped: the bench measures drops");
+                    black_box(ingested.map(|i| i.decision_info).ok());
+                }
+                timed += start.elapsed();
+                done += batch;
+            }
+            timed
         })
     });
 }

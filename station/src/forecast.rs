@@ -66,6 +66,40 @@ impl Forecast {
         Forecast { at: f64::NAN, p_within: [f64::NAN; 2], eta: [f64::NAN; 3] };
 }
 
+/// One robot's forecasts, one every [`PERIOD`] of sim time: its [`Trend`]
+/// and when the next forecast is due.
+#[derive(Debug, Clone, Copy)]
+pub struct Forecaster {
+    trend: Trend,
+    next: f64,
+}
+
+impl Default for Forecaster {
+    fn default() -> Self {
+        Self { trend: Trend::default(), next: f64::NEG_INFINITY }
+    }
+}
+
+impl Forecaster {
+    /// Adds Z = `z` at sim time `t`; the forecast for `threshold` if one
+    /// was due (`None` between them, and before a second of samples).
+    pub fn sample(&mut self, t: f64, z: f64, threshold: f64) -> Option<Forecast> {
+        self.trend.update(t, z);
+        if t < self.next {
+            return None;
+        }
+        // Slack of a millionth of the period, so that a sample period
+        // dividing it lands on the due time despite rounding.
+        self.next = t + PERIOD * (1.0 - 1e-6);
+        self.trend.forecast(threshold)
+    }
+
+    /// The trend so far.
+    pub fn trend(&self) -> &Trend {
+        &self.trend
+    }
+}
+
 /// The estimate of Z's drift and diffusion from its increments.
 #[derive(Debug, Clone, Copy, Default)]
 pub struct Trend {
@@ -127,6 +161,11 @@ impl Trend {
         self.drift_weight = (1.0 - a).powi(2) * self.drift_weight + a * a / dt;
     }
 
+    /// The drift estimate (m/s); 0 before two samples.
+    pub fn drift(&self) -> f64 {
+        self.drift
+    }
+
     /// The weight of the newest of `count` values, `dt` after the last: a
     /// running mean until [`SMOOTHING`] is covered, then exponential.
     fn weight(&self, dt: f64, count: u64) -> f64 {
@@ -179,8 +218,8 @@ impl FirstPassage {
         if self.cdf(lo.exp()) >= q {
             return lo.exp();
         }
-        // 40 halvings of a 13.3-wide log interval: 1e-11 relative.
-        for _ in 0..40 {
+        // 32 halvings of a 13.3-wide log interval: 3e-9 relative.
+        for _ in 0..32 {
             let mid = 0.5 * (lo + hi);
             if self.cdf(mid.exp()) < q {
                 lo = mid;

@@ -21,7 +21,7 @@ use swarm_runtime::scenario::{Evidence, Scenario};
 use swarm_runtime::seed::{self, Stream};
 
 use crate::episode::{EpisodeEvent, EpisodeOutcome, EpisodeTracker};
-use crate::forecast::{self, Forecast, Trend};
+use crate::forecast::{Forecast, Forecaster};
 use crate::hddm::{DecisionAccumulator, PresetTrajectory};
 use crate::threshold::{ThresholdDesign, ThresholdError, ThresholdSolution};
 use crate::trigger::{FiringLog, SlowSpeedRule, TriggerKind};
@@ -114,12 +114,10 @@ pub struct RobotMonitor {
     last_z: f64,
     max_z: f64,
     last_t: f64,
-    /// Z's drift and diffusion, for the forecast.
-    trend: Trend,
+    /// Z's trend and when the next forecast is due.
+    forecaster: Forecaster,
     /// The latest forecast ([`Forecast::NONE`] before the first).
     forecast: Forecast,
-    /// The sim time from which the next forecast is due.
-    next_forecast: f64,
 }
 
 impl RobotMonitor {
@@ -155,23 +153,18 @@ impl RobotMonitor {
     }
 
     /// The latest intervention forecast, renewed every
-    /// [`forecast::PERIOD`] of sim time ([`Forecast::NONE`] until a second
+    /// [`crate::forecast::PERIOD`] of sim time ([`Forecast::NONE`] until a second
     /// of samples).
     pub fn forecast(&self) -> &Forecast {
         &self.forecast
     }
 
-    /// Adds Z = `z` at `t` to the trend, and forecasts when one is due.
-    fn follow_trend(&mut self, t: f64, z: f64, threshold: f64) {
-        self.trend.update(t, z);
-        if t >= self.next_forecast {
-            // Slack of a millionth of the period, so that a sample period
-            // dividing it lands on the due time despite rounding.
-            self.next_forecast = t + forecast::PERIOD * (1.0 - 1e-6);
-            if let Some(f) = self.trend.forecast(threshold) {
-                self.forecast = f;
-            }
-        }
+    /// The preset leaves again from `p` at `t`; Z falls back with it, which
+    /// is no diffusion, so the forecast starts anew.
+    fn retime(&mut self, p: Vector2<f64>, t: f64) {
+        self.preset = self.preset.retimed(p, t);
+        self.forecaster = Forecaster::default();
+        self.forecast = Forecast::NONE;
     }
 
     /// Times the HDDM rule started firing.
@@ -305,9 +298,8 @@ impl Station {
                 last_z: f64::NAN,
                 max_z: f64::NAN,
                 last_t: f64::NAN,
-                trend: Trend::default(),
+                forecaster: Forecaster::default(),
                 forecast: Forecast::NONE,
-                next_forecast: f64::NEG_INFINITY,
             })
             .collect();
         Ok(Self {
@@ -440,7 +432,9 @@ impl Station {
         m.last_z = evidence.z;
         m.max_z = if m.max_z.is_nan() { evidence.z } else { m.max_z.max(evidence.z) };
         self.counts.received += 1;
-        m.follow_trend(t, evidence.z, self.threshold.threshold);
+        if let Some(f) = m.forecaster.sample(t, evidence.z, self.threshold.threshold) {
+            m.forecast = f;
+        }
 
         let hddm = m.accumulator.crossed_up(&evidence, self.threshold.threshold);
         let speed = Vector2::from(state.velocity).norm();
@@ -457,10 +451,7 @@ impl Station {
         if self.retime && self.events.iter().any(completed) {
             // The schedule starts again from where the person left the
             // robot: the next sample's error (and Z) falls back.
-            m.preset = m.preset.retimed(p, t);
-            // Z's fall is no diffusion: the forecast starts anew.
-            m.trend = Trend::default();
-            m.forecast = Forecast::NONE;
+            m.retime(p, t);
         }
         for ev in &self.events {
             let (episode, action) = match ev {

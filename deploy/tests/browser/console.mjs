@@ -212,6 +212,14 @@ async function alertMode() {
       if (state !== 'open') throw new Error(`page ${n}: the new alert's data-state is ${state}, not open`);
     }
   });
+  await run(`A shows the station's forecast on the bar of ${id}'s robot`, async () => {
+    const robot = /^r(\d+)-/.exec(id)?.[1];
+    if (!robot) throw new Error(`alert id ${id} names no robot`);
+    const bar = A.locator(`[data-bar="${robot}"][data-p5]:not([data-p5=""])`);
+    await bar.waitFor({ state: 'attached', timeout: REACTS });
+    const p5 = Number(await bar.getAttribute('data-p5'));
+    if (!(p5 >= 0 && p5 <= 1)) throw new Error(`robot ${robot}'s bar: data-p5=${p5}, not a probability`);
+  });
   await run('screenshots of the alert', async () => {
     await shot('a', 'a-alert.png');
     await shot('b', 'b-alert.png');

@@ -1,6 +1,6 @@
 //! `swarm eval`, the Monte-Carlo study of the triggers: timing equal to `swarm sim`'s on the paper
 //! scenario, no HDDM episode on never-stuck controls, results that depend on
-//! the seed but not on `--jobs`, `eval.json` at schema version 2 (first-alarm
+//! the seed but not on `--jobs`, `eval.json` at schema version 3 (first-alarm
 //! scoring, needs-help beside the trap), the output folder, and exit code 2
 //! for bad input. Studies here are small (20 trials, about a second in debug
 //! builds).
@@ -109,7 +109,7 @@ fn results_depend_on_the_seed_and_not_on_jobs() {
     assert_ne!(a["triggers"], c["triggers"], "a different seed gave the same results");
 
     // The schema of eval.json and the table on stdout.
-    assert_eq!(a["schema_version"], 2);
+    assert_eq!(a["schema_version"], 3);
     assert_eq!(a["family"], "local-minima");
     assert_eq!(a["trials"], 20);
     assert_eq!(a["seed"], 1);
@@ -143,6 +143,36 @@ fn results_depend_on_the_seed_and_not_on_jobs() {
         assert!(t["nuisance_alarms_per_trial"].as_f64().unwrap() >= 0.0);
         assert!(table_a.contains(&format!("| {} |", t["trigger"].as_str().unwrap())), "{table_a}");
     }
+    // The forecast's calibration per condition, on the table too.
+    let conditions: Vec<&str> = a["forecast"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|c| c["condition"].as_str().unwrap())
+        .collect();
+    assert_eq!(
+        conditions,
+        [
+            "decision noise 0, calm",
+            "decision noise 0, windy",
+            "decision noise 0.5, calm",
+            "decision noise 0.5, windy"
+        ]
+    );
+    for c in a["forecast"].as_array().unwrap() {
+        assert!(c["forecasts"].as_u64().unwrap() > 0, "{c}");
+        assert_eq!(c["coverage_by_lead"].as_array().unwrap().len(), 4, "{c}");
+        let judged = c["coverage"]["judged"].as_u64().unwrap();
+        let by_lead: u64 = c["coverage_by_lead"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|b| b["judged"].as_u64().unwrap())
+            .sum();
+        assert_eq!(judged, by_lead, "{c}");
+        assert_eq!(c["brier"].as_array().unwrap().len(), 2, "{c}");
+    }
+    assert!(table_a.contains("| decision noise 0.5, calm |"), "{table_a}");
     let dir = tmp.path().join("a");
     assert_eq!(json(&dir.join("summary.json")), a);
     assert!(dir.join("sweep.json").exists() && dir.join("trials.csv").exists());
