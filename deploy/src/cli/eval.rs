@@ -12,6 +12,10 @@ use swarm_sim::run_folder::Claim;
 use crate::failure::Failure;
 use crate::progress::Progress;
 
+/// The trials of `--quick`: enough for every trigger to meet traps and
+/// controls (about 12 traps and 10 controls at seed 0).
+pub const QUICK_TRIALS: u32 = 40;
+
 /// Arguments of `swarm eval`.
 #[derive(Args)]
 pub struct EvalArgs {
@@ -19,8 +23,12 @@ pub struct EvalArgs {
     #[arg(long, value_parser = |s: &str| s.parse::<Family>())]
     family: Family,
     /// Number of trials, >= 1.
-    #[arg(long, default_value_t = 1000)]
+    #[arg(long, default_value_t = 1000, conflicts_with = "quick")]
     trials: u32,
+    /// A bounded study: 40 trials of the family, every trigger,
+    /// sweep and forecast check (seconds; what CI runs).
+    #[arg(long)]
+    quick: bool,
     /// Study seed: every trial's variant and run seed derive from it.
     #[arg(long, default_value_t = 0)]
     seed: u64,
@@ -48,7 +56,8 @@ pub fn run(args: EvalArgs) -> Result<(), Failure> {
     if jobs == 0 {
         return Err(Failure::usage("--jobs must be at least 1"));
     }
-    let config = StudyConfig { family: args.family, trials: args.trials, seed: args.seed, jobs };
+    let trials = if args.quick { QUICK_TRIALS } else { args.trials };
+    let config = StudyConfig { family: args.family, trials, seed: args.seed, jobs };
     // Any failure to claim --out is about the folder the user named.
     let claim = Claim::new(&args.out, args.force).map_err(Failure::bad_input)?;
     let started = Instant::now();

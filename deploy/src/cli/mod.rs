@@ -159,10 +159,13 @@ pub enum Command {
         the robot is within 1 cm of where it finally rests short of its goal. Every trigger \
         (hddm, hddm-0.1, hddm-0.5 with decision noise, baseline) runs with the scripted operator \
         and is scored on detection rate, false-alarm rate, detection delay and completion; the \
-        HDDM threshold and the baseline dwell are swept for the trade-off plot. Uses --jobs \
-        threads; results depend only on --seed and --trials.\n\nWrites DIR.partial/ and renames \
-        it to DIR: eval.json (= summary.json), sweep.json, trials.csv, delay_histograms.png, \
-        tradeoff.png; prints the table as markdown on stdout.\n\n\
-        Example: swarm eval --family local-minima --trials 1000 --seed 1 --out runs/eval")]
+        HDDM threshold and the baseline dwell are swept for the trade-off plot; the station's \
+        intervention forecast is judged along every no-intervention run ([p10, p90] coverage, \
+        Brier score). Uses --jobs threads; results depend only on --seed and --trials.\n\n\
+        Writes DIR.partial/ and renames it to DIR: eval.json (= summary.json), sweep.json, \
+        trials.csv, delay_histograms.png, tradeoff.png; prints the tables as markdown on \
+        stdout.\n\n\
+        Example: swarm eval --family local-minima --trials 1000 --seed 1 --out runs/eval\n\
+        Example: swarm eval --family local-minima --quick --out /tmp/eval (40 trials, seconds)")]
     Eval(eval::EvalArgs),
 }

@@ -182,6 +182,33 @@ fn results_depend_on_the_seed_and_not_on_jobs() {
 }
 
 #[test]
+fn quick_is_a_bounded_study_of_every_trigger_traps_and_controls() {
+    let tmp = tempfile::tempdir().unwrap();
+    let dir = tmp.path().join("q");
+    let o = swarm(
+        &["eval", "--family", "local-minima", "--quick", "--no-plots", "--out"]
+            .into_iter()
+            .chain([dir.to_str().unwrap()])
+            .collect::<Vec<_>>(),
+    );
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let q = json(&dir.join("eval.json"));
+    assert_eq!(q["trials"], 40);
+    let names: Vec<&str> =
+        q["triggers"].as_array().unwrap().iter().map(|t| t["trigger"].as_str().unwrap()).collect();
+    assert_eq!(names, ["hddm", "hddm-0.1", "hddm-0.5", "baseline"]);
+    assert!(q["stuck_trials"].as_u64().unwrap() > 0, "no trap among the quick trials: {q}");
+    assert!(q["control_trials"].as_u64().unwrap() > 0, "no control among the quick trials: {q}");
+    assert!(
+        q["forecast"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .all(|c| c["coverage"]["judged"].as_u64() > Some(0))
+    );
+}
+
+#[test]
 fn plots_are_written() {
     let tmp = tempfile::tempdir().unwrap();
     let dir = tmp.path().join("p");
@@ -212,6 +239,7 @@ fn bad_input_exits_2_and_writes_nothing() {
         (vec!["--family", "local-minima", "--trials", "0"], "--trials"),
         (vec!["--family", "local-minima", "--jobs", "0"], "--jobs"),
         (vec!["--family", "narrow-gaps"], "local-minima"),
+        (vec!["--family", "local-minima", "--quick", "--trials", "5"], "--trials"),
     ] {
         let mut all = vec!["eval"];
         all.extend(&args);
