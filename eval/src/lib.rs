@@ -15,7 +15,9 @@
 //!    no-intervention run without obstacles; its onset is the capture, or the
 //!    time the subject is `L` behind that run if earlier.
 //! 2. **Each trigger** of [`TRIGGERS`] with the scripted operator: `hddm` (no
-//!    decision noise), `hddm-0.1` and `hddm-0.5` (the random-walk noise model
+//!    decision noise), `hddm-lag` (no noise; Z accumulates the signed lag
+//!    along the path instead of the distance to the preset),
+//!    `hddm-0.1` and `hddm-0.5` (the random-walk noise model
 //!    of the decision information: Z gains a Wiener increment
 //!    `sigma_noise * dW` each step, `sigma_noise` 0.1 and 0.5), and
 //!    `baseline`. Only the first episode is judged against each event

@@ -24,7 +24,7 @@ pub const DELAY_HISTOGRAMS: &str = "delay_histograms.png";
 pub const TRADEOFF: &str = "tradeoff.png";
 
 /// One colour per trigger of [`TRIGGERS`], from the run plots' palette.
-const COLORS: [RGBColor; 4] = [PALETTE[0], PALETTE[2], PALETTE[4], PALETTE[3]];
+const COLORS: [RGBColor; 5] = [PALETTE[0], PALETTE[1], PALETTE[2], PALETTE[4], PALETTE[3]];
 
 /// Draws one plot of `size` px into `path`.
 fn plot(

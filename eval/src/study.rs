@@ -5,7 +5,7 @@
 //! `sweep.json`.
 
 use serde::Serialize;
-use swarm_runtime::scenario::{Point, distance};
+use swarm_runtime::scenario::{Evidence, Point, Scenario, distance};
 use swarm_sim::lockstep::SimError;
 use swarm_station::TriggerKind;
 use swarm_station::threshold::ThresholdError;
@@ -44,13 +44,54 @@ pub struct TriggerSpec {
     pub kind: TriggerKind,
     /// Decision noise of the HDDM accumulator (m/sqrt(s)).
     pub sigma_noise: f64,
+    /// What the HDDM's Z accumulates (`[hddm] evidence`).
+    pub evidence: Evidence,
 }
-/// The triggers every study reports, in table order.
-pub const TRIGGERS: [TriggerSpec; 4] = [
-    TriggerSpec { name: "hddm", kind: TriggerKind::Hddm, sigma_noise: 0.0 },
-    TriggerSpec { name: "hddm-0.1", kind: TriggerKind::Hddm, sigma_noise: 0.1 },
-    TriggerSpec { name: "hddm-0.5", kind: TriggerKind::Hddm, sigma_noise: 0.5 },
-    TriggerSpec { name: "baseline", kind: TriggerKind::Baseline, sigma_noise: 0.0 },
+
+impl TriggerSpec {
+    /// `scenario` as this trigger runs it: its decision noise and evidence.
+    pub fn scenario(&self, scenario: &Scenario) -> Scenario {
+        let mut s = scenario.clone();
+        s.hddm.sigma_noise = self.sigma_noise;
+        s.hddm.evidence = self.evidence;
+        s
+    }
+}
+
+/// The triggers every study reports, in table order: the HDDM on the
+/// paper's evidence (the distance to the preset) without and with decision
+/// noise, on the signed lag along the path, and the baseline.
+pub const TRIGGERS: [TriggerSpec; 5] = [
+    TriggerSpec {
+        name: "hddm",
+        kind: TriggerKind::Hddm,
+        sigma_noise: 0.0,
+        evidence: Evidence::Norm,
+    },
+    TriggerSpec {
+        name: "hddm-lag",
+        kind: TriggerKind::Hddm,
+        sigma_noise: 0.0,
+        evidence: Evidence::Lag,
+    },
+    TriggerSpec {
+        name: "hddm-0.1",
+        kind: TriggerKind::Hddm,
+        sigma_noise: 0.1,
+        evidence: Evidence::Norm,
+    },
+    TriggerSpec {
+        name: "hddm-0.5",
+        kind: TriggerKind::Hddm,
+        sigma_noise: 0.5,
+        evidence: Evidence::Norm,
+    },
+    TriggerSpec {
+        name: "baseline",
+        kind: TriggerKind::Baseline,
+        sigma_noise: 0.0,
+        evidence: Evidence::Norm,
+    },
 ];
 /// Why a study could not run or be written.
 #[derive(Debug, thiserror::Error)]

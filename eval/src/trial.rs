@@ -129,7 +129,7 @@ pub fn run_trial(v: &Variant, index: u32) -> Result<TrialResult, EvalError> {
 
     let mut triggers = Vec::with_capacity(TRIGGERS.len());
     for spec in &TRIGGERS {
-        let out = sim(with_noise(&v.scenario, spec.sigma_noise), spec.kind, &mut Discard)?;
+        let out = sim(Arc::new(spec.scenario(&v.scenario)), spec.kind, &mut Discard)?;
         let r = subject(&out);
         let episodes: Vec<f64> = r.episodes.iter().map(|e| e.on).collect();
         triggers.push(TriggerTrial {
@@ -145,8 +145,7 @@ pub fn run_trial(v: &Variant, index: u32) -> Result<TrialResult, EvalError> {
     for (spec, at_design) in TRIGGERS.iter().zip(&triggers) {
         let mut verdicts = Vec::with_capacity(THRESHOLD_FACTORS.len());
         for j in 0..THRESHOLD_FACTORS.len() {
-            let mut s = v.scenario.clone();
-            s.hddm.sigma_noise = spec.sigma_noise;
+            let mut s = spec.scenario(&v.scenario);
             let design_point = if spec.kind == TriggerKind::Baseline {
                 s.baseline.dwell = DWELLS[j];
                 DWELLS[j] == v.scenario.baseline.dwell

@@ -157,8 +157,8 @@ pub enum Command {
         designs the threshold, wind) plus never-stuck controls (one obstacle or none). Ground \
         truth comes from each trial's no-intervention counterfactual: stuck from the first time \
         the robot is within 1 cm of where it finally rests short of its goal. Every trigger \
-        (hddm, hddm-0.1, hddm-0.5 with decision noise, baseline) runs with the scripted operator \
-        and is scored on detection rate, false-alarm rate, detection delay and completion; the \
+        (hddm, hddm-lag on the signed lag along the path, hddm-0.1 and hddm-0.5 with decision \
+        noise, baseline) runs with the scripted operator and is scored on detection rate, false-alarm rate, detection delay and completion; the \
         HDDM threshold and the baseline dwell are swept for the trade-off plot; the station's \
         intervention forecast is judged along every no-intervention run ([p10, p90] coverage, \
         Brier score). Uses --jobs threads; results depend only on --seed and --trials.\n\n\

@@ -115,7 +115,7 @@ fn results_depend_on_the_seed_and_not_on_jobs() {
     assert_eq!(a["seed"], 1);
     let names: Vec<&str> =
         a["triggers"].as_array().unwrap().iter().map(|t| t["trigger"].as_str().unwrap()).collect();
-    assert_eq!(names, ["hddm", "hddm-0.1", "hddm-0.5", "baseline"]);
+    assert_eq!(names, ["hddm", "hddm-lag", "hddm-0.1", "hddm-0.5", "baseline"]);
     let lateness = |v: &serde_json::Value| -> Vec<f64> {
         v.as_array().unwrap().iter().map(|l| l["lateness_s"].as_f64().unwrap()).collect()
     };
@@ -196,7 +196,7 @@ fn quick_is_a_bounded_study_of_every_trigger_traps_and_controls() {
     assert_eq!(q["trials"], 40);
     let names: Vec<&str> =
         q["triggers"].as_array().unwrap().iter().map(|t| t["trigger"].as_str().unwrap()).collect();
-    assert_eq!(names, ["hddm", "hddm-0.1", "hddm-0.5", "baseline"]);
+    assert_eq!(names, ["hddm", "hddm-lag", "hddm-0.1", "hddm-0.5", "baseline"]);
     assert!(q["stuck_trials"].as_u64().unwrap() > 0, "no trap among the quick trials: {q}");
     assert!(q["control_trials"].as_u64().unwrap() > 0, "no control among the quick trials: {q}");
     assert!(
