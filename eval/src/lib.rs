@@ -39,6 +39,7 @@
 //! [`score`]; files written: [`report`].
 
 pub mod forecast;
+pub mod inference;
 pub mod plots;
 pub mod report;
 pub mod runner;

@@ -77,8 +77,39 @@ pub fn markdown_table(report: &EvalReport) -> String {
         }
         s.push('\n');
     }
+    workload_table(&mut s, report);
     forecast_table(&mut s, report);
     s
+}
+
+/// Bootstrap intervals, predictive value and workload per trigger, and
+/// McNemar's tests between them.
+fn workload_table(s: &mut String, report: &EvalReport) {
+    let ci = |c: Option<[f64; 2]>, rate: bool| match c {
+        Some([lo, hi]) if rate => format!("{:.1}-{:.1}%", 100.0 * lo, 100.0 * hi),
+        Some([lo, hi]) => format!("{lo:.2}-{hi:.2} s"),
+        None => "-".to_string(),
+    };
+    s.push_str("\nTrap, 95% bootstrap intervals over trials, positive predictive value of a first alarm, and every alarm per robot-hour (the operator's workload):\n\n");
+    s.push_str("| trigger | detection | false alarms | delay p50 | PPV | alarms / robot-hour |\n");
+    s.push_str("|---|---|---|---|---|---|\n");
+    for t in &report.triggers {
+        let _ = writeln!(
+            s,
+            "| {} | {} | {} | {} | {} | {:.0} |",
+            t.trigger,
+            ci(t.detection_rate_ci95, true),
+            ci(t.false_alarm_rate_ci95, true),
+            ci(t.delay_p50_ci95, false),
+            fmt_rate(t.ppv),
+            t.alarms_per_robot_hour,
+        );
+    }
+    s.push_str("\nMcNemar's exact test on the trap (right: the first alarm detects a trap, or no alarm without one):\n\n| triggers | only the first right | only the second right | p |\n|---|---|---|---|\n");
+    for p in &report.paired {
+        let _ =
+            writeln!(s, "| {} vs {} | {} | {} | {:.2e} |", p.a, p.b, p.a_only, p.b_only, p.p_value);
+    }
 }
 
 /// The forecast's calibration, one row per condition.

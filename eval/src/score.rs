@@ -19,6 +19,7 @@
 use swarm_station::TriggerKind;
 
 use crate::forecast::{ForecastCalibration, ForecastTally};
+use crate::inference::{PairedTest, bootstrap_ci95, mcnemar};
 use crate::study::{
     DWELLS, EvalReport, EventRates, FORECAST_NOISE, LatenessRates, NEEDS_HELP_LATENESS,
     NeedsHelpCount, Outcome, SCHEMA_VERSION, Study, StudyConfig, SweepCurve, SweepPoint,
@@ -70,13 +71,27 @@ pub fn rates(verdicts: impl IntoIterator<Item = Verdict>) -> EventRates {
         delay_p90: percentile(&mut delays, 0.9),
     }
 }
-fn summary(trials: &[TrialResult], i: usize) -> TriggerSummary {
+fn summary(trials: &[TrialResult], i: usize, seed: u64) -> TriggerSummary {
     let n = trials.len();
     let mut goals: Vec<f64> = trials.iter().filter_map(|t| t.triggers[i].goal_reached_at).collect();
     let nuisance: u32 = trials.iter().map(|t| t.triggers[i].verdict.nuisance).sum();
+    let verdicts: Vec<Verdict> = trials.iter().map(|t| t.triggers[i].verdict).collect();
+    let trap = rates(verdicts.iter().copied());
+    let ci = |k: u64, stat: fn(&EventRates) -> Option<f64>| {
+        bootstrap_ci95(&verdicts, seed ^ (k << 32 | i as u64), |v| stat(&rates(v.iter().copied())))
+    };
+    let count = |o: Outcome| verdicts.iter().filter(|v| v.outcome == o).count();
+    let alarmed = count(Outcome::TruePositive) + count(Outcome::FalsePositive);
+    let alarms = alarmed + nuisance as usize;
+    let robot_hours = n as f64 * variant::paper().horizon / 3600.0;
     TriggerSummary {
         trigger: TRIGGERS[i].name.to_string(),
-        trap: rates(trials.iter().map(|t| t.triggers[i].verdict)),
+        trap,
+        detection_rate_ci95: ci(1, |r| r.detection_rate),
+        false_alarm_rate_ci95: ci(2, |r| r.false_alarm_rate),
+        delay_p50_ci95: ci(3, |r| r.delay_p50),
+        ppv: ratio(count(Outcome::TruePositive), alarmed),
+        alarms_per_robot_hour: if robot_hours > 0.0 { alarms as f64 / robot_hours } else { 0.0 },
         needs_help: NEEDS_HELP_LATENESS
             .iter()
             .enumerate()
@@ -93,7 +108,7 @@ fn summary(trials: &[TrialResult], i: usize) -> TriggerSummary {
 /// Aggregates trials into the table and the sweep curves.
 pub fn summarize(config: &StudyConfig, trials: Vec<TrialResult>) -> Study {
     let n = trials.len();
-    let triggers = (0..TRIGGERS.len()).map(|i| summary(&trials, i)).collect();
+    let triggers = (0..TRIGGERS.len()).map(|i| summary(&trials, i, config.seed)).collect();
     let dwell = variant::paper().baseline.dwell;
     let sweeps: Vec<SweepCurve> = TRIGGERS
         .iter()
@@ -135,8 +150,33 @@ pub fn summarize(config: &StudyConfig, trials: Vec<TrialResult>) -> Study {
             .unwrap_or(0.0),
         triggers,
         forecast: forecast_calibration(&trials),
+        paired: paired_tests(&trials),
     };
     Study { report, sweeps, trials }
+}
+
+/// McNemar's test of every pair of triggers on the trap.
+fn paired_tests(trials: &[TrialResult]) -> Vec<PairedTest> {
+    let right: Vec<Vec<bool>> = (0..TRIGGERS.len())
+        .map(|i| {
+            trials
+                .iter()
+                .map(|t| {
+                    matches!(
+                        t.triggers[i].verdict.outcome,
+                        Outcome::TruePositive | Outcome::TrueNegative
+                    )
+                })
+                .collect()
+        })
+        .collect();
+    let mut out = Vec::new();
+    for a in 0..TRIGGERS.len() {
+        for b in a + 1..TRIGGERS.len() {
+            out.push(mcnemar((TRIGGERS[a].name, &right[a]), (TRIGGERS[b].name, &right[b])));
+        }
+    }
+    out
 }
 
 /// The forecast's calibration over `trials`, per decision noise and wind.

@@ -11,11 +11,14 @@ use swarm_station::TriggerKind;
 use swarm_station::threshold::ThresholdError;
 
 use crate::forecast::{ForecastCalibration, ForecastTally};
+use crate::inference::PairedTest;
 use crate::variant::{Family, VariantKind, VariantParams};
 
 /// Version of `eval.json`'s layout. 2: first-alarm scoring, signed delays,
 /// nuisance alarms, the needs-help event; false-alarm rates over the
-/// negative trials. 3: the intervention forecast's calibration (`forecast`).
+/// negative trials. 3: the intervention forecast's calibration
+/// (`forecast`), the `hddm-lag` trigger, bootstrap intervals, positive
+/// predictive value, alarms per robot-hour, McNemar's tests (`paired`).
 pub const SCHEMA_VERSION: u32 = 3;
 /// The decision noise of the second run the forecast is judged on (the
 /// first has none, as the counterfactual).
@@ -325,6 +328,18 @@ pub struct TriggerSummary {
     pub trap: EventRates,
     /// Against needs-help, per [`NEEDS_HELP_LATENESS`] entry.
     pub needs_help: Vec<LatenessRates>,
+    /// 95 % bootstrap interval of the detection rate (over trials).
+    pub detection_rate_ci95: Option<[f64; 2]>,
+    /// 95 % bootstrap interval of the false-alarm rate.
+    pub false_alarm_rate_ci95: Option<[f64; 2]>,
+    /// 95 % bootstrap interval of the median signed delay (s).
+    pub delay_p50_ci95: Option<[f64; 2]>,
+    /// Positive predictive value of a first alarm: the share of trials
+    /// alarmed that have a trap.
+    pub ppv: Option<f64>,
+    /// Every alarm (first and later) per robot-hour of the runs with the
+    /// operator: the operator's workload.
+    pub alarms_per_robot_hour: f64,
     /// Alarms after the first, per trial.
     pub nuisance_alarms_per_trial: f64,
     /// Trials whose subject reached its goal / trials.
@@ -364,6 +379,10 @@ pub struct EvalReport {
     /// The forecast's calibration per condition (decision noise 0 and
     /// [`FORECAST_NOISE`], calm and windy trials).
     pub forecast: Vec<ForecastCalibration>,
+    /// McNemar's test of every pair of triggers on the trap: a trial is
+    /// judged right by a trigger when its first alarm is a detection or it
+    /// raises none on a trial without a trap.
+    pub paired: Vec<PairedTest>,
 }
 /// One point of a sweep.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]

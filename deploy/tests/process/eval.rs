@@ -131,6 +131,11 @@ fn results_depend_on_the_seed_and_not_on_jobs() {
             "nuisance_alarms_per_trial",
             "completion_rate",
             "completion_time_p50",
+            "detection_rate_ci95",
+            "false_alarm_rate_ci95",
+            "delay_p50_ci95",
+            "ppv",
+            "alarms_per_robot_hour",
         ]) {
             assert!(t.get(key).is_some(), "{key} missing in {t}");
         }
@@ -143,6 +148,11 @@ fn results_depend_on_the_seed_and_not_on_jobs() {
         assert!(t["nuisance_alarms_per_trial"].as_f64().unwrap() >= 0.0);
         assert!(table_a.contains(&format!("| {} |", t["trigger"].as_str().unwrap())), "{table_a}");
     }
+    // Every pair of triggers tested on the same trials.
+    let paired = a["paired"].as_array().unwrap();
+    assert_eq!(paired.len(), 10, "{paired:?}");
+    assert!(paired.iter().all(|p| (0.0..=1.0).contains(&p["p_value"].as_f64().unwrap())));
+    assert!(table_a.contains("| hddm vs baseline |"), "{table_a}");
     // The forecast's calibration per condition, on the table too.
     let conditions: Vec<&str> = a["forecast"]
         .as_array()
