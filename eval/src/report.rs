@@ -8,7 +8,9 @@ use std::path::Path;
 use swarm_runtime::json::write_json;
 
 use crate::plots;
-use crate::study::{EvalError, EvalReport, NEEDS_HELP_LATENESS, Study, TRIGGERS, TrialResult};
+use crate::study::{
+    EvalError, EvalReport, NEEDS_HELP_LATENESS, Study, SweepCurve, TRIGGERS, TrialResult,
+};
 
 fn fmt_opt(x: Option<f64>, unit: &str) -> String {
     x.map_or_else(|| "-".to_string(), |x| format!("{x:.2}{unit}"))
@@ -20,7 +22,7 @@ fn fmt_rate(x: Option<f64>) -> String {
 
 /// The results tables as markdown (the trap, then needs-help at each
 /// lateness), with a line saying what was run.
-pub fn markdown_table(report: &EvalReport) -> String {
+pub fn markdown_table(report: &EvalReport, sweeps: &[SweepCurve]) -> String {
     let mut s = String::new();
     let negatives = report.trials - report.stuck_trials;
     let _ = writeln!(
@@ -77,14 +79,14 @@ pub fn markdown_table(report: &EvalReport) -> String {
         }
         s.push('\n');
     }
-    workload_table(&mut s, report);
+    workload_table(&mut s, report, sweeps);
     forecast_table(&mut s, report);
     s
 }
 
 /// Bootstrap intervals, predictive value and workload per trigger, and
 /// McNemar's tests between them.
-fn workload_table(s: &mut String, report: &EvalReport) {
+fn workload_table(s: &mut String, report: &EvalReport, sweeps: &[SweepCurve]) {
     let ci = |c: Option<[f64; 2]>, rate: bool| match c {
         Some([lo, hi]) if rate => format!("{:.1}-{:.1}%", 100.0 * lo, 100.0 * hi),
         Some([lo, hi]) => format!("{lo:.2}-{hi:.2} s"),
@@ -104,6 +106,12 @@ fn workload_table(s: &mut String, report: &EvalReport) {
             fmt_rate(t.ppv),
             t.alarms_per_robot_hour,
         );
+    }
+    s.push_str("\nMedian delay at a false-alarm rate of 1 / 5 / 10%, interpolated along each sweep (- where the sweep does not reach it):\n\n| trigger | swept | delay |\n|---|---|---|\n");
+    for c in sweeps {
+        let at: Vec<String> =
+            c.delay_at_false_alarms.iter().map(|d| fmt_opt(d.delay_p50, " s")).collect();
+        let _ = writeln!(s, "| {} | {} | {} |", c.trigger, c.parameter, at.join(" / "));
     }
     s.push_str("\nMcNemar's exact test on the trap (right: the first alarm detects a trap, or no alarm without one):\n\n| triggers | only the first right | only the second right | p |\n|---|---|---|---|\n");
     for p in &report.paired {

@@ -21,9 +21,10 @@ use swarm_station::TriggerKind;
 use crate::forecast::{ForecastCalibration, ForecastTally};
 use crate::inference::{PairedTest, bootstrap_ci95, mcnemar};
 use crate::study::{
-    DWELLS, EvalReport, EventRates, FORECAST_NOISE, LatenessRates, NEEDS_HELP_LATENESS,
-    NeedsHelpCount, Outcome, SCHEMA_VERSION, Study, StudyConfig, SweepCurve, SweepPoint,
-    THRESHOLD_FACTORS, TRIGGERS, TrialResult, TriggerSummary, Verdict,
+    DWELLS, DelayAtFalseAlarms, EvalReport, EventRates, FALSE_ALARM_RATES, FORECAST_NOISE,
+    LatenessRates, NEEDS_HELP_LATENESS, NeedsHelpCount, Outcome, SCHEMA_VERSION, Study,
+    StudyConfig, SweepCurve, SweepPoint, THRESHOLD_FACTORS, TRIGGERS, TrialResult, TriggerSummary,
+    Verdict,
 };
 use crate::variant;
 
@@ -116,18 +117,23 @@ pub fn summarize(config: &StudyConfig, trials: Vec<TrialResult>) -> Study {
         .map(|(i, spec)| {
             let baseline = spec.kind == TriggerKind::Baseline;
             let params: &[f64] = if baseline { &DWELLS } else { &THRESHOLD_FACTORS };
+            let points: Vec<SweepPoint> = params
+                .iter()
+                .enumerate()
+                .map(|(j, &parameter)| SweepPoint {
+                    parameter,
+                    rates: rates(trials.iter().map(|t| t.sweep[i][j])),
+                })
+                .collect();
             SweepCurve {
                 trigger: spec.name.to_string(),
                 parameter: if baseline { "dwell_s" } else { "threshold_factor" },
                 design: if baseline { dwell } else { 1.0 },
-                points: params
+                delay_at_false_alarms: FALSE_ALARM_RATES
                     .iter()
-                    .enumerate()
-                    .map(|(j, &parameter)| SweepPoint {
-                        parameter,
-                        rates: rates(trials.iter().map(|t| t.sweep[i][j])),
-                    })
+                    .map(|&rate| DelayAtFalseAlarms { rate, delay_p50: delay_at(&points, rate) })
                     .collect(),
+                points,
             }
         })
         .collect();
@@ -153,6 +159,22 @@ pub fn summarize(config: &StudyConfig, trials: Vec<TrialResult>) -> Study {
         paired: paired_tests(&trials),
     };
     Study { report, sweeps, trials }
+}
+
+/// The median delay where the sweep's false-alarm rate is `rate`,
+/// interpolated linearly between the two neighbouring points of the curve
+/// (ordered by false-alarm rate); `None` outside the rates it spans.
+pub fn delay_at(points: &[SweepPoint], rate: f64) -> Option<f64> {
+    let mut known: Vec<(f64, f64)> =
+        points.iter().filter_map(|p| p.rates.false_alarm_rate.zip(p.rates.delay_p50)).collect();
+    known.sort_by(|a, b| a.0.total_cmp(&b.0));
+    known.windows(2).find_map(|w| {
+        let ((f0, d0), (f1, d1)) = (w[0], w[1]);
+        if !(f0..=f1).contains(&rate) {
+            return None;
+        }
+        Some(if f1 > f0 { d0 + (rate - f0) / (f1 - f0) * (d1 - d0) } else { d0.min(d1) })
+    })
 }
 
 /// McNemar's test of every pair of triggers on the trap.
@@ -199,6 +221,24 @@ mod tests {
     use super::*;
 
     const TRAP: Option<f64> = Some(6.0);
+
+    #[test]
+    fn the_delay_at_a_false_alarm_rate_is_interpolated_along_the_sweep() {
+        let point = |parameter, fa, delay| SweepPoint {
+            parameter,
+            rates: EventRates {
+                false_alarm_rate: Some(fa),
+                delay_p50: Some(delay),
+                ..rates(std::iter::empty())
+            },
+        };
+        // A higher threshold: fewer false alarms, later detections.
+        let curve = [point(0.5, 0.2, 1.0), point(1.0, 0.1, 2.0), point(2.0, 0.0, 4.0)];
+        assert_eq!(delay_at(&curve, 0.05), Some(3.0));
+        assert_eq!(delay_at(&curve, 0.1), Some(2.0));
+        assert_eq!(delay_at(&curve, 0.15), Some(1.5));
+        assert_eq!(delay_at(&curve, 0.3), None, "beyond the sweep");
+    }
 
     /// An HDDM alarm 1 s before the capture, while the robot still creeps
     /// into the trap, is the detection. The old scoring made it a false alarm

@@ -393,6 +393,17 @@ pub struct SweepPoint {
     #[serde(flatten)]
     pub rates: EventRates,
 }
+/// The false-alarm rates at which each swept trigger's delay is compared.
+pub const FALSE_ALARM_RATES: [f64; 3] = [0.01, 0.05, 0.1];
+/// A swept trigger's median delay at one false-alarm rate.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct DelayAtFalseAlarms {
+    /// The false-alarm rate.
+    pub rate: f64,
+    /// The median signed delay there (s), interpolated along the sweep;
+    /// `None` where the sweep does not reach that rate.
+    pub delay_p50: Option<f64>,
+}
 /// One swept trigger.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct SweepCurve {
@@ -404,6 +415,8 @@ pub struct SweepCurve {
     pub design: f64,
     /// Points in parameter order.
     pub points: Vec<SweepPoint>,
+    /// The median delay at each of [`FALSE_ALARM_RATES`].
+    pub delay_at_false_alarms: Vec<DelayAtFalseAlarms>,
 }
 /// A finished study.
 #[derive(Debug, Clone)]

@@ -75,6 +75,6 @@ pub fn run(args: EvalArgs) -> Result<(), Failure> {
         started.elapsed().as_secs_f64()
     );
     let mut out = std::io::stdout().lock();
-    write!(out, "{}", markdown_table(&study.report))?;
+    write!(out, "{}", markdown_table(&study.report, &study.sweeps))?;
     Ok(())
 }

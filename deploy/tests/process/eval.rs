@@ -148,6 +148,17 @@ fn results_depend_on_the_seed_and_not_on_jobs() {
         assert!(t["nuisance_alarms_per_trial"].as_f64().unwrap() >= 0.0);
         assert!(table_a.contains(&format!("| {} |", t["trigger"].as_str().unwrap())), "{table_a}");
     }
+    paired_tests_and_forecast_are_reported(&a, &table_a);
+    let dir = tmp.path().join("a");
+    assert_eq!(json(&dir.join("summary.json")), a);
+    assert!(dir.join("sweep.json").exists() && dir.join("trials.csv").exists());
+    assert!(!tmp.path().join("a.partial").exists());
+    let csv = std::fs::read_to_string(dir.join("trials.csv")).unwrap();
+    assert_eq!(csv.lines().count(), 21);
+}
+
+/// `eval.json`'s McNemar tests and forecast calibration, and their tables.
+fn paired_tests_and_forecast_are_reported(a: &serde_json::Value, table_a: &str) {
     // Every pair of triggers tested on the same trials.
     let paired = a["paired"].as_array().unwrap();
     assert_eq!(paired.len(), 10, "{paired:?}");
@@ -183,12 +194,6 @@ fn results_depend_on_the_seed_and_not_on_jobs() {
         assert_eq!(c["brier"].as_array().unwrap().len(), 2, "{c}");
     }
     assert!(table_a.contains("| decision noise 0.5, calm |"), "{table_a}");
-    let dir = tmp.path().join("a");
-    assert_eq!(json(&dir.join("summary.json")), a);
-    assert!(dir.join("sweep.json").exists() && dir.join("trials.csv").exists());
-    assert!(!tmp.path().join("a.partial").exists());
-    let csv = std::fs::read_to_string(dir.join("trials.csv")).unwrap();
-    assert_eq!(csv.lines().count(), 21);
 }
 
 #[test]
