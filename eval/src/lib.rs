@@ -52,10 +52,10 @@ pub use report::{markdown_table, trials_csv, write_outputs};
 pub use runner::run_study;
 pub use score::{judge, percentile, rates, summarize};
 pub use study::{
-    DWELLS, EvalError, EvalReport, EventRates, GroundTruth, JITTER_FACTOR, LatenessRates,
-    NEEDS_HELP_LATENESS, NeedsHelpCount, ONSET_RADIUS, Outcome, REST_WINDOW, SCHEMA_VERSION, Study,
-    StudyConfig, SweepCurve, SweepPoint, THRESHOLD_FACTORS, TRIGGERS, TrialResult, TriggerSpec,
-    TriggerSummary, TriggerTrial, Verdict,
+    Condition, DWELLS, EvalError, EvalReport, EventRates, GroundTruth, JITTER_FACTOR,
+    LatenessRates, NEEDS_HELP_LATENESS, NeedsHelpCount, ONSET_RADIUS, Outcome, REST_WINDOW,
+    SCHEMA_VERSION, Study, StudyConfig, SweepCurve, SweepPoint, THRESHOLD_FACTORS, TRIGGERS,
+    TrialResult, TriggerSpec, TriggerSummary, TriggerTrial, Verdict,
 };
 pub use trial::{TrackRecorder, c2_for_threshold, run_trial};
 pub use variant::{Family, SUBJECT, Variant, VariantKind};

@@ -25,10 +25,20 @@ fn fmt_rate(x: Option<f64>) -> String {
 pub fn markdown_table(report: &EvalReport, sweeps: &[SweepCurve]) -> String {
     let mut s = String::new();
     let negatives = report.trials - report.stuck_trials;
+    let c = &report.condition;
+    let gusts = c.gust_sigma.map_or_else(
+        || "each variant's own gusts".to_string(),
+        |g| format!("gusts {g} m/s (tau {} s)", c.gust_tau),
+    );
     let _ = writeln!(
         s,
-        "family {}, {} trials ({} traps without intervention, {} controls), seed {}\n",
-        report.family, report.trials, report.stuck_trials, report.control_trials, report.seed
+        "family {}, {} trials ({} traps without intervention, {} controls), seed {}; {gusts}, position noise {} m\n",
+        report.family,
+        report.trials,
+        report.stuck_trials,
+        report.control_trials,
+        report.seed,
+        c.position_noise
     );
     let _ = writeln!(
         s,

@@ -20,6 +20,9 @@ pub fn run_study(config: &StudyConfig, progress: &mut dyn FnMut(f64)) -> Result<
     if config.jobs == 0 {
         return Err(EvalError::BadInput("--jobs must be at least 1".into()));
     }
+    if let Some(problem) = config.condition.problem() {
+        return Err(EvalError::BadInput(problem));
+    }
     let paper = variant::paper();
     let n = config.trials as usize;
     let next = AtomicUsize::new(0);
@@ -37,7 +40,8 @@ pub fn run_study(config: &StudyConfig, progress: &mut dyn FnMut(f64)) -> Result<
                     if i >= n || failed.load(Ordering::Relaxed) {
                         break;
                     }
-                    let v = variant::variant(&paper, config.family, config.seed, i as u32);
+                    let mut v = variant::variant(&paper, config.family, config.seed, i as u32);
+                    config.condition.apply(&mut v.scenario);
                     match run_trial(&v, i as u32) {
                         Ok(r) => results.lock().expect("no worker panics holding it")[i] = Some(r),
                         Err(e) => {

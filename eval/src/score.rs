@@ -143,6 +143,7 @@ pub fn summarize(config: &StudyConfig, trials: Vec<TrialResult>) -> Study {
         family: config.family.name().to_string(),
         trials: n as u32,
         seed: config.seed,
+        condition: config.condition,
         stuck_trials: count(&|t| t.truth.stuck()) as u32,
         control_trials: count(&|t| t.kind.is_control()) as u32,
         needs_help_trials: NEEDS_HELP_LATENESS

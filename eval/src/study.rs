@@ -5,7 +5,7 @@
 //! `sweep.json`.
 
 use serde::Serialize;
-use swarm_runtime::scenario::{Evidence, Point, Scenario, distance};
+use swarm_runtime::scenario::{Evidence, Point, Scenario, WindConfig, distance};
 use swarm_sim::lockstep::SimError;
 use swarm_station::TriggerKind;
 use swarm_station::threshold::ThresholdError;
@@ -281,8 +281,62 @@ pub struct TrialResult {
     /// with [`FORECAST_NOISE`].
     pub forecast: [ForecastTally; 2],
 }
+/// What every trial of a study runs under, on top of its variant's own
+/// draw: stronger gusts, and a station that sees the positions through
+/// noise. The default changes nothing.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct Condition {
+    /// Gusts of this stationary deviation per axis (m/s) in every trial,
+    /// on the variant's mean wind (if any); `None`: the variant's own
+    /// (gusts of up to 0.01 m/s in half of the trials).
+    pub gust_sigma: Option<f64>,
+    /// The gusts' correlation time (s), with `gust_sigma`.
+    pub gust_tau: f64,
+    /// `[hddm] position_noise` of every trial (m).
+    pub position_noise: f64,
+}
+
+impl Default for Condition {
+    fn default() -> Self {
+        Self { gust_sigma: None, gust_tau: 1.0, position_noise: 0.0 }
+    }
+}
+
+impl Condition {
+    /// Why this condition cannot be run, if it cannot: gusts of 0 to
+    /// 0.5 m/s with a time constant of (0, 60] s, position noise of 0 to
+    /// 0.5 m.
+    pub fn problem(&self) -> Option<String> {
+        let within = |x: f64, lo: f64, hi: f64, open: bool| {
+            x.is_finite() && (if open { x > lo } else { x >= lo }) && x <= hi
+        };
+        if let Some(g) = self.gust_sigma.filter(|&g| !within(g, 0.0, 0.5, false)) {
+            return Some(format!("--gust-sigma {g}: must be in [0, 0.5] m/s"));
+        }
+        if !within(self.gust_tau, 0.0, 60.0, true) {
+            return Some(format!("--gust-tau {}: must be in (0, 60] s", self.gust_tau));
+        }
+        if !within(self.position_noise, 0.0, 0.5, false) {
+            return Some(format!(
+                "--position-noise {}: must be in [0, 0.5] m",
+                self.position_noise
+            ));
+        }
+        None
+    }
+
+    /// `scenario` under this condition.
+    pub fn apply(&self, scenario: &mut Scenario) {
+        if let Some(gust_sigma) = self.gust_sigma {
+            let mean = scenario.wind.as_ref().map_or([0.0, 0.0], |w| w.mean);
+            scenario.wind = Some(WindConfig { mean, gust_sigma, gust_tau: self.gust_tau });
+        }
+        scenario.hddm.position_noise = self.position_noise;
+    }
+}
+
 /// A study to run.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[derive(Debug, Clone, Copy, PartialEq)]
 pub struct StudyConfig {
     /// Variant family.
     pub family: Family,
@@ -292,6 +346,8 @@ pub struct StudyConfig {
     pub seed: u64,
     /// Worker threads, > 0.
     pub jobs: usize,
+    /// What every trial runs under.
+    pub condition: Condition,
 }
 /// How a trigger's first alarms fare against one event over the trials.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
@@ -366,6 +422,8 @@ pub struct EvalReport {
     pub trials: u32,
     /// Study seed.
     pub seed: u64,
+    /// What every trial ran under.
+    pub condition: Condition,
     /// Trap trials (the counterfactual fails).
     pub stuck_trials: u32,
     /// Control trials (one obstacle or none).

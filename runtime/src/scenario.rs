@@ -266,6 +266,13 @@ pub struct HddmConfig {
     /// What Z accumulates: `"norm"` (the paper, the default) or `"lag"`.
     #[serde(default, skip_serializing_if = "is_default")]
     pub evidence: Evidence,
+    /// Standard deviation (m, per axis) of a seeded Gaussian noise on the
+    /// positions the station judges, drawn afresh for every sample: a
+    /// station that sees the robots through a noisy localization. The
+    /// rules' speed and the run's trace keep the true values. 0 (the
+    /// default): the exact positions.
+    #[serde(default, skip_serializing_if = "is_default")]
+    pub position_noise: f64,
 }
 
 /// Whether `v` is its type's default (left out of a written scenario).
@@ -586,6 +593,11 @@ impl Scenario {
         }
         v.non_negative("hddm.p0", h.p0);
         v.non_negative("hddm.sigma_noise", h.sigma_noise);
+        v.non_negative("hddm.position_noise", h.position_noise);
+        if h.position_noise > 0.0 {
+            let bounds = self.bounds();
+            v.check("hddm.position_noise", || bounds.distance_problem(h.position_noise));
+        }
         if let Some(tau) = h.noise_time_constant {
             v.positive("hddm.noise_time_constant", tau);
         }
@@ -814,6 +826,20 @@ mod tests {
         for bad in ["0.0", "-1.0", "nan", "inf"] {
             let e = Scenario::parse(&with(bad), origin).unwrap_err();
             assert_eq!(e.field, "hddm.noise_time_constant", "{bad}: {e}");
+        }
+    }
+
+    #[test]
+    fn position_noise_is_off_by_default_and_checked() {
+        let origin = Path::new("paper.toml");
+        assert_eq!(Scenario::parse(PAPER, origin).unwrap().hddm.position_noise, 0.0);
+        let with = |m: &str| {
+            PAPER.replace("sigma_noise = 0.0", &format!("sigma_noise = 0.0\nposition_noise = {m}"))
+        };
+        assert_eq!(Scenario::parse(&with("0.02"), origin).unwrap().hddm.position_noise, 0.02);
+        for bad in ["-0.01", "nan", "inf", "1e308"] {
+            let e = Scenario::parse(&with(bad), origin).unwrap_err();
+            assert_eq!(e.field, "hddm.position_noise", "{bad}: {e}");
         }
     }
 }

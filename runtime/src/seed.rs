@@ -9,6 +9,8 @@ pub enum Stream {
     Wind(u32),
     /// The decision noise of robot `id`'s HDDM accumulator.
     DecisionNoise(u32),
+    /// The noise on robot `id`'s positions as the station sees them.
+    PositionNoise(u32),
 }
 
 /// The seed of `stream` in a run seeded with `run_seed` (SplitMix64 mixing).
@@ -16,6 +18,7 @@ pub fn derive(run_seed: u64, stream: Stream) -> u64 {
     let (tag, id) = match stream {
         Stream::Wind(id) => (1u64, id),
         Stream::DecisionNoise(id) => (2u64, id),
+        Stream::PositionNoise(id) => (3u64, id),
     };
     splitmix(splitmix(run_seed ^ splitmix(tag)) ^ u64::from(id))
 }

@@ -14,6 +14,9 @@
 //! later real ones. Sequence gaps are counted.
 
 use nalgebra::Vector2;
+use rand::{RngExt, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use rand_distr::StandardNormal;
 use serde::Serialize;
 use swarm_runtime::bounds::Bounds;
 use swarm_runtime::msg::{Header, InterventionRequest, RequestAction, RobotState};
@@ -114,6 +117,8 @@ pub struct RobotMonitor {
     last_z: f64,
     max_z: f64,
     last_t: f64,
+    /// The noise on the positions the station judges.
+    seen: SeenPosition,
     /// Z's trend and when the next forecast is due.
     forecaster: Forecaster,
     /// The latest forecast ([`Forecast::NONE`] before the first).
@@ -175,6 +180,24 @@ impl RobotMonitor {
     /// Times the baseline rule started firing.
     pub fn baseline_firings(&self) -> &[f64] {
         self.baseline_log.times()
+    }
+}
+
+/// The position the station judges: the sample's, plus seeded Gaussian
+/// noise of `sigma` per axis (`[hddm] position_noise`; none at 0).
+#[derive(Debug, Clone)]
+struct SeenPosition {
+    sigma: f64,
+    rng: ChaCha8Rng,
+}
+
+impl SeenPosition {
+    fn of(&mut self, p: Vector2<f64>) -> Vector2<f64> {
+        if self.sigma <= 0.0 {
+            return p;
+        }
+        let (x, y): (f64, f64) = (self.rng.sample(StandardNormal), self.rng.sample(StandardNormal));
+        p + Vector2::new(x, y) * self.sigma
     }
 }
 
@@ -298,6 +321,13 @@ impl Station {
                 last_z: f64::NAN,
                 max_z: f64::NAN,
                 last_t: f64::NAN,
+                seen: SeenPosition {
+                    sigma: h.position_noise,
+                    rng: ChaCha8Rng::seed_from_u64(seed::derive(
+                        run_seed,
+                        Stream::PositionNoise(id),
+                    )),
+                },
                 forecaster: Forecaster::default(),
                 forecast: Forecast::NONE,
             })
@@ -414,9 +444,10 @@ impl Station {
         }
         let (seq, t) = (state.header.seq, state.header.t);
         let p = Vector2::from(state.position);
+        let seen = m.seen.of(p);
         let error = match self.evidence {
-            Evidence::Norm => (m.preset.position(t) - p).norm(),
-            Evidence::Lag => m.preset.lag(t, p),
+            Evidence::Norm => (m.preset.position(t) - seen).norm(),
+            Evidence::Lag => m.preset.lag(t, seen),
         };
         // Finite, in bounds and newer: checked above; a `None` is counted, not a panic.
         let Some(evidence) = m.accumulator.update(t, error) else {

@@ -6,7 +6,7 @@ use std::path::PathBuf;
 use std::time::Instant;
 
 use clap::Args;
-use swarm_eval::{Family, StudyConfig, markdown_table, run_study, write_outputs};
+use swarm_eval::{Condition, Family, StudyConfig, markdown_table, run_study, write_outputs};
 use swarm_sim::run_folder::Claim;
 
 use crate::failure::Failure;
@@ -44,6 +44,17 @@ pub struct EvalArgs {
     /// Skip the PNG plots.
     #[arg(long)]
     no_plots: bool,
+    /// Gusts of this deviation per axis (m/s, 0 to 0.5) in every trial,
+    /// instead of each variant's own (up to 0.01 m/s in half of them).
+    #[arg(long, value_name = "M_PER_S")]
+    gust_sigma: Option<f64>,
+    /// The gusts' correlation time (s, with --gust-sigma).
+    #[arg(long, value_name = "S", default_value_t = 1.0, requires = "gust_sigma")]
+    gust_tau: f64,
+    /// The station sees every position with Gaussian noise of this
+    /// deviation per axis (m, 0 to 0.5; `[hddm] position_noise`).
+    #[arg(long, value_name = "M", default_value_t = 0.0)]
+    position_noise: f64,
 }
 
 /// Runs the study on `--jobs` threads and writes its outputs.
@@ -57,7 +68,15 @@ pub fn run(args: EvalArgs) -> Result<(), Failure> {
         return Err(Failure::usage("--jobs must be at least 1"));
     }
     let trials = if args.quick { QUICK_TRIALS } else { args.trials };
-    let config = StudyConfig { family: args.family, trials, seed: args.seed, jobs };
+    let condition = Condition {
+        gust_sigma: args.gust_sigma,
+        gust_tau: args.gust_tau,
+        position_noise: args.position_noise,
+    };
+    if let Some(problem) = condition.problem() {
+        return Err(Failure::usage(problem));
+    }
+    let config = StudyConfig { family: args.family, trials, seed: args.seed, jobs, condition };
     // Any failure to claim --out is about the folder the user named.
     let claim = Claim::new(&args.out, args.force).map_err(Failure::bad_input)?;
     let started = Instant::now();

@@ -224,6 +224,32 @@ fn quick_is_a_bounded_study_of_every_trigger_traps_and_controls() {
 }
 
 #[test]
+fn a_condition_applies_to_every_trial_and_is_recorded() {
+    let tmp = tempfile::tempdir().unwrap();
+    let run = |name: &str, extra: &[&str]| {
+        let dir = tmp.path().join(name);
+        let mut args = vec!["eval", "--family", "local-minima", "--trials", "12", "--no-plots"];
+        args.extend(extra);
+        args.extend(["--out", dir.to_str().unwrap()]);
+        let o = swarm(&args);
+        assert!(o.status.success(), "{extra:?}: {}", String::from_utf8_lossy(&o.stderr));
+        json(&dir.join("eval.json"))
+    };
+    let plain = run("plain", &[]);
+    assert_eq!(plain["condition"]["gust_sigma"], serde_json::Value::Null);
+    assert_eq!(plain["condition"]["position_noise"], 0.0);
+    let noisy =
+        run("noisy", &["--gust-sigma", "0.2", "--gust-tau", "3", "--position-noise", "0.05"]);
+    assert_eq!(noisy["condition"]["gust_sigma"], 0.2);
+    assert_eq!(noisy["condition"]["gust_tau"], 3.0);
+    assert_eq!(noisy["condition"]["position_noise"], 0.05);
+    // The same variants, seen through noise in stronger gusts: the HDDM's
+    // delays move.
+    let delays = |r: &serde_json::Value| r["triggers"][0]["delay_p50"].clone();
+    assert_ne!(delays(&plain), delays(&noisy), "the condition changed nothing");
+}
+
+#[test]
 fn plots_are_written() {
     let tmp = tempfile::tempdir().unwrap();
     let dir = tmp.path().join("p");
@@ -255,6 +281,10 @@ fn bad_input_exits_2_and_writes_nothing() {
         (vec!["--family", "local-minima", "--jobs", "0"], "--jobs"),
         (vec!["--family", "narrow-gaps"], "local-minima"),
         (vec!["--family", "local-minima", "--quick", "--trials", "5"], "--trials"),
+        (vec!["--family", "local-minima", "--gust-sigma", "2"], "--gust-sigma"),
+        (vec!["--family", "local-minima", "--gust-sigma", "0.1", "--gust-tau", "0"], "--gust-tau"),
+        (vec!["--family", "local-minima", "--gust-tau", "3"], "--gust-sigma"),
+        (vec!["--family", "local-minima", "--position-noise", "NaN"], "--position-noise"),
     ] {
         let mut all = vec!["eval"];
         all.extend(&args);
