@@ -1,4 +1,4 @@
-//! The study's statistics beyond point rates: percentile-bootstrap
+//! The study's statistics: percentiles, percentile-bootstrap
 //! confidence intervals over trials, and McNemar's exact test between two
 //! triggers judged on the same trials.
 //!
@@ -30,11 +30,21 @@ pub fn bootstrap_ci95<T: Copy>(
         sample.extend((0..items.len()).map(|_| items[rng.random_range(0..items.len())]));
         values.extend(statistic(&sample));
     }
-    let lo = crate::score::percentile(&mut values, 0.025)?;
-    let hi = crate::score::percentile(&mut values, 0.975)?;
+    let lo = percentile(&mut values, 0.025)?;
+    let hi = percentile(&mut values, 0.975)?;
     Some([lo, hi])
 }
 
+/// Linear-interpolation percentile of `values` (sorted in place); `q` in [0, 1].
+pub fn percentile(values: &mut [f64], q: f64) -> Option<f64> {
+    if values.is_empty() {
+        return None;
+    }
+    values.sort_by(f64::total_cmp);
+    let h = (values.len() - 1) as f64 * q;
+    let (lo, hi) = (h.floor() as usize, h.ceil() as usize);
+    Some(values[lo] + (h - lo as f64) * (values[hi] - values[lo]))
+}
 /// McNemar's exact test of two triggers on the same trials.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct PairedTest {

@@ -48,9 +48,10 @@ pub mod study;
 pub mod trial;
 pub mod variant;
 
+pub use inference::percentile;
 pub use report::{markdown_table, trials_csv, write_outputs};
 pub use runner::run_study;
-pub use score::{judge, percentile, rates, summarize};
+pub use score::{judge, rates, summarize};
 pub use study::{
     Condition, DWELLS, EvalError, EvalReport, EventRates, GroundTruth, JITTER_FACTOR,
     LatenessRates, NEEDS_HELP_LATENESS, NeedsHelpCount, ONSET_RADIUS, Outcome, REST_WINDOW,

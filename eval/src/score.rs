@@ -19,7 +19,7 @@
 use swarm_station::TriggerKind;
 
 use crate::forecast::{ForecastCalibration, ForecastTally};
-use crate::inference::{PairedTest, bootstrap_ci95, mcnemar};
+use crate::inference::{PairedTest, bootstrap_ci95, mcnemar, percentile};
 use crate::study::{
     DWELLS, DelayAtFalseAlarms, EvalReport, EventRates, FALSE_ALARM_RATES, FORECAST_NOISE,
     LatenessRates, NEEDS_HELP_LATENESS, NeedsHelpCount, Outcome, SCHEMA_VERSION, Study,
@@ -39,16 +39,6 @@ pub fn judge(onset: Option<f64>, alarms: &[f64]) -> Verdict {
         (None, None) => (Outcome::TrueNegative, None),
     };
     Verdict { outcome, delay, nuisance }
-}
-/// Linear-interpolation percentile of `values` (sorted in place); `q` in [0, 1].
-pub fn percentile(values: &mut [f64], q: f64) -> Option<f64> {
-    if values.is_empty() {
-        return None;
-    }
-    values.sort_by(f64::total_cmp);
-    let h = (values.len() - 1) as f64 * q;
-    let (lo, hi) = (h.floor() as usize, h.ceil() as usize);
-    Some(values[lo] + (h - lo as f64) * (values[hi] - values[lo]))
 }
 fn ratio(n: usize, d: usize) -> Option<f64> {
     (d > 0).then(|| n as f64 / d as f64)
