@@ -23,8 +23,10 @@ def main():
     open(scen, "w").write(text.replace("horizon = 30.0", f"horizon = {horizon}"))
     out = os.path.join(tmp, "run")
     domain = f"rl{os.getpid()}"
+    # Recorded: a station under a restart policy resumes from the recording,
+    # so `swarm up` refuses --no-record with --restart on-failure.
     up = subprocess.Popen([a.swarm, "up", scen, "--out", out, "--domain", domain, "--no-plots",
-                           "--no-record", "--restart", "on-failure", "--max-restarts", str(a.kills + 1),
+                           "--restart", "on-failure", "--max-restarts", str(a.kills + 1),
                            "--restart-window", "1"], stderr=subprocess.PIPE, text=True)
     checkpoint = os.path.join(out + ".partial", "logs", "agent-2.checkpoint")
     lock = os.path.join(tempfile.gettempdir(), "swarm-hddm", f"{domain}.lock")
@@ -43,6 +45,8 @@ def main():
     try:
         deadline = time.time() + 30
         while sent() == 0:
+            if up.poll() is not None:
+                sys.exit(f"swarm up ended before agent 2 published:\n{up.stderr.read()}")
             if time.time() > deadline: sys.exit("agent 2 never published")
             time.sleep(0.01)
         figures = []
