@@ -8,7 +8,7 @@ the runs: for gusts of 0.1 m/s or more, the HDDM's delay at 5 % false
 alarms is lower than the best speed rule's (the baseline on true velocity,
 the only speed rule the study has so far).
 
-    python3 scripts/eval-conditions.py --swarm target/release/swarm [--trials 1000] [--seed 1] [--tau 1]
+    python3 scripts/eval-conditions.py --swarm target/release/swarm [--trials 1000] [--seed 1] [--tau 1] [--gusts-only]
 
 Each study writes its folder under --out (default: a temporary one).
 """
@@ -36,11 +36,13 @@ def main():
     ap.add_argument("--tau", type=float, default=1.0, help="the gusts' correlation time (s)")
     ap.add_argument("--jobs", type=int, default=2)
     ap.add_argument("--out", help="folder for the studies (default: a temporary one)")
+    ap.add_argument("--gusts-only", action="store_true", help="skip the position-noise studies")
     a = ap.parse_args()
     out = a.out or tempfile.mkdtemp(prefix="eval-conditions-")
     os.makedirs(out, exist_ok=True)
     conditions = [(f"gusts {g} m/s", ["--gust-sigma", str(g), "--gust-tau", str(a.tau)], g) for g in GUSTS]
-    conditions += [(f"position noise {n} m", ["--position-noise", str(n)], None) for n in NOISES]
+    if not a.gusts_only:
+        conditions += [(f"position noise {n} m", ["--position-noise", str(n)], None) for n in NOISES]
     rows = []
     for i, (name, extra, gust) in enumerate(conditions):
         folder = os.path.join(out, f"c{i}")
