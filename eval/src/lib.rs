@@ -42,6 +42,7 @@ pub mod forecast;
 pub mod inference;
 pub mod plots;
 pub mod report;
+pub mod rules;
 pub mod runner;
 pub mod score;
 pub mod study;
@@ -49,7 +50,7 @@ pub mod trial;
 pub mod variant;
 
 pub use inference::percentile;
-pub use report::{markdown_table, trials_csv, write_outputs};
+pub use report::{markdown_table, rules_table, trials_csv, write_outputs};
 pub use runner::run_study;
 pub use score::{judge, rates, summarize};
 pub use study::{

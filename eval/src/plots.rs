@@ -8,7 +8,11 @@
 //!   (0.5-2 times the designed zeta) or the baseline's dwell time is swept:
 //!   false-alarm rate (left) and miss rate (right) against the median signed
 //!   delay,
-//!   each curve's scenario setting (the study table's row) ringed.
+//!   each curve's scenario setting (the study table's row) ringed;
+//! - `rules.png`: the offline rule grid on the report trials, per family its
+//!   Pareto front: detection rate (left) and median signed delay (right)
+//!   against the false-alarm rate, each family's 5 % operating point (chosen
+//!   on the design trials) ringed.
 
 use std::path::Path;
 
@@ -16,12 +20,15 @@ use plotters::prelude::*;
 use plotters::style::text_anchor::{HPos, Pos, VPos};
 use swarm_sim::plots::kit::{DrawResult, PALETTE, Root, font, render};
 
+use crate::rules::{FamilyReport, RulePoint, RuleReport};
 use crate::study::{DWELLS, EvalError, Study, SweepCurve, TRIGGERS};
 
 /// File name of the delay histograms.
 pub const DELAY_HISTOGRAMS: &str = "delay_histograms.png";
 /// File name of the trade-off plot.
 pub const TRADEOFF: &str = "tradeoff.png";
+/// File name of the rule grid's fronts.
+pub const RULE_FRONTS: &str = "rules.png";
 
 /// One colour per trigger of [`TRIGGERS`], from the run plots' palette.
 const COLORS: [RGBColor; 5] = [PALETTE[0], PALETTE[1], PALETTE[2], PALETTE[4], PALETTE[3]];
@@ -47,10 +54,11 @@ fn titled<'a>(
     Ok(body)
 }
 
-/// Writes both plots into `dir`.
-pub fn write_plots(dir: &Path, study: &Study) -> Result<(), EvalError> {
+/// Writes the plots into `dir`.
+pub fn write_plots(dir: &Path, study: &Study, rules: &RuleReport) -> Result<(), EvalError> {
     plot(&dir.join(DELAY_HISTOGRAMS), (1400, 1000), |root| draw_histograms(root, study))?;
-    plot(&dir.join(TRADEOFF), (1600, 800), |root| draw_tradeoff(root, study))
+    plot(&dir.join(TRADEOFF), (1600, 800), |root| draw_tradeoff(root, study))?;
+    plot(&dir.join(RULE_FRONTS), (1600, 800), |root| draw_rule_fronts(root, study, rules))
 }
 
 #[allow(clippy::too_many_lines, reason = "one figure drawn top to bottom")]
@@ -286,6 +294,97 @@ fn draw_tradeoff(root: &Root<'_>, study: &Study) -> DrawResult {
                 SeriesLabelPosition::MiddleRight
             } else {
                 SeriesLabelPosition::UpperRight
+            })
+            .label_font(font(16.0))
+            .background_style(WHITE.mix(0.9))
+            .border_style(BLACK)
+            .draw()?;
+    }
+    Ok(())
+}
+
+/// A family's Pareto front as `(false-alarm %, detection %, delay p50)`,
+/// in false-alarm order.
+fn front(family: &FamilyReport) -> Vec<(f64, f64, f64)> {
+    let mut pts: Vec<(f64, f64, f64)> =
+        family.points.iter().filter(|p| p.pareto).filter_map(point_of).collect();
+    pts.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.total_cmp(&b.1)));
+    pts
+}
+
+fn point_of(p: &RulePoint) -> Option<(f64, f64, f64)> {
+    let r = &p.report;
+    Some((100.0 * r.false_alarm_rate?, 100.0 * r.detection_rate?, r.delay_p50?))
+}
+
+#[allow(clippy::too_many_lines, reason = "one figure drawn top to bottom")]
+fn draw_rule_fronts(root: &Root<'_>, study: &Study, rules: &RuleReport) -> DrawResult {
+    let title = format!(
+        "Rule grid on the no-intervention runs: Pareto fronts on {} report trials, 5 % points chosen on {} design trials (seed {})",
+        rules.report_trials, rules.design_trials, study.report.seed
+    );
+    let body = titled(root, title, 22.0)?;
+    let panels = body.split_evenly((1, 2));
+    let fronts: Vec<Vec<(f64, f64, f64)>> = rules.families.iter().map(front).collect();
+    let delays = || fronts.iter().flatten().map(|p| p.2);
+    let d_max = delays().fold(0.5_f64, f64::max) * 1.1;
+    let d_min = delays().fold(0.0_f64, f64::min) * 1.1;
+    let fa_max = fronts.iter().flatten().map(|p| p.0).fold(10.0_f64, f64::max) * 1.05;
+    for (panel, delay) in panels.iter().zip([false, true]) {
+        let y = if delay { d_min..d_max } else { 0.0..105.0 };
+        let mut chart = ChartBuilder::on(panel)
+            .caption(
+                if delay {
+                    "Median delay against false alarms"
+                } else {
+                    "Detection against false alarms"
+                },
+                font(24.0),
+            )
+            .margin(16)
+            .x_label_area_size(56)
+            .y_label_area_size(76)
+            .build_cartesian_2d(0.0..fa_max, y)?;
+        chart
+            .configure_mesh()
+            .x_desc("false-alarm rate (% of report trials without a trap)")
+            .y_desc(if delay {
+                "median first alarm minus capture time (s)"
+            } else {
+                "detection rate (% of report trap trials)"
+            })
+            .label_style(font(16.0))
+            .axis_desc_style(font(18.0))
+            .light_line_style(RGBColor(235, 235, 235))
+            .draw()?;
+        for (k, (family, pts)) in rules.families.iter().zip(&fronts).enumerate() {
+            let color = PALETTE[k % PALETTE.len()];
+            let xy = |p: &(f64, f64, f64)| (p.0, if delay { p.2 } else { p.1 });
+            chart
+                .draw_series(LineSeries::new(pts.iter().map(xy), color.stroke_width(3)))?
+                .label(family.family)
+                .legend(move |(x, y)| {
+                    PathElement::new([(x, y), (x + 30, y)], color.stroke_width(3))
+                });
+            chart.draw_series(pts.iter().map(|p| Circle::new(xy(p), 4, color.filled())))?;
+            let at_5 = family.operating.get(1).and_then(|o| o.report);
+            let ringed = at_5.and_then(|r| {
+                Some((100.0 * r.false_alarm_rate?, 100.0 * r.detection_rate?, r.delay_p50?))
+            });
+            if let Some(p) = ringed {
+                chart.draw_series([Circle::new(xy(&p), 10, color.stroke_width(2))])?;
+            }
+        }
+        chart
+            .draw_series(std::iter::empty::<Circle<(f64, f64), i32>>())?
+            .label("ringed: the 5 % operating point (design trials)")
+            .legend(|(x, y)| Circle::new((x + 15, y), 8, BLACK.stroke_width(2)));
+        chart
+            .configure_series_labels()
+            .position(if delay {
+                SeriesLabelPosition::UpperRight
+            } else {
+                SeriesLabelPosition::LowerRight
             })
             .label_font(font(16.0))
             .background_style(WHITE.mix(0.9))

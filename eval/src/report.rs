@@ -8,6 +8,7 @@ use std::path::Path;
 use swarm_runtime::json::write_json;
 
 use crate::plots;
+use crate::rules::RuleReport;
 use crate::study::{
     EvalError, EvalReport, NEEDS_HELP_LATENESS, Study, SweepCurve, TRIGGERS, TrialResult,
 };
@@ -154,6 +155,72 @@ fn forecast_table(s: &mut String, report: &EvalReport) {
     }
 }
 
+/// The offline rule grid as markdown: each family's operating point at
+/// 1 / 5 / 10 % false alarms chosen on the design trials, its rates on the
+/// report trials, and the hypothesis.
+pub fn rules_table(rules: &RuleReport) -> String {
+    let mut s = format!(
+        "\nRule grid on the no-intervention runs: operating points chosen on {} design trials, rates on {} report trials (detection / false alarms / delay p50; - where no grid point stays within the rate on the design trials):\n\n",
+        rules.design_trials, rules.report_trials
+    );
+    s.push_str(
+        "| rule | grid points | Pareto front | at 1 % | at 5 % | at 10 % | parameters at 5 % |\n",
+    );
+    s.push_str("|---|---|---|---|---|---|---|\n");
+    for f in &rules.families {
+        let cells: Vec<String> = f
+            .operating
+            .iter()
+            .map(|o| {
+                o.report.map_or_else(
+                    || "-".to_string(),
+                    |r| {
+                        format!(
+                            "{} / {} / {}",
+                            fmt_rate(r.detection_rate),
+                            fmt_rate(r.false_alarm_rate),
+                            fmt_opt(r.delay_p50, " s")
+                        )
+                    },
+                )
+            })
+            .collect();
+        let at_5 = f.operating.get(1).and_then(|o| o.parameters.as_ref()).map_or_else(
+            || "-".to_string(),
+            |p| {
+                f.parameter_names
+                    .iter()
+                    .zip(p)
+                    .map(|(n, v)| format!("{n} {v}"))
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            },
+        );
+        let front = f.points.iter().filter(|p| p.pareto).count();
+        let _ = writeln!(
+            s,
+            "| {} | {} | {front} | {} | {at_5} |",
+            f.family,
+            f.points.len(),
+            cells.join(" | ")
+        );
+    }
+    let h = &rules.hypothesis;
+    let verdict = match h.holds {
+        Some(true) => "holds",
+        Some(false) => "does not hold",
+        None => "cannot be tested (a rule has no 5 % operating point)",
+    };
+    let _ = writeln!(
+        s,
+        "\nHypothesis (report trials, 5 % false alarms): the HDDM's median delay ({}) is below the best speed rule's ({}: {}): {verdict}.",
+        fmt_opt(h.hddm_delay_p50, " s"),
+        h.best_speed_rule.unwrap_or("-"),
+        fmt_opt(h.best_speed_rule_delay_p50, " s"),
+    );
+    s
+}
+
 fn io_err(path: &Path) -> impl FnOnce(std::io::Error) -> EvalError + '_ {
     move |source| EvalError::Io { path: path.to_path_buf(), source }
 }
@@ -221,15 +288,22 @@ pub fn trials_csv(trials: &[TrialResult]) -> String {
 }
 
 /// Writes `eval.json` (and the same as `summary.json`, the run-folder
-/// convention), `sweep.json`, `trials.csv` and the plots into `dir`.
-pub fn write_outputs(dir: &Path, study: &Study, plots: bool) -> Result<(), EvalError> {
+/// convention), `sweep.json`, `rules.json` (`rules`, the grid of the
+/// study's trials), `trials.csv` and the plots into `dir`.
+pub fn write_outputs(
+    dir: &Path,
+    study: &Study,
+    rules: &RuleReport,
+    plots: bool,
+) -> Result<(), EvalError> {
     write_json(&dir.join("eval.json"), &study.report).map_err(EvalError::Write)?;
+    write_json(&dir.join("rules.json"), rules).map_err(EvalError::Write)?;
     write_json(&dir.join("summary.json"), &study.report).map_err(EvalError::Write)?;
     write_json(&dir.join("sweep.json"), &study.sweeps).map_err(EvalError::Write)?;
     let csv = dir.join("trials.csv");
     std::fs::write(&csv, trials_csv(&study.trials)).map_err(io_err(&csv))?;
     if plots {
-        plots::write_plots(dir, study)?;
+        plots::write_plots(dir, study, rules)?;
     }
     Ok(())
 }

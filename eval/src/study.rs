@@ -280,6 +280,11 @@ pub struct TrialResult {
     /// The forecast along the counterfactual: without decision noise and
     /// with [`FORECAST_NOISE`].
     pub forecast: [ForecastTally; 2],
+    /// The first alarm of every rule of the offline grid on the
+    /// counterfactual, per family of [`crate::rules::RULE_FAMILIES`] and
+    /// grid point (`rules.json` holds their rates).
+    #[serde(skip)]
+    pub rules: Vec<Vec<Option<f64>>>,
 }
 /// What every trial of a study runs under, on top of its variant's own
 /// draw: stronger gusts, and a station that sees the positions through

@@ -12,7 +12,10 @@ use swarm_sim::record::{Discard, EventRow, Recorder, RobotResult, RunOutcome, Tr
 use swarm_station::TriggerKind;
 use swarm_station::threshold::{ThresholdDesign, ThresholdError};
 
+use swarm_station::hddm::PresetTrajectory;
+
 use crate::forecast::ForecastTally;
+use crate::rules::Counterfactual;
 use crate::score::judge;
 use crate::study::{
     DWELLS, EvalError, FORECAST_NOISE, GroundTruth, NEEDS_HELP_LATENESS, THRESHOLD_FACTORS,
@@ -28,12 +31,19 @@ pub struct TrackRecorder {
     pub track: Vec<(f64, [f64; 2])>,
     /// `(t, Z)` per step, oldest first.
     pub z: Vec<(f64, f64)>,
+    /// Reported speed (m/s) per step, oldest first.
+    pub speed: Vec<f64>,
 }
 
 impl TrackRecorder {
     /// Keeps robot `robot`'s positions.
     pub fn new(robot: u32) -> Self {
-        Self { robot, track: Vec::with_capacity(4096), z: Vec::with_capacity(4096) }
+        Self {
+            robot,
+            track: Vec::with_capacity(4096),
+            z: Vec::with_capacity(4096),
+            speed: Vec::with_capacity(4096),
+        }
     }
 }
 
@@ -42,6 +52,7 @@ impl Recorder for TrackRecorder {
         for r in rows.iter().filter(|r| r.robot == self.robot) {
             self.track.push((r.t, [r.x, r.y]));
             self.z.push((r.t, r.decision_info));
+            self.speed.push(r.vx.hypot(r.vy));
         }
         Ok(())
     }
@@ -125,6 +136,7 @@ pub fn run_trial(v: &Variant, index: u32) -> Result<TrialResult, EvalError> {
     sim(with_noise(&v.scenario, FORECAST_NOISE), TriggerKind::None, &mut noisy)?;
     let forecast =
         [ForecastTally::of_run(&rec.z, threshold), ForecastTally::of_run(&noisy.z, threshold)];
+    let rules = rule_alarms(v, &rec, threshold, subject(&cf).goal_reached_at);
     let help: Vec<Option<f64>> = NEEDS_HELP_LATENESS.iter().map(|&l| truth.needs_help(l)).collect();
 
     let mut triggers = Vec::with_capacity(TRIGGERS.len());
@@ -174,7 +186,34 @@ pub fn run_trial(v: &Variant, index: u32) -> Result<TrialResult, EvalError> {
         triggers,
         sweep,
         forecast,
+        rules,
     })
+}
+
+/// The first alarms of the offline rule grid on the counterfactual `rec`.
+fn rule_alarms(
+    v: &Variant,
+    rec: &TrackRecorder,
+    threshold: f64,
+    goal_reached_at: Option<f64>,
+) -> Vec<Vec<Option<f64>>> {
+    let robot = &v.scenario.robots[SUBJECT as usize - 1];
+    let (t, positions): (Vec<f64>, Vec<[f64; 2]>) = rec.track.iter().copied().unzip();
+    Counterfactual {
+        t: &t,
+        positions: &positions,
+        speeds: &rec.speed,
+        preset: PresetTrajectory::new(
+            robot.start.into(),
+            robot.goal.into(),
+            v.scenario.preset_speed(robot),
+        ),
+        threshold,
+        goal_reached_at,
+        position_noise: v.scenario.hddm.position_noise,
+        seed: v.seed,
+    }
+    .first_alarms()
 }
 
 #[cfg(test)]

@@ -118,7 +118,7 @@ impl VariantKind {
 }
 
 /// The drawn parameters of a variant, for the per-trial table.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize)]
 pub struct VariantParams {
     /// Distance between the pair's obstacles (m).
     pub spacing: f64,

@@ -6,7 +6,10 @@ use std::path::PathBuf;
 use std::time::Instant;
 
 use clap::Args;
-use swarm_eval::{Condition, Family, StudyConfig, markdown_table, run_study, write_outputs};
+use swarm_eval::rules::summarize_rules;
+use swarm_eval::{
+    Condition, Family, StudyConfig, markdown_table, rules_table, run_study, write_outputs,
+};
 use swarm_sim::run_folder::Claim;
 
 use crate::failure::Failure;
@@ -83,7 +86,8 @@ pub fn run(args: EvalArgs) -> Result<(), Failure> {
     let mut progress = Progress::new("eval");
     let study = run_study(&config, &mut |f| progress.report(f))?;
     progress.note("writing plots and tables");
-    write_outputs(claim.partial(), &study, !args.no_plots)?;
+    let rules = summarize_rules(&study.trials);
+    write_outputs(claim.partial(), &study, &rules, !args.no_plots)?;
     let dir = claim.commit()?;
     progress.done();
     eprintln!(
@@ -94,6 +98,6 @@ pub fn run(args: EvalArgs) -> Result<(), Failure> {
         started.elapsed().as_secs_f64()
     );
     let mut out = std::io::stdout().lock();
-    write!(out, "{}", markdown_table(&study.report, &study.sweeps))?;
+    write!(out, "{}{}", markdown_table(&study.report, &study.sweeps), rules_table(&rules))?;
     Ok(())
 }

@@ -161,10 +161,16 @@ pub enum Command {
         noise, baseline) runs with the scripted operator and is scored on detection rate, false-alarm rate, detection delay and completion; the \
         HDDM threshold and the baseline dwell are swept for the trade-off plot; the station's \
         intervention forecast is judged along every no-intervention run ([p10, p90] coverage, \
-        Brier score). Uses --jobs threads; results depend only on --seed and --trials.\n\n\
+        Brier score). An offline rule grid is scored on the same no-intervention runs: speed rules \
+        on the reported velocity, on finite differences and on the displacement over 0.5 / 1 / 2 s \
+        (speed bound x dwell), a CUSUM on the lag rate, and the HDDM's Z; each family's operating \
+        point at 1 / 5 / 10 % false alarms is chosen on the even (design) trials and reported on \
+        the odd (report) trials, with the hypothesis 'the HDDM detects a trap sooner than the best \
+        speed rule at 5 % false alarms'. Uses --jobs threads; results depend only on --seed and \
+        --trials.\n\n\
         Writes DIR.partial/ and renames it to DIR: eval.json (= summary.json), sweep.json, \
-        trials.csv, delay_histograms.png, tradeoff.png; prints the tables as markdown on \
-        stdout.\n\n\
+        rules.json, trials.csv, delay_histograms.png, tradeoff.png, rules.png; prints the tables \
+        as markdown on stdout.\n\n\
         Example: swarm eval --family local-minima --trials 1000 --seed 1 --out runs/eval\n\
         Example: swarm eval --family local-minima --quick --out /tmp/eval (40 trials, seconds)")]
     Eval(eval::EvalArgs),

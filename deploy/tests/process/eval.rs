@@ -1,7 +1,8 @@
 //! `swarm eval`, the Monte-Carlo study of the triggers: timing equal to `swarm sim`'s on the paper
 //! scenario, no HDDM episode on never-stuck controls, results that depend on
 //! the seed but not on `--jobs`, `eval.json` at schema version 3 (first-alarm
-//! scoring, needs-help beside the trap), the output folder, and exit code 2
+//! scoring, needs-help beside the trap), `rules.json` (the offline rule grid
+//! on design and report trials), the output folder, and exit code 2
 //! for bad input. Studies here are small (20 trials, about a second in debug
 //! builds).
 
@@ -221,6 +222,54 @@ fn quick_is_a_bounded_study_of_every_trigger_traps_and_controls() {
             .iter()
             .all(|c| c["coverage"]["judged"].as_u64() > Some(0))
     );
+    rule_grid_is_reported(&json(&dir.join("rules.json")), &String::from_utf8_lossy(&o.stdout));
+}
+
+/// `rules.json`: every family's grid scored on design and report trials,
+/// operating points at 1 / 5 / 10 %, and the hypothesis; its table.
+fn rule_grid_is_reported(r: &serde_json::Value, table: &str) {
+    assert_eq!(r["schema_version"], 1);
+    assert_eq!((r["design_trials"].as_u64(), r["report_trials"].as_u64()), (Some(20), Some(20)));
+    let families: Vec<&str> =
+        r["families"].as_array().unwrap().iter().map(|f| f["family"].as_str().unwrap()).collect();
+    assert_eq!(
+        families,
+        [
+            "hddm",
+            "hddm-lag",
+            "speed-true",
+            "speed-diff",
+            "speed-window-0.5",
+            "speed-window-1",
+            "speed-window-2",
+            "cusum-lag"
+        ]
+    );
+    for f in r["families"].as_array().unwrap() {
+        let points = f["points"].as_array().unwrap();
+        let names = f["parameter_names"].as_array().unwrap().len();
+        assert!(points.iter().all(|p| p["parameters"].as_array().unwrap().len() == names), "{f}");
+        assert!(points.iter().any(|p| p["pareto"] == true), "an empty front: {f}");
+        let rates: Vec<f64> = f["operating"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|o| o["false_alarm_rate"].as_f64().unwrap())
+            .collect();
+        assert_eq!(rates, [0.01, 0.05, 0.1]);
+        // A chosen point stays within its rate on the design trials.
+        for o in f["operating"].as_array().unwrap() {
+            let Some(chosen) = o["parameters"].as_array() else { continue };
+            let p = points.iter().find(|p| p["parameters"].as_array() == Some(chosen)).unwrap();
+            let fa = p["design"]["false_alarm_rate"].as_f64().unwrap_or(0.0);
+            assert!(fa <= o["false_alarm_rate"].as_f64().unwrap() + 1e-12, "{o} vs {p}");
+            assert_eq!(o["report"], p["report"]);
+        }
+        assert!(table.contains(&format!("| {} |", f["family"].as_str().unwrap())), "{table}");
+    }
+    let h = &r["hypothesis"];
+    assert!(h.get("holds").is_some() && h.get("best_speed_rule").is_some(), "{h}");
+    assert!(table.contains("Hypothesis (report trials, 5 % false alarms)"), "{table}");
 }
 
 #[test]
@@ -265,7 +314,7 @@ fn plots_are_written() {
         dir.to_str().unwrap(),
     ]);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    for f in ["delay_histograms.png", "tradeoff.png"] {
+    for f in ["delay_histograms.png", "tradeoff.png", "rules.png"] {
         let bytes = std::fs::read(dir.join(f)).unwrap();
         assert!(bytes.starts_with(b"\x89PNG"), "{f}");
     }

@@ -1,0 +1,435 @@
+//! The rule grid: every rule's first alarm over a grid of its parameters,
+//! scored on the no-intervention counterfactual alone.
+//!
+//! Up to a rule's first alarm the run with the operator *is* the
+//! counterfactual (the operator acts only on alarms; the `trial` tests check
+//! it), so the first alarm a rule raises on the counterfactual is the one it
+//! would raise in the closed loop, and one run per trial scores the whole
+//! grid. What the closed loop adds (nuisance alarms, completion) is measured
+//! for the station's triggers only, at their operating points.
+//!
+//! The rules ([`RULE_FAMILIES`]), all with the station's episode logic (a
+//! rule's first rising edge is its first alarm; none once the subject is at
+//! its goal):
+//! - `speed-true`, `speed-diff`, `speed-window-W`: the slow-speed rule
+//!   (slower than a bound for a dwell time) on the agent's reported
+//!   velocity (the station's baseline), on finite differences of consecutive
+//!   seen positions, and on the displacement over the last `W` s divided by
+//!   `W` (W = 0.5, 1, 2 s; undefined, so not slow, until `W` s have passed);
+//!   each over [`SPEED_BOUNDS`] x [`DWELL_GRID`];
+//! - `cusum-lag`: Page's CUSUM on the rate of the signed lag along the path,
+//!   `S_k = max(0, S_{k-1} + (dL/dt - k) dt)`, alarm at `S >= h`: the
+//!   classical detector of a rise in the mean lag rate by more than `k`;
+//!   over [`CUSUM_ALLOWANCES`] x [`CUSUM_HEIGHTS`];
+//! - `hddm`, `hddm-lag`: Z without decision noise (the distance to the
+//!   preset, the signed lag) reaching a factor of [`THRESHOLD_FACTORS`]
+//!   times the designed zeta.
+//!
+//! Every signal but `speed-true` reads the positions the station sees: with
+//! the condition's position noise, drawn here per trial from its own seed as
+//! the station draws it (white, Gaussian, per axis and sample).
+//!
+//! **Design and report seeds.** Even trials are design trials, odd trials
+//! report trials. For each family and each false-alarm rate `r` of
+//! [`FALSE_ALARM_RATES`], the operating point is chosen on the design trials
+//! (the highest detection rate whose false-alarm rate is at most `r`, then
+//! the shorter median delay) and its rates are reported on the report
+//! trials, which took no part in the choice. The Pareto front of a family is
+//! its grid points on the report trials that no other point beats in all of
+//! false-alarm rate, detection rate and median delay.
+
+use nalgebra::Vector2;
+use rand::{RngExt, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use rand_distr::StandardNormal;
+use serde::Serialize;
+use swarm_station::hddm::PresetTrajectory;
+use swarm_station::trigger::SlowSpeedRule;
+
+use crate::score::{judge, rates};
+use crate::study::{EventRates, FALSE_ALARM_RATES, THRESHOLD_FACTORS, TrialResult};
+
+/// Speed bounds of the speed rules' grid (m/s); the paper's is 0.05.
+pub const SPEED_BOUNDS: [f64; 6] = [0.02, 0.05, 0.1, 0.2, 0.3, 0.5];
+/// Dwell times of the speed rules' grid (s); the paper's is 0.5.
+pub const DWELL_GRID: [f64; 6] = [0.1, 0.25, 0.5, 1.0, 2.0, 4.0];
+/// Allowances `k` of the CUSUM's grid (m/s of lag rate).
+pub const CUSUM_ALLOWANCES: [f64; 4] = [0.1, 0.2, 0.4, 0.6];
+/// Alarm heights `h` of the CUSUM's grid (m).
+pub const CUSUM_HEIGHTS: [f64; 6] = [0.25, 0.5, 1.0, 2.0, 4.0, 8.0];
+/// Windows of the windowed-displacement speed rules (s).
+pub const WINDOWS: [f64; 3] = [0.5, 1.0, 2.0];
+
+/// What a rule family watches.
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum Signal {
+    /// The reported speed.
+    TrueSpeed,
+    /// Speed from consecutive seen positions.
+    DifferencedSpeed,
+    /// Displacement of the seen position over a window (s) per second.
+    WindowedSpeed(f64),
+    /// The signed lag's rate (m/s).
+    LagRate,
+    /// Distance from the preset (m).
+    Norm,
+    /// Signed lag along the path (m).
+    Lag,
+}
+
+/// How a family turns its signal and a grid point into alarms.
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum Detector {
+    /// [`SlowSpeedRule`] with `(speed bound, dwell)`.
+    Slow,
+    /// Page's CUSUM with `(allowance, height)`.
+    Cusum,
+    /// The signal reaches `factor` times zeta.
+    Threshold,
+}
+
+/// One family of rules and its grid.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RuleFamily {
+    /// Name in tables and `rules.json`.
+    pub name: &'static str,
+    signal: Signal,
+    detector: Detector,
+}
+
+impl RuleFamily {
+    const fn new(name: &'static str, signal: Signal, detector: Detector) -> Self {
+        Self { name, signal, detector }
+    }
+
+    /// What the grid's two parameters are (the threshold rules have one).
+    pub fn parameter_names(&self) -> &'static [&'static str] {
+        match self.detector {
+            Detector::Slow => &["speed_below_m_s", "dwell_s"],
+            Detector::Cusum => &["allowance_m_s", "height_m"],
+            Detector::Threshold => &["threshold_factor"],
+        }
+    }
+
+    /// The grid, in table order.
+    pub fn grid(&self) -> Vec<Vec<f64>> {
+        let pairs = |a: &[f64], b: &[f64]| {
+            a.iter().flat_map(|&x| b.iter().map(move |&y| vec![x, y])).collect()
+        };
+        match self.detector {
+            Detector::Slow => pairs(&SPEED_BOUNDS, &DWELL_GRID),
+            Detector::Cusum => pairs(&CUSUM_ALLOWANCES, &CUSUM_HEIGHTS),
+            Detector::Threshold => THRESHOLD_FACTORS.iter().map(|&f| vec![f]).collect(),
+        }
+    }
+
+    /// Whether the family is a speed rule (the hypothesis's comparison).
+    pub fn is_speed_rule(&self) -> bool {
+        self.detector == Detector::Slow
+    }
+}
+
+/// The families, in table order.
+pub const RULE_FAMILIES: [RuleFamily; 8] = [
+    RuleFamily::new("hddm", Signal::Norm, Detector::Threshold),
+    RuleFamily::new("hddm-lag", Signal::Lag, Detector::Threshold),
+    RuleFamily::new("speed-true", Signal::TrueSpeed, Detector::Slow),
+    RuleFamily::new("speed-diff", Signal::DifferencedSpeed, Detector::Slow),
+    RuleFamily::new("speed-window-0.5", Signal::WindowedSpeed(WINDOWS[0]), Detector::Slow),
+    RuleFamily::new("speed-window-1", Signal::WindowedSpeed(WINDOWS[1]), Detector::Slow),
+    RuleFamily::new("speed-window-2", Signal::WindowedSpeed(WINDOWS[2]), Detector::Slow),
+    RuleFamily::new("cusum-lag", Signal::LagRate, Detector::Cusum),
+];
+
+/// The subject's counterfactual as the rules read it, up to its goal.
+#[derive(Debug, Clone)]
+pub struct Counterfactual<'a> {
+    /// Sample times (s), oldest first.
+    pub t: &'a [f64],
+    /// True positions (m).
+    pub positions: &'a [[f64; 2]],
+    /// Reported speeds (m/s).
+    pub speeds: &'a [f64],
+    /// The subject's preset trajectory.
+    pub preset: PresetTrajectory,
+    /// The designed threshold zeta (m).
+    pub threshold: f64,
+    /// When the subject reached its goal, if it did.
+    pub goal_reached_at: Option<f64>,
+    /// Position noise of the station's view (m per axis).
+    pub position_noise: f64,
+    /// Seed of that noise.
+    pub seed: u64,
+}
+
+impl Counterfactual<'_> {
+    /// The positions the station sees.
+    fn seen(&self) -> Vec<Vector2<f64>> {
+        let mut rng = ChaCha8Rng::seed_from_u64(self.seed ^ 0x5EE4_905E);
+        self.positions
+            .iter()
+            .map(|&p| {
+                let p = Vector2::from(p);
+                if self.position_noise <= 0.0 {
+                    return p;
+                }
+                let (x, y): (f64, f64) = (rng.sample(StandardNormal), rng.sample(StandardNormal));
+                p + Vector2::new(x, y) * self.position_noise
+            })
+            .collect()
+    }
+
+    /// The samples before the goal.
+    fn len(&self) -> usize {
+        let goal = self.goal_reached_at.unwrap_or(f64::INFINITY);
+        self.t.iter().take_while(|&&t| t < goal).count().min(self.positions.len())
+    }
+
+    /// `signal` per sample before the goal; NaN where it is undefined.
+    fn signal(&self, signal: Signal, seen: &[Vector2<f64>]) -> Vec<f64> {
+        let n = self.len();
+        let t = self.t;
+        let rate = |k: usize, f: &dyn Fn(usize) -> f64| {
+            if k == 0 { f64::NAN } else { (f(k) - f(k - 1)) / (t[k] - t[k - 1]) }
+        };
+        let lag = |k: usize| self.preset.lag(t[k], seen[k]);
+        let mut back = 0;
+        (0..n)
+            .map(|k| match signal {
+                Signal::TrueSpeed => self.speeds[k],
+                Signal::DifferencedSpeed if k == 0 => f64::NAN,
+                Signal::DifferencedSpeed => (seen[k] - seen[k - 1]).norm() / (t[k] - t[k - 1]),
+                Signal::WindowedSpeed(w) => {
+                    while back + 1 < k && t[k] - t[back + 1] >= w {
+                        back += 1;
+                    }
+                    if t[k] - t[back] < w {
+                        f64::NAN
+                    } else {
+                        (seen[k] - seen[back]).norm() / (t[k] - t[back])
+                    }
+                }
+                Signal::LagRate => rate(k, &lag),
+                Signal::Norm => (self.preset.position(t[k]) - seen[k]).norm(),
+                Signal::Lag => lag(k),
+            })
+            .collect()
+    }
+
+    /// The first alarm of every rule of every family, in [`RULE_FAMILIES`]
+    /// and grid order.
+    pub fn first_alarms(&self) -> Vec<Vec<Option<f64>>> {
+        let seen = self.seen();
+        RULE_FAMILIES
+            .iter()
+            .map(|family| {
+                let signal = self.signal(family.signal, &seen);
+                family
+                    .grid()
+                    .iter()
+                    .map(|p| first_alarm(family.detector, p, self.t, &signal, self.threshold))
+                    .collect()
+            })
+            .collect()
+    }
+}
+
+/// The first alarm of `detector` at grid point `p` on `signal` (sampled at `t`).
+fn first_alarm(detector: Detector, p: &[f64], t: &[f64], signal: &[f64], zeta: f64) -> Option<f64> {
+    match detector {
+        Detector::Slow => {
+            let mut rule = SlowSpeedRule::new(p[0], p[1]);
+            signal.iter().zip(t).find(|&(&s, &t)| rule.update(t, s, false)).map(|(_, &t)| t)
+        }
+        Detector::Cusum => {
+            let mut s = 0.0_f64;
+            (1..signal.len()).find_map(|k| {
+                if signal[k].is_finite() {
+                    s = (s + (signal[k] - p[0]) * (t[k] - t[k - 1])).max(0.0);
+                }
+                (s >= p[1]).then_some(t[k])
+            })
+        }
+        Detector::Threshold => {
+            let level = p[0] * zeta;
+            signal.iter().zip(t).find(|&(&z, _)| z >= level).map(|(_, &t)| t)
+        }
+    }
+}
+
+/// Whether trial `index` is a design trial (else a report trial).
+pub fn is_design(index: u32) -> bool {
+    index.is_multiple_of(2)
+}
+
+/// One grid point over the trials.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct RulePoint {
+    /// Its parameters, named by the family's `parameter_names`.
+    pub parameters: Vec<f64>,
+    /// Against the trap, on the design trials.
+    pub design: EventRates,
+    /// Against the trap, on the report trials.
+    pub report: EventRates,
+    /// Whether it is on the family's Pareto front (report trials).
+    pub pareto: bool,
+}
+
+/// A family's operating point at one false-alarm rate.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct OperatingPoint {
+    /// The false-alarm rate it was chosen at.
+    pub false_alarm_rate: f64,
+    /// Its parameters; `None` when no grid point stays within the rate on
+    /// the design trials.
+    pub parameters: Option<Vec<f64>>,
+    /// Its rates on the report trials.
+    pub report: Option<EventRates>,
+}
+
+/// One family over the trials.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct FamilyReport {
+    /// Family name.
+    pub family: &'static str,
+    /// What its parameters are.
+    pub parameter_names: &'static [&'static str],
+    /// Every grid point.
+    pub points: Vec<RulePoint>,
+    /// The operating point at each of [`FALSE_ALARM_RATES`].
+    pub operating: Vec<OperatingPoint>,
+}
+
+/// The declared hypothesis, tested on the report trials: the HDDM's median
+/// delay at its 5 % operating point is lower than that of the best speed
+/// rule (the speed family whose 5 % operating point has the lowest median
+/// delay).
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Hypothesis {
+    /// The HDDM's median signed delay (s).
+    pub hddm_delay_p50: Option<f64>,
+    /// The best speed rule family.
+    pub best_speed_rule: Option<&'static str>,
+    /// Its median signed delay (s).
+    pub best_speed_rule_delay_p50: Option<f64>,
+    /// `hddm_delay_p50 < best_speed_rule_delay_p50`; `None` if either is missing.
+    pub holds: Option<bool>,
+}
+
+/// Version of `rules.json`'s layout.
+pub const RULES_SCHEMA_VERSION: u32 = 1;
+
+/// `rules.json`: the whole grid.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct RuleReport {
+    /// [`RULES_SCHEMA_VERSION`].
+    pub schema_version: u32,
+    /// Design trials.
+    pub design_trials: u32,
+    /// Report trials.
+    pub report_trials: u32,
+    /// Per family, in [`RULE_FAMILIES`] order.
+    pub families: Vec<FamilyReport>,
+    /// The hypothesis.
+    pub hypothesis: Hypothesis,
+}
+
+/// Whether `a` beats `b` in every one of false-alarm rate, detection rate
+/// and median delay, strictly in one.
+fn dominates(a: &EventRates, b: &EventRates) -> bool {
+    let key = |r: &EventRates| {
+        [
+            r.false_alarm_rate.unwrap_or(1.0),
+            -r.detection_rate.unwrap_or(0.0),
+            r.delay_p50.unwrap_or(f64::INFINITY),
+        ]
+    };
+    let (a, b) = (key(a), key(b));
+    a.iter().zip(&b).all(|(x, y)| x <= y) && a.iter().zip(&b).any(|(x, y)| x < y)
+}
+
+/// The grid point chosen on the design trials at false-alarm rate `rate`.
+fn choose(points: &[RulePoint], rate: f64) -> Option<&RulePoint> {
+    let within = |p: &&RulePoint| p.design.false_alarm_rate.unwrap_or(0.0) <= rate + 1e-12;
+    points.iter().filter(within).max_by(|a, b| {
+        let d = |p: &RulePoint| p.design.detection_rate.unwrap_or(0.0);
+        let delay = |p: &RulePoint| p.design.delay_p50.unwrap_or(f64::INFINITY);
+        d(a).total_cmp(&d(b)).then(delay(b).total_cmp(&delay(a)))
+    })
+}
+
+/// Aggregates the trials' first alarms (`TrialResult::rules`).
+pub fn summarize_rules(trials: &[TrialResult]) -> RuleReport {
+    let verdicts = |f: usize, g: usize, design: bool| {
+        trials
+            .iter()
+            .filter(move |t| is_design(t.index) == design)
+            .map(move |t| judge(t.truth.onset, t.rules[f][g].as_slice()))
+    };
+    let families: Vec<FamilyReport> = RULE_FAMILIES
+        .iter()
+        .enumerate()
+        .map(|(f, family)| {
+            let mut points: Vec<RulePoint> = family
+                .grid()
+                .into_iter()
+                .enumerate()
+                .map(|(g, parameters)| RulePoint {
+                    parameters,
+                    design: rates(verdicts(f, g, true)),
+                    report: rates(verdicts(f, g, false)),
+                    pareto: false,
+                })
+                .collect();
+            for i in 0..points.len() {
+                points[i].pareto = !points.iter().any(|q| dominates(&q.report, &points[i].report));
+            }
+            let operating = FALSE_ALARM_RATES
+                .iter()
+                .map(|&rate| {
+                    let chosen = choose(&points, rate);
+                    OperatingPoint {
+                        false_alarm_rate: rate,
+                        parameters: chosen.map(|p| p.parameters.clone()),
+                        report: chosen.map(|p| p.report),
+                    }
+                })
+                .collect();
+            FamilyReport {
+                family: family.name,
+                parameter_names: family.parameter_names(),
+                points,
+                operating,
+            }
+        })
+        .collect();
+    let count = |design| trials.iter().filter(|t| is_design(t.index) == design).count() as u32;
+    RuleReport {
+        schema_version: RULES_SCHEMA_VERSION,
+        design_trials: count(true),
+        report_trials: count(false),
+        hypothesis: hypothesis(&families),
+        families,
+    }
+}
+
+fn hypothesis(families: &[FamilyReport]) -> Hypothesis {
+    let at_5 = FALSE_ALARM_RATES.iter().position(|&r| r == 0.05).expect("5 % is a rate");
+    let delay = |f: &FamilyReport| f.operating[at_5].report.and_then(|r| r.delay_p50);
+    let hddm_delay_p50 = delay(&families[0]);
+    let best = families
+        .iter()
+        .zip(&RULE_FAMILIES)
+        .filter(|(_, spec)| spec.is_speed_rule())
+        .filter_map(|(f, _)| Some((f.family, delay(f)?)))
+        .min_by(|a, b| a.1.total_cmp(&b.1));
+    Hypothesis {
+        hddm_delay_p50,
+        best_speed_rule: best.map(|b| b.0),
+        best_speed_rule_delay_p50: best.map(|b| b.1),
+        holds: hddm_delay_p50.zip(best).map(|(h, b)| h < b.1),
+    }
+}
+
+#[cfg(test)]
+mod tests;
