@@ -303,15 +303,23 @@ fn draw_tradeoff(root: &Root<'_>, study: &Study) -> DrawResult {
     Ok(())
 }
 
+/// False-alarm rates (%) beyond this are left off the fronts: no one runs a
+/// trigger there, and the region people compare rules in stays readable.
+const FRONT_FA_LIMIT: f64 = 25.0;
+
 /// A family's Pareto front as `(false-alarm %, detection %, delay p50)`,
-/// in false-alarm order.
+/// in false-alarm order, up to [`FRONT_FA_LIMIT`].
 fn front(family: &FamilyReport) -> Vec<(f64, f64, f64)> {
-    let mut pts: Vec<(f64, f64, f64)> =
-        family.points.iter().filter(|p| p.pareto).filter_map(point_of).collect();
+    let mut pts: Vec<(f64, f64, f64)> = family
+        .points
+        .iter()
+        .filter(|p| p.pareto)
+        .filter_map(point_of)
+        .filter(|p| p.0 <= FRONT_FA_LIMIT)
+        .collect();
     pts.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.total_cmp(&b.1)));
     pts
 }
-
 fn point_of(p: &RulePoint) -> Option<(f64, f64, f64)> {
     let r = &p.report;
     Some((100.0 * r.false_alarm_rate?, 100.0 * r.detection_rate?, r.delay_p50?))
@@ -320,7 +328,7 @@ fn point_of(p: &RulePoint) -> Option<(f64, f64, f64)> {
 #[allow(clippy::too_many_lines, reason = "one figure drawn top to bottom")]
 fn draw_rule_fronts(root: &Root<'_>, study: &Study, rules: &RuleReport) -> DrawResult {
     let title = format!(
-        "Rule grid on the no-intervention runs: Pareto fronts on {} report trials, 5 % points chosen on {} design trials (seed {})",
+        "Rule grid on the no-intervention runs: Pareto fronts up to {FRONT_FA_LIMIT} % false alarms on {} report trials, 5 % points chosen on {} design trials (seed {})",
         rules.report_trials, rules.design_trials, study.report.seed
     );
     let body = titled(root, title, 22.0)?;
@@ -330,8 +338,10 @@ fn draw_rule_fronts(root: &Root<'_>, study: &Study, rules: &RuleReport) -> DrawR
     let d_max = delays().fold(0.5_f64, f64::max) * 1.1;
     let d_min = delays().fold(0.0_f64, f64::min) * 1.1;
     let fa_max = fronts.iter().flatten().map(|p| p.0).fold(10.0_f64, f64::max) * 1.05;
+    let det_min = fronts.iter().flatten().map(|p| p.1).fold(100.0_f64, f64::min);
+    let det_floor = ((det_min - 5.0) / 10.0).floor().max(0.0) * 10.0;
     for (panel, delay) in panels.iter().zip([false, true]) {
-        let y = if delay { d_min..d_max } else { 0.0..105.0 };
+        let y = if delay { d_min..d_max } else { det_floor..101.0 };
         let mut chart = ChartBuilder::on(panel)
             .caption(
                 if delay {

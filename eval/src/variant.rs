@@ -15,7 +15,8 @@
 //! - the kind: an obstacle pair (75%), or a control that is never stuck: one
 //!   obstacle of the pair passed at a lateral distance of at least
 //!   [`SINGLE_CLEARANCE`] (12.5%), or no obstacle at all (12.5%);
-//! - the pair's spacing (1.8-3.4 m, the D-circles overlap below 2 D = 3 m),
+//! - the pair's spacing (1.8-3.4 m, the D-circles overlap below 2 D = 3 m;
+//!   family `narrow-gaps`: 2.8-4.5 m, the same draw otherwise),
 //!   its centre (x 11.5-15, y 7.5-11) and tilt (±20°);
 //! - the robot's lateral offset from the pair's centre (±2 m): it travels
 //!   along +x from x = 8.78 to x = 24 as in the paper;
@@ -65,13 +66,34 @@ pub enum Family {
     /// The paper's local minimum between two obstacles, randomized, with
     /// never-stuck controls.
     LocalMinima,
+    /// The same draw with the pair's gap widened past where the obstacles'
+    /// influence circles meet ([`NARROW_GAP_SPACING`]): a robot squeezes
+    /// through slowly, is deflected round, or is caught; the slow passes are
+    /// the hard negatives of a speed rule.
+    NarrowGaps,
 }
+
+/// Spacing of the pair's obstacles in the `local-minima` family (m): their
+/// D-circles (D = 1.5 m) overlap below 2 D = 3 m.
+pub const LOCAL_MINIMA_SPACING: std::ops::Range<f64> = 1.8..3.4;
+/// Spacing in the `narrow-gaps` family (m): from just short of the circles
+/// meeting to a gap of 1.5 m between them.
+pub const NARROW_GAP_SPACING: std::ops::Range<f64> = 2.8..4.5;
 
 impl Family {
     /// The name used on the command line and in `eval.json`.
     pub fn name(self) -> &'static str {
         match self {
             Self::LocalMinima => "local-minima",
+            Self::NarrowGaps => "narrow-gaps",
+        }
+    }
+
+    /// The pair's spacing range (m).
+    fn spacing(self) -> std::ops::Range<f64> {
+        match self {
+            Self::LocalMinima => LOCAL_MINIMA_SPACING,
+            Self::NarrowGaps => NARROW_GAP_SPACING,
         }
     }
 }
@@ -81,7 +103,10 @@ impl FromStr for Family {
     fn from_str(s: &str) -> Result<Self, String> {
         match s {
             "local-minima" => Ok(Self::LocalMinima),
-            other => Err(format!("unknown family `{other}`: the only family is local-minima")),
+            "narrow-gaps" => Ok(Self::NarrowGaps),
+            other => Err(format!(
+                "unknown family `{other}`: the families are local-minima and narrow-gaps"
+            )),
         }
     }
 }
@@ -191,17 +216,15 @@ pub fn trial_seed(study_seed: u64, index: u32) -> u64 {
 /// Trial `index` of `family` in a study seeded with `study_seed`, built from `paper`.
 pub fn variant(paper: &Scenario, family: Family, study_seed: u64, index: u32) -> Variant {
     let mut rng = ChaCha8Rng::seed_from_u64(trial_seed(study_seed, index));
-    match family {
-        Family::LocalMinima => loop {
-            // A draw whose waypoint or start is unusable is redrawn (rare).
-            if let Some(v) = local_minima(paper, &mut rng) {
-                return v;
-            }
-        },
+    loop {
+        // A draw whose waypoint or start is unusable is redrawn (rare).
+        if let Some(v) = obstacle_pair(paper, family, &mut rng) {
+            return v;
+        }
     }
 }
 
-fn local_minima(paper: &Scenario, rng: &mut ChaCha8Rng) -> Option<Variant> {
+fn obstacle_pair(paper: &Scenario, family: Family, rng: &mut ChaCha8Rng) -> Option<Variant> {
     let seed: u64 = rng.random();
     let u: f64 = rng.random();
     let kind = if u < 0.125 {
@@ -211,7 +234,7 @@ fn local_minima(paper: &Scenario, rng: &mut ChaCha8Rng) -> Option<Variant> {
     } else {
         VariantKind::Pair
     };
-    let spacing = rng.random_range(1.8..3.4);
+    let spacing = rng.random_range(family.spacing());
     let center = [rng.random_range(11.5..15.0), rng.random_range(7.5..11.0)];
     let tilt: f64 = rng.random_range(-0.35..0.35);
     let axis = [tilt.sin(), tilt.cos()];
@@ -293,6 +316,30 @@ mod tests {
         assert_eq!(a, variant(&p, Family::LocalMinima, 1, 3));
         assert_ne!(a, variant(&p, Family::LocalMinima, 1, 4));
         assert_ne!(a, variant(&p, Family::LocalMinima, 2, 3));
+    }
+
+    /// The families share every draw but the pair's spacing.
+    #[test]
+    fn narrow_gaps_widen_the_pair_and_nothing_else() {
+        let p = paper();
+        for i in 0..100 {
+            let (a, b) =
+                (variant(&p, Family::LocalMinima, 3, i), variant(&p, Family::NarrowGaps, 3, i));
+            assert!(LOCAL_MINIMA_SPACING.contains(&a.params.spacing), "{:?}", a.params);
+            assert!(NARROW_GAP_SPACING.contains(&b.params.spacing), "{:?}", b.params);
+            assert_eq!((a.kind, a.params.center, a.seed), (b.kind, b.params.center, b.seed));
+            if a.kind == VariantKind::Pair {
+                let d = |v: &Variant| {
+                    swarm_runtime::scenario::distance(
+                        v.scenario.obstacles[0].position,
+                        v.scenario.obstacles[1].position,
+                    )
+                };
+                assert!((d(&b) - b.params.spacing).abs() < 1e-9);
+            }
+        }
+        assert_eq!("narrow-gaps".parse::<Family>(), Ok(Family::NarrowGaps));
+        assert!("u-shaped".parse::<Family>().unwrap_err().contains("narrow-gaps"));
     }
 
     #[test]

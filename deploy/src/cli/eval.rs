@@ -22,7 +22,9 @@ pub const QUICK_TRIALS: u32 = 40;
 /// Arguments of `swarm eval`.
 #[derive(Args)]
 pub struct EvalArgs {
-    /// Variant family: local-minima.
+    /// Variant family: local-minima (the paper's trap between two
+    /// obstacles, randomized) or narrow-gaps (the same with the gap widened
+    /// so most robots squeeze through slowly: the hard negatives).
     #[arg(long, value_parser = |s: &str| s.parse::<Family>())]
     family: Family,
     /// Number of trials, >= 1.

@@ -328,7 +328,7 @@ fn bad_input_exits_2_and_writes_nothing() {
     for (args, needle) in [
         (vec!["--family", "local-minima", "--trials", "0"], "--trials"),
         (vec!["--family", "local-minima", "--jobs", "0"], "--jobs"),
-        (vec!["--family", "narrow-gaps"], "local-minima"),
+        (vec!["--family", "u-shaped"], "narrow-gaps"),
         (vec!["--family", "local-minima", "--quick", "--trials", "5"], "--trials"),
         (vec!["--family", "local-minima", "--gust-sigma", "2"], "--gust-sigma"),
         (vec!["--family", "local-minima", "--gust-sigma", "0.1", "--gust-tau", "0"], "--gust-tau"),
