@@ -56,8 +56,8 @@ pub use score::{judge, rates, summarize};
 pub use study::{
     Condition, DWELLS, EvalError, EvalReport, EventRates, GroundTruth, JITTER_FACTOR,
     LatenessRates, NEEDS_HELP_LATENESS, NeedsHelpCount, ONSET_RADIUS, Outcome, REST_WINDOW,
-    SCHEMA_VERSION, Study, StudyConfig, SweepCurve, SweepPoint, THRESHOLD_FACTORS, TRIGGERS,
-    TrialResult, TriggerSpec, TriggerSummary, TriggerTrial, Verdict,
+    ReactionTime, SCHEMA_VERSION, Study, StudyConfig, SweepCurve, SweepPoint, THRESHOLD_FACTORS,
+    TRIGGERS, TrialResult, TriggerSpec, TriggerSummary, TriggerTrial, Verdict,
 };
 pub use trial::{TrackRecorder, c2_for_threshold, run_trial};
 pub use variant::{Family, SUBJECT, Variant, VariantKind};

@@ -10,7 +10,8 @@ use swarm_runtime::json::write_json;
 use crate::plots;
 use crate::rules::RuleReport;
 use crate::study::{
-    EvalError, EvalReport, NEEDS_HELP_LATENESS, Study, SweepCurve, TRIGGERS, TrialResult,
+    EvalError, EvalReport, NEEDS_HELP_LATENESS, ReactionTime, Study, SweepCurve, TRIGGERS,
+    TrialResult,
 };
 
 fn fmt_opt(x: Option<f64>, unit: &str) -> String {
@@ -31,9 +32,17 @@ pub fn markdown_table(report: &EvalReport, sweeps: &[SweepCurve]) -> String {
         || "each variant's own gusts".to_string(),
         |g| format!("gusts {g} m/s (tau {} s)", c.gust_tau),
     );
+    let operator = match c.reaction {
+        ReactionTime::Instant => "an operator answering on the next step".to_string(),
+        ReactionTime::LogNormal { median_s, sigma } => {
+            format!(
+                "an operator answering after a log-normal reaction time (median {median_s} s, sigma {sigma})"
+            )
+        }
+    };
     let _ = writeln!(
         s,
-        "family {}, {} trials ({} traps without intervention, {} controls), seed {}; {gusts}, position noise {} m\n",
+        "family {}, {} trials ({} traps without intervention, {} controls), seed {}; {gusts}, position noise {} m, {operator}\n",
         report.family,
         report.trials,
         report.stuck_trials,
@@ -233,7 +242,7 @@ fn csv_opt(x: Option<f64>) -> String {
 pub fn trials_csv(trials: &[TrialResult]) -> String {
     let mut s = String::from(
         "trial,kind,seed,spacing,center_x,center_y,tilt,offset,preset_speed,design_sigma,threshold,wind,\
-         stuck,onset,rest_x,rest_y,radius,goal_no_intervention,goal_no_obstacles",
+         reaction_delay,stuck,onset,rest_x,rest_y,radius,goal_no_intervention,goal_no_obstacles",
     );
     for t in &TRIGGERS {
         let n = t.name;
@@ -247,7 +256,7 @@ pub fn trials_csv(trials: &[TrialResult]) -> String {
         let p = &t.params;
         let _ = write!(
             s,
-            "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}",
+            "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}",
             t.index,
             t.kind.name(),
             t.seed,
@@ -260,6 +269,7 @@ pub fn trials_csv(trials: &[TrialResult]) -> String {
             p.design_sigma,
             t.threshold,
             p.wind,
+            t.reaction_delay,
             t.truth.stuck(),
             csv_opt(t.truth.onset),
             t.truth.rest[0],

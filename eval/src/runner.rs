@@ -41,7 +41,7 @@ pub fn run_study(config: &StudyConfig, progress: &mut dyn FnMut(f64)) -> Result<
                         break;
                     }
                     let mut v = variant::variant(&paper, config.family, config.seed, i as u32);
-                    config.condition.apply(&mut v.scenario);
+                    config.condition.apply(&mut v);
                     match run_trial(&v, i as u32) {
                         Ok(r) => results.lock().expect("no worker panics holding it")[i] = Some(r),
                         Err(e) => {

@@ -4,6 +4,9 @@
 //! serialized as it is into `eval.json` (versioned by [`SCHEMA_VERSION`]) and
 //! `sweep.json`.
 
+use rand::{RngExt, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use rand_distr::StandardNormal;
 use serde::Serialize;
 use swarm_runtime::scenario::{Evidence, Point, Scenario, WindConfig, distance};
 use swarm_sim::lockstep::SimError;
@@ -12,7 +15,7 @@ use swarm_station::threshold::ThresholdError;
 
 use crate::forecast::{ForecastCalibration, ForecastTally};
 use crate::inference::PairedTest;
-use crate::variant::{Family, VariantKind, VariantParams};
+use crate::variant::{Family, Variant, VariantKind, VariantParams};
 
 /// Version of `eval.json`'s layout. 2: first-alarm scoring, signed delays,
 /// nuisance alarms, the needs-help event; false-alarm rates over the
@@ -269,6 +272,8 @@ pub struct TrialResult {
     pub seed: u64,
     /// The designed threshold (m).
     pub threshold: f64,
+    /// The scripted operator's reaction delay in this trial (s).
+    pub reaction_delay: f64,
     /// Hindsight truth.
     pub truth: GroundTruth,
     /// Per trigger, in [`TRIGGERS`] order.
@@ -287,8 +292,8 @@ pub struct TrialResult {
     pub rules: Vec<Vec<Option<f64>>>,
 }
 /// What every trial of a study runs under, on top of its variant's own
-/// draw: stronger gusts, and a station that sees the positions through
-/// noise. The default changes nothing.
+/// draw: stronger gusts, a station that sees the positions through noise,
+/// and an operator who takes time to answer. The default changes nothing.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct Condition {
     /// Gusts of this stationary deviation per axis (m/s) in every trial,
@@ -299,18 +304,73 @@ pub struct Condition {
     pub gust_tau: f64,
     /// `[hddm] position_noise` of every trial (m).
     pub position_noise: f64,
+    /// How long the scripted operator takes to answer an alert.
+    pub reaction: ReactionTime,
 }
 
 impl Default for Condition {
     fn default() -> Self {
-        Self { gust_sigma: None, gust_tau: 1.0, position_noise: 0.0 }
+        Self {
+            gust_sigma: None,
+            gust_tau: 1.0,
+            position_noise: 0.0,
+            reaction: ReactionTime::Instant,
+        }
     }
 }
+
+/// The scripted operator's reaction time: the paper's answer on the next
+/// step, or a log-normal draw per trial.
+///
+/// Log-normal because a person's time to notice an alert, judge it and send
+/// a task is positive and right-skewed, and the log-normal is the simplest
+/// law with both (reaction times are classically fitted by it or by the
+/// ex-Gaussian). Its parameters are chosen, not fitted: the suggested median
+/// of 2 s with sigma 0.5 puts 80% of the answers between 1.05 and 3.8 s, a
+/// supervisory console's look-decide-click rather than a key-press reflex.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+#[serde(tag = "kind", rename_all = "kebab-case")]
+pub enum ReactionTime {
+    /// `[operator] reaction_delay = 0`: the answer on the next step.
+    Instant,
+    /// A per-trial reaction delay `median * exp(sigma * N(0, 1))`, drawn
+    /// from the trial's seed alone (every trigger of a trial meets the same
+    /// operator; the variant's draw does not change).
+    LogNormal {
+        /// The median reaction time (s).
+        median_s: f64,
+        /// The deviation of its logarithm.
+        sigma: f64,
+    },
+}
+
+impl ReactionTime {
+    /// The suggested log-normal's median (s).
+    pub const MEDIAN_S: f64 = 2.0;
+    /// The suggested log-normal's sigma.
+    pub const SIGMA: f64 = 0.5;
+
+    /// The reaction delay (s) of the trial whose run seed is `trial_seed`.
+    pub fn draw(&self, trial_seed: u64) -> f64 {
+        match *self {
+            Self::Instant => 0.0,
+            Self::LogNormal { median_s, sigma } => {
+                // Its own stream, so the trial's other draws are untouched.
+                let mut rng = ChaCha8Rng::seed_from_u64(trial_seed ^ REACTION_STREAM);
+                let z: f64 = rng.sample(StandardNormal);
+                median_s * (sigma * z).exp()
+            }
+        }
+    }
+}
+
+/// Mixed into a trial's seed for its reaction-time stream.
+const REACTION_STREAM: u64 = 0x7265_6163_7469_6f6e;
 
 impl Condition {
     /// Why this condition cannot be run, if it cannot: gusts of 0 to
     /// 0.5 m/s with a time constant of (0, 60] s, position noise of 0 to
-    /// 0.5 m.
+    /// 0.5 m, a reaction median of (0, 30] s with sigma in [0, 1.5].
     pub fn problem(&self) -> Option<String> {
         let within = |x: f64, lo: f64, hi: f64, open: bool| {
             x.is_finite() && (if open { x > lo } else { x >= lo }) && x <= hi
@@ -327,16 +387,26 @@ impl Condition {
                 self.position_noise
             ));
         }
+        if let ReactionTime::LogNormal { median_s, sigma } = self.reaction {
+            if !within(median_s, 0.0, 30.0, true) {
+                return Some(format!("--reaction-median {median_s}: must be in (0, 30] s"));
+            }
+            if !within(sigma, 0.0, 1.5, false) {
+                return Some(format!("--reaction-sigma {sigma}: must be in [0, 1.5]"));
+            }
+        }
         None
     }
 
-    /// `scenario` under this condition.
-    pub fn apply(&self, scenario: &mut Scenario) {
+    /// `variant` under this condition.
+    pub fn apply(&self, variant: &mut Variant) {
+        let scenario = &mut variant.scenario;
         if let Some(gust_sigma) = self.gust_sigma {
             let mean = scenario.wind.as_ref().map_or([0.0, 0.0], |w| w.mean);
             scenario.wind = Some(WindConfig { mean, gust_sigma, gust_tau: self.gust_tau });
         }
         scenario.hddm.position_noise = self.position_noise;
+        scenario.operator.reaction_delay = self.reaction.draw(variant.seed);
     }
 }
 
@@ -545,5 +615,47 @@ mod tests {
         assert_eq!(late.needs_help(5.0), Some(21.0));
         assert_eq!(late.needs_help(10.0), None);
         assert_eq!(at(Some(16.5), None).needs_help(2.0), None);
+    }
+
+    /// The log-normal operator: its draws have the declared median and
+    /// spread, depend on the trial's seed alone, and reach the scenario;
+    /// the instant one leaves the paper's answer on the next step.
+    #[test]
+    fn reaction_times_are_log_normal_per_trial() {
+        let law = ReactionTime::LogNormal { median_s: 2.0, sigma: 0.5 };
+        let mut draws: Vec<f64> =
+            (0..4000).map(|k| law.draw(crate::variant::trial_seed(7, k))).collect();
+        draws.sort_by(f64::total_cmp);
+        let q = |p: f64| draws[(p * draws.len() as f64) as usize];
+        // Quantiles of 2 exp(0.5 z): p10 1.05, p50 2, p90 3.79 s; the
+        // sampling error of 4,000 draws is about 2%.
+        assert!((q(0.5) - 2.0).abs() < 0.08, "median {}", q(0.5));
+        assert!((q(0.1) - 1.054).abs() < 0.06, "p10 {}", q(0.1));
+        assert!((q(0.9) - 3.794).abs() < 0.2, "p90 {}", q(0.9));
+        assert!(draws[0] > 0.0);
+        assert_eq!(law.draw(42), law.draw(42));
+        assert_ne!(law.draw(42), law.draw(43));
+
+        let paper = crate::variant::paper();
+        let mut v = crate::variant::variant(&paper, Family::LocalMinima, 0, 3);
+        let before = v.clone();
+        let condition = Condition { reaction: law, ..Condition::default() };
+        assert_eq!(condition.problem(), None);
+        condition.apply(&mut v);
+        assert_eq!(v.scenario.operator.reaction_delay, law.draw(before.seed));
+        assert_eq!(v.scenario.obstacles, before.scenario.obstacles);
+        let mut instant = before.clone();
+        Condition::default().apply(&mut instant);
+        assert_eq!(instant.scenario.operator.reaction_delay, 0.0);
+
+        for (median_s, sigma) in
+            [(0.0, 0.5), (f64::NAN, 0.5), (31.0, 0.5), (2.0, -0.1), (2.0, f64::INFINITY)]
+        {
+            let bad = Condition {
+                reaction: ReactionTime::LogNormal { median_s, sigma },
+                ..Condition::default()
+            };
+            assert!(bad.problem().is_some(), "{median_s} {sigma} accepted");
+        }
     }
 }

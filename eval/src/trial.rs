@@ -182,6 +182,7 @@ pub fn run_trial(v: &Variant, index: u32) -> Result<TrialResult, EvalError> {
         params: v.params,
         seed: v.seed,
         threshold,
+        reaction_delay: v.scenario.operator.reaction_delay,
         truth,
         triggers,
         sweep,

@@ -16,7 +16,8 @@
 //!   obstacle of the pair passed at a lateral distance of at least
 //!   [`SINGLE_CLEARANCE`] (12.5%), or no obstacle at all (12.5%);
 //! - the pair's spacing (1.8-3.4 m, the D-circles overlap below 2 D = 3 m;
-//!   family `narrow-gaps`: 2.8-4.5 m, the same draw otherwise),
+//!   family `narrow-gaps`: 2.8-4.5 m, the same draw otherwise; family
+//!   `u-shaped`: the same pair closed into a cup by two arms, below),
 //!   its centre (x 11.5-15, y 7.5-11) and tilt (±20°);
 //! - the robot's lateral offset from the pair's centre (±2 m): it travels
 //!   along +x from x = 8.78 to x = 24 as in the paper;
@@ -25,6 +26,12 @@
 //!   designs the threshold (1.0-1.4, so zeta is 2.25-3.79 m);
 //! - wind in half of the trials: a mean of up to 0.03 m/s in any direction
 //!   and gusts of up to 0.01 m/s.
+//!
+//! Family `u-shaped` adds to every pair two arms, one past each end of the
+//! pair and [`U_ARM_BACK`] back towards the robot, so a robot that would
+//! slide round an end of the pair runs into a wall instead: the cup's mouth
+//! faces the robot. The arms' offsets are drawn from their own stream, so
+//! every other draw is the `local-minima` one.
 //!
 //! The scripted operator's task follows the geometry as in the paper (robot 2
 //! to (14, 9) past the pair at (13, 9.25)): the waypoint is the pair's centre
@@ -71,7 +78,19 @@ pub enum Family {
     /// through slowly, is deflected round, or is caught; the slow passes are
     /// the hard negatives of a speed rule.
     NarrowGaps,
+    /// The `local-minima` pair closed into a cup by two arms facing the
+    /// robot: deeper traps, and more of the robots that would slide round
+    /// the pair's ends caught.
+    UShaped,
 }
+
+/// How far the cup's arms stand back from the pair towards the robot (m),
+/// along the travel direction.
+pub const U_ARM_BACK: std::ops::Range<f64> = 1.0..1.6;
+/// How far past each end of the pair its arm stands, along the pair's axis (m).
+pub const U_ARM_OUT: std::ops::Range<f64> = 0.3..0.8;
+/// Mixed into a trial's seed for the stream of the arms' draws.
+const ARM_STREAM: u64 = 0x7573_6861_7065_6421;
 
 /// Spacing of the pair's obstacles in the `local-minima` family (m): their
 /// D-circles (D = 1.5 m) overlap below 2 D = 3 m.
@@ -86,13 +105,14 @@ impl Family {
         match self {
             Self::LocalMinima => "local-minima",
             Self::NarrowGaps => "narrow-gaps",
+            Self::UShaped => "u-shaped",
         }
     }
 
     /// The pair's spacing range (m).
     fn spacing(self) -> std::ops::Range<f64> {
         match self {
-            Self::LocalMinima => LOCAL_MINIMA_SPACING,
+            Self::LocalMinima | Self::UShaped => LOCAL_MINIMA_SPACING,
             Self::NarrowGaps => NARROW_GAP_SPACING,
         }
     }
@@ -104,8 +124,9 @@ impl FromStr for Family {
         match s {
             "local-minima" => Ok(Self::LocalMinima),
             "narrow-gaps" => Ok(Self::NarrowGaps),
+            "u-shaped" => Ok(Self::UShaped),
             other => Err(format!(
-                "unknown family `{other}`: the families are local-minima and narrow-gaps"
+                "unknown family `{other}`: the families are local-minima, narrow-gaps and u-shaped"
             )),
         }
     }
@@ -123,6 +144,8 @@ pub enum VariantKind {
     Single,
     /// Control: no obstacle.
     Empty,
+    /// The pair closed into a cup by two arms (family `u-shaped`).
+    Cup,
 }
 
 impl VariantKind {
@@ -131,6 +154,7 @@ impl VariantKind {
         match self {
             Self::Paper => "paper",
             Self::Pair => "pair",
+            Self::Cup => "cup",
             Self::Single => "single",
             Self::Empty => "empty",
         }
@@ -227,7 +251,7 @@ pub fn variant(paper: &Scenario, family: Family, study_seed: u64, index: u32) ->
 fn obstacle_pair(paper: &Scenario, family: Family, rng: &mut ChaCha8Rng) -> Option<Variant> {
     let seed: u64 = rng.random();
     let u: f64 = rng.random();
-    let kind = if u < 0.125 {
+    let mut kind = if u < 0.125 {
         VariantKind::Empty
     } else if u < 0.25 {
         VariantKind::Single
@@ -257,13 +281,17 @@ fn obstacle_pair(paper: &Scenario, family: Family, rng: &mut ChaCha8Rng) -> Opti
     let base = paper.robot(PAPER_ROBOT).expect("the paper has a robot 2");
     let mut s = paper.clone();
     s.obstacles = match kind {
+        VariantKind::Pair if family == Family::UShaped => {
+            kind = VariantKind::Cup;
+            cup(paper, pair, axis, seed)
+        }
         VariantKind::Pair => pair.iter().map(|&p| obstacle(paper, p)).collect(),
         VariantKind::Single => {
             // Pass the kept obstacle at a lateral distance of `clearance`.
             offset = pair[keep][1] + clearance - center[1];
             vec![obstacle(paper, pair[keep])]
         }
-        VariantKind::Empty | VariantKind::Paper => Vec::new(),
+        VariantKind::Empty | VariantKind::Paper | VariantKind::Cup => Vec::new(),
     };
     let y = center[1] + offset;
     let mut robot = *base;
@@ -299,6 +327,24 @@ fn obstacle_pair(paper: &Scenario, family: Family, rng: &mut ChaCha8Rng) -> Opti
         },
         seed,
     })
+}
+
+/// The pair `pair` (its axis `axis`) and the cup's two arms, drawn from the
+/// trial's arm stream.
+fn cup(paper: &Scenario, pair: [Point; 2], axis: Point, seed: u64) -> Vec<Obstacle> {
+    let mut arms = ChaCha8Rng::seed_from_u64(seed ^ ARM_STREAM);
+    let forward = [axis[1], -axis[0]];
+    let mut cup: Vec<Obstacle> = pair.iter().map(|&p| obstacle(paper, p)).collect();
+    for (end, side) in pair.iter().zip([1.0, -1.0]) {
+        let back = arms.random_range(U_ARM_BACK);
+        let out = side * arms.random_range(U_ARM_OUT);
+        let arm = [
+            end[0] + out * axis[0] - back * forward[0],
+            end[1] + out * axis[1] - back * forward[1],
+        ];
+        cup.push(obstacle(paper, arm));
+    }
+    cup
 }
 
 fn obstacle(paper: &Scenario, position: Point) -> Obstacle {
@@ -339,13 +385,50 @@ mod tests {
             }
         }
         assert_eq!("narrow-gaps".parse::<Family>(), Ok(Family::NarrowGaps));
-        assert!("u-shaped".parse::<Family>().unwrap_err().contains("narrow-gaps"));
+        assert!("two-traps".parse::<Family>().unwrap_err().contains("u-shaped"));
+    }
+
+    /// A cup is the `local-minima` pair, unchanged, with two arms standing
+    /// back towards the robot past its ends; every other draw is shared.
+    #[test]
+    fn u_shaped_closes_the_pair_into_a_cup() {
+        let p = paper();
+        let mut cups = 0;
+        for i in 0..200 {
+            let (a, u) =
+                (variant(&p, Family::LocalMinima, 5, i), variant(&p, Family::UShaped, 5, i));
+            assert_eq!((a.params, a.seed), (u.params, u.seed));
+            if a.kind != VariantKind::Pair {
+                assert_eq!((a.kind, &a.scenario), (u.kind, &u.scenario));
+                continue;
+            }
+            cups += 1;
+            assert_eq!(u.kind, VariantKind::Cup);
+            assert_eq!(u.scenario.obstacles[..2], a.scenario.obstacles[..]);
+            assert_eq!(u.scenario.operator.tasks, a.scenario.operator.tasks);
+            let c = a.params.center;
+            let forward = [a.params.tilt.cos(), -a.params.tilt.sin()];
+            for (arm, end) in u.scenario.obstacles[2..].iter().zip(&a.scenario.obstacles) {
+                let d = [arm.position[0] - end.position[0], arm.position[1] - end.position[1]];
+                let back = -(d[0] * forward[0] + d[1] * forward[1]);
+                assert!(U_ARM_BACK.contains(&back), "{back}");
+                // Past its end of the pair, not between the two.
+                let from_centre = |q: Point| {
+                    let v = [q[0] - c[0], q[1] - c[1]];
+                    (v[0] * forward[1] - v[1] * forward[0]).abs()
+                };
+                let out = from_centre(arm.position) - from_centre(end.position);
+                assert!(U_ARM_OUT.contains(&out), "{out}");
+            }
+        }
+        assert!(cups > 120, "{cups}");
+        assert_eq!("u-shaped".parse::<Family>(), Ok(Family::UShaped));
     }
 
     #[test]
     fn variants_are_sane() {
         let p = paper();
-        let mut kinds = [0usize; 4];
+        let mut kinds = [0usize; 5];
         for i in 0..400 {
             let v = variant(&p, Family::LocalMinima, 7, i);
             let s = &v.scenario;
@@ -365,7 +448,7 @@ mod tests {
                     );
                 }
                 VariantKind::Empty => assert!(s.obstacles.is_empty()),
-                VariantKind::Paper => unreachable!(),
+                VariantKind::Paper | VariantKind::Cup => unreachable!(),
             }
         }
         assert!(kinds[1] > 250 && kinds[2] > 25 && kinds[3] > 25, "{kinds:?}");

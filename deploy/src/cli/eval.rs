@@ -8,7 +8,8 @@ use std::time::Instant;
 use clap::Args;
 use swarm_eval::rules::summarize_rules;
 use swarm_eval::{
-    Condition, Family, StudyConfig, markdown_table, rules_table, run_study, write_outputs,
+    Condition, Family, ReactionTime, StudyConfig, markdown_table, rules_table, run_study,
+    write_outputs,
 };
 use swarm_sim::run_folder::Claim;
 
@@ -23,8 +24,10 @@ pub const QUICK_TRIALS: u32 = 40;
 #[derive(Args)]
 pub struct EvalArgs {
     /// Variant family: local-minima (the paper's trap between two
-    /// obstacles, randomized) or narrow-gaps (the same with the gap widened
-    /// so most robots squeeze through slowly: the hard negatives).
+    /// obstacles, randomized), narrow-gaps (the same with the gap widened
+    /// so most robots squeeze through slowly: the hard negatives) or
+    /// u-shaped (the same pair closed into a cup by two arms facing the
+    /// robot).
     #[arg(long, value_parser = |s: &str| s.parse::<Family>())]
     family: Family,
     /// Number of trials, >= 1.
@@ -60,6 +63,16 @@ pub struct EvalArgs {
     /// deviation per axis (m, 0 to 0.5; `[hddm] position_noise`).
     #[arg(long, value_name = "M", default_value_t = 0.0)]
     position_noise: f64,
+    /// The scripted operator answers each alert after a reaction time drawn
+    /// per trial from a log-normal of this median (s, (0, 30]; suggested:
+    /// 2); without it the operator answers on the next step, as in the paper.
+    #[arg(long, value_name = "S")]
+    reaction_median: Option<f64>,
+    /// The deviation of the reaction time's logarithm (with
+    /// --reaction-median; 0.5 puts 80% of the answers within 0.53 to 1.9
+    /// times the median).
+    #[arg(long, value_name = "SIGMA", default_value_t = ReactionTime::SIGMA, requires = "reaction_median")]
+    reaction_sigma: f64,
 }
 
 /// Runs the study on `--jobs` threads and writes its outputs.
@@ -77,6 +90,9 @@ pub fn run(args: EvalArgs) -> Result<(), Failure> {
         gust_sigma: args.gust_sigma,
         gust_tau: args.gust_tau,
         position_noise: args.position_noise,
+        reaction: args.reaction_median.map_or(ReactionTime::Instant, |median_s| {
+            ReactionTime::LogNormal { median_s, sigma: args.reaction_sigma }
+        }),
     };
     if let Some(problem) = condition.problem() {
         return Err(Failure::usage(problem));

@@ -282,12 +282,13 @@ fn a_condition_applies_to_every_trial_and_is_recorded() {
         args.extend(["--out", dir.to_str().unwrap()]);
         let o = swarm(&args);
         assert!(o.status.success(), "{extra:?}: {}", String::from_utf8_lossy(&o.stderr));
-        json(&dir.join("eval.json"))
+        (json(&dir.join("eval.json")), std::fs::read_to_string(dir.join("trials.csv")).unwrap())
     };
-    let plain = run("plain", &[]);
+    let (plain, plain_csv) = run("plain", &[]);
     assert_eq!(plain["condition"]["gust_sigma"], serde_json::Value::Null);
+    assert_eq!(plain["condition"]["reaction"]["kind"], "instant");
     assert_eq!(plain["condition"]["position_noise"], 0.0);
-    let noisy =
+    let (noisy, _) =
         run("noisy", &["--gust-sigma", "0.2", "--gust-tau", "3", "--position-noise", "0.05"]);
     assert_eq!(noisy["condition"]["gust_sigma"], 0.2);
     assert_eq!(noisy["condition"]["gust_tau"], 3.0);
@@ -296,6 +297,24 @@ fn a_condition_applies_to_every_trial_and_is_recorded() {
     // delays move.
     let delays = |r: &serde_json::Value| r["triggers"][0]["delay_p50"].clone();
     assert_ne!(delays(&plain), delays(&noisy), "the condition changed nothing");
+
+    // A slower operator: the first alarms come before any answer, so they
+    // are the same; each trial's own reaction delay is recorded, and the
+    // later rescues change when robots arrive.
+    let (slow, slow_csv) = run("slow", &["--reaction-median", "2", "--reaction-sigma", "0.5"]);
+    let reaction = &slow["condition"]["reaction"];
+    assert_eq!((&reaction["kind"], &reaction["median_s"]), (&"log-normal".into(), &2.0.into()));
+    assert_eq!(delays(&plain), delays(&slow));
+    let column = |csv: &str, name: &str| -> Vec<String> {
+        let mut lines = csv.lines();
+        let at = lines.next().unwrap().split(',').position(|c| c == name).unwrap();
+        lines.map(|l| l.split(',').nth(at).unwrap().to_string()).collect()
+    };
+    assert!(column(&plain_csv, "reaction_delay").iter().all(|d| d == "0"), "{plain_csv}");
+    let drawn: Vec<f64> =
+        column(&slow_csv, "reaction_delay").iter().map(|d| d.parse().unwrap()).collect();
+    assert!(drawn.iter().all(|&d| d > 0.2 && d < 20.0), "{drawn:?}");
+    assert_ne!(column(&plain_csv, "hddm_goal"), column(&slow_csv, "hddm_goal"));
 }
 
 #[test]
@@ -328,12 +347,14 @@ fn bad_input_exits_2_and_writes_nothing() {
     for (args, needle) in [
         (vec!["--family", "local-minima", "--trials", "0"], "--trials"),
         (vec!["--family", "local-minima", "--jobs", "0"], "--jobs"),
-        (vec!["--family", "u-shaped"], "narrow-gaps"),
+        (vec!["--family", "two-traps"], "u-shaped"),
         (vec!["--family", "local-minima", "--quick", "--trials", "5"], "--trials"),
         (vec!["--family", "local-minima", "--gust-sigma", "2"], "--gust-sigma"),
         (vec!["--family", "local-minima", "--gust-sigma", "0.1", "--gust-tau", "0"], "--gust-tau"),
         (vec!["--family", "local-minima", "--gust-tau", "3"], "--gust-sigma"),
         (vec!["--family", "local-minima", "--position-noise", "NaN"], "--position-noise"),
+        (vec!["--family", "local-minima", "--reaction-median", "0"], "--reaction-median"),
+        (vec!["--family", "local-minima", "--reaction-sigma", "0.5"], "--reaction-median"),
     ] {
         let mut all = vec!["eval"];
         all.extend(&args);

@@ -146,6 +146,7 @@ fn trial(index: u32, onset: Option<f64>, alarms: Vec<Vec<Option<f64>>>) -> Trial
         params: VariantParams::default(),
         seed: u64::from(index),
         threshold: 1.0,
+        reaction_delay: 0.0,
         truth: GroundTruth {
             goal_reached_at: None,
             reference_goal_at: None,
