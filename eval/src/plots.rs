@@ -12,7 +12,11 @@
 //! - `rules.png`: the offline rule grid on the report trials, per family its
 //!   Pareto front: detection rate (left) and median signed delay (right)
 //!   against the false-alarm rate, each family's 5 % operating point (chosen
-//!   on the design trials) ringed.
+//!   on the design trials) ringed;
+//! - `forecast_reliability.png`: the intervention forecast's reliability
+//!   diagram, one panel per lead H: per condition of the forecast's
+//!   calibration, the share of forecasts whose passage came within H against
+//!   their mean P(within H), binned in tenths; on the diagonal is calibrated.
 
 use std::path::Path;
 
@@ -29,6 +33,11 @@ pub const DELAY_HISTOGRAMS: &str = "delay_histograms.png";
 pub const TRADEOFF: &str = "tradeoff.png";
 /// File name of the rule grid's fronts.
 pub const RULE_FRONTS: &str = "rules.png";
+/// File name of the forecast's reliability diagram.
+pub const FORECAST_RELIABILITY: &str = "forecast_reliability.png";
+/// Bins with fewer forecasts than this are left off the reliability
+/// diagram: their share is noise.
+const RELIABILITY_MIN_JUDGED: u64 = 20;
 
 /// One colour per trigger of [`TRIGGERS`], from the run plots' palette.
 const COLORS: [RGBColor; 5] = [PALETTE[0], PALETTE[1], PALETTE[2], PALETTE[4], PALETTE[3]];
@@ -58,7 +67,8 @@ fn titled<'a>(
 pub fn write_plots(dir: &Path, study: &Study, rules: &RuleReport) -> Result<(), EvalError> {
     plot(&dir.join(DELAY_HISTOGRAMS), (1400, 1000), |root| draw_histograms(root, study))?;
     plot(&dir.join(TRADEOFF), (1600, 800), |root| draw_tradeoff(root, study))?;
-    plot(&dir.join(RULE_FRONTS), (1600, 800), |root| draw_rule_fronts(root, study, rules))
+    plot(&dir.join(RULE_FRONTS), (1600, 800), |root| draw_rule_fronts(root, study, rules))?;
+    plot(&dir.join(FORECAST_RELIABILITY), (1600, 800), |root| draw_reliability(root, study))
 }
 
 #[allow(clippy::too_many_lines, reason = "one figure drawn top to bottom")]
@@ -396,6 +406,61 @@ fn draw_rule_fronts(root: &Root<'_>, study: &Study, rules: &RuleReport) -> DrawR
             } else {
                 SeriesLabelPosition::LowerRight
             })
+            .label_font(font(16.0))
+            .background_style(WHITE.mix(0.9))
+            .border_style(BLACK)
+            .draw()?;
+    }
+    Ok(())
+}
+
+fn draw_reliability(root: &Root<'_>, study: &Study) -> DrawResult {
+    let r = &study.report;
+    let title = format!(
+        "Intervention forecast along the no-intervention runs: reliability of P(within H) ({} trials, seed {}; bins of at least {RELIABILITY_MIN_JUDGED} forecasts)",
+        r.trials, r.seed
+    );
+    let body = titled(root, title, 22.0)?;
+    let leads = r.forecast.first().map_or(0, |c| c.reliability.len());
+    for (k, panel) in body.split_evenly((1, leads.max(1))).iter().enumerate().take(leads) {
+        let lead = r.forecast[0].reliability[k].lead_s;
+        let mut chart = ChartBuilder::on(panel)
+            .caption(format!("P(threshold crossed within {lead} s)"), font(24.0))
+            .margin(16)
+            .x_label_area_size(56)
+            .y_label_area_size(76)
+            .build_cartesian_2d(0.0..1.0, 0.0..1.0)?;
+        chart
+            .configure_mesh()
+            .x_desc("mean forecast probability in the bin")
+            .y_desc("observed share crossed within H")
+            .label_style(font(16.0))
+            .axis_desc_style(font(18.0))
+            .light_line_style(RGBColor(235, 235, 235))
+            .draw()?;
+        chart
+            .draw_series(LineSeries::new([(0.0, 0.0), (1.0, 1.0)], BLACK.mix(0.5).stroke_width(1)))?
+            .label("calibrated")
+            .legend(|(x, y)| PathElement::new([(x, y), (x + 30, y)], BLACK.mix(0.5)));
+        for (i, c) in r.forecast.iter().enumerate() {
+            let color = PALETTE[i % PALETTE.len()];
+            let pts: Vec<(f64, f64)> = c.reliability[k]
+                .bins
+                .iter()
+                .filter(|b| b.judged >= RELIABILITY_MIN_JUDGED)
+                .filter_map(|b| Some((b.mean_forecast?, b.observed?)))
+                .collect();
+            chart
+                .draw_series(LineSeries::new(pts.iter().copied(), color.stroke_width(3)))?
+                .label(c.condition.clone())
+                .legend(move |(x, y)| {
+                    PathElement::new([(x, y), (x + 30, y)], color.stroke_width(3))
+                });
+            chart.draw_series(pts.iter().map(|&p| Circle::new(p, 4, color.filled())))?;
+        }
+        chart
+            .configure_series_labels()
+            .position(SeriesLabelPosition::UpperLeft)
             .label_font(font(16.0))
             .background_style(WHITE.mix(0.9))
             .border_style(BLACK)

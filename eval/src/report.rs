@@ -142,21 +142,23 @@ fn workload_table(s: &mut String, report: &EvalReport, sweeps: &[SweepCurve]) {
 
 /// The forecast's calibration, one row per condition.
 fn forecast_table(s: &mut String, report: &EvalReport) {
-    s.push_str("\nIntervention forecast along the no-intervention runs ([p10, p90] coverage, target 80 %, per median-ETA band 0-2 / 2-5 / 5-10 / 10-60 s; Brier score of P(within 5 s) against the naive distance / drift, and its skill):\n\n");
-    s.push_str("| condition | forecasts | coverage (judged) | by lead | below p50 | Brier 5 s | naive | skill |\n");
-    s.push_str("|---|---|---|---|---|---|---|---|\n");
+    s.push_str("\nIntervention forecast along the no-intervention runs ([p10, p90] coverage, target 80 %, per median-ETA band 0-2 / 2-5 / 5-10 / 10-60 s; the passages below p10 / to p50 / to p90 / beyond, target 10 / 40 / 40 / 10 %; Brier score of P(within 5 s) against the naive distance / drift, and its skill):\n\n");
+    s.push_str("| condition | forecasts | coverage (judged) | by lead | below p50 | PIT | Brier 5 s | naive | skill |\n");
+    s.push_str("|---|---|---|---|---|---|---|---|---|\n");
     for c in &report.forecast {
         let by_lead: Vec<String> = c.coverage_by_lead.iter().map(|b| fmt_rate(b.share)).collect();
+        let pit: Vec<String> = c.pit.iter().map(|b| fmt_rate(b.share)).collect();
         let b = &c.brier[0];
         let _ = writeln!(
             s,
-            "| {} | {} | {} ({}) | {} | {} | {} | {} | {} |",
+            "| {} | {} | {} ({}) | {} | {} | {} | {} | {} | {} |",
             c.condition,
             c.forecasts,
             fmt_rate(c.coverage.share),
             c.coverage.judged,
             by_lead.join(" / "),
             fmt_rate(c.below_median.share),
+            pit.join(" / "),
             fmt_opt(b.brier, ""),
             fmt_opt(b.naive_brier, ""),
             fmt_opt(b.skill, ""),

@@ -22,7 +22,9 @@ use crate::variant::{Family, Variant, VariantKind, VariantParams};
 /// negative trials. 3: the intervention forecast's calibration
 /// (`forecast`), the `hddm-lag` trigger, bootstrap intervals, positive
 /// predictive value, alarms per robot-hour, McNemar's tests (`paired`).
-pub const SCHEMA_VERSION: u32 = 3;
+/// 4: the operator's reaction time in `condition`, the forecast's
+/// reliability diagram (`forecast[].reliability`).
+pub const SCHEMA_VERSION: u32 = 4;
 /// The decision noise of the second run the forecast is judged on (the
 /// first has none, as the counterfactual).
 pub const FORECAST_NOISE: f64 = 0.5;

@@ -1,16 +1,16 @@
 //! `swarm eval`, the Monte-Carlo study of the triggers: timing equal to `swarm sim`'s on the paper
 //! scenario, no HDDM episode on never-stuck controls, results that depend on
-//! the seed but not on `--jobs`, `eval.json` at schema version 3 (first-alarm
+//! the seed but not on `--jobs`, `eval.json` at schema version 4 (first-alarm
 //! scoring, needs-help beside the trap), `rules.json` (the offline rule grid
-//! on design and report trials), the output folder, and exit code 2
-//! for bad input. Studies here are small (20 trials, about a second in debug
+//! on design and report trials), the output folder, exit code 2 for bad
+//! input, and `scripts/eval-conditions.py` across the gust conditions. Studies here are small (20 trials, about a second in debug
 //! builds).
 
 use std::path::Path;
 
 use swarm_eval::{self as eval, Family, Outcome, variant};
 
-use crate::common::swarm;
+use crate::common::{python_script, swarm, swarm_bin};
 
 fn json(path: &Path) -> serde_json::Value {
     serde_json::from_str(
@@ -110,7 +110,7 @@ fn results_depend_on_the_seed_and_not_on_jobs() {
     assert_ne!(a["triggers"], c["triggers"], "a different seed gave the same results");
 
     // The schema of eval.json and the table on stdout.
-    assert_eq!(a["schema_version"], 3);
+    assert_eq!(a["schema_version"], 4);
     assert_eq!(a["family"], "local-minima");
     assert_eq!(a["trials"], 20);
     assert_eq!(a["seed"], 1);
@@ -193,6 +193,24 @@ fn paired_tests_and_forecast_are_reported(a: &serde_json::Value, table_a: &str) 
             .sum();
         assert_eq!(judged, by_lead, "{c}");
         assert_eq!(c["brier"].as_array().unwrap().len(), 2, "{c}");
+        let pit: u64 = c["pit"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|b| b["share"].as_f64().unwrap_or(0.0))
+            .sum::<f64>()
+            .round() as u64;
+        assert!(judged == 0 || pit == 1, "the PIT bins do not partition the judged passages: {c}");
+        // The reliability diagram bins every forecast the Brier score judged.
+        for (brier, rel) in
+            c["brier"].as_array().unwrap().iter().zip(c["reliability"].as_array().unwrap())
+        {
+            assert_eq!(brier["lead_s"], rel["lead_s"], "{c}");
+            let bins = rel["bins"].as_array().unwrap();
+            assert_eq!(bins.len(), 10, "{c}");
+            let binned: u64 = bins.iter().map(|b| b["judged"].as_u64().unwrap()).sum();
+            assert_eq!(binned, brier["judged"].as_u64().unwrap(), "{c}");
+        }
     }
     assert!(table_a.contains("| decision noise 0.5, calm |"), "{table_a}");
 }
@@ -333,7 +351,7 @@ fn plots_are_written() {
         dir.to_str().unwrap(),
     ]);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    for f in ["delay_histograms.png", "tradeoff.png", "rules.png"] {
+    for f in ["delay_histograms.png", "tradeoff.png", "rules.png", "forecast_reliability.png"] {
         let bytes = std::fs::read(dir.join(f)).unwrap();
         assert!(bytes.starts_with(b"\x89PNG"), "{f}");
     }
@@ -364,5 +382,37 @@ fn bad_input_exits_2_and_writes_nothing() {
         let err = String::from_utf8_lossy(&o.stderr);
         assert!(err.contains(needle), "{args:?}: {err}");
         assert!(!Path::new(out).exists() && !tmp.path().join("x.partial").exists());
+    }
+}
+
+/// The study across gust strengths: every condition's closed-loop and
+/// rule-grid delays, the hypothesis per strong-gust condition, and the plot
+/// of each rule family against the gusts.
+#[test]
+fn eval_conditions_tabulates_the_rule_grid_and_draws_it() {
+    let tmp = tempfile::tempdir().unwrap();
+    let out = tmp.path().join("conditions");
+    let args: Vec<std::ffi::OsString> = vec![
+        "--swarm".into(),
+        swarm_bin().into(),
+        "--trials".into(),
+        "16".into(),
+        "--gusts-only".into(),
+        "--out".into(),
+        out.clone().into(),
+    ];
+    let refs: Vec<&std::ffi::OsStr> = args.iter().map(std::ffi::OsString::as_os_str).collect();
+    let o = python_script("eval-conditions.py", &refs);
+    let stdout = String::from_utf8_lossy(&o.stdout);
+    assert!(o.status.success(), "{stdout}\n{}", String::from_utf8_lossy(&o.stderr));
+    assert!(stdout.contains("The rule grid: median delay at the 5% point"), "{stdout}");
+    for gust in ["0.0", "0.05", "0.1", "0.2"] {
+        assert!(stdout.contains(&format!("| gusts {gust} m/s |")), "{stdout}");
+    }
+    assert_eq!(stdout.matches("- gusts 0.").count(), 2, "one verdict per strong gust: {stdout}");
+    let svg = std::fs::read_to_string(out.join("conditions.svg")).unwrap();
+    assert!(svg.starts_with("<svg") && svg.trim_end().ends_with("</svg>"), "{svg}");
+    for family in ["hddm", "speed-true", "speed-window-2", "cusum-lag"] {
+        assert!(svg.contains(&format!(">{family}</text>")), "{family} missing from the plot");
     }
 }
