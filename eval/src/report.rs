@@ -40,9 +40,14 @@ pub fn markdown_table(report: &EvalReport, sweeps: &[SweepCurve]) -> String {
             )
         }
     };
+    let hysteresis = if c.avoidance_hysteresis > 0.0 {
+        format!(", obstacle rows with {} m hysteresis", c.avoidance_hysteresis)
+    } else {
+        String::new()
+    };
     let _ = writeln!(
         s,
-        "family {}, {} trials ({} traps without intervention, {} controls), seed {}; {gusts}, position noise {} m, {operator}\n",
+        "family {}, {} trials ({} traps without intervention, {} controls), seed {}; {gusts}, position noise {} m, {operator}{hysteresis}\n",
         report.family,
         report.trials,
         report.stuck_trials,

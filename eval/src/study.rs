@@ -22,7 +22,8 @@ use crate::variant::{Family, Variant, VariantKind, VariantParams};
 /// negative trials. 3: the intervention forecast's calibration
 /// (`forecast`), the `hddm-lag` trigger, bootstrap intervals, positive
 /// predictive value, alarms per robot-hour, McNemar's tests (`paired`).
-/// 4: the operator's reaction time in `condition`, the forecast's
+/// 4: the operator's reaction time and the obstacle rows' hysteresis in
+/// `condition`, the forecast's
 /// reliability diagram (`forecast[].reliability`).
 pub const SCHEMA_VERSION: u32 = 4;
 /// The decision noise of the second run the forecast is judged on (the
@@ -295,7 +296,8 @@ pub struct TrialResult {
 }
 /// What every trial of a study runs under, on top of its variant's own
 /// draw: stronger gusts, a station that sees the positions through noise,
-/// and an operator who takes time to answer. The default changes nothing.
+/// an operator who takes time to answer, and obstacle rows with
+/// hysteresis. The default changes nothing.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct Condition {
     /// Gusts of this stationary deviation per axis (m/s) in every trial,
@@ -308,6 +310,10 @@ pub struct Condition {
     pub position_noise: f64,
     /// How long the scripted operator takes to answer an alert.
     pub reaction: ReactionTime,
+    /// `[control] avoidance_hysteresis` of every trial (m): 0, the paper's
+    /// switch at D, or a band that removes the one-step drop-outs (and the
+    /// velocity spikes) of a robot held at a trap.
+    pub avoidance_hysteresis: f64,
 }
 
 impl Default for Condition {
@@ -317,6 +323,7 @@ impl Default for Condition {
             gust_tau: 1.0,
             position_noise: 0.0,
             reaction: ReactionTime::Instant,
+            avoidance_hysteresis: 0.0,
         }
     }
 }
@@ -372,7 +379,8 @@ const REACTION_STREAM: u64 = 0x7265_6163_7469_6f6e;
 impl Condition {
     /// Why this condition cannot be run, if it cannot: gusts of 0 to
     /// 0.5 m/s with a time constant of (0, 60] s, position noise of 0 to
-    /// 0.5 m, a reaction median of (0, 30] s with sigma in [0, 1.5].
+    /// 0.5 m, a reaction median of (0, 30] s with sigma in [0, 1.5], a
+    /// hysteresis of 0 to 1 m.
     pub fn problem(&self) -> Option<String> {
         let within = |x: f64, lo: f64, hi: f64, open: bool| {
             x.is_finite() && (if open { x > lo } else { x >= lo }) && x <= hi
@@ -387,6 +395,12 @@ impl Condition {
             return Some(format!(
                 "--position-noise {}: must be in [0, 0.5] m",
                 self.position_noise
+            ));
+        }
+        if !within(self.avoidance_hysteresis, 0.0, 1.0, false) {
+            return Some(format!(
+                "--avoidance-hysteresis {}: must be in [0, 1] m",
+                self.avoidance_hysteresis
             ));
         }
         if let ReactionTime::LogNormal { median_s, sigma } = self.reaction {
@@ -409,6 +423,7 @@ impl Condition {
         }
         scenario.hddm.position_noise = self.position_noise;
         scenario.operator.reaction_delay = self.reaction.draw(variant.seed);
+        scenario.control.avoidance_hysteresis = self.avoidance_hysteresis;
     }
 }
 

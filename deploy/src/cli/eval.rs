@@ -73,6 +73,11 @@ pub struct EvalArgs {
     /// times the median).
     #[arg(long, value_name = "SIGMA", default_value_t = ReactionTime::SIGMA, requires = "reaction_median")]
     reaction_sigma: f64,
+    /// Obstacle rows switch off only at D + this (m, 0 to 1; `[control]
+    /// avoidance_hysteresis`): removes the velocity spikes of a robot held
+    /// at a trap. 0, the default, is the paper's switch at D.
+    #[arg(long, value_name = "M", default_value_t = 0.0)]
+    avoidance_hysteresis: f64,
 }
 
 /// Runs the study on `--jobs` threads and writes its outputs.
@@ -93,6 +98,7 @@ pub fn run(args: EvalArgs) -> Result<(), Failure> {
         reaction: args.reaction_median.map_or(ReactionTime::Instant, |median_s| {
             ReactionTime::LogNormal { median_s, sigma: args.reaction_sigma }
         }),
+        avoidance_hysteresis: args.avoidance_hysteresis,
     };
     if let Some(problem) = condition.problem() {
         return Err(Failure::usage(problem));

@@ -241,6 +241,25 @@ fn quick_is_a_bounded_study_of_every_trigger_traps_and_controls() {
             .all(|c| c["coverage"]["judged"].as_u64() > Some(0))
     );
     rule_grid_is_reported(&json(&dir.join("rules.json")), &String::from_utf8_lossy(&o.stdout));
+    // The other families run the same bounded study.
+    for family in ["narrow-gaps", "u-shaped"] {
+        let dir = tmp.path().join(family);
+        let o = swarm(&[
+            "eval",
+            "--family",
+            family,
+            "--quick",
+            "--no-plots",
+            "--out",
+            dir.to_str().unwrap(),
+        ]);
+        assert!(o.status.success(), "{family}: {}", String::from_utf8_lossy(&o.stderr));
+        let q = json(&dir.join("eval.json"));
+        assert_eq!((q["family"].as_str(), q["trials"].as_u64()), (Some(family), Some(40)));
+        assert_eq!(q["triggers"].as_array().unwrap().len(), names.len(), "{family}");
+        assert!(q["control_trials"].as_u64().unwrap() > 0, "{family}: {q}");
+        assert_eq!(json(&dir.join("rules.json"))["families"].as_array().unwrap().len(), 8);
+    }
 }
 
 /// `rules.json`: every family's grid scored on design and report trials,
@@ -319,6 +338,14 @@ fn a_condition_applies_to_every_trial_and_is_recorded() {
     // A slower operator: the first alarms come before any answer, so they
     // are the same; each trial's own reaction delay is recorded, and the
     // later rescues change when robots arrive.
+    // Obstacle rows with hysteresis change how a held robot moves, so the
+    // speed rule's first alarms move; the condition is recorded.
+    let (banded, _) = run("banded", &["--avoidance-hysteresis", "0.1"]);
+    assert_eq!(banded["condition"]["avoidance_hysteresis"], 0.1);
+    assert_eq!(plain["condition"]["avoidance_hysteresis"], 0.0);
+    let baseline = |r: &serde_json::Value| r["triggers"][4].clone();
+    assert_eq!(baseline(&plain)["trigger"], "baseline");
+    assert_ne!(baseline(&plain), baseline(&banded), "the hysteresis changed nothing");
     let (slow, slow_csv) = run("slow", &["--reaction-median", "2", "--reaction-sigma", "0.5"]);
     let reaction = &slow["condition"]["reaction"];
     assert_eq!((&reaction["kind"], &reaction["median_s"]), (&"log-normal".into(), &2.0.into()));
@@ -372,6 +399,10 @@ fn bad_input_exits_2_and_writes_nothing() {
         (vec!["--family", "local-minima", "--gust-tau", "3"], "--gust-sigma"),
         (vec!["--family", "local-minima", "--position-noise", "NaN"], "--position-noise"),
         (vec!["--family", "local-minima", "--reaction-median", "0"], "--reaction-median"),
+        (
+            vec!["--family", "local-minima", "--avoidance-hysteresis", "1.5"],
+            "--avoidance-hysteresis",
+        ),
         (vec!["--family", "local-minima", "--reaction-sigma", "0.5"], "--reaction-median"),
     ] {
         let mut all = vec!["eval"];
