@@ -10,8 +10,8 @@ use swarm_runtime::json::write_json;
 use crate::plots;
 use crate::rules::RuleReport;
 use crate::study::{
-    EvalError, EvalReport, NEEDS_HELP_LATENESS, ReactionTime, Study, SweepCurve, TRIGGERS,
-    TrialResult,
+    Condition, EvalError, EvalReport, NEEDS_HELP_LATENESS, ReactionTime, Study, SweepCurve,
+    TRIGGERS, TrialResult,
 };
 
 fn fmt_opt(x: Option<f64>, unit: &str) -> String {
@@ -22,38 +22,40 @@ fn fmt_rate(x: Option<f64>) -> String {
     x.map_or_else(|| "-".to_string(), |x| format!("{:.1}%", 100.0 * x))
 }
 
-/// The results tables as markdown (the trap, then needs-help at each
-/// lateness), with a line saying what was run.
-pub fn markdown_table(report: &EvalReport, sweeps: &[SweepCurve]) -> String {
-    let mut s = String::new();
-    let negatives = report.trials - report.stuck_trials;
-    let c = &report.condition;
+/// What every trial ran under, in words.
+fn condition_line(c: &Condition) -> String {
     let gusts = c.gust_sigma.map_or_else(
         || "each variant's own gusts".to_string(),
         |g| format!("gusts {g} m/s (tau {} s)", c.gust_tau),
     );
     let operator = match c.reaction {
         ReactionTime::Instant => "an operator answering on the next step".to_string(),
-        ReactionTime::LogNormal { median_s, sigma } => {
-            format!(
-                "an operator answering after a log-normal reaction time (median {median_s} s, sigma {sigma})"
-            )
-        }
+        ReactionTime::LogNormal { median_s, sigma } => format!(
+            "an operator answering after a log-normal reaction time (median {median_s} s, sigma {sigma})"
+        ),
     };
     let hysteresis = if c.avoidance_hysteresis > 0.0 {
         format!(", obstacle rows with {} m hysteresis", c.avoidance_hysteresis)
     } else {
         String::new()
     };
+    format!("{gusts}, position noise {} m, {operator}{hysteresis}", c.position_noise)
+}
+
+/// The results tables as markdown (the trap, then needs-help at each
+/// lateness), with a line saying what was run.
+pub fn markdown_table(report: &EvalReport, sweeps: &[SweepCurve]) -> String {
+    let mut s = String::new();
+    let negatives = report.trials - report.stuck_trials;
     let _ = writeln!(
         s,
-        "family {}, {} trials ({} traps without intervention, {} controls), seed {}; {gusts}, position noise {} m, {operator}{hysteresis}\n",
+        "family {}, {} trials ({} traps without intervention, {} controls), seed {}; {}\n",
         report.family,
         report.trials,
         report.stuck_trials,
         report.control_trials,
         report.seed,
-        c.position_noise
+        condition_line(&report.condition)
     );
     let _ = writeln!(
         s,
