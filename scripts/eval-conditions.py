@@ -13,6 +13,7 @@ It draws `conditions.svg` in --out: each rule family's delay at 5 % false
 alarms (report trials) against the gust strength.
 
     python3 scripts/eval-conditions.py --swarm target/release/swarm [--family local-minima] [--trials 1000] [--seed 1] [--tau 1] [--gusts-only]
+    python3 scripts/eval-conditions.py --swarm target/release/swarm --full   # tau 0.3, 1 and 3 s: 15 studies
 
 Each study writes its folder under --out (default: a temporary one).
 """
@@ -99,19 +100,35 @@ def main():
     ap.add_argument("--jobs", type=int, default=2)
     ap.add_argument("--out", help="folder for the studies (default: a temporary one)")
     ap.add_argument("--gusts-only", action="store_true", help="skip the position-noise studies")
+    ap.add_argument("--full", action="store_true",
+                    help="the full study: gusts at tau 0.3, 1 and 3 s and the position noises (15 studies)")
     a = ap.parse_args()
     out = a.out or tempfile.mkdtemp(prefix="eval-conditions-")
     os.makedirs(out, exist_ok=True)
-    conditions = [(f"gusts {g} m/s", ["--gust-sigma", str(g), "--gust-tau", str(a.tau)], g) for g in GUSTS]
-    if not a.gusts_only:
-        conditions += [(f"position noise {n} m", ["--position-noise", str(n)], None) for n in NOISES]
+    sets = [(0.3, True), (1.0, False), (3.0, True)] if a.full else [(a.tau, a.gusts_only)]
+    started = time.time()
+    cells = 0
+    for tau, gusts_only in sets:
+        conditions = [(f"gusts {g} m/s", ["--gust-sigma", str(g), "--gust-tau", str(tau)], g) for g in GUSTS]
+        if not gusts_only:
+            conditions += [(f"position noise {n} m", ["--position-noise", str(n)], None) for n in NOISES]
+        rows = run_conditions(a, os.path.join(out, f"tau{tau:g}"), conditions)
+        cells += len(rows)
+        report(a, tau, rows, os.path.join(out, "conditions.svg" if len(sets) == 1 or tau == 1.0
+                                          else f"conditions-tau{tau:g}.svg"))
+    print(f"\n{cells} studies of {a.trials} trials ({cells * a.trials} trials) in {time.time() - started:.0f} s "
+          f"with --jobs {a.jobs}", file=sys.stderr)
+
+
+def run_conditions(a, out, conditions):
+    """Runs `swarm eval` once per condition under `out`; one row per study."""
     rows = []
     for i, (name, extra, gust) in enumerate(conditions):
         folder = os.path.join(out, f"c{i}")
         started = time.time()
         cmd = [a.swarm, "eval", "--family", a.family, "--trials", str(a.trials), "--seed", str(a.seed),
                "--jobs", str(a.jobs), "--no-plots", "--force", "--out", folder] + extra
-        print(f"[{i + 1}/{len(conditions)}] {name} ...", file=sys.stderr, flush=True)
+        print(f"[{i + 1}/{len(conditions)}] {name} ({' '.join(extra)}) ...", file=sys.stderr, flush=True)
         done = subprocess.run(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
         if done.returncode != 0:
             sys.exit(f"eval-conditions: {' '.join(cmd)} failed:\n{done.stderr}")
@@ -122,8 +139,14 @@ def main():
         rates = {t["trigger"]: t["false_alarm_rate"] for t in report["triggers"]}
         rules = json.load(open(os.path.join(folder, "rules.json")))
         rows.append((name, gust, delays, rates, time.time() - started, rules))
+    return rows
+
+
+def report(a, tau, rows, plot):
+    """Prints the tables and the hypothesis of one set of studies and draws `plot`."""
     triggers = list(rows[0][2])
     fmt = lambda x: "-" if x is None else f"{x:.2f} s"
+    print(f"## Gusts with tau {tau:g} s\n")
     print(f"Median delay at {FALSE_ALARMS:.0%} false alarms (along each sweep), {a.trials} trials, seed {a.seed}:\n")
     print("| condition | " + " | ".join(triggers) + " | study |")
     print("|---|" + "---|" * (len(triggers) + 1))
@@ -155,10 +178,11 @@ def main():
         print(f"- {name}: hddm {fmt(h.get('hddm_delay_p50'))}, best speed rule {h.get('best_speed_rule') or '-'} "
               f"{fmt(h.get('best_speed_rule_delay_p50'))}: {verdict}")
     gust_rows = [r for r in rows if r[1] is not None]
-    plot = os.path.join(out, "conditions.svg")
-    svg_plot(plot, f"{a.family}, {a.trials} trials, seed {a.seed}, gust tau {a.tau} s (report trials)",
+    svg_plot(plot, f"{a.family}, {a.trials} trials, seed {a.seed}, gust tau {tau:g} s (report trials)",
              [r[1] for r in gust_rows], {f: [rule_delays(r[5]).get(f) for r in gust_rows] for f in families})
-    print(f"\nplot: {plot}", file=sys.stderr)
+    print(f"\nplot: {plot}\n")
+
+
 
 
 if __name__ == "__main__":
