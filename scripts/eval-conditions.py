@@ -51,9 +51,10 @@ def svg_plot(path, title, xs, series):
     w, h, left, right, top, bottom = 760, 440, 70, 190, 40, 60
     ys = [y for v in series.values() for y in v if y is not None]
     ymax = max(ys + [1.0]) * 1.1
+    ymin = min(ys + [0.0]) * 1.1
     xmax = max(xs) or 1.0
     px = lambda x: left + (w - left - right) * x / xmax
-    py = lambda y: h - bottom - (h - top - bottom) * y / ymax
+    py = lambda y: h - bottom - (h - top - bottom) * (y - ymin) / (ymax - ymin)
     colors = ["#1f77b4", "#d62728", "#2ca02c", "#9467bd", "#ff7f0e", "#8c564b", "#e377c2", "#17becf"]
     e = [f'<svg xmlns="http://www.w3.org/2000/svg" width="{w}" height="{h}" font-family="sans-serif" font-size="12">',
          f'<rect width="{w}" height="{h}" fill="white"/>',
@@ -65,7 +66,7 @@ def svg_plot(path, title, xs, series):
     for x in xs:
         e.append(f'<text x="{px(x)}" y="{h - bottom + 16}" text-anchor="middle">{x:g}</text>')
     for k in range(6):
-        y = ymax * k / 5
+        y = ymin + (ymax - ymin) * k / 5
         e.append(f'<line x1="{left - 4}" y1="{py(y)}" x2="{left}" y2="{py(y)}" stroke="black"/>')
         e.append(f'<text x="{left - 8}" y="{py(y) + 4}" text-anchor="end">{y:.1f}</text>')
     for i, (name, values) in enumerate(series.items()):
@@ -103,6 +104,8 @@ def main():
     ap.add_argument("--full", action="store_true",
                     help="the full study: gusts at tau 0.3, 1 and 3 s and the position noises (15 studies)")
     a = ap.parse_args()
+    if a.full and (a.gusts_only or a.tau != 1.0):
+        ap.error("--full runs every time constant and the position noises: drop --tau and --gusts-only")
     out = a.out or tempfile.mkdtemp(prefix="eval-conditions-")
     os.makedirs(out, exist_ok=True)
     sets = [(0.3, True), (1.0, False), (3.0, True)] if a.full else [(a.tau, a.gusts_only)]
@@ -172,7 +175,7 @@ def report(a, tau, rows, plot):
             continue
         h = rules["hypothesis"]
         if h.get("holds") is None:
-            verdict = "undecided: a family has no point under that false-alarm rate"
+            verdict = "undecided: the HDDM or every speed rule lacks a 5% point, or detects nothing there"
         else:
             verdict = "holds" if h["holds"] else "does not hold"
         print(f"- {name}: hddm {fmt(h.get('hddm_delay_p50'))}, best speed rule {h.get('best_speed_rule') or '-'} "

@@ -10,8 +10,9 @@
 //!   delay,
 //!   each curve's scenario setting (the study table's row) ringed;
 //! - `rules.png`: the offline rule grid on the report trials, per family its
-//!   Pareto front: detection rate (left) and median signed delay (right)
-//!   against the false-alarm rate, each family's 5 % operating point (chosen
+//!   front in each plane: detection rate (left) and median signed delay
+//!   (right) against the false-alarm rate (the grid points no other point
+//!   beats in both), each family's 5 % operating point (chosen
 //!   on the design trials) ringed;
 //! - `forecast_reliability.png`: the intervention forecast's reliability
 //!   diagram, one panel per lead H: per condition of the forecast's
@@ -317,18 +318,28 @@ fn draw_tradeoff(root: &Root<'_>, study: &Study) -> DrawResult {
 /// trigger there, and the region people compare rules in stays readable.
 const FRONT_FA_LIMIT: f64 = 25.0;
 
-/// A family's Pareto front as `(false-alarm %, detection %, delay p50)`,
-/// in false-alarm order, up to [`FRONT_FA_LIMIT`].
-fn front(family: &FamilyReport) -> Vec<(f64, f64, f64)> {
-    let mut pts: Vec<(f64, f64, f64)> = family
+/// A family's front in one panel's plane on the report trials, as
+/// `(false-alarm %, y)` in false-alarm order up to [`FRONT_FA_LIMIT`]: the
+/// grid points no other point beats in both the false-alarm rate and `y`
+/// (detection, higher is better; or median delay, lower is better).
+fn front(family: &FamilyReport, delay: bool) -> Vec<(f64, f64)> {
+    let pts: Vec<(f64, f64)> = family
         .points
         .iter()
-        .filter(|p| p.pareto)
         .filter_map(point_of)
         .filter(|p| p.0 <= FRONT_FA_LIMIT)
+        .map(|p| (p.0, if delay { -p.2 } else { p.1 }))
         .collect();
-    pts.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.total_cmp(&b.1)));
-    pts
+    let beaten =
+        |p: &(f64, f64)| pts.iter().any(|q| q.0 <= p.0 && q.1 >= p.1 && (q.0 < p.0 || q.1 > p.1));
+    let mut front: Vec<(f64, f64)> = pts
+        .iter()
+        .filter(|p| !beaten(p))
+        .map(|&(fa, y)| (fa, if delay { -y } else { y }))
+        .collect();
+    front.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.total_cmp(&b.1)));
+    front.dedup();
+    front
 }
 fn point_of(p: &RulePoint) -> Option<(f64, f64, f64)> {
     let r = &p.report;
@@ -338,17 +349,20 @@ fn point_of(p: &RulePoint) -> Option<(f64, f64, f64)> {
 #[allow(clippy::too_many_lines, reason = "one figure drawn top to bottom")]
 fn draw_rule_fronts(root: &Root<'_>, study: &Study, rules: &RuleReport) -> DrawResult {
     let title = format!(
-        "Rule grid on the no-intervention runs: Pareto fronts up to {FRONT_FA_LIMIT} % false alarms on {} report trials, 5 % points chosen on {} design trials (seed {})",
+        "Rule grid on the no-intervention runs: fronts up to {FRONT_FA_LIMIT} % false alarms on {} report trials, 5 % points chosen on {} design trials (seed {})",
         rules.report_trials, rules.design_trials, study.report.seed
     );
     let body = titled(root, title, 22.0)?;
     let panels = body.split_evenly((1, 2));
-    let fronts: Vec<Vec<(f64, f64, f64)>> = rules.families.iter().map(front).collect();
-    let delays = || fronts.iter().flatten().map(|p| p.2);
-    let d_max = delays().fold(0.5_f64, f64::max) * 1.1;
-    let d_min = delays().fold(0.0_f64, f64::min) * 1.1;
-    let fa_max = fronts.iter().flatten().map(|p| p.0).fold(10.0_f64, f64::max) * 1.05;
-    let det_min = fronts.iter().flatten().map(|p| p.1).fold(100.0_f64, f64::min);
+    let fronts = |delay: bool| -> Vec<Vec<(f64, f64)>> {
+        rules.families.iter().map(|f| front(f, delay)).collect()
+    };
+    let (detections, delays) = (fronts(false), fronts(true));
+    let d_max = delays.iter().flatten().map(|p| p.1).fold(0.5_f64, f64::max) * 1.1;
+    let d_min = delays.iter().flatten().map(|p| p.1).fold(0.0_f64, f64::min) * 1.1;
+    let fa_max =
+        detections.iter().chain(&delays).flatten().map(|p| p.0).fold(10.0_f64, f64::max) * 1.05;
+    let det_min = detections.iter().flatten().map(|p| p.1).fold(100.0_f64, f64::min);
     let det_floor = ((det_min - 5.0) / 10.0).floor().max(0.0) * 10.0;
     for (panel, delay) in panels.iter().zip([false, true]) {
         let y = if delay { d_min..d_max } else { det_floor..101.0 };
@@ -377,16 +391,17 @@ fn draw_rule_fronts(root: &Root<'_>, study: &Study, rules: &RuleReport) -> DrawR
             .axis_desc_style(font(18.0))
             .light_line_style(RGBColor(235, 235, 235))
             .draw()?;
-        for (k, (family, pts)) in rules.families.iter().zip(&fronts).enumerate() {
+        let panel_fronts = if delay { &delays } else { &detections };
+        for (k, (family, pts)) in rules.families.iter().zip(panel_fronts).enumerate() {
             let color = PALETTE[k % PALETTE.len()];
             let xy = |p: &(f64, f64, f64)| (p.0, if delay { p.2 } else { p.1 });
             chart
-                .draw_series(LineSeries::new(pts.iter().map(xy), color.stroke_width(3)))?
+                .draw_series(LineSeries::new(pts.iter().copied(), color.stroke_width(3)))?
                 .label(family.family)
                 .legend(move |(x, y)| {
                     PathElement::new([(x, y), (x + 30, y)], color.stroke_width(3))
                 });
-            chart.draw_series(pts.iter().map(|p| Circle::new(xy(p), 4, color.filled())))?;
+            chart.draw_series(pts.iter().map(|&p| Circle::new(p, 4, color.filled())))?;
             let at_5 = family.operating.get(1).and_then(|o| o.report);
             let ringed = at_5.and_then(|r| {
                 Some((100.0 * r.false_alarm_rate?, 100.0 * r.detection_rate?, r.delay_p50?))

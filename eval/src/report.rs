@@ -227,7 +227,9 @@ pub fn rules_table(rules: &RuleReport) -> String {
     let verdict = match h.holds {
         Some(true) => "holds",
         Some(false) => "does not hold",
-        None => "cannot be tested (a rule has no 5 % operating point)",
+        None => {
+            "cannot be tested (the HDDM or every speed rule lacks a 5 % point, or detects nothing there)"
+        }
     };
     let _ = writeln!(
         s,

@@ -283,6 +283,8 @@ pub struct OperatingPoint {
     /// Its parameters; `None` when no grid point stays within the rate on
     /// the design trials.
     pub parameters: Option<Vec<f64>>,
+    /// Its rates on the design trials (what it was chosen by).
+    pub design: Option<EventRates>,
     /// Its rates on the report trials.
     pub report: Option<EventRates>,
 }
@@ -302,8 +304,10 @@ pub struct FamilyReport {
 
 /// The declared hypothesis, tested on the report trials: the HDDM's median
 /// delay at its 5 % operating point is lower than that of the best speed
-/// rule (the speed family whose 5 % operating point has the lowest median
-/// delay).
+/// rule. The best speed rule is chosen on the design trials: of the speed
+/// families whose 5 % point detects at least as many traps as the HDDM's
+/// there, the one with the lowest median delay there; the report trials
+/// take no part in the choice.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct Hypothesis {
     /// The HDDM's median signed delay (s).
@@ -312,12 +316,15 @@ pub struct Hypothesis {
     pub best_speed_rule: Option<&'static str>,
     /// Its median signed delay (s).
     pub best_speed_rule_delay_p50: Option<f64>,
-    /// `hddm_delay_p50 < best_speed_rule_delay_p50`; `None` if either is missing.
+    /// `hddm_delay_p50 < best_speed_rule_delay_p50`; `None` if either is
+    /// missing (a family without a 5 % point, or whose 5 % point detects
+    /// nothing on the report trials).
     pub holds: Option<bool>,
 }
 
-/// Version of `rules.json`'s layout.
-pub const RULES_SCHEMA_VERSION: u32 = 1;
+/// Version of `rules.json`'s layout. 2: operating points carry their
+/// design-trial rates, and the best speed rule is chosen on them.
+pub const RULES_SCHEMA_VERSION: u32 = 2;
 
 /// `rules.json`: the whole grid.
 #[derive(Debug, Clone, PartialEq, Serialize)]
@@ -350,7 +357,8 @@ fn dominates(a: &EventRates, b: &EventRates) -> bool {
 
 /// The grid point chosen on the design trials at false-alarm rate `rate`.
 fn choose(points: &[RulePoint], rate: f64) -> Option<&RulePoint> {
-    let within = |p: &&RulePoint| p.design.false_alarm_rate.unwrap_or(0.0) <= rate + 1e-12;
+    // No negative design trial: nothing shows the point stays within.
+    let within = |p: &&RulePoint| p.design.false_alarm_rate.is_some_and(|r| r <= rate + 1e-12);
     points.iter().filter(within).max_by(|a, b| {
         let d = |p: &RulePoint| p.design.detection_rate.unwrap_or(0.0);
         let delay = |p: &RulePoint| p.design.delay_p50.unwrap_or(f64::INFINITY);
@@ -391,6 +399,7 @@ pub fn summarize_rules(trials: &[TrialResult]) -> RuleReport {
                     OperatingPoint {
                         false_alarm_rate: rate,
                         parameters: chosen.map(|p| p.parameters.clone()),
+                        design: chosen.map(|p| p.design),
                         report: chosen.map(|p| p.report),
                     }
                 })
@@ -415,19 +424,31 @@ pub fn summarize_rules(trials: &[TrialResult]) -> RuleReport {
 
 fn hypothesis(families: &[FamilyReport]) -> Hypothesis {
     let at_5 = FALSE_ALARM_RATES.iter().position(|&r| r == 0.05).expect("5 % is a rate");
-    let delay = |f: &FamilyReport| f.operating[at_5].report.and_then(|r| r.delay_p50);
-    let hddm_delay_p50 = delay(&families[0]);
+    let point = |f: &FamilyReport| -> OperatingPoint { f.operating[at_5].clone() };
+    let hddm = point(&families[0]);
+    let hddm_detection = hddm.design.and_then(|r| r.detection_rate).unwrap_or(0.0);
+    // The best speed rule is chosen on the design trials too, among those
+    // detecting at least as much as the HDDM there (a rule that is fast
+    // because it catches fewer traps is not better); only then are the
+    // report trials read.
     let best = families
         .iter()
         .zip(&RULE_FAMILIES)
         .filter(|(_, spec)| spec.is_speed_rule())
-        .filter_map(|(f, _)| Some((f.family, delay(f)?)))
-        .min_by(|a, b| a.1.total_cmp(&b.1));
+        .filter_map(|(f, _)| {
+            let design = point(f).design?;
+            (design.detection_rate? >= hddm_detection).then_some((f, design.delay_p50?))
+        })
+        .min_by(|a, b| a.1.total_cmp(&b.1))
+        .map(|(f, _)| f);
+    let report_delay = |f: &FamilyReport| point(f).report.and_then(|r| r.delay_p50);
+    let hddm_delay_p50 = report_delay(&families[0]);
+    let best_speed_rule_delay_p50 = best.and_then(report_delay);
     Hypothesis {
         hddm_delay_p50,
-        best_speed_rule: best.map(|b| b.0),
-        best_speed_rule_delay_p50: best.map(|b| b.1),
-        holds: hddm_delay_p50.zip(best).map(|(h, b)| h < b.1),
+        best_speed_rule: best.map(|f| f.family),
+        best_speed_rule_delay_p50,
+        holds: hddm_delay_p50.zip(best_speed_rule_delay_p50).map(|(h, b)| h < b),
     }
 }
 

@@ -23,7 +23,7 @@ use crate::variant::{Family, Variant, VariantKind, VariantParams};
 /// (`forecast`), the `hddm-lag` trigger, bootstrap intervals, positive
 /// predictive value, alarms per robot-hour, McNemar's tests (`paired`).
 /// 4: the operator's reaction time and the obstacle rows' hysteresis in
-/// `condition`, the forecast's
+/// `condition`, the forecast's coarse PIT histogram (`forecast[].pit`) and
 /// reliability diagram (`forecast[].reliability`).
 pub const SCHEMA_VERSION: u32 = 4;
 /// The decision noise of the second run the forecast is judged on (the

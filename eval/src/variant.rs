@@ -73,8 +73,8 @@ pub enum Family {
     /// The paper's local minimum between two obstacles, randomized, with
     /// never-stuck controls.
     LocalMinima,
-    /// The same draw with the pair's gap widened past where the obstacles'
-    /// influence circles meet ([`NARROW_GAP_SPACING`]): a robot squeezes
+    /// The same draw with the pair's gap widened to about where the
+    /// obstacles' influence circles meet and beyond ([`NARROW_GAP_SPACING`]): a robot squeezes
     /// through slowly, is deflected round, or is caught; the slow passes are
     /// the hard negatives of a speed rule.
     NarrowGaps,

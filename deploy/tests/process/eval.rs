@@ -265,7 +265,7 @@ fn quick_is_a_bounded_study_of_every_trigger_traps_and_controls() {
 /// `rules.json`: every family's grid scored on design and report trials,
 /// operating points at 1 / 5 / 10 %, and the hypothesis; its table.
 fn rule_grid_is_reported(r: &serde_json::Value, table: &str) {
-    assert_eq!(r["schema_version"], 1);
+    assert_eq!(r["schema_version"], 2);
     assert_eq!((r["design_trials"].as_u64(), r["report_trials"].as_u64()), (Some(20), Some(20)));
     let families: Vec<&str> =
         r["families"].as_array().unwrap().iter().map(|f| f["family"].as_str().unwrap()).collect();
@@ -286,7 +286,24 @@ fn rule_grid_is_reported(r: &serde_json::Value, table: &str) {
         let points = f["points"].as_array().unwrap();
         let names = f["parameter_names"].as_array().unwrap().len();
         assert!(points.iter().all(|p| p["parameters"].as_array().unwrap().len() == names), "{f}");
-        assert!(points.iter().any(|p| p["pareto"] == true), "an empty front: {f}");
+        // The front, recomputed here: a point is on it exactly when no
+        // other beats it on the report trials in false alarms, detection and
+        // delay (no worse in all, better in one; a missing rate is the worst).
+        let key = |p: &serde_json::Value| {
+            let r = &p["report"];
+            [
+                r["false_alarm_rate"].as_f64().unwrap_or(1.0),
+                -r["detection_rate"].as_f64().unwrap_or(0.0),
+                r["delay_p50"].as_f64().unwrap_or(f64::INFINITY),
+            ]
+        };
+        for p in points {
+            let beaten = points.iter().any(|q| {
+                let (a, b) = (key(q), key(p));
+                a.iter().zip(&b).all(|(x, y)| x <= y) && a.iter().zip(&b).any(|(x, y)| x < y)
+            });
+            assert_eq!(p["pareto"], !beaten, "{p}");
+        }
         let rates: Vec<f64> = f["operating"]
             .as_array()
             .unwrap()
@@ -298,6 +315,7 @@ fn rule_grid_is_reported(r: &serde_json::Value, table: &str) {
         for o in f["operating"].as_array().unwrap() {
             let Some(chosen) = o["parameters"].as_array() else { continue };
             let p = points.iter().find(|p| p["parameters"].as_array() == Some(chosen)).unwrap();
+            assert_eq!(o["design"], p["design"], "{o}");
             let fa = p["design"]["false_alarm_rate"].as_f64().unwrap_or(0.0);
             assert!(fa <= o["false_alarm_rate"].as_f64().unwrap() + 1e-12, "{o} vs {p}");
             assert_eq!(o["report"], p["report"]);
@@ -335,9 +353,6 @@ fn a_condition_applies_to_every_trial_and_is_recorded() {
     let delays = |r: &serde_json::Value| r["triggers"][0]["delay_p50"].clone();
     assert_ne!(delays(&plain), delays(&noisy), "the condition changed nothing");
 
-    // A slower operator: the first alarms come before any answer, so they
-    // are the same; each trial's own reaction delay is recorded, and the
-    // later rescues change when robots arrive.
     // Obstacle rows with hysteresis change how a held robot moves, so the
     // speed rule's first alarms move; the condition is recorded.
     let (banded, _) = run("banded", &["--avoidance-hysteresis", "0.1"]);
@@ -346,6 +361,9 @@ fn a_condition_applies_to_every_trial_and_is_recorded() {
     let baseline = |r: &serde_json::Value| r["triggers"][4].clone();
     assert_eq!(baseline(&plain)["trigger"], "baseline");
     assert_ne!(baseline(&plain), baseline(&banded), "the hysteresis changed nothing");
+    // A slower operator: the first alarms come before any answer, so they
+    // are the same; each trial's own reaction delay is recorded, and the
+    // later rescues change when robots arrive.
     let (slow, slow_csv) = run("slow", &["--reaction-median", "2", "--reaction-sigma", "0.5"]);
     let reaction = &slow["condition"]["reaction"];
     assert_eq!((&reaction["kind"], &reaction["median_s"]), (&"log-normal".into(), &2.0.into()));

@@ -200,3 +200,41 @@ fn the_hypothesis_compares_the_hddm_with_the_best_speed_rule() {
     // Identical points: none dominates another, all on the front.
     assert!(hddm.points.iter().all(|p| p.pareto));
 }
+
+/// The best speed rule is the one fastest on the design trials among those
+/// detecting as much as the HDDM there, and only its report-trial delay is
+/// compared: a rule fast on the report trials alone, or fast because it
+/// misses traps, is not picked.
+#[test]
+fn the_best_speed_rule_is_chosen_on_the_design_trials() {
+    let alarms = |index: u32, trap: bool| -> Vec<Vec<Option<f64>>> {
+        let design = index.is_multiple_of(2);
+        RULE_FAMILIES
+            .iter()
+            .map(|f| {
+                let at = match (f.name, design) {
+                    ("speed-true", true) => Some(5.2),
+                    ("speed-true", false) => Some(8.0),
+                    ("speed-diff", true) => Some(6.0),
+                    ("speed-diff", false) => Some(5.1),
+                    // Fastest on the design trials, but misses trial 4's trap.
+                    ("speed-window-0.5", true) => (index != 4).then_some(5.05),
+                    ("hddm", _) => Some(6.5),
+                    _ => Some(7.0),
+                };
+                f.grid().iter().map(|_| if trap { at } else { None }).collect()
+            })
+            .collect()
+    };
+    let trials: Vec<TrialResult> = (0..8)
+        .map(|i| {
+            let trap = i % 4 < 2;
+            trial(i, trap.then_some(5.0), alarms(i, trap))
+        })
+        .collect();
+    let h = summarize_rules(&trials).hypothesis;
+    assert_eq!(h.best_speed_rule, Some("speed-true"));
+    assert!((h.best_speed_rule_delay_p50.unwrap() - 3.0).abs() < 1e-9, "{h:?}");
+    assert!((h.hddm_delay_p50.unwrap() - 1.5).abs() < 1e-9, "{h:?}");
+    assert_eq!(h.holds, Some(true));
+}
