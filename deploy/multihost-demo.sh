@@ -217,6 +217,8 @@ for h in "${!pids[@]}"; do
     log="$out.hosts/$h.launcher.log"
     [ "$h" = hostX ] && log="$out.hosts/outsider.log"
     echo "multihost-demo: $h failed (exit $code); see $log" >&2
+    # Its last lines too: a test's run folder is gone once it reports.
+    [ -f "$log" ] && tail -n 25 "$log" | sed "s/^/  $h| /" >&2
   fi
   unset "pids[$h]"
 done
