@@ -135,11 +135,11 @@ def run_conditions(a, out, conditions):
         done = subprocess.run(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
         if done.returncode != 0:
             sys.exit(f"eval-conditions: {' '.join(cmd)} failed:\n{done.stderr}")
-        report = json.load(open(os.path.join(folder, "eval.json")))
+        study = json.load(open(os.path.join(folder, "eval.json")))
         sweeps = json.load(open(os.path.join(folder, "sweep.json")))
-        triggers = [t["trigger"] for t in report["triggers"]]
+        triggers = [t["trigger"] for t in study["triggers"]]
         delays = {t: delay_at(sweeps, t, FALSE_ALARMS) for t in triggers}
-        rates = {t["trigger"]: t["false_alarm_rate"] for t in report["triggers"]}
+        rates = {t["trigger"]: t["false_alarm_rate"] for t in study["triggers"]}
         rules = json.load(open(os.path.join(folder, "rules.json")))
         rows.append((name, gust, delays, rates, time.time() - started, rules))
     return rows

@@ -25,8 +25,8 @@ use plotters::prelude::*;
 use plotters::style::text_anchor::{HPos, Pos, VPos};
 use swarm_sim::plots::kit::{DrawResult, PALETTE, Root, font, render};
 
-use crate::rules::{FamilyReport, RulePoint, RuleReport};
-use crate::study::{DWELLS, EvalError, Study, SweepCurve, TRIGGERS};
+use crate::rules::{FamilyReport, RuleReport};
+use crate::study::{DWELLS, EvalError, EventRates, Study, SweepCurve, TRIGGERS};
 
 /// File name of the delay histograms.
 pub const DELAY_HISTOGRAMS: &str = "delay_histograms.png";
@@ -326,7 +326,7 @@ fn front(family: &FamilyReport, delay: bool) -> Vec<(f64, f64)> {
     let pts: Vec<(f64, f64)> = family
         .points
         .iter()
-        .filter_map(point_of)
+        .filter_map(|p| point_of(&p.report))
         .filter(|p| p.0 <= FRONT_FA_LIMIT)
         .map(|p| (p.0, if delay { -p.2 } else { p.1 }))
         .collect();
@@ -341,8 +341,8 @@ fn front(family: &FamilyReport, delay: bool) -> Vec<(f64, f64)> {
     front.dedup();
     front
 }
-fn point_of(p: &RulePoint) -> Option<(f64, f64, f64)> {
-    let r = &p.report;
+/// `(false-alarm %, detection %, delay p50)` of `r`, if it has all three.
+fn point_of(r: &EventRates) -> Option<(f64, f64, f64)> {
     Some((100.0 * r.false_alarm_rate?, 100.0 * r.detection_rate?, r.delay_p50?))
 }
 
@@ -403,9 +403,7 @@ fn draw_rule_fronts(root: &Root<'_>, study: &Study, rules: &RuleReport) -> DrawR
                 });
             chart.draw_series(pts.iter().map(|&p| Circle::new(p, 4, color.filled())))?;
             let at_5 = family.operating.get(1).and_then(|o| o.report);
-            let ringed = at_5.and_then(|r| {
-                Some((100.0 * r.false_alarm_rate?, 100.0 * r.detection_rate?, r.delay_p50?))
-            });
+            let ringed = at_5.as_ref().and_then(point_of);
             if let Some(p) = ringed {
                 chart.draw_series([Circle::new(xy(&p), 10, color.stroke_width(2))])?;
             }

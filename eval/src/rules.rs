@@ -422,10 +422,14 @@ pub fn summarize_rules(trials: &[TrialResult]) -> RuleReport {
     }
 }
 
+/// A family's operating point at 5 % false alarms.
+fn at_5(f: &FamilyReport) -> &OperatingPoint {
+    let at = FALSE_ALARM_RATES.iter().position(|&r| r == 0.05).expect("5 % is a rate");
+    &f.operating[at]
+}
+
 fn hypothesis(families: &[FamilyReport]) -> Hypothesis {
-    let at_5 = FALSE_ALARM_RATES.iter().position(|&r| r == 0.05).expect("5 % is a rate");
-    let point = |f: &FamilyReport| -> OperatingPoint { f.operating[at_5].clone() };
-    let hddm = point(&families[0]);
+    let hddm = at_5(&families[0]);
     let hddm_detection = hddm.design.and_then(|r| r.detection_rate).unwrap_or(0.0);
     // The best speed rule is chosen on the design trials too, among those
     // detecting at least as much as the HDDM there (a rule that is fast
@@ -436,12 +440,12 @@ fn hypothesis(families: &[FamilyReport]) -> Hypothesis {
         .zip(&RULE_FAMILIES)
         .filter(|(_, spec)| spec.is_speed_rule())
         .filter_map(|(f, _)| {
-            let design = point(f).design?;
+            let design = at_5(f).design?;
             (design.detection_rate? >= hddm_detection).then_some((f, design.delay_p50?))
         })
         .min_by(|a, b| a.1.total_cmp(&b.1))
         .map(|(f, _)| f);
-    let report_delay = |f: &FamilyReport| point(f).report.and_then(|r| r.delay_p50);
+    let report_delay = |f: &FamilyReport| at_5(f).report.and_then(|r| r.delay_p50);
     let hddm_delay_p50 = report_delay(&families[0]);
     let best_speed_rule_delay_p50 = best.and_then(report_delay);
     Hypothesis {
