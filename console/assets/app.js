@@ -581,10 +581,17 @@
       text(b.val, fmt(d.z, 2) + " / " + fmt(d.threshold, 2));
       // The station's forecast: how likely an alert within 5 s, and when.
       attr(b.root, "data-p5", num(d.p_within_5s) ? d.p_within_5s : "");
-      b.root.title = num(d.p_within_5s)
+      // Beside the path is its own signal: pushed around an obstacle, not
+      // held back by it.
+      attr(b.root, "data-offset", num(d.sideways_offset) ? d.sideways_offset.toFixed(3) : "");
+      b.root.title = (num(d.p_within_5s)
         ? "P(alert within 5 s) " + Math.round(100 * d.p_within_5s) + " %, ETA " +
           (num(d.eta_p50_s) ? fmt(d.eta_p50_s, 1) + " s" : "none")
-        : "no forecast yet";
+        : "no forecast yet") +
+        (num(d.sideways_offset)
+          ? "; " + fmt(Math.abs(d.sideways_offset), 2) + " m " +
+            (d.sideways_offset >= 0 ? "left" : "right") + " of the path"
+          : "");
       const s = robotState.get(d.id);
       const tags = [];
       if (s && s.lost) tags.push("lost");

@@ -193,6 +193,9 @@ pub struct DecisionView {
     /// The forecast's median time until Z reaches the threshold (s after
     /// the forecast); none: later than a minute or never.
     pub eta_p50_s: Option<f64>,
+    /// How far the robot is beside its preset path (m, positive to the
+    /// left of its direction of travel).
+    pub sideways_offset: Option<f64>,
 }
 
 /// One open alert, with what this operator may do about it.
@@ -540,6 +543,7 @@ impl ConsoleView {
                     episode_open: d.episode_open,
                     p_within_5s: num(d.p_within_5s),
                     eta_p50_s: num(d.eta_p50_s),
+                    sideways_offset: num(d.sideways_offset),
                 }
             })
             .collect();

@@ -20,9 +20,10 @@
 //! * `swarm.InterventionCommand.v1`: no `Hold` or `Release` action;
 //! * `swarm.StationStatus.v1`: no `open_alerts`, `holding`, `hold_by`
 //!   (0, false, no operator);
+//! * `swarm.DecisionState.v3`: no `sideways_offset` (NaN);
 //! * `swarm.DecisionState.v2` and `.v1` (the same fields): no forecast
 //!   (`forecast_t`, `p_within_5s`, `p_within_10s`, `eta_p10_s`,
-//!   `eta_p50_s`, `eta_p90_s`: NaN);
+//!   `eta_p50_s`, `eta_p90_s`) and no `sideways_offset` (all NaN);
 //! * the version before each current one ([`SAME_LAYOUT`]): the same
 //!   fields. That bump marks that receivers check every field (enum and
 //!   bool bytes, bounds, the writer), so a process of an older build,
@@ -44,10 +45,11 @@ pub type Decode = fn(&[u8]) -> Result<Payload, serde_json::Error>;
 
 /// The older versions this build reads, with their decoders (see the
 /// module docs).
-const OLD_VERSIONS: [(&str, Decode); 5] = [
+const OLD_VERSIONS: [(&str, Decode); 6] = [
     ("swarm.RobotState.v1", robot_state_v1),
     ("swarm.InterventionCommand.v1", command_v1),
     ("swarm.StationStatus.v1", status_v1),
+    ("swarm.DecisionState.v3", decision_v3),
     ("swarm.DecisionState.v2", decision_v2),
     ("swarm.DecisionState.v1", decision_v2),
 ];
@@ -105,11 +107,23 @@ fn status_v1(data: &[u8]) -> Result<Payload, serde_json::Error> {
     without::<StationStatus>(data, &["open_alerts", "holding", "hold_by"]).map(Payload::Status)
 }
 
+/// `swarm.DecisionState.v3`: v4 without `sideways_offset`.
+fn decision_v3(data: &[u8]) -> Result<Payload, serde_json::Error> {
+    without::<DecisionState>(data, &["sideways_offset"]).map(Payload::Decision)
+}
+
 /// `swarm.DecisionState.v2` (and v1, the same fields): v3 without the
 /// forecast.
 fn decision_v2(data: &[u8]) -> Result<Payload, serde_json::Error> {
-    let added =
-        ["forecast_t", "p_within_5s", "p_within_10s", "eta_p10_s", "eta_p50_s", "eta_p90_s"];
+    let added = [
+        "forecast_t",
+        "p_within_5s",
+        "p_within_10s",
+        "eta_p10_s",
+        "eta_p50_s",
+        "eta_p90_s",
+        "sideways_offset",
+    ];
     without::<DecisionState>(data, &added).map(Payload::Decision)
 }
 
@@ -172,8 +186,8 @@ mod tests {
     #[test]
     fn every_current_type_decodes_by_its_name() {
         // 9 recorded kinds, 8 also by a previous name of the same fields,
-        // and 5 older versions.
-        assert_eq!(decoders().count(), 22);
+        // and 6 older versions.
+        assert_eq!(decoders().count(), 23);
         for (kind, name) in crate::metadata::wire_versions() {
             assert!(decoder(&name).is_some() && reads(&kind, &name), "{kind} {name}");
         }
@@ -253,6 +267,29 @@ mod tests {
             let err = decode(&serde_json::to_vec(&v3).unwrap()).unwrap_err().to_string();
             assert!(err.contains("forecast_t"), "{err}");
         }
+    }
+
+    #[test]
+    fn v3_decisions_read_without_a_sideways_offset() {
+        let v3 =
+            DecisionState { p_within_5s: 0.4, sideways_offset: f64::NAN, ..Default::default() };
+        let mut json: serde_json::Value = serde_json::to_value(v3).unwrap();
+        json.as_object_mut().unwrap().remove("sideways_offset");
+        let decode = decoder("swarm.DecisionState.v3").unwrap();
+        let Payload::Decision(d) = decode(json.to_string().as_bytes()).unwrap() else {
+            panic!("not a decision")
+        };
+        assert_eq!(d.p_within_5s, 0.4);
+        assert!(d.sideways_offset.is_nan());
+        let v4 = DecisionState { sideways_offset: -0.3, ..d };
+        let err = decode(&serde_json::to_vec(&v4).unwrap()).unwrap_err().to_string();
+        assert!(err.contains("sideways_offset"), "{err}");
+        let Payload::Decision(d) =
+            decoder(DecisionState::TYPE_NAME).unwrap()(&serde_json::to_vec(&v4).unwrap()).unwrap()
+        else {
+            panic!("not a decision")
+        };
+        assert_eq!(d.sideways_offset, -0.3);
     }
 
     #[test]

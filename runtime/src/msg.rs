@@ -187,7 +187,7 @@ pub struct InterventionRequest {
 /// What the station's decision over one robot stands at after one sample.
 #[repr(C)]
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, JsonSchema, ZeroCopySend)]
-#[type_name("swarm.DecisionState.v3")]
+#[type_name("swarm.DecisionState.v4")]
 pub struct DecisionState {
     /// Header; `robot` the robot decided on, `seq` the station's per-robot
     /// count, `t` the sim time of the sample decided on.
@@ -239,6 +239,13 @@ pub struct DecisionState {
     #[serde(with = "json_float", default = "nan")]
     #[schemars(with = "Option<f64>")]
     pub eta_p90_s: f64,
+    /// How far the robot is beside its preset path, as the station sees it
+    /// (m, positive to the left of the direction of travel): the part of
+    /// the position error that being late does not explain, published on
+    /// its own whatever the HDDM accumulates. New in v4.
+    #[serde(with = "json_float", default = "nan")]
+    #[schemars(with = "Option<f64>")]
+    pub sideways_offset: f64,
 }
 
 /// The value of a float field an older version did not have.
@@ -263,6 +270,7 @@ impl Default for DecisionState {
             eta_p10_s: f64::NAN,
             eta_p50_s: f64::NAN,
             eta_p90_s: f64::NAN,
+            sideways_offset: f64::NAN,
         }
     }
 }

@@ -22,6 +22,8 @@ struct RobotTrack {
     closest: ClosestApproaches,
     goal_reached_at: Option<f64>,
     position: Option<[f64; 2]>,
+    /// Largest |sideways offset| outside human tasks (m); NaN before one.
+    widest_offset: f64,
 }
 
 /// The station plus the bookkeeping of a run's outputs.
@@ -43,6 +45,7 @@ impl RunObserver {
                     closest: ClosestApproaches::NONE,
                     goal_reached_at: None,
                     position: None,
+                    widest_offset: f64::NAN,
                 };
                 scenario.robot_count()
             ],
@@ -104,6 +107,7 @@ impl RunObserver {
             eta_p10_s: ingested.forecast.eta[0],
             eta_p50_s: ingested.forecast.eta[1],
             eta_p90_s: ingested.forecast.eta[2],
+            sideways_offset: ingested.sideways_offset,
         };
         let i = id as usize - 1;
         let human = state.human == HumanTaskStatus::Running;
@@ -149,6 +153,9 @@ impl RunObserver {
         let track = &mut self.robots[i];
         track.position = Some(state.position);
         track.closest.update(d_obstacle, d_robot, !human);
+        if !human {
+            track.widest_offset = track.widest_offset.max(ingested.sideways_offset.abs());
+        }
         if state.goal_reached && track.goal_reached_at.is_none() {
             track.goal_reached_at = Some(t);
             events.push(EventRow {
@@ -174,6 +181,7 @@ impl RunObserver {
                 goal_reached_at: r.goal_reached_at,
                 closest: r.closest,
                 max_decision_info: m.max_decision_info(),
+                max_sideways_offset: r.widest_offset,
                 received: m.received_and_gaps().0,
                 gaps: m.received_and_gaps().1,
                 trigger_times: TriggerTimes {

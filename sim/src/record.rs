@@ -249,6 +249,9 @@ pub struct RobotResult {
     pub closest: ClosestApproaches,
     /// Largest decision information (m).
     pub max_decision_info: f64,
+    /// Largest distance beside its preset path outside human tasks, as the
+    /// station saw it (m); NaN if it never ran on its own.
+    pub max_sideways_offset: f64,
     /// When each rule started firing, whichever drove the episodes.
     pub trigger_times: TriggerTimes,
     /// Its samples the station accepted.

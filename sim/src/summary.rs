@@ -93,6 +93,10 @@ pub struct RobotSummary {
     pub min_robot_distance_autonomous: Option<f64>,
     /// Largest decision information (m).
     pub max_decision_info: f64,
+    /// Largest distance beside its preset path outside human tasks, as the
+    /// station saw it (m; the decisions' `sideways_offset`); null if it
+    /// never ran on its own.
+    pub max_sideways_offset: Option<f64>,
     /// When each rule started firing, whichever drove the episodes.
     pub trigger_times: TriggerTimes,
     /// Its state samples: the station's counts (and, from `swarm up`, the
@@ -188,6 +192,7 @@ impl Summary {
                     min_obstacle_distance_autonomous: finite(rr.closest.obstacle_autonomous),
                     min_robot_distance_autonomous: finite(rr.closest.robot_autonomous),
                     max_decision_info: rr.max_decision_info,
+                    max_sideways_offset: finite(rr.max_sideways_offset),
                     trigger_times: rr.trigger_times.clone(),
                     messages: RobotMessages { received: rr.received, gaps: rr.gaps },
                 })

@@ -65,6 +65,16 @@ impl PresetTrajectory {
         (self.position(t) - p).dot(&self.direction)
     }
 
+    /// How far `p` is beside the path, signed: positive to the left of the
+    /// direction of travel (m). It does not depend on time, so it is the
+    /// part of the error that neither lateness nor the schedule explains:
+    /// a robot pushed sideways around an obstacle, not one held back by it.
+    /// A path of length 0 has no direction: 0.
+    pub fn offset(&self, p: Vector2<f64>) -> f64 {
+        let left = Vector2::new(-self.direction.y, self.direction.x);
+        (p - self.start).dot(&left)
+    }
+
     /// Sim time at which the preset parks at the goal (s).
     pub fn arrival(&self) -> f64 {
         self.departure + self.length / self.speed
@@ -221,6 +231,24 @@ mod tests {
         assert_eq!(p.lag(5.0, Vector2::new(4.0, -3.0)), 1.0, "behind and beside");
         let still = PresetTrajectory::new(Vector2::new(1.0, 1.0), Vector2::new(1.0, 1.0), 1.0);
         assert_eq!(still.lag(5.0, Vector2::new(4.0, -3.0)), 0.0);
+    }
+
+    #[test]
+    fn the_offset_is_signed_beside_the_path_and_blind_to_lateness() {
+        // A path heading up and to the right at 45 degrees: left is up-left.
+        let p = PresetTrajectory::new(Vector2::new(1.0, 1.0), Vector2::new(4.0, 4.0), 1.0);
+        let left = Vector2::new(0.0, 2.0);
+        assert!((p.offset(left) - 2f64.sqrt()).abs() < 1e-12, "left is positive");
+        assert!((p.offset(Vector2::new(2.0, 0.0)) + 2f64.sqrt()).abs() < 1e-12, "right");
+        assert!(p.offset(Vector2::new(3.0, 3.0)).abs() < 1e-12, "on the path");
+        // Behind or ahead of schedule, beyond the goal: the same offset.
+        assert!(
+            (p.offset(Vector2::new(6.0, 7.0)) - p.offset(Vector2::new(0.0, 1.0))).abs() < 1e-12
+        );
+        let re = p.retimed(Vector2::new(1.0, 4.0), 3.0);
+        assert!(re.offset(Vector2::new(4.0, 4.0)).abs() < 1e-12, "the re-timed path is new");
+        let still = PresetTrajectory::new(Vector2::new(1.0, 1.0), Vector2::new(1.0, 1.0), 1.0);
+        assert_eq!(still.offset(Vector2::new(4.0, -3.0)), 0.0);
     }
 
     #[test]

@@ -131,6 +131,19 @@ impl RobotMonitor {
         self.id
     }
 
+    /// Counts an accepted sample `seq` at `t` that left Z at `z`; returns
+    /// how many samples its sequence number says were missed before it.
+    fn accept(&mut self, seq: u64, t: f64, z: f64) -> u64 {
+        let gap = seq - self.last_seq.map_or(0, |last| last + 1);
+        self.gaps += gap;
+        self.received += 1;
+        self.last_seq = Some(seq);
+        self.last_t = t;
+        self.last_z = z;
+        self.max_z = if self.max_z.is_nan() { z } else { self.max_z.max(z) };
+        gap
+    }
+
     /// The episode tracker.
     pub fn episodes(&self) -> &EpisodeTracker {
         &self.tracker
@@ -238,6 +251,10 @@ pub struct Ingested<'a> {
     pub requests: &'a [InterventionRequest],
     /// The robot's latest intervention forecast ([`RobotMonitor::forecast`]).
     pub forecast: Forecast,
+    /// How far the robot is beside its preset path, as the station sees it
+    /// (m, positive to the left; [`PresetTrajectory::offset`]): its own
+    /// signal, whatever the evidence is.
+    pub sideways_offset: f64,
 }
 
 /// Why a sample was dropped.
@@ -449,19 +466,13 @@ impl Station {
             Evidence::Norm => (m.preset.position(t) - seen).norm(),
             Evidence::Lag => m.preset.lag(t, seen),
         };
+        let sideways_offset = m.preset.offset(seen);
         // Finite, in bounds and newer: checked above; a `None` is counted, not a panic.
         let Some(evidence) = m.accumulator.update(t, error) else {
             self.counts.dropped.count(Dropped::Malformed(id));
             return Err(Dropped::Malformed(id));
         };
-        let gap = seq - m.last_seq.map_or(0, |last| last + 1);
-        self.counts.gaps += gap;
-        m.gaps += gap;
-        m.received += 1;
-        m.last_seq = Some(seq);
-        m.last_t = t;
-        m.last_z = evidence.z;
-        m.max_z = if m.max_z.is_nan() { evidence.z } else { m.max_z.max(evidence.z) };
+        self.counts.gaps += m.accept(seq, t, evidence.z);
         self.counts.received += 1;
         if let Some(f) = m.forecaster.sample(t, evidence.z, self.threshold.threshold) {
             m.forecast = f;
@@ -514,6 +525,7 @@ impl Station {
             events: &self.events,
             requests: &self.requests,
             forecast: m.forecast,
+            sideways_offset,
         })
     }
 

@@ -212,13 +212,22 @@ async function alertMode() {
       if (state !== 'open') throw new Error(`page ${n}: the new alert's data-state is ${state}, not open`);
     }
   });
-  await run(`A shows the station's forecast on the bar of ${id}'s robot`, async () => {
+  await run(`A shows the station's forecast and sideways offset on the bar of ${id}'s robot`, async () => {
     const robot = /^r(\d+)-/.exec(id)?.[1];
     if (!robot) throw new Error(`alert id ${id} names no robot`);
     const bar = A.locator(`[data-bar="${robot}"][data-p5]:not([data-p5=""])`);
     await bar.waitFor({ state: 'attached', timeout: REACTS });
     const p5 = Number(await bar.getAttribute('data-p5'));
     if (!(p5 >= 0 && p5 <= 1)) throw new Error(`robot ${robot}'s bar: data-p5=${p5}, not a probability`);
+    // The sideways offset, beside it: a distance within the arena, named in the bar's title.
+    const offset = await bar.getAttribute('data-offset');
+    if (offset === '' || !(Math.abs(Number(offset)) < 100)) {
+      throw new Error(`robot ${robot}'s bar: data-offset=${offset}, not an offset in metres`);
+    }
+    const title = await bar.getAttribute('title');
+    if (!/ m (left|right) of the path$/.test(title ?? '')) {
+      throw new Error(`robot ${robot}'s bar title "${title}" does not say how far beside the path it is`);
+    }
   });
   await run('screenshots of the alert', async () => {
     await shot('a', 'a-alert.png');

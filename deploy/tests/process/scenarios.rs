@@ -220,6 +220,14 @@ fn with_the_signed_lag_robot_2_is_still_helped_and_the_free_robots_gather_less_e
             (f(&robot(&norm, id)["max_decision_info"]), f(&robot(&lag, id)["max_decision_info"]));
         assert!(zl < zn, "robot {id}: max Z {zn} m with the norm, {zl} m with the lag");
         assert!(eps_of(&lag, id).is_empty(), "robot {id} triggered on its lag");
+        // What the lag leaves out is published on its own: pushed 0.70 m
+        // aside, whatever the evidence.
+        let (on, ol) = (
+            f(&robot(&norm, id)["max_sideways_offset"]),
+            f(&robot(&lag, id)["max_sideways_offset"]),
+        );
+        assert!((0.5..1.0).contains(&on), "robot {id}: {on} m beside its path");
+        assert_eq!(on, ol, "robot {id}: the offset does not depend on the evidence");
     }
 }
 

@@ -51,7 +51,7 @@ message! {
     InterventionCommand => "swarm.InterventionCommand.v4",
     CommandAck => "swarm.CommandAck.v2",
     StationStatus => "swarm.StationStatus.v3",
-    DecisionState => "swarm.DecisionState.v3",
+    DecisionState => "swarm.DecisionState.v4",
     AlertUpdate => "swarm.AlertUpdate.v2",
     OperatorAction => "swarm.OperatorAction.v2",
     ActionReply => "swarm.ActionReply.v2",
