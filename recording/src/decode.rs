@@ -20,6 +20,10 @@
 //! * `swarm.InterventionCommand.v1`: no `Hold` or `Release` action;
 //! * `swarm.StationStatus.v1`: no `open_alerts`, `holding`, `hold_by`
 //!   (0, false, no operator);
+//! * `swarm.InterventionRequest.v2` and `.v1` (the same fields): no
+//!   `Forecast` or `ForecastCleared` action, no `p_within_5s` (NaN);
+//! * `swarm.AlertUpdate.v2` and `.v1` (the same fields): no `Forecast`
+//!   cause;
 //! * `swarm.DecisionState.v3`: no `sideways_offset` (NaN);
 //! * `swarm.DecisionState.v2` and `.v1` (the same fields): no forecast
 //!   (`forecast_t`, `p_within_5s`, `p_within_10s`, `eta_p10_s`,
@@ -34,7 +38,8 @@ use serde::de::{DeserializeOwned, Error as _};
 use swarm_runtime::bus::Message;
 use swarm_runtime::envelope::{Payload, Wire};
 use swarm_runtime::msg::{
-    CommandAction, DecisionState, InterventionCommand, RobotState, StationStatus,
+    AlertCause, AlertUpdate, CommandAction, DecisionState, InterventionCommand,
+    InterventionRequest, RequestAction, RobotState, StationStatus,
 };
 use swarm_runtime::topic::TopicKind;
 
@@ -45,10 +50,14 @@ pub type Decode = fn(&[u8]) -> Result<Payload, serde_json::Error>;
 
 /// The older versions this build reads, with their decoders (see the
 /// module docs).
-const OLD_VERSIONS: [(&str, Decode); 6] = [
+const OLD_VERSIONS: [(&str, Decode); 10] = [
     ("swarm.RobotState.v1", robot_state_v1),
     ("swarm.InterventionCommand.v1", command_v1),
     ("swarm.StationStatus.v1", status_v1),
+    ("swarm.InterventionRequest.v2", request_v2),
+    ("swarm.InterventionRequest.v1", request_v2),
+    ("swarm.AlertUpdate.v2", alert_v2),
+    ("swarm.AlertUpdate.v1", alert_v2),
     ("swarm.DecisionState.v3", decision_v3),
     ("swarm.DecisionState.v2", decision_v2),
     ("swarm.DecisionState.v1", decision_v2),
@@ -56,13 +65,11 @@ const OLD_VERSIONS: [(&str, Decode); 6] = [
 
 /// The names of the versions before the current ones that differ only in
 /// that name, with their message kind: read by the current decoder.
-const SAME_LAYOUT: [(&str, TopicKind); 8] = [
+const SAME_LAYOUT: [(&str, TopicKind); 6] = [
     ("swarm.RobotState.v2", TopicKind::RobotState),
-    ("swarm.InterventionRequest.v1", TopicKind::Request),
     ("swarm.InterventionCommand.v3", TopicKind::Command),
     ("swarm.CommandAck.v1", TopicKind::CommandAck),
     ("swarm.StationStatus.v2", TopicKind::Status),
-    ("swarm.AlertUpdate.v1", TopicKind::Alerts),
     ("swarm.ActionReply.v1", TopicKind::Reply),
     ("swarm.ProcessEvent.v1", TopicKind::Supervision),
 ];
@@ -105,6 +112,29 @@ fn command_v1(data: &[u8]) -> Result<Payload, serde_json::Error> {
 /// `swarm.StationStatus.v1`: v2 without `open_alerts`, `holding`, `hold_by`.
 fn status_v1(data: &[u8]) -> Result<Payload, serde_json::Error> {
     without::<StationStatus>(data, &["open_alerts", "holding", "hold_by"]).map(Payload::Status)
+}
+
+/// `swarm.InterventionRequest.v2` (and v1, the same fields): v3 without
+/// the forecast's actions and `p_within_5s`.
+fn request_v2(data: &[u8]) -> Result<Payload, serde_json::Error> {
+    let request = without::<InterventionRequest>(data, &["p_within_5s"])?;
+    if matches!(request.action, RequestAction::Forecast | RequestAction::ForecastCleared) {
+        return Err(serde_json::Error::custom(format!(
+            "action {:?} is newer than swarm.InterventionRequest.v2",
+            request.action
+        )));
+    }
+    Ok(Payload::Request(request))
+}
+
+/// `swarm.AlertUpdate.v2` (and v1, the same fields): v3 without the
+/// `Forecast` cause.
+fn alert_v2(data: &[u8]) -> Result<Payload, serde_json::Error> {
+    let update = without::<AlertUpdate>(data, &[])?;
+    if update.cause == AlertCause::Forecast {
+        return Err(serde_json::Error::custom("cause Forecast is newer than swarm.AlertUpdate.v2"));
+    }
+    Ok(Payload::Alert(update))
 }
 
 /// `swarm.DecisionState.v3`: v4 without `sideways_offset`.
@@ -176,7 +206,7 @@ pub fn is_wire_schema(name: &str) -> bool {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use swarm_runtime::msg::{ActionReply, AlertUpdate, OperatorName};
+    use swarm_runtime::msg::{ActionReply, OperatorName};
     use swarm_runtime::topic::TopicKind;
 
     const STATE_V1: &[u8] = br#"{"header":{"robot":2,"seq":5,"t":null,"sent_ns":9},
@@ -185,9 +215,9 @@ mod tests {
 
     #[test]
     fn every_current_type_decodes_by_its_name() {
-        // 9 recorded kinds, 8 also by a previous name of the same fields,
-        // and 6 older versions.
-        assert_eq!(decoders().count(), 23);
+        // 9 recorded kinds, 6 also by a previous name of the same fields,
+        // and 10 older versions.
+        assert_eq!(decoders().count(), 25);
         for (kind, name) in crate::metadata::wire_versions() {
             assert!(decoder(&name).is_some() && reads(&kind, &name), "{kind} {name}");
         }
@@ -266,6 +296,34 @@ mod tests {
             let v3 = DecisionState { p_within_5s: 0.4, ..d };
             let err = decode(&serde_json::to_vec(&v3).unwrap()).unwrap_err().to_string();
             assert!(err.contains("forecast_t"), "{err}");
+        }
+    }
+
+    #[test]
+    fn older_requests_and_alerts_read_without_the_forecast() {
+        let raise = InterventionRequest { p_within_5s: f64::NAN, ..Default::default() };
+        let mut json = serde_json::to_value(raise).unwrap();
+        json.as_object_mut().unwrap().remove("p_within_5s");
+        for name in ["swarm.InterventionRequest.v2", "swarm.InterventionRequest.v1"] {
+            let decode = decoder(name).unwrap();
+            let Payload::Request(r) = decode(json.to_string().as_bytes()).unwrap() else {
+                panic!("not a request")
+            };
+            assert!(r.action == RequestAction::Raise && r.p_within_5s.is_nan());
+            let mut forecast = json.clone();
+            forecast["action"] = serde_json::to_value(RequestAction::Forecast).unwrap();
+            let err = decode(forecast.to_string().as_bytes()).unwrap_err().to_string();
+            assert!(err.contains("Forecast"), "{name}: {err}");
+            let err = decode(&serde_json::to_vec(&raise).unwrap()).unwrap_err().to_string();
+            assert!(err.contains("p_within_5s"), "{name}: {err}");
+        }
+        let alert = AlertUpdate::default();
+        for name in ["swarm.AlertUpdate.v2", "swarm.AlertUpdate.v1"] {
+            let decode = decoder(name).unwrap();
+            assert!(matches!(decode(&serde_json::to_vec(&alert).unwrap()), Ok(Payload::Alert(_))));
+            let info = AlertUpdate { cause: AlertCause::Forecast, ..alert };
+            let err = decode(&serde_json::to_vec(&info).unwrap()).unwrap_err().to_string();
+            assert!(err.contains("Forecast"), "{name}: {err}");
         }
     }
 

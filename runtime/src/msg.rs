@@ -148,12 +148,19 @@ pub struct RobotState {
 
 wire_enum! {
     /// Whether a request is raised or withdrawn.
-    RequestAction => "swarm.RequestAction.v1" {
+    RequestAction => "swarm.RequestAction.v2" {
         /// The station asks a person to look at this robot.
         #[default]
         Raise = 0,
         /// The robot recovered before anyone answered.
         Withdraw = 1,
+        /// The station's forecast says Z is likely to reach the threshold
+        /// soon (`p_within_5s` at or above the scenario's `pre_alert`
+        /// level): a pre-alert about the episode to come. New in v2.
+        Forecast = 2,
+        /// The forecast that raised a pre-alert fell back (below half its
+        /// level, or no forecast): the pre-alert is over. New in v2.
+        ForecastCleared = 3,
     }
 }
 
@@ -162,7 +169,7 @@ wire_enum! {
 #[derive(
     Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize, JsonSchema, ZeroCopySend,
 )]
-#[type_name("swarm.InterventionRequest.v2")]
+#[type_name("swarm.InterventionRequest.v3")]
 pub struct InterventionRequest {
     /// Header; `t` is the sim time of the sample that crossed the threshold.
     pub header: Header,
@@ -182,6 +189,11 @@ pub struct InterventionRequest {
     #[serde(with = "json_float::pair")]
     #[schemars(with = "[Option<f64>; 2]")]
     pub position: [f64; 2],
+    /// For a forecast, P(Z reaches the threshold within 5 s); NaN for the
+    /// other actions. New in v3.
+    #[serde(with = "json_float", default = "nan")]
+    #[schemars(with = "Option<f64>")]
+    pub p_within_5s: f64,
 }
 
 /// What the station's decision over one robot stands at after one sample.

@@ -273,6 +273,14 @@ pub struct HddmConfig {
     /// default): the exact positions.
     #[serde(default, skip_serializing_if = "is_default")]
     pub position_noise: f64,
+    /// The level of P(Z reaches the threshold within 5 s) at which the
+    /// station's forecast raises an info-tier pre-alert about the episode
+    /// to come (cleared when the probability falls below half the level:
+    /// a forecast renewed at 10 Hz that hovers at the level does not
+    /// flicker), in (0, 1). Absent (the default): no pre-alert, because
+    /// the study finds the forecast not calibrated on its calm family.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub pre_alert: Option<f64>,
 }
 
 /// Whether `v` is its type's default (left out of a written scenario).
@@ -601,6 +609,12 @@ impl Scenario {
         if let Some(tau) = h.noise_time_constant {
             v.positive("hddm.noise_time_constant", tau);
         }
+        if let Some(level) = h.pre_alert
+            && v.finite("hddm.pre_alert", level)
+            && !(level > 0.0 && level < 1.0)
+        {
+            v.fail("hddm.pre_alert", format!("{} is not a probability in (0, 1)", Shown(level)));
+        }
         v.positive("baseline.speed_below", self.baseline.speed_below);
         v.positive("baseline.dwell", self.baseline.dwell);
     }
@@ -826,6 +840,20 @@ mod tests {
         for bad in ["0.0", "-1.0", "nan", "inf"] {
             let e = Scenario::parse(&with(bad), origin).unwrap_err();
             assert_eq!(e.field, "hddm.noise_time_constant", "{bad}: {e}");
+        }
+    }
+
+    #[test]
+    fn the_pre_alert_is_off_by_default_and_a_probability() {
+        let origin = Path::new("paper.toml");
+        assert_eq!(Scenario::parse(PAPER, origin).unwrap().hddm.pre_alert, None);
+        let with = |level: &str| {
+            PAPER.replace("sigma_noise = 0.0", &format!("sigma_noise = 0.0\npre_alert = {level}"))
+        };
+        assert_eq!(Scenario::parse(&with("0.8"), origin).unwrap().hddm.pre_alert, Some(0.8));
+        for bad in ["0.0", "1.0", "-0.5", "1e308", "nan", "inf"] {
+            let e = Scenario::parse(&with(bad), origin).unwrap_err();
+            assert_eq!(e.field, "hddm.pre_alert", "{bad}: {e}");
         }
     }
 

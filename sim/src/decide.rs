@@ -107,7 +107,7 @@ pub struct RequestMark {
     pub t: f64,
     /// The robot's episode, 1-based.
     pub episode: u32,
-    /// `raise` or `withdraw`.
+    /// `raise`, `withdraw`, `forecast` or `forecast-cleared`.
     pub action: &'static str,
     /// Decision information Z then (m).
     pub decision_info: f64,
@@ -123,6 +123,8 @@ impl RequestMark {
             action: match req.action {
                 RequestAction::Raise => "raise",
                 RequestAction::Withdraw => "withdraw",
+                RequestAction::Forecast => "forecast",
+                RequestAction::ForecastCleared => "forecast-cleared",
             },
             decision_info: req.decision_info,
             threshold: req.threshold,

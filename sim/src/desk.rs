@@ -126,17 +126,18 @@ impl AlertDesk {
     ) {
         for r in requests {
             let (robot, episode) = (r.header.robot, r.episode);
+            let reading = Reading {
+                decision_info: r.decision_info,
+                threshold: r.threshold,
+                position: r.position,
+            };
             let input = match r.action {
-                RequestAction::Raise => EpisodeInput::Opened {
-                    robot,
-                    episode,
-                    reading: Reading {
-                        decision_info: r.decision_info,
-                        threshold: r.threshold,
-                        position: r.position,
-                    },
-                },
+                RequestAction::Raise => EpisodeInput::Opened { robot, episode, reading },
                 RequestAction::Withdraw => EpisodeInput::Withdrawn { robot, episode },
+                RequestAction::Forecast => {
+                    EpisodeInput::Forecast { robot, episode, reading, p_within_5s: r.p_within_5s }
+                }
+                RequestAction::ForecastCleared => EpisodeInput::ForecastCleared { robot, episode },
             };
             self.arbiter.episode(Seconds(now), input, &mut self.out);
         }

@@ -7,6 +7,7 @@ pub mod episode;
 pub mod forecast;
 pub mod hddm;
 pub mod liveness;
+pub mod pre_alert;
 pub mod station;
 pub mod threshold;
 pub mod trigger;

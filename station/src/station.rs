@@ -26,6 +26,7 @@ use swarm_runtime::seed::{self, Stream};
 use crate::episode::{EpisodeEvent, EpisodeOutcome, EpisodeTracker};
 use crate::forecast::{Forecast, Forecaster};
 use crate::hddm::{DecisionAccumulator, PresetTrajectory};
+use crate::pre_alert::{PreAlert, PreAlertChange};
 use crate::threshold::{ThresholdDesign, ThresholdError, ThresholdSolution};
 use crate::trigger::{FiringLog, SlowSpeedRule, TriggerKind};
 
@@ -123,6 +124,8 @@ pub struct RobotMonitor {
     forecaster: Forecaster,
     /// The latest forecast ([`Forecast::NONE`] before the first).
     forecast: Forecast,
+    /// The forecast's pre-alert, if the scenario asks for one.
+    pre_alert: Option<PreAlert>,
 }
 
 impl RobotMonitor {
@@ -347,6 +350,9 @@ impl Station {
                 },
                 forecaster: Forecaster::default(),
                 forecast: Forecast::NONE,
+                // The forecast is of the HDDM's crossing: a station whose
+                // episodes another rule drives foretells none of them.
+                pre_alert: h.pre_alert.filter(|_| trigger == TriggerKind::Hddm).map(PreAlert::new),
             })
             .collect();
         Ok(Self {
@@ -495,28 +501,30 @@ impl Station {
             // robot: the next sample's error (and Z) falls back.
             m.retime(p, t);
         }
-        for ev in &self.events {
-            let (episode, action) = match ev {
-                EpisodeEvent::Opened(e) => (e, RequestAction::Raise),
-                EpisodeEvent::Closed(e) if e.outcome == EpisodeOutcome::Withdrawn => {
-                    (e, RequestAction::Withdraw)
-                }
-                _ => continue,
-            };
-            self.requests.push(InterventionRequest {
-                header: Header { robot: id, seq: self.request_seq, t, sent_ns: 0 },
-                episode: episode.number,
-                action,
-                decision_info: evidence.z,
-                threshold: self.threshold.threshold,
-                position: state.position,
-            });
-            self.request_seq += 1;
-        }
         let episode = (
             m.tracker.episodes().last().map_or(0, |e| e.number),
             m.tracker.open_episode().is_some(),
         );
+        let below = evidence.z < self.threshold.threshold;
+        // A pre-alert rises only on a forecast made at this sample, from a Z
+        // below the threshold: one made while Z was above it (after a
+        // rescue, the paper's schedule) foretells nothing once Z falls back.
+        let fresh = m.forecast.at == t;
+        let pre = m.pre_alert.as_mut().filter(|_| fresh || episode.1 || !below).and_then(|pre| {
+            let p5 = m.forecast.p_within[0];
+            pre.update(p5, episode.1, below).map(|change| (change, p5))
+        });
+        let request = InterventionRequest {
+            header: Header { robot: id, seq: 0, t, sent_ns: 0 },
+            episode: 0,
+            action: RequestAction::Raise,
+            decision_info: evidence.z,
+            threshold: self.threshold.threshold,
+            position: state.position,
+            p_within_5s: f64::NAN,
+        };
+        self.push_requests(request, pre, episode.0 + 1);
+        let m = &self.monitors[id as usize - 1];
         Ok(Ingested {
             decision_info: evidence.z,
             hddm_firing: hddm,
@@ -527,6 +535,39 @@ impl Station {
             forecast: m.forecast,
             sideways_offset,
         })
+    }
+
+    /// Queues the requests of this sample's episode events and of its
+    /// pre-alert change (about episode `next_episode`, the one to come),
+    /// each a copy of `request` with its own action and number.
+    fn push_requests(
+        &mut self,
+        request: InterventionRequest,
+        pre: Option<(PreAlertChange, f64)>,
+        next_episode: u32,
+    ) {
+        let episodes = self.events.iter().filter_map(|ev| match ev {
+            EpisodeEvent::Opened(e) => Some((e.number, RequestAction::Raise, f64::NAN)),
+            EpisodeEvent::Closed(e) if e.outcome == EpisodeOutcome::Withdrawn => {
+                Some((e.number, RequestAction::Withdraw, f64::NAN))
+            }
+            EpisodeEvent::Closed(_) | EpisodeEvent::Applied(_) => None,
+        });
+        let forecast = pre.map(|(change, p5)| match change {
+            PreAlertChange::Raise => (next_episode, RequestAction::Forecast, p5),
+            PreAlertChange::Clear => (next_episode, RequestAction::ForecastCleared, p5),
+        });
+        for (episode, action, p_within_5s) in episodes.chain(forecast) {
+            let header = Header { seq: self.request_seq, ..request.header };
+            self.requests.push(InterventionRequest {
+                header,
+                episode,
+                action,
+                p_within_5s,
+                ..request
+            });
+            self.request_seq += 1;
+        }
     }
 
     /// Why `state` may not be fed to monitor `m`, if it may not.

@@ -195,6 +195,67 @@ fn with_the_preset_retimed_both_traps_raise_an_episode_and_without_only_the_firs
     assert!(robot(&b, 1)["goal_reached_at"].is_null(), "fixed schedule: stuck at the second");
 }
 
+/// The scenario `name` with `[hddm] pre_alert = level`, written into `dir`.
+fn with_pre_alert(name: &str, level: &str, dir: &Path) -> std::path::PathBuf {
+    let text = fs::read_to_string(scenario(name)).unwrap();
+    let line = "\n[hddm]\n";
+    assert!(text.contains(line), "{name}.toml has an [hddm] table");
+    let path = dir.join(format!("{name}-pre-{level}.toml"));
+    fs::write(&path, text.replace(line, &format!("{line}pre_alert = {level}\n"))).unwrap();
+    path
+}
+
+/// `(robot, episode, revision, tier, cause, raised_at, outcome)` of every alert.
+fn alert_rows(s: &Value) -> Vec<(u64, u64, u64, String, String, f64, String)> {
+    let text = |v: &Value| v.as_str().unwrap().to_string();
+    s["alerts"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|a| {
+            let id = &a["id"];
+            let n = |k: &str| id[k].as_u64().unwrap();
+            let (tier, cause, outcome) = (text(&a["tier"]), text(&a["cause"]), text(&a["outcome"]));
+            (n("robot"), n("episode"), n("revision"), tier, cause, f(&a["raised_at"]), outcome)
+        })
+        .collect()
+}
+
+#[test]
+fn the_pre_alert_foretells_each_trap_and_the_crossing_supersedes_it() {
+    let tmp = tempfile::tempdir().unwrap();
+    let paper = sim(&with_pre_alert("paper", "0.8", tmp.path()), &tmp.path().join("p"), &[]);
+    let rows = alert_rows(&paper);
+    assert_eq!(rows.len(), 2, "{rows:?}");
+    let (info, warning) = (&rows[0], &rows[1]);
+    assert_eq!((info.0, info.1, info.2), (2, 1, 0), "{rows:?}");
+    assert_eq!(
+        (info.3.as_str(), info.4.as_str(), info.6.as_str()),
+        ("info", "forecast", "superseded")
+    );
+    assert_eq!((warning.0, warning.1, warning.2), (2, 1, 1), "{rows:?}");
+    assert_eq!((warning.3.as_str(), warning.4.as_str()), ("warning", "crossing"));
+    assert!(ON_WINDOW.contains(&warning.5), "{rows:?}");
+    assert!(info.5 <= warning.5 - 2.0, "foretold less than 2 s ahead: {rows:?}");
+    // The paper's timeline is untouched: the same episode, the same rescue.
+    let e = episodes(robot(&paper, 2));
+    assert!(e.len() == 1 && ON_WINDOW.contains(&f(&e[0]["on"])), "{e:?}");
+
+    // A low level also foretells robot 3, which never crosses: cleared.
+    let low = sim(&with_pre_alert("paper", "0.5", tmp.path()), &tmp.path().join("low"), &[]);
+    let of_3: Vec<_> = alert_rows(&low).into_iter().filter(|r| r.0 == 3).collect();
+    assert!(!of_3.is_empty(), "level 0.5: robot 3 is foretold in the paper run");
+    for r in of_3 {
+        assert_eq!((r.3.as_str(), r.6.as_str()), ("info", "recovered"), "{r:?}");
+    }
+
+    // Both traps of a re-timed mission are foretold, each by its own episode.
+    let two = sim(&with_pre_alert("two-traps", "0.8", tmp.path()), &tmp.path().join("two"), &[]);
+    let foretold: Vec<_> =
+        alert_rows(&two).into_iter().filter(|r| r.4 == "forecast").map(|r| (r.1, r.6)).collect();
+    assert_eq!(foretold, [(1, "superseded".into()), (2, "superseded".into())]);
+}
+
 #[test]
 fn with_the_signed_lag_robot_2_is_still_helped_and_the_free_robots_gather_less_evidence() {
     let tmp = tempfile::tempdir().unwrap();

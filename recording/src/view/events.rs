@@ -80,6 +80,22 @@ impl EventLog {
             RequestAction::Withdraw => self.entry(at, Level::Info, "station", |m| {
                 write!(m, "robot {robot} episode {episode}: request withdrawn, the robot recovered")
             }),
+            RequestAction::Forecast => self.entry(at, Level::Info, "station", |m| {
+                write!(
+                    m,
+                    "robot {robot} episode {episode}: pre-alert: P(crossing within 5 s) {:.0} %, \
+                     Z {:.2} m of {:.2} m",
+                    100.0 * request.p_within_5s,
+                    request.decision_info,
+                    request.threshold
+                )
+            }),
+            RequestAction::ForecastCleared => self.entry(at, Level::Info, "station", |m| {
+                write!(
+                    m,
+                    "robot {robot} episode {episode}: pre-alert cleared, the forecast fell back"
+                )
+            }),
         }
     }
 
@@ -357,5 +373,6 @@ fn cause_text(cause: AlertCause) -> &'static str {
         AlertCause::Lost => "robot lost",
         AlertCause::TaskTimedOut => "human task ran out of time",
         AlertCause::TaskRejected => "the robot refused the command",
+        AlertCause::Forecast => "the forecast expects a crossing soon",
     }
 }

@@ -241,10 +241,21 @@ fn requests_and_lost_robots_are_logged_once_per_change() {
         decision_info: 3.004,
         threshold: 3.0,
         position: [13.2, 9.1],
+        p_within_5s: f64::NAN,
     };
     view.on_message(&Payload::Request(request), 1, &mut sink).unwrap();
     request.action = RequestAction::Withdraw;
     view.on_message(&Payload::Request(request), 2, &mut sink).unwrap();
+    let forecast = InterventionRequest {
+        episode: 2,
+        action: RequestAction::Forecast,
+        p_within_5s: 0.834,
+        decision_info: 2.5,
+        ..request
+    };
+    view.on_message(&Payload::Request(forecast), 2, &mut sink).unwrap();
+    let cleared = InterventionRequest { action: RequestAction::ForecastCleared, ..forecast };
+    view.on_message(&Payload::Request(cleared), 2, &mut sink).unwrap();
     let mut status = StationStatus { robot_count: 3, ..StationStatus::default() };
     view.on_message(&Payload::Status(status), 3, &mut sink).unwrap();
     status.set_lost(3, true);
@@ -265,6 +276,8 @@ fn requests_and_lost_robots_are_logged_once_per_change() {
                  (13.20, 9.10)"
             ),
             (info, "robot 2 episode 1: request withdrawn, the robot recovered"),
+            (info, "robot 2 episode 2: pre-alert: P(crossing within 5 s) 83 %, Z 2.50 m of 3.00 m"),
+            (info, "robot 2 episode 2: pre-alert cleared, the forecast fell back"),
             (warn, "robot 1 lost (silent too long); robot 3 lost (silent too long)"),
             (info, "robot 3 back"),
         ]

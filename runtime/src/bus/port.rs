@@ -47,12 +47,12 @@ macro_rules! message {
 // (a test below checks it).
 message! {
     RobotState => "swarm.RobotState.v3",
-    InterventionRequest => "swarm.InterventionRequest.v2",
+    InterventionRequest => "swarm.InterventionRequest.v3",
     InterventionCommand => "swarm.InterventionCommand.v4",
     CommandAck => "swarm.CommandAck.v2",
     StationStatus => "swarm.StationStatus.v3",
     DecisionState => "swarm.DecisionState.v4",
-    AlertUpdate => "swarm.AlertUpdate.v2",
+    AlertUpdate => "swarm.AlertUpdate.v3",
     OperatorAction => "swarm.OperatorAction.v2",
     ActionReply => "swarm.ActionReply.v2",
     ProcessEvent => "swarm.ProcessEvent.v2",

@@ -176,7 +176,8 @@ impl std::fmt::Display for AlertId {
 wire_enum! {
     /// How urgent an alert is; ordered, `Error` highest.
     Tier => "swarm.Tier.v1" as "snake_case" {
-        /// Reserved for a forecast; never raised yet.
+        /// The forecast's pre-alert: nothing crossed yet, but the decision
+        /// information is likely to cross soon.
         #[default]
         Info = 0,
         /// The decision information crossed the threshold.
@@ -201,7 +202,7 @@ impl Ord for Tier {
 
 wire_enum! {
     /// What raised an alert.
-    AlertCause => "swarm.AlertCause.v1" as "snake_case" {
+    AlertCause => "swarm.AlertCause.v2" as "snake_case" {
         /// The robot's decision information crossed the threshold.
         #[default]
         Crossing = 0,
@@ -211,6 +212,9 @@ wire_enum! {
         TaskTimedOut = 2,
         /// The robot refused the command of the episode.
         TaskRejected = 3,
+        /// The station's forecast says the decision information is likely
+        /// to cross the threshold soon (an info-tier pre-alert). New in v2.
+        Forecast = 4,
     }
 }
 
@@ -369,7 +373,7 @@ wire_enum! {
 /// One state change of one alert, with the alert as it stands after it.
 #[repr(C)]
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, JsonSchema, ZeroCopySend)]
-#[type_name("swarm.AlertUpdate.v2")]
+#[type_name("swarm.AlertUpdate.v3")]
 pub struct AlertUpdate {
     /// Header; `robot` the alert's robot, `seq` the station's count of
     /// updates, `t` when the change happened (the arbiter's time, s).

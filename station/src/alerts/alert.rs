@@ -38,6 +38,9 @@ pub enum Cause {
     Lost,
     /// The human task answering the episode failed.
     TaskFailed(TaskFailure),
+    /// The station's forecast: the decision information is likely to reach
+    /// the threshold soon (the info-tier pre-alert).
+    Forecast,
 }
 
 /// The readings an alert shows.

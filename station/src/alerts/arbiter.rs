@@ -158,6 +158,26 @@ pub enum EpisodeInput {
         /// Episode, 1-based.
         episode: u32,
     },
+    /// The forecast says episode `episode` (the one to come) is likely
+    /// soon: an info-tier pre-alert, unless a decision about the robot is
+    /// already pending.
+    Forecast {
+        /// Robot, 1-based.
+        robot: u32,
+        /// The episode foretold, 1-based.
+        episode: u32,
+        /// The readings when the forecast reached its level.
+        reading: Reading,
+        /// P(Z reaches the threshold within 5 s).
+        p_within_5s: f64,
+    },
+    /// The forecast of `episode` fell back: its pre-alert is retracted.
+    ForecastCleared {
+        /// Robot, 1-based.
+        robot: u32,
+        /// The episode foretold, 1-based.
+        episode: u32,
+    },
     /// The human task answering `episode` ended; a failure raises an
     /// error-tier alert if `episode` is the robot's latest.
     TaskEnded {
@@ -341,6 +361,19 @@ impl Arbiter {
             EpisodeInput::TaskEnded { robot, episode, end, reading } => {
                 self.task_ended(robot, episode, end, reading, out);
             }
+            EpisodeInput::Forecast { robot, episode, reading, p_within_5s } => {
+                self.forecasted(robot, episode, reading, p_within_5s, out);
+            }
+            EpisodeInput::ForecastCleared { robot, episode } => {
+                if self.book(robot).is_none() {
+                    self.dropped_inputs += 1;
+                } else if let Some(i) = self
+                    .pending_of(robot, Some(episode))
+                    .filter(|&i| self.alerts[i].cause == Cause::Forecast)
+                {
+                    self.retract(i, RetractReason::Recovered, out);
+                }
+            }
         }
     }
 
@@ -433,7 +466,8 @@ impl Arbiter {
                 a.state = AlertState::Open;
                 publish(out, ChangeKind::LeaseExpired, now, a);
             }
-            let due = now >= a.raised_at + delay;
+            // A pre-alert waits for nobody: the crossing decides.
+            let due = now >= a.raised_at + delay && a.cause != Cause::Forecast;
             if a.state == AlertState::Open && a.tier < Tier::Error && !a.escalated && due {
                 a.tier = Tier::Error;
                 a.escalated = true;
@@ -489,6 +523,34 @@ impl Arbiter {
         let (title, message) = text::crossing(robot, &parameters, self.now);
         let draft =
             Draft { robot, episode, cause: Cause::Crossing, tier: Tier::Warning, title, message };
+        self.raise(draft, parameters, allowed, out);
+    }
+
+    /// A pre-alert asks a person to watch, not to act: the decision comes
+    /// with the crossing, whose alert supersedes it (keeping a claim, as
+    /// within one episode). Its one answer, supervise, says "seen".
+    fn forecasted(
+        &mut self,
+        robot: u32,
+        episode: u32,
+        reading: Reading,
+        p5: f64,
+        out: &mut Outputs,
+    ) {
+        let Some(book) = self.book(robot) else {
+            self.dropped_inputs += 1;
+            return;
+        };
+        // A foretold episode that has opened (a feed replayed late), or any
+        // pending alert about the robot, outranks a forecast.
+        if episode <= book.latest_episode || self.pending_of(robot, None).is_some() {
+            return;
+        }
+        let parameters = parameters(reading, book.tasks.of_episode(episode).suggested);
+        let allowed = AllowedResponses::of(&[ResponseKind::Supervise]);
+        let (title, message) = text::forecast(robot, episode, p5, &parameters, self.now);
+        let draft =
+            Draft { robot, episode, cause: Cause::Forecast, tier: Tier::Info, title, message };
         self.raise(draft, parameters, allowed, out);
     }
 

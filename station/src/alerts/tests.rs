@@ -746,3 +746,66 @@ fn a_task_that_names_its_episode_answers_that_episode_only() {
     // Episode 2 has its own task; 1 and 3 the one that names no episode.
     assert_eq!(waypoints, [(SUGGESTED, 0.075), ([20.0, 9.0], 0.2), (SUGGESTED, 0.075)]);
 }
+
+/// Feeds the forecast of `robot`'s episode `episode` at `t`.
+fn foretell(arb: &mut Arbiter, out: &mut Outputs, t: f64, robot: u32, episode: u32) {
+    let reading = Reading { decision_info: 2.4, ..reading() };
+    arb.episode(s(t), EpisodeInput::Forecast { robot, episode, reading, p_within_5s: 0.85 }, out);
+}
+
+#[test]
+fn a_pre_alert_is_info_never_escalates_and_the_crossing_supersedes_it_keeping_its_claim() {
+    let (mut arb, mut out) = (arbiter(), Outputs::default());
+    foretell(&mut arb, &mut out, 5.0, 2, 1);
+    let pre = raised(&out);
+    let alert = arb.alert(pre).unwrap();
+    assert_eq!((alert.tier, alert.cause, pre.revision), (Tier::Info, Cause::Forecast, 0));
+    assert!(alert.message.contains("85 %"), "{}", alert.message);
+    // The one answer a pre-alert allows is "seen": no task before the crossing.
+    let early = act(&mut arb, &mut out, 5.1, "ann", 1, respond(pre, Response::InterveneSuggested));
+    assert!(early.is_err(), "{early:?}");
+    act(&mut arb, &mut out, 5.2, "ann", 2, ActionKind::Claim(pre)).unwrap();
+    // Far past the escalation delay (and within the lease), still info.
+    arb.tick(s(5.0 + 25.0), &mut out);
+    assert_eq!(arb.alert(pre).unwrap().tier, Tier::Info);
+    // A second forecast of the same episode raises nothing more.
+    out.clear();
+    foretell(&mut arb, &mut out, 30.1, 2, 1);
+    assert!(out.changes.is_empty());
+    let crossing = open(&mut arb, &mut out, 30.2, 2, 1);
+    assert_eq!((crossing.episode, crossing.revision), (1, 1));
+    let alert = arb.alert(crossing).unwrap();
+    assert_eq!((alert.tier, alert.cause), (Tier::Warning, Cause::Crossing));
+    assert_eq!(alert.state.holder(), Some("ann"), "the same person keeps the decision");
+    assert!(matches!(
+        state(&arb, pre),
+        AlertState::Retracted { reason: RetractReason::Superseded { by }, .. } if by == crossing
+    ));
+}
+
+#[test]
+fn a_cleared_forecast_retracts_its_pre_alert_and_a_pending_decision_outranks_a_forecast() {
+    let (mut arb, mut out) = (arbiter(), Outputs::default());
+    foretell(&mut arb, &mut out, 5.0, 2, 1);
+    let pre = raised(&out);
+    // A clear about another episode, or another robot, leaves it alone.
+    arb.episode(s(5.5), EpisodeInput::ForecastCleared { robot: 2, episode: 2 }, &mut out);
+    arb.episode(s(5.5), EpisodeInput::ForecastCleared { robot: 1, episode: 1 }, &mut out);
+    assert_eq!(state(&arb, pre), AlertState::Open);
+    arb.episode(s(6.0), EpisodeInput::ForecastCleared { robot: 2, episode: 1 }, &mut out);
+    assert!(matches!(
+        state(&arb, pre),
+        AlertState::Retracted { reason: RetractReason::Recovered, .. }
+    ));
+    // Robot 3's crossing is pending: its forecast of the next episode waits.
+    let waiting = open(&mut arb, &mut out, 7.0, 3, 1);
+    out.clear();
+    foretell(&mut arb, &mut out, 7.5, 3, 2);
+    assert!(out.changes.is_empty(), "{:?}", changes(&out));
+    // An episode already opened is not foretold again; an unknown robot is counted.
+    foretell(&mut arb, &mut out, 8.0, 3, 1);
+    foretell(&mut arb, &mut out, 8.0, 9, 1);
+    assert!(out.changes.is_empty());
+    assert_eq!(arb.dropped_inputs(), 1);
+    assert_eq!(state(&arb, waiting), AlertState::Open);
+}

@@ -20,6 +20,28 @@ pub(super) fn crossing(robot: u32, p: &AlertParameters, at: Seconds) -> (String,
     )
 }
 
+/// Title and message of the forecast's pre-alert about episode `episode`:
+/// P(Z reaches the threshold within 5 s) is `p5`.
+pub(super) fn forecast(
+    robot: u32,
+    episode: u32,
+    p5: f64,
+    p: &AlertParameters,
+    at: Seconds,
+) -> (String, String) {
+    (
+        format!("Robot {robot} may soon need a decision"),
+        format!(
+            "The forecast gives {:.0} % for decision information {:.3} m to reach the threshold {:.3} m within 5 s, at ({:.2}, {:.2}), t = {at}. Nothing has crossed yet: watch the robot; episode {episode}'s alert replaces this one if it crosses.",
+            100.0 * p5,
+            p.decision_info,
+            p.threshold,
+            p.position[0],
+            p.position[1]
+        ),
+    )
+}
+
 /// Title and message of a robot lost while `waiting` was unanswered, or
 /// (`waiting` none) while its human task of `episode` ran.
 pub(super) fn lost(robot: u32, episode: u32, waiting: Option<AlertId>) -> (String, String) {

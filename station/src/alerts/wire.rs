@@ -71,6 +71,7 @@ pub fn update_of(change: ChangeCode, at: Seconds, alert: &Alert) -> AlertUpdate 
             Cause::Lost => AlertCause::Lost,
             Cause::TaskFailed(TaskFailure::TimedOut) => AlertCause::TaskTimedOut,
             Cause::TaskFailed(TaskFailure::Rejected) => AlertCause::TaskRejected,
+            Cause::Forecast => AlertCause::Forecast,
         },
         escalated: alert.escalated,
         decision_info: p.decision_info,
