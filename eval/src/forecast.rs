@@ -23,9 +23,22 @@
 //!
 //! Forecasts made with Z at or above the threshold are not counted (they
 //! say "now").
+//!
+//! **Intervals.** Every share (coverage, per lead band, below the median,
+//! each PIT bin, each reliability bin's observed share) has two: the 99 %
+//! binomial interval around its target (`target_ci99`), which treats every
+//! forecast as an independent trial, and the 95 % percentile bootstrap of
+//! the share resampling whole *trials* (`ci95`, a cluster bootstrap: a
+//! trial's forecasts are drawn together). The forecasts along one run are
+//! made every step about one and the same passage, so they are strongly
+//! autocorrelated and the binomial interval is far too narrow to say whether
+//! a share is off its target; the cluster interval is the one to read. It
+//! is seeded by the study seed and the condition, so deterministic.
 
 use serde::Serialize;
 use swarm_station::forecast::{Forecaster, LEADS};
+
+use crate::inference::bootstrap_ci95;
 
 /// The shares of passages a calibrated forecast puts below p10, in
 /// [p10, p50], in (p50, p90] and beyond p90.
@@ -163,6 +176,8 @@ pub struct ReliabilityBin {
     pub mean_forecast: Option<f64>,
     /// The share of them whose passage came within H.
     pub observed: Option<f64>,
+    /// Its 95 % bootstrap interval resampling trials.
+    pub observed_ci95: Option<[f64; 2]>,
 }
 
 /// The reliability diagram of P(within H) at one lead.
@@ -174,7 +189,7 @@ pub struct Reliability {
     pub bins: Vec<ReliabilityBin>,
 }
 
-/// A share with its 99 % binomial interval.
+/// A share with its intervals (module docs: read `ci95`).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct Share {
     /// Judged.
@@ -182,17 +197,29 @@ pub struct Share {
     /// The share that held (`None` when nothing was judged).
     pub share: Option<f64>,
     /// 99 % interval of a binomial share around the target with `judged`
-    /// trials.
+    /// independent trials: too narrow for autocorrelated forecasts.
     pub target_ci99: Option<[f64; 2]>,
+    /// 95 % percentile-bootstrap interval of the share resampling trials.
+    pub ci95: Option<[f64; 2]>,
+}
+
+/// `held / judged` over `slots`, one `(judged, held)` per trial.
+fn pooled(slots: &[(u64, u64)]) -> Option<f64> {
+    let (judged, held) = slots.iter().fold((0, 0), |a, b| (a.0 + b.0, a.1 + b.1));
+    (judged > 0).then(|| held as f64 / judged as f64)
 }
 
 impl Share {
-    fn of((judged, held): (u64, u64), target: f64) -> Self {
+    /// The share of `slots` (one `(judged, held)` per trial) against
+    /// `target`, its bootstrap drawn from `seed`.
+    fn of(slots: &[(u64, u64)], target: f64, seed: u64) -> Self {
+        let judged: u64 = slots.iter().map(|s| s.0).sum();
         let half = 2.576 * (target * (1.0 - target) / judged as f64).sqrt();
         Self {
             judged,
-            share: (judged > 0).then(|| held as f64 / judged as f64),
+            share: pooled(slots),
             target_ci99: (judged > 0).then_some([target - half, target + half]),
+            ci95: bootstrap_ci95(slots, seed, pooled),
         }
     }
 }
@@ -235,22 +262,39 @@ pub struct ForecastCalibration {
     pub reliability: Vec<Reliability>,
 }
 
+/// The judged intervals of `t` and those holding the passage, over every band.
+fn intervals(t: &ForecastTally) -> (u64, u64) {
+    t.interval.iter().fold((0, 0), |a, b| (a.0 + b.0, a.1 + b.1))
+}
+
 impl ForecastCalibration {
-    /// The calibration of `tally` under `condition`.
-    pub fn of(condition: String, tally: &ForecastTally) -> Self {
-        let total = tally.interval.iter().fold((0, 0), |a, b| (a.0 + b.0, a.1 + b.1));
+    /// The calibration under `condition` of `tallies`, one per trial; the
+    /// bootstrap intervals are drawn from `seed`.
+    pub fn of(condition: String, tallies: &[ForecastTally], seed: u64) -> Self {
+        let mut tally = ForecastTally::default();
+        tallies.iter().for_each(|t| tally.add(t));
+        let slots = |f: &dyn Fn(&ForecastTally) -> (u64, u64)| -> Vec<(u64, u64)> {
+            tallies.iter().map(f).collect()
+        };
+        // One bootstrap stream per share.
+        let stream = |k: usize| seed ^ ((k as u64) << 40);
         let mean = |sum: f64, n: u64| (n > 0).then(|| sum / n as f64);
+        let bands = LEAD_BANDS.len();
         Self {
             condition,
             forecasts: tally.forecasts,
-            coverage: Share::of(total, 0.8),
-            coverage_by_lead: tally.interval.iter().map(|&slot| Share::of(slot, 0.8)).collect(),
-            below_median: Share::of(tally.median, 0.5),
-            pit: tally
-                .pit
+            coverage: Share::of(&slots(&intervals), 0.8, stream(0)),
+            coverage_by_lead: (0..bands)
+                .map(|b| Share::of(&slots(&|t| t.interval[b]), 0.8, stream(1 + b)))
+                .collect(),
+            below_median: Share::of(&slots(&|t| t.median), 0.5, stream(1 + bands)),
+            pit: PIT_EXPECTED
                 .iter()
-                .zip(PIT_EXPECTED)
-                .map(|(&n, expected)| Share::of((total.0, n), expected))
+                .enumerate()
+                .map(|(b, &expected)| {
+                    let pit = slots(&|t| (intervals(t).0, t.pit[b]));
+                    Share::of(&pit, expected, stream(2 + bands + b))
+                })
                 .collect(),
             brier: LEADS
                 .iter()
@@ -272,16 +316,22 @@ impl ForecastCalibration {
             reliability: LEADS
                 .iter()
                 .zip(&tally.reliability)
-                .map(|(&lead_s, bins)| Reliability {
+                .enumerate()
+                .map(|(k, (&lead_s, bins))| Reliability {
                     lead_s,
                     bins: bins
                         .iter()
                         .enumerate()
-                        .map(|(i, &(judged, sum, hits))| ReliabilityBin {
-                            p_from: i as f64 / RELIABILITY_BINS as f64,
-                            judged,
-                            mean_forecast: mean(sum, judged),
-                            observed: mean(hits as f64, judged),
+                        .map(|(i, &(judged, sum, hits))| {
+                            let bin = slots(&|t| (t.reliability[k][i].0, t.reliability[k][i].2));
+                            let slot = 2 + bands + PIT_EXPECTED.len() + k * RELIABILITY_BINS + i;
+                            ReliabilityBin {
+                                p_from: i as f64 / RELIABILITY_BINS as f64,
+                                judged,
+                                mean_forecast: mean(sum, judged),
+                                observed: mean(hits as f64, judged),
+                                observed_ci95: bootstrap_ci95(&bin, stream(slot), pooled),
+                            }
                         })
                         .collect(),
                 })
@@ -330,7 +380,7 @@ mod tests {
         let mut both = s;
         both.add(&f);
         assert_eq!(both.forecasts, s.forecasts + f.forecasts);
-        let c = ForecastCalibration::of("stop and flat".into(), &both);
+        let c = ForecastCalibration::of("stop and flat".into(), &[s, f], 1);
         assert_eq!((c.coverage.judged, c.coverage.share), (judged, Some(0.0)));
         assert_eq!(c.pit[3].share, Some(1.0));
         assert_eq!(c.brier.len(), 2);
@@ -344,5 +394,55 @@ mod tests {
         assert_eq!((r.bins.len(), r.bins[9].p_from), (RELIABILITY_BINS, 0.9));
         assert_eq!(reliability_bin(1.0), 9);
         assert_eq!(reliability_bin(f64::NAN), 0);
+    }
+
+    /// One trial of 100 judged forecasts, `held` of them holding their
+    /// passage (in the coverage, the PIT and the 0.8-0.9 reliability bin).
+    fn trial(held: u64) -> ForecastTally {
+        let mut t = ForecastTally { forecasts: 100, ..ForecastTally::default() };
+        t.interval[1] = (100, held);
+        t.pit = [0, held / 2, held - held / 2, 100 - held];
+        t.reliability[0][8] = (100, 85.0, held);
+        t
+    }
+
+    fn width(ci: Option<[f64; 2]>) -> f64 {
+        let [lo, hi] = ci.expect("an interval");
+        hi - lo
+    }
+
+    /// Trials whose forecasts all hold or all miss together (perfectly
+    /// correlated within a trial) carry the information of 40 draws, not
+    /// 4,000: the trial bootstrap is many times wider than the binomial
+    /// interval, holds the share, narrows with more trials and is
+    /// deterministic; trials that agree with each other give a narrow one.
+    #[test]
+    fn the_trial_bootstrap_is_wider_than_the_binomial_on_correlated_trials() {
+        let correlated: Vec<ForecastTally> =
+            (0..40).map(|i| trial(if i % 5 == 0 { 0 } else { 100 })).collect();
+        let c = ForecastCalibration::of("correlated".into(), &correlated, 3);
+        assert_eq!((c.coverage.judged, c.coverage.share), (4000, Some(0.8)));
+        let [lo, hi] = c.coverage.ci95.unwrap();
+        assert!(lo < 0.8 && 0.8 < hi, "{lo} {hi}");
+        let binomial = width(c.coverage.target_ci99);
+        assert!(width(c.coverage.ci95) > 4.0 * binomial, "{:?} vs {binomial}", c.coverage.ci95);
+        let bin = c.reliability[0].bins[8];
+        assert_eq!(bin.observed, Some(0.8));
+        assert!(width(bin.observed_ci95) > 4.0 * binomial, "{bin:?}");
+        assert!(width(c.pit[3].ci95) > 4.0 * width(c.pit[3].target_ci99), "{:?}", c.pit[3]);
+        assert_eq!(c, ForecastCalibration::of("correlated".into(), &correlated, 3), "seeded");
+
+        let many: Vec<ForecastTally> =
+            (0..400).map(|i| trial(if i % 5 == 0 { 0 } else { 100 })).collect();
+        let m = ForecastCalibration::of("many".into(), &many, 3);
+        assert!(width(m.coverage.ci95) < 0.5 * width(c.coverage.ci95), "{:?}", m.coverage);
+
+        let agreeing: Vec<ForecastTally> = (0..40).map(|_| trial(80)).collect();
+        let a = ForecastCalibration::of("agreeing".into(), &agreeing, 3);
+        assert_eq!(a.coverage.target_ci99, c.coverage.target_ci99);
+        assert!(width(a.coverage.ci95) < 1e-12, "{:?}", a.coverage);
+        // Nothing judged: no share and no interval.
+        let empty = ForecastCalibration::of("empty".into(), &[ForecastTally::default()], 3);
+        assert_eq!((empty.coverage.share, empty.coverage.ci95), (None, None));
     }
 }

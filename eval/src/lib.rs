@@ -52,12 +52,12 @@ pub mod variant;
 pub use inference::percentile;
 pub use report::{markdown_table, rules_table, trials_csv, write_outputs};
 pub use runner::run_study;
-pub use score::{judge, rates, summarize};
+pub use score::{judge, rate_intervals, rates, summarize};
 pub use study::{
     Condition, DWELLS, EvalError, EvalReport, EventRates, GroundTruth, JITTER_FACTOR,
     LatenessRates, NEEDS_HELP_LATENESS, NeedsHelpCount, ONSET_RADIUS, Outcome, REST_WINDOW,
-    ReactionTime, SCHEMA_VERSION, Study, StudyConfig, SweepCurve, SweepPoint, THRESHOLD_FACTORS,
-    TRIGGERS, TrialResult, TriggerSpec, TriggerSummary, TriggerTrial, Verdict,
+    RateIntervals, ReactionTime, SCHEMA_VERSION, Study, StudyConfig, SweepCurve, SweepPoint,
+    THRESHOLD_FACTORS, TRIGGERS, TrialResult, TriggerSpec, TriggerSummary, TriggerTrial, Verdict,
 };
 pub use trial::{TrackRecorder, c2_for_threshold, run_trial};
 pub use variant::{Family, SUBJECT, Variant, VariantKind};

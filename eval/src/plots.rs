@@ -13,7 +13,9 @@
 //!   front in each plane: detection rate (left) and median signed delay
 //!   (right) against the false-alarm rate (the grid points no other point
 //!   beats in both), each family's 5 % operating point (chosen
-//!   on the design trials) ringed;
+//!   on the design trials) ringed, with whiskers of its 95 % bootstrap
+//!   intervals over the report trials in both coordinates (only there: on
+//!   every front point the eight families' whiskers would hide the fronts);
 //! - `forecast_reliability.png`: the intervention forecast's reliability
 //!   diagram, one panel per lead H: per condition of the forecast's
 //!   calibration, the share of forecasts whose passage came within H against
@@ -402,15 +404,37 @@ fn draw_rule_fronts(root: &Root<'_>, study: &Study, rules: &RuleReport) -> DrawR
                     PathElement::new([(x, y), (x + 30, y)], color.stroke_width(3))
                 });
             chart.draw_series(pts.iter().map(|&p| Circle::new(p, 4, color.filled())))?;
-            let at_5 = family.operating.get(1).and_then(|o| o.report);
-            let ringed = at_5.as_ref().and_then(point_of);
+            let at_5 = family.operating.get(1);
+            let ringed = at_5.and_then(|o| o.report).as_ref().and_then(point_of);
             if let Some(p) = ringed {
-                chart.draw_series([Circle::new(xy(&p), 10, color.stroke_width(2))])?;
+                let (x, y) = xy(&p);
+                chart.draw_series([Circle::new((x, y), 10, color.stroke_width(2))])?;
+                let ci = at_5.and_then(|o| o.report_ci95);
+                let y_ci = ci.and_then(|c| {
+                    if delay {
+                        c.delay_p50_ci95
+                    } else {
+                        c.detection_rate_ci95.map(|r| r.map(|v| 100.0 * v))
+                    }
+                });
+                let x_ci = ci.and_then(|c| c.false_alarm_rate_ci95).map(|r| r.map(|v| 100.0 * v));
+                let style = color.mix(0.8).stroke_width(2);
+                let whiskers = x_ci
+                    .map(|[lo, hi]| ([(lo, y), (hi, y)], [(0, -6), (0, 6)]))
+                    .into_iter()
+                    .chain(y_ci.map(|[lo, hi]| ([(x, lo), (x, hi)], [(-6, 0), (6, 0)])));
+                for (ends, cap) in whiskers {
+                    chart.draw_series([PathElement::new(ends, style)])?;
+                    // Caps in pixels at both ends, so a whisker does not read as a front.
+                    chart.draw_series(
+                        ends.map(|at| EmptyElement::at(at) + PathElement::new(cap, style)),
+                    )?;
+                }
             }
         }
         chart
             .draw_series(std::iter::empty::<Circle<(f64, f64), i32>>())?
-            .label("ringed: the 5 % operating point (design trials)")
+            .label("ringed: the 5 % operating point (design trials), whiskers its 95 % intervals")
             .legend(|(x, y)| Circle::new((x + 15, y), 8, BLACK.stroke_width(2)));
         chart
             .configure_series_labels()

@@ -22,6 +22,15 @@ fn fmt_rate(x: Option<f64>) -> String {
     x.map_or_else(|| "-".to_string(), |x| format!("{:.1}%", 100.0 * x))
 }
 
+/// An interval, of a rate (in %) or of a delay (in s).
+fn fmt_ci(c: Option<[f64; 2]>, rate: bool) -> String {
+    match c {
+        Some([lo, hi]) if rate => format!("{:.1}-{:.1}%", 100.0 * lo, 100.0 * hi),
+        Some([lo, hi]) => format!("{lo:.2}-{hi:.2} s"),
+        None => "-".to_string(),
+    }
+}
+
 /// What every trial ran under, in words.
 fn condition_line(c: &Condition) -> String {
     let gusts = c.gust_sigma.map_or_else(
@@ -114,11 +123,6 @@ pub fn markdown_table(report: &EvalReport, sweeps: &[SweepCurve]) -> String {
 /// Bootstrap intervals, predictive value and workload per trigger, and
 /// McNemar's tests between them.
 fn workload_table(s: &mut String, report: &EvalReport, sweeps: &[SweepCurve]) {
-    let ci = |c: Option<[f64; 2]>, rate: bool| match c {
-        Some([lo, hi]) if rate => format!("{:.1}-{:.1}%", 100.0 * lo, 100.0 * hi),
-        Some([lo, hi]) => format!("{lo:.2}-{hi:.2} s"),
-        None => "-".to_string(),
-    };
     s.push_str("\nTrap, 95% bootstrap intervals over trials, positive predictive value of a first alarm, and every alarm per robot-hour (the operator's workload):\n\n");
     s.push_str("| trigger | detection | false alarms | delay p50 | PPV | alarms / robot-hour |\n");
     s.push_str("|---|---|---|---|---|---|\n");
@@ -127,9 +131,9 @@ fn workload_table(s: &mut String, report: &EvalReport, sweeps: &[SweepCurve]) {
             s,
             "| {} | {} | {} | {} | {} | {:.0} |",
             t.trigger,
-            ci(t.detection_rate_ci95, true),
-            ci(t.false_alarm_rate_ci95, true),
-            ci(t.delay_p50_ci95, false),
+            fmt_ci(t.intervals.detection_rate_ci95, true),
+            fmt_ci(t.intervals.false_alarm_rate_ci95, true),
+            fmt_ci(t.intervals.delay_p50_ci95, false),
             fmt_rate(t.ppv),
             t.alarms_per_robot_hour,
         );
@@ -149,8 +153,8 @@ fn workload_table(s: &mut String, report: &EvalReport, sweeps: &[SweepCurve]) {
 
 /// The forecast's calibration, one row per condition.
 fn forecast_table(s: &mut String, report: &EvalReport) {
-    s.push_str("\nIntervention forecast along the no-intervention runs ([p10, p90] coverage, target 80 %, per median-ETA band 0-2 / 2-5 / 5-10 / 10-60 s; the passages below p10 / to p50 / to p90 / beyond, target 10 / 40 / 40 / 10 %; Brier score of P(within 5 s) against the naive distance / drift, and its skill):\n\n");
-    s.push_str("| condition | forecasts | coverage (judged) | by lead | below p50 | PIT | Brier 5 s | naive | skill |\n");
+    s.push_str("\nIntervention forecast along the no-intervention runs ([p10, p90] coverage, target 80 %, with its 95% bootstrap interval resampling trials (a run's forecasts are autocorrelated, so not the binomial one), per median-ETA band 0-2 / 2-5 / 5-10 / 10-60 s; the passages below p10 / to p50 / to p90 / beyond, target 10 / 40 / 40 / 10 %; Brier score of P(within 5 s) against the naive distance / drift, and its skill):\n\n");
+    s.push_str("| condition | forecasts | coverage [95%] (judged) | by lead | below p50 | PIT | Brier 5 s | naive | skill |\n");
     s.push_str("|---|---|---|---|---|---|---|---|---|\n");
     for c in &report.forecast {
         let by_lead: Vec<String> = c.coverage_by_lead.iter().map(|b| fmt_rate(b.share)).collect();
@@ -158,10 +162,11 @@ fn forecast_table(s: &mut String, report: &EvalReport) {
         let b = &c.brier[0];
         let _ = writeln!(
             s,
-            "| {} | {} | {} ({}) | {} | {} | {} | {} | {} | {} |",
+            "| {} | {} | {} [{}] ({}) | {} | {} | {} | {} | {} | {} |",
             c.condition,
             c.forecasts,
             fmt_rate(c.coverage.share),
+            fmt_ci(c.coverage.ci95, true),
             c.coverage.judged,
             by_lead.join(" / "),
             fmt_rate(c.below_median.share),
@@ -178,7 +183,7 @@ fn forecast_table(s: &mut String, report: &EvalReport) {
 /// report trials, and the hypothesis.
 pub fn rules_table(rules: &RuleReport) -> String {
     let mut s = format!(
-        "\nRule grid on the no-intervention runs: operating points chosen on {} design trials, rates on {} report trials (detection / false alarms / delay p50; - where no grid point stays within the rate on the design trials):\n\n",
+        "\nRule grid on the no-intervention runs: operating points chosen on {} design trials, rates on {} report trials (detection / false alarms / delay p50, each with its 95% bootstrap interval over the report trials; - where no grid point stays within the rate on the design trials):\n\n",
         rules.design_trials, rules.report_trials
     );
     s.push_str(
@@ -190,16 +195,15 @@ pub fn rules_table(rules: &RuleReport) -> String {
             .operating
             .iter()
             .map(|o| {
-                o.report.map_or_else(
-                    || "-".to_string(),
-                    |r| {
-                        format!(
-                            "{} / {} / {}",
-                            fmt_rate(r.detection_rate),
-                            fmt_rate(r.false_alarm_rate),
-                            fmt_opt(r.delay_p50, " s")
-                        )
-                    },
+                let (Some(r), Some(c)) = (o.report, o.report_ci95) else { return "-".to_string() };
+                format!(
+                    "{} [{}] / {} [{}] / {} [{}]",
+                    fmt_rate(r.detection_rate),
+                    fmt_ci(c.detection_rate_ci95, true),
+                    fmt_rate(r.false_alarm_rate),
+                    fmt_ci(c.false_alarm_rate_ci95, true),
+                    fmt_opt(r.delay_p50, " s"),
+                    fmt_ci(c.delay_p50_ci95, false),
                 )
             })
             .collect();

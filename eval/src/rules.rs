@@ -34,7 +34,12 @@
 //! [`FALSE_ALARM_RATES`], the operating point is chosen on the design trials
 //! (the highest detection rate whose false-alarm rate is at most `r`, then
 //! the shorter median delay) and its rates are reported on the report
-//! trials, which took no part in the choice. The Pareto front of a family is
+//! trials, which took no part in the choice, with 95 % percentile-bootstrap
+//! intervals of its detection rate, false-alarm rate and median delay
+//! resampling the report trials (`crate::score::rate_intervals`, the
+//! closed-loop triggers' own intervals; seeded by the study seed, the family
+//! and the grid point, so deterministic). They are the report trials' sampling
+//! error only: the choice made on the design trials is taken as given. The Pareto front of a family is
 //! its grid points on the report trials that no other point beats in all of
 //! false-alarm rate, detection rate and median delay.
 
@@ -46,8 +51,10 @@ use serde::Serialize;
 use swarm_station::hddm::PresetTrajectory;
 use swarm_station::trigger::SlowSpeedRule;
 
-use crate::score::{judge, rates};
-use crate::study::{EventRates, FALSE_ALARM_RATES, THRESHOLD_FACTORS, TrialResult};
+use crate::score::{judge, rate_intervals, rates};
+use crate::study::{
+    EventRates, FALSE_ALARM_RATES, RateIntervals, THRESHOLD_FACTORS, TrialResult, Verdict,
+};
 
 /// Speed bounds of the speed rules' grid (m/s); the paper's is 0.05.
 pub const SPEED_BOUNDS: [f64; 6] = [0.02, 0.05, 0.1, 0.2, 0.3, 0.5];
@@ -287,6 +294,8 @@ pub struct OperatingPoint {
     pub design: Option<EventRates>,
     /// Its rates on the report trials.
     pub report: Option<EventRates>,
+    /// Their 95 % bootstrap intervals over the report trials.
+    pub report_ci95: Option<RateIntervals>,
 }
 
 /// One family over the trials.
@@ -323,8 +332,13 @@ pub struct Hypothesis {
 }
 
 /// Version of `rules.json`'s layout. 2: operating points carry their
-/// design-trial rates, and the best speed rule is chosen on them.
-pub const RULES_SCHEMA_VERSION: u32 = 2;
+/// design-trial rates, and the best speed rule is chosen on them. 3:
+/// operating points carry bootstrap intervals of their report-trial rates
+/// (`report_ci95`).
+pub const RULES_SCHEMA_VERSION: u32 = 3;
+
+/// Mixed into the study seed for the operating points' bootstrap streams.
+const RULES_BOOTSTRAP_STREAM: u64 = 0x7275_6c65_5f63_6939;
 
 /// `rules.json`: the whole grid.
 #[derive(Debug, Clone, PartialEq, Serialize)]
@@ -355,25 +369,33 @@ fn dominates(a: &EventRates, b: &EventRates) -> bool {
     a.iter().zip(&b).all(|(x, y)| x <= y) && a.iter().zip(&b).any(|(x, y)| x < y)
 }
 
-/// The grid point chosen on the design trials at false-alarm rate `rate`.
-fn choose(points: &[RulePoint], rate: f64) -> Option<&RulePoint> {
+/// The index of the grid point chosen on the design trials at false-alarm
+/// rate `rate`.
+fn choose(points: &[RulePoint], rate: f64) -> Option<usize> {
     // No negative design trial: nothing shows the point stays within.
-    let within = |p: &&RulePoint| p.design.false_alarm_rate.is_some_and(|r| r <= rate + 1e-12);
-    points.iter().filter(within).max_by(|a, b| {
-        let d = |p: &RulePoint| p.design.detection_rate.unwrap_or(0.0);
-        let delay = |p: &RulePoint| p.design.delay_p50.unwrap_or(f64::INFINITY);
-        d(a).total_cmp(&d(b)).then(delay(b).total_cmp(&delay(a)))
-    })
+    let within =
+        |(_, p): &(usize, &RulePoint)| p.design.false_alarm_rate.is_some_and(|r| r <= rate + 1e-12);
+    let d = |p: &RulePoint| p.design.detection_rate.unwrap_or(0.0);
+    let delay = |p: &RulePoint| p.design.delay_p50.unwrap_or(f64::INFINITY);
+    let best = points
+        .iter()
+        .enumerate()
+        .filter(within)
+        .max_by(|(_, a), (_, b)| d(a).total_cmp(&d(b)).then(delay(b).total_cmp(&delay(a))));
+    best.map(|(g, _)| g)
 }
 
-/// Aggregates the trials' first alarms (`TrialResult::rules`).
-pub fn summarize_rules(trials: &[TrialResult]) -> RuleReport {
+/// Aggregates the trials' first alarms (`TrialResult::rules`) of a study
+/// seeded with `seed` (which seeds the bootstrap).
+pub fn summarize_rules(trials: &[TrialResult], seed: u64) -> RuleReport {
     let verdicts = |f: usize, g: usize, design: bool| {
         trials
             .iter()
             .filter(move |t| is_design(t.index) == design)
             .map(move |t| judge(t.truth.onset, t.rules[f][g].as_slice()))
     };
+    // Per grid point, so a point chosen at two rates has one interval.
+    let stream = |f: usize, g: usize| seed ^ RULES_BOOTSTRAP_STREAM ^ ((f as u64) << 16 | g as u64);
     let families: Vec<FamilyReport> = RULE_FAMILIES
         .iter()
         .enumerate()
@@ -395,12 +417,17 @@ pub fn summarize_rules(trials: &[TrialResult]) -> RuleReport {
             let operating = FALSE_ALARM_RATES
                 .iter()
                 .map(|&rate| {
-                    let chosen = choose(&points, rate);
+                    let g = choose(&points, rate);
+                    let chosen = g.map(|g| &points[g]);
                     OperatingPoint {
                         false_alarm_rate: rate,
                         parameters: chosen.map(|p| p.parameters.clone()),
                         design: chosen.map(|p| p.design),
                         report: chosen.map(|p| p.report),
+                        report_ci95: g.map(|g| {
+                            let report: Vec<Verdict> = verdicts(f, g, false).collect();
+                            rate_intervals(&report, stream(f, g))
+                        }),
                     }
                 })
                 .collect();

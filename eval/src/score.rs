@@ -22,9 +22,9 @@ use crate::forecast::{ForecastCalibration, ForecastTally};
 use crate::inference::{PairedTest, bootstrap_ci95, mcnemar, percentile};
 use crate::study::{
     DWELLS, DelayAtFalseAlarms, EvalReport, EventRates, FALSE_ALARM_RATES, FORECAST_NOISE,
-    LatenessRates, NEEDS_HELP_LATENESS, NeedsHelpCount, Outcome, SCHEMA_VERSION, Study,
-    StudyConfig, SweepCurve, SweepPoint, THRESHOLD_FACTORS, TRIGGERS, TrialResult, TriggerSummary,
-    Verdict,
+    LatenessRates, NEEDS_HELP_LATENESS, NeedsHelpCount, Outcome, RateIntervals, SCHEMA_VERSION,
+    Study, StudyConfig, SweepCurve, SweepPoint, THRESHOLD_FACTORS, TRIGGERS, TrialResult,
+    TriggerSummary, Verdict,
 };
 use crate::variant;
 
@@ -62,15 +62,25 @@ pub fn rates(verdicts: impl IntoIterator<Item = Verdict>) -> EventRates {
         delay_p90: percentile(&mut delays, 0.9),
     }
 }
+/// The 95 % percentile-bootstrap intervals of the detection rate, the
+/// false-alarm rate and the median signed delay of `verdicts` (one per
+/// trial), resampling trials; each rate from its own stream of `seed`.
+pub fn rate_intervals(verdicts: &[Verdict], seed: u64) -> RateIntervals {
+    let ci = |k: u64, stat: fn(&EventRates) -> Option<f64>| {
+        bootstrap_ci95(verdicts, seed ^ (k << 32), |v| stat(&rates(v.iter().copied())))
+    };
+    RateIntervals {
+        detection_rate_ci95: ci(1, |r| r.detection_rate),
+        false_alarm_rate_ci95: ci(2, |r| r.false_alarm_rate),
+        delay_p50_ci95: ci(3, |r| r.delay_p50),
+    }
+}
 fn summary(trials: &[TrialResult], i: usize, seed: u64) -> TriggerSummary {
     let n = trials.len();
     let mut goals: Vec<f64> = trials.iter().filter_map(|t| t.triggers[i].goal_reached_at).collect();
     let nuisance: u32 = trials.iter().map(|t| t.triggers[i].verdict.nuisance).sum();
     let verdicts: Vec<Verdict> = trials.iter().map(|t| t.triggers[i].verdict).collect();
     let trap = rates(verdicts.iter().copied());
-    let ci = |k: u64, stat: fn(&EventRates) -> Option<f64>| {
-        bootstrap_ci95(&verdicts, seed ^ (k << 32 | i as u64), |v| stat(&rates(v.iter().copied())))
-    };
     let count = |o: Outcome| verdicts.iter().filter(|v| v.outcome == o).count();
     let alarmed = count(Outcome::TruePositive) + count(Outcome::FalsePositive);
     let alarms = alarmed + nuisance as usize;
@@ -78,9 +88,7 @@ fn summary(trials: &[TrialResult], i: usize, seed: u64) -> TriggerSummary {
     TriggerSummary {
         trigger: TRIGGERS[i].name.to_string(),
         trap,
-        detection_rate_ci95: ci(1, |r| r.detection_rate),
-        false_alarm_rate_ci95: ci(2, |r| r.false_alarm_rate),
-        delay_p50_ci95: ci(3, |r| r.delay_p50),
+        intervals: rate_intervals(&verdicts, seed ^ i as u64),
         ppv: ratio(count(Outcome::TruePositive), alarmed),
         alarms_per_robot_hour: if robot_hours > 0.0 { alarms as f64 / robot_hours } else { 0.0 },
         needs_help: NEEDS_HELP_LATENESS
@@ -146,7 +154,7 @@ pub fn summarize(config: &StudyConfig, trials: Vec<TrialResult>) -> Study {
         no_intervention_completion_rate: ratio(count(&|t| t.truth.goal_reached_at.is_some()), n)
             .unwrap_or(0.0),
         triggers,
-        forecast: forecast_calibration(&trials),
+        forecast: forecast_calibration(&trials, config.seed),
         paired: paired_tests(&trials),
     };
     Study { report, sweeps, trials }
@@ -192,16 +200,23 @@ fn paired_tests(trials: &[TrialResult]) -> Vec<PairedTest> {
     out
 }
 
-/// The forecast's calibration over `trials`, per decision noise and wind.
-fn forecast_calibration(trials: &[TrialResult]) -> Vec<ForecastCalibration> {
+/// Mixed into the study seed for the forecast's bootstrap streams.
+const FORECAST_BOOTSTRAP_STREAM: u64 = 0x666f_7265_6361_7374;
+
+/// The forecast's calibration over `trials` of a study seeded with `seed`,
+/// per decision noise and wind.
+fn forecast_calibration(trials: &[TrialResult], seed: u64) -> Vec<ForecastCalibration> {
     let mut out = Vec::with_capacity(4);
     for (run, noise) in [0.0, FORECAST_NOISE].into_iter().enumerate() {
         for (windy, wind) in [(false, "calm"), (true, "windy")] {
-            let mut tally = ForecastTally::default();
-            for t in trials.iter().filter(|t| (t.params.wind > 0.0) == windy) {
-                tally.add(&t.forecast[run]);
-            }
-            out.push(ForecastCalibration::of(format!("decision noise {noise}, {wind}"), &tally));
+            let tallies: Vec<ForecastTally> = trials
+                .iter()
+                .filter(|t| (t.params.wind > 0.0) == windy)
+                .map(|t| t.forecast[run])
+                .collect();
+            let stream = seed ^ FORECAST_BOOTSTRAP_STREAM ^ out.len() as u64;
+            let condition = format!("decision noise {noise}, {wind}");
+            out.push(ForecastCalibration::of(condition, &tallies, stream));
         }
     }
     out

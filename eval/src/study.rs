@@ -24,8 +24,10 @@ use crate::variant::{Family, Variant, VariantKind, VariantParams};
 /// predictive value, alarms per robot-hour, McNemar's tests (`paired`).
 /// 4: the operator's reaction time and the obstacle rows' hysteresis in
 /// `condition`, the forecast's coarse PIT histogram (`forecast[].pit`) and
-/// reliability diagram (`forecast[].reliability`).
-pub const SCHEMA_VERSION: u32 = 4;
+/// reliability diagram (`forecast[].reliability`). 5: the forecast's
+/// shares and reliability bins carry 95 % bootstrap intervals resampling
+/// trials (`ci95`, `observed_ci95`).
+pub const SCHEMA_VERSION: u32 = 5;
 /// The decision noise of the second run the forecast is judged on (the
 /// first has none, as the counterfactual).
 pub const FORECAST_NOISE: f64 = 0.5;
@@ -457,6 +459,18 @@ pub struct EventRates {
     /// 90th percentile of the signed detection delay (s).
     pub delay_p90: Option<f64>,
 }
+/// 95 % percentile-bootstrap intervals of [`EventRates`]' headline rates,
+/// resampling trials (`crate::score::rate_intervals`); `None` where the rate
+/// itself is undefined.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct RateIntervals {
+    /// Of the detection rate.
+    pub detection_rate_ci95: Option<[f64; 2]>,
+    /// Of the false-alarm rate.
+    pub false_alarm_rate_ci95: Option<[f64; 2]>,
+    /// Of the median signed delay (s).
+    pub delay_p50_ci95: Option<[f64; 2]>,
+}
 /// [`EventRates`] against needs-help at one lateness.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct LatenessRates {
@@ -476,12 +490,9 @@ pub struct TriggerSummary {
     pub trap: EventRates,
     /// Against needs-help, per [`NEEDS_HELP_LATENESS`] entry.
     pub needs_help: Vec<LatenessRates>,
-    /// 95 % bootstrap interval of the detection rate (over trials).
-    pub detection_rate_ci95: Option<[f64; 2]>,
-    /// 95 % bootstrap interval of the false-alarm rate.
-    pub false_alarm_rate_ci95: Option<[f64; 2]>,
-    /// 95 % bootstrap interval of the median signed delay (s).
-    pub delay_p50_ci95: Option<[f64; 2]>,
+    /// 95 % bootstrap intervals of the trap's rates (over trials).
+    #[serde(flatten)]
+    pub intervals: RateIntervals,
     /// Positive predictive value of a first alarm: the share of trials
     /// alarmed that have a trap.
     pub ppv: Option<f64>,

@@ -110,7 +110,7 @@ pub fn run(args: EvalArgs) -> Result<(), Failure> {
     let mut progress = Progress::new("eval");
     let study = run_study(&config, &mut |f| progress.report(f))?;
     progress.note("writing plots and tables");
-    let rules = summarize_rules(&study.trials);
+    let rules = summarize_rules(&study.trials, config.seed);
     write_outputs(claim.partial(), &study, &rules, !args.no_plots)?;
     let dir = claim.commit()?;
     progress.done();

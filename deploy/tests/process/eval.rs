@@ -1,6 +1,6 @@
 //! `swarm eval`, the Monte-Carlo study of the triggers: timing equal to `swarm sim`'s on the paper
 //! scenario, no HDDM episode on never-stuck controls, results that depend on
-//! the seed but not on `--jobs`, `eval.json` at schema version 4 (first-alarm
+//! the seed but not on `--jobs`, `eval.json` at schema version 5 (first-alarm
 //! scoring, needs-help beside the trap), `rules.json` (the offline rule grid
 //! on design and report trials), the output folder, exit code 2 for bad
 //! input, and `scripts/eval-conditions.py` across the gust conditions. Studies here are small (20 trials, about a second in debug
@@ -110,7 +110,7 @@ fn results_depend_on_the_seed_and_not_on_jobs() {
     assert_ne!(a["triggers"], c["triggers"], "a different seed gave the same results");
 
     // The schema of eval.json and the table on stdout.
-    assert_eq!(a["schema_version"], 4);
+    assert_eq!(a["schema_version"], 5);
     assert_eq!(a["family"], "local-minima");
     assert_eq!(a["trials"], 20);
     assert_eq!(a["seed"], 1);
@@ -192,6 +192,11 @@ fn paired_tests_and_forecast_are_reported(a: &serde_json::Value, table_a: &str) 
             .map(|b| b["judged"].as_u64().unwrap())
             .sum();
         assert_eq!(judged, by_lead, "{c}");
+        // The trial bootstrap's interval holds the coverage it is of.
+        if let Some(share) = c["coverage"]["share"].as_f64() {
+            let ci = &c["coverage"]["ci95"];
+            assert!(ci[0].as_f64().unwrap() <= share && share <= ci[1].as_f64().unwrap(), "{c}");
+        }
         assert_eq!(c["brier"].as_array().unwrap().len(), 2, "{c}");
         let pit: u64 = c["pit"]
             .as_array()
@@ -265,7 +270,7 @@ fn quick_is_a_bounded_study_of_every_trigger_traps_and_controls() {
 /// `rules.json`: every family's grid scored on design and report trials,
 /// operating points at 1 / 5 / 10 %, and the hypothesis; its table.
 fn rule_grid_is_reported(r: &serde_json::Value, table: &str) {
-    assert_eq!(r["schema_version"], 2);
+    assert_eq!(r["schema_version"], 3);
     assert_eq!((r["design_trials"].as_u64(), r["report_trials"].as_u64()), (Some(20), Some(20)));
     let families: Vec<&str> =
         r["families"].as_array().unwrap().iter().map(|f| f["family"].as_str().unwrap()).collect();
@@ -319,6 +324,13 @@ fn rule_grid_is_reported(r: &serde_json::Value, table: &str) {
             let fa = p["design"]["false_alarm_rate"].as_f64().unwrap_or(0.0);
             assert!(fa <= o["false_alarm_rate"].as_f64().unwrap() + 1e-12, "{o} vs {p}");
             assert_eq!(o["report"], p["report"]);
+            // Its report rates inside their bootstrap intervals.
+            for key in ["detection_rate", "false_alarm_rate", "delay_p50"] {
+                let Some(x) = p["report"][key].as_f64() else { continue };
+                let ci = &o["report_ci95"][format!("{key}_ci95")];
+                let (lo, hi) = (ci[0].as_f64().unwrap(), ci[1].as_f64().unwrap());
+                assert!(lo <= x && x <= hi, "{key} {x} outside {ci}: {o}");
+            }
         }
         assert!(table.contains(&format!("| {} |", f["family"].as_str().unwrap())), "{table}");
     }

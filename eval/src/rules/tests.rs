@@ -133,8 +133,8 @@ fn the_operating_point_is_chosen_on_the_design_trials() {
     ];
     // Best detection within 5 %, ties to the shorter delay; the report
     // trials' rates play no part.
-    assert_eq!(choose(&points, 0.05), Some(&points[2]));
-    assert_eq!(choose(&points, 0.02), Some(&points[0]));
+    assert_eq!(choose(&points, 0.05), Some(2));
+    assert_eq!(choose(&points, 0.02), Some(0));
     assert_eq!(choose(&points, 0.01), None);
 }
 
@@ -188,7 +188,7 @@ fn the_hypothesis_compares_the_hddm_with_the_best_speed_rule() {
             }
         })
         .collect();
-    let report = summarize_rules(&trials);
+    let report = summarize_rules(&trials, 0);
     assert_eq!((report.design_trials, report.report_trials), (4, 4));
     let h = report.hypothesis;
     assert_eq!(h.hddm_delay_p50, Some(0.5));
@@ -232,9 +232,59 @@ fn the_best_speed_rule_is_chosen_on_the_design_trials() {
             trial(i, trap.then_some(5.0), alarms(i, trap))
         })
         .collect();
-    let h = summarize_rules(&trials).hypothesis;
+    let h = summarize_rules(&trials, 0).hypothesis;
     assert_eq!(h.best_speed_rule, Some("speed-true"));
     assert!((h.best_speed_rule_delay_p50.unwrap() - 3.0).abs() < 1e-9, "{h:?}");
     assert!((h.hddm_delay_p50.unwrap() - 1.5).abs() < 1e-9, "{h:?}");
     assert_eq!(h.holds, Some(true));
+}
+
+/// `n` trials, traps and controls alternating in pairs (so design and report
+/// trials hold the same mix): a trap (onset 5 s) is missed once in five, else
+/// detected after 0 to 1.8 s; one control in 13 raises a false alarm. Every
+/// rule alarms alike.
+fn mixed(n: u32) -> Vec<TrialResult> {
+    (0..n)
+        .map(|i| {
+            let k = i / 2;
+            let trap = k.is_multiple_of(2);
+            let at = if trap {
+                (k % 5 != 0).then(|| 5.0 + f64::from(k % 7) * 0.3)
+            } else {
+                (k % 13 == 1).then_some(3.0)
+            };
+            let alarms =
+                RULE_FAMILIES.iter().map(|f| f.grid().iter().map(|_| at).collect()).collect();
+            trial(i, trap.then_some(5.0), alarms)
+        })
+        .collect()
+}
+
+/// The operating points' intervals hold their report-trial rates, narrow
+/// with ten times the trials, and depend on the seed alone.
+#[test]
+fn operating_points_carry_bootstrap_intervals_of_their_report_rates() {
+    let at_10 = |r: &RuleReport| r.families[0].operating[2].clone();
+    let (few, many) = (summarize_rules(&mixed(80), 4), summarize_rules(&mixed(800), 4));
+    let width = |c: Option<[f64; 2]>| c.map_or(f64::NAN, |[lo, hi]| hi - lo);
+    for report in [&few, &many] {
+        let o = at_10(report);
+        let (r, c) = (o.report.unwrap(), o.report_ci95.unwrap());
+        for (x, ci) in [
+            (r.detection_rate, c.detection_rate_ci95),
+            (r.false_alarm_rate, c.false_alarm_rate_ci95),
+            (r.delay_p50, c.delay_p50_ci95),
+        ] {
+            let ([lo, hi], x) = (ci.unwrap(), x.unwrap());
+            assert!(lo <= x && x <= hi && lo < hi, "{x} not in [{lo}, {hi}]: {o:?}");
+        }
+    }
+    let (a, b) = (at_10(&few).report_ci95.unwrap(), at_10(&many).report_ci95.unwrap());
+    assert!(width(b.detection_rate_ci95) < 0.6 * width(a.detection_rate_ci95), "{a:?} {b:?}");
+    assert!(width(b.delay_p50_ci95) < 0.6 * width(a.delay_p50_ci95), "{a:?} {b:?}");
+    assert_eq!(summarize_rules(&mixed(80), 4), few, "seeded");
+    assert_ne!(at_10(&summarize_rules(&mixed(80), 5)).report_ci95, at_10(&few).report_ci95);
+    // No point chosen, no interval.
+    let none = &few.families[0].operating[0];
+    assert_eq!((none.report, none.report_ci95), (None, None), "{none:?}");
 }
