@@ -32,6 +32,12 @@
 //!    factor is reached by solving for the error cost `c2` whose Bayes-risk
 //!    optimum is the scaled zeta, which is what moving along the trade-off
 //!    means.
+//! 4. **The second trap** (family `two-traps`, the preset re-timed after
+//!    each rescue): a second no-intervention counterfactual from the first
+//!    task's waypoint gives its truth ([`second_truth`]); each trigger's run
+//!    that completed the first trap's task is judged by its first alarm after
+//!    that rescue against the rescue's end plus that counterfactual's onset
+//!    ([`judge_second_trap`]). The first trap is step 2's verdict.
 //!
 //! Every simulation is [`swarm_sim::lockstep::simulate`] itself, the oracle. Trials run
 //! on `jobs` threads ([`runner`]); a trial depends only on the study seed and
@@ -56,8 +62,9 @@ pub use score::{judge, rate_intervals, rates, summarize};
 pub use study::{
     Condition, DWELLS, EvalError, EvalReport, EventRates, GroundTruth, JITTER_FACTOR,
     LatenessRates, NEEDS_HELP_LATENESS, NeedsHelpCount, ONSET_RADIUS, Outcome, REST_WINDOW,
-    RateIntervals, ReactionTime, SCHEMA_VERSION, Study, StudyConfig, SweepCurve, SweepPoint,
-    THRESHOLD_FACTORS, TRIGGERS, TrialResult, TriggerSpec, TriggerSummary, TriggerTrial, Verdict,
+    RateIntervals, ReactionTime, SCHEMA_VERSION, SecondTrapSummary, Study, StudyConfig, SweepCurve,
+    SweepPoint, THRESHOLD_FACTORS, TRIGGERS, TrialResult, TriggerSpec, TriggerSummary,
+    TriggerTrial, Verdict,
 };
-pub use trial::{TrackRecorder, c2_for_threshold, run_trial};
+pub use trial::{TrackRecorder, c2_for_threshold, judge_second_trap, run_trial, second_truth};
 pub use variant::{Family, SUBJECT, Variant, VariantKind};

@@ -115,9 +115,36 @@ pub fn markdown_table(report: &EvalReport, sweeps: &[SweepCurve]) -> String {
         }
         s.push('\n');
     }
+    second_trap_table(&mut s, report);
     workload_table(&mut s, report, sweeps);
     forecast_table(&mut s, report);
     s
+}
+
+/// Per trigger, the first trap beside the second (family `two-traps`);
+/// nothing when no trial judged a second trap.
+fn second_trap_table(s: &mut String, report: &EvalReport) {
+    if report.second_trap.iter().all(|t| t.judged == 0) {
+        return;
+    }
+    s.push_str("\nTwo traps (the preset re-timed after each rescue): the first trap is the table's above; the second is judged on the trials whose run completed the first trap's task, by the first alarm after that rescue against the no-intervention run from the rescue's waypoint:\n\n");
+    s.push_str("| trigger | first: detection / delay p50 | second: judged (traps) | detection | false alarms | delay p50 |\n");
+    s.push_str("|---|---|---|---|---|---|\n");
+    for (first, second) in report.triggers.iter().zip(&report.second_trap) {
+        let r = &second.rates;
+        let _ = writeln!(
+            s,
+            "| {} | {} / {} | {} ({}) | {} | {} | {} |",
+            first.trigger,
+            fmt_rate(first.trap.detection_rate),
+            fmt_opt(first.trap.delay_p50, " s"),
+            second.judged,
+            second.traps,
+            fmt_rate(r.detection_rate),
+            fmt_rate(r.false_alarm_rate),
+            fmt_opt(r.delay_p50, " s"),
+        );
+    }
 }
 
 /// Bootstrap intervals, predictive value and workload per trigger, and
@@ -257,11 +284,12 @@ fn csv_opt(x: Option<f64>) -> String {
 pub fn trials_csv(trials: &[TrialResult]) -> String {
     let mut s = String::from(
         "trial,kind,seed,spacing,center_x,center_y,tilt,offset,preset_speed,design_sigma,threshold,wind,\
-         reaction_delay,stuck,onset,rest_x,rest_y,radius,goal_no_intervention,goal_no_obstacles",
+         reaction_delay,stuck,onset,rest_x,rest_y,radius,goal_no_intervention,goal_no_obstacles,\
+         second_onset",
     );
     for t in &TRIGGERS {
         let n = t.name;
-        let _ = write!(s, ",{n}_episodes,{n}_first_on,{n}_outcome,{n}_delay,{n}_goal");
+        let _ = write!(s, ",{n}_episodes,{n}_first_on,{n}_outcome,{n}_delay,{n}_goal,{n}_second");
         for l in NEEDS_HELP_LATENESS {
             let _ = write!(s, ",{n}_help_{l}s");
         }
@@ -271,7 +299,7 @@ pub fn trials_csv(trials: &[TrialResult]) -> String {
         let p = &t.params;
         let _ = write!(
             s,
-            "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}",
+            "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}",
             t.index,
             t.kind.name(),
             t.seed,
@@ -292,16 +320,19 @@ pub fn trials_csv(trials: &[TrialResult]) -> String {
             t.truth.radius,
             csv_opt(t.truth.goal_reached_at),
             csv_opt(t.truth.reference_goal_at),
+            // The second trap's onset, from its counterfactual's start.
+            csv_opt(t.second_truth.and_then(|s| s.onset)),
         );
         for r in &t.triggers {
             let _ = write!(
                 s,
-                ",{},{},{},{},{}",
+                ",{},{},{},{},{},{}",
                 r.episodes.len(),
                 csv_opt(r.episodes.first().copied()),
                 r.verdict.outcome.name(),
                 csv_opt(r.verdict.delay),
-                csv_opt(r.goal_reached_at)
+                csv_opt(r.goal_reached_at),
+                r.second_trap.map_or("", |v| v.outcome.name()),
             );
             for v in &r.needs_help {
                 let _ = write!(s, ",{}", v.outcome.name());

@@ -23,8 +23,8 @@ use crate::inference::{PairedTest, bootstrap_ci95, mcnemar, percentile};
 use crate::study::{
     DWELLS, DelayAtFalseAlarms, EvalReport, EventRates, FALSE_ALARM_RATES, FORECAST_NOISE,
     LatenessRates, NEEDS_HELP_LATENESS, NeedsHelpCount, Outcome, RateIntervals, SCHEMA_VERSION,
-    Study, StudyConfig, SweepCurve, SweepPoint, THRESHOLD_FACTORS, TRIGGERS, TrialResult,
-    TriggerSummary, Verdict,
+    SecondTrapSummary, Study, StudyConfig, SweepCurve, SweepPoint, THRESHOLD_FACTORS, TRIGGERS,
+    TrialResult, TriggerSummary, Verdict,
 };
 use crate::variant;
 
@@ -104,6 +104,21 @@ fn summary(trials: &[TrialResult], i: usize, seed: u64) -> TriggerSummary {
         completion_time_p50: percentile(&mut goals, 0.5),
     }
 }
+/// Trigger `i`'s verdicts on the second trap over the trials that judged it.
+fn second_trap(trials: &[TrialResult], i: usize) -> SecondTrapSummary {
+    let verdicts: Vec<Verdict> = trials.iter().filter_map(|t| t.triggers[i].second_trap).collect();
+    let traps = trials
+        .iter()
+        .filter(|t| t.triggers[i].second_trap.is_some())
+        .filter(|t| t.second_truth.is_some_and(|s| s.stuck()))
+        .count();
+    SecondTrapSummary {
+        trigger: TRIGGERS[i].name.to_string(),
+        judged: verdicts.len() as u32,
+        traps: traps as u32,
+        rates: rates(verdicts),
+    }
+}
 /// Aggregates trials into the table and the sweep curves.
 pub fn summarize(config: &StudyConfig, trials: Vec<TrialResult>) -> Study {
     let n = trials.len();
@@ -154,6 +169,7 @@ pub fn summarize(config: &StudyConfig, trials: Vec<TrialResult>) -> Study {
         no_intervention_completion_rate: ratio(count(&|t| t.truth.goal_reached_at.is_some()), n)
             .unwrap_or(0.0),
         triggers,
+        second_trap: (0..TRIGGERS.len()).map(|i| second_trap(&trials, i)).collect(),
         forecast: forecast_calibration(&trials, config.seed),
         paired: paired_tests(&trials),
     };

@@ -26,7 +26,8 @@ use crate::variant::{Family, Variant, VariantKind, VariantParams};
 /// `condition`, the forecast's coarse PIT histogram (`forecast[].pit`) and
 /// reliability diagram (`forecast[].reliability`). 5: the forecast's
 /// shares and reliability bins carry 95 % bootstrap intervals resampling
-/// trials (`ci95`, `observed_ci95`).
+/// trials (`ci95`, `observed_ci95`), and the second trap of family
+/// `two-traps` per trigger (`second_trap`).
 pub const SCHEMA_VERSION: u32 = 5;
 /// The decision noise of the second run the forecast is judged on (the
 /// first has none, as the counterfactual).
@@ -261,6 +262,10 @@ pub struct TriggerTrial {
     pub verdict: Verdict,
     /// Judged against needs-help, per [`NEEDS_HELP_LATENESS`] entry.
     pub needs_help: Vec<Verdict>,
+    /// Judged against the second trap (family `two-traps`,
+    /// `crate::trial::judge_second_trap`); `None` when the trial has no
+    /// second pair or the run never completed the first trap's task.
+    pub second_trap: Option<Verdict>,
     /// When the subject reached its goal.
     pub goal_reached_at: Option<f64>,
 }
@@ -281,6 +286,10 @@ pub struct TrialResult {
     pub reaction_delay: f64,
     /// Hindsight truth.
     pub truth: GroundTruth,
+    /// The second trap's truth (family `two-traps`): from the
+    /// no-intervention run starting at the first task's waypoint, its times
+    /// counted from that start (`crate::trial::second_truth`).
+    pub second_truth: Option<GroundTruth>,
     /// Per trigger, in [`TRIGGERS`] order.
     pub triggers: Vec<TriggerTrial>,
     /// Sweeps judged against the trap, per trigger in [`TRIGGERS`] order: the
@@ -506,6 +515,20 @@ pub struct TriggerSummary {
     /// Median goal time of the completed trials (s).
     pub completion_time_p50: Option<f64>,
 }
+/// A trigger's first alarms after the first rescue, against the second trap.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct SecondTrapSummary {
+    /// Trigger name.
+    pub trigger: String,
+    /// Trials judged: those with a second pair whose run completed the
+    /// first trap's task.
+    pub judged: u32,
+    /// Of them, those whose second counterfactual fails (the second trap).
+    pub traps: u32,
+    /// The rates over the judged trials.
+    #[serde(flatten)]
+    pub rates: EventRates,
+}
 /// How many trials need help at one lateness.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct NeedsHelpCount {
@@ -537,6 +560,9 @@ pub struct EvalReport {
     pub no_intervention_completion_rate: f64,
     /// One row per trigger.
     pub triggers: Vec<TriggerSummary>,
+    /// Per trigger, in [`TRIGGERS`] order: the second trap (family
+    /// `two-traps`; nothing judged in the other families).
+    pub second_trap: Vec<SecondTrapSummary>,
     /// The forecast's calibration per condition (decision noise 0 and
     /// [`FORECAST_NOISE`], calm and windy trials).
     pub forecast: Vec<ForecastCalibration>,

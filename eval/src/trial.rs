@@ -10,6 +10,7 @@ use swarm_runtime::scenario::Scenario;
 use swarm_sim::lockstep::{SimConfig, simulate};
 use swarm_sim::record::{Discard, EventRow, Recorder, RobotResult, RunOutcome, TraceRow};
 use swarm_station::TriggerKind;
+use swarm_station::episode::EpisodeOutcome;
 use swarm_station::threshold::{ThresholdDesign, ThresholdError};
 
 use swarm_station::hddm::PresetTrajectory;
@@ -19,9 +20,9 @@ use crate::rules::Counterfactual;
 use crate::score::judge;
 use crate::study::{
     DWELLS, EvalError, FORECAST_NOISE, GroundTruth, NEEDS_HELP_LATENESS, THRESHOLD_FACTORS,
-    TRIGGERS, TrialResult, TriggerTrial,
+    TRIGGERS, TrialResult, TriggerTrial, Verdict,
 };
-use crate::variant::{SUBJECT, Variant};
+use crate::variant::{SUBJECT, Variant, VariantKind};
 
 /// A recorder keeping one robot's positions and decision information.
 #[derive(Debug, Default)]
@@ -139,6 +140,7 @@ pub fn run_trial(v: &Variant, index: u32) -> Result<TrialResult, EvalError> {
     let rules = rule_alarms(v, &rec, threshold, subject(&cf).goal_reached_at);
     let help: Vec<Option<f64>> = NEEDS_HELP_LATENESS.iter().map(|&l| truth.needs_help(l)).collect();
 
+    let second = second_truth(v, index)?;
     let mut triggers = Vec::with_capacity(TRIGGERS.len());
     for spec in &TRIGGERS {
         let out = sim(Arc::new(spec.scenario(&v.scenario)), spec.kind, &mut Discard)?;
@@ -147,6 +149,7 @@ pub fn run_trial(v: &Variant, index: u32) -> Result<TrialResult, EvalError> {
         triggers.push(TriggerTrial {
             verdict: judge(truth.onset, &episodes),
             needs_help: help.iter().map(|&onset| judge(onset, &episodes)).collect(),
+            second_trap: second.as_ref().and_then(|truth| judge_second_trap(truth, r)),
             episodes,
             goal_reached_at: r.goal_reached_at,
         });
@@ -184,11 +187,57 @@ pub fn run_trial(v: &Variant, index: u32) -> Result<TrialResult, EvalError> {
         threshold,
         reaction_delay: v.scenario.operator.reaction_delay,
         truth,
+        second_truth: second,
         triggers,
         sweep,
         forecast,
         rules,
     })
+}
+
+/// The second trap's truth of a variant with a second pair
+/// ([`VariantKind::TwoPairs`]; `None` for any other): the ground truth of
+/// the no-intervention run of the same variant (both pairs, no decision
+/// noise) whose robot starts at the first task's waypoint, where the first
+/// rescue leaves it (the task ends within its `eps` of it), at time 0. Its
+/// onset is a time since that start. A trap there is whatever catches the
+/// robot after the rescue: mostly the second pair, but the first one again
+/// where its task's waypoint does not clear it. The wind of that run is
+/// drawn afresh from the trial's seed, not continued from the closed-loop
+/// run's; it has no needs-help event.
+pub fn second_truth(v: &Variant, index: u32) -> Result<Option<GroundTruth>, EvalError> {
+    if v.kind != VariantKind::TwoPairs {
+        return Ok(None);
+    }
+    let mut s = (*with_noise(&v.scenario, 0.0)).clone();
+    s.robots[SUBJECT as usize - 1].start = s.operator.tasks[0].waypoint;
+    let mut rec = TrackRecorder::new(SUBJECT);
+    let out = simulate(
+        Arc::new(s),
+        SimConfig { seed: v.seed, trigger: TriggerKind::None },
+        &mut rec,
+        &mut |_| {},
+    )
+    .map_err(|source| EvalError::Sim { trial: index, source })?;
+    Ok(Some(GroundTruth::from_track(&rec.track, subject(&out).goal_reached_at, None)))
+}
+
+/// A closed-loop run `r` judged against the second trap `truth`
+/// ([`second_truth`]): the robot is released when its first completed
+/// episode closes, which must be episode 1 (whose task is the first
+/// trap's: the second counterfactual starts at its waypoint); the first
+/// alarm after the release is judged against the release time plus the
+/// second trap's onset, later ones are nuisance alarms. `None` when no
+/// episode 1 completed (the run never reached the second stage the truth
+/// is about).
+pub fn judge_second_trap(truth: &GroundTruth, r: &RobotResult) -> Option<Verdict> {
+    let release = r.episodes.iter().find(|e| e.outcome == EpisodeOutcome::Completed)?;
+    if release.number != 1 {
+        return None;
+    }
+    let released_at = release.off?;
+    let later: Vec<f64> = r.episodes.iter().map(|e| e.on).filter(|&on| on > released_at).collect();
+    Some(judge(truth.onset.map(|onset| released_at + onset), &later))
 }
 
 /// The first alarms of the offline rule grid on the counterfactual `rec`.
@@ -258,6 +307,40 @@ mod tests {
         // A trap needs help at every lateness; the obstacle-free robot arrives.
         assert!(trial.truth.reference_goal_at.is_some());
         assert!(hddm.needs_help.iter().all(|v| v.outcome == Outcome::TruePositive));
+    }
+
+    /// On a two-traps mission where both counterfactuals fail, the HDDM
+    /// with re-timing raises an alarm on the second trap after the first
+    /// rescue; without re-timing Z stays above the threshold after the
+    /// rescue, the station never re-arms and the same trap is missed.
+    #[test]
+    fn with_re_timing_the_hddm_detects_a_second_trap_it_misses_without() {
+        let paper = variant::paper();
+        let hddm = |v: &Variant, retime: bool| {
+            let mut s = v.scenario.clone();
+            s.hddm.retime_after_intervention = retime;
+            let config = SimConfig { seed: v.seed, trigger: TriggerKind::Hddm };
+            let out = simulate(Arc::new(s), config, &mut Discard, &mut |_| {}).unwrap();
+            subject(&out).clone()
+        };
+        let mut checked = 0;
+        for i in 0..60 {
+            let v = variant::variant(&paper, variant::Family::TwoTraps, 4, i);
+            let Some(truth) = second_truth(&v, i).unwrap() else { continue };
+            checked += 1;
+            if !truth.stuck() {
+                continue;
+            }
+            let on = judge_second_trap(&truth, &hddm(&v, true));
+            if on.map(|v| v.outcome) != Some(Outcome::TruePositive) {
+                continue;
+            }
+            let off = judge_second_trap(&truth, &hddm(&v, false)).expect("the first rescue");
+            assert_eq!(off.outcome, Outcome::Missed, "trial {i}: {off:?}");
+            assert!(on.unwrap().delay.is_some(), "trial {i}");
+            return;
+        }
+        panic!("no second trap detected with re-timing in {checked} two-pair variants");
     }
 
     /// Up to a trigger's first alarm the run with the operator is the

@@ -33,6 +33,20 @@
 //! faces the robot. The arms' offsets are drawn from their own stream, so
 //! every other draw is the `local-minima` one.
 //!
+//! Family `two-traps` puts a second trap on the way from the first rescue to
+//! the goal (`deploy/scenarios/two-traps.toml` is one such mission): the goal
+//! moves to x = [`TWO_TRAPS_GOAL_X`] (the arena to [`TWO_TRAPS_ARENA_X`], the
+//! horizon to [`TWO_TRAPS_HORIZON`] s) for every kind, and every pair gets a
+//! second pair ([`VariantKind::TwoPairs`]), the first one's copy placed
+//! across the way from the first task's waypoint `W1` to the goal as the
+//! first sits across the start's way: [`SECOND_TRAP_AHEAD`] along that line
+//! from `W1` (drawn from its own stream), as far off it as the first pair's
+//! centre is off the start's line, with the same spacing and the same tilt
+//! from the line; its own human task (episode 2) follows the same rule. The
+//! station re-times the preset after each completed task
+//! (`[hddm] retime_after_intervention`), the option the second trap needs.
+//! Every other draw is the `local-minima` one.
+//!
 //! The scripted operator's task follows the geometry as in the paper (robot 2
 //! to (14, 9) past the pair at (13, 9.25)): the waypoint is the pair's centre
 //! plus 1 m along the travel direction and -0.25 m along the pair's axis,
@@ -82,7 +96,24 @@ pub enum Family {
     /// robot: deeper traps, and more of the robots that would slide round
     /// the pair's ends caught.
     UShaped,
+    /// The `local-minima` variants with a second pair across the way from
+    /// the first rescue to a farther goal, and the preset re-timed after
+    /// each rescue.
+    TwoTraps,
 }
+
+/// The goal's x in family `two-traps` (m): room for the second pair.
+pub const TWO_TRAPS_GOAL_X: f64 = 34.0;
+/// The arena's largest x in family `two-traps` (m).
+pub const TWO_TRAPS_ARENA_X: f64 = 36.0;
+/// The horizon in family `two-traps` (s): two traps, two rescues.
+pub const TWO_TRAPS_HORIZON: f64 = 40.0;
+/// How far the second pair's centre is along the way from the first
+/// task's waypoint to the goal (m): beyond the first pair's reach (D =
+/// 1.5 m), with room for the robot to get up to speed.
+pub const SECOND_TRAP_AHEAD: std::ops::Range<f64> = 6.0..9.0;
+/// Mixed into a trial's seed for the stream of the second pair's draw.
+const SECOND_STREAM: u64 = 0x7365_636f_6e64_2121;
 
 /// How far the cup's arms stand back from the pair towards the robot (m),
 /// along the travel direction.
@@ -106,13 +137,14 @@ impl Family {
             Self::LocalMinima => "local-minima",
             Self::NarrowGaps => "narrow-gaps",
             Self::UShaped => "u-shaped",
+            Self::TwoTraps => "two-traps",
         }
     }
 
     /// The pair's spacing range (m).
     fn spacing(self) -> std::ops::Range<f64> {
         match self {
-            Self::LocalMinima | Self::UShaped => LOCAL_MINIMA_SPACING,
+            Self::LocalMinima | Self::UShaped | Self::TwoTraps => LOCAL_MINIMA_SPACING,
             Self::NarrowGaps => NARROW_GAP_SPACING,
         }
     }
@@ -125,8 +157,9 @@ impl FromStr for Family {
             "local-minima" => Ok(Self::LocalMinima),
             "narrow-gaps" => Ok(Self::NarrowGaps),
             "u-shaped" => Ok(Self::UShaped),
+            "two-traps" => Ok(Self::TwoTraps),
             other => Err(format!(
-                "unknown family `{other}`: the families are local-minima, narrow-gaps and u-shaped"
+                "unknown family `{other}`: the families are local-minima, narrow-gaps, u-shaped and two-traps"
             )),
         }
     }
@@ -146,6 +179,9 @@ pub enum VariantKind {
     Empty,
     /// The pair closed into a cup by two arms (family `u-shaped`).
     Cup,
+    /// The pair and a second one on the way from its rescue to the goal
+    /// (family `two-traps`).
+    TwoPairs,
 }
 
 impl VariantKind {
@@ -155,6 +191,7 @@ impl VariantKind {
             Self::Paper => "paper",
             Self::Pair => "pair",
             Self::Cup => "cup",
+            Self::TwoPairs => "two-pairs",
             Self::Single => "single",
             Self::Empty => "empty",
         }
@@ -183,6 +220,8 @@ pub struct VariantParams {
     pub design_sigma: f64,
     /// Mean wind speed (m/s); 0 = calm.
     pub wind: f64,
+    /// The second pair's centre (m; family `two-traps`).
+    pub second_center: Option<Point>,
 }
 
 /// One trial's scenario.
@@ -220,6 +259,7 @@ pub fn paper_subject(paper: &Scenario) -> Variant {
         preset_speed: paper.preset_speed(&robot),
         design_sigma: paper.hddm.sigma,
         wind: 0.0,
+        second_center: None,
     };
     Variant { kind: VariantKind::Paper, scenario: s, params, seed: 0 }
 }
@@ -291,7 +331,8 @@ fn obstacle_pair(paper: &Scenario, family: Family, rng: &mut ChaCha8Rng) -> Opti
             offset = pair[keep][1] + clearance - center[1];
             vec![obstacle(paper, pair[keep])]
         }
-        VariantKind::Empty | VariantKind::Paper | VariantKind::Cup => Vec::new(),
+        // Empty; the draw makes no other kind.
+        _ => Vec::new(),
     };
     let y = center[1] + offset;
     let mut robot = *base;
@@ -311,9 +352,10 @@ fn obstacle_pair(paper: &Scenario, family: Family, rng: &mut ChaCha8Rng) -> Opti
     let task = paper.human_task(PAPER_ROBOT, 1).expect("the paper has robot 2's task");
     let waypoint = [center[0] + 1.0 - 0.25 * axis[0], center[1] - 0.25 * axis[1]];
     s.operator.tasks = vec![HumanTaskConfig { robot: SUBJECT, waypoint, ..*task }];
-    let usable =
-        [robot.start, robot.goal, waypoint].iter().all(|&p| s.waypoint_problem(p).is_none());
-    usable.then_some(Variant {
+    let second_center = (family == Family::TwoTraps)
+        .then(|| two_traps(paper, &mut s, &mut kind, [spacing, tilt, offset], seed))
+        .flatten();
+    usable(&s).then_some(Variant {
         kind,
         scenario: s,
         params: VariantParams {
@@ -324,9 +366,72 @@ fn obstacle_pair(paper: &Scenario, family: Family, rng: &mut ChaCha8Rng) -> Opti
             preset_speed,
             design_sigma,
             wind: if windy { wind_speed } else { 0.0 },
+            second_center,
         },
         seed,
     })
+}
+
+/// Whether the robot's start, its goal and every task's waypoint are usable.
+fn usable(s: &Scenario) -> bool {
+    let r = s.robots[0];
+    let tasks = s.operator.tasks.iter().map(|t| t.waypoint);
+    [r.start, r.goal].into_iter().chain(tasks).all(|p| s.waypoint_problem(p).is_none())
+}
+
+/// Turns the `local-minima` scenario `s` of `kind` into its `two-traps`
+/// mission (module docs), given the first pair's `[spacing, tilt, offset]`;
+/// the second pair's centre, if it has one.
+fn two_traps(
+    paper: &Scenario,
+    s: &mut Scenario,
+    kind: &mut VariantKind,
+    [spacing, tilt, offset]: [f64; 3],
+    seed: u64,
+) -> Option<Point> {
+    s.robots[0].goal[0] = TWO_TRAPS_GOAL_X;
+    s.arena.max[0] = TWO_TRAPS_ARENA_X;
+    s.horizon = TWO_TRAPS_HORIZON;
+    s.hddm.retime_after_intervention = true;
+    if *kind != VariantKind::Pair {
+        return None;
+    }
+    *kind = VariantKind::TwoPairs;
+    let first = s.operator.tasks[0];
+    let (pair, next) = second_pair(s.robots[0].goal, first.waypoint, spacing, tilt, offset, seed);
+    s.obstacles.extend(pair.iter().map(|&p| obstacle(paper, p)));
+    // Each trap's answer, as in deploy/scenarios/two-traps.toml.
+    s.operator.tasks = vec![
+        HumanTaskConfig { episode: Some(1), ..first },
+        HumanTaskConfig { episode: Some(2), waypoint: next, ..first },
+    ];
+    Some([(pair[0][0] + pair[1][0]) / 2.0, (pair[0][1] + pair[1][1]) / 2.0])
+}
+
+/// The second pair of a `two-traps` variant and its task's waypoint: the
+/// first pair's geometry (`spacing`, `tilt` from the way, the robot's line
+/// `offset` from its centre) carried over to the way from the first task's
+/// `waypoint` to `goal`, [`SECOND_TRAP_AHEAD`] along it (drawn from the
+/// trial's second stream).
+fn second_pair(
+    goal: Point,
+    waypoint: Point,
+    spacing: f64,
+    tilt: f64,
+    offset: f64,
+    seed: u64,
+) -> ([Point; 2], Point) {
+    let ahead = ChaCha8Rng::seed_from_u64(seed ^ SECOND_STREAM).random_range(SECOND_TRAP_AHEAD);
+    let (dx, dy) = (goal[0] - waypoint[0], goal[1] - waypoint[1]);
+    let norm = dx.hypot(dy);
+    let (c, s) = (dx / norm, dy / norm);
+    // The first stage's frame (travel +x, left +y) turned onto the way.
+    let turn = |v: Point| [v[0] * c - v[1] * s, v[0] * s + v[1] * c];
+    let at = |p: Point, v: Point, k: f64| [p[0] + k * v[0], p[1] + k * v[1]];
+    let (way, left, axis) = (turn([1.0, 0.0]), turn([0.0, 1.0]), turn([tilt.sin(), tilt.cos()]));
+    let center = at(at(waypoint, way, ahead), left, -offset);
+    let pair = [at(center, axis, spacing / 2.0), at(center, axis, -spacing / 2.0)];
+    (pair, at(at(center, way, 1.0), axis, -0.25))
 }
 
 /// The pair `pair` (its axis `axis`) and the cup's two arms, drawn from the
@@ -354,6 +459,7 @@ fn obstacle(paper: &Scenario, position: Point) -> Obstacle {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use swarm_runtime::scenario::distance;
 
     #[test]
     fn variants_are_reproducible_and_differ() {
@@ -385,7 +491,7 @@ mod tests {
             }
         }
         assert_eq!("narrow-gaps".parse::<Family>(), Ok(Family::NarrowGaps));
-        assert!("two-traps".parse::<Family>().unwrap_err().contains("u-shaped"));
+        assert!("head-on".parse::<Family>().unwrap_err().contains("two-traps"));
     }
 
     /// A cup is the `local-minima` pair, unchanged, with two arms standing
@@ -425,6 +531,67 @@ mod tests {
         assert_eq!("u-shaped".parse::<Family>(), Ok(Family::UShaped));
     }
 
+    /// A two-traps variant is the `local-minima` one with the goal moved on,
+    /// the re-timing on and, on a pair, the second pair and its task placed
+    /// across the way from the first waypoint to the goal as the first pair
+    /// sits across the start's way.
+    #[test]
+    fn two_traps_add_a_second_pair_across_the_way_from_the_first_rescue() {
+        let p = paper();
+        let mut pairs = 0;
+        for i in 0..200 {
+            let (a, t) =
+                (variant(&p, Family::LocalMinima, 9, i), variant(&p, Family::TwoTraps, 9, i));
+            let (sa, st) = (&a.scenario, &t.scenario);
+            assert_eq!(a.params, VariantParams { second_center: None, ..t.params });
+            assert_eq!(a.seed, t.seed);
+            let (ra, rt) = (sa.robots[0], st.robots[0]);
+            assert_eq!((rt.start, rt.goal), (ra.start, [TWO_TRAPS_GOAL_X, ra.goal[1]]));
+            assert!(st.hddm.retime_after_intervention && !sa.hddm.retime_after_intervention);
+            assert_eq!((st.horizon, st.arena.max[0]), (TWO_TRAPS_HORIZON, TWO_TRAPS_ARENA_X));
+            assert_eq!(st.obstacles[..sa.obstacles.len()], sa.obstacles[..]);
+            assert_eq!(st.operator.tasks[0].waypoint, sa.operator.tasks[0].waypoint);
+            if a.kind != VariantKind::Pair {
+                assert_eq!(
+                    (t.kind, st.obstacles.len(), st.operator.tasks.len()),
+                    (a.kind, sa.obstacles.len(), 1)
+                );
+                continue;
+            }
+            pairs += 1;
+            assert_eq!(
+                (t.kind, st.obstacles.len(), st.operator.tasks.len()),
+                (VariantKind::TwoPairs, 4, 2)
+            );
+            let [w1, w2] = [st.operator.tasks[0].waypoint, st.operator.tasks[1].waypoint];
+            assert_eq!(
+                st.operator.tasks.iter().map(|t| t.episode).collect::<Vec<_>>(),
+                [Some(1), Some(2)]
+            );
+            // In the frame of the way from w1 to the goal: the second
+            // centre's distance along it and off it, as the first's off the
+            // start's line.
+            let (g, c2) = (rt.goal, t.params.second_center.unwrap());
+            let norm = (g[0] - w1[0]).hypot(g[1] - w1[1]);
+            let u = [(g[0] - w1[0]) / norm, (g[1] - w1[1]) / norm];
+            let d = [c2[0] - w1[0], c2[1] - w1[1]];
+            let (ahead, left) = (d[0] * u[0] + d[1] * u[1], -d[0] * u[1] + d[1] * u[0]);
+            assert!(SECOND_TRAP_AHEAD.contains(&ahead), "{ahead}");
+            assert!((left + a.params.offset).abs() < 1e-9, "{left} vs {}", a.params.offset);
+            let [o3, o4] = [st.obstacles[2].position, st.obstacles[3].position];
+            assert!((distance(o3, o4) - a.params.spacing).abs() < 1e-9);
+            assert!((distance(o3, c2) - distance(o4, c2)).abs() < 1e-9);
+            // The second task's waypoint by the first's rule: 1 m on along
+            // the way from the centre and 0.25 m back along the pair's axis.
+            let (w, tilt) = ([w2[0] - c2[0], w2[1] - c2[1]], a.params.tilt);
+            let (on, off) = (w[0] * u[0] + w[1] * u[1], -w[0] * u[1] + w[1] * u[0]);
+            assert!((on - (1.0 - 0.25 * tilt.sin())).abs() < 1e-9, "{w2:?}");
+            assert!((off + 0.25 * tilt.cos()).abs() < 1e-9, "{w2:?}");
+        }
+        assert!(pairs > 120, "{pairs}");
+        assert_eq!("two-traps".parse::<Family>(), Ok(Family::TwoTraps));
+    }
+
     #[test]
     fn variants_are_sane() {
         let p = paper();
@@ -448,7 +615,7 @@ mod tests {
                     );
                 }
                 VariantKind::Empty => assert!(s.obstacles.is_empty()),
-                VariantKind::Paper | VariantKind::Cup => unreachable!(),
+                VariantKind::Paper | VariantKind::Cup | VariantKind::TwoPairs => unreachable!(),
             }
         }
         assert!(kinds[1] > 250 && kinds[2] > 25 && kinds[3] > 25, "{kinds:?}");

@@ -25,9 +25,10 @@ pub const QUICK_TRIALS: u32 = 40;
 pub struct EvalArgs {
     /// Variant family: local-minima (the paper's trap between two
     /// obstacles, randomized), narrow-gaps (the same with the gap widened
-    /// so most robots squeeze through slowly: the hard negatives) or
+    /// so most robots squeeze through slowly: the hard negatives),
     /// u-shaped (the same pair closed into a cup by two arms facing the
-    /// robot).
+    /// robot) or two-traps (a second pair on the way from the first
+    /// rescue to a farther goal, the preset re-timed after each rescue).
     #[arg(long, value_parser = |s: &str| s.parse::<Family>())]
     family: Family,
     /// Number of trials, >= 1.

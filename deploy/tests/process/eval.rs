@@ -247,7 +247,7 @@ fn quick_is_a_bounded_study_of_every_trigger_traps_and_controls() {
     );
     rule_grid_is_reported(&json(&dir.join("rules.json")), &String::from_utf8_lossy(&o.stdout));
     // The other families run the same bounded study.
-    for family in ["narrow-gaps", "u-shaped"] {
+    for family in ["narrow-gaps", "u-shaped", "two-traps"] {
         let dir = tmp.path().join(family);
         let o = swarm(&[
             "eval",
@@ -264,6 +264,23 @@ fn quick_is_a_bounded_study_of_every_trigger_traps_and_controls() {
         assert_eq!(q["triggers"].as_array().unwrap().len(), names.len(), "{family}");
         assert!(q["control_trials"].as_u64().unwrap() > 0, "{family}: {q}");
         assert_eq!(json(&dir.join("rules.json"))["families"].as_array().unwrap().len(), 8);
+        // Only the two-traps family judges a second trap, each trigger on
+        // the trials whose first rescue completed, with the table to say so.
+        let judged: Vec<u64> = q["second_trap"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|t| t["judged"].as_u64().unwrap())
+            .collect();
+        assert_eq!(judged.len(), names.len(), "{family}");
+        let table = String::from_utf8_lossy(&o.stdout);
+        if family == "two-traps" {
+            assert!(judged.iter().all(|&n| n > 0), "{judged:?}");
+            assert!(table.contains("Two traps (the preset re-timed"), "{table}");
+        } else {
+            assert!(judged.iter().all(|&n| n == 0), "{family}: {judged:?}");
+            assert!(!table.contains("Two traps"), "{family}");
+        }
     }
 }
 
@@ -422,7 +439,7 @@ fn bad_input_exits_2_and_writes_nothing() {
     for (args, needle) in [
         (vec!["--family", "local-minima", "--trials", "0"], "--trials"),
         (vec!["--family", "local-minima", "--jobs", "0"], "--jobs"),
-        (vec!["--family", "two-traps"], "u-shaped"),
+        (vec!["--family", "head-on"], "two-traps"),
         (vec!["--family", "local-minima", "--quick", "--trials", "5"], "--trials"),
         (vec!["--family", "local-minima", "--gust-sigma", "2"], "--gust-sigma"),
         (vec!["--family", "local-minima", "--gust-sigma", "0.1", "--gust-tau", "0"], "--gust-tau"),

@@ -154,10 +154,12 @@ fn trial(index: u32, onset: Option<f64>, alarms: Vec<Vec<Option<f64>>>) -> Trial
             radius: ONSET_RADIUS,
             onset,
         },
+        second_truth: None,
         triggers: vec![TriggerTrial {
             episodes: vec![],
             verdict,
             needs_help: vec![],
+            second_trap: None,
             goal_reached_at: None,
         }],
         sweep: vec![],
