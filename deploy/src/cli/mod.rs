@@ -161,11 +161,14 @@ pub enum Command {
         noise, baseline) runs with the scripted operator and is scored on detection rate, false-alarm rate, detection delay and completion; the \
         HDDM threshold and the baseline dwell are swept for the trade-off plot; the station's \
         intervention forecast is judged along every no-intervention run ([p10, p90] coverage, \
-        Brier score). An offline rule grid is scored on the same no-intervention runs: speed rules \
+        Brier score, with intervals resampling trials). Family two-traps adds a second obstacle \
+        pair on the way from the first rescue to a farther goal (the preset re-timed after each \
+        rescue) and judges each trigger's first alarm after that rescue against a second \
+        no-intervention run from the rescue's waypoint. An offline rule grid is scored on the same no-intervention runs: speed rules \
         on the reported velocity, on finite differences and on the displacement over 0.5 / 1 / 2 s \
         (speed bound x dwell), a CUSUM on the lag rate, and the HDDM's Z; each family's operating \
         point at 1 / 5 / 10 % false alarms is chosen on the even (design) trials and reported on \
-        the odd (report) trials, with the hypothesis 'the HDDM detects a trap sooner than the best \
+        the odd (report) trials with 95 % bootstrap intervals, with the hypothesis 'the HDDM detects a trap sooner than the best \
         speed rule at 5 % false alarms'. Uses --jobs threads; results depend only on --seed and \
         --trials.\n\n\
         Writes DIR.partial/ and renames it to DIR: eval.json (= summary.json), sweep.json, \
