@@ -128,21 +128,24 @@ fn second_trap_table(s: &mut String, report: &EvalReport) {
         return;
     }
     s.push_str("\nTwo traps (the preset re-timed after each rescue): the first trap is the table's above; the second is judged on the trials whose run completed the first trap's task, by the first alarm after that rescue against the no-intervention run from the rescue's waypoint:\n\n");
-    s.push_str("| trigger | first: detection / delay p50 | second: judged (traps) | detection | false alarms | delay p50 |\n");
+    s.push_str("| trigger | first: detection / delay p50 | second: judged (traps) | detection [95%] | false alarms [95%] | delay p50 [95%] |\n");
     s.push_str("|---|---|---|---|---|---|\n");
     for (first, second) in report.triggers.iter().zip(&report.second_trap) {
-        let r = &second.rates;
+        let (r, c) = (&second.rates, &second.intervals);
         let _ = writeln!(
             s,
-            "| {} | {} / {} | {} ({}) | {} | {} | {} |",
+            "| {} | {} / {} | {} ({}) | {} [{}] | {} [{}] | {} [{}] |",
             first.trigger,
             fmt_rate(first.trap.detection_rate),
             fmt_opt(first.trap.delay_p50, " s"),
             second.judged,
             second.traps,
             fmt_rate(r.detection_rate),
+            fmt_ci(c.detection_rate_ci95, true),
             fmt_rate(r.false_alarm_rate),
+            fmt_ci(c.false_alarm_rate_ci95, true),
             fmt_opt(r.delay_p50, " s"),
+            fmt_ci(c.delay_p50_ci95, false),
         );
     }
 }

@@ -104,8 +104,12 @@ fn summary(trials: &[TrialResult], i: usize, seed: u64) -> TriggerSummary {
         completion_time_p50: percentile(&mut goals, 0.5),
     }
 }
-/// Trigger `i`'s verdicts on the second trap over the trials that judged it.
-fn second_trap(trials: &[TrialResult], i: usize) -> SecondTrapSummary {
+/// Mixed into the study seed for the second trap's bootstrap streams.
+const SECOND_TRAP_STREAM: u64 = 0x7365_636f_6e64_5f63;
+
+/// Trigger `i`'s verdicts on the second trap over the trials that judged
+/// it, in a study seeded with `seed`.
+fn second_trap(trials: &[TrialResult], i: usize, seed: u64) -> SecondTrapSummary {
     let verdicts: Vec<Verdict> = trials.iter().filter_map(|t| t.triggers[i].second_trap).collect();
     let traps = trials
         .iter()
@@ -116,7 +120,8 @@ fn second_trap(trials: &[TrialResult], i: usize) -> SecondTrapSummary {
         trigger: TRIGGERS[i].name.to_string(),
         judged: verdicts.len() as u32,
         traps: traps as u32,
-        rates: rates(verdicts),
+        rates: rates(verdicts.iter().copied()),
+        intervals: rate_intervals(&verdicts, seed ^ SECOND_TRAP_STREAM ^ i as u64),
     }
 }
 /// Aggregates trials into the table and the sweep curves.
@@ -169,7 +174,7 @@ pub fn summarize(config: &StudyConfig, trials: Vec<TrialResult>) -> Study {
         no_intervention_completion_rate: ratio(count(&|t| t.truth.goal_reached_at.is_some()), n)
             .unwrap_or(0.0),
         triggers,
-        second_trap: (0..TRIGGERS.len()).map(|i| second_trap(&trials, i)).collect(),
+        second_trap: (0..TRIGGERS.len()).map(|i| second_trap(&trials, i, config.seed)).collect(),
         forecast: forecast_calibration(&trials, config.seed),
         paired: paired_tests(&trials),
     };

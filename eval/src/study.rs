@@ -528,6 +528,9 @@ pub struct SecondTrapSummary {
     /// The rates over the judged trials.
     #[serde(flatten)]
     pub rates: EventRates,
+    /// Their 95 % bootstrap intervals over the judged trials.
+    #[serde(flatten)]
+    pub intervals: RateIntervals,
 }
 /// How many trials need help at one lateness.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]

@@ -276,6 +276,15 @@ fn quick_is_a_bounded_study_of_every_trigger_traps_and_controls() {
         let table = String::from_utf8_lossy(&o.stdout);
         if family == "two-traps" {
             assert!(judged.iter().all(|&n| n > 0), "{judged:?}");
+            for t in q["second_trap"].as_array().unwrap() {
+                let traps = t["traps"].as_u64().unwrap();
+                assert!(traps <= t["judged"].as_u64().unwrap(), "{t}");
+                // An interval wherever its rate is defined.
+                for key in ["detection_rate", "false_alarm_rate", "delay_p50"] {
+                    let ci = &t[format!("{key}_ci95")];
+                    assert_eq!(t[key].is_null(), ci.is_null(), "{key}: {t}");
+                }
+            }
             assert!(table.contains("Two traps (the preset re-timed"), "{table}");
         } else {
             assert!(judged.iter().all(|&n| n == 0), "{family}: {judged:?}");
