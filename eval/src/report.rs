@@ -10,8 +10,8 @@ use swarm_runtime::json::write_json;
 use crate::plots;
 use crate::rules::RuleReport;
 use crate::study::{
-    Condition, EvalError, EvalReport, NEEDS_HELP_LATENESS, ReactionTime, Study, SweepCurve,
-    TRIGGERS, TrialResult,
+    Condition, EvalError, EvalReport, EventRates, NEEDS_HELP_LATENESS, RateIntervals, ReactionTime,
+    Study, SweepCurve, TRIGGERS, TrialResult,
 };
 
 fn fmt_opt(x: Option<f64>, unit: &str) -> String {
@@ -23,6 +23,15 @@ fn fmt_rate(x: Option<f64>) -> String {
 }
 
 /// An interval, of a rate (in %) or of a delay (in s).
+/// Detection, false alarms and median delay, each with its interval.
+fn with_intervals(r: &EventRates, c: &RateIntervals) -> [String; 3] {
+    [
+        format!("{} [{}]", fmt_rate(r.detection_rate), fmt_ci(c.detection_rate_ci95, true)),
+        format!("{} [{}]", fmt_rate(r.false_alarm_rate), fmt_ci(c.false_alarm_rate_ci95, true)),
+        format!("{} [{}]", fmt_opt(r.delay_p50, " s"), fmt_ci(c.delay_p50_ci95, false)),
+    ]
+}
+
 fn fmt_ci(c: Option<[f64; 2]>, rate: bool) -> String {
     match c {
         Some([lo, hi]) if rate => format!("{:.1}-{:.1}%", 100.0 * lo, 100.0 * hi),
@@ -134,18 +143,13 @@ fn second_trap_table(s: &mut String, report: &EvalReport) {
         let (r, c) = (&second.rates, &second.intervals);
         let _ = writeln!(
             s,
-            "| {} | {} / {} | {} ({}) | {} [{}] | {} [{}] | {} [{}] |",
+            "| {} | {} / {} | {} ({}) | {} |",
             first.trigger,
             fmt_rate(first.trap.detection_rate),
             fmt_opt(first.trap.delay_p50, " s"),
             second.judged,
             second.traps,
-            fmt_rate(r.detection_rate),
-            fmt_ci(c.detection_rate_ci95, true),
-            fmt_rate(r.false_alarm_rate),
-            fmt_ci(c.false_alarm_rate_ci95, true),
-            fmt_opt(r.delay_p50, " s"),
-            fmt_ci(c.delay_p50_ci95, false),
+            with_intervals(r, c).join(" | "),
         );
     }
 }
@@ -226,15 +230,7 @@ pub fn rules_table(rules: &RuleReport) -> String {
             .iter()
             .map(|o| {
                 let (Some(r), Some(c)) = (o.report, o.report_ci95) else { return "-".to_string() };
-                format!(
-                    "{} [{}] / {} [{}] / {} [{}]",
-                    fmt_rate(r.detection_rate),
-                    fmt_ci(c.detection_rate_ci95, true),
-                    fmt_rate(r.false_alarm_rate),
-                    fmt_ci(c.false_alarm_rate_ci95, true),
-                    fmt_opt(r.delay_p50, " s"),
-                    fmt_ci(c.delay_p50_ci95, false),
-                )
+                with_intervals(&r, &c).join(" / ")
             })
             .collect();
         let at_5 = f.operating.get(1).and_then(|o| o.parameters.as_ref()).map_or_else(
