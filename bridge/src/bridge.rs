@@ -574,13 +574,19 @@ fn inbound_topic(
         wake: Option<Notifier<IpcThreadSafe>>,
         failed: Arc<AtomicU64>,
     ) -> Result<Inbound, BridgeError> {
+        // A robot's state wakes the station with the robot's id, as its
+        // agent does on its own host: the station drains only that robot.
+        let wake_id = match topic {
+            Topic::RobotState(robot) => *robot as usize,
+            _ => 0,
+        };
         let publisher: Publisher<T, IpcThreadSafe> = bus.publisher::<T>(topic)?;
         let received = Arc::new(AtomicU64::new(0));
         let count = received.clone();
         let callback = remote.on_message::<T>(topic, move |m| {
             match publisher
                 .publish(&m)
-                .and_then(|()| wake.as_ref().map_or(Ok(()), Notifier::notify))
+                .and_then(|()| wake.as_ref().map_or(Ok(()), |w| w.notify_id(wake_id)))
             {
                 Ok(()) => {
                     count.fetch_add(1, Ordering::Relaxed);

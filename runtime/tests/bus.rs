@@ -164,6 +164,27 @@ fn publish_subscribe_round_trips_all_fields() {
 }
 
 #[test]
+fn a_wake_up_names_the_robots_that_notified_once_each() {
+    let domain = Domain::new();
+    let bus = domain.bus(4, "ids");
+    let listener = bus.listener(&Topic::StationWake).unwrap();
+    let notifier = bus.notifier(&Topic::StationWake).unwrap();
+    for id in [3, 1, 3, 4] {
+        notifier.notify_id(id).unwrap();
+    }
+    let mut woken = Vec::new();
+    assert!(listener.wait_ids(Duration::from_secs(5), |id| woken.push(id)).unwrap());
+    woken.sort_unstable();
+    assert_eq!(woken, [1, 3, 4], "each robot once, however often it notified");
+    // The swarm's size bounds the ids: a fifth robot's id is refused.
+    assert!(notifier.notify_id(5).is_err());
+    notifier.notify().unwrap();
+    let mut plain = Vec::new();
+    assert!(listener.wait_ids(Duration::from_secs(5), |id| plain.push(id)).unwrap());
+    assert_eq!(plain, [0], "a plain notify names no robot");
+}
+
+#[test]
 fn thread_safe_ports_move_to_other_threads_and_meet_plain_ports() {
     let domain = Domain::new();
     let plain = domain.bus(2, "plain");

@@ -398,7 +398,8 @@ impl<'a> AgentLoop<'a> {
         }
         state.header.sent_ns = now_ns();
         self.ports.state.publish(&state)?;
-        self.ports.wake_station.notify()?;
+        // The robot's id: the station drains this robot's topics only.
+        self.ports.wake_station.notify_id(self.robot.id() as usize)?;
         self.stats.published += 1;
         Ok(())
     }

@@ -298,7 +298,7 @@ impl Replay<'_> {
             (Payload::RobotState(s), _) => {
                 let sent = stamp(of_robot(&self.ports.states, robot), s, |s| &mut s.header, now)?;
                 if sent {
-                    self.ports.wake_station.notify()?;
+                    self.ports.wake_station.notify_id(robot as usize)?;
                 }
                 sent
             }

@@ -45,6 +45,7 @@ use swarm_sim::desk::AlertDesk;
 
 mod desk;
 mod resume;
+mod woken;
 use swarm_sim::lockstep::SimConfig;
 use swarm_sim::observe::RunObserver;
 use swarm_sim::record::{CommandCounts, EventKind, EventRow, Recorder, TraceRow, ack_event};
@@ -208,6 +209,8 @@ struct StationLoop<'a> {
     /// The last process event taken (its `seq`).
     process_seq: Option<u64>,
     tick: Tick,
+    /// The robots the current wake-up is about.
+    woken: woken::WokenRobots,
     status_seq: u64,
     next_status_ns: u64,
 }
@@ -247,6 +250,7 @@ impl<'a> StationLoop<'a> {
             replayed_seq: vec![None; n],
             process_seq: None,
             tick: Tick { rows: Vec::with_capacity(4 * n), ..Tick::default() },
+            woken: woken::WokenRobots::new(n),
             status_seq: 0,
             next_status_ns: 0,
             scenario,
@@ -262,7 +266,8 @@ impl<'a> StationLoop<'a> {
 
     /// Sleeps until woken, then runs one wake-up's steps in order.
     fn tick(&mut self) -> Result<Next, RoleError> {
-        self.ports.wake.wait(WAKE_TIMEOUT)?;
+        let woken = &mut self.woken;
+        self.ports.wake.wait_ids(WAKE_TIMEOUT, |id| woken.wake(id))?;
         if self.ports.bus.terminated() {
             self.folder.flush()?;
             return Err(RoleError::Terminated);
@@ -270,6 +275,7 @@ impl<'a> StationLoop<'a> {
         self.tick.clear();
         let now = now_ns();
         let t = self.clock.sim_time(now);
+        self.woken.take(now);
         self.drain_states(t)?;
         self.forward_requests()?;
         self.desk_ports.drain_actions(&mut self.desk, t, &mut self.tick.events)?;
@@ -287,14 +293,16 @@ impl<'a> StationLoop<'a> {
         Ok(self.next(now))
     }
 
-    /// Feeds every robot's new samples to the observer, in robot order,
-    /// publishes the decision state after each accepted one, and hands the
-    /// sample and its requests to the alert desk at time `t`.
+    /// Feeds the new samples of the robots this wake-up is about
+    /// ([`woken`]) to the observer, in robot order, publishes the decision
+    /// state after each accepted one, and hands the sample and its requests
+    /// to the alert desk at time `t`.
     fn drain_states(&mut self, t_desk: f64) -> Result<(), RoleError> {
         let latest = self.clock.sim_time(now_ns() + FUTURE_SLACK.as_nanos() as u64);
         self.observer.admit_until(latest);
-        for i in 0..self.ports.states.len() {
-            let robot = i as u32 + 1;
+        for w in 0..self.woken.robots().len() {
+            let robot = self.woken.robots()[w];
+            let i = robot as usize - 1;
             let (sub, samples) = (&self.ports.states[i], &mut self.samples);
             samples.clear();
             sub.drain_with_writer(|writer, s| samples.push(Arrival::now(writer, *s)))?;
@@ -399,13 +407,16 @@ impl<'a> StationLoop<'a> {
         Ok(())
     }
 
-    /// Counts and records every robot's acknowledgements of commands and
+    /// Counts and records the acknowledgements of commands of the robots
+    /// this wake-up is about (an agent's ack is followed by its next state
+    /// within one control period, which wakes the station for it) and
     /// settles them in the outbox and the desk (at time `t`).
     fn drain_acks(&mut self, t: f64) -> Result<(), RoleError> {
         let acks = &mut self.tick.acks;
-        for sub in &self.ports.acks {
-            sub.drain(|a| acks.push(*a))?;
+        for &robot in self.woken.robots() {
+            self.ports.acks[robot as usize - 1].drain(|a| acks.push(*a))?;
         }
+        self.woken.clear();
         for k in 0..self.tick.acks.len() {
             let a = self.tick.acks[k];
             self.take_ack(&a, t);

@@ -55,6 +55,10 @@ pub struct ServiceSettings {
     pub buffer: usize,
     /// Samples a late subscriber receives on connecting (pub-sub only).
     pub history: usize,
+    /// The largest event id a notifier may send (event only; 0 for
+    /// pub-sub): the station's wake-up carries the robot that published,
+    /// so it drains that robot's subscribers, not all of them.
+    pub max_event_id: usize,
 }
 
 impl ServiceSettings {
@@ -77,44 +81,84 @@ impl ServiceSettings {
         let max_receivers = robots + 8;
         let max_nodes = robots + 16;
         match topic {
-            Topic::RobotState(_) | Topic::Decision(_) => {
-                Self { max_senders: 2, max_receivers, max_nodes, buffer: 16, history: 1 }
-            }
-            Topic::Status => {
-                Self { max_senders: 3, max_receivers, max_nodes, buffer: 16, history: 1 }
-            }
+            Topic::RobotState(_) | Topic::Decision(_) => Self {
+                max_senders: 2,
+                max_receivers,
+                max_nodes,
+                buffer: 16,
+                history: 1,
+                max_event_id: 0,
+            },
+            Topic::Status => Self {
+                max_senders: 3,
+                max_receivers,
+                max_nodes,
+                buffer: 16,
+                history: 1,
+                max_event_id: 0,
+            },
             // One writer of a robot's commands on each host: the station
             // on its own, the host bridge on a robot's; nobody else can
             // open a command publisher while it lives.
-            Topic::Command(_) => {
-                Self { max_senders: 1, max_receivers, max_nodes, buffer: 16, history: 8 }
-            }
-            Topic::CommandAck(_) | Topic::Request => {
-                Self { max_senders: 3, max_receivers, max_nodes, buffer: 16, history: 8 }
-            }
+            Topic::Command(_) => Self {
+                max_senders: 1,
+                max_receivers,
+                max_nodes,
+                buffer: 16,
+                history: 8,
+                max_event_id: 0,
+            },
+            Topic::CommandAck(_) | Topic::Request => Self {
+                max_senders: 3,
+                max_receivers,
+                max_nodes,
+                buffer: 16,
+                history: 8,
+                max_event_id: 0,
+            },
             // Alerts and replies: a burst (a hold-all answers and changes
             // many at once; a snapshot sends every open alert) must fit the
             // queue of a console that is slow to drain; a late console asks
             // for a snapshot rather than relying on history.
-            Topic::Alerts | Topic::Reply => {
-                Self { max_senders: 3, max_receivers, max_nodes, buffer: 256, history: 16 }
-            }
+            Topic::Alerts | Topic::Reply => Self {
+                max_senders: 3,
+                max_receivers,
+                max_nodes,
+                buffer: 256,
+                history: 16,
+                max_event_id: 0,
+            },
             // An operator's actions: its own process (several consoles may
             // share a name, e.g. a restart overlapping its predecessor),
             // the host bridge; history so an action sent while the station
             // connects is not lost.
-            Topic::OperatorAction(_) => {
-                Self { max_senders: 4, max_receivers: 8, max_nodes: 16, buffer: 64, history: 8 }
-            }
+            Topic::OperatorAction(_) => Self {
+                max_senders: 4,
+                max_receivers: 8,
+                max_nodes: 16,
+                buffer: 64,
+                history: 8,
+                max_event_id: 0,
+            },
             // The launcher's process events: its own publisher and the
             // host bridge's; history so a station that restarts hears what
             // was published while it was down.
-            Topic::Supervision => {
-                Self { max_senders: 2, max_receivers, max_nodes, buffer: 64, history: 16 }
-            }
-            Topic::StationWake | Topic::OperatorWake => {
-                Self { max_senders: robots + 8, max_receivers: 8, max_nodes, buffer: 0, history: 0 }
-            }
+            Topic::Supervision => Self {
+                max_senders: 2,
+                max_receivers,
+                max_nodes,
+                buffer: 64,
+                history: 16,
+                max_event_id: 0,
+            },
+            Topic::StationWake | Topic::OperatorWake => Self {
+                max_senders: robots + 8,
+                max_receivers: 8,
+                max_nodes,
+                buffer: 0,
+                history: 0,
+                max_event_id: robots,
+            },
         }
     }
 }
@@ -131,6 +175,7 @@ impl ServiceSettings {
             max_nodes: 4,
             buffer: if topic.is_event() { 0 } else { 2 },
             history: 0,
+            max_event_id: 0,
         }
     }
 }

@@ -39,6 +39,17 @@ impl<S: Service> Notifier<S> {
         self.0.port.notify().map(|_| ()).map_err(|e| self.0.id.error("notify", e))
     }
 
+    /// Wakes every listener with event id `id` (at most the topic's
+    /// `max_event_id`), so a listener learns who woke it (see
+    /// [`Listener::wait_ids`]).
+    pub fn notify_id(&self, id: usize) -> Result<(), BusError> {
+        self.0
+            .port
+            .notify_with_custom_event_id(EventId::new(id))
+            .map(|_| ())
+            .map_err(|e| self.0.id.error("notify", e))
+    }
+
     /// The topic's service name.
     pub fn topic(&self) -> &str {
         self.0.topic()
@@ -76,6 +87,16 @@ impl<S: Service> Listener<S> {
     /// kernel tick (4 ms here); this wait never blocks for a zero or tiny
     /// timeout, and blocks in slices of at most 100 ms to notice signals.
     pub fn wait(&self, timeout: Duration) -> Result<bool, BusError> {
+        self.wait_ids(timeout, |_| {})
+    }
+
+    /// [`Listener::wait`], handing every event id that was notified (once
+    /// each, however often) to `woken`.
+    pub fn wait_ids(
+        &self,
+        timeout: Duration,
+        mut woken: impl FnMut(usize),
+    ) -> Result<bool, BusError> {
         // One clock read per pass: on a fast event loop each costs ~40 ns.
         let mut now = Instant::now();
         let deadline = now + timeout;
@@ -86,13 +107,13 @@ impl<S: Service> Listener<S> {
             }
             let remaining = deadline.saturating_duration_since(now);
             if remaining < Duration::from_micros(1) {
-                return self.try_wait();
+                return self.try_wait_ids(&mut woken);
             }
             // Whole microseconds, rounded up: the socket timeout has µs
             // resolution and 0 would mean "forever".
             let slice =
                 Duration::from_micros(remaining.min(SIGNAL_POLL).as_nanos().div_ceil(1000) as u64);
-            match self.endpoint.port.timed_wait(|_| {}, slice) {
+            match self.endpoint.port.timed_wait(|a| woken(a.id.as_value()), slice) {
                 Ok(n) if n > 0 => return Ok(true),
                 // A timeout or EINTR (perhaps the signal): ask the node now.
                 Ok(_) | Err(ListenerWaitError::InterruptSignal) => woken_without_event = true,
@@ -121,7 +142,12 @@ impl<S: Service> Listener<S> {
 
     /// Drains pending notifications without blocking; `true` if any.
     pub fn try_wait(&self) -> Result<bool, BusError> {
-        match self.endpoint.port.try_wait(|_| {}) {
+        self.try_wait_ids(|_| {})
+    }
+
+    /// [`Listener::try_wait`], handing every event id notified to `woken`.
+    pub fn try_wait_ids(&self, mut woken: impl FnMut(usize)) -> Result<bool, BusError> {
+        match self.endpoint.port.try_wait(|a| woken(a.id.as_value())) {
             Ok(n) => Ok(n > 0),
             Err(ListenerWaitError::InterruptSignal) => Ok(false),
             Err(e) => Err(self.endpoint.id.error("wait for event", e)),

@@ -456,6 +456,7 @@ impl<S: Service> ServiceKind<S> for EventService<S> {
     fn open(builder: ServiceBuilder<S>, s: &ServiceSettings, id: &PortId) -> Result<Self, Attempt> {
         builder
             .event()
+            .event_id_max_value(s.max_event_id)
             .max_notifiers(s.max_senders)
             .max_listeners(s.max_receivers)
             .max_nodes(s.max_nodes)
