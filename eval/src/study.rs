@@ -163,8 +163,43 @@ pub struct GroundTruth {
     /// the RMS distance from `rest` over that window if larger.
     pub radius: f64,
     /// The trap's onset, the capture time: the first time within `radius` of
-    /// `rest`; `None` = no trap (the counterfactual reaches its goal).
+    /// `rest`; `None` = no trap (the counterfactual reaches its goal). In
+    /// family `head-on` the trap is the needs-help event at
+    /// [`HEAD_ON_LATENESS`] and this its onset ([`GroundTruth::judged_by_pace`]).
     pub onset: Option<f64>,
+    /// Family `head-on`: per lateness of [`NEEDS_HELP_LATENESS`], when the
+    /// counterfactual first falls that far behind the reference
+    /// ([`behind_onset`]); `None` in the other families.
+    pub behind: Option<[Option<f64>; NEEDS_HELP_LATENESS.len()]>,
+}
+
+/// The lateness (s) whose needs-help event is family `head-on`'s trap: the
+/// study's declared 5 s.
+pub const HEAD_ON_LATENESS: f64 = NEEDS_HELP_LATENESS[1];
+
+/// The first time `t` of `track` at which its progress from `start` towards
+/// `goal` (its displacement projected on the start-goal line) is below the
+/// progress of `reference` at `t - lateness` (its last sample at or before
+/// that time; past its end, its last: it rests at its goal); `None` if the
+/// track never falls that far behind. Both tracks are `(t, position)`,
+/// oldest first; times before the reference's first are not judged.
+pub fn behind_onset(
+    track: &[(f64, Point)],
+    reference: &[(f64, Point)],
+    start: Point,
+    goal: Point,
+    lateness: f64,
+) -> Option<f64> {
+    let length = distance(start, goal);
+    let unit = [(goal[0] - start[0]) / length, (goal[1] - start[1]) / length];
+    let progress = |p: Point| (p[0] - start[0]) * unit[0] + (p[1] - start[1]) * unit[1];
+    track.iter().find_map(|&(t, p)| {
+        // A tolerance of a microsecond keeps "at or before" exact on a
+        // sampled clock.
+        let k = reference.partition_point(|&(r, _)| r <= t - lateness + 1e-6);
+        let (_, then) = *reference.get(k.checked_sub(1)?)?;
+        (progress(p) < progress(then)).then_some(t)
+    })
 }
 
 impl GroundTruth {
@@ -192,7 +227,29 @@ impl GroundTruth {
             Some(_) => None,
             None => track.iter().find(|&&(_, p)| distance(p, rest) <= radius).map(|&(t, _)| t),
         };
-        Self { goal_reached_at, reference_goal_at, rest, radius, onset }
+        Self { goal_reached_at, reference_goal_at, rest, radius, onset, behind: None }
+    }
+
+    /// The truth of family `head-on`, judged by pace: the counterfactual
+    /// `track` from `start` to `goal` against the `reference` track (the
+    /// same robot with no obstacles and no peer), [`GroundTruth::behind`]
+    /// filled in and the trap made the needs-help event at
+    /// [`HEAD_ON_LATENESS`]. The capture time does not fit a creeping
+    /// deadlock: two robots face to face in a gap slow down over tens of
+    /// seconds and creep free, so the first time within a radius of the
+    /// final resting point comes late or never and says nothing about when
+    /// the robot stopped keeping pace; the time it falls behind the
+    /// reference does.
+    pub fn judged_by_pace(
+        self,
+        track: &[(f64, Point)],
+        reference: &[(f64, Point)],
+        start: Point,
+        goal: Point,
+    ) -> Self {
+        let behind = NEEDS_HELP_LATENESS.map(|l| behind_onset(track, reference, start, goal, l));
+        let paced = Self { behind: Some(behind), ..self };
+        Self { onset: paced.needs_help(HEAD_ON_LATENESS), ..paced }
     }
 
     /// How much later (s) the counterfactual arrives than the obstacle-free
@@ -205,9 +262,23 @@ impl GroundTruth {
     /// subject does not need help: a trap needs help from its capture, or from
     /// the time it is `lateness` behind the obstacle-free run if earlier; an
     /// arriving subject needs help, from that time, if it arrives more than
-    /// `lateness` later than the obstacle-free run.
+    /// `lateness` later than the obstacle-free run. Judged by pace (family
+    /// `head-on`, `lateness` one of [`NEEDS_HELP_LATENESS`]): the subject
+    /// needs help if it fails or arrives more than `lateness` late, from
+    /// the time it first falls `lateness` behind the reference (or, if it
+    /// never does by its progress, hovering beside its goal, from the
+    /// reference's arrival plus `lateness`).
     pub fn needs_help(&self, lateness: f64) -> Option<f64> {
         let behind = self.reference_goal_at.map(|r| r + lateness);
+        if let Some(paced) = self.behind {
+            let k = NEEDS_HELP_LATENESS
+                .iter()
+                .position(|&l| l == lateness)
+                .expect("a pace is judged at the lateness of NEEDS_HELP_LATENESS only");
+            let late =
+                self.goal_reached_at.is_none() || self.lateness().is_some_and(|l| l > lateness);
+            return late.then(|| paced[k].or(behind)).flatten();
+        }
         match (self.onset, behind) {
             (Some(capture), Some(b)) => Some(capture.min(b)),
             (Some(capture), None) => Some(capture),
@@ -653,6 +724,35 @@ mod tests {
         assert!((truth.onset.unwrap() - 4.9).abs() < 1e-9, "{:?}", truth.onset);
     }
 
+    /// Judged by pace against a reference at 1 m/s from (0, 0) to (10, 0):
+    /// a robot stopping at x = 3 (0.5 m off the line, which does not count)
+    /// is 5 s behind from the first sample after t = 8 s; one starting 4 s
+    /// late never is, though 2 s behind from just after t = 2 s.
+    #[test]
+    fn the_pace_onset_is_when_the_counterfactual_falls_behind_the_reference() {
+        let at = |k: u32| f64::from(k) * 0.1;
+        let reference: Vec<(f64, Point)> =
+            (0..=200).map(|k| (at(k), [at(k.min(100)), 0.0])).collect();
+        let stops: Vec<(f64, Point)> = (0..=300).map(|k| (at(k), [at(k.min(30)), 0.5])).collect();
+        let slow: Vec<(f64, Point)> =
+            (0..=200).map(|k| (at(k), [at(k.saturating_sub(40).min(100)), 0.0])).collect();
+        let (start, goal) = ([0.0, 0.0], [10.0, 0.0]);
+        let onset = behind_onset(&stops, &reference, start, goal, 5.0).unwrap();
+        assert!((onset - 8.1).abs() < 1e-9, "{onset}");
+        assert_eq!(behind_onset(&slow, &reference, start, goal, 5.0), None);
+        let judged = |track: &[(f64, Point)], goal_at| {
+            GroundTruth::from_track(track, goal_at, Some(10.0))
+                .judged_by_pace(track, &reference, start, goal)
+        };
+        let stuck = judged(&stops, None);
+        assert!((stuck.onset.unwrap() - 8.1).abs() < 1e-9, "{stuck:?}");
+        // Arriving 4 s late: help at 2 s from when it first was 2 s behind,
+        // none at 5 s (so no trap) or 10 s.
+        let late = judged(&slow, Some(14.0));
+        assert_eq!((late.onset, late.needs_help(5.0), late.needs_help(10.0)), (None, None, None));
+        assert!((late.needs_help(2.0).unwrap() - 2.1).abs() < 1e-9, "{late:?}");
+    }
+
     #[test]
     fn needs_help_is_a_trap_or_a_late_arrival() {
         let at = |goal, onset| GroundTruth {
@@ -661,6 +761,7 @@ mod tests {
             rest: [0.0; 2],
             radius: ONSET_RADIUS,
             onset,
+            behind: None,
         };
         // A trap needs help from its capture, or once 2 s behind if earlier.
         assert_eq!(at(None, Some(7.0)).needs_help(5.0), Some(7.0));

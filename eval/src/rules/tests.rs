@@ -153,6 +153,7 @@ fn trial(index: u32, onset: Option<f64>, alarms: Vec<Vec<Option<f64>>>) -> Trial
             rest: [0.0; 2],
             radius: ONSET_RADIUS,
             onset,
+            behind: None,
         },
         second_truth: None,
         triggers: vec![TriggerTrial {
