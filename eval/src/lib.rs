@@ -13,7 +13,13 @@
 //!    [`NEEDS_HELP_LATENESS`] (declared: 5 s; swept: 2, 5, 10 s): a trap, or
 //!    a counterfactual arriving more than `L` later than the same robot's
 //!    no-intervention run without obstacles; its onset is the capture, or the
-//!    time the subject is `L` behind that run if earlier.
+//!    time the subject is `L` behind that run if earlier. In family
+//!    `head-on` (the subject meeting a scripted peer) the trap *is* needs
+//!    help at 5 s, both judged by pace against the subject alone (no
+//!    obstacles, no peer): it fails or arrives more than `L` late, from
+//!    the first time its progress along its line is below the reference's
+//!    `L` earlier ([`GroundTruth::judged_by_pace`]); a creeping deadlock
+//!    has no meaningful capture time.
 //! 2. **Each trigger** of [`TRIGGERS`] with the scripted operator: `hddm` (no
 //!    decision noise), `hddm-lag` (no noise; Z accumulates the signed lag
 //!    along the path instead of the distance to the preset),

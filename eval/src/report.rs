@@ -13,6 +13,7 @@ use crate::study::{
     Condition, EvalError, EvalReport, EventRates, NEEDS_HELP_LATENESS, RateIntervals, ReactionTime,
     Study, SweepCurve, TRIGGERS, TrialResult,
 };
+use crate::variant::Family;
 
 fn fmt_opt(x: Option<f64>, unit: &str) -> String {
     x.map_or_else(|| "-".to_string(), |x| format!("{x:.2}{unit}"))
@@ -77,7 +78,12 @@ pub fn markdown_table(report: &EvalReport, sweeps: &[SweepCurve]) -> String {
     );
     let _ = writeln!(
         s,
-        "Trap (first alarm judged; false alarms over the {negatives} trials without a trap):\n"
+        "Trap (first alarm judged; false alarms over the {negatives} trials without a trap){}:\n",
+        if report.family == Family::HeadOn.name() {
+            "; in this family the trap is needing help at 5 s: failing, or arriving more than 5 s after the subject alone, from when it first falls 5 s behind it"
+        } else {
+            ""
+        }
     );
     s.push_str("| trigger | detection rate | false-alarm rate | early | delay p10 | delay p50 | delay p90 | nuisance alarms / trial | completion rate | completion time p50 |\n");
     s.push_str("|---|---|---|---|---|---|---|---|---|---|\n");

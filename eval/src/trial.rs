@@ -1,5 +1,6 @@
 //! One trial of the study: the no-intervention counterfactual and the same
-//! robot's no-intervention run without obstacles, which give the ground
+//! robot's no-intervention run without obstacles (and without family
+//! `head-on`'s peer), which give the ground
 //! truth; every trigger of [`TRIGGERS`] with the scripted operator; and the
 //! sweeps. Every run is [`simulate`] itself, the oracle; a trial depends only
 //! on its variant.
@@ -112,6 +113,39 @@ fn sweep_costs(v: &Variant, threshold: f64, index: u32) -> Result<Vec<f64>, Eval
         .collect()
 }
 
+/// The no-intervention counterfactual of variant `v` (no decision noise),
+/// its recorded track and the ground truth it gives against the same robot
+/// with no obstacles and no peer (judged by pace for family `head-on`'s
+/// meetings).
+pub fn counterfactual(
+    v: &Variant,
+    index: u32,
+) -> Result<(GroundTruth, TrackRecorder, RunOutcome), EvalError> {
+    let sim = |scenario: Arc<Scenario>, rec: &mut dyn Recorder| {
+        simulate(scenario, SimConfig { seed: v.seed, trigger: TriggerKind::None }, rec, &mut |_| {})
+            .map_err(|source| EvalError::Sim { trial: index, source })
+    };
+    let quiet = with_noise(&v.scenario, 0.0);
+    let mut rec = TrackRecorder::new(SUBJECT);
+    let cf = sim(quiet.clone(), &mut rec)?;
+    let mut open = (*quiet).clone();
+    open.obstacles.clear();
+    // Family head-on's peer goes too: the reference is the robot alone.
+    open.robots.truncate(1);
+    let mut reference_rec = TrackRecorder::new(SUBJECT);
+    let reference = sim(Arc::new(open), &mut reference_rec)?;
+    let mut truth = GroundTruth::from_track(
+        &rec.track,
+        subject(&cf).goal_reached_at,
+        subject(&reference).goal_reached_at,
+    );
+    if v.kind.is_meeting() {
+        let robot = &v.scenario.robots[SUBJECT as usize - 1];
+        truth = truth.judged_by_pace(&rec.track, &reference_rec.track, robot.start, robot.goal);
+    }
+    Ok((truth, rec, cf))
+}
+
 /// Runs one trial: the counterfactual and the obstacle-free run, every
 /// trigger, the sweeps.
 pub fn run_trial(v: &Variant, index: u32) -> Result<TrialResult, EvalError> {
@@ -119,17 +153,7 @@ pub fn run_trial(v: &Variant, index: u32) -> Result<TrialResult, EvalError> {
         simulate(scenario, SimConfig { seed: v.seed, trigger }, rec, &mut |_| {})
             .map_err(|source| EvalError::Sim { trial: index, source })
     };
-    let quiet = with_noise(&v.scenario, 0.0);
-    let mut rec = TrackRecorder::new(SUBJECT);
-    let cf = sim(quiet.clone(), TriggerKind::None, &mut rec)?;
-    let mut open = (*quiet).clone();
-    open.obstacles.clear();
-    let reference = sim(Arc::new(open), TriggerKind::None, &mut Discard)?;
-    let truth = GroundTruth::from_track(
-        &rec.track,
-        subject(&cf).goal_reached_at,
-        subject(&reference).goal_reached_at,
-    );
+    let (truth, rec, cf) = counterfactual(v, index)?;
     let threshold = cf.threshold.threshold;
     // The forecast along the counterfactual, without and with decision
     // noise (the noisy one is its own run: the noise is drawn there).
@@ -375,5 +399,24 @@ mod tests {
             assert!(k > 100, "{trigger:?} alarm at {first}");
             assert_eq!(run[..k], cf[..k], "{trigger:?}");
         }
+    }
+
+    /// Meeting the peer inside the gap, some subjects need help that the
+    /// same variant without the peer does not: the peer, not the gap, makes
+    /// the event.
+    #[test]
+    fn the_peer_in_the_gap_makes_a_subject_need_help() {
+        let paper = variant::paper();
+        let mut made = 0;
+        for i in 0..40 {
+            let v = variant::variant(&paper, variant::Family::HeadOn, 2, i);
+            if v.kind != VariantKind::GapMeeting || !counterfactual(&v, i).unwrap().0.stuck() {
+                continue;
+            }
+            let mut alone = v.clone();
+            alone.scenario.robots.truncate(1);
+            made += usize::from(!counterfactual(&alone, i).unwrap().0.stuck());
+        }
+        assert!(made >= 2, "{made}");
     }
 }

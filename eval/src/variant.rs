@@ -7,7 +7,9 @@
 //! inter-robot avoidance and its robots 1 and 3 never come near robot 2's
 //! obstacles, so robot 2 alone behaves exactly as it does among the three
 //! (`paper_subject` checks this in the tests); one robot per trial is three
-//! times cheaper and leaves no doubt whose episode is whose.
+//! times cheaper and leaves no doubt whose episode is whose. Family
+//! `head-on` alone adds a second robot, a scripted peer with no human task,
+//! whose episodes are not judged.
 //!
 //! Family `local-minima` draws, per trial, from a `ChaCha8Rng` seeded by the
 //! study seed and the trial number only (so results do not depend on how many
@@ -47,6 +49,33 @@
 //! (`[hddm] retime_after_intervention`), the option the second trap needs.
 //! Every other draw is the `local-minima` one.
 //!
+//! Family `head-on` (the one family with two robots) takes the
+//! `narrow-gaps` draw with the pair's spacing from [`HEAD_ON_SPACING`] and
+//! adds a scripted peer, robot [`PEER`], on the opposite mission along the
+//! same line: it starts where the two meet and goes to the subject's start
+//! x, at the subject's preset speed, [`HEAD_ON_PEER_LATERAL`] off the
+//! subject's line. Inter-robot avoidance is on ([`HEAD_ON_INTER_ROBOT`]).
+//! From the trial's own head-on stream: the subject's line is
+//! [`HEAD_ON_OFFSET`] off the pair's centre (through the gap, not round
+//! it), and the meeting point, where both robots would be at the same time
+//! at their preset speeds, [`HEAD_ON_MEETING`] along the travel from the
+//! pair's centre. A pair ([`VariantKind::GapMeeting`], 75 %) makes the two
+//! meet inside the gap, whose lane between the obstacles' influence circles
+//! (spacing - 2 D, under 1 m) is narrower than the robots' safety distance:
+//! one robot passes alone, two only by creeping past each other, or not at
+//! all. The controls ([`VariantKind::OpenMeeting`], 25 %: the `narrow-gaps`
+//! share of controls, so the kind is the shared draw, and about 250 hard
+//! negatives per 1,000 trials, enough for a false-alarm rate on them to a
+//! few points) drop the obstacles and keep the meeting: two robots meeting
+//! head-on in open space swerve and slow but never arrive 5 s late (seed
+//! 1, 1,000 trials: 264 open meetings, the latest 2.5 s late), so they are
+//! the hard negatives of a speed rule. The peer has no human task: the station's
+//! alarms about it change nothing. The subject's human task is a sidestep
+//! out of the gap's axis on its own side of the pair: [`HEAD_ON_BACK`] back
+//! from the pair's centre against the travel and [`HEAD_ON_SIDESTEP`] along
+//! the pair's axis away from the peer's side of the line, so the peer passes
+//! while the subject waits clear of both the gap and the peer's path.
+//!
 //! The scripted operator's task follows the geometry as in the paper (robot 2
 //! to (14, 9) past the pair at (13, 9.25)): the waypoint is the pair's centre
 //! plus 1 m along the travel direction and -0.25 m along the pair's axis,
@@ -59,7 +88,9 @@ use std::str::FromStr;
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use serde::Serialize;
-use swarm_runtime::scenario::{HumanTaskConfig, Obstacle, Point, Scenario, WindConfig};
+use swarm_runtime::scenario::{
+    HumanTaskConfig, InterRobotConfig, Obstacle, Point, RobotConfig, Scenario, WindConfig,
+};
 
 /// The paper scenario's text, embedded so `swarm eval` needs no file.
 pub const PAPER_TOML: &str = include_str!("../../deploy/scenarios/paper.toml");
@@ -69,6 +100,9 @@ pub const SUBJECT: u32 = 1;
 
 /// The paper's robot that variants are built from.
 pub const PAPER_ROBOT: u32 = 2;
+
+/// The robot id of the scripted peer of family `head-on`.
+pub const PEER: u32 = 2;
 
 /// Smallest lateral distance (m) between a single-obstacle control's path and
 /// its obstacle: closer, the robot crawls round it head-on.
@@ -100,7 +134,36 @@ pub enum Family {
     /// the first rescue to a farther goal, and the preset re-timed after
     /// each rescue.
     TwoTraps,
+    /// Two robots meeting head-on inside a gap that one passes alone, with
+    /// open-space meetings as the hard negatives; the event is "needs help".
+    HeadOn,
 }
+
+/// Spacing in family `head-on` (m): wider than 2 D = 3 m, so one robot
+/// passes alone, and narrow enough that the lane between the influence
+/// circles is narrower than [`HEAD_ON_INTER_ROBOT`]'s safety distance.
+pub const HEAD_ON_SPACING: std::ops::Range<f64> = 3.0..3.9;
+/// The subject's line's offset from the pair's centre in family `head-on` (m).
+pub const HEAD_ON_OFFSET: std::ops::Range<f64> = -0.3..0.3;
+/// The peer's line's offset from the subject's in family `head-on` (m),
+/// either side.
+pub const HEAD_ON_PEER_LATERAL: std::ops::Range<f64> = 0.0..0.6;
+/// Where the robots would meet at their preset speeds, along the travel
+/// from the pair's centre (m): from just short of the gap's middle to its
+/// far mouth.
+pub const HEAD_ON_MEETING: std::ops::Range<f64> = -0.5..1.0;
+/// The inter-robot avoidance of family `head-on`: a safety distance of 1 m
+/// and the obstacles' task gain.
+pub const HEAD_ON_INTER_ROBOT: InterRobotConfig =
+    InterRobotConfig { safety_distance: 1.0, gain: 2.0 };
+/// How far back from the pair's centre the subject's sidestep is (m): out of
+/// the obstacles' influence (D = 1.5 m) on its own side.
+pub const HEAD_ON_BACK: f64 = 2.0;
+/// How far along the pair's axis the sidestep is (m): clear of the peer's
+/// line by more than the safety distance.
+pub const HEAD_ON_SIDESTEP: f64 = 1.5;
+/// Mixed into a trial's seed for the stream of the head-on draws.
+const HEAD_ON_STREAM: u64 = 0x6865_6164_2d6f_6e21;
 
 /// The goal's x in family `two-traps` (m): room for the second pair.
 pub const TWO_TRAPS_GOAL_X: f64 = 34.0;
@@ -138,6 +201,7 @@ impl Family {
             Self::NarrowGaps => "narrow-gaps",
             Self::UShaped => "u-shaped",
             Self::TwoTraps => "two-traps",
+            Self::HeadOn => "head-on",
         }
     }
 
@@ -146,6 +210,7 @@ impl Family {
         match self {
             Self::LocalMinima | Self::UShaped | Self::TwoTraps => LOCAL_MINIMA_SPACING,
             Self::NarrowGaps => NARROW_GAP_SPACING,
+            Self::HeadOn => HEAD_ON_SPACING,
         }
     }
 }
@@ -158,8 +223,9 @@ impl FromStr for Family {
             "narrow-gaps" => Ok(Self::NarrowGaps),
             "u-shaped" => Ok(Self::UShaped),
             "two-traps" => Ok(Self::TwoTraps),
+            "head-on" => Ok(Self::HeadOn),
             other => Err(format!(
-                "unknown family `{other}`: the families are local-minima, narrow-gaps, u-shaped and two-traps"
+                "unknown family `{other}`: the families are local-minima, narrow-gaps, u-shaped, two-traps and head-on"
             )),
         }
     }
@@ -182,6 +248,12 @@ pub enum VariantKind {
     /// The pair and a second one on the way from its rescue to the goal
     /// (family `two-traps`).
     TwoPairs,
+    /// The pair with the peer meeting the subject inside its gap (family
+    /// `head-on`).
+    GapMeeting,
+    /// Control: no obstacle, the peer meeting the subject in open space
+    /// (family `head-on`).
+    OpenMeeting,
 }
 
 impl VariantKind {
@@ -192,14 +264,24 @@ impl VariantKind {
             Self::Pair => "pair",
             Self::Cup => "cup",
             Self::TwoPairs => "two-pairs",
+            Self::GapMeeting => "gap-meeting",
+            Self::OpenMeeting => "open-meeting",
             Self::Single => "single",
             Self::Empty => "empty",
         }
     }
 
-    /// Whether the kind is a control built never to be stuck.
+    /// Whether the kind is a meeting of family `head-on`, whose truth is
+    /// judged by pace against the subject alone (`GroundTruth::judged_by_pace`).
+    pub fn is_meeting(self) -> bool {
+        matches!(self, Self::GapMeeting | Self::OpenMeeting)
+    }
+
+    /// Whether the kind is a control built never to be stuck (an open
+    /// meeting has no obstacle to be stuck at; whether the peer delays it
+    /// enough to need help is the trial's truth).
     pub fn is_control(self) -> bool {
-        matches!(self, Self::Single | Self::Empty)
+        matches!(self, Self::Single | Self::Empty | Self::OpenMeeting)
     }
 }
 
@@ -222,6 +304,8 @@ pub struct VariantParams {
     pub wind: f64,
     /// The second pair's centre (m; family `two-traps`).
     pub second_center: Option<Point>,
+    /// The peer's start (m; family `head-on`).
+    pub peer_start: Option<Point>,
 }
 
 /// One trial's scenario.
@@ -229,7 +313,8 @@ pub struct VariantParams {
 pub struct Variant {
     /// What kind of field it is.
     pub kind: VariantKind,
-    /// The one-robot scenario (the subject is robot [`SUBJECT`]).
+    /// The scenario (the subject is robot [`SUBJECT`]; family `head-on`'s
+    /// peer robot [`PEER`]).
     pub scenario: Scenario,
     /// What was drawn.
     pub params: VariantParams,
@@ -260,6 +345,7 @@ pub fn paper_subject(paper: &Scenario) -> Variant {
         design_sigma: paper.hddm.sigma,
         wind: 0.0,
         second_center: None,
+        peer_start: None,
     };
     Variant { kind: VariantKind::Paper, scenario: s, params, seed: 0 }
 }
@@ -281,14 +367,18 @@ pub fn trial_seed(study_seed: u64, index: u32) -> u64 {
 pub fn variant(paper: &Scenario, family: Family, study_seed: u64, index: u32) -> Variant {
     let mut rng = ChaCha8Rng::seed_from_u64(trial_seed(study_seed, index));
     loop {
+        let mut v = obstacle_pair(paper, family, &mut rng);
+        if family == Family::HeadOn {
+            head_on(&mut v);
+        }
         // A draw whose waypoint or start is unusable is redrawn (rare).
-        if let Some(v) = obstacle_pair(paper, family, &mut rng) {
+        if usable(&v.scenario) {
             return v;
         }
     }
 }
 
-fn obstacle_pair(paper: &Scenario, family: Family, rng: &mut ChaCha8Rng) -> Option<Variant> {
+fn obstacle_pair(paper: &Scenario, family: Family, rng: &mut ChaCha8Rng) -> Variant {
     let seed: u64 = rng.random();
     let u: f64 = rng.random();
     let mut kind = if u < 0.125 {
@@ -355,7 +445,7 @@ fn obstacle_pair(paper: &Scenario, family: Family, rng: &mut ChaCha8Rng) -> Opti
     let second_center = (family == Family::TwoTraps)
         .then(|| two_traps(paper, &mut s, &mut kind, [spacing, tilt, offset], seed))
         .flatten();
-    usable(&s).then_some(Variant {
+    Variant {
         kind,
         scenario: s,
         params: VariantParams {
@@ -367,16 +457,51 @@ fn obstacle_pair(paper: &Scenario, family: Family, rng: &mut ChaCha8Rng) -> Opti
             design_sigma,
             wind: if windy { wind_speed } else { 0.0 },
             second_center,
+            peer_start: None,
         },
         seed,
-    })
+    }
 }
 
-/// Whether the robot's start, its goal and every task's waypoint are usable.
+/// Whether every robot's start and goal and every task's waypoint are usable.
 fn usable(s: &Scenario) -> bool {
-    let r = s.robots[0];
+    let ends = s.robots.iter().flat_map(|r| [r.start, r.goal]);
     let tasks = s.operator.tasks.iter().map(|t| t.waypoint);
-    [r.start, r.goal].into_iter().chain(tasks).all(|p| s.waypoint_problem(p).is_none())
+    ends.chain(tasks).all(|p| s.waypoint_problem(p).is_none())
+}
+
+/// Turns the `narrow-gaps` variant `v` into its `head-on` meeting (module
+/// docs), drawn from the trial's head-on stream.
+fn head_on(v: &mut Variant) {
+    let mut rng = ChaCha8Rng::seed_from_u64(v.seed ^ HEAD_ON_STREAM);
+    let offset = rng.random_range(HEAD_ON_OFFSET);
+    let lateral =
+        rng.random_range(HEAD_ON_PEER_LATERAL) * if rng.random_bool(0.5) { 1.0 } else { -1.0 };
+    let (center, tilt) = (v.params.center, v.params.tilt);
+    let meeting = center[0] + rng.random_range(HEAD_ON_MEETING);
+    let s = &mut v.scenario;
+    if v.kind == VariantKind::Pair {
+        v.kind = VariantKind::GapMeeting;
+    } else {
+        v.kind = VariantKind::OpenMeeting;
+        s.obstacles.clear();
+    }
+    let subject = &mut s.robots[0];
+    let y = center[1] + offset;
+    (subject.start[1], subject.goal[1]) = (y, y);
+    // Both at the same preset speed: the peer starts as far past the
+    // meeting point as the subject starts short of it.
+    let peer_start = [2.0 * meeting - subject.start[0], y + lateral];
+    let peer = RobotConfig { start: peer_start, goal: [subject.start[0], y + lateral], ..*subject };
+    s.robots.push(peer);
+    s.inter_robot = Some(HEAD_ON_INTER_ROBOT);
+    let (axis, forward) = ([tilt.sin(), tilt.cos()], [tilt.cos(), -tilt.sin()]);
+    let side = if lateral > 0.0 { -HEAD_ON_SIDESTEP } else { HEAD_ON_SIDESTEP };
+    s.operator.tasks[0].waypoint = [
+        center[0] - HEAD_ON_BACK * forward[0] + side * axis[0],
+        center[1] - HEAD_ON_BACK * forward[1] + side * axis[1],
+    ];
+    (v.params.offset, v.params.peer_start) = (offset, Some(peer_start));
 }
 
 /// Turns the `local-minima` scenario `s` of `kind` into its `two-traps`
@@ -491,7 +616,7 @@ mod tests {
             }
         }
         assert_eq!("narrow-gaps".parse::<Family>(), Ok(Family::NarrowGaps));
-        assert!("head-on".parse::<Family>().unwrap_err().contains("two-traps"));
+        assert!("head-to-head".parse::<Family>().unwrap_err().contains("head-on"));
     }
 
     /// A cup is the `local-minima` pair, unchanged, with two arms standing
@@ -592,6 +717,70 @@ mod tests {
         assert_eq!("two-traps".parse::<Family>(), Ok(Family::TwoTraps));
     }
 
+    /// A head-on variant is the `narrow-gaps` draw with the spacing from its
+    /// own range, the subject's line through the gap, the peer on the
+    /// opposite mission along it meeting the subject at the gap, inter-robot
+    /// avoidance on and the sidestep task; a control loses its obstacles.
+    #[test]
+    fn head_on_adds_a_peer_meeting_the_subject_at_the_gap() {
+        let p = paper();
+        let mut kinds = [0usize; 2];
+        for i in 0..200 {
+            let (a, h) =
+                (variant(&p, Family::NarrowGaps, 11, i), variant(&p, Family::HeadOn, 11, i));
+            let (sa, sh) = (&a.scenario, &h.scenario);
+            assert!(HEAD_ON_SPACING.contains(&h.params.spacing), "{:?}", h.params);
+            let shared = |v: &Variant| {
+                let q = v.params;
+                (v.seed, q.center, q.tilt, q.preset_speed, q.design_sigma, q.wind)
+            };
+            assert_eq!(shared(&a), shared(&h));
+            assert_eq!((&sh.control, sh.hddm, sh.wind), (&sa.control, sa.hddm, sa.wind));
+            assert_eq!((sa.inter_robot, sh.inter_robot), (None, Some(HEAD_ON_INTER_ROBOT)));
+            assert!(HEAD_ON_OFFSET.contains(&h.params.offset), "{:?}", h.params);
+            let [me, peer] = [sh.robots[SUBJECT as usize - 1], sh.robots[PEER as usize - 1]];
+            assert_eq!(sh.robots.len(), 2);
+            let y = h.params.center[1] + h.params.offset;
+            assert_eq!(
+                (me.start, me.goal),
+                ([sa.robots[0].start[0], y], [sa.robots[0].goal[0], y])
+            );
+            assert_eq!(me.preset_speed, sa.robots[0].preset_speed);
+            // Opposite mission along the same line, at the same preset speed,
+            // meeting at the gap.
+            assert_eq!(Some(peer.start), h.params.peer_start);
+            assert_eq!(
+                (peer.goal[0], peer.goal[1], peer.preset_speed),
+                (me.start[0], peer.start[1], me.preset_speed)
+            );
+            assert!(HEAD_ON_PEER_LATERAL.contains(&(peer.start[1] - y).abs()));
+            let meeting = (peer.start[0] + me.start[0]) / 2.0 - h.params.center[0];
+            assert!(HEAD_ON_MEETING.contains(&meeting), "{meeting}");
+            // The sidestep: back from the centre, on the side away from the peer.
+            let w = sh.operator.tasks[0].waypoint;
+            let (c, tilt) = (h.params.center, h.params.tilt);
+            let d = [w[0] - c[0], w[1] - c[1]];
+            let (ahead, along) =
+                (d[0] * tilt.cos() - d[1] * tilt.sin(), d[0] * tilt.sin() + d[1] * tilt.cos());
+            assert!((ahead + HEAD_ON_BACK).abs() < 1e-9, "{ahead}");
+            assert!((along.abs() - HEAD_ON_SIDESTEP).abs() < 1e-9, "{along}");
+            assert!(along * (peer.start[1] - y) <= 0.0, "{along} vs {:?}", peer.start);
+            assert_eq!(sh.operator.tasks.len(), 1);
+            if a.kind == VariantKind::Pair {
+                kinds[0] += 1;
+                assert_eq!(h.kind, VariantKind::GapMeeting);
+                let gap = distance(sh.obstacles[0].position, sh.obstacles[1].position);
+                assert!((gap - h.params.spacing).abs() < 1e-9 && sh.obstacles.len() == 2);
+            } else {
+                kinds[1] += 1;
+                assert_eq!(h.kind, VariantKind::OpenMeeting);
+                assert!(sh.obstacles.is_empty() && h.kind.is_control());
+            }
+        }
+        assert!(kinds[0] > 120 && kinds[1] > 25, "{kinds:?}");
+        assert_eq!("head-on".parse::<Family>(), Ok(Family::HeadOn));
+    }
+
     #[test]
     fn variants_are_sane() {
         let p = paper();
@@ -615,7 +804,11 @@ mod tests {
                     );
                 }
                 VariantKind::Empty => assert!(s.obstacles.is_empty()),
-                VariantKind::Paper | VariantKind::Cup | VariantKind::TwoPairs => unreachable!(),
+                VariantKind::Paper
+                | VariantKind::Cup
+                | VariantKind::TwoPairs
+                | VariantKind::GapMeeting
+                | VariantKind::OpenMeeting => unreachable!(),
             }
         }
         assert!(kinds[1] > 250 && kinds[2] > 25 && kinds[3] > 25, "{kinds:?}");

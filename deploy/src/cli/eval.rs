@@ -27,8 +27,10 @@ pub struct EvalArgs {
     /// obstacles, randomized), narrow-gaps (the same with the gap widened
     /// so most robots squeeze through slowly: the hard negatives),
     /// u-shaped (the same pair closed into a cup by two arms facing the
-    /// robot) or two-traps (a second pair on the way from the first
-    /// rescue to a farther goal, the preset re-timed after each rescue).
+    /// robot), two-traps (a second pair on the way from the first
+    /// rescue to a farther goal, the preset re-timed after each rescue) or
+    /// head-on (a scripted second robot meeting the subject inside a gap
+    /// one robot passes alone, or in open space; the trap is needing help).
     #[arg(long, value_parser = |s: &str| s.parse::<Family>())]
     family: Family,
     /// Number of trials, >= 1.

@@ -164,7 +164,12 @@ pub enum Command {
         Brier score, with intervals resampling trials). Family two-traps adds a second obstacle \
         pair on the way from the first rescue to a farther goal (the preset re-timed after each \
         rescue) and judges each trigger's first alarm after that rescue against a second \
-        no-intervention run from the rescue's waypoint. An offline rule grid is scored on the same no-intervention runs: speed rules \
+        no-intervention run from the rescue's waypoint. Family head-on adds a scripted second \
+        robot on the opposite mission along the subject's line, meeting it inside a gap one robot \
+        passes alone (or in open space, a quarter of the trials: the hard negatives), with \
+        inter-robot avoidance; its trap is needing help, the no-intervention run failing or \
+        arriving more than 5 s after the subject alone, from when it first falls 5 s behind it, \
+        and the operator's task a sidestep back and aside out of the gap. An offline rule grid is scored on the same no-intervention runs: speed rules \
         on the reported velocity, on finite differences and on the displacement over 0.5 / 1 / 2 s \
         (speed bound x dwell), a CUSUM on the lag rate, and the HDDM's Z; each family's operating \
         point at 1 / 5 / 10 % false alarms is chosen on the even (design) trials and reported on \

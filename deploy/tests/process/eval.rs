@@ -247,7 +247,7 @@ fn quick_is_a_bounded_study_of_every_trigger_traps_and_controls() {
     );
     rule_grid_is_reported(&json(&dir.join("rules.json")), &String::from_utf8_lossy(&o.stdout));
     // The other families run the same bounded study.
-    for family in ["narrow-gaps", "u-shaped", "two-traps"] {
+    for family in ["narrow-gaps", "u-shaped", "two-traps", "head-on"] {
         let dir = tmp.path().join(family);
         let o = swarm(&[
             "eval",
@@ -289,6 +289,20 @@ fn quick_is_a_bounded_study_of_every_trigger_traps_and_controls() {
         } else {
             assert!(judged.iter().all(|&n| n == 0), "{family}: {judged:?}");
             assert!(!table.contains("Two traps"), "{family}");
+        }
+        // Only in family head-on is the trap needing help at 5 s, and the
+        // table says so.
+        let help_at_5 = q["needs_help_trials"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .find(|c| c["lateness_s"] == 5.0)
+            .map(|c| c["trials"].clone());
+        let paced = table.contains("in this family the trap is needing help at 5 s");
+        assert_eq!(paced, family == "head-on", "{family}: {table}");
+        if paced {
+            assert!(q["stuck_trials"].as_u64() > Some(0), "{q}");
+            assert_eq!(Some(q["stuck_trials"].clone()), help_at_5, "{q}");
         }
     }
 }
@@ -448,7 +462,7 @@ fn bad_input_exits_2_and_writes_nothing() {
     for (args, needle) in [
         (vec!["--family", "local-minima", "--trials", "0"], "--trials"),
         (vec!["--family", "local-minima", "--jobs", "0"], "--jobs"),
-        (vec!["--family", "head-on"], "two-traps"),
+        (vec!["--family", "head-to-head"], "head-on"),
         (vec!["--family", "local-minima", "--quick", "--trials", "5"], "--trials"),
         (vec!["--family", "local-minima", "--gust-sigma", "2"], "--gust-sigma"),
         (vec!["--family", "local-minima", "--gust-sigma", "0.1", "--gust-tau", "0"], "--gust-tau"),
