@@ -36,7 +36,8 @@ fn with_intervals(r: &EventRates, c: &RateIntervals) -> [String; 3] {
 fn fmt_ci(c: Option<[f64; 2]>, rate: bool) -> String {
     match c {
         Some([lo, hi]) if rate => format!("{:.1}-{:.1}%", 100.0 * lo, 100.0 * hi),
-        Some([lo, hi]) => format!("{lo:.2}-{hi:.2} s"),
+        // Delays are signed: "to", so -1.92 to -1.64 s does not read as a dash.
+        Some([lo, hi]) => format!("{lo:.2} to {hi:.2} s"),
         None => "-".to_string(),
     }
 }
@@ -109,7 +110,7 @@ pub fn markdown_table(report: &EvalReport, sweeps: &[SweepCurve]) -> String {
         "| (no intervention) | - | - | - | - | - | - | - | {} | - |",
         fmt_rate(Some(report.no_intervention_completion_rate))
     );
-    s.push_str("\nNeeds help (a trap, or arriving more than L later than without obstacles): detection / false alarms / delay p50\n\n| trigger |");
+    s.push_str("\nNeeds help (a trap, or arriving more than L later than the same robot with no obstacles and no other robot): detection / false alarms / delay p50\n\n| trigger |");
     for c in &report.needs_help_trials {
         let _ = write!(s, " L = {} s ({} trials) |", c.lateness_s, c.trials);
     }

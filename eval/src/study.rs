@@ -271,13 +271,13 @@ impl GroundTruth {
     pub fn needs_help(&self, lateness: f64) -> Option<f64> {
         let behind = self.reference_goal_at.map(|r| r + lateness);
         if let Some(paced) = self.behind {
-            let k = NEEDS_HELP_LATENESS
-                .iter()
-                .position(|&l| l == lateness)
-                .expect("a pace is judged at the lateness of NEEDS_HELP_LATENESS only");
+            // The pace is judged at the lateness of NEEDS_HELP_LATENESS; any
+            // other lateness falls back to the reference's arrival.
+            let by_pace =
+                NEEDS_HELP_LATENESS.iter().position(|&l| l == lateness).and_then(|k| paced[k]);
             let late =
                 self.goal_reached_at.is_none() || self.lateness().is_some_and(|l| l > lateness);
-            return late.then(|| paced[k].or(behind)).flatten();
+            return late.then(|| by_pace.or(behind)).flatten();
         }
         match (self.onset, behind) {
             (Some(capture), Some(b)) => Some(capture.min(b)),
@@ -751,6 +751,9 @@ mod tests {
         let late = judged(&slow, Some(14.0));
         assert_eq!((late.onset, late.needs_help(5.0), late.needs_help(10.0)), (None, None, None));
         assert!((late.needs_help(2.0).unwrap() - 2.1).abs() < 1e-9, "{late:?}");
+        // A lateness the pace was not judged at: the arrival decides, no panic.
+        assert_eq!(late.needs_help(3.0), Some(13.0), "{late:?}");
+        assert_eq!(late.needs_help(4.5), None);
     }
 
     #[test]
