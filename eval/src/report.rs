@@ -86,13 +86,13 @@ pub fn markdown_table(report: &EvalReport, sweeps: &[SweepCurve]) -> String {
             ""
         }
     );
-    s.push_str("| trigger | detection rate | false-alarm rate | early | delay p10 | delay p50 | delay p90 | nuisance alarms / trial | completion rate | completion time p50 |\n");
-    s.push_str("|---|---|---|---|---|---|---|---|---|---|\n");
+    s.push_str("| trigger | detection rate | false-alarm rate | early | delay p10 | delay p50 | delay p90 | nuisance alarms / trial | completion rate | completion time p50 | robot-time lost / trial |\n");
+    s.push_str("|---|---|---|---|---|---|---|---|---|---|---|\n");
     for t in &report.triggers {
         let r = &t.trap;
         let _ = writeln!(
             s,
-            "| {} | {} | {} | {} | {} | {} | {} | {:.2} | {} | {} |",
+            "| {} | {} | {} | {} | {} | {} | {} | {:.2} | {} | {} | {} |",
             t.trigger,
             fmt_rate(r.detection_rate),
             fmt_rate(r.false_alarm_rate),
@@ -103,12 +103,14 @@ pub fn markdown_table(report: &EvalReport, sweeps: &[SweepCurve]) -> String {
             t.nuisance_alarms_per_trial,
             fmt_rate(Some(t.completion_rate)),
             fmt_opt(t.completion_time_p50, " s"),
+            fmt_opt(t.robot_time_lost_s, " s"),
         );
     }
     let _ = writeln!(
         s,
-        "| (no intervention) | - | - | - | - | - | - | - | {} | - |",
-        fmt_rate(Some(report.no_intervention_completion_rate))
+        "| (no intervention) | - | - | - | - | - | - | - | {} | - | {} |",
+        fmt_rate(Some(report.no_intervention_completion_rate)),
+        fmt_opt(report.no_intervention_robot_time_lost_s, " s")
     );
     s.push_str("\nNeeds help (a trap, or arriving more than L later than the same robot with no obstacles and no other robot): detection / false alarms / delay p50\n\n| trigger |");
     for c in &report.needs_help_trials {

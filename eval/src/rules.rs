@@ -484,4 +484,4 @@ fn hypothesis(families: &[FamilyReport]) -> Hypothesis {
 }
 
 #[cfg(test)]
-mod tests;
+pub(crate) mod tests;

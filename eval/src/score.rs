@@ -24,7 +24,7 @@ use crate::study::{
     DWELLS, DelayAtFalseAlarms, EvalReport, EventRates, FALSE_ALARM_RATES, FORECAST_NOISE,
     LatenessRates, NEEDS_HELP_LATENESS, NeedsHelpCount, Outcome, RateIntervals, SCHEMA_VERSION,
     SecondTrapSummary, Study, StudyConfig, SweepCurve, SweepPoint, THRESHOLD_FACTORS, TRIGGERS,
-    TrialResult, TriggerSummary, Verdict,
+    TrialResult, TriggerSummary, Verdict, robot_time_lost,
 };
 use crate::variant;
 
@@ -84,7 +84,7 @@ fn summary(trials: &[TrialResult], i: usize, seed: u64) -> TriggerSummary {
     let count = |o: Outcome| verdicts.iter().filter(|v| v.outcome == o).count();
     let alarmed = count(Outcome::TruePositive) + count(Outcome::FalsePositive);
     let alarms = alarmed + nuisance as usize;
-    let robot_hours = n as f64 * variant::paper().horizon / 3600.0;
+    let robot_hours = trials.iter().map(|t| t.horizon).sum::<f64>() / 3600.0;
     TriggerSummary {
         trigger: TRIGGERS[i].name.to_string(),
         trap,
@@ -102,6 +102,7 @@ fn summary(trials: &[TrialResult], i: usize, seed: u64) -> TriggerSummary {
         nuisance_alarms_per_trial: ratio(nuisance as usize, n).unwrap_or(0.0),
         completion_rate: ratio(goals.len(), n).unwrap_or(0.0),
         completion_time_p50: percentile(&mut goals, 0.5),
+        robot_time_lost_s: robot_time_lost(trials, |t| t.triggers[i].goal_reached_at),
     }
 }
 /// Mixed into the study seed for the second trap's bootstrap streams.
@@ -173,6 +174,7 @@ pub fn summarize(config: &StudyConfig, trials: Vec<TrialResult>) -> Study {
             .collect(),
         no_intervention_completion_rate: ratio(count(&|t| t.truth.goal_reached_at.is_some()), n)
             .unwrap_or(0.0),
+        no_intervention_robot_time_lost_s: robot_time_lost(&trials, |t| t.truth.goal_reached_at),
         triggers,
         second_trap: (0..TRIGGERS.len()).map(|i| second_trap(&trials, i, config.seed)).collect(),
         forecast: forecast_calibration(&trials, config.seed),

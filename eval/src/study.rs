@@ -27,8 +27,10 @@ use crate::variant::{Family, Variant, VariantKind, VariantParams};
 /// reliability diagram (`forecast[].reliability`). 5: the forecast's
 /// shares and reliability bins carry 95 % bootstrap intervals resampling
 /// trials (`ci95`, `observed_ci95`), and the second trap of family
-/// `two-traps` per trigger (`second_trap`).
-pub const SCHEMA_VERSION: u32 = 5;
+/// `two-traps` per trigger (`second_trap`). 6: the robot-time lost per
+/// trial, per trigger (`robot_time_lost_s`) and without intervention
+/// (`no_intervention_robot_time_lost_s`).
+pub const SCHEMA_VERSION: u32 = 6;
 /// The decision noise of the second run the forecast is judged on (the
 /// first has none, as the counterfactual).
 pub const FORECAST_NOISE: f64 = 0.5;
@@ -355,6 +357,8 @@ pub struct TrialResult {
     pub threshold: f64,
     /// The scripted operator's reaction delay in this trial (s).
     pub reaction_delay: f64,
+    /// The variant's horizon (s): how long a run that never arrives ran.
+    pub horizon: f64,
     /// Hindsight truth.
     pub truth: GroundTruth,
     /// The second trap's truth (family `two-traps`): from the
@@ -585,6 +589,26 @@ pub struct TriggerSummary {
     pub completion_rate: f64,
     /// Median goal time of the completed trials (s).
     pub completion_time_p50: Option<f64>,
+    /// Robot-time lost per trial (s, mean): the run's arrival, or its
+    /// horizon if it never arrives, after the same robot's arrival with no
+    /// obstacles ([`robot_time_lost`]).
+    pub robot_time_lost_s: Option<f64>,
+}
+
+/// Mean robot-time lost over `trials` (s) by the runs whose arrivals
+/// `arrival` gives: each run's arrival, or the trial's horizon if it never
+/// arrives, minus the obstacle-free reference's arrival. A trial whose
+/// reference never arrives (the mission itself does not fit the horizon)
+/// is left out; `None` if every trial is.
+pub fn robot_time_lost(
+    trials: &[TrialResult],
+    arrival: impl Fn(&TrialResult) -> Option<f64>,
+) -> Option<f64> {
+    let lost: Vec<f64> = trials
+        .iter()
+        .filter_map(|t| Some(arrival(t).unwrap_or(t.horizon) - t.truth.reference_goal_at?))
+        .collect();
+    (!lost.is_empty()).then(|| lost.iter().sum::<f64>() / lost.len() as f64)
 }
 /// A trigger's first alarms after the first rescue, against the second trap.
 #[derive(Debug, Clone, PartialEq, Serialize)]
@@ -632,6 +656,9 @@ pub struct EvalReport {
     pub needs_help_trials: Vec<NeedsHelpCount>,
     /// Trials whose subject reaches its goal without intervention / trials.
     pub no_intervention_completion_rate: f64,
+    /// Robot-time lost per trial without intervention (s, mean; see
+    /// [`robot_time_lost`]): what the triggers' operators win back.
+    pub no_intervention_robot_time_lost_s: Option<f64>,
     /// One row per trigger.
     pub triggers: Vec<TriggerSummary>,
     /// Per trigger, in [`TRIGGERS`] order: the second trap (family
@@ -693,6 +720,35 @@ pub struct Study {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn robot_time_lost_counts_a_run_that_never_arrives_at_its_horizon() {
+        let trial = |goal: Option<f64>, reference: Option<f64>, horizon: f64| {
+            let truth = GroundTruth {
+                goal_reached_at: goal,
+                reference_goal_at: reference,
+                rest: [0.0; 2],
+                radius: ONSET_RADIUS,
+                onset: None,
+                behind: None,
+            };
+            let mut t = crate::rules::tests::trial(0, None, vec![]);
+            t.truth = truth;
+            t.horizon = horizon;
+            t
+        };
+        // 3 s late; never arriving in 30 s against 16 s (14 s); a
+        // 40 s horizon (24 s); a reference that never arrives: left out.
+        let trials = [
+            trial(Some(19.0), Some(16.0), 30.0),
+            trial(None, Some(16.0), 30.0),
+            trial(None, Some(16.0), 40.0),
+            trial(Some(20.0), None, 30.0),
+        ];
+        let lost = robot_time_lost(&trials, |t| t.truth.goal_reached_at).unwrap();
+        assert!((lost - (3.0 + 14.0 + 24.0) / 3.0).abs() < 1e-12, "{lost}");
+        assert_eq!(robot_time_lost(&trials[3..], |t| t.truth.goal_reached_at), None);
+    }
 
     #[test]
     fn onset_is_the_first_time_within_a_centimetre_of_the_rest() {

@@ -210,6 +210,7 @@ pub fn run_trial(v: &Variant, index: u32) -> Result<TrialResult, EvalError> {
         seed: v.seed,
         threshold,
         reaction_delay: v.scenario.operator.reaction_delay,
+        horizon: v.scenario.horizon,
         truth,
         second_truth: second,
         triggers,

@@ -110,7 +110,7 @@ fn results_depend_on_the_seed_and_not_on_jobs() {
     assert_ne!(a["triggers"], c["triggers"], "a different seed gave the same results");
 
     // The schema of eval.json and the table on stdout.
-    assert_eq!(a["schema_version"], 5);
+    assert_eq!(a["schema_version"], 6);
     assert_eq!(a["family"], "local-minima");
     assert_eq!(a["trials"], 20);
     assert_eq!(a["seed"], 1);
@@ -132,6 +132,7 @@ fn results_depend_on_the_seed_and_not_on_jobs() {
             "nuisance_alarms_per_trial",
             "completion_rate",
             "completion_time_p50",
+            "robot_time_lost_s",
             "detection_rate_ci95",
             "false_alarm_rate_ci95",
             "delay_p50_ci95",

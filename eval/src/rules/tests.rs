@@ -138,7 +138,9 @@ fn the_operating_point_is_chosen_on_the_design_trials() {
     assert_eq!(choose(&points, 0.01), None);
 }
 
-fn trial(index: u32, onset: Option<f64>, alarms: Vec<Vec<Option<f64>>>) -> TrialResult {
+/// A trial of trap onset `onset` (none: no trap) with the rules' first
+/// alarms `alarms`, for the tests of the crate.
+pub(crate) fn trial(index: u32, onset: Option<f64>, alarms: Vec<Vec<Option<f64>>>) -> TrialResult {
     let verdict = Verdict { outcome: Outcome::TrueNegative, delay: None, nuisance: 0 };
     TrialResult {
         index,
@@ -147,6 +149,7 @@ fn trial(index: u32, onset: Option<f64>, alarms: Vec<Vec<Option<f64>>>) -> Trial
         seed: u64::from(index),
         threshold: 1.0,
         reaction_delay: 0.0,
+        horizon: 30.0,
         truth: GroundTruth {
             goal_reached_at: None,
             reference_goal_at: None,
