@@ -74,6 +74,9 @@ pub struct Scenario {
     pub hddm: HddmConfig,
     /// The rule-based baseline trigger.
     pub baseline: BaselineConfig,
+    /// The CUSUM trigger (`cusum-lag`); absent means its defaults.
+    #[serde(default, skip_serializing_if = "is_default")]
+    pub cusum: CusumConfig,
     /// The scripted operator.
     #[serde(default)]
     pub operator: OperatorConfig,
@@ -296,6 +299,50 @@ pub struct BaselineConfig {
     pub speed_below: f64,
     /// Dwell time (s).
     pub dwell: f64,
+    /// Which speed the rule reads (`reported`, the paper's, by default).
+    #[serde(default, skip_serializing_if = "is_default")]
+    pub speed: SpeedSource,
+    /// The window (s) of `speed = "windowed"`; read with it only.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub window: Option<f64>,
+}
+
+/// The speed the baseline rule reads.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "kebab-case")]
+pub enum SpeedSource {
+    /// The velocity the agent reports with its state (the paper's rule):
+    /// it never sees position noise, and a robot that reports a velocity
+    /// it does not make fools it.
+    #[default]
+    Reported,
+    /// Distance between consecutive seen positions over their time apart.
+    Differenced,
+    /// Displacement of the seen position over the last `window` seconds,
+    /// per second: slower to react than `differenced`, but its position
+    /// noise shrinks with the window.
+    Windowed,
+}
+
+/// Page's CUSUM on the rate of the signed lag along the path (trigger
+/// `cusum-lag`): `S_k = max(0, S_(k-1) + (dL/dt - allowance) dt)`, firing
+/// at `S >= height`, the classical detector of a rise in the mean lag rate
+/// by more than the allowance.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct CusumConfig {
+    /// Lag rate (m/s) that accumulates no evidence.
+    pub allowance: f64,
+    /// Accumulated lag (m) at which it fires.
+    pub height: f64,
+}
+
+impl Default for CusumConfig {
+    /// The local-minima study's operating point at 5 % false alarms
+    /// (`swarm eval`, `rules.json`).
+    fn default() -> Self {
+        Self { allowance: 0.1, height: 4.0 }
+    }
 }
 
 /// The scripted operator.
@@ -615,8 +662,28 @@ impl Scenario {
         {
             v.fail("hddm.pre_alert", format!("{} is not a probability in (0, 1)", Shown(level)));
         }
-        v.positive("baseline.speed_below", self.baseline.speed_below);
-        v.positive("baseline.dwell", self.baseline.dwell);
+        let b = &self.baseline;
+        v.positive("baseline.speed_below", b.speed_below);
+        v.positive("baseline.dwell", b.dwell);
+        match (b.speed, b.window) {
+            (SpeedSource::Windowed, None) => {
+                v.fail("baseline.window", "speed = \"windowed\" needs a window (s)".into());
+            }
+            (SpeedSource::Windowed, Some(w)) => {
+                let dt = self.dt;
+                v.positive("baseline.window", w);
+                v.check("baseline.window", || {
+                    (w < dt).then(|| format!("{} s is shorter than one step dt = {dt} s", Shown(w)))
+                });
+            }
+            (_, Some(_)) => v.fail(
+                "baseline.window",
+                "is read only with speed = \"windowed\"; remove it or set that speed".into(),
+            ),
+            (_, None) => {}
+        }
+        v.non_negative("cusum.allowance", self.cusum.allowance);
+        v.positive("cusum.height", self.cusum.height);
     }
 
     fn validate_operator(&self, v: &mut Validator) {
@@ -868,6 +935,52 @@ mod tests {
         for bad in ["-0.01", "nan", "inf", "1e308"] {
             let e = Scenario::parse(&with(bad), origin).unwrap_err();
             assert_eq!(e.field, "hddm.position_noise", "{bad}: {e}");
+        }
+    }
+    #[test]
+    fn the_baseline_reads_the_reported_speed_by_default_and_a_window_only_when_windowed() {
+        let origin = Path::new("paper.toml");
+        let paper = Scenario::parse(PAPER, origin).unwrap();
+        assert_eq!((paper.baseline.speed, paper.baseline.window), (SpeedSource::Reported, None));
+        let written = serde_json::to_string(&paper).unwrap();
+        assert!(!written.contains("window") && !written.contains("cusum"), "{written}");
+        let with = |extra: &str| PAPER.replace("dwell = 0.5", &format!("dwell = 0.5\n{extra}"));
+        let s = Scenario::parse(&with("speed = \"windowed\"\nwindow = 1.0"), origin).unwrap();
+        assert_eq!((s.baseline.speed, s.baseline.window), (SpeedSource::Windowed, Some(1.0)));
+        let s = Scenario::parse(&with("speed = \"differenced\""), origin).unwrap();
+        assert_eq!(s.baseline.speed, SpeedSource::Differenced);
+        for bad in [
+            "speed = \"windowed\"",
+            "speed = \"windowed\"\nwindow = 0.001",
+            "speed = \"windowed\"\nwindow = nan",
+            "speed = \"windowed\"\nwindow = -1.0",
+            "window = 1.0",
+        ] {
+            let e = Scenario::parse(&with(bad), origin).unwrap_err();
+            assert_eq!(e.field, "baseline.window", "{bad}: {e}");
+        }
+        assert!(Scenario::parse(&with("speed = \"gps\""), origin).is_err());
+    }
+
+    #[test]
+    fn the_cusum_has_defaults_and_checks_its_parameters() {
+        let origin = Path::new("paper.toml");
+        assert_eq!(Scenario::parse(PAPER, origin).unwrap().cusum, CusumConfig::default());
+        let with = |a: &str, h: &str| format!("{PAPER}\n[cusum]\nallowance = {a}\nheight = {h}\n");
+        let s = Scenario::parse(&with("0.2", "1.0"), origin).unwrap();
+        assert_eq!(s.cusum, CusumConfig { allowance: 0.2, height: 1.0 });
+        for (a, h, field) in [
+            ("-0.1", "1.0", "cusum.allowance"),
+            ("0.2", "0.0", "cusum.height"),
+            ("nan", "1.0", "cusum.allowance"),
+            ("0.2", "1e400", "cusum.height"),
+        ] {
+            match Scenario::parse(&with(a, h), origin) {
+                Err(e) => {
+                    assert!(e.field == field || e.to_string().contains("cusum"), "{a} {h}: {e}")
+                }
+                Ok(_) => panic!("{a} {h} accepted"),
+            }
         }
     }
 }

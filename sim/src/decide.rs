@@ -382,10 +382,7 @@ impl Decider {
             .zip(self.robots)
             .map(|(m, log)| {
                 let post = |t: f64| log.intervention_at.is_some_and(|at| t >= at);
-                let edges = match trigger {
-                    TriggerKind::Baseline => m.baseline_firings(),
-                    TriggerKind::Hddm | TriggerKind::None => m.hddm_firings(),
-                };
+                let edges = m.firings(trigger);
                 let same_as_recorded = log.requests.len() == log.recorded.len()
                     && log.requests.iter().zip(&log.recorded).all(|(a, b)| a.same(b));
                 RobotDecisions {

@@ -312,4 +312,27 @@ mod tests {
             .fold(0.0, f64::max);
         assert!(run.states.iter().all(|s| !s.holding) && moved > 0.3, "moved on: {moved} m");
     }
+    /// The CUSUM drives the paper's episodes when asked: robot 2 only, once
+    /// its lag has grown by the height; without re-timing its evidence stays
+    /// above the height after the rescue (as Z does), with it the re-timed
+    /// preset drains the sum and the rule re-arms for the robot's next trap.
+    #[test]
+    fn the_cusum_trigger_raises_robot_2_s_episode_and_re_arms_with_re_timing() {
+        let run = |retime: bool| {
+            let mut s = (*paper()).clone();
+            s.hddm.retime_after_intervention = retime;
+            let config = SimConfig { seed: 0, trigger: TriggerKind::CusumLag };
+            simulate(Arc::new(s), config, &mut Discard, &mut |_| {}).unwrap()
+        };
+        let ons = |out: &RunOutcome, i: usize| -> Vec<f64> {
+            out.robots[i].episodes.iter().map(|e| e.on).collect()
+        };
+        let plain = run(false);
+        assert!(ons(&plain, 0).is_empty() && ons(&plain, 2).is_empty());
+        let on = ons(&plain, 1);
+        assert_eq!(on.len(), 1, "{on:?}");
+        assert!((on[0] - 7.91).abs() < 0.015, "{on:?}");
+        let retimed = run(true);
+        assert!(ons(&retimed, 1).len() > 1, "{:?}", ons(&retimed, 1));
+    }
 }

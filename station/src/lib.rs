@@ -8,6 +8,8 @@ pub mod forecast;
 pub mod hddm;
 pub mod liveness;
 pub mod pre_alert;
+pub mod seen;
+pub mod speed;
 pub mod station;
 pub mod threshold;
 pub mod trigger;

@@ -14,9 +14,6 @@
 //! later real ones. Sequence gaps are counted.
 
 use nalgebra::Vector2;
-use rand::{RngExt, SeedableRng};
-use rand_chacha::ChaCha8Rng;
-use rand_distr::StandardNormal;
 use serde::Serialize;
 use swarm_runtime::bounds::Bounds;
 use swarm_runtime::msg::{Header, InterventionRequest, RequestAction, RobotState};
@@ -27,8 +24,10 @@ use crate::episode::{EpisodeEvent, EpisodeOutcome, EpisodeTracker};
 use crate::forecast::{Forecast, Forecaster};
 use crate::hddm::{DecisionAccumulator, PresetTrajectory};
 use crate::pre_alert::{PreAlert, PreAlertChange};
+use crate::seen::SeenPosition;
+use crate::speed::SpeedEstimate;
 use crate::threshold::{ThresholdDesign, ThresholdError, ThresholdSolution};
-use crate::trigger::{FiringLog, SlowSpeedRule, TriggerKind};
+use crate::trigger::{FiringLog, LagCusum, SlowSpeedRule, TriggerKind};
 
 /// Counters of what the station received: accepted, missed, and dropped
 /// per reason.
@@ -109,9 +108,13 @@ pub struct RobotMonitor {
     preset: PresetTrajectory,
     accumulator: DecisionAccumulator,
     baseline: SlowSpeedRule,
+    /// The speed the baseline reads.
+    speed: SpeedEstimate,
+    cusum: LagCusum,
     tracker: EpisodeTracker,
     hddm_log: FiringLog,
     baseline_log: FiringLog,
+    cusum_log: FiringLog,
     last_seq: Option<u64>,
     received: u64,
     gaps: u64,
@@ -197,23 +200,20 @@ impl RobotMonitor {
     pub fn baseline_firings(&self) -> &[f64] {
         self.baseline_log.times()
     }
-}
 
-/// The position the station judges: the sample's, plus seeded Gaussian
-/// noise of `sigma` per axis (`[hddm] position_noise`; none at 0).
-#[derive(Debug, Clone)]
-struct SeenPosition {
-    sigma: f64,
-    rng: ChaCha8Rng,
-}
+    /// Times the CUSUM rule started firing.
+    pub fn cusum_firings(&self) -> &[f64] {
+        self.cusum_log.times()
+    }
 
-impl SeenPosition {
-    fn of(&mut self, p: Vector2<f64>) -> Vector2<f64> {
-        if self.sigma <= 0.0 {
-            return p;
+    /// Times the rule `trigger` started firing (the HDDM's for
+    /// [`TriggerKind::None`], which asks nobody but still decides).
+    pub fn firings(&self, trigger: TriggerKind) -> &[f64] {
+        match trigger {
+            TriggerKind::Baseline => self.baseline_firings(),
+            TriggerKind::CusumLag => self.cusum_firings(),
+            TriggerKind::Hddm | TriggerKind::None => self.hddm_firings(),
         }
-        let (x, y): (f64, f64) = (self.rng.sample(StandardNormal), self.rng.sample(StandardNormal));
-        p + Vector2::new(x, y) * self.sigma
     }
 }
 
@@ -332,22 +332,19 @@ impl Station {
                     scenario.baseline.speed_below,
                     scenario.baseline.dwell,
                 ),
+                speed: SpeedEstimate::new(&scenario.baseline, scenario.dt),
+                cusum: LagCusum::new(scenario.cusum),
                 tracker: EpisodeTracker::default(),
                 hddm_log: FiringLog::default(),
                 baseline_log: FiringLog::default(),
+                cusum_log: FiringLog::default(),
                 last_seq: None,
                 received: 0,
                 gaps: 0,
                 last_z: f64::NAN,
                 max_z: f64::NAN,
                 last_t: f64::NAN,
-                seen: SeenPosition {
-                    sigma: h.position_noise,
-                    rng: ChaCha8Rng::seed_from_u64(seed::derive(
-                        run_seed,
-                        Stream::PositionNoise(id),
-                    )),
-                },
+                seen: SeenPosition::new(h.position_noise, run_seed, id),
                 forecaster: Forecaster::default(),
                 forecast: Forecast::NONE,
                 // The forecast is of the HDDM's crossing: a station whose
@@ -468,9 +465,10 @@ impl Station {
         let (seq, t) = (state.header.seq, state.header.t);
         let p = Vector2::from(state.position);
         let seen = m.seen.of(p);
+        let lag = m.preset.lag(t, seen);
         let error = match self.evidence {
             Evidence::Norm => (m.preset.position(t) - seen).norm(),
-            Evidence::Lag => m.preset.lag(t, seen),
+            Evidence::Lag => lag,
         };
         let sideways_offset = m.preset.offset(seen);
         // Finite, in bounds and newer: checked above; a `None` is counted, not a panic.
@@ -485,13 +483,16 @@ impl Station {
         }
 
         let hddm = m.accumulator.crossed_up(&evidence, self.threshold.threshold);
-        let speed = Vector2::from(state.velocity).norm();
+        let speed = m.speed.update(t, Vector2::from(state.velocity), seen);
         let baseline = m.baseline.update(t, speed, state.goal_reached);
+        let cusum = m.cusum.update(t, lag, state.goal_reached);
         m.hddm_log.record(t, hddm);
         m.baseline_log.record(t, baseline);
+        m.cusum_log.record(t, cusum);
         let firing = match self.trigger {
             TriggerKind::Hddm => hddm,
             TriggerKind::Baseline => baseline,
+            TriggerKind::CusumLag => cusum,
             TriggerKind::None => false,
         };
         m.tracker.update(state, firing, evidence.z, &mut self.events);

@@ -6,6 +6,9 @@
 //! - [`TriggerKind::Baseline`]: the rule-based trigger the paper compares
 //!   against (its ref. [20]), [`SlowSpeedRule`]: the robot has moved slower than
 //!   a bound for a dwell time without being at its goal;
+//! - [`TriggerKind::CusumLag`]: [`LagCusum`], Page's CUSUM on the rate of
+//!   the signed lag along the path (`[cusum]`), the classical change
+//!   detector the study compares beside them;
 //! - [`TriggerKind::None`]: never ask (the no-intervention counterfactual).
 //!
 //! The station evaluates every rule on every sample, so a run reports when
@@ -15,6 +18,7 @@ use std::fmt;
 use std::str::FromStr;
 
 use serde::Serialize;
+use swarm_runtime::scenario::CusumConfig;
 
 /// Which rule raises intervention requests.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
@@ -24,6 +28,8 @@ pub enum TriggerKind {
     Hddm,
     /// Speed below a bound for a dwell time.
     Baseline,
+    /// The CUSUM of the lag rate reaches its height.
+    CusumLag,
     /// Never raise a request.
     None,
 }
@@ -34,6 +40,7 @@ impl TriggerKind {
         match self {
             Self::Hddm => "hddm",
             Self::Baseline => "baseline",
+            Self::CusumLag => "cusum-lag",
             Self::None => "none",
         }
     }
@@ -51,8 +58,11 @@ impl FromStr for TriggerKind {
         match s {
             "hddm" => Ok(Self::Hddm),
             "baseline" => Ok(Self::Baseline),
+            "cusum-lag" => Ok(Self::CusumLag),
             "none" => Ok(Self::None),
-            other => Err(format!("unknown trigger `{other}`: use hddm, baseline or none")),
+            other => {
+                Err(format!("unknown trigger `{other}`: use hddm, baseline, cusum-lag or none"))
+            }
         }
     }
 }
@@ -81,6 +91,43 @@ impl SlowSpeedRule {
         }
         let since = *self.slow_since.get_or_insert(t);
         t - since >= self.dwell
+    }
+}
+
+/// Page's CUSUM on the rate of the signed lag `L` along the path:
+/// `S_k = max(0, S_(k-1) + (dL/dt - allowance) dt)`, firing while
+/// `S >= height`. A robot falling behind its schedule faster than the
+/// allowance piles up evidence; one keeping up (or catching up, after a
+/// rescue) drains it, so the rule re-arms by itself. At the goal it forgets.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct LagCusum {
+    allowance: f64,
+    height: f64,
+    /// The previous sample's `(t, lag)`.
+    last: Option<(f64, f64)>,
+    sum: f64,
+}
+
+impl LagCusum {
+    /// The CUSUM `config` describes.
+    pub fn new(config: CusumConfig) -> Self {
+        Self { allowance: config.allowance, height: config.height, last: None, sum: 0.0 }
+    }
+
+    /// Whether the rule fires at sample time `t` with signed lag `lag` (m);
+    /// a non-finite rate adds nothing.
+    pub fn update(&mut self, t: f64, lag: f64, at_goal: bool) -> bool {
+        if at_goal {
+            (self.last, self.sum) = (None, 0.0);
+            return false;
+        }
+        if let Some((t0, lag0)) = self.last.replace((t, lag)) {
+            let rate = (lag - lag0) / (t - t0);
+            if rate.is_finite() {
+                self.sum = (self.sum + (rate - self.allowance) * (t - t0)).max(0.0);
+            }
+        }
+        self.sum >= self.height
     }
 }
 
@@ -129,6 +176,19 @@ mod tests {
         assert!(!r.update(2.0, f64::NAN, false));
     }
 
+    /// Falling behind at 1 m/s with an allowance of 0.25 m/s piles up
+    /// 0.75 m of evidence per second: 1.5 m after 2 s; catching up drains it.
+    #[test]
+    fn the_cusum_fires_on_a_lag_rate_above_its_allowance_and_re_arms() {
+        let mut c = LagCusum::new(CusumConfig { allowance: 0.25, height: 1.5 });
+        let fired: Vec<bool> =
+            (0..=16).map(|k| f64::from(k) * 0.125).map(|t| c.update(t, t, false)).collect();
+        assert_eq!(fired.iter().position(|&f| f), Some(16), "{fired:?}");
+        assert!(!c.update(2.125, 1.0, false), "catching up drains the sum below the height");
+        assert!(!c.update(2.25, f64::NAN, false) && !c.update(2.375, 1.0, true));
+        assert!(!c.update(2.5, 100.0, false), "forgotten at the goal: no rate yet");
+    }
+
     #[test]
     fn firing_log_keeps_rising_edges() {
         let mut log = FiringLog::default();
@@ -140,7 +200,9 @@ mod tests {
 
     #[test]
     fn trigger_names_round_trip() {
-        for k in [TriggerKind::Hddm, TriggerKind::Baseline, TriggerKind::None] {
+        for k in
+            [TriggerKind::Hddm, TriggerKind::Baseline, TriggerKind::CusumLag, TriggerKind::None]
+        {
             assert_eq!(k.name().parse::<TriggerKind>().unwrap(), k);
         }
         assert!("rule".parse::<TriggerKind>().is_err());

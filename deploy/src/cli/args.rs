@@ -130,7 +130,7 @@ pub fn die_with_launcher() -> Result<(), Failure> {
     Ok(())
 }
 
-/// Parses `--trigger`: hddm, baseline or none.
+/// Parses `--trigger`: hddm, baseline, cusum-lag or none.
 pub fn parse_trigger(s: &str) -> Result<TriggerKind, String> {
     s.parse()
 }

@@ -29,7 +29,7 @@ pub struct SimArgs {
     /// Run seed for wind and decision noise.
     #[arg(long, default_value_t = 0)]
     seed: u64,
-    /// Rule that raises intervention requests: hddm, baseline, or none (never ask).
+    /// Rule that raises intervention requests: hddm, baseline, cusum-lag ([cusum]), or none (never ask).
     #[arg(long, default_value = "hddm", value_parser = parse_trigger)]
     trigger: TriggerKind,
     /// Replace DIR (and a leftover DIR.partial) if it exists; the old DIR goes only once the new run is complete.

@@ -30,7 +30,7 @@ pub struct UpArgs {
     /// Run seed for wind and decision noise.
     #[arg(long, default_value_t = 0)]
     seed: u64,
-    /// Rule that raises intervention requests: hddm, baseline, or none.
+    /// Rule that raises intervention requests: hddm, baseline, cusum-lag, or none.
     #[arg(long, default_value = "hddm", value_parser = parse_trigger)]
     trigger: TriggerKind,
     /// A person answers requests at this terminal instead of the scripted policy.

@@ -118,7 +118,7 @@ fn missing_scenario_file_and_bad_arguments() {
     let paper = scenario("paper");
     let o = swarm_on("sim", &paper, &out, &["--trigger", "rule"]);
     assert_eq!(o.status.code(), Some(2));
-    assert!(String::from_utf8_lossy(&o.stderr).contains("hddm, baseline or none"));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("hddm, baseline, cusum-lag or none"));
     assert!(!out.exists());
 }
 
