@@ -45,6 +45,18 @@
 //!    that rescue against the rescue's end plus that counterfactual's onset
 //!    ([`judge_second_trap`]). The first trap is step 2's verdict.
 //!
+//! 5. **The rule grid** ([`rules`]): every rule family's first alarm over
+//!    its grid, read off the counterfactual alone (up to the first alarm the
+//!    closed-loop run is the counterfactual, so this scores the whole grid
+//!    with one run). Once every trial has run, each family's operating point
+//!    at 5 % false alarms, chosen on the design trials, runs closed loop
+//!    with the scripted operator on the report trials
+//!    ([`run_operating_points`]): the station runs the same rule
+//!    (`[baseline] speed`, `--trigger cusum-lag`, a designed threshold) on
+//!    the same seen positions, so its first alarm is the grid's, and the run
+//!    adds what only a closed loop shows: nuisance alarms, completion,
+//!    robot-time lost.
+//!
 //! Every simulation is [`swarm_sim::lockstep::simulate`] itself, the oracle. Trials run
 //! on `jobs` threads ([`runner`]); a trial depends only on the study seed and
 //! its number, so results do not depend on `jobs`. Scoring and rates:
@@ -63,14 +75,17 @@ pub mod variant;
 
 pub use inference::percentile;
 pub use report::{markdown_table, rules_table, trials_csv, write_outputs};
-pub use runner::run_study;
+pub use runner::{Study, run_study};
 pub use score::{judge, rate_intervals, rates, summarize};
 pub use study::{
     Condition, DWELLS, EvalError, EvalReport, EventRates, GroundTruth, JITTER_FACTOR,
     LatenessRates, NEEDS_HELP_LATENESS, NeedsHelpCount, ONSET_RADIUS, Outcome, REST_WINDOW,
-    RateIntervals, ReactionTime, SCHEMA_VERSION, SecondTrapSummary, Study, StudyConfig, SweepCurve,
+    RateIntervals, ReactionTime, SCHEMA_VERSION, SecondTrapSummary, StudyConfig, SweepCurve,
     SweepPoint, THRESHOLD_FACTORS, TRIGGERS, TrialResult, TriggerSpec, TriggerSummary,
     TriggerTrial, Verdict,
 };
-pub use trial::{TrackRecorder, c2_for_threshold, judge_second_trap, run_trial, second_truth};
+pub use trial::{
+    TrackRecorder, c2_for_threshold, judge_second_trap, run_operating_points, run_trial,
+    second_truth,
+};
 pub use variant::{Family, SUBJECT, Variant, VariantKind};

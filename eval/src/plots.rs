@@ -28,7 +28,8 @@ use plotters::style::text_anchor::{HPos, Pos, VPos};
 use swarm_sim::plots::kit::{DrawResult, PALETTE, Root, font, render};
 
 use crate::rules::{FamilyReport, RuleReport};
-use crate::study::{DWELLS, EvalError, EventRates, Study, SweepCurve, TRIGGERS};
+use crate::runner::Study;
+use crate::study::{DWELLS, EvalError, EventRates, SweepCurve, TRIGGERS};
 
 /// File name of the delay histograms.
 pub const DELAY_HISTOGRAMS: &str = "delay_histograms.png";

@@ -9,9 +9,10 @@ use swarm_runtime::json::write_json;
 
 use crate::plots;
 use crate::rules::RuleReport;
+use crate::runner::Study;
 use crate::study::{
     Condition, EvalError, EvalReport, EventRates, NEEDS_HELP_LATENESS, RateIntervals, ReactionTime,
-    Study, SweepCurve, TRIGGERS, TrialResult,
+    SweepCurve, TRIGGERS, TrialResult, TriggerSummary,
 };
 use crate::variant::Family;
 
@@ -86,26 +87,7 @@ pub fn markdown_table(report: &EvalReport, sweeps: &[SweepCurve]) -> String {
             ""
         }
     );
-    s.push_str("| trigger | detection rate | false-alarm rate | early | delay p10 | delay p50 | delay p90 | nuisance alarms / trial | completion rate | completion time p50 | robot-time lost / trial |\n");
-    s.push_str("|---|---|---|---|---|---|---|---|---|---|---|\n");
-    for t in &report.triggers {
-        let r = &t.trap;
-        let _ = writeln!(
-            s,
-            "| {} | {} | {} | {} | {} | {} | {} | {:.2} | {} | {} | {} |",
-            t.trigger,
-            fmt_rate(r.detection_rate),
-            fmt_rate(r.false_alarm_rate),
-            fmt_rate(r.early_rate),
-            fmt_opt(r.delay_p10, " s"),
-            fmt_opt(r.delay_p50, " s"),
-            fmt_opt(r.delay_p90, " s"),
-            t.nuisance_alarms_per_trial,
-            fmt_rate(Some(t.completion_rate)),
-            fmt_opt(t.completion_time_p50, " s"),
-            fmt_opt(t.robot_time_lost_s, " s"),
-        );
-    }
+    closed_loop_table(&mut s, &report.triggers);
     let _ = writeln!(
         s,
         "| (no intervention) | - | - | - | - | - | - | - | {} | - | {} |",
@@ -137,6 +119,31 @@ pub fn markdown_table(report: &EvalReport, sweeps: &[SweepCurve]) -> String {
     workload_table(&mut s, report, sweeps);
     forecast_table(&mut s, report);
     s
+}
+
+/// The closed-loop table's header and one row per trigger (the trap, the
+/// nuisance alarms, completion and robot-time lost).
+fn closed_loop_table<'a>(s: &mut String, triggers: impl IntoIterator<Item = &'a TriggerSummary>) {
+    s.push_str("| trigger | detection rate | false-alarm rate | early | delay p10 | delay p50 | delay p90 | nuisance alarms / trial | completion rate | completion time p50 | robot-time lost / trial |\n");
+    s.push_str("|---|---|---|---|---|---|---|---|---|---|---|\n");
+    for t in triggers {
+        let r = &t.trap;
+        let _ = writeln!(
+            s,
+            "| {} | {} | {} | {} | {} | {} | {} | {:.2} | {} | {} | {} |",
+            t.trigger,
+            fmt_rate(r.detection_rate),
+            fmt_rate(r.false_alarm_rate),
+            fmt_rate(r.early_rate),
+            fmt_opt(r.delay_p10, " s"),
+            fmt_opt(r.delay_p50, " s"),
+            fmt_opt(r.delay_p90, " s"),
+            t.nuisance_alarms_per_trial,
+            fmt_rate(Some(t.completion_rate)),
+            fmt_opt(t.completion_time_p50, " s"),
+            fmt_opt(t.robot_time_lost_s, " s"),
+        );
+    }
 }
 
 /// Per trigger, the first trap beside the second (family `two-traps`);
@@ -262,6 +269,19 @@ pub fn rules_table(rules: &RuleReport) -> String {
             cells.join(" | ")
         );
     }
+    let closed: Vec<&TriggerSummary> = rules
+        .families
+        .iter()
+        .flat_map(|f| f.operating.iter().filter_map(|o| o.closed_loop.as_ref()))
+        .collect();
+    if !closed.is_empty() {
+        let _ = writeln!(
+            s,
+            "\nEach rule closed loop at its 5 % point, with the scripted operator, on the {} report trials (the trap's rates are those above: up to the first alarm the run is the no-intervention one):\n",
+            rules.report_trials
+        );
+        closed_loop_table(&mut s, closed);
+    }
     let h = &rules.hypothesis;
     let verdict = match h.holds {
         Some(true) => "holds",
@@ -354,12 +374,8 @@ pub fn trials_csv(trials: &[TrialResult]) -> String {
 /// Writes `eval.json` (and the same as `summary.json`, the run-folder
 /// convention), `sweep.json`, `rules.json` (`rules`, the grid of the
 /// study's trials), `trials.csv` and the plots into `dir`.
-pub fn write_outputs(
-    dir: &Path,
-    study: &Study,
-    rules: &RuleReport,
-    plots: bool,
-) -> Result<(), EvalError> {
+pub fn write_outputs(dir: &Path, study: &Study, plots: bool) -> Result<(), EvalError> {
+    let rules = &study.rules;
     write_json(&dir.join("eval.json"), &study.report).map_err(EvalError::Write)?;
     write_json(&dir.join("rules.json"), rules).map_err(EvalError::Write)?;
     write_json(&dir.join("summary.json"), &study.report).map_err(EvalError::Write)?;

@@ -44,16 +44,18 @@
 //! false-alarm rate, detection rate and median delay.
 
 use nalgebra::Vector2;
-use rand::{RngExt, SeedableRng};
-use rand_chacha::ChaCha8Rng;
-use rand_distr::StandardNormal;
 use serde::Serialize;
+use swarm_runtime::scenario::{BaselineConfig, CusumConfig, Evidence, Scenario, SpeedSource};
+use swarm_station::TriggerKind;
 use swarm_station::hddm::PresetTrajectory;
-use swarm_station::trigger::SlowSpeedRule;
+use swarm_station::seen::SeenPosition;
+use swarm_station::speed::SpeedEstimate;
+use swarm_station::trigger::{LagCusum, SlowSpeedRule};
 
-use crate::score::{judge, rate_intervals, rates};
+use crate::score::{judge, rate_intervals, rates, trigger_summary};
 use crate::study::{
-    EventRates, FALSE_ALARM_RATES, RateIntervals, THRESHOLD_FACTORS, TrialResult, Verdict,
+    EvalError, EventRates, FALSE_ALARM_RATES, RateIntervals, THRESHOLD_FACTORS, TrialResult,
+    TriggerSummary, Verdict,
 };
 
 /// Speed bounds of the speed rules' grid (m/s); the paper's is 0.05.
@@ -76,8 +78,6 @@ enum Signal {
     DifferencedSpeed,
     /// Displacement of the seen position over a window (s) per second.
     WindowedSpeed(f64),
-    /// The signed lag's rate (m/s).
-    LagRate,
     /// Distance from the preset (m).
     Norm,
     /// Signed lag along the path (m).
@@ -89,7 +89,7 @@ enum Signal {
 enum Detector {
     /// [`SlowSpeedRule`] with `(speed bound, dwell)`.
     Slow,
-    /// Page's CUSUM with `(allowance, height)`.
+    /// Page's CUSUM of the signal's rate with `(allowance, height)`.
     Cusum,
     /// The signal reaches `factor` times zeta.
     Threshold,
@@ -134,6 +134,43 @@ impl RuleFamily {
     pub fn is_speed_rule(&self) -> bool {
         self.detector == Detector::Slow
     }
+
+    /// Sets `scenario` up for the station to run this family's rule at grid
+    /// point `p` closed loop, as the grid reads it (no decision noise), and
+    /// returns the trigger that drives the episodes; `c2_for_factor` gives
+    /// the error cost whose threshold is a factor times the designed zeta.
+    pub fn configure(
+        &self,
+        p: &[f64],
+        scenario: &mut Scenario,
+        c2_for_factor: impl FnOnce(f64) -> Result<f64, EvalError>,
+    ) -> Result<TriggerKind, EvalError> {
+        scenario.hddm.sigma_noise = 0.0;
+        Ok(match self.detector {
+            Detector::Threshold => {
+                scenario.hddm.evidence =
+                    if self.signal == Signal::Lag { Evidence::Lag } else { Evidence::Norm };
+                if p[0] != 1.0 {
+                    scenario.hddm.c2 = c2_for_factor(p[0])?;
+                }
+                TriggerKind::Hddm
+            }
+            Detector::Slow => {
+                let (speed, window) = match self.signal {
+                    Signal::DifferencedSpeed => (SpeedSource::Differenced, None),
+                    Signal::WindowedSpeed(w) => (SpeedSource::Windowed, Some(w)),
+                    _ => (SpeedSource::Reported, None),
+                };
+                scenario.baseline =
+                    BaselineConfig { speed_below: p[0], dwell: p[1], speed, window };
+                TriggerKind::Baseline
+            }
+            Detector::Cusum => {
+                scenario.cusum = CusumConfig { allowance: p[0], height: p[1] };
+                TriggerKind::CusumLag
+            }
+        })
+    }
 }
 
 /// The families, in table order.
@@ -145,7 +182,7 @@ pub const RULE_FAMILIES: [RuleFamily; 8] = [
     RuleFamily::new("speed-window-0.5", Signal::WindowedSpeed(WINDOWS[0]), Detector::Slow),
     RuleFamily::new("speed-window-1", Signal::WindowedSpeed(WINDOWS[1]), Detector::Slow),
     RuleFamily::new("speed-window-2", Signal::WindowedSpeed(WINDOWS[2]), Detector::Slow),
-    RuleFamily::new("cusum-lag", Signal::LagRate, Detector::Cusum),
+    RuleFamily::new("cusum-lag", Signal::Lag, Detector::Cusum),
 ];
 
 /// The subject's counterfactual as the rules read it, up to its goal.
@@ -165,25 +202,18 @@ pub struct Counterfactual<'a> {
     pub goal_reached_at: Option<f64>,
     /// Position noise of the station's view (m per axis).
     pub position_noise: f64,
-    /// Seed of that noise.
+    /// The run's seed, which seeds that noise.
     pub seed: u64,
+    /// The subject's robot id (which picks its noise stream).
+    pub robot: u32,
 }
 
 impl Counterfactual<'_> {
-    /// The positions the station sees.
+    /// The positions the station sees: its own noise stream, so the
+    /// closed-loop runs see the same positions up to their first alarm.
     fn seen(&self) -> Vec<Vector2<f64>> {
-        let mut rng = ChaCha8Rng::seed_from_u64(self.seed ^ 0x5EE4_905E);
-        self.positions
-            .iter()
-            .map(|&p| {
-                let p = Vector2::from(p);
-                if self.position_noise <= 0.0 {
-                    return p;
-                }
-                let (x, y): (f64, f64) = (rng.sample(StandardNormal), rng.sample(StandardNormal));
-                p + Vector2::new(x, y) * self.position_noise
-            })
-            .collect()
+        let mut seen = SeenPosition::new(self.position_noise, self.seed, self.robot);
+        self.positions.iter().map(|&p| seen.of(Vector2::from(p))).collect()
     }
 
     /// The samples before the goal.
@@ -192,35 +222,24 @@ impl Counterfactual<'_> {
         self.t.iter().take_while(|&&t| t < goal).count().min(self.positions.len())
     }
 
-    /// `signal` per sample before the goal; NaN where it is undefined.
+    /// `signal` per sample before the goal, as the station computes it; NaN
+    /// where it is undefined.
     fn signal(&self, signal: Signal, seen: &[Vector2<f64>]) -> Vec<f64> {
         let n = self.len();
         let t = self.t;
-        let rate = |k: usize, f: &dyn Fn(usize) -> f64| {
-            if k == 0 { f64::NAN } else { (f(k) - f(k - 1)) / (t[k] - t[k - 1]) }
+        let estimate = |speed, window| {
+            let config = BaselineConfig { speed_below: 0.0, dwell: 0.0, speed, window };
+            // Only the seen positions are read: the reported velocity is not.
+            let mut e = SpeedEstimate::new(&config, t.get(1).map_or(1.0, |t1| t1 - t[0]));
+            (0..n).map(|k| e.update(t[k], Vector2::zeros(), seen[k])).collect()
         };
-        let lag = |k: usize| self.preset.lag(t[k], seen[k]);
-        let mut back = 0;
-        (0..n)
-            .map(|k| match signal {
-                Signal::TrueSpeed => self.speeds[k],
-                Signal::DifferencedSpeed if k == 0 => f64::NAN,
-                Signal::DifferencedSpeed => (seen[k] - seen[k - 1]).norm() / (t[k] - t[k - 1]),
-                Signal::WindowedSpeed(w) => {
-                    while back + 1 < k && t[k] - t[back + 1] >= w {
-                        back += 1;
-                    }
-                    if t[k] - t[back] < w {
-                        f64::NAN
-                    } else {
-                        (seen[k] - seen[back]).norm() / (t[k] - t[back])
-                    }
-                }
-                Signal::LagRate => rate(k, &lag),
-                Signal::Norm => (self.preset.position(t[k]) - seen[k]).norm(),
-                Signal::Lag => lag(k),
-            })
-            .collect()
+        match signal {
+            Signal::TrueSpeed => self.speeds[..n].to_vec(),
+            Signal::DifferencedSpeed => estimate(SpeedSource::Differenced, None),
+            Signal::WindowedSpeed(w) => estimate(SpeedSource::Windowed, Some(w)),
+            Signal::Norm => (0..n).map(|k| (self.preset.position(t[k]) - seen[k]).norm()).collect(),
+            Signal::Lag => (0..n).map(|k| self.preset.lag(t[k], seen[k])).collect(),
+        }
     }
 
     /// The first alarm of every rule of every family, in [`RULE_FAMILIES`]
@@ -249,13 +268,8 @@ fn first_alarm(detector: Detector, p: &[f64], t: &[f64], signal: &[f64], zeta: f
             signal.iter().zip(t).find(|&(&s, &t)| rule.update(t, s, false)).map(|(_, &t)| t)
         }
         Detector::Cusum => {
-            let mut s = 0.0_f64;
-            (1..signal.len()).find_map(|k| {
-                if signal[k].is_finite() {
-                    s = (s + (signal[k] - p[0]) * (t[k] - t[k - 1])).max(0.0);
-                }
-                (s >= p[1]).then_some(t[k])
-            })
+            let mut rule = LagCusum::new(CusumConfig { allowance: p[0], height: p[1] });
+            signal.iter().zip(t).find(|&(&s, &t)| rule.update(t, s, false)).map(|(_, &t)| t)
         }
         Detector::Threshold => {
             let level = p[0] * zeta;
@@ -296,7 +310,17 @@ pub struct OperatingPoint {
     pub report: Option<EventRates>,
     /// Their 95 % bootstrap intervals over the report trials.
     pub report_ci95: Option<RateIntervals>,
+    /// The point run closed loop, with the scripted operator, on the
+    /// report trials: completion, nuisance alarms, robot-time lost (its
+    /// `trap` rates equal `report`: up to the first alarm the run is the
+    /// counterfactual). At [`CLOSED_LOOP_RATE`] only; `None` elsewhere.
+    pub closed_loop: Option<TriggerSummary>,
 }
+
+/// The false-alarm rate whose operating points also run closed loop: one
+/// point per family keeps the study's cost at one more run per family and
+/// report trial.
+pub const CLOSED_LOOP_RATE: f64 = 0.05;
 
 /// One family over the trials.
 #[derive(Debug, Clone, PartialEq, Serialize)]
@@ -334,8 +358,9 @@ pub struct Hypothesis {
 /// Version of `rules.json`'s layout. 2: operating points carry their
 /// design-trial rates, and the best speed rule is chosen on them. 3:
 /// operating points carry bootstrap intervals of their report-trial rates
-/// (`report_ci95`).
-pub const RULES_SCHEMA_VERSION: u32 = 3;
+/// (`report_ci95`). 4: the 5 % operating points carry their closed-loop
+/// summaries (`closed_loop`).
+pub const RULES_SCHEMA_VERSION: u32 = 4;
 
 /// Mixed into the study seed for the operating points' bootstrap streams.
 const RULES_BOOTSTRAP_STREAM: u64 = 0x7275_6c65_5f63_6939;
@@ -428,6 +453,7 @@ pub fn summarize_rules(trials: &[TrialResult], seed: u64) -> RuleReport {
                             let report: Vec<Verdict> = verdicts(f, g, false).collect();
                             rate_intervals(&report, stream(f, g))
                         }),
+                        closed_loop: None,
                     }
                 })
                 .collect();
@@ -449,10 +475,35 @@ pub fn summarize_rules(trials: &[TrialResult], seed: u64) -> RuleReport {
     }
 }
 
+/// Where [`CLOSED_LOOP_RATE`] (5 %) is in [`FALSE_ALARM_RATES`].
+fn at_5_index() -> usize {
+    FALSE_ALARM_RATES.iter().position(|&r| r == CLOSED_LOOP_RATE).expect("5 % is a rate")
+}
+
 /// A family's operating point at 5 % false alarms.
 fn at_5(f: &FamilyReport) -> &OperatingPoint {
-    let at = FALSE_ALARM_RATES.iter().position(|&r| r == 0.05).expect("5 % is a rate");
-    &f.operating[at]
+    &f.operating[at_5_index()]
+}
+
+/// Each family's 5 % operating point, in [`RULE_FAMILIES`] order: what
+/// `crate::trial::run_operating_points` runs closed loop.
+pub fn closed_loop_points(report: &RuleReport) -> Vec<Option<Vec<f64>>> {
+    report.families.iter().map(|f| at_5(f).parameters.clone()).collect()
+}
+
+/// Mixed into the study seed for the closed-loop operating points' streams.
+const CLOSED_LOOP_STREAM: u64 = 0x6c6f_6f70_5f70_7473;
+
+/// Summarizes the trials' closed-loop runs at the 5 % points (their
+/// `operating`) into `report`, in a study seeded with `seed`.
+pub fn summarize_closed_loop(report: &mut RuleReport, trials: &[TrialResult], seed: u64) {
+    for (f, family) in report.families.iter_mut().enumerate() {
+        let runs: Vec<_> =
+            trials.iter().filter_map(|t| Some((t, t.operating.get(f)?.as_ref()?))).collect();
+        let point = &mut family.operating[at_5_index()];
+        point.closed_loop = (point.parameters.is_some() && !runs.is_empty())
+            .then(|| trigger_summary(family.family, &runs, seed ^ CLOSED_LOOP_STREAM ^ f as u64));
+    }
 }
 
 fn hypothesis(families: &[FamilyReport]) -> Hypothesis {

@@ -23,8 +23,8 @@ use crate::inference::{PairedTest, bootstrap_ci95, mcnemar, percentile};
 use crate::study::{
     DWELLS, DelayAtFalseAlarms, EvalReport, EventRates, FALSE_ALARM_RATES, FORECAST_NOISE,
     LatenessRates, NEEDS_HELP_LATENESS, NeedsHelpCount, Outcome, RateIntervals, SCHEMA_VERSION,
-    SecondTrapSummary, Study, StudyConfig, SweepCurve, SweepPoint, THRESHOLD_FACTORS, TRIGGERS,
-    TrialResult, TriggerSummary, Verdict, robot_time_lost,
+    SecondTrapSummary, StudyConfig, SweepCurve, SweepPoint, THRESHOLD_FACTORS, TRIGGERS,
+    TrialResult, TriggerSummary, TriggerTrial, Verdict, robot_time_lost,
 };
 use crate::variant;
 
@@ -75,20 +75,26 @@ pub fn rate_intervals(verdicts: &[Verdict], seed: u64) -> RateIntervals {
         delay_p50_ci95: ci(3, |r| r.delay_p50),
     }
 }
-fn summary(trials: &[TrialResult], i: usize, seed: u64) -> TriggerSummary {
-    let n = trials.len();
-    let mut goals: Vec<f64> = trials.iter().filter_map(|t| t.triggers[i].goal_reached_at).collect();
-    let nuisance: u32 = trials.iter().map(|t| t.triggers[i].verdict.nuisance).sum();
-    let verdicts: Vec<Verdict> = trials.iter().map(|t| t.triggers[i].verdict).collect();
+/// The summary of trigger `name`'s closed-loop runs, one per trial with
+/// its trial, in a study seeded with `seed` (which seeds its intervals).
+pub fn trigger_summary(
+    name: &str,
+    runs: &[(&TrialResult, &TriggerTrial)],
+    seed: u64,
+) -> TriggerSummary {
+    let n = runs.len();
+    let mut goals: Vec<f64> = runs.iter().filter_map(|(_, r)| r.goal_reached_at).collect();
+    let nuisance: u32 = runs.iter().map(|(_, r)| r.verdict.nuisance).sum();
+    let verdicts: Vec<Verdict> = runs.iter().map(|(_, r)| r.verdict).collect();
     let trap = rates(verdicts.iter().copied());
     let count = |o: Outcome| verdicts.iter().filter(|v| v.outcome == o).count();
     let alarmed = count(Outcome::TruePositive) + count(Outcome::FalsePositive);
     let alarms = alarmed + nuisance as usize;
-    let robot_hours = trials.iter().map(|t| t.horizon).sum::<f64>() / 3600.0;
+    let robot_hours = runs.iter().map(|(t, _)| t.horizon).sum::<f64>() / 3600.0;
     TriggerSummary {
-        trigger: TRIGGERS[i].name.to_string(),
+        trigger: name.to_string(),
         trap,
-        intervals: rate_intervals(&verdicts, seed ^ i as u64),
+        intervals: rate_intervals(&verdicts, seed),
         ppv: ratio(count(Outcome::TruePositive), alarmed),
         alarms_per_robot_hour: if robot_hours > 0.0 { alarms as f64 / robot_hours } else { 0.0 },
         needs_help: NEEDS_HELP_LATENESS
@@ -96,13 +102,13 @@ fn summary(trials: &[TrialResult], i: usize, seed: u64) -> TriggerSummary {
             .enumerate()
             .map(|(k, &lateness_s)| LatenessRates {
                 lateness_s,
-                rates: rates(trials.iter().map(|t| t.triggers[i].needs_help[k])),
+                rates: rates(runs.iter().map(|(_, r)| r.needs_help[k])),
             })
             .collect(),
         nuisance_alarms_per_trial: ratio(nuisance as usize, n).unwrap_or(0.0),
         completion_rate: ratio(goals.len(), n).unwrap_or(0.0),
         completion_time_p50: percentile(&mut goals, 0.5),
-        robot_time_lost_s: robot_time_lost(trials, |t| t.triggers[i].goal_reached_at),
+        robot_time_lost_s: robot_time_lost(runs.iter().map(|(t, r)| (*t, r.goal_reached_at))),
     }
 }
 /// Mixed into the study seed for the second trap's bootstrap streams.
@@ -126,9 +132,16 @@ fn second_trap(trials: &[TrialResult], i: usize, seed: u64) -> SecondTrapSummary
     }
 }
 /// Aggregates trials into the table and the sweep curves.
-pub fn summarize(config: &StudyConfig, trials: Vec<TrialResult>) -> Study {
+pub fn summarize(config: &StudyConfig, trials: &[TrialResult]) -> (EvalReport, Vec<SweepCurve>) {
     let n = trials.len();
-    let triggers = (0..TRIGGERS.len()).map(|i| summary(&trials, i, config.seed)).collect();
+    let triggers = TRIGGERS
+        .iter()
+        .enumerate()
+        .map(|(i, spec)| {
+            let runs: Vec<_> = trials.iter().map(|t| (t, &t.triggers[i])).collect();
+            trigger_summary(spec.name, &runs, config.seed ^ i as u64)
+        })
+        .collect();
     let dwell = variant::paper().baseline.dwell;
     let sweeps: Vec<SweepCurve> = TRIGGERS
         .iter()
@@ -174,13 +187,15 @@ pub fn summarize(config: &StudyConfig, trials: Vec<TrialResult>) -> Study {
             .collect(),
         no_intervention_completion_rate: ratio(count(&|t| t.truth.goal_reached_at.is_some()), n)
             .unwrap_or(0.0),
-        no_intervention_robot_time_lost_s: robot_time_lost(&trials, |t| t.truth.goal_reached_at),
+        no_intervention_robot_time_lost_s: robot_time_lost(
+            trials.iter().map(|t| (t, t.truth.goal_reached_at)),
+        ),
         triggers,
-        second_trap: (0..TRIGGERS.len()).map(|i| second_trap(&trials, i, config.seed)).collect(),
-        forecast: forecast_calibration(&trials, config.seed),
-        paired: paired_tests(&trials),
+        second_trap: (0..TRIGGERS.len()).map(|i| second_trap(trials, i, config.seed)).collect(),
+        forecast: forecast_calibration(trials, config.seed),
+        paired: paired_tests(trials),
     };
-    Study { report, sweeps, trials }
+    (report, sweeps)
 }
 
 /// The median delay where the sweep's false-alarm rate is `rate`,

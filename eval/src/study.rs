@@ -379,6 +379,12 @@ pub struct TrialResult {
     /// grid point (`rules.json` holds their rates).
     #[serde(skip)]
     pub rules: Vec<Vec<Option<f64>>>,
+    /// Closed loop at each rule family's 5 % operating point, in
+    /// `RULE_FAMILIES` order (`None` where the family has none); empty on a
+    /// design trial, which chose the points (`rules.json` holds their
+    /// summaries).
+    #[serde(skip)]
+    pub operating: Vec<Option<TriggerTrial>>,
 }
 /// What every trial of a study runs under, on top of its variant's own
 /// draw: stronger gusts, a station that sees the positions through noise,
@@ -595,18 +601,17 @@ pub struct TriggerSummary {
     pub robot_time_lost_s: Option<f64>,
 }
 
-/// Mean robot-time lost over `trials` (s) by the runs whose arrivals
-/// `arrival` gives: each run's arrival, or the trial's horizon if it never
+/// Mean robot-time lost (s) by the runs whose arrivals `runs` gives, each
+/// with its trial: each run's arrival, or the trial's horizon if it never
 /// arrives, minus the obstacle-free reference's arrival. A trial whose
 /// reference never arrives (the mission itself does not fit the horizon)
 /// is left out; `None` if every trial is.
-pub fn robot_time_lost(
-    trials: &[TrialResult],
-    arrival: impl Fn(&TrialResult) -> Option<f64>,
+pub fn robot_time_lost<'a>(
+    runs: impl IntoIterator<Item = (&'a TrialResult, Option<f64>)>,
 ) -> Option<f64> {
-    let lost: Vec<f64> = trials
-        .iter()
-        .filter_map(|t| Some(arrival(t).unwrap_or(t.horizon) - t.truth.reference_goal_at?))
+    let lost: Vec<f64> = runs
+        .into_iter()
+        .filter_map(|(t, arrival)| Some(arrival.unwrap_or(t.horizon) - t.truth.reference_goal_at?))
         .collect();
     (!lost.is_empty()).then(|| lost.iter().sum::<f64>() / lost.len() as f64)
 }
@@ -706,16 +711,6 @@ pub struct SweepCurve {
     /// The median delay at each of [`FALSE_ALARM_RATES`].
     pub delay_at_false_alarms: Vec<DelayAtFalseAlarms>,
 }
-/// A finished study.
-#[derive(Debug, Clone)]
-pub struct Study {
-    /// The table.
-    pub report: EvalReport,
-    /// The trade-off curves (`sweep.json`).
-    pub sweeps: Vec<SweepCurve>,
-    /// Every trial, in trial order.
-    pub trials: Vec<TrialResult>,
-}
 
 #[cfg(test)]
 mod tests {
@@ -745,9 +740,12 @@ mod tests {
             trial(None, Some(16.0), 40.0),
             trial(Some(20.0), None, 30.0),
         ];
-        let lost = robot_time_lost(&trials, |t| t.truth.goal_reached_at).unwrap();
+        fn arrivals(trials: &[TrialResult]) -> Vec<(&TrialResult, Option<f64>)> {
+            trials.iter().map(|t| (t, t.truth.goal_reached_at)).collect()
+        }
+        let lost = robot_time_lost(arrivals(&trials)).unwrap();
         assert!((lost - (3.0 + 14.0 + 24.0) / 3.0).abs() < 1e-12, "{lost}");
-        assert_eq!(robot_time_lost(&trials[3..], |t| t.truth.goal_reached_at), None);
+        assert_eq!(robot_time_lost(arrivals(&trials[3..])), None);
     }
 
     #[test]

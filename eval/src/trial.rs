@@ -17,7 +17,7 @@ use swarm_station::threshold::{ThresholdDesign, ThresholdError};
 use swarm_station::hddm::PresetTrajectory;
 
 use crate::forecast::ForecastTally;
-use crate::rules::Counterfactual;
+use crate::rules::{Counterfactual, RULE_FAMILIES};
 use crate::score::judge;
 use crate::study::{
     DWELLS, EvalError, FORECAST_NOISE, GroundTruth, NEEDS_HELP_LATENESS, THRESHOLD_FACTORS,
@@ -162,21 +162,12 @@ pub fn run_trial(v: &Variant, index: u32) -> Result<TrialResult, EvalError> {
     let forecast =
         [ForecastTally::of_run(&rec.z, threshold), ForecastTally::of_run(&noisy.z, threshold)];
     let rules = rule_alarms(v, &rec, threshold, subject(&cf).goal_reached_at);
-    let help: Vec<Option<f64>> = NEEDS_HELP_LATENESS.iter().map(|&l| truth.needs_help(l)).collect();
 
     let second = second_truth(v, index)?;
     let mut triggers = Vec::with_capacity(TRIGGERS.len());
     for spec in &TRIGGERS {
-        let out = sim(Arc::new(spec.scenario(&v.scenario)), spec.kind, &mut Discard)?;
-        let r = subject(&out);
-        let episodes: Vec<f64> = r.episodes.iter().map(|e| e.on).collect();
-        triggers.push(TriggerTrial {
-            verdict: judge(truth.onset, &episodes),
-            needs_help: help.iter().map(|&onset| judge(onset, &episodes)).collect(),
-            second_trap: second.as_ref().and_then(|truth| judge_second_trap(truth, r)),
-            episodes,
-            goal_reached_at: r.goal_reached_at,
-        });
+        let judged = Judged { truth: &truth, second: second.as_ref() };
+        triggers.push(judged.closed_loop(v, index, spec.scenario(&v.scenario), spec.kind)?);
     }
 
     let c2s = sweep_costs(v, threshold, index)?;
@@ -217,7 +208,75 @@ pub fn run_trial(v: &Variant, index: u32) -> Result<TrialResult, EvalError> {
         sweep,
         forecast,
         rules,
+        operating: Vec::new(),
     })
+}
+
+/// What a closed-loop run of a trial is judged against.
+#[derive(Debug, Clone, Copy)]
+struct Judged<'a> {
+    truth: &'a GroundTruth,
+    second: Option<&'a GroundTruth>,
+}
+
+impl Judged<'_> {
+    /// Variant `v` (trial `index`) run as `scenario` with `trigger` and the
+    /// scripted operator, judged.
+    fn closed_loop(
+        self,
+        v: &Variant,
+        index: u32,
+        scenario: Scenario,
+        trigger: TriggerKind,
+    ) -> Result<TriggerTrial, EvalError> {
+        let out = simulate(
+            Arc::new(scenario),
+            SimConfig { seed: v.seed, trigger },
+            &mut Discard,
+            &mut |_| {},
+        )
+        .map_err(|source| EvalError::Sim { trial: index, source })?;
+        let r = subject(&out);
+        let episodes: Vec<f64> = r.episodes.iter().map(|e| e.on).collect();
+        let help = NEEDS_HELP_LATENESS.iter().map(|&l| self.truth.needs_help(l));
+        Ok(TriggerTrial {
+            verdict: judge(self.truth.onset, &episodes),
+            needs_help: help.map(|onset| judge(onset, &episodes)).collect(),
+            second_trap: self.second.and_then(|truth| judge_second_trap(truth, r)),
+            episodes,
+            goal_reached_at: r.goal_reached_at,
+        })
+    }
+}
+
+/// Trial `trial` (of variant `v`) closed loop at every rule family's
+/// operating point `points` (in [`RULE_FAMILIES`] order; `None` where the
+/// family has none), judged as the triggers are.
+pub fn run_operating_points(
+    v: &Variant,
+    trial: &TrialResult,
+    points: &[Option<Vec<f64>>],
+) -> Result<Vec<Option<TriggerTrial>>, EvalError> {
+    let judged = Judged { truth: &trial.truth, second: trial.second_truth.as_ref() };
+    let design = ThresholdDesign::of(&v.scenario.hddm);
+    let c2_for_factor = |factor: f64| {
+        let target = factor * trial.threshold;
+        c2_for_threshold(design, target).map_err(|source| EvalError::Sweep {
+            trial: trial.index,
+            target,
+            source,
+        })
+    };
+    RULE_FAMILIES
+        .iter()
+        .zip(points)
+        .map(|(family, point)| {
+            let Some(p) = point else { return Ok(None) };
+            let mut scenario = v.scenario.clone();
+            let trigger = family.configure(p, &mut scenario, c2_for_factor)?;
+            judged.closed_loop(v, trial.index, scenario, trigger).map(Some)
+        })
+        .collect()
 }
 
 /// The second trap's truth of a variant with a second pair
@@ -287,6 +346,7 @@ fn rule_alarms(
         goal_reached_at,
         position_noise: v.scenario.hddm.position_noise,
         seed: v.seed,
+        robot: SUBJECT,
     }
     .first_alarms()
 }
@@ -294,6 +354,7 @@ fn rule_alarms(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::rules::RuleFamily;
     use crate::study::Outcome;
     use crate::variant;
 
@@ -400,6 +461,36 @@ mod tests {
             assert!(k > 100, "{trigger:?} alarm at {first}");
             assert_eq!(run[..k], cf[..k], "{trigger:?}");
         }
+    }
+
+    /// The rule grid scores each family on the counterfactual alone; that is
+    /// right only if the station, running the same rule closed loop, raises
+    /// its first episode exactly at the grid's first alarm. Checked under
+    /// position noise and wind, where the station's own noise stream and
+    /// its speed estimates must be what the grid reads.
+    #[test]
+    fn every_family_s_offline_first_alarm_is_the_closed_loop_s_first_episode() {
+        let paper = variant::paper();
+        let point = |f: &RuleFamily| match f.parameter_names().len() {
+            1 => vec![1.0],
+            _ if f.is_speed_rule() => vec![0.5, 0.1],
+            _ => vec![0.2, 1.0],
+        };
+        let points: Vec<Option<Vec<f64>>> = RULE_FAMILIES.iter().map(|f| Some(point(f))).collect();
+        let mut alarms = [0; RULE_FAMILIES.len()];
+        for i in 0..8 {
+            let mut v = variant::variant(&paper, variant::Family::LocalMinima, 3, i);
+            v.scenario.hddm.position_noise = 0.001;
+            let trial = run_trial(&v, i).unwrap();
+            let closed = run_operating_points(&v, &trial, &points).unwrap();
+            for (f, family) in RULE_FAMILIES.iter().enumerate() {
+                let g = family.grid().iter().position(|q| *q == point(family)).unwrap();
+                let first = closed[f].as_ref().unwrap().episodes.first().copied();
+                assert_eq!(first, trial.rules[f][g], "trial {i}, {}", family.name);
+                alarms[f] += usize::from(first.is_some());
+            }
+        }
+        assert!(alarms.iter().all(|&n| n > 0), "every family alarms somewhere: {alarms:?}");
     }
 
     /// Meeting the peer inside the gap, some subjects need help that the

@@ -6,7 +6,6 @@ use std::path::PathBuf;
 use std::time::Instant;
 
 use clap::Args;
-use swarm_eval::rules::summarize_rules;
 use swarm_eval::{
     Condition, Family, ReactionTime, StudyConfig, markdown_table, rules_table, run_study,
     write_outputs,
@@ -113,8 +112,7 @@ pub fn run(args: EvalArgs) -> Result<(), Failure> {
     let mut progress = Progress::new("eval");
     let study = run_study(&config, &mut |f| progress.report(f))?;
     progress.note("writing plots and tables");
-    let rules = summarize_rules(&study.trials, config.seed);
-    write_outputs(claim.partial(), &study, &rules, !args.no_plots)?;
+    write_outputs(claim.partial(), &study, !args.no_plots)?;
     let dir = claim.commit()?;
     progress.done();
     eprintln!(
@@ -125,6 +123,6 @@ pub fn run(args: EvalArgs) -> Result<(), Failure> {
         started.elapsed().as_secs_f64()
     );
     let mut out = std::io::stdout().lock();
-    write!(out, "{}{}", markdown_table(&study.report, &study.sweeps), rules_table(&rules))?;
+    write!(out, "{}{}", markdown_table(&study.report, &study.sweeps), rules_table(&study.rules))?;
     Ok(())
 }

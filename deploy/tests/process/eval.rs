@@ -311,7 +311,7 @@ fn quick_is_a_bounded_study_of_every_trigger_traps_and_controls() {
 /// `rules.json`: every family's grid scored on design and report trials,
 /// operating points at 1 / 5 / 10 %, and the hypothesis; its table.
 fn rule_grid_is_reported(r: &serde_json::Value, table: &str) {
-    assert_eq!(r["schema_version"], 3);
+    assert_eq!(r["schema_version"], 4);
     assert_eq!((r["design_trials"].as_u64(), r["report_trials"].as_u64()), (Some(20), Some(20)));
     let families: Vec<&str> =
         r["families"].as_array().unwrap().iter().map(|f| f["family"].as_str().unwrap()).collect();
@@ -365,6 +365,19 @@ fn rule_grid_is_reported(r: &serde_json::Value, table: &str) {
             let fa = p["design"]["false_alarm_rate"].as_f64().unwrap_or(0.0);
             assert!(fa <= o["false_alarm_rate"].as_f64().unwrap() + 1e-12, "{o} vs {p}");
             assert_eq!(o["report"], p["report"]);
+            // The 5 % point ran closed loop on the report trials: its first
+            // alarms are the grid's, so the trap's rates are the report's.
+            let closed = &o["closed_loop"];
+            assert_eq!(closed.is_null(), o["false_alarm_rate"] != 0.05, "{o}");
+            if !closed.is_null() {
+                for key in ["detection_rate", "false_alarm_rate", "early_rate", "delay_p50"] {
+                    assert_eq!(closed[key], p["report"][key], "{key}: {o}");
+                }
+                let completion = closed["completion_rate"].as_f64().unwrap();
+                assert!((0.0..=1.0).contains(&completion), "{o}");
+                assert!(closed["nuisance_alarms_per_trial"].as_f64().unwrap() >= 0.0, "{o}");
+                assert!(closed.get("robot_time_lost_s").is_some(), "{o}");
+            }
             // Its report rates inside their bootstrap intervals.
             for key in ["detection_rate", "false_alarm_rate", "delay_p50"] {
                 let Some(x) = p["report"][key].as_f64() else { continue };
@@ -375,6 +388,7 @@ fn rule_grid_is_reported(r: &serde_json::Value, table: &str) {
         }
         assert!(table.contains(&format!("| {} |", f["family"].as_str().unwrap())), "{table}");
     }
+    assert!(table.contains("Each rule closed loop at its 5 % point"), "{table}");
     let h = &r["hypothesis"];
     assert!(h.get("holds").is_some() && h.get("best_speed_rule").is_some(), "{h}");
     assert!(table.contains("Hypothesis (report trials, 5 % false alarms)"), "{table}");

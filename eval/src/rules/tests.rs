@@ -21,6 +21,7 @@ fn counterfactual<'a>(t: &'a [f64], p: &'a [[f64; 2]], v: &'a [f64]) -> Counterf
         goal_reached_at: None,
         position_noise: 0.0,
         seed: 7,
+        robot: 1,
     }
 }
 
@@ -167,6 +168,7 @@ pub(crate) fn trial(index: u32, onset: Option<f64>, alarms: Vec<Vec<Option<f64>>
             goal_reached_at: None,
         }],
         sweep: vec![],
+        operating: vec![],
         forecast: Default::default(),
         rules: alarms,
     }
