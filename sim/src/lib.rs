@@ -4,6 +4,7 @@
 pub mod decide;
 pub mod desk;
 pub mod lockstep;
+pub mod nearest;
 pub mod observe;
 pub mod plots;
 pub mod record;

@@ -12,6 +12,7 @@ use swarm_runtime::scenario::{Scenario, distance};
 use swarm_station::episode::EpisodeEvent;
 use swarm_station::{Dropped, Station};
 
+use crate::nearest::NearestRobot;
 use crate::record::{
     ClosestApproaches, CommandCounts, EventKind, EventRow, RobotResult, RunOutcome, TraceRow,
     TriggerTimes,
@@ -21,7 +22,6 @@ use crate::record::{
 struct RobotTrack {
     closest: ClosestApproaches,
     goal_reached_at: Option<f64>,
-    position: Option<[f64; 2]>,
     /// Largest |sideways offset| outside human tasks (m); NaN before one.
     widest_offset: f64,
 }
@@ -32,6 +32,9 @@ pub struct RunObserver {
     station: Station,
     obstacles: Vec<[f64; 2]>,
     robots: Vec<RobotTrack>,
+    /// Every robot's latest position, for the closest approach between
+    /// robots at a cost per sample that does not grow with the swarm.
+    nearest: NearestRobot,
 }
 
 impl RunObserver {
@@ -40,11 +43,11 @@ impl RunObserver {
         Self {
             station,
             obstacles: scenario.obstacles.iter().map(|o| o.position).collect(),
+            nearest: NearestRobot::new(&scenario.arena, scenario.robot_count()),
             robots: vec![
                 RobotTrack {
                     closest: ClosestApproaches::NONE,
                     goal_reached_at: None,
-                    position: None,
                     widest_offset: f64::NAN,
                 };
                 scenario.robot_count()
@@ -142,16 +145,8 @@ impl RunObserver {
             .iter()
             .map(|o| distance(state.position, *o))
             .fold(f64::INFINITY, f64::min);
-        let d_robot = self
-            .robots
-            .iter()
-            .enumerate()
-            .filter(|&(j, _)| j != i)
-            .filter_map(|(_, r)| r.position)
-            .map(|p| (Vector2::from(p) - Vector2::from(state.position)).norm())
-            .fold(f64::INFINITY, f64::min);
+        let d_robot = self.nearest.place(i, Vector2::from(state.position));
         let track = &mut self.robots[i];
-        track.position = Some(state.position);
         track.closest.update(d_obstacle, d_robot, !human);
         if !human {
             track.widest_offset = track.widest_offset.max(ingested.sideways_offset.abs());
