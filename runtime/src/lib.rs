@@ -12,6 +12,7 @@ pub mod bus;
 pub mod clock;
 pub mod deployment;
 pub mod envelope;
+pub mod fleet;
 pub mod json;
 pub mod latency;
 pub mod lock_file;

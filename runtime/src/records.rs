@@ -3,8 +3,9 @@
 //!
 //! The record is the domain's lock file (the launcher's `up::lock`): one
 //! line per process, the launcher first (`launcher PID`), then each child
-//! it started (`station PID`, `agent:2 PID`, `bridge PID`, ...). `swarm
-//! status` lists it.
+//! it started (`station PID`, `agent:2 PID`, `bridge PID`, ...; a fleet
+//! process, several robots in one, as `agent:1-64 PID`). `swarm status`
+//! lists it.
 //!
 //! The writer slots of iceoryx2 services say how many processes may write
 //! a topic, not which ones: when a writer dies its slot frees for the next
@@ -31,6 +32,7 @@ use std::fs;
 use std::path::PathBuf;
 use std::time::SystemTime;
 
+use crate::fleet::RobotRange;
 use crate::topic::Topic;
 
 /// Where `domain`'s lock lives.
@@ -77,7 +79,10 @@ impl Written {
             Written::Commands => name == "station" || name == "bridge",
             Written::State(robot) => {
                 name == "bridge"
-                    || name.strip_prefix("agent:").and_then(|n| n.parse().ok()) == Some(robot)
+                    || name
+                        .strip_prefix("agent:")
+                        .and_then(|n| n.parse::<RobotRange>().ok())
+                        .is_some_and(|robots| robots.contains(robot))
             }
         }
     }
@@ -163,5 +168,8 @@ mod tests {
         assert!(Written::State(2).by("agent:2") && Written::State(2).by("bridge"));
         assert!(!Written::State(2).by("agent:3") && !Written::State(2).by("agent:23"));
         assert!(!Written::State(2).by("station") && !Written::State(2).by("agent:"));
+        // A fleet process writes the states of each of its robots.
+        assert!(Written::State(2).by("agent:1-3") && Written::State(3).by("agent:1-3"));
+        assert!(!Written::State(4).by("agent:1-3") && !Written::State(2).by("agent:3-1"));
     }
 }
