@@ -1,6 +1,9 @@
-//! `swarm agent`: one robot as its own process.
+//! `swarm agent`: robots as processes. One robot per process (`--robot N`)
+//! is the default everywhere; `--robots A-B` runs a fleet, several robots
+//! in one process, so a scale run can put hundreds of robots on a 2-core
+//! machine without hundreds of processes.
 //!
-//! The agent steps its [`Robot`] in real time at `dt / speed` on the common
+//! Each robot steps its [`Robot`] in real time at `dt / speed` on the common
 //! start instant. It never waits for the station or the operator (the
 //! paper's Assumption 1). Each tick runs the same steps in the same order:
 //! wait for the step's deadline, apply the commands received (draining the
@@ -15,8 +18,22 @@
 //! a launcher, commands and peers' states are taken only from the writers
 //! it recorded (see `swarm_runtime::records`); any other writer's are
 //! dropped and counted (`commands_foreign`, `peer_samples_foreign`).
+//!
+//! A fleet keeps every robot as if it ran alone: its own state, command and
+//! ack ports and station notifier, its own sequence numbers, its own
+//! statistics file and checkpoint (`--stats` with `{robot}` in the path), and
+//! it reads its peers, fleet members too, through shared memory like any
+//! other robot. One node and one tick loop serve them all: the robots due at
+//! the same deadline (every robot of the fleet with aligned ticks, one with
+//! `--stagger`, where each keeps its own phase) first all take their
+//! commands and read their peers, then all step and publish. So no robot of
+//! a fleet sees a fleet member's sample of the same tick, which is what the
+//! lockstep simulation gives every robot (the previous tick's positions);
+//! separate processes race for it. The process's CPU time and peak RSS,
+//! which its robots share, are in every robot's statistics with the pid and
+//! the fleet's range, so a reader counts them once per process.
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::sync::Arc;
 use std::time::Duration;
 
@@ -24,8 +41,10 @@ use nalgebra::Vector2;
 use serde::Serialize;
 use swarm_agents::{CommandOutcome, Robot};
 use swarm_runtime::Scenario;
+use swarm_runtime::bounds::Bounds;
 use swarm_runtime::bus::{Bus, BusConfig, Notifier, Publisher, Subscriber};
 use swarm_runtime::clock::{SimClock, now_ns};
+use swarm_runtime::fleet::RobotRange;
 use swarm_runtime::json::write_json;
 use swarm_runtime::latency::LatencyHistogram;
 use swarm_runtime::msg::{AckOutcome, CommandAck, Header, InterventionCommand, RobotState};
@@ -35,32 +54,50 @@ use swarm_runtime::topic::Topic;
 use super::checkpoint::{self, Checkpoint, CheckpointFile};
 use super::{RoleError, RunContext};
 
-/// How to run one agent.
+/// What `{robot}` in `--stats` stands for: the id of each robot of the process.
+pub const ROBOT_PLACEHOLDER: &str = "{robot}";
+
+/// How to run one agent process.
 #[derive(Debug, Clone)]
 pub struct AgentOptions {
-    /// Robot id, 1-based.
-    pub robot: u32,
+    /// The robots of this process: one, or a fleet.
+    pub robots: RobotRange,
     /// Bus domain and common clock.
     pub run: RunContext,
     /// Run seed (wind).
     pub seed: u64,
-    /// Where to write the agent's statistics at exit (JSON; a `.hgrm` latency histogram beside it).
+    /// Where each robot writes its statistics at exit (JSON; a `.hgrm`
+    /// latency histogram and its checkpoint beside it); [`ROBOT_PLACEHOLDER`]
+    /// in the path stands for the robot's id (see [`stats_path`]).
     pub stats: Option<PathBuf>,
-    /// Test hook: ignore the first N commands received (to prove re-sending).
+    /// Test hook: each robot ignores its first N commands (to prove re-sending).
     pub drop_first_commands: u32,
     /// Tick at phase (robot - 1) / robots of the period instead of all together.
     pub stagger: bool,
-    /// Go on from the checkpoint beside `stats` (a restart), from the current step.
+    /// Go on from the checkpoints beside the statistics (a restart), from the current step.
     pub resume: bool,
-    /// Keep the checkpoint beside `stats` (off only to measure what it costs).
+    /// Keep a checkpoint beside each robot's statistics (off only to measure what it costs).
     pub checkpoint: bool,
 }
 
-/// What an agent reports at exit.
-#[derive(Debug, Clone, Default, Serialize)]
+/// Robot `id`'s statistics file of the `--stats` path `template`.
+pub fn stats_path(template: &Path, id: u32) -> PathBuf {
+    match template.to_str() {
+        Some(t) => PathBuf::from(t.replace(ROBOT_PLACEHOLDER, &id.to_string())),
+        None => template.to_path_buf(),
+    }
+}
+
+/// What an agent reports at exit, per robot.
+#[derive(Debug, Clone, Serialize)]
 pub struct AgentStats {
     /// Robot id.
     pub robot: u32,
+    /// The robots of this robot's process (`"3"` alone, `"1-64"` in a
+    /// fleet): they share its `pid`, `cpu_seconds` and `peak_rss_kb`.
+    pub fleet: RobotRange,
+    /// The process's id.
+    pub pid: u32,
     /// State samples published.
     pub published: u64,
     /// Steps that started later than one period after their deadline.
@@ -93,26 +130,153 @@ pub struct AgentStats {
     /// deployment's own (under a launcher: a process it did not record as
     /// that peer's agent or as the bridge).
     pub peer_samples_foreign: u64,
-    /// CPU time of the process (s).
+    /// CPU time of the process (s), of the whole fleet in a fleet.
     pub cpu_seconds: f64,
-    /// Peak resident set size (KiB).
+    /// Peak resident set size of the process (KiB).
     pub peak_rss_kb: u64,
     /// When the goal was reached (sim s).
     pub goal_reached_at: Option<f64>,
 }
 
-/// Runs one agent to the scenario's horizon. Returns its statistics.
-pub fn run_agent(scenario: Arc<Scenario>, opts: &AgentOptions) -> Result<AgentStats, RoleError> {
-    let mut agent = AgentLoop::open(scenario, opts)?;
-    for k in agent.first_step..agent.scenario.steps() {
-        agent.step(k)?;
+impl AgentStats {
+    /// Nothing counted yet for robot `robot` of the process running
+    /// `fleet`, which had published `published` samples before (a resume).
+    fn start(robot: u32, fleet: RobotRange, published: u64) -> Self {
+        Self {
+            robot,
+            fleet,
+            pid: std::process::id(),
+            published,
+            overruns: 0,
+            max_late_ms: 0.0,
+            commands_applied: 0,
+            commands_duplicate: 0,
+            commands_rejected: 0,
+            commands_dropped: 0,
+            commands_foreign: 0,
+            commands_invalid: 0,
+            peer_samples: 0,
+            peer_samples_dropped: 0,
+            peer_samples_foreign: 0,
+            cpu_seconds: 0.0,
+            peak_rss_kb: 0,
+            goal_reached_at: None,
+        }
     }
-    agent.finish()
 }
 
-/// The agent's bus ports.
-struct Ports {
+/// Runs the robots of `opts` to the scenario's horizon. Returns their
+/// statistics, lowest id first.
+pub fn run_agent(
+    scenario: Arc<Scenario>,
+    opts: &AgentOptions,
+) -> Result<Vec<AgentStats>, RoleError> {
+    let mut fleet = Fleet::open(scenario, opts)?;
+    fleet.run()?;
+    fleet.finish()
+}
+
+/// The process: one node, the writers it accepts, its robots.
+struct Fleet<'a> {
+    scenario: Arc<Scenario>,
+    opts: &'a AgentOptions,
     bus: Bus,
+    /// Whose commands and states are taken (the launcher's processes).
+    writers: DeploymentWriters,
+    robots: Vec<RobotAgent>,
+    /// The robots due at the current deadline, by index; reused.
+    due: Vec<usize>,
+}
+
+impl<'a> Fleet<'a> {
+    fn open(scenario: Arc<Scenario>, opts: &'a AgentOptions) -> Result<Self, RoleError> {
+        let config = BusConfig::for_scenario(&scenario, &opts.run.domain);
+        let bus = Bus::open(&config, &format!("agent-{}", opts.robots))?;
+        let writers = DeploymentWriters::new(&opts.run.domain);
+        if writers.checked() {
+            tracing::info!(
+                robots = %opts.robots,
+                "commands only from the launcher's station or bridge, peers' states only from \
+                 their agents or the bridge"
+            );
+        }
+        let robots = opts
+            .robots
+            .ids()
+            .map(|id| RobotAgent::open(&scenario, opts, &bus, id))
+            .collect::<Result<Vec<_>, _>>()?;
+        tracing::info!(
+            robots = %opts.robots,
+            start_ns = opts.run.start_ns,
+            speed = opts.run.speed,
+            "agent ready"
+        );
+        let due = Vec::with_capacity(robots.len());
+        Ok(Self { scenario, opts, bus, writers, robots, due })
+    }
+
+    /// Runs every robot's steps to the horizon, the earliest deadline first.
+    fn run(&mut self) -> Result<(), RoleError> {
+        let steps = self.scenario.steps();
+        while let Some(deadline) = self.next_deadline(steps) {
+            self.wait_for(deadline)?;
+            self.due.clear();
+            let due = self.robots.iter().enumerate().filter(|(_, r)| r.due_at(deadline, steps));
+            self.due.extend(due.map(|(i, _)| i));
+            self.tick()?;
+        }
+        Ok(())
+    }
+
+    /// The earliest deadline of a robot with steps left, if any.
+    fn next_deadline(&self, steps: u64) -> Option<u64> {
+        self.robots.iter().filter(|r| r.next_step < steps).map(RobotAgent::deadline_ns).min()
+    }
+
+    /// Sleeps until `deadline` (at once if it has passed).
+    fn wait_for(&self, deadline: u64) -> Result<(), RoleError> {
+        let now = now_ns();
+        if now < deadline && self.bus.wait(Duration::from_nanos(deadline - now)).is_err() {
+            tracing::info!(robots = %self.opts.robots, "termination requested");
+            return Err(RoleError::Terminated);
+        }
+        Ok(())
+    }
+
+    /// The due robots' step: every one takes its commands and reads its
+    /// peers before any steps, so none sees a fleet member's sample of this
+    /// tick (see the module docs).
+    fn tick(&mut self) -> Result<(), RoleError> {
+        let (dt, bounds) = (self.scenario.dt, self.scenario.bounds());
+        let now = now_ns();
+        for &i in &self.due {
+            let robot = &mut self.robots[i];
+            let t = robot.next_step as f64 * dt;
+            robot.count_lateness(now);
+            robot.apply_commands(t, &mut self.writers, self.opts.drop_first_commands)?;
+            robot.read_peers(&mut self.writers, &bounds)?;
+        }
+        for &i in &self.due {
+            let robot = &mut self.robots[i];
+            let t = robot.next_step as f64 * dt;
+            robot.publish_step(t, self.opts.run.start_ns)?;
+            robot.next_step += 1;
+        }
+        Ok(())
+    }
+
+    /// Every robot's statistics at the horizon, each written to its file
+    /// if `opts.stats` is set.
+    fn finish(self) -> Result<Vec<AgentStats>, RoleError> {
+        let (cpu, rss) = (super::cpu_seconds(), super::peak_rss_kb());
+        let stats = self.opts.stats.as_deref();
+        let all = self.robots.into_iter().map(|r| r.finish(cpu, rss, stats));
+        all.collect()
+    }
+}
+
+/// One robot's bus ports.
+struct Ports {
     state: Publisher<RobotState>,
     commands: Subscriber<InterventionCommand>,
     acks: Publisher<CommandAck>,
@@ -122,9 +286,8 @@ struct Ports {
 }
 
 impl Ports {
-    fn open(scenario: &Scenario, domain: &str, id: u32) -> Result<Self, RoleError> {
+    fn open(scenario: &Scenario, bus: &Bus, id: u32) -> Result<Self, RoleError> {
         let n = scenario.robot_count() as u32;
-        let bus = Bus::open(&BusConfig::for_scenario(scenario, domain), &format!("agent-{id}"))?;
         // Peers' states matter only for inter-robot avoidance; without it a
         // robot need not hold n-1 connections.
         let peer_ids: Vec<u32> = if scenario.inter_robot.is_some() {
@@ -141,19 +304,18 @@ impl Ports {
                 .iter()
                 .map(|&j| bus.subscriber(&Topic::RobotState(j)))
                 .collect::<Result<_, _>>()?,
-            bus,
         })
     }
 }
 
-/// One agent between ticks.
-struct AgentLoop<'a> {
-    scenario: Arc<Scenario>,
-    opts: &'a AgentOptions,
+/// One robot of the process between ticks.
+struct RobotAgent {
     robot: Robot,
     ports: Ports,
     clock: SimClock,
     period_ns: u64,
+    /// The step this robot runs next.
+    next_step: u64,
     /// The peers' latest positions, in the order of `ports.peers`.
     peer_positions: Vec<Option<Vector2<f64>>>,
     /// The peers' known positions handed to the robot; reused.
@@ -162,20 +324,22 @@ struct AgentLoop<'a> {
     latency: LatencyHistogram,
     /// This tick's commands; reused.
     commands: Vec<InterventionCommand>,
-    /// Whose commands are taken (the launcher's station or bridge).
-    writers: DeploymentWriters,
     stats: AgentStats,
-    /// The checkpoint, kept where a SIGKILL cannot lose it (with `opts.stats`).
+    /// The checkpoint, kept where a SIGKILL cannot lose it (beside its statistics).
     checkpoint: Option<CheckpointFile>,
-    /// The first step this process runs: 0, or after a resume the current one.
-    first_step: u64,
 }
 
-impl<'a> AgentLoop<'a> {
-    fn open(scenario: Arc<Scenario>, opts: &'a AgentOptions) -> Result<Self, RoleError> {
-        let id = opts.robot;
-        let checkpoint_path = opts.stats.as_deref().map(checkpoint::path_beside);
-        // Only a checkpoint of this run (its start instant) is resumed from.
+impl RobotAgent {
+    /// Robot `id`: from the start, or with `opts.resume` from its checkpoint
+    /// of this run (its start instant) at the current step.
+    fn open(
+        scenario: &Arc<Scenario>,
+        opts: &AgentOptions,
+        bus: &Bus,
+        id: u32,
+    ) -> Result<Self, RoleError> {
+        let checkpoint_path =
+            opts.stats.as_deref().map(|s| checkpoint::path_beside(&stats_path(s, id)));
         let resumed = match (&checkpoint_path, opts.resume) {
             (Some(path), true) => {
                 let found = CheckpointFile::read(path).filter(|c| c.start_ns == opts.run.start_ns);
@@ -197,22 +361,13 @@ impl<'a> AgentLoop<'a> {
             None => Robot::new(scenario.clone(), id, opts.seed),
         }
         .map_err(|e| RoleError::BadInput(e.to_string()))?;
-        let ports = Ports::open(&scenario, &opts.run.domain, id)?;
-        let writers = DeploymentWriters::new(&opts.run.domain);
-        if writers.checked() {
-            tracing::info!(
-                robot = id,
-                "commands only from the launcher's station or bridge, peers' states only from \
-                 their agents or the bridge"
-            );
-        }
+        let ports = Ports::open(scenario, bus, id)?;
         // Staggered robots hand the station their samples one after another:
         // lower latency per sample, but a wake-up per sample instead of per tick.
         let n = scenario.robot_count() as u64;
         let period_ns = opts.run.clock(scenario.dt, 0).period().as_nanos() as u64;
         let phase_ns = if opts.stagger { period_ns * u64::from(id - 1) / n } else { 0 };
         let clock = opts.run.clock(scenario.dt, phase_ns);
-        let peers = ports.peers.len();
         let start = resumed.unwrap_or(Checkpoint {
             start_ns: opts.run.start_ns,
             sent: 0,
@@ -224,9 +379,9 @@ impl<'a> AgentLoop<'a> {
             Some(path) if opts.checkpoint => Some(CheckpointFile::create(path, start)?),
             _ => None,
         };
-        // A resumed agent goes on at the current step (the run went on
+        // A resumed robot goes on at the current step (the run went on
         // without it), never before its predecessor's last one.
-        let first_step = match resumed {
+        let next_step = match resumed {
             Some(c) => {
                 let now = (clock.sim_time(now_ns()) / scenario.dt).ceil().max(0.0) as u64;
                 let after_last =
@@ -235,60 +390,50 @@ impl<'a> AgentLoop<'a> {
             }
             None => 0,
         };
-        tracing::info!(
-            robot = id,
-            start_ns = opts.run.start_ns,
-            speed = opts.run.speed,
-            "agent ready"
-        );
+        let peers = ports.peers.len();
         Ok(Self {
             robot,
             ports,
             clock,
             period_ns,
+            next_step,
             peer_positions: vec![None; peers],
             peers: Vec::with_capacity(peers),
             latency: LatencyHistogram::new(),
             commands: Vec::with_capacity(4),
-            writers,
-            stats: AgentStats { robot: id, published: start.sent, ..AgentStats::default() },
+            stats: AgentStats::start(id, opts.robots, start.sent),
             checkpoint,
-            first_step,
-            scenario,
-            opts,
         })
     }
 
-    /// Runs step `k`: wait for its deadline, apply commands, read peers,
-    /// step and publish.
-    fn step(&mut self, k: u64) -> Result<(), RoleError> {
-        self.wait_for_deadline(k)?;
-        let t = k as f64 * self.scenario.dt;
-        self.apply_commands(t)?;
-        self.read_peers()?;
-        self.publish_step(t)
+    /// The deadline of its next step.
+    fn deadline_ns(&self) -> u64 {
+        self.clock.deadline_ns(self.next_step)
     }
 
-    /// Sleeps until step `k`'s deadline; counts a step started more than a
-    /// period late as an overrun (it runs at once).
-    fn wait_for_deadline(&mut self, k: u64) -> Result<(), RoleError> {
-        let deadline = self.clock.deadline_ns(k);
-        let now = now_ns();
-        if now < deadline {
-            if self.ports.bus.wait(Duration::from_nanos(deadline - now)).is_err() {
-                tracing::info!(robot = self.opts.robot, step = k, "termination requested");
-                return Err(RoleError::Terminated);
-            }
-        } else if now - deadline > self.period_ns {
+    /// Whether its next step is due at `deadline`.
+    fn due_at(&self, deadline: u64, steps: u64) -> bool {
+        self.next_step < steps && self.deadline_ns() <= deadline
+    }
+
+    /// Counts its step starting at `now` as an overrun if that is more
+    /// than a period after its deadline.
+    fn count_lateness(&mut self, now: u64) {
+        let late = now.saturating_sub(self.deadline_ns());
+        if late > self.period_ns {
             self.stats.overruns += 1;
-            self.stats.max_late_ms = self.stats.max_late_ms.max((now - deadline) as f64 * 1e-6);
+            self.stats.max_late_ms = self.stats.max_late_ms.max(late as f64 * 1e-6);
         }
-        Ok(())
     }
 
     /// Hands the robot every command received and acknowledges each.
-    fn apply_commands(&mut self, t: f64) -> Result<(), RoleError> {
-        let (commands, writers) = (&mut self.commands, &mut self.writers);
+    fn apply_commands(
+        &mut self,
+        t: f64,
+        writers: &mut DeploymentWriters,
+        drop_first: u32,
+    ) -> Result<(), RoleError> {
+        let commands = &mut self.commands;
         let foreign = &mut self.stats.commands_foreign;
         commands.clear();
         self.ports.commands.drain_with_writer(|writer, c| {
@@ -308,9 +453,9 @@ impl<'a> AgentLoop<'a> {
         self.stats.commands_invalid += self.ports.commands.take_invalid().count;
         for i in 0..self.commands.len() {
             let cmd = self.commands[i];
-            if self.stats.commands_dropped < u64::from(self.opts.drop_first_commands) {
+            if self.stats.commands_dropped < u64::from(drop_first) {
                 self.stats.commands_dropped += 1;
-                let (robot, command) = (self.opts.robot, cmd.command_id);
+                let (robot, command) = (self.robot.id(), cmd.command_id);
                 tracing::warn!(robot, command, "test hook: command dropped");
                 continue;
             }
@@ -321,7 +466,7 @@ impl<'a> AgentLoop<'a> {
 
     /// Hands the robot `cmd` at sim time `t` and acknowledges it.
     fn apply_command(&mut self, cmd: &InterventionCommand, t: f64) -> Result<(), RoleError> {
-        let id = self.opts.robot;
+        let id = self.robot.id();
         let received_ns = now_ns();
         // Acks are numbered like every stream, so a recorder can count gaps.
         let seq = self.stats.commands_applied
@@ -350,10 +495,14 @@ impl<'a> AgentLoop<'a> {
     }
 
     /// Takes the peers' latest positions.
-    fn read_peers(&mut self) -> Result<(), RoleError> {
-        let (positions, latency, stats, writers) =
-            (&mut self.peer_positions, &mut self.latency, &mut self.stats, &mut self.writers);
-        let (me, bounds) = (self.robot.id(), self.scenario.bounds());
+    fn read_peers(
+        &mut self,
+        writers: &mut DeploymentWriters,
+        bounds: &Bounds,
+    ) -> Result<(), RoleError> {
+        let (positions, latency, stats) =
+            (&mut self.peer_positions, &mut self.latency, &mut self.stats);
+        let me = self.robot.id();
         for ((position, sub), index) in positions.iter_mut().zip(&self.ports.peers).zip(1u32..) {
             // Peers are every other robot, lowest id first.
             let peer = if index < me { index } else { index + 1 };
@@ -381,7 +530,7 @@ impl<'a> AgentLoop<'a> {
 
     /// Steps the robot at sim time `t`, publishes its state and wakes the
     /// station.
-    fn publish_step(&mut self, t: f64) -> Result<(), RoleError> {
+    fn publish_step(&mut self, t: f64, start_ns: u64) -> Result<(), RoleError> {
         let mut state = self.robot.step(t, &self.peers);
         // The checkpoint counts this sample before it is sent: a SIGKILL in
         // between claims one sample more than arrived (a gap, as a sample
@@ -389,7 +538,7 @@ impl<'a> AgentLoop<'a> {
         // goes straight back to sleep, leaving the cores to the station.
         if let Some(checkpoint) = &mut self.checkpoint {
             checkpoint.write(Checkpoint {
-                start_ns: self.opts.run.start_ns,
+                start_ns,
                 sent: self.stats.published + 1,
                 t,
                 position: state.position,
@@ -404,22 +553,37 @@ impl<'a> AgentLoop<'a> {
         Ok(())
     }
 
-    /// The agent's statistics at the horizon, written to `opts.stats` if set.
-    fn finish(mut self) -> Result<AgentStats, RoleError> {
-        let stats = &mut self.stats;
-        stats.goal_reached_at = self.robot.goal_reached_at();
-        stats.cpu_seconds = super::cpu_seconds();
-        stats.peak_rss_kb = super::peak_rss_kb();
-        if let Some(path) = &self.opts.stats {
-            write_json(path, stats)?;
+    /// Its statistics at the horizon with the process's `cpu` seconds and
+    /// peak `rss` (KiB), written to its file of the `--stats` path `stats`.
+    fn finish(mut self, cpu: f64, rss: u64, stats: Option<&Path>) -> Result<AgentStats, RoleError> {
+        let s = &mut self.stats;
+        s.goal_reached_at = self.robot.goal_reached_at();
+        s.cpu_seconds = cpu;
+        s.peak_rss_kb = rss;
+        if let Some(template) = stats {
+            let path = stats_path(template, s.robot);
+            write_json(&path, s)?;
             self.latency.write(&path.with_extension("hgrm"))?;
         }
         tracing::info!(
-            robot = stats.robot,
-            published = stats.published,
-            overruns = stats.overruns,
+            robot = s.robot,
+            published = s.published,
+            overruns = s.overruns,
             "agent done"
         );
         Ok(self.stats)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn each_robot_of_a_fleet_has_its_own_statistics_file() {
+        let template = Path::new("logs/agent-{robot}.json");
+        assert_eq!(stats_path(template, 7), Path::new("logs/agent-7.json"));
+        // One robot's plain path stays as given.
+        assert_eq!(stats_path(Path::new("a.json"), 7), Path::new("a.json"));
     }
 }
