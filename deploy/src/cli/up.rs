@@ -50,6 +50,10 @@ pub struct UpArgs {
     /// Agents tick at staggered phases of the period: lower station latency, more wake-ups.
     #[arg(long)]
     stagger: bool,
+    /// Run up to K consecutive robots in each agent process (a fleet, for scale runs); 1, the
+    /// default, runs every robot as its own process. A fleet that dies loses all its robots.
+    #[arg(long, value_name = "K", default_value_t = 1, value_parser = clap::value_parser!(u32).range(1..))]
+    robots_per_process: u32,
     /// Do not record: no recorder process, no run.mcap.
     #[arg(long)]
     no_record: bool,
@@ -137,6 +141,7 @@ pub fn run(args: UpArgs) -> Result<(), Failure> {
         multi_host,
         start_ns: args.deploy.start_at,
         stagger: args.stagger,
+        robots_per_process: args.robots_per_process as usize,
         record: !args.no_record,
         live: args.live,
         restart: RestartPolicy {

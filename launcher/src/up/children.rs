@@ -8,10 +8,12 @@ use std::process::{Command, ExitStatus, Stdio};
 use std::time::Duration;
 
 use serde::Serialize;
+use swarm_runtime::fleet::RobotRange;
 
 use super::error::UpError;
 use super::options::MultiHost;
 use super::plan::Plan;
+use crate::roles::agent::ROBOT_PLACEHOLDER;
 use crate::supervisor::{self, Supervised, describe};
 
 /// How long children get to end after SIGINT, and to end by themselves at
@@ -23,8 +25,11 @@ pub(super) const GRACE: Duration = Duration::from_secs(3);
 pub struct ProcessEntry {
     /// `station`, `operator`, `agent`, `bridge` or `recorder`.
     pub role: &'static str,
-    /// Robot id for agents.
+    /// Robot id of an agent of one robot.
     pub robot: Option<u32>,
+    /// The robots of a fleet agent (`swarm up --robots-per-process`), e.g. `1-64`.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub fleet: Option<RobotRange>,
     /// OS process id.
     pub pid: u32,
     /// How it ended, e.g. `exit 0` or `signal 9`.
@@ -72,13 +77,26 @@ impl Proc {
         Some(status)
     }
 
-    /// E.g. `agent (robot 2, pid 42)`, as the launcher's messages name it.
+    /// E.g. `agent (robot 2, pid 42)` or `agent (robots 1-64, pid 42)`, as
+    /// the launcher's messages name it.
     pub fn label(&self) -> String {
-        match self.entry.robot {
-            Some(r) => format!("{} (robot {r}, pid {})", self.entry.role, self.entry.pid),
+        match self.entry.robots() {
+            Some(r) => format!("{} ({}, pid {})", self.entry.role, robots_named(r), self.entry.pid),
             None => format!("{} (pid {})", self.entry.role, self.entry.pid),
         }
     }
+}
+
+impl ProcessEntry {
+    /// The robots of an agent: its one robot or its fleet.
+    pub fn robots(&self) -> Option<RobotRange> {
+        self.fleet.or_else(|| self.robot.and_then(|id| RobotRange::one(id).ok()))
+    }
+}
+
+/// `robot 2` or `robots 1-64`.
+pub(super) fn robots_named(robots: RobotRange) -> String {
+    if robots.is_single() { format!("robot {robots}") } else { format!("robots {robots}") }
 }
 
 /// Starts this host's children: the bridge, the recorder, the station, the
@@ -102,11 +120,11 @@ pub(super) fn spawn_all(plan: &Plan) -> Result<Vec<Proc>, UpError> {
 /// bridge opens a new zenoh session. It keeps its record (and its restarts).
 pub(super) fn respawn(plan: &Plan, proc: &mut Proc) -> Result<(), UpError> {
     let launcher = Launcher { plan, exe: std::env::current_exe()? };
-    let mut new = match (proc.entry.role, proc.entry.robot) {
-        ("agent", Some(id)) => {
-            let mut args = launcher.agent_args(id);
+    let mut new = match (proc.entry.role, proc.entry.robots()) {
+        ("agent", Some(robots)) => {
+            let mut args = launcher.agent_args(robots);
             args.push("--resume".into());
-            launcher.spawn("agent", Some(id), args, false, &[])?
+            launcher.spawn("agent", Some(robots), args, false, &[])?
         }
         ("recorder", _) => {
             let mut args = launcher.recorder_args();
@@ -214,8 +232,8 @@ impl Launcher<'_> {
                 token.iter().map(|t| ("SWARM_CONSOLE_TOKEN", t.as_str())).collect();
             procs.push(self.spawn("operator", None, args, opts.interactive, &env)?);
         }
-        for &id in &plan.robots {
-            procs.push(self.spawn("agent", Some(id), self.agent_args(id), false, &[])?);
+        for &robots in &plan.agents {
+            procs.push(self.spawn("agent", Some(robots), self.agent_args(robots), false, &[])?);
         }
         Ok(())
     }
@@ -310,32 +328,37 @@ impl Launcher<'_> {
         args
     }
 
-    fn agent_args(&self, id: u32) -> Vec<String> {
+    /// An agent's: its robot or its fleet, each robot's statistics in
+    /// `logs/agent-ID.json` (the checkpoint beside it); the test hooks given
+    /// for any of its robots.
+    fn agent_args(&self, robots: RobotRange) -> Vec<String> {
         let opts = self.plan.opts;
         let mut args = self.common("agent");
+        let which = if robots.is_single() { "--robot" } else { "--robots" };
         args.extend([
-            "--robot".into(),
-            id.to_string(),
+            which.into(),
+            robots.to_string(),
             "--seed".into(),
             opts.seed.to_string(),
             "--stats".into(),
-            self.stats_file(&format!("agent-{id}.json")),
+            self.stats_file(&format!("agent-{ROBOT_PLACEHOLDER}.json")),
         ]);
         if opts.stagger {
             args.push("--stagger".into());
         }
-        for (_, extra) in opts.agent_extra.iter().filter(|(r, _)| *r == id) {
+        for (_, extra) in opts.agent_extra.iter().filter(|(r, _)| robots.contains(*r)) {
             args.extend(extra.iter().cloned());
         }
         args
     }
 
-    /// Starts `swarm ARGS` logging to `logs/NAME.log`; the console (the
-    /// interactive operator) keeps this terminal's stdin and stdout.
+    /// Starts `swarm ARGS` logging to `logs/NAME.log` (`agent-2.log`,
+    /// `agent-1-64.log`); the console (the interactive operator) keeps this
+    /// terminal's stdin and stdout.
     fn spawn(
         &self,
         role: &'static str,
-        robot: Option<u32>,
+        robots: Option<RobotRange>,
         args: Vec<String>,
         console: bool,
         env: &[(&str, &str)],
@@ -345,7 +368,7 @@ impl Launcher<'_> {
         if swarm_runtime::bus::termination_requested() {
             return Err(UpError::Interrupted(self.plan.partial.clone()));
         }
-        let name = robot.map_or_else(|| role.to_string(), |r| format!("{role}-{r}"));
+        let name = robots.map_or_else(|| role.to_string(), |r| format!("{role}-{r}"));
         let log = self.plan.logs.join(format!("{name}.log"));
         // Appended: a restarted agent's log follows its predecessor's.
         let out = std::fs::OpenOptions::new().create(true).append(true).open(&log)?;
@@ -359,13 +382,17 @@ impl Launcher<'_> {
         } else {
             cmd.stdin(Stdio::null()).stdout(out);
         }
-        let label = robot.map_or_else(|| role.to_string(), |r| format!("{role} (robot {r})"));
+        let label =
+            robots.map_or_else(|| role.to_string(), |r| format!("{role} ({})", robots_named(r)));
         let child = Supervised::spawn(label, cmd)?;
-        let name = robot.map_or_else(|| role.to_string(), |r| format!("{role}:{r}"));
+        // `agent:1-64` for a fleet: readers take each of its robots' states
+        // from this pid (`swarm_runtime::records`).
+        let name = robots.map_or_else(|| role.to_string(), |r| format!("{role}:{r}"));
         self.plan.lock.record_child(&name, child.pid());
         let entry = ProcessEntry {
             role,
-            robot,
+            robot: robots.filter(RobotRange::is_single).map(|r| r.first()),
+            fleet: robots.filter(|r| !r.is_single()),
             pid: child.pid(),
             exit: None,
             unexpected: false,

@@ -43,6 +43,9 @@ pub struct UpOptions {
     pub start_ns: Option<u64>,
     /// Agents tick at staggered phases of the period.
     pub stagger: bool,
+    /// Robots per agent process: 1 (the default) runs each robot as its own
+    /// process; K > 1 runs fleets of up to K consecutive robots (scale runs).
+    pub robots_per_process: usize,
     /// Record every topic into `run.mcap` (a recorder process on the station's host).
     pub record: bool,
     /// Serve the recorder's channels live over the Foxglove WebSocket protocol here.
@@ -71,6 +74,7 @@ impl UpOptions {
             multi_host: None,
             start_ns: None,
             stagger: false,
+            robots_per_process: 1,
             record: true,
             live: None,
             restart: RestartPolicy::default(),

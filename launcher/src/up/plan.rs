@@ -7,6 +7,7 @@ use std::time::Duration;
 
 use swarm_runtime::Scenario;
 use swarm_runtime::clock::{SimClock, now_ns};
+use swarm_runtime::fleet::RobotRange;
 
 use super::lock::DomainLock;
 use super::options::UpOptions;
@@ -35,6 +36,9 @@ pub(super) struct Plan<'a> {
     pub operator_name: String,
     /// The robots whose agents run on this host.
     pub robots: Vec<u32>,
+    /// Their agent processes: one per robot, or fleets of up to
+    /// `--robots-per-process` consecutive robots.
+    pub agents: Vec<RobotRange>,
     /// The domain's lock, which records every child.
     pub lock: &'a DomainLock,
 }
@@ -83,6 +87,7 @@ impl<'a> Plan<'a> {
             station,
             operator,
             operator_name,
+            agents: RobotRange::split(&robots, opts.robots_per_process),
             robots,
             lock,
         }

@@ -184,10 +184,9 @@ pub(super) fn failures(procs: &[Proc]) -> Vec<String> {
 fn restarts(procs: &[Proc]) -> Vec<String> {
     let each = procs.iter().flat_map(|p| p.entry.restarts.iter().map(move |r| (p, r)));
     each.map(|(p, r)| {
-        let who = p
-            .entry
-            .robot
-            .map_or(p.entry.role.to_owned(), |id| format!("{} (robot {id})", p.entry.role));
+        let who = p.entry.robots().map_or(p.entry.role.to_owned(), |r| {
+            format!("{} ({})", p.entry.role, super::children::robots_named(r))
+        });
         format!("{who}: {} at {:.2} s, started again after {} s", r.exit, r.at, r.after)
     })
     .collect()

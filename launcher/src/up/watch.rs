@@ -187,28 +187,34 @@ impl Watch<'_> {
         true
     }
 
-    /// Says on the bus that `p` ended with `status` and what happens now.
+    /// Says on the bus that `p` ended with `status` and what happens now:
+    /// for an agent one event per robot it ran (a fleet's death loses each
+    /// of its robots, and the station raises each robot's alert), else one
+    /// with robot 0.
     fn publish(&mut self, p: &Proc, status: ExitStatus, change: ProcessChange, backoff: Duration) {
         let Some(events) = &self.events else { return };
         let Some(role) = RoleCode::of_name(p.entry.role) else { return };
-        let now = now_ns();
-        let event = ProcessEvent {
-            header: Header {
-                robot: p.entry.robot.unwrap_or(0),
-                seq: self.event_seq,
-                t: self.plan.clock.sim_time(now),
-                sent_ns: now,
-            },
-            role,
-            change,
-            pid: p.entry.pid,
-            exit: status.code().or(status.signal().map(|s| -s)).unwrap_or(0),
-            restarts: p.entry.restarts.len() as u32,
-            backoff_ms: u32::try_from(backoff.as_millis()).unwrap_or(u32::MAX),
-        };
-        self.event_seq += 1;
-        if let Err(e) = events.publish(&event) {
-            tracing::warn!("cannot publish `{event}`: {e}");
+        let robots = p.entry.robots().map_or(0..=0, |r| r.ids());
+        for robot in robots {
+            let now = now_ns();
+            let event = ProcessEvent {
+                header: Header {
+                    robot,
+                    seq: self.event_seq,
+                    t: self.plan.clock.sim_time(now),
+                    sent_ns: now,
+                },
+                role,
+                change,
+                pid: p.entry.pid,
+                exit: status.code().or(status.signal().map(|s| -s)).unwrap_or(0),
+                restarts: p.entry.restarts.len() as u32,
+                backoff_ms: u32::try_from(backoff.as_millis()).unwrap_or(u32::MAX),
+            };
+            self.event_seq += 1;
+            if let Err(e) = events.publish(&event) {
+                tracing::warn!("cannot publish `{event}`: {e}");
+            }
         }
     }
 
