@@ -2,16 +2,21 @@
 //! robots.
 //!
 //! For each swarm size N it runs `swarm up` of a generated scenario (N robots
-//! in lanes 0.4 m apart, no obstacles, 100 Hz, real time) in a private domain
+//! in lanes 0.4 m apart, no obstacles, `--rate` Hz (100 by default), real
+//! time) in a private domain
 //! and reports, from the finished run folder only: the station's ingest rate,
 //! the sample-to-decision latency the station measured from the send stamps
 //! (its drain-and-ingest time minus the agent's publish time), missed control
 //! deadlines (the agents' overruns), whether every sample is accounted for
 //! (received + gaps = sent), and CPU (% of one core over the horizon, the
-//! time robots run) and peak RSS per role, and what recording costs: the
+//! time robots run) and peak RSS per role (the agents' per process and in
+//! total), and what recording costs: the
 //! recorder's CPU, the recording's size in bytes per robot-hour and the
 //! samples it could not take. With `--stagger` robots tick at staggered
-//! phases of the period.
+//! phases of the period. With `--robots-per-process K` the agents run as
+//! fleets of up to K robots per process (`swarm up --robots-per-process`);
+//! the agents' CPU and RSS are then counted once per process (each robot's
+//! statistics carry its process's pid).
 //! The temporary scenario and run folders are removed unless `--keep DIR`.
 
 use std::path::{Path, PathBuf};
@@ -40,14 +45,25 @@ pub struct ScaleOptions {
     pub keep: Option<PathBuf>,
     /// Robots tick at staggered phases of the period (lower latency, more station wake-ups).
     pub stagger: bool,
+    /// Control (and publish) rate of every robot (Hz).
+    pub rate: f64,
+    /// Robots per agent process (1: every robot its own process).
+    pub robots_per_process: usize,
 }
 
-/// A generated scenario: `n` robots in lanes 0.4 m apart, no obstacles.
-pub fn lanes_scenario(n: usize, horizon: f64) -> String {
+/// The rates a generated scenario may run at (Hz): from 2 Hz, as its gains
+/// (up to 2 /s) must stay within 1/dt (the scenario validator's rule), to
+/// 1,000 Hz, which no agent here keeps.
+const RATES_HZ: std::ops::RangeInclusive<f64> = 2.0..=1000.0;
+
+/// A generated scenario: `n` robots in lanes 0.4 m apart, no obstacles, at
+/// `rate` Hz.
+pub fn lanes_scenario(n: usize, horizon: f64, rate: f64) -> String {
     let mut s = format!(
-        "name = \"scale{n}\"\ndt = 0.01\nhorizon = {horizon}\narena = {{ min = [0.0, 0.0], max = [40.0, {}] }}\n\
+        "name = \"scale{n}\"\ndt = {}\nhorizon = {horizon}\narena = {{ min = [0.0, 0.0], max = [40.0, {}] }}\n\
          [control]\nsafety_distance = 1.5\nlambda_move = 1.0\nv_max = 1.0\nlambda_avoid = 2.0\nlambda_human = 1.0\n\
          kappa = 2.0\ngoal_tolerance = 0.05\nsensor_range = 4.0\n",
+        1.0 / rate,
         1.0 + 0.4 * n as f64
     );
     for i in 0..n {
@@ -63,6 +79,8 @@ pub fn lanes_scenario(n: usize, horizon: f64) -> String {
 pub struct ScaleRow {
     /// Robots.
     pub robots: usize,
+    /// Agent processes they ran in.
+    pub agent_processes: usize,
     /// Samples the station accepted per second of sim time.
     pub ingest_per_s: f64,
     /// Sample-to-decision latency (µs), as the station measured it.
@@ -79,13 +97,15 @@ pub struct ScaleRow {
     pub accounted: bool,
     /// Station CPU (% of one core).
     pub station_cpu_percent: f64,
-    /// Mean agent CPU (% of one core).
+    /// All agent processes' CPU (% of one core).
+    pub agent_cpu_percent_total: f64,
+    /// Mean agent process CPU (% of one core).
     pub agent_cpu_percent_mean: f64,
-    /// Largest agent CPU (% of one core).
+    /// Largest agent process CPU (% of one core).
     pub agent_cpu_percent_max: f64,
     /// Station peak RSS (KiB).
     pub station_peak_rss_kb: u64,
-    /// Largest agent peak RSS (KiB).
+    /// Largest agent process peak RSS (KiB).
     pub agent_peak_rss_kb_max: u64,
     /// Recorder CPU (% of one core).
     pub recorder_cpu_percent: f64,
@@ -106,6 +126,10 @@ pub struct Report {
     pub machine: Machine,
     /// Whether robots ticked at staggered phases.
     pub stagger: bool,
+    /// Every robot's rate (Hz).
+    pub rate_hz: f64,
+    /// Robots per agent process.
+    pub robots_per_process: usize,
     /// One row per size.
     pub results: Vec<ScaleRow>,
 }
@@ -118,12 +142,26 @@ pub fn run(args: &ScaleOptions) -> Result<(), BenchError> {
     if !(args.seconds.is_finite() && args.seconds >= 1.0) {
         return Err(BenchError::BadInput("--seconds must be at least 1".into()));
     }
+    if !RATES_HZ.contains(&args.rate) {
+        return Err(BenchError::BadInput(format!(
+            "--rate {}: give a rate from {} to {} Hz",
+            args.rate,
+            RATES_HZ.start(),
+            RATES_HZ.end()
+        )));
+    }
+    if args.robots_per_process == 0 {
+        return Err(BenchError::BadInput("--robots-per-process must be at least 1".into()));
+    }
     let pid = std::process::id();
     let tmp = std::env::temp_dir().join(format!("swarm-bench-scale-{pid}"));
     std::fs::create_dir_all(&tmp)?;
     let mut results = Vec::new();
     for &n in &args.sizes {
-        eprintln!("swarm bench scale: {n} robots for {} s ...", args.seconds);
+        eprintln!(
+            "swarm bench scale: {n} robots at {} Hz, up to {} per process, for {} s ...",
+            args.rate, args.robots_per_process, args.seconds
+        );
         let row = one(n, args, &tmp, pid);
         if row.is_err() {
             let _ = std::fs::remove_dir_all(&tmp);
@@ -131,13 +169,19 @@ pub fn run(args: &ScaleOptions) -> Result<(), BenchError> {
         results.push(row?);
     }
     let _ = std::fs::remove_dir_all(&tmp);
-    let report = Report { machine: Machine::probe(None), stagger: args.stagger, results };
+    let report = Report {
+        machine: Machine::probe(None),
+        stagger: args.stagger,
+        rate_hz: args.rate,
+        robots_per_process: args.robots_per_process,
+        results,
+    };
     crate::report::publish(&report, args.json.as_deref(), &table(&report))
 }
 
 fn one(n: usize, args: &ScaleOptions, tmp: &Path, pid: u32) -> Result<ScaleRow, BenchError> {
     let scenario_path = tmp.join(format!("scale{n}.toml"));
-    std::fs::write(&scenario_path, lanes_scenario(n, args.seconds))?;
+    std::fs::write(&scenario_path, lanes_scenario(n, args.seconds, args.rate))?;
     let scenario =
         Scenario::load(&scenario_path).map_err(|e| BenchError::BadInput(e.to_string()))?;
     let out: PathBuf = match &args.keep {
@@ -147,6 +191,7 @@ fn one(n: usize, args: &ScaleOptions, tmp: &Path, pid: u32) -> Result<ScaleRow, 
     let opts = UpOptions {
         force: true,
         stagger: args.stagger,
+        robots_per_process: args.robots_per_process,
         ..UpOptions::on_host(scenario_path, out, format!("benchscale{pid}n{n}"))
     };
     let started = Instant::now();
@@ -157,7 +202,8 @@ fn one(n: usize, args: &ScaleOptions, tmp: &Path, pid: u32) -> Result<ScaleRow, 
     // Over the horizon: the processes' steady-state share while robots run
     // (setup and shut-down add little CPU but much wall time).
     let pct = |cpu: f64| round2(cpu / scenario.horizon * 100.0);
-    let agent_cpu: Vec<f64> = agents.iter().filter_map(|a| a["cpu_seconds"].as_f64()).collect();
+    let processes = agent_processes(&agents);
+    let agent_cpu: Vec<f64> = processes.iter().filter_map(|a| a["cpu_seconds"].as_f64()).collect();
     let m = &summary["messages"];
     let (sent, received, gaps) = (
         m["sent"].as_u64().unwrap_or(0),
@@ -166,6 +212,7 @@ fn one(n: usize, args: &ScaleOptions, tmp: &Path, pid: u32) -> Result<ScaleRow, 
     );
     Ok(ScaleRow {
         robots: n,
+        agent_processes: processes.len(),
         ingest_per_s: round2(received as f64 / scenario.horizon),
         decision_latency: summary["latency"]["agent_to_station"].clone(),
         missed_deadlines: summary["overruns"].as_u64().unwrap_or(0),
@@ -174,10 +221,11 @@ fn one(n: usize, args: &ScaleOptions, tmp: &Path, pid: u32) -> Result<ScaleRow, 
         gaps,
         accounted: received + gaps == sent && sent == (n as u64) * scenario.steps(),
         station_cpu_percent: pct(summary["station_cpu_seconds"].as_f64().unwrap_or(f64::NAN)),
+        agent_cpu_percent_total: pct(agent_cpu.iter().sum::<f64>()),
         agent_cpu_percent_mean: pct(agent_cpu.iter().sum::<f64>() / agent_cpu.len().max(1) as f64),
         agent_cpu_percent_max: pct(agent_cpu.iter().copied().fold(0.0, f64::max)),
         station_peak_rss_kb: summary["station_peak_rss_kb"].as_u64().unwrap_or(0),
-        agent_peak_rss_kb_max: agents
+        agent_peak_rss_kb_max: processes
             .iter()
             .filter_map(|a| a["peak_rss_kb"].as_u64())
             .max()
@@ -193,20 +241,30 @@ fn one(n: usize, args: &ScaleOptions, tmp: &Path, pid: u32) -> Result<ScaleRow, 
     })
 }
 
+/// One statistics entry per agent process: the robots of a fleet share its
+/// pid, CPU and RSS, so its first robot's entry stands for it.
+fn agent_processes(agents: &[Value]) -> Vec<&Value> {
+    let mut seen = std::collections::BTreeSet::new();
+    agents.iter().filter(|a| seen.insert(a["pid"].as_u64().unwrap_or(0))).collect()
+}
+
 /// The markdown table of `report`.
 pub fn table(report: &Report) -> String {
     let mut s = format!(
-        "Scale: agents at 100 Hz, real time, {} ({} CPUs, {}); CPU % of one core over the horizon\n\n\
-         | robots | ingest /s | decision p50 µs | p99 µs | missed deadlines | sent | received | gaps | accounted | station CPU % | agent CPU % mean / max | station RSS MiB | agent RSS MiB max | recorder CPU % | recording MB per robot-hour | recorder gaps |\n\
-         |---:|---:|---:|---:|---:|---:|---:|---:|---|---:|---:|---:|---:|---:|---:|---:|\n",
+        "Scale: agents at {} Hz, up to {} robots per process, real time, {} ({} CPUs, {}); CPU % of one core over the horizon\n\n\
+         | robots | agent processes | ingest /s | decision p50 µs | p99 µs | missed deadlines | sent | received | gaps | accounted | station CPU % | agents' CPU % total | agent process CPU % mean / max | station RSS MiB | agent process RSS MiB max | recorder CPU % | recording MB per robot-hour | recorder gaps |\n\
+         |---:|---:|---:|---:|---:|---:|---:|---:|---:|---|---:|---:|---:|---:|---:|---:|---:|---:|\n",
+        report.rate_hz,
+        report.robots_per_process,
         if report.stagger { "staggered tick phases" } else { "ticks aligned" },
         report.machine.cpus,
         report.machine.cpu_model
     );
     for r in &report.results {
         s.push_str(&format!(
-            "| {} | {:.0} | {} | {} | {} | {} | {} | {} | {} | {:.2} | {:.2} / {:.2} | {:.1} | {:.1} | {:.2} | {:.1} | {} |\n",
+            "| {} | {} | {:.0} | {} | {} | {} | {} | {} | {} | {} | {:.2} | {:.2} | {:.2} / {:.2} | {:.1} | {:.1} | {:.2} | {:.1} | {} |\n",
             r.robots,
+            r.agent_processes,
             r.ingest_per_s,
             r.decision_latency["p50_us"],
             r.decision_latency["p99_us"],
@@ -216,6 +274,7 @@ pub fn table(report: &Report) -> String {
             r.gaps,
             if r.accounted { "yes" } else { "NO" },
             r.station_cpu_percent,
+            r.agent_cpu_percent_total,
             r.agent_cpu_percent_mean,
             r.agent_cpu_percent_max,
             r.station_peak_rss_kb as f64 / 1024.0,
@@ -235,9 +294,23 @@ mod tests {
     #[test]
     fn generated_scenarios_are_valid_for_every_size() {
         for n in [1, 8, 64, 256] {
-            let s = Scenario::parse(&lanes_scenario(n, 10.0), Path::new("scale.toml")).unwrap();
+            let s =
+                Scenario::parse(&lanes_scenario(n, 10.0, 100.0), Path::new("scale.toml")).unwrap();
             assert_eq!(s.robot_count(), n);
             assert_eq!(s.steps(), 1000);
         }
+        for rate in [*RATES_HZ.start(), 10.0, 30.0, *RATES_HZ.end()] {
+            let s = Scenario::parse(&lanes_scenario(8, 10.0, rate), Path::new("scale.toml"));
+            assert_eq!(s.unwrap().steps(), (10.0 * rate) as u64, "{rate} Hz");
+        }
+    }
+
+    #[test]
+    fn a_fleets_robots_count_their_process_once() {
+        let entry = |robot: u32, pid: u32| serde_json::json!({ "robot": robot, "pid": pid });
+        let agents = [entry(1, 10), entry(2, 10), entry(3, 11), entry(4, 12), entry(5, 12)];
+        let robots: Vec<u64> =
+            agent_processes(&agents).iter().map(|a| a["robot"].as_u64().unwrap()).collect();
+        assert_eq!(robots, [1, 3, 4]);
     }
 }

@@ -27,14 +27,16 @@ pub enum BenchCommand {
     /// Latency and CPU cost of a real 3-robot deployment (`swarm up` of the paper scenario).
     #[command(long_about = DEPLOYMENT_HELP)]
     Deployment(DeploymentArgs),
-    /// Scale: N agent processes at 100 Hz with a station (ingest, latency, deadlines, CPU, RSS).
+    /// Scale: N robots at 100 Hz (--rate) with a station (ingest, latency, deadlines, CPU, RSS).
     #[command(long_about = "Run `swarm up` of a generated scenario (N robots in lanes, no \
-        obstacles, 100 Hz, real time) for each N of --sizes and report from each run folder: \
+        obstacles, --rate Hz, real time) for each N of --sizes and report from each run folder: \
         the station's ingest rate, the sample-to-decision latency it measured from the send \
         stamps, missed control deadlines, whether every sample is accounted for (received + \
         gaps = sent), CPU (% of one core) and peak RSS per role. Robots tick at staggered \
-        phases with --stagger. Takes about --seconds plus setup per size.\n\nExample: swarm bench scale \
-        --sizes 1,8,32,64 --json scale.json")]
+        phases with --stagger; with --robots-per-process K they run as fleets of up to K robots \
+        per agent process. Takes about --seconds plus setup per size.\n\nExamples: swarm bench \
+        scale --sizes 1,8,32,64 --json scale.json\n  swarm bench scale --sizes 256 --rate 10 \
+        --robots-per-process 64")]
     Scale(ScaleArgs),
     /// The second process of `swarm bench latency` (started by it).
     #[command(hide = true)]
@@ -79,7 +81,7 @@ macro_rules! into_options {
 
 into_options!(LatencyArgs => LatencyOptions { quick, json, payloads, paths, paced, samples, pin });
 into_options!(DeploymentArgs => DeploymentOptions { quick, json, scenario, keep, recorder_rounds, supervision_rounds, alert_rounds });
-into_options!(ScaleArgs => ScaleOptions { sizes, seconds, json, keep, stagger });
+into_options!(ScaleArgs => ScaleOptions { sizes, seconds, json, keep, stagger, rate, robots_per_process });
 into_options!(PeerArgs => PeerOptions {
     domain, path, payload, cpu, idle_timeout_ms, raw_domain, zenoh_ports
 });
@@ -261,6 +263,13 @@ pub struct ScaleArgs {
     /// Robots tick at staggered phases of the period (lower latency, more station wake-ups).
     #[arg(long)]
     stagger: bool,
+    /// Every robot's control and publish rate (Hz), 1 to 1000.
+    #[arg(long, value_name = "HZ", default_value_t = 100.0)]
+    rate: f64,
+    /// Run the robots as fleets of up to K per agent process (`swarm up --robots-per-process`);
+    /// 1, the default, is one process per robot.
+    #[arg(long, value_name = "K", default_value_t = 1, value_parser = clap::value_parser!(u32).range(1..).map(|k| k as usize))]
+    robots_per_process: usize,
 }
 
 /// Options of the hidden `swarm bench peer` (the echoing process).

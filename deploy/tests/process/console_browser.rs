@@ -346,7 +346,7 @@ struct PerfRun {
 /// A 64-robot deployment and one console process, a page on it for 10 s.
 fn run_perf(dir: &Path, tmp: &Path, d: &str, out: &Path) -> PerfRun {
     let path = tmp.join("lanes64.toml");
-    fs::write(&path, swarm_bench::scale::lanes_scenario(64, 20.0)).unwrap();
+    fs::write(&path, swarm_bench::scale::lanes_scenario(64, 20.0, 100.0)).unwrap();
     let out_s = out.to_str().unwrap();
     let (port, start, tick) = (free_port(), start_at(SETUP_64_NS), clock_tick());
     let (up_log, console_log) = (tmp.join("up.log"), tmp.join("console.log"));
