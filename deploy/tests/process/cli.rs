@@ -1,8 +1,9 @@
-//! The `swarm` command line: `--help`, `swarm threshold` and its exit codes.
+//! The `swarm` command line: `--help`, `swarm threshold` and its exit codes,
+//! and the robots an agent process is given.
 
 use std::process::Output;
 
-use crate::common::swarm;
+use crate::common::{assert_clean, domain, scenario, swarm};
 
 /// `swarm threshold --drift D --sigma S --c1 C1 --c2 C2 --p0 P0 --json`.
 fn threshold_json([drift, sigma, c1, c2, p0]: [&str; 5]) -> Output {
@@ -83,4 +84,43 @@ fn invalid_parameters_exit_2_naming_them() {
     }
     let o = swarm(&["threshold", "--drift", "one", "--sigma", "1", "--c1", "1", "--c2", "1"]);
     assert_eq!(o.status.code(), Some(2));
+}
+
+#[test]
+fn bad_robot_ranges_exit_2_naming_the_range_before_anything_opens() {
+    let test_domain = domain("badrange");
+    let d: &str = &test_domain;
+    let paper = scenario("paper");
+    let paper = paper.to_str().unwrap();
+    let cases: [(&[&str], &str); 8] = [
+        (&["--robots", "3-1"], "the first robot comes after the last"),
+        (&["--robots", "0-2"], "robot ids start at 1"),
+        (&["--robots", "1-x"], "`x` is not a robot id"),
+        (&["--robot", "0"], "'0' for '--robot"),
+        (&["--robot", "1", "--robots", "1-2"], "cannot be used with"),
+        (&[], "--robots <A-B>"),
+        (&["--robots", "2-5"], "--robots 2-5: "),
+        (&["--robots", "1-3", "--stats", "agents.json"], "put {robot} in the path"),
+    ];
+    for (robots, says) in cases {
+        let args = [&["agent", paper, "--domain", d][..], robots].concat();
+        let o = swarm(&args);
+        let stderr = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(2), "{robots:?}: {stderr}");
+        assert!(stderr.contains(says), "{robots:?} should say `{says}`: {stderr}");
+        assert!(!stderr.contains("panicked"), "{robots:?}: {stderr}");
+    }
+    // Beyond the scenario's robots, the count is named.
+    let o = swarm(&["agent", paper, "--domain", d, "--robots", "2-5"]);
+    assert!(String::from_utf8_lossy(&o.stderr).contains("has robots 1..=3"));
+    // The launcher's and the benchmark's fleet size.
+    for command in [&["up", paper, "--out", "/nonexistent/run"][..], &["bench", "scale"]] {
+        let o = swarm(&[command, &["--robots-per-process", "0"]].concat());
+        assert_eq!(o.status.code(), Some(2), "{command:?}");
+        assert!(String::from_utf8_lossy(&o.stderr).contains("'0' for '--robots-per-process"));
+    }
+    let o = swarm(&["bench", "scale", "--rate", "1"]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("--rate 1: give a rate from 2 to 1000 Hz"));
+    assert_clean(d);
 }

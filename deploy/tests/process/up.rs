@@ -125,11 +125,16 @@ fn up_ok(scenario: &Path, out: &Path, domain: &str, extra: &[&str]) -> Value {
     run_ok("up", scenario, out, &[&["--domain", domain], extra].concat())
 }
 
-#[test]
-fn paper_scenario_as_processes_matches_the_lockstep_run() {
-    let (_g, tmp, d, _) = setup("paper");
-    let reference = sim(&scenario("paper"), &tmp.path().join("sim"), &["--no-plots"]);
-    let s = up_ok(&scenario("paper"), &tmp.path().join("up"), &d, &["--speed", "10"]);
+/// `swarm up` of the paper scenario at speed 10 with `extra`, in `tmp/up`,
+/// held to the station timeline of `swarm sim` (which every distributed run
+/// reproduces): robot 2's one episode raised within 0.03 s of the
+/// simulation's (6.23 s), its human task as long within 0.05 s (off at
+/// 9.43 s), robots 1 and 3 never triggered, robot 2 home, every sample
+/// accounted for and every process ended. Returns the run's summary.
+fn paper_up_matching_the_lockstep_run(tmp: &Path, domain: &str, extra: &[&str]) -> Value {
+    let reference = sim(&scenario("paper"), &tmp.join("sim"), &["--no-plots"]);
+    let s =
+        up_ok(&scenario("paper"), &tmp.join("up"), domain, &[&["--speed", "10"], extra].concat());
     assert_eq!(s["mode"], "up");
 
     let ep_sim = &episodes(robot(&reference, 2))[0];
@@ -145,9 +150,6 @@ fn paper_scenario_as_processes_matches_the_lockstep_run() {
     }
     assert!(!robot(&s, 2)["goal_reached_at"].is_null());
 
-    let pids: BTreeSet<u64> =
-        s["processes"].as_array().unwrap().iter().map(|p| p["pid"].as_u64().unwrap()).collect();
-    assert!(pids.len() >= 5, "distinct processes: {pids:?}");
     for p in s["processes"].as_array().unwrap() {
         assert_eq!(p["unexpected"], false, "{p}");
         assert!(!pid_alive(p["pid"].as_u64().unwrap() as u32), "{p} still runs");
@@ -157,11 +159,90 @@ fn paper_scenario_as_processes_matches_the_lockstep_run() {
     assert_eq!(f(&m["received"]) + f(&m["gaps"]), 9000.0);
     assert!(f(&s["latency"]["agent_to_station"]["samples"]) > 8000.0);
     assert!(f(&s["latency"]["command"]["samples"]) >= 1.0);
+    s
+}
+
+#[test]
+fn paper_scenario_as_processes_matches_the_lockstep_run() {
+    let (_g, tmp, d, _) = setup("paper");
+    let s = paper_up_matching_the_lockstep_run(tmp.path(), &d, &[]);
+    let pids: BTreeSet<u64> =
+        s["processes"].as_array().unwrap().iter().map(|p| p["pid"].as_u64().unwrap()).collect();
+    assert!(pids.len() >= 5, "distinct processes: {pids:?}");
     let logs = tmp.path().join("up/logs");
     for name in ["station.log", "operator.log", "agent-1.log", "agent-2.log", "agent-3.log"] {
         assert!(logs.join(name).exists(), "{name} missing");
     }
     assert!(tmp.path().join("up/decision_info.png").exists());
+    assert_clean(&d);
+}
+
+#[test]
+fn paper_scenario_as_one_fleet_process_matches_the_lockstep_run() {
+    let (_g, tmp, d, _) = setup("fleet");
+    let s = paper_up_matching_the_lockstep_run(tmp.path(), &d, &["--robots-per-process", "3"]);
+    // One agent process ran the three robots ...
+    let agents: Vec<&Value> =
+        s["processes"].as_array().unwrap().iter().filter(|p| p["role"] == "agent").collect();
+    assert_eq!(agents.len(), 1, "{agents:?}");
+    assert_eq!(agents[0]["fleet"], "1-3", "{}", agents[0]);
+    let pid = agents[0]["pid"].clone();
+    // ... each with its own statistics (all 3,000 of its steps, the
+    // process's pid) and checkpoint, as separate processes would have.
+    let logs = tmp.path().join("up/logs");
+    for id in 1..=3 {
+        let stats = &s["agents"].as_array().unwrap()[id - 1];
+        assert_eq!(
+            (&stats["robot"], &stats["fleet"], &stats["pid"]),
+            (&json!(id), &json!("1-3"), &pid)
+        );
+        assert_eq!(stats["published"], 3000, "{stats}");
+        assert!(logs.join(format!("agent-{id}.checkpoint")).exists());
+        assert_eq!(robot(&s, id as u64)["messages"]["sent"], 3000);
+    }
+    assert!(logs.join("agent-1-3.log").exists());
+    assert_clean(&d);
+}
+
+#[test]
+fn a_killed_fleet_loses_each_of_its_robots_and_only_those() {
+    let (_g, _tmp, d, out) = setup("fleetkill");
+    let extra = ["--speed", "5", "--no-plots", "--robots-per-process", "2"];
+    let mut up = Up::start(&scenario("paper"), &out, &d, &extra);
+    let line = up.wait_for("started agent (robots 1-2", Duration::from_secs(30));
+    let pid = pid_in(&line);
+    up.wait_for("started agent (robot 3", Duration::from_secs(30));
+    up.wait_for("t = ", Duration::from_secs(30));
+    Command::new("kill").args(["-9", &pid.to_string()]).status().unwrap();
+    let (code, stderr) = up.finish(Duration::from_secs(60));
+    assert_eq!(code, Some(1), "{stderr}");
+    let died = format!("agent (robots 1-2, pid {pid}) died unexpectedly: signal 9");
+    assert!(stderr.contains(&died), "{stderr}");
+    let s = summary(&out);
+    assert_eq!(s["failures"], json!([format!("agent (robots 1-2, pid {pid}): signal 9")]));
+    // The station hears of the death once per robot of the fleet, raises
+    // each one's error-tier alert and finds each silent.
+    let events = fs::read_to_string(out.join("events.csv")).unwrap();
+    let rows = |robot: u32, kind: &str| {
+        let needle = format!(",{robot},{kind},");
+        events.lines().filter(|l| l.contains(&needle)).count()
+    };
+    for id in [1, 2] {
+        assert_eq!(rows(id, "process_given_up"), 1, "robot {id}: {events}");
+        assert_eq!(rows(id, "alert_raised"), 1, "robot {id}: {events}");
+        assert_eq!(rows(id, "robot_lost"), 1, "robot {id}: {events}");
+        // What each sent before the kill, from its own checkpoint.
+        let m = &robot(&s, u64::from(id))["messages"];
+        assert!(f(&m["sent"]) > 0.0 && f(&m["sent"]) < 3000.0, "{m}");
+        assert_eq!(f(&m["received"]) + f(&m["gaps"]) + f(&m["unseen_after_last"]), f(&m["sent"]));
+    }
+    // Robot 3, in a process of its own, runs on to its goal.
+    assert_eq!((rows(3, "process_given_up"), rows(3, "robot_lost")), (0, 0), "{events}");
+    assert!(!robot(&s, 3)["goal_reached_at"].is_null());
+    assert_eq!(robot(&s, 3)["messages"]["sent"], 3000);
+    for p in s["processes"].as_array().unwrap() {
+        assert!(!pid_alive(p["pid"].as_u64().unwrap() as u32), "{p}");
+    }
     assert_clean(&d);
 }
 
