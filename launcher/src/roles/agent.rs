@@ -29,7 +29,8 @@
 //! commands and read their peers, then all step and publish. So no robot of
 //! a fleet sees a fleet member's sample of the same tick, which is what the
 //! lockstep simulation gives every robot (the previous tick's positions);
-//! separate processes race for it. The process's CPU time and peak RSS,
+//! separate processes race for it. Only then do they wake the station, so
+//! it finds the tick's samples together. The process's CPU time and peak RSS,
 //! which its robots share, are in every robot's statistics with the pid and
 //! the fleet's range, so a reader counts them once per process.
 
@@ -261,6 +262,12 @@ impl<'a> Fleet<'a> {
             let t = robot.next_step as f64 * dt;
             robot.publish_step(t, self.opts.run.start_ns)?;
             robot.next_step += 1;
+        }
+        // Woken once every sample of the tick is there, the station drains
+        // them in a few wake-ups instead of racing the fleet one sample at a
+        // time (its decisions depend on the samples only, not on when).
+        for &i in &self.due {
+            self.robots[i].wake_station()?;
         }
         Ok(())
     }
@@ -528,14 +535,12 @@ impl RobotAgent {
         Ok(())
     }
 
-    /// Steps the robot at sim time `t`, publishes its state and wakes the
-    /// station.
+    /// Steps the robot at sim time `t` and publishes its state.
     fn publish_step(&mut self, t: f64, start_ns: u64) -> Result<(), RoleError> {
         let mut state = self.robot.step(t, &self.peers);
         // The checkpoint counts this sample before it is sent: a SIGKILL in
         // between claims one sample more than arrived (a gap, as a sample
-        // lost on the way), never fewer; and after the notify the agent
-        // goes straight back to sleep, leaving the cores to the station.
+        // lost on the way), never fewer.
         if let Some(checkpoint) = &mut self.checkpoint {
             checkpoint.write(Checkpoint {
                 start_ns,
@@ -547,9 +552,15 @@ impl RobotAgent {
         }
         state.header.sent_ns = now_ns();
         self.ports.state.publish(&state)?;
+        self.stats.published += 1;
+        Ok(())
+    }
+
+    /// Wakes the station for its latest sample; then the process goes
+    /// straight back to sleep, leaving the cores to the station.
+    fn wake_station(&self) -> Result<(), RoleError> {
         // The robot's id: the station drains this robot's topics only.
         self.ports.wake_station.notify_id(self.robot.id() as usize)?;
-        self.stats.published += 1;
         Ok(())
     }
 
