@@ -420,7 +420,7 @@ impl ConsoleView {
     /// Takes the station's status (lost robots, the hold).
     pub fn observe_status(&mut self, s: &StationStatus) {
         for (track, id) in self.tracks.iter_mut().zip(1..) {
-            track.lost = s.is_lost(id);
+            track.lost = s.lost.contains(id);
         }
         if self.hold.holding != s.holding {
             self.hold.holding = s.holding;

@@ -18,8 +18,11 @@
 //!
 //! * `swarm.RobotState.v1`: no `holding` (false);
 //! * `swarm.InterventionCommand.v1`: no `Hold` or `Release` action;
-//! * `swarm.StationStatus.v1`: no `open_alerts`, `holding`, `hold_by`
-//!   (0, false, no operator);
+//! * `swarm.StationStatus.v3` and `.v2` (the same fields): the lost robots
+//!   as `lost_mask`, four words with bit `id - 1` for robots 1-256, in
+//!   place of the set `lost`;
+//! * `swarm.StationStatus.v1`: that, and no `open_alerts`, `holding`,
+//!   `hold_by` (0, false, no operator);
 //! * `swarm.InterventionRequest.v2` and `.v1` (the same fields): no
 //!   `Forecast` or `ForecastCleared` action, no `p_within_5s` (NaN);
 //! * `swarm.AlertUpdate.v2` and `.v1` (the same fields): no `Forecast`
@@ -35,11 +38,12 @@
 //!   reads as it is.
 
 use serde::de::{DeserializeOwned, Error as _};
+use serde_json::Value;
 use swarm_runtime::bus::Message;
 use swarm_runtime::envelope::{Payload, Wire};
 use swarm_runtime::msg::{
     AlertCause, AlertUpdate, CommandAction, DecisionState, InterventionCommand,
-    InterventionRequest, RequestAction, RobotState, StationStatus,
+    InterventionRequest, RequestAction, RobotSet, RobotState, StationStatus,
 };
 use swarm_runtime::topic::TopicKind;
 
@@ -50,9 +54,11 @@ pub type Decode = fn(&[u8]) -> Result<Payload, serde_json::Error>;
 
 /// The older versions this build reads, with their decoders (see the
 /// module docs).
-const OLD_VERSIONS: [(&str, Decode); 10] = [
+const OLD_VERSIONS: [(&str, Decode); 12] = [
     ("swarm.RobotState.v1", robot_state_v1),
     ("swarm.InterventionCommand.v1", command_v1),
+    ("swarm.StationStatus.v3", status_v3),
+    ("swarm.StationStatus.v2", status_v3),
     ("swarm.StationStatus.v1", status_v1),
     ("swarm.InterventionRequest.v2", request_v2),
     ("swarm.InterventionRequest.v1", request_v2),
@@ -65,11 +71,10 @@ const OLD_VERSIONS: [(&str, Decode); 10] = [
 
 /// The names of the versions before the current ones that differ only in
 /// that name, with their message kind: read by the current decoder.
-const SAME_LAYOUT: [(&str, TopicKind); 6] = [
+const SAME_LAYOUT: [(&str, TopicKind); 5] = [
     ("swarm.RobotState.v2", TopicKind::RobotState),
     ("swarm.InterventionCommand.v3", TopicKind::Command),
     ("swarm.CommandAck.v1", TopicKind::CommandAck),
-    ("swarm.StationStatus.v2", TopicKind::Status),
     ("swarm.ActionReply.v1", TopicKind::Reply),
     ("swarm.ProcessEvent.v1", TopicKind::Supervision),
 ];
@@ -82,7 +87,14 @@ fn current<T: Message + Wire>(data: &[u8]) -> Result<Payload, serde_json::Error>
 /// Reads an old version's JSON with the current struct `T`; an error if it
 /// has one of the fields the old version lacks (`added`).
 fn without<T: DeserializeOwned>(data: &[u8], added: &[&str]) -> Result<T, serde_json::Error> {
-    let value: serde_json::Value = serde_json::from_slice(data)?;
+    without_fields(serde_json::from_slice(data)?, added)
+}
+
+/// [`without`] of an old version's JSON already read (and converted).
+fn without_fields<T: DeserializeOwned>(
+    value: Value,
+    added: &[&str],
+) -> Result<T, serde_json::Error> {
     if let Some(field) = added.iter().find(|field| value.get(**field).is_some()) {
         return Err(serde_json::Error::custom(format!(
             "field `{field}` is newer than this version"
@@ -109,9 +121,36 @@ fn command_v1(data: &[u8]) -> Result<Payload, serde_json::Error> {
     Ok(Payload::Command(command))
 }
 
+/// `swarm.StationStatus.v3` (and v2, the same fields): v4 with the lost
+/// robots as a 256-robot mask.
+fn status_v3(data: &[u8]) -> Result<Payload, serde_json::Error> {
+    status_with_mask(data, &[])
+}
+
 /// `swarm.StationStatus.v1`: v2 without `open_alerts`, `holding`, `hold_by`.
 fn status_v1(data: &[u8]) -> Result<Payload, serde_json::Error> {
-    without::<StationStatus>(data, &["open_alerts", "holding", "hold_by"]).map(Payload::Status)
+    status_with_mask(data, &["open_alerts", "holding", "hold_by"])
+}
+
+/// A status of v1-v3: `lost_mask` (bit `id - 1` of four words) becomes the
+/// set `lost`; an error if it has `lost` already or one of `added`.
+fn status_with_mask(data: &[u8], added: &[&str]) -> Result<Payload, serde_json::Error> {
+    let mut value: Value = serde_json::from_slice(data)?;
+    let Some(fields) = value.as_object_mut() else {
+        return Err(serde_json::Error::custom("a status is a JSON object"));
+    };
+    if fields.contains_key("lost") {
+        return Err(serde_json::Error::custom("field `lost` is newer than this version"));
+    }
+    let mask =
+        fields.remove("lost_mask").ok_or_else(|| serde_json::Error::missing_field("lost_mask"))?;
+    let mask: [u64; 4] = serde_json::from_value(mask)?;
+    let lost: RobotSet = (0u32..256)
+        .filter(|&i| mask[(i / 64) as usize] >> (i % 64) & 1 == 1)
+        .map(|i| i + 1)
+        .collect();
+    fields.insert("lost".into(), serde_json::to_value(lost)?);
+    without_fields::<StationStatus>(value, added).map(Payload::Status)
 }
 
 /// `swarm.InterventionRequest.v2` (and v1, the same fields): v3 without
@@ -215,9 +254,9 @@ mod tests {
 
     #[test]
     fn every_current_type_decodes_by_its_name() {
-        // 9 recorded kinds, 6 also by a previous name of the same fields,
-        // and 10 older versions.
-        assert_eq!(decoders().count(), 25);
+        // 9 recorded kinds, 5 also by a previous name of the same fields,
+        // and 12 older versions.
+        assert_eq!(decoders().count(), 26);
         for (kind, name) in crate::metadata::wire_versions() {
             assert!(decoder(&name).is_some() && reads(&kind, &name), "{kind} {name}");
         }
@@ -276,11 +315,39 @@ mod tests {
         let json = br#"{"header":{"robot":0,"seq":1,"t":0.5,"sent_ns":0},"robot_count":3,
             "received":10,"gaps":0,"lost_mask":[4,0,0,0],"start_ns":0}"#;
         let Payload::Status(status) = decode(json).unwrap() else { panic!("not a status") };
-        assert!(status.is_lost(3) && !status.holding);
+        assert!(status.lost.contains(3) && status.lost.len() == 1 && !status.holding);
         assert_eq!((status.open_alerts, status.hold_by), (0, OperatorName::default()));
-        let v2 = StationStatus { holding: true, ..status };
-        let err = decode(&serde_json::to_vec(&v2).unwrap()).unwrap_err().to_string();
+        let v2 = br#"{"header":{"robot":0,"seq":1,"t":0.5,"sent_ns":0},"robot_count":3,
+            "received":10,"gaps":0,"lost_mask":[4,0,0,0],"start_ns":0,"open_alerts":1,
+            "holding":true,"hold_by":"ana"}"#;
+        let err = decode(v2).unwrap_err().to_string();
         assert!(err.contains("open_alerts"), "{err}");
+    }
+
+    #[test]
+    fn v3_statuses_read_their_256_robot_mask_as_the_lost_set() {
+        let json = br#"{"header":{"robot":0,"seq":4,"t":2.5,"sent_ns":0},"robot_count":256,
+            "received":10,"gaps":0,"lost_mask":[5,0,0,9223372036854775808],"start_ns":0,
+            "open_alerts":1,"holding":true,"hold_by":"ana"}"#;
+        for name in ["swarm.StationStatus.v3", "swarm.StationStatus.v2"] {
+            let decode = decoder(name).unwrap();
+            let Payload::Status(status) = decode(json).unwrap() else { panic!("not a status") };
+            assert_eq!(status.lost.iter().collect::<Vec<_>>(), [1, 3, 256], "{name}");
+            assert_eq!(
+                (status.open_alerts, status.holding, status.hold_by.as_str()),
+                (1, true, "ana")
+            );
+            let v4 = serde_json::to_vec(&status).unwrap();
+            let err = decode(&v4).unwrap_err().to_string();
+            assert!(err.contains("`lost`"), "{name}: {err}");
+            let Payload::Status(back) = decoder(StationStatus::TYPE_NAME).unwrap()(&v4).unwrap()
+            else {
+                panic!("not a status")
+            };
+            assert_eq!(back, status);
+        }
+        let five_words = br#"{"lost_mask":[0,0,0,0,1]}"#;
+        assert!(decoder("swarm.StationStatus.v3").unwrap()(five_words).is_err());
     }
 
     #[test]

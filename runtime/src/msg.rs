@@ -78,6 +78,9 @@ macro_rules! wire_enum {
 mod raw;
 pub use raw::{ByteChecked, ByteField, InvalidByte, Raw, UnknownVariant, WireByte};
 
+mod robot_set;
+pub use robot_set::RobotSet;
+
 /// Common header of every message.
 #[repr(C)]
 #[derive(
@@ -540,15 +543,17 @@ mod json_float {
     }
 }
 
-/// Most robots [`StationStatus::lost_mask`] can describe.
-pub const STATUS_MAX_ROBOTS: u32 = 256;
-
 /// The station's periodic summary (also its heartbeat).
+///
+/// v4 carries the lost robots as a [`RobotSet`] of every robot a scenario
+/// may hold (512 bytes; v3 had a 256-robot mask, so robots above 256 were
+/// never reported lost): each status names every lost robot, so a reader
+/// knows them all within one status period of 100 ms.
 #[repr(C)]
 #[derive(
     Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize, JsonSchema, ZeroCopySend,
 )]
-#[type_name("swarm.StationStatus.v3")]
+#[type_name("swarm.StationStatus.v4")]
 pub struct StationStatus {
     /// Header; `robot` is 0 (the station), `t` the latest sim time it has seen.
     pub header: Header,
@@ -558,8 +563,9 @@ pub struct StationStatus {
     pub received: u64,
     /// Sequence gaps seen so far (samples missed), all robots.
     pub gaps: u64,
-    /// Bit `id - 1` set: robot `id` is currently considered lost.
-    pub lost_mask: [u64; 4],
+    /// The robots currently considered lost. New in v4 (v1-v3: `lost_mask`,
+    /// four words, bit `id - 1` for robots 1-256).
+    pub lost: RobotSet,
     /// The run's common start instant (wall clock, ns since the Unix epoch); 0 if none.
     pub start_ns: u64,
     /// Alerts not final yet (open or claimed). New in v2.
@@ -571,35 +577,6 @@ pub struct StationStatus {
     /// Who started the hold (empty if none). New in v2.
     #[serde(default)]
     pub hold_by: OperatorName,
-}
-
-impl StationStatus {
-    /// Whether robot `robot` (1-based) is marked lost; false outside 1..=256.
-    pub fn is_lost(&self, robot: u32) -> bool {
-        match Self::bit(robot) {
-            Some((word, bit)) => self.lost_mask[word] & bit != 0,
-            None => false,
-        }
-    }
-
-    /// Marks robot `robot` (1-based) lost or back; ignored outside 1..=256.
-    pub fn set_lost(&mut self, robot: u32, lost: bool) {
-        if let Some((word, bit)) = Self::bit(robot) {
-            if lost {
-                self.lost_mask[word] |= bit;
-            } else {
-                self.lost_mask[word] &= !bit;
-            }
-        }
-    }
-
-    fn bit(robot: u32) -> Option<(usize, u64)> {
-        if robot == 0 || robot > STATUS_MAX_ROBOTS {
-            return None;
-        }
-        let index = robot - 1;
-        Some(((index / 64) as usize, 1u64 << (index % 64)))
-    }
 }
 
 mod supervision;
@@ -697,16 +674,18 @@ mod tests {
     }
 
     #[test]
-    fn status_lost_mask() {
-        let mut status = StationStatus::default();
-        status.set_lost(1, true);
-        status.set_lost(65, true);
-        status.set_lost(256, true);
-        status.set_lost(257, true);
-        assert!(status.is_lost(1) && status.is_lost(65) && status.is_lost(256));
-        assert!(!status.is_lost(2) && !status.is_lost(0) && !status.is_lost(257));
-        assert_eq!(status.lost_mask, [1, 1, 0, 1 << 63]);
-        status.set_lost(65, false);
-        assert!(!status.is_lost(65));
+    fn a_status_names_every_lost_robot_up_to_the_scenario_limit() {
+        let mut status = StationStatus { robot_count: 1024, ..StationStatus::default() };
+        for robot in [1, 256, 257, 1024] {
+            assert!(status.lost.set(robot, true), "{robot}");
+        }
+        let beyond = crate::scenario::MAX_ROBOTS as u32 + 1;
+        assert!(!status.lost.set(0, true) && !status.lost.set(beyond, true));
+        assert!(!status.lost.contains(0) && !status.lost.contains(beyond));
+        let json = serde_json::to_value(status).unwrap();
+        assert_eq!(json["lost"], serde_json::json!([1, 256, 257, 1024]));
+        assert_eq!(serde_json::from_value::<StationStatus>(json).unwrap(), status);
+        let bytes = postcard::to_allocvec(&status).unwrap();
+        assert_eq!(postcard::from_bytes::<StationStatus>(&bytes).unwrap(), status);
     }
 }

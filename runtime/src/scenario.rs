@@ -28,6 +28,9 @@ pub const MAX_NAME_LEN: usize = 64;
 /// The most robots a scenario may hold: robot ids, service tables and the
 /// station's per-robot state are sized by it before a run starts, so an
 /// absurd count fails here instead of exhausting the host half-way through.
+/// The station status's set of lost robots ([`crate::msg::RobotSet`]) has
+/// one bit for each, so no robot of a valid scenario goes unreported;
+/// raising this changes that message's layout (bump its version).
 pub const MAX_ROBOTS: usize = 4096;
 
 /// The most obstacles a scenario may hold: every robot checks each of them
@@ -615,7 +618,14 @@ impl Scenario {
             v.fail("robots", "at least one robot is needed".into());
         }
         if self.robots.len() > MAX_ROBOTS {
-            v.fail("robots", format!("{} robots: at most {MAX_ROBOTS}", self.robots.len()));
+            v.fail(
+                "robots",
+                format!(
+                    "{} robots: at most {MAX_ROBOTS} (the station status names lost robots \
+                     up to that id)",
+                    self.robots.len()
+                ),
+            );
         }
         let v_max = self.control.v_max;
         for (i, r) in self.robots.iter().enumerate() {
@@ -982,5 +992,20 @@ mod tests {
                 Ok(_) => panic!("{a} {h} accepted"),
             }
         }
+    }
+
+    #[test]
+    fn more_robots_than_the_status_can_name_lost_are_refused() {
+        let origin = Path::new("paper.toml");
+        let (head, rest) = PAPER.split_once("[[robots]]").unwrap();
+        let tail = &rest[rest.find("[hddm]").unwrap()..];
+        let robot = "[[robots]]\nstart = [8.78, 4.0]\ngoal = [24.0, 4.0]\n";
+        let many = |n: usize| format!("{head}{}{tail}", robot.repeat(n));
+        let at_limit = Scenario::parse(&many(MAX_ROBOTS), origin);
+        assert_eq!(at_limit.map(|s| s.robot_count()).ok(), Some(MAX_ROBOTS));
+        let e = Scenario::parse(&many(MAX_ROBOTS + 1), origin).unwrap_err();
+        assert_eq!(e.field, "robots", "{e}");
+        assert!(e.message.contains("4097 robots: at most 4096"), "{e}");
+        assert!(e.message.contains("station status"), "{e}");
     }
 }

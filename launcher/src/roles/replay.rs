@@ -369,7 +369,7 @@ mod tests {
         // Inputs replay robot states only: another status version does not matter.
         assert_eq!(wire_mismatch(&recorded, Selection::Inputs), None);
         let why = wire_mismatch(&recorded, Selection::All).expect("refused");
-        assert!(why.contains("swarm.StationStatus.v9") && why.contains("swarm.StationStatus.v3"));
+        assert!(why.contains("swarm.StationStatus.v9") && why.contains("swarm.StationStatus.v4"));
         recorded.insert("RobotState".into(), "swarm.RobotState.v9".into());
         let why = wire_mismatch(&recorded, Selection::Inputs).expect("refused");
         assert!(why.contains("RobotState: recorded swarm.RobotState.v9"), "{why}");

@@ -511,8 +511,9 @@ impl<'a> StationLoop<'a> {
                 .unwrap_or_default(),
             ..StationStatus::default()
         };
+        // Every id fits: the scenario holds at most `RobotSet::CAPACITY` robots.
         for (id, lost) in self.liveness.lost_flags() {
-            status.set_lost(id, lost);
+            status.lost.set(id, lost);
         }
         self.ports.status.publish(&status)?;
         self.ports.requests.update_connections()?;

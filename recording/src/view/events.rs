@@ -23,8 +23,8 @@ use foxglove::messages::{Log, Timestamp, log::Level};
 use swarm_runtime::msg::{
     AckOutcome, ActionCode, ActionReply, AlertCause, AlertUpdate, ChangeCode, CommandAck,
     HumanTaskStatus, InterventionCommand, InterventionRequest, OperatorName, ProcessChange,
-    ProcessEvent, RefusalCode, RequestAction, ResponseCode, RetractCode, STATUS_MAX_ROBOTS,
-    StationStatus, Tier,
+    ProcessEvent, RefusalCode, RequestAction, ResponseCode, RetractCode, RobotSet, StationStatus,
+    Tier,
 };
 
 use super::scene::TaskEnd;
@@ -36,7 +36,7 @@ pub(super) struct EventLog {
     /// The latest command id logged per robot (0: none yet).
     last_command: Vec<u64>,
     /// The station's lost robots as last logged.
-    lost: [u64; 4],
+    lost: RobotSet,
     /// Per operator, the reply last logged.
     last_reply: HashMap<OperatorName, ReplyKey>,
 }
@@ -57,7 +57,7 @@ impl EventLog {
         Self {
             log: Log::default(),
             last_command: vec![0; robots],
-            lost: [0; 4],
+            lost: RobotSet::new(),
             last_reply: HashMap::new(),
         }
     }
@@ -150,17 +150,17 @@ impl EventLog {
     /// The robots the station lost or got back since the last status;
     /// false (no entry) if nothing changed.
     pub fn status(&mut self, status: &StationStatus, at: Timestamp) -> bool {
-        if status.lost_mask == self.lost {
+        let changed = status.lost.symmetric_difference(&self.lost);
+        if changed.is_empty() {
             return false;
         }
-        let before = StationStatus { lost_mask: self.lost, ..*status };
-        self.lost = status.lost_mask;
-        let changed = |robot: &u32| before.is_lost(*robot) != status.is_lost(*robot);
-        let any_lost = (1..=STATUS_MAX_ROBOTS).filter(changed).any(|r| status.is_lost(r));
+        self.lost = status.lost;
+        let any_lost = changed.iter().any(|r| status.lost.contains(r));
         let level = if any_lost { Level::Warning } else { Level::Info };
         self.entry(at, level, "station", |m| {
-            for (n, robot) in (1..=STATUS_MAX_ROBOTS).filter(changed).enumerate() {
-                let what = if status.is_lost(robot) { "lost (silent too long)" } else { "back" };
+            for (n, robot) in changed.iter().enumerate() {
+                let what =
+                    if status.lost.contains(robot) { "lost (silent too long)" } else { "back" };
                 let sep = if n == 0 { "" } else { "; " };
                 write!(m, "{sep}robot {robot} {what}")?;
             }

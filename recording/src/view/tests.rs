@@ -258,11 +258,11 @@ fn requests_and_lost_robots_are_logged_once_per_change() {
     view.on_message(&Payload::Request(cleared), 2, &mut sink).unwrap();
     let mut status = StationStatus { robot_count: 3, ..StationStatus::default() };
     view.on_message(&Payload::Status(status), 3, &mut sink).unwrap();
-    status.set_lost(3, true);
-    status.set_lost(1, true);
+    status.lost.set(3, true);
+    status.lost.set(1, true);
     view.on_message(&Payload::Status(status), 4, &mut sink).unwrap();
     view.on_message(&Payload::Status(status), 5, &mut sink).unwrap();
-    status.set_lost(3, false);
+    status.lost.set(3, false);
     view.on_message(&Payload::Status(status), 6, &mut sink).unwrap();
     let logs = sink.logs();
     let lines: Vec<_> = logs.iter().map(|l| (l.level, l.message.as_str())).collect();

@@ -50,7 +50,7 @@ message! {
     InterventionRequest => "swarm.InterventionRequest.v3",
     InterventionCommand => "swarm.InterventionCommand.v4",
     CommandAck => "swarm.CommandAck.v2",
-    StationStatus => "swarm.StationStatus.v3",
+    StationStatus => "swarm.StationStatus.v4",
     DecisionState => "swarm.DecisionState.v4",
     AlertUpdate => "swarm.AlertUpdate.v3",
     OperatorAction => "swarm.OperatorAction.v2",
