@@ -336,14 +336,14 @@ fn raw_terminated(node: &iceoryx2::node::Node<iceoryx2::service::ipc::Service>) 
 
 /// The raw legs' service settings: those of the deployment's robot-state
 /// and station-wake services (the hops they stand for: buffer 16, history
-/// 1), for the scenario's robots.
+/// 1), for the scenario's bus.
 fn deployment_settings(
     args: &LegOptions,
 ) -> Result<(ServiceSettings, ServiceSettings), BenchError> {
-    let robots = leg_scenario(args)?.robot_count();
+    let bus = BusConfig::for_scenario(&leg_scenario(args)?, &args.domain);
     Ok((
-        ServiceSettings::for_topic(&Topic::RobotState(1), robots),
-        ServiceSettings::for_topic(&Topic::StationWake, robots),
+        ServiceSettings::for_topic(&Topic::RobotState(1), &bus),
+        ServiceSettings::for_topic(&Topic::StationWake, &bus),
     ))
 }
 

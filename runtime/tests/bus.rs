@@ -327,8 +327,10 @@ fn mismatched_types_and_settings_fail_loudly() {
     assert!(matches!(err, BusError::IncompatibleType { .. }), "{err}");
     assert!(err.to_string().contains("swarm clean --domain"), "{err}");
 
-    // A process that believes the swarm is larger cannot use the smaller service...
-    let big = domain.bus(20, "big");
+    // A process that believes the swarm is larger and its robots read each
+    // other cannot use the smaller service...
+    let big_config = BusConfig { robots_read_peers: true, ..domain.config(20) };
+    let big = Bus::open(&big_config, "big").unwrap();
     let err = big.subscriber::<RobotState>(&Topic::RobotState(1)).unwrap_err();
     assert!(matches!(err, BusError::IncompatibleService { .. }), "{err}");
     // ...nor the smaller event service.
@@ -701,7 +703,7 @@ fn a_command_service_made_with_a_looser_limit_is_refused() {
     let mut config = iceoryx2::config::Config::default();
     config.global.prefix = FileName::new(file_prefix(&d.0).unwrap().as_bytes()).unwrap();
     let node = NodeBuilder::new().config(&config).create::<ipc::Service>().unwrap();
-    let service = Topic::Command(2).service(SWARM, 2);
+    let service = Topic::Command(2).service(&d.config(2));
     let name = ServiceName::new(&service.path).unwrap();
     let s = service.settings;
     let loose = node

@@ -25,19 +25,30 @@ pub struct BusConfig {
     /// Robots in the swarm; sizes every service. Give every process of a
     /// deployment the same value.
     pub robots: usize,
+    /// Whether every robot reads every other robot's state (the scenario's
+    /// inter-robot avoidance): only then does a robot's state service admit
+    /// a subscriber per robot. Give every process of a deployment the same
+    /// value.
+    pub robots_read_peers: bool,
 }
 
 impl BusConfig {
-    /// A config from its three parts.
+    /// A config from its parts, for a swarm whose robots do not read each
+    /// other: what a tool (`swarm topic echo`, `swarm status`) that opens
+    /// a deployment's existing services asks for.
     pub fn new(domain: impl Into<String>, swarm: impl Into<String>, robots: usize) -> Self {
-        Self { domain: domain.into(), swarm: swarm.into(), robots }
+        Self { domain: domain.into(), swarm: swarm.into(), robots, robots_read_peers: false }
     }
 
     /// The bus of `scenario`'s deployment in `domain`: its topics live under
-    /// the scenario's name and its services are sized for its robots, so
-    /// every process of the deployment opens them with the same settings.
+    /// the scenario's name and its services are sized for its robots and
+    /// whether they avoid each other, so every process of the deployment,
+    /// reading the same scenario, opens them with the same settings.
     pub fn for_scenario(scenario: &Scenario, domain: &str) -> Self {
-        Self::new(domain, scenario.name.clone(), scenario.robot_count())
+        Self {
+            robots_read_peers: scenario.inter_robot.is_some(),
+            ..Self::new(domain, scenario.name.clone(), scenario.robot_count())
+        }
     }
 }
 
@@ -61,14 +72,34 @@ pub struct ServiceSettings {
     pub max_event_id: usize,
 }
 
+/// Subscribers of any one topic on a host that are not robots: the
+/// station, the recorder, the host bridge, operators and consoles, `swarm
+/// topic echo`/`hz` and `swarm status`, and a restarted process whose
+/// predecessor's port is not cleaned up yet. No robot reads a station,
+/// alert or command topic (its own commands aside), so these need no more
+/// as the swarm grows: sized by the robot count, as before, a robot's
+/// every service held `robots + 8` subscriber queues in shared memory, and
+/// the swarm's memory grew with the square of the robots (iceoryx2 sizes a
+/// publisher's memory for every subscriber the service admits).
+pub const OBSERVERS: usize = 16;
+
+/// Node slots a service keeps beyond its senders and receivers: processes
+/// that died and whose nodes are not cleaned up yet (a restarted agent
+/// opens its services beside its predecessor's remains); without them a
+/// restart fails with "process limit reached".
+const DEAD_NODE_SLACK: usize = 8;
+
 impl ServiceSettings {
-    /// The settings of `topic` for a swarm of `robots`.
+    /// The settings of `topic` on the bus `bus`.
     ///
-    /// * receivers `robots + 8`: every robot reads every other robot's
-    ///   state, plus the station, the host bridge and tools like
-    ///   `swarm topic echo` (iceoryx2's default of 8 breaks at 8 robots);
-    /// * nodes `robots + 16`: iceoryx2's default of 20 fails from ~20 robots;
-    /// * buffer 16: rides out the 40-90 ms stalls of a loaded VM at 100 Hz;
+    /// * receivers [`OBSERVERS`] (16), plus, on a robot's state when the
+    ///   robots read each other (`bus.robots_read_peers`), every other
+    ///   robot, plus, on a robot's commands, the robot;
+    /// * nodes: every sender and receiver a process of its own, plus 8
+    ///   for dead ones (see `DEAD_NODE_SLACK`);
+    /// * buffer 16: rides out the 40-90 ms stalls of a loaded VM at 100 Hz
+    ///   (a peer reading states wants only the latest, but iceoryx2 sizes
+    ///   every subscriber's queue alike, so the station's need sets it);
     /// * history 1 for state, decision and status (a late joiner wants the latest
     ///   value only), 8 for commands, acks and requests (nothing sent while
     ///   a peer is still connecting is lost);
@@ -77,88 +108,42 @@ impl ServiceSettings {
     ///   else 3 (operator and a re-sending console or launcher, plus the
     ///   host bridge); event notifiers `robots + 8`
     ///   (every robot may wake the station), listeners 8.
-    pub fn for_topic(topic: &Topic, robots: usize) -> Self {
-        let max_receivers = robots + 8;
-        let max_nodes = robots + 16;
+    pub fn for_topic(topic: &Topic, bus: &BusConfig) -> Self {
+        let peers = if bus.robots_read_peers { bus.robots.saturating_sub(1) } else { 0 };
+        let settings = |max_senders, max_receivers, buffer, history| Self {
+            max_senders,
+            max_receivers,
+            max_nodes: max_senders + max_receivers + DEAD_NODE_SLACK,
+            buffer,
+            history,
+            max_event_id: 0,
+        };
         match topic {
-            Topic::RobotState(_) | Topic::Decision(_) => Self {
-                max_senders: 2,
-                max_receivers,
-                max_nodes,
-                buffer: 16,
-                history: 1,
-                max_event_id: 0,
-            },
-            Topic::Status => Self {
-                max_senders: 3,
-                max_receivers,
-                max_nodes,
-                buffer: 16,
-                history: 1,
-                max_event_id: 0,
-            },
+            Topic::RobotState(_) => settings(2, OBSERVERS + peers, 16, 1),
+            Topic::Decision(_) => settings(2, OBSERVERS, 16, 1),
+            Topic::Status => settings(3, OBSERVERS, 16, 1),
             // One writer of a robot's commands on each host: the station
             // on its own, the host bridge on a robot's; nobody else can
             // open a command publisher while it lives.
-            Topic::Command(_) => Self {
-                max_senders: 1,
-                max_receivers,
-                max_nodes,
-                buffer: 16,
-                history: 8,
-                max_event_id: 0,
-            },
-            Topic::CommandAck(_) | Topic::Request => Self {
-                max_senders: 3,
-                max_receivers,
-                max_nodes,
-                buffer: 16,
-                history: 8,
-                max_event_id: 0,
-            },
+            Topic::Command(_) => settings(1, OBSERVERS + 1, 16, 8),
+            Topic::CommandAck(_) | Topic::Request => settings(3, OBSERVERS, 16, 8),
             // Alerts and replies: a burst (a hold-all answers and changes
             // many at once; a snapshot sends every open alert) must fit the
             // queue of a console that is slow to drain; a late console asks
             // for a snapshot rather than relying on history.
-            Topic::Alerts | Topic::Reply => Self {
-                max_senders: 3,
-                max_receivers,
-                max_nodes,
-                buffer: 256,
-                history: 16,
-                max_event_id: 0,
-            },
+            Topic::Alerts | Topic::Reply => settings(3, OBSERVERS, 256, 16),
             // An operator's actions: its own process (several consoles may
             // share a name, e.g. a restart overlapping its predecessor),
             // the host bridge; history so an action sent while the station
             // connects is not lost.
-            Topic::OperatorAction(_) => Self {
-                max_senders: 4,
-                max_receivers: 8,
-                max_nodes: 16,
-                buffer: 64,
-                history: 8,
-                max_event_id: 0,
-            },
+            Topic::OperatorAction(_) => settings(4, 8, 64, 8),
             // The launcher's process events: its own publisher and the
             // host bridge's; history so a station that restarts hears what
             // was published while it was down.
-            Topic::Supervision => Self {
-                max_senders: 2,
-                max_receivers,
-                max_nodes,
-                buffer: 64,
-                history: 16,
-                max_event_id: 0,
-            },
-            Topic::StationWake | Topic::OperatorWake => Self {
-                max_senders: robots + 8,
-                max_receivers: 8,
-                max_nodes,
-                buffer: 0,
-                history: 0,
-                max_event_id: robots,
-            },
+            Topic::Supervision => settings(2, OBSERVERS, 64, 16),
+            Topic::StationWake | Topic::OperatorWake => {
+                Self { max_event_id: bus.robots, ..settings(bus.robots + 8, 8, 0, 0) }
+            }
         }
     }
 }
@@ -183,8 +168,8 @@ impl ServiceSettings {
 /// What the bus can open: a deployment [`Topic`] or a [`BenchTopic`];
 /// sealed.
 pub trait BusTopic: sealed::Sealed {
-    /// Its service in the namespace of `swarm`, for a swarm of `robots`.
-    fn service(&self, swarm: &str, robots: usize) -> TopicService;
+    /// Its service on the bus `bus`.
+    fn service(&self, bus: &BusConfig) -> TopicService;
 }
 
 /// What the bus needs to know to open a topic's service.
@@ -205,16 +190,16 @@ mod sealed {
 }
 
 impl BusTopic for Topic {
-    fn service(&self, swarm: &str, robots: usize) -> TopicService {
-        let settings = ServiceSettings::for_topic(self, robots);
-        TopicService { path: self.path(swarm), is_event: self.is_event(), settings }
+    fn service(&self, bus: &BusConfig) -> TopicService {
+        let settings = ServiceSettings::for_topic(self, bus);
+        TopicService { path: self.path(&bus.swarm), is_event: self.is_event(), settings }
     }
 }
 
 impl BusTopic for BenchTopic {
-    fn service(&self, swarm: &str, _robots: usize) -> TopicService {
+    fn service(&self, bus: &BusConfig) -> TopicService {
         let settings = ServiceSettings::for_bench(self);
-        TopicService { path: self.path(swarm), is_event: self.is_event(), settings }
+        TopicService { path: self.path(&bus.swarm), is_event: self.is_event(), settings }
     }
 }
 
@@ -222,14 +207,43 @@ impl BusTopic for BenchTopic {
 mod tests {
     use super::*;
 
+    fn receivers(topic: Topic, robots: usize, robots_read_peers: bool) -> usize {
+        let bus = BusConfig { robots_read_peers, ..BusConfig::new("d", "s", robots) };
+        ServiceSettings::for_topic(&topic, &bus).max_receivers
+    }
+
     #[test]
-    fn settings_scale_with_the_swarm() {
-        let s = ServiceSettings::for_topic(&Topic::RobotState(1), 64);
-        assert_eq!((s.max_receivers, s.max_nodes, s.history), (72, 80, 1));
-        assert!(s.buffer >= 8);
-        let c = ServiceSettings::for_topic(&Topic::Command(1), 64);
+    fn only_a_robots_state_read_by_its_peers_grows_with_the_swarm() {
+        for robots in [1, 8, 64, 1024] {
+            assert_eq!(receivers(Topic::RobotState(1), robots, false), OBSERVERS, "{robots}");
+            assert_eq!(receivers(Topic::RobotState(1), robots, true), OBSERVERS + robots - 1);
+            for read_peers in [false, true] {
+                for topic in [Topic::Decision(1), Topic::CommandAck(1), Topic::Status] {
+                    assert_eq!(receivers(topic, robots, read_peers), OBSERVERS, "{topic:?}");
+                }
+                assert_eq!(receivers(Topic::Command(1), robots, read_peers), OBSERVERS + 1);
+                assert_eq!(receivers(Topic::Alerts, robots, read_peers), OBSERVERS);
+            }
+        }
+    }
+
+    #[test]
+    fn settings_follow_the_scenario_every_process_reads() {
+        let paper = include_str!("../../../deploy/scenarios/paper.toml");
+        let mut scenario = Scenario::parse(paper, std::path::Path::new("paper.toml")).unwrap();
+        let bus = BusConfig::for_scenario(&scenario, "d");
+        assert_eq!((bus.robots, bus.robots_read_peers), (3, false));
+        let s = ServiceSettings::for_topic(&Topic::RobotState(1), &bus);
+        assert_eq!((s.max_senders, s.max_receivers, s.max_nodes), (2, 16, 26));
+        assert_eq!((s.buffer, s.history), (16, 1));
+        scenario.inter_robot =
+            Some(crate::scenario::InterRobotConfig { safety_distance: 0.5, gain: 1.0 });
+        let bus = BusConfig::for_scenario(&scenario, "d");
+        let s = ServiceSettings::for_topic(&Topic::RobotState(1), &bus);
+        assert_eq!((s.max_receivers, s.max_nodes), (18, 28));
+        let c = ServiceSettings::for_topic(&Topic::Command(1), &bus);
         assert!(c.history >= 8 && c.max_senders == 1);
-        let e = ServiceSettings::for_topic(&Topic::StationWake, 64);
-        assert!(e.max_senders >= 72);
+        let e = ServiceSettings::for_topic(&Topic::StationWake, &bus);
+        assert!(e.max_senders >= 3 + 8 && e.max_event_id == 3);
     }
 }

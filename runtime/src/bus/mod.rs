@@ -11,10 +11,12 @@
 //! * **Identical service settings everywhere.** Every process opens a topic
 //!   with `open_or_create` and the settings of [`ServiceSettings::for_topic`]
 //!   (benchmark streams: [`ServiceSettings::for_bench`]),
-//!   which depend only on the topic and [`BusConfig::robots`]; whichever
-//!   process comes first creates the service. iceoryx2 accepts an existing
-//!   service whose limits are at least the requested ones, so a deployment
-//!   must give every process the same robot count.
+//!   which depend only on the topic, [`BusConfig::robots`] and
+//!   [`BusConfig::robots_read_peers`], both from the scenario every process
+//!   reads ([`BusConfig::for_scenario`]); whichever process comes first
+//!   creates the service. iceoryx2 accepts an existing service whose limits
+//!   are at least the requested ones, so a deployment must give every
+//!   process the same scenario.
 //! * **Type safety across processes.** Payloads are the `#[repr(C)]` structs
 //!   of [`crate::msg`] with versioned iceoryx2 type names; a process of a
 //!   build whose message differs gets [`BusError::IncompatibleType`].
@@ -308,8 +310,7 @@ impl<S: Service> Bus<S> {
         topic: &dyn BusTopic,
         event: bool,
     ) -> Result<(PortId, ServiceSettings), BusError> {
-        let TopicService { path, is_event, settings } =
-            topic.service(&self.config.swarm, self.config.robots);
+        let TopicService { path, is_event, settings } = topic.service(&self.config);
         if is_event != event {
             return Err(BusError::InvalidName {
                 what: "topic",
