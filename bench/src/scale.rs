@@ -25,6 +25,7 @@ use std::time::Instant;
 use serde::Serialize;
 use serde_json::Value;
 use swarm_runtime::Scenario;
+use swarm_runtime::scenario::MAX_ROBOTS;
 
 use swarm_launcher::up::{UpOptions, up};
 
@@ -136,8 +137,10 @@ pub struct Report {
 
 /// `swarm bench scale`.
 pub fn run(args: &ScaleOptions) -> Result<(), BenchError> {
-    if args.sizes.is_empty() || args.sizes.iter().any(|&n| n == 0 || n > 256) {
-        return Err(BenchError::BadInput("--sizes: give robot counts between 1 and 256".into()));
+    if args.sizes.is_empty() || args.sizes.iter().any(|&n| n == 0 || n > MAX_ROBOTS) {
+        return Err(BenchError::BadInput(format!(
+            "--sizes: give robot counts between 1 and {MAX_ROBOTS}"
+        )));
     }
     if !(args.seconds.is_finite() && args.seconds >= 1.0) {
         return Err(BenchError::BadInput("--seconds must be at least 1".into()));
@@ -293,7 +296,7 @@ mod tests {
 
     #[test]
     fn generated_scenarios_are_valid_for_every_size() {
-        for n in [1, 8, 64, 256] {
+        for n in [1, 8, 64, 256, 1024] {
             let s =
                 Scenario::parse(&lanes_scenario(n, 10.0, 100.0), Path::new("scale.toml")).unwrap();
             assert_eq!(s.robot_count(), n);

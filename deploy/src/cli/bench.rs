@@ -263,7 +263,7 @@ pub struct ScaleArgs {
     /// Robots tick at staggered phases of the period (lower latency, more station wake-ups).
     #[arg(long)]
     stagger: bool,
-    /// Every robot's control and publish rate (Hz), 1 to 1000.
+    /// Every robot's control and publish rate (Hz), 2 to 1000.
     #[arg(long, value_name = "HZ", default_value_t = 100.0)]
     rate: f64,
     /// Run the robots as fleets of up to K per agent process (`swarm up --robots-per-process`);
