@@ -71,7 +71,9 @@ use iceoryx2::prelude::*;
 use iceoryx2::service::builder::Builder as ServiceBuilder;
 
 pub use clean::{CleanReport, STARTING_GRACE};
-pub use config::{BusConfig, BusTopic, Ipc, IpcThreadSafe, ServiceSettings, TopicService};
+pub use config::{
+    BusConfig, BusTopic, Ipc, IpcThreadSafe, OBSERVERS, ServiceSettings, TopicService,
+};
 pub use domain::file_prefix;
 pub use error::{BusError, Terminated};
 pub use event::{Listener, Notifier};
