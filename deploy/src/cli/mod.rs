@@ -174,7 +174,9 @@ pub enum Command {
         (speed bound x dwell), a CUSUM on the lag rate, and the HDDM's Z; each family's operating \
         point at 1 / 5 / 10 % false alarms is chosen on the even (design) trials and reported on \
         the odd (report) trials with 95 % bootstrap intervals, with the hypothesis 'the HDDM detects a trap sooner than the best \
-        speed rule at 5 % false alarms'. Uses --jobs threads; results depend only on --seed and \
+        speed rule at 5 % false alarms'; each 5 % point then runs closed loop, the station running \
+        that rule with the scripted operator, on the report trials (completion, nuisance alarms, \
+        robot-time lost). Uses --jobs threads; results depend only on --seed and \
         --trials.\n\n\
         Writes DIR.partial/ and renames it to DIR: eval.json (= summary.json), sweep.json, \
         rules.json, trials.csv, delay_histograms.png, tradeoff.png, rules.png; prints the tables \
