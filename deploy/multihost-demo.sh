@@ -4,6 +4,7 @@
 #
 #   deploy/multihost-demo.sh --out DIR [--speed X] [--scenario FILE] [--cut-b AT:FOR]
 #                            [--kill-bridge-b AT] [--tcp] [--outsider CMD]
+#                            [--shards [--kill-shard-a AT]]
 #   deploy/multihost-demo.sh --bench --out DIR [--quick] [--scenario FILE]
 #
 # hostA (robots 1, 2), hostB (robot 3) and hostC (station, operator, zenoh
@@ -24,6 +25,13 @@
 # part of the deployment, with SWARM_DEMO_CERTS (the certificates' folder)
 # and SWARM_DEMO_ROUTER (hostC's endpoint) set; its output goes to
 # DIR/hosts/outsider.log, and the demo fails if it fails or runs over 60 s.
+# --shards runs the station as two shards over plain TCP
+# (deploy/hosts/demo-shards.toml): `west` on hostA (robots 1-2, its run
+# folder in DIR/hosts/hostA) and `east` on hostC (robot 3, standby for
+# west, its run folder in DIR); --kill-shard-a AT SIGKILLs hostA's station
+# shard AT seconds (wall) after the start: hostA's agents go on, east takes
+# their robots over, and hostA's launcher ending non-zero for its dead
+# shard is expected (said, not a failure of the demo).
 # --bench: hostA and hostC each get one idle anchor process instead, and
 # `swarm bench hosts --enter hostA=PID --enter hostC=PID --out DIR` (run
 # here, in the root namespace) starts the bridges and every sender and
@@ -40,7 +48,7 @@ set -euo pipefail
 
 here="$(cd "$(dirname "$0")" && pwd)"
 root="$(dirname "$here")"
-out="" speed=1 scenario="$root/deploy/scenarios/paper.toml" cut="" kill_bridge="" bench="" quick="" tcp="" outsider=""
+out="" speed=1 scenario="$root/deploy/scenarios/paper.toml" cut="" kill_bridge="" bench="" quick="" tcp="" outsider="" shards="" kill_shard=""
 while [ $# -gt 0 ]; do
   case "$1" in
     --out) out="$2"; shift 2 ;;
@@ -52,7 +60,9 @@ while [ $# -gt 0 ]; do
     --quick) quick=1; shift ;;
     --tcp) tcp=1; shift ;;
     --outsider) outsider="$2"; shift 2 ;;
-    -h|--help) sed -n '2,38p' "$0" | sed 's/^# \{0,1\}//'; exit 0 ;;
+    --shards) shards=1; tcp=1; shift ;;
+    --kill-shard-a) kill_shard="$2"; shift 2 ;;
+    -h|--help) sed -n '2,/^set -euo/{/^set -euo/!p}' "$0" | sed 's/^# \{0,1\}//'; exit 0 ;;
     *) echo "multihost-demo: unknown argument $1 (see --help)" >&2; exit 2 ;;
   esac
 done
@@ -62,6 +72,7 @@ if [ -n "$bench" ]; then
 else
   [ -z "$quick" ] || { echo "multihost-demo: --quick needs --bench" >&2; exit 2; }
 fi
+[ -z "$kill_shard" ] || [ -n "$shards" ] || { echo "multihost-demo: --kill-shard-a needs --shards" >&2; exit 2; }
 [ "$(id -u)" = 0 ] || { echo "multihost-demo: needs root (network namespaces)" >&2; exit 2; }
 command -v ip >/dev/null || { echo "multihost-demo: needs iproute2 (apt-get install -y iproute2)" >&2; exit 2; }
 swarm="${SWARM:-}"
@@ -72,6 +83,7 @@ if [ -z "$swarm" ]; then
 fi
 [ -x "${swarm:-}" ] || { echo "multihost-demo: no swarm binary: cargo build --release -p swarm-deploy, or set SWARM" >&2; exit 2; }
 manifest="$root/deploy/hosts/demo.toml"
+[ -n "$shards" ] && manifest="$root/deploy/hosts/demo-shards.toml"
 mkdir -p "$(dirname "$out")"
 out="$(cd "$(dirname "$out")" && pwd)/$(basename "$out")"
 [ -e "$out" ] && { echo "multihost-demo: $out exists" >&2; exit 2; }
@@ -200,6 +212,15 @@ if [ -n "$kill_bridge" ]; then
   echo "multihost-demo: hostB bridge (pid $bridge_pid) killed" >&2
 fi
 
+if [ -n "$kill_shard" ]; then
+  now=$(date +%s%N)
+  sleep "$(awk -v s="$start" -v n="$now" -v a="$kill_shard" 'BEGIN { d = (s - n) / 1e9 + a; print (d > 0 ? d : 0) }')"
+  shard_pid=$(pgrep -P "${pids[hostA]}" -f ' station ' | head -n 1)
+  [ -n "$shard_pid" ] || { echo "multihost-demo: hostA has no station shard to kill" >&2; exit 1; }
+  kill -KILL "$shard_pid"
+  echo "multihost-demo: hostA station shard (pid $shard_pid) killed at $(date +%s%N)" >&2
+fi
+
 if [ -n "$outsider" ]; then
   now=$(date +%s%N)
   sleep "$(awk -v s="$start" -v n="$now" 'BEGIN { d = (s - n) / 1e9 + 1; print (d > 0 ? d : 0) }')"
@@ -213,7 +234,13 @@ fi
 status=0
 for h in "${!pids[@]}"; do
   if wait "${pids[$h]}"; then :; else
-    code=$?; status=1
+    code=$?
+    if [ "$h" = hostA ] && [ -n "$kill_shard" ]; then
+      echo "multihost-demo: hostA ended $code for its killed shard, as expected" >&2
+      unset "pids[$h]"
+      continue
+    fi
+    status=1
     log="$out.hosts/$h.launcher.log"
     [ "$h" = hostX ] && log="$out.hosts/outsider.log"
     echo "multihost-demo: $h failed (exit $code); see $log" >&2

@@ -147,6 +147,8 @@ struct Outbound<T: Wire> {
     sub: Subscriber<T, IpcThreadSafe>,
     /// Whose messages these are, if the deployment fixes their writers.
     written: Option<Written>,
+    /// Skip what this bridge itself injected (a topic it also receives).
+    skip_own: bool,
     publisher: RemotePublisher<T>,
     robot_token: Option<RobotToken>,
 }
@@ -170,13 +172,18 @@ impl<T: Wire> Pump for Outbound<T> {
                 failed = Some(e);
             }
         };
-        let n = match self.written {
-            None => self.sub.drain(publish)?,
-            Some(topic) => {
+        let own = std::process::id();
+        let n = match (self.written, self.skip_own) {
+            (None, false) => self.sub.drain(publish)?,
+            (written, _) => {
                 let mut publish = publish;
                 let mut n = 0;
+                let skip_own = self.skip_own;
                 self.sub.drain_with_writer(|writer, m| {
-                    if writers.admits(topic, writer) {
+                    if skip_own && writer == Some(own) {
+                        return;
+                    }
+                    if written.is_none_or(|topic| writers.admits(topic, writer)) {
                         publish(m);
                         n += 1;
                     } else {
@@ -229,36 +236,39 @@ struct Inbound {
     _callback: RemoteCallback,
 }
 
-/// Which host owns (publishes) `topic`: the station is the one authority
-/// over the robots, so it sends their commands.
-fn owner<'a>(d: &'a Deployment, topic: &Topic) -> Option<&'a HostConfig> {
+/// The hosts that own (publish) `topic`: a robot's host its states and
+/// acks; the station shard that supervises a robot, and that shard's
+/// standby, its commands and decisions (the station is the one authority
+/// over the robots); a shard's host its own station streams; an operator's
+/// host its actions.
+fn owners<'a>(d: &'a Deployment, topic: &Topic) -> Vec<&'a HostConfig> {
     match topic {
-        Topic::RobotState(j) | Topic::CommandAck(j) => d.host_of_robot(*j),
-        Topic::Command(_)
-        | Topic::Request
-        | Topic::Status
-        | Topic::Decision(_)
-        | Topic::Alerts
-        | Topic::Reply => Some(d.station_host()),
-        Topic::OperatorAction(name) => d.host_of_operator(*name),
+        Topic::RobotState(j) | Topic::CommandAck(j) => d.host_of_robot(*j).into_iter().collect(),
+        Topic::Command(j) | Topic::Decision(j) => d.supervisors_of_robot(*j),
+        Topic::Request(k) | Topic::Status(k) | Topic::Alerts(k) | Topic::Reply(k) => {
+            d.shard(*k).and_then(|s| d.host(&s.host)).into_iter().collect()
+        }
+        Topic::OperatorAction(name) => d.host_of_operator(*name).into_iter().collect(),
         // Each host's launcher speaks of its own processes, on its host.
-        Topic::Supervision | Topic::StationWake | Topic::OperatorWake => None,
+        Topic::Supervision | Topic::StationWake | Topic::OperatorWake => Vec::new(),
     }
 }
 
 /// Whether `host` consumes `topic`.
-fn consumes(scenario: &Scenario, host: &HostConfig, topic: &Topic) -> bool {
+fn consumes(scenario: &Scenario, d: &Deployment, host: &HostConfig, topic: &Topic) -> bool {
+    let supervises = |j: u32| d.supervisors_of_robot(j).iter().any(|h| h.name == host.name);
     match topic {
-        Topic::RobotState(_) => {
-            host.station || (scenario.inter_robot.is_some() && !host.robots.is_empty())
+        Topic::RobotState(j) => {
+            supervises(*j) || (scenario.inter_robot.is_some() && !host.robots.is_empty())
         }
         Topic::Command(j) => host.robots.contains(j),
-        Topic::CommandAck(_) => host.station || host.operator,
-        Topic::Request | Topic::Decision(_) => host.operator,
-        Topic::Alerts | Topic::Reply => host.operator || !host.operators.is_empty(),
+        Topic::CommandAck(j) => supervises(*j) || host.operator,
+        Topic::Request(_) | Topic::Decision(_) => host.operator,
+        Topic::Alerts(_) | Topic::Reply(_) => host.operator || !host.operators.is_empty(),
         Topic::OperatorAction(_) => host.station,
-        Topic::Status | Topic::Supervision => false,
-        Topic::StationWake | Topic::OperatorWake => false,
+        // Every shard hears every other shard's heartbeat.
+        Topic::Status(_) => d.is_sharded() && host.station,
+        Topic::Supervision | Topic::StationWake | Topic::OperatorWake => false,
     }
 }
 
@@ -340,23 +350,34 @@ pub fn run_bridge(
 enum Route {
     /// iceoryx2 -> zenoh: the host owns it and another host consumes it.
     Send,
-    /// zenoh -> iceoryx2: the host consumes it and does not own it.
+    /// zenoh -> iceoryx2: the host consumes it and another host owns it.
     Receive,
+    /// Both: a topic with two owners (a robot's commands or decisions: its
+    /// shard and that shard's standby) on a host that owns it and consumes
+    /// what the other sends. The outbound side skips what this bridge
+    /// itself injected, and zenoh drops a session's own messages, so
+    /// nothing circles.
+    Both,
     /// Nothing: it stays on (or never reaches) the host.
     Neither,
 }
 
-/// What `me`'s bridge does with `topic`: only the owner sends, only what
-/// someone elsewhere consumes leaves the owner, and the owner never takes
-/// its own topic back (so no message circles).
+/// What `me`'s bridge does with `topic`: only an owner sends, only what
+/// someone elsewhere consumes leaves it, and a host takes a topic from
+/// zenoh only if another host owns it (so an owner never takes its own
+/// topic back).
 fn route(scenario: &Scenario, deployment: &Deployment, me: &HostConfig, topic: &Topic) -> Route {
-    if owner(deployment, topic).is_some_and(|h| h.name == me.name) {
-        let elsewhere = |h: &HostConfig| h.name != me.name && consumes(scenario, h, topic);
-        if deployment.hosts.iter().any(elsewhere) { Route::Send } else { Route::Neither }
-    } else if consumes(scenario, me, topic) {
-        Route::Receive
-    } else {
-        Route::Neither
+    let owners = owners(deployment, topic);
+    let owns = owners.iter().any(|h| h.name == me.name);
+    let elsewhere = |h: &HostConfig| h.name != me.name && consumes(scenario, deployment, h, topic);
+    let sends = owns && deployment.hosts.iter().any(elsewhere);
+    let receives =
+        consumes(scenario, deployment, me, topic) && owners.iter().any(|h| h.name != me.name);
+    match (sends, receives) {
+        (true, true) => Route::Both,
+        (true, false) => Route::Send,
+        (false, true) => Route::Receive,
+        (false, false) => Route::Neither,
     }
 }
 
@@ -369,7 +390,10 @@ fn bridged_topics(deployment: &Deployment, robots: u32) -> Vec<Topic> {
             [Topic::RobotState(j), Topic::Command(j), Topic::CommandAck(j), Topic::Decision(j)]
         })
         .collect();
-    topics.extend([Topic::Request, Topic::Status, Topic::Alerts, Topic::Reply]);
+    for shard in deployment.shards() {
+        let k = shard.id;
+        topics.extend([Topic::Request(k), Topic::Status(k), Topic::Alerts(k), Topic::Reply(k)]);
+    }
     let operators = deployment.hosts.iter().flat_map(|h| deployment.operators_of(h));
     topics.extend(operators.map(Topic::OperatorAction));
     topics
@@ -395,8 +419,9 @@ impl Links {
         let mut links =
             Links { pumps: Vec::new(), inbound: Vec::new(), inject_failed: Arc::default() };
         for topic in &bridged_topics(deployment, scenario.robot_count() as u32) {
-            match route(scenario, deployment, me, topic) {
-                Route::Send => {
+            let route = route(scenario, deployment, me, topic);
+            match route {
+                Route::Send | Route::Both => {
                     let robot_token = match topic {
                         Topic::RobotState(j) => Some(RobotToken {
                             session: remote.session().clone(),
@@ -406,13 +431,14 @@ impl Links {
                         }),
                         _ => None,
                     };
-                    links.pumps.push(outbound(bus, remote, topic, robot_token)?);
+                    let skip_own = route == Route::Both;
+                    links.pumps.push(outbound(bus, remote, topic, robot_token, skip_own)?);
                 }
-                Route::Receive => {
-                    let inbound = inbound_topic(bus, remote, me, topic, &links.inject_failed)?;
-                    links.inbound.push(inbound);
-                }
-                Route::Neither => {}
+                Route::Receive | Route::Neither => {}
+            }
+            if matches!(route, Route::Receive | Route::Both) {
+                let inbound = inbound_topic(bus, remote, me, topic, &links.inject_failed)?;
+                links.inbound.push(inbound);
             }
         }
         Ok(links)
@@ -542,21 +568,24 @@ fn outbound(
     remote: &RemoteBus,
     topic: &Topic,
     robot_token: Option<RobotToken>,
+    skip_own: bool,
 ) -> Result<Box<dyn Pump>, BridgeError> {
     fn make<T: Wire>(
         bus: &ThreadSafeBus,
         remote: &RemoteBus,
         topic: &Topic,
         robot_token: Option<RobotToken>,
+        skip_own: bool,
     ) -> Result<Box<dyn Pump>, BridgeError> {
         Ok(Box::new(Outbound::<T> {
             sub: bus.subscriber::<T>(topic)?,
             written: Written::of(topic),
+            skip_own,
             publisher: remote.publisher::<T>(topic)?,
             robot_token,
         }))
     }
-    by_message_type!(topic.kind(), T => make::<T>(bus, remote, topic, robot_token),
+    by_message_type!(topic.kind(), T => make::<T>(bus, remote, topic, robot_token, skip_own),
         events => unreachable!("event topics are not bridged"))
 }
 
@@ -612,7 +641,9 @@ fn inbound_topic(
         Topic::RobotState(_) | Topic::OperatorAction(_) if me.station => {
             Some(bus.notifier(&Topic::StationWake)?)
         }
-        Topic::Request | Topic::Alerts | Topic::Reply => Some(bus.notifier(&Topic::OperatorWake)?),
+        Topic::Request(_) | Topic::Alerts(_) | Topic::Reply(_) => {
+            Some(bus.notifier(&Topic::OperatorWake)?)
+        }
         _ => None,
     };
     by_message_type!(topic.kind(), T => make::<T>(bus, remote, topic, wake, failed.clone()),
@@ -624,8 +655,14 @@ mod tests {
     use std::path::Path;
 
     use swarm_runtime::msg::OperatorName;
+    use swarm_runtime::shard::Shard;
 
     use super::*;
+
+    /// The names of the hosts that own `topic`.
+    fn owner_names(d: &Deployment, topic: &Topic) -> Vec<String> {
+        owners(d, topic).iter().map(|h| h.name.clone()).collect()
+    }
 
     fn scenario() -> Scenario {
         let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
@@ -661,18 +698,18 @@ mod tests {
 
     /// The hosts that consume `topic`.
     fn consumers(s: &Scenario, d: &Deployment, topic: &Topic) -> Vec<String> {
-        d.hosts.iter().filter(|h| consumes(s, h, topic)).map(|h| h.name.clone()).collect()
+        d.hosts.iter().filter(|h| consumes(s, d, h, topic)).map(|h| h.name.clone()).collect()
     }
 
     #[test]
     fn the_station_owns_commands_alerts_and_replies() {
         let (s, d) = (scenario(), deployment());
-        for topic in [Topic::Command(2), Topic::Alerts, Topic::Reply] {
-            assert_eq!(owner(&d, &topic).map(|h| h.name.as_str()), Some("station"), "{topic}");
+        for topic in [Topic::Command(2), Topic::Alerts(Shard::WHOLE), Topic::Reply(Shard::WHOLE)] {
+            assert_eq!(owner_names(&d, &topic), ["station"], "{topic}");
         }
         assert_eq!(consumers(&s, &d, &Topic::Command(2)), ["robots"]);
         // Every host with operators, the scripted one's included.
-        for topic in [Topic::Alerts, Topic::Reply] {
+        for topic in [Topic::Alerts(Shard::WHOLE), Topic::Reply(Shard::WHOLE)] {
             assert_eq!(consumers(&s, &d, &topic), ["robots", "station", "desk"], "{topic}");
         }
     }
@@ -682,15 +719,15 @@ mod tests {
         let (s, d) = (scenario(), deployment());
         for (name, host) in [("ana", "robots"), ("bo", "robots"), ("cy", "desk")] {
             let topic = action(name);
-            assert_eq!(owner(&d, &topic).map(|h| h.name.as_str()), Some(host), "{name}");
+            assert_eq!(owner_names(&d, &topic), [host], "{name}");
             assert_eq!(consumers(&s, &d, &topic), ["station"], "{name}");
         }
         // The scripted operator's default name, on the station's own host:
         // owned and consumed there, so it never crosses zenoh.
         let scripted = action(swarm_runtime::deployment::DEFAULT_OPERATOR);
-        assert_eq!(owner(&d, &scripted).map(|h| h.name.as_str()), Some("station"));
+        assert_eq!(owner_names(&d, &scripted), ["station"]);
         // A name the manifest does not declare has no owner: nobody sends it.
-        assert!(owner(&d, &action("eve")).is_none());
+        assert!(owners(&d, &action("eve")).is_empty());
     }
 
     #[test]
@@ -702,7 +739,13 @@ mod tests {
         let expected: Vec<Topic> =
             ["ana", "bo", swarm_runtime::deployment::DEFAULT_OPERATOR, "cy"].map(action).into();
         assert_eq!(actions, expected);
-        for t in [Topic::Alerts, Topic::Reply, Topic::Request, Topic::Status, Topic::Command(3)] {
+        for t in [
+            Topic::Alerts(Shard::WHOLE),
+            Topic::Reply(Shard::WHOLE),
+            Topic::Request(Shard::WHOLE),
+            Topic::Status(Shard::WHOLE),
+            Topic::Command(3),
+        ] {
             assert!(topics.contains(&t), "{t}");
         }
         assert!(!topics.iter().any(Topic::is_event));
@@ -720,7 +763,7 @@ mod tests {
         for topic in bridged_topics(&d, 3) {
             let senders = hosts_that(&s, &d, &topic, Route::Send);
             let receivers = hosts_that(&s, &d, &topic, Route::Receive);
-            let own = owner(&d, &topic).map(|h| h.name.clone());
+            let own = owner_names(&d, &topic).pop();
             let mut elsewhere = consumers(&s, &d, &topic);
             elsewhere.retain(|h| Some(h) != own.as_ref());
             assert_eq!(receivers, elsewhere, "{topic}");
@@ -728,16 +771,57 @@ mod tests {
             assert_eq!(senders, expected, "{topic}");
         }
         let station = d.station_host();
-        assert_eq!(route(&s, &d, station, &Topic::Alerts), Route::Send);
+        assert_eq!(route(&s, &d, station, &Topic::Alerts(Shard::WHOLE)), Route::Send);
         assert_eq!(route(&s, &d, station, &action("cy")), Route::Receive);
         // The scripted operator acts from the station's host: no zenoh hop.
         let scripted = action(swarm_runtime::deployment::DEFAULT_OPERATOR);
         assert_eq!(route(&s, &d, station, &scripted), Route::Neither);
         let desk = d.host("desk").unwrap();
         assert_eq!(route(&s, &d, desk, &action("cy")), Route::Send);
-        assert_eq!(route(&s, &d, desk, &Topic::Reply), Route::Receive);
-        assert_eq!(route(&s, &d, desk, &Topic::Request), Route::Neither);
+        assert_eq!(route(&s, &d, desk, &Topic::Reply(Shard::WHOLE)), Route::Receive);
+        assert_eq!(route(&s, &d, desk, &Topic::Request(Shard::WHOLE)), Route::Neither);
         let idle = d.host("idle").unwrap();
         assert!(bridged_topics(&d, 3).iter().all(|t| route(&s, &d, idle, t) == Route::Neither));
+    }
+
+    /// The demo's hosts with the station as two shards: `west` on hostA
+    /// (robots 1, 2, standby `east`), `east` on hostC (robot 3, the operator).
+    fn sharded() -> Deployment {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("hosts.toml");
+        let text = std::fs::read_to_string(
+            Path::new(env!("CARGO_MANIFEST_DIR")).join("../deploy/hosts/demo-shards.toml"),
+        )
+        .unwrap();
+        std::fs::write(&path, text).unwrap();
+        Deployment::load(&path, 3).unwrap()
+    }
+
+    #[test]
+    fn shards_send_their_own_streams_and_a_standby_reaches_the_robots_it_may_take_over() {
+        let (s, d) = (scenario(), sharded());
+        let [a, b, c] = ["hostA", "hostB", "hostC"].map(|h| d.host(h).unwrap());
+        let (west, east) = (Shard::new(1).unwrap(), Shard::new(2).unwrap());
+        let routes = |t: Topic| [a, b, c].map(|h| route(&s, &d, h, &t));
+        use Route::{Neither as N, Receive as R, Send as S};
+        // Robot 1's state reaches its shard (on its own host) and the standby.
+        assert_eq!(routes(Topic::RobotState(1)), [S, N, R]);
+        // Robot 3's reaches its shard only.
+        assert_eq!(routes(Topic::RobotState(3)), [N, S, R]);
+        // Robot 1's commands: its shard writes them on its host, the
+        // standby's come over zenoh.
+        assert_eq!(owner_names(&d, &Topic::Command(1)), ["hostA", "hostC"]);
+        assert_eq!(routes(Topic::Command(1)), [R, N, S]);
+        assert_eq!(routes(Topic::Command(3)), [N, R, S]);
+        // Each shard's streams leave its host; each hears the other's status.
+        assert_eq!(routes(Topic::Alerts(west)), [S, N, R]);
+        assert_eq!(routes(Topic::Alerts(east)), [N, N, N]);
+        assert_eq!(routes(Topic::Status(west)), [S, N, R]);
+        assert_eq!(routes(Topic::Status(east)), [R, N, S]);
+        // The operator's actions reach both shards.
+        assert_eq!(routes(action(swarm_runtime::deployment::DEFAULT_OPERATOR)), [R, N, S]);
+        let topics = bridged_topics(&d, 3);
+        assert!(topics.contains(&Topic::Reply(west)) && topics.contains(&Topic::Reply(east)));
+        assert!(!topics.contains(&Topic::Reply(Shard::WHOLE)));
     }
 }

@@ -205,7 +205,7 @@ mod tests {
         board.apply(&AlertUpdate {
             header: Header { robot: 2, t: 6.23, ..Header::default() },
             change: ChangeCode::Raised,
-            id: AlertId { deployment_start_ns: 1, robot: 2, episode: 1, revision: 0 },
+            id: AlertId { deployment_start_ns: 1, robot: 2, episode: 1, revision: 0, shard: 0 },
             state: AlertStateCode::Open,
             allowed: ResponseCode::InterveneAt.bit() | ResponseCode::Supervise.bit(),
             raised_at: 6.23,

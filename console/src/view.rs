@@ -636,7 +636,7 @@ mod tests {
         let mut u = AlertUpdate {
             header: Header { robot: 2, t: 6.23, ..Header::default() },
             change,
-            id: AlertId { deployment_start_ns: 1, robot: 2, episode: 1, revision: 0 },
+            id: AlertId { deployment_start_ns: 1, robot: 2, episode: 1, revision: 0, shard: 0 },
             tier: Tier::Warning,
             state,
             by: OperatorName::new(by).unwrap_or_default(),

@@ -123,7 +123,7 @@ mod tests {
     fn update(robot: u32, t: f64, change: ChangeCode, state: AlertStateCode) -> AlertUpdate {
         AlertUpdate {
             header: Header { robot, t, ..Header::default() },
-            id: AlertId { deployment_start_ns: 1, robot, episode: 1, revision: 0 },
+            id: AlertId { deployment_start_ns: 1, robot, episode: 1, revision: 0, shard: 0 },
             change,
             state,
             raised_at: robot as f64,

@@ -238,7 +238,7 @@ mod tests {
     fn alert(robot: u32, holder: Option<&str>) -> AlertUpdate {
         let mut u = AlertUpdate {
             header: Header { robot, t: 6.0, ..Header::default() },
-            id: AlertId { deployment_start_ns: 1, robot, episode: 1, revision: 0 },
+            id: AlertId { deployment_start_ns: 1, robot, episode: 1, revision: 0, shard: 0 },
             raised_at: f64::from(robot),
             allowed: ResponseCode::InterveneSuggested.bit() | ResponseCode::Supervise.bit(),
             ..AlertUpdate::default()

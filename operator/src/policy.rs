@@ -104,7 +104,7 @@ mod tests {
             | if suggests { ResponseCode::InterveneSuggested.bit() } else { 0 };
         AlertUpdate {
             header: Header { robot, t, ..Header::default() },
-            id: AlertId { deployment_start_ns: 0, robot, episode: 1, revision: 0 },
+            id: AlertId { deployment_start_ns: 0, robot, episode: 1, revision: 0, shard: 0 },
             raised_at: t,
             allowed,
             ..AlertUpdate::default()

@@ -25,8 +25,12 @@
 //!   `hold_by` (0, false, no operator);
 //! * `swarm.InterventionRequest.v2` and `.v1` (the same fields): no
 //!   `Forecast` or `ForecastCleared` action, no `p_within_5s` (NaN);
-//! * `swarm.AlertUpdate.v2` and `.v1` (the same fields): no `Forecast`
-//!   cause;
+//! * `swarm.AlertUpdate.v3`: alert ids without `shard` (0: an unsharded
+//!   station's);
+//! * `swarm.AlertUpdate.v2` and `.v1` (the same fields): that, and no
+//!   `Forecast` cause;
+//! * `swarm.ActionReply.v2` and `.v1` (the same fields; v2 marked the
+//!   checked receivers): the alert id without `shard`;
 //! * `swarm.DecisionState.v3`: no `sideways_offset` (NaN);
 //! * `swarm.DecisionState.v2` and `.v1` (the same fields): no forecast
 //!   (`forecast_t`, `p_within_5s`, `p_within_10s`, `eta_p10_s`,
@@ -42,8 +46,8 @@ use serde_json::Value;
 use swarm_runtime::bus::Message;
 use swarm_runtime::envelope::{Payload, Wire};
 use swarm_runtime::msg::{
-    AlertCause, AlertUpdate, CommandAction, DecisionState, InterventionCommand,
-    InterventionRequest, RequestAction, RobotSet, RobotState, StationStatus,
+    ActionReply, AlertCause, AlertId, AlertUpdate, CommandAction, DecisionState,
+    InterventionCommand, InterventionRequest, RequestAction, RobotSet, RobotState, StationStatus,
 };
 use swarm_runtime::topic::TopicKind;
 
@@ -54,7 +58,7 @@ pub type Decode = fn(&[u8]) -> Result<Payload, serde_json::Error>;
 
 /// The older versions this build reads, with their decoders (see the
 /// module docs).
-const OLD_VERSIONS: [(&str, Decode); 12] = [
+const OLD_VERSIONS: [(&str, Decode); 15] = [
     ("swarm.RobotState.v1", robot_state_v1),
     ("swarm.InterventionCommand.v1", command_v1),
     ("swarm.StationStatus.v3", status_v3),
@@ -62,20 +66,22 @@ const OLD_VERSIONS: [(&str, Decode); 12] = [
     ("swarm.StationStatus.v1", status_v1),
     ("swarm.InterventionRequest.v2", request_v2),
     ("swarm.InterventionRequest.v1", request_v2),
+    ("swarm.AlertUpdate.v3", alert_v3),
     ("swarm.AlertUpdate.v2", alert_v2),
     ("swarm.AlertUpdate.v1", alert_v2),
     ("swarm.DecisionState.v3", decision_v3),
     ("swarm.DecisionState.v2", decision_v2),
     ("swarm.DecisionState.v1", decision_v2),
+    ("swarm.ActionReply.v2", reply_v2),
+    ("swarm.ActionReply.v1", reply_v2),
 ];
 
 /// The names of the versions before the current ones that differ only in
 /// that name, with their message kind: read by the current decoder.
-const SAME_LAYOUT: [(&str, TopicKind); 5] = [
+const SAME_LAYOUT: [(&str, TopicKind); 4] = [
     ("swarm.RobotState.v2", TopicKind::RobotState),
     ("swarm.InterventionCommand.v3", TopicKind::Command),
     ("swarm.CommandAck.v1", TopicKind::CommandAck),
-    ("swarm.ActionReply.v1", TopicKind::Reply),
     ("swarm.ProcessEvent.v1", TopicKind::Supervision),
 ];
 
@@ -166,10 +172,38 @@ fn request_v2(data: &[u8]) -> Result<Payload, serde_json::Error> {
     Ok(Payload::Request(request))
 }
 
+/// An alert id of a version before shards: it has no `shard` (read as 0).
+fn unsharded(id: &AlertId, version: &str) -> Result<(), serde_json::Error> {
+    if id.shard == 0 {
+        return Ok(());
+    }
+    Err(serde_json::Error::custom(format!("an alert id's `shard` is newer than {version}")))
+}
+
+/// An alert update of a version before shards (`version`).
+fn unsharded_alert(data: &[u8], version: &str) -> Result<AlertUpdate, serde_json::Error> {
+    let update = without::<AlertUpdate>(data, &[])?;
+    unsharded(&update.id, version)?;
+    unsharded(&update.superseded_by, version)?;
+    Ok(update)
+}
+
+/// `swarm.AlertUpdate.v3`: v4 with alert ids without `shard`.
+fn alert_v3(data: &[u8]) -> Result<Payload, serde_json::Error> {
+    unsharded_alert(data, "swarm.AlertUpdate.v3").map(Payload::Alert)
+}
+
+/// `swarm.ActionReply.v2` (and v1): v3 with an alert id without `shard`.
+fn reply_v2(data: &[u8]) -> Result<Payload, serde_json::Error> {
+    let reply = without::<ActionReply>(data, &[])?;
+    unsharded(&reply.alert, "swarm.ActionReply.v2")?;
+    Ok(Payload::Reply(reply))
+}
+
 /// `swarm.AlertUpdate.v2` (and v1, the same fields): v3 without the
 /// `Forecast` cause.
 fn alert_v2(data: &[u8]) -> Result<Payload, serde_json::Error> {
-    let update = without::<AlertUpdate>(data, &[])?;
+    let update = unsharded_alert(data, "swarm.AlertUpdate.v2")?;
     if update.cause == AlertCause::Forecast {
         return Err(serde_json::Error::custom("cause Forecast is newer than swarm.AlertUpdate.v2"));
     }
@@ -245,7 +279,7 @@ pub fn is_wire_schema(name: &str) -> bool {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use swarm_runtime::msg::{ActionReply, OperatorName};
+    use swarm_runtime::msg::OperatorName;
     use swarm_runtime::topic::TopicKind;
 
     const STATE_V1: &[u8] = br#"{"header":{"robot":2,"seq":5,"t":null,"sent_ns":9},
@@ -254,9 +288,9 @@ mod tests {
 
     #[test]
     fn every_current_type_decodes_by_its_name() {
-        // 9 recorded kinds, 5 also by a previous name of the same fields,
-        // and 12 older versions.
-        assert_eq!(decoders().count(), 26);
+        // 9 recorded kinds, 4 also by a previous name of the same fields,
+        // and 15 older versions.
+        assert_eq!(decoders().count(), 28);
         for (kind, name) in crate::metadata::wire_versions() {
             assert!(decoder(&name).is_some() && reads(&kind, &name), "{kind} {name}");
         }
@@ -322,6 +356,41 @@ mod tests {
             "holding":true,"hold_by":"ana"}"#;
         let err = decode(v2).unwrap_err().to_string();
         assert!(err.contains("open_alerts"), "{err}");
+    }
+
+    #[test]
+    fn alerts_and_replies_before_shards_read_as_the_whole_station_s() {
+        let mut alert = AlertUpdate::default();
+        alert.id.robot = 2;
+        let mut reply = ActionReply::default();
+        reply.alert.robot = 2;
+        let (alert_json, reply_json) =
+            (serde_json::to_value(alert).unwrap(), serde_json::to_value(reply).unwrap());
+        let mut old_alert = alert_json.clone();
+        old_alert["id"].as_object_mut().unwrap().remove("shard");
+        let mut old_reply = reply_json.clone();
+        old_reply["alert"].as_object_mut().unwrap().remove("shard");
+        let bytes = |v: &Value| serde_json::to_vec(v).unwrap();
+        // Compared as JSON: the defaults hold NaN, which equals nothing.
+        for name in ["swarm.AlertUpdate.v3", "swarm.AlertUpdate.v2"] {
+            let Payload::Alert(back) = decoder(name).unwrap()(&bytes(&old_alert)).unwrap() else {
+                panic!("{name} is no alert")
+            };
+            assert_eq!(serde_json::to_value(back).unwrap(), alert_json, "{name}");
+        }
+        for name in ["swarm.ActionReply.v2", "swarm.ActionReply.v1"] {
+            let Payload::Reply(back) = decoder(name).unwrap()(&bytes(&old_reply)).unwrap() else {
+                panic!("{name} is no reply")
+            };
+            assert_eq!(serde_json::to_value(back).unwrap(), reply_json, "{name}");
+        }
+        let mut sharded = alert_json.clone();
+        sharded["id"]["shard"] = 2.into();
+        let err = decoder("swarm.AlertUpdate.v3").unwrap()(&bytes(&sharded)).unwrap_err();
+        assert!(err.to_string().contains("newer than swarm.AlertUpdate.v3"), "{err}");
+        let mut sharded = reply_json.clone();
+        sharded["alert"]["shard"] = 1.into();
+        assert!(decoder("swarm.ActionReply.v1").unwrap()(&bytes(&sharded)).is_err());
     }
 
     #[test]

@@ -8,6 +8,7 @@
 //! A glob that matches none of the swarm's topics is an error, so a typo
 //! never records silently nothing.
 
+use swarm_runtime::shard::Shard;
 use swarm_runtime::topic::Topic;
 
 use crate::error::RecordError;
@@ -16,8 +17,9 @@ use crate::error::RecordError;
 /// each of [`MESSAGE_KINDS`](crate::metadata::MESSAGE_KINDS) (so no events,
 /// and no operator actions: why is said there): per robot its state,
 /// decision, command and ack, then the station's requests, status, alerts
-/// and replies, and the launcher's process events.
-pub fn message_topics(robots: usize) -> Vec<Topic> {
+/// and replies (of each of `shards`, or of the one unsharded station when
+/// it is empty), and the launcher's process events.
+pub fn message_topics(robots: usize, shards: &[Shard]) -> Vec<Topic> {
     let robots = u32::try_from(robots).unwrap_or(u32::MAX);
     let mut topics = Vec::new();
     for id in 1..=robots {
@@ -28,7 +30,16 @@ pub fn message_topics(robots: usize) -> Vec<Topic> {
             Topic::CommandAck(id),
         ]);
     }
-    topics.extend([Topic::Request, Topic::Status, Topic::Alerts, Topic::Reply, Topic::Supervision]);
+    let whole = [Shard::WHOLE];
+    for &shard in if shards.is_empty() { &whole[..] } else { shards } {
+        topics.extend([
+            Topic::Request(shard),
+            Topic::Status(shard),
+            Topic::Alerts(shard),
+            Topic::Reply(shard),
+        ]);
+    }
+    topics.push(Topic::Supervision);
     topics
 }
 
@@ -118,7 +129,7 @@ mod tests {
 
     #[test]
     fn globs_match_relative_and_full_paths() {
-        let topics = message_topics(3);
+        let topics = message_topics(3, &[]);
         // 4 per robot; request, status, alerts, reply, process events.
         assert_eq!(topics.len(), 17);
         let pick = |globs: &[&str]| {
@@ -133,7 +144,12 @@ mod tests {
         );
         assert_eq!(
             pick(&["swarm/paper/station/*"]).unwrap(),
-            vec![Topic::Request, Topic::Status, Topic::Alerts, Topic::Reply]
+            vec![
+                Topic::Request(Shard::WHOLE),
+                Topic::Status(Shard::WHOLE),
+                Topic::Alerts(Shard::WHOLE),
+                Topic::Reply(Shard::WHOLE)
+            ]
         );
         assert_eq!(pick(&["robot/?/ack", "station/status"]).unwrap().len(), 4);
         assert_eq!(pick(&["station/alerts", "station/reply"]).unwrap().len(), 2);
@@ -145,7 +161,7 @@ mod tests {
 
     #[test]
     fn the_topics_are_those_of_the_recorded_kinds() {
-        let mut kinds: Vec<TopicKind> = message_topics(2).iter().map(Topic::kind).collect();
+        let mut kinds: Vec<TopicKind> = message_topics(2, &[]).iter().map(Topic::kind).collect();
         kinds.dedup();
         kinds.sort_by_key(|k| MESSAGE_KINDS.iter().position(|m| m == k));
         kinds.dedup();
@@ -154,7 +170,7 @@ mod tests {
 
     #[test]
     fn bad_globs_are_refused_with_the_reason() {
-        let topics = message_topics(2);
+        let topics = message_topics(2, &[]);
         let err = TopicFilter::new(vec!["robot/9/state".into()])
             .unwrap()
             .select("paper", &topics)

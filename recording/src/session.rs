@@ -41,6 +41,7 @@ use crate::metadata::RunMetadata;
 use crate::outputs::Outputs;
 use crate::view::View;
 use crate::writer::McapWriter;
+use swarm_runtime::shard::Shard;
 
 /// How to record.
 #[derive(Debug, Clone, Default)]
@@ -56,6 +57,9 @@ pub struct RecordingOptions {
     /// number, so what was lost meanwhile is a gap), and this recorder
     /// writes the next split file.
     pub continues: bool,
+    /// The station shards whose topics are recorded (empty: the one
+    /// unsharded station's).
+    pub shards: Vec<Shard>,
 }
 
 /// Messages of one topic: recorded and missed.
@@ -133,7 +137,9 @@ impl Recording {
         options: RecordingOptions,
     ) -> Result<Self, RecordError> {
         let swarm = scenario.name.as_str();
-        let topics = options.topics.select(swarm, &message_topics(scenario.robot_count()))?;
+        let topics = options
+            .topics
+            .select(swarm, &message_topics(scenario.robot_count(), &options.shards))?;
         let file = if options.continues {
             McapWriter::continue_after(path, metadata.to_records(), options.split_size)?
         } else {

@@ -13,6 +13,7 @@ use swarm_runtime::msg::{
     ActionCode, ActionReply, AlertId, AlertUpdate, Header, OperatorName, RobotState, StationStatus,
     Tier,
 };
+use swarm_runtime::shard::Shard;
 use swarm_runtime::topic::Topic;
 
 fn scenario() -> Scenario {
@@ -84,12 +85,12 @@ fn what_is_recorded_reads_back() {
         header: Header { robot: 0, seq: 0, t: 0.5, sent_ns: 77 },
         ..Default::default()
     };
-    recording.record(Topic::Status, &status, 5 * MS).unwrap();
-    let id = AlertId { deployment_start_ns: 1_000, robot: 2, episode: 1, revision: 0 };
+    recording.record(Topic::Status(Shard::WHOLE), &status, 5 * MS).unwrap();
+    let id = AlertId { deployment_start_ns: 1_000, robot: 2, episode: 1, revision: 0, shard: 0 };
     let mut alert = AlertUpdate { id, tier: Tier::Warning, ..AlertUpdate::default() };
     alert.header.robot = 2;
     alert.set_text("robot 2 may be stuck", "Z reached the threshold");
-    recording.record(Topic::Alerts, &alert, 6 * MS).unwrap();
+    recording.record(Topic::Alerts(Shard::WHOLE), &alert, 6 * MS).unwrap();
     let operator = OperatorName::new("ana").unwrap();
     let reply = ActionReply {
         operator,
@@ -99,7 +100,7 @@ fn what_is_recorded_reads_back() {
         accepted: true,
         ..ActionReply::default()
     };
-    recording.record(Topic::Reply, &reply, 7 * MS).unwrap();
+    recording.record(Topic::Reply(Shard::WHOLE), &reply, 7 * MS).unwrap();
     let summary = recording.finish().unwrap();
     assert_eq!((summary.messages, summary.gaps, summary.files.len()), (7, 2, 1));
     assert_eq!(summary.per_topic["station/alerts"].recorded, 1);
@@ -121,11 +122,11 @@ fn what_is_recorded_reads_back() {
     assert!(back.velocity[1].is_nan() && back.human_since.is_nan());
     assert_eq!(messages[4].publish_time_ns, 77);
     assert_eq!(messages[4].payload, Payload::Status(status));
-    assert_eq!(messages[5].topic, Topic::Alerts);
+    assert_eq!(messages[5].topic, Topic::Alerts(Shard::WHOLE));
     let Payload::Alert(back) = messages[5].payload else { panic!("not an alert") };
     assert_eq!((back.id, back.tier, back.title_str()), (id, Tier::Warning, "robot 2 may be stuck"));
     assert!(back.until.is_nan() && back.waypoint[0].is_nan());
-    assert_eq!(messages[6].topic, Topic::Reply);
+    assert_eq!(messages[6].topic, Topic::Reply(Shard::WHOLE));
     let Payload::Reply(back) = messages[6].payload else { panic!("not a reply") };
     assert_eq!((back.operator, back.request, back.accepted), (operator, 7, true));
 }

@@ -2,7 +2,8 @@
 //! operators, and how the hosts' bridges reach each other over zenoh.
 //!
 //! [`Deployment::load`] guarantees a usable manifest: host names unique and
-//! valid, every robot on exactly one host, exactly one station host, exactly
+//! valid, every robot on exactly one host, exactly one station host or the
+//! station as shards (`[[shards]]`, see [`ShardConfig`]), exactly
 //! one host that runs `swarm up`'s scripted operator (`operator = true`),
 //! every operator name valid and acting from exactly one host (counting the
 //! scripted operator's [`DEFAULT_OPERATOR`] where its host declares no
@@ -18,6 +19,9 @@ use std::path::{Path, PathBuf};
 use serde::{Deserialize, Serialize};
 
 use crate::msg::{OPERATOR_NAME_LEN, OperatorName};
+
+mod shards;
+pub use shards::{ShardConfig, WHOLE_STATION};
 
 /// The name `swarm up` gives its scripted operator: the operator of the
 /// host with `operator = true` when that host declares no `operators`.
@@ -92,6 +96,19 @@ pub struct Deployment {
     /// `swarm up --restart` overrides it.
     #[serde(default)]
     pub restart: RoleRestarts,
+    /// The station as shards (default: one station, on the host with
+    /// `station = true`); see [`Deployment::shards`].
+    #[serde(default)]
+    shards: Vec<ShardConfig>,
+}
+
+/// What a host or shard name may be.
+const NAME_RULE: &str = "use 1 to 24 letters, digits, `_` or `-`";
+
+/// Whether `name` obeys [`NAME_RULE`].
+fn is_valid_name(name: &str) -> bool {
+    let valid = |c: char| c.is_ascii_alphanumeric() || c == '_' || c == '-';
+    !name.is_empty() && name.len() <= 24 && name.chars().all(valid)
 }
 
 /// When a dead process (an agent, the station, the scripted operator) is started again.
@@ -244,6 +261,7 @@ impl Deployment {
             .map_err(|e| err("", format!("cannot read the file: {e}")))?;
         let mut d: Deployment = crate::toml_file::from_toml(&text).map_err(|(f, m)| err(&f, m))?;
         d.validate(robots).map_err(|(f, m)| err(&f, m))?;
+        d.resolve_shards(robots);
         d.resolve_paths(path.parent().unwrap_or(Path::new(".")));
         Ok(d)
     }
@@ -300,9 +318,10 @@ impl Deployment {
         self.hosts.iter().find(|h| h.robots.contains(&id))
     }
 
-    /// The station's host.
+    /// A host that runs the station: the one without `[[shards]]`, the
+    /// first in the manifest's host order that runs a shard with them.
     pub fn station_host(&self) -> &HostConfig {
-        self.hosts.iter().find(|h| h.station).expect("validated: one station host")
+        self.hosts.iter().find(|h| h.station).expect("validated: a station host")
     }
 
     /// The host of `swarm up`'s scripted operator (`operator = true`).
@@ -334,12 +353,8 @@ impl Deployment {
         let mut seen = BTreeSet::new();
         for (i, h) in self.hosts.iter().enumerate() {
             let f = |name: &str| format!("hosts[{i}].{name}");
-            let valid = |c: char| c.is_ascii_alphanumeric() || c == '_' || c == '-';
-            if h.name.is_empty() || h.name.len() > 24 || !h.name.chars().all(valid) {
-                return Err((
-                    f("name"),
-                    format!("`{}`: use 1 to 24 letters, digits, `_` or `-`", h.name),
-                ));
+            if !is_valid_name(&h.name) {
+                return Err((f("name"), format!("`{}`: {NAME_RULE}", h.name)));
             }
             if !names.insert(h.name.as_str()) {
                 return Err((f("name"), format!("`{}` is used twice", h.name)));
@@ -378,10 +393,15 @@ impl Deployment {
         if let Some(missing) = (1..=robots as u32).find(|r| !seen.contains(r)) {
             return Err(("hosts".into(), format!("robot {missing} runs on no host")));
         }
-        for (role, count) in [
-            ("station", self.hosts.iter().filter(|h| h.station).count()),
-            ("operator", self.hosts.iter().filter(|h| h.operator).count()),
-        ] {
+        self.validate_shards(robots)?;
+        let stations = if self.shards.is_empty() {
+            self.hosts.iter().filter(|h| h.station).count()
+        } else {
+            1
+        };
+        for (role, count) in
+            [("station", stations), ("operator", self.hosts.iter().filter(|h| h.operator).count())]
+        {
             if count != 1 {
                 return Err((
                     "hosts".into(),
@@ -537,14 +557,14 @@ pub fn check_unicast(sock: SocketAddrV4) -> Result<(), &'static str> {
 mod tests {
     use super::*;
 
-    fn write(text: &str) -> (tempfile::TempDir, PathBuf) {
+    pub(super) fn write(text: &str) -> (tempfile::TempDir, PathBuf) {
         let dir = tempfile::tempdir().unwrap();
         let p = dir.path().join("hosts.toml");
         std::fs::write(&p, text).unwrap();
         (dir, p)
     }
 
-    const GOOD: &str = r#"
+    pub(super) const GOOD: &str = r#"
 [[hosts]]
 name = "hostA"
 address = "10.77.0.1"

@@ -14,6 +14,7 @@ use crate::msg::{
     ActionReply, AlertUpdate, CommandAck, DecisionState, InterventionCommand, InterventionRequest,
     OperatorAction, ProcessEvent, RobotState, StationStatus,
 };
+use crate::shard::Shard;
 use crate::topic::{Topic, TopicKind};
 
 /// Version of the envelope format; bump on any change of the encoding.
@@ -77,12 +78,12 @@ impl Payload {
             Self::RobotState(_) => Topic::RobotState(robot),
             Self::Command(_) => Topic::Command(robot),
             Self::CommandAck(_) => Topic::CommandAck(robot),
-            Self::Request(_) => Topic::Request,
-            Self::Status(_) => Topic::Status,
+            Self::Request(_) => Topic::Request(Shard::WHOLE),
+            Self::Status(_) => Topic::Status(Shard::WHOLE),
             Self::Decision(_) => Topic::Decision(robot),
-            Self::Alert(_) => Topic::Alerts,
+            Self::Alert(_) => Topic::Alerts(Shard::WHOLE),
             Self::Action(a) => Topic::OperatorAction(a.operator),
-            Self::Reply(_) => Topic::Reply,
+            Self::Reply(_) => Topic::Reply(Shard::WHOLE),
             Self::Process(_) => Topic::Supervision,
         }
     }

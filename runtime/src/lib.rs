@@ -23,6 +23,7 @@ pub mod records;
 pub mod remote;
 pub mod scenario;
 pub mod seed;
+pub mod shard;
 pub mod shown;
 mod toml_file;
 pub mod topic;

@@ -15,6 +15,7 @@
 use std::fmt;
 
 use crate::msg::OperatorName;
+use crate::shard::Shard;
 
 /// A stream of the swarm. Robot ids are 1-based.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
@@ -27,14 +28,14 @@ pub enum Topic {
     CommandAck(u32),
     /// `DecisionState`s of one robot, from the station, one per sample it ingests.
     Decision(u32),
-    /// `InterventionRequest`s from the station (all robots).
-    Request,
-    /// `StationStatus` from the station.
-    Status,
-    /// `AlertUpdate`s from the station: every change of every alert.
-    Alerts,
-    /// `ActionReply`s from the station: one per operator action.
-    Reply,
+    /// `InterventionRequest`s from a station shard (all its robots).
+    Request(Shard),
+    /// `StationStatus` from a station shard (also its heartbeat).
+    Status(Shard),
+    /// `AlertUpdate`s from a station shard: every change of every alert it owns.
+    Alerts(Shard),
+    /// `ActionReply`s from a station shard: one per operator action it takes.
+    Reply(Shard),
     /// `OperatorAction`s of one operator, on a key of its own (so the
     /// bridge and access rules know which host may send them).
     OperatorAction(OperatorName),
@@ -132,10 +133,10 @@ impl Topic {
             Topic::Command(id) => format!("swarm/{swarm}/robot/{id}/command"),
             Topic::CommandAck(id) => format!("swarm/{swarm}/robot/{id}/ack"),
             Topic::Decision(id) => format!("swarm/{swarm}/robot/{id}/decision"),
-            Topic::Request => format!("swarm/{swarm}/station/request"),
-            Topic::Status => format!("swarm/{swarm}/station/status"),
-            Topic::Alerts => format!("swarm/{swarm}/station/alerts"),
-            Topic::Reply => format!("swarm/{swarm}/station/reply"),
+            Topic::Request(s) => format!("swarm/{swarm}/{}request", station(*s)),
+            Topic::Status(s) => format!("swarm/{swarm}/{}status", station(*s)),
+            Topic::Alerts(s) => format!("swarm/{swarm}/{}alerts", station(*s)),
+            Topic::Reply(s) => format!("swarm/{swarm}/{}reply", station(*s)),
             Topic::OperatorAction(name) => format!("swarm/{swarm}/operator/{name}/action"),
             Topic::Supervision => format!("swarm/{swarm}/launcher/events"),
             Topic::StationWake => format!("swarm/{swarm}/station/wake"),
@@ -151,11 +152,7 @@ impl Topic {
         let parts: Vec<&str> = rest.split('/').collect();
         match parts.as_slice() {
             ["robot", id, stream] => {
-                // Only the canonical decimal form, so parse stays the inverse of path.
-                if id.is_empty() || id.starts_with('0') || !id.bytes().all(|b| b.is_ascii_digit()) {
-                    return None;
-                }
-                let id: u32 = id.parse().ok()?;
+                let id: u32 = canonical(id)?;
                 match *stream {
                     "state" => Some(Topic::RobotState(id)),
                     "command" => Some(Topic::Command(id)),
@@ -164,13 +161,11 @@ impl Topic {
                     _ => None,
                 }
             }
-            ["station", "request"] => Some(Topic::Request),
-            ["station", "status"] => Some(Topic::Status),
-            ["station", "alerts"] => Some(Topic::Alerts),
-            ["station", "reply"] => Some(Topic::Reply),
+            ["station", "wake"] => Some(Topic::StationWake),
+            ["station", stream] => station_topic(Shard::WHOLE, stream),
+            ["station", k, stream] => station_topic(Shard::new(canonical(k)?)?, stream),
             ["operator", name, "action"] => OperatorName::new(name).ok().map(Topic::OperatorAction),
             ["launcher", "events"] => Some(Topic::Supervision),
-            ["station", "wake"] => Some(Topic::StationWake),
             ["operator", "wake"] => Some(Topic::OperatorWake),
             _ => None,
         }
@@ -183,10 +178,10 @@ impl Topic {
             Topic::Command(_) => TopicKind::Command,
             Topic::CommandAck(_) => TopicKind::CommandAck,
             Topic::Decision(_) => TopicKind::Decision,
-            Topic::Request => TopicKind::Request,
-            Topic::Status => TopicKind::Status,
-            Topic::Alerts => TopicKind::Alerts,
-            Topic::Reply => TopicKind::Reply,
+            Topic::Request(_) => TopicKind::Request,
+            Topic::Status(_) => TopicKind::Status,
+            Topic::Alerts(_) => TopicKind::Alerts,
+            Topic::Reply(_) => TopicKind::Reply,
             Topic::OperatorAction(_) => TopicKind::OperatorAction,
             Topic::Supervision => TopicKind::Supervision,
             Topic::StationWake => TopicKind::StationWake,
@@ -200,6 +195,15 @@ impl Topic {
         matches!(self, Topic::StationWake | Topic::OperatorWake)
     }
 
+    /// The station shard the topic belongs to, if it is one of a station's
+    /// own streams (request, status, alerts, reply).
+    pub fn shard(&self) -> Option<Shard> {
+        match self {
+            Topic::Request(s) | Topic::Status(s) | Topic::Alerts(s) | Topic::Reply(s) => Some(*s),
+            _ => None,
+        }
+    }
+
     /// The robot the topic belongs to, if it is a per-robot topic.
     pub fn robot(&self) -> Option<u32> {
         match self {
@@ -210,6 +214,32 @@ impl Topic {
             _ => None,
         }
     }
+}
+
+/// The prefix of a shard's station streams: `station/` for the whole
+/// station, `station/<k>/` for shard k.
+fn station(shard: Shard) -> String {
+    if shard.is_whole() { "station/".to_owned() } else { format!("station/{}/", shard.number()) }
+}
+
+/// The station stream `stream` of `shard`, if it is one.
+fn station_topic(shard: Shard, stream: &str) -> Option<Topic> {
+    match stream {
+        "request" => Some(Topic::Request(shard)),
+        "status" => Some(Topic::Status(shard)),
+        "alerts" => Some(Topic::Alerts(shard)),
+        "reply" => Some(Topic::Reply(shard)),
+        _ => None,
+    }
+}
+
+/// A number of a path in its canonical decimal form only (no sign, no
+/// leading zero, not 0), so that parse stays the inverse of path.
+fn canonical<N: std::str::FromStr>(digits: &str) -> Option<N> {
+    if digits.is_empty() || digits.starts_with('0') || !digits.bytes().all(|b| b.is_ascii_digit()) {
+        return None;
+    }
+    digits.parse().ok()
 }
 
 /// A stream of `swarm bench latency`, per message size in bytes (>= 1):
@@ -297,16 +327,30 @@ mod tests {
         assert_eq!(Topic::CommandAck(2).path("p"), "swarm/p/robot/2/ack");
         assert_eq!(Topic::Decision(2).path("p"), "swarm/p/robot/2/decision");
         assert_eq!(Topic::parse("p", "swarm/p/robot/2/decision"), Some(Topic::Decision(2)));
-        assert_eq!(Topic::Request.path("p"), "swarm/p/station/request");
-        assert_eq!(Topic::Status.path("p"), "swarm/p/station/status");
+        let whole = Shard::WHOLE;
+        assert_eq!(Topic::Request(whole).path("p"), "swarm/p/station/request");
+        assert_eq!(Topic::Status(whole).path("p"), "swarm/p/station/status");
         assert_eq!(Topic::StationWake.path("p"), "swarm/p/station/wake");
         assert_eq!(Topic::OperatorWake.path("p"), "swarm/p/operator/wake");
-        assert_eq!(Topic::Alerts.path("p"), "swarm/p/station/alerts");
-        assert_eq!(Topic::Reply.path("p"), "swarm/p/station/reply");
+        assert_eq!(Topic::Alerts(whole).path("p"), "swarm/p/station/alerts");
+        assert_eq!(Topic::Reply(whole).path("p"), "swarm/p/station/reply");
+        let s3 = Shard::new(3).unwrap();
+        assert_eq!(Topic::Status(s3).path("p"), "swarm/p/station/3/status");
+        assert_eq!(Topic::Reply(s3).to_string(), "station/3/reply");
         let ana = Topic::OperatorAction(OperatorName::new("ana-1").unwrap());
         assert_eq!(ana.path("p"), "swarm/p/operator/ana-1/action");
-        for t in [Topic::Alerts, Topic::Reply, ana] {
+        let mut every = vec![ana, Topic::StationWake];
+        for shard in [whole, s3, Shard::new(Shard::MAX).unwrap()] {
+            every.extend([
+                Topic::Request(shard),
+                Topic::Status(shard),
+                Topic::Alerts(shard),
+                Topic::Reply(shard),
+            ]);
+        }
+        for t in every {
             assert_eq!(Topic::parse("p", &t.path("p")), Some(t));
+            assert_eq!(t.shard().is_some(), t.kind() != TopicKind::OperatorAction && !t.is_event());
         }
         assert_eq!(Topic::RobotState(3).to_string(), "robot/3/state");
     }
@@ -356,6 +400,12 @@ mod tests {
             "swarm/paper/robot/1/state/extra",
             "swarm/paper/robot/1/pose",
             "swarm/paper/station/other",
+            "swarm/paper/station/0/alerts",
+            "swarm/paper/station/01/alerts",
+            "swarm/paper/station/65/alerts",
+            "swarm/paper/station/2/wake",
+            "swarm/paper/station/2/other",
+            "swarm/paper/station/2/alerts/x",
             "swarm/paper/operator/a.b/action",
             "swarm/paper/operator//action",
             "swarm/paper/operator/ana/other",

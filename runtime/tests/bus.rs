@@ -22,6 +22,7 @@ use swarm_runtime::bus::{
 use swarm_runtime::msg::{
     AckOutcome, CommandAck, Header, HumanTaskStatus, InterventionCommand, RobotState, StationStatus,
 };
+use swarm_runtime::shard::Shard;
 use swarm_runtime::topic::Topic;
 
 const CHILD_ENV: &str = "SWARM_BUS_TEST_CHILD";
@@ -281,7 +282,12 @@ fn topic_path_parse_round_trip() {
             assert!(!topic.is_event());
         }
     }
-    for topic in [Topic::Request, Topic::Status, Topic::StationWake, Topic::OperatorWake] {
+    for topic in [
+        Topic::Request(Shard::WHOLE),
+        Topic::Status(Shard::WHOLE),
+        Topic::StationWake,
+        Topic::OperatorWake,
+    ] {
         assert_eq!(Topic::parse("paper", &topic.path("paper")), Some(topic));
         assert_eq!(Topic::parse("uav-2", &topic.path("uav-2")), Some(topic));
     }
@@ -314,7 +320,7 @@ fn listener_wakes_on_notify_and_times_out_otherwise() {
     assert!(poll(Duration::from_secs(5), || listener.try_wait().unwrap().then_some(())).is_some());
 
     // Wrong kind of topic is refused with a clear message.
-    let err = bus.listener(&Topic::Status).unwrap_err();
+    let err = bus.listener(&Topic::Status(Shard::WHOLE)).unwrap_err();
     assert!(err.to_string().contains("publisher/subscriber"), "{err}");
 }
 
@@ -682,16 +688,21 @@ fn a_sample_with_a_byte_no_value_has_is_refused_and_counted() {
 }
 
 #[test]
-fn a_robot_has_one_command_writer_per_host() {
+fn a_robot_has_at_most_two_command_writers_per_host() {
+    // The station (or the shard that supervises the robot) and the host
+    // bridge (for a standby shard on another host); a third is refused.
     let d = Domain::new();
     let bus = d.bus(2, "station");
     let writer = bus.publisher::<InterventionCommand>(&Topic::Command(1)).unwrap();
+    let bridge = Bus::open(&d.config(2), "bridge").unwrap();
+    let second = bridge.publisher::<InterventionCommand>(&Topic::Command(1)).unwrap();
     let other = Bus::open(&d.config(2), "outsider").unwrap();
-    let second = other.publisher::<InterventionCommand>(&Topic::Command(1)).unwrap_err();
-    assert!(matches!(second, BusError::LimitReached { what: "publisher", .. }), "{second}");
-    // Once the writer is gone, its successor may write.
+    let third = other.publisher::<InterventionCommand>(&Topic::Command(1)).unwrap_err();
+    assert!(matches!(third, BusError::LimitReached { what: "publisher", .. }), "{third}");
+    // Once a writer is gone, its successor may write.
     drop(writer);
     drop(other.publisher::<InterventionCommand>(&Topic::Command(1)).unwrap());
+    drop(second);
 }
 
 #[test]
@@ -709,7 +720,7 @@ fn a_command_service_made_with_a_looser_limit_is_refused() {
     let loose = node
         .service_builder(&name)
         .publish_subscribe::<swarm_runtime::msg::Raw<InterventionCommand>>()
-        .max_publishers(3)
+        .max_publishers(4)
         .max_subscribers(s.max_receivers)
         .max_nodes(s.max_nodes)
         .subscriber_max_buffer_size(s.buffer)
@@ -720,7 +731,7 @@ fn a_command_service_made_with_a_looser_limit_is_refused() {
         .unwrap();
     let bus = d.bus(2, "station");
     let e = bus.subscriber::<InterventionCommand>(&Topic::Command(2)).unwrap_err();
-    assert!(matches!(e, BusError::LooseService { expected: 1, found: 3, .. }), "{e}");
+    assert!(matches!(e, BusError::LooseService { expected: 2, found: 4, .. }), "{e}");
     assert!(e.to_string().contains("swarm clean --domain"), "{e}");
     drop(loose);
     drop(node);

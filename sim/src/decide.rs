@@ -290,7 +290,7 @@ impl Decider {
     pub fn message(&mut self, topic: &Topic, payload: &Payload) {
         match (topic, payload) {
             (Topic::RobotState(_), Payload::RobotState(state)) => self.state(state),
-            (Topic::Request, Payload::Request(req)) => {
+            (Topic::Request(_), Payload::Request(req)) => {
                 if let Some(log) = self.robot_log(req.header.robot) {
                     log.recorded.push(RequestMark::of(req));
                 }
@@ -705,7 +705,10 @@ mod tests {
         for s in &states {
             decider.message(&Topic::RobotState(s.header.robot), &Payload::RobotState(*s));
             for req in station.ingest(s).expect("valid").requests {
-                decider.message(&Topic::Request, &Payload::Request(*req));
+                decider.message(
+                    &Topic::Request(swarm_runtime::shard::Shard::WHOLE),
+                    &Payload::Request(*req),
+                );
             }
         }
         let report = decider.finish(false);

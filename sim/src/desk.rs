@@ -62,8 +62,19 @@ pub struct AlertDesk {
 impl AlertDesk {
     /// The desk of a deployment of `scenario` started at `deployment_start_ns`.
     pub fn new(scenario: &Scenario, deployment_start_ns: u64) -> Result<Self, ConfigError> {
+        Self::of_shard(scenario, deployment_start_ns, 0)
+    }
+
+    /// The desk of station shard number `shard` (0: the unsharded station),
+    /// whose alert ids carry it.
+    pub fn of_shard(
+        scenario: &Scenario,
+        deployment_start_ns: u64,
+        shard: u16,
+    ) -> Result<Self, ConfigError> {
+        let config = ArbiterConfig { shard, ..ArbiterConfig::new(deployment_start_ns) };
         Ok(Self {
-            arbiter: Arbiter::new(scenario, ArbiterConfig::new(deployment_start_ns))?,
+            arbiter: Arbiter::new(scenario, config)?,
             out: Outputs::default(),
             watches: Vec::new(),
             snapshots: Vec::new(),
@@ -172,6 +183,13 @@ impl AlertDesk {
     /// an error-tier alert.
     pub fn given_up(&mut self, now: f64, robot: u32, how: &str, events: &mut Vec<EventRow>) {
         self.arbiter.robot_given_up(Seconds(now), robot, how, &mut self.out);
+        self.drain(events);
+    }
+
+    /// `robot` is supervised by no shard any more at `now` (`shard`: the
+    /// lost one's name): an error-tier alert.
+    pub fn unsupervised(&mut self, now: f64, robot: u32, shard: &str, events: &mut Vec<EventRow>) {
+        self.arbiter.robot_unsupervised(Seconds(now), robot, shard, &mut self.out);
         self.drain(events);
     }
 
@@ -364,7 +382,7 @@ mod tests {
             operator: OperatorName::new(who).unwrap(),
             request,
             action,
-            alert: AlertId { deployment_start_ns: 1, robot: 2, episode: 1, revision: 0 },
+            alert: AlertId { deployment_start_ns: 1, robot: 2, episode: 1, revision: 0, shard: 0 },
             response,
             ..OperatorAction::default()
         }

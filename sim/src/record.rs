@@ -104,6 +104,10 @@ pub enum EventKind {
     /// A restarted station rebuilt its state from the run's recording and
     /// went live (detail: what it replayed).
     StationResumed,
+    /// Another station shard fell silent (one row per robot of it; detail:
+    /// which shard, and whether this shard took the robot over or it is
+    /// unsupervised).
+    ShardLost,
 }
 
 impl EventKind {
@@ -135,6 +139,7 @@ impl EventKind {
             Self::ProcessRestarted => "process_restarted",
             Self::ProcessGivenUp => "process_given_up",
             Self::StationResumed => "station_resumed",
+            Self::ShardLost => "shard_lost",
         }
     }
 }

@@ -5,7 +5,9 @@
 //! and every `now`, so its verdicts are a pure function of those instants. A
 //! robot whose last sample (the one at the horizon) has arrived is finished
 //! and never reported lost; before the common start nobody is. Each loss and
-//! each return is reported once.
+//! each return is reported once. A station shard watches only the robots it
+//! supervises ([`Liveness::only`], [`Liveness::supervise`]): the others are
+//! never lost, never awaited and never missing.
 
 use std::time::Duration;
 
@@ -18,6 +20,9 @@ struct RobotLiveness {
     last_t: f64,
     /// Reported lost and not back yet.
     lost: bool,
+    /// Whether this station supervises it (a station shard watches only
+    /// its own robots, and those it took over).
+    supervised: bool,
 }
 
 /// A robot newly reported lost.
@@ -44,13 +49,42 @@ impl Liveness {
     /// for longer than `lost_after`; a robot's sample at sim time `last_t`
     /// is its last one.
     pub fn new(robots: usize, start_ns: u64, lost_after: Duration, last_t: f64) -> Self {
-        let robot = RobotLiveness { last_wall_ns: start_ns, last_t: f64::NAN, lost: false };
+        let robot = RobotLiveness {
+            last_wall_ns: start_ns,
+            last_t: f64::NAN,
+            lost: false,
+            supervised: true,
+        };
         Self {
             robots: vec![robot; robots],
             start_ns,
             lost_after_ns: u64::try_from(lost_after.as_nanos()).unwrap_or(u64::MAX),
             last_t,
         }
+    }
+
+    /// Watches only the robots `supervised` says yes to.
+    pub fn only(mut self, supervised: impl Fn(u32) -> bool) -> Self {
+        for (robot, r) in (1u32..).zip(self.robots.iter_mut()) {
+            r.supervised = supervised(robot);
+        }
+        self
+    }
+
+    /// Starts watching `robot` at wall instant `now_ns` (a shard took it
+    /// over): silent from then on for longer than `lost_after`, it is lost.
+    pub fn supervise(&mut self, robot: u32, now_ns: u64) {
+        if let Some(r) = self.robot_mut(robot)
+            && !r.supervised
+        {
+            r.supervised = true;
+            r.last_wall_ns = r.last_wall_ns.max(now_ns);
+        }
+    }
+
+    /// Whether `robot` is watched.
+    pub fn supervises(&self, robot: u32) -> bool {
+        self.robot(robot).is_some_and(|r| r.supervised)
     }
 
     /// A sample of `robot` (1-based) at sim time `t` arrived at wall instant
@@ -76,7 +110,7 @@ impl Liveness {
         let last_t = self.last_t;
         for (robot, r) in (1u32..).zip(self.robots.iter_mut()) {
             let silent_ns = now_ns.saturating_sub(r.last_wall_ns);
-            if !r.lost && !finished(r, last_t) && silent_ns > self.lost_after_ns {
+            if r.supervised && !r.lost && !finished(r, last_t) && silent_ns > self.lost_after_ns {
                 r.lost = true;
                 lost(LostRobot { robot, silent_ns });
             }
@@ -88,14 +122,15 @@ impl Liveness {
         self.robot(robot).is_some_and(|r| r.lost)
     }
 
-    /// The robot ids (1-based) with their lost flags.
+    /// The robot ids (1-based) with their lost flags (never lost unless
+    /// watched).
     pub fn lost_flags(&self) -> impl Iterator<Item = (u32, bool)> + '_ {
         (1u32..).zip(self.robots.iter().map(|r| r.lost))
     }
 
     /// Whether every robot's last sample has arrived.
     pub fn all_finished(&self) -> bool {
-        self.robots.iter().all(|r| finished(r, self.last_t))
+        self.robots.iter().all(|r| !r.supervised || finished(r, self.last_t))
     }
 
     /// Samples never seen at the end of the streams, summed over the robots:
@@ -104,6 +139,7 @@ impl Liveness {
     pub fn missing_tail(&self, dt: f64, steps: u64) -> u64 {
         self.robots
             .iter()
+            .filter(|r| r.supervised)
             .map(|r| {
                 if r.last_t.is_nan() {
                     steps
@@ -195,5 +231,19 @@ mod tests {
         assert!(!l.heard(0, 1.0, 10 * S));
         assert!(!l.heard(3, 1.0, 10 * S));
         assert!(!l.is_lost(3));
+    }
+
+    #[test]
+    fn a_shard_watches_only_its_robots_until_it_takes_one_over() {
+        let mut l = liveness().only(|robot| robot == 1);
+        assert!(l.supervises(1) && !l.supervises(2));
+        l.heard(1, 2.0, 10 * S);
+        assert!(lost_at(&mut l, 20 * S).is_empty() && l.all_finished());
+        assert_eq!(l.missing_tail(0.5, 5), 0);
+        l.supervise(2, 30 * S);
+        assert!(!l.all_finished() && l.missing_tail(0.5, 5) == 5);
+        // Silent from the takeover on: lost after `lost_after`, not at once.
+        assert!(lost_at(&mut l, 30 * S + S / 2).is_empty());
+        assert_eq!(lost_at(&mut l, 40 * S).iter().map(|r| r.robot).collect::<Vec<_>>(), [2]);
     }
 }

@@ -174,3 +174,25 @@ pub fn parse_live(s: &str) -> Result<std::net::SocketAddrV4, String> {
 pub fn parse_operator_name(s: &str) -> Result<swarm_runtime::msg::OperatorName, String> {
     swarm_runtime::msg::OperatorName::new(s).map_err(|e| e.to_string())
 }
+
+/// Which station shards an operator or a console reads.
+#[derive(Args)]
+pub struct ShardsArg {
+    /// The deployment's station runs as K shards (`[[shards]]` of its
+    /// manifest): read the alerts and replies of shards 1 to K as one list
+    /// (each alert id names its shard, `s1/r2-e1`). `swarm up --deployment`
+    /// passes it. Default: the one station of an unsharded deployment.
+    #[arg(long, value_name = "K", value_parser = clap::value_parser!(u16).range(1..=swarm_runtime::shard::Shard::MAX as i64))]
+    shards: Option<u16>,
+}
+
+impl ShardsArg {
+    /// The shards to read.
+    pub fn list(&self) -> Vec<swarm_runtime::shard::Shard> {
+        use swarm_runtime::shard::Shard;
+        match self.shards {
+            Some(k) => (1..=k).filter_map(Shard::new).collect(),
+            None => vec![Shard::WHOLE],
+        }
+    }
+}

@@ -9,7 +9,7 @@ use swarm_launcher::roles::operator::{Front, OperatorOptions, run_operator};
 use swarm_launcher::roles::{RESEND, RunContext};
 use swarm_runtime::msg::OperatorName;
 
-use crate::cli::args::{DeployArgs, die_with_launcher, parse_live, parse_operator_name};
+use crate::cli::args::{DeployArgs, ShardsArg, die_with_launcher, parse_live, parse_operator_name};
 use crate::failure::Failure;
 
 /// Arguments of `swarm console`.
@@ -26,6 +26,8 @@ printed at start).")]
 pub struct ConsoleArgs {
     #[command(flatten)]
     deploy: DeployArgs,
+    #[command(flatten)]
+    shards: ShardsArg,
     /// Serve the page here: an explicit unicast IPv4 address and port (never a wildcard).
     #[arg(long, value_name = "IP:PORT", default_value = "127.0.0.1:8080", value_parser = parse_live)]
     listen: SocketAddrV4,
@@ -55,6 +57,7 @@ pub fn run(args: ConsoleArgs) -> Result<(), Failure> {
         front: Front::Web { listen: args.listen, token: token.clone() },
         remind: std::time::Duration::from_secs(10),
         resend: RESEND,
+        shards: args.shards.list(),
     };
     let url = match &token {
         Some(t) => format!("http://{}/?token={t}", args.listen),

@@ -7,7 +7,9 @@ use swarm_launcher::roles::operator::{Front, OperatorOptions, run_operator};
 use swarm_launcher::roles::{RESEND, RunContext};
 use swarm_runtime::msg::OperatorName;
 
-use crate::cli::args::{DeployArgs, die_with_launcher, parse_operator_name, positive_seconds};
+use crate::cli::args::{
+    DeployArgs, ShardsArg, die_with_launcher, parse_operator_name, positive_seconds,
+};
 use crate::failure::Failure;
 
 /// Arguments of `swarm operator`.
@@ -22,6 +24,8 @@ valid answer and tells the rest who answered.")]
 pub struct OperatorArgs {
     #[command(flatten)]
     deploy: DeployArgs,
+    #[command(flatten)]
+    shards: ShardsArg,
     /// This operator's name (1-32 of A-Z a-z 0-9 _ -): its action key
     /// `swarm/<scenario>/operator/NAME/action`; claims belong to it, so an
     /// operator restarted under its name keeps them. Across hosts the
@@ -47,6 +51,7 @@ pub fn run(args: OperatorArgs) -> Result<(), Failure> {
         front: if args.interactive { Front::Terminal } else { Front::Scripted },
         remind,
         resend: RESEND,
+        shards: args.shards.list(),
     };
     run_operator(scenario, &opts)?;
     Ok(())

@@ -11,7 +11,7 @@ use swarm_sim::recorded::run_metadata;
 use swarm_station::TriggerKind;
 
 use crate::cli::args::{
-    DeployArgs, die_with_launcher, parse_live, parse_trigger, positive_seconds,
+    DeployArgs, ShardsArg, die_with_launcher, parse_live, parse_trigger, positive_seconds,
 };
 use crate::failure::Failure;
 
@@ -30,6 +30,8 @@ use crate::failure::Failure;
 pub struct RecordArgs {
     #[command(flatten)]
     deploy: DeployArgs,
+    #[command(flatten)]
+    shards: ShardsArg,
     /// The MCAP file to write (split files get -001, -002, ... before the extension).
     #[arg(long, value_name = "FILE")]
     out: PathBuf,
@@ -93,6 +95,7 @@ pub fn run(args: RecordArgs) -> Result<(), Failure> {
             live: args.live,
             topics: TopicFilter::new(args.topics)?,
             continues: args.continues,
+            shards: args.shards.list(),
         },
         run: given_start.then(|| RunContext {
             domain: args.deploy.domain.clone(),

@@ -4,13 +4,15 @@
 use std::path::PathBuf;
 
 use clap::Args;
+use swarm_launcher::roles::station::shard::ShardScope;
 use swarm_launcher::roles::station::{StationOptions, run_station};
 use swarm_launcher::roles::{RESEND, RunContext};
 use swarm_runtime::msg::OperatorName;
 use swarm_station::TriggerKind;
 
 use crate::cli::args::{
-    DeployArgs, die_with_launcher, parse_operator_name, parse_trigger, positive_seconds,
+    DeployArgs, die_with_launcher, load_deployment, parse_operator_name, parse_trigger,
+    positive_seconds,
 };
 use crate::failure::Failure;
 
@@ -44,13 +46,33 @@ pub struct StationArgs {
     /// --restart on-failure` passes it when it restarts the station.
     #[arg(long, value_name = "FILE.mcap")]
     resume_from: Option<PathBuf>,
+    /// The deployment manifest: with `--host`, run the station shard of
+    /// that host (`[[shards]]`), supervising its robots, watching the
+    /// shards it stands by for and hearing every other shard's status.
+    /// `swarm up --deployment` passes both. Without it: the one station,
+    /// every robot.
+    #[arg(long, value_name = "FILE", requires = "host")]
+    deployment: Option<PathBuf>,
+    /// This host's name in the manifest (with `--deployment`).
+    #[arg(long, value_name = "NAME", requires = "deployment")]
+    host: Option<String>,
 }
 
 /// Watches every robot to the horizon and writes the run's records.
 pub fn run(args: StationArgs) -> Result<(), Failure> {
     die_with_launcher()?;
     let (scenario, start_ns) = args.deploy.load()?;
+    let n = scenario.robot_count();
+    let scope = match (&args.deployment, &args.host) {
+        (Some(path), Some(host)) => {
+            let d = load_deployment(path, host, &scenario)?;
+            ShardScope::of_host(&d, host, n)
+                .map_err(|e| Failure::usage(format_args!("--host {host}: {e}")))?
+        }
+        _ => ShardScope::whole(n),
+    };
     let opts = StationOptions {
+        scope,
         lost_after: positive_seconds("--lost-after", args.lost_after)?,
         run: RunContext { domain: args.deploy.domain, start_ns, speed: args.deploy.speed },
         seed: args.seed,

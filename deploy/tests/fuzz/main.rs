@@ -42,6 +42,7 @@ use swarm_runtime::msg::{
     InterventionRequest, OperatorAction, OperatorName, Raw, ResponseCode, RobotState,
     StationStatus,
 };
+use swarm_runtime::shard::Shard;
 use swarm_runtime::topic::Topic;
 use swarm_station::{Station, TriggerKind};
 
@@ -167,10 +168,10 @@ fn topics() -> Vec<Topic> {
         Topic::Command(2),
         Topic::CommandAck(2),
         Topic::Decision(2),
-        Topic::Request,
-        Topic::Status,
-        Topic::Alerts,
-        Topic::Reply,
+        Topic::Request(Shard::WHOLE),
+        Topic::Status(Shard::WHOLE),
+        Topic::Alerts(Shard::WHOLE),
+        Topic::Reply(Shard::WHOLE),
         Topic::OperatorAction(ana()),
     ]
 }
@@ -459,7 +460,7 @@ fn board() -> AlertBoard {
     board.apply(&AlertUpdate {
         header: Header { robot: 2, t: 6.23, ..Header::default() },
         change: ChangeCode::Raised,
-        id: AlertId { deployment_start_ns: 1, robot: 2, episode: 1, revision: 0 },
+        id: AlertId { deployment_start_ns: 1, robot: 2, episode: 1, revision: 0, shard: 0 },
         state: AlertStateCode::Open,
         allowed: every.iter().fold(0, |bits, r| bits | r.bit()),
         waypoint: [14.0, 9.0],

@@ -257,3 +257,61 @@ fn the_cross_host_bench_reports_every_leg_and_the_ratio_to_the_sum_of_the_raw_le
             && b["command"].as_str().unwrap_or("").contains("bench hosts")
     );
 }
+
+/// The station as two shards (`deploy/hosts/demo-shards.toml`): `west` on
+/// hostA supervises robots 1-2, `east` on hostC robot 3 and stands by for
+/// west; the one operator on hostC answers both. West is killed 8 s in,
+/// while robot 2's human task runs.
+#[test]
+fn two_shards_raise_their_own_alerts_for_one_operator_and_the_standby_takes_over_a_killed_one() {
+    let _g = serial();
+    let tmp = tempfile::tempdir().unwrap();
+    let reference = sim(&scenario("paper"), &tmp.path().join("sim"), &["--no-plots"]);
+    let out = tmp.path().join("run");
+    let stderr = demo(&out, &["--shards", "--kill-shard-a", "8"]);
+    assert!(stderr.contains("hostA station shard (pid"), "{stderr}");
+    let launcher_a = fs::read_to_string(out.join("hosts/hostA.launcher.log")).unwrap();
+    assert!(launcher_a.contains("station shard died"), "{launcher_a}");
+
+    // West raised robot 2's alert, under its own shard number, and the one
+    // operator on hostC saw and answered it (robot 2 ran the human task).
+    let operator = fs::read_to_string(out.join("logs/operator.log")).unwrap();
+    assert!(operator.contains("s1/r2-e1"), "the operator never saw west's alert:\n{operator}");
+    let east = summary(&out);
+    let ep_sim = &episodes(robot(&reference, 2))[0];
+    let eps = episodes(robot(&east, 2));
+    assert_eq!(eps.len(), 1, "robot 2 episodes at east: {eps:?}");
+    // East ran robot 2's HDDM warm from the start: the episode is west's.
+    assert!((f(&eps[0]["on"]) - f(&ep_sim["on"])).abs() <= 0.05 + 1e-9, "{eps:?} vs {ep_sim}");
+    assert!(eps[0]["applied_at"].is_number(), "west's answered alert reached robot 2: {eps:?}");
+
+    // East supervises its own robot 3 and, after the takeover, 1 and 2.
+    let ids: Vec<u64> =
+        east["robots"].as_array().unwrap().iter().map(|r| r["id"].as_u64().unwrap()).collect();
+    assert_eq!(ids, [1, 2, 3], "{east}");
+    for id in [1, 2, 3] {
+        assert!(robot(&east, id)["goal_reached_at"].is_number(), "robot {id}: {east}");
+    }
+    // Each shard raises the alerts of its own robots only: east raised none
+    // (robot 3 has no episode; robot 2's alert was west's).
+    let alerts = east["alerts"].as_array().unwrap();
+    assert!(alerts.iter().all(|a| a["id"]["shard"] == 2), "{alerts:?}");
+    assert!(alerts.is_empty(), "east raised {alerts:?}");
+
+    // The loss is reported within 2 s of the kill, once per robot of west.
+    let events = fs::read_to_string(out.join("events.csv")).unwrap();
+    let lost: Vec<(f64, u64)> = events
+        .lines()
+        .filter(|l| l.contains(",shard_lost,"))
+        .map(|l| {
+            let mut cols = l.split(',');
+            let t: f64 = cols.next().unwrap().parse().unwrap();
+            (t, cols.next().unwrap().parse().unwrap())
+        })
+        .collect();
+    assert_eq!(lost.iter().map(|(_, r)| *r).collect::<Vec<_>>(), [1, 2], "{events}");
+    for (t, _) in &lost {
+        assert!((8.0..=10.0).contains(t), "shard_lost at {t} s, killed at 8 s:\n{events}");
+    }
+    assert!(events.contains("taken over by east"), "{events}");
+}

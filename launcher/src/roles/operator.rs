@@ -33,6 +33,7 @@ use swarm_runtime::msg::{
     OperatorName,
 };
 use swarm_runtime::outbox::Outbox;
+use swarm_runtime::shard::Shard;
 use swarm_runtime::topic::Topic;
 
 use super::{RoleError, RunContext, per_robot};
@@ -59,6 +60,12 @@ pub struct OperatorOptions {
     pub remind: Duration,
     /// Re-send an unanswered action after this long.
     pub resend: Duration,
+    /// The station shards whose alerts and replies it reads: every shard of
+    /// the deployment ([`Shard::WHOLE`] alone for an unsharded station), so
+    /// one operator sees the alerts of every shard as one list (alert ids
+    /// carry their shard, and an action goes to the shard that owns its
+    /// alert: each shard hears every operator and takes its own).
+    pub shards: Vec<Shard>,
 }
 
 /// Who answers the alerts.
@@ -112,8 +119,9 @@ pub fn run_operator(scenario: Arc<Scenario>, opts: &OperatorOptions) -> Result<(
 /// The operator's bus ports.
 struct Ports {
     bus: Bus,
-    alerts: Subscriber<AlertUpdate>,
-    replies: Subscriber<ActionReply>,
+    /// One per shard, in [`OperatorOptions::shards`]' order.
+    alerts: Vec<Subscriber<AlertUpdate>>,
+    replies: Vec<Subscriber<ActionReply>>,
     wake: Listener,
     actions: Publisher<OperatorAction>,
     wake_station: Notifier,
@@ -121,13 +129,18 @@ struct Ports {
 }
 
 impl Ports {
-    fn open(scenario: &Scenario, domain: &str, name: OperatorName) -> Result<Self, RoleError> {
-        let n = scenario.robot_count();
+    fn open(scenario: &Scenario, domain: &str, opts: &OperatorOptions) -> Result<Self, RoleError> {
+        let (n, name) = (scenario.robot_count(), opts.name);
         let bus =
             Bus::open(&BusConfig::for_scenario(scenario, domain), &format!("operator-{name}"))?;
+        let per_shard = |topic: fn(Shard) -> Topic| opts.shards.iter().map(move |&s| topic(s));
         Ok(Self {
-            alerts: bus.subscriber(&Topic::Alerts)?,
-            replies: bus.subscriber(&Topic::Reply)?,
+            alerts: per_shard(Topic::Alerts)
+                .map(|t| bus.subscriber(&t))
+                .collect::<Result<_, _>>()?,
+            replies: per_shard(Topic::Reply)
+                .map(|t| bus.subscriber(&t))
+                .collect::<Result<_, _>>()?,
             wake: bus.listener(&Topic::OperatorWake)?,
             actions: bus.publisher(&Topic::OperatorAction(name))?,
             wake_station: bus.notifier(&Topic::StationWake)?,
@@ -165,7 +178,7 @@ struct OperatorLoop<'a> {
 
 impl<'a> OperatorLoop<'a> {
     fn open(scenario: Arc<Scenario>, opts: &'a OperatorOptions) -> Result<Self, RoleError> {
-        let ports = Ports::open(&scenario, &opts.run.domain, opts.name)?;
+        let ports = Ports::open(&scenario, &opts.run.domain, opts)?;
         let clock = opts.run.clock(scenario.dt, 0);
         // Above every id an earlier process of this name used (see RequestIds).
         let mut ids = RequestIds::new(now_ns());
@@ -179,7 +192,8 @@ impl<'a> OperatorLoop<'a> {
             Front::Terminal => Answerer::Person(Console::start(opts.name, ids)),
             Front::Scripted => Answerer::Scripted(ScriptedPolicy::new(&scenario, opts.name, ids)),
             Front::Web { listen, token } => {
-                let front = WebFront::open(&ports.bus, scenario.clone(), opts.name, ids)?;
+                let front =
+                    WebFront::open(&ports.bus, scenario.clone(), opts.name, ids, &opts.shards)?;
                 let server = ConsoleServer::start(front.hub(), *listen, token.clone())
                     .map_err(|e| RoleError::BadInput(e.to_string()))?;
                 tracing::info!(url = %server.url(), "web console ready");
@@ -241,7 +255,19 @@ impl<'a> OperatorLoop<'a> {
     /// the policy or the console.
     fn take_updates(&mut self) -> Result<(), RoleError> {
         let (answerer, board) = (&mut self.answerer, &mut self.board);
-        self.ports.alerts.drain(|u| {
+        for alerts in &self.ports.alerts {
+            Self::take_shard_updates(alerts, answerer, board)?;
+        }
+        Ok(())
+    }
+
+    /// [`OperatorLoop::take_updates`] of one shard's topic.
+    fn take_shard_updates(
+        alerts: &Subscriber<AlertUpdate>,
+        answerer: &mut Answerer,
+        board: &mut AlertBoard,
+    ) -> Result<(), RoleError> {
+        alerts.drain(|u| {
             let changed = board.apply(u);
             match answerer {
                 Answerer::Scripted(policy) => policy.on_update(u),
@@ -259,22 +285,26 @@ impl<'a> OperatorLoop<'a> {
     /// Takes the replies to this operator's actions out of the outbox.
     fn take_replies(&mut self) -> Result<(), RoleError> {
         let (outbox, answerer, me) = (&mut self.outbox, &mut self.answerer, self.opts.name);
-        self.ports.replies.drain(|r| {
-            if r.operator != me || outbox.acknowledge(&r.request).is_none() {
-                return;
-            }
-            let line = console::describe_reply(r);
-            if r.accepted {
-                tracing::info!(request = r.request, "{line}");
-            } else {
-                tracing::warn!(request = r.request, "{line}");
-            }
-            match answerer {
-                Answerer::Person(c) => c.say(&line),
-                Answerer::Web(front, _) => front.on_reply(r),
-                Answerer::Scripted(_) => {}
-            }
-        })?;
+        for replies in &self.ports.replies {
+            replies.drain(|r| {
+                // A hold-all or snapshot is answered by every shard: the
+                // first answer settles it.
+                if r.operator != me || outbox.acknowledge(&r.request).is_none() {
+                    return;
+                }
+                let line = console::describe_reply(r);
+                if r.accepted {
+                    tracing::info!(request = r.request, "{line}");
+                } else {
+                    tracing::warn!(request = r.request, "{line}");
+                }
+                match answerer {
+                    Answerer::Person(c) => c.say(&line),
+                    Answerer::Web(front, _) => front.on_reply(r),
+                    Answerer::Scripted(_) => {}
+                }
+            })?;
+        }
         Ok(())
     }
 

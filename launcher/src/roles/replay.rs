@@ -46,6 +46,7 @@ use swarm_runtime::msg::{
     ActionReply, AlertUpdate, CommandAck, DecisionState, InterventionCommand, InterventionRequest,
     ProcessEvent, RobotState, StationStatus,
 };
+use swarm_runtime::shard::Shard;
 use swarm_runtime::topic::{Topic, TopicKind};
 
 use super::{RoleError, per_robot};
@@ -218,10 +219,10 @@ impl Ports {
                 commands: per_robot(n, |id| bus.publisher(&Topic::Command(id)))?,
                 acks: per_robot(n, |id| bus.publisher(&Topic::CommandAck(id)))?,
                 decisions: per_robot(n, |id| bus.publisher(&Topic::Decision(id)))?,
-                requests: bus.publisher(&Topic::Request)?,
-                status: bus.publisher(&Topic::Status)?,
-                alerts: bus.publisher(&Topic::Alerts)?,
-                replies: bus.publisher(&Topic::Reply)?,
+                requests: bus.publisher(&Topic::Request(Shard::WHOLE))?,
+                status: bus.publisher(&Topic::Status(Shard::WHOLE))?,
+                alerts: bus.publisher(&Topic::Alerts(Shard::WHOLE))?,
+                replies: bus.publisher(&Topic::Reply(Shard::WHOLE))?,
                 processes: bus.publisher(&Topic::Supervision)?,
                 wake_operator: bus.notifier(&Topic::OperatorWake)?,
             }),

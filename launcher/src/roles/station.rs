@@ -45,7 +45,9 @@ use swarm_sim::desk::AlertDesk;
 
 mod desk;
 mod resume;
+pub mod shard;
 mod woken;
+use shard::{OnLoss, ShardScope};
 use swarm_sim::lockstep::SimConfig;
 use swarm_sim::observe::RunObserver;
 use swarm_sim::record::{CommandCounts, EventKind, EventRow, Recorder, TraceRow, ack_event};
@@ -87,6 +89,8 @@ pub struct StationOptions {
     /// A restarted station: the run's recording (its first file) to
     /// rebuild the station's state from before it goes live.
     pub resume_from: Option<PathBuf>,
+    /// Which robots it supervises: all, or one shard's.
+    pub scope: ShardScope,
 }
 
 /// Runs the station until the run ends; writes the outputs into `opts.partial`.
@@ -112,20 +116,27 @@ struct Ports {
     wake_operator: Notifier,
     status: Publisher<StationStatus>,
     processes: Subscriber<ProcessEvent>,
+    /// Every other shard's status, in the scope's peer order.
+    peers: Vec<Subscriber<StationStatus>>,
 }
 
 impl Ports {
-    fn open(scenario: &Scenario, domain: &str) -> Result<Self, RoleError> {
+    fn open(scenario: &Scenario, domain: &str, scope: &ShardScope) -> Result<Self, RoleError> {
         let n = scenario.robot_count();
         let bus = Bus::open(&BusConfig::for_scenario(scenario, domain), "station")?;
         Ok(Self {
+            peers: scope
+                .peers()
+                .iter()
+                .map(|p| bus.subscriber(&Topic::Status(p.id)))
+                .collect::<Result<_, _>>()?,
             states: per_robot(n, |id| bus.subscriber(&Topic::RobotState(id)))?,
             acks: per_robot(n, |id| bus.subscriber(&Topic::CommandAck(id)))?,
             decisions: per_robot(n, |id| bus.publisher(&Topic::Decision(id)))?,
             wake: bus.listener(&Topic::StationWake)?,
-            requests: bus.publisher(&Topic::Request)?,
+            requests: bus.publisher(&Topic::Request(scope.id))?,
             wake_operator: bus.notifier(&Topic::OperatorWake)?,
-            status: bus.publisher(&Topic::Status)?,
+            status: bus.publisher(&Topic::Status(scope.id))?,
             processes: bus.subscriber(&Topic::Supervision)?,
             bus,
         })
@@ -213,18 +224,23 @@ struct StationLoop<'a> {
     woken: woken::WokenRobots,
     status_seq: u64,
     next_status_ns: u64,
+    /// The robots it supervises and the shards it watches.
+    scope: ShardScope,
+    /// Wall instant of the robots' last step: no shard is judged lost after it.
+    last_step_ns: u64,
 }
 
 impl<'a> StationLoop<'a> {
     fn open(scenario: Arc<Scenario>, opts: &'a StationOptions) -> Result<Self, RoleError> {
-        let ports = Ports::open(&scenario, &opts.run.domain)?;
+        let scope = opts.scope.clone();
+        let ports = Ports::open(&scenario, &opts.run.domain, &scope)?;
         let station = Station::new(&scenario, opts.trigger, opts.seed).map_err(|e| {
             RoleError::BadInput(format!("the scenario's [hddm] parameters give no threshold: {e}"))
         })?;
         let observer = RunObserver::new(&scenario, station);
-        let desk = AlertDesk::new(&scenario, opts.run.start_ns)
+        let desk = AlertDesk::of_shard(&scenario, opts.run.start_ns, scope.id.number())
             .map_err(|e| RoleError::BadInput(format!("the alert arbiter cannot run: {e}")))?;
-        let mut desk_ports = DeskPorts::open(&ports.bus, &scenario, opts.resend)?;
+        let mut desk_ports = DeskPorts::open(&ports.bus, &scenario, opts.resend, scope.id)?;
         for name in &opts.operators {
             desk_ports.listen(&ports.bus, *name)?;
         }
@@ -235,11 +251,15 @@ impl<'a> StationLoop<'a> {
         let n = scenario.robot_count();
         tracing::info!(
             robots = n,
+            shard = %scope.name,
+            supervised = (1..=n as u32).filter(|&r| scope.supervises(r)).count(),
             threshold = observer.station().threshold().threshold,
             "station ready"
         );
         Ok(Self {
-            liveness: Liveness::new(n, opts.run.start_ns, opts.lost_after, last_t),
+            liveness: Liveness::new(n, opts.run.start_ns, opts.lost_after, last_t)
+                .only(|r| scope.supervises(r)),
+            last_step_ns: clock.wall_ns(last_t),
             end_ns: clock.wall_ns(scenario.horizon) + GRACE_NS,
             to_station: LatencyHistogram::new(),
             command: LatencyHistogram::new(),
@@ -250,7 +270,8 @@ impl<'a> StationLoop<'a> {
             replayed_seq: vec![None; n],
             process_seq: None,
             tick: Tick { rows: Vec::with_capacity(4 * n), ..Tick::default() },
-            woken: woken::WokenRobots::new(n),
+            woken: woken::WokenRobots::new(n, |r| scope.watches(r)),
+            scope,
             status_seq: 0,
             next_status_ns: 0,
             scenario,
@@ -282,8 +303,9 @@ impl<'a> StationLoop<'a> {
         self.drain_acks(t)?;
         self.drain_processes()?;
         self.check_liveness(now);
+        self.check_peers(now)?;
         self.desk.tick(t, &mut self.tick.events);
-        if self.desk_ports.publish(&mut self.desk)? > 0 {
+        if self.desk_ports.publish(&mut self.desk, |r| self.scope.supervises(r))? > 0 {
             self.ports.wake_operator.notify()?;
         }
         self.desk_ports.send_due(now)?;
@@ -362,7 +384,7 @@ impl<'a> StationLoop<'a> {
         t_desk: f64,
     ) -> Option<DecisionState> {
         let (i, t) = (robot as usize - 1, &mut self.tick);
-        let before = t.requests.len();
+        let before = (t.rows.len(), t.events.len(), t.requests.len());
         let mut decision =
             match self.observer.observe(robot, s, &mut t.rows, &mut t.events, &mut t.requests) {
                 Ok(decision) => decision,
@@ -371,6 +393,15 @@ impl<'a> StationLoop<'a> {
                     return None;
                 }
             };
+        if !self.scope.supervises(robot) {
+            // A robot this shard stands by for: its HDDM runs warm, nothing
+            // of it leaves the shard until a takeover.
+            t.rows.truncate(before.0);
+            t.events.truncate(before.1);
+            t.requests.truncate(before.2);
+            return None;
+        }
+        let before = before.2;
         self.desk.sample(t_desk, s, &mut t.events);
         self.desk.requests(t_desk, &t.requests[before..], &mut t.events);
         decision.header.seq = self.decision_seqs[i];
@@ -459,6 +490,9 @@ impl<'a> StationLoop<'a> {
         };
         tracing::warn!("{e}");
         let (t, robot, detail) = (e.header.t, e.header.robot, e.to_string());
+        if e.role == RoleCode::Agent && !self.scope.supervises(e.header.robot) {
+            return;
+        }
         if e.change == ProcessChange::GivenUp && e.role == RoleCode::Agent {
             self.desk.given_up(t, robot, &detail, &mut self.tick.events);
         }
@@ -481,6 +515,49 @@ impl<'a> StationLoop<'a> {
             });
             desk.lost(t, lost.robot, events);
         });
+    }
+
+    /// Hears the other shards' statuses and acts on each one newly lost at
+    /// `now` (see [`shard`]): one `shard_lost` event per robot of it, and
+    /// its robots taken over, named unsupervised in an error-tier alert, or
+    /// only noted.
+    fn check_peers(&mut self, now: u64) -> Result<(), RoleError> {
+        for i in 0..self.ports.peers.len() {
+            if self.ports.peers[i].drain(|_| {})? > 0 {
+                self.scope.heard(i, now);
+            }
+        }
+        let t = self.clock.sim_time(now);
+        for i in self.scope.check(now, self.opts.run.start_ns, self.last_step_ns) {
+            let peer = self.scope.peers()[i].clone();
+            let what = match peer.on_loss {
+                OnLoss::TakeOver => format!("taken over by {}", self.scope.name),
+                OnLoss::Report => "unsupervised (no standby)".to_owned(),
+                OnLoss::Note => "left to its standby or the first other shard".to_owned(),
+            };
+            tracing::error!(shard = %peer.name, host = %peer.host, "station shard lost: {what}");
+            for &robot in &peer.robots {
+                let detail = format!(
+                    "shard {} ({}, on {}) silent for over {:.1} s: {what}",
+                    peer.name,
+                    peer.id,
+                    peer.host,
+                    shard::PEER_LOST_AFTER_NS as f64 * 1e-9
+                );
+                self.tick.events.push(EventRow { t, robot, kind: EventKind::ShardLost, detail });
+                match peer.on_loss {
+                    OnLoss::TakeOver => {
+                        self.liveness.supervise(robot, now);
+                        self.woken.supervise(robot);
+                    }
+                    OnLoss::Report => {
+                        self.desk.unsupervised(t, robot, &peer.name, &mut self.tick.events);
+                    }
+                    OnLoss::Note => {}
+                }
+            }
+        }
+        Ok(())
     }
 
     /// Publishes the status stream when its period has passed at `now`.
@@ -539,7 +616,7 @@ impl<'a> StationLoop<'a> {
         self.tick.clear();
         let t = self.clock.sim_time(now_ns());
         self.desk.finish(t, &mut self.tick.events);
-        if self.desk_ports.publish(&mut self.desk)? > 0 {
+        if self.desk_ports.publish(&mut self.desk, |r| self.scope.supervises(r))? > 0 {
             self.ports.wake_operator.notify()?;
         }
         self.folder.tick(&[], &self.tick.events)?;
@@ -560,6 +637,7 @@ impl<'a> StationLoop<'a> {
         outcome.alerts = self.desk.records();
         let config = SimConfig { seed: self.opts.seed, trigger: self.opts.trigger };
         let mut summary = Summary::new(scenario, "up", config, &outcome);
+        summary.robots.retain(|r| self.scope.supervises(r.id));
         summary.messages.gaps += tail;
         summary.latency = Some(Latency {
             agent_to_station: LatencySummary::of(&self.to_station),

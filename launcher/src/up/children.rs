@@ -243,6 +243,7 @@ impl Launcher<'_> {
         let (plan, opts) = (self.plan, self.plan.opts);
         let mut args = self.common(if opts.console.is_some() { "console" } else { "operator" });
         args.extend(["--name".into(), plan.operator_name.clone()]);
+        args.extend(self.shard_count());
         if let Some(listen) = opts.console {
             args.extend(["--listen".into(), listen.to_string()]);
         }
@@ -284,9 +285,28 @@ impl Launcher<'_> {
         args
     }
 
+    /// `--shards K` for a role that reads every shard's topics, under a
+    /// sharded manifest.
+    fn shard_count(&self) -> Vec<String> {
+        match &self.plan.opts.multi_host {
+            Some(m) if m.deployment.is_sharded() => {
+                vec!["--shards".into(), m.deployment.shards().len().to_string()]
+            }
+            _ => Vec::new(),
+        }
+    }
+
     fn station_args(&self) -> Vec<String> {
         let opts = self.plan.opts;
         let mut args = self.common("station");
+        if let Some(m) = opts.multi_host.as_ref().filter(|m| m.deployment.is_sharded()) {
+            args.extend([
+                "--deployment".into(),
+                m.path.display().to_string(),
+                "--host".into(),
+                m.host.clone(),
+            ]);
+        }
         args.extend([
             "--partial".into(),
             self.plan.partial.display().to_string(),
@@ -310,6 +330,7 @@ impl Launcher<'_> {
     fn recorder_args(&self) -> Vec<String> {
         let opts = self.plan.opts;
         let mut args = self.common("record");
+        args.extend(self.shard_count());
         args.extend([
             "--out".into(),
             self.plan.recording().display().to_string(),

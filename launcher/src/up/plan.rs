@@ -119,6 +119,11 @@ impl<'a> Plan<'a> {
         self.clock.wall_ns(last)
     }
 
+    /// Whether this host's station is one shard of several (`[[shards]]`).
+    pub fn is_shard(&self) -> bool {
+        self.station && self.opts.multi_host.as_ref().is_some_and(|m| m.deployment.is_sharded())
+    }
+
     /// Whether this host runs the recorder: it records what the station's
     /// host sees (every topic there, the remote ones through the bridge).
     pub fn records(&self) -> bool {

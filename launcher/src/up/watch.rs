@@ -63,6 +63,7 @@ pub(super) fn wait_for_horizon(plan: &Plan, bus: &Bus, procs: &mut [Proc]) -> En
         last_progress: Instant::now(),
         backoffs: procs.iter().map(|_| Backoff::new(Instant::now())).collect(),
         pending: Vec::new(),
+        shard_died: None,
     };
     loop {
         let _ = bus.wait(Duration::from_millis(50));
@@ -88,6 +89,10 @@ struct Watch<'a> {
     backoffs: Vec<Backoff>,
     /// Processes to start again: index in `procs` and when.
     pending: Vec<(usize, Instant)>,
+    /// This host's station shard died beyond its restart policy: the
+    /// agents here go on (another shard stands by for their robots or names
+    /// them unsupervised), and the run ends with that status once they are done.
+    shard_died: Option<ExitStatus>,
 }
 
 impl Watch<'_> {
@@ -101,6 +106,9 @@ impl Watch<'_> {
         self.restart_due(procs);
         let agents_done = self.pending.is_empty()
             && procs.iter().filter(|p| p.entry.role == "agent").all(|p| p.entry.exit.is_some());
+        if agents_done && let Some(status) = self.shard_died {
+            return Some(Ending::Station(status));
+        }
         if !self.plan.station && agents_done {
             return Some(Ending::AgentsDone);
         }
@@ -144,6 +152,15 @@ impl Watch<'_> {
                 p.entry.unexpected = true;
             }
             match role {
+                "station" if !restarted && given_up && self.plan.is_shard() => {
+                    eprintln!(
+                        "swarm up: this host's station shard died ({}): its agents go on, and \
+                         the other shards see to their robots (log: {})",
+                        describe(status),
+                        p.log.display()
+                    );
+                    self.shard_died = Some(status);
+                }
                 "station" if !restarted => ending = Some(Ending::Station(status)),
                 "bridge" if given_up => {
                     eprintln!("swarm up: {} ended: {}", p.label(), describe(status));

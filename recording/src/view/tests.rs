@@ -310,7 +310,7 @@ fn alert(robot: u32, change: ChangeCode, tier: Tier) -> Payload {
     let mut alert = AlertUpdate {
         header: Header { robot, ..Header::default() },
         change,
-        id: AlertId { deployment_start_ns: 1, robot, episode: 1, revision: 0 },
+        id: AlertId { deployment_start_ns: 1, robot, episode: 1, revision: 0, shard: 0 },
         tier,
         ..AlertUpdate::default()
     };
@@ -377,7 +377,7 @@ fn replies_are_logged_once_refusals_as_warnings() {
     let (mut view, mut sink) = declared();
     let ana = OperatorName::new("ana").unwrap();
     let bo = OperatorName::new("bo").unwrap();
-    let id = AlertId { deployment_start_ns: 1, robot: 2, episode: 1, revision: 0 };
+    let id = AlertId { deployment_start_ns: 1, robot: 2, episode: 1, revision: 0, shard: 0 };
     let mut claim = ActionReply {
         operator: ana,
         request: 1,

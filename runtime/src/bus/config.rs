@@ -104,7 +104,7 @@ impl ServiceSettings {
     ///   value only), 8 for commands, acks and requests (nothing sent while
     ///   a peer is still connecting is lost);
     /// * senders: state and decision 2 (the robot or the station, or the
-    ///   host bridge for a remote one), commands 1 (see below), everything
+    ///   host bridge for a remote one), commands 2 (see below), everything
     ///   else 3 (operator and a re-sending console or launcher, plus the
     ///   host bridge); event notifiers `robots + 8`
     ///   (every robot may wake the station), listeners 8.
@@ -121,17 +121,19 @@ impl ServiceSettings {
         match topic {
             Topic::RobotState(_) => settings(2, OBSERVERS + peers, 16, 1),
             Topic::Decision(_) => settings(2, OBSERVERS, 16, 1),
-            Topic::Status => settings(3, OBSERVERS, 16, 1),
-            // One writer of a robot's commands on each host: the station
-            // on its own, the host bridge on a robot's; nobody else can
-            // open a command publisher while it lives.
-            Topic::Command(_) => settings(1, OBSERVERS + 1, 16, 8),
-            Topic::CommandAck(_) | Topic::Request => settings(3, OBSERVERS, 16, 8),
+            Topic::Status(_) => settings(3, OBSERVERS, 16, 1),
+            // Two writers of a robot's commands on a host at most: the
+            // station (or the shard that supervises it), and the host
+            // bridge where another host's station (a standby shard) may
+            // command it too. Robots take commands only from those two
+            // writers' processes, whoever else opens a publisher.
+            Topic::Command(_) => settings(2, OBSERVERS + 1, 16, 8),
+            Topic::CommandAck(_) | Topic::Request(_) => settings(3, OBSERVERS, 16, 8),
             // Alerts and replies: a burst (a hold-all answers and changes
             // many at once; a snapshot sends every open alert) must fit the
             // queue of a console that is slow to drain; a late console asks
             // for a snapshot rather than relying on history.
-            Topic::Alerts | Topic::Reply => settings(3, OBSERVERS, 256, 16),
+            Topic::Alerts(_) | Topic::Reply(_) => settings(3, OBSERVERS, 256, 16),
             // An operator's actions: its own process (several consoles may
             // share a name, e.g. a restart overlapping its predecessor),
             // the host bridge; history so an action sent while the station
@@ -206,6 +208,7 @@ impl BusTopic for BenchTopic {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::shard::Shard;
 
     fn receivers(topic: Topic, robots: usize, robots_read_peers: bool) -> usize {
         let bus = BusConfig { robots_read_peers, ..BusConfig::new("d", "s", robots) };
@@ -218,11 +221,12 @@ mod tests {
             assert_eq!(receivers(Topic::RobotState(1), robots, false), OBSERVERS, "{robots}");
             assert_eq!(receivers(Topic::RobotState(1), robots, true), OBSERVERS + robots - 1);
             for read_peers in [false, true] {
-                for topic in [Topic::Decision(1), Topic::CommandAck(1), Topic::Status] {
+                for topic in [Topic::Decision(1), Topic::CommandAck(1), Topic::Status(Shard::WHOLE)]
+                {
                     assert_eq!(receivers(topic, robots, read_peers), OBSERVERS, "{topic:?}");
                 }
                 assert_eq!(receivers(Topic::Command(1), robots, read_peers), OBSERVERS + 1);
-                assert_eq!(receivers(Topic::Alerts, robots, read_peers), OBSERVERS);
+                assert_eq!(receivers(Topic::Alerts(Shard::WHOLE), robots, read_peers), OBSERVERS);
             }
         }
     }
@@ -242,7 +246,7 @@ mod tests {
         let s = ServiceSettings::for_topic(&Topic::RobotState(1), &bus);
         assert_eq!((s.max_receivers, s.max_nodes), (18, 28));
         let c = ServiceSettings::for_topic(&Topic::Command(1), &bus);
-        assert!(c.history >= 8 && c.max_senders == 1);
+        assert!(c.history >= 8 && c.max_senders == 2);
         let e = ServiceSettings::for_topic(&Topic::StationWake, &bus);
         assert!(e.max_senders >= 3 + 8 && e.max_event_id == 3);
     }

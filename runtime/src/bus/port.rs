@@ -52,9 +52,9 @@ message! {
     CommandAck => "swarm.CommandAck.v2",
     StationStatus => "swarm.StationStatus.v4",
     DecisionState => "swarm.DecisionState.v4",
-    AlertUpdate => "swarm.AlertUpdate.v3",
-    OperatorAction => "swarm.OperatorAction.v2",
-    ActionReply => "swarm.ActionReply.v2",
+    AlertUpdate => "swarm.AlertUpdate.v4",
+    OperatorAction => "swarm.OperatorAction.v3",
+    ActionReply => "swarm.ActionReply.v3",
     ProcessEvent => "swarm.ProcessEvent.v2",
 }
 

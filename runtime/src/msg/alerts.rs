@@ -148,7 +148,7 @@ impl JsonSchema for OperatorName {
     JsonSchema,
     ZeroCopySend,
 )]
-#[type_name("swarm.AlertId.v1")]
+#[type_name("swarm.AlertId.v2")]
 pub struct AlertId {
     /// The deployment's common start instant (wall ns since the Unix epoch).
     pub deployment_start_ns: u64,
@@ -159,12 +159,21 @@ pub struct AlertId {
     /// 0 for the episode's first alert, +1 for each alert that supersedes
     /// one of the same episode (robot lost, human task failed).
     pub revision: u32,
+    /// The station shard that raised it and owns it
+    /// ([`crate::shard::Shard::number`]; 0 for an unsharded station). New
+    /// in v2; it fills what was padding, so the size is unchanged.
+    #[serde(default)]
+    pub shard: u16,
 }
 
 impl std::fmt::Display for AlertId {
-    /// The short form a console shows, `r2-e1` or `r2-e1.1`: within one
-    /// deployment the start instant adds nothing a person needs.
+    /// The short form a console shows, `r2-e1` or `r2-e1.1`, and `s1/r2-e1`
+    /// for an alert of shard 1: within one deployment the start instant
+    /// adds nothing a person needs.
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        if self.shard > 0 {
+            write!(f, "s{}/", self.shard)?;
+        }
         write!(f, "r{}-e{}", self.robot, self.episode)?;
         if self.revision > 0 {
             write!(f, ".{}", self.revision)?;
@@ -332,6 +341,15 @@ wire_enum! {
     }
 }
 
+impl ActionCode {
+    /// Whether the action is about one alert (claim, release, respond),
+    /// which only the shard that owns it takes; the others (hold-all,
+    /// release-all, snapshot) are every shard's.
+    pub fn names_alert(self) -> bool {
+        matches!(self, ActionCode::Claim | ActionCode::Release | ActionCode::Respond)
+    }
+}
+
 wire_enum! {
     /// Why the station refused an action.
     RefusalCode => "swarm.Refusal.v1" as "snake_case" {
@@ -373,7 +391,7 @@ wire_enum! {
 /// One state change of one alert, with the alert as it stands after it.
 #[repr(C)]
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, JsonSchema, ZeroCopySend)]
-#[type_name("swarm.AlertUpdate.v3")]
+#[type_name("swarm.AlertUpdate.v4")]
 pub struct AlertUpdate {
     /// Header; `robot` the alert's robot, `seq` the station's count of
     /// updates, `t` when the change happened (the arbiter's time, s).
@@ -508,7 +526,7 @@ impl AlertUpdate {
 /// One action of one operator, on its own key.
 #[repr(C)]
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, JsonSchema, ZeroCopySend)]
-#[type_name("swarm.OperatorAction.v2")]
+#[type_name("swarm.OperatorAction.v3")]
 pub struct OperatorAction {
     /// Header; `robot` the alert's robot (0 for hold-all, release-all and
     /// snapshot), `seq` the operator's count of sends, `t` its sim time,
@@ -547,7 +565,7 @@ impl Default for OperatorAction {
 /// The station's answer to one [`OperatorAction`], repeating it.
 #[repr(C)]
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, JsonSchema, ZeroCopySend)]
-#[type_name("swarm.ActionReply.v2")]
+#[type_name("swarm.ActionReply.v3")]
 pub struct ActionReply {
     /// Header; `robot` the alert's robot (0 if none), `seq` the station's
     /// count of replies, `t` when the action was first applied (s).

@@ -9,7 +9,10 @@
 //!   tokens (`alive/robot/<id>`);
 //! - the station's host: every robot's command and decision key and the
 //!   station's request, status, alert and reply keys (with queryables and
-//!   replies on the station's keys, for an alert snapshot);
+//!   replies on the station's keys, for an alert snapshot); under
+//!   `[[shards]]`, a shard's host: the command and decision keys of the
+//!   robots it supervises or stands by for, and its own shard's station
+//!   keys (`station/<k>/...`) only;
 //! - an operator's host: that operator's action key;
 //! - every host: its own host token (`alive/host/<name>`), and subscriber
 //!   and liveliness-subscriber declarations and liveliness queries in the
@@ -26,7 +29,7 @@
 
 use serde_json::{Value, json};
 
-use crate::deployment::{Deployment, HostConfig, ZenohMode};
+use crate::deployment::{Deployment, HostConfig, ShardConfig, ZenohMode};
 use crate::topic::Topic;
 
 /// Every key of every swarm of the project.
@@ -39,18 +42,36 @@ fn puts_of(d: &Deployment, h: &HostConfig) -> Vec<String> {
     for &j in &h.robots {
         keys.extend([path(Topic::RobotState(j)), path(Topic::CommandAck(j))]);
     }
-    if h.station {
+    if let Some(shard) = d.shard_on(&h.name) {
+        if shard.id.is_whole() {
+            keys.extend([
+                "swarm/*/robot/*/command".to_owned(),
+                "swarm/*/robot/*/decision".to_owned(),
+            ]);
+        } else {
+            // A shard commands its own robots, and those it stands by for.
+            let robots = shard.robots.iter().chain(d.stands_by_for(shard).flat_map(|s| &s.robots));
+            for &j in robots {
+                keys.extend([path(Topic::Command(j)), path(Topic::Decision(j))]);
+            }
+        }
+        let k = shard.id;
         keys.extend([
-            "swarm/*/robot/*/command".to_owned(),
-            "swarm/*/robot/*/decision".to_owned(),
-            path(Topic::Request),
-            path(Topic::Status),
-            path(Topic::Alerts),
-            path(Topic::Reply),
+            path(Topic::Request(k)),
+            path(Topic::Status(k)),
+            path(Topic::Alerts(k)),
+            path(Topic::Reply(k)),
         ]);
     }
     keys.extend(d.operators_of(h).into_iter().map(|n| path(Topic::OperatorAction(n))));
     keys
+}
+
+/// Every key of `shard`'s own station streams (where its queryables answer).
+fn station_keys(shard: &ShardConfig) -> String {
+    let status = Topic::Status(shard.id).path("*");
+    let prefix = status.strip_suffix("/status").unwrap_or(&status);
+    format!("{prefix}/**")
 }
 
 /// The liveliness tokens `h` may declare.
@@ -114,10 +135,13 @@ pub fn access_control(d: &Deployment, me: &HostConfig) -> Value {
             }));
             own.push(format!("puts-{name}"));
         }
-        if senders.iter().any(|h| h.station) {
+        let mut answers: Vec<String> =
+            senders.iter().filter_map(|h| d.shard_on(&h.name)).map(station_keys).collect();
+        if !answers.is_empty() {
+            answers.sort();
             rules.push(json!({
                 "id": format!("answers-{name}"), "permission": "allow", "flows": ["ingress"],
-                "messages": ["declare_queryable", "reply"], "key_exprs": ["swarm/*/station/**"],
+                "messages": ["declare_queryable", "reply"], "key_exprs": answers,
             }));
             own.push(format!("answers-{name}"));
         }

@@ -81,6 +81,9 @@ const REMEMBERED_REQUESTS: usize = 4096;
 pub struct ArbiterConfig {
     /// The deployment's common start instant (wall ns); part of every alert id.
     pub deployment_start_ns: u64,
+    /// The station shard this arbiter is ([`swarm_runtime::shard::Shard`]'s
+    /// number, 0 for an unsharded station); part of every alert id.
+    pub shard: u16,
     /// How long a claim lasts unless renewed.
     pub lease: Seconds,
     /// How long an alert may wait unclaimed before it escalates.
@@ -96,6 +99,7 @@ impl ArbiterConfig {
     pub fn new(deployment_start_ns: u64) -> Self {
         Self {
             deployment_start_ns,
+            shard: 0,
             lease: DEFAULT_LEASE,
             escalation_delay: DEFAULT_ESCALATION_DELAY,
             first_command_id: 1,
@@ -410,12 +414,30 @@ impl Arbiter {
     /// latest episode (superseding an alert still waiting), for a person
     /// to see to; the answer it allows is to supervise.
     pub fn robot_given_up(&mut self, now: Seconds, robot: u32, how: &str, out: &mut Outputs) {
+        self.robot_gone(now, robot, text::given_up(robot, how), out);
+    }
+
+    /// `robot` is supervised by no station at `now` (`shard`: the lost
+    /// shard that supervised it, which no standby took over): an
+    /// error-tier alert as for [`Arbiter::robot_given_up`].
+    pub fn robot_unsupervised(&mut self, now: Seconds, robot: u32, shard: &str, out: &mut Outputs) {
+        self.robot_gone(now, robot, text::unsupervised(robot, shard), out);
+    }
+
+    /// The error-tier alert of a robot nobody sees to any more, with its
+    /// `(title, message)`: once per title and robot.
+    fn robot_gone(
+        &mut self,
+        now: Seconds,
+        robot: u32,
+        (title, message): (String, String),
+        out: &mut Outputs,
+    ) {
         self.advance(now, out);
         let Some(book) = self.book(robot) else {
             self.dropped_inputs += 1;
             return;
         };
-        let (title, message) = text::given_up(robot, how);
         if self.alerts.iter().any(|a| a.id.robot == robot && a.title == title) {
             return;
         }
@@ -608,6 +630,7 @@ impl Arbiter {
             self.alerts.iter().filter(|a| a.id.robot == robot && a.id.episode == episode).count();
         let id = AlertId {
             deployment_start_ns: self.config.deployment_start_ns,
+            shard: self.config.shard,
             robot,
             episode,
             revision: u32::try_from(revision).unwrap_or(u32::MAX),

@@ -641,7 +641,10 @@ fn alert_ids_are_a_function_of_the_deployment_robot_and_episode() {
     // A station restarted in the same deployment derives the same ids.
     assert_eq!(feed(START), feed(START));
     let (first, lost) = feed(START);
-    assert_eq!(first, AlertId { deployment_start_ns: START, robot: 2, episode: 1, revision: 0 });
+    assert_eq!(
+        first,
+        AlertId { deployment_start_ns: START, robot: 2, episode: 1, revision: 0, shard: 0 }
+    );
     assert_eq!((first.to_string(), lost.to_string()), ("r2-e1".into(), "r2-e1.1".into()));
     assert_ne!(feed(START + 1).0, first, "another deployment, other ids");
 }

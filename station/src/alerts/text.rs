@@ -67,6 +67,17 @@ pub(super) fn given_up(robot: u32, how: &str) -> (String, String) {
     )
 }
 
+/// Title and message of a robot whose station shard is lost with no
+/// standby to take it over.
+pub(super) fn unsupervised(robot: u32, shard: &str) -> (String, String) {
+    (
+        format!("Robot {robot} is unsupervised"),
+        format!(
+            "Its station shard {shard} is lost and no standby takes it over: nobody watches the robot or can command it until someone sees to it."
+        ),
+    )
+}
+
 /// Title and message of a failed human task.
 pub(super) fn task_failed(
     robot: u32,

@@ -232,7 +232,7 @@ mod tests {
             operator: ana(),
             request: 7,
             action: kind,
-            alert: AlertId { deployment_start_ns: 1, robot: 2, episode: 1, revision: 0 },
+            alert: AlertId { deployment_start_ns: 1, robot: 2, episode: 1, revision: 0, shard: 0 },
             response,
             waypoint: [14.0, 9.5],
             ..wire::OperatorAction::default()

@@ -24,6 +24,7 @@ use swarm_runtime::msg::{
     ActionReply, AlertUpdate, CommandAck, DecisionState, OperatorAction, OperatorName, RobotState,
     StationStatus,
 };
+use swarm_runtime::shard::Shard;
 use swarm_runtime::topic::Topic;
 
 /// Wall ns between two frames.
@@ -38,7 +39,10 @@ pub struct WebFront {
     ids: RequestIds,
     states: Vec<Subscriber<RobotState>>,
     decisions: Vec<Subscriber<DecisionState>>,
-    status: Subscriber<StationStatus>,
+    /// Each shard's status (the one station's when unsharded). The view
+    /// shows the latest status of any shard: with shards, its counts and
+    /// lost robots are that shard's.
+    status: Vec<Subscriber<StationStatus>>,
     /// Pages waiting for the station's reply, by request id.
     waiting: HashMap<u64, Pending>,
     /// When the last frame went out (wall ns).
@@ -52,6 +56,7 @@ impl WebFront {
         scenario: Arc<Scenario>,
         name: OperatorName,
         ids: RequestIds,
+        shards: &[Shard],
     ) -> Result<Self, BusError> {
         let robots = 1..=scenario.robot_count() as u32;
         let states: Result<Vec<_>, _> =
@@ -66,7 +71,10 @@ impl WebFront {
             ids,
             states: states?,
             decisions: decisions?,
-            status: bus.subscriber(&Topic::Status)?,
+            status: shards
+                .iter()
+                .map(|&k| bus.subscriber(&Topic::Status(k)))
+                .collect::<Result<_, _>>()?,
             waiting: HashMap::new(),
             last_frame_ns: 0,
             scenario,
@@ -122,7 +130,9 @@ impl WebFront {
         for sub in &self.decisions {
             sub.drain(|d| view.observe_decision(d))?;
         }
-        self.status.drain(|s| view.observe_status(s))?;
+        for status in &self.status {
+            status.drain(|s| view.observe_status(s))?;
+        }
         if view.changed() && now.saturating_sub(self.last_frame_ns) >= FRAME_GAP_NS {
             let frame = view.frame(board, now);
             drop(view);

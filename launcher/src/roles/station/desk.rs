@@ -35,6 +35,7 @@ use swarm_runtime::msg::{
     OperatorAction, OperatorName,
 };
 use swarm_runtime::outbox::Outbox;
+use swarm_runtime::shard::Shard;
 use swarm_runtime::topic::Topic;
 use swarm_sim::desk::AlertDesk;
 use swarm_sim::record::EventRow;
@@ -67,16 +68,24 @@ pub(super) struct DeskPorts {
     pub(super) actions_received: u64,
     /// This station's incarnation, stamped on every command: its start instant (ns).
     incarnation: u64,
+    /// The shard it is: it takes the actions on its own alerts only.
+    shard: Shard,
 }
 
 impl DeskPorts {
     /// Opens the ports on `bus`; commands are re-sent every `resend`.
-    pub(super) fn open(bus: &Bus, scenario: &Scenario, resend: Duration) -> Result<Self, BusError> {
+    pub(super) fn open(
+        bus: &Bus,
+        scenario: &Scenario,
+        resend: Duration,
+        shard: Shard,
+    ) -> Result<Self, BusError> {
         let n = scenario.robot_count() as u32;
         Ok(Self {
             found: spawn_discovery(bus.config().clone(), scenario.name.clone()),
-            alerts: bus.publisher(&Topic::Alerts)?,
-            replies: bus.publisher(&Topic::Reply)?,
+            alerts: bus.publisher(&Topic::Alerts(shard))?,
+            replies: bus.publisher(&Topic::Reply(shard))?,
+            shard,
             commands: (1..=n)
                 .map(|id| bus.publisher(&Topic::Command(id)))
                 .collect::<Result<_, _>>()?,
@@ -122,8 +131,15 @@ impl DeskPorts {
         t: f64,
         events: &mut Vec<EventRow>,
     ) -> Result<(), BusError> {
+        let shard = self.shard.number();
         for (name, sub) in &self.actions {
-            let n = sub.drain(|a| desk.action(t, a, *name, events))?;
+            // Every shard hears every operator; an action on another
+            // shard's alert is that shard's to take (and to answer).
+            let n = sub.drain(|a| {
+                if !a.action.names_alert() || a.alert.shard == shard {
+                    desk.action(t, a, *name, events);
+                }
+            })?;
             self.actions_received += n as u64;
         }
         Ok(())
@@ -142,7 +158,13 @@ impl DeskPorts {
     /// Publishes the desk's updates and replies and queues its commands;
     /// empties the desk's lists. Returns how many updates and replies it
     /// published (the operators are to be woken for them).
-    pub(super) fn publish(&mut self, desk: &mut AlertDesk) -> Result<usize, BusError> {
+    /// Commands go only to the robots `supervises` says yes to (a shard's
+    /// hold-all holds its own robots; the other shards hold theirs).
+    pub(super) fn publish(
+        &mut self,
+        desk: &mut AlertDesk,
+        supervises: impl Fn(u32) -> bool,
+    ) -> Result<usize, BusError> {
         let published = desk.updates.len() + desk.replies.len();
         for u in &desk.updates {
             let mut u = *u;
@@ -165,7 +187,7 @@ impl DeskPorts {
             self.reply_seq += 1;
             self.replies.publish(&r)?;
         }
-        for cmd in &desk.commands {
+        for cmd in desk.commands.iter().filter(|c| supervises(c.header.robot)) {
             let cmd = InterventionCommand { incarnation: self.incarnation, ..*cmd };
             self.outbox.push(cmd.command_id, cmd);
         }
