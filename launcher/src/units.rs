@@ -89,6 +89,17 @@ pub fn units_for(deployment: &Deployment, host: &HostConfig, settings: &UnitSett
         &format!("{exe} bridge {COMMON} --deployment ${{DEPLOYMENT}} --host ${{HOST}}"),
         "",
     )];
+    // Under `[[shards]]`: the station runs this host's shard, and the
+    // recorder and the operator read every shard's topics.
+    let (shard, shards) = if deployment.is_sharded() {
+        (
+            // Inside the station's `sh -c` (`$$`: a literal `$` to systemd).
+            " --deployment \"$${DEPLOYMENT}\" --host \"$${HOST}\"".to_owned(),
+            format!(" --shards {}", deployment.shards().len()),
+        )
+    } else {
+        (String::new(), String::new())
+    };
     if host.station {
         units.push(unit(
             settings,
@@ -98,8 +109,9 @@ pub fn units_for(deployment: &Deployment, host: &HostConfig, settings: &UnitSett
             // --continue: a restart goes on in the next split file; the
             // first start finds none and writes run.mcap.
             &format!(
-                "{exe} record {COMMON} --seed ${{SEED}} --mode up --out ${{RUN_DIR}}.partial/run.mcap \
-                 --stats ${{RUN_DIR}}.partial/logs/recorder.json --continue"
+                "{exe} record {COMMON}{shards} --seed ${{SEED}} --mode up --out \
+                 ${{RUN_DIR}}.partial/run.mcap --stats ${{RUN_DIR}}.partial/logs/recorder.json \
+                 --continue"
             ),
             "ExecStartPre=/bin/mkdir -p ${RUN_DIR}.partial/logs\n",
         ));
@@ -116,7 +128,7 @@ pub fn units_for(deployment: &Deployment, host: &HostConfig, settings: &UnitSett
             "/bin/sh -c 'r=\"$${{RUN_DIR}}.partial/run.mcap\"; set --; [ -e \"$$r\" ] && set -- \
              --resume-from \"$$r\"; exec {exe} station \"$${{SCENARIO}}\" --domain \"$${{DOMAIN}}\" \
              --start-at \"$${{START_AT}}\" --speed \"$${{SPEED}}\" --seed \"$${{SEED}}\" --partial \
-             \"$${{RUN_DIR}}.partial\"{operators} \"$$@\"'"
+             \"$${{RUN_DIR}}.partial\"{operators}{shard} \"$$@\"'"
         );
         units.push(unit(
             settings,
@@ -133,7 +145,7 @@ pub fn units_for(deployment: &Deployment, host: &HostConfig, settings: &UnitSett
             "operator",
             "swarm-operator.service",
             "swarm-hddm scripted operator",
-            &format!("{exe} operator {COMMON} --name operator"),
+            &format!("{exe} operator {COMMON}{shards} --name operator"),
             "",
         ));
     }
@@ -268,5 +280,30 @@ mod tests {
         assert_eq!(line_of(&bridge, "Restart="), Some("no"));
         assert_eq!(line_of(&bridge, "StartLimitBurst="), None);
         assert_eq!(line_of(&bridge, "After="), Some("network-online.target"));
+    }
+
+    #[test]
+    fn under_shards_each_shard_host_runs_its_shard_and_the_operator_reads_every_shard() {
+        let manifest = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("../deploy/hosts/demo-shards.toml");
+        let d = Deployment::load(&manifest, 3).unwrap();
+        let policy = RestartPolicy {
+            modes: RoleRestarts::default(),
+            max_restarts: 3,
+            window: std::time::Duration::from_secs(30),
+        };
+        let settings = UnitSettings { policy, exe: "/x/swarm".into() };
+        let named = |host: &str, name: &str| {
+            let units = units_for(&d, d.host(host).unwrap(), &settings);
+            units.into_iter().find(|u| u.name == name).map(|u| u.text)
+        };
+        let station = named("hostA", "swarm-station.service").expect("hostA runs shard west");
+        assert!(
+            station.contains("--deployment \"$${DEPLOYMENT}\" --host \"$${HOST}\""),
+            "{station}"
+        );
+        assert!(named("hostA", "swarm-recorder.service").unwrap().contains(" --shards 2 "));
+        assert!(named("hostC", "swarm-operator.service").unwrap().contains(" --shards 2 "));
+        assert!(named("hostB", "swarm-station.service").is_none());
     }
 }

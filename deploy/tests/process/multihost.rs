@@ -258,6 +258,31 @@ fn the_cross_host_bench_reports_every_leg_and_the_ratio_to_the_sum_of_the_raw_le
     );
 }
 
+/// The station as two shards, neither lost: each supervises and writes its
+/// own robots, and west's alert reaches the one operator on east's host.
+#[test]
+fn two_shards_each_supervise_and_alert_their_own_robots() {
+    let _g = serial();
+    let tmp = tempfile::tempdir().unwrap();
+    let out = tmp.path().join("run");
+    demo(&out, &["--shards"]);
+    let (east, west) = (summary(&out), summary(&out.join("hosts/hostA")));
+    let ids = |s: &Value| -> Vec<u64> {
+        s["robots"].as_array().unwrap().iter().map(|r| r["id"].as_u64().unwrap()).collect()
+    };
+    assert_eq!((ids(&west), ids(&east)), (vec![1, 2], vec![3]));
+    let alerts = west["alerts"].as_array().unwrap();
+    assert_eq!(alerts.len(), 1, "{alerts:?}");
+    let id = &alerts[0]["id"];
+    assert_eq!((&id["shard"], &id["robot"], &id["episode"]), (&1.into(), &2.into(), &1.into()));
+    assert_eq!(alerts[0]["responded_by"], "operator", "answered from hostC: {alerts:?}");
+    assert!(east["alerts"].as_array().unwrap().is_empty(), "{east}");
+    assert!(episodes(robot(&west, 2))[0]["applied_at"].is_number());
+    assert_eq!(f(&west["messages"]["received"]) + f(&west["messages"]["gaps"]), 6000.0);
+    let events = fs::read_to_string(out.join("events.csv")).unwrap();
+    assert!(!events.contains("shard_lost"), "{events}");
+}
+
 /// The station as two shards (`deploy/hosts/demo-shards.toml`): `west` on
 /// hostA supervises robots 1-2, `east` on hostC robot 3 and stands by for
 /// west; the one operator on hostC answers both. West is killed 8 s in,
