@@ -637,7 +637,15 @@ impl<'a> StationLoop<'a> {
         outcome.alerts = self.desk.records();
         let config = SimConfig { seed: self.opts.seed, trigger: self.opts.trigger };
         let mut summary = Summary::new(scenario, "up", config, &outcome);
-        summary.robots.retain(|r| self.scope.supervises(r.id));
+        if !self.scope.id.is_whole() {
+            // A shard's run is its robots': not those it only watched as a
+            // standby (the drop counts stay the shard's, of every sample).
+            summary.robots.retain(|r| self.scope.supervises(r.id));
+            let m = &mut summary.messages;
+            m.received = summary.robots.iter().map(|r| r.messages.received).sum();
+            m.gaps = summary.robots.iter().map(|r| r.messages.gaps).sum();
+            m.sent = m.received + m.gaps + tail;
+        }
         summary.messages.gaps += tail;
         summary.latency = Some(Latency {
             agent_to_station: LatencySummary::of(&self.to_station),
