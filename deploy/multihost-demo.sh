@@ -202,24 +202,20 @@ if [ -n "$cut" ]; then
   echo "multihost-demo: hostB link up" >&2
 fi
 
-if [ -n "$kill_bridge" ]; then
+# SIGKILLs host $1's child role $2 (its launcher is ${pids[$1]}: in_host
+# execs) $3 seconds (wall) after the start; $4 names it for people.
+kill_child_at() {
+  local h="$1" role="$2" at="$3" what="$4" now child
   now=$(date +%s%N)
-  sleep "$(awk -v s="$start" -v n="$now" -v a="$kill_bridge" 'BEGIN { d = (s - n) / 1e9 + a; print (d > 0 ? d : 0) }')"
-  # hostB's launcher is ${pids[hostB]} (in_host execs); its bridge is its child.
-  bridge_pid=$(pgrep -P "${pids[hostB]}" -f ' bridge ' | head -n 1)
-  [ -n "$bridge_pid" ] || { echo "multihost-demo: hostB has no bridge to kill" >&2; exit 1; }
-  kill -KILL "$bridge_pid"
-  echo "multihost-demo: hostB bridge (pid $bridge_pid) killed" >&2
-fi
+  sleep "$(awk -v s="$start" -v n="$now" -v a="$at" 'BEGIN { d = (s - n) / 1e9 + a; print (d > 0 ? d : 0) }')"
+  child=$(pgrep -P "${pids[$h]}" -f " $role " | head -n 1)
+  [ -n "$child" ] || { echo "multihost-demo: $h has no $what to kill" >&2; exit 1; }
+  kill -KILL "$child"
+  echo "multihost-demo: $h $what (pid $child) killed" >&2
+}
 
-if [ -n "$kill_shard" ]; then
-  now=$(date +%s%N)
-  sleep "$(awk -v s="$start" -v n="$now" -v a="$kill_shard" 'BEGIN { d = (s - n) / 1e9 + a; print (d > 0 ? d : 0) }')"
-  shard_pid=$(pgrep -P "${pids[hostA]}" -f ' station ' | head -n 1)
-  [ -n "$shard_pid" ] || { echo "multihost-demo: hostA has no station shard to kill" >&2; exit 1; }
-  kill -KILL "$shard_pid"
-  echo "multihost-demo: hostA station shard (pid $shard_pid) killed at $(date +%s%N)" >&2
-fi
+if [ -n "$kill_bridge" ]; then kill_child_at hostB bridge "$kill_bridge" bridge; fi
+if [ -n "$kill_shard" ]; then kill_child_at hostA station "$kill_shard" "station shard"; fi
 
 if [ -n "$outsider" ]; then
   now=$(date +%s%N)

@@ -102,6 +102,21 @@ pub struct Deployment {
     shards: Vec<ShardConfig>,
 }
 
+/// Marks `ids` (a host's or a shard's robots) placed in `seen`: each must
+/// be one of the scenario's `1..=robots` and not placed before (`twice`
+/// says what a repeat would mean).
+fn place(ids: &[u32], robots: usize, seen: &mut BTreeSet<u32>, twice: &str) -> Result<(), String> {
+    for &r in ids {
+        if r == 0 || r as usize > robots {
+            return Err(format!("robot {r} does not exist (the scenario has 1..={robots})"));
+        }
+        if !seen.insert(r) {
+            return Err(format!("robot {r} {twice}"));
+        }
+    }
+    Ok(())
+}
+
 /// What a host or shard name may be.
 const NAME_RULE: &str = "use 1 to 24 letters, digits, `_` or `-`";
 
@@ -361,17 +376,8 @@ impl Deployment {
             }
             check_unicast(SocketAddrV4::new(h.address, 1))
                 .map_err(|reason| (f("address"), format!("`{}`: {reason}", h.address)))?;
-            for &r in &h.robots {
-                if r == 0 || r as usize > robots {
-                    return Err((
-                        f("robots"),
-                        format!("robot {r} does not exist (the scenario has 1..={robots})"),
-                    ));
-                }
-                if !seen.insert(r) {
-                    return Err((f("robots"), format!("robot {r} runs on two hosts")));
-                }
-            }
+            place(&h.robots, robots, &mut seen, "runs on two hosts")
+                .map_err(|m| (f("robots"), m))?;
             for (kind, list) in [("listen", &h.zenoh.listen), ("connect", &h.zenoh.connect)] {
                 for (j, e) in list.iter().enumerate() {
                     check_endpoint(e).map_err(|m| (format!("hosts[{i}].zenoh.{kind}[{j}]"), m))?;

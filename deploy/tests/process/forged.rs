@@ -109,8 +109,8 @@ fn wait_for(child: &mut Supervised, needle: &str, timeout: Duration) {
 /// `d`: 20 rounds of the invalid ones, then, once robot 2 publishes (the
 /// run may not have started), 10 valid forgeries; all well before 6.23 s
 /// of sim time (3.1 s of wall time at speed 2). Connections are made
-/// lazily, hence the rounds. Also checks that the station holds robot 2's
-/// only command slot.
+/// lazily, hence the rounds. Also checks that robot 2's command service
+/// admits no third writer.
 fn attack_robot_2(paper: &Scenario, d: &str) {
     let bus = Bus::open(&BusConfig::for_scenario(paper, d), "forger").unwrap();
     let states = bus.publisher::<ForgedState>(&Topic::RobotState(2)).unwrap();
@@ -126,9 +126,12 @@ fn attack_robot_2(paper: &Scenario, d: &str) {
         ForgedState { human: 9, ..forged(2, 1, 0.5, [10.0, 10.0]) }, // no task status
         ForgedState { holding: 2, ..forged(2, 1, 0.5, [10.0, 10.0]) }, // no bool
     ];
-    // The station holds robot 2's only command slot.
-    let second = bus.publisher::<InterventionCommand>(&Topic::Command(2)).unwrap_err();
-    assert!(matches!(second, BusError::LimitReached { what: "publisher", .. }), "{second}");
+    // Robot 2's command service admits two writers (the station and the
+    // host bridge, for a standby shard elsewhere): the forger may take the
+    // free one (its commands are refused by their writer), never a third.
+    let _second = bus.publisher::<InterventionCommand>(&Topic::Command(2)).unwrap();
+    let third = bus.publisher::<InterventionCommand>(&Topic::Command(2)).unwrap_err();
+    assert!(matches!(third, BusError::LimitReached { what: "publisher", .. }), "{third}");
     let (me, mut valid) = (std::process::id(), 0);
     let until = Instant::now() + Duration::from_secs(10);
     for round in 0.. {

@@ -150,17 +150,8 @@ impl Deployment {
                     format!("`{}` runs two shards (at most one per host)", s.host),
                 ));
             }
-            for &r in &s.robots {
-                if r == 0 || r as usize > robots {
-                    return Err((
-                        f("robots"),
-                        format!("robot {r} does not exist (the scenario has 1..={robots})"),
-                    ));
-                }
-                if !seen.insert(r) {
-                    return Err((f("robots"), format!("robot {r} is in two shards")));
-                }
-            }
+            super::place(&s.robots, robots, &mut seen, "is in two shards")
+                .map_err(|m| (f("robots"), m))?;
         }
         for (i, s) in self.shards.iter().enumerate() {
             if let Some(standby) = &s.standby {
