@@ -4,8 +4,8 @@
 //! on-host bus (iceoryx2) that carries the wire types between processes,
 //! the envelope they cross hosts in, and (feature `zenoh`) the network
 //! transport with the bus's typed API; plus the pieces every process shares:
-//! the latency histogram, the JSON writer and the re-send-until-acknowledged
-//! outbox.
+//! the latency histogram, the JSON writer, the re-send-until-acknowledged
+//! outbox and the predictor of a periodic sender's next sample (`wake`).
 
 pub mod bounds;
 pub mod bus;
@@ -27,5 +27,6 @@ pub mod shard;
 pub mod shown;
 mod toml_file;
 pub mod topic;
+pub mod wake;
 
 pub use scenario::{Scenario, ScenarioError};

@@ -294,6 +294,36 @@ fn topic_path_parse_round_trip() {
 }
 
 #[test]
+fn the_precise_wait_names_its_robots_and_times_out_on_its_deadline() {
+    let domain = Domain::new();
+    let bus = domain.bus(3, "precise");
+    let listener = bus.listener(&Topic::StationWake).unwrap();
+    let notifier = bus.notifier(&Topic::StationWake).unwrap();
+    let (pubr, sub) = ports::<RobotState>(&bus, &Topic::RobotState(2));
+    let start = Instant::now();
+    assert!(!listener.wait_ids_precise(Duration::from_millis(30), |_| {}).unwrap());
+    assert!(start.elapsed() >= Duration::from_millis(30), "{:?}", start.elapsed());
+    assert!(!listener.wait_ids_precise(Duration::ZERO, |_| {}).unwrap());
+    assert!(!sub.has_samples().unwrap());
+    for id in [2, 3, 2] {
+        notifier.notify_id(id).unwrap();
+    }
+    let mut woken = Vec::new();
+    assert!(listener.wait_ids_precise(Duration::from_secs(5), |id| woken.push(id)).unwrap());
+    woken.sort_unstable();
+    assert_eq!(woken, [2, 3]);
+    assert!(!listener.try_wait().unwrap(), "the wake-up drained every notification");
+    // A published sample is seen without being taken.
+    poll(Duration::from_secs(5), || {
+        pubr.publish(&state(2, 0)).unwrap();
+        sub.has_samples().unwrap().then_some(())
+    })
+    .expect("a sample");
+    assert!(sub.has_samples().unwrap());
+    assert!(sub.try_recv().unwrap().is_some());
+}
+
+#[test]
 fn listener_wakes_on_notify_and_times_out_otherwise() {
     let domain = Domain::longest();
     assert_eq!(domain.0.len(), 32);

@@ -56,6 +56,15 @@ impl<S: Service> Notifier<S> {
     }
 }
 
+/// Sets this thread's timer slack to 1 ns, so a timed sleep
+/// ([`Listener::wait_ids_precise`], `std::thread::sleep`) ends within
+/// microseconds of its deadline instead of up to 50 µs after it (the
+/// default slack). A thread that spins at a predicted instant sets it; an
+/// ordinary waiter should not (the slack lets the kernel batch wake-ups).
+pub fn tighten_timer_slack() -> std::io::Result<()> {
+    nix::sys::prctl::set_timerslack(1).map_err(std::io::Error::from)
+}
+
 /// Sleeps until one event topic is notified. Not `Send`.
 pub struct Listener<S: Service = Ipc> {
     endpoint: Endpoint<iceoryx2::port::listener::Listener<S>, EventService<S>>,
@@ -157,5 +166,58 @@ impl<S: Service> Listener<S> {
     /// The topic's service name.
     pub fn topic(&self) -> &str {
         self.endpoint.topic()
+    }
+}
+
+/// The precise wait needs the socket of the inter-process event.
+impl Listener<Ipc> {
+    /// [`Listener::wait_ids`] to the microsecond: blocks in `ppoll(2)` on
+    /// the listener's socket, whose timeout is a high-resolution timer
+    /// (within the thread's timer slack, see [`tighten_timer_slack`]),
+    /// where iceoryx2's own timed wait rounds up to the kernel tick (4 ms
+    /// here). Returns `Ok(true)` with the ids handed to `woken`, or
+    /// `Ok(false)` when `timeout` passed; notices SIGINT/SIGTERM as
+    /// [`Listener::wait_ids`] does.
+    pub fn wait_ids_precise(
+        &self,
+        timeout: Duration,
+        mut woken: impl FnMut(usize),
+    ) -> Result<bool, BusError> {
+        let mut now = Instant::now();
+        let deadline = now + timeout;
+        let mut woken_without_event = false;
+        loop {
+            if self.terminated(woken_without_event, now) {
+                return Err(BusError::Terminated);
+            }
+            let remaining = deadline.saturating_duration_since(now);
+            if remaining.is_zero() {
+                return self.try_wait_ids(&mut woken);
+            }
+            if self.poll_readable(remaining.min(SIGNAL_POLL)) && self.try_wait_ids(&mut woken)? {
+                return Ok(true);
+            }
+            woken_without_event = true;
+            now = Instant::now();
+        }
+    }
+
+    /// Whether the listener's socket became readable within `timeout`
+    /// (`false` on a timeout or an interrupted wait).
+    fn poll_readable(&self, timeout: Duration) -> bool {
+        use nix::libc;
+        // SAFETY: the descriptor is the listener's own socket, open for as
+        // long as `self`; `native_handle` only reads it.
+        #[allow(unsafe_code)]
+        let fd = unsafe { self.endpoint.port.file_descriptor().native_handle() };
+        let mut pfd = libc::pollfd { fd, events: libc::POLLIN, revents: 0 };
+        let ts = libc::timespec {
+            tv_sec: timeout.as_secs() as libc::time_t,
+            tv_nsec: libc::c_long::from(timeout.subsec_nanos() as i32),
+        };
+        // SAFETY: one valid pollfd, a valid timespec, no signal mask.
+        #[allow(unsafe_code)]
+        let ready = unsafe { libc::ppoll(&mut pfd, 1, &ts, std::ptr::null()) };
+        ready > 0 && pfd.revents & libc::POLLIN != 0
     }
 }

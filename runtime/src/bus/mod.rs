@@ -76,7 +76,7 @@ pub use config::{
 };
 pub use domain::file_prefix;
 pub use error::{BusError, Terminated};
-pub use event::{Listener, Notifier};
+pub use event::{Listener, Notifier, tighten_timer_slack};
 pub use fd::raise_fd_limit;
 pub use port::{InvalidSamples, Message, Publisher, Subscriber};
 pub use signal::{latch_termination_signals, termination_requested};

@@ -262,6 +262,13 @@ impl<T: Message, S: Service> Subscriber<T, S> {
         Ok(None)
     }
 
+    /// Whether a sample is queued (valid or not), without taking it: what a
+    /// receiver spinning for a predicted sample polls (shared memory only,
+    /// no system call).
+    pub fn has_samples(&self) -> Result<bool, BusError> {
+        self.endpoint.port.has_samples().map_err(|e| self.endpoint.id.error("receive", e))
+    }
+
     /// The oldest queued valid sample, copied out, if any.
     pub fn try_recv(&self) -> Result<Option<T>, BusError> {
         self.try_recv_with(|v| *v)

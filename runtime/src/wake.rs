@@ -1,0 +1,358 @@
+//! Predictive wake: when the next sample of a periodic sender is due, so a
+//! receiver can stop sleeping shortly before it and spin until it comes.
+//!
+//! Waking a sleeping receiver across cores costs tens of microseconds
+//! (README, Performance); a receiver already spinning sees a sample within a
+//! microsecond. Spinning all the time burns a core. A robot publishes once
+//! per control period at a fixed phase (its tick), so a receiver that knows
+//! the period and phase can sleep until just before the next sample and
+//! spin only a short window around it. [`Predictor`] learns both from the
+//! instants samples were sent or arrived; it reads no clock (every instant
+//! is passed in), so it is tested without a bus.
+//!
+//! What it guarantees:
+//!
+//! * **Learned, not configured.** The period is the first gap between two
+//!   samples, then a running mean of the gaps divided by how many periods
+//!   they span (the gap rounded to whole periods), so a missed or lost
+//!   sample does not double it; an outlier moves the estimate no further
+//!   than the edge of the current window; a gap shorter than three quarters of the
+//!   period is a shorter period, and a sample off by more than a quarter
+//!   period from where the phase puts it starts the phase afresh (a
+//!   restarted sender).
+//! * **A window from the measured spread.** The window of an expected
+//!   sample spans the spread of the last [`SPREAD`] prediction errors (the
+//!   second smallest to the second largest), widened by [`MARGIN_NS`] on
+//!   each side; no window is offered before [`LEARNING`] errors were seen.
+//!   How early the receiver must wake to be spinning at the window's start
+//!   (its timer's lateness) is the caller's to measure ([`Spread`] again).
+//! * **Silence costs nothing.** A window that closed without its sample is
+//!   skipped for the next one, and after [`MAX_SKIPPED`] skipped windows
+//!   none is offered until the sender is heard again: a finished or lost
+//!   robot is left to the event path.
+//!
+//! Why these choices: the mean of the gaps, not a fit over all samples,
+//! because a sender's period is fixed and its noise is its wake-up jitter,
+//! which a running mean averages away in a few samples at no cost per
+//! sample; quantiles of recent errors, not a standard deviation, because
+//! wake-up jitter is one-sided and heavy-tailed (a sender is late, rarely
+//! early); the second-extreme values of 32, not the extremes, so one stall
+//! does not widen every window after it for 32 samples.
+
+/// Prediction errors kept per sender.
+pub const SPREAD: usize = 32;
+/// Prediction errors seen before a window is offered.
+pub const LEARNING: usize = 4;
+/// Added to each side of a window (ns): the transit from send stamp to
+/// receipt and the receiver's own clock reads.
+pub const MARGIN_NS: i64 = 5_000;
+/// Windows skipped without a sample before the predictor goes quiet.
+pub const MAX_SKIPPED: u64 = 3;
+
+/// The last [`SPREAD`] values of a signed quantity (ns) and their spread.
+#[derive(Debug, Clone)]
+pub struct Spread {
+    values: [i64; SPREAD],
+    len: usize,
+    next: usize,
+}
+
+impl Default for Spread {
+    fn default() -> Self {
+        Self { values: [0; SPREAD], len: 0, next: 0 }
+    }
+}
+
+impl Spread {
+    /// Keeps `v`, forgetting the oldest beyond [`SPREAD`].
+    pub fn push(&mut self, v: i64) {
+        self.values[self.next] = v;
+        self.next = (self.next + 1) % SPREAD;
+        self.len = (self.len + 1).min(SPREAD);
+    }
+
+    /// How many values are kept.
+    pub fn len(&self) -> usize {
+        self.len
+    }
+
+    /// Whether none is kept.
+    pub fn is_empty(&self) -> bool {
+        self.len == 0
+    }
+
+    /// Forgets every value.
+    pub fn clear(&mut self) {
+        self.len = 0;
+        self.next = 0;
+    }
+
+    /// (second smallest, second largest) of the values kept (the only one
+    /// twice when there is one); `None` when empty.
+    pub fn range(&self) -> Option<(i64, i64)> {
+        let mut sorted = self.values;
+        let kept = &mut sorted[..self.len];
+        kept.sort_unstable();
+        let n = kept.len();
+        match n {
+            0 => None,
+            1 | 2 => Some((kept[0], kept[n - 1])),
+            _ => Some((kept[1], kept[n - 2])),
+        }
+    }
+}
+
+/// Where the next sample of a sender is expected (wall ns).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Window {
+    /// Start spinning here.
+    pub open_ns: u64,
+    /// The predicted instant.
+    pub expected_ns: u64,
+    /// Give up here and fall back to the event.
+    pub close_ns: u64,
+}
+
+impl Window {
+    /// Its width (ns).
+    pub fn width_ns(&self) -> u64 {
+        self.close_ns - self.open_ns
+    }
+}
+
+/// The period and phase of one periodic sender (see the module docs).
+#[derive(Debug, Clone, Default)]
+pub struct Predictor {
+    /// Learned period (ns); 0 before the second sample.
+    period_ns: u64,
+    /// Where the phase puts the last sample heard (ns).
+    phase_ns: Option<u64>,
+    errors: Spread,
+}
+
+impl Predictor {
+    /// A predictor that has heard nothing.
+    pub fn new() -> Self {
+        Self::default()
+    }
+
+    /// The learned period (ns), if any.
+    pub fn period_ns(&self) -> Option<u64> {
+        (self.period_ns > 0).then_some(self.period_ns)
+    }
+
+    /// Learns from a sample sent (or arrived) at `at_ns`; samples must come
+    /// in order, and one not after the last is ignored.
+    pub fn observe(&mut self, at_ns: u64) {
+        let Some(phase) = self.phase_ns else {
+            self.phase_ns = Some(at_ns);
+            return;
+        };
+        if at_ns <= phase {
+            return;
+        }
+        let gap = at_ns - phase;
+        if self.period_ns == 0 || gap * 4 < self.period_ns * 3 {
+            // The first gap, or a shorter period than the one learned.
+            self.period_ns = gap;
+            self.restart(at_ns);
+            return;
+        }
+        let periods = (gap + self.period_ns / 2) / self.period_ns;
+        let expected = phase + periods * self.period_ns;
+        let error = at_ns as i64 - expected as i64;
+        if error.unsigned_abs() * 4 > self.period_ns {
+            self.restart(at_ns);
+            return;
+        }
+        // An outlier (a stall) moves the estimate no further than the
+        // edge of the current window.
+        let step = match self.errors.range() {
+            Some((lo, hi)) if self.errors.len() >= LEARNING => {
+                error.clamp(lo.min(0) - MARGIN_NS, hi.max(0) + MARGIN_NS)
+            }
+            _ => error,
+        };
+        self.errors.push(error);
+        // A running mean of the period with weight 1/8, and half the error
+        // into the phase.
+        let per_period = step / periods as i64;
+        self.period_ns = (self.period_ns as i64 + per_period / 8) as u64;
+        self.phase_ns = Some((expected as i64 + step / 2) as u64);
+    }
+
+    /// The phase starts afresh at `at_ns`; the spread of the old one goes.
+    fn restart(&mut self, at_ns: u64) {
+        self.phase_ns = Some(at_ns);
+        self.errors.clear();
+    }
+
+    /// The first window that has not closed at `now_ns`, if one is known:
+    /// after [`LEARNING`] samples, and while at most [`MAX_SKIPPED`]
+    /// windows passed since the sender was last heard.
+    pub fn next_window(&self, now_ns: u64) -> Option<Window> {
+        let phase = self.phase_ns?;
+        let period = self.period_ns()?;
+        if self.errors.len() < LEARNING {
+            return None;
+        }
+        let (lo, hi) = self.errors.range()?;
+        let before = lo.min(0).unsigned_abs() + MARGIN_NS as u64;
+        let after = hi.max(0) as u64 + MARGIN_NS as u64;
+        // The first k >= 1 with phase + k period + after > now.
+        let k = match now_ns.checked_sub(phase + after) {
+            None => 1,
+            Some(past) => (past / period + 1).max(1),
+        };
+        if k > MAX_SKIPPED + 1 {
+            return None;
+        }
+        let expected = phase + k * period;
+        Some(Window {
+            open_ns: expected.saturating_sub(before),
+            expected_ns: expected,
+            close_ns: expected + after,
+        })
+    }
+}
+
+/// What a receiver in predictive mode counts.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct WakeCounts {
+    /// Samples taken.
+    pub samples: u64,
+    /// Of them, taken while spinning in their window.
+    pub hits: u64,
+    /// Windows that closed without their sample (the event took it).
+    pub misses: u64,
+    /// Windows spun in.
+    pub windows: u64,
+    /// Their widths, summed (ns).
+    pub window_ns: u64,
+}
+
+impl WakeCounts {
+    /// Hits per sample taken; `None` before the first.
+    pub fn hit_rate(&self) -> Option<f64> {
+        (self.samples > 0).then(|| self.hits as f64 / self.samples as f64)
+    }
+
+    /// The mean width of the windows spun in (µs); `None` before the first.
+    pub fn mean_window_us(&self) -> Option<f64> {
+        (self.windows > 0).then(|| self.window_ns as f64 / self.windows as f64 / 1000.0)
+    }
+
+    /// One window spun in, of `width_ns`.
+    pub fn spun(&mut self, width_ns: u64) {
+        self.windows += 1;
+        self.window_ns += width_ns;
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const MS: u64 = 1_000_000;
+
+    /// A sender of period 10 ms from 1 s, with jitter `j(k)` ns on sample k.
+    fn feed(p: &mut Predictor, ks: impl Iterator<Item = u64>, j: impl Fn(u64) -> u64) {
+        for k in ks {
+            p.observe(1_000 * MS + k * 10 * MS + j(k));
+        }
+    }
+
+    #[test]
+    fn learns_the_period_and_phase_and_offers_a_window_only_after_learning() {
+        let mut p = Predictor::new();
+        assert_eq!(p.next_window(0), None);
+        feed(&mut p, 0..4, |k| (k % 3) * 20_000);
+        assert_eq!(p.next_window(0), None, "3 errors are not enough");
+        feed(&mut p, 4..40, |k| (k % 3) * 20_000);
+        let period = p.period_ns().unwrap();
+        assert!(period.abs_diff(10 * MS) < 10_000, "period {period}");
+        let last = 1_000 * MS + 39 * 10 * MS;
+        let w = p.next_window(last + MS).unwrap();
+        let due = last + 10 * MS;
+        assert!(w.expected_ns.abs_diff(due) < 30_000, "{w:?} against {due}");
+        // Jitter 0..40 µs late: the window covers it, plus the margins.
+        assert!(w.open_ns <= due && w.close_ns >= due + 40_000, "{w:?}");
+        assert!(w.width_ns() < 120_000, "{w:?}");
+    }
+
+    #[test]
+    fn a_missed_sample_neither_doubles_the_period_nor_breaks_the_phase() {
+        let mut p = Predictor::new();
+        feed(&mut p, (0..30).filter(|k| *k != 12 && *k != 20 && *k != 21), |_| 0);
+        assert_eq!(p.period_ns(), Some(10 * MS));
+        let w = p.next_window(1_000 * MS + 29 * 10 * MS).unwrap();
+        assert_eq!(w.expected_ns, 1_000 * MS + 30 * 10 * MS);
+        assert_eq!(w.width_ns(), 2 * MARGIN_NS as u64, "no jitter: the margins only");
+    }
+
+    #[test]
+    fn windows_that_pass_are_skipped_and_a_silent_sender_gets_none() {
+        let mut p = Predictor::new();
+        feed(&mut p, 0..10, |_| 0);
+        let last = 1_000 * MS + 9 * 10 * MS;
+        let first = p.next_window(last).unwrap();
+        assert_eq!(first.expected_ns, last + 10 * MS);
+        let after = p.next_window(first.close_ns).unwrap();
+        assert_eq!(after.expected_ns, last + 20 * MS, "the closed window is skipped");
+        assert!(p.next_window(last + 40 * MS).is_some());
+        assert_eq!(p.next_window(last + 50 * MS), None, "silent for 4 windows: quiet");
+        p.observe(last + 60 * MS);
+        assert_eq!(p.next_window(last + 60 * MS).unwrap().expected_ns, last + 70 * MS);
+    }
+
+    #[test]
+    fn a_restarted_sender_or_a_shorter_period_is_learned_afresh() {
+        let mut p = Predictor::new();
+        feed(&mut p, 0..10, |_| 0);
+        // Shifted by 4 ms (a restart): the phase restarts, learning again.
+        feed(&mut p, 10..12, |_| 4 * MS);
+        assert_eq!(p.next_window(0), None);
+        feed(&mut p, 12..20, |_| 4 * MS);
+        let w = p.next_window(1_000 * MS + 19 * 10 * MS + 4 * MS).unwrap();
+        assert_eq!(w.expected_ns, 1_000 * MS + 20 * 10 * MS + 4 * MS);
+        // Every 5 ms from now on.
+        let start = w.expected_ns;
+        for k in 0..10 {
+            p.observe(start + k * 5 * MS);
+        }
+        assert_eq!(p.period_ns(), Some(5 * MS));
+    }
+
+    #[test]
+    fn a_stall_widens_no_window_and_old_samples_are_ignored() {
+        let mut p = Predictor::new();
+        feed(&mut p, 0..20, |k| if k == 15 { 2 * MS } else { 0 });
+        let w = p.next_window(1_000 * MS + 19 * 10 * MS).unwrap();
+        assert!(w.width_ns() < 2 * MARGIN_NS as u64 + 2_000, "{w:?}");
+        p.observe(0);
+        assert_eq!(p.next_window(1_000 * MS + 19 * 10 * MS), Some(w));
+    }
+
+    #[test]
+    fn spread_range_and_counts() {
+        let mut s = Spread::default();
+        assert_eq!(s.range(), None);
+        s.push(7);
+        assert_eq!(s.range(), Some((7, 7)));
+        for v in [3, -5, 100, 1] {
+            s.push(v);
+        }
+        assert_eq!(s.range(), Some((1, 7)));
+        for v in 0..40 {
+            s.push(v);
+        }
+        assert_eq!((s.len(), s.range()), (SPREAD, Some((9, 38))));
+        let mut c = WakeCounts::default();
+        assert_eq!((c.hit_rate(), c.mean_window_us()), (None, None));
+        c.samples = 4;
+        c.hits = 3;
+        c.spun(10_000);
+        c.spun(30_000);
+        assert_eq!((c.hit_rate(), c.mean_window_us()), (Some(0.75), Some(20.0)));
+    }
+}
