@@ -17,6 +17,25 @@ use crate::record::{CommandCounts, RunOutcome, TriggerTimes};
 /// Schema version of `summary.json`.
 pub const SCHEMA_VERSION: u32 = 1;
 
+/// What the station's predictive wake counted over a run.
+#[derive(Debug, Clone, Serialize)]
+pub struct WakeSummary {
+    /// Samples the station took.
+    pub samples: u64,
+    /// Of them, found by a spin in their window.
+    pub hits: u64,
+    /// `hits / samples`; `null` without samples.
+    pub hit_rate: Option<f64>,
+    /// Robot windows that closed without their sample (the event took it).
+    pub misses: u64,
+    /// Robot windows spun in.
+    pub windows: u64,
+    /// Their mean width (µs); `null` without windows.
+    pub window_us: Option<f64>,
+    /// How early the station woke for a window (µs): its sleeps' lateness.
+    pub lead_us: f64,
+}
+
 /// The whole summary.
 #[derive(Debug, Clone, Serialize)]
 pub struct Summary {
@@ -57,6 +76,10 @@ pub struct Summary {
     /// The run's recording (`run.mcap`), if it was recorded.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub recording: Option<swarm_recording::RecordingSummary>,
+    /// The live station's predictive wake (`swarm station --wake
+    /// predictive`); absent in the event mode and in `swarm sim`.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub wake: Option<WakeSummary>,
 }
 
 /// One-way latencies of a multi-process run, from send stamps on one clock.
@@ -209,6 +232,7 @@ impl Summary {
             station_cpu_seconds: None,
             station_peak_rss_kb: None,
             recording: None,
+            wake: None,
         }
     }
 }

@@ -7,6 +7,7 @@ use std::sync::Arc;
 use std::time::Duration;
 
 use clap::Args;
+use swarm_launcher::roles::station::WakeMode;
 use swarm_runtime::Scenario;
 use swarm_runtime::deployment::Deployment;
 use swarm_station::TriggerKind;
@@ -133,6 +134,14 @@ pub fn die_with_launcher() -> Result<(), Failure> {
 /// Parses `--trigger`: hddm, baseline, cusum-lag or none.
 pub fn parse_trigger(s: &str) -> Result<TriggerKind, String> {
     s.parse()
+}
+
+/// `--wake`: `event` or `predictive`.
+pub fn parse_wake(s: &str) -> Result<WakeMode, String> {
+    WakeMode::ALL
+        .into_iter()
+        .find(|m| m.name() == s)
+        .ok_or_else(|| format!("unknown wake mode {s:?}: use event or predictive"))
 }
 
 /// `seconds` of the option `flag` as a duration; it must be finite and > 0.

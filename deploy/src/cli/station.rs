@@ -5,14 +5,14 @@ use std::path::PathBuf;
 
 use clap::Args;
 use swarm_launcher::roles::station::shard::ShardScope;
-use swarm_launcher::roles::station::{StationOptions, run_station};
+use swarm_launcher::roles::station::{StationOptions, WakeMode, run_station};
 use swarm_launcher::roles::{RESEND, RunContext};
 use swarm_runtime::msg::OperatorName;
 use swarm_station::TriggerKind;
 
 use crate::cli::args::{
     DeployArgs, die_with_launcher, load_deployment, parse_operator_name, parse_trigger,
-    positive_seconds,
+    parse_wake, positive_seconds,
 };
 use crate::failure::Failure;
 
@@ -56,6 +56,12 @@ pub struct StationArgs {
     /// This host's name in the manifest (with `--deployment`).
     #[arg(long, value_name = "NAME", requires = "deployment")]
     host: Option<String>,
+    /// How to wait for samples: `event` (sleep on the station wake event) or `predictive`
+    /// (learn each robot's period and phase from the send stamps, sleep until shortly before
+    /// its next sample, spin until it comes or its window passes, then the event again; hits
+    /// and misses go into summary.json `wake`). The decisions are the same either way.
+    #[arg(long, value_name = "MODE", default_value = "event", value_parser = parse_wake)]
+    wake: WakeMode,
 }
 
 /// Watches every robot to the horizon and writes the run's records.
@@ -82,6 +88,7 @@ pub fn run(args: StationArgs) -> Result<(), Failure> {
         resend: RESEND,
         operators: args.operators,
         resume_from: args.resume_from,
+        wake: args.wake,
     };
     run_station(scenario, &opts)?;
     Ok(())

@@ -11,9 +11,11 @@ use swarm_launcher::up::{MultiHost, UpError, UpOptions, up};
 use swarm_station::TriggerKind;
 
 use crate::cli::args::{
-    DeployArgs, load_deployment, parse_live, parse_operator_name, parse_trigger, positive_seconds,
+    DeployArgs, load_deployment, parse_live, parse_operator_name, parse_trigger, parse_wake,
+    positive_seconds,
 };
 use crate::failure::Failure;
+use swarm_launcher::roles::station::WakeMode;
 use swarm_runtime::msg::OperatorName;
 
 /// Arguments of `swarm up`.
@@ -50,6 +52,10 @@ pub struct UpArgs {
     /// Agents tick at staggered phases of the period: lower station latency, more wake-ups.
     #[arg(long)]
     stagger: bool,
+    /// The station's wait for samples: `event` or `predictive` (spin shortly before each robot's
+    /// predicted next sample; see `swarm station --help`).
+    #[arg(long, value_name = "MODE", default_value = "event", value_parser = parse_wake)]
+    wake: WakeMode,
     /// Run up to K consecutive robots in each agent process (a fleet, for scale runs); 1, the
     /// default, runs every robot as its own process. A fleet that dies loses all its robots.
     #[arg(long, value_name = "K", default_value_t = 1, value_parser = clap::value_parser!(u32).range(1..))]
@@ -141,6 +147,7 @@ pub fn run(args: UpArgs) -> Result<(), Failure> {
         multi_host,
         start_ns: args.deploy.start_at,
         stagger: args.stagger,
+        station_wake: args.wake,
         robots_per_process: args.robots_per_process as usize,
         record: !args.no_record,
         live: args.live,

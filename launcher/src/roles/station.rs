@@ -46,6 +46,7 @@ use swarm_sim::desk::AlertDesk;
 mod desk;
 mod resume;
 pub mod shard;
+mod wake;
 mod woken;
 use shard::{OnLoss, ShardScope};
 use swarm_sim::lockstep::SimConfig;
@@ -53,6 +54,7 @@ use swarm_sim::observe::RunObserver;
 use swarm_sim::record::{CommandCounts, EventKind, EventRow, Recorder, TraceRow, ack_event};
 use swarm_sim::run_folder::RunFolder;
 use swarm_sim::summary::{Latency, Summary};
+pub use wake::WakeMode;
 
 /// How long the station sleeps on its wake event at most.
 const WAKE_TIMEOUT: Duration = Duration::from_millis(20);
@@ -91,6 +93,8 @@ pub struct StationOptions {
     pub resume_from: Option<PathBuf>,
     /// Which robots it supervises: all, or one shard's.
     pub scope: ShardScope,
+    /// How it waits for samples (`--wake`; `station/wake.rs`).
+    pub wake: WakeMode,
 }
 
 /// Runs the station until the run ends; writes the outputs into `opts.partial`.
@@ -222,6 +226,7 @@ struct StationLoop<'a> {
     tick: Tick,
     /// The robots the current wake-up is about.
     woken: woken::WokenRobots,
+    wake: Option<wake::Wake>,
     status_seq: u64,
     next_status_ns: u64,
     /// The robots it supervises and the shards it watches.
@@ -272,6 +277,7 @@ impl<'a> StationLoop<'a> {
             tick: Tick { rows: Vec::with_capacity(4 * n), ..Tick::default() },
             woken: woken::WokenRobots::new(n, |r| scope.watches(r)),
             scope,
+            wake: wake::Wake::new(opts.wake, n)?,
             status_seq: 0,
             next_status_ns: 0,
             scenario,
@@ -288,7 +294,8 @@ impl<'a> StationLoop<'a> {
     /// Sleeps until woken, then runs one wake-up's steps in order.
     fn tick(&mut self) -> Result<Next, RoleError> {
         let woken = &mut self.woken;
-        self.ports.wake.wait_ids(WAKE_TIMEOUT, |id| woken.wake(id))?;
+        let (listener, states) = (&self.ports.wake, &self.ports.states);
+        wake::Wake::wait(&mut self.wake, listener, states, WAKE_TIMEOUT, woken)?;
         if self.ports.bus.terminated() {
             self.folder.flush()?;
             return Err(RoleError::Terminated);
@@ -362,6 +369,7 @@ impl<'a> StationLoop<'a> {
             return Ok(());
         }
         self.replayed_seq[i] = None;
+        wake::Wake::heard(&mut self.wake, robot, s);
         if s.header.sent_ns > 0 {
             self.to_station.record_stamps(s.header.sent_ns, arrived);
         }
@@ -655,6 +663,7 @@ impl<'a> StationLoop<'a> {
         });
         summary.station_cpu_seconds = Some(super::cpu_seconds());
         summary.station_peak_rss_kb = Some(super::peak_rss_kb());
+        summary.wake = wake::Wake::summary(&self.wake);
         let spans = outcome.episode_spans();
         self.folder.write_outputs(scenario, &summary, &spans, self.opts.plots)?;
         tracing::info!(received = c.received, gaps = c.gaps + tail, "station done");

@@ -318,6 +318,7 @@ impl Launcher<'_> {
         if !opts.plots {
             args.push("--no-plots".into());
         }
+        args.extend(["--wake".into(), opts.station_wake.name().into()]);
         for name in self.plan.known_operators() {
             args.extend(["--operator".into(), name]);
         }

@@ -43,6 +43,8 @@ pub struct UpOptions {
     pub start_ns: Option<u64>,
     /// Agents tick at staggered phases of the period.
     pub stagger: bool,
+    /// The station's wait for samples (`swarm station --wake`).
+    pub station_wake: crate::roles::station::WakeMode,
     /// Robots per agent process: 1 (the default) runs each robot as its own
     /// process; K > 1 runs fleets of up to K consecutive robots (scale runs).
     pub robots_per_process: usize,
@@ -74,6 +76,7 @@ impl UpOptions {
             multi_host: None,
             start_ns: None,
             stagger: false,
+            station_wake: crate::roles::station::WakeMode::Event,
             robots_per_process: 1,
             record: true,
             live: None,
