@@ -29,23 +29,25 @@ use std::time::{Duration, Instant};
 
 use serde::Serialize;
 use swarm_launcher::supervisor::Supervised;
-use swarm_runtime::bus::{Bus, BusConfig, Listener, Notifier, Publisher, Subscriber};
+use swarm_runtime::bus::Bus;
 use swarm_runtime::clock::now_ns;
 use swarm_runtime::latency::LatencyHistogram;
-use swarm_runtime::topic::BenchTopic;
 
 use crate::bridged::BenchBridge;
 use crate::child;
 use crate::choice::Choice;
 use crate::error::BenchError;
-use crate::link::{Link, Side, poll_until};
+use crate::link::{Link, Side};
+pub use crate::local::Endpoints;
+use crate::local::runtime_link;
 use crate::machine::{Machine, pin_to};
 use crate::payload::{
     BenchHeader, BenchPayload, FLAG_HELLO, FLAG_PING, FLAG_STOP, FLAG_SWITCH, PAYLOAD_SIZES,
-    human_size, with_payload,
+    WakeMark, human_size, with_payload,
 };
-use crate::raw::{self, RawLink};
+use crate::raw::RawLink;
 use crate::stats::{Stats, ratio, ratio_cell, round2};
+use crate::wake::predictive;
 use crate::zenoh_link::{RawZenohLink, ZenohLink, free_port};
 
 /// A transport path under test: one variant plus one function in
@@ -61,10 +63,14 @@ pub enum Path {
     Zenoh,
     /// iceoryx2 -> bench bridge -> zenoh -> bench bridge -> iceoryx2.
     Bridged,
+    /// Runtime bus; the receiver predicts the next message and spins for it
+    /// (paced only), beside the event path, raw event and raw spin.
+    LocalPredictive,
 }
 
 impl Choice for Path {
-    const ALL: &'static [Self] = &[Path::LocalSpin, Path::LocalEvent, Path::Zenoh, Path::Bridged];
+    const ALL: &'static [Self] =
+        &[Path::LocalSpin, Path::LocalEvent, Path::Zenoh, Path::Bridged, Path::LocalPredictive];
 
     fn name(self) -> &'static str {
         match self {
@@ -72,6 +78,7 @@ impl Choice for Path {
             Path::LocalEvent => "local-event",
             Path::Zenoh => "zenoh",
             Path::Bridged => "bridged",
+            Path::LocalPredictive => "local-predictive",
         }
     }
 
@@ -88,6 +95,10 @@ impl Choice for Path {
             Path::Bridged => {
                 "iceoryx2 -> bench bridge -> zenoh -> bench bridge -> iceoryx2, against the sum \
                  of its raw legs"
+            }
+            Path::LocalPredictive => {
+                "Runtime bus; the receiver sleeps until shortly before the next expected message, \
+                 then spins (paced only; what --wake predictive adds)"
             }
         }
     }
@@ -152,6 +163,7 @@ fn variant(path: Path, v: usize) -> &'static str {
         (Path::Bridged, 0) => "bridged",
         (Path::Bridged, 1) => "raw iceoryx2 event",
         (Path::Bridged, _) => "raw zenoh",
+        (Path::LocalPredictive, v) => crate::wake::VARIANTS[v.min(3)],
         (_, 0) => "runtime",
         _ => "raw",
     }
@@ -160,29 +172,6 @@ fn variant(path: Path, v: usize) -> &'static str {
 /// The iceoryx2 domain B of the `bridged` path (the peer's side).
 pub fn domain_b(domain: &str) -> String {
     format!("{domain}b")
-}
-
-/// The bus and the raw node of one process.
-pub struct Endpoints {
-    bus: Bus,
-    raw: iceoryx2::node::Node<iceoryx2::service::ipc::Service>,
-}
-
-impl Endpoints {
-    /// Opens both in `domain`.
-    pub fn open(domain: &str, name: &str) -> Result<Self, BenchError> {
-        Self::open_split(domain, domain, name)
-    }
-
-    /// The bus in `bus_domain`, the raw node in `raw_domain` (the peer of
-    /// `bridged` meets the initiator through the bridges on the bus, and
-    /// directly for the raw iceoryx2 leg).
-    pub fn open_split(bus_domain: &str, raw_domain: &str, name: &str) -> Result<Self, BenchError> {
-        Ok(Self {
-            bus: Bus::open(&BusConfig::new(bus_domain, "bench", 1), name)?,
-            raw: raw::node(raw_domain)?,
-        })
-    }
 }
 
 /// Opens the runtime and raw links of `path` for a message of `payload`
@@ -196,7 +185,7 @@ pub fn open_links(
     ports: &[u16],
 ) -> Result<Links, BenchError> {
     let want = match path {
-        Path::LocalSpin | Path::LocalEvent => 0,
+        Path::LocalSpin | Path::LocalEvent | Path::LocalPredictive => 0,
         Path::Zenoh => 2,
         Path::Bridged => 1,
     };
@@ -212,27 +201,8 @@ pub fn open_links(
         Path::LocalEvent => with_payload!(payload, local(ends, side, true)),
         Path::Zenoh => with_payload!(payload, zenoh(side, ports)),
         Path::Bridged => with_payload!(payload, bridged(ends, side, ports[0])),
+        Path::LocalPredictive => with_payload!(payload, predictive(ends, side)),
     }
-}
-
-/// The runtime bus end of `side` (with events when `event`).
-fn runtime_link<P: BenchPayload>(
-    ends: &Endpoints,
-    side: Side,
-    event: bool,
-) -> Result<RuntimeLink<P>, BenchError> {
-    let n = P::SIZE;
-    let (tx, rx) = side.route(BenchTopic::Ping(n), BenchTopic::Pong(n));
-    let (tx_wake, rx_wake) = side.route(BenchTopic::PingWake(n), BenchTopic::PongWake(n));
-    Ok(RuntimeLink::<P> {
-        tx: ends.bus.publisher(&tx)?,
-        rx: ends.bus.subscriber(&rx)?,
-        wake: if event {
-            Some((ends.bus.notifier(&tx_wake)?, ends.bus.listener(&rx_wake)?))
-        } else {
-            None
-        },
-    })
 }
 
 /// `local-spin` (`event == false`) and `local-event`: the runtime bus on
@@ -264,35 +234,6 @@ fn bridged<P: BenchPayload>(
         Box::new(RawLink::<P>::open(&ends.raw, side, true)?),
         Box::new(RawZenohLink::<P>::open(side, raw_zenoh_port)?),
     ])
-}
-
-/// The runtime's end: [`Publisher::publish_in_place`], then
-/// [`Subscriber::try_recv_with`] in a spin loop or after [`Listener::wait`].
-struct RuntimeLink<P: BenchPayload> {
-    tx: Publisher<P>,
-    rx: Subscriber<P>,
-    wake: Option<(Notifier, Listener)>,
-}
-
-impl<P: BenchPayload> Link for RuntimeLink<P> {
-    fn send(&self, header: BenchHeader) -> Result<(), BenchError> {
-        self.tx.publish_in_place(|m| *m.header_mut() = header)?;
-        if let Some((notifier, _)) = &self.wake {
-            notifier.notify()?;
-        }
-        Ok(())
-    }
-
-    fn recv(&self, deadline: Instant) -> Result<Option<BenchHeader>, BenchError> {
-        let receive = || Ok(self.rx.try_recv_with(|m| *m.header())?);
-        let wait = self.wake.as_ref().map(|(_, listener)| {
-            move |left: Duration| -> Result<(), BenchError> {
-                listener.wait(left)?;
-                Ok(())
-            }
-        });
-        poll_until(deadline, receive, wait)
-    }
 }
 
 /// How messages are timed.
@@ -336,6 +277,56 @@ pub struct Row {
     /// `bridged` only: the raw legs whose sum is `raw_p50_us` / `raw_p99_us`.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub raw_legs: Option<RawLegs>,
+    /// `local-predictive` only: its hit rate and window, and the other
+    /// variants of the same rounds (the raw event is `raw_p50_us`).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub wake: Option<WakeRow>,
+}
+
+/// The predictive receiver's figures and the paths measured beside it.
+#[derive(Debug, Clone, Serialize)]
+pub struct WakeRow {
+    /// Measured pings taken while spinning in their window.
+    pub hits: u64,
+    /// `hits / samples`, 3 decimals.
+    pub hit_rate: f64,
+    /// Measured pings a window was predicted for (hit or not).
+    pub windowed: u64,
+    /// The mean width of their windows (µs).
+    pub window_us: f64,
+    /// The runtime's event path p50 (µs), same rounds.
+    pub event_p50_us: f64,
+    /// The runtime's event path p99 (µs).
+    pub event_p99_us: f64,
+    /// Raw iceoryx2 spin p50 (µs), same rounds.
+    pub raw_spin_p50_us: f64,
+    /// Raw iceoryx2 spin p99 (µs).
+    pub raw_spin_p99_us: f64,
+}
+
+/// The echoes' [`WakeMark`]s of the measured pings of one variant.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct WakeTally {
+    /// Pings counted.
+    pub samples: u64,
+    /// Of them, hits.
+    pub hits: u64,
+    /// Of them, expected in a window.
+    pub windowed: u64,
+    /// Their windows' widths, summed (µs).
+    pub window_us: u64,
+}
+
+impl WakeTally {
+    /// Counts one measured ping's mark.
+    pub fn add(&mut self, mark: WakeMark) {
+        self.samples += 1;
+        self.hits += u64::from(mark.hit);
+        if let Some(w) = mark.window_us {
+            self.windowed += 1;
+            self.window_us += u64::from(w);
+        }
+    }
 }
 
 /// The raw legs of a `bridged` row, measured in the same run:
@@ -383,14 +374,39 @@ impl Row {
             raw_p50_us: raw_p50,
             raw_p99_us: raw_p99,
             raw_legs: None,
+            wake: None,
         }
     }
 
     /// The row of a path measured against several raw legs: `hist[0]` is
     /// the path, `hist[1..]` the raw legs; `bridged` counts the iceoryx2
     /// leg twice (one on each host) and the zenoh leg once.
-    pub fn from_variants(path: Path, mode: Mode, payload: u32, hist: &[LatencyHistogram]) -> Self {
+    /// `local-predictive`: `hist` is predictive, event, raw event, raw spin,
+    /// and `tally` the predictive variant's marks.
+    pub fn from_variants(
+        path: Path,
+        mode: Mode,
+        payload: u32,
+        hist: &[LatencyHistogram],
+        tally: &WakeTally,
+    ) -> Self {
         match (path, hist) {
+            (Path::LocalPredictive, [predictive, event, raw_event, raw_spin]) => {
+                let mut row = Row::new(path, mode, payload, predictive, raw_event);
+                let rate =
+                    if tally.samples > 0 { tally.hits as f64 / tally.samples as f64 } else { 0.0 };
+                row.wake = Some(WakeRow {
+                    hits: tally.hits,
+                    hit_rate: (rate * 1000.0).round() / 1000.0,
+                    windowed: tally.windowed,
+                    window_us: round2(tally.window_us as f64 / tally.windowed.max(1) as f64),
+                    event_p50_us: event.quantile_us(0.5),
+                    event_p99_us: event.quantile_us(0.99),
+                    raw_spin_p50_us: raw_spin.quantile_us(0.5),
+                    raw_spin_p99_us: raw_spin.quantile_us(0.99),
+                });
+                row
+            }
             (Path::Bridged, [b, ice, zen]) => {
                 let mut row = Row::new(path, mode, payload, b, ice);
                 let legs = RawLegs {
@@ -442,6 +458,41 @@ pub fn table(report: &Report) -> String {
             ratio_cell(r.ratio_p99)
         ));
     }
+    s.push_str(&wake_table(report));
+    s
+}
+
+/// The table of the `local-predictive` rows, if any: the predictive
+/// receiver beside the event path, raw event and raw spin of the same rounds.
+fn wake_table(report: &Report) -> String {
+    let rows: Vec<_> =
+        report.results.iter().filter_map(|r| r.wake.as_ref().map(|w| (r, w))).collect();
+    if rows.is_empty() {
+        return String::new();
+    }
+    let mut s = String::from(
+        "\nPredictive wake (paced; one-way µs; raw = straight iceoryx2):\n\n| payload | samples \
+         | predictive p50 | predictive p99 | event p50 | event p99 | raw event p50 | raw event p99 \
+         | raw spin p50 | raw spin p99 | hit rate | window µs |\n\
+         |---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|\n",
+    );
+    for (r, w) in rows {
+        s.push_str(&format!(
+            "| {} | {} | {:.2} | {:.2} | {:.2} | {:.2} | {:.2} | {:.2} | {:.2} | {:.2} | {:.3} | {:.1} |\n",
+            human_size(r.payload),
+            r.runtime.samples,
+            r.runtime.p50_us,
+            r.runtime.p99_us,
+            w.event_p50_us,
+            w.event_p99_us,
+            r.raw_p50_us,
+            r.raw_p99_us,
+            w.raw_spin_p50_us,
+            w.raw_spin_p99_us,
+            w.hit_rate,
+            w.window_us
+        ));
+    }
     s
 }
 
@@ -454,6 +505,13 @@ fn schedule(opts: &LatencyOptions) -> Result<(Mode, u64), BenchError> {
     }
     if opts.payloads.is_empty() || opts.paths.is_empty() {
         return Err(BenchError::BadInput("--payloads and --paths need at least one value".into()));
+    }
+    if opts.paced.is_none() && opts.paths.contains(&Path::LocalPredictive) {
+        return Err(BenchError::BadInput(
+            "--wake predictive (the local-predictive path) needs --paced MS: it predicts when a \
+             paced sender's next message comes"
+                .into(),
+        ));
     }
     let mode = match opts.paced {
         None => Mode::PingPong,
@@ -538,7 +596,7 @@ impl Bench<'_> {
     fn cell(&self, path: Path, payload: u32) -> Result<Row, BenchError> {
         // Ports the kernel just handed out on 127.0.0.1; we listen, the peer connects.
         let ports: Vec<u16> = match path {
-            Path::LocalSpin | Path::LocalEvent => vec![],
+            Path::LocalSpin | Path::LocalEvent | Path::LocalPredictive => vec![],
             Path::Zenoh => vec![free_port()?, free_port()?],
             Path::Bridged => vec![free_port()?],
         };
@@ -556,14 +614,14 @@ impl Bench<'_> {
             (self.domain.to_string(), None)
         };
         let mut peer = self.spawn_peer(&peer_domain, raw_domain, path, payload, &ports)?;
-        let hist =
+        let (hist, tally) =
             Driver { links: &links, path, peer: &mut peer, seq: 0, next_tick: Instant::now() }
                 .exchange(self.mode, self.samples)?;
         peer.finish(Duration::from_secs(5))?;
         for b in &mut bridges {
             b.stop()?;
         }
-        Ok(Row::from_variants(path, self.mode, payload, &hist))
+        Ok(Row::from_variants(path, self.mode, payload, &hist, &tally))
     }
 
     /// Starts `swarm bench peer` of one cell.
@@ -618,8 +676,13 @@ struct Driver<'a> {
 }
 
 impl Driver<'_> {
-    /// The whole schedule of a cell; histograms of one-way ns, one per variant.
-    fn exchange(&mut self, mode: Mode, samples: u64) -> Result<Vec<LatencyHistogram>, BenchError> {
+    /// The whole schedule of a cell; histograms of one-way ns, one per
+    /// variant, and the wake marks of variant 0's measured messages.
+    fn exchange(
+        &mut self,
+        mode: Mode,
+        samples: u64,
+    ) -> Result<(Vec<LatencyHistogram>, WakeTally), BenchError> {
         let n = self.links.len();
         // The echoer starts on variant 0 and moves to the next on every SWITCH.
         for v in 0..n {
@@ -638,6 +701,7 @@ impl Driver<'_> {
         }
         let per_round = samples.div_ceil(ROUNDS as u64 / 2);
         let mut hist: Vec<_> = (0..n).map(|_| LatencyHistogram::new()).collect();
+        let mut tally = WakeTally::default();
         // ROUNDS / 2 rounds per variant, as with two variants.
         let rounds = ROUNDS / 2 * n;
         for round in 0..rounds {
@@ -646,12 +710,15 @@ impl Driver<'_> {
                 self.sample(v, mode)?;
             }
             for _ in 0..per_round {
-                let ns = self.sample(v, mode)?;
+                let (ns, flags) = self.sample(v, mode)?;
                 hist[v].record_ns(ns);
+                if v == 0 {
+                    tally.add(WakeMark::of(flags));
+                }
             }
             self.control(v, if round + 1 == rounds { FLAG_STOP } else { FLAG_SWITCH })?;
         }
-        Ok(hist)
+        Ok((hist, tally))
     }
 
     /// One message and its answer on variant `v`: (round trip, the answer);
@@ -724,12 +791,12 @@ impl Driver<'_> {
         }
     }
 
-    /// One measured message: its one-way latency (ns).
-    fn sample(&mut self, v: usize, mode: Mode) -> Result<u64, BenchError> {
+    /// One measured message: its one-way latency (ns) and its echo's flags.
+    fn sample(&mut self, v: usize, mode: Mode) -> Result<(u64, u64), BenchError> {
         match mode {
             Mode::PingPong => {
-                let (rtt, _) = self.required(v, FLAG_PING, false)?;
-                Ok(rtt.as_nanos() as u64 / 2)
+                let (rtt, h) = self.required(v, FLAG_PING, false)?;
+                Ok((rtt.as_nanos() as u64 / 2, h.flags))
             }
             Mode::Paced(ms) => {
                 let now = Instant::now();
@@ -739,7 +806,7 @@ impl Driver<'_> {
                 // Never catch up in a burst after a stall: the receiver must be idle.
                 self.next_tick = self.next_tick.max(now) + Duration::from_millis(ms);
                 let (_, h) = self.required(v, FLAG_PING, true)?;
-                Ok(h.recv_ns.saturating_sub(h.sent_ns))
+                Ok((h.recv_ns.saturating_sub(h.sent_ns), h.flags))
             }
         }
     }
@@ -766,7 +833,8 @@ pub fn peer(args: &PeerOptions) -> Result<(), BenchError> {
         };
         // Only paced pings carry a send stamp; ping-pong skips the clock.
         let recv_ns = if h.sent_ns != 0 { now_ns() } else { 0 };
-        links[v].send(BenchHeader { recv_ns, ..h })?;
+        let flags = h.flags | links[v].wake_mark();
+        links[v].send(BenchHeader { recv_ns, flags, ..h })?;
         match h.flags {
             FLAG_SWITCH => v = (v + 1) % links.len(),
             FLAG_STOP => return Ok(()),
@@ -798,5 +866,52 @@ mod tests {
         assert_eq!(row.ratio_p50, ratio(st.p50_us, row.raw_p50_us));
         assert!((row.ratio_p50.unwrap() - 2.0).abs() < 0.01);
         assert_eq!(ratio(1.0, 0.0), None);
+    }
+
+    #[test]
+    fn a_predictive_row_reports_its_hits_window_and_the_paths_beside_it() {
+        let hist: Vec<LatencyHistogram> = (1..=4)
+            .map(|k| {
+                let mut h = LatencyHistogram::new();
+                for v in 0..100 {
+                    h.record_ns(k * 1000 + v);
+                }
+                h
+            })
+            .collect();
+        let mut tally = WakeTally::default();
+        for k in 0..4 {
+            tally.add(WakeMark { hit: k != 0, window_us: (k != 3).then_some(30) });
+        }
+        let row = Row::from_variants(Path::LocalPredictive, Mode::Paced(5), 64, &hist, &tally);
+        let w = row.wake.as_ref().expect("a wake row");
+        assert_eq!((w.hits, w.hit_rate, w.windowed, w.window_us), (3, 0.75, 3, 30.0));
+        assert!((row.runtime.p50_us - 1.05).abs() < 0.02, "{}", row.runtime.p50_us);
+        assert!((w.event_p50_us - 2.05).abs() < 0.03, "{}", w.event_p50_us);
+        assert!((row.raw_p50_us - 3.05).abs() < 0.03, "raw event: {}", row.raw_p50_us);
+        assert!((w.raw_spin_p50_us - 4.05).abs() < 0.03, "{}", w.raw_spin_p50_us);
+        let report = Report { machine: Machine::probe(None), results: vec![row] };
+        let text = table(&report);
+        assert!(text.contains("Predictive wake") && text.contains("| 0.750 | 30.0 |"), "{text}");
+        let plain = Row::new(Path::LocalEvent, Mode::Paced(5), 64, &hist[1], &hist[2]);
+        let report = Report { machine: Machine::probe(None), results: vec![plain] };
+        assert!(!table(&report).contains("Predictive wake"));
+    }
+
+    #[test]
+    fn the_predictive_path_needs_the_paced_mode() {
+        let opts = LatencyOptions {
+            quick: true,
+            json: None,
+            payloads: vec![64],
+            paths: vec![Path::LocalPredictive],
+            paced: None,
+            samples: None,
+            pin: false,
+        };
+        let err = schedule(&opts).unwrap_err().to_string();
+        assert!(err.contains("--paced"), "{err}");
+        let paced = LatencyOptions { paced: Some(5), ..opts };
+        assert_eq!(schedule(&paced).unwrap(), (Mode::Paced(5), 200));
     }
 }

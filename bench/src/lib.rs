@@ -23,8 +23,9 @@
 //!
 //! Layout, without cycles: the shared pieces ([`error`], [`payload`],
 //! [`machine`], [`choice`], [`report`], [`stats`], [`link`]) depend on
-//! nothing else here; the transports ([`raw`], [`zenoh_link`], [`bridged`])
-//! on those; the benchmarks ([`latency`], [`hosts`], [`scale`],
+//! nothing else here; the transports ([`raw`], [`local`], [`zenoh_link`],
+//! [`bridged`]) on those, the predictive receiver ([`wake`]) on [`raw`] and
+//! [`local`]; the benchmarks ([`latency`], [`hosts`], [`scale`],
 //! [`deployment`]) on the transports. This root only declares modules.
 
 pub mod bridged;
@@ -35,10 +36,12 @@ pub mod error;
 pub mod hosts;
 pub mod latency;
 pub mod link;
+pub mod local;
 pub mod machine;
 pub mod payload;
 pub mod raw;
 pub mod report;
 pub mod scale;
 pub mod stats;
+pub mod wake;
 pub mod zenoh_link;

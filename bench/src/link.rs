@@ -20,6 +20,12 @@ pub trait Link {
     fn send(&self, header: BenchHeader) -> Result<(), BenchError>;
     /// The header of the next message, or `None` once `deadline` passed.
     fn recv(&self, deadline: Instant) -> Result<Option<BenchHeader>, BenchError>;
+    /// How the last message was waited for, as the echo's flag bits
+    /// ([`crate::payload::WakeMark`]); 0 for every link but the
+    /// predictive one.
+    fn wake_mark(&self) -> u64 {
+        0
+    }
 }
 
 /// Which end a process is.

@@ -34,6 +34,37 @@ pub const FLAG_SWITCH: u64 = 2;
 /// Echo it, then exit.
 pub const FLAG_STOP: u64 = 3;
 
+/// How the echoer of the `local-predictive` path waited for a ping, carried
+/// back in the upper bits of its pong's flags (the initiator counts hits
+/// over exactly the measured pings): bit 8 a hit (taken while spinning in
+/// its window), bits 16-39 the width of the window the ping was expected
+/// in (µs, at most 2^24 - 1; 0 if none was).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct WakeMark {
+    /// Taken while spinning in its window.
+    pub hit: bool,
+    /// The window it was expected in (µs), if any.
+    pub window_us: Option<u32>,
+}
+
+impl WakeMark {
+    const HIT: u64 = 1 << 8;
+    const WINDOW_SHIFT: u32 = 16;
+    const WINDOW_MAX: u64 = (1 << 24) - 1;
+
+    /// The flag bits of this mark (none of the control flags' bits).
+    pub fn bits(self) -> u64 {
+        let window = u64::from(self.window_us.unwrap_or(0)).min(Self::WINDOW_MAX);
+        (u64::from(self.hit) * Self::HIT) | (window << Self::WINDOW_SHIFT)
+    }
+
+    /// The mark in a pong's `flags`.
+    pub fn of(flags: u64) -> Self {
+        let window = (flags >> Self::WINDOW_SHIFT) & Self::WINDOW_MAX;
+        Self { hit: flags & Self::HIT != 0, window_us: (window > 0).then_some(window as u32) }
+    }
+}
+
 /// A benchmark message type: [`BenchHeader`] plus bytes, `SIZE` bytes in all.
 pub trait BenchPayload: Message + PlacementDefault {
     /// Size of the whole message in bytes.
@@ -153,6 +184,23 @@ pub fn human_size(bytes: u32) -> String {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_wake_mark_survives_its_bits_and_leaves_the_control_flags_alone() {
+        for mark in [
+            WakeMark::default(),
+            WakeMark { hit: true, window_us: Some(37) },
+            WakeMark { hit: false, window_us: Some((1 << 24) - 1) },
+        ] {
+            for control in [FLAG_PING, FLAG_HELLO, FLAG_SWITCH, FLAG_STOP] {
+                let flags = control | mark.bits();
+                assert_eq!(WakeMark::of(flags), mark);
+                assert_eq!(flags & 0xff, control);
+            }
+        }
+        let wide = WakeMark { hit: true, window_us: Some(u32::MAX) };
+        assert_eq!(WakeMark::of(wide.bits()).window_us, Some((1 << 24) - 1));
+    }
 
     #[test]
     fn payload_sizes_are_exact() {

@@ -149,6 +149,19 @@ impl<P: BenchPayload> RawLink<P> {
 
 impl<P: BenchPayload> Link for RawLink<P> {
     fn send(&self, header: BenchHeader) -> Result<(), BenchError> {
+        self.send_with(header, true)
+    }
+
+    fn recv(&self, deadline: Instant) -> Result<Option<BenchHeader>, BenchError> {
+        self.recv_with(deadline, true)
+    }
+}
+
+impl<P: BenchPayload> RawLink<P> {
+    /// [`Link::send`], notifying only when `notify` and the link has
+    /// events (a link opened with events also serves as a spinning one,
+    /// [`crate::wake`]).
+    pub fn send_with(&self, header: BenchHeader, notify: bool) -> Result<(), BenchError> {
         let mut sample = self.tx.loan_uninit().map_err(|e| raw_err("loan", e))?;
         let slot = sample.payload_mut().as_mut_ptr();
         // SAFETY: `slot` is the freshly loaned, uninitialised payload, sized
@@ -162,18 +175,24 @@ impl<P: BenchPayload> Link for RawLink<P> {
         };
         *sample.payload_mut().header_mut() = header;
         sample.send().map_err(|e| raw_err("send", e))?;
-        if let Some((notifier, _)) = &self.wake {
+        if let Some((notifier, _)) = self.wake.as_ref().filter(|_| notify) {
             notifier.notify().map_err(|e| raw_err("notify", e))?;
         }
         Ok(())
     }
 
-    fn recv(&self, deadline: Instant) -> Result<Option<BenchHeader>, BenchError> {
+    /// [`Link::recv`], sleeping on the event only when `wait` and the link
+    /// has events (else spinning).
+    pub fn recv_with(
+        &self,
+        deadline: Instant,
+        wait: bool,
+    ) -> Result<Option<BenchHeader>, BenchError> {
         let receive = || match self.rx.receive() {
             Ok(sample) => Ok(sample.map(|s| *s.payload().header())),
             Err(e) => Err(raw_err("receive", e)),
         };
-        let wait = self.wake.as_ref().map(|(_, listener)| {
+        let wait = self.wake.as_ref().filter(|_| wait).map(|(_, listener)| {
             move |left: Duration| {
                 // iceoryx2 blocks forever on a timeout under 1 µs.
                 match listener.timed_wait(|_| {}, left.max(Duration::from_micros(1))) {

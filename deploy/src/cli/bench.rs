@@ -15,7 +15,9 @@ use swarm_bench::hosts::{self, HostsOptions, Leg, LegOptions, Role};
 use swarm_bench::latency::{self, LatencyOptions, Path, PeerOptions};
 use swarm_bench::link::Side;
 use swarm_bench::scale::{self, ScaleOptions};
+use swarm_launcher::roles::station::WakeMode;
 
+use crate::cli::args::parse_wake;
 use crate::failure::Failure;
 
 /// The `swarm bench` subcommands.
@@ -79,7 +81,24 @@ macro_rules! into_options {
     };
 }
 
-into_options!(LatencyArgs => LatencyOptions { quick, json, payloads, paths, paced, samples, pin });
+impl LatencyArgs {
+    /// The options; `--wake predictive` adds the `local-predictive` path
+    /// to the paths given, or is the only one when none were.
+    fn options(self) -> LatencyOptions {
+        let mut paths = match (self.paths, self.wake) {
+            (Some(paths), _) => paths,
+            (None, WakeMode::Event) => {
+                vec![Path::LocalSpin, Path::LocalEvent, Path::Zenoh, Path::Bridged]
+            }
+            (None, WakeMode::Predictive) => Vec::new(),
+        };
+        if self.wake == WakeMode::Predictive && !paths.contains(&Path::LocalPredictive) {
+            paths.push(Path::LocalPredictive);
+        }
+        let Self { quick, json, payloads, paced, samples, pin, .. } = self;
+        LatencyOptions { quick, json, payloads, paths, paced, samples, pin }
+    }
+}
 into_options!(DeploymentArgs => DeploymentOptions { quick, json, scenario, keep, recorder_rounds, supervision_rounds, alert_rounds });
 into_options!(ScaleArgs => ScaleOptions { sizes, seconds, json, keep, stagger, rate, robots_per_process });
 into_options!(PeerArgs => PeerOptions {
@@ -148,7 +167,14 @@ endpoints, no scouting): the project's session config and envelope framing again
 a minimal program straight against zenoh with the same config\n  \
 bridged      iceoryx2 (domain A) -> bench bridge A -> zenoh -> bench bridge B -> \
 iceoryx2 (domain B) and back; its raw baseline is the sum of the raw legs measured in \
-the same run: 2 x raw iceoryx2 event + raw zenoh\n\n\
+the same run: 2 x raw iceoryx2 event + raw zenoh\n  \
+local-predictive  (--paced only; what --wake predictive measures) the runtime bus, the \
+receiver predicting each message from the send stamps of the earlier ones: it sleeps on \
+the event until shortly before the message is due (the lead: its own measured sleep \
+lateness, timer slack 1 ns), spins until it comes or its window (the spread of its last \
+prediction errors plus 5 µs each side) passes, then sleeps on the event again. Four \
+variants in the same interleaved rounds: predictive, the runtime's event path, raw \
+iceoryx2 event and raw iceoryx2 spin; its raw baseline is raw iceoryx2 event\n\n\
 Modes:\n  \
 ping-pong (default)  back to back; one-way = round trip / 2; 1,000 warm-up round \
 trips, then at least 100,000 samples per cell (--quick: 5,000), split into 10 rounds \
@@ -158,13 +184,17 @@ time - send stamp on the same clock; 1,000 samples per cell (--quick: 200)\n\n\
 Output: a markdown table on stdout (and JSON with --json): p50/p90/p99/p99.9/max in \
 µs for the runtime path, p50/p99 of the raw baseline, and ratio = runtime / raw. \
 A ratio of 1.00 means the runtime adds nothing over raw iceoryx2; 1.10 means 10% more \
-latency. Absolute numbers depend on the machine (a microVM pays ~40 µs to wake a \
+latency. With local-predictive a second table follows, per payload: samples, predictive, \
+event, raw event and raw spin p50/p99 (µs), the hit rate (measured messages the receiver \
+took while spinning in their window; the rest came by the event) and the mean window \
+(µs) the messages were expected in; the spin costs about window x rate of a core. Absolute numbers depend on the machine (a microVM pays ~40 µs to wake a \
 halted core); compare ratios. Every message is default-initialised in place in \
 shared memory, on both paths, so large payloads include one in-place write.\n\n\
 Examples:\n  \
 swarm bench latency --json bench.json\n  \
 swarm bench latency --quick --payloads 64,1024 --pin\n  \
-swarm bench latency --paced 5 --quick";
+swarm bench latency --paced 5 --quick\n  \
+swarm bench latency --paced 5 --wake predictive";
 
 const DEPLOYMENT_HELP: &str = "Run the paper scenario (3 robots at 100 Hz, station, \
 operator) as a real multi-process deployment at speed 1 (`swarm up`, 30 s; --quick: a \
@@ -200,14 +230,16 @@ pub struct LatencyArgs {
     /// Message sizes in bytes (whole message, header included).
     #[arg(long, value_delimiter = ',', default_value = "64,1024,65536,1048576")]
     payloads: Vec<u32>,
-    /// Paths to measure.
-    #[arg(
-        long,
-        value_delimiter = ',',
-        default_value = "local-spin,local-event,zenoh,bridged",
-        value_parser = choice::<Path>()
-    )]
-    paths: Vec<Path>,
+    /// Paths to measure [default: local-spin,local-event,zenoh,bridged; with --wake predictive:
+    /// local-predictive].
+    #[arg(long, value_delimiter = ',', value_parser = choice::<Path>())]
+    paths: Option<Vec<Path>>,
+    /// `predictive` adds the local-predictive path (needs --paced): the receiver learns the
+    /// sender's period and phase and spins shortly before each message, beside the event path,
+    /// raw iceoryx2 event and raw iceoryx2 spin of the same rounds; `event`, the default, adds
+    /// nothing.
+    #[arg(long, value_name = "MODE", default_value = "event", value_parser = parse_wake)]
+    wake: WakeMode,
     /// Paced mode: one message every MS milliseconds instead of ping-pong.
     #[arg(long, value_name = "MS")]
     paced: Option<u64>,
