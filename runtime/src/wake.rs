@@ -16,10 +16,10 @@
 //!   samples, then a running mean of the gaps divided by how many periods
 //!   they span (the gap rounded to whole periods), so a missed or lost
 //!   sample does not double it; an outlier moves the estimate no further
-//!   than the edge of the current window; a gap shorter than three quarters of the
-//!   period is a shorter period, and a sample off by more than a quarter
-//!   period from where the phase puts it starts the phase afresh (a
-//!   restarted sender).
+//!   than the edge of the current window. A sample more than a quarter
+//!   period off where the phase puts it is ignored; at [`RELEARN`] of the
+//!   last 8 (a restarted sender, another rate, a first gap that spanned a
+//!   lost sample) period and phase are learned afresh.
 //! * **A window from the measured spread.** The window of an expected
 //!   sample spans the spread of the last [`SPREAD`] prediction errors (the
 //!   second smallest to the second largest), widened by [`MARGIN_NS`] on
@@ -46,6 +46,9 @@ pub const LEARNING: usize = 4;
 /// Added to each side of a window (ns): the transit from send stamp to
 /// receipt and the receiver's own clock reads.
 pub const MARGIN_NS: i64 = 5_000;
+/// Samples of the last 8 off the grid (more than a quarter period from
+/// where the phase puts them) at which period and phase are learned afresh.
+pub const RELEARN: u32 = 3;
 /// Windows skipped without a sample before the predictor goes quiet.
 pub const MAX_SKIPPED: u64 = 3;
 
@@ -128,6 +131,8 @@ pub struct Predictor {
     /// Where the phase puts the last sample heard (ns).
     phase_ns: Option<u64>,
     errors: Spread,
+    /// The last 8 samples, newest in bit 0: 1 for one off the grid.
+    off_grid: u8,
 }
 
 impl Predictor {
@@ -145,24 +150,31 @@ impl Predictor {
     /// in order, and one not after the last is ignored.
     pub fn observe(&mut self, at_ns: u64) {
         let Some(phase) = self.phase_ns else {
-            self.phase_ns = Some(at_ns);
+            self.relearn(at_ns);
             return;
         };
         if at_ns <= phase {
             return;
         }
         let gap = at_ns - phase;
-        if self.period_ns == 0 || gap * 4 < self.period_ns * 3 {
-            // The first gap, or a shorter period than the one learned.
+        if self.period_ns == 0 {
             self.period_ns = gap;
-            self.restart(at_ns);
+            self.phase_ns = Some(at_ns);
             return;
         }
         let periods = (gap + self.period_ns / 2) / self.period_ns;
         let expected = phase + periods * self.period_ns;
         let error = at_ns as i64 - expected as i64;
-        if error.unsigned_abs() * 4 > self.period_ns {
-            self.restart(at_ns);
+        let off = periods == 0 || error.unsigned_abs() * 4 > self.period_ns;
+        // The last 8 samples, one bit each: off the grid or not.
+        self.off_grid = (self.off_grid << 1) | u8::from(off);
+        if off {
+            // An outlier, or with RELEARN of the last 8 a new phase or
+            // period (a restarted sender, another rate, a first gap that
+            // spanned a lost sample).
+            if self.off_grid.count_ones() >= RELEARN {
+                self.relearn(at_ns);
+            }
             return;
         }
         // An outlier (a stall) moves the estimate no further than the
@@ -181,9 +193,11 @@ impl Predictor {
         self.phase_ns = Some((expected as i64 + step / 2) as u64);
     }
 
-    /// The phase starts afresh at `at_ns`; the spread of the old one goes.
-    fn restart(&mut self, at_ns: u64) {
+    /// Everything is learned afresh from `at_ns` on.
+    fn relearn(&mut self, at_ns: u64) {
         self.phase_ns = Some(at_ns);
+        self.period_ns = 0;
+        self.off_grid = 0;
         self.errors.clear();
     }
 
@@ -309,15 +323,19 @@ mod tests {
     fn a_restarted_sender_or_a_shorter_period_is_learned_afresh() {
         let mut p = Predictor::new();
         feed(&mut p, 0..10, |_| 0);
-        // Shifted by 4 ms (a restart): the phase restarts, learning again.
-        feed(&mut p, 10..12, |_| 4 * MS);
+        // Shifted by 4 ms (a restart): one sample off the grid is ignored,
+        // three in a row and everything is learned afresh.
+        feed(&mut p, 10..11, |_| 4 * MS);
+        assert!(p.next_window(0).is_some());
+        feed(&mut p, 11..13, |_| 4 * MS);
         assert_eq!(p.next_window(0), None);
-        feed(&mut p, 12..20, |_| 4 * MS);
+        feed(&mut p, 13..20, |_| 4 * MS);
         let w = p.next_window(1_000 * MS + 19 * 10 * MS + 4 * MS).unwrap();
         assert_eq!(w.expected_ns, 1_000 * MS + 20 * 10 * MS + 4 * MS);
-        // Every 5 ms from now on.
+        // Every 5 ms from now on; a first gap over a lost sample (10 ms) is
+        // corrected as well.
         let start = w.expected_ns;
-        for k in 0..10 {
+        for k in (0..12).filter(|k| *k != 1) {
             p.observe(start + k * 5 * MS);
         }
         assert_eq!(p.period_ns(), Some(5 * MS));
