@@ -189,6 +189,64 @@ fn quick_zenoh_and_bridged_paths_report_consistent_rows_and_clean_up() {
     assert!(started.elapsed() < Duration::from_secs(120), "took {:?}", started.elapsed());
 }
 
+/// `--wake predictive`, paced, quick: the local-predictive row alone, its
+/// four variants measured (predictive, event, raw event, raw spin), its hit
+/// rate and window in the JSON and in the second table.
+#[test]
+fn quick_predictive_wake_reports_its_hit_rate_and_window_beside_the_other_paths() {
+    let _g = crate::common::serial();
+    let dir = tempfile::tempdir().unwrap();
+    let json = dir.path().join("bench.json");
+    let (status, stdout, stderr, pid) = swarm_bounded(&[
+        "bench",
+        "latency",
+        "--paced",
+        "5",
+        "--quick",
+        "--wake",
+        "predictive",
+        "--payloads",
+        "64",
+        "--json",
+        json.to_str().unwrap(),
+    ]);
+    assert!(status.success(), "bench failed: {stderr}");
+    let v: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
+    let rows = v["results"].as_array().unwrap();
+    assert_eq!(rows.len(), 1, "{rows:?}");
+    let r = &rows[0];
+    assert_eq!(
+        (&r["path"], &r["mode"], &r["samples"]),
+        (&"local-predictive".into(), &"paced".into(), &200.into())
+    );
+    let w = &r["wake"];
+    let g = |k: &str| w[k].as_f64().unwrap_or_else(|| panic!("{k} of {w}"));
+    let (hits, rate) = (g("hits"), g("hit_rate"));
+    assert!((0.0..=1.0).contains(&rate) && (rate - hits / 200.0).abs() <= 1e-3, "{w}");
+    assert!(g("windowed") >= hits && g("windowed") <= 200.0, "{w}");
+    assert!(g("windowed") == 0.0 || g("window_us") > 0.0, "{w}");
+    for k in ["event_p50_us", "raw_spin_p50_us"] {
+        assert!(g(k) > 0.0, "{k}: {w}");
+    }
+    assert!(r["p50_us"].as_f64().unwrap() > 0.0 && r["raw_p50_us"].as_f64().unwrap() > 0.0);
+    assert!(stdout.contains("Predictive wake") && stdout.contains("hit rate"), "{stdout}");
+    let line = format!("| 64 B | 200 | {:.2} |", r["p50_us"].as_f64().unwrap());
+    assert!(stdout.contains(&line), "table lacks {line}: {stdout}");
+    let left = leftovers(pid);
+    assert!(left.is_empty(), "left behind: {left:?}");
+}
+
+#[test]
+fn predictive_wake_without_paced_or_an_unknown_mode_exits_2() {
+    let (status, _, stderr, _) = swarm_bounded(&["bench", "latency", "--wake", "predictive"]);
+    assert_eq!(status.code(), Some(2), "{stderr}");
+    assert!(stderr.contains("--paced"), "{stderr}");
+    let (status, _, stderr, _) = swarm_bounded(&["bench", "latency", "--wake", "sometimes"]);
+    assert_eq!(status.code(), Some(2), "{stderr}");
+    assert!(stderr.contains("event or predictive"), "{stderr}");
+}
+
 #[test]
 fn latency_bench_rejects_unsupported_payloads_with_exit_2() {
     let (status, _, stderr, _) = swarm_bounded(&["bench", "latency", "--payloads", "100"]);
@@ -200,7 +258,16 @@ fn latency_bench_rejects_unsupported_payloads_with_exit_2() {
 fn bench_help_explains_measure_ratio_and_example() {
     let (status, stdout, _, _) = swarm_bounded(&["bench", "latency", "--help"]);
     assert!(status.success());
-    for word in ["round trip / 2", "ratio", "raw", "--paced", "swarm bench latency --json"] {
+    for word in [
+        "round trip / 2",
+        "ratio",
+        "raw",
+        "--paced",
+        "swarm bench latency --json",
+        "--wake predictive",
+        "hit rate",
+        "raw iceoryx2 spin",
+    ] {
         assert!(stdout.contains(word), "latency --help lacks {word}");
     }
     let (_, top, _, _) = swarm_bounded(&["--help"]);

@@ -177,6 +177,40 @@ fn paper_scenario_as_processes_matches_the_lockstep_run() {
     assert_clean(&d);
 }
 
+/// `--wake predictive` changes when the station looks, not what it decides:
+/// the same episodes as the lockstep run, and every sample it took counted
+/// (at speed 10 on a loaded machine the agents often run late steps back
+/// to back, so whether any is found spinning is the next test's).
+#[test]
+fn paper_scenario_with_the_predictive_wake_matches_the_lockstep_run() {
+    let (_g, tmp, d, _) = setup("wake");
+    let s = paper_up_matching_the_lockstep_run(tmp.path(), &d, &["--wake", "predictive"]);
+    let w = &s["wake"];
+    let g = |k: &str| w[k].as_f64().unwrap_or_else(|| panic!("{k} of {w}"));
+    assert_eq!(g("samples"), f(&s["messages"]["received"]), "{w}");
+    assert!(g("hits") <= g("windows") && g("misses") <= g("windows"), "{w}");
+    assert_clean(&d);
+}
+
+/// At speed 1 a robot ticks every 10 ms and the predictive station finds
+/// its samples spinning in their windows; the event mode has no `wake`.
+#[test]
+fn the_predictive_station_finds_periodic_samples_spinning() {
+    let (_g, tmp, d, out) = setup("wake1");
+    let path = tmp.path().join("one.toml");
+    fs::write(&path, swarm_scenario(1, 3.0, false, 3.0)).unwrap();
+    let s = up_ok(&path, &out, &d, &["--no-plots", "--no-record", "--wake", "predictive"]);
+    let w = &s["wake"];
+    let g = |k: &str| w[k].as_f64().unwrap_or_else(|| panic!("{k} of {w}"));
+    assert_eq!(g("samples"), f(&s["messages"]["received"]), "{w}");
+    assert!(g("hits") >= 1.0, "no sample found spinning: {w}");
+    assert!(g("windows") >= g("hits") && g("window_us") > 0.0, "{w}");
+    assert!((g("hit_rate") - g("hits") / g("samples")).abs() < 1e-9, "{w}");
+    let event = up_ok(&path, &tmp.path().join("event"), &d, &["--no-plots", "--no-record"]);
+    assert!(event.get("wake").is_none(), "{}", event["wake"]);
+    assert_clean(&d);
+}
+
 #[test]
 fn paper_scenario_as_one_fleet_process_matches_the_lockstep_run() {
     let (_g, tmp, d, _) = setup("fleet");
