@@ -27,6 +27,18 @@ fn swarm_bounded(args: &[&str]) -> (ExitStatus, String, String, u32) {
     (status, stdout, all_lines(&mut child, Stream::Stderr), pid)
 }
 
+/// `swarm ARGS --json FILE` (bounded), which must succeed: (its JSON,
+/// stdout, pid).
+fn bench_json(args: &[&str]) -> (serde_json::Value, String, u32) {
+    let dir = tempfile::tempdir().unwrap();
+    let json = dir.path().join("bench.json");
+    let args = [args, &["--json", json.to_str().unwrap()]].concat();
+    let (status, stdout, stderr, pid) = swarm_bounded(&args);
+    assert!(status.success(), "bench failed: {stderr}");
+    let v = serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
+    (v, stdout, pid)
+}
+
 /// Everything an ended child printed on `stream`, one line per line.
 fn all_lines(child: &mut Supervised, stream: Stream) -> String {
     let mut text = String::new();
@@ -154,9 +166,7 @@ fn leftovers(pid: u32) -> Vec<String> {
 fn quick_zenoh_and_bridged_paths_report_consistent_rows_and_clean_up() {
     let _g = crate::common::serial();
     let started = Instant::now();
-    let dir = tempfile::tempdir().unwrap();
-    let json = dir.path().join("bench.json");
-    let (status, stdout, stderr, pid) = swarm_bounded(&[
+    let (v, stdout, pid) = bench_json(&[
         "bench",
         "latency",
         "--quick",
@@ -164,12 +174,7 @@ fn quick_zenoh_and_bridged_paths_report_consistent_rows_and_clean_up() {
         "zenoh,bridged",
         "--payloads",
         "64",
-        "--json",
-        json.to_str().unwrap(),
     ]);
-    assert!(status.success(), "bench failed: {stderr}");
-    let v: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
     let rows = v["results"].as_array().unwrap();
     let paths: Vec<&str> = rows.iter().map(|r| r["path"].as_str().unwrap()).collect();
     assert_eq!(paths, ["zenoh", "bridged"]);
@@ -195,9 +200,7 @@ fn quick_zenoh_and_bridged_paths_report_consistent_rows_and_clean_up() {
 #[test]
 fn quick_predictive_wake_reports_its_hit_rate_and_window_beside_the_other_paths() {
     let _g = crate::common::serial();
-    let dir = tempfile::tempdir().unwrap();
-    let json = dir.path().join("bench.json");
-    let (status, stdout, stderr, pid) = swarm_bounded(&[
+    let (v, stdout, pid) = bench_json(&[
         "bench",
         "latency",
         "--paced",
@@ -207,12 +210,7 @@ fn quick_predictive_wake_reports_its_hit_rate_and_window_beside_the_other_paths(
         "predictive",
         "--payloads",
         "64",
-        "--json",
-        json.to_str().unwrap(),
     ]);
-    assert!(status.success(), "bench failed: {stderr}");
-    let v: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
     let rows = v["results"].as_array().unwrap();
     assert_eq!(rows.len(), 1, "{rows:?}");
     let r = &rows[0];

@@ -106,6 +106,30 @@ impl<S: Service> Listener<S> {
         timeout: Duration,
         mut woken: impl FnMut(usize),
     ) -> Result<bool, BusError> {
+        self.wait_loop(timeout, Duration::from_micros(1), &mut woken, |slice, woken| {
+            // Whole microseconds, rounded up: the socket timeout has µs
+            // resolution and 0 would mean "forever".
+            let slice = Duration::from_micros(slice.as_nanos().div_ceil(1000) as u64);
+            match self.endpoint.port.timed_wait(|a| woken(a.id.as_value()), slice) {
+                Ok(n) => Ok(n > 0),
+                // EINTR (perhaps the signal): the loop asks the node.
+                Err(ListenerWaitError::InterruptSignal) => Ok(false),
+                Err(e) => Err(self.endpoint.id.error("wait for event", e)),
+            }
+        })
+    }
+
+    /// The loop of the waits: `block` sleeps for at most a slice (up to
+    /// [`SIGNAL_POLL`]) and says whether an event came; under `shortest`
+    /// left it only drains. A wait that ended without an event asks the
+    /// node about signals at once.
+    fn wait_loop<F: FnMut(usize)>(
+        &self,
+        timeout: Duration,
+        shortest: Duration,
+        woken: &mut F,
+        mut block: impl FnMut(Duration, &mut F) -> Result<bool, BusError>,
+    ) -> Result<bool, BusError> {
         // One clock read per pass: on a fast event loop each costs ~40 ns.
         let mut now = Instant::now();
         let deadline = now + timeout;
@@ -115,19 +139,13 @@ impl<S: Service> Listener<S> {
                 return Err(BusError::Terminated);
             }
             let remaining = deadline.saturating_duration_since(now);
-            if remaining < Duration::from_micros(1) {
-                return self.try_wait_ids(&mut woken);
+            if remaining < shortest {
+                return self.try_wait_ids(&mut *woken);
             }
-            // Whole microseconds, rounded up: the socket timeout has µs
-            // resolution and 0 would mean "forever".
-            let slice =
-                Duration::from_micros(remaining.min(SIGNAL_POLL).as_nanos().div_ceil(1000) as u64);
-            match self.endpoint.port.timed_wait(|a| woken(a.id.as_value()), slice) {
-                Ok(n) if n > 0 => return Ok(true),
-                // A timeout or EINTR (perhaps the signal): ask the node now.
-                Ok(_) | Err(ListenerWaitError::InterruptSignal) => woken_without_event = true,
-                Err(e) => return Err(self.endpoint.id.error("wait for event", e)),
+            if block(remaining.min(SIGNAL_POLL), woken)? {
+                return Ok(true);
             }
+            woken_without_event = true;
             now = Instant::now();
         }
     }
@@ -183,23 +201,9 @@ impl Listener<Ipc> {
         timeout: Duration,
         mut woken: impl FnMut(usize),
     ) -> Result<bool, BusError> {
-        let mut now = Instant::now();
-        let deadline = now + timeout;
-        let mut woken_without_event = false;
-        loop {
-            if self.terminated(woken_without_event, now) {
-                return Err(BusError::Terminated);
-            }
-            let remaining = deadline.saturating_duration_since(now);
-            if remaining.is_zero() {
-                return self.try_wait_ids(&mut woken);
-            }
-            if self.poll_readable(remaining.min(SIGNAL_POLL)) && self.try_wait_ids(&mut woken)? {
-                return Ok(true);
-            }
-            woken_without_event = true;
-            now = Instant::now();
-        }
+        self.wait_loop(timeout, Duration::from_nanos(1), &mut woken, |slice, woken| {
+            Ok(self.poll_readable(slice) && self.try_wait_ids(woken)?)
+        })
     }
 
     /// Whether the listener's socket became readable within `timeout`
