@@ -23,9 +23,12 @@
 //! * **A window from the measured spread.** The window of an expected
 //!   sample spans the spread of the last [`SPREAD`] prediction errors (the
 //!   second smallest to the second largest), widened by [`MARGIN_NS`] on
-//!   each side; no window is offered before [`LEARNING`] errors were seen.
-//!   How early the receiver must wake to be spinning at the window's start
-//!   (its timer's lateness) is the caller's to measure ([`Spread`] again).
+//!   each side; the sample is expected at their median (wake-up jitter is
+//!   one-sided: the mean sits late of where most samples come), and at most [`SPIN_PERMILLE`] of the period wide; no
+//!   window is offered before [`LEARNING`] errors were seen. How early the
+//!   receiver must wake to be spinning at the window's start is its
+//!   timer's measured lateness ([`Lateness`]: the median, at most the same
+//!   budget).
 //! * **Silence costs nothing.** A window that closed without its sample is
 //!   skipped for the next one, and after [`MAX_SKIPPED`] skipped windows
 //!   none is offered until the sender is heard again: a finished or lost
@@ -49,6 +52,11 @@ pub const MARGIN_NS: i64 = 5_000;
 /// Samples of the last 8 off the grid (more than a quarter period from
 /// where the phase puts them) at which period and phase are learned afresh.
 pub const RELEARN: u32 = 3;
+/// The most a window may last, in thousandths of the period: 15 is 150 µs
+/// at 100 Hz, 75 µs at a 5 ms period. A sender whose jitter is wider gets
+/// this much around its expected instant, and its late samples come by
+/// the event: the spin's cost is bounded whatever the machine's load.
+pub const SPIN_PERMILLE: u64 = 15;
 /// Windows skipped without a sample before the predictor goes quiet.
 pub const MAX_SKIPPED: u64 = 3;
 
@@ -90,6 +98,16 @@ impl Spread {
         self.next = 0;
     }
 
+    /// The value at quantile `q` (0 to 1, nearest rank below) of those
+    /// kept; `None` when empty.
+    pub fn quantile(&self, q: f64) -> Option<i64> {
+        let mut sorted = self.values;
+        let kept = &mut sorted[..self.len];
+        kept.sort_unstable();
+        let last = kept.len().checked_sub(1)?;
+        Some(kept[((last as f64) * q.clamp(0.0, 1.0)) as usize])
+    }
+
     /// (second smallest, second largest) of the values kept (the only one
     /// twice when there is one); `None` when empty.
     pub fn range(&self) -> Option<(i64, i64)> {
@@ -110,7 +128,8 @@ impl Spread {
 pub struct Window {
     /// Start spinning here.
     pub open_ns: u64,
-    /// The predicted instant.
+    /// The predicted instant (the errors' median); a clipped window keeps
+    /// the part around it.
     pub expected_ns: u64,
     /// Give up here and fall back to the event.
     pub close_ns: u64,
@@ -120,6 +139,42 @@ impl Window {
     /// Its width (ns).
     pub fn width_ns(&self) -> u64 {
         self.close_ns - self.open_ns
+    }
+
+    /// At most `max_ns` wide: both sides of the expected instant shrunk in
+    /// proportion.
+    pub fn clipped(self, max_ns: u64) -> Window {
+        let width = self.width_ns();
+        if width <= max_ns {
+            return self;
+        }
+        let before = self.expected_ns - self.open_ns;
+        let keep_before = (u128::from(before) * u128::from(max_ns) / u128::from(width)) as u64;
+        Window {
+            open_ns: self.expected_ns - keep_before,
+            expected_ns: self.expected_ns,
+            close_ns: self.expected_ns + (max_ns - keep_before),
+        }
+    }
+}
+
+/// How late a receiver's timed sleeps end (ns), and so how early it must
+/// ask to be woken for a window: the median of the last [`SPREAD`], at most
+/// the spin budget (a loaded machine's scheduling delays of milliseconds
+/// would otherwise turn every window into a spin of milliseconds).
+#[derive(Debug, Clone, Default)]
+pub struct Lateness(Spread);
+
+impl Lateness {
+    /// One sleep that was to end at `target_ns` ended at `woke_ns`.
+    pub fn woke(&mut self, target_ns: u64, woke_ns: u64) {
+        self.0.push(woke_ns as i64 - target_ns as i64);
+    }
+
+    /// How early to wake for a window of a sender of `predictor` (ns).
+    pub fn lead_ns(&self, predictor: &Predictor) -> u64 {
+        let median = self.0.quantile(0.5).map_or(0, |v| v.max(0) as u64);
+        median.min(predictor.spin_budget_ns())
     }
 }
 
@@ -144,6 +199,12 @@ impl Predictor {
     /// The learned period (ns), if any.
     pub fn period_ns(&self) -> Option<u64> {
         (self.period_ns > 0).then_some(self.period_ns)
+    }
+
+    /// The most a window of this sender lasts ([`SPIN_PERMILLE`] of its
+    /// period; 0 before one is learned).
+    pub fn spin_budget_ns(&self) -> u64 {
+        self.period_ns * SPIN_PERMILLE / 1000
     }
 
     /// Learns from a sample sent (or arrived) at `at_ns`; samples must come
@@ -186,11 +247,13 @@ impl Predictor {
             _ => error,
         };
         self.errors.push(error);
-        // A running mean of the period with weight 1/8, and half the error
-        // into the phase.
+        // Running means of the period and the phase: weight 1/2 while the
+        // spread fills (a first period from one gap is rough), then 1/8;
+        // the window is placed by the errors' quantiles against them.
+        let gain = if self.errors.len() < SPREAD { 2 } else { 8 };
         let per_period = step / periods as i64;
-        self.period_ns = (self.period_ns as i64 + per_period / 8) as u64;
-        self.phase_ns = Some((expected as i64 + step / 2) as u64);
+        self.period_ns = (self.period_ns as i64 + per_period / gain) as u64;
+        self.phase_ns = Some((expected as i64 + step / gain) as u64);
     }
 
     /// Everything is learned afresh from `at_ns` on.
@@ -211,22 +274,26 @@ impl Predictor {
             return None;
         }
         let (lo, hi) = self.errors.range()?;
-        let before = lo.min(0).unsigned_abs() + MARGIN_NS as u64;
-        let after = hi.max(0) as u64 + MARGIN_NS as u64;
-        // The first k >= 1 with phase + k period + after > now.
+        let median = self.errors.quantile(0.5)?;
+        let before = lo.min(median).min(0).unsigned_abs() + MARGIN_NS as u64;
+        let after = hi.max(median).max(0) as u64 + MARGIN_NS as u64;
+        let window = |k: u64| {
+            let grid = phase + k * period;
+            Window {
+                open_ns: grid.saturating_sub(before),
+                expected_ns: grid.saturating_add_signed(median),
+                close_ns: grid + after,
+            }
+            .clipped(self.spin_budget_ns())
+        };
+        // The first k >= 1 whose unclipped window has not closed; its
+        // clipped one may have.
         let k = match now_ns.checked_sub(phase + after) {
             None => 1,
             Some(past) => (past / period + 1).max(1),
         };
-        if k > MAX_SKIPPED + 1 {
-            return None;
-        }
-        let expected = phase + k * period;
-        Some(Window {
-            open_ns: expected.saturating_sub(before),
-            expected_ns: expected,
-            close_ns: expected + after,
-        })
+        let k = if window(k).close_ns <= now_ns { k + 1 } else { k };
+        (k <= MAX_SKIPPED + 1).then(|| window(k))
     }
 }
 
@@ -346,9 +413,34 @@ mod tests {
         let mut p = Predictor::new();
         feed(&mut p, 0..20, |k| if k == 15 { 2 * MS } else { 0 });
         let w = p.next_window(1_000 * MS + 19 * 10 * MS).unwrap();
-        assert!(w.width_ns() < 2 * MARGIN_NS as u64 + 2_000, "{w:?}");
+        assert!(w.width_ns() < 3 * MARGIN_NS as u64, "{w:?}");
         p.observe(0);
         assert_eq!(p.next_window(1_000 * MS + 19 * 10 * MS), Some(w));
+    }
+
+    #[test]
+    fn a_wide_jitter_is_clipped_to_the_spin_budget_and_so_is_the_lead() {
+        let mut p = Predictor::new();
+        // 0 to 2 ms late at a 10 ms period: far wider than 1.5 % of it.
+        feed(&mut p, 0..40, |k| (k * 7 % 5) * 500_000);
+        let w = p.next_window(1_000 * MS + 39 * 10 * MS).unwrap();
+        let budget = p.spin_budget_ns();
+        assert!(budget.abs_diff(150_000) < 2_000, "{budget}");
+        assert!(w.width_ns() <= budget && w.width_ns() + 10 >= budget, "{w:?}");
+        assert!(w.open_ns <= w.expected_ns && w.expected_ns <= w.close_ns, "{w:?}");
+        let mut late = Lateness::default();
+        assert_eq!(late.lead_ns(&p), 0);
+        for (k, v) in [40_000, 60_000, 50_000, 9_000_000, 8_000_000].into_iter().enumerate() {
+            late.woke(k as u64 * MS, k as u64 * MS + v);
+        }
+        assert_eq!(late.lead_ns(&p), 60_000, "the median, not the stalls");
+        for k in 0..10 {
+            late.woke(0, 5 * MS + k);
+        }
+        assert_eq!(late.lead_ns(&p), budget, "at most the budget");
+        let narrow = Window { open_ns: 10, expected_ns: 20, close_ns: 50 };
+        assert_eq!(narrow.clipped(100), narrow);
+        assert_eq!(narrow.clipped(20), Window { open_ns: 15, expected_ns: 20, close_ns: 35 });
     }
 
     #[test]
@@ -365,6 +457,10 @@ mod tests {
             s.push(v);
         }
         assert_eq!((s.len(), s.range()), (SPREAD, Some((9, 38))));
+        assert_eq!(
+            (s.quantile(0.0), s.quantile(0.5), s.quantile(1.0)),
+            (Some(8), Some(23), Some(39))
+        );
         let mut c = WakeCounts::default();
         assert_eq!((c.hit_rate(), c.mean_window_us()), (None, None));
         c.samples = 4;
