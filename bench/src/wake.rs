@@ -18,9 +18,9 @@
 //!   from control messages; the initiator's side of the predictive view
 //!   waits on the event (its pongs come at once).
 //! * **Measured, not assumed.** The window is the predictor's (the spread
-//!   of its last errors plus margins); how early to wake is the measured
-//!   lateness of this process's precise sleeps (the second largest of the
-//!   last 32), with the timer slack set to 1 ns in the echoer. Each pong
+//!   of its last errors plus margins, at most 1.5 % of the period); how
+//!   early to wake is the measured lateness of this process's precise
+//!   sleeps ([`Lateness`]), with the timer slack set to 1 ns in the echoer. Each pong
 //!   says whether its ping was a hit and the window it was expected in
 //!   ([`WakeMark`]), so the report counts over exactly the measured pings.
 
@@ -30,7 +30,7 @@ use std::time::{Duration, Instant};
 
 use swarm_runtime::bus::tighten_timer_slack;
 use swarm_runtime::clock::now_ns;
-use swarm_runtime::wake::{Predictor, Spread, Window};
+use swarm_runtime::wake::{Lateness, Predictor, Window};
 
 use crate::error::BenchError;
 use crate::link::{Link, Side};
@@ -99,14 +99,14 @@ impl<P: BenchPayload> Link for RawSpin<P> {
 #[derive(Default)]
 struct Waiter {
     predictor: Predictor,
-    /// Lateness of the precise sleeps (ns).
-    late: Spread,
+    /// Lateness of the precise sleeps.
+    late: Lateness,
 }
 
 impl Waiter {
     /// How early to wake for a window (ns): the measured lateness.
     fn lead_ns(&self) -> u64 {
-        self.late.range().map_or(0, |(_, hi)| hi.max(0) as u64)
+        self.late.lead_ns(&self.predictor)
     }
 }
 
@@ -189,7 +189,7 @@ impl<P: BenchPayload> Predictive<P> {
             let nap = Duration::from_nanos(wake_at - wall);
             let woken = listener.wait_ids_precise(nap.min(left), |_| {})?;
             if !woken && nap <= left {
-                waiter.late.push(now_ns() as i64 - wake_at as i64);
+                waiter.late.woke(wake_at, now_ns());
             }
             return Ok(Waited::Again);
         }
@@ -210,6 +210,7 @@ impl<P: BenchPayload> Predictive<P> {
             if let Some(h) = self.try_recv()? {
                 return Ok(Some(h));
             }
+            std::hint::spin_loop();
             polls = polls.wrapping_add(1);
             if polls.is_multiple_of(SPIN_CLOCK_EVERY)
                 && (now_ns() >= close_ns || Instant::now() >= deadline)

@@ -30,7 +30,8 @@ pub struct WakeSummary {
     pub misses: u64,
     /// Robot windows spun in.
     pub windows: u64,
-    /// Their mean width (µs); `null` without windows.
+    /// Their mean width from the wake-up (the window's opening less the
+    /// lead) to the close (µs); `null` without windows.
     pub window_us: Option<f64>,
     /// How early the station woke for a window (µs): its sleeps' lateness.
     pub lead_us: f64,

@@ -13,8 +13,8 @@
 //!    timeout, it sleeps on the event exactly as the event mode does;
 //! 2. sleeps on the event, to the microsecond ([`Listener::wait_ids_precise`],
 //!    with this thread's timer slack at 1 ns), until the window opens less
-//!    the lead: the measured lateness of these sleeps (second largest of
-//!    the last 32);
+//!    the lead: the measured lateness of these sleeps ([`Lateness`]: the
+//!    median of the last 32, at most the spin budget);
 //! 3. spins on the queues of the robots whose window is open
 //!    ([`Subscriber::has_samples`]: shared memory, no system call) until
 //!    one has a sample (a hit: the robot is handed to the wake-up as if its
@@ -29,7 +29,10 @@
 //!   they are. An agent's notification of a sample a hit already took is
 //!   dropped, unless its robot's queue holds another sample (so a hit does
 //!   not cost a second, empty wake-up).
-//! * **Bounded spinning.** A spin lasts one window (tens of µs); a robot
+//! * **Bounded spinning.** A spin lasts one window plus the lead, each at
+//!   most 1.5 % of the robot's period ([`swarm_runtime::wake::SPIN_PERMILLE`],
+//!   150 µs at 100 Hz: a machine whose agents jitter more gets hits only
+//!   near the expected instant, not a longer spin); a robot
 //!   whose windows missed [`QUIET_AFTER`] times in a row (a robot on
 //!   another host, whose stamps are not this clock's, or whose agent
 //!   stalls) gets no window for [`QUIET_FOR`]; a silent robot gets none
@@ -48,16 +51,16 @@ use std::time::Duration;
 use swarm_runtime::bus::{Listener, Subscriber, tighten_timer_slack};
 use swarm_runtime::clock::now_ns;
 use swarm_runtime::msg::RobotState;
-use swarm_runtime::wake::{Predictor, Spread, WakeCounts, Window};
+use swarm_runtime::wake::{Lateness, Predictor, WakeCounts};
 use swarm_sim::summary::WakeSummary;
 
 use super::woken::WokenRobots;
 use crate::roles::RoleError;
 
 /// Consecutive missed windows after which a robot goes quiet.
-pub const QUIET_AFTER: u32 = 4;
+pub const QUIET_AFTER: u32 = 8;
 /// How long a robot that went quiet gets no window.
-pub const QUIET_FOR: Duration = Duration::from_secs(2);
+pub const QUIET_FOR: Duration = Duration::from_secs(1);
 /// Queue polls between two clock reads while spinning.
 const SPIN_CLOCK_EVERY: u32 = 8;
 
@@ -100,8 +103,8 @@ struct Robot {
 #[derive(Debug)]
 pub struct Wake {
     robots: Vec<Robot>,
-    /// Lateness of the precise sleeps (ns).
-    late: Spread,
+    /// Lateness of the precise sleeps.
+    late: Lateness,
     counts: WakeCounts,
     /// Event ids of the last wake-up, before they are handed on.
     ids: Vec<usize>,
@@ -121,7 +124,7 @@ impl Wake {
         let robots = (0..n).map(|_| Robot::default()).collect();
         Ok(Some(Self {
             robots,
-            late: Spread::default(),
+            late: Lateness::default(),
             counts: WakeCounts::default(),
             ids: Vec::with_capacity(n),
             open: Vec::with_capacity(n),
@@ -164,7 +167,8 @@ impl Wake {
     pub fn summary(wake: &Option<Self>) -> Option<WakeSummary> {
         let w = wake.as_ref()?;
         let c = &w.counts;
-        let lead_us = w.lead_ns() as f64 / 1000.0;
+        let lead = w.robots.iter().map(|r| w.late.lead_ns(&r.predictor)).max();
+        let lead_us = lead.unwrap_or(0) as f64 / 1000.0;
         tracing::info!(
             samples = c.samples,
             hits = c.hits,
@@ -186,17 +190,11 @@ impl Wake {
         })
     }
 
-    fn lead_ns(&self) -> u64 {
-        self.late.range().map_or(0, |(_, hi)| hi.max(0) as u64)
-    }
-
-    /// The earliest window of a robot that is not quiet at `now`.
-    fn earliest(&self, now: u64) -> Option<Window> {
-        self.robots
-            .iter()
-            .filter(|r| r.quiet_until_ns <= now)
-            .filter_map(|r| r.predictor.next_window(now))
-            .min_by_key(|w| w.open_ns)
+    /// When to wake for robot `r`'s next window at `now` (its opening less
+    /// the lead) and when it closes; `None` for none or a quiet robot.
+    fn wake_at(&self, r: &Robot, now: u64) -> Option<(u64, u64)> {
+        let w = r.predictor.next_window(now).filter(|_| r.quiet_until_ns <= now)?;
+        Some((w.open_ns.saturating_sub(self.late.lead_ns(&r.predictor)), w.close_ns))
     }
 
     fn wait_predictive(
@@ -212,8 +210,8 @@ impl Wake {
             if now >= deadline {
                 return Ok(());
             }
-            let wake_at = self.earliest(now).map(|w| w.open_ns.saturating_sub(self.lead_ns()));
-            let Some(wake_at) = wake_at.filter(|at| *at < deadline) else {
+            let earliest = self.robots.iter().filter_map(|r| self.wake_at(r, now)).min();
+            let Some(wake_at) = earliest.map(|(at, _)| at).filter(|at| *at < deadline) else {
                 let left = Duration::from_nanos(deadline - now);
                 if self.event(listener, states, left, false, woken)? {
                     return Ok(());
@@ -250,7 +248,7 @@ impl Wake {
             let target = now_ns() + left.as_nanos() as u64;
             let got = listener.wait_ids_precise(left, |id| ids.push(id))?;
             if !got {
-                self.late.push(now_ns() as i64 - target as i64);
+                self.late.woke(target, now_ns());
             }
             got
         } else {
@@ -282,16 +280,15 @@ impl Wake {
         woken: &mut WokenRobots,
     ) -> Result<bool, RoleError> {
         let now = now_ns();
-        let lead = self.lead_ns();
         let mut close = 0;
         self.open.clear();
         for (i, r) in self.robots.iter().enumerate() {
-            let Some(w) = r.predictor.next_window(now) else { continue };
-            if r.quiet_until_ns <= now && w.open_ns.saturating_sub(lead) <= now {
-                close = close.max(w.close_ns);
-                self.counts.spun(w.width_ns());
-                self.open.push(i);
-            }
+            let Some((at, closes)) = self.wake_at(r, now).filter(|(at, _)| *at <= now) else {
+                continue;
+            };
+            close = close.max(closes);
+            self.counts.spun(closes - at);
+            self.open.push(i);
         }
         let mut polls = 0u32;
         loop {
@@ -307,6 +304,7 @@ impl Wake {
             if found {
                 return Ok(true);
             }
+            std::hint::spin_loop();
             polls = polls.wrapping_add(1);
             if polls.is_multiple_of(SPIN_CLOCK_EVERY) && now_ns() >= close {
                 self.missed(close);
