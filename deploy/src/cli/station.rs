@@ -11,8 +11,8 @@ use swarm_runtime::msg::OperatorName;
 use swarm_station::TriggerKind;
 
 use crate::cli::args::{
-    DeployArgs, die_with_launcher, load_deployment, parse_operator_name, parse_trigger,
-    parse_wake, positive_seconds,
+    DeployArgs, die_with_launcher, load_deployment, parse_operator_name, parse_trigger, parse_wake,
+    positive_seconds,
 };
 use crate::failure::Failure;
 
