@@ -263,8 +263,9 @@ fn bench_help_explains_measure_ratio_and_example() {
         "--paced",
         "swarm bench latency --json",
         "--wake predictive",
-        "hit rate",
-        "raw iceoryx2 spin",
+        "local-predictive",
+        "hit",
+        "raw spin",
     ] {
         assert!(stdout.contains(word), "latency --help lacks {word}");
     }
