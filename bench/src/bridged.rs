@@ -189,6 +189,12 @@ impl<P: BenchPayload> Outbound<P> {
     }
 }
 
+/// How long a bench bridge waits without traffic before it gives up. Its
+/// cell's raw rounds carry nothing through it: at 1 MiB on a loaded 2-core
+/// host they took over a minute (the default), and the bridges were gone
+/// when the next bridged round began. It dies with the benchmark anyway.
+pub const IDLE_TIMEOUT: Duration = Duration::from_secs(600);
+
 /// A running bench bridge, supervised: stopped by SIGTERM, killed on drop.
 pub struct BenchBridge(Supervised);
 
@@ -203,6 +209,7 @@ impl BenchBridge {
             ("--side", side.name().into()),
             ("--payload", payload.to_string()),
             ("--port", port.to_string()),
+            ("--idle-timeout-ms", IDLE_TIMEOUT.as_millis().to_string()),
         ]));
         let mut cmd = child::swarm(&args)?;
         cmd.stdout(std::process::Stdio::piped());
