@@ -12,7 +12,9 @@
 //! project's envelope (version byte, origin host, then the payload bytes as
 //! they are, [`crate::zenoh_link::frame_head`]); a message from its own
 //! origin is dropped. The session comes from `swarm_runtime::remote::open`
-//! (explicit 127.0.0.1 endpoints, no scouting).
+//! (explicit 127.0.0.1 endpoints, no scouting), and the process runs zenoh
+//! with the runtimes `swarm up` gives `swarm bridge`
+//! ([`swarm_runtime::remote::BRIDGE_ZENOH_RUNTIME`]: one receive worker).
 //!
 //! Bounded: it exits on SIGTERM (iceoryx2's signal handling, seen by the
 //! listener), when its parent dies (`PR_SET_PDEATHSIG`), or after
@@ -212,6 +214,8 @@ impl BenchBridge {
             ("--idle-timeout-ms", IDLE_TIMEOUT.as_millis().to_string()),
         ]));
         let mut cmd = child::swarm(&args)?;
+        // The runtimes `swarm up` gives `swarm bridge`.
+        cmd.envs(swarm_runtime::remote::bridge_runtime_env());
         cmd.stdout(std::process::Stdio::piped());
         let mut bridge = Supervised::spawn(format!("bench bridge {}", side.name()), cmd)?
             .with_stop_signal(Signal::SIGTERM);
