@@ -215,7 +215,7 @@ impl BenchBridge {
         ]));
         let mut cmd = child::swarm(&args)?;
         // The runtimes `swarm up` gives `swarm bridge`.
-        cmd.envs(swarm_runtime::remote::bridge_runtime_env());
+        cmd.envs(swarm_runtime::deployment::bridge_runtime_env());
         cmd.stdout(std::process::Stdio::piped());
         let mut bridge = Supervised::spawn(format!("bench bridge {}", side.name()), cmd)?
             .with_stop_signal(Signal::SIGTERM);

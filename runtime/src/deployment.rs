@@ -559,6 +559,29 @@ pub fn check_unicast(sock: SocketAddrV4) -> Result<(), &'static str> {
     Ok(())
 }
 
+/// The environment variable zenoh reads, once per process, for the thread
+/// counts of its runtimes (it has no session config key for them).
+pub const ZENOH_RUNTIME_ENV: &str = "ZENOH_RUNTIME";
+
+/// The zenoh runtimes of a bridge process: one receive worker instead of
+/// zenoh's two. With two, a worker woken by the socket may hand the
+/// receive task to the other (another wake-up, often on the other core)
+/// before the bridge's callback runs; one worker reads, decodes and
+/// publishes into iceoryx2 on the thread the socket woke. Measured with
+/// `swarm bench latency --paths bridged` (README, Performance).
+pub const BRIDGE_ZENOH_RUNTIME: &str = "(rx: (worker_threads: 1))";
+
+/// The environment a bridge process is started with for its zenoh
+/// runtimes ([`BRIDGE_ZENOH_RUNTIME`]); empty when the caller's own
+/// environment already chooses them, which then passes on unchanged.
+pub fn bridge_runtime_env() -> Vec<(&'static str, &'static str)> {
+    if std::env::var_os(ZENOH_RUNTIME_ENV).is_some() {
+        Vec::new()
+    } else {
+        vec![(ZENOH_RUNTIME_ENV, BRIDGE_ZENOH_RUNTIME)]
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -139,7 +139,7 @@ pub(super) fn respawn(plan: &Plan, proc: &mut Proc) -> Result<(), UpError> {
         ("bridge", _) => {
             let m =
                 plan.opts.multi_host.as_ref().expect("a bridge runs only on a multi-host share");
-            let env = swarm_runtime::remote::bridge_runtime_env();
+            let env = swarm_runtime::deployment::bridge_runtime_env();
             launcher.spawn("bridge", None, launcher.bridge_args(m), false, &env)?
         }
         _ => launcher.spawn("operator", None, launcher.operator_args(), false, &[])?,
@@ -218,7 +218,7 @@ impl Launcher<'_> {
     fn spawn_into(&self, procs: &mut Vec<Proc>) -> Result<(), UpError> {
         let (plan, opts) = (self.plan, self.plan.opts);
         if let Some(m) = &opts.multi_host {
-            let env = swarm_runtime::remote::bridge_runtime_env();
+            let env = swarm_runtime::deployment::bridge_runtime_env();
             procs.push(self.spawn("bridge", None, self.bridge_args(m), false, &env)?);
         }
         if plan.records() {
