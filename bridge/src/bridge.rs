@@ -102,6 +102,10 @@ pub struct BridgeStats {
     /// Messages zenoh's access control denied on this host's session
     /// (counted by [`crate::acl_audit`] when its layer is installed).
     pub acl_denied: u64,
+    /// CPU time of every thread of the bridge until it stopped (s).
+    pub cpu_seconds: f64,
+    /// Its peak resident memory (KiB).
+    pub peak_rss_kb: u64,
 }
 
 /// Why the bridge stopped.
@@ -337,6 +341,8 @@ pub fn run_bridge(
     stats.version_mismatch = drops.version_mismatch;
     stats.wrong_topic = drops.wrong_topic;
     stats.acl_denied = crate::acl_audit::denied();
+    stats.cpu_seconds = swarm_runtime::usage::cpu_seconds();
+    stats.peak_rss_kb = swarm_runtime::usage::peak_rss_kb();
     if let Some(path) = &opts.stats {
         write_json(path, &stats)?;
     }

@@ -27,6 +27,7 @@ pub mod shard;
 pub mod shown;
 mod toml_file;
 pub mod topic;
+pub mod usage;
 pub mod wake;
 
 pub use scenario::{Scenario, ScenarioError};

@@ -51,6 +51,7 @@ use swarm_runtime::latency::LatencyHistogram;
 use swarm_runtime::msg::{AckOutcome, CommandAck, Header, InterventionCommand, RobotState};
 use swarm_runtime::records::{DeploymentWriters, Written};
 use swarm_runtime::topic::Topic;
+use swarm_runtime::usage;
 
 use super::checkpoint::{self, Checkpoint, CheckpointFile};
 use super::{RoleError, RunContext};
@@ -275,7 +276,7 @@ impl<'a> Fleet<'a> {
     /// Every robot's statistics at the horizon, each written to its file
     /// if `opts.stats` is set.
     fn finish(self) -> Result<Vec<AgentStats>, RoleError> {
-        let (cpu, rss) = (super::cpu_seconds(), super::peak_rss_kb());
+        let (cpu, rss) = (usage::cpu_seconds(), usage::peak_rss_kb());
         let stats = self.opts.stats.as_deref();
         let all = self.robots.into_iter().map(|r| r.finish(cpu, rss, stats));
         all.collect()

@@ -87,23 +87,3 @@ impl From<BusError> for RoleError {
         }
     }
 }
-
-/// CPU time this process has used (s), from `/proc/self/schedstat`.
-pub fn cpu_seconds() -> f64 {
-    std::fs::read_to_string("/proc/self/schedstat")
-        .ok()
-        .and_then(|s| s.split_whitespace().next().and_then(|v| v.parse::<u64>().ok()))
-        .map_or(f64::NAN, |ns| ns as f64 * 1e-9)
-}
-
-/// Peak resident set size of this process (KiB), from `/proc/self/status`; 0 if unknown.
-pub fn peak_rss_kb() -> u64 {
-    std::fs::read_to_string("/proc/self/status")
-        .ok()
-        .and_then(|s| {
-            s.lines()
-                .find(|l| l.starts_with("VmHWM:"))
-                .and_then(|l| l.split_whitespace().nth(1).and_then(|v| v.parse().ok()))
-        })
-        .unwrap_or(0)
-}

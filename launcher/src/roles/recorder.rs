@@ -29,8 +29,9 @@ use swarm_runtime::bus::{Bus, BusConfig, BusError};
 use swarm_runtime::clock::now_ns;
 use swarm_runtime::records::DeploymentWriters;
 use swarm_runtime::topic::Topic;
+use swarm_runtime::usage::cpu_seconds;
 
-use super::{RoleError, RunContext, cpu_seconds};
+use super::{RoleError, RunContext};
 
 /// How often the recorder drains its subscribers at real-time speed (2
 /// samples of a 100 Hz robot; a subscriber queues 16); at `--speed X` it

@@ -36,6 +36,7 @@ use swarm_runtime::msg::{
 };
 use swarm_runtime::records::{DeploymentWriters, Written};
 use swarm_runtime::topic::Topic;
+use swarm_runtime::usage;
 use swarm_station::liveness::Liveness;
 use swarm_station::{Dropped, Station, TriggerKind};
 
@@ -661,8 +662,8 @@ impl<'a> StationLoop<'a> {
             command: LatencySummary::of(&self.command),
             action_to_command: LatencySummary::of(&self.desk_ports.action_to_command),
         });
-        summary.station_cpu_seconds = Some(super::cpu_seconds());
-        summary.station_peak_rss_kb = Some(super::peak_rss_kb());
+        summary.station_cpu_seconds = Some(usage::cpu_seconds());
+        summary.station_peak_rss_kb = Some(usage::peak_rss_kb());
         summary.wake = wake::Wake::summary(&self.wake);
         let spans = outcome.episode_spans();
         self.folder.write_outputs(scenario, &summary, &spans, self.opts.plots)?;
