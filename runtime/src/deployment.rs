@@ -20,6 +20,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::msg::{OPERATOR_NAME_LEN, OperatorName};
 
+mod scaled;
 mod shards;
 pub use shards::{ShardConfig, WHOLE_STATION};
 
