@@ -4,14 +4,18 @@
 //! "Resource temporarily unavailable".
 //!
 //! The figures per robot are measured (the 64-robot deployment of the
-//! process tests): the station and the recorder hold about 21 descriptors
-//! per robot of the scenario, an agent about 6 per peer it watches and
-//! 2.4 MiB of its own memory (PSS).
+//! process tests, `ls /proc/PID/fd` while it runs): the station holds about
+//! 22 descriptors per robot it opens (1,397 for 64), the recorder about 21
+//! (1,316), each in its own process under its own limit; an agent about 6
+//! per peer it watches and 2.4 MiB of its own memory (PSS). The open-file
+//! limit is per process, so what binds is the process that opens the most
+//! robots: on one host the station (every robot), on a host of a
+//! deployment its shard (the robots it supervises or stands by for).
 
 use swarm_runtime::shown::Shown;
 
-/// Descriptors the station and the recorder hold per robot of the scenario
-/// (21 measured, rounded up).
+/// Descriptors the station (or the recorder) holds per robot it opens (22
+/// measured, rounded up).
 const FDS_PER_ROBOT: u64 = 24;
 /// Descriptors of a process before it opens any robot's service.
 const FDS_BASE: u64 = 128;
@@ -19,7 +23,7 @@ const FDS_BASE: u64 = 128;
 const AGENT_BYTES: u64 = 4 << 20;
 /// Memory of the station, recorder and operator together, before robots.
 const FIXED_BYTES: u64 = 96 << 20;
-/// Memory the station and the recorder add per robot of the scenario.
+/// Memory the station and the recorder add per robot they open.
 const BYTES_PER_ROBOT: u64 = 1 << 20;
 /// Processes beside the agents: launcher, station, operator, recorder,
 /// bridge, and room for their threads.
@@ -68,16 +72,18 @@ impl HostLimits {
         Self { open_files, free_tasks: max_tasks.saturating_sub(running), free_bytes }
     }
 
-    /// Why this host cannot run `here` robot processes of a scenario of
-    /// `total` robots, if it cannot.
-    pub fn problem(&self, here: u64, total: u64) -> Option<String> {
-        let fds = FDS_BASE + FDS_PER_ROBOT * total;
+    /// Why this host cannot run `here` robot processes when its station
+    /// (or recorder, or bridge) opens the services of `opened` robots, if
+    /// it cannot.
+    pub fn problem(&self, here: u64, opened: u64) -> Option<String> {
+        let fds = FDS_BASE + FDS_PER_ROBOT * opened;
         if fds > self.open_files {
             let most = self.open_files.saturating_sub(FDS_BASE) / FDS_PER_ROBOT;
             return Some(format!(
-                "{total} robots need about {fds} open files in the station and the recorder, \
-                 above this host's limit of {} (`ulimit -Hn`, fs.nr_open): at most {most} \
-                 robots; raise the hard limit",
+                "{opened} robots need about {fds} open files in the station (and as many in \
+                 the recorder), above this host's limit of {} per process (`ulimit -Hn`, \
+                 fs.nr_open): at most {most} robots per station; raise the hard limit, or \
+                 split the station into shards (`[[shards]]`) that each open fewer",
                 self.open_files
             ));
         }
@@ -90,7 +96,7 @@ impl HostLimits {
                 self.free_tasks
             ));
         }
-        let bytes = FIXED_BYTES + AGENT_BYTES * here + BYTES_PER_ROBOT * total;
+        let bytes = FIXED_BYTES + AGENT_BYTES * here + BYTES_PER_ROBOT * opened;
         if bytes > self.free_bytes {
             let gib = |b: u64| Shown((b as f64 / (1u64 << 30) as f64 * 100.0).round() / 100.0);
             return Some(format!(

@@ -46,6 +46,7 @@ use swarm_sim::run_folder::Claim;
 pub use error::UpError;
 pub use lock::{LockState, recorded_processes, remove_stale_lock};
 pub use options::{MultiHost, UpOptions};
+pub use plan::setup_time;
 
 use children::Proc;
 use lock::DomainLock;
@@ -57,13 +58,11 @@ use watch::Ending;
 pub fn up(scenario: &Scenario, opts: &UpOptions) -> Result<PathBuf, UpError> {
     // From here a Ctrl-C at any step ends the start-up like one during the run.
     swarm_runtime::bus::latch_termination_signals()?;
-    let here = match &opts.multi_host {
-        None => scenario.robot_count(),
-        Some(m) => m.me().robots.len(),
+    let (here, opened) = match &opts.multi_host {
+        None => (scenario.robot_count(), scenario.robot_count()),
+        Some(m) => (m.me().robots.len(), m.robots_opened()),
     };
-    if let Some(why) =
-        limits::HostLimits::read().problem(here as u64, scenario.robot_count() as u64)
-    {
+    if let Some(why) = limits::HostLimits::read().problem(here as u64, opened as u64) {
         return Err(UpError::HostLimit(why));
     }
     let station_here = opts.multi_host.as_ref().is_none_or(|m| m.me().station);

@@ -101,4 +101,19 @@ impl MultiHost {
     pub(super) fn me(&self) -> &HostConfig {
         self.deployment.host(&self.host).expect("checked when parsing arguments")
     }
+
+    /// The robots whose services a process of this host opens at most:
+    /// with a shard here, the ones it supervises or stands by for and the
+    /// host's own (the recorder records what the shard sees, the bridge
+    /// carries both); without one, the host's own.
+    pub(super) fn robots_opened(&self) -> usize {
+        let d = &self.deployment;
+        let mut opened: std::collections::BTreeSet<u32> =
+            self.me().robots.iter().copied().collect();
+        if let Some(shard) = d.shard_on(&self.host) {
+            let watched = std::iter::once(shard).chain(d.stands_by_for(shard));
+            opened.extend(watched.flat_map(|s| s.robots.iter().copied()));
+        }
+        opened.len()
+    }
 }

@@ -141,7 +141,8 @@ impl<'a> Plan<'a> {
     }
 }
 
-/// Wall time all processes get to open their services before the start.
-fn setup_time(robots: usize) -> Duration {
+/// Wall time all processes of a scenario of `robots` robots get to open
+/// their services before the start (`--start-at` should be this far ahead).
+pub fn setup_time(robots: usize) -> Duration {
     Duration::from_millis(1500 + 100 * robots as u64)
 }
