@@ -6,6 +6,7 @@
 #                            [--kill-bridge-b AT] [--tcp] [--outsider CMD]
 #                            [--shards [--kill-shard-a AT]]
 #   deploy/multihost-demo.sh --bench --out DIR [--quick] [--scenario FILE]
+#   deploy/multihost-demo.sh --bench-scale --out DIR -- SCALE-ARGS...
 #
 # hostA (robots 1, 2), hostB (robot 3) and hostC (station, operator, zenoh
 # router) are network namespaces joined by veth pairs to a Linux bridge on
@@ -41,6 +42,12 @@
 # second pair of bridges under mutual TLS with access control (the demo's
 # mTLS manifest with the router on port 7449, fresh certificates in
 # DIR.tls), interleaved, in DIR/bench.json (--quick: 3 short rounds).
+# --bench-scale: every host gets an idle anchor process, and `swarm bench
+# scale --enter hostA=PID --enter hostB=PID --enter hostC=PID --keep DIR
+# --json DIR/scale.json SCALE-ARGS` (run here) starts `swarm up --deployment
+# --host` of each size in every host at once; SCALE-ARGS name the manifests
+# and sizes, e.g. `-- --deployment deploy/hosts/demo-shards.toml --sizes 256
+# --rate 100 --robots-per-process 32` (see `swarm bench scale --help`).
 # Every namespace, link and process this script makes is removed on exit,
 # also on failure or Ctrl-C. Needs root and iproute2. Uses $SWARM (default:
 # target/release/swarm, else target/debug/swarm).
@@ -49,6 +56,7 @@ set -euo pipefail
 here="$(cd "$(dirname "$0")" && pwd)"
 root="$(dirname "$here")"
 out="" speed=1 scenario="$root/deploy/scenarios/paper.toml" cut="" kill_bridge="" bench="" quick="" tcp="" outsider="" shards="" kill_shard=""
+bench_scale="" scale_args=()
 while [ $# -gt 0 ]; do
   case "$1" in
     --out) out="$2"; shift 2 ;;
@@ -62,11 +70,19 @@ while [ $# -gt 0 ]; do
     --outsider) outsider="$2"; shift 2 ;;
     --shards) shards=1; tcp=1; shift ;;
     --kill-shard-a) kill_shard="$2"; shift 2 ;;
+    --bench-scale) bench_scale=1; shift ;;
+    --) shift; scale_args=("$@"); break ;;
     -h|--help) sed -n '2,/^set -euo/{/^set -euo/!p}' "$0" | sed 's/^# \{0,1\}//'; exit 0 ;;
     *) echo "multihost-demo: unknown argument $1 (see --help)" >&2; exit 2 ;;
   esac
 done
 [ -n "$out" ] || { echo "multihost-demo: --out DIR is required" >&2; exit 2; }
+if [ -n "$bench_scale" ]; then
+  [ -z "$bench$cut$kill_bridge$quick$tcp$outsider$shards$kill_shard" ] && [ "$speed" = 1 ] || { echo "multihost-demo: --bench-scale takes only --out and, after --, the arguments of swarm bench scale" >&2; exit 2; }
+  [ ${#scale_args[@]} -gt 0 ] || { echo "multihost-demo: --bench-scale needs, after --, at least --deployment FILE (see swarm bench scale --help)" >&2; exit 2; }
+elif [ ${#scale_args[@]} -gt 0 ]; then
+  echo "multihost-demo: arguments after -- are for --bench-scale" >&2; exit 2
+fi
 if [ -n "$bench" ]; then
   [ -z "$cut$kill_bridge" ] && [ "$speed" = 1 ] && [ -z "$tcp$outsider" ] || { echo "multihost-demo: --speed, --cut-b, --kill-bridge-b, --tcp and --outsider are for the demo, not --bench (which measures TCP and mTLS side by side)" >&2; exit 2; }
 else
@@ -143,15 +159,18 @@ in_host() {
     exec "$@"' _ "$@"
 }
 
-if [ -n "$bench" ]; then
+# Starts an idle anchor process in each host $@ (its namespaces held open for
+# `swarm bench ... --enter`), waits until each is ready, and sets `enter`.
+anchors() {
   enter=()
-  for h in hostA hostC; do
+  local h
+  for h in "$@"; do
     in_host "$h" sleep infinity &
     pids[$h]=$!
     enter+=(--enter "$h=${pids[$h]}")
   done
   # An anchor is ready once its mounts are made and it became `sleep`.
-  for h in hostA hostC; do
+  for h in "$@"; do
     for _ in $(seq 100); do
       [ "$(cat "/proc/${pids[$h]}/comm" 2>/dev/null)" = sleep ] && break
       kill -0 "${pids[$h]}" 2>/dev/null || { echo "multihost-demo: the anchor of $h died" >&2; exit 1; }
@@ -159,6 +178,19 @@ if [ -n "$bench" ]; then
     done
     [ "$(cat "/proc/${pids[$h]}/comm" 2>/dev/null)" = sleep ] || { echo "multihost-demo: the anchor of $h did not start" >&2; exit 1; }
   done
+}
+
+if [ -n "$bench_scale" ]; then
+  anchors hostA hostB hostC
+  status=0
+  mkdir -p "$out"
+  "$swarm" bench scale "${enter[@]}" --keep "$out" --json "$out/scale.json" "${scale_args[@]}" || status=$?
+  [ $status = 0 ] && echo "multihost-demo: scale bench in $out" >&2
+  exit $status
+fi
+
+if [ -n "$bench" ]; then
+  anchors hostA hostC
   # The TLS bridges: the router on 7449 (7447 is the TCP bridges', 7448 the raw zenoh leg's).
   tls="$out.tls"
   mkdir -p "$tls"

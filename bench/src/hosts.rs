@@ -46,12 +46,10 @@
 use std::collections::BTreeMap;
 use std::io::Write;
 use std::path::PathBuf;
-use std::process::{Command, Stdio};
 use std::sync::{Arc, Mutex, mpsc};
 use std::time::{Duration, Instant};
 
 use serde::{Deserialize, Serialize};
-use swarm_launcher::supervisor::{Stream, Supervised};
 use swarm_runtime::Scenario;
 use swarm_runtime::bus::{Bus, BusConfig, BusError, ServiceSettings};
 use swarm_runtime::clock::now_ns;
@@ -66,11 +64,12 @@ use swarm_runtime::topic::Topic;
 use zenoh::Wait;
 use zenoh::sample::Sample;
 
-use crate::child::{self, quiet_zenoh};
+use crate::child;
 use crate::choice::Choice;
 use crate::error::BenchError;
 use crate::link::{Link, Side};
 use crate::machine::Machine;
+use crate::netns::{Hosts, Proc};
 use crate::payload::{BenchHeader, BenchState, FLAG_PING};
 use crate::raw::{self, RawLink};
 use crate::report::publish;
@@ -591,44 +590,6 @@ deploy/multihost-demo.sh makes (network namespaces with private /dev/shm, as roo
 `sudo deploy/multihost-demo.sh --bench --out DIR [--quick]`, which starts it with \
 --enter HOST=PID for every host";
 
-/// A child process of the benchmark inside one simulated host, supervised
-/// (killed and reaped on drop if still running); its errors name its log.
-struct Proc {
-    child: Supervised,
-    log: PathBuf,
-}
-
-impl Proc {
-    /// `e`, pointing at the child's log.
-    fn failed(&self, e: impl std::fmt::Display) -> BenchError {
-        BenchError::Protocol(format!("{e}; see {}", self.log.display()))
-    }
-
-    /// Waits (bounded) for the line `ready` on its stdout.
-    fn ready(&mut self, timeout: Duration) -> Result<(), BenchError> {
-        match self.child.wait_for_line(Stream::Stdout, timeout, |l| l == "ready") {
-            Ok(_) => Ok(()),
-            Err(e) => Err(self.failed(e)),
-        }
-    }
-
-    /// Waits (bounded) for a successful exit.
-    fn finish(&mut self, timeout: Duration) -> Result<(), BenchError> {
-        match self.child.finish(timeout) {
-            Ok(_) => Ok(()),
-            Err(e) => Err(self.failed(e)),
-        }
-    }
-
-    /// SIGTERM, then a bounded wait for a successful exit.
-    fn stop(&mut self, timeout: Duration) -> Result<(), BenchError> {
-        match self.child.interrupt() {
-            Ok(()) => self.finish(timeout),
-            Err(e) => Err(self.failed(e)),
-        }
-    }
-}
-
 /// One row of the report.
 #[derive(Debug, Clone, Serialize)]
 pub struct LegRow {
@@ -704,9 +665,8 @@ pub struct HostsReport {
 
 /// What every spawn needs.
 struct Run {
-    exe: PathBuf,
+    hosts: Hosts,
     out: PathBuf,
-    pids: BTreeMap<String, i32>,
     scenario: PathBuf,
     deployment: PathBuf,
     /// The `mtls` manifest of the TLS bridges, if any.
@@ -723,33 +683,9 @@ struct Run {
 }
 
 impl Run {
-    /// Starts `swarm ARGS` inside `host`: `setpriv --pdeathsig KILL nsenter
-    /// --target PID --net --mount -- swarm ARGS` (both exec, so the child's
-    /// pid is the process's); stderr appended to `logs/NAME.log`.
+    /// Starts `swarm ARGS` inside `host`, its stderr appended to `logs/NAME.log`.
     fn spawn(&self, host: &str, name: &str, args: &[String]) -> Result<Proc, BenchError> {
-        let pid = self.pids[host];
-        let log = self.out.join("logs").join(format!("{name}.log"));
-        let stderr = std::fs::OpenOptions::new()
-            .create(true)
-            .append(true)
-            .open(&log)
-            .map_err(|e| std::io::Error::new(e.kind(), format!("{}: {e}", log.display())))?;
-        let mut cmd = Command::new("setpriv");
-        cmd.args(["--pdeathsig", "KILL", "nsenter", "--target"])
-            .arg(pid.to_string())
-            .args(["--net", "--mount", "--"])
-            .arg(&self.exe)
-            .args(args)
-            .stdin(Stdio::null())
-            .stdout(Stdio::piped())
-            .stderr(stderr);
-        quiet_zenoh(&mut cmd);
-        let child = Supervised::spawn(format!("{name} in {host}"), cmd)
-            .map_err(|e| {
-                BenchError::Protocol(format!("{e}: install util-linux (setpriv, nsenter)"))
-            })?
-            .with_stop_signal(nix::sys::signal::Signal::SIGTERM);
-        Ok(Proc { child, log })
+        self.hosts.spawn(host, name, args, self.out.join("logs").join(format!("{name}.log")))
     }
 
     /// The name (log, stats file) of `leg`'s bridge on `host`.
@@ -914,43 +850,15 @@ fn bad(msg: impl Into<String>) -> BenchError {
     BenchError::BadInput(msg.into())
 }
 
-/// Whether this process runs with effective uid 0 (from /proc, no libc call).
-fn is_root() -> bool {
-    std::fs::read_to_string("/proc/self/status").is_ok_and(|s| {
-        s.lines()
-            .find_map(|l| l.strip_prefix("Uid:"))
-            .and_then(|l| l.split_whitespace().nth(1).map(|e| e == "0"))
-            .unwrap_or(false)
-    })
-}
-
-fn parse_enter(list: &[String]) -> Result<BTreeMap<String, i32>, BenchError> {
-    let mut pids = BTreeMap::new();
-    for e in list {
-        let (host, pid) = e
-            .split_once('=')
-            .and_then(|(h, p)| Some((h.to_string(), p.parse::<i32>().ok().filter(|&p| p > 0)?)))
-            .ok_or_else(|| bad(format!("--enter {e}: expected HOST=PID, e.g. hostA=1234")))?;
-        if !std::path::Path::new(&format!("/proc/{pid}/ns/net")).exists() {
-            return Err(bad(format!("--enter {e}: no process {pid}; {NEEDS_NAMESPACES}")));
-        }
-        pids.insert(host, pid);
-    }
-    Ok(pids)
-}
-
 fn canonical(path: &std::path::Path, what: &str) -> Result<PathBuf, BenchError> {
     std::fs::canonicalize(path).map_err(|e| bad(format!("{what} {}: {e}", path.display())))
 }
 
 /// `swarm bench hosts`.
 pub fn run(args: &HostsOptions) -> Result<(), BenchError> {
-    if args.enter.is_empty() || !is_root() {
-        return Err(bad(NEEDS_NAMESPACES));
-    }
-    let pids = parse_enter(&args.enter)?;
+    let hosts = Hosts::entered(&args.enter, NEEDS_NAMESPACES)?;
     let (rounds, samples) = counts(args)?;
-    let run = Run::plan(args, pids, samples)?;
+    let run = Run::plan(args, hosts, samples)?;
     let machine = Machine::probe(None);
     let (merged, bridges) = run.measure(rounds, samples, args.warmup)?;
     let report = run.report(machine, &merged, bridges, rounds, samples, args.warmup);
@@ -982,11 +890,7 @@ type Merged = BTreeMap<Leg, (LatencyHistogram, u64)>;
 impl Run {
     /// Checks the scenario, the manifest and the raw zenoh endpoint against
     /// each other, makes the output folders, and says what every spawn needs.
-    fn plan(
-        args: &HostsOptions,
-        pids: BTreeMap<String, i32>,
-        samples: u64,
-    ) -> Result<Self, BenchError> {
+    fn plan(args: &HostsOptions, hosts: Hosts, samples: u64) -> Result<Self, BenchError> {
         let scenario_path = canonical(&args.scenario, "--scenario")?;
         let deployment_path = canonical(&args.deployment, "--deployment")?;
         let scenario = Scenario::load(&scenario_path).map_err(|e| bad(e.to_string()))?;
@@ -1004,9 +908,7 @@ impl Run {
             )));
         }
         for h in [robot_host, station_host] {
-            if !pids.contains_key(&h.name) {
-                return Err(bad(format!("--enter {}=PID is missing; {NEEDS_NAMESPACES}", h.name)));
-            }
+            hosts.require(&h.name)?;
         }
         let raw_endpoint = format!("tcp/{}:{}", station_host.address, args.raw_zenoh_port);
         check_endpoint(&raw_endpoint).map_err(|e| bad(format!("--raw-zenoh-port: {e}")))?;
@@ -1034,9 +936,8 @@ impl Run {
             })?;
         }
         Ok(Run {
-            exe: std::env::current_exe()?,
+            hosts,
             out: canonical(&args.out, "--out")?,
-            pids,
             scenario: scenario_path,
             deployment: deployment_path,
             tls_deployment,

@@ -22,7 +22,7 @@
 //!   one function that opens its links ([`link::Link`]).
 //!
 //! Layout, without cycles: the shared pieces ([`error`], [`payload`],
-//! [`machine`], [`choice`], [`report`], [`stats`], [`link`]) depend on
+//! [`machine`], [`choice`], [`report`], [`stats`], [`link`], [`netns`]) depend on
 //! nothing else here; the transports ([`raw`], [`local`], [`zenoh_link`],
 //! [`bridged`]) on those, the predictive receiver ([`wake`]) on [`raw`] and
 //! [`local`]; the benchmarks ([`latency`], [`hosts`], [`scale`],
@@ -38,6 +38,7 @@ pub mod latency;
 pub mod link;
 pub mod local;
 pub mod machine;
+pub mod netns;
 pub mod payload;
 pub mod raw;
 pub mod report;

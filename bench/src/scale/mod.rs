@@ -18,6 +18,10 @@
 //! the agents' CPU and RSS are then counted once per process (each robot's
 //! statistics carry its process's pid).
 //! The temporary scenario and run folders are removed unless `--keep DIR`.
+//! With `--no-record` the runs have no recorder.
+//!
+//! With `--deployment FILE` the same sweep runs across simulated hosts
+//! instead ([`across`]).
 
 use std::path::{Path, PathBuf};
 use std::time::Instant;
@@ -32,6 +36,9 @@ use swarm_launcher::up::{UpOptions, up};
 use crate::error::BenchError;
 use crate::machine::Machine;
 use crate::stats::round2;
+
+pub mod across;
+mod window;
 
 /// Options of `swarm bench scale`.
 #[derive(Debug, Clone)]
@@ -50,6 +57,12 @@ pub struct ScaleOptions {
     pub rate: f64,
     /// Robots per agent process (1: every robot its own process).
     pub robots_per_process: usize,
+    /// No recorder.
+    pub no_record: bool,
+    /// Run across the simulated hosts of these manifests ([`across`]).
+    pub deployment: Vec<PathBuf>,
+    /// The simulated hosts' anchors, `HOST=PID` (with `deployment`).
+    pub enter: Vec<String>,
 }
 
 /// The rates a generated scenario may run at (Hz): from 2 Hz, as its gains
@@ -156,6 +169,14 @@ pub fn run(args: &ScaleOptions) -> Result<(), BenchError> {
     if args.robots_per_process == 0 {
         return Err(BenchError::BadInput("--robots-per-process must be at least 1".into()));
     }
+    if !args.deployment.is_empty() {
+        return across::run(args);
+    }
+    if !args.enter.is_empty() {
+        return Err(BenchError::BadInput(
+            "--enter names the simulated hosts of --deployment; give --deployment FILE".into(),
+        ));
+    }
     let pid = std::process::id();
     let tmp = std::env::temp_dir().join(format!("swarm-bench-scale-{pid}"));
     std::fs::create_dir_all(&tmp)?;
@@ -195,6 +216,7 @@ fn one(n: usize, args: &ScaleOptions, tmp: &Path, pid: u32) -> Result<ScaleRow, 
         force: true,
         stagger: args.stagger,
         robots_per_process: args.robots_per_process,
+        record: !args.no_record,
         ..UpOptions::on_host(scenario_path, out, format!("benchscale{pid}n{n}"))
     };
     let started = Instant::now();

@@ -36,9 +36,16 @@ pub enum BenchCommand {
         stamps, missed control deadlines, whether every sample is accounted for (received + \
         gaps = sent), CPU (% of one core) and peak RSS per role. Robots tick at staggered \
         phases with --stagger; with --robots-per-process K they run as fleets of up to K robots \
-        per agent process. Takes about --seconds plus setup per size.\n\nExamples: swarm bench \
-        scale --sizes 1,8,32,64 --json scale.json\n  swarm bench scale --sizes 256 --rate 10 \
-        --robots-per-process 64")]
+        per agent process. Takes about --seconds plus setup per size.\n\nAcross hosts: with \
+        --deployment FILE (repeatable) and --enter HOST=PID for each host, every size runs as \
+        `swarm up --deployment --host` in each simulated host of deploy/multihost-demo.sh at once, \
+        the manifest grown to the size (each of its robots stands for a block), and the report \
+        gives per shard its ingest, latency p50/p99, CPU and RSS, per host its agents' and \
+        bridge's CPU, RSS and drops, and sent = received + gaps for every robot. Run it through \
+        the demo script, which makes the hosts: sudo deploy/multihost-demo.sh --bench-scale --out \
+        DIR -- --deployment deploy/hosts/demo-shards.toml --sizes 256 --rate 100 \
+        --robots-per-process 32\n\nExamples: swarm bench scale --sizes 1,8,32,64 --json \
+        scale.json\n  swarm bench scale --sizes 256 --rate 10 --robots-per-process 64")]
     Scale(ScaleArgs),
     /// The second process of `swarm bench latency` (started by it).
     #[command(hide = true)]
@@ -100,7 +107,9 @@ impl LatencyArgs {
     }
 }
 into_options!(DeploymentArgs => DeploymentOptions { quick, json, scenario, keep, recorder_rounds, supervision_rounds, alert_rounds });
-into_options!(ScaleArgs => ScaleOptions { sizes, seconds, json, keep, stagger, rate, robots_per_process });
+into_options!(ScaleArgs => ScaleOptions {
+    sizes, seconds, json, keep, stagger, rate, robots_per_process, no_record, deployment, enter
+});
 into_options!(PeerArgs => PeerOptions {
     domain, path, payload, cpu, idle_timeout_ms, raw_domain, zenoh_ports
 });
@@ -302,6 +311,19 @@ pub struct ScaleArgs {
     /// 1, the default, is one process per robot.
     #[arg(long, value_name = "K", default_value_t = 1, value_parser = clap::value_parser!(u32).range(1..).map(|k| k as usize))]
     robots_per_process: usize,
+    /// Run without the recorder (`swarm up --no-record`): what the swarm costs without its recording.
+    #[arg(long)]
+    no_record: bool,
+    /// Run across the simulated hosts of this manifest instead of on this host (repeat to compare
+    /// manifests, e.g. one station against two shards): each robot of the manifest stands for a
+    /// block of the swarm, so every host and shard keeps its share at every size. Needs --enter.
+    #[arg(long, value_name = "FILE")]
+    deployment: Vec<PathBuf>,
+    /// A simulated host's anchor process (with --deployment), as `HOST=PID`: one per host of the
+    /// manifest. `sudo deploy/multihost-demo.sh --bench-scale --out DIR -- ARGS` makes the hosts
+    /// and passes these.
+    #[arg(long, value_name = "HOST=PID")]
+    enter: Vec<String>,
 }
 
 /// Options of the hidden `swarm bench peer` (the echoing process).

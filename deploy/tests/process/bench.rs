@@ -246,6 +246,23 @@ fn predictive_wake_without_paced_or_an_unknown_mode_exits_2() {
 }
 
 #[test]
+fn the_scale_bench_across_hosts_without_its_hosts_or_with_too_few_robots_exits_2() {
+    let demo = concat!(env!("CARGO_MANIFEST_DIR"), "/hosts/demo-shards.toml");
+    let (status, _, stderr, _) = swarm_bounded(&["bench", "scale", "--deployment", demo]);
+    assert_eq!(status.code(), Some(2), "{stderr}");
+    assert!(stderr.contains("multihost-demo.sh --bench-scale"), "{stderr}");
+    let (status, _, stderr, _) = swarm_bounded(&["bench", "scale", "--enter", "hostA=1"]);
+    assert_eq!(status.code(), Some(2), "{stderr}");
+    assert!(stderr.contains("give --deployment FILE"), "{stderr}");
+    // Our own pid stands in for a host's anchor: the sizes are refused before anything starts.
+    let me = format!("hostA={}", std::process::id());
+    let args = ["bench", "scale", "--deployment", demo, "--enter", &me, "--sizes", "2"];
+    let (status, _, stderr, _) = swarm_bounded(&args);
+    assert_eq!(status.code(), Some(2), "{stderr}");
+    assert!(stderr.contains("places 3 robots"), "{stderr}");
+}
+
+#[test]
 fn latency_bench_rejects_unsupported_payloads_with_exit_2() {
     let (status, _, stderr, _) = swarm_bounded(&["bench", "latency", "--payloads", "100"]);
     assert_eq!(status.code(), Some(2), "{stderr}");

@@ -258,6 +258,69 @@ fn the_cross_host_bench_reports_every_leg_and_the_ratio_to_the_sum_of_the_raw_le
     );
 }
 
+/// `swarm bench scale --deployment` across the three hosts, the station
+/// whole and in two shards: every robot's samples add up, each shard reports
+/// its own robots, and every host its agents and its bridge.
+#[test]
+fn the_scale_bench_across_hosts_accounts_for_every_robot_per_shard_and_host() {
+    let _g = serial();
+    let tmp = tempfile::tempdir().unwrap();
+    let out = tmp.path().join("scale");
+    let manifest = |name: &str| repo_root().join("deploy/hosts").join(name).display().to_string();
+    let (whole, sharded) = (manifest("demo.toml"), manifest("demo-shards.toml"));
+    let args = ["--bench-scale", "--", "--deployment", &whole, "--deployment", &sharded];
+    let sizes = ["--sizes", "6", "--rate", "20", "--seconds", "2", "--robots-per-process", "2"];
+    demo(&out, &[&args[..], &sizes[..]].concat());
+    let text = fs::read_to_string(out.join("scale.json")).expect("scale.json");
+    let report: Value = serde_json::from_str(&text).expect("scale.json parses");
+    let results = report["results"].as_array().expect("results");
+    assert_eq!(results.len(), 2, "{report}");
+    for (r, shards) in results
+        .iter()
+        .zip([&[("station", "hostC", 6)][..], &[("west", "hostA", 4), ("east", "hostC", 2)]])
+    {
+        assert_eq!((f(&r["robots"]), f(&r["due"]), f(&r["sent"])), (6.0, 240.0, 240.0), "{r}");
+        assert_eq!(f(&r["robots_unaccounted"]), 0.0, "{r}");
+        assert!(r["accounted"].as_bool().unwrap_or(false), "{r}");
+        assert_eq!(f(&r["received"]) + f(&r["gaps"]), 240.0, "{r}");
+        let got: Vec<(String, String, f64)> = r["shards"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|s| {
+                (
+                    s["name"].as_str().unwrap().into(),
+                    s["host"].as_str().unwrap().into(),
+                    f(&s["robots"]),
+                )
+            })
+            .collect();
+        let want: Vec<(String, String, f64)> =
+            shards.iter().map(|&(n, h, k)| (n.into(), h.into(), f64::from(k))).collect();
+        assert_eq!(got, want, "{r}");
+        for s in r["shards"].as_array().unwrap() {
+            assert!(f(&s["decision_latency"]["p50_us"]) > 0.0 && f(&s["cpu_percent"]) > 0.0, "{s}");
+        }
+        let hosts = r["hosts"].as_array().unwrap();
+        let robots: Vec<f64> = hosts.iter().map(|h| f(&h["robots"])).collect();
+        assert_eq!(robots, [4.0, 2.0, 0.0], "{r}");
+        for h in hosts {
+            // Every host's bridge carried something and says what it cost.
+            let carried = f(&h["bridge_sent"]) + f(&h["bridge_received"]);
+            assert!(carried > 0.0 && f(&h["bridge_cpu_percent"]) > 0.0, "{h}");
+            assert!(f(&h["bridge_peak_rss_kb"]) > 0.0 && f(&h["bridge_drops"]) == 0.0, "{h}");
+        }
+        assert_eq!(f(&hosts[0]["agent_processes"]), 2.0, "{r}");
+        assert!(
+            out.join(format!(
+                "{}-6/hostA/summary.json",
+                if shards.len() == 1 { "demo" } else { "demo-shards" }
+            ))
+            .exists()
+        );
+    }
+}
+
 /// The station as two shards, neither lost: each supervises and writes its
 /// own robots, and west's alert reaches the one operator on east's host.
 #[test]
