@@ -46,7 +46,8 @@
 //! are errors naming the file, before anything is written. The merged
 //! folder is written like a run's: into `OUT.partial/` under its lock,
 //! renamed to `OUT` once complete (a merge that fails while writing leaves
-//! `OUT.partial/`); an existing `OUT` is never replaced.
+//! `OUT.partial/`); an existing `OUT` is replaced only if forced, and only
+//! once the new one is complete.
 
 mod error;
 mod rows;
@@ -56,9 +57,9 @@ mod summary;
 use std::fs;
 use std::path::{Path, PathBuf};
 
-use swarm_runtime::deployment::Deployment;
+use swarm_runtime::deployment::{Deployment, ShardConfig};
 use swarm_runtime::json::write_json;
-use swarm_sim::run_folder::{Claim, EVENTS_HEADER, TRAJECTORY_HEADER};
+use swarm_sim::run_folder::{Claim, EVENTS_HEADER, TRAJECTORY_HEADER, partial_path};
 
 pub use error::MergeError;
 use source::ShardRun;
@@ -84,21 +85,23 @@ pub struct Merged {
 }
 
 /// Merges the run folders `folders` of every shard of `deployment` into
-/// the new run folder `out` (see the module docs).
+/// the new run folder `out`, replacing an old `out` only if `force` (see
+/// the module docs).
 pub fn merge_shards(
     deployment: &Deployment,
     folders: &[ShardFolder],
     out: &Path,
+    force: bool,
 ) -> Result<Merged, MergeError> {
     let runs = read_all(deployment, folders)?;
     for run in &runs {
-        refuse_inside(out, run)?;
+        refuse_overlap(out, run)?;
     }
     let copies: Vec<String> = runs.iter().map(|r| format!("shards/{}", r.shard.name)).collect();
     let events = runs.iter().map(|r| r.events.len()).sum();
     // Every check is made before the folder is claimed.
     let merged = summary::merge(deployment, &runs, &copies, events)?;
-    let claim = Claim::new(out, false)?;
+    let claim = Claim::new(out, force)?;
     let partial = claim.partial().to_path_buf();
     // The claim's `logs/` is for a run's processes; a merge has none.
     let _ = fs::remove_dir(partial.join("logs"));
@@ -136,35 +139,37 @@ fn read_all(deployment: &Deployment, folders: &[ShardFolder]) -> Result<Vec<Shar
             return Err(MergeError::Shards(format!("shard `{}` is named twice", f.shard)));
         }
     }
-    deployment
-        .shards()
-        .iter()
-        .map(|shard| {
-            let Some(f) = folders.iter().find(|f| f.shard == shard.name) else {
-                return Err(MergeError::Shards(format!(
-                    "no run folder given for shard `{}` (on {}): name every shard's, {}",
-                    shard.name,
-                    shard.host,
-                    known.join(", ")
-                )));
-            };
-            ShardRun::read(deployment, shard, &f.dir)
-        })
-        .collect()
+    let folder_of = |name: &str| folders.iter().find(|f| f.shard == name);
+    if let Some(s) = deployment.shards().iter().find(|s| folder_of(&s.name).is_none()) {
+        return Err(MergeError::Shards(format!(
+            "no run folder given for shard `{}` (on {}): name every shard's, {}",
+            s.name,
+            s.host,
+            known.join(", ")
+        )));
+    }
+    let read = |s: &ShardConfig| folder_of(&s.name).map(|f| ShardRun::read(deployment, s, &f.dir));
+    deployment.shards().iter().filter_map(read).collect()
 }
 
-/// Refuses an `out` that is, holds or lies inside `run`'s folder.
-fn refuse_inside(out: &Path, run: &ShardRun) -> Result<(), MergeError> {
+/// Refuses an `out` that is, holds or lies inside `run`'s folder, and one
+/// whose `.partial` (which a forced claim removes) is that folder.
+fn refuse_overlap(out: &Path, run: &ShardRun) -> Result<(), MergeError> {
     let absolute = |p: &Path| -> Option<PathBuf> {
         let name = p.file_name()?;
         let parent = p.parent().filter(|d| !d.as_os_str().is_empty()).unwrap_or(Path::new("."));
         Some(fs::canonicalize(parent).ok()?.join(name))
     };
-    let (Some(out_abs), Ok(shard_abs)) = (absolute(out), fs::canonicalize(&run.folder)) else {
-        // An `out` whose parent does not exist yet lies in no existing folder.
+    // A path whose parent does not exist yet lies in no existing folder.
+    let (Some(out_abs), Some(partial_abs), Ok(shard_abs)) =
+        (absolute(out), absolute(&partial_path(out)), fs::canonicalize(&run.folder))
+    else {
         return Ok(());
     };
-    if out_abs.starts_with(&shard_abs) || shard_abs.starts_with(&out_abs) {
+    if out_abs.starts_with(&shard_abs)
+        || shard_abs.starts_with(&out_abs)
+        || partial_abs == shard_abs
+    {
         return Err(MergeError::bad(
             out,
             format!(
@@ -301,7 +306,7 @@ robots = [3]
                 .iter()
                 .map(|(shard, dir)| ShardFolder { shard: (*shard).into(), dir: self.path(dir) })
                 .collect();
-            merge_shards(&self.deployment, &folders, &self.path(out))
+            merge_shards(&self.deployment, &folders, &self.path(out), false)
         }
     }
 
@@ -426,6 +431,13 @@ robots = [3]
         assert_eq!((&west["complete"], &west["merged_robots"]), (&json!(false), &json!([])));
         assert_eq!(west["source"], f.path("a.partial").display().to_string());
         assert!(f.path("run/shards/west/summary.json").is_file());
+        // Forced onto the killed shard's own name, whose `.partial` it is:
+        // refused, the shard's folder kept.
+        let folders = [("west", "a"), ("east", "c")]
+            .map(|(shard, dir)| ShardFolder { shard: shard.into(), dir: f.path(dir) });
+        let e = merge_shards(&f.deployment, &folders, &f.path("a"), true).unwrap_err();
+        assert!(e.to_string().contains("never writes into a shard's folder"), "{e}");
+        assert!(f.path("a.partial/summary.json").is_file());
         let events = fs::read_to_string(f.path("run/events.csv")).unwrap();
         assert!(events.contains("6.23,2,alert_raised,s1/r2-e1,west\n"), "{events}");
         assert_eq!(events.matches(",shard_lost,").count(), 2);
