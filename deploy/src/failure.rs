@@ -11,6 +11,7 @@
 use swarm_bench::error::BenchError;
 use swarm_bridge::BridgeError;
 use swarm_eval::EvalError;
+use swarm_launcher::merge::MergeError;
 use swarm_launcher::roles::RoleError;
 use swarm_launcher::up::UpError;
 use swarm_recording::{ReadError, RecordError};
@@ -131,6 +132,11 @@ classify! {
         UpError::Options(_) => Verdict::BadInput,
         UpError::Output(e) => e.verdict(),
         UpError::Interrupted(_) => Verdict::Interrupted,
+    }
+    // The shards' folders and the --out folder are the user's input.
+    MergeError {
+        MergeError::BadInput { .. } | MergeError::Shards(_) => Verdict::BadInput,
+        MergeError::Folder(e) => e.verdict(),
     }
     // The manifest names the host and the zenoh endpoints.
     BridgeError { BridgeError::Remote(_) | BridgeError::UnknownHost(_) => Verdict::BadInput }

@@ -56,6 +56,7 @@ fn main() -> ExitCode {
         Command::Record(args) => cli::record::run(args),
         Command::Replay(args) => cli::replay::run(args),
         Command::Inspect(args) => cli::inspect::run(args),
+        Command::Merge(args) => cli::merge::run(args),
         Command::Topic(cmd) => cli::topic::run(cmd),
         Command::Clean(args) => cli::clean::run(args),
         Command::Systemd(args) => cli::systemd::run(args),

@@ -12,6 +12,7 @@ pub mod clean;
 pub mod console;
 pub mod eval;
 pub mod inspect;
+pub mod merge;
 pub mod operator;
 pub mod record;
 pub mod replay;
@@ -94,6 +95,22 @@ pub enum Command {
         one per host.\n\nExample: swarm bridge deploy/scenarios/paper.toml --deployment \
         deploy/hosts/local.toml --host station --domain st")]
     Bridge(bridge::BridgeArgs),
+    /// Merge the run folders of a sharded station's hosts into one run folder.
+    #[command(long_about = "Merge the run folders of a deployment whose station runs as \
+        `[[shards]]`: `swarm up --deployment FILE --host H --out DIR` on each shard's host writes \
+        a run folder of that shard's robots only; this writes one run folder of every robot. \
+        Its summary.json (mode \"merged\") takes each robot's entry from the shard that \
+        supervised it last (the standby's for robots whose takeover its events record, with \
+        `shard_lost`), sums the robot state totals over the robots, lists every shard's alerts, \
+        and says per shard its host, robots, source folder and whether its run completed; \
+        events.csv and trajectory.csv hold every shard's rows in time order with a `shard` \
+        column; shards/<name>/ holds a copy of each shard's folder. The shards' folders are only \
+        read. A shard missing or named twice, a folder that is not there, a malformed file, or \
+        folders of another host, deployment or run exit with 2 before anything is written; a \
+        robot no shard has results for exits with 1 after writing.\n\n\
+        Example: swarm merge --deployment deploy/hosts/demo-shards.toml --out runs/merged \
+        west=runs/hostA east=runs/hostC")]
+    Merge(merge::MergeArgs),
     /// Make the CA and per-host certificates and keys for a deployment's mutual TLS.
     #[command(long_about = "Make the certificates of a deployment's mutual TLS: a CA \
         (DIR/ca.pem, DIR/ca.key) and per host of the manifest a key and a certificate signed by \

@@ -4,7 +4,7 @@
 use std::fs;
 use std::path::{Path, PathBuf};
 
-use crate::common::{scenario, swarm_on};
+use crate::common::{repo_root, scenario, swarm_bin, swarm_on};
 
 /// Applies `edit` to the paper scenario, runs `swarm sim` on it, and checks
 /// the failure names `field`.
@@ -120,6 +120,36 @@ fn missing_scenario_file_and_bad_arguments() {
     assert_eq!(o.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&o.stderr).contains("hddm, baseline, cusum-lag or none"));
     assert!(!out.exists());
+}
+
+#[test]
+fn merge_misuse_exits_2_naming_what_is_wrong_and_writes_nothing() {
+    let tmp = tempfile::tempdir().unwrap();
+    let out = tmp.path().join("merged");
+    let manifest = repo_root().join("deploy/hosts/demo-shards.toml");
+    let missing = tmp.path().join("hostC");
+    let west = format!("west={}", tmp.path().join("hostA").display());
+    let east = format!("east={}", missing.display());
+    let cases: [(&[&str], &str); 4] = [
+        (&[], "<SHARD=DIR>"),
+        (&["west"], "SHARD=DIR"),
+        (&[&west], "no run folder given for shard `east`"),
+        (&[&west, &east], "no run folder of shard"),
+    ];
+    for (shards, why) in cases {
+        let o = std::process::Command::new(swarm_bin())
+            .args(["merge", "--deployment"])
+            .arg(&manifest)
+            .arg("--out")
+            .arg(&out)
+            .args(shards)
+            .output()
+            .unwrap();
+        let stderr = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(2), "{shards:?}: {stderr}");
+        assert!(stderr.contains(why) && !stderr.contains("panicked"), "{shards:?}: {stderr}");
+    }
+    assert!(!out.exists() && !tmp.path().join("merged.partial").exists());
 }
 
 #[test]
