@@ -27,12 +27,17 @@
 # and SWARM_DEMO_ROUTER (hostC's endpoint) set; its output goes to
 # DIR/hosts/outsider.log, and the demo fails if it fails or runs over 60 s.
 # --shards runs the station as two shards over plain TCP
-# (deploy/hosts/demo-shards.toml): `west` on hostA (robots 1-2, its run
-# folder in DIR/hosts/hostA) and `east` on hostC (robot 3, standby for
-# west, its run folder in DIR); --kill-shard-a AT SIGKILLs hostA's station
-# shard AT seconds (wall) after the start: hostA's agents go on, east takes
-# their robots over, and hostA's launcher ending non-zero for its dead
-# shard is expected (said, not a failure of the demo).
+# (deploy/hosts/demo-shards.toml): `west` on hostA (robots 1-2) and `east`
+# on hostC (robot 3, standby for west), each writing its host's run folder;
+# at the end `swarm merge` makes DIR the one run folder of all three robots
+# (summary.json, events.csv, trajectory.csv, each row with its shard) and
+# keeps each shard's own folder whole in DIR/shards/west and
+# DIR/shards/east (hostB's and the launchers' logs stay in DIR/hosts).
+# --kill-shard-a AT SIGKILLs hostA's station shard AT seconds (wall) after
+# the start: hostA's agents go on, east takes their robots over, and
+# hostA's launcher ending non-zero for its dead shard is expected (said,
+# not a failure of the demo); west's folder is then its uncommitted
+# .partial, merged as an incomplete shard.
 # --bench: hostA and hostC each get one idle anchor process instead, and
 # `swarm bench hosts --enter hostA=PID --enter hostC=PID --out DIR` (run
 # here, in the root namespace) starts the bridges and every sender and
@@ -214,7 +219,8 @@ if [ -z "$tcp" ]; then
 fi
 start=$(( $(date +%s%N) + 6000000000 ))
 for h in hostA hostB hostC; do
-  if [ "$h" = hostC ]; then dir="$out"; else dir="$out.hosts/$h"; fi
+  # With shards DIR is their merge (below), so hostC writes beside the others.
+  if [ "$h" = hostC ] && [ -z "$shards" ]; then dir="$out"; else dir="$out.hosts/$h"; fi
   restart=()
   [ "$h" = hostB ] && [ -n "$kill_bridge" ] && restart=(--restart on-failure)
   in_host "$h" "$swarm" up "$scenario" --deployment "$manifest" --host "$h" \
@@ -277,6 +283,17 @@ for h in "${!pids[@]}"; do
   fi
   unset "pids[$h]"
 done
+if [ -n "$shards" ]; then
+  # The merge copies each shard's folder whole into DIR/shards/<name>, so
+  # only then are the originals left out of DIR/hosts.
+  if "$swarm" merge --deployment "$manifest" --out "$out" \
+      west="$out.hosts/hostA" east="$out.hosts/hostC"; then
+    rm -rf "$out.hosts/hostA" "$out.hosts/hostA.partial" "$out.hosts/hostC" "$out.hosts/hostC.partial"
+  else
+    status=1
+    echo "multihost-demo: merging the shards' run folders failed; they are in $out.hosts" >&2
+  fi
+fi
 [ -d "$out" ] && { mkdir -p "$out/hosts"; cp -r "$out.hosts/." "$out/hosts/"; rm -rf "$out.hosts"; }
 [ $status = 0 ] && echo "multihost-demo: run in $out" >&2
 exit $status

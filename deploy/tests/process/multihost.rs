@@ -6,12 +6,12 @@
 //! runs under mutual TLS with the manifest's access control by default.
 
 use std::fs;
-use std::path::Path;
+use std::path::{Path, PathBuf};
 use std::process::Command;
 use std::time::Duration;
 
 use crate::common::{episodes, f, repo_root, robot, scenario, serial, sim, summary, swarm_bin};
-use serde_json::Value;
+use serde_json::{Value, json};
 use swarm_launcher::supervisor::{NextLine, Stream, Supervised, piped};
 
 /// Longest one run of the demo script may take.
@@ -321,6 +321,41 @@ fn the_scale_bench_across_hosts_accounts_for_every_robot_per_shard_and_host() {
     }
 }
 
+/// The merged run folder `out` of a `--shards` demo, checked: robots 1-3
+/// once each, robot j's entry that of shard `from[j - 1]`'s own folder
+/// (kept whole in `out/shards/<name>`), the totals and events those of
+/// both shards together.
+fn merged_shards(out: &Path, from: [&str; 3]) -> Value {
+    let s = summary(out);
+    assert_eq!((s["mode"].as_str(), s["complete"].as_bool()), (Some("merged"), Some(true)), "{s}");
+    let shard = |name: &str| summary(&out.join("shards").join(name));
+    let robots = s["robots"].as_array().unwrap();
+    let ids: Vec<(u64, &str)> =
+        robots.iter().map(|r| (r["id"].as_u64().unwrap(), r["shard"].as_str().unwrap())).collect();
+    assert_eq!(ids, [(1, from[0]), (2, from[1]), (3, from[2])], "{s}");
+    for entry in robots {
+        let mut own = entry.clone();
+        own.as_object_mut().unwrap().remove("shard");
+        let id = entry["id"].as_u64().unwrap();
+        assert_eq!(&own, robot(&shard(entry["shard"].as_str().unwrap()), id), "robot {id}");
+    }
+    let (west, east) = (shard("west"), shard("east"));
+    for field in ["sent", "received", "gaps"] {
+        let of = |s: &Value| s["messages"][field].as_f64().unwrap_or(0.0);
+        assert_eq!(f(&s["messages"][field]), of(&west) + of(&east), "{field}: {s}");
+    }
+    let alerts = |s: &Value| s["alerts"].as_array().map_or(0, Vec::len);
+    assert_eq!(alerts(&s), alerts(&west) + alerts(&east));
+    let rows = |p: PathBuf| fs::read_to_string(p).unwrap().lines().count() - 1;
+    let events = rows(out.join("events.csv"));
+    assert_eq!(
+        events,
+        rows(out.join("shards/west/events.csv")) + rows(out.join("shards/east/events.csv"))
+    );
+    assert_eq!(f(&s["events"]), events as f64);
+    s
+}
+
 /// The station as two shards, neither lost: each supervises and writes its
 /// own robots, and west's alert reaches the one operator on east's host.
 #[test]
@@ -329,7 +364,7 @@ fn two_shards_each_supervise_and_alert_their_own_robots() {
     let tmp = tempfile::tempdir().unwrap();
     let out = tmp.path().join("run");
     demo(&out, &["--shards"]);
-    let (east, west) = (summary(&out), summary(&out.join("hosts/hostA")));
+    let (east, west) = (summary(&out.join("shards/east")), summary(&out.join("shards/west")));
     let ids = |s: &Value| -> Vec<u64> {
         s["robots"].as_array().unwrap().iter().map(|r| r["id"].as_u64().unwrap()).collect()
     };
@@ -344,6 +379,13 @@ fn two_shards_each_supervise_and_alert_their_own_robots() {
     assert_eq!(f(&west["messages"]["received"]) + f(&west["messages"]["gaps"]), 6000.0);
     let events = fs::read_to_string(out.join("events.csv")).unwrap();
     assert!(!events.contains("shard_lost"), "{events}");
+    // One run folder of all three robots, each from the shard that supervised it.
+    let merged = merged_shards(&out, ["west", "west", "east"]);
+    let shards = merged["shards"].as_array().unwrap();
+    let of = |k: usize| (shards[k]["name"].as_str(), shards[k]["merged_robots"].clone());
+    assert_eq!((of(0), of(1)), ((Some("west"), json!([1, 2])), (Some("east"), json!([3]))));
+    assert!(shards.iter().all(|s| s["complete"] == true), "{merged}");
+    assert!(events.lines().any(|l| l.contains(",alert_raised,s1/r2-e1") && l.ends_with(",west")));
 }
 
 /// The station as two shards (`deploy/hosts/demo-shards.toml`): `west` on
@@ -363,9 +405,9 @@ fn two_shards_raise_their_own_alerts_for_one_operator_and_the_standby_takes_over
 
     // West raised robot 2's alert, under its own shard number, and the one
     // operator on hostC saw and answered it (robot 2 ran the human task).
-    let operator = fs::read_to_string(out.join("logs/operator.log")).unwrap();
+    let operator = fs::read_to_string(out.join("shards/east/logs/operator.log")).unwrap();
     assert!(operator.contains("s1/r2-e1"), "the operator never saw west's alert:\n{operator}");
-    let east = summary(&out);
+    let east = summary(&out.join("shards/east"));
     let ep_sim = &episodes(robot(&reference, 2))[0];
     let eps = episodes(robot(&east, 2));
     assert_eq!(eps.len(), 1, "robot 2 episodes at east: {eps:?}");
@@ -402,4 +444,19 @@ fn two_shards_raise_their_own_alerts_for_one_operator_and_the_standby_takes_over
         assert!((8.0..=10.0).contains(t), "shard_lost at {t} s, killed at 8 s:\n{events}");
     }
     assert!(events.contains("taken over by east"), "{events}");
+
+    // The merged folder: robots 1-2 as east took them over; west's folder,
+    // never committed, is merged as incomplete, and its events (its alert
+    // before the kill) are in the merged ones.
+    let merged = merged_shards(&out, ["east", "east", "east"]);
+    let west = &merged["shards"][0];
+    assert_eq!((&west["name"], &west["complete"]), (&json!("west"), &json!(false)), "{merged}");
+    assert!(west["incomplete"].as_str().unwrap().contains("signal 9"), "{west}");
+    assert!(west["source"].as_str().unwrap().ends_with("hostA.partial"), "{west}");
+    assert_eq!(merged["shards"][1]["merged_robots"], json!([1, 2, 3]));
+    assert!(events.lines().any(|l| l.contains(",alert_raised,s1/r2-e1") && l.ends_with(",west")));
+    assert!(
+        !out.join("hosts/hostA.partial").exists(),
+        "west's folder is kept once, in shards/west"
+    );
 }
