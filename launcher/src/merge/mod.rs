@@ -296,7 +296,7 @@ robots = [3]
                 .as_array()
                 .into_iter()
                 .flatten()
-                .map(|r| format!("0.5,{},1,2,0,0,0.1,3,0\n", r["id"]))
+                .filter_map(|r| Some(format!("0.5,{},1,2,0,0,0.1,3,0\n", r["id"].as_u64()?)))
                 .collect();
             fs::write(dir.join("trajectory.csv"), format!("{TRAJECTORY_HEADER}\n{rows}")).unwrap();
         }
@@ -471,16 +471,20 @@ robots = [3]
         let mut other = read_json(&f.path("c/summary.json"));
         other["seed"] = 7.into();
         f.write("other", &other, "");
+        let mut no_id = read_json(&f.path("c/summary.json"));
+        no_id["robots"][0].as_object_mut().unwrap().remove("id");
+        f.write("no-id", &no_id, "");
         let before = snapshot(f.tmp.path());
         // (shard, folder) pairs, the file the error names, what it says.
         type Case<'a> = (&'a [(&'a str, &'a str)], &'a str, &'a str);
-        let cases: [Case; 10] = [
+        let cases: [Case; 11] = [
             (&[("west", "a"), ("east", "nowhere")], "nowhere", "no run folder of shard east"),
             (&[("west", "a"), ("east", "bad")], "bad/summary.json", "malformed JSON"),
             (&[("west", "a"), ("east", "host")], "host/summary.json", "mode up-host"),
             (&[("west", "a"), ("east", "b")], "b/summary.json", "written on host hostB"),
             (&[("west", "a"), ("east", "other")], "other/summary.json", "seed 7 here but 0"),
             (&[("west", "a"), ("east", "claims")], "claims/summary.json", "recorded no takeover"),
+            (&[("west", "a"), ("east", "no-id")], "no-id/summary.json", "without a robot id"),
             (&[("west", "c"), ("east", "c")], "c/summary.json", "written on host hostC"),
             (&[("west", "a")], "", "no run folder given for shard `east`"),
             (&[("west", "a"), ("east", "c"), ("west", "a")], "", "`west` is named twice"),

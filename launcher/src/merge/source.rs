@@ -119,7 +119,9 @@ impl ShardRun {
         for (id, _) in self.entries() {
             let owner = deployment.shard_of_robot(id);
             let standby = owner.and_then(|o| deployment.standby_of(o));
-            let why = if seen.contains(&id) {
+            let why = if id == 0 {
+                "a robot entry without a robot id (1, 2, ...)".to_owned()
+            } else if seen.contains(&id) {
                 format!("robot {id} has two entries")
             } else if owner.is_none() {
                 format!("robot {id} is in no shard of the manifest: a folder of another deployment")
@@ -150,7 +152,7 @@ impl ShardRun {
     }
 }
 
-/// A robot entry's id (0 if it has none, which no robot has).
+/// A robot entry's id; 0, which no robot has, if it has none.
 pub(super) fn robot_id(entry: &Value) -> u32 {
     entry["id"].as_u64().and_then(|id| u32::try_from(id).ok()).unwrap_or(0)
 }

@@ -35,9 +35,8 @@ pub(super) fn merge(
     let mut missing = Vec::new();
     for (id, from) in &chosen {
         match from {
-            Some(i) => {
-                let (_, entry) = runs[*i].entries().find(|(r, _)| r == id).expect("chosen");
-                let mut entry = entry.clone();
+            Some((i, entry)) => {
+                let mut entry = (*entry).clone();
                 entry["shard"] = runs[*i].shard.name.clone().into();
                 robots.push(entry);
             }
@@ -65,23 +64,30 @@ pub(super) fn merge(
 }
 
 /// Each robot of the manifest, in id order, with the run its entry comes
-/// from: its standby's if that took it over (and has its entry), else its
-/// own shard's, else none.
-fn choose(deployment: &Deployment, runs: &[ShardRun]) -> Vec<(u32, Option<usize>)> {
+/// from and that entry.
+type Chosen<'a> = Vec<(u32, Option<(usize, &'a Value)>)>;
+
+/// Each robot's entry (see [`Chosen`]): its standby's if that took it over
+/// (and has its entry), else its own shard's, else none.
+fn choose<'a>(deployment: &Deployment, runs: &'a [ShardRun]) -> Chosen<'a> {
     let mut ids: Vec<u32> = deployment.shards().iter().flat_map(|s| s.robots.clone()).collect();
     ids.sort_unstable();
     let run_of = |name: &str| runs.iter().position(|r| r.shard.name == name);
-    let has = |i: usize, id: u32| runs[i].entries().any(|(r, _)| r == id);
+    let entry = |i: usize, id: u32| runs[i].entries().find(|(r, _)| *r == id).map(|(_, e)| (i, e));
     ids.into_iter()
         .map(|id| {
             let owner = deployment.shard_of_robot(id);
             let standby =
                 owner.and_then(|o| deployment.standby_of(o)).and_then(|s| run_of(&s.name));
             let own = owner.and_then(|o| run_of(&o.name));
-            let from = [standby, own].into_iter().flatten().find(|&i| has(i, id));
-            (id, from)
+            (id, [standby, own].into_iter().flatten().find_map(|i| entry(i, id)))
         })
         .collect()
+}
+
+/// The robots whose entries came from run `i`.
+fn merged_from(chosen: &Chosen, i: usize) -> Vec<u32> {
+    chosen.iter().filter(|(_, from)| from.is_some_and(|(j, _)| j == i)).map(|(id, _)| *id).collect()
 }
 
 /// The first summary with the run's fields, after checking every other
@@ -118,12 +124,13 @@ fn check_one_run(runs: &[ShardRun]) -> Result<Option<&Value>, MergeError> {
 /// of its robots' streams (its total's gaps less its entries'), for each
 /// shard every entry of which was merged; sent is the station's view,
 /// received plus gaps, as in each shard's own summary.
-fn messages(runs: &[ShardRun], chosen: &[(u32, Option<usize>)], robots: &[Value]) -> Value {
+fn messages(runs: &[ShardRun], chosen: &Chosen, robots: &[Value]) -> Value {
     let sum = |field: &str| robots.iter().map(|r| r["messages"][field].as_u64().unwrap_or(0)).sum();
     let received: u64 = sum("received");
     let mut gaps: u64 = sum("gaps");
     for (i, run) in runs.iter().enumerate() {
-        let all_merged = run.entries().all(|(id, _)| chosen.contains(&(id, Some(i))));
+        let merged = merged_from(chosen, i);
+        let all_merged = run.entries().all(|(id, _)| merged.contains(&id));
         let Some(total) = run.summary.as_ref().and_then(|s| s["messages"]["gaps"].as_u64()) else {
             continue;
         };
@@ -137,10 +144,9 @@ fn messages(runs: &[ShardRun], chosen: &[(u32, Option<usize>)], robots: &[Value]
 }
 
 /// What each shard contributed and whether its run completed.
-fn shards(runs: &[ShardRun], chosen: &[(u32, Option<usize>)], folders: &[String]) -> Value {
+fn shards(runs: &[ShardRun], chosen: &Chosen, folders: &[String]) -> Value {
     let entries = runs.iter().enumerate().zip(folders).map(|((i, run), folder)| {
-        let merged: Vec<u32> =
-            chosen.iter().filter(|(_, from)| *from == Some(i)).map(|(id, _)| *id).collect();
+        let merged = merged_from(chosen, i);
         json!({
             "name": run.shard.name,
             "host": run.shard.host,
