@@ -42,8 +42,8 @@ use swarm_runtime::Scenario;
 use swarm_runtime::clock::now_ns;
 use swarm_runtime::deployment::Deployment;
 
+use super::setup::{ScaleOptions, agent_processes, lanes_scenario};
 use super::window::Snapshot;
-use super::{ScaleOptions, agent_processes, lanes_scenario};
 use crate::error::BenchError;
 use crate::machine::Machine;
 use crate::netns::{Hosts, Proc};
