@@ -140,13 +140,16 @@ pub struct AcrossRow {
     pub due: u64,
     /// States published (the agents' counts).
     pub sent: u64,
-    /// States the supervising shards accepted.
+    /// States the supervising shards accepted (each robot once).
     pub received: u64,
     /// States never seen (their sequence gaps).
     pub gaps: u64,
     /// Robots whose sent ≠ received + gaps (0 when every sample is
     /// accounted for).
     pub robots_unaccounted: usize,
+    /// Robots two shards reported: a standby took them over because their
+    /// shard fell silent for 1 s (lost, or its status delayed that long).
+    pub robots_taken_over: usize,
     /// `robots_unaccounted == 0` and `sent == due`.
     pub accounted: bool,
     /// (sent − received) / sent, in %.
@@ -354,7 +357,8 @@ pub fn tally(
 ) -> AcrossRow {
     let none = BTreeMap::new();
     let mut sent: BTreeMap<u64, u64> = BTreeMap::new();
-    let mut seen: BTreeMap<u64, (u64, u64)> = BTreeMap::new();
+    // Per robot: received, gaps, and how many shards reported it.
+    let mut seen: BTreeMap<u64, (u64, u64, usize)> = BTreeMap::new();
     let (mut hosts, mut shards) = (Vec::new(), Vec::new());
     for h in &d.hosts {
         let Some(s) = summaries.get(&h.name) else { continue };
@@ -370,7 +374,14 @@ pub fn tally(
         let (mut received, mut gaps) = (0, 0);
         for r in &robots {
             let (rx, gap) = (count(&r["messages"]["received"]), count(&r["messages"]["gaps"]));
-            seen.insert(count(&r["id"]), (rx, gap));
+            // A robot two shards report (a standby that took it over) counts
+            // once, with the longer stream: the standby's, which it watched
+            // from the start.
+            let entry = seen.entry(count(&r["id"])).or_insert((0, 0, 0));
+            if rx + gap > entry.0 + entry.1 {
+                *entry = (rx, gap, entry.2);
+            }
+            entry.2 += 1;
             (received, gaps) = (received + rx, gaps + gap);
         }
         shards.push(ShardRow {
@@ -389,12 +400,12 @@ pub fn tally(
     let due = scenario.robot_count() as u64 * scenario.steps();
     let robots_unaccounted = (1..=scenario.robot_count() as u64)
         .filter(|id| {
-            let (rx, gaps) = seen.get(id).copied().unwrap_or((0, 0));
+            let (rx, gaps, _) = seen.get(id).copied().unwrap_or((0, 0, 0));
             sent.get(id).copied().unwrap_or(0) != rx + gaps
         })
         .count();
     let total_sent: u64 = sent.values().sum();
-    let received: u64 = shards.iter().map(|s| s.received).sum();
+    let received: u64 = seen.values().map(|e| e.0).sum();
     let missed: u64 = hosts.iter().map(|h| h.missed_deadlines).sum();
     let share =
         |part: u64, of: u64| if of == 0 { f64::NAN } else { part as f64 * 100.0 / of as f64 };
@@ -404,7 +415,8 @@ pub fn tally(
         due,
         sent: total_sent,
         received,
-        gaps: shards.iter().map(|s| s.gaps).sum(),
+        gaps: seen.values().map(|e| e.1).sum(),
+        robots_taken_over: seen.values().filter(|e| e.2 > 1).count(),
         robots_unaccounted,
         accounted: robots_unaccounted == 0 && total_sent == due,
         loss_percent: share(total_sent.saturating_sub(received), total_sent),
@@ -459,8 +471,8 @@ pub fn table(report: &AcrossReport) -> String {
     let mib = |kb: u64| kb as f64 / 1024.0;
     let mut s = format!(
         "Scale across hosts: agents at {} Hz, up to {} robots per process, {}, {}; {} CPUs ({}); CPU % of one core over the window\n\n\
-         | deployment | robots | sent | received | gaps | accounted | loss % | missed deadlines | missed % | CPU window s | wall s |\n\
-         |---|---:|---:|---:|---:|---|---:|---:|---:|---:|---:|\n",
+         | deployment | robots | sent | received | gaps | accounted | loss % | missed deadlines | missed % | robots taken over | CPU window s | wall s |\n\
+         |---|---:|---:|---:|---:|---|---:|---:|---:|---:|---:|---:|\n",
         report.rate_hz,
         report.robots_per_process,
         if report.stagger { "staggered tick phases" } else { "ticks aligned" },
@@ -470,7 +482,7 @@ pub fn table(report: &AcrossReport) -> String {
     );
     for r in &report.results {
         s.push_str(&format!(
-            "| {} | {} | {} | {} | {} | {} | {:.3} | {} | {:.3} | {:.1} | {:.0} |\n",
+            "| {} | {} | {} | {} | {} | {} | {:.3} | {} | {:.3} | {} | {:.1} | {:.0} |\n",
             r.deployment,
             r.robots,
             r.sent,
@@ -480,6 +492,7 @@ pub fn table(report: &AcrossReport) -> String {
             r.loss_percent,
             r.missed_deadlines,
             r.missed_percent,
+            r.robots_taken_over,
             r.window_s,
             r.wall_s
         ));
@@ -645,6 +658,13 @@ mod tests {
         let row = tally(&d, &scenario, &summaries(0), &cpu());
         assert_eq!(row.robots_unaccounted, 1);
         assert!(!row.accounted);
+        // East took robot 1 over: it counts once, with east's longer stream.
+        let mut taken = summaries(2);
+        let east = taken.get_mut("hostC").unwrap();
+        east["robots"].as_array_mut().unwrap().push(robot(1, 20, 0));
+        taken.get_mut("hostA").unwrap()["robots"][0] = robot(1, 8, 0);
+        let row = tally(&d, &scenario, &taken, &cpu());
+        assert_eq!((row.received, row.robots_taken_over, row.robots_unaccounted), (117, 1, 0));
         let mut missing = summaries(2);
         missing.remove("hostC");
         let row = tally(&d, &scenario, &missing, &cpu());

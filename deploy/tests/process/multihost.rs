@@ -281,6 +281,7 @@ fn the_scale_bench_across_hosts_accounts_for_every_robot_per_shard_and_host() {
     {
         assert_eq!((f(&r["robots"]), f(&r["due"]), f(&r["sent"])), (6.0, 240.0, 240.0), "{r}");
         assert_eq!(f(&r["robots_unaccounted"]), 0.0, "{r}");
+        assert_eq!(f(&r["robots_taken_over"]), 0.0, "{r}");
         assert!(r["accounted"].as_bool().unwrap_or(false), "{r}");
         assert_eq!(f(&r["received"]) + f(&r["gaps"]), 240.0, "{r}");
         let got: Vec<(String, String, f64)> = r["shards"]
