@@ -1,7 +1,14 @@
 //! The CPU each role of a process tree uses over a window of the run,
-//! measured from outside: `/proc/PID/stat` (user + system time of all the
-//! process's threads) of every descendant of each host's launcher, read at
-//! the window's start and end.
+//! measured from outside: the CPU time of every thread of every descendant
+//! of each host's launcher, read at the window's start and end.
+//!
+//! The time is the sum of `/proc/PID/task/TID/schedstat` (nanoseconds on
+//! the CPU), not `/proc/PID/stat`'s user + system ticks: a tick is 10 ms,
+//! and a small shard uses less than that in a second-long window, so ticks
+//! would say 0 %. A thread that ends inside the window takes its time with
+//! it; the roles' threads (the zenoh and tokio workers, the station's
+//! listing thread) live as long as their process. Where the kernel has no
+//! schedstat, the ticks are used.
 //!
 //! Why from outside: the roles report their CPU over their whole life, and
 //! at a thousand robots opening the services takes far longer than the run
@@ -19,17 +26,17 @@
 
 use std::collections::BTreeMap;
 
-/// Clock ticks per second of `/proc/PID/stat` times (`sysconf(_SC_CLK_TCK)`,
-/// 100 on Linux).
-const TICKS_PER_S: f64 = 100.0;
+/// Nanoseconds per clock tick of `/proc/PID/stat` times
+/// (`sysconf(_SC_CLK_TCK)` is 100 on Linux).
+const NS_PER_TICK: u64 = 10_000_000;
 
 /// One process as seen at one instant.
 #[derive(Debug, Clone, Copy, PartialEq)]
 struct Seen {
     /// Its start time (ticks since boot), which tells a reused pid apart.
     started: u64,
-    /// User + system CPU time (ticks).
-    cpu: u64,
+    /// CPU time of its threads (ns).
+    cpu_ns: u64,
 }
 
 /// Every descendant of the roots at one instant, by root, then by pid, with
@@ -39,7 +46,18 @@ pub struct Snapshot {
     trees: BTreeMap<u32, BTreeMap<u32, (String, Seen)>>,
 }
 
-/// The stat fields this module reads: (parent pid, start time, cpu ticks).
+/// The sum of the time on the CPU of `pid`'s live threads (ns), or `None`
+/// where the kernel keeps no schedstat.
+fn threads_cpu_ns(pid: u32) -> Option<u64> {
+    let mut total = 0u64;
+    for task in std::fs::read_dir(format!("/proc/{pid}/task")).ok()?.flatten() {
+        let text = std::fs::read_to_string(task.path().join("schedstat")).ok()?;
+        total += text.split_whitespace().next()?.parse::<u64>().ok()?;
+    }
+    Some(total)
+}
+
+/// What this module reads of a process: (parent pid, start time, cpu time).
 fn stat(pid: u32) -> Option<(u32, Seen)> {
     let text = std::fs::read_to_string(format!("/proc/{pid}/stat")).ok()?;
     // The command name is in parentheses and may hold spaces: fields
@@ -49,7 +67,11 @@ fn stat(pid: u32) -> Option<(u32, Seen)> {
     // After the name: state(0) ppid(1) ... utime(11) stime(12) ... starttime(19).
     let num = |i: usize| f.get(i).and_then(|v| v.parse::<u64>().ok());
     let ppid = u32::try_from(num(1)?).ok()?;
-    Some((ppid, Seen { started: num(19)?, cpu: num(11)? + num(12)? }))
+    let cpu_ns = match threads_cpu_ns(pid) {
+        Some(ns) => ns,
+        None => (num(11)? + num(12)?) * NS_PER_TICK,
+    };
+    Some((ppid, Seen { started: num(19)?, cpu_ns }))
 }
 
 /// The `swarm` subcommand of `pid`'s command line (`agent`, `station`,
@@ -111,7 +133,7 @@ impl Snapshot {
                 else {
                     continue;
                 };
-                let used = now.cpu.saturating_sub(before.cpu) as f64 / TICKS_PER_S;
+                let used = now.cpu_ns.saturating_sub(before.cpu_ns) as f64 / 1e9;
                 *per_role.entry(role.clone()).or_default() += used / seconds * 100.0;
             }
         }
@@ -142,7 +164,7 @@ mod tests {
 
     #[test]
     fn only_processes_alive_at_both_ends_count_and_a_reused_pid_does_not() {
-        let seen = |started, cpu| Seen { started, cpu };
+        let seen = |started, ms: u64| Seen { started, cpu_ns: ms * 1_000_000 };
         let tree = |list: &[(u32, &str, Seen)]| {
             let t = list.iter().map(|&(pid, role, s)| (pid, (role.to_string(), s))).collect();
             Snapshot { trees: BTreeMap::from([(1, t)]) }
@@ -152,10 +174,10 @@ mod tests {
             (11, "agent", seen(5, 0)),
             (12, "bridge", seen(6, 0)),
         ]);
-        // 10 used 50 ticks; 11 ended; 12 ended and its pid went to a new process.
+        // 10 used 50 ms; 11 ended; 12 ended and its pid went to a new process.
         let after = tree(&[(10, "agent", seen(5, 150)), (12, "bridge", seen(90, 400))]);
         let cpu = before.cpu_since(&after, 2.0);
-        assert_eq!(cpu[&1].get("agent"), Some(&25.0));
+        assert_eq!(cpu[&1].get("agent"), Some(&2.5));
         assert_eq!(cpu[&1].get("bridge"), None);
     }
 }
