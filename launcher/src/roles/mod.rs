@@ -58,6 +58,19 @@ fn per_robot<T>(
     (1..=robots as u32).map(port).collect()
 }
 
+/// One port per robot of `robots` that `opens` picks, robot 1 first, and
+/// `None` for the others. A station shard opens only the robots it watches:
+/// each robot's ports cost the process about 30 file descriptors, so a
+/// shard that opened the whole swarm would meet the per-process limit
+/// as soon as the whole station would (`up::limits`).
+fn per_robot_where<T>(
+    robots: usize,
+    opens: impl Fn(u32) -> bool,
+    port: impl Fn(u32) -> Result<T, BusError>,
+) -> Result<Vec<Option<T>>, BusError> {
+    (1..=robots as u32).map(|id| if opens(id) { port(id).map(Some) } else { Ok(None) }).collect()
+}
+
 /// Why a role stopped.
 #[derive(Debug, thiserror::Error)]
 pub enum RoleError {

@@ -40,7 +40,7 @@ use swarm_runtime::usage;
 use swarm_station::liveness::Liveness;
 use swarm_station::{Dropped, Station, TriggerKind};
 
-use super::{RoleError, RunContext, per_robot};
+use super::{RoleError, RunContext, per_robot_where};
 use desk::DeskPorts;
 use swarm_sim::desk::AlertDesk;
 
@@ -112,10 +112,11 @@ pub fn run_station(scenario: Arc<Scenario>, opts: &StationOptions) -> Result<(),
 /// The station's bus ports.
 struct Ports {
     bus: Bus,
-    states: Vec<Subscriber<RobotState>>,
-    acks: Vec<Subscriber<CommandAck>>,
-    /// One decision publisher per robot, robot 1 first.
-    decisions: Vec<Publisher<DecisionState>>,
+    /// The watched robots' states, robot 1 first (`None`: not watched).
+    states: Vec<Option<Subscriber<RobotState>>>,
+    acks: Vec<Option<Subscriber<CommandAck>>>,
+    /// One decision publisher per watched robot, robot 1 first.
+    decisions: Vec<Option<Publisher<DecisionState>>>,
     wake: Listener,
     requests: Publisher<InterventionRequest>,
     wake_operator: Notifier,
@@ -129,15 +130,16 @@ impl Ports {
     fn open(scenario: &Scenario, domain: &str, scope: &ShardScope) -> Result<Self, RoleError> {
         let n = scenario.robot_count();
         let bus = Bus::open(&BusConfig::for_scenario(scenario, domain), "station")?;
+        let watched = |id| scope.watches(id);
         Ok(Self {
             peers: scope
                 .peers()
                 .iter()
                 .map(|p| bus.subscriber(&Topic::Status(p.id)))
                 .collect::<Result<_, _>>()?,
-            states: per_robot(n, |id| bus.subscriber(&Topic::RobotState(id)))?,
-            acks: per_robot(n, |id| bus.subscriber(&Topic::CommandAck(id)))?,
-            decisions: per_robot(n, |id| bus.publisher(&Topic::Decision(id)))?,
+            states: per_robot_where(n, watched, |id| bus.subscriber(&Topic::RobotState(id)))?,
+            acks: per_robot_where(n, watched, |id| bus.subscriber(&Topic::CommandAck(id)))?,
+            decisions: per_robot_where(n, watched, |id| bus.publisher(&Topic::Decision(id)))?,
             wake: bus.listener(&Topic::StationWake)?,
             requests: bus.publisher(&Topic::Request(scope.id))?,
             wake_operator: bus.notifier(&Topic::OperatorWake)?,
@@ -246,7 +248,7 @@ impl<'a> StationLoop<'a> {
         let observer = RunObserver::new(&scenario, station);
         let desk = AlertDesk::of_shard(&scenario, opts.run.start_ns, scope.id.number())
             .map_err(|e| RoleError::BadInput(format!("the alert arbiter cannot run: {e}")))?;
-        let mut desk_ports = DeskPorts::open(&ports.bus, &scenario, opts.resend, scope.id)?;
+        let mut desk_ports = DeskPorts::open(&ports.bus, &scenario, opts.resend, &scope)?;
         for name in &opts.operators {
             desk_ports.listen(&ports.bus, *name)?;
         }
@@ -333,7 +335,9 @@ impl<'a> StationLoop<'a> {
         for w in 0..self.woken.robots().len() {
             let robot = self.woken.robots()[w];
             let i = robot as usize - 1;
-            let (sub, samples) = (&self.ports.states[i], &mut self.samples);
+            let (Some(sub), samples) = (&self.ports.states[i], &mut self.samples) else {
+                continue;
+            };
             samples.clear();
             sub.drain_with_writer(|writer, s| samples.push(Arrival::now(writer, *s)))?;
             let invalid = sub.take_invalid();
@@ -376,7 +380,9 @@ impl<'a> StationLoop<'a> {
         }
         if let Some(mut decision) = self.take_sample(robot, arrived, s, t_desk) {
             decision.header.sent_ns = now_ns();
-            self.ports.decisions[i].publish(&decision)?;
+            if let Some(publisher) = &self.ports.decisions[i] {
+                publisher.publish(&decision)?;
+            }
         }
         Ok(())
     }
@@ -454,7 +460,9 @@ impl<'a> StationLoop<'a> {
     fn drain_acks(&mut self, t: f64) -> Result<(), RoleError> {
         let acks = &mut self.tick.acks;
         for &robot in self.woken.robots() {
-            self.ports.acks[robot as usize - 1].drain(|a| acks.push(*a))?;
+            if let Some(sub) = &self.ports.acks[robot as usize - 1] {
+                sub.drain(|a| acks.push(*a))?;
+            }
         }
         self.woken.clear();
         for k in 0..self.tick.acks.len() {

@@ -9,8 +9,11 @@
 //! (1,316), each in its own process under its own limit; an agent about 6
 //! per peer it watches and 2.4 MiB of its own memory (PSS). The open-file
 //! limit is per process, so what binds is the process that opens the most
-//! robots: on one host the station (every robot), on a host of a
-//! deployment its shard (the robots it supervises or stands by for).
+//! robots: on one host the station (every robot); on a host of a
+//! deployment its recorder (every robot) or, without one, its shard (the
+//! robots it watches: those it supervises or stands by for). Across hosts
+//! the figures hold: `swarm bench scale --deployment`'s 512 robots over two
+//! shards held about 20 a robot in hostA's station and recorder.
 
 use swarm_runtime::shown::Shown;
 
@@ -80,10 +83,12 @@ impl HostLimits {
         if fds > self.open_files {
             let most = self.open_files.saturating_sub(FDS_BASE) / FDS_PER_ROBOT;
             return Some(format!(
-                "{opened} robots need about {fds} open files in the station (and as many in \
-                 the recorder), above this host's limit of {} per process (`ulimit -Hn`, \
-                 fs.nr_open): at most {most} robots per station; raise the hard limit, or \
-                 split the station into shards (`[[shards]]`) that each open fewer",
+                "{opened} robots need about {fds} open files in one process here (a station \
+                 shard opens the robots it watches, a recorder every robot), above this \
+                 host's limit of {} per process (`ulimit -Hn`, fs.nr_open): at most {most} \
+                 robots per process; raise the hard limit, split the station into shards \
+                 (`[[shards]]`) that each watch fewer, or run without the recorder \
+                 (--no-record)",
                 self.open_files
             ));
         }
@@ -123,7 +128,7 @@ mod tests {
         assert_eq!(ROOMY.problem(1024, 1024), None);
         let few_files = HostLimits { open_files: 20_000, ..ROOMY };
         let why = few_files.problem(3, 4096).unwrap();
-        assert!(why.contains("open files") && why.contains("at most 828 robots"), "{why}");
+        assert!(why.contains("open files") && why.contains("at most 828 robots per process"), "{why}");
         let few_tasks = HostLimits { free_tasks: 500, ..ROOMY };
         assert!(few_tasks.problem(1000, 1000).unwrap().contains("can start 500 more"));
         let little_memory = HostLimits { free_bytes: 1 << 30, ..ROOMY };

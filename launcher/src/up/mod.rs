@@ -58,14 +58,16 @@ use watch::Ending;
 pub fn up(scenario: &Scenario, opts: &UpOptions) -> Result<PathBuf, UpError> {
     // From here a Ctrl-C at any step ends the start-up like one during the run.
     swarm_runtime::bus::latch_termination_signals()?;
+    let station_here = opts.multi_host.as_ref().is_none_or(|m| m.me().station);
     let (here, opened) = match &opts.multi_host {
         None => (scenario.robot_count(), scenario.robot_count()),
+        // A recorder opens every robot's topics, whatever the shard here watches.
+        Some(m) if opts.record && station_here => (m.me().robots.len(), scenario.robot_count()),
         Some(m) => (m.me().robots.len(), m.robots_opened()),
     };
     if let Some(why) = limits::HostLimits::read().problem(here as u64, opened as u64) {
         return Err(UpError::HostLimit(why));
     }
-    let station_here = opts.multi_host.as_ref().is_none_or(|m| m.me().station);
     let station_mode = opts.restart.modes.station;
     if station_mode != RestartMode::Never && !opts.record && station_here {
         return Err(UpError::Options(format!(

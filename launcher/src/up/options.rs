@@ -104,8 +104,8 @@ impl MultiHost {
 
     /// The robots whose services a process of this host opens at most:
     /// with a shard here, the ones it supervises or stands by for and the
-    /// host's own (the recorder records what the shard sees, the bridge
-    /// carries both); without one, the host's own.
+    /// host's own (the bridge carries both); without one, the host's own.
+    /// A recorder here opens every robot (`up` counts that apart).
     pub(super) fn robots_opened(&self) -> usize {
         let d = &self.deployment;
         let mut opened: std::collections::BTreeSet<u32> =

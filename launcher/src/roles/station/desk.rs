@@ -40,6 +40,9 @@ use swarm_runtime::topic::Topic;
 use swarm_sim::desk::AlertDesk;
 use swarm_sim::record::EventRow;
 
+use super::shard::ShardScope;
+use crate::roles::per_robot_where;
+
 /// How often the station looks for operators' action services.
 const DISCOVERY_PERIOD: Duration = Duration::from_secs(2);
 
@@ -53,8 +56,9 @@ pub(super) struct DeskPorts {
     found: Receiver<OperatorName>,
     alerts: Publisher<AlertUpdate>,
     replies: Publisher<ActionReply>,
-    /// Robot `j`'s command publisher at `j - 1`.
-    commands: Vec<Publisher<InterventionCommand>>,
+    /// Robot `j`'s command publisher at `j - 1` (`None`: a robot this
+    /// shard does not watch).
+    commands: Vec<Option<Publisher<InterventionCommand>>>,
     actions: Vec<(OperatorName, Subscriber<OperatorAction>)>,
     outbox: Outbox<u64, InterventionCommand>,
     /// `header.seq` of the next alert update and reply: each topic counts its own.
@@ -78,17 +82,19 @@ impl DeskPorts {
         bus: &Bus,
         scenario: &Scenario,
         resend: Duration,
-        shard: Shard,
+        scope: &ShardScope,
     ) -> Result<Self, BusError> {
-        let n = scenario.robot_count() as u32;
+        let (n, shard) = (scenario.robot_count(), scope.id);
         Ok(Self {
             found: spawn_discovery(bus.config().clone(), scenario.name.clone()),
             alerts: bus.publisher(&Topic::Alerts(shard))?,
             replies: bus.publisher(&Topic::Reply(shard))?,
             shard,
-            commands: (1..=n)
-                .map(|id| bus.publisher(&Topic::Command(id)))
-                .collect::<Result<_, _>>()?,
+            commands: per_robot_where(
+                n,
+                |id| scope.watches(id),
+                |id| bus.publisher(&Topic::Command(id)),
+            )?,
             actions: Vec::new(),
             outbox: Outbox::new(resend),
             update_seq: 0,
@@ -228,9 +234,12 @@ impl DeskPorts {
             (&self.commands, &mut self.awaiting, &mut self.action_to_command);
         self.outbox.send_due(now, |cmd, send| {
             let Some(publisher) =
-                (cmd.header.robot as usize).checked_sub(1).and_then(|i| commands.get(i))
+                (cmd.header.robot as usize).checked_sub(1).and_then(|i| commands.get(i)?.as_ref())
             else {
-                tracing::warn!(robot = cmd.header.robot, "command for unknown robot dropped");
+                tracing::warn!(
+                    robot = cmd.header.robot,
+                    "command dropped: the robot is unknown or not watched by this shard"
+                );
                 return Ok(false);
             };
             cmd.header.sent_ns = now_ns();

@@ -127,6 +127,7 @@ impl StationLoop<'_> {
         let mut held = Vec::new();
         loop {
             for (i, sub) in self.ports.states.iter().enumerate() {
+                let Some(sub) = sub else { continue };
                 let robot = i as u32 + 1;
                 sub.drain_with_writer(|writer, s| held.push((robot, Arrival::now(writer, *s))))?;
             }

@@ -57,6 +57,15 @@ use swarm_sim::summary::WakeSummary;
 use super::woken::WokenRobots;
 use crate::roles::RoleError;
 
+/// Whether robot `i + 1`'s queue holds a sample (`false` for a robot this
+/// shard does not open).
+fn has_samples(states: &[Option<Subscriber<RobotState>>], i: usize) -> Result<bool, RoleError> {
+    Ok(match states.get(i) {
+        Some(Some(sub)) => sub.has_samples()?,
+        _ => false,
+    })
+}
+
 /// Consecutive missed windows after which a robot goes quiet.
 pub const QUIET_AFTER: u32 = 8;
 /// How long a robot that went quiet gets no window.
@@ -137,7 +146,7 @@ impl Wake {
     pub fn wait(
         wake: &mut Option<Self>,
         listener: &Listener,
-        states: &[Subscriber<RobotState>],
+        states: &[Option<Subscriber<RobotState>>],
         timeout: Duration,
         woken: &mut WokenRobots,
     ) -> Result<(), RoleError> {
@@ -200,7 +209,7 @@ impl Wake {
     fn wait_predictive(
         &mut self,
         listener: &Listener,
-        states: &[Subscriber<RobotState>],
+        states: &[Option<Subscriber<RobotState>>],
         timeout: Duration,
         woken: &mut WokenRobots,
     ) -> Result<(), RoleError> {
@@ -237,7 +246,7 @@ impl Wake {
     fn event(
         &mut self,
         listener: &Listener,
-        states: &[Subscriber<RobotState>],
+        states: &[Option<Subscriber<RobotState>>],
         left: Duration,
         precise: bool,
         woken: &mut WokenRobots,
@@ -261,7 +270,7 @@ impl Wake {
                 self.robots.get_mut(i).is_some_and(|r| std::mem::take(&mut r.notified_late))
             });
             if let Some(i) = late
-                && !states[i].has_samples()?
+                && !has_samples(states, i)?
             {
                 continue;
             }
@@ -276,7 +285,7 @@ impl Wake {
     /// (misses; `false`).
     fn spin(
         &mut self,
-        states: &[Subscriber<RobotState>],
+        states: &[Option<Subscriber<RobotState>>],
         woken: &mut WokenRobots,
     ) -> Result<bool, RoleError> {
         let now = now_ns();
@@ -294,7 +303,7 @@ impl Wake {
         loop {
             let mut found = false;
             for &i in &self.open {
-                if states[i].has_samples()? {
+                if has_samples(states, i)? {
                     let r = &mut self.robots[i];
                     (r.hit, r.notified_late, r.misses_in_row) = (true, true, 0);
                     woken.wake(i + 1);
