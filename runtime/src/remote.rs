@@ -102,6 +102,15 @@ fn json_list(endpoints: &[String]) -> Result<String, RemoteError> {
 /// zenoh send-queue batches at data priority (zenoh's maximum; default 2).
 pub const QUEUE_BATCHES: usize = 16;
 
+/// How long a message that drops under congestion (a robot's state) may
+/// wait for room in a full send queue before zenoh drops it, in µs (zenoh's
+/// default: 1,000). Hundreds of robots with aligned ticks put their states
+/// at one instant; on a loaded 2-core host the send task is often away for
+/// more than a millisecond, and with 1 ms a quarter of a 342-robot burst
+/// was lost on a host whose CPU was idle a third of the time. 20 ms is two
+/// control periods at 100 Hz: older states are no use to a station.
+pub const DROP_AFTER_US: u64 = 20_000;
+
 pub use crate::deployment::{BRIDGE_ZENOH_RUNTIME, ZENOH_RUNTIME_ENV, bridge_runtime_env};
 
 /// How a session authenticates its links and what it lets through: plain
@@ -202,6 +211,10 @@ pub fn secure_session_config(
         // Room for a few ms of stalled sending (a descheduled send task on a
         // busy host) before zenoh drops: the default 2 batches lost states.
         ("transport/link/tx/queue/size/data", QUEUE_BATCHES.to_string()),
+        (
+            "transport/link/tx/queue/congestion_control/drop/wait_before_drop",
+            DROP_AFTER_US.to_string(),
+        ),
     ];
     let mut config = zenoh::Config::default();
     for (key, value) in settings.into_iter().chain(security.settings()?) {
