@@ -128,7 +128,10 @@ mod tests {
         assert_eq!(ROOMY.problem(1024, 1024), None);
         let few_files = HostLimits { open_files: 20_000, ..ROOMY };
         let why = few_files.problem(3, 4096).unwrap();
-        assert!(why.contains("open files") && why.contains("at most 828 robots per process"), "{why}");
+        assert!(
+            why.contains("open files") && why.contains("at most 828 robots per process"),
+            "{why}"
+        );
         let few_tasks = HostLimits { free_tasks: 500, ..ROOMY };
         assert!(few_tasks.problem(1000, 1000).unwrap().contains("can start 500 more"));
         let little_memory = HostLimits { free_bytes: 1 << 30, ..ROOMY };
