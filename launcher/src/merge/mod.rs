@@ -208,32 +208,8 @@ mod tests {
 
     use super::*;
 
-    const MANIFEST: &str = r#"
-[[hosts]]
-name = "hostA"
-address = "10.77.0.1"
-robots = [1, 2]
-zenoh = { mode = "client", connect = ["tcp/10.77.0.3:7447"] }
-[[hosts]]
-name = "hostB"
-address = "10.77.0.2"
-robots = [3]
-zenoh = { mode = "client", connect = ["tcp/10.77.0.3:7447"] }
-[[hosts]]
-name = "hostC"
-address = "10.77.0.3"
-operator = true
-zenoh = { mode = "router", listen = ["tcp/10.77.0.3:7447"] }
-[[shards]]
-name = "west"
-host = "hostA"
-robots = [1, 2]
-standby = "east"
-[[shards]]
-name = "east"
-host = "hostC"
-robots = [3]
-"#;
+    /// The demo's two shards: west (robots 1-2, standby east) and east (robot 3).
+    const MANIFEST: &str = include_str!("../../../deploy/hosts/demo-shards.toml");
 
     struct Fixture {
         tmp: tempfile::TempDir,

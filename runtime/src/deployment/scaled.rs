@@ -90,33 +90,7 @@ impl Deployment {
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    const SHARDED: &str = r#"
-[[hosts]]
-name = "hostA"
-address = "10.0.0.1"
-robots = [1, 2]
-zenoh = { mode = "client", connect = ["tcp/10.0.0.3:7447"] }
-[[hosts]]
-name = "hostB"
-address = "10.0.0.2"
-robots = [3]
-zenoh = { mode = "client", connect = ["tcp/10.0.0.3:7447"] }
-[[hosts]]
-name = "hostC"
-address = "10.0.0.3"
-operator = true
-zenoh = { mode = "router", listen = ["tcp/10.0.0.3:7447"] }
-[[shards]]
-name = "west"
-host = "hostA"
-robots = [1, 2]
-standby = "east"
-[[shards]]
-name = "east"
-host = "hostC"
-robots = [3]
-"#;
+    use crate::deployment::shards::tests::SHARDED;
 
     fn grown(template: &str, n: usize) -> Result<Deployment, DeploymentError> {
         let dir = tempfile::tempdir().unwrap();

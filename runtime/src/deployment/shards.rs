@@ -207,11 +207,13 @@ impl Deployment {
 }
 
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
     use super::*;
     use crate::deployment::tests::{GOOD, write};
 
-    const SHARDED: &str = r#"
+    /// Three hosts, shard `west` (robots 1-2, standby `east`) on hostA and
+    /// `east` (robot 3) on hostC.
+    pub(crate) const SHARDED: &str = r#"
 [[hosts]]
 name = "hostA"
 address = "10.77.0.1"
