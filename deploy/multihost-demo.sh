@@ -4,7 +4,7 @@
 #
 #   deploy/multihost-demo.sh --out DIR [--speed X] [--scenario FILE] [--cut-b AT:FOR]
 #                            [--kill-bridge-b AT] [--tcp] [--outsider CMD]
-#                            [--shards [--kill-shard-a AT]]
+#                            [--shards [--kill-shard-a AT | --stall-shard-a AT:FOR]]
 #   deploy/multihost-demo.sh --bench --out DIR [--quick] [--scenario FILE]
 #   deploy/multihost-demo.sh --bench-scale --out DIR -- SCALE-ARGS...
 #
@@ -37,7 +37,12 @@
 # the start: hostA's agents go on, east takes their robots over, and
 # hostA's launcher ending non-zero for its dead shard is expected (said,
 # not a failure of the demo); west's folder is then its uncommitted
-# .partial, merged as an incomplete shard.
+# .partial, merged as an incomplete shard. --stall-shard-a AT:FOR stops
+# hostA's shard (SIGSTOP) AT seconds (wall) after the start and continues
+# it (SIGCONT) FOR seconds later: east takes robots 1-2 over once west is
+# silent for 1 s and hands them back as soon as west is heard again; west
+# then supervises them to the end (counting the samples it missed while
+# stopped as gaps), and the merge takes their entries from west.
 # --bench: hostA and hostC each get one idle anchor process instead, and
 # `swarm bench hosts --enter hostA=PID --enter hostC=PID --out DIR` (run
 # here, in the root namespace) starts the bridges and every sender and
@@ -60,7 +65,7 @@ set -euo pipefail
 
 here="$(cd "$(dirname "$0")" && pwd)"
 root="$(dirname "$here")"
-out="" speed=1 scenario="$root/deploy/scenarios/paper.toml" cut="" kill_bridge="" bench="" quick="" tcp="" outsider="" shards="" kill_shard=""
+out="" speed=1 scenario="$root/deploy/scenarios/paper.toml" cut="" kill_bridge="" bench="" quick="" tcp="" outsider="" shards="" kill_shard="" stall_shard=""
 bench_scale="" scale_args=()
 while [ $# -gt 0 ]; do
   case "$1" in
@@ -75,6 +80,7 @@ while [ $# -gt 0 ]; do
     --outsider) outsider="$2"; shift 2 ;;
     --shards) shards=1; tcp=1; shift ;;
     --kill-shard-a) kill_shard="$2"; shift 2 ;;
+    --stall-shard-a) stall_shard="$2"; shift 2 ;;
     --bench-scale) bench_scale=1; shift ;;
     --) shift; scale_args=("$@"); break ;;
     -h|--help) sed -n '2,/^set -euo/{/^set -euo/!p}' "$0" | sed 's/^# \{0,1\}//'; exit 0 ;;
@@ -83,7 +89,7 @@ while [ $# -gt 0 ]; do
 done
 [ -n "$out" ] || { echo "multihost-demo: --out DIR is required" >&2; exit 2; }
 if [ -n "$bench_scale" ]; then
-  [ -z "$bench$cut$kill_bridge$quick$tcp$outsider$shards$kill_shard" ] && [ "$speed" = 1 ] || { echo "multihost-demo: --bench-scale takes only --out and, after --, the arguments of swarm bench scale" >&2; exit 2; }
+  [ -z "$bench$cut$kill_bridge$quick$tcp$outsider$shards$kill_shard$stall_shard" ] && [ "$speed" = 1 ] || { echo "multihost-demo: --bench-scale takes only --out and, after --, the arguments of swarm bench scale" >&2; exit 2; }
   [ ${#scale_args[@]} -gt 0 ] || { echo "multihost-demo: --bench-scale needs, after --, at least --deployment FILE (see swarm bench scale --help)" >&2; exit 2; }
 elif [ ${#scale_args[@]} -gt 0 ]; then
   echo "multihost-demo: arguments after -- are for --bench-scale" >&2; exit 2
@@ -93,7 +99,9 @@ if [ -n "$bench" ]; then
 else
   [ -z "$quick" ] || { echo "multihost-demo: --quick needs --bench" >&2; exit 2; }
 fi
-[ -z "$kill_shard" ] || [ -n "$shards" ] || { echo "multihost-demo: --kill-shard-a needs --shards" >&2; exit 2; }
+[ -z "$kill_shard$stall_shard" ] || [ -n "$shards" ] || { echo "multihost-demo: --kill-shard-a and --stall-shard-a need --shards" >&2; exit 2; }
+[ -z "$kill_shard" ] || [ -z "$stall_shard" ] || { echo "multihost-demo: --kill-shard-a or --stall-shard-a, not both" >&2; exit 2; }
+[ -z "$stall_shard" ] || [[ "$stall_shard" =~ ^[0-9]+(\.[0-9]+)?:[0-9]+(\.[0-9]+)?$ ]] || { echo "multihost-demo: --stall-shard-a takes AT:FOR in seconds, e.g. 8:3 (got $stall_shard)" >&2; exit 2; }
 [ "$(id -u)" = 0 ] || { echo "multihost-demo: needs root (network namespaces)" >&2; exit 2; }
 command -v ip >/dev/null || { echo "multihost-demo: needs iproute2 (apt-get install -y iproute2)" >&2; exit 2; }
 swarm="${SWARM:-}"
@@ -240,20 +248,34 @@ if [ -n "$cut" ]; then
   echo "multihost-demo: hostB link up" >&2
 fi
 
-# SIGKILLs host $1's child role $2 (its launcher is ${pids[$1]}: in_host
-# execs) $3 seconds (wall) after the start; $4 names it for people.
-kill_child_at() {
-  local h="$1" role="$2" at="$3" what="$4" now child
+# Sends signal $5 to host $1's child role $2 (its launcher is ${pids[$1]}:
+# in_host execs) $3 seconds (wall) after the start; $4 names it for people.
+# Prints the child's pid.
+signal_child_at() {
+  local h="$1" role="$2" at="$3" what="$4" signal="$5" now child
   now=$(date +%s%N)
   sleep "$(awk -v s="$start" -v n="$now" -v a="$at" 'BEGIN { d = (s - n) / 1e9 + a; print (d > 0 ? d : 0) }')"
   child=$(pgrep -P "${pids[$h]}" -f " $role " | head -n 1)
-  [ -n "$child" ] || { echo "multihost-demo: $h has no $what to kill" >&2; exit 1; }
-  kill -KILL "$child"
-  echo "multihost-demo: $h $what (pid $child) killed" >&2
+  [ -n "$child" ] || { echo "multihost-demo: $h has no $what to signal" >&2; exit 1; }
+  kill "-$signal" "$child"
+  echo "$child"
 }
 
-if [ -n "$kill_bridge" ]; then kill_child_at hostB bridge "$kill_bridge" bridge; fi
-if [ -n "$kill_shard" ]; then kill_child_at hostA station "$kill_shard" "station shard"; fi
+if [ -n "$kill_bridge" ]; then
+  child=$(signal_child_at hostB bridge "$kill_bridge" bridge KILL)
+  echo "multihost-demo: hostB bridge (pid $child) killed" >&2
+fi
+if [ -n "$kill_shard" ]; then
+  child=$(signal_child_at hostA station "$kill_shard" "station shard" KILL)
+  echo "multihost-demo: hostA station shard (pid $child) killed" >&2
+fi
+if [ -n "$stall_shard" ]; then
+  child=$(signal_child_at hostA station "${stall_shard%%:*}" "station shard" STOP)
+  echo "multihost-demo: hostA station shard (pid $child) stopped" >&2
+  sleep "${stall_shard##*:}"
+  kill -CONT "$child"
+  echo "multihost-demo: hostA station shard (pid $child) continued after ${stall_shard##*:} s" >&2
+fi
 
 if [ -n "$outsider" ]; then
   now=$(date +%s%N)

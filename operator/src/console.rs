@@ -186,6 +186,9 @@ pub fn describe_update(u: &AlertUpdate, again: bool) -> String {
                 swarm_runtime::msg::RetractCode::Superseded => {
                     format!("superseded by {}", u.superseded_by)
                 }
+                swarm_runtime::msg::RetractCode::HandedBack => {
+                    format!("robot {} went back to its own shard", id.robot)
+                }
                 _ => "its human task ended".to_owned(),
             };
             format!("{id} retracted: {why}")

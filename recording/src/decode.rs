@@ -25,8 +25,9 @@
 //!   `hold_by` (0, false, no operator);
 //! * `swarm.InterventionRequest.v2` and `.v1` (the same fields): no
 //!   `Forecast` or `ForecastCleared` action, no `p_within_5s` (NaN);
-//! * `swarm.AlertUpdate.v3`: alert ids without `shard` (0: an unsharded
-//!   station's);
+//! * `swarm.AlertUpdate.v4`: no `HandedBack` retraction;
+//! * `swarm.AlertUpdate.v3`: that, and alert ids without `shard` (0: an
+//!   unsharded station's);
 //! * `swarm.AlertUpdate.v2` and `.v1` (the same fields): that, and no
 //!   `Forecast` cause;
 //! * `swarm.ActionReply.v2` and `.v1` (the same fields; v2 marked the
@@ -47,7 +48,8 @@ use swarm_runtime::bus::Message;
 use swarm_runtime::envelope::{Payload, Wire};
 use swarm_runtime::msg::{
     ActionReply, AlertCause, AlertId, AlertUpdate, CommandAction, DecisionState,
-    InterventionCommand, InterventionRequest, RequestAction, RobotSet, RobotState, StationStatus,
+    InterventionCommand, InterventionRequest, RequestAction, RetractCode, RobotSet, RobotState,
+    StationStatus,
 };
 use swarm_runtime::topic::TopicKind;
 
@@ -58,7 +60,7 @@ pub type Decode = fn(&[u8]) -> Result<Payload, serde_json::Error>;
 
 /// The older versions this build reads, with their decoders (see the
 /// module docs).
-const OLD_VERSIONS: [(&str, Decode); 15] = [
+const OLD_VERSIONS: [(&str, Decode); 16] = [
     ("swarm.RobotState.v1", robot_state_v1),
     ("swarm.InterventionCommand.v1", command_v1),
     ("swarm.StationStatus.v3", status_v3),
@@ -66,6 +68,7 @@ const OLD_VERSIONS: [(&str, Decode); 15] = [
     ("swarm.StationStatus.v1", status_v1),
     ("swarm.InterventionRequest.v2", request_v2),
     ("swarm.InterventionRequest.v1", request_v2),
+    ("swarm.AlertUpdate.v4", alert_v4),
     ("swarm.AlertUpdate.v3", alert_v3),
     ("swarm.AlertUpdate.v2", alert_v2),
     ("swarm.AlertUpdate.v1", alert_v2),
@@ -180,9 +183,25 @@ fn unsharded(id: &AlertId, version: &str) -> Result<(), serde_json::Error> {
     Err(serde_json::Error::custom(format!("an alert id's `shard` is newer than {version}")))
 }
 
+/// An alert update of a version before the handback (`version`).
+fn unreturned_alert(data: &[u8], version: &str) -> Result<AlertUpdate, serde_json::Error> {
+    let update = without::<AlertUpdate>(data, &[])?;
+    if update.retract == RetractCode::HandedBack {
+        return Err(serde_json::Error::custom(format!(
+            "retraction HandedBack is newer than {version}"
+        )));
+    }
+    Ok(update)
+}
+
+/// `swarm.AlertUpdate.v4`: v5 without the `HandedBack` retraction.
+fn alert_v4(data: &[u8]) -> Result<Payload, serde_json::Error> {
+    unreturned_alert(data, "swarm.AlertUpdate.v4").map(Payload::Alert)
+}
+
 /// An alert update of a version before shards (`version`).
 fn unsharded_alert(data: &[u8], version: &str) -> Result<AlertUpdate, serde_json::Error> {
-    let update = without::<AlertUpdate>(data, &[])?;
+    let update = unreturned_alert(data, version)?;
     unsharded(&update.id, version)?;
     unsharded(&update.superseded_by, version)?;
     Ok(update)
@@ -289,8 +308,8 @@ mod tests {
     #[test]
     fn every_current_type_decodes_by_its_name() {
         // 9 recorded kinds, 4 also by a previous name of the same fields,
-        // and 15 older versions.
-        assert_eq!(decoders().count(), 28);
+        // and 16 older versions.
+        assert_eq!(decoders().count(), 29);
         for (kind, name) in crate::metadata::wire_versions() {
             assert!(decoder(&name).is_some() && reads(&kind, &name), "{kind} {name}");
         }
@@ -356,6 +375,26 @@ mod tests {
             "holding":true,"hold_by":"ana"}"#;
         let err = decode(v2).unwrap_err().to_string();
         assert!(err.contains("open_alerts"), "{err}");
+    }
+
+    #[test]
+    fn alert_updates_before_the_handback_read_as_they_are_and_refuse_it() {
+        let mut alert = AlertUpdate::default();
+        alert.id.robot = 2;
+        alert.retract = RetractCode::Superseded;
+        let json = serde_json::to_value(alert).unwrap();
+        let bytes = serde_json::to_vec(&json).unwrap();
+        let Payload::Alert(back) = decoder("swarm.AlertUpdate.v4").unwrap()(&bytes).unwrap() else {
+            panic!("v4 is no alert")
+        };
+        assert_eq!(serde_json::to_value(back).unwrap(), json);
+        let mut handed_back = json.clone();
+        handed_back["retract"] = serde_json::to_value(RetractCode::HandedBack).unwrap();
+        let bytes = serde_json::to_vec(&handed_back).unwrap();
+        for name in ["swarm.AlertUpdate.v4", "swarm.AlertUpdate.v3", "swarm.AlertUpdate.v1"] {
+            let err = decoder(name).unwrap()(&bytes).unwrap_err();
+            assert!(err.to_string().contains("HandedBack is newer than"), "{name}: {err}");
+        }
     }
 
     #[test]

@@ -187,7 +187,7 @@ mod tests {
         assert_eq!(versions["ProcessEvent"], "swarm.ProcessEvent.v2");
         assert_eq!(versions["RobotState"], "swarm.RobotState.v3");
         assert_eq!(versions["DecisionState"], "swarm.DecisionState.v4");
-        assert_eq!(versions["AlertUpdate"], "swarm.AlertUpdate.v4");
+        assert_eq!(versions["AlertUpdate"], "swarm.AlertUpdate.v5");
         assert_eq!(versions["ActionReply"], "swarm.ActionReply.v3");
         assert!(!versions.contains_key("OperatorAction"), "actions are not recorded");
     }

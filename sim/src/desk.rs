@@ -193,6 +193,13 @@ impl AlertDesk {
         self.drain(events);
     }
 
+    /// `robot` went back to its own shard at `now`: this desk's alerts
+    /// about it that are not final yet are retracted.
+    pub fn handed_back(&mut self, now: f64, robot: u32, events: &mut Vec<EventRow>) {
+        self.arbiter.robot_handed_back(Seconds(now), robot, &mut self.out);
+        self.drain(events);
+    }
+
     /// Takes an operator's action that came on the key of `key` at `now`.
     pub fn action(
         &mut self,

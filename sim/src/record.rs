@@ -108,6 +108,10 @@ pub enum EventKind {
     /// which shard, and whether this shard took the robot over or it is
     /// unsupervised).
     ShardLost,
+    /// A station shard reported lost is heard again (one row per robot of
+    /// it; detail: which shard, after how long, and whether this shard
+    /// handed the robot back or the robot is supervised again).
+    ShardReturned,
 }
 
 impl EventKind {
@@ -140,6 +144,7 @@ impl EventKind {
             Self::ProcessGivenUp => "process_given_up",
             Self::StationResumed => "station_resumed",
             Self::ShardLost => "shard_lost",
+            Self::ShardReturned => "shard_returned",
         }
     }
 }

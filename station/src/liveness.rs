@@ -82,6 +82,14 @@ impl Liveness {
         }
     }
 
+    /// Stops watching `robot` (a shard handed it back to its own): never
+    /// lost here from now on.
+    pub fn unsupervise(&mut self, robot: u32) {
+        if let Some(r) = self.robot_mut(robot) {
+            (r.supervised, r.lost) = (false, false);
+        }
+    }
+
     /// Whether `robot` is watched.
     pub fn supervises(&self, robot: u32) -> bool {
         self.robot(robot).is_some_and(|r| r.supervised)

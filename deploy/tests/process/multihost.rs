@@ -461,3 +461,58 @@ fn two_shards_raise_their_own_alerts_for_one_operator_and_the_standby_takes_over
         "west's folder is kept once, in shards/west"
     );
 }
+
+/// The events of `kind` in a run folder's `events.csv`, as (sim time, robot).
+fn events_of(events: &str, kind: &str) -> Vec<(f64, u64)> {
+    let kind = format!(",{kind},");
+    events
+        .lines()
+        .filter(|l| l.contains(&kind))
+        .map(|l| {
+            let mut cols = l.split(',');
+            let t: f64 = cols.next().unwrap().parse().unwrap();
+            (t, cols.next().unwrap().parse().unwrap())
+        })
+        .collect()
+}
+
+/// West stopped (SIGSTOP) 8 s in for 3 s, then continued: east takes
+/// robots 1-2 over within 2 s, hands them back as soon as west is heard
+/// again, and west supervises them to their goals; the merged folder has
+/// their entries from west and only robot 3's from east.
+#[test]
+fn two_shards_hand_a_stalled_shard_its_robots_back_when_it_is_heard_again() {
+    let _g = serial();
+    let tmp = tempfile::tempdir().unwrap();
+    let out = tmp.path().join("run");
+    let stderr = demo(&out, &["--shards", "--stall-shard-a", "8:3"]);
+    assert!(stderr.contains("station shard (pid") && stderr.contains("continued after 3 s"));
+
+    let events = fs::read_to_string(out.join("events.csv")).unwrap();
+    let (lost, back) = (events_of(&events, "shard_lost"), events_of(&events, "shard_returned"));
+    let robots = |e: &[(f64, u64)]| e.iter().map(|(_, r)| *r).collect::<Vec<_>>();
+    assert_eq!((robots(&lost), robots(&back)), (vec![1, 2], vec![1, 2]), "{events}");
+    for ((t_lost, _), (t_back, _)) in lost.iter().zip(&back) {
+        assert!((8.0..=10.0).contains(t_lost), "shard_lost at {t_lost} s, stopped at 8 s");
+        // Continued at 11 s: heard again within a status period or two.
+        assert!((11.0..=12.5).contains(t_back), "shard_returned at {t_back} s, back at 11 s");
+    }
+    assert!(events.contains("handed back by east"), "{events}");
+
+    // West supervised its robots again, to their goals; east ends with its own.
+    let (west, east) = (summary(&out.join("shards/west")), summary(&out.join("shards/east")));
+    let ids = |s: &Value| -> Vec<u64> {
+        s["robots"].as_array().unwrap().iter().map(|r| r["id"].as_u64().unwrap()).collect()
+    };
+    assert_eq!((ids(&west), ids(&east)), (vec![1, 2], vec![3]));
+    for id in [1, 2] {
+        assert!(robot(&west, id)["goal_reached_at"].is_number(), "robot {id}: {west}");
+    }
+    // East's alerts about robots 1-2, if it raised any while it had them,
+    // were retracted at the handback: none is left pending.
+    for a in east["alerts"].as_array().unwrap() {
+        assert!(a["id"]["robot"] == 3 || a["outcome"] == "handed_back", "{a}");
+    }
+    let merged = merged_shards(&out, ["west", "west", "east"]);
+    assert!(merged["shards"].as_array().unwrap().iter().all(|s| s["complete"] == true));
+}

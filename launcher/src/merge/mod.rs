@@ -433,6 +433,37 @@ mod tests {
     }
 
     #[test]
+    fn a_shard_that_returned_gets_its_robots_back_and_the_standby_may_not_claim_them() {
+        let f = Fixture::new();
+        f.shard("a", "hostA", &[(1, 3000, 0), (2, 2980, 20)], 0, "");
+        let lost = "9.05,1,shard_lost,\"shard west: taken over by east\"\n\
+                    9.05,2,shard_lost,\"shard west: taken over by east\"\n";
+        let back = "11.1,1,shard_returned,\"shard west: handed back by east\"\n\
+                    11.1,2,shard_returned,\"shard west: handed back by east\"\n";
+        let both = format!("{lost}{back}");
+        f.shard("c", "hostC", &[(3, 3000, 0)], 0, &both);
+        let merged = f.merge(&[("west", "a"), ("east", "c")], "run").unwrap();
+        assert!(merged.missing_robots.is_empty() && merged.incomplete_shards.is_empty());
+        let s = read_json(&f.path("run/summary.json"));
+        let want = [(1, "\"west\""), (2, "\"west\""), (3, "\"east\"")];
+        assert_eq!(ids(&s), want.map(|(i, n)| (i, n.to_owned())));
+        let events = fs::read_to_string(f.path("run/events.csv")).unwrap();
+        assert_eq!(events.matches(",shard_returned,").count(), 2, "{events}");
+        // Handed back, yet claimed by the standby: refused.
+        f.shard("claims", "hostC", &[(2, 3000, 0), (3, 3000, 0)], 0, &both);
+        let e = f.merge(&[("west", "a"), ("east", "claims")], "run2").unwrap_err();
+        assert!(e.to_string().contains("or a shard_returned after it"), "{e}");
+        // Lost a second time after the return: the standby's again.
+        let twice = format!("{both}13.0,2,shard_lost,\"shard west: taken over by east\"\n");
+        f.shard("again", "hostC", &[(2, 3000, 0), (3, 3000, 0)], 0, &twice);
+        f.shard("a1", "hostA", &[(1, 3000, 0)], 0, "");
+        let _ = f.merge(&[("west", "a1"), ("east", "again")], "run3").unwrap();
+        let s = read_json(&f.path("run3/summary.json"));
+        let want = [(1, "\"west\""), (2, "\"east\""), (3, "\"east\"")];
+        assert_eq!(ids(&s), want.map(|(i, n)| (i, n.to_owned())));
+    }
+
+    #[test]
     fn bad_input_is_refused_naming_the_file_and_nothing_is_written() {
         let f = Fixture::new();
         f.shard("a", "hostA", &[(1, 3000, 0), (2, 3000, 0)], 0, "");

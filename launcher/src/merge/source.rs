@@ -75,11 +75,16 @@ impl ShardRun {
         robots.into_iter().flatten().map(|r| (robot_id(r), r))
     }
 
-    /// Whether its events record `robot` lost with its shard (a
-    /// `shard_lost` row): written by a standby, the takeover of `robot`.
+    /// Whether its events end with `robot` taken over: a `shard_lost` row
+    /// for it (written by a standby, the takeover) after its last
+    /// `shard_returned` row (the handback), if any.
     pub fn took_over(&self, robot: u32) -> bool {
-        let kind = format!(",{},", EventKind::ShardLost.as_str());
-        self.events.iter().any(|e| e.robot == robot && e.text.contains(&kind))
+        let lost = format!(",{},", EventKind::ShardLost.as_str());
+        let back = format!(",{},", EventKind::ShardReturned.as_str());
+        let mut changes = self.events.iter().filter(|e| e.robot == robot);
+        changes
+            .rfind(|e| e.text.contains(&lost) || e.text.contains(&back))
+            .is_some_and(|e| e.text.contains(&lost))
     }
 
     /// Why the run is incomplete, if it is.
@@ -137,7 +142,7 @@ impl ShardRun {
             } else if !self.took_over(id) {
                 format!(
                     "robot {id}'s final state is claimed here, but {} (its standby) recorded no \
-                     takeover of it (no shard_lost event)",
+                     takeover of it (no shard_lost event, or a shard_returned after it)",
                     self.shard.name
                 )
             } else {

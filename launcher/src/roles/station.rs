@@ -49,7 +49,7 @@ mod resume;
 pub mod shard;
 mod wake;
 mod woken;
-use shard::{OnLoss, ShardScope};
+use shard::{OnLoss, PeerChange, ShardScope};
 use swarm_sim::lockstep::SimConfig;
 use swarm_sim::observe::RunObserver;
 use swarm_sim::record::{CommandCounts, EventKind, EventRow, Recorder, TraceRow, ack_event};
@@ -308,12 +308,14 @@ impl<'a> StationLoop<'a> {
         let t = self.clock.sim_time(now);
         self.woken.take(now);
         self.drain_states(t)?;
+        // Before the actions: one on an alert a handback retracts now is
+        // refused as retracted, and none is taken for a robot given away.
+        self.check_peers(now)?;
         self.forward_requests()?;
         self.desk_ports.drain_actions(&mut self.desk, t, &mut self.tick.events)?;
         self.drain_acks(t)?;
         self.drain_processes()?;
         self.check_liveness(now);
-        self.check_peers(now)?;
         self.desk.tick(t, &mut self.tick.events);
         if self.desk_ports.publish(&mut self.desk, |r| self.scope.supervises(r))? > 0 {
             self.ports.wake_operator.notify()?;
@@ -534,47 +536,91 @@ impl<'a> StationLoop<'a> {
         });
     }
 
-    /// Hears the other shards' statuses and acts on each one newly lost at
-    /// `now` (see [`shard`]): one `shard_lost` event per robot of it, and
-    /// its robots taken over, named unsupervised in an error-tier alert, or
-    /// only noted.
+    /// Hears the other shards' statuses and acts on each one newly lost or
+    /// back at `now` (see [`shard`]).
     fn check_peers(&mut self, now: u64) -> Result<(), RoleError> {
         for i in 0..self.ports.peers.len() {
             if self.ports.peers[i].drain(|_| {})? > 0 {
                 self.scope.heard(i, now);
             }
         }
-        let t = self.clock.sim_time(now);
-        for i in self.scope.check(now, self.opts.run.start_ns, self.last_step_ns) {
+        for (i, change) in self.scope.check(now, self.opts.run.start_ns, self.last_step_ns) {
             let peer = self.scope.peers()[i].clone();
-            let what = match peer.on_loss {
-                OnLoss::TakeOver => format!("taken over by {}", self.scope.name),
-                OnLoss::Report => "unsupervised (no standby)".to_owned(),
-                OnLoss::Note => "left to its standby or the first other shard".to_owned(),
-            };
-            tracing::error!(shard = %peer.name, host = %peer.host, "station shard lost: {what}");
-            for &robot in &peer.robots {
-                let detail = format!(
-                    "shard {} ({}, on {}) silent for over {:.1} s: {what}",
-                    peer.name,
-                    peer.id,
-                    peer.host,
-                    shard::PEER_LOST_AFTER_NS as f64 * 1e-9
-                );
-                self.tick.events.push(EventRow { t, robot, kind: EventKind::ShardLost, detail });
-                match peer.on_loss {
-                    OnLoss::TakeOver => {
-                        self.liveness.supervise(robot, now);
-                        self.woken.supervise(robot);
-                    }
-                    OnLoss::Report => {
-                        self.desk.unsupervised(t, robot, &peer.name, &mut self.tick.events);
-                    }
-                    OnLoss::Note => {}
-                }
+            match change {
+                PeerChange::Lost => self.peer_lost(now, &peer),
+                PeerChange::Returned { silent_ns } => self.peer_returned(now, &peer, silent_ns),
             }
         }
         Ok(())
+    }
+
+    /// `peer` is newly lost at `now`: one `shard_lost` event per robot of
+    /// it, and its robots taken over, named unsupervised in an error-tier
+    /// alert, or only noted.
+    fn peer_lost(&mut self, now: u64, peer: &shard::Peer) {
+        let t = self.clock.sim_time(now);
+        let what = match peer.on_loss {
+            OnLoss::TakeOver => format!("taken over by {}", self.scope.name),
+            OnLoss::Report => "unsupervised (no standby)".to_owned(),
+            OnLoss::Note => "left to its standby or the first other shard".to_owned(),
+        };
+        tracing::error!(shard = %peer.name, host = %peer.host, "station shard lost: {what}");
+        let detail = format!(
+            "shard {} ({}, on {}) silent for over {:.1} s: {what}",
+            peer.name,
+            peer.id,
+            peer.host,
+            shard::PEER_LOST_AFTER_NS as f64 * 1e-9
+        );
+        for &robot in &peer.robots {
+            let (kind, detail) = (EventKind::ShardLost, detail.clone());
+            self.tick.events.push(EventRow { t, robot, kind, detail });
+            match peer.on_loss {
+                OnLoss::TakeOver => {
+                    self.liveness.supervise(robot, now);
+                    self.woken.supervise(robot);
+                }
+                OnLoss::Report => {
+                    self.desk.unsupervised(t, robot, &peer.name, &mut self.tick.events);
+                }
+                OnLoss::Note => {}
+            }
+        }
+    }
+
+    /// `peer`, lost, is heard again at `now` after `silent_ns`: one
+    /// `shard_returned` event per robot of it, and its robots handed back
+    /// (this shard stops supervising them and retracts its open alerts
+    /// about them) or their unsupervised alerts retracted. Commands this
+    /// shard queued for them stay due until acknowledged: an operator's
+    /// answer given while it supervised them is still delivered.
+    fn peer_returned(&mut self, now: u64, peer: &shard::Peer, silent_ns: u64) {
+        let t = self.clock.sim_time(now);
+        let what = match peer.on_loss {
+            OnLoss::TakeOver => format!("handed back by {}", self.scope.name),
+            OnLoss::Report => "supervised again".to_owned(),
+            OnLoss::Note => "supervised by it again".to_owned(),
+        };
+        tracing::warn!(shard = %peer.name, host = %peer.host, "station shard back: {what}");
+        let detail = format!(
+            "shard {} ({}, on {}) heard again after {:.2} s: {what}",
+            peer.name,
+            peer.id,
+            peer.host,
+            silent_ns as f64 * 1e-9
+        );
+        for &robot in &peer.robots {
+            let (kind, detail) = (EventKind::ShardReturned, detail.clone());
+            self.tick.events.push(EventRow { t, robot, kind, detail });
+            match peer.on_loss {
+                OnLoss::TakeOver => {
+                    self.liveness.unsupervise(robot);
+                    self.desk.handed_back(t, robot, &mut self.tick.events);
+                }
+                OnLoss::Report => self.desk.handed_back(t, robot, &mut self.tick.events),
+                OnLoss::Note => {}
+            }
+        }
     }
 
     /// Publishes the status stream when its period has passed at `now`.

@@ -217,6 +217,7 @@ impl EventLog {
                     RetractCode::Recovered => write!(m, "the robot recovered"),
                     RetractCode::Superseded => write!(m, "superseded by {}", alert.superseded_by),
                     RetractCode::TaskEnded => write!(m, "the human task ended"),
+                    RetractCode::HandedBack => write!(m, "handed back to the robot's own shard"),
                     RetractCode::None => write!(m, "no reason given"),
                 }
             }),

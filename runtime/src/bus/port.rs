@@ -52,7 +52,7 @@ message! {
     CommandAck => "swarm.CommandAck.v2",
     StationStatus => "swarm.StationStatus.v4",
     DecisionState => "swarm.DecisionState.v4",
-    AlertUpdate => "swarm.AlertUpdate.v4",
+    AlertUpdate => "swarm.AlertUpdate.v5",
     OperatorAction => "swarm.OperatorAction.v3",
     ActionReply => "swarm.ActionReply.v3",
     ProcessEvent => "swarm.ProcessEvent.v2",

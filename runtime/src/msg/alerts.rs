@@ -273,7 +273,7 @@ wire_enum! {
 
 wire_enum! {
     /// Why an alert was taken back.
-    RetractCode => "swarm.RetractReason.v1" as "snake_case" {
+    RetractCode => "swarm.RetractReason.v2" as "snake_case" {
         /// Not retracted.
         #[default]
         None = 0,
@@ -283,6 +283,10 @@ wire_enum! {
         Superseded = 2,
         /// The human task it was about ended.
         TaskEnded = 3,
+        /// Its shard took the robot over while the robot's own shard was
+        /// lost, and handed it back when that shard was heard again: the
+        /// robot's own shard decides about it from then on. New in v2.
+        HandedBack = 4,
     }
 }
 
@@ -391,7 +395,7 @@ wire_enum! {
 /// One state change of one alert, with the alert as it stands after it.
 #[repr(C)]
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, JsonSchema, ZeroCopySend)]
-#[type_name("swarm.AlertUpdate.v4")]
+#[type_name("swarm.AlertUpdate.v5")]
 pub struct AlertUpdate {
     /// Header; `robot` the alert's robot, `seq` the station's count of
     /// updates, `t` when the change happened (the arbiter's time, s).

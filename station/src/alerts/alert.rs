@@ -169,6 +169,9 @@ pub enum RetractReason {
     },
     /// The human task it was about ended.
     TaskEnded,
+    /// This shard had taken the robot over from its lost shard, which is
+    /// back: the robot's own shard decides about it again.
+    HandedBack,
 }
 
 /// Where an alert stands.
@@ -270,6 +273,8 @@ pub enum Outcome {
     Superseded,
     /// Retracted: the human task it was about ended.
     TaskEnded,
+    /// Retracted: the robot went back to its own shard.
+    HandedBack,
     /// Unanswered when the run ended.
     Expired,
 }
@@ -308,6 +313,7 @@ impl Alert {
                     RetractReason::Recovered => Outcome::Recovered,
                     RetractReason::Superseded { .. } => Outcome::Superseded,
                     RetractReason::TaskEnded => Outcome::TaskEnded,
+                    RetractReason::HandedBack => Outcome::HandedBack,
                 };
                 (outcome, None, None)
             }

@@ -424,8 +424,22 @@ impl Arbiter {
         self.robot_gone(now, robot, text::unsupervised(robot, shard), out);
     }
 
+    /// `robot` went back to its own shard at `now`: this shard had taken
+    /// it over, or named it unsupervised, while that shard was lost. Every
+    /// alert of it not yet final is retracted, so what stands about the
+    /// robot is its own shard's alone.
+    pub fn robot_handed_back(&mut self, now: Seconds, robot: u32, out: &mut Outputs) {
+        self.advance(now, out);
+        for i in 0..self.alerts.len() {
+            if self.alerts[i].id.robot == robot && !self.alerts[i].state.is_final() {
+                self.retract(i, RetractReason::HandedBack, out);
+            }
+        }
+    }
+
     /// The error-tier alert of a robot nobody sees to any more, with its
-    /// `(title, message)`: once per title and robot.
+    /// `(title, message)`: once per title and robot (again only after it
+    /// was handed back: its shard may be lost a second time).
     fn robot_gone(
         &mut self,
         now: Seconds,
@@ -438,7 +452,9 @@ impl Arbiter {
             self.dropped_inputs += 1;
             return;
         };
-        if self.alerts.iter().any(|a| a.id.robot == robot && a.title == title) {
+        let handed_back =
+            |a: &Alert| matches!(a.state, AlertState::Retracted { reason: RetractReason::HandedBack, .. });
+        if self.alerts.iter().any(|a| a.id.robot == robot && a.title == title && !handed_back(a)) {
             return;
         }
         let episode = book.latest_episode.max(1);

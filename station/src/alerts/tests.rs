@@ -272,6 +272,37 @@ fn a_robot_whose_agent_is_given_up_gets_one_error_alert() {
 }
 
 #[test]
+fn a_robot_handed_back_keeps_no_alert_here_and_may_be_named_unsupervised_again() {
+    let (mut arb, mut out) = (arbiter(), Outputs::default());
+    let waiting = open(&mut arb, &mut out, 1.0, 2, 1);
+    arb.robot_unsupervised(s(2.0), 3, "west", &mut out);
+    let unsupervised = raised(&out);
+    out.clear();
+    arb.robot_handed_back(s(3.0), 2, &mut out);
+    arb.robot_handed_back(s(3.0), 3, &mut out);
+    let retracted: Vec<AlertId> = out
+        .changes
+        .iter()
+        .filter(|c| c.kind == ChangeKind::Retracted)
+        .map(|c| c.alert.id)
+        .collect();
+    assert_eq!(retracted, [waiting, unsupervised]);
+    for id in retracted {
+        let alert = arb.alert(id).unwrap();
+        let reason = RetractReason::HandedBack;
+        assert_eq!(alert.state, AlertState::Retracted { reason, at: s(3.0) });
+        assert_eq!(alert.record().outcome, Outcome::HandedBack);
+    }
+    // Handed back twice: nothing more to retract.
+    out.clear();
+    arb.robot_handed_back(s(3.5), 2, &mut out);
+    assert!(!out.changes.iter().any(|c| c.kind == ChangeKind::Retracted));
+    // Its shard lost a second time: named unsupervised again.
+    arb.robot_unsupervised(s(4.0), 3, "west", &mut out);
+    assert_eq!(arb.alert(raised(&out)).unwrap().tier, Tier::Error);
+}
+
+#[test]
 fn a_lost_robot_without_a_pending_decision_raises_nothing() {
     let (mut arb, mut out) = (arbiter(), Outputs::default());
     arb.robot_lost(s(1.0), 1, &mut out);

@@ -101,6 +101,7 @@ pub fn update_of(change: ChangeCode, at: Seconds, alert: &Alert) -> AlertUpdate 
                     RetractCode::Superseded
                 }
                 RetractReason::TaskEnded => RetractCode::TaskEnded,
+                RetractReason::HandedBack => RetractCode::HandedBack,
             };
         }
         AlertState::Expired { at } => (u.state, u.settled_at) = (AlertStateCode::Expired, at.0),

@@ -19,8 +19,16 @@
 //!   over; without a standby, the first other shard in the manifest's order
 //!   raises an error-tier alert for each of them as unsupervised. Before
 //!   the common start nobody is judged, and after the run's last step
-//!   neither (shards end at different instants). A lost shard stays lost:
-//!   its robots are not handed back if it returns.
+//!   neither (shards end at different instants);
+//! - a lost shard whose status is heard again (it was stalled, or its
+//!   launcher restarted it and it resumed from the recording) is back: its
+//!   standby hands its robots back at once (it stops supervising them,
+//!   retracts its alerts about them that are still open and drops the
+//!   commands to them it has not sent), and the shard that named them
+//!   unsupervised retracts those alerts. So a robot is supervised by two
+//!   shards for at most one of the standby's wake-ups (20 ms), and the
+//!   manifest's routes and access rules hold throughout. The standby goes
+//!   on watching the robots, so a second loss is taken over warm again.
 
 use swarm_runtime::deployment::Deployment;
 use swarm_runtime::shard::Shard;
@@ -45,7 +53,20 @@ pub struct Peer {
     /// What this shard does when it is lost.
     pub on_loss: OnLoss,
     heard_ns: u64,
-    lost: bool,
+    /// When it was last heard before it was reported lost: `Some` while lost.
+    lost_since_ns: Option<u64>,
+}
+
+/// What became of a peer at a check.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum PeerChange {
+    /// Silent for longer than [`PEER_LOST_AFTER_NS`]: lost.
+    Lost,
+    /// Heard again after it was lost, silent for `silent_ns` in all.
+    Returned {
+        /// From the last status before the loss to the first after it.
+        silent_ns: u64,
+    },
 }
 
 /// What this shard does when a peer is lost.
@@ -119,7 +140,7 @@ impl ShardScope {
                     robots: s.robots.clone(),
                     on_loss,
                     heard_ns: 0,
-                    lost: false,
+                    lost_since_ns: None,
                 }
             })
             .collect();
@@ -148,30 +169,38 @@ impl ShardScope {
         }
     }
 
-    /// The peers newly lost at wall `now_ns` (by index), judged only between
-    /// the common start `start_ns` and the run's last step `last_ns`; a
-    /// peer this shard takes over is supervised from now on.
-    pub fn check(&mut self, now_ns: u64, start_ns: u64, last_ns: u64) -> Vec<usize> {
+    /// The peers newly lost or back at wall `now_ns` (by index), judged
+    /// only between the common start `start_ns` and the run's last step
+    /// `last_ns`: the robots of a peer this shard stands by for are
+    /// supervised here from its loss to its return.
+    pub fn check(&mut self, now_ns: u64, start_ns: u64, last_ns: u64) -> Vec<(usize, PeerChange)> {
         if now_ns <= start_ns || now_ns >= last_ns {
             return Vec::new();
         }
-        let mut newly = Vec::new();
+        let mut changes = Vec::new();
         for (i, p) in self.peers.iter_mut().enumerate() {
-            let silent = now_ns.saturating_sub(p.heard_ns.max(start_ns));
-            if !p.lost && silent > PEER_LOST_AFTER_NS {
-                p.lost = true;
-                newly.push(i);
+            let last_heard = p.heard_ns.max(start_ns);
+            match p.lost_since_ns {
+                None if now_ns.saturating_sub(last_heard) > PEER_LOST_AFTER_NS => {
+                    p.lost_since_ns = Some(last_heard);
+                    changes.push((i, PeerChange::Lost));
+                }
+                Some(since) if last_heard > since => {
+                    p.lost_since_ns = None;
+                    changes.push((i, PeerChange::Returned { silent_ns: last_heard - since }));
+                }
+                _ => {}
             }
         }
-        for &i in &newly {
+        for &(i, change) in &changes {
             if self.peers[i].on_loss == OnLoss::TakeOver {
                 for k in 0..self.peers[i].robots.len() {
                     let r = self.peers[i].robots[k] as usize;
-                    self.supervised[r - 1] = true;
+                    self.supervised[r - 1] = change == PeerChange::Lost;
                 }
             }
         }
-        newly
+        changes
     }
 }
 
@@ -233,9 +262,17 @@ robots = [3]
         assert!(east.check(5 * S, start, last).is_empty(), "nobody is judged before the start");
         east.heard(0, 11 * S);
         assert!(east.check(12 * S, start, last).is_empty(), "silent 1 s: not yet");
-        assert_eq!(east.check(12 * S + 1, start, last), [0]);
+        assert_eq!(east.check(12 * S + 1, start, last), [(0, PeerChange::Lost)]);
         assert!(east.supervises(1) && east.supervises(2));
         assert!(east.check(20 * S, start, last).is_empty(), "a loss is reported once");
+        // Back: handed back, still watched; lost again: taken over again.
+        east.heard(0, 21 * S);
+        let back = PeerChange::Returned { silent_ns: 10 * S };
+        assert_eq!(east.check(21 * S, start, last), [(0, back)]);
+        assert!(!east.supervises(1) && !east.supervises(2) && east.watches(1) && east.supervises(3));
+        assert!(east.check(22 * S, start, last).is_empty(), "a return is reported once");
+        assert_eq!(east.check(22 * S + 1, start, last), [(0, PeerChange::Lost)]);
+        assert!(east.supervises(2));
         // The lost shard's own view: it does not stand by for anyone.
         let west = ShardScope::of_host(&d, "hostA", 3).unwrap();
         assert!(!west.watches(3) && west.supervises(2));
@@ -249,8 +286,12 @@ robots = [3]
         let mut east = ShardScope::of_host(&d, "hostC", 3).unwrap();
         assert!(!east.watches(1));
         assert_eq!(east.peers()[0].on_loss, OnLoss::Report);
-        assert_eq!(east.check(15 * S, 10 * S, 40 * S), [0]);
+        assert_eq!(east.check(15 * S, 10 * S, 40 * S), [(0, PeerChange::Lost)]);
         assert!(!east.supervises(1), "reported, not taken over");
+        east.heard(0, 16 * S);
+        let back = PeerChange::Returned { silent_ns: 6 * S };
+        assert_eq!(east.check(16 * S, 10 * S, 40 * S), [(0, back)]);
+        assert!(!east.supervises(1), "reported back, never taken over");
         let mut late = ShardScope::of_host(&d, "hostC", 3).unwrap();
         assert!(late.check(40 * S, 10 * S, 40 * S).is_empty(), "not judged after the last step");
         let whole = ShardScope::whole(3);
