@@ -4,7 +4,7 @@
 #
 #   deploy/multihost-demo.sh --out DIR [--speed X] [--scenario FILE] [--cut-b AT:FOR]
 #                            [--kill-bridge-b AT] [--tcp] [--outsider CMD]
-#                            [--shards [--kill-shard-a AT | --stall-shard-a AT:FOR]]
+#                            [--shards [--kill-shard-a AT [--restart-a] | --stall-shard-a AT:FOR]]
 #   deploy/multihost-demo.sh --bench --out DIR [--quick] [--scenario FILE]
 #   deploy/multihost-demo.sh --bench-scale --out DIR -- SCALE-ARGS...
 #
@@ -37,7 +37,11 @@
 # the start: hostA's agents go on, east takes their robots over, and
 # hostA's launcher ending non-zero for its dead shard is expected (said,
 # not a failure of the demo); west's folder is then its uncommitted
-# .partial, merged as an incomplete shard. --stall-shard-a AT:FOR stops
+# .partial, merged as an incomplete shard. With --restart-a hostA runs
+# with `--restart on-failure` instead: its launcher starts the shard again,
+# which resumes from hostA's recording, and east hands robots 1-2 back once
+# it is heard (if east had taken them over: a shard back within 1 s is
+# never lost); hostA then ends 0. --stall-shard-a AT:FOR stops
 # hostA's shard (SIGSTOP) AT seconds (wall) after the start and continues
 # it (SIGCONT) FOR seconds later: east takes robots 1-2 over once west is
 # silent for 1 s and hands them back as soon as west is heard again; west
@@ -65,7 +69,7 @@ set -euo pipefail
 
 here="$(cd "$(dirname "$0")" && pwd)"
 root="$(dirname "$here")"
-out="" speed=1 scenario="$root/deploy/scenarios/paper.toml" cut="" kill_bridge="" bench="" quick="" tcp="" outsider="" shards="" kill_shard="" stall_shard=""
+out="" speed=1 scenario="$root/deploy/scenarios/paper.toml" cut="" kill_bridge="" bench="" quick="" tcp="" outsider="" shards="" kill_shard="" stall_shard="" restart_a=""
 bench_scale="" scale_args=()
 while [ $# -gt 0 ]; do
   case "$1" in
@@ -81,6 +85,7 @@ while [ $# -gt 0 ]; do
     --shards) shards=1; tcp=1; shift ;;
     --kill-shard-a) kill_shard="$2"; shift 2 ;;
     --stall-shard-a) stall_shard="$2"; shift 2 ;;
+    --restart-a) restart_a=1; shift ;;
     --bench-scale) bench_scale=1; shift ;;
     --) shift; scale_args=("$@"); break ;;
     -h|--help) sed -n '2,/^set -euo/{/^set -euo/!p}' "$0" | sed 's/^# \{0,1\}//'; exit 0 ;;
@@ -89,7 +94,7 @@ while [ $# -gt 0 ]; do
 done
 [ -n "$out" ] || { echo "multihost-demo: --out DIR is required" >&2; exit 2; }
 if [ -n "$bench_scale" ]; then
-  [ -z "$bench$cut$kill_bridge$quick$tcp$outsider$shards$kill_shard$stall_shard" ] && [ "$speed" = 1 ] || { echo "multihost-demo: --bench-scale takes only --out and, after --, the arguments of swarm bench scale" >&2; exit 2; }
+  [ -z "$bench$cut$kill_bridge$quick$tcp$outsider$shards$kill_shard$stall_shard$restart_a" ] && [ "$speed" = 1 ] || { echo "multihost-demo: --bench-scale takes only --out and, after --, the arguments of swarm bench scale" >&2; exit 2; }
   [ ${#scale_args[@]} -gt 0 ] || { echo "multihost-demo: --bench-scale needs, after --, at least --deployment FILE (see swarm bench scale --help)" >&2; exit 2; }
 elif [ ${#scale_args[@]} -gt 0 ]; then
   echo "multihost-demo: arguments after -- are for --bench-scale" >&2; exit 2
@@ -101,6 +106,7 @@ else
 fi
 [ -z "$kill_shard$stall_shard" ] || [ -n "$shards" ] || { echo "multihost-demo: --kill-shard-a and --stall-shard-a need --shards" >&2; exit 2; }
 [ -z "$kill_shard" ] || [ -z "$stall_shard" ] || { echo "multihost-demo: --kill-shard-a or --stall-shard-a, not both" >&2; exit 2; }
+[ -z "$restart_a" ] || [ -n "$kill_shard" ] || { echo "multihost-demo: --restart-a needs --kill-shard-a" >&2; exit 2; }
 [ -z "$stall_shard" ] || [[ "$stall_shard" =~ ^[0-9]+(\.[0-9]+)?:[0-9]+(\.[0-9]+)?$ ]] || { echo "multihost-demo: --stall-shard-a takes AT:FOR in seconds, e.g. 8:3 (got $stall_shard)" >&2; exit 2; }
 [ "$(id -u)" = 0 ] || { echo "multihost-demo: needs root (network namespaces)" >&2; exit 2; }
 command -v ip >/dev/null || { echo "multihost-demo: needs iproute2 (apt-get install -y iproute2)" >&2; exit 2; }
@@ -231,6 +237,7 @@ for h in hostA hostB hostC; do
   if [ "$h" = hostC ] && [ -z "$shards" ]; then dir="$out"; else dir="$out.hosts/$h"; fi
   restart=()
   [ "$h" = hostB ] && [ -n "$kill_bridge" ] && restart=(--restart on-failure)
+  [ "$h" = hostA ] && [ -n "$restart_a" ] && restart=(--restart on-failure)
   in_host "$h" "$swarm" up "$scenario" --deployment "$manifest" --host "$h" \
       --start-at "$start" --speed "$speed" --domain demo --out "$dir" "${restart[@]}" \
       >"$out.hosts/$h.launcher.log" 2>&1 &
@@ -291,7 +298,7 @@ status=0
 for h in "${!pids[@]}"; do
   if wait "${pids[$h]}"; then :; else
     code=$?
-    if [ "$h" = hostA ] && [ -n "$kill_shard" ]; then
+    if [ "$h" = hostA ] && [ -n "$kill_shard" ] && [ -z "$restart_a" ]; then
       echo "multihost-demo: hostA ended $code for its killed shard, as expected" >&2
       unset "pids[$h]"
       continue

@@ -516,3 +516,32 @@ fn two_shards_hand_a_stalled_shard_its_robots_back_when_it_is_heard_again() {
     let merged = merged_shards(&out, ["west", "west", "east"]);
     assert!(merged["shards"].as_array().unwrap().iter().all(|s| s["complete"] == true));
 }
+
+/// West killed 8 s in on a host that restarts it: it resumes from hostA's
+/// recording and supervises robots 1-2 to the end with every sample; if
+/// it took over 1 s to come back, east took them over and handed them
+/// back, in that order, once each.
+#[test]
+fn two_shards_a_killed_shard_restarted_by_its_launcher_resumes_its_robots() {
+    let _g = serial();
+    let tmp = tempfile::tempdir().unwrap();
+    let out = tmp.path().join("run");
+    let stderr = demo(&out, &["--shards", "--kill-shard-a", "8", "--restart-a"]);
+    assert!(stderr.contains("hostA station shard (pid"), "{stderr}");
+    let events = fs::read_to_string(out.join("events.csv")).unwrap();
+    let resumed = events_of(&events, "station_resumed");
+    assert_eq!(resumed.len(), 1, "{events}");
+    assert!(resumed[0].0 >= 8.0, "resumed at {} s, killed at 8 s", resumed[0].0);
+    let (lost, back) = (events_of(&events, "shard_lost"), events_of(&events, "shard_returned"));
+    assert_eq!(lost.len(), back.len(), "every takeover handed back:\n{events}");
+    assert!(lost.iter().zip(&back).all(|(l, b)| l.1 == b.1 && l.0 <= b.0), "{events}");
+
+    let west = summary(&out.join("shards/west"));
+    for id in [1, 2] {
+        let r = robot(&west, id);
+        assert!(r["goal_reached_at"].is_number(), "robot {id}: {west}");
+        assert_eq!(f(&r["messages"]["received"]) + f(&r["messages"]["gaps"]), 3000.0, "{r}");
+    }
+    let merged = merged_shards(&out, ["west", "west", "east"]);
+    assert!(merged["shards"].as_array().unwrap().iter().all(|s| s["complete"] == true));
+}

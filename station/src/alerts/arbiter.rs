@@ -452,8 +452,9 @@ impl Arbiter {
             self.dropped_inputs += 1;
             return;
         };
-        let handed_back =
-            |a: &Alert| matches!(a.state, AlertState::Retracted { reason: RetractReason::HandedBack, .. });
+        let handed_back = |a: &Alert| {
+            matches!(a.state, AlertState::Retracted { reason: RetractReason::HandedBack, .. })
+        };
         if self.alerts.iter().any(|a| a.id.robot == robot && a.title == title && !handed_back(a)) {
             return;
         }

@@ -269,7 +269,9 @@ robots = [3]
         east.heard(0, 21 * S);
         let back = PeerChange::Returned { silent_ns: 10 * S };
         assert_eq!(east.check(21 * S, start, last), [(0, back)]);
-        assert!(!east.supervises(1) && !east.supervises(2) && east.watches(1) && east.supervises(3));
+        assert!(
+            !east.supervises(1) && !east.supervises(2) && east.watches(1) && east.supervises(3)
+        );
         assert!(east.check(22 * S, start, last).is_empty(), "a return is reported once");
         assert_eq!(east.check(22 * S + 1, start, last), [(0, PeerChange::Lost)]);
         assert!(east.supervises(2));
