@@ -431,15 +431,7 @@ fn two_shards_raise_their_own_alerts_for_one_operator_and_the_standby_takes_over
 
     // The loss is reported within 2 s of the kill, once per robot of west.
     let events = fs::read_to_string(out.join("events.csv")).unwrap();
-    let lost: Vec<(f64, u64)> = events
-        .lines()
-        .filter(|l| l.contains(",shard_lost,"))
-        .map(|l| {
-            let mut cols = l.split(',');
-            let t: f64 = cols.next().unwrap().parse().unwrap();
-            (t, cols.next().unwrap().parse().unwrap())
-        })
-        .collect();
+    let lost = events_of(&events, "shard_lost");
     assert_eq!(lost.iter().map(|(_, r)| *r).collect::<Vec<_>>(), [1, 2], "{events}");
     for (t, _) in &lost {
         assert!((8.0..=10.0).contains(t), "shard_lost at {t} s, killed at 8 s:\n{events}");

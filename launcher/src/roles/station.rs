@@ -546,79 +546,44 @@ impl<'a> StationLoop<'a> {
         }
         for (i, change) in self.scope.check(now, self.opts.run.start_ns, self.last_step_ns) {
             let peer = self.scope.peers()[i].clone();
-            match change {
-                PeerChange::Lost => self.peer_lost(now, &peer),
-                PeerChange::Returned { silent_ns } => self.peer_returned(now, &peer, silent_ns),
-            }
+            self.peer_changed(now, &peer, change);
         }
         Ok(())
     }
 
-    /// `peer` is newly lost at `now`: one `shard_lost` event per robot of
-    /// it, and its robots taken over, named unsupervised in an error-tier
-    /// alert, or only noted.
-    fn peer_lost(&mut self, now: u64, peer: &shard::Peer) {
+    /// `peer` is newly lost or back at `now`: one `shard_lost` or
+    /// `shard_returned` event per robot of it. Lost, its robots are taken
+    /// over, named unsupervised in an error-tier alert, or only noted; back,
+    /// they are handed back (this shard stops supervising them and retracts
+    /// its open alerts about them) or their unsupervised alerts retracted.
+    /// Commands this shard queued for them stay due until acknowledged: an
+    /// operator's answer given while it supervised them is still delivered.
+    fn peer_changed(&mut self, now: u64, peer: &shard::Peer, change: PeerChange) {
         let t = self.clock.sim_time(now);
-        let what = match peer.on_loss {
-            OnLoss::TakeOver => format!("taken over by {}", self.scope.name),
-            OnLoss::Report => "unsupervised (no standby)".to_owned(),
-            OnLoss::Note => "left to its standby or the first other shard".to_owned(),
-        };
-        tracing::error!(shard = %peer.name, host = %peer.host, "station shard lost: {what}");
-        let detail = format!(
-            "shard {} ({}, on {}) silent for over {:.1} s: {what}",
-            peer.name,
-            peer.id,
-            peer.host,
-            shard::PEER_LOST_AFTER_NS as f64 * 1e-9
-        );
+        let (kind, detail) = shard::change_event(&self.scope.name, peer, change);
+        match change {
+            PeerChange::Lost => tracing::error!("station shard lost: {detail}"),
+            PeerChange::Returned { .. } => tracing::warn!("station shard back: {detail}"),
+        }
         for &robot in &peer.robots {
-            let (kind, detail) = (EventKind::ShardLost, detail.clone());
-            self.tick.events.push(EventRow { t, robot, kind, detail });
-            match peer.on_loss {
-                OnLoss::TakeOver => {
+            self.tick.events.push(EventRow { t, robot, kind, detail: detail.clone() });
+            let events = &mut self.tick.events;
+            match (change, peer.on_loss) {
+                (PeerChange::Lost, OnLoss::TakeOver) => {
                     self.liveness.supervise(robot, now);
                     self.woken.supervise(robot);
                 }
-                OnLoss::Report => {
-                    self.desk.unsupervised(t, robot, &peer.name, &mut self.tick.events);
+                (PeerChange::Lost, OnLoss::Report) => {
+                    self.desk.unsupervised(t, robot, &peer.name, events);
                 }
-                OnLoss::Note => {}
-            }
-        }
-    }
-
-    /// `peer`, lost, is heard again at `now` after `silent_ns`: one
-    /// `shard_returned` event per robot of it, and its robots handed back
-    /// (this shard stops supervising them and retracts its open alerts
-    /// about them) or their unsupervised alerts retracted. Commands this
-    /// shard queued for them stay due until acknowledged: an operator's
-    /// answer given while it supervised them is still delivered.
-    fn peer_returned(&mut self, now: u64, peer: &shard::Peer, silent_ns: u64) {
-        let t = self.clock.sim_time(now);
-        let what = match peer.on_loss {
-            OnLoss::TakeOver => format!("handed back by {}", self.scope.name),
-            OnLoss::Report => "supervised again".to_owned(),
-            OnLoss::Note => "supervised by it again".to_owned(),
-        };
-        tracing::warn!(shard = %peer.name, host = %peer.host, "station shard back: {what}");
-        let detail = format!(
-            "shard {} ({}, on {}) heard again after {:.2} s: {what}",
-            peer.name,
-            peer.id,
-            peer.host,
-            silent_ns as f64 * 1e-9
-        );
-        for &robot in &peer.robots {
-            let (kind, detail) = (EventKind::ShardReturned, detail.clone());
-            self.tick.events.push(EventRow { t, robot, kind, detail });
-            match peer.on_loss {
-                OnLoss::TakeOver => {
+                (PeerChange::Returned { .. }, OnLoss::TakeOver) => {
                     self.liveness.unsupervise(robot);
-                    self.desk.handed_back(t, robot, &mut self.tick.events);
+                    self.desk.handed_back(t, robot, events);
                 }
-                OnLoss::Report => self.desk.handed_back(t, robot, &mut self.tick.events),
-                OnLoss::Note => {}
+                (PeerChange::Returned { .. }, OnLoss::Report) => {
+                    self.desk.handed_back(t, robot, events);
+                }
+                (_, OnLoss::Note) => {}
             }
         }
     }

@@ -32,6 +32,7 @@
 
 use swarm_runtime::deployment::Deployment;
 use swarm_runtime::shard::Shard;
+use swarm_sim::record::EventKind;
 
 /// How long a shard may be silent before the others report it lost: ten
 /// status periods, so a loaded host's stall is not a loss, and the loss is
@@ -204,6 +205,31 @@ impl ShardScope {
     }
 }
 
+/// The event shard `me` writes for each robot of `peer` at `change`: its
+/// kind and its detail (which shard, how long silent, what `me` does).
+pub fn change_event(me: &str, peer: &Peer, change: PeerChange) -> (EventKind, String) {
+    let (kind, when, what) = match (change, peer.on_loss) {
+        (PeerChange::Lost, on_loss) => {
+            let when = format!("silent for over {:.1} s", PEER_LOST_AFTER_NS as f64 * 1e-9);
+            let what = match on_loss {
+                OnLoss::TakeOver => format!("taken over by {me}"),
+                OnLoss::Report => "unsupervised (no standby)".to_owned(),
+                OnLoss::Note => "left to its standby or the first other shard".to_owned(),
+            };
+            (EventKind::ShardLost, when, what)
+        }
+        (PeerChange::Returned { silent_ns }, on_loss) => {
+            let when = format!("heard again after {:.2} s", silent_ns as f64 * 1e-9);
+            let what = match on_loss {
+                OnLoss::TakeOver => format!("handed back by {me}"),
+                OnLoss::Report | OnLoss::Note => "supervised by it again".to_owned(),
+            };
+            (EventKind::ShardReturned, when, what)
+        }
+    };
+    (kind, format!("shard {} ({}, on {}) {when}: {what}", peer.name, peer.id, peer.host))
+}
+
 fn flag(flags: &[bool], robot: u32) -> bool {
     (robot as usize).checked_sub(1).and_then(|i| flags.get(i)).copied().unwrap_or(false)
 }
@@ -280,6 +306,16 @@ robots = [3]
         assert!(!west.watches(3) && west.supervises(2));
         assert_eq!(west.peers()[0].on_loss, OnLoss::Report, "east has no standby; west is first");
         assert!(ShardScope::of_host(&d, "hostB", 3).unwrap_err().contains("hostB"));
+        let peer = &east.peers()[0];
+        let (kind, lost) = change_event("east", peer, PeerChange::Lost);
+        assert_eq!(kind, EventKind::ShardLost);
+        assert_eq!(lost, "shard west (s1, on hostA) silent for over 1.0 s: taken over by east");
+        let (kind, back) = change_event("east", peer, back);
+        assert_eq!(kind, EventKind::ShardReturned);
+        assert_eq!(
+            back,
+            "shard west (s1, on hostA) heard again after 10.00 s: handed back by east"
+        );
     }
 
     #[test]
