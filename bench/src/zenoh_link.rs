@@ -32,7 +32,7 @@ use std::time::{Duration, Instant};
 
 use swarm_runtime::deployment::{ZenohEndpoints, ZenohMode, check_endpoint};
 use swarm_runtime::envelope::WIRE_VERSION;
-use swarm_runtime::remote::QUEUE_BATCHES;
+use swarm_runtime::remote::{DROP_AFTER_US, QUEUE_BATCHES};
 use zenoh::Wait;
 use zenoh::sample::Sample;
 
@@ -268,7 +268,10 @@ pub fn raw_session_config(
             transport: {{ link: {{ tx: {{
                 lease: {lease_ms},
                 keep_alive: 4,
-                queue: {{ size: {{ data: {QUEUE_BATCHES} }} }},
+                queue: {{
+                    size: {{ data: {QUEUE_BATCHES} }},
+                    congestion_control: {{ drop: {{ wait_before_drop: {DROP_AFTER_US} }} }},
+                }},
             }} }} }},
         }}"#
     );
